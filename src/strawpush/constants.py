@@ -1,0 +1,39 @@
+"""Names of bodies, joints, sites, cameras and asset paths, in one place."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+# --- Franka Panda -----------------------------------------------------------------------------
+ARM_JOINTS: tuple[str, ...] = tuple(f"joint{i}" for i in range(1, 8))
+ARM_ACTUATORS: tuple[str, ...] = tuple(f"actuator{i}" for i in range(1, 8))
+FLANGE_SITE = "flange"
+TCP_SITE = "tcp"  # tactile-finger frame: on the cone axis at the camera lens
+
+# --- tactile finger ---------------------------------------------------------------------------
+FINGER_BODY = "finger"
+FINGER_CAMERA = "tactile_cam"
+FINGER_LIGHT = "tactile_led"
+PIN_PREFIX = "pin"  # pin bodies/joints/geoms are named pin_<row>_<col>
+
+# --- growing rig ------------------------------------------------------------------------------
+RIG_BODY = "rig"
+STEM_PREFIX = "stem"  # stem<k>_seg<j>
+BERRY_PREFIX = "berry"  # berry<k>
+
+# --- timing -----------------------------------------------------------------------------------
+TACTILE_FPS = 60.0
+PHYSICS_SUBSTEPS = 10  # physics steps per tactile frame
+TIMESTEP = 1.0 / (TACTILE_FPS * PHYSICS_SUBSTEPS)
+
+
+def _find_assets() -> Path:
+    here = Path(__file__).resolve().parent
+    for cand in (here.parents[1] / "assets", here / "_assets"):
+        if (cand / "franka_cluster.xml").exists():
+            return cand
+    return here.parents[1] / "assets"
+
+
+ASSETS_DIR = _find_assets()
+DEFAULT_SCENE_XML = ASSETS_DIR / "franka_cluster.xml"

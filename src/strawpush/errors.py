@@ -1,0 +1,26 @@
+"""One error hierarchy for strawpush, so callers can catch everything with ``StrawpushError``."""
+
+from __future__ import annotations
+
+__all__ = [
+    "ConfigError",
+    "PhysicsError",
+    "SceneError",
+    "StrawpushError",
+]
+
+
+class StrawpushError(Exception):
+    """Base class of every error strawpush raises on purpose."""
+
+
+class ConfigError(StrawpushError, ValueError):
+    """A parameter was out of range or of the wrong kind; the message says what is allowed."""
+
+
+class SceneError(StrawpushError):
+    """A scene (XML or MjSpec variant) could not be built or compiled."""
+
+
+class PhysicsError(StrawpushError, RuntimeError):
+    """The simulation became unstable (NaN, huge velocities, MuJoCo warnings)."""

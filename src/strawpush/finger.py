@@ -1,0 +1,135 @@
+"""Geometry of the TacTip-like tactile finger: a soft half-cone membrane carried by pins.
+
+Finger frame ``F`` (site ``tcp``): origin at the camera lens on the cone axis; ``+x`` along the cone
+axis toward the tip; ``+y`` the direction the membrane faces (the push direction); ``+z`` completes
+a right-handed frame. All lengths in metres.
+
+The membrane is the half (``y >= 0``) of a truncated cone: radius ``r_base`` at ``x = lens_offset``
+(the membrane base ring, where it meets the rigid housing) tapering linearly to ``r_tip`` at
+``x = lens_offset + length`` where a rounded tip closes it. Markers sit on a regular grid
+(rows along the axis, columns around the half circumference) - the "linear pattern" of the TacTip.
+Each marker is the inner tip of a pin: a soft pad on a spring-loaded slide joint along the local
+inward surface normal (the Winkler-foundation picture of a gel-filled membrane). Pads are
+ellipsoids elongated along the cone generatrix and overlapping their neighbours, so that the
+collision surface stays smooth while the stem slides over it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from .errors import ConfigError
+
+__all__ = ["FingerGeometry", "PinLayout", "zone_of"]
+
+
+class PinLayout(NamedTuple):
+    """Per-pin geometry in the finger frame; arrays have shape (n_pins, ...)."""
+
+    position: np.ndarray  # (n, 3) rest position of the pad's outer surface point [m]
+    normal: np.ndarray  # (n, 3) unit outward surface normal
+    axial: np.ndarray  # (n, 3) unit generatrix direction (toward the tip)
+    row: np.ndarray  # (n,) row index (0 = base)
+    col: np.ndarray  # (n,) column index
+    theta: np.ndarray  # (n,) angle around the axis from +y toward +z [rad]
+
+
+@dataclass(frozen=True)
+class FingerGeometry:
+    """Dimensions of the finger. Defaults resemble a TacTip-style half-cone fingertip."""
+
+    lens_offset: float = 0.012  # camera lens to membrane base ring [m]
+    length: float = 0.050  # membrane length along the axis [m]
+    r_base: float = 0.022  # membrane radius at the base ring [m]
+    r_tip: float = 0.003  # membrane radius at the tip [m]
+    n_rows: int = 12
+    n_cols: int = 9
+    theta_max: float = np.deg2rad(80.0)  # half-cone covers |theta| <= theta_max
+
+    def __post_init__(self) -> None:
+        for name in ("lens_offset", "length", "r_base", "r_tip"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0):
+                raise ConfigError(f"FingerGeometry.{name} must be a positive length, got {v!r}")
+        if self.r_tip >= self.r_base:
+            raise ConfigError(
+                f"FingerGeometry.r_tip ({self.r_tip}) must be smaller than r_base ({self.r_base})"
+            )
+        if self.n_rows < 2 or self.n_cols < 2:
+            raise ConfigError(
+                f"FingerGeometry needs n_rows >= 2 and n_cols >= 2, got {self.n_rows}x{self.n_cols}"
+            )
+        if not (0 < self.theta_max <= np.pi / 2):
+            raise ConfigError(f"theta_max must be in (0, pi/2], got {self.theta_max}")
+
+    # --- shape -------------------------------------------------------------------------------
+    @property
+    def x_base(self) -> float:
+        return self.lens_offset
+
+    @property
+    def x_tip(self) -> float:
+        return self.lens_offset + self.length
+
+    @property
+    def slope(self) -> float:
+        """dr/dx magnitude of the cone flank."""
+        return (self.r_base - self.r_tip) / self.length
+
+    @property
+    def half_angle(self) -> float:
+        """Cone half-angle [rad]: the angle between the flank and the axis."""
+        return float(np.arctan(self.slope))
+
+    def radius(self, x: np.ndarray | float) -> np.ndarray:
+        """Membrane radius at axial position(s) ``x`` (finger frame, clipped to the membrane)."""
+        xc = np.clip(x, self.x_base, self.x_tip)
+        return self.r_base - self.slope * (xc - self.x_base)
+
+    @property
+    def row_spacing(self) -> float:
+        return self.length / self.n_rows
+
+    def row_x(self) -> np.ndarray:
+        """Axial positions of the pin rows (centres of equal bins along the membrane)."""
+        return self.x_base + (np.arange(self.n_rows) + 0.5) * self.row_spacing
+
+    def col_theta(self) -> np.ndarray:
+        return np.linspace(-self.theta_max, self.theta_max, self.n_cols)
+
+    def pins(self) -> PinLayout:
+        xs, ths = np.meshgrid(self.row_x(), self.col_theta(), indexing="ij")
+        rows, cols = np.meshgrid(np.arange(self.n_rows), np.arange(self.n_cols), indexing="ij")
+        xs, ths = xs.ravel(), ths.ravel()
+        r = self.radius(xs)
+        c, s = np.cos(ths), np.sin(ths)
+        pos = np.stack([xs, r * c, r * s], axis=1)
+        k = self.slope
+        normal = np.stack([np.full_like(xs, k), c, s], axis=1) / np.sqrt(1 + k * k)
+        axial = np.stack([np.ones_like(xs), -k * c, -k * s], axis=1) / np.sqrt(1 + k * k)
+        return PinLayout(pos, normal, axial, rows.ravel(), cols.ravel(), ths)
+
+    # --- contact zones -----------------------------------------------------------------------
+    def zone_location(self, zone: int) -> float:
+        """Nominal initial contact location [m from the lens] for contact zone 1, 2 or 3.
+
+        Zone 1: between the middle and the tip; zone 2: between the middle and the base;
+        zone 3: near the middle (centre line across the finger).
+        """
+        frac = {1: 0.70, 2: 0.30, 3: 0.50}
+        if zone not in frac:
+            raise ConfigError(f"contact zone must be one of 1, 2, 3; got {zone!r}")
+        return self.x_base + frac[zone] * self.length
+
+
+def zone_of(geom: FingerGeometry, location: float) -> int:
+    """Contact zone (1, 2, 3) of a contact location [m from the lens]; 0 if off the membrane."""
+    u = (location - geom.x_base) / geom.length
+    if not (0.0 <= u <= 1.0):
+        return 0
+    if abs(u - 0.5) <= 0.1:
+        return 3
+    return 1 if u > 0.5 else 2
