@@ -1,0 +1,350 @@
+"""Cartesian velocity control of the Panda by differential IK (mink + daqp).
+
+Frames and units: twists are ``[vx, vy, vz, wx, wy, wz]`` in m/s and rad/s, expressed in the
+arm's base (= world of the arm-only model) frame and *referred to the origin of the controlled
+frame* (by default the TCP site): ``v`` is the velocity of that origin, ``w`` the angular
+velocity.  Joint vectors are the 7 Panda joint angles [rad] / rates [rad/s].
+
+The IK runs on an arm-only model from :func:`strawpush.panda.build_arm_model`, so it never sees
+the DOFs of the rest of a scene (finger pins, plant stems).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import mink
+import mujoco
+import numpy as np
+
+from . import panda
+from .constants import ARM_JOINTS, TCP_SITE
+from .errors import ConfigError
+
+__all__ = ["CartesianVelocityIK"]
+
+
+def _vec(x: object, shape: tuple[int, ...], name: str) -> np.ndarray:
+    try:
+        arr = np.asarray(x, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"{name} must be a numeric array of shape {shape}, got {x!r}") from exc
+    if arr.shape != shape:
+        raise ConfigError(f"{name} must have shape {shape}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ConfigError(f"{name} must be finite (no NaN/inf), got {arr}")
+    return arr
+
+
+def _positive(x: object, name: str, allow_zero: bool = False) -> float:
+    try:
+        val = float(x)  # type: ignore[arg-type]
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"{name} must be a number, got {x!r}") from exc
+    if not np.isfinite(val) or val < 0.0 or (val == 0.0 and not allow_zero):
+        cmp = ">= 0" if allow_zero else "> 0"
+        raise ConfigError(f"{name} must be finite and {cmp}, got {x!r}")
+    return val
+
+
+class CartesianVelocityIK:
+    """Differential IK: a Cartesian twist of one frame → Panda joint velocities.
+
+    One QP per call (mink ``solve_ik`` with daqp): a :class:`mink.FrameTask` whose target is
+    the frame's current pose advanced by ``twist * dt``, an optional weak
+    :class:`mink.PostureTask` pulling the redundant DOF towards ``q_nominal``, and
+    :class:`mink.ConfigurationLimit` + :class:`mink.VelocityLimit` constraints.  All mink
+    objects are created once in the constructor and reused.
+
+    Args:
+        model: Arm-only model from :func:`strawpush.panda.build_arm_model` (``nq == 7``).
+        frame_name: Name of the controlled site (default :data:`TCP_SITE`).
+        frame_type: mink frame type of ``frame_name`` ("site", "body" or "geom").
+        damping: Levenberg–Marquardt damping of the QP (regularises near singularities).
+        position_cost: Frame-task cost of position errors [1/m].
+        orientation_cost: Frame-task cost of orientation errors [1/rad].
+        posture_cost: Posture-task cost [1/rad]; 0 disables the posture task.  Keep it small
+            (default 1e-2): the twist is integrated open-loop, so any competition with the frame
+            task shows up as Cartesian drift.
+        posture_time_constant: Time constant [s] with which the posture task pulls towards
+            ``q_nominal`` (its mink gain is ``min(1, dt / posture_time_constant)``).
+        q_nominal: Nominal configuration for the posture task (default :data:`panda.Q_HOME`).
+        velocity_limits: Joint-rate limits [rad/s] (default :data:`panda.VELOCITY_LIMITS`).
+        velocity_scale: Factor (0, 1] applied to ``velocity_limits``.
+        limit_margin: Keep this far [rad] inside the joint limits.
+        solver: qpsolvers back-end (default "daqp").
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        frame_name: str = TCP_SITE,
+        frame_type: str = "site",
+        *,
+        damping: float = 1e-5,
+        position_cost: float = 1.0,
+        orientation_cost: float = 1.0,
+        posture_cost: float = 1e-2,
+        posture_time_constant: float = 1.0,
+        q_nominal: np.ndarray | Sequence[float] | None = None,
+        velocity_limits: np.ndarray | Sequence[float] | None = None,
+        velocity_scale: float = 1.0,
+        limit_margin: float = 0.01,
+        solver: str = "daqp",
+    ) -> None:
+        if not isinstance(model, mujoco.MjModel):
+            raise ConfigError(f"model must be a mujoco.MjModel, got {type(model).__name__}")
+        if model.nq != 7 or model.nv != 7:
+            raise ConfigError(
+                f"model must be an arm-only model with 7 DOFs (see panda.build_arm_model), "
+                f"got nq={model.nq}, nv={model.nv}"
+            )
+        for j in ARM_JOINTS:
+            if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j) < 0:
+                raise ConfigError(f"model has no joint named {j!r}")
+        if frame_type not in ("site", "body", "geom"):
+            raise ConfigError(f"frame_type must be 'site', 'body' or 'geom', got {frame_type!r}")
+        obj = {
+            "site": mujoco.mjtObj.mjOBJ_SITE,
+            "body": mujoco.mjtObj.mjOBJ_BODY,
+            "geom": mujoco.mjtObj.mjOBJ_GEOM,
+        }[frame_type]
+        self._frame_id = mujoco.mj_name2id(model, obj, frame_name)
+        if self._frame_id < 0:
+            raise ConfigError(f"model has no {frame_type} named {frame_name!r}")
+        self.damping = _positive(damping, "damping", allow_zero=True)
+        position_cost = _positive(position_cost, "position_cost")
+        orientation_cost = _positive(orientation_cost, "orientation_cost")
+        self.posture_cost = _positive(posture_cost, "posture_cost", allow_zero=True)
+        self.posture_time_constant = _positive(posture_time_constant, "posture_time_constant")
+        velocity_scale = _positive(velocity_scale, "velocity_scale")
+        if velocity_scale > 1.0:
+            raise ConfigError(f"velocity_scale must be in (0, 1], got {velocity_scale}")
+        limit_margin = _positive(limit_margin, "limit_margin", allow_zero=True)
+        q_nom = _vec(panda.Q_HOME if q_nominal is None else q_nominal, (7,), "q_nominal")
+        vmax = _vec(
+            panda.VELOCITY_LIMITS if velocity_limits is None else velocity_limits,
+            (7,),
+            "velocity_limits",
+        )
+        if np.any(vmax <= 0.0):
+            raise ConfigError(f"velocity_limits must be > 0, got {vmax}")
+
+        self.model = model
+        self.frame_name = frame_name
+        self.frame_type = frame_type
+        self.solver = solver
+        self.q_nominal = q_nom.copy()
+        self.velocity_limits = vmax * velocity_scale
+
+        self.configuration = mink.Configuration(model)
+        self._data = self.configuration.data
+        if frame_type == "site":
+            self._xpos, self._xmat = self._data.site_xpos, self._data.site_xmat
+        elif frame_type == "body":
+            self._xpos, self._xmat = self._data.xpos, self._data.xmat
+        else:
+            self._xpos, self._xmat = self._data.geom_xpos, self._data.geom_xmat
+
+        self.frame_task = mink.FrameTask(
+            frame_name,
+            frame_type,
+            position_cost=position_cost,
+            orientation_cost=orientation_cost,
+            gain=1.0,
+        )
+        self.posture_task = mink.PostureTask(model, cost=max(self.posture_cost, 1e-12))
+        self.posture_task.set_target(self.q_nominal)
+        self._vel_tasks: list[mink.Task] = [self.frame_task]
+        if self.posture_cost > 0.0:
+            self._vel_tasks.append(self.posture_task)
+        self.config_limit = mink.ConfigurationLimit(
+            model, gain=0.95, min_distance_from_limits=limit_margin
+        )
+        self.velocity_limit = mink.VelocityLimit(
+            model, {j: float(v) for j, v in zip(ARM_JOINTS, self.velocity_limits, strict=True)}
+        )
+        self._limits: list[mink.Limit] = [self.config_limit, self.velocity_limit]
+        self._q_lo = panda.JOINT_LIMITS[:, 0] + limit_margin
+        self._q_hi = panda.JOINT_LIMITS[:, 1] - limit_margin
+        if np.any(self._q_lo >= self._q_hi):
+            raise ConfigError(f"limit_margin {limit_margin} leaves no joint range")
+
+        # scratch buffers
+        self._quat = np.empty(4)
+        self._dquat = np.empty(4)
+        self._target = np.empty(7)  # wxyz_xyz
+
+    # ------------------------------------------------------------------------------------
+    def frame_pose(self, q: np.ndarray | Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+        """Position (3,) and rotation matrix (3, 3) of the controlled frame at ``q``."""
+        q = _vec(q, (7,), "q")
+        self.configuration.update(q)
+        return self._xpos[self._frame_id].copy(), self._xmat[self._frame_id].reshape(3, 3).copy()
+
+    def joint_velocity(
+        self, q: np.ndarray | Sequence[float], twist: np.ndarray | Sequence[float], dt: float
+    ) -> np.ndarray:
+        """Joint velocities (7,) [rad/s] that realise ``twist`` of the frame over ``dt``.
+
+        Args:
+            q: Current joint configuration (7,) [rad].
+            twist: ``[vx, vy, vz, wx, wy, wz]`` in the base frame, referred to the frame's
+                origin [m/s, rad/s].
+            dt: Control period [s] (the twist is applied for ``dt``).
+
+        The QP target is ``p + v dt``, ``exp([w] dt) R``.  Joint rates respect the velocity
+        limits and keep the joints within their position limits; when a limit binds, the twist
+        is achieved only in the least-squares sense.  ``q`` outside the joint limits (minus
+        ``limit_margin``) is clipped into them first, so the QP is always feasible.
+        """
+        q_arr = _vec(q, (7,), "q")
+        twist = _vec(twist, (6,), "twist")
+        dt = _positive(dt, "dt")
+
+        # Clip into the (margin-shrunk) limits: a simulated joint slightly past its limit would
+        # otherwise make the ConfigurationLimit infeasible.  dq = 0 is then always feasible.
+        cfg = self.configuration
+        cfg.update(np.clip(q_arr, self._q_lo, self._q_hi))
+        fid = self._frame_id
+        # target rotation: exp([w] dt) · R (world-frame angular velocity)
+        wdt = twist[3:] * dt
+        ang = float(np.linalg.norm(wdt))
+        mujoco.mju_mat2Quat(self._quat, self._xmat[fid])
+        if ang > 0.0:
+            dquat = self._dquat
+            mujoco.mju_axisAngle2Quat(dquat, wdt / ang, ang)
+            tq = self._target[:4]
+            mujoco.mju_mulQuat(tq, dquat, self._quat)
+        else:
+            self._target[:4] = self._quat
+        self._target[4:] = self._xpos[fid] + twist[:3] * dt
+        self.frame_task.set_target(mink.SE3(wxyz_xyz=self._target))
+        if self.posture_cost > 0.0:
+            self.posture_task.gain = min(1.0, dt / self.posture_time_constant)
+        v = mink.solve_ik(
+            cfg,
+            self._vel_tasks,
+            dt,
+            solver=self.solver,
+            damping=self.damping,
+            limits=self._limits,
+        )
+        return np.asarray(v, dtype=float)
+
+    def solve_pose(
+        self,
+        q0: np.ndarray | Sequence[float],
+        target_pos: np.ndarray | Sequence[float],
+        target_rotmat: np.ndarray | Sequence[Sequence[float]],
+        iters: int = 300,
+        pos_tol: float = 1e-4,
+        rot_tol: float = 1e-3,
+        restarts: int = 40,
+        seed: int = 0,
+        raise_on_failure: bool = True,
+    ) -> np.ndarray:
+        """Position-level IK: joint angles (7,) putting the frame at a target pose.
+
+        Iterates damped QP steps (frame task with error-dependent LM damping, weak posture
+        task towards ``q_nominal``, joint limits with ``limit_margin``) from ``q0``.  If that
+        local search fails (Newton-type IK gets stuck on joint limits), it is restarted from up
+        to ``restarts`` random configurations (``np.random.default_rng(seed)``, deterministic)
+        and the successful solution closest to ``q0`` among the first few found is returned.
+
+        Args:
+            q0: Start configuration (7,) [rad]; the solution is the one "near" it.
+            target_pos: Target position (3,) [m] in the base frame.
+            target_rotmat: Target orientation (3, 3) (columns = frame axes in the base frame).
+            iters: Maximum number of iterations per attempt.
+            pos_tol: Position tolerance [m].
+            rot_tol: Orientation tolerance [rad].
+            restarts: Number of random restarts if the attempt from ``q0`` fails (0: none).
+            seed: Seed of the restart generator.
+            raise_on_failure: Raise :class:`ConfigError` if no attempt meets the tolerances
+                (target unreachable); otherwise return the best configuration found.
+        """
+        q_start = _vec(q0, (7,), "q0")
+        p_t = _vec(target_pos, (3,), "target_pos")
+        R_t = _vec(target_rotmat, (3, 3), "target_rotmat")
+        if not np.allclose(R_t.T @ R_t, np.eye(3), atol=1e-6) or np.linalg.det(R_t) < 0.0:
+            raise ConfigError("target_rotmat must be a proper rotation matrix (R^T R = I, det = 1)")
+        if int(iters) < 1:
+            raise ConfigError(f"iters must be >= 1, got {iters}")
+        if int(restarts) < 0:
+            raise ConfigError(f"restarts must be >= 0, got {restarts}")
+        pos_tol = _positive(pos_tol, "pos_tol")
+        rot_tol = _positive(rot_tol, "rot_tol")
+        lo, hi = panda.JOINT_LIMITS[:, 0], panda.JOINT_LIMITS[:, 1]
+
+        task = mink.FrameTask(
+            self.frame_name,
+            self.frame_type,
+            position_cost=1.0,
+            orientation_cost=1.0,
+            lm_damping=1e-2,
+        )
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, R_t.reshape(9))
+        task.set_target(mink.SE3(wxyz_xyz=np.concatenate([quat, p_t])))
+        posture = mink.PostureTask(self.model, cost=1e-3, gain=0.1)
+        posture.set_target(self.q_nominal)
+        tasks: list[mink.Task] = [task, posture]
+        limits: list[mink.Limit] = [self.config_limit]
+
+        def attempt(q: np.ndarray) -> tuple[np.ndarray, float, float]:
+            cfg = self.configuration
+            cfg.update(np.clip(q, lo, hi))
+            best = (cfg.q, np.inf, np.inf)
+            best_score, stall = np.inf, 0
+            for _ in range(int(iters)):
+                e_pos = float(np.linalg.norm(self._xpos[self._frame_id] - p_t))
+                e_rot = _rot_angle(self._xmat[self._frame_id].reshape(3, 3).T @ R_t)
+                score = e_pos / pos_tol + e_rot / rot_tol
+                if score < 0.999 * best_score:
+                    best, best_score, stall = (cfg.q, e_pos, e_rot), score, 0
+                else:
+                    stall += 1
+                if (e_pos < pos_tol and e_rot < rot_tol) or stall > 30:
+                    break
+                v = mink.solve_ik(cfg, tasks, 1.0, solver=self.solver, damping=1e-6, limits=limits)
+                cfg.integrate_inplace(v, 1.0)
+            return np.clip(best[0], lo, hi), best[1], best[2]
+
+        def ok(res: tuple[np.ndarray, float, float]) -> bool:
+            return res[1] < pos_tol and res[2] < rot_tol
+
+        res = attempt(q_start)
+        if not ok(res) and restarts > 0:
+            rng = np.random.default_rng(seed)
+            found: list[tuple[np.ndarray, float, float]] = []
+            best_fail = res
+            for _ in range(int(restarts)):
+                r = attempt(rng.uniform(lo, hi))
+                if ok(r):
+                    found.append(r)
+                    if len(found) >= 4:
+                        break
+                elif (
+                    r[1] / pos_tol + r[2] / rot_tol
+                    < best_fail[1] / pos_tol + best_fail[2] / rot_tol
+                ):
+                    best_fail = r
+            if found:
+                res = min(found, key=lambda r: float(np.linalg.norm(r[0] - q_start)))
+            else:
+                res = best_fail
+        if raise_on_failure and not ok(res):
+            raise ConfigError(
+                f"solve_pose did not reach the target (position error {res[1] * 1e3:.2f} mm, "
+                f"orientation error {res[2]:.4f} rad after {restarts} restarts); the pose is "
+                "probably unreachable within the joint limits"
+            )
+        self.configuration.update(res[0])
+        return res[0]
+
+
+def _rot_angle(R: np.ndarray) -> float:
+    """Rotation angle [rad] of a rotation matrix."""
+    c = (np.trace(R) - 1.0) / 2.0
+    return float(np.arccos(np.clip(c, -1.0, 1.0)))
