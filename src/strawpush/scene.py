@@ -56,10 +56,20 @@ _BERRY_BIT = 1 << 3
 HOME_TCP_POS = np.array([0.45, 0.0, 0.40])
 #: Height of the gutter's stem anchors above the finger axis at the home pose [m].
 ANCHOR_ABOVE_AXIS = 0.07
-#: Flange -> lens distance along the flange z axis (the finger housing) [m].
-FINGER_MOUNT = 0.035
-#: Rotation flange -> finger frame: finger x = flange z, finger y = flange x, finger z = flange y.
-FINGER_IN_FLANGE = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
+#: Lens position in the flange frame [m]: the finger hangs below the flange on a bracket, its
+#: cone axis along the flange x axis (so the wrist's last joint turns it about the stem).
+FINGER_MOUNT = np.array([0.02, 0.0, 0.06])
+#: Rotation flange -> finger frame: finger x = flange x, finger y = -flange y, finger z = -flange z.
+FINGER_IN_FLANGE = np.diag([1.0, -1.0, -1.0])
+
+
+def _check_range(name: str, v: float, lo: float, hi: float, unit: str) -> None:
+    try:
+        fv = float(v)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{name} must be a number, got {v!r}") from None
+    if not np.isfinite(fv) or not (lo <= fv <= hi):
+        raise ConfigError(f"{name} must be in [{lo}, {hi}] {unit}".rstrip() + f", got {v!r}")
 
 
 @dataclass(frozen=True)
@@ -212,15 +222,6 @@ class SceneConfig:
         return dataclasses.replace(self, **changes)  # type: ignore[arg-type]
 
 
-def _check_range(name: str, v: float, lo: float, hi: float, unit: str) -> None:
-    try:
-        fv = float(v)
-    except (TypeError, ValueError):
-        raise ConfigError(f"{name} must be a number, got {v!r}") from None
-    if not np.isfinite(fv) or not (lo <= fv <= hi):
-        raise ConfigError(f"{name} must be in [{lo}, {hi}] {unit}".rstrip() + f", got {v!r}")
-
-
 # ------------------------------------------------------------------------------------------------
 # Static part: dm_control.mjcf
 # ------------------------------------------------------------------------------------------------
@@ -253,8 +254,9 @@ def _add_finger(flange, geom: FingerGeometry, mem: MembraneConfig, mjcf_root) ->
     finger = flange.add(
         "body",
         name=C.FINGER_BODY,
-        pos=[0, 0, FINGER_MOUNT],
+        pos=FINGER_MOUNT,
         quat=_quat_from_mat(FINGER_IN_FLANGE),
+        gravcomp=1,
     )
     # The finger frame origin is the camera lens (site "tcp").
     finger.add("site", name=C.TCP_SITE, pos=[0, 0, 0], size=[0.002], rgba=[1, 0, 0, 1])
@@ -262,17 +264,30 @@ def _add_finger(flange, geom: FingerGeometry, mem: MembraneConfig, mjcf_root) ->
         "inertial", pos=[-0.015, 0, 0], mass=0.15, diaginertia=[8e-5, 8e-5, 8e-5]
     )
     dark = [0.15, 0.15, 0.17, 1]
-    # Housing: from the flange to the membrane base ring (carries the camera and LED).
+    # Bracket from the flange down to the camera housing, and the housing itself (camera, LED),
+    # from behind the lens to the membrane base ring.
+    flange_in_finger = -FINGER_IN_FLANGE.T @ FINGER_MOUNT
     finger.add(
-        "geom", name="finger_housing", type="cylinder", size=[0.028, 0.5 * (FINGER_MOUNT + geom.x_base)],
-        pos=[0.5 * (geom.x_base - FINGER_MOUNT), 0, 0], zaxis=[1, 0, 0], rgba=dark,
+        "geom", name="finger_bracket", type="box",
+        size=[0.012, 0.02, 0.5 * flange_in_finger[2]],
+        pos=[flange_in_finger[0] + 0.005, 0, 0.5 * flange_in_finger[2]], rgba=dark,
+        contype=0, conaffinity=0, group=1, mass=0,
+    )
+    finger.add(
+        "geom", name="finger_housing", type="cylinder", size=[geom.r_base + 0.003, 0.5 * (geom.x_base + 0.02)],
+        pos=[0.5 * (geom.x_base - 0.02), 0, 0], zaxis=[1, 0, 0], rgba=dark,
         contype=_FINGER_BIT, conaffinity=_PLANT_BIT, group=1, mass=0,
     )
-    # Rigid flat back of the half cone (the cut plane), so plants behind cannot pass through.
+    # Rigid flat back of the half cone (the cut plane, a trapezoid following the cone's radius),
+    # so plants behind the finger cannot pass through it.
+    back = []
+    for x, r in ((geom.x_base, geom.r_base), (geom.x_tip, geom.r_tip)):
+        for z in (-r, r):
+            for y in (-0.003, -0.0003):
+                back.append([x, y, z])
+    mjcf_root.asset.add("mesh", name="finger_back_mesh", vertex=np.asarray(back).ravel())
     finger.add(
-        "geom", name="finger_back", type="box",
-        size=[0.5 * geom.length, 0.002, 0.9 * geom.r_base],
-        pos=[geom.x_base + 0.5 * geom.length, -0.002, 0], rgba=dark,
+        "geom", name="finger_back", type="mesh", mesh="finger_back_mesh", rgba=dark,
         contype=_FINGER_BIT, conaffinity=_PLANT_BIT, group=1, mass=0,
     )
     verts, faces = _membrane_mesh(geom)
@@ -293,7 +308,7 @@ def _add_finger(flange, geom: FingerGeometry, mem: MembraneConfig, mjcf_root) ->
         castshadow=False, diffuse=[0.9, 0.9, 0.85], cutoff=80, attenuation=[0.2, 10, 0],
     )
     pins = geom.pins()
-    half_len = 0.5 * geom.row_spacing
+    half_len = geom.row_spacing  # capsules overlap their neighbours by one row
     for i in range(len(pins.position)):
         rr, cc = int(pins.row[i]), int(pins.col[i])
         n, ax = pins.normal[i], pins.axial[i]
@@ -301,15 +316,16 @@ def _add_finger(flange, geom: FingerGeometry, mem: MembraneConfig, mjcf_root) ->
         R = np.stack([ax, t, n], axis=1)  # pin frame: x along generatrix, z outward normal
         centre = pins.position[i] - n * mem.pad_radius
         body = finger.add(
-            "body", name=f"{C.PIN_PREFIX}_{rr}_{cc}", pos=centre, quat=_quat_from_mat(R)
+            "body", name=f"{C.PIN_PREFIX}_{rr}_{cc}", pos=centre, quat=_quat_from_mat(R),
+            gravcomp=1,
         )
         body.add(
             "joint", name=f"{C.PIN_PREFIX}_{rr}_{cc}", type="slide", axis=[0, 0, -1],
             stiffness=mem.stiffness, damping=mem.damping, armature=0.002,
             range=[-0.0005, mem.travel], limited=True,
         )
-        # Capsule pad along the generatrix; neighbours overlap by the cap radius so the
-        # collision surface is continuous along the axis.
+        # Capsule pad along the generatrix, twice the row spacing long, so that each point of
+        # the surface is covered by two pads and the stem slides without catching on pad ends.
         body.add(
             "geom", name=f"{C.PIN_PREFIX}_{rr}_{cc}", type="capsule",
             size=[mem.pad_radius, half_len], zaxis=[1, 0, 0], mass=0.001,
@@ -459,16 +475,35 @@ def add_plants(
         )
 
 
-def _set_home_key(spec: mujoco.MjSpec, model: mujoco.MjModel) -> None:
-    from . import panda
+HOME_NUMERIC = "home_arm_qpos"
 
+
+def solve_home_q() -> np.ndarray:
+    """Arm configuration that puts the finger frame at ``HOME_TCP_POS`` aligned with the world."""
+    from . import panda
+    from .ik import CartesianVelocityIK
+
+    arm = panda.build_arm_model(FINGER_MOUNT, _quat_from_mat(FINGER_IN_FLANGE), C.TIMESTEP)
+    ik = CartesianVelocityIK(arm, C.TCP_SITE)
+    return np.asarray(ik.solve_pose(panda.Q_HOME, HOME_TCP_POS, np.eye(3)), dtype=float)
+
+
+def home_q_of(spec: mujoco.MjSpec) -> np.ndarray:
+    num = spec.numeric(HOME_NUMERIC)
+    if num is None:
+        raise SceneError(f"scene has no <numeric name={HOME_NUMERIC!r}> with the home arm pose")
+    return np.asarray(num.data, dtype=float)
+
+
+def _set_home_key(spec: mujoco.MjSpec, model: mujoco.MjModel) -> None:
+    q_home = home_q_of(spec)
     for k in list(spec.keys):
         spec.delete(k)
     qpos = model.qpos0.copy()
     for i, name in enumerate(C.ARM_JOINTS):
-        qpos[model.jnt_qposadr[model.joint(name).id]] = panda.HOME_Q[i]
+        qpos[model.jnt_qposadr[model.joint(name).id]] = q_home[i]
     ctrl = np.zeros(model.nu)
-    ctrl[: len(panda.HOME_Q)] = panda.HOME_Q
+    ctrl[: len(q_home)] = q_home
     spec.add_key(name="home", qpos=qpos.tolist(), ctrl=ctrl.tolist())
 
 
@@ -477,6 +512,7 @@ def default_xml_text(geom: FingerGeometry | None = None) -> str:
     geom = geom or FingerGeometry()
     cfg = SceneConfig(kind="cluster", zone=3)
     spec = mujoco.MjSpec.from_string(_base_mjcf_xml(geom, cfg.membrane))
+    spec.add_numeric(name=HOME_NUMERIC, data=np.round(solve_home_q(), 10).tolist())
     add_plants(spec, cfg, geom)
     _set_home_key(spec, spec.compile())
     spec.compile()

@@ -1,0 +1,104 @@
+"""Simulated robot and tactile sensor over a shared :class:`~strawpush.sim.Physics`.
+
+The simulation is synchronous: ``SimRobot.send_action`` applies the twist for one control period
+(``control_dt``, one 60 Hz tactile frame by default) and advances the physics by that much, so a
+control loop written for the real robot (observe -> read -> act) runs unchanged in simulation.
+Twists become joint motion through mink differential IK on an arm-only model; the joint targets
+are interpolated over the physics substeps and tracked by the arm's position actuators.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import constants as C
+from ..errors import ConfigError
+from ..sim import Physics
+from ..tactile import TactileRenderer
+from .base import Observation, Robot, TactileFrame, TactileSensor
+
+__all__ = ["SimRobot", "SimTactileSensor"]
+
+_IK_CACHE: dict[str, object] = {}
+
+
+def _ik():
+    """One arm-only IK model per process (building it costs ~50 ms)."""
+    if "ik" not in _IK_CACHE:
+        from .. import panda
+        from ..ik import CartesianVelocityIK
+        from ..scene import FINGER_IN_FLANGE, FINGER_MOUNT, _quat_from_mat
+
+        arm = panda.build_arm_model(FINGER_MOUNT, _quat_from_mat(FINGER_IN_FLANGE), C.TIMESTEP)
+        _IK_CACHE["ik"] = CartesianVelocityIK(arm, C.TCP_SITE)
+    return _IK_CACHE["ik"]
+
+
+class SimRobot(Robot):
+    """The simulated Franka. ``send_action`` advances the simulation by ``control_dt``.
+
+    Args:
+        physics: the shared simulation.
+        control_dt: control period [s]; must be a whole number of physics steps.
+    """
+
+    def __init__(self, physics: Physics, control_dt: float = 1.0 / C.TACTILE_FPS):
+        super().__init__()
+        self.physics = physics
+        n = control_dt / physics.timestep
+        if control_dt <= 0 or round(n) < 1 or abs(n - round(n)) > 1e-3:
+            raise ConfigError(
+                f"control_dt ({control_dt}) must be a positive multiple of the physics timestep "
+                f"({physics.timestep})"
+            )
+        self.control_dt = float(control_dt)
+        self.substeps = int(round(n))
+        self._q_cmd = physics.arm_qpos
+        self._ik = _ik()
+
+    def _connect(self) -> None:
+        self._q_cmd = self.physics.arm_qpos
+
+    def reset_command(self) -> None:
+        """Re-synchronise the joint command with the simulated joints (after a reset)."""
+        self._q_cmd = self.physics.arm_qpos
+
+    def get_observation(self) -> Observation:
+        self._require_connected()
+        p = self.physics
+        return Observation(p.time, p.ee_pose(), p.arm_qpos, p.arm_qvel)
+
+    def send_action(self, twist: np.ndarray) -> np.ndarray:
+        self._require_connected()
+        sent = self.clip_twist(twist)
+        qdot = self._ik.joint_velocity(self._q_cmd, sent, self.control_dt)
+        q0 = self._q_cmd
+        d = self.physics.data
+        for k in range(1, self.substeps + 1):
+            d.ctrl[:7] = q0 + qdot * (k * self.physics.timestep)
+            self.physics.step()
+        self._q_cmd = q0 + qdot * self.control_dt
+        return sent
+
+
+class SimTactileSensor(TactileSensor):
+    """Synthetic tactile camera: renders the membrane's pin travels of the shared physics."""
+
+    def __init__(
+        self,
+        physics: Physics,
+        renderer: TactileRenderer | None = None,
+        rng: np.random.Generator | None = None,
+    ):
+        super().__init__()
+        self.physics = physics
+        self.renderer = renderer or TactileRenderer(physics.geometry)
+        self.rng = rng
+
+    def read(self) -> TactileFrame:
+        self._require_connected()
+        img = self.renderer.render(self.physics.pin_travel(), rng=self.rng)
+        return TactileFrame(img, self.physics.time)
+
+    def reference(self) -> np.ndarray:
+        return self.renderer.reference

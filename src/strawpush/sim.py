@@ -1,0 +1,209 @@
+"""Physics wrapper: stepping, reset, and named accessors (ground truth for labels and metrics).
+
+:class:`Physics` owns an ``MjModel``/``MjData`` pair of a strawpush scene. It knows which geoms are
+the finger and which belong to which plant, so it can report the **ground truth** the controllers
+must never see: the main stem's contact location along the cone axis (mm from the camera lens),
+the contact zone, the contact force and an in-contact flag. It also gives the pin travels (the
+membrane deformation) from which :mod:`strawpush.tactile` renders images, and guards against
+unstable physics (:class:`~strawpush.errors.PhysicsError`).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import mujoco
+import numpy as np
+
+from . import constants as C
+from .errors import PhysicsError
+from .finger import FingerGeometry, zone_of
+from .trajectories import mat_to_euler
+
+__all__ = ["ContactState", "Physics"]
+
+#: A contact carrying less normal force than this is ignored [N].
+CONTACT_FORCE_MIN = 1e-3
+#: Joint speeds above this are treated as a blow-up [rad/s or m/s].
+MAX_QVEL = 500.0
+
+
+class ContactState(NamedTuple):
+    """Ground truth of the finger <-> main stem contact.
+
+    location_mm: force-weighted contact position along the cone axis, mm from the lens
+        (NaN when not in contact); zone: 1, 2, 3 or 0 (no contact / off the membrane);
+    force: total normal force of the main plant on the finger [N]; in_contact: force above
+    threshold; other_force: normal force of every other plant on the finger [N].
+    """
+
+    location_mm: float
+    zone: int
+    force: float
+    in_contact: bool
+    other_force: float
+
+
+class Physics:
+    """A strawpush scene in MuJoCo with named accessors.
+
+    Args:
+        model: a compiled strawpush scene (:func:`strawpush.scene.build_model`).
+        geometry: the finger geometry the scene was built with.
+    """
+
+    def __init__(self, model: mujoco.MjModel, geometry: FingerGeometry | None = None):
+        self.model = model
+        self.data = mujoco.MjData(model)
+        self.geometry = geometry or FingerGeometry()
+        m = model
+        self._arm_qadr = np.array([m.jnt_qposadr[m.joint(n).id] for n in C.ARM_JOINTS])
+        self._arm_vadr = np.array([m.jnt_dofadr[m.joint(n).id] for n in C.ARM_JOINTS])
+        pins = self.geometry.pins()
+        names = [f"{C.PIN_PREFIX}_{r}_{c}" for r, c in zip(pins.row, pins.col, strict=True)]
+        try:
+            self._pin_qadr = np.array([m.jnt_qposadr[m.joint(n).id] for n in names])
+        except KeyError as e:
+            raise PhysicsError(f"scene lacks pin joint {e}; geometry does not match") from None
+        self._tcp = m.site(C.TCP_SITE).id
+        self._finger_body = m.body(C.FINGER_BODY).id
+        finger_bodies = {self._finger_body}
+        for b in range(m.nbody):
+            if m.body_parentid[b] == self._finger_body:
+                finger_bodies.add(b)
+        self._is_finger_geom = np.isin(m.geom_bodyid, list(finger_bodies))
+        # plant id per geom: k for stem<k>_* / berry<k>_*, -1 otherwise
+        plant = np.full(m.ngeom, -1, dtype=int)
+        for g in range(m.ngeom):
+            nm = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or ""
+            for pre in (C.STEM_PREFIX, C.BERRY_PREFIX):
+                if nm.startswith(pre):
+                    digits = ""
+                    for ch in nm[len(pre):]:
+                        if ch.isdigit():
+                            digits += ch
+                        else:
+                            break
+                    if digits:
+                        plant[g] = int(digits)
+        self._plant_of_geom = plant
+        self.n_plants = int(plant.max() + 1) if plant.max() >= 0 else 0
+        self._home_key = m.key("home").id if m.nkey and _has_key(m, "home") else None
+        self._force = np.zeros(6)
+        self.reset()
+
+    # --- time ---------------------------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    @property
+    def timestep(self) -> float:
+        return float(self.model.opt.timestep)
+
+    def reset(self) -> None:
+        """Reset to the ``home`` keyframe (or ``qpos0``) and recompute derived quantities."""
+        mujoco.mj_resetData(self.model, self.data)
+        if self._home_key is not None:
+            mujoco.mj_resetDataKeyframe(self.model, self.data, self._home_key)
+        mujoco.mj_forward(self.model, self.data)
+
+    def step(self, n: int = 1) -> None:
+        """Advance ``n`` physics steps; raise PhysicsError if the state blows up."""
+        mujoco.mj_step(self.model, self.data, nstep=n)
+        self.check_stable()
+
+    def check_stable(self) -> None:
+        d = self.data
+        bad = d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number
+        if bad or not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+            raise PhysicsError(
+                f"simulation diverged at t={d.time:.4f}s (NaN/inf state or bad accelerations); "
+                "try a smaller timestep or stiffer damping"
+            )
+        vmax = float(np.max(np.abs(d.qvel))) if d.qvel.size else 0.0
+        if vmax > MAX_QVEL:
+            raise PhysicsError(f"simulation unstable at t={d.time:.4f}s: |qvel| = {vmax:.1f}")
+
+    # --- robot state --------------------------------------------------------------------------
+    @property
+    def arm_qpos(self) -> np.ndarray:
+        return self.data.qpos[self._arm_qadr].copy()
+
+    @property
+    def arm_qvel(self) -> np.ndarray:
+        return self.data.qvel[self._arm_vadr].copy()
+
+    def set_arm_qpos(self, q: np.ndarray) -> None:
+        self.data.qpos[self._arm_qadr] = q
+        self.data.qvel[self._arm_vadr] = 0
+        self.data.ctrl[: len(q)] = q
+        mujoco.mj_forward(self.model, self.data)
+
+    def tcp_pos(self) -> np.ndarray:
+        return self.data.site_xpos[self._tcp].copy()
+
+    def tcp_mat(self) -> np.ndarray:
+        return self.data.site_xmat[self._tcp].reshape(3, 3).copy()
+
+    def ee_pose(self) -> np.ndarray:
+        """Finger-frame pose [x, y, z, roll, pitch, yaw] in the base frame [m, rad]."""
+        return np.concatenate([self.tcp_pos(), mat_to_euler(self.tcp_mat())])
+
+    def to_finger(self, p_world: np.ndarray) -> np.ndarray:
+        return self.tcp_mat().T @ (np.asarray(p_world) - self.tcp_pos())
+
+    def to_world(self, p_finger: np.ndarray) -> np.ndarray:
+        return self.tcp_pos() + self.tcp_mat() @ np.asarray(p_finger)
+
+    # --- membrane -----------------------------------------------------------------------------
+    def pin_travel(self) -> np.ndarray:
+        """Inward travel of every pin [m], in the order of ``FingerGeometry.pins()``."""
+        return self.data.qpos[self._pin_qadr].copy()
+
+    # --- ground truth -------------------------------------------------------------------------
+    def contact_state(self, plant: int = 0) -> ContactState:
+        """Ground-truth contact of plant ``plant`` (0 = the main stem) with the finger."""
+        m, d = self.model, self.data
+        fsum = 0.0
+        xsum = 0.0
+        other = 0.0
+        R, p0 = self.tcp_mat(), self.tcp_pos()
+        for i in range(d.ncon):
+            c = d.contact[i]
+            g1, g2 = c.geom1, c.geom2
+            if self._is_finger_geom[g1]:
+                pg = self._plant_of_geom[g2]
+            elif self._is_finger_geom[g2]:
+                pg = self._plant_of_geom[g1]
+            else:
+                continue
+            if pg < 0:
+                continue
+            mujoco.mj_contactForce(m, d, i, self._force)
+            fn = float(self._force[0])
+            if fn <= 0:
+                continue
+            if pg == plant:
+                x = float(R[:, 0] @ (c.pos - p0))
+                fsum += fn
+                xsum += fn * x
+            else:
+                other += fn
+        in_contact = fsum > CONTACT_FORCE_MIN
+        loc = 1000.0 * xsum / fsum if in_contact else float("nan")
+        zone = zone_of(self.geometry, loc / 1000.0) if in_contact else 0
+        return ContactState(loc, zone, fsum, in_contact, other)
+
+    def plant_anchor(self, plant: int = 0) -> np.ndarray:
+        """World position of the anchor (top) of a plant's stem."""
+        b = self.model.body(f"{C.STEM_PREFIX}{plant}_seg0").id
+        return self.data.xpos[b].copy()
+
+
+def _has_key(m: mujoco.MjModel, name: str) -> bool:
+    try:
+        m.key(name)
+    except KeyError:
+        return False
+    return True
