@@ -43,10 +43,10 @@ class FingerGeometry:
 
     lens_offset: float = 0.012  # camera lens to membrane base ring [m]
     length: float = 0.050  # membrane length along the axis [m]
-    r_base: float = 0.022  # membrane radius at the base ring [m]
+    r_base: float = 0.024  # membrane radius at the base ring [m]
     r_tip: float = 0.003  # membrane radius at the tip [m]
-    n_rows: int = 12
-    n_cols: int = 9
+    n_rows: int = 10
+    n_cols: int = 7
     theta_max: float = np.deg2rad(80.0)  # half-cone covers |theta| <= theta_max
 
     def __post_init__(self) -> None:

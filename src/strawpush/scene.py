@@ -84,7 +84,7 @@ class MembraneConfig:
 
     stiffness: float = 60.0
     damping: float = 0.6
-    friction: float = 0.15
+    friction: float = 0.12
     travel: float = 0.006
     pad_radius: float = 0.002
 
@@ -107,9 +107,9 @@ class StemConfig:
     stiffness: float = 0.05
     damping: float = 0.002
     radius: float = 0.0012
-    segments: int = 10
-    segment_length: float = 0.016
-    knots: tuple[int, ...] = (2, 7)
+    segments: int = 8
+    segment_length: float = 0.02
+    knots: tuple[int, ...] = (2, 6)
 
     def __post_init__(self) -> None:
         _check_range("stem.stiffness", self.stiffness, 1e-4, 5.0, "N m/rad")
@@ -349,7 +349,7 @@ def _base_mjcf_xml(geom: FingerGeometry, mem: MembraneConfig) -> str:
     root.compiler.set_attributes(angle="radian", autolimits=True)
     root.option.set_attributes(
         timestep=C.TIMESTEP, integrator="implicitfast", cone="elliptic", solver="Newton",
-        iterations=50, tolerance=1e-8,
+        iterations=50, tolerance=1e-6,
     )
     root.visual.quality.set_attributes(shadowsize=0, offsamples=0, numslices=8, numstacks=4)
     root.visual.headlight.set_attributes(ambient=[0.4, 0.4, 0.4], diffuse=[0.6, 0.6, 0.6])

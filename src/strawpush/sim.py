@@ -108,10 +108,11 @@ class Physics:
             mujoco.mj_resetDataKeyframe(self.model, self.data, self._home_key)
         mujoco.mj_forward(self.model, self.data)
 
-    def step(self, n: int = 1) -> None:
-        """Advance ``n`` physics steps; raise PhysicsError if the state blows up."""
+    def step(self, n: int = 1, check: bool = True) -> None:
+        """Advance ``n`` physics steps; raise PhysicsError if the state blows up (``check``)."""
         mujoco.mj_step(self.model, self.data, nstep=n)
-        self.check_stable()
+        if check:
+            self.check_stable()
 
     def check_stable(self) -> None:
         d = self.data

@@ -95,7 +95,7 @@ def _times(duration: float, hold: float, fps: float) -> np.ndarray:
 
 def linear_push(
     start_pose: np.ndarray,
-    distance: float = 0.05,
+    distance: float = 0.06,
     duration: float = 2.0,
     direction: int = 1,
     hold: float = 0.25,

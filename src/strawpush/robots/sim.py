@@ -76,7 +76,8 @@ class SimRobot(Robot):
         d = self.physics.data
         for k in range(1, self.substeps + 1):
             d.ctrl[:7] = q0 + qdot * (k * self.physics.timestep)
-            self.physics.step()
+            self.physics.step(check=False)
+        self.physics.check_stable()
         self._q_cmd = q0 + qdot * self.control_dt
         return sent
 

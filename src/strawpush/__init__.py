@@ -1,0 +1,25 @@
+"""strawpush: tactile-predictive control of robot pushing, in MuJoCo and on the real robot.
+
+Importing the package is cheap: it registers the Gymnasium environment ``strawpush/StemPush-v0``
+by entry-point string, and nothing heavy (torch, hardware SDKs, dm_control) is imported until used.
+"""
+
+from __future__ import annotations
+
+__version__ = "0.1.0"
+
+ENV_ID = "strawpush/StemPush-v0"
+
+
+def _register() -> None:
+    try:
+        import gymnasium
+    except ImportError:  # pragma: no cover - gymnasium is a core dependency
+        return
+    if ENV_ID not in gymnasium.registry:
+        gymnasium.register(id=ENV_ID, entry_point="strawpush.env:StemPushEnv", max_episode_steps=900)
+
+
+_register()
+
+__all__ = ["ENV_ID", "__version__"]

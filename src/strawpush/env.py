@@ -1,0 +1,139 @@
+"""Gymnasium environment ``strawpush/StemPush-v0``.
+
+Observation: ``{"tactile": (64, 64, 3) uint8, "ee_pose": (6,) float64}`` - what the real robot
+sees. Action: a residual wrist rotation rate about the contact line [rad/s], shape (1,), added to
+the reference push. ``info["stem_location_mm"]`` is the ground truth (None without contact).
+One step is one 60 Hz tactile frame; the episode terminates when the
+reference push is complete, when the stem is lost, or when the physics goes unstable (then
+``info["failed"]`` says why). Reward: ``-|s - s_ref| / L``, the ground-truth stem displacement
+along the cone axis normalised by the finger length; its terms are in ``info``.
+
+``reset(options=...)`` takes the keys of :class:`strawpush.task.TaskOptions`. Unless
+``contact_offset`` is given, the initial contact is drawn uniformly within +-1.5 mm of the zone's
+nominal location from ``self.np_random`` (so the initial state is randomised under the seed).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from .errors import ConfigError, PhysicsError
+from .task import PushTask, StepResult, TaskOptions
+
+__all__ = ["StemPushEnv"]
+
+#: Frames without contact (after the first contact) that count as losing the stem.
+LOST_FRAMES = 12
+
+
+class StemPushEnv(gym.Env):
+    """Push a hanging strawberry stem with the tactile finger; keep it from sliding."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 60}
+
+    def __init__(
+        self,
+        render_mode: str | None = None,
+        max_rate: float = 1.0,
+        options: dict[str, Any] | None = None,
+    ):
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ConfigError(
+                f"render_mode must be one of {self.metadata['render_modes']} or None, "
+                f"got {render_mode!r}"
+            )
+        if not (np.isfinite(max_rate) and max_rate > 0):
+            raise ConfigError(f"max_rate must be a positive rate in rad/s, got {max_rate!r}")
+        self.render_mode = render_mode
+        self.max_rate = float(max_rate)
+        self.default_options = TaskOptions.from_dict(options)
+        self.observation_space = spaces.Dict(
+            {
+                "tactile": spaces.Box(0, 255, shape=(64, 64, 3), dtype=np.uint8),
+                "ee_pose": spaces.Box(-np.inf, np.inf, shape=(6,), dtype=np.float64),
+            }
+        )
+        self.action_space = spaces.Box(-self.max_rate, self.max_rate, shape=(1,), dtype=np.float32)
+        self.task: PushTask | None = None
+        self._last: StepResult | None = None
+        self._touched = False
+        self._lost = 0
+
+    # --- gymnasium API ------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        opts = dict(options or {})
+        if "contact_offset" not in opts:
+            opts["contact_offset"] = float(self.np_random.uniform(-0.0015, 0.0015))
+        if "seed" not in opts:
+            opts["seed"] = int(self.np_random.integers(0, 2**31 - 1))
+        task_opts = TaskOptions.from_dict(opts, base=self.default_options)
+        self.task = PushTask(task_opts)
+        self._touched = False
+        self._lost = 0
+        self._last = self.task.observe()
+        return self._obs(self._last), self._info(self._last)
+
+    def step(self, action):
+        if self.task is None:
+            raise ConfigError("call reset() before step()")
+        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        if a.shape != (1,):
+            raise ConfigError(f"action must have shape (1,) [rad/s], got {np.shape(action)}")
+        if not np.all(np.isfinite(a)):
+            raise ConfigError(f"action must be finite, got {action!r}")
+        rate = float(np.clip(a[0], -self.max_rate, self.max_rate))
+        try:
+            res = self.task.step(rate)
+        except PhysicsError as e:
+            assert self._last is not None
+            info = self._info(self._last)
+            info["failed"] = f"physics unstable: {e}"
+            return self._obs(self._last), 0.0, True, False, info
+        self._last = res
+        c = res.contact
+        if c.in_contact:
+            self._touched = True
+            self._lost = 0
+        elif self._touched:
+            self._lost += 1
+        info = self._info(res)
+        info["action_clipped"] = bool(rate != a[0])
+        terminated = res.done or self._lost >= LOST_FRAMES
+        if self._lost >= LOST_FRAMES:
+            info["lost"] = True
+        return self._obs(res), float(info["reward_displacement"]), bool(terminated), False, info
+
+    def render(self):
+        if self.render_mode == "rgb_array" and self._last is not None:
+            return self._last.image.copy()
+        return None
+
+    # --- helpers ------------------------------------------------------------------------------
+    def _obs(self, r: StepResult) -> dict[str, np.ndarray]:
+        return {"tactile": r.image.copy(), "ee_pose": r.ee_pose.astype(np.float64).copy()}
+
+    def _info(self, r: StepResult) -> dict[str, Any]:
+        assert self.task is not None
+        c = r.contact
+        ref = self.task.reference_location_mm
+        # No contact: location and displacement are None (not NaN, so infos compare equal).
+        loc = float(c.location_mm) if c.in_contact else None
+        disp = (loc - ref) if loc is not None else None
+        reward = -abs(disp) / self.task.finger_length_mm if disp is not None else 0.0
+        return {
+            "stem_location_mm": loc,
+            "reference_location_mm": ref,
+            "displacement_mm": disp,
+            "zone": c.zone,
+            "contact_force": c.force,
+            "in_contact": c.in_contact,
+            "other_plant_force": c.other_force,
+            "reward_displacement": reward,
+            "time": self.task.physics.time,
+            "step": self.task.k,
+        }

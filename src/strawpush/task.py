@@ -1,0 +1,215 @@
+"""The push task: a scene, a reference push and a residual wrist rotation about the contact line.
+
+:class:`PushTask` joins a :class:`~strawpush.sim.Physics`, a :class:`~strawpush.robots.SimRobot`,
+a :class:`~strawpush.robots.SimTactileSensor` and a reference :class:`~strawpush.trajectories.Trajectory`.
+Each :meth:`PushTask.step` is one 60 Hz tactile frame: the reference twist of that frame plus the
+residual rotation rate ``a`` [rad/s] about the **contact line** - the finger-frame ``z`` axis through
+the reference contact point (the initial contact, known from the task definition, not from the
+simulator's ground truth) - is sent to the robot, the physics advances, and the ground truth is read
+for labels and metrics.
+
+Options accepted by :meth:`TaskOptions.from_dict` (and by ``StemPushEnv.reset(options=...)``):
+``trajectory`` (linear | circular), ``scene`` (single | cluster), ``zone`` (1 | 2 | 3),
+``direction`` (+1 | -1), ``distance`` [m], ``angle`` [rad], ``duration`` [s],
+``stem_stiffness``, ``stem_damping``, ``berry_mass``, ``membrane_stiffness``, ``n_berries``,
+``contact_offset`` [m], ``jitter`` [m].
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from . import constants as C
+from .errors import ConfigError, PhysicsError
+from .robots.sim import SimRobot, SimTactileSensor
+from .scene import DEFAULT_CLUSTER, MembraneConfig, SceneConfig, StemConfig, build_model
+from .sim import ContactState, Physics
+from .trajectories import TRAJECTORY_KINDS, Trajectory, make_trajectory
+
+__all__ = ["PushTask", "StepResult", "TaskOptions"]
+
+
+@dataclass(frozen=True)
+class TaskOptions:
+    """A push to run: the reference trajectory and the scene variant."""
+
+    trajectory: str = "linear"
+    scene: str = "single"
+    zone: int = 3
+    direction: int = 1
+    distance: float = 0.06
+    angle: float = np.pi / 4
+    duration: float = 2.0
+    hold: float = 0.25
+    stem_stiffness: float = StemConfig.stiffness
+    stem_damping: float = StemConfig.damping
+    berry_mass: float | None = None
+    membrane_stiffness: float = MembraneConfig.stiffness
+    n_berries: int | None = None
+    contact_offset: float = 0.0
+    jitter: float = 0.0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.trajectory not in TRAJECTORY_KINDS:
+            raise ConfigError(
+                f"trajectory must be one of {TRAJECTORY_KINDS}, got {self.trajectory!r}"
+            )
+        if self.direction not in (1, -1):
+            raise ConfigError(f"direction must be +1 or -1, got {self.direction!r}")
+        if self.n_berries is not None and not (1 <= self.n_berries <= len(DEFAULT_CLUSTER)):
+            raise ConfigError(
+                f"n_berries must be in [1, {len(DEFAULT_CLUSTER)}], got {self.n_berries!r}"
+            )
+        self.scene_config()  # validates the scene parameters
+
+    @classmethod
+    def field_names(cls) -> tuple[str, ...]:
+        return tuple(f.name for f in dataclasses.fields(cls))
+
+    @classmethod
+    def from_dict(cls, options: dict[str, Any] | None, base: TaskOptions | None = None) -> TaskOptions:
+        """Options from a dict; unknown keys are an error naming the allowed ones."""
+        base = base or cls()
+        if not options:
+            return base
+        if not isinstance(options, dict):
+            raise ConfigError(f"options must be a dict, got {type(options).__name__}")
+        unknown = sorted(set(options) - set(cls.field_names()))
+        if unknown:
+            raise ConfigError(
+                f"unknown option(s) {unknown}; allowed: {', '.join(cls.field_names())}"
+            )
+        return dataclasses.replace(base, **options)
+
+    def scene_config(self) -> SceneConfig:
+        if self.scene not in ("single", "cluster"):
+            raise ConfigError(f"scene must be one of ('single', 'cluster'), got {self.scene!r}")
+        berries = DEFAULT_CLUSTER
+        if self.n_berries is not None:
+            berries = DEFAULT_CLUSTER[: self.n_berries]
+        kind = self.scene
+        if kind == "cluster" and len(berries) < 2:
+            raise ConfigError("a cluster scene needs n_berries >= 2")
+        return SceneConfig(
+            kind=kind,  # type: ignore[arg-type]
+            zone=self.zone,
+            berries=berries,
+            stem=StemConfig(stiffness=self.stem_stiffness, damping=self.stem_damping),
+            membrane=MembraneConfig(stiffness=self.membrane_stiffness),
+            berry_mass=self.berry_mass,
+            contact_offset=self.contact_offset,
+            jitter=self.jitter,
+            seed=self.seed,
+        )
+
+
+class StepResult(NamedTuple):
+    """One tactile frame of a push."""
+
+    image: np.ndarray  # (64, 64, 3) uint8
+    ee_pose: np.ndarray  # (6,)
+    twist: np.ndarray  # (6,) twist actually sent (reference + residual, clipped)
+    contact: ContactState  # ground truth (labels and metrics only)
+    done: bool  # the reference trajectory is complete
+
+
+_MODEL_CACHE: dict[SceneConfig, Any] = {}
+
+
+def _model_for(cfg: SceneConfig):
+    if cfg not in _MODEL_CACHE:
+        if len(_MODEL_CACHE) > 16:
+            _MODEL_CACHE.clear()
+        _MODEL_CACHE[cfg] = build_model(cfg)
+    return _MODEL_CACHE[cfg]
+
+
+class PushTask:
+    """Runs one reference push with a residual wrist rotation about the contact line."""
+
+    def __init__(self, options: TaskOptions | None = None, rng: np.random.Generator | None = None):
+        self.options = options or TaskOptions()
+        cfg = self.options.scene_config()
+        self.scene_config = cfg
+        self.physics = Physics(_model_for(cfg))
+        self.robot = SimRobot(self.physics)
+        self.sensor = SimTactileSensor(self.physics, rng=rng)
+        self.robot.connect()
+        self.sensor.connect()
+        g = self.physics.geometry
+        # The reference contact point (finger frame): where the stem first touches, by design.
+        self.reference_location = g.zone_location(cfg.zone) + cfg.contact_offset
+        self.pivot_finger = np.array(
+            [self.reference_location, float(g.radius(self.reference_location)) + cfg.stem.radius, 0.0]
+        )
+        self.trajectory = self._reference()
+        self.k = 0
+        self.failed: str | None = None
+
+    @property
+    def reference_location_mm(self) -> float:
+        return 1000.0 * self.reference_location
+
+    @property
+    def finger_length_mm(self) -> float:
+        return 1000.0 * self.physics.geometry.length
+
+    def _reference(self) -> Trajectory:
+        o = self.options
+        start = self.physics.ee_pose()
+        if o.trajectory == "linear":
+            return make_trajectory(
+                "linear", start, direction=o.direction, distance=o.distance,
+                duration=o.duration, hold=o.hold,
+            )
+        pivot = self.physics.plant_anchor(0)
+        return make_trajectory(
+            "circular", start, pivot=pivot, direction=o.direction, angle=o.angle,
+            duration=o.duration, hold=o.hold,
+        )
+
+    def pivot_world(self) -> np.ndarray:
+        return self.physics.to_world(self.pivot_finger)
+
+    def residual_twist(self, rate: float) -> np.ndarray:
+        """Twist at the finger-frame origin of a rotation ``rate`` [rad/s] about the contact line."""
+        axis = self.physics.tcp_mat()[:, 2]
+        omega = rate * axis
+        v = np.cross(omega, self.physics.tcp_pos() - self.pivot_world())
+        return np.concatenate([v, omega])
+
+    def observe(self) -> StepResult:
+        frame = self.sensor.read()
+        return StepResult(
+            frame.image, self.physics.ee_pose(), np.zeros(6), self.physics.contact_state(),
+            self.k >= self.trajectory.n_steps,
+        )
+
+    def step(self, residual_rate: float = 0.0) -> StepResult:
+        """Advance one tactile frame with residual wrist rotation rate ``residual_rate`` [rad/s]."""
+        r = float(residual_rate)
+        if not np.isfinite(r):
+            raise ConfigError(f"residual rotation rate must be finite, got {residual_rate!r}")
+        if self.k >= self.trajectory.n_steps:
+            raise ConfigError("the reference push is complete; reset the task")
+        twist = self.trajectory.twist[self.k] + self.residual_twist(r)
+        try:
+            sent = self.robot.send_action(twist)
+        except PhysicsError as e:
+            self.failed = str(e)
+            raise
+        self.k += 1
+        frame = self.sensor.read()
+        return StepResult(
+            frame.image, self.physics.ee_pose(), sent, self.physics.contact_state(),
+            self.k >= self.trajectory.n_steps,
+        )
+
+    @property
+    def control_dt(self) -> float:
+        return 1.0 / C.TACTILE_FPS
