@@ -1,7 +1,7 @@
 <mujoco model="strawpush_franka_cluster">
   <compiler angle="radian"/>
 
-  <option timestep="0.00333333" tolerance="1e-06" integrator="implicitfast" cone="elliptic" iterations="50"/>
+  <option timestep="0.00416667" tolerance="1e-06" integrator="implicitfast" cone="elliptic" iterations="50"/>
 
   <size nkey="1"/>
 

@@ -182,12 +182,6 @@ def test_commanded_velocity_moves_finger(model, far_model, which, vy):
     assert p.contact_state(0).force == 0.0
 
 
-@pytest.mark.xfail(
-    reason="SimRobot tracks the twist with ~0.1 s lag: position actuators with kv damping on "
-    "the joint velocity and no velocity feed-forward lag by KV/KP = 0.1 s, so 0.02 m/s for "
-    "0.5 s moves only ~8 mm (10 mm after settling)",
-    strict=True,
-)
 def test_commanded_velocity_tracked_without_lag(model):
     d, _ = _move(model, -0.02, 0.5)
     assert d[1] == pytest.approx(-0.01, abs=1.5e-3)
@@ -235,12 +229,6 @@ def test_sensor_sees_indentation(model):
         assert np.abs(sensor.read().image.astype(int) - ref).sum() > 0
 
 
-@pytest.mark.xfail(
-    reason="TactileRenderer.__init__ renders its reference image with self.render(zeros) and no "
-    "rng, and render() raises ConfigError when style.noise_std > 0 without an rng: a noisy "
-    "renderer cannot be constructed at all",
-    strict=True,
-)
 def test_sensor_noise_is_seeded(physics):
     from strawpush.tactile import TactileRenderer, TactileStyle
 

@@ -93,14 +93,6 @@ def test_asset_is_generated_not_hand_edited():
     )
 
 
-@pytest.mark.xfail(
-    reason="MjSpec.to_xml() writes 6 significant digits, so the asset (and every build_spec "
-    "variant, which is parsed from it) has a timestep rounded to 6 digits (0.00333333 for 1/300, "
-    "0.00416667 for 1/240): PHYSICS_SUBSTEPS steps are not one 60 Hz frame and sim time "
-    "drifts by ~1e-6 relative; build_spec should set "
-    "spec.option.timestep = constants.TIMESTEP",
-    strict=True,
-)
 def test_variant_timestep_is_one_tactile_frame_over_substeps():
     m = build_model(SceneConfig())
     assert m.opt.timestep * C.PHYSICS_SUBSTEPS == pytest.approx(1.0 / C.TACTILE_FPS, rel=1e-9)

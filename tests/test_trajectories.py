@@ -222,11 +222,6 @@ def test_make_trajectory_dispatches():
     assert circ.kind == "circular" and circ.pose[-1, 3] == pytest.approx(0.3)
 
 
-@pytest.mark.xfail(
-    reason="trajectories._check calls float(v) unguarded: a non-numeric distance/duration/angle "
-    "raises a bare ValueError/TypeError instead of ConfigError (scene._check_range handles this)",
-    strict=True,
-)
 @pytest.mark.parametrize("bad", ["abc", None])
 def test_non_numeric_distance_raises_config_error(bad):
     with pytest.raises(ConfigError, match="distance"):

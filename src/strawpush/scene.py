@@ -549,6 +549,7 @@ def build_spec(cfg: SceneConfig, xml_path: Path | str | None = None) -> mujoco.M
         raise SceneError(f"could not parse scene XML {path}: {e}") from e
     remove_plants(spec)
     add_plants(spec, cfg)
+    spec.option.timestep = C.TIMESTEP  # exact (the XML keeps only 6 significant digits)
     for j in spec.joints:
         if j.name.startswith(C.PIN_PREFIX + "_"):
             j.stiffness = [cfg.membrane.stiffness, 0, 0]

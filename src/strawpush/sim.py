@@ -164,37 +164,33 @@ class Physics:
 
     # --- ground truth -------------------------------------------------------------------------
     def contact_state(self, plant: int = 0) -> ContactState:
-        """Ground-truth contact of plant ``plant`` (0 = the main stem) with the finger."""
-        m, d = self.model, self.data
-        fsum = 0.0
-        xsum = 0.0
-        other = 0.0
-        R, p0 = self.tcp_mat(), self.tcp_pos()
-        for i in range(d.ncon):
-            c = d.contact[i]
-            g1, g2 = c.geom1, c.geom2
-            if self._is_finger_geom[g1]:
-                pg = self._plant_of_geom[g2]
-            elif self._is_finger_geom[g2]:
-                pg = self._plant_of_geom[g1]
-            else:
-                continue
-            if pg < 0:
-                continue
-            mujoco.mj_contactForce(m, d, i, self._force)
-            fn = float(self._force[0])
-            if fn <= 0:
-                continue
-            if pg == plant:
-                x = float(R[:, 0] @ (c.pos - p0))
-                fsum += fn
-                xsum += fn * x
-            else:
-                other += fn
+        """Ground-truth contact of plant ``plant`` (0 = the main stem) with the finger.
+
+        Normal forces are read from the constraint solver (``efc_force`` at each contact's first
+        row, the normal force for elliptic friction cones).
+        """
+        d = self.data
+        n = d.ncon
+        if n == 0:
+            return ContactState(float("nan"), 0, 0.0, False, 0.0)
+        con = d.contact
+        g = con.geom[:n]
+        f1, f2 = self._is_finger_geom[g[:, 0]], self._is_finger_geom[g[:, 1]]
+        other_geom = np.where(f1, g[:, 1], g[:, 0])
+        pg = np.where(f1 ^ f2, self._plant_of_geom[other_geom], -1)
+        adr = con.efc_address[:n]
+        fn = np.where(adr >= 0, d.efc_force[np.maximum(adr, 0)], 0.0)
+        fn = np.where((pg >= 0) & (fn > 0), fn, 0.0)
+        main = pg == plant
+        fsum = float(fn[main].sum())
+        other = float(fn[~main].sum())
         in_contact = fsum > CONTACT_FORCE_MIN
-        loc = 1000.0 * xsum / fsum if in_contact else float("nan")
-        zone = zone_of(self.geometry, loc / 1000.0) if in_contact else 0
-        return ContactState(loc, zone, fsum, in_contact, other)
+        if not in_contact:
+            return ContactState(float("nan"), 0, fsum, False, other)
+        axis = d.site_xmat[self._tcp].reshape(3, 3)[:, 0]
+        x = (con.pos[:n][main] - d.site_xpos[self._tcp]) @ axis
+        loc = 1000.0 * float(fn[main] @ x) / fsum
+        return ContactState(loc, zone_of(self.geometry, loc / 1000.0), fsum, True, other)
 
     def plant_anchor(self, plant: int = 0) -> np.ndarray:
         """World position of the anchor (top) of a plant's stem."""

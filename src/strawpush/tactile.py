@@ -4,6 +4,11 @@ The camera sits on the cone axis at the finger-frame origin (the lens), looking 
 inside of the half-cone membrane, lit by an LED beside it. Each marker is the inner tip of a pin
 (:mod:`strawpush.finger`); when the membrane is indented a pin moves inward along its surface
 normal by its joint travel ``q`` and its marker moves toward the cone axis and toward the camera.
+Like a TacTip pin, each marker sits at the tip of a pin of length ``pin_length`` normal to the
+membrane; where the membrane is dented its normal tilts by the local slope of the travel field,
+so the pin tips spread away from the dent's centre by ``pin_length * grad(q)`` (the familiar
+radial marker pattern around a TacTip contact). The slope is taken by finite differences on the
+marker grid, from the simulated travels alone.
 
 Projection: an equidistant fisheye (image radius proportional to the angle from the optical axis),
 the usual model of the wide-angle lenses in TacTip-style sensors. The principal point is shifted
@@ -12,9 +17,13 @@ membrane's base ring is at the top edge, the tip near the bottom centre and the 
 the stem (``theta = 0``) runs down the vertical centre line.
 
 Shading: a dark interior with an LED vignette; each marker is an anti-aliased white dot whose size
-falls with its distance from the lens and whose brightness falls with its distance from the LED
-(inverse square, clipped). Dot centres are drawn with 1/16 pixel precision (OpenCV ``shift=4``), so
-an untouched membrane gives exactly the reference image.
+falls with its distance from the lens and whose brightness is the LED's irradiance: inverse square
+in the distance times the beam pattern ``cos(angle)^power`` of an LED beside the lens pointing along
+the axis, clipped to white. Dot centres are drawn with 1/16 pixel precision (OpenCV ``shift=4``).
+Pin travels below ``deadband`` (10 um, ~0.03 px, far below what the camera resolves) are dropped:
+accelerating the finger moves untouched pins by at most ~3 um, and without the deadband such
+invisible motions could flip a 1/16-px rounding. So an untouched membrane gives exactly the
+reference image, while any real contact (0.1-2 mm of travel) is unaffected.
 
 Rendering is pure NumPy + OpenCV (no OpenGL), >1000 frames/s on one core
 (``strawpush bench`` prints the figure).
@@ -41,12 +50,14 @@ class TactileStyle:
     """Appearance of the synthetic image (lighting, marker size, noise)."""
 
     size: int = 64
-    membrane_thickness: float = 0.0015  # marker depth below the outer surface [m]
+    pin_length: float = 0.005  # marker (pin tip) depth below the outer surface [m]
+    deadband: float = 1e-5  # pin travels below this are invisible (~0.03 px) [m]
     principal_v: float = 0.86  # principal point row, as a fraction of the image height
     fov_half_angle: float = np.deg2rad(60.0)  # angle mapped to the top edge
     marker_radius_px: float = 1.35  # marker dot radius at the reference distance
     marker_ref_dist: float = 0.03  # [m]
-    led_gain: float = 1.0
+    led_gain: float = 2.5  # LED irradiance at the reference distance on the axis (1 = white)
+    led_beam_power: float = 2.0  # LED beam pattern cos(angle)^power
     background: tuple[float, float, float] = (18.0, 20.0, 26.0)  # BGR of the dark interior
     vignette: tuple[float, float, float] = (40.0, 44.0, 52.0)  # extra BGR at the LED centre
     marker_color: tuple[float, float, float] = (235.0, 240.0, 245.0)  # BGR at full brightness
@@ -74,14 +85,23 @@ class TactileRenderer:
         self.style = style or TactileStyle()
         pins = self.geometry.pins()
         st = self.style
+        g = self.geometry
         self._normal = pins.normal.copy()
-        self._rest = pins.position - pins.normal * st.membrane_thickness
+        self._axial = pins.axial.copy()
+        self._tangent = np.stack(
+            [np.zeros_like(pins.theta), -np.sin(pins.theta), np.cos(pins.theta)], axis=1
+        )
+        self._rest = pins.position - pins.normal * st.pin_length
         self.n_markers = len(self._rest)
+        self._grid = (g.n_rows, g.n_cols)
+        self._ds_axial = g.row_spacing * np.sqrt(1.0 + g.slope**2)
+        dth = float(g.col_theta()[1] - g.col_theta()[0])
+        self._ds_circ = (g.radius(g.row_x()) * dth)[:, None]  # (n_rows, 1)
         s = st.size
         self._c = np.array([0.5 * s, st.principal_v * s])
         self._f = (st.principal_v * s) / st.fov_half_angle  # px per rad (equidistant)
         self._background = self._make_background()
-        self._reference = self.render(np.zeros(self.n_markers))
+        self._reference = self._render_clean(np.zeros(self.n_markers))
 
     # --- public -------------------------------------------------------------------------------
     @property
@@ -92,7 +112,13 @@ class TactileRenderer:
     def marker_positions(self, travel: np.ndarray) -> np.ndarray:
         """Marker 3-D positions in the finger frame for pin travels ``travel`` [m] (inward)."""
         q = self._check_travel(travel)
-        return self._rest - self._normal * q[:, None]
+        db = self.style.deadband
+        q = np.sign(q) * np.maximum(np.abs(q) - db, 0.0)
+        qg = q.reshape(self._grid)
+        ga = np.gradient(qg, self._ds_axial, axis=0).ravel()
+        gt = (np.gradient(qg, axis=1) / self._ds_circ).ravel()
+        tilt = ga[:, None] * self._axial + gt[:, None] * self._tangent
+        return self._rest - self._normal * q[:, None] - self.style.pin_length * tilt
 
     def project(self, points: np.ndarray) -> np.ndarray:
         """Pixel coordinates (u, v) of finger-frame points under the fisheye model."""
@@ -112,32 +138,35 @@ class TactileRenderer:
 
         ``rng`` draws pixel noise when ``style.noise_std > 0``; pass a seeded generator.
         """
+        st = self.style
+        if st.noise_std > 0 and rng is None:
+            raise ConfigError("style.noise_std > 0 needs an np.random.Generator `rng`")
+        img = self._render_clean(travel)
+        if st.noise_std > 0:
+            assert rng is not None
+            noisy = img.astype(np.float32) + rng.normal(0.0, st.noise_std, img.shape)
+            img = np.clip(noisy, 0, 255).astype(np.uint8)
+        return img
+
+    def _render_clean(self, travel: np.ndarray) -> np.ndarray:
         pts = self.marker_positions(travel)
         uv = self.project(pts)
         dist = np.linalg.norm(pts, axis=1)
         st = self.style
         radius = st.marker_radius_px * st.marker_ref_dist / np.maximum(dist, 1e-3)
-        bright = np.clip(st.led_gain * (st.marker_ref_dist / np.maximum(dist, 1e-3)) ** 2, 0.25, 1.0)
+        cos_a = np.clip(pts[:, 0] / np.maximum(dist, 1e-9), 0.0, 1.0)
+        irr = st.led_gain * cos_a**st.led_beam_power * (st.marker_ref_dist / np.maximum(dist, 1e-3)) ** 2
+        bright = np.clip(irr, 0.15, 1.0)
         img = self._background.copy()
         uv_i = np.rint(uv * _SCALE).astype(np.int64)
         rad_i = np.maximum(np.rint(radius * _SCALE).astype(np.int64), _SCALE // 2)
         col = np.asarray(st.marker_color)[None, :] * bright[:, None]
-        # Draw far markers first so nearer ones are on top.
-        for i in np.argsort(-dist):
-            cv2.circle(
-                img,
-                (int(uv_i[i, 0]), int(uv_i[i, 1])),
-                int(rad_i[i]),
-                (float(col[i, 0]), float(col[i, 1]), float(col[i, 2])),
-                thickness=-1,
-                lineType=cv2.LINE_AA,
-                shift=_SHIFT,
-            )
-        if st.noise_std > 0:
-            if rng is None:
-                raise ConfigError("style.noise_std > 0 needs an np.random.Generator `rng`")
-            noisy = img.astype(np.float32) + rng.normal(0.0, st.noise_std, img.shape)
-            img = np.clip(noisy, 0, 255).astype(np.uint8)
+        order = np.argsort(-dist)  # far markers first, so nearer ones are drawn on top
+        circle, aa = cv2.circle, cv2.LINE_AA
+        for (u, v), r, c in zip(
+            uv_i[order].tolist(), rad_i[order].tolist(), col[order].tolist(), strict=True
+        ):
+            circle(img, (u, v), r, c, -1, aa, _SHIFT)
         return img
 
     # --- helpers ------------------------------------------------------------------------------

@@ -82,7 +82,10 @@ def mat_to_euler(R: np.ndarray) -> np.ndarray:
 
 
 def _check(name: str, v: float, lo: float, hi: float) -> float:
-    fv = float(v)
+    try:
+        fv = float(v)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{name} must be a number in [{lo}, {hi}], got {v!r}") from None
     if not np.isfinite(fv) or not (lo <= fv <= hi):
         raise ConfigError(f"{name} must be in [{lo}, {hi}], got {v!r}")
     return fv

@@ -55,6 +55,9 @@ class SimRobot(Robot):
         self.substeps = int(round(n))
         self._q_cmd = physics.arm_qpos
         self._ik = _ik()
+        from .. import panda
+
+        self._lead = np.asarray(panda.KV) / np.asarray(panda.KP)
 
     def _connect(self) -> None:
         self._q_cmd = self.physics.arm_qpos
@@ -74,8 +77,11 @@ class SimRobot(Robot):
         qdot = self._ik.joint_velocity(self._q_cmd, sent, self.control_dt)
         q0 = self._q_cmd
         d = self.physics.data
+        # Velocity feed-forward: a position actuator with damping kv settles kv/kp * qdot behind
+        # its target, so lead the target by that much and the joints track without lag.
+        lead = self._lead * qdot
         for k in range(1, self.substeps + 1):
-            d.ctrl[:7] = q0 + qdot * (k * self.physics.timestep)
+            d.ctrl[:7] = q0 + qdot * (k * self.physics.timestep) + lead
             self.physics.step(check=False)
         self.physics.check_stable()
         self._q_cmd = q0 + qdot * self.control_dt

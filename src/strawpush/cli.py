@@ -1,0 +1,155 @@
+"""``strawpush`` command line: demo, perf, build-assets, snapshot, view.
+
+argparse (standard library) parses the command line: the interface is a handful of subcommands
+with typed options, which argparse covers without another dependency.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+from .errors import StrawpushError
+
+__all__ = ["main"]
+
+
+def _positive_int(s: str) -> int:
+    v = int(s)
+    if v <= 0:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {s}")
+    return v
+
+
+def _zones(s: str) -> list[int]:
+    try:
+        zs = [int(z) for z in s.split(",") if z.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"zones must be a comma list of 1, 2, 3; got {s!r}") from None
+    if not zs or any(z not in (1, 2, 3) for z in zs):
+        raise argparse.ArgumentTypeError(f"zones must be a comma list of 1, 2, 3; got {s!r}")
+    return zs
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="strawpush",
+        description="Tactile-predictive control of robot pushing: MuJoCo testbed.",
+    )
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    d = sub.add_parser("demo", help="open-loop pushes on the default scene; PNGs + summary")
+    d.add_argument("--out", type=Path, default=Path("out/demo"), help="output folder")
+    d.add_argument("--zones", type=_zones, default=[1, 2, 3], help="contact zones, e.g. 1,2,3")
+    d.add_argument("--scene", choices=["single", "cluster"], default="single")
+    d.add_argument("--trajectory", choices=["linear", "circular"], default="linear")
+    d.add_argument("--seed", type=int, default=0)
+
+    b = sub.add_parser("perf", help="speed benchmarks: tactile synthesis, whole push, IK")
+    b.add_argument("--frames", type=_positive_int, default=3000, help="frames for tactile fps")
+    b.add_argument("--pushes", type=_positive_int, default=3, help="pushes per scene/trajectory")
+    b.add_argument("--json", type=Path, default=None, help="also write figures to this file")
+
+    a = sub.add_parser("build-assets", help="regenerate assets/franka_cluster.xml")
+    a.add_argument("--out", type=Path, default=None, help="write here instead of the asset")
+
+    s = sub.add_parser("snapshot", help="render the scene to a PNG (needs OpenGL: EGL/OSMesa)")
+    s.add_argument("--out", type=Path, default=Path("out/scene.png"))
+    s.add_argument("--scene", choices=["single", "cluster"], default="cluster")
+    s.add_argument("--width", type=_positive_int, default=960)
+    s.add_argument("--height", type=_positive_int, default=720)
+
+    v = sub.add_parser("view", help="interactive MuJoCo viewer of a push (needs a display)")
+    v.add_argument("--scene", choices=["single", "cluster"], default="cluster")
+    v.add_argument("--zone", type=int, choices=[1, 2, 3], default=3)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        if args.command == "demo":
+            from .demo import run_demo
+
+            run_demo(args.out, zones=args.zones, scene=args.scene, trajectory=args.trajectory,
+                     seed=args.seed)
+        elif args.command == "perf":
+            from .perf import run_perf
+
+            figures = run_perf(frames=args.frames, pushes=args.pushes)
+            if args.json:
+                _write_json(args.json, figures)
+        elif args.command == "build-assets":
+            from . import constants as C
+            from .scene import write_default_asset
+
+            path = write_default_asset(args.out or C.DEFAULT_SCENE_XML)
+            print(f"wrote {path}")
+        elif args.command == "snapshot":
+            _snapshot(args)
+        elif args.command == "view":
+            _view(args)
+    except StrawpushError as e:
+        print(f"strawpush {args.command}: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"strawpush {args.command}: interrupted", file=sys.stderr)
+        return 130
+    return 0
+
+
+def _write_json(path: Path, obj: object) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(json.dumps(obj, indent=2))
+    os.replace(tmp, path)
+    print(f"wrote {path}")
+
+
+def _snapshot(args: argparse.Namespace) -> None:
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    import mujoco
+
+    from .errors import StrawpushError as _E
+    from .task import PushTask, TaskOptions
+
+    task = PushTask(TaskOptions(scene=args.scene))
+    for _ in range(int(0.5 * task.trajectory.n_steps)):
+        task.step(0.0)
+    try:
+        r = mujoco.Renderer(task.physics.model, args.height, args.width)
+    except Exception as e:  # no OpenGL context available
+        raise _E(f"offscreen rendering is unavailable ({e}); install EGL or OSMesa") from e
+    r.update_scene(task.physics.data, camera="overview")
+    img = r.render()
+    import cv2
+
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    cv2.imwrite(str(args.out), img[:, :, ::-1])
+    print(f"wrote {args.out}")
+
+
+def _view(args: argparse.Namespace) -> None:
+    if not os.environ.get("DISPLAY") and sys.platform.startswith("linux"):
+        raise StrawpushError("`strawpush view` needs a display (DISPLAY is not set); "
+                             "use `strawpush snapshot` or `strawpush demo` instead")
+    import mujoco.viewer
+
+    from .task import PushTask, TaskOptions
+
+    task = PushTask(TaskOptions(scene=args.scene, zone=args.zone))
+    with mujoco.viewer.launch_passive(task.physics.model, task.physics.data) as viewer:
+        while viewer.is_running() and task.k < task.trajectory.n_steps:
+            t0 = time.perf_counter()
+            task.step(0.0)
+            viewer.sync()
+            time.sleep(max(0.0, task.control_dt - (time.perf_counter() - t0)))
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())
+

@@ -1,0 +1,168 @@
+"""``strawpush demo``: open-loop reference pushes on the default scene, pictures and a summary.
+
+For each requested contact zone, one bang-bang push is run with no residual rotation (the
+open-loop baseline). The demo writes
+
+* ``tactile_contact_sheet.png`` - tactile frames over the push (one row per zone) and, below each,
+  the difference from the untouched reference image (amplified x4),
+* ``stem_location.png`` - ground-truth stem location along the cone axis and contact force
+  over time,
+* ``summary.json`` - the figures printed at the end.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+from tqdm import tqdm
+
+from .bench.metrics import max_displacement, slip_instances
+from .task import PushTask, TaskOptions
+
+__all__ = ["PushRecord", "record_push", "run_demo"]
+
+#: Slip threshold on the location normalised by the finger length, per frame (authors' code).
+SLIP_THRESHOLD = 0.02
+
+
+class PushRecord(dict):
+    """Arrays of one push: t, location_mm, force, in_contact, ee_pose, twist, images."""
+
+
+def record_push(options: TaskOptions, residual=None) -> tuple[PushRecord, PushTask]:
+    """Run one push (``residual(step_result) -> rate`` or zero) and record every frame."""
+    task = PushTask(options)
+    first = task.observe()
+    images, loc, force, inc, pose, twist, t = [first.image], [], [], [], [], [], []
+    res = first
+    wall0 = time.perf_counter()
+    while task.k < task.trajectory.n_steps:
+        rate = 0.0 if residual is None else float(residual(res))
+        res = task.step(rate)
+        images.append(res.image)
+        c = res.contact
+        loc.append(c.location_mm)
+        force.append(c.force)
+        inc.append(c.in_contact)
+        pose.append(res.ee_pose)
+        twist.append(res.twist)
+        t.append(task.physics.time)
+    wall = time.perf_counter() - wall0
+    rec = PushRecord(
+        t=np.asarray(t), location_mm=np.asarray(loc), force=np.asarray(force),
+        in_contact=np.asarray(inc), ee_pose=np.asarray(pose), twist=np.asarray(twist),
+        images=np.asarray(images), reference=task.sensor.reference(), wall_s=wall,
+    )
+    return rec, task
+
+
+def _label(img: np.ndarray, text: str) -> np.ndarray:
+    out = img.copy()
+    cv2.putText(out, text, (3, 11), cv2.FONT_HERSHEY_SIMPLEX, 0.33, (255, 255, 255), 1, cv2.LINE_AA)
+    return out
+
+
+def contact_sheet(records: dict[int, PushRecord], n_cols: int = 8, scale: int = 3) -> np.ndarray:
+    """Grid of tactile frames (and their differences from the reference) over each push."""
+    rows = []
+    for zone, rec in records.items():
+        imgs = rec["images"]
+        idx = np.linspace(0, len(imgs) - 1, n_cols).round().astype(int)
+        top, bot = [], []
+        for i in idx:
+            big = cv2.resize(imgs[i], None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST)
+            t = 0.0 if i == 0 else rec["t"][i - 1]
+            loc = np.nan if i == 0 else rec["location_mm"][i - 1]
+            txt = f"z{zone} t={t:.2f}s" + ("" if np.isnan(loc) else f" {loc:.0f}mm")
+            top.append(_label(big, txt))
+            diff = cv2.absdiff(imgs[i], rec["reference"])
+            diff = np.clip(diff.astype(np.int32) * 4, 0, 255).astype(np.uint8)
+            bot.append(cv2.resize(diff, None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST))
+        rows.append(np.concatenate(top, axis=1))
+        rows.append(np.concatenate(bot, axis=1))
+    return np.concatenate(rows, axis=0)
+
+
+def location_plot(records: dict[int, PushRecord], finger_length_mm: float, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+    for zone, rec in records.items():
+        (line,) = ax1.plot(rec["t"], rec["location_mm"], label=f"zone {zone}")
+        ax1.axhline(rec["reference_mm"], color=line.get_color(), ls=":", lw=1)
+        ax2.plot(rec["t"], rec["force"], color=line.get_color())
+    ax1.set_ylabel("stem location [mm from lens]")
+    ax1.set_title(f"Open-loop push: stem slides along the finger (length {finger_length_mm:.0f} mm)")
+    ax1.legend(loc="best")
+    ax1.grid(alpha=0.3)
+    ax2.set_ylabel("contact force [N]")
+    ax2.set_xlabel("time [s]")
+    ax2.grid(alpha=0.3)
+    fig.tight_layout()
+    tmp = path.with_suffix(".tmp.png")
+    fig.savefig(tmp, dpi=120)
+    plt.close(fig)
+    os.replace(tmp, path)
+
+
+def run_demo(
+    out: Path, zones: list[int] | None = None, scene: str = "single", trajectory: str = "linear",
+    seed: int = 0,
+) -> dict[str, Any]:
+    zones = zones or [1, 2, 3]
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    records: dict[int, PushRecord] = {}
+    summary: dict[str, Any] = {"scene": scene, "trajectory": trajectory, "zones": {}}
+    finger_len = 0.0
+    for zone in tqdm(zones, desc="pushes", unit="push"):
+        rec, task = record_push(TaskOptions(trajectory=trajectory, scene=scene, zone=zone, seed=seed))
+        finger_len = task.finger_length_mm
+        rec["reference_mm"] = task.reference_location_mm
+        records[zone] = rec
+        loc = rec["location_mm"]
+        sim_t = float(rec["t"][-1] - rec["t"][0]) + task.control_dt
+        summary["zones"][zone] = {
+            "reference_mm": task.reference_location_mm,
+            "final_location_mm": float(loc[np.isfinite(loc)][-1]) if np.isfinite(loc).any() else None,
+            "max_displacement_mm": max_displacement(loc),
+            "max_displacement_frac": max_displacement(loc) / finger_len,
+            "slips": slip_instances(loc / finger_len, SLIP_THRESHOLD),
+            "max_force_N": float(np.max(rec["force"])),
+            "contact_fraction": float(np.mean(rec["in_contact"])),
+            "realtime_factor": sim_t / rec["wall_s"],
+        }
+    sheet = contact_sheet(records)
+    _imwrite(out / "tactile_contact_sheet.png", sheet)
+    location_plot(records, finger_len, out / "stem_location.png")
+    tmp = out / "summary.json.tmp"
+    tmp.write_text(json.dumps(summary, indent=2))
+    os.replace(tmp, out / "summary.json")
+    print(f"\nstrawpush demo - open-loop {trajectory} push, {scene} scene "
+          f"(finger length {finger_len:.0f} mm)")
+    print(f"{'zone':>4} {'start mm':>9} {'end mm':>8} {'max disp mm':>12} {'% length':>9} "
+          f"{'slips':>6} {'max F [N]':>10} {'x realtime':>11}")
+    for zone, z in summary["zones"].items():
+        end = z["final_location_mm"]
+        print(f"{zone:>4} {z['reference_mm']:>9.1f} {end if end is not None else float('nan'):>8.1f} "
+              f"{z['max_displacement_mm']:>12.1f} {100 * z['max_displacement_frac']:>8.0f}% "
+              f"{z['slips']:>6d} {z['max_force_N']:>10.2f} {z['realtime_factor']:>11.1f}")
+    print(f"wrote {out / 'tactile_contact_sheet.png'}, {out / 'stem_location.png'}, "
+          f"{out / 'summary.json'}")
+    return summary
+
+
+def _imwrite(path: Path, img: np.ndarray) -> None:
+    tmp = path.with_suffix(".tmp.png")
+    if not cv2.imwrite(str(tmp), img):
+        raise OSError(f"could not write {path}")
+    os.replace(tmp, path)
