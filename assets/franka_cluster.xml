@@ -1,7 +1,7 @@
 <mujoco model="strawpush_franka_cluster">
   <compiler angle="radian"/>
 
-  <option timestep="0.00416667" tolerance="1e-06" integrator="implicitfast" cone="elliptic" iterations="50"/>
+  <option timestep="0.00555556" tolerance="1e-06" integrator="implicitfast" cone="elliptic" iterations="50"/>
 
   <size nkey="1"/>
 
@@ -30,30 +30,38 @@
     <light name="sun" class="/" castshadow="false" pos="0.5 -0.5 1.5" dir="0 0.287348 -0.957826"/>
     <body name="rig" pos="0.487 0 0.47">
       <body name="stem0_seg0" pos="0 0.0149 0">
-        <joint name="stem0_j0" type="ball" stiffness="0.05" armature="1e-05" damping="0.002"/>
+        <joint name="stem0_j0x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
+        <joint name="stem0_j0y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
         <geom name="stem0_g0" size="0.0012 0.01" pos="0 0 -0.01" type="capsule" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" density="1500"/>
         <body name="stem0_seg1" pos="0 0 -0.02">
-          <joint name="stem0_j1" type="ball" stiffness="0.05" armature="1e-05" damping="0.002"/>
+          <joint name="stem0_j1x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
+          <joint name="stem0_j1y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
           <geom name="stem0_g1" size="0.0012 0.01" pos="0 0 -0.01" type="capsule" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" density="1500"/>
           <body name="stem0_seg2" pos="0 0 -0.02">
-            <joint name="stem0_j2" type="ball" stiffness="0.05" armature="1e-05" damping="0.002"/>
+            <joint name="stem0_j2x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
+            <joint name="stem0_j2y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
             <geom name="stem0_g2" size="0.0012 0.01" pos="0 0 -0.01" type="capsule" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" density="1500"/>
             <geom name="stem0_knot2" size="0.00192" pos="0 0 -0.01" contype="4" conaffinity="2" friction="0.12" rgba="0.4 0.3 0.15 1" mass="0.0001"/>
             <body name="stem0_seg3" pos="0 0 -0.02">
-              <joint name="stem0_j3" type="ball" stiffness="0.05" armature="1e-05" damping="0.002"/>
+              <joint name="stem0_j3x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
+              <joint name="stem0_j3y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
               <geom name="stem0_g3" size="0.0012 0.01" pos="0 0 -0.01" type="capsule" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" density="1500"/>
               <body name="stem0_seg4" pos="0 0 -0.02">
-                <joint name="stem0_j4" type="ball" stiffness="0.05" armature="1e-05" damping="0.002"/>
+                <joint name="stem0_j4x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
+                <joint name="stem0_j4y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
                 <geom name="stem0_g4" size="0.0012 0.01" pos="0 0 -0.01" type="capsule" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" density="1500"/>
                 <body name="stem0_seg5" pos="0 0 -0.02">
-                  <joint name="stem0_j5" type="ball" stiffness="0.05" armature="1e-05" damping="0.002"/>
+                  <joint name="stem0_j5x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
+                  <joint name="stem0_j5y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
                   <geom name="stem0_g5" size="0.0012 0.01" pos="0 0 -0.01" type="capsule" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" density="1500"/>
                   <body name="stem0_seg6" pos="0 0 -0.02">
-                    <joint name="stem0_j6" type="ball" stiffness="0.05" armature="1e-05" damping="0.002"/>
+                    <joint name="stem0_j6x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
+                    <joint name="stem0_j6y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
                     <geom name="stem0_g6" size="0.0012 0.01" pos="0 0 -0.01" type="capsule" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" density="1500"/>
                     <geom name="stem0_knot6" size="0.00192" pos="0 0 -0.01" contype="4" conaffinity="2" friction="0.12" rgba="0.4 0.3 0.15 1" mass="0.0001"/>
                     <body name="stem0_seg7" pos="0 0 -0.02">
-                      <joint name="stem0_j7" type="ball" stiffness="0.05" armature="1e-05" damping="0.002"/>
+                      <joint name="stem0_j7x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
+                      <joint name="stem0_j7y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
                       <geom name="stem0_g7" size="0.0012 0.01" pos="0 0 -0.01" type="capsule" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" density="1500"/>
                       <body name="berry0" pos="0 0 -0.02">
                         <geom name="berry0_calyx" size="0.006 0.002" pos="0 0 -0.002" type="cylinder" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" mass="0.0005"/>
@@ -73,30 +81,38 @@
         </body>
       </body>
       <body name="stem1_seg0" pos="0.028 0.0469 0">
-        <joint name="stem1_j0" type="ball" stiffness="0.05" armature="1e-05" damping="0.002"/>
+        <joint name="stem1_j0x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
+        <joint name="stem1_j0y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
         <geom name="stem1_g0" size="0.0012 0.0085" pos="0 0 -0.0085" type="capsule" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" density="1500"/>
         <body name="stem1_seg1" pos="0 0 -0.017">
-          <joint name="stem1_j1" type="ball" stiffness="0.05" armature="1e-05" damping="0.002"/>
+          <joint name="stem1_j1x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
+          <joint name="stem1_j1y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
           <geom name="stem1_g1" size="0.0012 0.0085" pos="0 0 -0.0085" type="capsule" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" density="1500"/>
           <body name="stem1_seg2" pos="0 0 -0.017">
-            <joint name="stem1_j2" type="ball" stiffness="0.05" armature="1e-05" damping="0.002"/>
+            <joint name="stem1_j2x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
+            <joint name="stem1_j2y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
             <geom name="stem1_g2" size="0.0012 0.0085" pos="0 0 -0.0085" type="capsule" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" density="1500"/>
             <geom name="stem1_knot2" size="0.00192" pos="0 0 -0.0085" contype="4" conaffinity="2" friction="0.12" rgba="0.4 0.3 0.15 1" mass="0.0001"/>
             <body name="stem1_seg3" pos="0 0 -0.017">
-              <joint name="stem1_j3" type="ball" stiffness="0.05" armature="1e-05" damping="0.002"/>
+              <joint name="stem1_j3x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
+              <joint name="stem1_j3y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
               <geom name="stem1_g3" size="0.0012 0.0085" pos="0 0 -0.0085" type="capsule" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" density="1500"/>
               <body name="stem1_seg4" pos="0 0 -0.017">
-                <joint name="stem1_j4" type="ball" stiffness="0.05" armature="1e-05" damping="0.002"/>
+                <joint name="stem1_j4x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
+                <joint name="stem1_j4y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
                 <geom name="stem1_g4" size="0.0012 0.0085" pos="0 0 -0.0085" type="capsule" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" density="1500"/>
                 <body name="stem1_seg5" pos="0 0 -0.017">
-                  <joint name="stem1_j5" type="ball" stiffness="0.05" armature="1e-05" damping="0.002"/>
+                  <joint name="stem1_j5x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
+                  <joint name="stem1_j5y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
                   <geom name="stem1_g5" size="0.0012 0.0085" pos="0 0 -0.0085" type="capsule" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" density="1500"/>
                   <body name="stem1_seg6" pos="0 0 -0.017">
-                    <joint name="stem1_j6" type="ball" stiffness="0.05" armature="1e-05" damping="0.002"/>
+                    <joint name="stem1_j6x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
+                    <joint name="stem1_j6y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
                     <geom name="stem1_g6" size="0.0012 0.0085" pos="0 0 -0.0085" type="capsule" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" density="1500"/>
                     <geom name="stem1_knot6" size="0.00192" pos="0 0 -0.0085" contype="4" conaffinity="2" friction="0.12" rgba="0.4 0.3 0.15 1" mass="0.0001"/>
                     <body name="stem1_seg7" pos="0 0 -0.017">
-                      <joint name="stem1_j7" type="ball" stiffness="0.05" armature="1e-05" damping="0.002"/>
+                      <joint name="stem1_j7x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
+                      <joint name="stem1_j7y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
                       <geom name="stem1_g7" size="0.0012 0.0085" pos="0 0 -0.0085" type="capsule" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" density="1500"/>
                       <body name="berry1" pos="0 0 -0.017">
                         <geom name="berry1_calyx" size="0.006 0.002" pos="0 0 -0.002" type="cylinder" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" mass="0.0005"/>
@@ -116,30 +132,38 @@
         </body>
       </body>
       <body name="stem2_seg0" pos="-0.022 0.0599 0">
-        <joint name="stem2_j0" type="ball" stiffness="0.05" armature="1e-05" damping="0.002"/>
+        <joint name="stem2_j0x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
+        <joint name="stem2_j0y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
         <geom name="stem2_g0" size="0.0012 0.011" pos="0 0 -0.011" type="capsule" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" density="1500"/>
         <body name="stem2_seg1" pos="0 0 -0.022">
-          <joint name="stem2_j1" type="ball" stiffness="0.05" armature="1e-05" damping="0.002"/>
+          <joint name="stem2_j1x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
+          <joint name="stem2_j1y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
           <geom name="stem2_g1" size="0.0012 0.011" pos="0 0 -0.011" type="capsule" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" density="1500"/>
           <body name="stem2_seg2" pos="0 0 -0.022">
-            <joint name="stem2_j2" type="ball" stiffness="0.05" armature="1e-05" damping="0.002"/>
+            <joint name="stem2_j2x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
+            <joint name="stem2_j2y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
             <geom name="stem2_g2" size="0.0012 0.011" pos="0 0 -0.011" type="capsule" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" density="1500"/>
             <geom name="stem2_knot2" size="0.00192" pos="0 0 -0.011" contype="4" conaffinity="2" friction="0.12" rgba="0.4 0.3 0.15 1" mass="0.0001"/>
             <body name="stem2_seg3" pos="0 0 -0.022">
-              <joint name="stem2_j3" type="ball" stiffness="0.05" armature="1e-05" damping="0.002"/>
+              <joint name="stem2_j3x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
+              <joint name="stem2_j3y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
               <geom name="stem2_g3" size="0.0012 0.011" pos="0 0 -0.011" type="capsule" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" density="1500"/>
               <body name="stem2_seg4" pos="0 0 -0.022">
-                <joint name="stem2_j4" type="ball" stiffness="0.05" armature="1e-05" damping="0.002"/>
+                <joint name="stem2_j4x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
+                <joint name="stem2_j4y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
                 <geom name="stem2_g4" size="0.0012 0.011" pos="0 0 -0.011" type="capsule" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" density="1500"/>
                 <body name="stem2_seg5" pos="0 0 -0.022">
-                  <joint name="stem2_j5" type="ball" stiffness="0.05" armature="1e-05" damping="0.002"/>
+                  <joint name="stem2_j5x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
+                  <joint name="stem2_j5y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
                   <geom name="stem2_g5" size="0.0012 0.011" pos="0 0 -0.011" type="capsule" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" density="1500"/>
                   <body name="stem2_seg6" pos="0 0 -0.022">
-                    <joint name="stem2_j6" type="ball" stiffness="0.05" armature="1e-05" damping="0.002"/>
+                    <joint name="stem2_j6x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
+                    <joint name="stem2_j6y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
                     <geom name="stem2_g6" size="0.0012 0.011" pos="0 0 -0.011" type="capsule" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" density="1500"/>
                     <geom name="stem2_knot6" size="0.00192" pos="0 0 -0.011" contype="4" conaffinity="2" friction="0.12" rgba="0.4 0.3 0.15 1" mass="0.0001"/>
                     <body name="stem2_seg7" pos="0 0 -0.022">
-                      <joint name="stem2_j7" type="ball" stiffness="0.05" armature="1e-05" damping="0.002"/>
+                      <joint name="stem2_j7x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
+                      <joint name="stem2_j7y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
                       <geom name="stem2_g7" size="0.0012 0.011" pos="0 0 -0.011" type="capsule" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" density="1500"/>
                       <body name="berry2" pos="0 0 -0.022">
                         <geom name="berry2_calyx" size="0.006 0.002" pos="0 0 -0.002" type="cylinder" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" mass="0.0005"/>
@@ -159,30 +183,38 @@
         </body>
       </body>
       <body name="stem3_seg0" pos="0.012 -0.0201 0">
-        <joint name="stem3_j0" type="ball" stiffness="0.05" armature="1e-05" damping="0.002"/>
+        <joint name="stem3_j0x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
+        <joint name="stem3_j0y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
         <geom name="stem3_g0" size="0.0012 0.0095" pos="0 0 -0.0095" type="capsule" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" density="1500"/>
         <body name="stem3_seg1" pos="0 0 -0.019">
-          <joint name="stem3_j1" type="ball" stiffness="0.05" armature="1e-05" damping="0.002"/>
+          <joint name="stem3_j1x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
+          <joint name="stem3_j1y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
           <geom name="stem3_g1" size="0.0012 0.0095" pos="0 0 -0.0095" type="capsule" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" density="1500"/>
           <body name="stem3_seg2" pos="0 0 -0.019">
-            <joint name="stem3_j2" type="ball" stiffness="0.05" armature="1e-05" damping="0.002"/>
+            <joint name="stem3_j2x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
+            <joint name="stem3_j2y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
             <geom name="stem3_g2" size="0.0012 0.0095" pos="0 0 -0.0095" type="capsule" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" density="1500"/>
             <geom name="stem3_knot2" size="0.00192" pos="0 0 -0.0095" contype="4" conaffinity="2" friction="0.12" rgba="0.4 0.3 0.15 1" mass="0.0001"/>
             <body name="stem3_seg3" pos="0 0 -0.019">
-              <joint name="stem3_j3" type="ball" stiffness="0.05" armature="1e-05" damping="0.002"/>
+              <joint name="stem3_j3x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
+              <joint name="stem3_j3y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
               <geom name="stem3_g3" size="0.0012 0.0095" pos="0 0 -0.0095" type="capsule" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" density="1500"/>
               <body name="stem3_seg4" pos="0 0 -0.019">
-                <joint name="stem3_j4" type="ball" stiffness="0.05" armature="1e-05" damping="0.002"/>
+                <joint name="stem3_j4x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
+                <joint name="stem3_j4y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
                 <geom name="stem3_g4" size="0.0012 0.0095" pos="0 0 -0.0095" type="capsule" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" density="1500"/>
                 <body name="stem3_seg5" pos="0 0 -0.019">
-                  <joint name="stem3_j5" type="ball" stiffness="0.05" armature="1e-05" damping="0.002"/>
+                  <joint name="stem3_j5x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
+                  <joint name="stem3_j5y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
                   <geom name="stem3_g5" size="0.0012 0.0095" pos="0 0 -0.0095" type="capsule" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" density="1500"/>
                   <body name="stem3_seg6" pos="0 0 -0.019">
-                    <joint name="stem3_j6" type="ball" stiffness="0.05" armature="1e-05" damping="0.002"/>
+                    <joint name="stem3_j6x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
+                    <joint name="stem3_j6y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
                     <geom name="stem3_g6" size="0.0012 0.0095" pos="0 0 -0.0095" type="capsule" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" density="1500"/>
                     <geom name="stem3_knot6" size="0.00192" pos="0 0 -0.0095" contype="4" conaffinity="2" friction="0.12" rgba="0.4 0.3 0.15 1" mass="0.0001"/>
                     <body name="stem3_seg7" pos="0 0 -0.019">
-                      <joint name="stem3_j7" type="ball" stiffness="0.05" armature="1e-05" damping="0.002"/>
+                      <joint name="stem3_j7x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
+                      <joint name="stem3_j7y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
                       <geom name="stem3_g7" size="0.0012 0.0095" pos="0 0 -0.0095" type="capsule" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" density="1500"/>
                       <body name="berry3" pos="0 0 -0.019">
                         <geom name="berry3_calyx" size="0.006 0.002" pos="0 0 -0.002" type="cylinder" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" mass="0.0005"/>
@@ -202,30 +234,38 @@
         </body>
       </body>
       <body name="stem4_seg0" pos="0.06 0.0269 0">
-        <joint name="stem4_j0" type="ball" stiffness="0.05" armature="1e-05" damping="0.002"/>
+        <joint name="stem4_j0x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
+        <joint name="stem4_j0y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
         <geom name="stem4_g0" size="0.0012 0.008" pos="0 0 -0.008" type="capsule" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" density="1500"/>
         <body name="stem4_seg1" pos="0 0 -0.016">
-          <joint name="stem4_j1" type="ball" stiffness="0.05" armature="1e-05" damping="0.002"/>
+          <joint name="stem4_j1x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
+          <joint name="stem4_j1y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
           <geom name="stem4_g1" size="0.0012 0.008" pos="0 0 -0.008" type="capsule" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" density="1500"/>
           <body name="stem4_seg2" pos="0 0 -0.016">
-            <joint name="stem4_j2" type="ball" stiffness="0.05" armature="1e-05" damping="0.002"/>
+            <joint name="stem4_j2x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
+            <joint name="stem4_j2y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
             <geom name="stem4_g2" size="0.0012 0.008" pos="0 0 -0.008" type="capsule" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" density="1500"/>
             <geom name="stem4_knot2" size="0.00192" pos="0 0 -0.008" contype="4" conaffinity="2" friction="0.12" rgba="0.4 0.3 0.15 1" mass="0.0001"/>
             <body name="stem4_seg3" pos="0 0 -0.016">
-              <joint name="stem4_j3" type="ball" stiffness="0.05" armature="1e-05" damping="0.002"/>
+              <joint name="stem4_j3x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
+              <joint name="stem4_j3y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
               <geom name="stem4_g3" size="0.0012 0.008" pos="0 0 -0.008" type="capsule" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" density="1500"/>
               <body name="stem4_seg4" pos="0 0 -0.016">
-                <joint name="stem4_j4" type="ball" stiffness="0.05" armature="1e-05" damping="0.002"/>
+                <joint name="stem4_j4x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
+                <joint name="stem4_j4y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
                 <geom name="stem4_g4" size="0.0012 0.008" pos="0 0 -0.008" type="capsule" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" density="1500"/>
                 <body name="stem4_seg5" pos="0 0 -0.016">
-                  <joint name="stem4_j5" type="ball" stiffness="0.05" armature="1e-05" damping="0.002"/>
+                  <joint name="stem4_j5x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
+                  <joint name="stem4_j5y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
                   <geom name="stem4_g5" size="0.0012 0.008" pos="0 0 -0.008" type="capsule" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" density="1500"/>
                   <body name="stem4_seg6" pos="0 0 -0.016">
-                    <joint name="stem4_j6" type="ball" stiffness="0.05" armature="1e-05" damping="0.002"/>
+                    <joint name="stem4_j6x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
+                    <joint name="stem4_j6y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
                     <geom name="stem4_g6" size="0.0012 0.008" pos="0 0 -0.008" type="capsule" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" density="1500"/>
                     <geom name="stem4_knot6" size="0.00192" pos="0 0 -0.008" contype="4" conaffinity="2" friction="0.12" rgba="0.4 0.3 0.15 1" mass="0.0001"/>
                     <body name="stem4_seg7" pos="0 0 -0.016">
-                      <joint name="stem4_j7" type="ball" stiffness="0.05" armature="1e-05" damping="0.002"/>
+                      <joint name="stem4_j7x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
+                      <joint name="stem4_j7y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
                       <geom name="stem4_g7" size="0.0012 0.008" pos="0 0 -0.008" type="capsule" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" density="1500"/>
                       <body name="berry4" pos="0 0 -0.016">
                         <geom name="berry4_calyx" size="0.006 0.002" pos="0 0 -0.002" type="cylinder" contype="4" conaffinity="2" friction="0.12" rgba="0.25 0.55 0.2 1" mass="0.0005"/>
@@ -304,354 +344,354 @@
                         <site name="tcp" class="/" size="0.002" rgba="1 0 0 1"/>
                         <camera name="tactile_cam" class="/" quat="-0.5 -0.5 0.5 0.5" fovy="130"/>
                         <light name="tactile_led" class="/" castshadow="false" pos="0.004 0 0" dir="1 0 0" attenuation="0.2 10 0" cutoff="80" diffuse="0.9 0.9 0.85"/>
-                        <body name="pin_0_0" pos="0.0137255 0.00366502 -0.0207854" quat="-0.0854389 0.976571 -0.0172139 0.196755" gravcomp="1">
+                        <body name="pin_0_0" pos="0.0137255 0.00366502 -0.0207854" quat="-0.0854389 0.976571 -0.0172139 0.196755">
                           <joint name="pin_0_0" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_0_0" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_0_0" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_0_0" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_0_1" pos="0.0137255 0.0126037 -0.0169296" quat="-0.308349 0.930544 -0.0621247 0.187482" gravcomp="1">
+                        <body name="pin_0_1" pos="0.0137255 0.0126037 -0.0169296" quat="-0.308349 0.930544 -0.0621247 0.187482">
                           <joint name="pin_0_1" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_0_1" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_0_1" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_0_1" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_0_2" pos="0.0137255 0.018861 -0.00947237" quat="0.514635 -0.834351 0.103686 -0.168101" gravcomp="1">
+                        <body name="pin_0_2" pos="0.0137255 0.018861 -0.00947237" quat="0.514635 -0.834351 0.103686 -0.168101">
                           <joint name="pin_0_2" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_0_2" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_0_2" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_0_2" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_0_3" pos="0.0137255 0.021106 0" quat="0.693178 -0.693178 0.139658 -0.139658" gravcomp="1">
+                        <body name="pin_0_3" pos="0.0137255 0.021106 0" quat="0.693178 -0.693178 0.139658 -0.139658">
                           <joint name="pin_0_3" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_0_3" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_0_3" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_0_3" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_0_4" pos="0.0137255 0.018861 0.00947237" quat="0.834351 -0.514635 0.168101 -0.103686" gravcomp="1">
+                        <body name="pin_0_4" pos="0.0137255 0.018861 0.00947237" quat="0.834351 -0.514635 0.168101 -0.103686">
                           <joint name="pin_0_4" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_0_4" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_0_4" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_0_4" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_0_5" pos="0.0137255 0.0126037 0.0169296" quat="0.930544 -0.308349 0.187482 -0.0621247" gravcomp="1">
+                        <body name="pin_0_5" pos="0.0137255 0.0126037 0.0169296" quat="0.930544 -0.308349 0.187482 -0.0621247">
                           <joint name="pin_0_5" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_0_5" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_0_5" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_0_5" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_0_6" pos="0.0137255 0.00366502 0.0207854" quat="0.976571 -0.0854389 0.196755 -0.0172139" gravcomp="1">
+                        <body name="pin_0_6" pos="0.0137255 0.00366502 0.0207854" quat="0.976571 -0.0854389 0.196755 -0.0172139">
                           <joint name="pin_0_6" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_0_6" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_0_6" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_0_6" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_1_0" pos="0.0187255 0.00330036 -0.0187173" quat="-0.0854389 0.976571 -0.0172139 0.196755" gravcomp="1">
+                        <body name="pin_1_0" pos="0.0187255 0.00330036 -0.0187173" quat="-0.0854389 0.976571 -0.0172139 0.196755">
                           <joint name="pin_1_0" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_1_0" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_1_0" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_1_0" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_1_1" pos="0.0187255 0.0113496 -0.0152452" quat="-0.308349 0.930544 -0.0621247 0.187482" gravcomp="1">
+                        <body name="pin_1_1" pos="0.0187255 0.0113496 -0.0152452" quat="-0.308349 0.930544 -0.0621247 0.187482">
                           <joint name="pin_1_1" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_1_1" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_1_1" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_1_1" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_1_2" pos="0.0187255 0.0169844 -0.00852989" quat="0.514635 -0.834351 0.103686 -0.168101" gravcomp="1">
+                        <body name="pin_1_2" pos="0.0187255 0.0169844 -0.00852989" quat="0.514635 -0.834351 0.103686 -0.168101">
                           <joint name="pin_1_2" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_1_2" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_1_2" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_1_2" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_1_3" pos="0.0187255 0.019006 0" quat="0.693178 -0.693178 0.139658 -0.139658" gravcomp="1">
+                        <body name="pin_1_3" pos="0.0187255 0.019006 0" quat="0.693178 -0.693178 0.139658 -0.139658">
                           <joint name="pin_1_3" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_1_3" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_1_3" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_1_3" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_1_4" pos="0.0187255 0.0169844 0.00852989" quat="0.834351 -0.514635 0.168101 -0.103686" gravcomp="1">
+                        <body name="pin_1_4" pos="0.0187255 0.0169844 0.00852989" quat="0.834351 -0.514635 0.168101 -0.103686">
                           <joint name="pin_1_4" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_1_4" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_1_4" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_1_4" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_1_5" pos="0.0187255 0.0113496 0.0152452" quat="0.930544 -0.308349 0.187482 -0.0621247" gravcomp="1">
+                        <body name="pin_1_5" pos="0.0187255 0.0113496 0.0152452" quat="0.930544 -0.308349 0.187482 -0.0621247">
                           <joint name="pin_1_5" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_1_5" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_1_5" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_1_5" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_1_6" pos="0.0187255 0.00330036 0.0187173" quat="0.976571 -0.0854389 0.196755 -0.0172139" gravcomp="1">
+                        <body name="pin_1_6" pos="0.0187255 0.00330036 0.0187173" quat="0.976571 -0.0854389 0.196755 -0.0172139">
                           <joint name="pin_1_6" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_1_6" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_1_6" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_1_6" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_2_0" pos="0.0237255 0.0029357 -0.0166492" quat="-0.0854389 0.976571 -0.0172139 0.196755" gravcomp="1">
+                        <body name="pin_2_0" pos="0.0237255 0.0029357 -0.0166492" quat="-0.0854389 0.976571 -0.0172139 0.196755">
                           <joint name="pin_2_0" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_2_0" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_2_0" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_2_0" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_2_1" pos="0.0237255 0.0100956 -0.0135607" quat="-0.308349 0.930544 -0.0621247 0.187482" gravcomp="1">
+                        <body name="pin_2_1" pos="0.0237255 0.0100956 -0.0135607" quat="-0.308349 0.930544 -0.0621247 0.187482">
                           <joint name="pin_2_1" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_2_1" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_2_1" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_2_1" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_2_2" pos="0.0237255 0.0151078 -0.00758742" quat="0.514635 -0.834351 0.103686 -0.168101" gravcomp="1">
+                        <body name="pin_2_2" pos="0.0237255 0.0151078 -0.00758742" quat="0.514635 -0.834351 0.103686 -0.168101">
                           <joint name="pin_2_2" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_2_2" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_2_2" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_2_2" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_2_3" pos="0.0237255 0.016906 0" quat="0.693178 -0.693178 0.139658 -0.139658" gravcomp="1">
+                        <body name="pin_2_3" pos="0.0237255 0.016906 0" quat="0.693178 -0.693178 0.139658 -0.139658">
                           <joint name="pin_2_3" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_2_3" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_2_3" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_2_3" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_2_4" pos="0.0237255 0.0151078 0.00758742" quat="0.834351 -0.514635 0.168101 -0.103686" gravcomp="1">
+                        <body name="pin_2_4" pos="0.0237255 0.0151078 0.00758742" quat="0.834351 -0.514635 0.168101 -0.103686">
                           <joint name="pin_2_4" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_2_4" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_2_4" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_2_4" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_2_5" pos="0.0237255 0.0100956 0.0135607" quat="0.930544 -0.308349 0.187482 -0.0621247" gravcomp="1">
+                        <body name="pin_2_5" pos="0.0237255 0.0100956 0.0135607" quat="0.930544 -0.308349 0.187482 -0.0621247">
                           <joint name="pin_2_5" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_2_5" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_2_5" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_2_5" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_2_6" pos="0.0237255 0.0029357 0.0166492" quat="0.976571 -0.0854389 0.196755 -0.0172139" gravcomp="1">
+                        <body name="pin_2_6" pos="0.0237255 0.0029357 0.0166492" quat="0.976571 -0.0854389 0.196755 -0.0172139">
                           <joint name="pin_2_6" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_2_6" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_2_6" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_2_6" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_3_0" pos="0.0287255 0.00257104 -0.0145811" quat="-0.0854389 0.976571 -0.0172139 0.196755" gravcomp="1">
+                        <body name="pin_3_0" pos="0.0287255 0.00257104 -0.0145811" quat="-0.0854389 0.976571 -0.0172139 0.196755">
                           <joint name="pin_3_0" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_3_0" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_3_0" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_3_0" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_3_1" pos="0.0287255 0.00884155 -0.0118763" quat="-0.308349 0.930544 -0.0621247 0.187482" gravcomp="1">
+                        <body name="pin_3_1" pos="0.0287255 0.00884155 -0.0118763" quat="-0.308349 0.930544 -0.0621247 0.187482">
                           <joint name="pin_3_1" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_3_1" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_3_1" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_3_1" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_3_2" pos="0.0287255 0.0132312 -0.00664494" quat="0.514635 -0.834351 0.103686 -0.168101" gravcomp="1">
+                        <body name="pin_3_2" pos="0.0287255 0.0132312 -0.00664494" quat="0.514635 -0.834351 0.103686 -0.168101">
                           <joint name="pin_3_2" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_3_2" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_3_2" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_3_2" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_3_3" pos="0.0287255 0.014806 0" quat="0.693178 -0.693178 0.139658 -0.139658" gravcomp="1">
+                        <body name="pin_3_3" pos="0.0287255 0.014806 0" quat="0.693178 -0.693178 0.139658 -0.139658">
                           <joint name="pin_3_3" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_3_3" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_3_3" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_3_3" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_3_4" pos="0.0287255 0.0132312 0.00664494" quat="0.834351 -0.514635 0.168101 -0.103686" gravcomp="1">
+                        <body name="pin_3_4" pos="0.0287255 0.0132312 0.00664494" quat="0.834351 -0.514635 0.168101 -0.103686">
                           <joint name="pin_3_4" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_3_4" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_3_4" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_3_4" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_3_5" pos="0.0287255 0.00884155 0.0118763" quat="0.930544 -0.308349 0.187482 -0.0621247" gravcomp="1">
+                        <body name="pin_3_5" pos="0.0287255 0.00884155 0.0118763" quat="0.930544 -0.308349 0.187482 -0.0621247">
                           <joint name="pin_3_5" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_3_5" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_3_5" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_3_5" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_3_6" pos="0.0287255 0.00257104 0.0145811" quat="0.976571 -0.0854389 0.196755 -0.0172139" gravcomp="1">
+                        <body name="pin_3_6" pos="0.0287255 0.00257104 0.0145811" quat="0.976571 -0.0854389 0.196755 -0.0172139">
                           <joint name="pin_3_6" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_3_6" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_3_6" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_3_6" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_4_0" pos="0.0337255 0.00220638 -0.012513" quat="-0.0854389 0.976571 -0.0172139 0.196755" gravcomp="1">
+                        <body name="pin_4_0" pos="0.0337255 0.00220638 -0.012513" quat="-0.0854389 0.976571 -0.0172139 0.196755">
                           <joint name="pin_4_0" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_4_0" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_4_0" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_4_0" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_4_1" pos="0.0337255 0.00758752 -0.0101918" quat="-0.308349 0.930544 -0.0621247 0.187482" gravcomp="1">
+                        <body name="pin_4_1" pos="0.0337255 0.00758752 -0.0101918" quat="-0.308349 0.930544 -0.0621247 0.187482">
                           <joint name="pin_4_1" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_4_1" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_4_1" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_4_1" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_4_2" pos="0.0337255 0.0113545 -0.00570246" quat="0.514635 -0.834351 0.103686 -0.168101" gravcomp="1">
+                        <body name="pin_4_2" pos="0.0337255 0.0113545 -0.00570246" quat="0.514635 -0.834351 0.103686 -0.168101">
                           <joint name="pin_4_2" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_4_2" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_4_2" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_4_2" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_4_3" pos="0.0337255 0.012706 0" quat="0.693178 -0.693178 0.139658 -0.139658" gravcomp="1">
+                        <body name="pin_4_3" pos="0.0337255 0.012706 0" quat="0.693178 -0.693178 0.139658 -0.139658">
                           <joint name="pin_4_3" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_4_3" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_4_3" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_4_3" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_4_4" pos="0.0337255 0.0113545 0.00570246" quat="0.834351 -0.514635 0.168101 -0.103686" gravcomp="1">
+                        <body name="pin_4_4" pos="0.0337255 0.0113545 0.00570246" quat="0.834351 -0.514635 0.168101 -0.103686">
                           <joint name="pin_4_4" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_4_4" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_4_4" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_4_4" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_4_5" pos="0.0337255 0.00758752 0.0101918" quat="0.930544 -0.308349 0.187482 -0.0621247" gravcomp="1">
+                        <body name="pin_4_5" pos="0.0337255 0.00758752 0.0101918" quat="0.930544 -0.308349 0.187482 -0.0621247">
                           <joint name="pin_4_5" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_4_5" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_4_5" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_4_5" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_4_6" pos="0.0337255 0.00220638 0.012513" quat="0.976571 -0.0854389 0.196755 -0.0172139" gravcomp="1">
+                        <body name="pin_4_6" pos="0.0337255 0.00220638 0.012513" quat="0.976571 -0.0854389 0.196755 -0.0172139">
                           <joint name="pin_4_6" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_4_6" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_4_6" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_4_6" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_5_0" pos="0.0387255 0.00184172 -0.0104449" quat="-0.0854389 0.976571 -0.0172139 0.196755" gravcomp="1">
+                        <body name="pin_5_0" pos="0.0387255 0.00184172 -0.0104449" quat="-0.0854389 0.976571 -0.0172139 0.196755">
                           <joint name="pin_5_0" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_5_0" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_5_0" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_5_0" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_5_1" pos="0.0387255 0.00633349 -0.00850735" quat="-0.308349 0.930544 -0.0621247 0.187482" gravcomp="1">
+                        <body name="pin_5_1" pos="0.0387255 0.00633349 -0.00850735" quat="-0.308349 0.930544 -0.0621247 0.187482">
                           <joint name="pin_5_1" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_5_1" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_5_1" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_5_1" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_5_2" pos="0.0387255 0.0094779 -0.00475998" quat="0.514635 -0.834351 0.103686 -0.168101" gravcomp="1">
+                        <body name="pin_5_2" pos="0.0387255 0.0094779 -0.00475998" quat="0.514635 -0.834351 0.103686 -0.168101">
                           <joint name="pin_5_2" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_5_2" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_5_2" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_5_2" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_5_3" pos="0.0387255 0.010606 0" quat="0.693178 -0.693178 0.139658 -0.139658" gravcomp="1">
+                        <body name="pin_5_3" pos="0.0387255 0.010606 0" quat="0.693178 -0.693178 0.139658 -0.139658">
                           <joint name="pin_5_3" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_5_3" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_5_3" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_5_3" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_5_4" pos="0.0387255 0.0094779 0.00475998" quat="0.834351 -0.514635 0.168101 -0.103686" gravcomp="1">
+                        <body name="pin_5_4" pos="0.0387255 0.0094779 0.00475998" quat="0.834351 -0.514635 0.168101 -0.103686">
                           <joint name="pin_5_4" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_5_4" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_5_4" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_5_4" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_5_5" pos="0.0387255 0.00633349 0.00850735" quat="0.930544 -0.308349 0.187482 -0.0621247" gravcomp="1">
+                        <body name="pin_5_5" pos="0.0387255 0.00633349 0.00850735" quat="0.930544 -0.308349 0.187482 -0.0621247">
                           <joint name="pin_5_5" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_5_5" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_5_5" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_5_5" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_5_6" pos="0.0387255 0.00184172 0.0104449" quat="0.976571 -0.0854389 0.196755 -0.0172139" gravcomp="1">
+                        <body name="pin_5_6" pos="0.0387255 0.00184172 0.0104449" quat="0.976571 -0.0854389 0.196755 -0.0172139">
                           <joint name="pin_5_6" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_5_6" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_5_6" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_5_6" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_6_0" pos="0.0437255 0.00147706 -0.00837681" quat="-0.0854389 0.976571 -0.0172139 0.196755" gravcomp="1">
+                        <body name="pin_6_0" pos="0.0437255 0.00147706 -0.00837681" quat="-0.0854389 0.976571 -0.0172139 0.196755">
                           <joint name="pin_6_0" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_6_0" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_6_0" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_6_0" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_6_1" pos="0.0437255 0.00507945 -0.00682289" quat="-0.308349 0.930544 -0.0621247 0.187482" gravcomp="1">
+                        <body name="pin_6_1" pos="0.0437255 0.00507945 -0.00682289" quat="-0.308349 0.930544 -0.0621247 0.187482">
                           <joint name="pin_6_1" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_6_1" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_6_1" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_6_1" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_6_2" pos="0.0437255 0.00760127 -0.0038175" quat="0.514635 -0.834351 0.103686 -0.168101" gravcomp="1">
+                        <body name="pin_6_2" pos="0.0437255 0.00760127 -0.0038175" quat="0.514635 -0.834351 0.103686 -0.168101">
                           <joint name="pin_6_2" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_6_2" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_6_2" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_6_2" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_6_3" pos="0.0437255 0.00850604 0" quat="0.693178 -0.693178 0.139658 -0.139658" gravcomp="1">
+                        <body name="pin_6_3" pos="0.0437255 0.00850604 0" quat="0.693178 -0.693178 0.139658 -0.139658">
                           <joint name="pin_6_3" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_6_3" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_6_3" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_6_3" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_6_4" pos="0.0437255 0.00760127 0.0038175" quat="0.834351 -0.514635 0.168101 -0.103686" gravcomp="1">
+                        <body name="pin_6_4" pos="0.0437255 0.00760127 0.0038175" quat="0.834351 -0.514635 0.168101 -0.103686">
                           <joint name="pin_6_4" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_6_4" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_6_4" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_6_4" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_6_5" pos="0.0437255 0.00507945 0.00682289" quat="0.930544 -0.308349 0.187482 -0.0621247" gravcomp="1">
+                        <body name="pin_6_5" pos="0.0437255 0.00507945 0.00682289" quat="0.930544 -0.308349 0.187482 -0.0621247">
                           <joint name="pin_6_5" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_6_5" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_6_5" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_6_5" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_6_6" pos="0.0437255 0.00147706 0.00837681" quat="0.976571 -0.0854389 0.196755 -0.0172139" gravcomp="1">
+                        <body name="pin_6_6" pos="0.0437255 0.00147706 0.00837681" quat="0.976571 -0.0854389 0.196755 -0.0172139">
                           <joint name="pin_6_6" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_6_6" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_6_6" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_6_6" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_7_0" pos="0.0487255 0.0011124 -0.00630871" quat="-0.0854389 0.976571 -0.0172139 0.196755" gravcomp="1">
+                        <body name="pin_7_0" pos="0.0487255 0.0011124 -0.00630871" quat="-0.0854389 0.976571 -0.0172139 0.196755">
                           <joint name="pin_7_0" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_7_0" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_7_0" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_7_0" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_7_1" pos="0.0487255 0.00382542 -0.00513843" quat="-0.308349 0.930544 -0.0621247 0.187482" gravcomp="1">
+                        <body name="pin_7_1" pos="0.0487255 0.00382542 -0.00513843" quat="-0.308349 0.930544 -0.0621247 0.187482">
                           <joint name="pin_7_1" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_7_1" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_7_1" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_7_1" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_7_2" pos="0.0487255 0.00572464 -0.00287502" quat="0.514635 -0.834351 0.103686 -0.168101" gravcomp="1">
+                        <body name="pin_7_2" pos="0.0487255 0.00572464 -0.00287502" quat="0.514635 -0.834351 0.103686 -0.168101">
                           <joint name="pin_7_2" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_7_2" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_7_2" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_7_2" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_7_3" pos="0.0487255 0.00640604 0" quat="0.693178 -0.693178 0.139658 -0.139658" gravcomp="1">
+                        <body name="pin_7_3" pos="0.0487255 0.00640604 0" quat="0.693178 -0.693178 0.139658 -0.139658">
                           <joint name="pin_7_3" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_7_3" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_7_3" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_7_3" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_7_4" pos="0.0487255 0.00572464 0.00287502" quat="0.834351 -0.514635 0.168101 -0.103686" gravcomp="1">
+                        <body name="pin_7_4" pos="0.0487255 0.00572464 0.00287502" quat="0.834351 -0.514635 0.168101 -0.103686">
                           <joint name="pin_7_4" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_7_4" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_7_4" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_7_4" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_7_5" pos="0.0487255 0.00382542 0.00513843" quat="0.930544 -0.308349 0.187482 -0.0621247" gravcomp="1">
+                        <body name="pin_7_5" pos="0.0487255 0.00382542 0.00513843" quat="0.930544 -0.308349 0.187482 -0.0621247">
                           <joint name="pin_7_5" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_7_5" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_7_5" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_7_5" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_7_6" pos="0.0487255 0.0011124 0.00630871" quat="0.976571 -0.0854389 0.196755 -0.0172139" gravcomp="1">
+                        <body name="pin_7_6" pos="0.0487255 0.0011124 0.00630871" quat="0.976571 -0.0854389 0.196755 -0.0172139">
                           <joint name="pin_7_6" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_7_6" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_7_6" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_7_6" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_8_0" pos="0.0537255 0.000747735 -0.00424062" quat="-0.0854389 0.976571 -0.0172139 0.196755" gravcomp="1">
+                        <body name="pin_8_0" pos="0.0537255 0.000747735 -0.00424062" quat="-0.0854389 0.976571 -0.0172139 0.196755">
                           <joint name="pin_8_0" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_8_0" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_8_0" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_8_0" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_8_1" pos="0.0537255 0.00257139 -0.00345397" quat="-0.308349 0.930544 -0.0621247 0.187482" gravcomp="1">
+                        <body name="pin_8_1" pos="0.0537255 0.00257139 -0.00345397" quat="-0.308349 0.930544 -0.0621247 0.187482">
                           <joint name="pin_8_1" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_8_1" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_8_1" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_8_1" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_8_2" pos="0.0537255 0.00384801 -0.00193255" quat="0.514635 -0.834351 0.103686 -0.168101" gravcomp="1">
+                        <body name="pin_8_2" pos="0.0537255 0.00384801 -0.00193255" quat="0.514635 -0.834351 0.103686 -0.168101">
                           <joint name="pin_8_2" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_8_2" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_8_2" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_8_2" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_8_3" pos="0.0537255 0.00430604 0" quat="0.693178 -0.693178 0.139658 -0.139658" gravcomp="1">
+                        <body name="pin_8_3" pos="0.0537255 0.00430604 0" quat="0.693178 -0.693178 0.139658 -0.139658">
                           <joint name="pin_8_3" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_8_3" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_8_3" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_8_3" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_8_4" pos="0.0537255 0.00384801 0.00193255" quat="0.834351 -0.514635 0.168101 -0.103686" gravcomp="1">
+                        <body name="pin_8_4" pos="0.0537255 0.00384801 0.00193255" quat="0.834351 -0.514635 0.168101 -0.103686">
                           <joint name="pin_8_4" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_8_4" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_8_4" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_8_4" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_8_5" pos="0.0537255 0.00257139 0.00345397" quat="0.930544 -0.308349 0.187482 -0.0621247" gravcomp="1">
+                        <body name="pin_8_5" pos="0.0537255 0.00257139 0.00345397" quat="0.930544 -0.308349 0.187482 -0.0621247">
                           <joint name="pin_8_5" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_8_5" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_8_5" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_8_5" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_8_6" pos="0.0537255 0.000747735 0.00424062" quat="0.976571 -0.0854389 0.196755 -0.0172139" gravcomp="1">
+                        <body name="pin_8_6" pos="0.0537255 0.000747735 0.00424062" quat="0.976571 -0.0854389 0.196755 -0.0172139">
                           <joint name="pin_8_6" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_8_6" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_8_6" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_8_6" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_9_0" pos="0.0587255 0.000383074 -0.00217252" quat="-0.0854389 0.976571 -0.0172139 0.196755" gravcomp="1">
+                        <body name="pin_9_0" pos="0.0587255 0.000383074 -0.00217252" quat="-0.0854389 0.976571 -0.0172139 0.196755">
                           <joint name="pin_9_0" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_9_0" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_9_0" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_9_0" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_9_1" pos="0.0587255 0.00131735 -0.00176951" quat="-0.308349 0.930544 -0.0621247 0.187482" gravcomp="1">
+                        <body name="pin_9_1" pos="0.0587255 0.00131735 -0.00176951" quat="-0.308349 0.930544 -0.0621247 0.187482">
                           <joint name="pin_9_1" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_9_1" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_9_1" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_9_1" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_9_2" pos="0.0587255 0.00197139 -0.000990067" quat="0.514635 -0.834351 0.103686 -0.168101" gravcomp="1">
+                        <body name="pin_9_2" pos="0.0587255 0.00197139 -0.000990067" quat="0.514635 -0.834351 0.103686 -0.168101">
                           <joint name="pin_9_2" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_9_2" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_9_2" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_9_2" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_9_3" pos="0.0587255 0.00220604 0" quat="0.693178 -0.693178 0.139658 -0.139658" gravcomp="1">
+                        <body name="pin_9_3" pos="0.0587255 0.00220604 0" quat="0.693178 -0.693178 0.139658 -0.139658">
                           <joint name="pin_9_3" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_9_3" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_9_3" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_9_3" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_9_4" pos="0.0587255 0.00197139 0.000990067" quat="0.834351 -0.514635 0.168101 -0.103686" gravcomp="1">
+                        <body name="pin_9_4" pos="0.0587255 0.00197139 0.000990067" quat="0.834351 -0.514635 0.168101 -0.103686">
                           <joint name="pin_9_4" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_9_4" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_9_4" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_9_4" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_9_5" pos="0.0587255 0.00131735 0.00176951" quat="0.930544 -0.308349 0.187482 -0.0621247" gravcomp="1">
+                        <body name="pin_9_5" pos="0.0587255 0.00131735 0.00176951" quat="0.930544 -0.308349 0.187482 -0.0621247">
                           <joint name="pin_9_5" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_9_5" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_9_5" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_9_5" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
-                        <body name="pin_9_6" pos="0.0587255 0.000383074 0.00217252" quat="0.976571 -0.0854389 0.196755 -0.0172139" gravcomp="1">
+                        <body name="pin_9_6" pos="0.0587255 0.000383074 0.00217252" quat="0.976571 -0.0854389 0.196755 -0.0172139">
                           <joint name="pin_9_6" class="/" type="slide" stiffness="60" range="-0.0005 0.006" armature="0.002" damping="0.6" axis="0 0 -1" limited="true"/>
-                          <geom name="pin_9_6" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="0.001"/>
+                          <geom name="pin_9_6" class="/" size="0.002 0.005" quat="0.707107 0 0.707107 0" type="capsule" contype="2" conaffinity="4" group="2" friction="0.12" rgba="0.85 0.85 0.8 1" mass="1e-05"/>
                           <site name="marker_9_6" class="/" size="0.0008" pos="0 0 -0.002" group="3" rgba="1 1 1 1"/>
                         </body>
                       </body>
@@ -681,6 +721,6 @@
   </custom>
 
   <keyframe>
-    <key name="home" qpos="1 0 0 0 1 0 0 0 1 0 0 0 1 0 0 0 1 0 0 0 1 0 0 0 1 0 0 0 1 0 0 0 1 0 0 0 1 0 0 0 1 0 0 0 1 0 0 0 1 0 0 0 1 0 0 0 1 0 0 0 1 0 0 0 1 0 0 0 1 0 0 0 1 0 0 0 1 0 0 0 1 0 0 0 1 0 0 0 1 0 0 0 1 0 0 0 1 0 0 0 1 0 0 0 1 0 0 0 1 0 0 0 1 0 0 0 1 0 0 0 1 0 0 0 1 0 0 0 1 0 0 0 1 0 0 0 1 0 0 0 1 0 0 0 1 0 0 0 1 0 0 0 1 0 0 0 1 0 0 0 0.224079 -0.387568 -0.204389 -2.3922 -0.0848722 2.01055 0.0706694 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0" ctrl="0.224079 -0.387568 -0.204389 -2.3922 -0.0848722 2.01055 0.0706694"/>
+    <key name="home" qpos="0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0.224079 -0.387568 -0.204389 -2.3922 -0.0848722 2.01055 0.0706694 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0" ctrl="0.224079 -0.387568 -0.204389 -2.3922 -0.0848722 2.01055 0.0706694"/>
   </keyframe>
 </mujoco>

@@ -125,17 +125,19 @@ def test_stem_parameters_reach_model():
     cfg = SceneConfig(stem=StemConfig(stiffness=0.123, damping=0.0456))
     m = build_model(cfg)
     stem_joints = [j for j in range(m.njnt) if m.joint(j).name.startswith("stem0_j")]
-    assert len(stem_joints) == cfg.stem.segments
+    # two orthogonal bending hinges per stem node
+    assert len(stem_joints) == 2 * cfg.stem.segments
     for j in stem_joints:
-        assert m.jnt_type[j] == mujoco.mjtJoint.mjJNT_BALL
+        assert m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE
         assert m.jnt_stiffness[j] == pytest.approx(0.123)
-        adr = m.jnt_dofadr[j]
-        np.testing.assert_allclose(m.dof_damping[adr : adr + 3], 0.0456)
+        assert m.dof_damping[m.jnt_dofadr[j]] == pytest.approx(0.0456)
+    axes = {tuple(np.round(m.jnt_axis[j], 6)) for j in stem_joints}
+    assert axes == {(1.0, 0.0, 0.0), (0.0, 1.0, 0.0)}
 
 
 def test_stem_segments_reach_model():
     m = build_model(SceneConfig(stem=StemConfig(segments=12, knots=())))
-    assert sum(m.joint(j).name.startswith("stem0_j") for j in range(m.njnt)) == 12
+    assert sum(m.joint(j).name.startswith("stem0_j") for j in range(m.njnt)) == 2 * 12
 
 
 def test_berry_mass_reaches_model():

@@ -23,7 +23,7 @@ BERRY_PREFIX = "berry"  # berry<k>
 
 # --- timing -----------------------------------------------------------------------------------
 TACTILE_FPS = 60.0
-PHYSICS_SUBSTEPS = 4  # physics steps per tactile frame (dt = 1/240 s)
+PHYSICS_SUBSTEPS = 3  # physics steps per tactile frame (dt = 1/180 s)
 TIMESTEP = 1.0 / (TACTILE_FPS * PHYSICS_SUBSTEPS)
 
 

@@ -231,6 +231,12 @@ def _quat_from_mat(R: np.ndarray) -> np.ndarray:
     return q
 
 
+#: Pads are nearly massless (the membrane's inertia is the joint armature), so gravity sags them
+#: by mass * g / stiffness = 1.6 um only, whatever the finger's orientation.
+_PIN_MASS = 1e-5
+_PIN_ARMATURE = 0.002
+
+
 def _membrane_mesh(geom: FingerGeometry, n_ax: int = 12, n_th: int = 16) -> tuple[list, list]:
     """Vertices and faces of the visual half-cone membrane surface (finger frame)."""
     xs = np.linspace(geom.x_base, geom.x_tip, n_ax)
@@ -316,19 +322,18 @@ def _add_finger(flange, geom: FingerGeometry, mem: MembraneConfig, mjcf_root) ->
         R = np.stack([ax, t, n], axis=1)  # pin frame: x along generatrix, z outward normal
         centre = pins.position[i] - n * mem.pad_radius
         body = finger.add(
-            "body", name=f"{C.PIN_PREFIX}_{rr}_{cc}", pos=centre, quat=_quat_from_mat(R),
-            gravcomp=1,
+            "body", name=f"{C.PIN_PREFIX}_{rr}_{cc}", pos=centre, quat=_quat_from_mat(R)
         )
         body.add(
             "joint", name=f"{C.PIN_PREFIX}_{rr}_{cc}", type="slide", axis=[0, 0, -1],
-            stiffness=mem.stiffness, damping=mem.damping, armature=0.002,
+            stiffness=mem.stiffness, damping=mem.damping, armature=_PIN_ARMATURE,
             range=[-0.0005, mem.travel], limited=True,
         )
         # Capsule pad along the generatrix, twice the row spacing long, so that each point of
         # the surface is covered by two pads and the stem slides without catching on pad ends.
         body.add(
             "geom", name=f"{C.PIN_PREFIX}_{rr}_{cc}", type="capsule",
-            size=[mem.pad_radius, half_len], zaxis=[1, 0, 0], mass=0.001,
+            size=[mem.pad_radius, half_len], zaxis=[1, 0, 0], mass=_PIN_MASS,
             friction=[mem.friction, 0.005, 0.0001], condim=3,
             contype=_FINGER_BIT, conaffinity=_PLANT_BIT, rgba=[0.85, 0.85, 0.8, 1], group=2,
         )
@@ -435,10 +440,16 @@ def add_plants(
         for j in range(st.segments):
             if j > 0:
                 body = body.add_body(name=f"{C.STEM_PREFIX}{k}_seg{j}", pos=[0, 0, -seg_len])
-            jt = body.add_joint(name=f"{C.STEM_PREFIX}{k}_j{j}", type=mujoco.mjtJoint.mjJNT_BALL)
-            jt.stiffness = [st.stiffness, 0, 0]
-            jt.damping = [st.damping, 0, 0]
-            jt.armature = 1e-5
+            # Two orthogonal bending hinges per node (a wire bends; its twist does not matter
+            # here and a ball joint would cost a third DOF and quaternion integration).
+            for ax_name, axis in (("x", [1, 0, 0]), ("y", [0, 1, 0])):
+                jt = body.add_joint(
+                    name=f"{C.STEM_PREFIX}{k}_j{j}{ax_name}", type=mujoco.mjtJoint.mjJNT_HINGE,
+                    axis=axis,
+                )
+                jt.stiffness = [st.stiffness, 0, 0]
+                jt.damping = [st.damping, 0, 0]
+                jt.armature = 1e-5
             body.add_geom(
                 name=f"{C.STEM_PREFIX}{k}_g{j}", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
                 fromto=[0, 0, 0, 0, 0, -seg_len], size=[st.radius, 0, 0], density=1500,

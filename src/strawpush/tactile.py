@@ -16,16 +16,17 @@ toward the bottom of the image so that the half-cone (``y >= 0``, the membrane s
 membrane's base ring is at the top edge, the tip near the bottom centre and the ridge that touches
 the stem (``theta = 0``) runs down the vertical centre line.
 
-Shading: a dark interior with an LED vignette; each marker is an anti-aliased white dot whose size
+Shading: a dark interior with an LED vignette; each marker is an anti-aliased white disk (exact
+pixel coverage, splatted for all markers at once with NumPy) whose size
 falls with its distance from the lens and whose brightness is the LED's irradiance: inverse square
 in the distance times the beam pattern ``cos(angle)^power`` of an LED beside the lens pointing along
 the axis, clipped to white. Dot centres are drawn with 1/16 pixel precision (OpenCV ``shift=4``).
 Pin travels below ``deadband`` (10 um, ~0.03 px, far below what the camera resolves) are dropped:
 accelerating the finger moves untouched pins by at most ~3 um, and without the deadband such
-invisible motions could flip a 1/16-px rounding. So an untouched membrane gives exactly the
+invisible motions could flip the rounding of a grey level. So an untouched membrane gives exactly the
 reference image, while any real contact (0.1-2 mm of travel) is unaffected.
 
-Rendering is pure NumPy + OpenCV (no OpenGL), >1000 frames/s on one core
+Rendering is pure NumPy (no OpenGL), >1000 frames/s on one core
 (``strawpush bench`` prints the figure).
 """
 
@@ -41,8 +42,7 @@ from .finger import FingerGeometry
 
 __all__ = ["TactileRenderer", "TactileStyle"]
 
-_SHIFT = 4
-_SCALE = 1 << _SHIFT
+_PAD = 8  # canvas margin [px] for splatting markers near the image border
 
 
 @dataclass(frozen=True)
@@ -96,11 +96,19 @@ class TactileRenderer:
         self._grid = (g.n_rows, g.n_cols)
         self._ds_axial = g.row_spacing * np.sqrt(1.0 + g.slope**2)
         dth = float(g.col_theta()[1] - g.col_theta()[0])
-        self._ds_circ = (g.radius(g.row_x()) * dth)[:, None]  # (n_rows, 1)
+        self._inv_ds_circ = 1.0 / (g.radius(g.row_x()) * dth)[:, None]  # (n_rows, 1)
+        self._axial_s = self._axial / self._ds_axial
         s = st.size
         self._c = np.array([0.5 * s, st.principal_v * s])
         self._f = (st.principal_v * s) / st.fov_half_angle  # px per rad (equidistant)
         self._background = self._make_background()
+        color = np.asarray(self.style.marker_color, dtype=np.float64)
+        lut = np.rint(np.linspace(0.0, 1.0, 256)[:, None] * color).astype(np.uint8)
+        self._marker_lut = np.ascontiguousarray(lut.reshape(1, 256, 3))
+        w = np.arange(-3, 4)
+        du, dv = np.meshgrid(w, w)
+        self._win_du = du.ravel()[None, :]
+        self._win_dv = dv.ravel()[None, :]
         self._reference = self._render_clean(np.zeros(self.n_markers))
 
     # --- public -------------------------------------------------------------------------------
@@ -115,9 +123,9 @@ class TactileRenderer:
         db = self.style.deadband
         q = np.sign(q) * np.maximum(np.abs(q) - db, 0.0)
         qg = q.reshape(self._grid)
-        ga = np.gradient(qg, self._ds_axial, axis=0).ravel()
-        gt = (np.gradient(qg, axis=1) / self._ds_circ).ravel()
-        tilt = ga[:, None] * self._axial + gt[:, None] * self._tangent
+        tilt = _grad(qg, 0).ravel()[:, None] * self._axial_s + (
+            _grad(qg, 1) * self._inv_ds_circ
+        ).ravel()[:, None] * self._tangent
         return self._rest - self._normal * q[:, None] - self.style.pin_length * tilt
 
     def project(self, points: np.ndarray) -> np.ndarray:
@@ -127,9 +135,10 @@ class TactileRenderer:
         alpha = np.arctan2(rho, x)
         rad = self._f * alpha
         inv = np.divide(rad, rho, out=np.zeros_like(rho), where=rho > 1e-12)
-        u = self._c[0] + inv * z
-        v = self._c[1] - inv * y
-        return np.stack([u, v], axis=1)
+        out = np.empty((len(points), 2))
+        out[:, 0] = self._c[0] + inv * z
+        out[:, 1] = self._c[1] - inv * y
+        return out
 
     def render(
         self, travel: np.ndarray, rng: np.random.Generator | None = None
@@ -149,25 +158,34 @@ class TactileRenderer:
         return img
 
     def _render_clean(self, travel: np.ndarray) -> np.ndarray:
+        st = self.style
         pts = self.marker_positions(travel)
         uv = self.project(pts)
-        dist = np.linalg.norm(pts, axis=1)
-        st = self.style
-        radius = st.marker_radius_px * st.marker_ref_dist / np.maximum(dist, 1e-3)
-        cos_a = np.clip(pts[:, 0] / np.maximum(dist, 1e-9), 0.0, 1.0)
-        irr = st.led_gain * cos_a**st.led_beam_power * (st.marker_ref_dist / np.maximum(dist, 1e-3)) ** 2
-        bright = np.clip(irr, 0.15, 1.0)
-        img = self._background.copy()
-        uv_i = np.rint(uv * _SCALE).astype(np.int64)
-        rad_i = np.maximum(np.rint(radius * _SCALE).astype(np.int64), _SCALE // 2)
-        col = np.asarray(st.marker_color)[None, :] * bright[:, None]
-        order = np.argsort(-dist)  # far markers first, so nearer ones are drawn on top
-        circle, aa = cv2.circle, cv2.LINE_AA
-        for (u, v), r, c in zip(
-            uv_i[order].tolist(), rad_i[order].tolist(), col[order].tolist(), strict=True
-        ):
-            circle(img, (u, v), r, c, -1, aa, _SHIFT)
-        return img
+        dist = np.sqrt(np.einsum("ij,ij->i", pts, pts))
+        inv = st.marker_ref_dist / np.maximum(dist, 1e-3)
+        radius = st.marker_radius_px * inv
+        cos_a = np.minimum(np.maximum(pts[:, 0], 0.0) / np.maximum(dist, 1e-9), 1.0)
+        bright = np.clip(st.led_gain * cos_a**st.led_beam_power * inv * inv, 0.15, 1.0)
+        # Splat anti-aliased disks, all markers at once: the coverage of each pixel in a
+        # window around each marker is clip(radius + 0.5 - distance, 0, 1); overlapping white
+        # dots on the dark interior composite by maximum. The canvas has a margin of _PAD
+        # pixels so that windows never leave it (centres far outside are clamped to the margin,
+        # where their coverage of the visible image is zero).
+        size, pad = st.size, _PAD
+        px = np.clip(np.floor(uv), -pad + 3, size + pad - 4).astype(np.int64)
+        uu = px[:, 0:1] + self._win_du  # (n, 49)
+        vv = px[:, 1:2] + self._win_dv
+        du = uu + 0.5 - uv[:, 0:1]
+        dv = vv + 0.5 - uv[:, 1:2]
+        cov = np.clip(radius[:, None] + 0.5 - np.sqrt(du * du + dv * dv), 0.0, 1.0)
+        cov *= bright[:, None]
+        w = size + 2 * pad
+        layer = np.zeros(w * w)
+        np.maximum.at(layer, ((vv + pad) * w + (uu + pad)).ravel(), cov.ravel())
+        lay = layer.reshape(w, w)[pad : pad + size, pad : pad + size]
+        level = (lay * 255.0 + 0.5).astype(np.uint8)  # marker irradiance, 256 levels
+        markers = cv2.LUT(cv2.cvtColor(level, cv2.COLOR_GRAY2BGR), self._marker_lut)
+        return np.maximum(self._background, markers)
 
     # --- helpers ------------------------------------------------------------------------------
     def _check_travel(self, travel: np.ndarray) -> np.ndarray:
@@ -189,3 +207,18 @@ class TactileRenderer:
         glow = np.exp(-(du**2 + dv**2) / 0.18)
         img = np.asarray(st.background)[None, None, :] + glow[..., None] * np.asarray(st.vignette)
         return np.clip(img, 0, 255).astype(np.uint8)
+
+
+def _grad(a: np.ndarray, axis: int) -> np.ndarray:
+    """Finite differences per grid step (central inside, one-sided at the edges), like
+    ``np.gradient`` with unit spacing but without its overhead on small arrays."""
+    out = np.empty_like(a)
+    if axis == 0:
+        out[1:-1] = 0.5 * (a[2:] - a[:-2])
+        out[0] = a[1] - a[0]
+        out[-1] = a[-1] - a[-2]
+    else:
+        out[:, 1:-1] = 0.5 * (a[:, 2:] - a[:, :-2])
+        out[:, 0] = a[:, 1] - a[:, 0]
+        out[:, -1] = a[:, -1] - a[:, -2]
+    return out
