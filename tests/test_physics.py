@@ -47,10 +47,12 @@ def _push(options: TaskOptions, rate=0.0, hold_rate=None, hold_frames=0, keep_im
     }
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def open_loop(zone: int, distance: float = 0.06, scene: str = "single", trajectory="linear"):
-    return _push(TaskOptions(zone=zone, distance=distance, scene=scene, trajectory=trajectory),
-                 keep_images=True)
+    return _push(
+        TaskOptions(zone=zone, distance=distance, scene=scene, trajectory=trajectory),
+        keep_images=True,
+    )
 
 
 def _disp(loc: np.ndarray) -> float:
@@ -66,7 +68,9 @@ def test_open_loop_push_slides_stem_toward_tip_by_20_percent(zone):
     first = loc[np.isfinite(loc)][0]
     # the first contact is where the zone says it is
     assert abs(first - 1000 * GEOM.zone_location(zone)) < 1.0
-    assert _disp(loc) >= 0.2 * L_MM, f"zone {zone}: displacement {_disp(loc):.1f} mm < 20% of {L_MM} mm"
+    assert _disp(loc) >= 0.2 * L_MM, (
+        f"zone {zone}: displacement {_disp(loc):.1f} mm < 20% of {L_MM} mm"
+    )
     # it slides toward the tip (larger distance from the lens): the cone narrows that way
     assert loc[np.isfinite(loc)][-1] > first + 0.15 * L_MM
 
@@ -112,7 +116,7 @@ def test_no_contact_image_equals_reference():
     ol = open_loop(3)
     first = int(np.argmax(np.isfinite(ol["loc"])))
     assert first > 0
-    for img in ol["images"][: first]:
+    for img in ol["images"][:first]:
         assert np.array_equal(img, ol["task"].sensor.reference())
 
 

@@ -17,7 +17,9 @@ def _register() -> None:
     except ImportError:  # pragma: no cover - gymnasium is a core dependency
         return
     if ENV_ID not in gymnasium.registry:
-        gymnasium.register(id=ENV_ID, entry_point="strawpush.env:StemPushEnv", max_episode_steps=900)
+        gymnasium.register(
+            id=ENV_ID, entry_point="strawpush.env:StemPushEnv", max_episode_steps=900
+        )
 
 
 _register()

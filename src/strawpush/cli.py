@@ -29,7 +29,9 @@ def _zones(s: str) -> list[int]:
     try:
         zs = [int(z) for z in s.split(",") if z.strip()]
     except ValueError:
-        raise argparse.ArgumentTypeError(f"zones must be a comma list of 1, 2, 3; got {s!r}") from None
+        raise argparse.ArgumentTypeError(
+            f"zones must be a comma list of 1, 2, 3; got {s!r}"
+        ) from None
     if not zs or any(z not in (1, 2, 3) for z in zs):
         raise argparse.ArgumentTypeError(f"zones must be a comma list of 1, 2, 3; got {s!r}")
     return zs
@@ -75,8 +77,13 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "demo":
             from .demo import run_demo
 
-            run_demo(args.out, zones=args.zones, scene=args.scene, trajectory=args.trajectory,
-                     seed=args.seed)
+            run_demo(
+                args.out,
+                zones=args.zones,
+                scene=args.scene,
+                trajectory=args.trajectory,
+                seed=args.seed,
+            )
         elif args.command == "perf":
             from .perf import run_perf
 
@@ -135,8 +142,10 @@ def _snapshot(args: argparse.Namespace) -> None:
 
 def _view(args: argparse.Namespace) -> None:
     if not os.environ.get("DISPLAY") and sys.platform.startswith("linux"):
-        raise StrawpushError("`strawpush view` needs a display (DISPLAY is not set); "
-                             "use `strawpush snapshot` or `strawpush demo` instead")
+        raise StrawpushError(
+            "`strawpush view` needs a display (DISPLAY is not set); "
+            "use `strawpush snapshot` or `strawpush demo` instead"
+        )
     import mujoco.viewer
 
     from .task import PushTask, TaskOptions
@@ -152,4 +161,3 @@ def _view(args: argparse.Namespace) -> None:
 
 if __name__ == "__main__":  # pragma: no cover
     raise SystemExit(main())
-

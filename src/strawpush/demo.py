@@ -55,9 +55,15 @@ def record_push(options: TaskOptions, residual=None) -> tuple[PushRecord, PushTa
         t.append(task.physics.time)
     wall = time.perf_counter() - wall0
     rec = PushRecord(
-        t=np.asarray(t), location_mm=np.asarray(loc), force=np.asarray(force),
-        in_contact=np.asarray(inc), ee_pose=np.asarray(pose), twist=np.asarray(twist),
-        images=np.asarray(images), reference=task.sensor.reference(), wall_s=wall,
+        t=np.asarray(t),
+        location_mm=np.asarray(loc),
+        force=np.asarray(force),
+        in_contact=np.asarray(inc),
+        ee_pose=np.asarray(pose),
+        twist=np.asarray(twist),
+        images=np.asarray(images),
+        reference=task.sensor.reference(),
+        wall_s=wall,
     )
     return rec, task
 
@@ -101,7 +107,9 @@ def location_plot(records: dict[int, PushRecord], finger_length_mm: float, path:
         ax1.axhline(rec["reference_mm"], color=line.get_color(), ls=":", lw=1)
         ax2.plot(rec["t"], rec["force"], color=line.get_color())
     ax1.set_ylabel("stem location [mm from lens]")
-    ax1.set_title(f"Open-loop push: stem slides along the finger (length {finger_length_mm:.0f} mm)")
+    ax1.set_title(
+        f"Open-loop push: stem slides along the finger (length {finger_length_mm:.0f} mm)"
+    )
     ax1.legend(loc="best")
     ax1.grid(alpha=0.3)
     ax2.set_ylabel("contact force [N]")
@@ -115,7 +123,10 @@ def location_plot(records: dict[int, PushRecord], finger_length_mm: float, path:
 
 
 def run_demo(
-    out: Path, zones: list[int] | None = None, scene: str = "single", trajectory: str = "linear",
+    out: Path,
+    zones: list[int] | None = None,
+    scene: str = "single",
+    trajectory: str = "linear",
     seed: int = 0,
 ) -> dict[str, Any]:
     zones = zones or [1, 2, 3]
@@ -125,7 +136,9 @@ def run_demo(
     summary: dict[str, Any] = {"scene": scene, "trajectory": trajectory, "zones": {}}
     finger_len = 0.0
     for zone in tqdm(zones, desc="pushes", unit="push"):
-        rec, task = record_push(TaskOptions(trajectory=trajectory, scene=scene, zone=zone, seed=seed))
+        rec, task = record_push(
+            TaskOptions(trajectory=trajectory, scene=scene, zone=zone, seed=seed)
+        )
         finger_len = task.finger_length_mm
         rec["reference_mm"] = task.reference_location_mm
         records[zone] = rec
@@ -133,7 +146,9 @@ def run_demo(
         sim_t = float(rec["t"][-1] - rec["t"][0]) + task.control_dt
         summary["zones"][zone] = {
             "reference_mm": task.reference_location_mm,
-            "final_location_mm": float(loc[np.isfinite(loc)][-1]) if np.isfinite(loc).any() else None,
+            "final_location_mm": float(loc[np.isfinite(loc)][-1])
+            if np.isfinite(loc).any()
+            else None,
             "max_displacement_mm": max_displacement(loc),
             "max_displacement_frac": max_displacement(loc) / finger_len,
             "slips": slip_instances(loc / finger_len, SLIP_THRESHOLD),
@@ -147,17 +162,25 @@ def run_demo(
     tmp = out / "summary.json.tmp"
     tmp.write_text(json.dumps(summary, indent=2))
     os.replace(tmp, out / "summary.json")
-    print(f"\nstrawpush demo - open-loop {trajectory} push, {scene} scene "
-          f"(finger length {finger_len:.0f} mm)")
-    print(f"{'zone':>4} {'start mm':>9} {'end mm':>8} {'max disp mm':>12} {'% length':>9} "
-          f"{'slips':>6} {'max F [N]':>10} {'x realtime':>11}")
+    print(
+        f"\nstrawpush demo - open-loop {trajectory} push, {scene} scene "
+        f"(finger length {finger_len:.0f} mm)"
+    )
+    print(
+        f"{'zone':>4} {'start mm':>9} {'end mm':>8} {'max disp mm':>12} {'% length':>9} "
+        f"{'slips':>6} {'max F [N]':>10} {'x realtime':>11}"
+    )
     for zone, z in summary["zones"].items():
         end = z["final_location_mm"]
-        print(f"{zone:>4} {z['reference_mm']:>9.1f} {end if end is not None else float('nan'):>8.1f} "
-              f"{z['max_displacement_mm']:>12.1f} {100 * z['max_displacement_frac']:>8.0f}% "
-              f"{z['slips']:>6d} {z['max_force_N']:>10.2f} {z['realtime_factor']:>11.1f}")
-    print(f"wrote {out / 'tactile_contact_sheet.png'}, {out / 'stem_location.png'}, "
-          f"{out / 'summary.json'}")
+        print(
+            f"{zone:>4} {z['reference_mm']:>9.1f} {end if end is not None else float('nan'):>8.1f} "
+            f"{z['max_displacement_mm']:>12.1f} {100 * z['max_displacement_frac']:>8.0f}% "
+            f"{z['slips']:>6d} {z['max_force_N']:>10.2f} {z['realtime_factor']:>11.1f}"
+        )
+    print(
+        f"wrote {out / 'tactile_contact_sheet.png'}, {out / 'stem_location.png'}, "
+        f"{out / 'summary.json'}"
+    )
     return summary
 
 

@@ -33,7 +33,7 @@ LOST_FRAMES = 12
 class StemPushEnv(gym.Env):
     """Push a hanging strawberry stem with the tactile finger; keep it from sliding."""
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 60}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 60}  # noqa: RUF012 (gymnasium API)
 
     def __init__(
         self,

@@ -20,10 +20,13 @@ Units and frames
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
 
 import mujoco
 import numpy as np
-from dm_control import mjcf
+
+if TYPE_CHECKING:  # dm_control is imported lazily: it is only needed to build models
+    from dm_control import mjcf
 
 from .constants import ARM_ACTUATORS, ARM_JOINTS, FLANGE_SITE, TCP_SITE
 from .errors import ConfigError
@@ -95,6 +98,16 @@ for _arr in (KP, KV, Q_HOME):
 
 
 # --- analytic forward kinematics --------------------------------------------------------------
+def _mjcf() -> Any:
+    """dm_control's MJCF builder, imported on first use (without a GLFW display probe)."""
+    import os
+
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from dm_control import mjcf
+
+    return mjcf
+
+
 def _mdh(a: float, d: float, alpha: float, theta: float) -> np.ndarray:
     """RotX(alpha) · TransX(a) · RotZ(theta) · TransZ(d) as a 4x4 homogeneous matrix."""
     ca, sa = np.cos(alpha), np.sin(alpha)
@@ -407,6 +420,7 @@ def build_arm_model(
     if not np.isfinite(timestep) or timestep <= 0.0:
         raise ConfigError(f"timestep must be finite and > 0, got {timestep}")
 
+    mjcf = _mjcf()
     root = mjcf.RootElement(model="panda_arm")
     root.option.timestep = timestep
     root.option.integrator = "implicitfast"

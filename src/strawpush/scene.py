@@ -266,23 +266,35 @@ def _add_finger(flange, geom: FingerGeometry, mem: MembraneConfig, mjcf_root) ->
     )
     # The finger frame origin is the camera lens (site "tcp").
     finger.add("site", name=C.TCP_SITE, pos=[0, 0, 0], size=[0.002], rgba=[1, 0, 0, 1])
-    finger.add(
-        "inertial", pos=[-0.015, 0, 0], mass=0.15, diaginertia=[8e-5, 8e-5, 8e-5]
-    )
+    finger.add("inertial", pos=[-0.015, 0, 0], mass=0.15, diaginertia=[8e-5, 8e-5, 8e-5])
     dark = [0.15, 0.15, 0.17, 1]
     # Bracket from the flange down to the camera housing, and the housing itself (camera, LED),
     # from behind the lens to the membrane base ring.
     flange_in_finger = -FINGER_IN_FLANGE.T @ FINGER_MOUNT
     finger.add(
-        "geom", name="finger_bracket", type="box",
+        "geom",
+        name="finger_bracket",
+        type="box",
         size=[0.012, 0.02, 0.5 * flange_in_finger[2]],
-        pos=[flange_in_finger[0] + 0.005, 0, 0.5 * flange_in_finger[2]], rgba=dark,
-        contype=0, conaffinity=0, group=1, mass=0,
+        pos=[flange_in_finger[0] + 0.005, 0, 0.5 * flange_in_finger[2]],
+        rgba=dark,
+        contype=0,
+        conaffinity=0,
+        group=1,
+        mass=0,
     )
     finger.add(
-        "geom", name="finger_housing", type="cylinder", size=[geom.r_base + 0.003, 0.5 * (geom.x_base + 0.02)],
-        pos=[0.5 * (geom.x_base - 0.02), 0, 0], zaxis=[1, 0, 0], rgba=dark,
-        contype=_FINGER_BIT, conaffinity=_PLANT_BIT, group=1, mass=0,
+        "geom",
+        name="finger_housing",
+        type="cylinder",
+        size=[geom.r_base + 0.003, 0.5 * (geom.x_base + 0.02)],
+        pos=[0.5 * (geom.x_base - 0.02), 0, 0],
+        zaxis=[1, 0, 0],
+        rgba=dark,
+        contype=_FINGER_BIT,
+        conaffinity=_PLANT_BIT,
+        group=1,
+        mass=0,
     )
     # Rigid flat back of the half cone (the cut plane, a trapezoid following the cone's radius),
     # so plants behind the finger cannot pass through it.
@@ -293,25 +305,52 @@ def _add_finger(flange, geom: FingerGeometry, mem: MembraneConfig, mjcf_root) ->
                 back.append([x, y, z])
     mjcf_root.asset.add("mesh", name="finger_back_mesh", vertex=np.asarray(back).ravel())
     finger.add(
-        "geom", name="finger_back", type="mesh", mesh="finger_back_mesh", rgba=dark,
-        contype=_FINGER_BIT, conaffinity=_PLANT_BIT, group=1, mass=0,
+        "geom",
+        name="finger_back",
+        type="mesh",
+        mesh="finger_back_mesh",
+        rgba=dark,
+        contype=_FINGER_BIT,
+        conaffinity=_PLANT_BIT,
+        group=1,
+        mass=0,
     )
     verts, faces = _membrane_mesh(geom)
     mjcf_root.asset.add(
-        "mesh", name="membrane_mesh",
-        vertex=np.asarray(verts).ravel(), face=np.asarray(faces).ravel(),
+        "mesh",
+        name="membrane_mesh",
+        vertex=np.asarray(verts).ravel(),
+        face=np.asarray(faces).ravel(),
     )
     finger.add(
-        "geom", name="membrane_skin", type="mesh", mesh="membrane_mesh",
-        rgba=[0.05, 0.05, 0.05, 0.35], contype=0, conaffinity=0, group=2, mass=0,
+        "geom",
+        name="membrane_skin",
+        type="mesh",
+        mesh="membrane_mesh",
+        rgba=[0.05, 0.05, 0.05, 0.35],
+        contype=0,
+        conaffinity=0,
+        group=2,
+        mass=0,
     )
     # Camera at the lens, looking along +x (MuJoCo cameras look along their -z).
     finger.add(
-        "camera", name=C.FINGER_CAMERA, pos=[0, 0, 0], xyaxes=[0, -1, 0, 0, 0, 1], fovy=130,
+        "camera",
+        name=C.FINGER_CAMERA,
+        pos=[0, 0, 0],
+        xyaxes=[0, -1, 0, 0, 0, 1],
+        fovy=130,
     )
     finger.add(
-        "light", name=C.FINGER_LIGHT, pos=[0.004, 0, 0], dir=[1, 0, 0], directional=False,
-        castshadow=False, diffuse=[0.9, 0.9, 0.85], cutoff=80, attenuation=[0.2, 10, 0],
+        "light",
+        name=C.FINGER_LIGHT,
+        pos=[0.004, 0, 0],
+        dir=[1, 0, 0],
+        directional=False,
+        castshadow=False,
+        diffuse=[0.9, 0.9, 0.85],
+        cutoff=80,
+        attenuation=[0.2, 10, 0],
     )
     pins = geom.pins()
     half_len = geom.row_spacing  # capsules overlap their neighbours by one row
@@ -325,22 +364,40 @@ def _add_finger(flange, geom: FingerGeometry, mem: MembraneConfig, mjcf_root) ->
             "body", name=f"{C.PIN_PREFIX}_{rr}_{cc}", pos=centre, quat=_quat_from_mat(R)
         )
         body.add(
-            "joint", name=f"{C.PIN_PREFIX}_{rr}_{cc}", type="slide", axis=[0, 0, -1],
-            stiffness=mem.stiffness, damping=mem.damping, armature=_PIN_ARMATURE,
-            range=[-0.0005, mem.travel], limited=True,
+            "joint",
+            name=f"{C.PIN_PREFIX}_{rr}_{cc}",
+            type="slide",
+            axis=[0, 0, -1],
+            stiffness=mem.stiffness,
+            damping=mem.damping,
+            armature=_PIN_ARMATURE,
+            range=[-0.0005, mem.travel],
+            limited=True,
         )
         # Capsule pad along the generatrix, twice the row spacing long, so that each point of
         # the surface is covered by two pads and the stem slides without catching on pad ends.
         body.add(
-            "geom", name=f"{C.PIN_PREFIX}_{rr}_{cc}", type="capsule",
-            size=[mem.pad_radius, half_len], zaxis=[1, 0, 0], mass=_PIN_MASS,
-            friction=[mem.friction, 0.005, 0.0001], condim=3,
-            contype=_FINGER_BIT, conaffinity=_PLANT_BIT, rgba=[0.85, 0.85, 0.8, 1], group=2,
+            "geom",
+            name=f"{C.PIN_PREFIX}_{rr}_{cc}",
+            type="capsule",
+            size=[mem.pad_radius, half_len],
+            zaxis=[1, 0, 0],
+            mass=_PIN_MASS,
+            friction=[mem.friction, 0.005, 0.0001],
+            condim=3,
+            contype=_FINGER_BIT,
+            conaffinity=_PLANT_BIT,
+            rgba=[0.85, 0.85, 0.8, 1],
+            group=2,
         )
         # The marker: a white dot on the inner surface (what the internal camera sees).
         body.add(
-            "site", name=f"marker_{rr}_{cc}", pos=[0, 0, -mem.pad_radius], size=[0.0008],
-            rgba=[1, 1, 1, 1], group=3,
+            "site",
+            name=f"marker_{rr}_{cc}",
+            pos=[0, 0, -mem.pad_radius],
+            size=[0.0008],
+            rgba=[1, 1, 1, 1],
+            group=3,
         )
 
 
@@ -353,22 +410,37 @@ def _base_mjcf_xml(geom: FingerGeometry, mem: MembraneConfig) -> str:
     root = mjcf.RootElement(model="strawpush_franka_cluster")
     root.compiler.set_attributes(angle="radian", autolimits=True)
     root.option.set_attributes(
-        timestep=C.TIMESTEP, integrator="implicitfast", cone="elliptic", solver="Newton",
-        iterations=50, tolerance=1e-6,
+        timestep=C.TIMESTEP,
+        integrator="implicitfast",
+        cone="elliptic",
+        solver="Newton",
+        iterations=50,
+        tolerance=1e-6,
     )
     root.visual.quality.set_attributes(shadowsize=0, offsamples=0, numslices=8, numstacks=4)
     root.visual.headlight.set_attributes(ambient=[0.4, 0.4, 0.4], diffuse=[0.6, 0.6, 0.6])
     root.visual.map.set_attributes(znear=0.01)
     root.asset.add(
-        "texture", name="grid", type="2d", builtin="checker", width=256, height=256,
-        rgb1=[0.82, 0.82, 0.8], rgb2=[0.7, 0.7, 0.68],
+        "texture",
+        name="grid",
+        type="2d",
+        builtin="checker",
+        width=256,
+        height=256,
+        rgb1=[0.82, 0.82, 0.8],
+        rgb2=[0.7, 0.7, 0.68],
     )
     root.asset.add("material", name="grid", texture="grid", texrepeat=[8, 8])
     wb = root.worldbody
     wb.add("light", name="sun", pos=[0.5, -0.5, 1.5], dir=[0, 0.3, -1], castshadow=False)
     wb.add(
-        "geom", name="table", type="plane", size=[1.2, 1.2, 0.05], material="grid",
-        contype=0, conaffinity=0,
+        "geom",
+        name="table",
+        type="plane",
+        size=[1.2, 1.2, 0.05],
+        material="grid",
+        contype=0,
+        conaffinity=0,
     )
     wb.add(
         "camera", name="overview", pos=[1.05, -0.75, 0.75], xyaxes=[0.6, 0.8, 0, -0.3, 0.2, 0.93]
@@ -379,14 +451,24 @@ def _base_mjcf_xml(geom: FingerGeometry, mem: MembraneConfig) -> str:
     gx = float(HOME_TCP_POS[0] + geom.x_base + 0.5 * geom.length)
     for s in (-1, 1):
         wb.add(
-            "geom", name=f"rig_post{'_l' if s < 0 else '_r'}", type="box",
-            size=[0.01, 0.01, 0.5 * (anchor_z + 0.02)], pos=[gx + 0.12, s * 0.35, 0.5 * (anchor_z + 0.02)],
-            rgba=grey, contype=0, conaffinity=0,
+            "geom",
+            name=f"rig_post{'_l' if s < 0 else '_r'}",
+            type="box",
+            size=[0.01, 0.01, 0.5 * (anchor_z + 0.02)],
+            pos=[gx + 0.12, s * 0.35, 0.5 * (anchor_z + 0.02)],
+            rgba=grey,
+            contype=0,
+            conaffinity=0,
         )
     wb.add(
-        "geom", name="gutter", type="box", size=[0.06, 0.36, 0.02],
-        pos=[gx + 0.08, 0, anchor_z + 0.02], rgba=[0.2, 0.35, 0.25, 1],
-        contype=0, conaffinity=0,
+        "geom",
+        name="gutter",
+        type="box",
+        size=[0.06, 0.36, 0.02],
+        pos=[gx + 0.08, 0, anchor_z + 0.02],
+        rgba=[0.2, 0.35, 0.25, 1],
+        contype=0,
+        conaffinity=0,
     )
     wb.add("body", name=C.RIG_BODY, pos=[gx, 0.0, anchor_z])
     flange = panda.add_panda(wb)
@@ -418,9 +500,7 @@ def main_anchor_in_rig(cfg: SceneConfig, geom: FingerGeometry, rig_world: np.nda
     return world - rig_world
 
 
-def add_plants(
-    spec: mujoco.MjSpec, cfg: SceneConfig, geom: FingerGeometry | None = None
-) -> None:
+def add_plants(spec: mujoco.MjSpec, cfg: SceneConfig, geom: FingerGeometry | None = None) -> None:
     """Grow the configured berries under the rig body of ``spec``."""
     geom = geom or FingerGeometry()
     rig = spec.body(C.RIG_BODY)
@@ -434,7 +514,7 @@ def add_plants(
     for k, b in enumerate(cfg.plant_berries()):
         seg_len = st.segment_length * b.length_scale
         parent = rig.add_body(
-            name=f"{C.STEM_PREFIX}{k}_seg0", pos=(base + [b.dx, b.dy, b.dz]).tolist()
+            name=f"{C.STEM_PREFIX}{k}_seg0", pos=(base + np.array([b.dx, b.dy, b.dz])).tolist()
         )
         body = parent
         for j in range(st.segments):
@@ -444,44 +524,72 @@ def add_plants(
             # here and a ball joint would cost a third DOF and quaternion integration).
             for ax_name, axis in (("x", [1, 0, 0]), ("y", [0, 1, 0])):
                 jt = body.add_joint(
-                    name=f"{C.STEM_PREFIX}{k}_j{j}{ax_name}", type=mujoco.mjtJoint.mjJNT_HINGE,
+                    name=f"{C.STEM_PREFIX}{k}_j{j}{ax_name}",
+                    type=mujoco.mjtJoint.mjJNT_HINGE,
                     axis=axis,
                 )
                 jt.stiffness = [st.stiffness, 0, 0]
                 jt.damping = [st.damping, 0, 0]
                 jt.armature = 1e-5
             body.add_geom(
-                name=f"{C.STEM_PREFIX}{k}_g{j}", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                fromto=[0, 0, 0, 0, 0, -seg_len], size=[st.radius, 0, 0], density=1500,
-                friction=fr, contype=_PLANT_BIT, conaffinity=_FINGER_BIT, rgba=green,
+                name=f"{C.STEM_PREFIX}{k}_g{j}",
+                type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                fromto=[0, 0, 0, 0, 0, -seg_len],
+                size=[st.radius, 0, 0],
+                density=1500,
+                friction=fr,
+                contype=_PLANT_BIT,
+                conaffinity=_FINGER_BIT,
+                rgba=green,
             )
             if j in st.knots:
                 body.add_geom(
-                    name=f"{C.STEM_PREFIX}{k}_knot{j}", type=mujoco.mjtGeom.mjGEOM_SPHERE,
-                    pos=[0, 0, -0.5 * seg_len], size=[1.6 * st.radius, 0, 0], mass=1e-4,
-                    friction=fr, contype=_PLANT_BIT, conaffinity=_FINGER_BIT,
+                    name=f"{C.STEM_PREFIX}{k}_knot{j}",
+                    type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                    pos=[0, 0, -0.5 * seg_len],
+                    size=[1.6 * st.radius, 0, 0],
+                    mass=1e-4,
+                    friction=fr,
+                    contype=_PLANT_BIT,
+                    conaffinity=_FINGER_BIT,
                     rgba=[0.4, 0.3, 0.15, 1],
                 )
         # Calyx with sepals (leaves) and the berry at the end of the stem.
         fruit = body.add_body(name=f"{C.BERRY_PREFIX}{k}", pos=[0, 0, -seg_len])
         fruit.add_geom(
-            name=f"{C.BERRY_PREFIX}{k}_calyx", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-            pos=[0, 0, -0.002], size=[0.006, 0.002, 0], mass=5e-4, rgba=green,
-            contype=_PLANT_BIT, conaffinity=_FINGER_BIT, friction=fr,
+            name=f"{C.BERRY_PREFIX}{k}_calyx",
+            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+            pos=[0, 0, -0.002],
+            size=[0.006, 0.002, 0],
+            mass=5e-4,
+            rgba=green,
+            contype=_PLANT_BIT,
+            conaffinity=_FINGER_BIT,
+            friction=fr,
         )
         for s in range(5):
             a = 2 * np.pi * s / 5 + 0.3 * k
             fruit.add_geom(
-                name=f"{C.BERRY_PREFIX}{k}_sepal{s}", type=mujoco.mjtGeom.mjGEOM_BOX,
+                name=f"{C.BERRY_PREFIX}{k}_sepal{s}",
+                type=mujoco.mjtGeom.mjGEOM_BOX,
                 pos=[0.011 * np.cos(a), 0.011 * np.sin(a), -0.004],
-                euler=[0, 0.5, a], size=[0.008, 0.003, 0.0004], mass=1e-4,
-                rgba=[0.2, 0.5, 0.15, 1], contype=_PLANT_BIT, conaffinity=_FINGER_BIT,
+                euler=[0, 0.5, a],
+                size=[0.008, 0.003, 0.0004],
+                mass=1e-4,
+                rgba=[0.2, 0.5, 0.15, 1],
+                contype=_PLANT_BIT,
+                conaffinity=_FINGER_BIT,
                 friction=fr,
             )
         fruit.add_geom(
-            name=f"{C.BERRY_PREFIX}{k}_fruit", type=mujoco.mjtGeom.mjGEOM_ELLIPSOID,
-            pos=[0, 0, -0.019], size=[0.013, 0.013, 0.017], mass=b.mass,
-            rgba=[0.8, 0.08, 0.1, 1], friction=fr, contype=_PLANT_BIT | _BERRY_BIT,
+            name=f"{C.BERRY_PREFIX}{k}_fruit",
+            type=mujoco.mjtGeom.mjGEOM_ELLIPSOID,
+            pos=[0, 0, -0.019],
+            size=[0.013, 0.013, 0.017],
+            mass=b.mass,
+            rgba=[0.8, 0.08, 0.1, 1],
+            friction=fr,
+            contype=_PLANT_BIT | _BERRY_BIT,
             conaffinity=_FINGER_BIT | _BERRY_BIT,
         )
 
@@ -577,7 +685,9 @@ def build_spec(cfg: SceneConfig, xml_path: Path | str | None = None) -> mujoco.M
     return spec
 
 
-def build_model(cfg: SceneConfig | None = None, xml_path: Path | str | None = None) -> mujoco.MjModel:
+def build_model(
+    cfg: SceneConfig | None = None, xml_path: Path | str | None = None
+) -> mujoco.MjModel:
     """Compile the variant described by ``cfg`` (default: single berry, zone 3)."""
     spec = build_spec(cfg or SceneConfig(), xml_path)
     try:
@@ -586,9 +696,33 @@ def build_model(cfg: SceneConfig | None = None, xml_path: Path | str | None = No
         raise SceneError(f"scene variant failed to compile: {e}") from e
 
 
+def arm_model(xml_path: Path | str | None = None) -> mujoco.MjModel:
+    """Arm-only model (7 DOFs) with the finger frame site ``tcp``, for differential IK.
+
+    Derived from the scene XML by removing the plants and the membrane pins, so the IK model's
+    kinematics are the scene's by construction.
+    """
+    path = Path(xml_path) if xml_path is not None else C.DEFAULT_SCENE_XML
+    spec = mujoco.MjSpec.from_file(str(path))
+    remove_plants(spec)
+    finger = spec.body(C.FINGER_BODY)
+    for b in list(finger.bodies):
+        spec.delete(b)
+    for k in list(spec.keys):
+        spec.delete(k)
+    spec.option.timestep = C.TIMESTEP
+    model = spec.compile()
+    if model.nq != 7:
+        raise SceneError(f"arm-only model has nq={model.nq}, expected 7 (scene has extra joints)")
+    return model
+
+
 def names_with_prefix(model: mujoco.MjModel, obj: mujoco.mjtObj, prefix: str) -> Sequence[str]:
-    n = {mujoco.mjtObj.mjOBJ_BODY: model.nbody, mujoco.mjtObj.mjOBJ_GEOM: model.ngeom,
-         mujoco.mjtObj.mjOBJ_JOINT: model.njnt}[obj]
+    n = {
+        mujoco.mjtObj.mjOBJ_BODY: model.nbody,
+        mujoco.mjtObj.mjOBJ_GEOM: model.ngeom,
+        mujoco.mjtObj.mjOBJ_JOINT: model.njnt,
+    }[obj]
     out = []
     for i in range(n):
         nm = mujoco.mj_id2name(model, obj, i)

@@ -79,7 +79,7 @@ class Physics:
             for pre in (C.STEM_PREFIX, C.BERRY_PREFIX):
                 if nm.startswith(pre):
                     digits = ""
-                    for ch in nm[len(pre):]:
+                    for ch in nm[len(pre) :]:
                         if ch.isdigit():
                             digits += ch
                         else:

@@ -23,7 +23,8 @@ in the distance times the beam pattern ``cos(angle)^power`` of an LED beside the
 the axis, clipped to white. Dot centres are drawn with 1/16 pixel precision (OpenCV ``shift=4``).
 Pin travels below ``deadband`` (10 um, ~0.03 px, far below what the camera resolves) are dropped:
 accelerating the finger moves untouched pins by at most ~3 um, and without the deadband such
-invisible motions could flip the rounding of a grey level. So an untouched membrane gives exactly the
+invisible motions could flip the rounding of a grey level. So an untouched membrane gives exactly
+the
 reference image, while any real contact (0.1-2 mm of travel) is unaffected.
 
 Rendering is pure NumPy (no OpenGL), >1000 frames/s on one core
@@ -123,9 +124,10 @@ class TactileRenderer:
         db = self.style.deadband
         q = np.sign(q) * np.maximum(np.abs(q) - db, 0.0)
         qg = q.reshape(self._grid)
-        tilt = _grad(qg, 0).ravel()[:, None] * self._axial_s + (
-            _grad(qg, 1) * self._inv_ds_circ
-        ).ravel()[:, None] * self._tangent
+        tilt = (
+            _grad(qg, 0).ravel()[:, None] * self._axial_s
+            + (_grad(qg, 1) * self._inv_ds_circ).ravel()[:, None] * self._tangent
+        )
         return self._rest - self._normal * q[:, None] - self.style.pin_length * tilt
 
     def project(self, points: np.ndarray) -> np.ndarray:
@@ -140,9 +142,7 @@ class TactileRenderer:
         out[:, 1] = self._c[1] - inv * y
         return out
 
-    def render(
-        self, travel: np.ndarray, rng: np.random.Generator | None = None
-    ) -> np.ndarray:
+    def render(self, travel: np.ndarray, rng: np.random.Generator | None = None) -> np.ndarray:
         """Tactile image (H, W, 3) uint8 for pin travels ``travel`` (n_markers,) [m].
 
         ``rng`` draws pixel noise when ``style.noise_std > 0``; pass a seeded generator.
@@ -191,9 +191,7 @@ class TactileRenderer:
     def _check_travel(self, travel: np.ndarray) -> np.ndarray:
         q = np.asarray(travel, dtype=float)
         if q.shape != (self.n_markers,):
-            raise ConfigError(
-                f"pin travel must have shape ({self.n_markers},), got {q.shape}"
-            )
+            raise ConfigError(f"pin travel must have shape ({self.n_markers},), got {q.shape}")
         if not np.all(np.isfinite(q)):
             raise ConfigError("pin travel contains NaN or inf (unstable physics?)")
         return q

@@ -1,9 +1,11 @@
 """The push task: a scene, a reference push and a residual wrist rotation about the contact line.
 
 :class:`PushTask` joins a :class:`~strawpush.sim.Physics`, a :class:`~strawpush.robots.SimRobot`,
-a :class:`~strawpush.robots.SimTactileSensor` and a reference :class:`~strawpush.trajectories.Trajectory`.
+a :class:`~strawpush.robots.SimTactileSensor` and a reference
+:class:`~strawpush.trajectories.Trajectory`.
 Each :meth:`PushTask.step` is one 60 Hz tactile frame: the reference twist of that frame plus the
-residual rotation rate ``a`` [rad/s] about the **contact line** - the finger-frame ``z`` axis through
+residual rotation rate ``a`` [rad/s] about the **contact line** - the finger-frame ``z`` axis
+through
 the reference contact point (the initial contact, known from the task definition, not from the
 simulator's ground truth) - is sent to the robot, the physics advances, and the ground truth is read
 for labels and metrics.
@@ -72,7 +74,9 @@ class TaskOptions:
         return tuple(f.name for f in dataclasses.fields(cls))
 
     @classmethod
-    def from_dict(cls, options: dict[str, Any] | None, base: TaskOptions | None = None) -> TaskOptions:
+    def from_dict(
+        cls, options: dict[str, Any] | None, base: TaskOptions | None = None
+    ) -> TaskOptions:
         """Options from a dict; unknown keys are an error naming the allowed ones."""
         base = base or cls()
         if not options:
@@ -145,7 +149,11 @@ class PushTask:
         # The reference contact point (finger frame): where the stem first touches, by design.
         self.reference_location = g.zone_location(cfg.zone) + cfg.contact_offset
         self.pivot_finger = np.array(
-            [self.reference_location, float(g.radius(self.reference_location)) + cfg.stem.radius, 0.0]
+            [
+                self.reference_location,
+                float(g.radius(self.reference_location)) + cfg.stem.radius,
+                0.0,
+            ]
         )
         self.trajectory = self._reference()
         self.k = 0
@@ -164,20 +172,30 @@ class PushTask:
         start = self.physics.ee_pose()
         if o.trajectory == "linear":
             return make_trajectory(
-                "linear", start, direction=o.direction, distance=o.distance,
-                duration=o.duration, hold=o.hold,
+                "linear",
+                start,
+                direction=o.direction,
+                distance=o.distance,
+                duration=o.duration,
+                hold=o.hold,
             )
         pivot = self.physics.plant_anchor(0)
         return make_trajectory(
-            "circular", start, pivot=pivot, direction=o.direction, angle=o.angle,
-            duration=o.duration, hold=o.hold,
+            "circular",
+            start,
+            pivot=pivot,
+            direction=o.direction,
+            angle=o.angle,
+            duration=o.duration,
+            hold=o.hold,
         )
 
     def pivot_world(self) -> np.ndarray:
         return self.physics.to_world(self.pivot_finger)
 
     def residual_twist(self, rate: float) -> np.ndarray:
-        """Twist at the finger-frame origin of a rotation ``rate`` [rad/s] about the contact line."""
+        """Twist at the finger-frame origin of a rotation ``rate`` [rad/s] about the contact
+        line (finger-frame z axis through the reference contact point)."""
         axis = self.physics.tcp_mat()[:, 2]
         omega = rate * axis
         v = np.cross(omega, self.physics.tcp_pos() - self.pivot_world())
@@ -186,7 +204,10 @@ class PushTask:
     def observe(self) -> StepResult:
         frame = self.sensor.read()
         return StepResult(
-            frame.image, self.physics.ee_pose(), np.zeros(6), self.physics.contact_state(),
+            frame.image,
+            self.physics.ee_pose(),
+            np.zeros(6),
+            self.physics.contact_state(),
             self.k >= self.trajectory.n_steps,
         )
 
@@ -206,7 +227,10 @@ class PushTask:
         self.k += 1
         frame = self.sensor.read()
         return StepResult(
-            frame.image, self.physics.ee_pose(), sent, self.physics.contact_state(),
+            frame.image,
+            self.physics.ee_pose(),
+            sent,
+            self.physics.contact_state(),
             self.k >= self.trajectory.n_steps,
         )
 

@@ -92,7 +92,7 @@ def _check(name: str, v: float, lo: float, hi: float) -> float:
 
 
 def _times(duration: float, hold: float, fps: float) -> np.ndarray:
-    n = int(round((duration + hold) * fps))
+    n = round((duration + hold) * fps)
     return np.arange(n) / fps
 
 

@@ -39,7 +39,7 @@ class TactileFrame(NamedTuple):
     timestamp: float
 
 
-class _Device(abc.ABC):
+class _Device(abc.ABC):  # noqa: B024 - the abstract methods live in Robot / TactileSensor
     def __init__(self) -> None:
         self._connected = False
 
@@ -63,7 +63,7 @@ class _Device(abc.ABC):
                 "context manager"
             )
 
-    def __enter__(self):  # noqa: ANN204 - returns Self
+    def __enter__(self):
         self.connect()
         return self
 

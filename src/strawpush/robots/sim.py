@@ -23,14 +23,12 @@ _IK_CACHE: dict[str, object] = {}
 
 
 def _ik():
-    """One arm-only IK model per process (building it costs ~50 ms)."""
+    """One arm-only IK model per process (derived from the scene XML)."""
     if "ik" not in _IK_CACHE:
-        from .. import panda
         from ..ik import CartesianVelocityIK
-        from ..scene import FINGER_IN_FLANGE, FINGER_MOUNT, _quat_from_mat
+        from ..scene import arm_model
 
-        arm = panda.build_arm_model(FINGER_MOUNT, _quat_from_mat(FINGER_IN_FLANGE), C.TIMESTEP)
-        _IK_CACHE["ik"] = CartesianVelocityIK(arm, C.TCP_SITE)
+        _IK_CACHE["ik"] = CartesianVelocityIK(arm_model(), C.TCP_SITE)
     return _IK_CACHE["ik"]
 
 
@@ -52,7 +50,7 @@ class SimRobot(Robot):
                 f"({physics.timestep})"
             )
         self.control_dt = float(control_dt)
-        self.substeps = int(round(n))
+        self.substeps = round(n)
         self._q_cmd = physics.arm_qpos
         self._ik = _ik()
         from .. import panda
