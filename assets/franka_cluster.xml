@@ -6,6 +6,7 @@
   <size nkey="1"/>
 
   <visual>
+    <global offwidth="1280" offheight="960"/>
     <quality shadowsize="0" offsamples="0" numslices="8" numstacks="4"/>
     <headlight ambient="0.4 0.4 0.4" diffuse="0.6 0.6 0.6"/>
   </visual>
@@ -27,6 +28,7 @@
     <geom name="rig_post_r" class="/" size="0.01 0.01 0.245" pos="0.607 0.35 0.245" type="box" contype="0" conaffinity="0" rgba="0.55 0.57 0.6 1"/>
     <geom name="gutter" class="/" size="0.06 0.36 0.02" pos="0.567 0 0.49" type="box" contype="0" conaffinity="0" rgba="0.2 0.35 0.25 1"/>
     <camera name="overview" class="/" quat="0.737833 0.505571 0.252786 0.368917" pos="1.05 -0.75 0.75"/>
+    <camera name="closeup" class="/" quat="0.792219 0.546836 0.153861 0.222903" pos="0.6 -0.16 0.47"/>
     <light name="sun" class="/" castshadow="false" pos="0.5 -0.5 1.5" dir="0 0.287348 -0.957826"/>
     <body name="rig" pos="0.487 0 0.47">
       <body name="stem0_seg0" pos="0 0.0149 0">

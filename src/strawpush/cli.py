@@ -62,6 +62,8 @@ def _parser() -> argparse.ArgumentParser:
     s = sub.add_parser("snapshot", help="render the scene to a PNG (needs OpenGL: EGL/OSMesa)")
     s.add_argument("--out", type=Path, default=Path("out/scene.png"))
     s.add_argument("--scene", choices=["single", "cluster"], default="cluster")
+    s.add_argument("--camera", choices=["overview", "closeup"], default="closeup")
+    s.add_argument("--time", type=float, default=1.2, help="seconds into the push")
     s.add_argument("--width", type=_positive_int, default=960)
     s.add_argument("--height", type=_positive_int, default=720)
 
@@ -125,13 +127,16 @@ def _snapshot(args: argparse.Namespace) -> None:
     from .task import PushTask, TaskOptions
 
     task = PushTask(TaskOptions(scene=args.scene))
-    for _ in range(int(0.5 * task.trajectory.n_steps)):
+    n = min(int(round(args.time / task.control_dt)), task.trajectory.n_steps)
+    for _ in range(max(n, 0)):
         task.step(0.0)
     try:
         r = mujoco.Renderer(task.physics.model, args.height, args.width)
     except Exception as e:  # no OpenGL context available
         raise _E(f"offscreen rendering is unavailable ({e}); install EGL or OSMesa") from e
-    r.update_scene(task.physics.data, camera="overview")
+    opt = mujoco.MjvOption()
+    opt.geomgroup[:] = 1  # show the pads and markers too
+    r.update_scene(task.physics.data, camera=args.camera, scene_option=opt)
     img = r.render()
     import cv2
 

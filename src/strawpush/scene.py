@@ -237,6 +237,16 @@ _PIN_MASS = 1e-5
 _PIN_ARMATURE = 0.002
 
 
+def _look_at(pos: list[float], target: list[float]) -> dict:
+    """MJCF camera attributes for a camera at ``pos`` looking at ``target`` (z up)."""
+    p, t = np.asarray(pos, float), np.asarray(target, float)
+    f = (t - p) / np.linalg.norm(t - p)
+    x = np.cross(f, [0.0, 0.0, 1.0])
+    x /= np.linalg.norm(x)
+    y = np.cross(x, f)
+    return {"pos": p.tolist(), "xyaxes": np.round(np.concatenate([x, y]), 6).tolist(), "fovy": 45}
+
+
 def _membrane_mesh(geom: FingerGeometry, n_ax: int = 12, n_th: int = 16) -> tuple[list, list]:
     """Vertices and faces of the visual half-cone membrane surface (finger frame)."""
     xs = np.linspace(geom.x_base, geom.x_tip, n_ax)
@@ -420,6 +430,7 @@ def _base_mjcf_xml(geom: FingerGeometry, mem: MembraneConfig) -> str:
     root.visual.quality.set_attributes(shadowsize=0, offsamples=0, numslices=8, numstacks=4)
     root.visual.headlight.set_attributes(ambient=[0.4, 0.4, 0.4], diffuse=[0.6, 0.6, 0.6])
     root.visual.map.set_attributes(znear=0.01)
+    root.visual.__getattr__("global").set_attributes(offwidth=1280, offheight=960)
     root.asset.add(
         "texture",
         name="grid",
@@ -445,6 +456,7 @@ def _base_mjcf_xml(geom: FingerGeometry, mem: MembraneConfig) -> str:
     wb.add(
         "camera", name="overview", pos=[1.05, -0.75, 0.75], xyaxes=[0.6, 0.8, 0, -0.3, 0.2, 0.93]
     )
+    wb.add("camera", name="closeup", **_look_at([0.60, -0.16, 0.47], [0.49, 0.02, 0.39]))
     # Growing rig: two posts and a gutter; the plants hang from body "rig" (added via MjSpec).
     grey = [0.55, 0.57, 0.6, 1]
     anchor_z = float(HOME_TCP_POS[2] + ANCHOR_ABOVE_AXIS)

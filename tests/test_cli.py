@@ -1,0 +1,67 @@
+"""The command line: demo output, asset rebuild, perf figures, bad arguments."""
+
+from __future__ import annotations
+
+import json
+
+import cv2
+import numpy as np
+import pytest
+
+from strawpush import scene
+from strawpush.cli import main
+
+
+def test_demo_writes_pictures_and_a_summary(tmp_path, capsys):
+    assert main(["demo", "--out", str(tmp_path), "--zones", "2"]) == 0
+    sheet = cv2.imread(str(tmp_path / "tactile_contact_sheet.png"))
+    plot = cv2.imread(str(tmp_path / "stem_location.png"))
+    assert sheet is not None and plot is not None
+    # one zone: a row of frames and a row of differences, 8 frames of 64 px scaled x3
+    assert sheet.shape == (2 * 64 * 3, 8 * 64 * 3, 3)
+    # the difference row is black before contact and lit after it
+    diff_row = sheet[192:, :, :]
+    assert diff_row[:, :192].max() == 0
+    assert diff_row[:, -192:].max() > 100
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    z = summary["zones"]["2"]
+    assert z["max_displacement_frac"] >= 0.2
+    assert z["final_location_mm"] > z["reference_mm"]
+    out = capsys.readouterr().out
+    assert "max disp mm" in out and "% length" in out
+
+
+def test_build_assets_reproduces_the_default_scene(tmp_path):
+    out = tmp_path / "scene.xml"
+    assert main(["build-assets", "--out", str(out)]) == 0
+    assert out.read_text() == scene.default_xml_text()
+
+
+def test_perf_prints_and_saves_figures(tmp_path, capsys):
+    js = tmp_path / "perf.json"
+    assert main(["perf", "--frames", "100", "--pushes", "1", "--json", str(js)]) == 0
+    fig = json.loads(js.read_text())
+    assert fig["tactile_fps"] > 0
+    assert set(fig["push"]) == {"single/linear", "single/circular", "cluster/linear",
+                                "cluster/circular"}
+    for r in fig["push"].values():
+        assert r["realtime_factor_median"] > 0 and np.isfinite(r["ik_us"])
+    assert "frames/s" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [["demo", "--zones", "4"], ["demo", "--zones", "x"], ["demo", "--scene", "forest"],
+     ["perf", "--frames", "0"], ["launch"]],
+)
+def test_bad_arguments_exit_with_usage_error(argv, capsys):
+    with pytest.raises(SystemExit) as e:
+        main(argv)
+    assert e.value.code == 2
+    assert "error" in capsys.readouterr().err
+
+
+def test_view_without_display_is_a_clear_error(monkeypatch, capsys):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    assert main(["view"]) == 2
+    assert "needs a display" in capsys.readouterr().err
