@@ -42,8 +42,12 @@ def test_perf_prints_and_saves_figures(tmp_path, capsys):
     assert main(["perf", "--frames", "100", "--pushes", "1", "--json", str(js)]) == 0
     fig = json.loads(js.read_text())
     assert fig["tactile_fps"] > 0
-    assert set(fig["push"]) == {"single/linear", "single/circular", "cluster/linear",
-                                "cluster/circular"}
+    assert set(fig["push"]) == {
+        "single/linear",
+        "single/circular",
+        "cluster/linear",
+        "cluster/circular",
+    }
     for r in fig["push"].values():
         assert r["realtime_factor_median"] > 0 and np.isfinite(r["ik_us"])
     assert "frames/s" in capsys.readouterr().out
@@ -51,8 +55,13 @@ def test_perf_prints_and_saves_figures(tmp_path, capsys):
 
 @pytest.mark.parametrize(
     "argv",
-    [["demo", "--zones", "4"], ["demo", "--zones", "x"], ["demo", "--scene", "forest"],
-     ["perf", "--frames", "0"], ["launch"]],
+    [
+        ["demo", "--zones", "4"],
+        ["demo", "--zones", "x"],
+        ["demo", "--scene", "forest"],
+        ["perf", "--frames", "0"],
+        ["launch"],
+    ],
 )
 def test_bad_arguments_exit_with_usage_error(argv, capsys):
     with pytest.raises(SystemExit) as e:

@@ -127,7 +127,7 @@ def _snapshot(args: argparse.Namespace) -> None:
     from .task import PushTask, TaskOptions
 
     task = PushTask(TaskOptions(scene=args.scene))
-    n = min(int(round(args.time / task.control_dt)), task.trajectory.n_steps)
+    n = min(round(args.time / task.control_dt), task.trajectory.n_steps)
     for _ in range(max(n, 0)):
         task.step(0.0)
     try:
