@@ -427,6 +427,8 @@ def _base_mjcf_xml(geom: FingerGeometry, mem: MembraneConfig) -> str:
         iterations=50,
         tolerance=1e-6,
     )
+    # Never let MuJoCo silently reset the state on NaN: strawpush reports instability instead.
+    root.option.flag.set_attributes(autoreset="disable")
     root.visual.quality.set_attributes(shadowsize=0, offsamples=0, numslices=8, numstacks=4)
     root.visual.headlight.set_attributes(ambient=[0.4, 0.4, 0.4], diffuse=[0.6, 0.6, 0.6])
     root.visual.map.set_attributes(znear=0.01)
@@ -566,18 +568,31 @@ def add_plants(spec: mujoco.MjSpec, cfg: SceneConfig, geom: FingerGeometry | Non
                     conaffinity=_FINGER_BIT,
                     rgba=[0.4, 0.3, 0.15, 1],
                 )
-        # Calyx with sepals (leaves) and the berry at the end of the stem.
+        # Calyx with sepals (leaves) and the berry at the end of the stem. The sepals are drawn
+        # one by one; for contacts the leaf ring is one thin disk spanning them (one collision
+        # geom instead of five keeps the cluster's broad phase cheap).
         fruit = body.add_body(name=f"{C.BERRY_PREFIX}{k}", pos=[0, 0, -seg_len])
         fruit.add_geom(
             name=f"{C.BERRY_PREFIX}{k}_calyx",
             type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-            pos=[0, 0, -0.002],
-            size=[0.006, 0.002, 0],
+            pos=[0, 0, -0.004],
+            size=[0.017, 0.0012, 0],
             mass=5e-4,
-            rgba=green,
+            rgba=[0.25, 0.55, 0.2, 0.0],
             contype=_PLANT_BIT,
             conaffinity=_FINGER_BIT,
             friction=fr,
+            group=3,
+        )
+        fruit.add_geom(
+            name=f"{C.BERRY_PREFIX}{k}_calyx_visual",
+            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+            pos=[0, 0, -0.002],
+            size=[0.006, 0.002, 0],
+            mass=0,
+            rgba=green,
+            contype=0,
+            conaffinity=0,
         )
         for s in range(5):
             a = 2 * np.pi * s / 5 + 0.3 * k
@@ -589,9 +604,8 @@ def add_plants(spec: mujoco.MjSpec, cfg: SceneConfig, geom: FingerGeometry | Non
                 size=[0.008, 0.003, 0.0004],
                 mass=1e-4,
                 rgba=[0.2, 0.5, 0.15, 1],
-                contype=_PLANT_BIT,
-                conaffinity=_FINGER_BIT,
-                friction=fr,
+                contype=0,
+                conaffinity=0,
             )
         fruit.add_geom(
             name=f"{C.BERRY_PREFIX}{k}_fruit",
@@ -681,6 +695,7 @@ def build_spec(cfg: SceneConfig, xml_path: Path | str | None = None) -> mujoco.M
     remove_plants(spec)
     add_plants(spec, cfg)
     spec.option.timestep = C.TIMESTEP  # exact (the XML keeps only 6 significant digits)
+    spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
     for j in spec.joints:
         if j.name.startswith(C.PIN_PREFIX + "_"):
             j.stiffness = [cfg.membrane.stiffness, 0, 0]

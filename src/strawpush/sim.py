@@ -116,7 +116,10 @@ class Physics:
 
     def check_stable(self) -> None:
         d = self.data
-        bad = d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number
+        w = mujoco.mjtWarning
+        bad = sum(
+            d.warning[k].number for k in (w.mjWARN_BADQPOS, w.mjWARN_BADQVEL, w.mjWARN_BADQACC)
+        )
         if bad or not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
             raise PhysicsError(
                 f"simulation diverged at t={d.time:.4f}s (NaN/inf state or bad accelerations); "

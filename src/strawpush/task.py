@@ -14,7 +14,8 @@ Options accepted by :meth:`TaskOptions.from_dict` (and by ``StemPushEnv.reset(op
 ``trajectory`` (linear | circular), ``scene`` (single | cluster), ``zone`` (1 | 2 | 3),
 ``direction`` (+1 | -1), ``distance`` [m], ``angle`` [rad], ``duration`` [s],
 ``stem_stiffness``, ``stem_damping``, ``berry_mass``, ``membrane_stiffness``, ``n_berries``,
-``contact_offset`` [m], ``jitter`` [m].
+``berry_positions`` (anchor offsets (dx, dy, dz) [m] from the main stem's, the main one first),
+``contact_offset`` [m], ``jitter`` [m], ``seed``.
 """
 
 from __future__ import annotations
@@ -28,7 +29,14 @@ import numpy as np
 from . import constants as C
 from .errors import ConfigError, PhysicsError
 from .robots.sim import SimRobot, SimTactileSensor
-from .scene import DEFAULT_CLUSTER, MembraneConfig, SceneConfig, StemConfig, build_model
+from .scene import (
+    DEFAULT_CLUSTER,
+    BerrySpec,
+    MembraneConfig,
+    SceneConfig,
+    StemConfig,
+    build_model,
+)
 from .sim import ContactState, Physics
 from .trajectories import TRAJECTORY_KINDS, Trajectory, make_trajectory
 
@@ -52,6 +60,7 @@ class TaskOptions:
     berry_mass: float | None = None
     membrane_stiffness: float = MembraneConfig.stiffness
     n_berries: int | None = None
+    berry_positions: tuple[tuple[float, float, float], ...] | None = None
     contact_offset: float = 0.0
     jitter: float = 0.0
     seed: int = 0
@@ -63,10 +72,12 @@ class TaskOptions:
             )
         if self.direction not in (1, -1):
             raise ConfigError(f"direction must be +1 or -1, got {self.direction!r}")
-        if self.n_berries is not None and not (1 <= self.n_berries <= len(DEFAULT_CLUSTER)):
-            raise ConfigError(
-                f"n_berries must be in [1, {len(DEFAULT_CLUSTER)}], got {self.n_berries!r}"
-            )
+        if self.berry_positions is not None:
+            canon = tuple((b.dx, b.dy, b.dz) for b in _berries_at(self.berry_positions))
+            object.__setattr__(self, "berry_positions", canon)
+        n_max = len(DEFAULT_CLUSTER) if self.berry_positions is None else len(self.berry_positions)
+        if self.n_berries is not None and not (1 <= self.n_berries <= n_max):
+            raise ConfigError(f"n_berries must be in [1, {n_max}], got {self.n_berries!r}")
         self.scene_config()  # validates the scene parameters
 
     @classmethod
@@ -94,8 +105,10 @@ class TaskOptions:
         if self.scene not in ("single", "cluster"):
             raise ConfigError(f"scene must be one of ('single', 'cluster'), got {self.scene!r}")
         berries = DEFAULT_CLUSTER
+        if self.berry_positions is not None:
+            berries = _berries_at(self.berry_positions)
         if self.n_berries is not None:
-            berries = DEFAULT_CLUSTER[: self.n_berries]
+            berries = berries[: self.n_berries]
         kind = self.scene
         if kind == "cluster" and len(berries) < 2:
             raise ConfigError("a cluster scene needs n_berries >= 2")
@@ -110,6 +123,29 @@ class TaskOptions:
             jitter=self.jitter,
             seed=self.seed,
         )
+
+
+def _berries_at(positions: object) -> tuple[BerrySpec, ...]:
+    """BerrySpecs at the given anchor offsets [(dx, dy, dz) m] from the main stem's anchor.
+
+    The first entry is the main berry (normally (0, 0, 0)); masses and stem lengths follow the
+    default cluster's, cycling when more berries are given.
+    """
+    try:
+        pts = [tuple(float(v) for v in p) for p in positions]  # type: ignore[attr-defined]
+    except (TypeError, ValueError):
+        raise ConfigError(
+            f"berry_positions must be a sequence of (dx, dy, dz) offsets in m, got {positions!r}"
+        ) from None
+    if not pts or any(len(p) != 3 for p in pts):
+        raise ConfigError(
+            f"berry_positions must be a non-empty sequence of (dx, dy, dz), got {positions!r}"
+        )
+    out = []
+    for i, (dx, dy, dz) in enumerate(pts):
+        ref = DEFAULT_CLUSTER[i % len(DEFAULT_CLUSTER)]
+        out.append(BerrySpec(dx, dy, dz, ref.mass, ref.length_scale))
+    return tuple(out)
 
 
 class StepResult(NamedTuple):
