@@ -52,7 +52,7 @@ def test_unstable_physics_is_reported_not_returned():
     env.step(np.zeros(1, np.float32))
     # blow the simulation up: a NaN in the state is what an unstable integration leaves
     env.task.physics.data.qvel[-1] = np.nan
-    obs, reward, terminated, truncated, info = env.step(np.zeros(1, np.float32))
+    obs, _, terminated, _, info = env.step(np.zeros(1, np.float32))
     assert terminated and "failed" in info and "unstable" in info["failed"]
     assert np.all(np.isfinite(obs["ee_pose"]))  # the last valid observation, not garbage
     task = PushTask(TaskOptions())
