@@ -57,7 +57,7 @@ def test_unstable_physics_is_reported_not_returned():
     assert np.all(np.isfinite(obs["ee_pose"]))  # the last valid observation, not garbage
     task = PushTask(TaskOptions())
     task.physics.data.qvel[0] = 1e6
-    with pytest.raises(PhysicsError, match="unstable|diverged"):
+    with pytest.raises(PhysicsError, match=r"unstable|diverged"):
         task.step(0.0)
     assert task.failed
 
