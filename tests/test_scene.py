@@ -290,3 +290,19 @@ def test_build_spec_not_a_strawpush_scene(tmp_path):
     )
     with pytest.raises(SceneError, match="rig"):
         build_spec(SceneConfig(), other)
+
+
+def test_pad_radius_reaches_model_and_keeps_pads_on_the_surface():
+    from strawpush.finger import FingerGeometry
+    from strawpush.scene import MembraneConfig
+    from strawpush.sim import Physics
+
+    m = build_model(SceneConfig(membrane=MembraneConfig(pad_radius=0.003)))
+    g = m.geom("pin_4_3")
+    assert g.size[0] == pytest.approx(0.003)
+    # the pad's outermost point lies on the cone surface: body origin + radius * normal
+    ph = Physics(m)
+    pins = FingerGeometry().pins()
+    i = int(np.flatnonzero((pins.row == 4) & (pins.col == 3))[0])
+    outer = ph.to_finger(ph.data.xpos[m.body("pin_4_3").id]) + 0.003 * pins.normal[i]
+    np.testing.assert_allclose(outer, pins.position[i], atol=1e-6)

@@ -10,8 +10,8 @@ The membrane is the half (``y >= 0``) of a truncated cone: radius ``r_base`` at 
 (rows along the axis, columns around the half circumference) - the "linear pattern" of the TacTip.
 Each marker is the inner tip of a pin: a soft pad on a spring-loaded slide joint along the local
 inward surface normal (the Winkler-foundation picture of a gel-filled membrane). Pads are
-ellipsoids elongated along the cone generatrix and overlapping their neighbours, so that the
-collision surface stays smooth while the stem slides over it.
+capsules lying along the cone generatrix, two row spacings long so that they overlap their
+neighbours and the collision surface stays smooth while the stem slides over it.
 """
 
 from __future__ import annotations

@@ -5,8 +5,9 @@ arm's base (= world of the arm-only model) frame and *referred to the origin of 
 frame* (by default the TCP site): ``v`` is the velocity of that origin, ``w`` the angular
 velocity.  Joint vectors are the 7 Panda joint angles [rad] / rates [rad/s].
 
-The IK runs on an arm-only model from :func:`strawpush.panda.build_arm_model`, so it never sees
-the DOFs of the rest of a scene (finger pins, plant stems).
+The IK runs on an arm-only model (:func:`strawpush.scene.arm_model`, derived from the scene XML,
+or :func:`strawpush.panda.build_arm_model`), so it never sees the DOFs of the rest of a scene
+(finger pins, plant stems).
 """
 
 from __future__ import annotations
@@ -57,7 +58,8 @@ class CartesianVelocityIK:
     objects are created once in the constructor and reused.
 
     Args:
-        model: Arm-only model from :func:`strawpush.panda.build_arm_model` (``nq == 7``).
+        model: Arm-only model (``nq == 7``): :func:`strawpush.scene.arm_model` or
+            :func:`strawpush.panda.build_arm_model`.
         frame_name: Name of the controlled site (default :data:`TCP_SITE`).
         frame_type: mink frame type of ``frame_name`` ("site", "body" or "geom").
         damping: Levenberg–Marquardt damping of the QP (regularises near singularities).

@@ -98,7 +98,7 @@ class MembraneConfig:
 
 @dataclass(frozen=True)
 class StemConfig:
-    """Elastic wire stem: a chain of capsules on stiff, damped ball joints.
+    """Elastic wire stem: a chain of capsules, each node two stiff, damped bending hinges.
 
     stiffness: bending stiffness of each joint [N m/rad]; damping: [N m s/rad];
     segments x segment_length gives the stem length [m]; knots: segment indices that carry a knot.
@@ -704,6 +704,18 @@ def build_spec(cfg: SceneConfig, xml_path: Path | str | None = None) -> mujoco.M
     for g in spec.geoms:
         if g.name.startswith(C.PIN_PREFIX + "_"):
             g.friction = [cfg.membrane.friction, 0.005, 0.0001]
+            g.size = [cfg.membrane.pad_radius, g.size[1], 0.0]
+    # pad radius: keep each pad's outer surface on the membrane surface
+    pins = FingerGeometry().pins()
+    for i in range(len(pins.position)):
+        name = f"{C.PIN_PREFIX}_{int(pins.row[i])}_{int(pins.col[i])}"
+        body = spec.body(name)
+        if body is None:
+            raise SceneError(f"scene has no pin body {name!r}; is this a strawpush scene?")
+        body.pos = (pins.position[i] - pins.normal[i] * cfg.membrane.pad_radius).tolist()
+        site = spec.site(f"marker_{int(pins.row[i])}_{int(pins.col[i])}")
+        if site is not None:
+            site.pos = [0.0, 0.0, -cfg.membrane.pad_radius]
     try:
         model = spec.compile()
     except Exception as e:

@@ -10,6 +10,7 @@ unstable physics (:class:`~strawpush.errors.PhysicsError`).
 
 from __future__ import annotations
 
+import logging
 from typing import NamedTuple
 
 import mujoco
@@ -21,6 +22,19 @@ from .finger import FingerGeometry, zone_of
 from .trajectories import mat_to_euler
 
 __all__ = ["ContactState", "Physics"]
+
+_log = logging.getLogger("strawpush.mujoco")
+
+
+def _route_mujoco_warnings() -> None:
+    """Send MuJoCo's warnings to Python logging instead of MUJOCO_LOG.TXT in the working
+    directory (only if nobody installed a handler before). Instability is still detected from
+    the warning counters and raised as PhysicsError."""
+    if mujoco.get_mju_user_warning() is None:
+        mujoco.set_mju_user_warning(lambda msg: _log.warning("MuJoCo: %s", msg))
+
+
+_route_mujoco_warnings()
 
 #: A contact carrying less normal force than this is ignored [N].
 CONTACT_FORCE_MIN = 1e-3

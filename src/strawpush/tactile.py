@@ -20,15 +20,16 @@ Shading: a dark interior with an LED vignette; each marker is an anti-aliased wh
 pixel coverage, splatted for all markers at once with NumPy) whose size
 falls with its distance from the lens and whose brightness is the LED's irradiance: inverse square
 in the distance times the beam pattern ``cos(angle)^power`` of an LED beside the lens pointing along
-the axis, clipped to white. Dot centres are drawn with 1/16 pixel precision (OpenCV ``shift=4``).
-Pin travels below ``deadband`` (10 um, ~0.03 px, far below what the camera resolves) are dropped:
-accelerating the finger moves untouched pins by at most ~3 um, and without the deadband such
-invisible motions could flip the rounding of a grey level. So an untouched membrane gives exactly
-the
-reference image, while any real contact (0.1-2 mm of travel) is unaffected.
+the axis, clipped to white. Dot centres keep full sub-pixel precision.
 
-Rendering is pure NumPy (no OpenGL), >1000 frames/s on one core
-(``strawpush bench`` prints the figure).
+Deadband: ``deadband`` (10 um, ~0.03 px, far below what the camera resolves) is subtracted from
+every pin travel (travels below it become zero). Gravity and the finger's accelerations move
+untouched pins by at most ~2 um (measured), and without the deadband such invisible motions could
+flip the rounding of a grey level. So an untouched membrane gives exactly the reference image,
+while a real contact (0.1-2 mm of travel) is shifted by a negligible 10 um.
+
+Rendering is pure NumPy + one OpenCV LUT (no OpenGL), >1000 frames/s on one core
+(``strawpush perf`` prints the figure).
 """
 
 from __future__ import annotations
