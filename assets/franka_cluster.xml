@@ -716,13 +716,13 @@
   </worldbody>
 
   <actuator>
-    <general name="actuator1" class="/" joint="joint1" ctrlrange="-2.8973 2.8973" ctrllimited="true" forcelimited="true" forcerange="-87 87" input="pos" biastype="affine" gainprm="4500" biasprm="0 -4500 -450"/>
-    <general name="actuator2" class="/" joint="joint2" ctrlrange="-1.7628 1.7628" ctrllimited="true" forcelimited="true" forcerange="-87 87" input="pos" biastype="affine" gainprm="4500" biasprm="0 -4500 -450"/>
-    <general name="actuator3" class="/" joint="joint3" ctrlrange="-2.8973 2.8973" ctrllimited="true" forcelimited="true" forcerange="-87 87" input="pos" biastype="affine" gainprm="3500" biasprm="0 -3500 -350"/>
-    <general name="actuator4" class="/" joint="joint4" ctrlrange="-3.0718 -0.0698" ctrllimited="true" forcelimited="true" forcerange="-87 87" input="pos" biastype="affine" gainprm="3500" biasprm="0 -3500 -350"/>
-    <general name="actuator5" class="/" joint="joint5" ctrlrange="-2.8973 2.8973" ctrllimited="true" forcelimited="true" forcerange="-12 12" input="pos" biastype="affine" gainprm="2000" biasprm="0 -2000 -200"/>
-    <general name="actuator6" class="/" joint="joint6" ctrlrange="-0.0175 3.7525" ctrllimited="true" forcelimited="true" forcerange="-12 12" input="pos" biastype="affine" gainprm="2000" biasprm="0 -2000 -200"/>
-    <general name="actuator7" class="/" joint="joint7" ctrlrange="-2.8973 2.8973" ctrllimited="true" forcelimited="true" forcerange="-12 12" input="pos" biastype="affine" gainprm="500" biasprm="0 -500 -50"/>
+    <general name="actuator1" class="/" joint="joint1" ctrlrange="-2.8973 2.8973" ctrllimited="true" forcelimited="true" forcerange="-87 87" input="pos" biastype="affine" gainprm="4500" biasprm="0 -4500 -110"/>
+    <general name="actuator2" class="/" joint="joint2" ctrlrange="-1.7628 1.7628" ctrllimited="true" forcelimited="true" forcerange="-87 87" input="pos" biastype="affine" gainprm="4500" biasprm="0 -4500 -160"/>
+    <general name="actuator3" class="/" joint="joint3" ctrlrange="-2.8973 2.8973" ctrllimited="true" forcelimited="true" forcerange="-87 87" input="pos" biastype="affine" gainprm="3500" biasprm="0 -3500 -110"/>
+    <general name="actuator4" class="/" joint="joint4" ctrlrange="-3.0718 -0.0698" ctrllimited="true" forcelimited="true" forcerange="-87 87" input="pos" biastype="affine" gainprm="3500" biasprm="0 -3500 -110"/>
+    <general name="actuator5" class="/" joint="joint5" ctrlrange="-2.8973 2.8973" ctrllimited="true" forcelimited="true" forcerange="-12 12" input="pos" biastype="affine" gainprm="2000" biasprm="0 -2000 -30"/>
+    <general name="actuator6" class="/" joint="joint6" ctrlrange="-0.0175 3.7525" ctrllimited="true" forcelimited="true" forcerange="-12 12" input="pos" biastype="affine" gainprm="2000" biasprm="0 -2000 -30"/>
+    <general name="actuator7" class="/" joint="joint7" ctrlrange="-2.8973 2.8973" ctrllimited="true" forcelimited="true" forcerange="-12 12" input="pos" biastype="affine" gainprm="500" biasprm="0 -500 -15"/>
   </actuator>
 
   <custom>

@@ -84,7 +84,10 @@ LINK0_MASS = 0.629769
 
 #: Position-actuator stiffness [N·m/rad] and damping [N·m·s/rad] per joint.
 KP: np.ndarray = np.array([4500.0, 4500.0, 3500.0, 3500.0, 2000.0, 2000.0, 500.0])
-KV: np.ndarray = np.array([450.0, 450.0, 350.0, 350.0, 200.0, 200.0, 50.0])
+#: Damping chosen near critical (zeta ~ 1) for the arm's joint-space inertia at the home pose
+#: (diag M ~ 0.65, 1.47, 0.87, 0.78, 0.11, 0.12, 0.10 kg m^2 with the finger), so stopping a
+#: motion does not leave a slow overdamped creep.
+KV: np.ndarray = np.array([110.0, 160.0, 110.0, 110.0, 30.0, 30.0, 15.0])
 ARMATURE = 0.1  # [kg·m²] reflected rotor inertia per joint
 JOINT_DAMPING = 1.0  # [N·m·s/rad] passive viscous damping per joint
 
