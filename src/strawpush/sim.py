@@ -130,16 +130,14 @@ class Physics:
 
     def check_stable(self) -> None:
         d = self.data
-        w = mujoco.mjtWarning
-        bad = sum(
-            d.warning[k].number for k in (w.mjWARN_BADQPOS, w.mjWARN_BADQVEL, w.mjWARN_BADQACC)
-        )
-        if bad or not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+        # MuJoCo's automatic reset on NaN is disabled in strawpush scenes, so a blow-up stays
+        # in the state: a non-finite sum or a huge speed catches it cheaply.
+        vmax = float(np.abs(d.qvel).max()) if d.qvel.size else 0.0
+        if not (np.isfinite(vmax) and np.isfinite(d.qpos.sum())):
             raise PhysicsError(
-                f"simulation diverged at t={d.time:.4f}s (NaN/inf state or bad accelerations); "
+                f"simulation diverged at t={d.time:.4f}s (NaN/inf state); "
                 "try a smaller timestep or stiffer damping"
             )
-        vmax = float(np.max(np.abs(d.qvel))) if d.qvel.size else 0.0
         if vmax > MAX_QVEL:
             raise PhysicsError(f"simulation unstable at t={d.time:.4f}s: |qvel| = {vmax:.1f}")
 

@@ -232,10 +232,13 @@ class PushTask:
     def residual_twist(self, rate: float) -> np.ndarray:
         """Twist at the finger-frame origin of a rotation ``rate`` [rad/s] about the contact
         line (finger-frame z axis through the reference contact point)."""
-        axis = self.physics.tcp_mat()[:, 2]
-        omega = rate * axis
-        v = np.cross(omega, self.physics.tcp_pos() - self.pivot_world())
-        return np.concatenate([v, omega])
+        if rate == 0.0:
+            return np.zeros(6)
+        R = self.physics.tcp_mat()
+        w = rate * R[:, 2]
+        r = -(R @ self.pivot_finger)  # tcp - pivot, in the world frame
+        v = (w[1] * r[2] - w[2] * r[1], w[2] * r[0] - w[0] * r[2], w[0] * r[1] - w[1] * r[0])
+        return np.array([*v, *w])
 
     def observe(self) -> StepResult:
         frame = self.sensor.read()
