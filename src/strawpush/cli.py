@@ -1,4 +1,4 @@
-"""``strawpush`` command line: demo, perf, build-assets, snapshot, view.
+"""``strawpush`` command line: demo, perf, generate, dataset, build-assets, snapshot, view.
 
 argparse (standard library) parses the command line: the interface is a handful of subcommands
 with typed options, which argparse covers without another dependency.
@@ -67,6 +67,23 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--width", type=_positive_int, default=960)
     s.add_argument("--height", type=_positive_int, default=720)
 
+    gen = sub.add_parser("generate", help="generate synthetic datasets (clm | push)")
+    gsub = gen.add_subparsers(dest="what", required=True, metavar="WHAT")
+    from .data import generate_clm, generate_push  # light modules: heavy imports are lazy
+
+    generate_clm.add_arguments(
+        gsub.add_parser("clm", help="CLM calibration set: a rod pressed on the fixed finger")
+    )
+    generate_push.add_arguments(
+        gsub.add_parser("push", help="pushing episodes: linear, circular and planner-like pushes")
+    )
+    ds = sub.add_parser("dataset", help="inspect datasets (validate | info)")
+    dsub = ds.add_subparsers(dest="what", required=True, metavar="WHAT")
+    from .data import tools
+
+    tools.add_validate_arguments(dsub.add_parser("validate", help="check a dataset folder"))
+    tools.add_info_arguments(dsub.add_parser("info", help="sizes and statistics of a dataset"))
+
     v = sub.add_parser("view", help="interactive MuJoCo viewer of a push (needs a display)")
     v.add_argument("--scene", choices=["single", "cluster"], default="cluster")
     v.add_argument("--zone", type=int, choices=[1, 2, 3], default=3)
@@ -98,6 +115,16 @@ def main(argv: list[str] | None = None) -> int:
 
             path = write_default_asset(args.out or C.DEFAULT_SCENE_XML)
             print(f"wrote {path}")
+        elif args.command == "generate":
+            from .data import generate_clm, generate_push
+
+            return int((generate_clm if args.what == "clm" else generate_push).main(args) or 0)
+        elif args.command == "dataset":
+            from .data import tools
+
+            return int(
+                (tools.validate_main if args.what == "validate" else tools.info_main)(args) or 0
+            )
         elif args.command == "snapshot":
             _snapshot(args)
         elif args.command == "view":

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 __all__ = [
     "ConfigError",
+    "DatasetError",
     "PhysicsError",
     "SceneError",
     "StrawpushError",
@@ -24,3 +25,7 @@ class SceneError(StrawpushError):
 
 class PhysicsError(StrawpushError, RuntimeError):
     """The simulation became unstable (NaN, huge velocities, MuJoCo warnings)."""
+
+
+class DatasetError(StrawpushError):
+    """A dataset folder or file is missing, foreign, corrupted or cannot be written."""

@@ -1,0 +1,13 @@
+"""(stub) `strawpush generate push` - being written."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", required=True)
+
+
+def main(args: argparse.Namespace) -> int:
+    raise NotImplementedError

@@ -1,0 +1,113 @@
+"""One documented schema for strawpush datasets, simulated and real alike.
+
+A dataset is a folder::
+
+    DIR/
+      meta/info.json      schema: kind, format version, fps, keys (shape, dtype, unit, meaning),
+                          the generator's config (a re-run must match it), strawpush version
+      meta/stats.json     normalisation statistics per numeric key (written when complete)
+      meta/failed.jsonl   items that were dropped (e.g. unstable physics), one JSON per line
+      episodes/episode_000000.h5 ...   (kind "push": one HDF5 file per episode)
+      shards/shard_0000.h5 ...         (kind "clm": calibration samples in shards)
+
+Every HDF5 file holds one dataset per key, frames (or samples) along axis 0, plus attributes.
+Tactile images are stored losslessly (gzip, chunks of 32 frames). Files are written to a
+temporary name in the same folder and renamed when complete, so a file with its final name is
+always whole; an interrupted run leaves at most a ``.tmp`` file, which the next run removes.
+
+This module defines the keys; :mod:`strawpush.data.store` reads and writes them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+__all__ = [
+    "CLM_KEYS",
+    "FORMAT_VERSION",
+    "IMAGE_SHAPE",
+    "PUSH_KEYS",
+    "Key",
+    "keys_for",
+]
+
+FORMAT_VERSION = 1
+IMAGE_SHAPE = (64, 64, 3)
+
+
+@dataclass(frozen=True)
+class Key:
+    """One array of a dataset item: per-frame (or per-sample) ``shape`` and ``dtype``.
+
+    nan_ok: NaN is allowed where the item is not in contact (stem location without contact).
+    """
+
+    shape: tuple[int, ...]
+    dtype: str
+    unit: str
+    description: str
+    nan_ok: bool = False
+
+    def to_json(self) -> dict:
+        d = asdict(self)
+        d["shape"] = list(self.shape)
+        return d
+
+
+#: Keys of a pushing episode, per 60 Hz tactile frame.
+PUSH_KEYS: dict[str, Key] = {
+    "timestamp": Key((), "float64", "s", "time of the frame since the episode start"),
+    "tactile": Key(IMAGE_SHAPE, "uint8", "BGR", "tactile image of the frame"),
+    "ee_pose": Key(
+        (6,), "float64", "m, rad", "finger-frame pose [x y z roll pitch yaw], base frame"
+    ),
+    "planned_pose": Key(
+        (6,),
+        "float64",
+        "m, rad",
+        "planned finger-frame pose for this frame (reference + planned residual): the TFM action",
+    ),
+    "twist": Key((6,), "float64", "m/s, rad/s", "twist sent to the robot to reach this frame"),
+    "stem_location_mm": Key(
+        (),
+        "float32",
+        "mm",
+        "ground-truth stem contact along the cone axis from the lens; NaN without contact",
+        nan_ok=True,
+    ),
+    "in_contact": Key((), "bool", "", "ground truth: the main stem touches the finger"),
+    "zone": Key((), "int8", "", "ground-truth contact zone 1/2/3, 0 without contact"),
+    "contact_force": Key((), "float32", "N", "ground-truth normal force of the main stem"),
+}
+
+#: Keys of a CLM calibration sample (a rod pressed on the fixed finger).
+CLM_KEYS: dict[str, Key] = {
+    "tactile": Key(IMAGE_SHAPE, "uint8", "BGR", "tactile image with the rod pressed"),
+    "reference": Key(IMAGE_SHAPE, "uint8", "BGR", "untouched image, same lighting/membrane"),
+    "location_mm": Key(
+        (), "float32", "mm", "ground-truth contact along the cone axis from the lens"
+    ),
+    "penetration_mm": Key((), "float32", "mm", "commanded rod penetration into the membrane"),
+    "force": Key((), "float32", "N", "ground-truth normal force"),
+    "face_deg": Key((), "float32", "deg", "angle around the cone axis of the pressed face"),
+    "rod_angle_deg": Key((), "float32", "deg", "rod tilt from the vertical, in the tangent plane"),
+    "membrane_stiffness": Key((), "float32", "N/m", "pin stiffness of the sample's membrane"),
+}
+
+KINDS = ("push", "clm")
+
+
+def keys_for(kind: str) -> dict[str, Key]:
+    if kind == "push":
+        return PUSH_KEYS
+    if kind == "clm":
+        return CLM_KEYS
+    from ..errors import ConfigError
+
+    raise ConfigError(f"dataset kind must be one of {KINDS}, got {kind!r}")
+
+
+def numpy_dtype(key: Key) -> np.dtype:
+    return np.dtype(key.dtype)
