@@ -90,7 +90,7 @@ def write_h5_atomic(
     tmp = path.with_name(path.name + ".tmp")
     try:
         with h5py.File(tmp, "w") as f:
-            for name, key in keys.items():
+            for name in keys:
                 a = np.asarray(arrays[name])
                 if a.ndim >= 3:  # images: lossless, chunked along time
                     chunks = (min(_CHUNK_FRAMES, max(1, a.shape[0])), *a.shape[1:])
