@@ -330,13 +330,27 @@ def test_zero_action_episode_ends_with_reference_in_contact():
     env.close()
 
 
-def test_push_away_never_touches():
+def test_push_that_never_reaches_the_stem_never_touches():
     env = _make()
-    env.reset(seed=0, options={**SHORT, "direction": -1})
+    env.reset(seed=0, options={**SHORT, "berry_positions": [(0.0, 0.15, 0.0)]})
     n_ref = env.unwrapped.task.trajectory.n_steps
     for _ in range(n_ref):
         obs, reward, term, _trunc, info = env.step(np.zeros(1, np.float32))
         assert not info["in_contact"] and reward == 0.0
     assert term
+    assert obs["ee_pose"][1] == pytest.approx(0.03, abs=3e-3)
+    env.close()
+
+
+def test_minus_y_push_touches_the_mirrored_stem():
+    env = _make()
+    env.reset(seed=0, options={**SHORT, "direction": -1})
+    touched = False
+    while True:
+        obs, _, term, _trunc, info = env.step(np.zeros(1, np.float32))
+        touched |= info["in_contact"]
+        if term:
+            break
+    assert touched
     assert obs["ee_pose"][1] == pytest.approx(-0.03, abs=3e-3)
     env.close()

@@ -106,8 +106,8 @@ def test_corotating_the_wrist_during_the_push_keeps_the_stem_in_place():
 
 
 def test_no_contact_image_equals_reference():
-    # pushing away from the stem never touches it: every frame is the reference image
-    r = _push(TaskOptions(zone=3, direction=-1), keep_images=True)
+    # a push that never reaches the stem (15 cm away): every frame is the reference image
+    r = _push(TaskOptions(zone=3, berry_positions=[(0.0, 0.15, 0.0)]), keep_images=True)
     ref = r["task"].sensor.reference()
     assert not np.isfinite(r["loc"]).any()
     for img in r["images"]:
@@ -189,3 +189,17 @@ def test_nan_residual_is_rejected():
     task = PushTask(TaskOptions())
     with pytest.raises(ConfigError, match="finite"):
         task.step(float("nan"))
+
+
+def test_pushes_along_minus_y_with_the_mirrored_mount_behave_the_same():
+    plus = open_loop(3)
+    r = _push(TaskOptions(zone=3, direction=-1), keep_images=True)
+    task = r["task"]
+    # the finger went to -y and the stem slid toward the tip just as much
+    assert task.physics.ee_pose()[1] < -0.055
+    assert abs(_disp(r["loc"]) - _disp(plus["loc"])) < 1.0
+    # the same sensor: the untouched image is the same, and the pressed images are alike
+    np.testing.assert_array_equal(task.sensor.reference(), plus["task"].sensor.reference())
+    # and a positive residual still pushes the stem back (it turns the tip toward the stem)
+    back = _push(TaskOptions(zone=3, direction=-1), rate=0.3)
+    assert _disp(back["loc"]) < 0.5 * _disp(r["loc"])

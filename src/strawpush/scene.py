@@ -168,6 +168,10 @@ class SceneConfig:
     """Everything that defines a scene variant. Validated on construction.
 
     kind: "single" (one berry) or "cluster" (``berries``, default five).
+    facing: +1 - the membrane faces base +y and pushes go along +y; -1 - the same finger is
+        mounted turned 180 degrees about its cone axis, the membrane faces -y and the plants are
+        mirrored to that side (pushes along -y). The arm's home pose and the ``tcp`` frame are
+        the same for both, so end-effector poses stay continuous.
     zone: initial contact zone of the main stem on the finger (1 tip side, 2 base side, 3 middle).
     contact_offset: extra shift of the main stem along the cone axis [m] (added to the zone's
         nominal location); ``jitter`` [m] randomly moves neighbours (seeded).
@@ -183,8 +187,13 @@ class SceneConfig:
     contact_offset: float = 0.0
     jitter: float = 0.0
     seed: int = 0
+    facing: int = 1
 
     def __post_init__(self) -> None:
+        if self.facing not in (1, -1):
+            raise ConfigError(
+                f"facing must be +1 (membrane faces base +y) or -1 (base -y), got {self.facing!r}"
+            )
         if self.kind not in SCENE_KINDS:
             raise ConfigError(f"scene kind must be one of {SCENE_KINDS}, got {self.kind!r}")
         if self.zone not in (1, 2, 3):
@@ -510,7 +519,8 @@ def main_anchor_in_rig(cfg: SceneConfig, geom: FingerGeometry, rig_world: np.nda
     """Position of the main stem's anchor in the rig frame for the configured contact zone."""
     x_c = geom.zone_location(cfg.zone) + cfg.contact_offset
     r_c = float(geom.radius(x_c))
-    world = HOME_TCP_POS + np.array([x_c, r_c + cfg.stem.radius + 2e-4, ANCHOR_ABOVE_AXIS])
+    side = cfg.facing * (r_c + cfg.stem.radius + 2e-4)
+    world = HOME_TCP_POS + np.array([x_c, side, ANCHOR_ABOVE_AXIS])
     return world - rig_world
 
 
@@ -528,7 +538,8 @@ def add_plants(spec: mujoco.MjSpec, cfg: SceneConfig, geom: FingerGeometry | Non
     for k, b in enumerate(cfg.plant_berries()):
         seg_len = st.segment_length * b.length_scale
         parent = rig.add_body(
-            name=f"{C.STEM_PREFIX}{k}_seg0", pos=(base + np.array([b.dx, b.dy, b.dz])).tolist()
+            name=f"{C.STEM_PREFIX}{k}_seg0",
+            pos=(base + np.array([b.dx, cfg.facing * b.dy, b.dz])).tolist(),
         )
         body = parent
         for j in range(st.segments):
@@ -716,12 +727,27 @@ def build_spec(cfg: SceneConfig, xml_path: Path | str | None = None) -> mujoco.M
         site = spec.site(f"marker_{int(pins.row[i])}_{int(pins.col[i])}")
         if site is not None:
             site.pos = [0.0, 0.0, -cfg.membrane.pad_radius]
+    if cfg.facing == -1:
+        _mount_mirrored(spec)
     try:
         model = spec.compile()
     except Exception as e:
         raise SceneError(f"scene variant failed to compile: {e}") from e
     _set_home_key(spec, model)
     return spec
+
+
+def _mount_mirrored(spec: mujoco.MjSpec) -> None:
+    """Turn the finger 180 degrees about its cone axis on its bracket (membrane faces -y).
+
+    The flange and the arm do not change; the ``tcp`` site is turned back so that the
+    end-effector frame keeps its orientation (continuous poses, same IK home)."""
+    rx_pi = np.diag([1.0, -1.0, -1.0])
+    finger = spec.body(C.FINGER_BODY)
+    finger.quat = _quat_from_mat(FINGER_IN_FLANGE @ rx_pi).tolist()
+    spec.site(C.TCP_SITE).quat = _quat_from_mat(rx_pi).tolist()
+    bracket = spec.geom("finger_bracket")
+    bracket.pos = [bracket.pos[0], bracket.pos[1], -bracket.pos[2]]
 
 
 def build_model(

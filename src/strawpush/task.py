@@ -12,7 +12,8 @@ for labels and metrics.
 
 Options accepted by :meth:`TaskOptions.from_dict` (and by ``StemPushEnv.reset(options=...)``):
 ``trajectory`` (linear | circular), ``scene`` (single | cluster), ``zone`` (1 | 2 | 3),
-``direction`` (+1 | -1), ``distance`` [m], ``angle`` [rad], ``duration`` [s],
+``direction`` (+1 | -1: push along base +y, or along -y with the finger mounted turned 180
+degrees about its axis so that its membrane faces -y and the plants mirrored to that side), ``distance`` [m], ``angle`` [rad], ``duration`` [s],
 ``stem_stiffness``, ``stem_damping``, ``berry_mass``, ``membrane_stiffness``, ``n_berries``,
 ``berry_positions`` (anchor offsets (dx, dy, dz) [m] from the main stem's, the main one first),
 ``contact_offset`` [m], ``jitter`` [m], ``seed``.
@@ -122,6 +123,7 @@ class TaskOptions:
             contact_offset=self.contact_offset,
             jitter=self.jitter,
             seed=self.seed,
+            facing=self.direction,
         )
 
 
@@ -187,7 +189,7 @@ class PushTask:
         self.pivot_finger = np.array(
             [
                 self.reference_location,
-                float(g.radius(self.reference_location)) + cfg.stem.radius,
+                cfg.facing * (float(g.radius(self.reference_location)) + cfg.stem.radius),
                 0.0,
             ]
         )
@@ -231,11 +233,14 @@ class PushTask:
 
     def residual_twist(self, rate: float) -> np.ndarray:
         """Twist at the finger-frame origin of a rotation ``rate`` [rad/s] about the contact
-        line (finger-frame z axis through the reference contact point)."""
+        line (the finger's z axis through the reference contact point). A positive rate turns
+        the finger's tip toward the stem, which pushes the contact back toward the base."""
         if rate == 0.0:
             return np.zeros(6)
         R = self.physics.tcp_mat()
-        w = rate * R[:, 2]
+        # about the finger's own z axis: tcp z for facing +1, -tcp z for the mirrored mount, so
+        # a positive rate always turns the tip toward the stem (and pushes it back to the base)
+        w = (rate * self.scene_config.facing) * R[:, 2]
         r = -(R @ self.pivot_finger)  # tcp - pivot, in the world frame
         v = (w[1] * r[2] - w[2] * r[1], w[2] * r[0] - w[0] * r[2], w[0] * r[1] - w[1] * r[0])
         return np.array([*v, *w])
