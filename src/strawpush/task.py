@@ -13,7 +13,8 @@ for labels and metrics.
 Options accepted by :meth:`TaskOptions.from_dict` (and by ``StemPushEnv.reset(options=...)``):
 ``trajectory`` (linear | circular), ``scene`` (single | cluster), ``zone`` (1 | 2 | 3),
 ``direction`` (+1 | -1: push along base +y, or along -y with the finger mounted turned 180
-degrees about its axis so that its membrane faces -y and the plants mirrored to that side), ``distance`` [m], ``angle`` [rad], ``duration`` [s],
+degrees about its axis so that its membrane faces -y and the plants mirrored to that side),
+``distance`` [m], ``angle`` [rad], ``duration`` [s],
 ``stem_stiffness``, ``stem_damping``, ``berry_mass``, ``membrane_stiffness``, ``n_berries``,
 ``berry_positions`` (anchor offsets (dx, dy, dz) [m] from the main stem's, the main one first),
 ``contact_offset`` [m], ``jitter`` [m], ``seed``.
