@@ -11,7 +11,7 @@ simulator's ground truth) - is sent to the robot, the physics advances, and the 
 for labels and metrics.
 
 Options accepted by :meth:`TaskOptions.from_dict` (and by ``StemPushEnv.reset(options=...)``):
-``trajectory`` (linear | circular), ``scene`` (single | cluster), ``zone`` (1 | 2 | 3),
+``trajectory`` (linear | circular | planner: smooth random, drawn from ``seed``), ``scene`` (single | cluster), ``zone`` (1 | 2 | 3),
 ``direction`` (+1 | -1: push along base +y, or along -y with the finger mounted turned 180
 degrees about its axis so that its membrane faces -y and the plants mirrored to that side),
 ``distance`` [m], ``angle`` [rad], ``duration`` [s],
@@ -217,6 +217,16 @@ class PushTask:
                 distance=o.distance,
                 duration=o.duration,
                 hold=o.hold,
+            )
+        if o.trajectory == "planner":
+            return make_trajectory(
+                "planner",
+                start,
+                direction=o.direction,
+                distance=o.distance,
+                duration=o.duration,
+                hold=o.hold,
+                rng=np.random.default_rng(np.random.SeedSequence([o.seed, 7919])),
             )
         pivot = self.physics.plant_anchor(0)
         return make_trajectory(

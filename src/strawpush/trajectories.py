@@ -5,6 +5,8 @@ constant acceleration ``4D/T^2`` for ``T/2`` and the opposite deceleration after
 ``s(u) = 2u^2`` for ``u = t/T <= 1/2`` and ``1 - 2(1-u)^2`` after; peak speed ``2D/T``.
 
 * ``linear``: 1-DOF push of the finger along the base ``y`` axis.
+* ``planner``: a planner-like smooth random push (minimum-jerk segments through random
+  waypoints in ``y``, ``z`` and ``Wx``), for data collection.
 * ``circular``: 3-DOF arc in the ``y-z`` plane around a centre above the contact (the stem's
   anchor) while the wrist turns about the base ``x`` axis (``Wx``, 45 degrees by default), so the
   membrane keeps facing along the arc.
@@ -29,13 +31,15 @@ __all__ = [
     "bang_bang",
     "circular_push",
     "euler_to_mat",
+    "integrate_pose",
     "linear_push",
     "make_trajectory",
+    "planner_push",
     "mat_to_euler",
 ]
 
 TrajectoryKind = Literal["linear", "circular"]
-TRAJECTORY_KINDS: tuple[str, ...] = ("linear", "circular")
+TRAJECTORY_KINDS: tuple[str, ...] = ("linear", "circular", "planner")
 
 
 class Trajectory(NamedTuple):
@@ -79,6 +83,21 @@ def mat_to_euler(R: np.ndarray) -> np.ndarray:
     roll = np.arctan2(R[2, 1], R[2, 2])
     yaw = np.arctan2(R[1, 0], R[0, 0])
     return np.array([roll, pitch, yaw])
+
+
+def integrate_pose(pose: np.ndarray, twist: np.ndarray, dt: float) -> np.ndarray:
+    """The pose reached from ``pose`` by applying base-frame ``twist`` for ``dt`` seconds
+    (position += v dt, rotation = exp([w] dt) R): what the IK is asked to reach."""
+    p = np.asarray(pose, dtype=float)
+    tw = np.asarray(twist, dtype=float)
+    R = euler_to_mat(p[3:])
+    w = tw[3:] * dt
+    ang = float(np.linalg.norm(w))
+    if ang > 0:
+        k = w / ang
+        K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+        R = (np.eye(3) + np.sin(ang) * K + (1 - np.cos(ang)) * K @ K) @ R
+    return np.concatenate([p[:3] + tw[:3] * dt, mat_to_euler(R)])
 
 
 def _check(name: str, v: float, lo: float, hi: float) -> float:
@@ -161,6 +180,68 @@ def circular_push(
     return Trajectory("circular", t, pose, twist, fps)
 
 
+def _min_jerk(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    u = np.clip(u, 0.0, 1.0)
+    return 10 * u**3 - 15 * u**4 + 6 * u**5, 30 * u**2 - 60 * u**3 + 30 * u**4
+
+
+def planner_push(
+    start_pose: np.ndarray,
+    rng: np.random.Generator,
+    distance: float = 0.06,
+    duration: float = 2.0,
+    direction: int = 1,
+    n_waypoints: int = 3,
+    z_range: float = 0.006,
+    roll_range: float = np.deg2rad(12.0),
+    hold: float = 0.25,
+    fps: float = TACTILE_FPS,
+) -> Trajectory:
+    """A planner-like smooth random push: minimum-jerk segments through random waypoints.
+
+    The finger advances monotonically along base ``y`` by ``direction * distance`` in
+    ``n_waypoints`` segments of random length and timing (pauses included), while its height
+    wanders within ``+-z_range`` [m] and the wrist turns about base ``x`` within ``+-roll_range``
+    [rad]. Draws only from ``rng``.
+    """
+    start = _pose(start_pose)
+    distance = _check("distance", distance, 0.0, 0.2)
+    duration = _check("duration", duration, 0.2, 20.0)
+    if direction not in (1, -1):
+        raise ConfigError(f"direction must be +1 or -1, got {direction!r}")
+    if not (1 <= int(n_waypoints) <= 10):
+        raise ConfigError(f"n_waypoints must be in [1, 10], got {n_waypoints!r}")
+    n_wp = int(n_waypoints)
+    t = _times(duration, hold, fps)
+
+    # segment durations and advances: random shares, each at least half of an equal share, so
+    # no segment is so short that its speed would exceed what the robot can do
+    def shares() -> np.ndarray:
+        w = 0.5 / n_wp + (1 - 0.5) * rng.dirichlet(np.ones(n_wp))
+        return np.concatenate([[0.0], np.cumsum(w)])
+
+    knots = shares() * duration
+    y_frac = shares()
+    knots[-1], y_frac[-1] = duration, 1.0  # exact ends (cumsum rounding)
+    z_wp = np.concatenate([[0.0], rng.uniform(-z_range, z_range, n_wp)])
+    r_wp = np.concatenate([[0.0], rng.uniform(-roll_range, roll_range, n_wp)])
+    pose = np.repeat(start[None, :], len(t), axis=0)
+    vel = np.zeros((len(t), 3))  # d/dt of (y, z, roll)
+    for a, b in zip(range(n_wp), range(1, n_wp + 1), strict=True):
+        t0, t1 = knots[a], knots[b]
+        seg = (t >= t0) & (t < t1) if b < n_wp else (t >= t0)
+        u = (t[seg] - t0) / (t1 - t0)
+        s, ds = _min_jerk(u)
+        for j, (wp, scale) in enumerate(((y_frac, direction * distance), (z_wp, 1.0), (r_wp, 1.0))):
+            pose[seg, (1, 2, 3)[j]] = start[(1, 2, 3)[j]] + scale * (wp[a] + (wp[b] - wp[a]) * s)
+            vel[seg, j] = scale * (wp[b] - wp[a]) * ds / (t1 - t0)
+    twist = np.zeros((len(t), 6))
+    twist[:, 1] = vel[:, 0]
+    twist[:, 2] = vel[:, 1]
+    twist[:, 3] = vel[:, 2]  # roll about base x (pitch = yaw = 0 at the start pose)
+    return Trajectory("planner", t, pose, twist, fps)
+
+
 def make_trajectory(
     kind: str,
     start_pose: np.ndarray,
@@ -175,6 +256,11 @@ def make_trajectory(
         if pivot is None:
             raise ConfigError("a circular push needs a pivot point")
         return circular_push(start_pose, pivot, direction=direction, **kwargs)
+    if kind == "planner":
+        rng = kwargs.pop("rng", None)  # type: ignore[arg-type]
+        if not isinstance(rng, np.random.Generator):
+            raise ConfigError("a planner push needs rng=np.random.Generator")
+        return planner_push(start_pose, rng, direction=direction, **kwargs)
     raise ConfigError(f"trajectory must be one of {TRAJECTORY_KINDS}, got {kind!r}")
 
 
