@@ -11,7 +11,8 @@ simulator's ground truth) - is sent to the robot, the physics advances, and the 
 for labels and metrics.
 
 Options accepted by :meth:`TaskOptions.from_dict` (and by ``StemPushEnv.reset(options=...)``):
-``trajectory`` (linear | circular | planner: smooth random, drawn from ``seed``), ``scene`` (single | cluster), ``zone`` (1 | 2 | 3),
+``trajectory`` (linear | circular | planner: smooth random, drawn from ``seed``),
+``scene`` (single | cluster), ``zone`` (1 | 2 | 3),
 ``direction`` (+1 | -1: push along base +y, or along -y with the finger mounted turned 180
 degrees about its axis so that its membrane faces -y and the plants mirrored to that side),
 ``distance`` [m], ``angle`` [rad], ``duration`` [s],
