@@ -79,7 +79,7 @@ def test_truncated_file_is_reported_by_name(tmp_path):
     p = ds.item_path(0)
     data = p.read_bytes()
     p.write_bytes(data[: len(data) // 2])
-    with pytest.raises(DatasetError, match="episode_000000.h5.*corrupted or truncated"):
+    with pytest.raises(DatasetError, match=r"episode_000000\.h5.*corrupted or truncated"):
         ds.read_item(0)
 
 
@@ -103,7 +103,7 @@ def test_full_disk_loses_nothing(tmp_path, monkeypatch):
             return getattr(self._f, name)
 
     monkeypatch.setattr(h5py, "File", FullDisk)
-    with pytest.raises(DatasetError, match="disk full.*intact"):
+    with pytest.raises(DatasetError, match=r"disk full.*intact"):
         ds.write_item(1, _episode(seed=1), {})
     monkeypatch.undo()
     assert ds.done() == {0}
