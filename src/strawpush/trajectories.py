@@ -34,8 +34,8 @@ __all__ = [
     "integrate_pose",
     "linear_push",
     "make_trajectory",
-    "planner_push",
     "mat_to_euler",
+    "planner_push",
 ]
 
 TrajectoryKind = Literal["linear", "circular"]
