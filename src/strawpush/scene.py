@@ -89,7 +89,8 @@ class MembraneConfig:
     pad_radius: float = 0.002
 
     def __post_init__(self) -> None:
-        _check_range("membrane.stiffness", self.stiffness, 5.0, 5000.0, "N/m")
+        # above ~400 N/m the pads' spring outruns the 1/180 s step (measured: unstable at 500)
+        _check_range("membrane.stiffness", self.stiffness, 5.0, 400.0, "N/m")
         _check_range("membrane.damping", self.damping, 0.0, 50.0, "N s/m")
         _check_range("membrane.friction", self.friction, 0.0, 2.0, "")
         _check_range("membrane.travel", self.travel, 0.001, 0.015, "m")

@@ -18,7 +18,7 @@ Poses are ``[x, y, z, roll, pitch, yaw]`` of the finger frame (site ``tcp``) in 
 
 from __future__ import annotations
 
-from typing import Literal, NamedTuple
+from typing import Any, Literal, NamedTuple
 
 import numpy as np
 
@@ -247,7 +247,7 @@ def make_trajectory(
     start_pose: np.ndarray,
     pivot: np.ndarray | None = None,
     direction: int = 1,
-    **kwargs: float,
+    **kwargs: Any,
 ) -> Trajectory:
     """Build a reference by name (``linear`` or ``circular``)."""
     if kind == "linear":
@@ -257,7 +257,7 @@ def make_trajectory(
             raise ConfigError("a circular push needs a pivot point")
         return circular_push(start_pose, pivot, direction=direction, **kwargs)
     if kind == "planner":
-        rng = kwargs.pop("rng", None)  # type: ignore[arg-type]
+        rng = kwargs.pop("rng", None)
         if not isinstance(rng, np.random.Generator):
             raise ConfigError("a planner push needs rng=np.random.Generator")
         return planner_push(start_pose, rng, direction=direction, **kwargs)

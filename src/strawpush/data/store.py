@@ -92,7 +92,7 @@ def write_h5_atomic(
         with h5py.File(tmp, "w") as f:
             for name in keys:
                 a = np.asarray(arrays[name])
-                if a.ndim >= 3:  # images: lossless, chunked along time
+                if a.ndim >= 3 and a.shape[0] > 0:  # images: lossless, chunked along time
                     chunks = (min(_CHUNK_FRAMES, max(1, a.shape[0])), *a.shape[1:])
                     f.create_dataset(
                         name,
@@ -111,8 +111,10 @@ def write_h5_atomic(
         with open(tmp, "rb+") as fh:
             os.fsync(fh.fileno())
         os.replace(tmp, path)
-    except OSError as e:
+    except (OSError, ValueError) as e:
         tmp.unlink(missing_ok=True)
+        if isinstance(e, ValueError):
+            raise DatasetError(f"could not write {path}: {e}") from e
         if e.errno == errno.ENOSPC:
             raise DatasetError(
                 f"disk full while writing {path}; the items already written are intact - free "
