@@ -567,7 +567,7 @@ def dataset_info(root: Path | str) -> dict:
         "fps": ds.info.get("fps"),
         "bytes_items": item_bytes,
         "bytes_total": folder_bytes,
-        "failed": len(ds.failures()),
+        "failed": _count_failures(ds),
         "unreadable": [],
     }
     names = _PUSH_INFO_KEYS if ds.kind == "push" else _CLM_INFO_KEYS
@@ -592,6 +592,14 @@ def dataset_info(root: Path | str) -> dict:
     else:
         out.update(_clm_info(loaded))
     return out
+
+
+def _count_failures(ds: Dataset) -> int | None:
+    """Lines of meta/failed.jsonl (None if it cannot be parsed: validate says where)."""
+    try:
+        return len(ds.failures())
+    except (OSError, ValueError):
+        return None
 
 
 def _push_info(loaded: list[tuple[dict[str, np.ndarray], dict]], fps: Any) -> dict:
