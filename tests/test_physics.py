@@ -203,3 +203,15 @@ def test_pushes_along_minus_y_with_the_mirrored_mount_behave_the_same():
     # and a positive residual still pushes the stem back (it turns the tip toward the stem)
     back = _push(TaskOptions(zone=3, direction=-1), rate=0.3)
     assert _disp(back["loc"]) < 0.5 * _disp(r["loc"])
+
+
+def test_zone_is_defined_for_every_contact_and_only_for_contacts():
+    from strawpush.finger import zone_of
+
+    g = GEOM
+    assert zone_of(g, g.x_tip + 0.001) == 1  # on the rounded tip
+    assert zone_of(g, g.x_base - 0.001) == 2  # at the base ring
+    assert zone_of(g, g.zone_location(3)) == 3
+    assert zone_of(g, float("nan")) == 0
+    r = open_loop(1)  # slides up to the tip
+    assert np.nanmax(r["loc"]) > 60.0

@@ -126,9 +126,13 @@ class FingerGeometry:
 
 
 def zone_of(geom: FingerGeometry, location: float) -> int:
-    """Contact zone (1, 2, 3) of a contact location [m from the lens]; 0 if off the membrane."""
+    """Contact zone (1, 2, 3) of a contact location [m from the lens]; 0 if NaN (no contact).
+
+    Contacts just beyond the membrane's ends (on the rounded tip, or at the base ring) belong to
+    the zone on that side: 1 beyond the tip, 2 behind the base.
+    """
     u = (location - geom.x_base) / geom.length
-    if not (0.0 <= u <= 1.0):
+    if not np.isfinite(u):
         return 0
     if abs(u - 0.5) <= 0.1:
         return 3

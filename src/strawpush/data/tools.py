@@ -255,15 +255,19 @@ def _check_folder(root: Path, ds: Dataset, paths: list[Path], rep: Report) -> No
             reasons = Counter(str(r.get("reason", "?")) for r in failures)
             idx = sorted(int(r["index"]) for r in failures if isinstance(r.get("index"), int))
             text = ", ".join(f"{k} x{v}" for k, v in reasons.most_common())
+            what = "sample(s)" if ds.kind == "clm" else "item(s)"  # clm records samples
             rep.notes.append(
                 Problem(
                     "meta/failed.jsonl",
-                    f"{len(failures)} item(s) dropped by the generator ({text}); indices "
+                    f"{len(failures)} {what} dropped by the generator ({text}); indices "
                     f"{_short_list(idx)}",
                 )
             )
     done = {ds.index_of(p) for p in paths}
-    failed_idx = {r.get("index") for r in failures}
+    # items that may legitimately be absent: push episodes that failed; clm shards whose
+    # samples all failed (a clm record's "index" is the sample, "shard" its shard)
+    item_key = "shard" if ds.kind == "clm" else "index"
+    failed_idx = {r.get(item_key) for r in failures}
     if done:
         gaps = sorted(set(range(max(done) + 1)) - done - failed_idx)
         if gaps:
@@ -374,7 +378,7 @@ def _check_item(
             problems.append(f"keys have different lengths: {common} frames, but {odd}")
             return problems, notes, n
         if lengths and n == 0:
-            problems.append("has no frames")
+            notes.append("holds 0 frames (an empty item)")
             return problems, notes, 0
         if quick:
             return problems, notes, n
