@@ -311,7 +311,9 @@ class CLMDataset:
             loc = _read_slice(f, path, "stem_location_mm", slice(None)).astype(np.float32)
             if not (len(contact) == len(loc) == n):
                 raise DatasetError(f"{path}: keys differ in length")
-            if n == 0 or contact[0]:
+            if n == 0:
+                return None, loc
+            if contact[0]:
                 self.skipped_contact_at_start.append(path)
                 return None, loc
             keep = np.flatnonzero(contact & np.isfinite(loc))
