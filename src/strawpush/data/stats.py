@@ -105,9 +105,16 @@ def compute_stats(ds: Dataset) -> dict[str, Any]:
     h5py = __import__("h5py")
     import json
 
+    from ..errors import DatasetError
+
     for p in ds.item_paths():
-        with h5py.File(p, "r") as f:
-            meta = json.loads(f.attrs.get("meta", "{}"))
+        try:
+            with h5py.File(p, "r") as f:
+                meta = json.loads(f.attrs.get("meta", "{}"))
+        except (OSError, ValueError) as e:
+            raise DatasetError(
+                f"{p}: cannot be read ({e}); run `strawpush dataset validate`"
+            ) from e
         partials = meta.get("partial_stats")
         if partials is not None and set(partials) >= set(ds.keys):
             for name in ds.keys:

@@ -222,7 +222,13 @@ class Dataset:
         return self.item_dir / f"{_ITEM_STEM[self.kind]}_{index:06d}.h5"
 
     def item_paths(self) -> list[Path]:
-        return sorted(self.item_dir.glob(f"{_ITEM_STEM[self.kind]}_*.h5"))
+        """Finished item files (``<stem>_NNNNNN.h5``; anything else in the folder is ignored)."""
+        stem = _ITEM_STEM[self.kind]
+        return sorted(
+            p
+            for p in self.item_dir.glob(f"{stem}_*.h5")
+            if len(p.stem) == len(stem) + 7 and p.stem[len(stem) + 1 :].isdigit()
+        )
 
     def index_of(self, path: Path) -> int:
         return int(path.stem.split("_")[-1])
@@ -234,9 +240,10 @@ class Dataset:
     def cleanup_partial(self) -> list[Path]:
         """Remove ``.tmp`` files left by an interrupted run; returns what was removed."""
         removed = []
-        for p in self.item_dir.glob("*.tmp"):
-            p.unlink(missing_ok=True)
-            removed.append(p)
+        for folder in (self.item_dir, self.root / "meta"):
+            for p in folder.glob("*.tmp"):
+                p.unlink(missing_ok=True)
+                removed.append(p)
         return removed
 
     def write_item(self, index: int, arrays: dict[str, np.ndarray], attrs: dict) -> int:
@@ -257,15 +264,26 @@ class Dataset:
 
     # --- failures and statistics --------------------------------------------------------------
     def record_failure(self, index: int, reason: str, detail: dict | None = None) -> None:
+        """Append a dropped item to ``meta/failed.jsonl`` (``index`` is the episode number for
+        push sets and the sample number for clm sets, whose shard is in ``detail``)."""
         line = canonical_json({"index": index, "reason": reason, **(detail or {})})
         with open(self.root / "meta" / "failed.jsonl", "a") as f:
             f.write(line + "\n")
+            f.flush()
+            os.fsync(f.fileno())
 
     def failures(self) -> list[dict]:
+        """Recorded failures; a line cut short by a crash is skipped."""
         p = self.root / "meta" / "failed.jsonl"
         if not p.exists():
             return []
-        return [json.loads(line) for line in p.read_text().splitlines() if line.strip()]
+        out = []
+        for line in p.read_text().splitlines():
+            try:
+                out.append(json.loads(line))
+            except ValueError:
+                continue
+        return out
 
     def write_stats(self, stats: dict) -> None:
         _write_text_atomic(self.root / "meta" / "stats.json", json.dumps(_plain(stats), indent=2))
