@@ -229,8 +229,14 @@ def test_clm_from_a_clm_set(clm_root):
     assert float(item["label"]) == pytest.approx((loc - base) / (tip - base), rel=1e-5)
     labels = torch.stack([ds[i]["label"] for i in range(len(ds))])
     assert float(labels.min()) >= 0.0 and float(labels.max()) <= 1.0
+    # calibration samples are split per sample: disjoint, complete, deterministic, ~80/10/10
     split = [CLMDataset(clm_root, split=s) for s in ("train", "val", "test")]
-    assert sorted(len(s) for s in split) == [10, 20, 20]
+    assert sum(len(s) for s in split) == 50
+    locs = [sorted(s.location_mm.tolist()) for s in split]
+    assert sorted(sum(locs, [])) == sorted(ds.location_mm.tolist())
+    assert len(split[0]) > 30 and len(split[1]) >= 1 and len(split[2]) >= 1
+    again = CLMDataset(clm_root, split="train")
+    np.testing.assert_array_equal(again.location_mm, split[0].location_mm)
     with pytest.raises(DatasetError, match="needs a 'push' one"):
         CLMDataset(clm_root, source="push")
 

@@ -222,6 +222,28 @@ def _roots(root: Any) -> list[Dataset]:
 # ------------------------------------------------------------------------------------------------
 # CLM
 # ------------------------------------------------------------------------------------------------
+def _sample_split(
+    path: Path, idx: np.ndarray, split: str, fractions: Sequence[float], seed: int
+) -> np.ndarray:
+    """Boolean mask of the samples ``idx`` of ``path`` that fall in ``split`` (hash-based)."""
+    names = ("train", "val", "test")
+    if split not in names:
+        raise ConfigError(f"split must be one of {(*names, 'all')}, got {split!r}")
+    f = np.asarray(fractions, dtype=float)
+    if f.shape != (3,) or np.any(f < 0) or f.sum() <= 0:
+        raise ConfigError(f"fractions must be 3 non-negative numbers, got {fractions!r}")
+    edges = np.cumsum(f / f.sum())
+    u = np.array(
+        [
+            int(hashlib.sha256(f"{seed}:{path.name}:{int(i)}".encode()).hexdigest()[:12], 16)
+            for i in idx
+        ],
+        dtype=np.float64,
+    ) / float(16**12)
+    which = np.searchsorted(edges, u, side="right")
+    return which == names.index(split)
+
+
 class CLMDataset:
     """Contact-location samples: (tactile - reference) image and the stem/rod location.
 
@@ -241,8 +263,9 @@ class CLMDataset:
       ``FingerGeometry().x_base`` / ``x_tip`` (12 and 62 mm by default); not clipped;
     * ``location_mm``: float32 scalar, the raw location [mm from the lens].
 
-    ``split`` is ``"train"``, ``"val"``, ``"test"`` (:func:`split_items` of each folder with
-    ``fractions`` and ``seed``) or ``"all"``.
+    ``split`` is ``"train"``, ``"val"``, ``"test"`` or ``"all"``: push folders are split by
+    episode (:func:`split_items` with ``fractions`` and ``seed``); calibration samples, which are
+    independent, are split per sample by a hash of (seed, shard file, sample index).
     """
 
     def __init__(
@@ -276,10 +299,16 @@ class CLMDataset:
                     f"{ds.root} is a {ds.kind!r} dataset; CLMDataset(source={source!r}) needs "
                     f"a {source!r} one"
                 )
-            for path in _split_of(ds, split, fractions, seed):
+            # push frames are split by episode (frames of one push are correlated); calibration
+            # samples are independent, so they are split per sample (shards are only storage)
+            paths = ds.item_paths() if ds.kind == "clm" else _split_of(ds, split, fractions, seed)
+            for path in paths:
                 fr, loc = self._index_item(path, ds.kind)
                 if fr is None:
                     continue
+                if ds.kind == "clm" and split != "all":
+                    sel = _sample_split(path, fr, split, fractions, seed)
+                    fr, loc = fr[sel], loc[sel]
                 file_idx.append(np.full(len(fr), len(self.files), dtype=np.int64))
                 frames.append(fr)
                 locs.append(loc)
