@@ -233,7 +233,7 @@ def test_clm_from_a_clm_set(clm_root):
     split = [CLMDataset(clm_root, split=s) for s in ("train", "val", "test")]
     assert sum(len(s) for s in split) == 50
     locs = [sorted(s.location_mm.tolist()) for s in split]
-    assert sorted(sum(locs, [])) == sorted(ds.location_mm.tolist())
+    assert sorted(x for loc in locs for x in loc) == sorted(ds.location_mm.tolist())
     assert len(split[0]) > 30 and len(split[1]) >= 1 and len(split[2]) >= 1
     again = CLMDataset(clm_root, split="train")
     np.testing.assert_array_equal(again.location_mm, split[0].location_mm)
