@@ -84,6 +84,16 @@ def _parser() -> argparse.ArgumentParser:
     tools.add_validate_arguments(dsub.add_parser("validate", help="check a dataset folder"))
     tools.add_info_arguments(dsub.add_parser("info", help="sizes and statistics of a dataset"))
 
+    from .models import latency, train  # light modules: torch is imported when they run
+
+    train.add_train_arguments(sub.add_parser("train", help="train the CLM or the TFM"))
+    train.add_evaluate_arguments(
+        sub.add_parser("evaluate", help="evaluate a trained CLM or TFM on held-out data")
+    )
+    latency.add_arguments(
+        sub.add_parser("latency", help="d-FPC inference latency: TFM rollout + CLM, one core")
+    )
+
     v = sub.add_parser("view", help="interactive MuJoCo viewer of a push (needs a display)")
     v.add_argument("--scene", choices=["single", "cluster"], default="cluster")
     v.add_argument("--zone", type=int, choices=[1, 2, 3], default=3)
@@ -125,6 +135,16 @@ def main(argv: list[str] | None = None) -> int:
             return int(
                 (tools.validate_main if args.what == "validate" else tools.info_main)(args) or 0
             )
+        elif args.command in ("train", "evaluate"):
+            from .models import train
+
+            return int(
+                (train.main_train if args.command == "train" else train.main_evaluate)(args) or 0
+            )
+        elif args.command == "latency":
+            from .models import latency
+
+            return int(latency.main(args) or 0)
         elif args.command == "snapshot":
             _snapshot(args)
         elif args.command == "view":
