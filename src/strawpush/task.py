@@ -209,36 +209,16 @@ class PushTask:
 
     def _reference(self) -> Trajectory:
         o = self.options
-        start = self.physics.ee_pose()
+        common: dict[str, Any] = {"direction": o.direction, "duration": o.duration, "hold": o.hold}
         if o.trajectory == "linear":
-            return make_trajectory(
-                "linear",
-                start,
-                direction=o.direction,
-                distance=o.distance,
-                duration=o.duration,
-                hold=o.hold,
-            )
-        if o.trajectory == "planner":
-            return make_trajectory(
-                "planner",
-                start,
-                direction=o.direction,
-                distance=o.distance,
-                duration=o.duration,
-                hold=o.hold,
-                rng=np.random.default_rng(np.random.SeedSequence([o.seed, 7919])),
-            )
-        pivot = self.physics.plant_anchor(0)
-        return make_trajectory(
-            "circular",
-            start,
-            pivot=pivot,
-            direction=o.direction,
-            angle=o.angle,
-            duration=o.duration,
-            hold=o.hold,
-        )
+            common["distance"] = o.distance
+        elif o.trajectory == "planner":
+            common["distance"] = o.distance
+            common["rng"] = np.random.default_rng(np.random.SeedSequence([o.seed, 7919]))
+        else:  # circular: an arc about the main stem's anchor
+            common["angle"] = o.angle
+            common["pivot"] = self.physics.plant_anchor(0)
+        return make_trajectory(o.trajectory, self.physics.ee_pose(), **common)
 
     def pivot_world(self) -> np.ndarray:
         return self.physics.to_world(self.pivot_finger)
