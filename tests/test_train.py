@@ -1,0 +1,263 @@
+"""The generic trainer (strawpush.models.train): config, resume, early stopping, checkpoints,
+and the CLI plumbing, with the CLM on a tiny synthetic set and a dummy task."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from strawpush.cli import main
+from strawpush.errors import ConfigError, DatasetError
+
+torch = pytest.importorskip("torch")
+
+from strawpush.models import train as T  # noqa: E402
+from strawpush.models.clm import CLMTask  # noqa: E402
+from test_dataset_tools import make_clm  # noqa: E402
+
+TINY = {"hidden": [32, 8], "channels": [4, 8], "batch": 16, "clm_repeat": 1, "noise_grey": 0.0}
+
+
+def quiet(_msg: str) -> None:
+    pass
+
+
+@pytest.fixture(scope="module")
+def clm_dir(tmp_path_factory):
+    return make_clm(tmp_path_factory.mktemp("trn") / "clm", shards=(40, 40)).root
+
+
+def run_train(data, out, **over):
+    return T.train(CLMTask(), [data], out, {**TINY, **over}, threads=1, progress=False, log=quiet)
+
+
+def history(run: Path) -> dict:
+    return json.loads((run / "history.json").read_text())
+
+
+# ------------------------------------------------------------------------------------------------
+# config
+# ------------------------------------------------------------------------------------------------
+def test_make_config_overrides_and_errors(clm_dir):
+    cfg = T.make_config(CLMTask(), [clm_dir], {"lr": 1, "hidden": [16, 4]})
+    assert cfg["lr"] == 1.0 and isinstance(cfg["lr"], float)
+    assert cfg["hidden"] == [16, 4] and cfg["model"] == "clm"
+    assert cfg["data"] == [str(Path(clm_dir).resolve())]
+    with pytest.raises(ConfigError, match="unknown clm hyper-parameter 'nope'"):
+        T.make_config(CLMTask(), [clm_dir], {"nope": 1})
+    with pytest.raises(ConfigError, match="epochs must be an integer"):
+        T.make_config(CLMTask(), [clm_dir], {"epochs": 1.5})
+    with pytest.raises(ConfigError, match="lr must be a positive"):
+        T.make_config(CLMTask(), [clm_dir], {"lr": -1.0})
+    assert T._parse_set(["a=1", "b=[1, 2]", "c=abc"]) == {"a": 1, "b": [1, 2], "c": "abc"}
+    with pytest.raises(ConfigError, match="key=value"):
+        T._parse_set(["novalue"])
+
+
+def test_get_task():
+    assert T.get_task("clm").name == "clm"
+    with pytest.raises(ConfigError, match="model must be one of"):
+        T.get_task("xyz")
+
+
+# ------------------------------------------------------------------------------------------------
+# resume, refusal, early stopping
+# ------------------------------------------------------------------------------------------------
+def test_resume_continues_and_matches_an_uninterrupted_run(clm_dir, tmp_path):
+    a = tmp_path / "a"
+    s1 = run_train(clm_dir, a, epochs=1)
+    assert s1["epochs_done"] == 1 and s1["resumed_from"] == 0
+    h1 = history(a)
+    assert [e["epoch"] for e in h1["epochs"]] == [1]
+    for f in ("last.pt", "best.pt", "config.json", "history.json"):
+        assert (a / f).is_file()
+    s2 = run_train(clm_dir, a, epochs=2)
+    assert s2["resumed_from"] == 1 and s2["epochs_done"] == 2
+    h2 = history(a)
+    assert [e["epoch"] for e in h2["epochs"]] == [1, 2]
+    assert h2["epochs"][0] == h1["epochs"][0]  # epoch 1 kept as it was, not redone
+    assert h2["epochs"][1]["started_at"] >= h1["epochs"][0]["finished_at"]
+    # the same command again does nothing
+    s3 = run_train(clm_dir, a, epochs=2)
+    assert s3["epochs_done"] == 2 and history(a)["epochs"] == h2["epochs"]
+    # 1 + 1 epochs train exactly like 2 epochs in one go
+    b = tmp_path / "b"
+    run_train(clm_dir, b, epochs=2)
+    ka = torch.load(a / "last.pt", weights_only=True)
+    kb = torch.load(b / "last.pt", weights_only=True)
+    for k, v in ka["state_dict"].items():
+        assert torch.equal(v, kb["state_dict"][k]), k
+    assert ka["epoch"] == 2 and ka["format"] == T.CHECKPOINT_FORMAT and ka["model"] == "clm"
+    assert set(ka) >= {"optimizer", "rng", "best_val", "best_epoch", "config"}
+    assert json.loads((a / "config.json").read_text())["epochs"] == 2
+
+
+def test_different_config_on_same_run_is_refused(clm_dir, tmp_path):
+    run_train(clm_dir, tmp_path / "r", epochs=1)
+    with pytest.raises(ConfigError, match=r"different config.*lr: 0.001 -> 0.01"):
+        run_train(clm_dir, tmp_path / "r", epochs=1, lr=1e-2)
+    (tmp_path / "foreign").mkdir()
+    (tmp_path / "foreign" / "x.txt").write_text("x")
+    with pytest.raises(ConfigError, match="not a strawpush run folder"):
+        run_train(clm_dir, tmp_path / "foreign", epochs=1)
+
+
+class ConstantTask:
+    """A task whose validation loss never improves: early stopping must end it."""
+
+    name = "dummy"
+
+    def default_config(self):
+        return {"epochs": 10, "batch": 4, "lr": 1e-3, "patience": 1, "seed": 0, "stat": None}
+
+    def build_model(self, cfg):
+        return torch.nn.Linear(2, 1)
+
+    def datasets(self, data, cfg):
+        cfg["stat"] = np.array([1.5, 2.0])  # a derived value (like normalisation statistics)
+        ds = [{"x": torch.ones(2)} for _ in range(8)]
+        return ds, ds
+
+    def loss(self, model, batch, cfg):
+        out = model(batch["x"])
+        return out.sum() * 0.0 + 1.0, {"dummy": 2.0}
+
+    def evaluate(self, model, data, cfg, out_dir):
+        return {}
+
+    def check_data(self, data, cfg):
+        pass
+
+
+def test_early_stopping_and_protocol(tmp_path):
+    task = ConstantTask()
+    assert isinstance(task, T.TrainTask)
+    s = T.train(task, [tmp_path], tmp_path / "run", threads=1, progress=False, log=quiet)
+    assert s["epochs_done"] == 2 and s["best_epoch"] == 1
+    assert "early stop" in s["stopped"]
+    h = history(tmp_path / "run")
+    assert len(h["epochs"]) == 2 and h["epochs"][0]["val"]["dummy"] == pytest.approx(2.0)
+    assert "early stop" in h["stopped"]
+    ck = torch.load(tmp_path / "run" / "last.pt", weights_only=True)
+    assert ck["config"]["stat"] == [1.5, 2.0] and ck["derived_keys"] == ["stat"]
+    assert json.loads((tmp_path / "run" / "config.json").read_text())["stat"] == [1.5, 2.0]
+    # more patience on the same run continues it (the derived key is not a config change)
+    s = T.train(
+        task, [tmp_path], tmp_path / "run", {"patience": 2}, threads=1, progress=False, log=quiet
+    )
+    assert s["epochs_done"] == 3 and s["resumed_from"] == 2
+
+
+def test_time_limit_stops_between_epochs(tmp_path, monkeypatch):
+    clock = iter(np.arange(0.0, 1e4, 40.0))  # every monotonic() call advances 40 s
+    monkeypatch.setattr(T.time, "monotonic", lambda: float(next(clock)))
+    s = T.train(
+        ConstantTask(),
+        [tmp_path],
+        tmp_path / "run",
+        {"patience": 0},
+        max_minutes=3.0,
+        threads=1,
+        progress=False,
+        log=quiet,
+    )
+    assert "time limit" in s["stopped"] and 1 <= s["epochs_done"] < 10
+
+
+# ------------------------------------------------------------------------------------------------
+# checkpoints
+# ------------------------------------------------------------------------------------------------
+def test_foreign_missing_and_wrong_model_checkpoints(clm_dir, tmp_path):
+    run = tmp_path / "run"
+    run_train(clm_dir, run, epochs=1)
+    with pytest.raises(DatasetError, match="does not exist"):
+        T.load_checkpoint(tmp_path / "nothing", "clm")
+    junk = tmp_path / "junk.pt"
+    junk.write_bytes(np.random.default_rng(0).bytes(1000))
+    with pytest.raises(DatasetError, match="not a strawpush checkpoint"):
+        T.load_checkpoint(junk, "clm")
+    plain = tmp_path / "plain.pt"
+    torch.save({"state_dict": {}}, plain)
+    with pytest.raises(DatasetError, match="no 'strawpush-checkpoint' tag"):
+        T.load_checkpoint(plain, "clm")
+    ck = torch.load(run / "best.pt", weights_only=True)
+    ck["model"] = "tfm"
+    torch.save(ck, tmp_path / "tfm.pt")
+    with pytest.raises(ConfigError, match="holds a 'tfm' model, not a 'clm' one"):
+        T.load_checkpoint(tmp_path / "tfm.pt", "clm")
+    # through the CLI: exit code 2 and the message
+    assert main(["evaluate", "clm", str(tmp_path / "tfm.pt"), "--data", str(clm_dir)]) == 2
+    assert main(["evaluate", "clm", str(junk), "--data", str(clm_dir)]) == 2
+    # weights that do not fit the config
+    ck = torch.load(run / "best.pt", weights_only=True)
+    ck["config"]["hidden"] = [64, 8]
+    torch.save(ck, tmp_path / "bad.pt")
+    with pytest.raises(DatasetError, match="do not fit"):
+        T.load_checkpoint(tmp_path / "bad.pt", "clm")
+
+
+def test_export_slim_half(clm_dir, tmp_path):
+    run = tmp_path / "run"
+    run_train(clm_dir, run, epochs=1)
+    n = T.export_checkpoint(run, tmp_path / "slim.pt", "clm", half=True, extra={"note": "x"})
+    full = (run / "best.pt").stat().st_size
+    assert n < full / 2
+    ck = torch.load(tmp_path / "slim.pt", weights_only=True)
+    assert "optimizer" not in ck and ck["note"] == "x"
+    assert all(v.dtype == torch.float16 for v in ck["state_dict"].values() if v.is_floating_point())
+    model, _cfg = T.load_checkpoint(tmp_path / "slim.pt", "clm")
+    assert next(model.parameters()).dtype == torch.float32 and not model.training
+
+
+# ------------------------------------------------------------------------------------------------
+# CLI
+# ------------------------------------------------------------------------------------------------
+def test_cli_train_and_evaluate(clm_dir, tmp_path, capsys):
+    run = tmp_path / "run"
+    argv = [
+        "train",
+        "clm",
+        "--data",
+        str(clm_dir),
+        "--out",
+        str(run),
+        "--epochs",
+        "1",
+        "--batch",
+        "16",
+        "--threads",
+        "1",
+        "--no-progress",
+        "--set",
+        "hidden=[32,8]",
+        "--set",
+        "clm_repeat=1",
+    ]
+    assert main(argv) == 0
+    cfg = json.loads((run / "config.json").read_text())
+    assert cfg["epochs"] == 1 and cfg["batch"] == 16 and cfg["hidden"] == [32, 8]
+    assert main([*argv[:-4], "--set", "hidden=[16,8]", "--set", "clm_repeat=1"]) == 2
+    assert "hidden: [32, 8] -> [16, 8]" in capsys.readouterr().err
+    assert (
+        main(
+            [
+                "train",
+                "clm",
+                "--data",
+                str(clm_dir),
+                "--out",
+                str(tmp_path / "x"),
+                "--set",
+                "bogus=1",
+            ]
+        )
+        == 2
+    )
+    js = tmp_path / "eval.json"
+    assert main(["evaluate", "clm", str(run), "--data", str(clm_dir), "--json", str(js)]) == 0
+    out = capsys.readouterr().out
+    assert "MAE mm" in out and "zone" in out
+    assert json.loads(js.read_text())["model"] == "clm"
