@@ -1,0 +1,1023 @@
+"""Tactile forward model (TFM): an action-conditioned ConvLSTM video predictor.
+
+Given the last ``context`` tactile frames with the robot poses measured at them and the
+``horizon`` poses planned for the next frames, the TFM predicts the next ``horizon`` tactile
+frames, autoregressively (each prediction is the next step's input). It follows the authors'
+design (DESIGN.md, "TFM"), scaled down for a one-core latency budget:
+
+============  ==============================================================================
+encoder       conv3 3->8 + ReLU + maxpool (64->32), conv3 8->16 + ReLU + maxpool (32->16)
+action        the 18-vector [pose_t, pose_t+1, (pose_t+1 - pose_t)] (standardised, see below)
+              tiled to 16x16 and concatenated to the 16x16 latent, seen by the first cell
+              through a 1x1 kernel (computed as a linear map broadcast over the 16x16 map)
+ConvLSTM      one cell (``hidden=(16,)``), kernel 3, on [latent, tiled action]; more cells
+              chain on the previous cell's hidden state
+decoder       conv3 + ReLU at 16x16, upsample x2 (nearest), conv3 + ReLU at 32x32; skip
+              connections with the input image and with its change since the previous input
+              (each space-to-depth, 12 channels at 32x32); conv3 to 12 channels, pixel shuffle
+              (the second x2 upsample) to 3x64x64; tanh
+output        ``clamp(last_image + tanh(...), 0, 1)``: a residual on the step's input image.
+              The last layer starts as ``0.5 * (x_t - x_t-1)`` (everything else at zero): an
+              untrained TFM extrapolates the last change, which already beats copy-last-frame
+              on this data; training is to refine it (for the shipped weights it did not:
+              docs/models.md, "TFM")
+============  ==============================================================================
+
+The authors used conv5 3->64 / 64->128 encoders and a 64x64 output conv. Here the channels
+are 8-16 and every 64x64 operation of the decoder is replaced by its 32x32 space-to-depth
+equivalent; a rollout plus the CLM still takes ~20-28 ms on one core of the development
+machine, above the 5 ms target (``strawpush latency``, docs/models.md).
+
+Poses are ``[x y z roll pitch yaw]`` [m, rad] in the base frame, raw; the model standardises
+them itself with statistics stored as buffers (and so in every checkpoint): ``pose_mean`` /
+``pose_std`` (of the training split's ``ee_pose``) for the two poses, and ``delta_std`` (of the
+per-frame change of ``planned_pose``) for their difference - one frame's motion is ~1e-3 of the
+pose spread, too small to be seen after the pose standardisation alone.
+
+Step ``t`` of a rollout takes image ``x_t`` (true in the context, predicted after) and the
+poses ``p_t``, ``p_t+1`` of the sequence ``[past_poses (measured), planned_poses]``, and
+predicts ``x_t+1``; a prediction at horizon step ``k`` therefore depends on planned poses
+``0..k`` only (causal).
+
+:class:`TFMTask` is the trainer's side (``strawpush train tfm``/``evaluate tfm``).
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import Tensor, nn
+
+from ..errors import ConfigError, DatasetError
+
+__all__ = [
+    "DEFAULT_CONFIG",
+    "TFM",
+    "ConvLSTMCell",
+    "TFMTask",
+    "copy_last",
+    "rollout",
+    "ssim",
+]
+
+IMAGE_CHW = (3, 64, 64)
+#: initial gain of the skip path from the last frame change to the predicted residual
+EXTRAPOLATION_INIT = 0.5
+POSE_DIM = 6
+ACTION_DIM = 3 * POSE_DIM
+
+#: Every hyper-parameter of the TFM and its training/evaluation (``strawpush train tfm``).
+DEFAULT_CONFIG: dict[str, Any] = {
+    # model
+    "context": 5,
+    "horizon": 10,
+    "enc_channels": [8, 16],
+    "hidden": [16],
+    "dec_channels": [16, 8],
+    "kernel": 3,
+    # data
+    "split_seed": 0,
+    "fractions": [0.8, 0.1, 0.1],
+    "stride": 4,  # window stride for training and validation (windows overlap by 11/15)
+    "preload": True,  # keep the split's images in memory (uint8; ~12 kB a frame)
+    # training (the trainer's keys: epochs, batch, lr, patience, seed, lr_schedule, ...)
+    "epochs": 20,
+    "batch": 16,
+    "lr": 1e-4,
+    "lr_schedule": "cosine",  # "constant" or "cosine" (to lr * lr_final_fraction)
+    "lr_final_fraction": 0.01,
+    "patience": 5,
+    "weight_decay": 0.0,
+    "grad_clip": 1.0,
+    "charbonnier_eps": 0.0,  # > 0: train on sqrt(e^2 + eps^2) - eps (L1 far from 0); val: L1
+    "scheduled_sampling_steps": 0,  # >0: teacher forcing decays linearly to 0 over these steps
+    "seed": 0,
+    # evaluation
+    "eval_stride": 5,  # window stride on the test split
+    "eval_max_windows": 2000,
+    "eval_batch_size": 32,
+    "strip_windows": 3,
+    "clm": None,  # CLM run folder / checkpoint; None: models/weights/clm_default.pt if there
+    # filled from the training split by TFMTask.datasets (also buffers of the model)
+    "pose_mean": None,
+    "pose_std": None,
+    "delta_std": None,
+}
+
+DEFAULT_CLM_WEIGHTS = Path(__file__).resolve().parent / "weights" / "clm_default.pt"
+DEFAULT_TFM_WEIGHTS = Path(__file__).resolve().parent / "weights" / "tfm_default.pt"
+
+
+# ------------------------------------------------------------------------------------------------
+# the network
+# ------------------------------------------------------------------------------------------------
+def _max_pool2(x: Tensor) -> Tensor:
+    """2x2 max pooling, stride 2, as the max of four strided views: equal to
+    ``F.max_pool2d(x, 2)`` and ~4x faster on one CPU core at these sizes (no indices)."""
+    return torch.maximum(
+        torch.maximum(x[..., ::2, ::2], x[..., 1::2, ::2]),
+        torch.maximum(x[..., ::2, 1::2], x[..., 1::2, 1::2]),
+    )
+
+
+class ConvLSTMCell(nn.Module):
+    """ConvLSTM (Shi et al. 2015) without peepholes: one conv over ``[x, h]`` gives the gates."""
+
+    hidden: int
+
+    def __init__(self, cin: int, hidden: int, kernel: int = 3, vector: int = 0):
+        super().__init__()
+        self.hidden = hidden
+        self.conv = nn.Conv2d(cin + hidden, 4 * hidden, kernel, padding=kernel // 2)
+        # a vector tiled over the map and concatenated to x, seen through a 1x1 kernel: the
+        # same as a linear map broadcast over the map, which is how it is computed
+        self.vec = nn.Linear(vector, 4 * hidden, bias=False) if vector else None
+        bias = self.conv.bias
+        assert bias is not None
+        with torch.no_grad():  # forget-gate bias 1: remember by default
+            bias.zero_()
+            bias[hidden : 2 * hidden].fill_(1.0)
+
+    def forward(
+        self, x: Tensor, state: tuple[Tensor, Tensor], v: Tensor | None = None
+    ) -> tuple[Tensor, Tensor]:
+        h, c = state
+        gates = self.conv(torch.cat([x, h], 1))
+        if self.vec is not None and v is not None:
+            gates = gates + self.vec(v)[:, :, None, None]
+        i, f, o, g = torch.chunk(gates, 4, dim=1)
+        c = torch.sigmoid(f) * c + torch.sigmoid(i) * torch.tanh(g)
+        h = torch.sigmoid(o) * torch.tanh(c)
+        return h, c
+
+
+def _int_list(name: str, v: Any, n: int | None = None) -> list[int]:
+    try:
+        out = [int(x) for x in v]
+    except (TypeError, ValueError) as e:
+        raise ConfigError(f"TFM: {name} must be a list of integers, got {v!r}") from e
+    if not out or any(x < 1 for x in out) or (n is not None and len(out) != n):
+        want = f"{n} " if n is not None else ""
+        raise ConfigError(f"TFM: {name} must be {want}integers >= 1, got {v!r}")
+    return out
+
+
+def _pos_int(name: str, v: Any) -> int:
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+        raise ConfigError(f"TFM: {name} must be an integer >= 1, got {v!r}")
+    return int(v)
+
+
+class TFM(nn.Module):
+    """The network; see the module docstring. Use :func:`rollout` for predictions."""
+
+    pose_mean: Tensor
+    pose_std: Tensor
+    delta_std: Tensor
+    stats_set: Tensor
+
+    def __init__(
+        self,
+        context: int = 5,
+        horizon: int = 10,
+        enc_channels: Sequence[int] = (8, 16),
+        hidden: Sequence[int] = (16,),
+        dec_channels: Sequence[int] = (16, 8),
+        kernel: int = 3,
+        pose_mean: Sequence[float] | None = None,
+        pose_std: Sequence[float] | None = None,
+        delta_std: Sequence[float] | None = None,
+    ):
+        super().__init__()
+        self.context, self.horizon = _pos_int("context", context), _pos_int("horizon", horizon)
+        e1, e2 = _int_list("enc_channels", enc_channels, 2)
+        hid = _int_list("hidden", hidden)
+        d1, d2 = _int_list("dec_channels", dec_channels, 2)
+        k = _pos_int("kernel", kernel)
+        if k % 2 == 0:
+            raise ConfigError(f"TFM: kernel must be odd, got {k}")
+        p = k // 2
+        self.enc1 = nn.Conv2d(3, e1, k, padding=p)
+        self.enc2 = nn.Conv2d(e1, e2, k, padding=p)
+        cells, cin = [], e2
+        for j, h in enumerate(hid):
+            cells.append(ConvLSTMCell(cin, h, k, vector=ACTION_DIM if j == 0 else 0))
+            cin = h
+        self.cells = nn.ModuleList(cells)
+        self.dec1 = nn.Conv2d(hid[-1], d1, k, padding=p)
+        self.dec2 = nn.Conv2d(d1, d2, k, padding=p)
+        # + the step's input image and its change since the previous input, space-to-depth
+        self.out = nn.Conv2d(d2 + 24, 12, k, padding=p)
+        nn.init.zeros_(self.out.weight)
+        assert self.out.bias is not None
+        nn.init.zeros_(self.out.bias)
+        with torch.no_grad():  # start as "half the last change again" (beats copy-last)
+            for i in range(12):
+                self.out.weight[i, d2 + 12 + i, p, p] = EXTRAPOLATION_INIT
+        for name, v in (("pose_mean", pose_mean), ("pose_std", pose_std), ("delta_std", delta_std)):
+            default = 0.0 if name == "pose_mean" else 1.0
+            t = torch.full((POSE_DIM,), default) if v is None else torch.as_tensor(v).float()
+            if t.shape != (POSE_DIM,) or not torch.isfinite(t).all():
+                raise ConfigError(f"TFM: {name} must be {POSE_DIM} finite numbers, got {v!r}")
+            if name != "pose_mean" and not (t > 0).all():
+                raise ConfigError(f"TFM: {name} must be positive, got {v!r}")
+            self.register_buffer(name, t)
+        self.register_buffer("stats_set", torch.tensor(pose_mean is not None))
+
+    # -- pieces -----------------------------------------------------------------------------
+    def set_stats(self, pose_mean: Any, pose_std: Any, delta_std: Any) -> None:
+        with torch.no_grad():
+            self.pose_mean.copy_(torch.as_tensor(pose_mean).float())
+            self.pose_std.copy_(torch.as_tensor(pose_std).float())
+            self.delta_std.copy_(torch.as_tensor(delta_std).float())
+            self.stats_set.fill_(True)
+
+    def encode(self, x: Tensor) -> Tensor:
+        z = _max_pool2(F.relu(self.enc1(x)))
+        return _max_pool2(F.relu(self.enc2(z)))
+
+    def action(self, pose: Tensor, nxt: Tensor) -> Tensor:
+        """(B, 6), (B, 6) raw poses -> the (B, 18) standardised state+action vector."""
+        return torch.cat(
+            [
+                (pose - self.pose_mean) / self.pose_std,
+                (nxt - self.pose_mean) / self.pose_std,
+                (nxt - pose) / self.delta_std,
+            ],
+            1,
+        )
+
+    def step(
+        self, x: Tensor, a: Tensor, states: list[tuple[Tensor, Tensor]]
+    ) -> list[tuple[Tensor, Tensor]]:
+        """One ConvLSTM step on image ``x`` (B,3,64,64) and action vector ``a`` (B,18)."""
+        inp = self.encode(x)
+        out = []
+        for cell, st in zip(self.cells, states, strict=True):
+            st = cell(inp, st, a)
+            out.append(st)
+            inp = st[0]
+        return out
+
+    def decode(self, h: Tensor, x: Tensor, prev: Tensor) -> Tensor:
+        """Last hidden state (B,hid,16,16), the step's input image and the input before it ->
+        the next image."""
+        y = F.relu(self.dec1(h))
+        y = F.relu(self.dec2(F.interpolate(y, scale_factor=2.0, mode="nearest")))
+        y = self.out(torch.cat([y, F.pixel_unshuffle(x, 2), F.pixel_unshuffle(x - prev, 2)], 1))
+        return torch.clamp(x + torch.tanh(F.pixel_shuffle(y, 2)), 0.0, 1.0)
+
+    def init_states(self, x: Tensor) -> list[tuple[Tensor, Tensor]]:
+        b, _, hgt, wid = x.shape
+        out = []
+        for cell in self.cells:
+            assert isinstance(cell, ConvLSTMCell)
+            z = x.new_zeros(b, cell.hidden, hgt // 4, wid // 4)
+            out.append((z, z))
+        return out
+
+    # -- whole rollouts ---------------------------------------------------------------------
+    def forward(
+        self,
+        past_images: Tensor,
+        past_poses: Tensor,
+        planned_poses: Tensor,
+        true_future: Tensor | None = None,
+        teacher_prob: float = 0.0,
+        quantize: bool = False,
+    ) -> Tensor:
+        """Predicted frames (B, H, 3, 64, 64) for the H planned poses; no input checks (see
+        :func:`rollout`). With ``true_future`` (B, H-1 or more, 3, 64, 64) and
+        ``teacher_prob`` > 0, each horizon step's input is the true frame with that
+        probability (one draw per step for the whole batch; scheduled sampling). ``quantize``
+        rounds every predicted frame to the 8-bit levels of the sensor (1/255) before it is
+        fed back and returned."""
+        c, h = past_images.shape[1], planned_poses.shape[1]
+        poses = torch.cat([past_poses, planned_poses], 1)
+        states = self.init_states(past_images[:, 0])
+        for t in range(c - 1):
+            states = self.step(past_images[:, t], self.action(poses[:, t], poses[:, t + 1]), states)
+        x = past_images[:, c - 1]
+        prev = past_images[:, c - 2] if c > 1 else x
+        preds = []
+        for k in range(h):
+            t = c - 1 + k
+            states = self.step(x, self.action(poses[:, t], poses[:, t + 1]), states)
+            x, prev = self.decode(states[-1][0], x, prev), x
+            if quantize:  # 8-bit frames, as the sensor gives (not differentiable)
+                x = torch.round(x * 255.0) / 255.0
+            preds.append(x)
+            if (
+                true_future is not None
+                and teacher_prob > 0
+                and k + 1 < h
+                and float(torch.rand(())) < teacher_prob
+            ):
+                x = true_future[:, k]
+                prev = true_future[:, k - 1] if k > 0 else past_images[:, c - 1]
+        return torch.stack(preds, 1)
+
+
+def _check_rollout_inputs(past_images: Tensor, past_poses: Tensor, planned_poses: Tensor) -> None:
+    for name, t in (
+        ("past_images", past_images),
+        ("past_poses", past_poses),
+        ("planned_poses", planned_poses),
+    ):
+        if not isinstance(t, torch.Tensor):
+            raise ConfigError(f"rollout: {name} must be a torch.Tensor, got {type(t).__name__}")
+        if not t.is_floating_point():
+            raise ConfigError(f"rollout: {name} must be a floating-point tensor, got {t.dtype}")
+    if past_images.ndim != 5 or tuple(past_images.shape[2:]) != IMAGE_CHW:
+        raise ConfigError(
+            f"rollout: past_images must be (B, C, 3, 64, 64), got {tuple(past_images.shape)}"
+        )
+    b, c = past_images.shape[:2]
+    if b < 1 or c < 1:
+        raise ConfigError(f"rollout: need a batch and a context of >= 1 frame, got {b}, {c}")
+    if tuple(past_poses.shape) != (b, c, POSE_DIM):
+        raise ConfigError(
+            f"rollout: past_poses must be (B, C, 6) = {(b, c, POSE_DIM)}, got "
+            f"{tuple(past_poses.shape)}"
+        )
+    if planned_poses.ndim != 3 or planned_poses.shape[0] != b or planned_poses.shape[2] != 6:
+        raise ConfigError(
+            f"rollout: planned_poses must be (B, H, 6) with B = {b}, got "
+            f"{tuple(planned_poses.shape)}"
+        )
+    if planned_poses.shape[1] < 1:
+        raise ConfigError("rollout: the horizon (planned_poses.shape[1]) must be >= 1, got 0")
+    for name, t in (
+        ("past_images", past_images),
+        ("past_poses", past_poses),
+        ("planned_poses", planned_poses),
+    ):
+        if not torch.isfinite(t).all():
+            raise ConfigError(f"rollout: {name} holds NaN or infinite values")
+
+
+def rollout(
+    model: TFM,
+    past_images: Tensor,
+    past_poses: Tensor,
+    planned_poses: Tensor,
+    check: bool = True,
+    quantize: bool = False,
+) -> Tensor:
+    """Predict the next H frames (B, H, 3, 64, 64) in [0, 1].
+
+    past_images: (B, C, 3, 64, 64) float in [0, 1] (BGR as stored); past_poses: (B, C, 6)
+    measured poses at those frames; planned_poses: (B, H, 6) poses planned for the next H frames
+    [m, rad]. The ConvLSTM is warmed up on the C context frames, then fed its own predictions.
+    C and H may differ from the lengths the model was trained with. Runs without gradients
+    (``torch.inference_mode``) and in eval mode; ``check=False`` skips the input checks
+    (ConfigError on a wrong shape, NaN, an empty horizon) for benchmarking. ``quantize``:
+    each predicted frame is rounded to 1/255 (the sensor's 8-bit levels) before it is fed back.
+    """
+    if check:
+        _check_rollout_inputs(past_images, past_poses, planned_poses)
+    was = model.training
+    model.eval()
+    try:
+        with torch.inference_mode():
+            return model(past_images, past_poses, planned_poses, quantize=quantize)
+    finally:
+        model.train(was)
+
+
+def build_model(cfg: dict) -> TFM:
+    return TFM(
+        context=cfg["context"],
+        horizon=cfg["horizon"],
+        enc_channels=cfg["enc_channels"],
+        hidden=cfg["hidden"],
+        dec_channels=cfg["dec_channels"],
+        kernel=cfg["kernel"],
+        pose_mean=cfg.get("pose_mean"),
+        pose_std=cfg.get("pose_std"),
+        delta_std=cfg.get("delta_std"),
+    )
+
+
+# ------------------------------------------------------------------------------------------------
+# metrics
+# ------------------------------------------------------------------------------------------------
+def copy_last(past_images: Tensor, horizon: int) -> Tensor:
+    """The copy-last-frame baseline: the last context frame repeated H times."""
+    return past_images[:, -1:].expand(-1, horizon, -1, -1, -1)
+
+
+def _gaussian_1d(size: int, sigma: float, like: Tensor) -> Tensor:
+    x = torch.arange(size, dtype=like.dtype, device=like.device) - (size - 1) / 2
+    g = torch.exp(-(x**2) / (2 * sigma**2))
+    return g / g.sum()
+
+
+def ssim(
+    x: Tensor, y: Tensor, data_range: float = 1.0, window: int = 11, sigma: float = 1.5
+) -> Tensor:
+    """Structural similarity (Wang et al. 2004) per image: x, y (..., C, H, W) -> (...).
+
+    Gaussian window (11, sigma 1.5; separable, applied as two banded matrix products), K1 = 0.01,
+    K2 = 0.03, per channel, averaged over the valid (unpadded) positions and the channels;
+    float32 unless the input is float64. 1 for identical images.
+    """
+    if x.shape != y.shape or x.ndim < 3:
+        raise ConfigError(
+            f"ssim: x and y must have the same (..., C, H, W) shape, got "
+            f"{tuple(x.shape)} and {tuple(y.shape)}"
+        )
+    lead, (c, h, w) = x.shape[:-3], x.shape[-3:]
+    if h < window or w < window:
+        raise ConfigError(f"ssim: images of {h}x{w} are smaller than the {window}-px window")
+    dt = torch.float64 if x.dtype == torch.float64 else torch.float32
+    x = x.reshape(-1, h, w).to(dt)
+    y = y.reshape(-1, h, w).to(dt)
+    g = _gaussian_1d(window, sigma, x)
+
+    def band(n: int) -> Tensor:  # (n - window + 1, n): valid 1-D correlation as a matrix
+        m = torch.zeros(n - window + 1, n, dtype=dt, device=x.device)
+        for i in range(n - window + 1):
+            m[i, i : i + window] = g
+        return m
+
+    bv, bh = band(h), band(w).T
+
+    def blur(t: Tensor) -> Tensor:
+        return bv @ t @ bh
+
+    mx, my = blur(x), blur(y)
+    sxx = blur(x * x) - mx * mx
+    syy = blur(y * y) - my * my
+    sxy = blur(x * y) - mx * my
+    c1, c2 = (0.01 * data_range) ** 2, (0.03 * data_range) ** 2
+    s = ((2 * mx * my + c1) * (2 * sxy + c2)) / ((mx * mx + my * my + c1) * (sxx + syy + c2))
+    return s.reshape(-1, c, s.shape[-2], s.shape[-1]).mean(dim=(1, 2, 3)).float().reshape(lead)
+
+
+# ------------------------------------------------------------------------------------------------
+# data
+# ------------------------------------------------------------------------------------------------
+class _InMemoryTFM:
+    """The windows of a :class:`TFMDataset`, with the split's images held in memory (uint8).
+
+    Samples have the keys of TFMDataset's (raw, unnormalised poses)."""
+
+    def __init__(self, ds: Any):
+        import h5py
+
+        self.context, self.horizon, self.T = ds.context, ds.horizon, ds.T
+        self.files = list(ds.files)
+        self._ep, self._start = ds._ep, ds._start
+        self.images: list[np.ndarray] = []
+        self.small: list[dict[str, np.ndarray]] = []
+        for p in self.files:
+            try:
+                with h5py.File(p, "r") as f:
+                    self.images.append(f["tactile"][:])
+                    self.small.append(
+                        {
+                            k: f[k][:]
+                            for k in ("ee_pose", "planned_pose", "stem_location_mm", "in_contact")
+                        }
+                    )
+            except (OSError, KeyError) as e:
+                raise DatasetError(f"{p}: cannot be read ({e})") from e
+
+    def __len__(self) -> int:
+        return len(self._start)
+
+    def __getitem__(self, i: int) -> dict[str, Tensor]:
+        if not -len(self) <= i < len(self):
+            raise IndexError(f"window {i} out of range ({len(self)} windows)")
+        i = int(i) % len(self)
+        e, s = int(self._ep[i]), int(self._start[i])
+        sl = slice(s, s + self.T)
+        img = self.images[e][sl].transpose(0, 3, 1, 2).astype(np.float32) / 255.0
+        sm = self.small[e]
+        ee, planned = (
+            sm["ee_pose"][sl].astype(np.float32),
+            sm["planned_pose"][sl].astype(np.float32),
+        )
+        poses = np.concatenate([ee[: self.context], planned[self.context :]], 0)
+        loc = sm["stem_location_mm"][sl].astype(np.float32)
+        mask = np.isfinite(loc)
+        return {
+            "images": torch.from_numpy(np.ascontiguousarray(img)),
+            "poses": torch.from_numpy(poses),
+            "planned_pose": torch.from_numpy(planned),
+            "stem_location_mm": torch.from_numpy(np.where(mask, loc, np.float32(0))),
+            "stem_mask": torch.from_numpy(mask),
+            "in_contact": torch.from_numpy(sm["in_contact"][sl].astype(bool)),
+            "episode": torch.tensor(e),
+            "start": torch.tensor(s),
+        }
+
+
+def _tfm_dataset(data: Sequence[Path], cfg: dict, split: str, stride: int) -> Any:
+    from ..data.torch_datasets import TFMDataset
+
+    return TFMDataset(
+        [Path(d) for d in data],
+        split=split,
+        context=cfg["context"],
+        horizon=cfg["horizon"],
+        stride=stride,
+        seed=cfg["split_seed"],
+        fractions=cfg["fractions"],
+    )
+
+
+def pose_statistics(paths: Sequence[Path]) -> dict[str, list[float]]:
+    """``pose_mean``/``pose_std`` of ``ee_pose`` and ``delta_std`` of the per-frame change of
+    ``planned_pose`` over the given episode files (a std below 1e-6 becomes 1)."""
+    import h5py
+
+    ee, dp = [], []
+    for p in paths:
+        with h5py.File(p, "r") as f:
+            ee.append(f["ee_pose"][:])
+            dp.append(np.diff(f["planned_pose"][:], axis=0))
+    e, d = np.concatenate(ee), np.concatenate(dp)
+    if not (np.isfinite(e).all() and np.isfinite(d).all()):
+        raise DatasetError("ee_pose / planned_pose hold NaN or infinite values")
+
+    def safe(s: np.ndarray) -> list[float]:
+        return [float(x) if x >= 1e-6 else 1.0 for x in s]
+
+    def safe_delta(s: np.ndarray) -> list[float]:
+        return [float(x) if x >= 1e-9 else 1.0 for x in s]
+
+    return {
+        "pose_mean": [float(x) for x in e.mean(0)],
+        "pose_std": safe(e.std(0)),
+        "delta_std": safe_delta(d.std(0)) if len(d) else [1.0] * POSE_DIM,
+    }
+
+
+# ------------------------------------------------------------------------------------------------
+# CLM (optional, for the evaluation)
+# ------------------------------------------------------------------------------------------------
+def load_clm(spec: Any) -> tuple[Any, str]:
+    """(CLM network in eval mode, where it came from) from a CLM run folder or checkpoint
+    (``spec``; None: the shipped ``models/weights/clm_default.pt``), or (None, why not)."""
+    path = Path(spec) if spec else DEFAULT_CLM_WEIGHTS
+    if not path.exists():
+        return None, f"no CLM at {path}"
+    try:
+        from .train import load_checkpoint
+
+        model, _ = load_checkpoint(path, "clm")
+    except ImportError as e:
+        return None, f"the CLM cannot be imported ({e})"
+    except (ConfigError, DatasetError) as e:
+        return None, f"CLM at {path} cannot be loaded ({e})"
+    return model, str(path)
+
+
+def _clm_mm(clm: Any, diff: Tensor) -> Tensor:
+    """Locations [mm] of (N, 3, 64, 64) difference images (frame - reference) in [-1, 1]."""
+    from .clm import predict_mm
+
+    return predict_mm(clm, diff).reshape(-1).float()
+
+
+# ------------------------------------------------------------------------------------------------
+# the trainer's side
+# ------------------------------------------------------------------------------------------------
+class TFMTask:
+    """:class:`strawpush.models.train.TrainTask` for the TFM."""
+
+    name = "tfm"
+
+    def __init__(self) -> None:
+        self._calls = 0
+
+    def default_config(self) -> dict:
+        return copy.deepcopy(DEFAULT_CONFIG)
+
+    def build_model(self, cfg: dict) -> TFM:
+        return build_model(cfg)
+
+    def check_data(self, data: list[Path], cfg: dict) -> None:
+        from ..data.store import Dataset
+
+        if not data:
+            raise ConfigError("tfm: no dataset folder given")
+        for d in data:
+            ds = Dataset.open(Path(d))
+            if ds.kind != "push":
+                raise DatasetError(f"{ds.root} is a {ds.kind!r} dataset; the TFM needs 'push'")
+            for name in ("tactile", "ee_pose", "planned_pose"):
+                if name not in ds.keys:
+                    raise DatasetError(f"{ds.root}: schema has no key {name!r}")
+            shape = tuple(ds.keys["tactile"].shape)
+            if shape != (64, 64, 3):
+                raise DatasetError(
+                    f"{ds.root}: tactile images are {shape}, the TFM needs (64, 64, 3)"
+                )
+        _tfm_dataset(data, cfg, "train", cfg["stride"])  # checks every train item's shapes
+
+    def datasets(self, data: list[Path], cfg: dict) -> tuple[Any, Any]:
+        """(train, val) windows; fills cfg's pose statistics from the training split."""
+        train = _tfm_dataset(data, cfg, "train", cfg["stride"])
+        val = _tfm_dataset(data, cfg, "val", cfg["stride"])
+        if len(train) == 0:
+            raise DatasetError("tfm: the training split has no window")
+        cfg.update(pose_statistics(train.files))
+        if cfg.get("preload", True):
+            return _InMemoryTFM(train), _InMemoryTFM(val)
+        return train, val
+
+    def loss(self, model: TFM, batch: dict, cfg: dict) -> tuple[Tensor, dict[str, float]]:
+        if not bool(model.stats_set) and cfg.get("pose_mean") is not None:
+            model.set_stats(cfg["pose_mean"], cfg["pose_std"], cfg["delta_std"])
+        c = cfg["context"]
+        images, poses = batch["images"], batch["poses"]
+        future = images[:, c:]
+        tf = 0.0
+        if model.training:
+            n = int(cfg.get("scheduled_sampling_steps") or 0)
+            tf = max(0.0, 1.0 - self._calls / n) if n > 0 else 0.0
+            self._calls += 1
+        pred = model(images[:, :c], poses[:, :c], poses[:, c:], true_future=future, teacher_prob=tf)
+        err = pred - future
+        eps = float(cfg.get("charbonnier_eps") or 0.0)
+        if eps > 0 and model.training:  # smooth near 0: no Adam chatter around exact copies
+            loss = (torch.sqrt(err * err + eps * eps) - eps).mean()
+        else:
+            loss = err.abs().mean()
+        with torch.no_grad():
+            base = (copy_last(images[:, :c], future.shape[1]) - future).abs().mean()
+        return loss, {
+            "l1": float(err.detach().abs().mean()),
+            "l1_copy_last": float(base),
+            "l1_ratio": float(err.detach().abs().mean() / base.clamp_min(1e-12)),
+            "teacher_prob": tf,
+        }
+
+    def evaluate(self, model: TFM, data: list[Path], cfg: dict, out_dir: Path | None) -> dict:
+        return evaluate(model, data, cfg, None if out_dir is None else Path(out_dir))
+
+    def table(self, figures: dict) -> str:
+        return table(figures)
+
+
+def evaluate(model: TFM, data: Sequence[Path], cfg: dict, out_dir: Path | None) -> dict:
+    """Per-horizon-step L1 and SSIM of the TFM and of copy-last on the TEST split, the CLM
+    location error on predicted vs true frames (when a CLM loads), and a PNG strip."""
+    import h5py
+
+    ds = _tfm_dataset(data, cfg, "test", int(cfg.get("eval_stride", 5)))
+    n = min(len(ds), int(cfg.get("eval_max_windows") or len(ds)))
+    if n == 0:
+        raise DatasetError("tfm evaluate: the test split has no window")
+    idx = np.unique(np.linspace(0, len(ds) - 1, n).round().astype(int))
+    c, h = cfg["context"], cfg["horizon"]
+    clm, clm_note = load_clm(cfg.get("clm"))
+    refs: dict[int, Tensor] = {}
+
+    def ref_of(e: int) -> Tensor:
+        if e not in refs:
+            with h5py.File(ds.files[e], "r") as f:
+                refs[e] = torch.from_numpy(f["tactile"][0].transpose(2, 0, 1) / 255.0).float()
+        return refs[e]
+
+    acc = {
+        k: torch.zeros(h, dtype=torch.float64)
+        for k in (
+            "l1_model",
+            "l1_model_8bit",
+            "l1_copy_last",
+            "ssim_model",
+            "ssim_model_8bit",
+            "ssim_copy_last",
+        )
+    }
+    clm_err: dict[str, list[float]] = {"pred": [], "true": [], "copy_last": []}
+    worst: list[tuple[float, int]] = []
+    t0 = time.perf_counter()
+    bs = int(cfg.get("eval_batch_size", 32))
+    model.eval()
+    for s in range(0, len(idx), bs):
+        items = [ds[int(i)] for i in idx[s : s + bs]]
+        imgs = torch.stack([it["images"] for it in items])
+        poses = torch.stack([it["poses"] for it in items])
+        past, fut = imgs[:, :c], imgs[:, c:]
+        pred = rollout(model, past, poses[:, :c], poses[:, c:])
+        pred_q = rollout(model, past, poses[:, :c], poses[:, c:], check=False, quantize=True)
+        base = copy_last(past, h)
+        eb = (base - fut).abs().mean(dim=(2, 3, 4)).double()
+        for key, frames in (("model", pred), ("model_8bit", pred_q), ("copy_last", base)):
+            acc[f"l1_{key}"] += (frames - fut).abs().mean(dim=(2, 3, 4)).double().sum(0)
+            acc[f"ssim_{key}"] += ssim(frames, fut).double().sum(0)
+        worst += [(float(eb[j, -1]), int(idx[s + j])) for j in range(len(items))]
+        if clm is not None:
+            mask = torch.stack([it["stem_mask"][-1] for it in items])
+            if mask.any():
+                ref = torch.stack([ref_of(int(it["episode"])) for it in items])[mask]
+                true_mm = torch.stack([it["stem_location_mm"][-1] for it in items])[mask]
+                for key, frames in (("pred", pred), ("true", fut), ("copy_last", base)):
+                    mm = _clm_mm(clm, frames[mask, -1] - ref)
+                    clm_err[key] += (mm - true_mm).abs().tolist()
+    m = len(idx)
+    res: dict[str, Any] = {
+        "split": "test",
+        "windows": m,
+        "test_episodes": len(ds.files),
+        "context": c,
+        "horizon": h,
+        "per_step": [
+            {"step": k + 1, **{key: float(v[k] / m) for key, v in acc.items()}} for k in range(h)
+        ],
+        **{f"{key}_mean": float(v.sum() / (m * h)) for key, v in acc.items()},
+        "seconds": time.perf_counter() - t0,
+    }
+    for key in ("model", "model_8bit"):
+        res[f"{key}_beats_copy_last_l1_every_step"] = all(
+            r[f"l1_{key}"] < r["l1_copy_last"] for r in res["per_step"]
+        )
+    if clm is not None and clm_err["true"]:
+        e = {k: float(np.mean(v)) for k, v in clm_err.items()}
+        res["clm"] = {
+            "source": clm_note,
+            "frames": len(clm_err["true"]),
+            "mae_mm_pred_t+H": e["pred"],
+            "mae_mm_true_t+H": e["true"],
+            "mae_mm_copy_last_t+H": e["copy_last"],
+            "ratio_pred_to_true": e["pred"] / max(e["true"], 1e-12),
+        }
+    else:
+        res["clm"] = {"source": None, "note": clm_note if clm is None else "no contact frames"}
+    worst.sort(reverse=True)
+    k = int(cfg.get("strip_windows", 3))
+    if k > 0 and out_dir is not None:
+        chosen = [i for _, i in worst[:k]]
+        res["strip_png"] = str(write_strip(model, ds, chosen, out_dir / "tfm_strip.png"))
+        res["strip_windows"] = [
+            {"episode": ds.window(i)[0].name, "start": ds.window(i)[1]} for i in chosen
+        ]
+    if out_dir is not None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        (out_dir / "tfm_eval.json").write_text(json.dumps(res, indent=1))
+    return res
+
+
+def table(res: dict) -> str:
+    """The evaluation as text: one row per horizon step, then the CLM errors."""
+    lines = [
+        f"TFM on the {res['split']} split: {res['windows']} windows of {res['test_episodes']} "
+        f"episodes (context {res['context']}, horizon {res['horizon']})",
+        f"{'step':>4}  {'L1 model':>9} {'L1 8-bit':>9} {'L1 copy':>9}   "
+        f"{'SSIM model':>10} {'SSIM 8-bit':>10} {'SSIM copy':>10}",
+    ]
+    for r in res["per_step"]:
+        lines.append(
+            f"t+{r['step']:<2}  {r['l1_model']:9.5f} {r['l1_model_8bit']:9.5f} "
+            f"{r['l1_copy_last']:9.5f}   {r['ssim_model']:10.5f} {r['ssim_model_8bit']:10.5f} "
+            f"{r['ssim_copy_last']:10.5f}"
+        )
+    lines.append(
+        f"beats copy-last on L1 at every step: model {res['model_beats_copy_last_l1_every_step']}"
+        f", 8-bit {res['model_8bit_beats_copy_last_l1_every_step']}"
+    )
+    c = res.get("clm") or {}
+    if c.get("source"):
+        lines.append(
+            f"CLM ({c['source']}) on {c['frames']} in-contact t+{res['horizon']} frames: MAE "
+            f"{c['mae_mm_pred_t+H']:.2f} mm on predicted, {c['mae_mm_true_t+H']:.2f} mm on true "
+            f"(ratio {c['ratio_pred_to_true']:.2f}), {c['mae_mm_copy_last_t+H']:.2f} mm on "
+            "copy-last"
+        )
+    else:
+        lines.append(f"CLM: not evaluated ({c.get('note')})")
+    return "\n".join(lines)
+
+
+def write_strip(model: TFM, ds: Any, windows: Sequence[int], path: Path, gain: float = 4.0) -> Path:
+    """PNG: per window, rows of true frames t+1..t+H, predicted frames, |pred - true| x gain
+    and |last - true| x gain (the copy-last error), with the last context frame on the left."""
+    import cv2
+
+    c = ds.context
+    rows = []
+    for i in windows:
+        it = ds[int(i)]
+        imgs, poses = it["images"][None], it["poses"][None]
+        pred = rollout(model, imgs[:, :c], poses[:, :c], poses[:, c:])[0]
+        fut, last = imgs[0, c:], imgs[0, c - 1]
+        base = last.expand_as(fut)
+        blank = torch.zeros_like(last)
+        for first, frames in (
+            (last, fut),
+            (last, pred),
+            (blank, ((pred - fut).abs() * gain).clamp(0, 1)),
+            (blank, ((base - fut).abs() * gain).clamp(0, 1)),
+        ):
+            row = torch.cat(
+                [
+                    first,
+                    torch.ones(3, 64, 2),
+                    *[torch.cat([f, torch.ones(3, 64, 1)], 2) for f in frames],
+                ],
+                2,
+            )
+            rows.append(row)
+        rows.append(torch.ones(3, 3, rows[-1].shape[2]))
+    img8 = (torch.cat(rows, 1).permute(1, 2, 0).numpy() * 255).round().astype(np.uint8)
+    img = cv2.resize(img8, None, fx=2, fy=2, interpolation=cv2.INTER_NEAREST)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if not cv2.imwrite(str(path), img):
+        raise DatasetError(f"cannot write {path}")
+    return path
+
+
+def n_parameters(model: nn.Module) -> int:
+    return sum(p.numel() for p in model.parameters())
+
+
+# ------------------------------------------------------------------------------------------------
+# a small stand-alone training loop (the generic trainer is strawpush.models.train)
+# ------------------------------------------------------------------------------------------------
+def fit(
+    data: Sequence[Path],
+    out: Path,
+    cfg: dict | None = None,
+    max_minutes: float = 14.0,
+    max_steps: int | None = None,
+    val_every: int = 100,
+    val_windows: int = 256,
+    log: Any = print,
+) -> dict:
+    """Train a TFM with :class:`TFMTask` (Adam, the config's lr/batch size) for at most
+    ``max_minutes`` / ``max_steps``, validating every ``val_every`` steps on ``val_windows``
+    evenly spread val windows; writes ``out/tfm.pt`` (``{"model": "tfm", "config",
+    "state_dict", "history", "step", "minutes"}``) with the best validation L1."""
+    from torch.utils.data import DataLoader, Subset
+
+    task = TFMTask()
+    cfg = {**task.default_config(), **(cfg or {})}
+    task.check_data(list(data), cfg)
+    torch.manual_seed(int(cfg["seed"]))
+    train_ds, val_ds = task.datasets(list(data), cfg)
+    model = task.build_model(cfg)
+    model.set_stats(cfg["pose_mean"], cfg["pose_std"], cfg["delta_std"])
+    opt = torch.optim.Adam(model.parameters(), lr=cfg["lr"], weight_decay=cfg["weight_decay"])
+    g = torch.Generator().manual_seed(int(cfg["seed"]))
+    loader = DataLoader(
+        train_ds, batch_size=cfg["batch"], shuffle=True, drop_last=True, generator=g
+    )
+    vi = np.unique(np.linspace(0, len(val_ds) - 1, min(val_windows, len(val_ds))).astype(int))
+    val_loader = DataLoader(Subset(val_ds, vi.tolist()), batch_size=cfg["eval_batch_size"])
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    history: list[dict[str, Any]] = []
+    t0, step, best = time.perf_counter(), 0, math.inf
+
+    def validate() -> dict[str, float]:
+        model.eval()
+        tot: dict[str, float] = {}
+        with torch.no_grad():
+            for b in val_loader:
+                _, m = task.loss(model, b, cfg)
+                for k, v in m.items():
+                    tot[k] = tot.get(k, 0.0) + v * len(b["images"])
+        model.train()
+        return {k: v / len(vi) for k, v in tot.items()}
+
+    def save(path: Path, metrics: dict) -> None:
+        torch.save(
+            {
+                "format": "strawpush-checkpoint",
+                "format_version": 1,
+                "model": "tfm",
+                "config": cfg,
+                "state_dict": model.state_dict(),
+                "history": history,
+                "step": step,
+                "minutes": (time.perf_counter() - t0) / 60,
+                "val": metrics,
+            },
+            path,
+        )
+
+    v0 = validate()  # the initial model (an extrapolation) is a candidate too
+    history.append({"step": 0, "minutes": 0.0, **{f"val_{k}": x for k, x in v0.items()}})
+    log(json.dumps(history[-1]))
+    best = v0["l1"]
+    save(out / "tfm.pt", v0)
+    done = False
+    run: dict[str, float] = {}
+    while not done:
+        for batch in loader:
+            model.train()
+            if cfg.get("lr_schedule", "cosine") == "cosine":
+                frac = (time.perf_counter() - t0) / 60 / max_minutes
+                if max_steps is not None:
+                    frac = max(frac, step / max_steps)
+                lo = cfg["lr"] * cfg["lr_final_fraction"]
+                lr = lo + 0.5 * (cfg["lr"] - lo) * (1 + math.cos(math.pi * min(1.0, frac)))
+                for grp in opt.param_groups:
+                    grp["lr"] = lr
+            loss, m = task.loss(model, batch, cfg)
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            if cfg.get("grad_clip"):
+                nn.utils.clip_grad_norm_(model.parameters(), float(cfg["grad_clip"]))
+            opt.step()
+            step += 1
+            for k, val in m.items():
+                run[k] = run.get(k, 0.0) + val
+            minutes = (time.perf_counter() - t0) / 60
+            done = minutes >= max_minutes or (max_steps is not None and step >= max_steps)
+            if step % val_every == 0 or done:
+                v = validate()
+                rec = {
+                    "step": step,
+                    "minutes": round(minutes, 2),
+                    **{
+                        f"train_{k}": r / max(1, step - (history[-1]["step"] if history else 0))
+                        for k, r in run.items()
+                    },
+                    **{f"val_{k}": x for k, x in v.items()},
+                }
+                run = {}
+                history.append(rec)
+                log(json.dumps(rec))
+                if v["l1"] < best:
+                    best = v["l1"]
+                    save(out / "tfm.pt", v)
+            if done:
+                break
+    return {
+        "step": step,
+        "best_val_l1": best,
+        "history": history,
+        "checkpoint": str(out / "tfm.pt"),
+    }
+
+
+def load(path: Path | str) -> tuple[TFM, dict]:
+    """(model, config) from a checkpoint written by :func:`fit` (or a run folder holding
+    ``tfm.pt``); the model is in eval mode."""
+    p = Path(path)
+    if p.is_dir():
+        p = p / "tfm.pt"
+    try:
+        ck = torch.load(p, map_location="cpu", weights_only=False)
+    except (OSError, RuntimeError, EOFError) as e:
+        raise ConfigError(f"{p}: cannot load a TFM checkpoint ({e})") from e
+    if not isinstance(ck, dict) or ck.get("model") != "tfm" or "state_dict" not in ck:
+        raise ConfigError(f"{p}: not a TFM checkpoint")
+    cfg = {**DEFAULT_CONFIG, **ck["config"]}
+    model = build_model(cfg)
+    model.load_state_dict(ck["state_dict"])
+    return model.eval(), cfg
+
+
+def _main(argv: Sequence[str] | None = None) -> int:
+    import argparse
+
+    p = argparse.ArgumentParser(
+        prog="python -m strawpush.models.tfm", description="train the TFM with the stand-alone loop"
+    )
+    p.add_argument("--data", type=Path, nargs="+", required=True)
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--max-minutes", type=float, default=14.0)
+    p.add_argument("--max-steps", type=int, default=None)
+    p.add_argument("--threads", type=int, default=1)
+    p.add_argument(
+        "--set",
+        nargs="*",
+        default=[],
+        metavar="KEY=JSON",
+        help="config overrides, e.g. lr=1e-3 hidden=[16]",
+    )
+    a = p.parse_args(argv)
+    torch.set_num_threads(a.threads)
+    over = {}
+    for kv in a.set:
+        k, _, v = kv.partition("=")
+        if k not in DEFAULT_CONFIG:
+            raise ConfigError(f"unknown config key {k!r}; known: {sorted(DEFAULT_CONFIG)}")
+        over[k] = json.loads(v)
+    res = fit(a.data, a.out, over, max_minutes=a.max_minutes, max_steps=a.max_steps)
+    model, cfg = load(res["checkpoint"])
+    ev = evaluate(model, a.data, cfg, a.out)
+    print(json.dumps({k: v for k, v in ev.items() if k != "per_step"}, indent=1))
+    for r in ev["per_step"]:
+        print(json.dumps(r))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(_main())

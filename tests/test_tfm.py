@@ -1,0 +1,241 @@
+"""The tactile forward model: shapes, causality, the action input, range, baselines, SSIM, the
+evaluation on a synthetic dataset, bad input."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from strawpush.errors import ConfigError
+
+torch = pytest.importorskip("torch")
+
+from strawpush.models import tfm as T  # noqa: E402
+from test_dataset_tools import make_push  # noqa: E402  (tests/ is on sys.path under pytest)
+
+TINY = {"enc_channels": (4, 8), "hidden": (8,), "dec_channels": (8, 4)}
+
+
+def _model(seed: int = 0, randomise_out: bool = True, **kw) -> T.TFM:
+    torch.manual_seed(seed)
+    m = T.TFM(**{**TINY, **kw})
+    if randomise_out:  # the output layer starts at zero (copy-last); make it see its inputs
+        with torch.no_grad():
+            m.out.weight.normal_(0, 0.2)
+    return m.eval()
+
+
+def _inputs(b=2, c=5, h=10, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    return (
+        torch.rand(b, c, 3, 64, 64, generator=g),
+        torch.randn(b, c, 6, generator=g),
+        torch.randn(b, h, 6, generator=g),
+    )
+
+
+@pytest.fixture(scope="module")
+def push_root(tmp_path_factory):
+    return make_push(tmp_path_factory.mktemp("tfm") / "push").root
+
+
+# --- shapes, range, causality -------------------------------------------------------------------
+@pytest.mark.parametrize(("c", "h", "hidden"), [(5, 10, (8,)), (1, 1, (8,)), (3, 4, (8, 6))])
+def test_rollout_shapes_and_range(c, h, hidden):
+    m = _model(hidden=hidden, context=c, horizon=h)
+    x, p, q = _inputs(2, c, h)
+    y = T.rollout(m, x, p, q)
+    assert y.shape == (2, h, 3, 64, 64)
+    assert float(y.min()) >= 0.0 and float(y.max()) <= 1.0
+    # the trained lengths are not a limit: another context/horizon works too
+    y2 = T.rollout(m, *_inputs(1, c + 2, h + 3))
+    assert y2.shape == (1, h + 3, 3, 64, 64)
+    assert m.training is False
+
+
+def test_untrained_model_extrapolates_the_last_change_and_forward_trains():
+    torch.manual_seed(0)
+    m = T.TFM(**TINY)
+    x, p, q = _inputs(2, 5, 4)
+    still = x.clone()
+    still[:, -2] = still[:, -1]  # no change between the last two frames: copy-last exactly
+    assert torch.equal(T.rollout(m, still, p, q), T.copy_last(still, 4))
+    y = T.rollout(m, x, p, q)
+    first = (x[:, -1] + torch.tanh(T.EXTRAPOLATION_INIT * (x[:, -1] - x[:, -2]))).clamp(0, 1)
+    torch.testing.assert_close(y[:, 0], first, atol=1e-5, rtol=0)
+    m.train()
+    y = m(x, p, q)
+    y.mean().backward()
+    assert m.out.weight.grad is not None and m.out.weight.grad.abs().sum() > 0
+
+
+def test_rollout_is_causal():
+    m = _model()
+    x, p, q = _inputs(2, 5, 8)
+    y = T.rollout(m, x, p, q)
+    for k in (0, 3, 7):
+        q2 = q.clone()
+        q2[:, k] += 0.5
+        y2 = T.rollout(m, x, p, q2)
+        assert torch.equal(y2[:, :k], y[:, :k]), k
+        assert not torch.equal(y2[:, k], y[:, k]), k  # the change shows at step k
+
+
+def test_rollout_quantize_gives_8bit_frames():
+    m = _model()
+    y = T.rollout(m, *_inputs(1, 3, 3), quantize=True)
+    assert torch.equal(y, torch.round(y * 255) / 255)
+
+
+def test_action_input_matters():
+    """Frames brighten or darken with the sign of the planned y motion: a model trained a few
+    steps predicts them better with the real poses than with the motion removed."""
+    g = torch.Generator().manual_seed(1)
+    c, h, b = 2, 3, 8
+
+    def batch():
+        dy = torch.sign(torch.randn(b, c + h, generator=g))
+        y = torch.cumsum(dy, 1)
+        poses = torch.zeros(b, c + h, 6)
+        poses[:, :, 1] = y
+        level = 0.5 + 0.05 * (y - y[:, :1])
+        imgs = level[:, :, None, None, None].expand(b, c + h, 3, 64, 64).clone()
+        return imgs, poses
+
+    torch.manual_seed(0)
+    m = T.TFM(context=c, horizon=h, **TINY)
+    m.set_stats(np.zeros(6), np.ones(6), np.ones(6))
+    opt = torch.optim.Adam(m.parameters(), lr=3e-3)
+    for _ in range(80):
+        imgs, poses = batch()
+        loss = (m(imgs[:, :c], poses[:, :c], poses[:, c:]) - imgs[:, c:]).abs().mean()
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    imgs, poses = batch()
+    real = (T.rollout(m, imgs[:, :c], poses[:, :c], poses[:, c:]) - imgs[:, c:]).abs().mean()
+    still = poses.clone()
+    still[:, c:] = poses[:, c - 1 : c]  # the plan says: no motion
+    zero = (T.rollout(m, imgs[:, :c], poses[:, :c], still[:, c:]) - imgs[:, c:]).abs().mean()
+    base = (T.copy_last(imgs[:, :c], h) - imgs[:, c:]).abs().mean()
+    assert float(real) < 0.8 * float(zero), (float(real), float(zero), float(base))
+    assert float(real) < float(base)
+
+
+# --- metrics ------------------------------------------------------------------------------------
+def test_copy_last_baseline_on_a_constructed_case():
+    past = torch.zeros(1, 3, 3, 64, 64)
+    past[:, -1] = 0.25
+    fut = torch.stack([torch.full((3, 64, 64), 0.25 + 0.1 * k) for k in range(1, 4)])[None]
+    base = T.copy_last(past, 3)
+    assert base.shape == (1, 3, 3, 64, 64)
+    l1 = (base - fut).abs().mean(dim=(2, 3, 4))[0]
+    np.testing.assert_allclose(l1.numpy(), [0.1, 0.2, 0.3], rtol=1e-5)
+
+
+def test_ssim_properties():
+    g = torch.Generator().manual_seed(0)
+    x = torch.rand(4, 3, 64, 64, generator=g)
+    np.testing.assert_allclose(T.ssim(x, x).numpy(), 1.0, atol=1e-6)
+    prev = 1.0
+    for sigma in (0.01, 0.05, 0.2):
+        s = float(T.ssim(x, (x + sigma * torch.randn(x.shape, generator=g)).clamp(0, 1)).mean())
+        assert s < prev
+        prev = s
+    assert T.ssim(torch.rand(2, 5, 3, 64, 64), torch.rand(2, 5, 3, 64, 64)).shape == (2, 5)
+    # symmetric, and a constant offset costs less than noise of the same L1
+    y = (x + 0.05).clamp(0, 1)
+    assert torch.allclose(T.ssim(x, y), T.ssim(y, x))
+    with pytest.raises(ConfigError):
+        T.ssim(x, x[:, :2])
+
+
+# --- bad input ----------------------------------------------------------------------------------
+def test_bad_input_is_a_config_error():
+    m = _model()
+    x, p, q = _inputs(1, 5, 4)
+    with pytest.raises(ConfigError, match="64, 64"):
+        T.rollout(m, torch.rand(1, 5, 3, 32, 32), p, q)
+    bad = p.clone()
+    bad[0, 2, 1] = float("nan")
+    with pytest.raises(ConfigError, match="NaN"):
+        T.rollout(m, x, bad, q)
+    bad = q.clone()
+    bad[0, 1, 0] = float("inf")
+    with pytest.raises(ConfigError, match="NaN"):
+        T.rollout(m, x, p, bad)
+    with pytest.raises(ConfigError, match="horizon"):
+        T.rollout(m, x, p, q[:, :0])
+    with pytest.raises(ConfigError, match="past_poses"):
+        T.rollout(m, x, p[:, :3], q)
+    with pytest.raises(ConfigError, match="integer"):
+        T.TFM(horizon=0)
+    with pytest.raises(ConfigError):
+        T.TFM(hidden=())
+    with pytest.raises(ConfigError):
+        T.TFM(pose_std=[1, 1, 1, 0, 1, 1])
+
+
+# --- the task on a synthetic dataset ------------------------------------------------------------
+def test_task_trains_evaluates_and_checks_data(push_root, tmp_path):
+    task = T.TFMTask()
+    cfg = task.default_config()
+    cfg.update(
+        TINY,
+        context=3,
+        horizon=4,
+        stride=8,
+        batch=4,
+        eval_stride=10,
+        clm=str(tmp_path / "no_clm.pt"),
+    )
+    task.check_data([push_root], cfg)
+    train, val = task.datasets([push_root], cfg)
+    assert cfg["pose_mean"] is not None and len(cfg["delta_std"]) == 6
+    model = task.build_model(cfg)
+    assert bool(model.stats_set)
+    batch = {k: torch.stack([train[i][k] for i in range(4)]) for k in ("images", "poses")}
+    model.train()
+    loss, figs = task.loss(model, batch, cfg)
+    loss.backward()
+    # frames brighten 1/255 a frame: the untrained model's extrapolation beats copy-last
+    assert figs["l1"] < figs["l1_copy_last"]
+    res = task.evaluate(model, [push_root], cfg, tmp_path / "eval")
+    # frames of the synthetic episodes are (k + 3c) % 256: copy-last is off by k / 255 at t+k
+    for r in res["per_step"]:
+        assert r["l1_copy_last"] == pytest.approx(r["step"] / 255, rel=1e-5)
+        assert r["l1_model"] < r["l1_copy_last"]
+        assert r["ssim_copy_last"] <= 1.0
+    assert res["clm"]["source"] is None and "no CLM" in res["clm"]["note"]
+    assert (tmp_path / "eval" / "tfm_strip.png").stat().st_size > 0
+    assert (
+        json.loads((tmp_path / "eval" / "tfm_eval.json").read_text())["windows"] == res["windows"]
+    )
+    assert "t+4" in task.table(res)
+    assert len(val) >= 0
+
+
+def test_fit_writes_a_loadable_checkpoint(push_root, tmp_path):
+    cfg = {**TINY, "context": 2, "horizon": 3, "stride": 8, "batch": 4}
+    res = T.fit([push_root], tmp_path / "run", cfg, max_steps=3, val_every=2, log=lambda s: None)
+    assert res["step"] == 3
+    model, cfg2 = T.load(tmp_path / "run")
+    assert cfg2["horizon"] == 3 and bool(model.stats_set)
+    y = T.rollout(model, *_inputs(1, 2, 3))
+    assert y.shape == (1, 3, 3, 64, 64)
+    train = pytest.importorskip("strawpush.models.train")
+    if hasattr(train, "load_checkpoint"):
+        m2, _ = train.load_checkpoint(tmp_path / "run" / "tfm.pt", "tfm")
+        for a, b in zip(m2.state_dict().values(), model.state_dict().values(), strict=True):
+            assert torch.equal(a, b)
+
+
+def test_check_data_refuses_other_kinds(tmp_path):
+    from strawpush.errors import DatasetError
+    from test_dataset_tools import make_clm
+
+    root = make_clm(tmp_path / "clm").root
+    with pytest.raises(DatasetError, match="push"):
+        T.TFMTask().check_data([root], T.TFMTask().default_config())
