@@ -74,3 +74,19 @@ def test_view_without_display_is_a_clear_error(monkeypatch, capsys):
     monkeypatch.delenv("DISPLAY", raising=False)
     assert main(["view"]) == 2
     assert "needs a display" in capsys.readouterr().err
+
+
+def test_commands_needing_torch_say_how_to_install_it(monkeypatch, capsys):
+    import builtins
+
+    real_import = builtins.__import__
+
+    def no_torch(name, *a, **k):
+        if name == "torch" or name.startswith("torch."):
+            raise ModuleNotFoundError("No module named 'torch'", name="torch")
+        return real_import(name, *a, **k)
+
+    monkeypatch.setattr(builtins, "__import__", no_torch)
+    assert main(["latency", "--repeats", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "needs torch" in err and "[train]" in err

@@ -152,6 +152,16 @@ def main(argv: list[str] | None = None) -> int:
     except StrawpushError as e:
         print(f"strawpush {args.command}: error: {e}", file=sys.stderr)
         return 2
+    except ModuleNotFoundError as e:
+        if e.name not in ("torch", "h5py"):
+            raise
+        how = 'pip install -e ".[train]"' if e.name == "torch" else f"pip install {e.name}"
+        print(
+            f"strawpush {args.command}: error: this command needs {e.name}, which is not "
+            f"installed; install it with: {how}",
+            file=sys.stderr,
+        )
+        return 2
     except KeyboardInterrupt:
         print(f"strawpush {args.command}: interrupted", file=sys.stderr)
         return 130
