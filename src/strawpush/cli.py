@@ -7,7 +7,6 @@ with typed options, which argparse covers without another dependency.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import time
@@ -169,10 +168,9 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _write_json(path: Path, obj: object) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(json.dumps(obj, indent=2))
-    os.replace(tmp, path)
+    from .fileio import write_json_atomic
+
+    write_json_atomic(path, obj)
     print(f"wrote {path}")
 
 

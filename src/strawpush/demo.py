@@ -12,7 +12,6 @@ open-loop baseline). The demo writes
 
 from __future__ import annotations
 
-import json
 import os
 import time
 from pathlib import Path
@@ -23,6 +22,7 @@ import numpy as np
 from tqdm import tqdm
 
 from .bench.metrics import max_displacement, slip_instances
+from .fileio import write_json_atomic
 from .task import PushTask, TaskOptions
 
 __all__ = ["PushRecord", "record_push", "run_demo"]
@@ -159,9 +159,7 @@ def run_demo(
     sheet = contact_sheet(records)
     _imwrite(out / "tactile_contact_sheet.png", sheet)
     location_plot(records, finger_len, out / "stem_location.png")
-    tmp = out / "summary.json.tmp"
-    tmp.write_text(json.dumps(summary, indent=2))
-    os.replace(tmp, out / "summary.json")
+    write_json_atomic(out / "summary.json", summary)
     print(
         f"\nstrawpush demo - open-loop {trajectory} push, {scene} scene "
         f"(finger length {finger_len:.0f} mm)"

@@ -20,39 +20,20 @@ import numpy as np
 
 from .. import __version__
 from ..errors import DatasetError
+from ..fileio import plain, write_json_atomic
 from .schema import FORMAT_VERSION, Key, keys_for
 
 __all__ = ["Dataset", "canonical_json", "read_h5", "write_h5_atomic"]
 
-_ITEM_DIR = {"push": "episodes", "clm": "shards"}
-_ITEM_STEM = {"push": "episode", "clm": "shard"}
+#: Item folder and file-name stem per dataset kind.
+ITEM_DIRS = {"push": "episodes", "clm": "shards"}
+ITEM_STEMS = {"push": "episode", "clm": "shard"}
 _CHUNK_FRAMES = 32
 
 
 def canonical_json(obj: Any) -> str:
     """JSON with sorted keys and plain floats: equal configs give equal strings."""
-    return json.dumps(_plain(obj), sort_keys=True, separators=(",", ":"))
-
-
-def _plain(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {str(k): _plain(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_plain(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _plain(obj.tolist())
-    if isinstance(obj, np.generic):
-        return obj.item()
-    return obj
-
-
-def _write_text_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w") as f:
-        f.write(text)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    return json.dumps(plain(obj), sort_keys=True, separators=(",", ":"))
 
 
 def _h5py():
@@ -166,7 +147,7 @@ class Dataset:
             "kind": kind,
             "fps": fps,
             "keys": {k: v.to_json() for k, v in keys.items()},
-            "config": _plain(config),
+            "config": plain(config),
             "strawpush_version": __version__,
         }
         info_path = root / "meta" / "info.json"
@@ -177,7 +158,7 @@ class Dataset:
                     f"{root} holds a {ds.kind!r} dataset; refusing to add {kind!r} items to it"
                 )
             if canonical_json(ds.info.get("config")) != canonical_json(config):
-                diff = _config_diff(ds.info.get("config") or {}, _plain(config))
+                diff = _config_diff(ds.info.get("config") or {}, plain(config))
                 raise DatasetError(
                     f"{root} was generated with a different config ({diff}); use another --out "
                     "folder or the same options to resume"
@@ -190,8 +171,8 @@ class Dataset:
                 "write into it"
             )
         (root / "meta").mkdir(parents=True, exist_ok=True)
-        (root / _ITEM_DIR[kind]).mkdir(parents=True, exist_ok=True)
-        _write_text_atomic(info_path, json.dumps(info, indent=2))
+        (root / ITEM_DIRS[kind]).mkdir(parents=True, exist_ok=True)
+        write_json_atomic(info_path, info)
         return cls(root, info)
 
     @classmethod
@@ -204,7 +185,7 @@ class Dataset:
             info = json.loads(info_path.read_text())
         except (OSError, ValueError) as e:
             raise DatasetError(f"{info_path} cannot be read: {e}") from e
-        if info.get("format") != "strawpush-dataset" or info.get("kind") not in _ITEM_DIR:
+        if info.get("format") != "strawpush-dataset" or info.get("kind") not in ITEM_DIRS:
             raise DatasetError(f"{info_path} is not a strawpush dataset schema")
         if info.get("format_version") != FORMAT_VERSION:
             raise DatasetError(
@@ -216,14 +197,14 @@ class Dataset:
     # --- items --------------------------------------------------------------------------------
     @property
     def item_dir(self) -> Path:
-        return self.root / _ITEM_DIR[self.kind]
+        return self.root / ITEM_DIRS[self.kind]
 
     def item_path(self, index: int) -> Path:
-        return self.item_dir / f"{_ITEM_STEM[self.kind]}_{index:06d}.h5"
+        return self.item_dir / f"{ITEM_STEMS[self.kind]}_{index:06d}.h5"
 
     def item_paths(self) -> list[Path]:
         """Finished item files (``<stem>_NNNNNN.h5``; anything else in the folder is ignored)."""
-        stem = _ITEM_STEM[self.kind]
+        stem = ITEM_STEMS[self.kind]
         return sorted(
             p
             for p in self.item_dir.glob(f"{stem}_*.h5")
@@ -286,7 +267,7 @@ class Dataset:
         return out
 
     def write_stats(self, stats: dict) -> None:
-        _write_text_atomic(self.root / "meta" / "stats.json", json.dumps(_plain(stats), indent=2))
+        write_json_atomic(self.root / "meta" / "stats.json", stats)
 
     def stats(self) -> dict | None:
         p = self.root / "meta" / "stats.json"

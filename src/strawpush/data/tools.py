@@ -41,8 +41,9 @@ from typing import Any
 import numpy as np
 
 from ..errors import DatasetError
+from ..fileio import write_json_atomic
 from .schema import FORMAT_VERSION, Key, keys_for
-from .store import _ITEM_DIR, _ITEM_STEM, Dataset, read_h5
+from .store import ITEM_DIRS, ITEM_STEMS, Dataset, read_h5
 
 __all__ = [
     "Problem",
@@ -127,7 +128,7 @@ def validate(root: Path | str, quick: bool = False) -> Report:
     if not root.is_dir():
         raise DatasetError(f"{root} is not a folder")
     info_path = root / "meta" / "info.json"
-    present = [k for k, d in _ITEM_DIR.items() if (root / d).is_dir()]
+    present = [k for k, d in ITEM_DIRS.items() if (root / d).is_dir()]
     if not info_path.exists() and not present:
         raise DatasetError(
             f"{root} is not a strawpush dataset: no meta/info.json, no episodes/ or shards/ folder"
@@ -140,12 +141,12 @@ def validate(root: Path | str, quick: bool = False) -> Report:
     keys = ds.keys
     item_dir = ds.item_dir
     if not item_dir.is_dir():
-        rep.problems.append(Problem(_ITEM_DIR[rep.kind] + "/", "item folder is missing"))
+        rep.problems.append(Problem(ITEM_DIRS[rep.kind] + "/", "item folder is missing"))
         return rep
     paths = ds.item_paths()
     rep.items = len(paths)
     if not paths:
-        rep.problems.append(Problem(_ITEM_DIR[rep.kind] + "/", "holds no items"))
+        rep.problems.append(Problem(ITEM_DIRS[rep.kind] + "/", "holds no items"))
     for p in paths:
         rel = p.relative_to(root).as_posix()
         problems, notes, n = _check_item(p, keys, rep.kind, quick)
@@ -188,9 +189,9 @@ def _check_info(root: Path, info_path: Path, present: list[str], rep: Report) ->
             )
         )
     kind = info.get("kind")
-    if kind not in _ITEM_DIR:
+    if kind not in ITEM_DIRS:
         rep.problems.append(
-            Problem(where, f"kind is {kind!r}, expected one of {sorted(_ITEM_DIR)}")
+            Problem(where, f"kind is {kind!r}, expected one of {sorted(ITEM_DIRS)}")
         )
         return guess
     fps = info.get("fps")
@@ -231,7 +232,7 @@ def _check_folder(root: Path, ds: Dataset, paths: list[Path], rep: Report) -> No
                 "next generator run removes it)",
             )
         )
-    stem = _ITEM_STEM[ds.kind]
+    stem = ITEM_STEMS[ds.kind]
     pattern = re.compile(rf"{stem}_\d{{6}}\.h5")
     for p in sorted(ds.item_dir.iterdir()):
         if p.suffix != ".tmp" and not pattern.fullmatch(p.name):
@@ -273,7 +274,7 @@ def _check_folder(root: Path, ds: Dataset, paths: list[Path], rep: Report) -> No
         if gaps:
             rep.notes.append(
                 Problem(
-                    _ITEM_DIR[ds.kind] + "/",
+                    ITEM_DIRS[ds.kind] + "/",
                     f"{len(gaps)} item index(es) missing and not in meta/failed.jsonl: "
                     f"{_short_list(gaps)} (generation unfinished?)",
                 )
@@ -523,7 +524,7 @@ def validate_main(args: argparse.Namespace) -> int:
             f"{unit} bad"
         )
     if args.json:
-        _write_json_atomic(Path(args.json), rep.to_json())
+        write_json_atomic(Path(args.json), rep.to_json())
     return 0 if rep.ok else 1
 
 
@@ -815,17 +816,6 @@ def save_hist(inf: dict, path: Path | str) -> Path:
     return path
 
 
-def _write_json_atomic(path: Path, obj: Any) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    try:
-        tmp.write_text(json.dumps(obj, indent=2))
-        os.replace(tmp, path)
-    except OSError as e:
-        tmp.unlink(missing_ok=True)
-        raise DatasetError(f"could not write {path}: {e}") from e
-
-
 def add_info_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("dir", type=Path, help="dataset folder (holds meta/info.json)")
     p.add_argument(
@@ -844,6 +834,6 @@ def info_main(args: argparse.Namespace) -> int:
     if args.hist:
         print(f"wrote {save_hist(inf, args.hist)}")
     if args.json:
-        _write_json_atomic(Path(args.json), inf)
+        write_json_atomic(Path(args.json), inf)
         print(f"wrote {args.json}")
     return 0

@@ -81,6 +81,7 @@ from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 import numpy as np
 
 from ..errors import ConfigError, DatasetError
+from ..fileio import plain, write_json_atomic
 
 if TYPE_CHECKING:  # pragma: no cover
     import torch
@@ -163,20 +164,6 @@ def get_task(name: str) -> TrainTask:
 # ------------------------------------------------------------------------------------------------
 # config
 # ------------------------------------------------------------------------------------------------
-def _plain(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {str(k): _plain(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_plain(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _plain(obj.tolist())
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, Path):
-        return str(obj)
-    return obj
-
-
 def _coerce(key: str, value: Any, default: Any) -> Any:
     """``value`` as the type of ``default`` (int/float/bool/str/list/None-able)."""
     if default is None or value is None:
@@ -197,7 +184,7 @@ def _coerce(key: str, value: Any, default: Any) -> Any:
         return float(value)
     if isinstance(default, (list, tuple)):
         if not isinstance(value, (list, tuple)):
-            raise ConfigError(f"{key} must be a list like {json.dumps(_plain(default))}")
+            raise ConfigError(f"{key} must be a list like {json.dumps(plain(default))}")
         return list(value)
     if isinstance(default, str) and not isinstance(value, str):
         raise ConfigError(f"{key} must be a string, got {value!r}")
@@ -223,7 +210,7 @@ def make_config(
 ) -> dict:
     """The task's default config with ``overrides`` applied (unknown keys and wrong types are a
     ConfigError), plus ``model`` and ``data`` (absolute folders)."""
-    defaults = {**TRAINER_DEFAULTS, **_plain(task.default_config())}
+    defaults = {**TRAINER_DEFAULTS, **plain(task.default_config())}
     missing = [k for k in _REQUIRED if k not in defaults]
     if missing:  # pragma: no cover - a task bug
         raise ConfigError(f"task {task.name!r}: default_config lacks {missing}")
@@ -235,7 +222,7 @@ def make_config(
             raise ConfigError(
                 f"unknown {task.name} hyper-parameter {k!r}; known: {', '.join(sorted(defaults))}"
             )
-        cfg[k] = _coerce(k, _plain(v), defaults[k])
+        cfg[k] = _coerce(k, plain(v), defaults[k])
     for k in ("epochs", "batch"):
         if not isinstance(cfg[k], int) or cfg[k] < 1:
             raise ConfigError(f"{k} must be an integer >= 1, got {cfg[k]!r}")
@@ -256,30 +243,13 @@ def _config_diff(old: dict, new: dict, ignore: frozenset = RESUMABLE_KEYS) -> li
     return [
         f"{k}: {json.dumps(old.get(k))} -> {json.dumps(new.get(k))}"
         for k in keys
-        if _plain(old.get(k)) != _plain(new.get(k))
+        if plain(old.get(k)) != plain(new.get(k))
     ]
 
 
 # ------------------------------------------------------------------------------------------------
 # files
 # ------------------------------------------------------------------------------------------------
-def write_json_atomic(path: Path | str, obj: Any) -> None:
-    """Write ``obj`` as indented JSON to ``path`` via a temporary file and a rename."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    try:
-        with open(tmp, "w") as f:
-            json.dump(_plain(obj), f, indent=2, allow_nan=True)
-            f.write("\n")
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except OSError as e:
-        tmp.unlink(missing_ok=True)
-        raise DatasetError(f"could not write {path}: {e}") from e
-
-
 def _save_atomic(obj: dict, path: Path) -> None:
     import torch
 
@@ -376,7 +346,7 @@ def export_checkpoint(
         "epoch": ck.get("epoch"),
         "best_val": ck.get("best_val"),
         "strawpush_version": ck.get("strawpush_version"),
-        **(_plain(extra) if extra else {}),
+        **(plain(extra) if extra else {}),
     }
     dst = Path(dst)
     dst.parent.mkdir(parents=True, exist_ok=True)
@@ -438,8 +408,8 @@ def _rng_state() -> dict:
     np_state: Any = np.random.get_state()  # noqa: NPY002 - the legacy global RNG, restored
     st = {
         "torch": torch.get_rng_state(),
-        "numpy": [np_state[0], np_state[1].tolist(), *[_plain(x) for x in np_state[2:]]],
-        "python": _plain(random.getstate()),
+        "numpy": [np_state[0], np_state[1].tolist(), *[plain(x) for x in np_state[2:]]],
+        "python": plain(random.getstate()),
     }
     if torch.cuda.is_available():
         st["cuda"] = torch.cuda.get_rng_state_all()
@@ -657,11 +627,11 @@ def train(
         write_json_atomic(out / "config.json", cfg)
     else:
         _seed_all(int(cfg["seed"]))
-        before = json.loads(json.dumps(_plain(cfg)))
+        before = json.loads(json.dumps(plain(cfg)))
         train_ds, val_ds = task.datasets([Path(d) for d in cfg["data"]], cfg)
-        cfg.update(_plain(cfg))
+        cfg.update(plain(cfg))
         derived = sorted(
-            set(derived) | {k for k in cfg if k not in before or _plain(cfg[k]) != before[k]}
+            set(derived) | {k for k in cfg if k not in before or plain(cfg[k]) != before[k]}
         )
         if len(train_ds) == 0 or len(val_ds) == 0:
             raise DatasetError(
