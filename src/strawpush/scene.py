@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import dataclasses
 import os
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
@@ -781,17 +780,3 @@ def arm_model(xml_path: Path | str | None = None) -> mujoco.MjModel:
     if model.nq != 7:
         raise SceneError(f"arm-only model has nq={model.nq}, expected 7 (scene has extra joints)")
     return model
-
-
-def names_with_prefix(model: mujoco.MjModel, obj: mujoco.mjtObj, prefix: str) -> Sequence[str]:
-    n = {
-        mujoco.mjtObj.mjOBJ_BODY: model.nbody,
-        mujoco.mjtObj.mjOBJ_GEOM: model.ngeom,
-        mujoco.mjtObj.mjOBJ_JOINT: model.njnt,
-    }[obj]
-    out = []
-    for i in range(n):
-        nm = mujoco.mj_id2name(model, obj, i)
-        if nm and nm.startswith(prefix):
-            out.append(nm)
-    return out

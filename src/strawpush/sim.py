@@ -103,7 +103,6 @@ class Physics:
         self._plant_of_geom = plant
         self.n_plants = int(plant.max() + 1) if plant.max() >= 0 else 0
         self._home_key = m.key("home").id if m.nkey and _has_key(m, "home") else None
-        self._force = np.zeros(6)
         self.reset()
 
     # --- time ---------------------------------------------------------------------------------

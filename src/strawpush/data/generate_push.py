@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from ..constants import TACTILE_FPS
-from ..errors import ConfigError, DatasetError, PhysicsError
+from ..errors import ConfigError, PhysicsError
 
 __all__ = ["GeneratorConfig", "add_arguments", "generate", "main", "make_episode"]
 
@@ -392,8 +392,6 @@ def main(args: argparse.Namespace) -> int:
             "to resume"
         )
         return 130
-    except DatasetError:
-        raise
     print(
         f"push dataset {args.out}: {s['total_done']}/{s['requested']} episodes done "
         f"({s['written']} now, {s['already_done']} before), {len(s['failed'])} dropped "
