@@ -227,15 +227,11 @@ class PushTask:
         """Twist at the finger-frame origin of a rotation ``rate`` [rad/s] about the contact
         line (the finger's z axis through the reference contact point). A positive rate turns
         the finger's tip toward the stem, which pushes the contact back toward the base."""
-        if rate == 0.0:
-            return np.zeros(6)
-        R = self.physics.tcp_mat()
-        # about the finger's own z axis: tcp z for facing +1, -tcp z for the mirrored mount, so
-        # a positive rate always turns the tip toward the stem (and pushes it back to the base)
-        w = (rate * self.scene_config.facing) * R[:, 2]
-        r = -(R @ self.pivot_finger)  # tcp - pivot, in the world frame
-        v = (w[1] * r[2] - w[2] * r[1], w[2] * r[0] - w[0] * r[2], w[0] * r[1] - w[1] * r[0])
-        return np.array([*v, *w])
+        from .control.base import residual_twist
+
+        return residual_twist(
+            rate, self.physics.ee_pose(), self.pivot_finger, self.scene_config.facing
+        )
 
     def observe(self) -> StepResult:
         frame = self.sensor.read()

@@ -1,0 +1,126 @@
+"""The controller interface shared by the open-loop, PD and d-FPC controllers.
+
+A controller sees only what the real robot sees: tactile images (and the untouched reference
+image), the robot's measured end-effector poses, and the planned reference push. It never sees
+the simulator's ground truth. Its output is the **residual wrist rotation rate** ``a_res``
+[rad/s] about the contact line (the finger's cone-normal axis ``z`` through the reference
+contact point), added to the reference twist of the frame; a positive rate turns the tip toward
+the stem and pushes the contact back toward the base.
+
+One control step per tactile frame (60 Hz):
+
+    ctrl.reset(ControlContext(...))        # once per push
+    for k in range(n):                     # every frame
+        a = ctrl.act(ControlObservation(k, image, ee_pose, commanded_pose))
+
+:func:`residual_twist` turns ``a`` into a base-frame twist at the finger-frame origin, and
+:func:`planned_poses` gives the poses the reference will command over the next frames (what the
+d-FPC's forward model is conditioned on). Both are pure functions of poses, so the same code
+drives :class:`~strawpush.robots.SimRobot` and a real arm.
+"""
+
+from __future__ import annotations
+
+import abc
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+
+from .. import constants as C
+from ..errors import ConfigError
+from ..trajectories import Trajectory, euler_to_mat, integrate_pose
+
+__all__ = [
+    "ControlContext",
+    "ControlObservation",
+    "Controller",
+    "planned_poses",
+    "residual_twist",
+]
+
+
+@dataclass
+class ControlContext:
+    """What a controller is told before a push.
+
+    ``reference_image``: the untouched membrane (64, 64, 3) uint8. ``trajectory``: the reference
+    push (poses and twists per frame, ``trajectory.twist[k]`` is sent at step ``k``).
+    ``finger_length_mm``: for normalised figures. ``dt``: control period [s].
+    """
+
+    reference_image: np.ndarray
+    trajectory: Trajectory
+    finger_length_mm: float = 50.0
+    dt: float = 1.0 / C.TACTILE_FPS
+    extra: dict = field(default_factory=dict)
+
+
+class ControlObservation(NamedTuple):
+    """One control step's input: step index ``k``, the newest tactile image (64, 64, 3) uint8,
+    the measured end-effector pose (6,) and the pose commanded so far (6,: the integral of the
+    twists sent, the pose the robot is heading to)."""
+
+    k: int
+    image: np.ndarray
+    ee_pose: np.ndarray
+    commanded_pose: np.ndarray
+
+
+class Controller(abc.ABC):
+    """Maps tactile images and poses to a residual wrist rotation rate [rad/s]."""
+
+    #: short name used in tables and on the command line
+    name: str = "controller"
+
+    def reset(self, context: ControlContext) -> None:  # noqa: B027 - optional hook
+        """Start a new push."""
+        self.context = context
+
+    @abc.abstractmethod
+    def act(self, obs: ControlObservation) -> float:
+        """Residual rotation rate about the contact line for this step [rad/s]."""
+
+    def estimate_mm(self) -> float:
+        """The controller's latest estimate of the stem location [mm] (NaN when it has none):
+        what the paper could measure on the real robot; used for the CLM-based metrics."""
+        return float("nan")
+
+
+def residual_twist(
+    rate: float, ee_pose: np.ndarray, pivot_finger: np.ndarray, facing: int = 1
+) -> np.ndarray:
+    """Base-frame twist at the finger-frame origin of a rotation ``rate`` [rad/s] about the
+    contact line: the finger's ``z`` axis (``-z`` for the mirrored mount, ``facing = -1``)
+    through ``pivot_finger`` (the reference contact point in the finger frame [m])."""
+    r = float(rate)
+    if not np.isfinite(r):
+        raise ConfigError(f"residual rotation rate must be finite, got {rate!r}")
+    if facing not in (1, -1):
+        raise ConfigError(f"facing must be +1 or -1, got {facing!r}")
+    if r == 0.0:
+        return np.zeros(6)
+    R = euler_to_mat(np.asarray(ee_pose, dtype=float)[3:])
+    w = (r * facing) * R[:, 2]
+    arm = -(R @ np.asarray(pivot_finger, dtype=float))  # origin - pivot, base frame
+    return np.concatenate([np.cross(w, arm), w])
+
+
+def planned_poses(
+    trajectory: Trajectory, k: int, commanded_pose: np.ndarray, horizon: int
+) -> np.ndarray:
+    """Poses (horizon, 6) the reference alone would command after step ``k``: the commanded
+    pose integrated with the reference twists ``k .. k + horizon - 1`` (the last twist repeated
+    past the end of the push, which is zero: the push holds still)."""
+    if horizon < 1:
+        raise ConfigError(f"horizon must be >= 1, got {horizon}")
+    dt = 1.0 / trajectory.fps
+    n = trajectory.n_steps
+    out = np.empty((horizon, 6))
+    p = np.asarray(commanded_pose, dtype=float)
+    for i in range(horizon):
+        j = k + i
+        tw = trajectory.twist[j] if j < n else np.zeros(6)
+        p = integrate_pose(p, tw, dt)
+        out[i] = p
+    return out

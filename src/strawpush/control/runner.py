@@ -1,0 +1,117 @@
+"""Run one push with a controller on any Robot + TactileSensor pair (sim or real).
+
+The loop, per tactile frame ``k``: read the newest tactile image and the robot's pose, ask the
+controller for the residual rate ``a_k`` (timed: that is the "computation time per control
+step"), send ``trajectory.twist[k] + residual_twist(a_k)`` and integrate the commanded pose.
+The log has the dataset schema's layout: frame 0 is the state before the first command, frame
+``k + 1`` the state after command ``k`` (``n + 1`` frames for ``n`` commands).
+
+``truth``, when given (the simulator), is called after every frame for ground-truth labels and
+metrics; the controller never sees it. ``period_s`` paces the loop in wall-clock time (a real
+robot); ``None`` runs as fast as the simulator allows.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .. import constants as C
+from ..robots.base import Robot, TactileSensor
+from ..trajectories import Trajectory, integrate_pose
+from .base import ControlContext, ControlObservation, Controller, residual_twist
+
+__all__ = ["PushLog", "run_push"]
+
+
+@dataclass
+class PushLog:
+    """Per-frame record of a controlled push (``n + 1`` frames; actions per command ``n``)."""
+
+    timestamp: np.ndarray  # (n+1,) [s] from the first frame
+    ee_pose: np.ndarray  # (n+1, 6)
+    planned_pose: np.ndarray  # (n+1, 6) commanded pose (integral of the twists sent)
+    twist: np.ndarray  # (n+1, 6) twist sent to reach frame k (zeros at frame 0)
+    rate: np.ndarray  # (n+1,) residual rate [rad/s] sent to reach frame k (0 at frame 0)
+    compute_s: np.ndarray  # (n,) controller time per control step [s]
+    estimate_mm: np.ndarray  # (n,) the controller's location estimate at step k [mm] or NaN
+    tactile: np.ndarray | None = None  # (n+1, 64, 64, 3) uint8 when keep_images
+    truth: list[Any] = field(default_factory=list)  # (n+1,) truth() per frame when given
+    reference_image: np.ndarray | None = None
+
+    @property
+    def n_steps(self) -> int:
+        return len(self.compute_s)
+
+
+def run_push(
+    robot: Robot,
+    sensor: TactileSensor,
+    trajectory: Trajectory,
+    controller: Controller,
+    pivot_finger: np.ndarray,
+    facing: int = 1,
+    finger_length_mm: float = 50.0,
+    truth: Callable[[], Any] | None = None,
+    keep_images: bool = False,
+    period_s: float | None = None,
+    on_step: Callable[[int], None] | None = None,
+) -> PushLog:
+    """Run ``trajectory`` with ``controller``'s residual rotation; returns the :class:`PushLog`."""
+    robot._require_connected()
+    sensor._require_connected()
+    n = trajectory.n_steps
+    dt = 1.0 / trajectory.fps if trajectory.fps else 1.0 / C.TACTILE_FPS
+    controller.reset(
+        ControlContext(sensor.reference(), trajectory, finger_length_mm=finger_length_mm, dt=dt)
+    )
+    ts = np.zeros(n + 1)
+    ee = np.empty((n + 1, 6))
+    planned = np.empty((n + 1, 6))
+    twist = np.zeros((n + 1, 6))
+    rate = np.zeros(n + 1)
+    compute = np.empty(n)
+    est = np.full(n, np.nan)
+    images = np.empty((n + 1, 64, 64, 3), np.uint8) if keep_images else None
+    log_truth: list[Any] = []
+
+    frame = sensor.read()
+    obs = robot.get_observation()
+    t0 = obs.timestamp
+    commanded = obs.ee_pose.copy()
+    ee[0], planned[0] = obs.ee_pose, commanded
+    if images is not None:
+        images[0] = frame.image
+    if truth is not None:
+        log_truth.append(truth())
+    next_tick = time.perf_counter()
+    for k in range(n):
+        c0 = time.perf_counter()
+        a = float(controller.act(ControlObservation(k, frame.image, obs.ee_pose, commanded)))
+        compute[k] = time.perf_counter() - c0
+        est[k] = controller.estimate_mm()
+        tw = trajectory.twist[k] + residual_twist(a, obs.ee_pose, pivot_finger, facing)
+        sent = robot.send_action(tw)
+        commanded = integrate_pose(commanded, sent, dt)
+        if period_s is not None:
+            next_tick += period_s
+            pause = next_tick - time.perf_counter()
+            if pause > 0:
+                time.sleep(pause)
+        frame = sensor.read()
+        obs = robot.get_observation()
+        ts[k + 1] = obs.timestamp - t0
+        ee[k + 1], planned[k + 1], twist[k + 1], rate[k + 1] = obs.ee_pose, commanded, sent, a
+        if images is not None:
+            images[k + 1] = frame.image
+        if truth is not None:
+            log_truth.append(truth())
+        if on_step is not None:
+            on_step(k)
+    return PushLog(
+        ts, ee, planned, twist, rate, compute, est, images, log_truth, sensor.reference()
+    )
