@@ -1,0 +1,511 @@
+"""Typed, validated configurations of every device: one frozen dataclass per device.
+
+Each config validates itself on construction (``__post_init__``) and has :meth:`from_dict`, which
+also refuses unknown keys; every error is a :class:`~strawpush.errors.ConfigError` that names the
+key (``franka.limits.max_linear_speed``), what was given and what is allowed. Ranges and units
+live next to each field (``field(metadata=...)``), so the rules are written once.
+
+A device config file (JSON or TOML) has one section per device kind, plus ``push`` for the
+reference push of a real robot; ``strawpush record --robot franka --sensor camera`` reads the
+``franka``, ``camera`` and ``push`` sections and ignores the others::
+
+    [franka]
+    host = "172.16.0.2"
+    [franka.limits]
+    max_linear_speed = 0.08
+    [franka.workspace]
+    lo = [0.30, -0.20, 0.25]
+    hi = [0.65, 0.20, 0.55]
+    [camera]
+    source = 0
+    crop = [80, 0, 480, 480]
+    [push]
+    trajectory = "linear"
+    distance = 0.06
+
+Nothing here imports a hardware SDK, OpenCV or MuJoCo.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, ClassVar, TypeVar, Union
+
+from ..errors import ConfigError
+
+__all__ = [
+    "SECTIONS",
+    "CameraConfig",
+    "FrankaConfig",
+    "Limits",
+    "PushConfig",
+    "ReplayConfig",
+    "SimRobotConfig",
+    "SimSensorConfig",
+    "Workspace",
+    "load_config_file",
+]
+
+T = TypeVar("T", bound="DeviceConfig")
+
+
+def _f(
+    default: Any = dataclasses.MISSING,
+    *,
+    lo: float | None = None,
+    hi: float | None = None,
+    unit: str = "",
+    choices: tuple | None = None,
+    factory: Any = None,
+) -> Any:
+    """A dataclass field with its allowed range (inclusive) or choices and its unit."""
+    meta = {"lo": lo, "hi": hi, "unit": unit, "choices": choices}
+    if factory is not None:
+        return field(default_factory=factory, metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+class DeviceConfig:
+    """Base of the device configs: validation from the field metadata, ``from_dict``."""
+
+    #: the key prefix in error messages and the section name in a config file
+    SECTION: ClassVar[str] = "config"
+
+    def __post_init__(self) -> None:
+        hints = typing.get_type_hints(type(self))
+        for f in dataclasses.fields(self):  # type: ignore[arg-type]
+            where = f"{self.SECTION}.{f.name}"
+            v = _check(where, getattr(self, f.name), hints[f.name], f.metadata)
+            object.__setattr__(self, f.name, v)
+        self._check()
+
+    def _check(self) -> None:
+        """Checks across fields (subclasses)."""
+
+    @classmethod
+    def field_names(cls) -> tuple[str, ...]:
+        return tuple(f.name for f in dataclasses.fields(cls))  # type: ignore[arg-type]
+
+    @classmethod
+    def from_dict(cls: type[T], data: dict[str, Any] | None) -> T:
+        """The config from a (file) section; unknown keys are an error naming the allowed ones."""
+        if data is None:
+            return cls()
+        if isinstance(data, cls):
+            return data
+        if not isinstance(data, dict):
+            raise ConfigError(f"[{cls.SECTION}] must be a table of keys, got {type(data).__name__}")
+        names = cls.field_names()
+        unknown = sorted(set(data) - set(names))
+        if unknown:
+            raise ConfigError(
+                f"unknown key(s) {', '.join(f'{cls.SECTION}.{k}' for k in unknown)}; allowed in "
+                f"[{cls.SECTION}]: {', '.join(names)}"
+            )
+        return cls(**data)
+
+    def replace(self: T, **changes: Any) -> T:
+        """A copy with some fields changed (validated); unknown names are an error."""
+        return type(self).from_dict({**self.to_dict(), **changes})
+
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for f in dataclasses.fields(self):  # type: ignore[arg-type]
+            v = getattr(self, f.name)
+            if isinstance(v, DeviceConfig):
+                v = v.to_dict()
+            elif isinstance(v, tuple):
+                v = list(v)
+            out[f.name] = v
+        return out
+
+
+# --- value checking --------------------------------------------------------------------------
+def _describe(tp: Any) -> str:
+    origin, args = typing.get_origin(tp), typing.get_args(tp)
+    if origin in (Union, types.UnionType):
+        return " or ".join(_describe(a) for a in args)
+    if tp is type(None):
+        return "null"
+    if origin is tuple:
+        if len(args) == 2 and args[1] is Ellipsis:
+            return f"a list of {_describe(args[0]).split()[-1]}s"
+        return f"a list of {len(args)} {_describe(args[0]).split()[-1]}s"
+    if dataclasses.is_dataclass(tp):
+        return "a table"
+    return {float: "a number", int: "an integer", bool: "true/false", str: "a string"}.get(
+        tp, str(tp)
+    )
+
+
+def _range_text(meta: Any) -> str:
+    lo, hi, unit = meta.get("lo"), meta.get("hi"), meta.get("unit") or ""
+    u = f" {unit}" if unit else ""
+    if lo is not None and hi is not None:
+        return f"in [{lo:g}, {hi:g}]{u}"
+    if lo is not None:
+        return f">= {lo:g}{u}"
+    if hi is not None:
+        return f"<= {hi:g}{u}"
+    return ""
+
+
+def _check(where: str, v: Any, tp: Any, meta: Any) -> Any:
+    """``v`` checked against type ``tp`` and the field's range/choices; lists become tuples."""
+    origin, args = typing.get_origin(tp), typing.get_args(tp)
+    if origin in (Union, types.UnionType):
+        if v is None and type(None) in args:
+            return None
+        last: ConfigError | None = None
+        for a in args:
+            if a is type(None):
+                continue
+            try:
+                return _check(where, v, a, meta)
+            except ConfigError as e:
+                last = e
+                if _type_ok(v, a):  # right type, wrong value: that message is the useful one
+                    raise
+        raise ConfigError(f"{where} must be {_describe(tp)}, got {v!r}") from last
+    if origin is tuple:
+        if not isinstance(v, (list, tuple)):
+            raise ConfigError(f"{where} must be {_describe(tp)}, got {v!r}")
+        if len(args) == 2 and args[1] is Ellipsis:
+            elem = [args[0]] * len(v)
+        else:
+            if len(v) != len(args):
+                raise ConfigError(f"{where} must be {_describe(tp)}, got {len(v)}: {v!r}")
+            elem = list(args)
+        return tuple(
+            _check(f"{where}[{i}]", x, t, meta)
+            for i, (x, t) in enumerate(zip(v, elem, strict=True))
+        )
+    if isinstance(tp, type) and issubclass(tp, DeviceConfig):
+        if isinstance(v, tp):
+            return v
+        if isinstance(v, dict):
+            return tp.from_dict(v)
+        raise ConfigError(f"{where} must be a table of keys, got {v!r}")
+    if tp is bool:
+        if not isinstance(v, bool):
+            raise ConfigError(f"{where} must be true or false, got {v!r}")
+        return v
+    if tp in (int, float):
+        if not _type_ok(v, tp):
+            raise ConfigError(
+                f"{where} must be {'an integer' if tp is int else 'a number'}, got {v!r}"
+            )
+        x = int(v) if tp is int else float(v)
+        lo, hi = meta.get("lo"), meta.get("hi")
+        if not math.isfinite(x) or (lo is not None and x < lo) or (hi is not None and x > hi):
+            rng = _range_text(meta)
+            raise ConfigError(f"{where} must be {rng or 'finite'}, got {v!r}")
+        choices = meta.get("choices")
+        if choices and x not in choices:
+            raise ConfigError(f"{where} must be one of {', '.join(map(str, choices))}; got {v!r}")
+        return x
+    if tp is str:
+        if not isinstance(v, str):
+            raise ConfigError(f"{where} must be a string, got {v!r}")
+        choices = meta.get("choices")
+        if choices and v not in choices:
+            raise ConfigError(f"{where} must be one of {', '.join(map(str, choices))}; got {v!r}")
+        return v
+    raise ConfigError(f"{where}: unsupported type {tp}")  # pragma: no cover - programming error
+
+
+def _type_ok(v: Any, tp: Any) -> bool:
+    if tp is int:
+        return isinstance(v, int) and not isinstance(v, bool)
+    if tp is float:
+        return isinstance(v, (int, float)) and not isinstance(v, bool)
+    if tp is str:
+        return isinstance(v, str)
+    if tp is bool:
+        return isinstance(v, bool)
+    return typing.get_origin(tp) is tuple and isinstance(v, (list, tuple))
+
+
+# --- real robot ------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Limits(DeviceConfig):
+    """Speed and acceleration limits applied to every command, in the finger frame (the twist
+    at the finger-frame origin, base axes). Acceleration limits bound the change between two
+    consecutive commands: ``|v_k - v_{k-1}| <= max_linear_accel * control_dt``."""
+
+    SECTION: ClassVar[str] = "franka.limits"
+
+    max_linear_speed: float = _f(0.10, lo=0.001, hi=0.5, unit="m/s")
+    max_angular_speed: float = _f(0.8, lo=0.001, hi=2.5, unit="rad/s")
+    max_linear_accel: float = _f(1.0, lo=0.01, hi=10.0, unit="m/s^2")
+    max_angular_accel: float = _f(6.0, lo=0.01, hi=30.0, unit="rad/s^2")
+
+
+@dataclass(frozen=True)
+class Workspace(DeviceConfig):
+    """Axis-aligned box (base frame) the finger-frame origin must stay in [m]. A command that
+    would leave it is cut per axis so the finger brakes within the acceleration limit and stops
+    at the wall; a finger already outside may only move back toward the box."""
+
+    SECTION: ClassVar[str] = "franka.workspace"
+
+    lo: tuple[float, float, float] = _f((0.25, -0.30, 0.15), lo=-1.2, hi=1.2, unit="m")
+    hi: tuple[float, float, float] = _f((0.75, 0.30, 0.70), lo=-1.2, hi=1.2, unit="m")
+
+    def _check(self) -> None:
+        for i, axis in enumerate("xyz"):
+            if not self.lo[i] < self.hi[i]:
+                raise ConfigError(
+                    f"franka.workspace: lo[{i}] ({self.lo[i]}) must be below hi[{i}] "
+                    f"({self.hi[i]}) on the {axis} axis"
+                )
+
+    def contains(self, p: Any, margin: float = 0.0) -> bool:
+        return all(self.lo[i] - margin <= float(p[i]) <= self.hi[i] + margin for i in range(3))
+
+
+#: Finger frame (camera lens) in the flange frame, as in the simulated scene
+#: (``scene.FINGER_MOUNT`` and ``FINGER_IN_FLANGE``: a rotation of pi about flange x).
+DEFAULT_TCP = (0.02, 0.0, 0.06, math.pi, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class FrankaConfig(DeviceConfig):
+    """The real Franka over franky-control.
+
+    host: the robot's FCI address. control_dt: the control period [s] (one tactile frame).
+    tcp: finger frame in the frame franky reports as ``end_effector_pose`` (the flange when
+    Desk's end-effector is "none") as ``[x y z roll pitch yaw]`` [m, rad], extrinsic xyz.
+    watchdog_timeout: stop the robot when no command arrived for this long [s]; also the
+    duration franky holds each velocity command before it brakes by itself.
+    max_frame_age: refuse to move, and stop, when the tactile image is older than this [s].
+    dynamics_factor: franky's relative dynamics factor (Ruckig smoothing within the robot's
+    own limits). home_pose: finger pose the robot returns to before each episode (None: the
+    pose it is at when the recording starts). move_speed: factor of the return motions.
+    """
+
+    SECTION: ClassVar[str] = "franka"
+
+    host: str = "172.16.0.2"
+    control_dt: float = _f(1.0 / 60.0, lo=0.001, hi=0.2, unit="s")
+    limits: Limits = field(default_factory=Limits)
+    workspace: Workspace = field(default_factory=Workspace)
+    tcp: tuple[float, float, float, float, float, float] = _f(DEFAULT_TCP, lo=-4.0, hi=4.0)
+    watchdog_timeout: float = _f(0.035, lo=0.002, hi=0.5, unit="s")
+    max_frame_age: float = _f(0.1, lo=0.005, hi=2.0, unit="s")
+    dynamics_factor: float = _f(0.2, lo=0.01, hi=1.0)
+    home_pose: tuple[float, float, float, float, float, float] | None = _f(None, lo=-4.0, hi=4.0)
+    move_speed: float = _f(0.05, lo=0.01, hi=0.3)
+
+    def _check(self) -> None:
+        if not self.host.strip():
+            raise ConfigError("franka.host must be the robot's address, got an empty string")
+        if self.watchdog_timeout < self.control_dt:
+            raise ConfigError(
+                f"franka.watchdog_timeout ({self.watchdog_timeout} s) must be at least one "
+                f"control period (franka.control_dt = {self.control_dt} s)"
+            )
+        if self.home_pose is not None and not self.workspace.contains(self.home_pose):
+            raise ConfigError(
+                f"franka.home_pose {list(self.home_pose[:3])} is outside the workspace box "
+                f"lo={list(self.workspace.lo)} hi={list(self.workspace.hi)}"
+            )
+
+
+# --- real tactile camera ---------------------------------------------------------------------
+@dataclass(frozen=True)
+class CameraConfig(DeviceConfig):
+    """A TacTip-style tactile camera read with OpenCV ``VideoCapture``.
+
+    source: a device index (0), a stream URL (``rtsp://...``, ``http://...``) or a video file.
+    width / height / fps: capture settings requested from a device (None: its defaults); for a
+    video file, fps is the playback rate (None: the file's own rate). realtime: play a file at
+    that rate (False: as fast as it decodes). loop: restart a file at its end (else the end of
+    the file is a stall). crop: ``[x, y, w, h]`` of the membrane in the raw frame [px] (None:
+    the centred square). rotate: degrees clockwise applied after the crop. mask_radius: black
+    out everything outside a centred circle of this radius, a fraction of half the cropped side
+    (None: no mask); hides the sensor base and the housing. reference_frames: frames whose
+    per-pixel median is the reference image (taken at connect and by capture_reference()).
+    stall_timeout: read() raises when the newest frame is older than this [s]. open_timeout:
+    time to wait for the first frame at connect [s].
+    """
+
+    SECTION: ClassVar[str] = "camera"
+
+    source: int | str = 0
+    width: int | None = _f(None, lo=16, hi=8192, unit="px")
+    height: int | None = _f(None, lo=16, hi=8192, unit="px")
+    fps: float | None = _f(None, lo=1.0, hi=1000.0, unit="frames/s")
+    realtime: bool = True
+    loop: bool = False
+    crop: tuple[int, int, int, int] | None = _f(None, lo=0, hi=8192, unit="px")
+    rotate: int = _f(0, choices=(0, 90, 180, 270))
+    mask_radius: float | None = _f(None, lo=0.1, hi=1.5)
+    reference_frames: int = _f(15, lo=1, hi=300)
+    stall_timeout: float = _f(0.25, lo=0.01, hi=10.0, unit="s")
+    open_timeout: float = _f(5.0, lo=0.1, hi=60.0, unit="s")
+
+    def _check(self) -> None:
+        if self.crop is not None and (self.crop[2] < 4 or self.crop[3] < 4):
+            raise ConfigError(f"camera.crop [x, y, w, h] needs w, h >= 4 px, got {list(self.crop)}")
+        if isinstance(self.source, int) and self.source < 0:
+            raise ConfigError(f"camera.source device index must be >= 0, got {self.source}")
+        if isinstance(self.source, str) and not self.source.strip():
+            raise ConfigError("camera.source must be a device index, a URL or a video file path")
+
+    @property
+    def source_kind(self) -> str:
+        """``device``, ``stream`` or ``file``."""
+        s = self.source
+        if isinstance(s, int) or s.isdigit():
+            return "device"
+        return "stream" if "://" in s else "file"
+
+
+# --- simulation and replay -------------------------------------------------------------------
+@dataclass(frozen=True)
+class SimRobotConfig(DeviceConfig):
+    """The simulated robot: the scene and reference push of each recorded episode.
+
+    zones: contact zones cycled over the episodes (episode i gets ``zones[i % len(zones)]``);
+    seed: episode i's random draws (planner push) come from ``SeedSequence([seed, i])``. The
+    other keys are :class:`~strawpush.task.TaskOptions` of the same name.
+    """
+
+    SECTION: ClassVar[str] = "sim"
+
+    scene: str = _f("single", choices=("single", "cluster"))
+    trajectory: str = _f("linear", choices=("linear", "circular", "planner"))
+    zones: tuple[int, ...] = _f((1, 2, 3), lo=1, hi=3)
+    direction: int = _f(1, choices=(1, -1))
+    distance: float = _f(0.06, lo=0.0, hi=0.2, unit="m")
+    angle: float = _f(math.pi / 4, lo=0.0, hi=math.pi / 2, unit="rad")
+    duration: float = _f(2.0, lo=0.2, hi=20.0, unit="s")
+    hold: float = _f(0.25, lo=0.0, hi=5.0, unit="s")
+    seed: int = _f(0, lo=0, hi=2**31 - 1)
+
+    def _check(self) -> None:
+        if not self.zones:
+            raise ConfigError("sim.zones must list at least one of 1, 2, 3")
+
+
+@dataclass(frozen=True)
+class SimSensorConfig(DeviceConfig):
+    """The simulated tactile camera: pixel noise std [grey levels], seeded per episode."""
+
+    SECTION: ClassVar[str] = "sim_sensor"
+
+    noise_std: float = _f(0.0, lo=0.0, hi=50.0, unit="grey levels")
+
+
+@dataclass(frozen=True)
+class ReplayConfig(DeviceConfig):
+    """Play recorded episodes back: ``path`` is a dataset folder or one episode file;
+    ``episode`` the first episode index to play (episode i of a recording plays
+    ``episode + i``)."""
+
+    SECTION: ClassVar[str] = "replay"
+
+    path: str = ""
+    episode: int = _f(0, lo=0, hi=10**6)
+
+    def _check(self) -> None:
+        if not self.path:
+            raise ConfigError(
+                "replay.path is required: a dataset folder or an episode .h5 file "
+                "(--replay PATH or [replay] path = ... in the config file)"
+            )
+
+
+# --- the reference push on the real robot ----------------------------------------------------
+@dataclass(frozen=True)
+class PushConfig(DeviceConfig):
+    """The reference push of a real-robot episode (the sim draws it from its scene instead).
+
+    trajectory: linear or circular (planner is a data-collection profile of the simulator).
+    direction: +1 pushes along base +y; -1 along -y with the finger mounted turned about its
+    axis (facing -y). zone: the finger zone the stem is placed at (its reference contact point,
+    the pivot of the residual rotation) or contact_mm to give it in mm from the lens.
+    pivot: the arc's centre (the stem anchor) in the base frame [m], needed by circular.
+    """
+
+    SECTION: ClassVar[str] = "push"
+
+    trajectory: str = _f("linear", choices=("linear", "circular"))
+    direction: int = _f(1, choices=(1, -1))
+    distance: float = _f(0.06, lo=0.0, hi=0.2, unit="m")
+    angle: float = _f(math.pi / 4, lo=0.0, hi=math.pi / 2, unit="rad")
+    duration: float = _f(2.0, lo=0.2, hi=20.0, unit="s")
+    hold: float = _f(0.25, lo=0.0, hi=5.0, unit="s")
+    zone: int = _f(3, lo=1, hi=3)
+    contact_mm: float | None = _f(None, lo=0.0, hi=200.0, unit="mm")
+    stem_radius_mm: float = _f(1.2, lo=0.1, hi=10.0, unit="mm")
+    pivot: tuple[float, float, float] | None = _f(None, lo=-2.0, hi=2.0, unit="m")
+
+    def _check(self) -> None:
+        if self.trajectory == "circular" and self.pivot is None:
+            raise ConfigError(
+                "push.pivot [x, y, z] (the stem anchor, base frame, m) is required for a "
+                "circular push"
+            )
+
+
+#: Sections of a device config file and their configs.
+SECTIONS: dict[str, type[DeviceConfig]] = {
+    "sim": SimRobotConfig,
+    "sim_sensor": SimSensorConfig,
+    "franka": FrankaConfig,
+    "camera": CameraConfig,
+    "replay": ReplayConfig,
+    "push": PushConfig,
+}
+
+
+def load_config_file(path: Path | str) -> dict[str, dict[str, Any]]:
+    """Read a JSON (``.json``) or TOML (``.toml``) device config file into its sections.
+
+    Unknown sections are an error naming the allowed ones; the sections themselves are checked
+    when their configs are built (``SECTIONS[name].from_dict(...)``).
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"config file {p} does not exist")
+    text = p.read_text()
+    if p.suffix.lower() == ".json":
+        try:
+            data = json.loads(text)
+        except ValueError as e:
+            raise ConfigError(f"config file {p} is not valid JSON: {e}") from e
+    elif p.suffix.lower() == ".toml":
+        try:
+            import tomllib
+        except ModuleNotFoundError:  # pragma: no cover - Python 3.10
+            try:
+                import tomli as tomllib  # type: ignore[no-redef]
+            except ModuleNotFoundError:
+                raise ConfigError(
+                    "TOML config files need Python >= 3.11 or `pip install tomli`; or use JSON"
+                ) from None
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as e:
+            raise ConfigError(f"config file {p} is not valid TOML: {e}") from e
+    else:
+        raise ConfigError(f"config file {p} must end in .json or .toml")
+    if not isinstance(data, dict):
+        raise ConfigError(f"config file {p} must hold a table of sections")
+    unknown = sorted(set(data) - set(SECTIONS))
+    if unknown:
+        raise ConfigError(
+            f"config file {p}: unknown section(s) {unknown}; allowed: {', '.join(SECTIONS)}"
+        )
+    for name, sec in data.items():
+        if not isinstance(sec, dict):
+            raise ConfigError(f"config file {p}: [{name}] must be a table of keys, got {sec!r}")
+    return data
