@@ -1,0 +1,438 @@
+"""The real tactile camera: a TacTip-style sensor read with OpenCV ``VideoCapture``.
+
+A background thread reads the source (a device index, a stream URL or a video file) as fast as
+it delivers frames, crops, rotates, masks and resizes each frame to the schema's 64x64x3 BGR
+image (:func:`preprocess`), and keeps only the **newest** one with its arrival time
+(``time.monotonic()``). :meth:`CameraTactileSensor.read` returns it without waiting, so a
+control loop always sees the latest membrane state and never a queue of old frames.
+
+A video file is played at its native frame rate (or ``CameraConfig.fps``), like a camera: frames
+whose time has passed while the reader was busy are skipped and counted as dropped, so the
+"newest frame" semantics are the real ones. ``realtime=False`` decodes as fast as possible.
+
+Health: ``read()`` raises :class:`SensorStalledError` when the newest frame is older than
+``stall_timeout`` (a camera that stopped delivering, a cable pulled) or the file has ended;
+:meth:`CameraTactileSensor.frame_age` gives the age at any time (what
+:class:`~strawpush.robots.franka.FrankaRobot` checks before and while it moves), and
+:attr:`CameraTactileSensor.stats` counts frames captured, served, skipped (superseded before
+anyone read them) and dropped (missing from the source's timeline, estimated from the gaps
+between arrivals and the nominal frame rate).
+
+The reference (untouched membrane) image is the per-pixel median of ``reference_frames`` new
+frames, taken at connect and again by :meth:`CameraTactileSensor.capture_reference`.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..errors import ConfigError, StrawpushError
+from .base import TactileFrame, TactileSensor
+from .config import CameraConfig
+
+__all__ = [
+    "CameraStats",
+    "CameraTactileSensor",
+    "SensorError",
+    "SensorStalledError",
+    "preprocess",
+]
+
+IMAGE_SIZE = 64
+
+
+class SensorError(StrawpushError, RuntimeError):
+    """The tactile camera could not be opened or read."""
+
+
+class SensorStalledError(SensorError):
+    """No new tactile frame arrived for longer than allowed, or the video file ended."""
+
+
+@dataclass
+class CameraStats:
+    """Frame counters of a :class:`CameraTactileSensor` (a snapshot)."""
+
+    frames_captured: int = 0  # frames the reader delivered
+    frames_served: int = 0  # distinct frames returned by read()
+    frames_skipped: int = 0  # frames superseded before any read() saw them
+    frames_dropped: int = 0  # frames missing from the source's timeline (gaps, lag)
+    stalls: int = 0  # read() calls that raised SensorStalledError
+    fps_measured: float = 0.0  # arrival rate over the frames captured so far
+    process_ms: float = 0.0  # mean crop/mask/resize time per frame
+
+
+def _mask(size: int, radius_frac: float) -> np.ndarray:
+    yy, xx = np.mgrid[0:size, 0:size]
+    c = (size - 1) / 2.0
+    r = radius_frac * size / 2.0
+    return ((xx - c) ** 2 + (yy - c) ** 2) <= r * r
+
+
+_ROTATE = {90: 0, 180: 1, 270: 2}  # cv2.ROTATE_90_CLOCKWISE, ROTATE_180, ROTATE_90_COUNTERCLOCKWISE
+
+
+def preprocess(
+    raw: np.ndarray,
+    crop: tuple[int, int, int, int] | None = None,
+    rotate: int = 0,
+    mask: np.ndarray | None = None,
+    size: int = IMAGE_SIZE,
+) -> np.ndarray:
+    """A raw camera frame -> the (size, size, 3) uint8 BGR tactile image.
+
+    crop: ``(x, y, w, h)`` in the raw frame (None: the centred square); rotate: degrees
+    clockwise (0/90/180/270); mask: boolean (size, size), False pixels are set to 0.
+    """
+    import cv2
+
+    img = np.asarray(raw)
+    if img.ndim == 2:
+        img = cv2.cvtColor(img, cv2.COLOR_GRAY2BGR)
+    elif img.ndim == 3 and img.shape[2] == 4:
+        img = cv2.cvtColor(img, cv2.COLOR_BGRA2BGR)
+    if img.ndim != 3 or img.shape[2] != 3:
+        raise SensorError(f"camera frame has shape {img.shape}; expected (H, W, 3) BGR or (H, W)")
+    h, w = img.shape[:2]
+    if crop is None:
+        s = min(h, w)
+        x, y, cw, ch = (w - s) // 2, (h - s) // 2, s, s
+    else:
+        x, y, cw, ch = crop
+        if x + cw > w or y + ch > h:
+            raise SensorError(
+                f"camera.crop [x, y, w, h] = {list(crop)} exceeds the {w}x{h} camera frame"
+            )
+    img = img[y : y + ch, x : x + cw]
+    if rotate:
+        img = cv2.rotate(img, _ROTATE[rotate])
+    out = cv2.resize(img, (size, size), interpolation=cv2.INTER_AREA)
+    if out.dtype != np.uint8:
+        out = np.clip(out, 0, 255).astype(np.uint8)
+    if mask is not None:
+        out[~mask] = 0
+    return np.ascontiguousarray(out)
+
+
+class CameraTactileSensor(TactileSensor):
+    """A tactile camera over OpenCV ``VideoCapture``, read by a background thread.
+
+    Args:
+        config: the camera settings (:class:`~strawpush.robots.config.CameraConfig`).
+        capture_factory: builds the capture from the source (default ``cv2.VideoCapture``);
+            tests pass fakes with the same ``isOpened/read/grab/get/set/release`` methods.
+        clock: monotonic time source [s].
+    """
+
+    def __init__(
+        self,
+        config: CameraConfig | None = None,
+        capture_factory: Callable[[int | str], Any] | None = None,
+        clock: Callable[[], float] = time.monotonic,
+    ):
+        super().__init__()
+        self.config = config or CameraConfig()
+        self._factory = capture_factory
+        self._clock = clock
+        self._mask = (
+            _mask(IMAGE_SIZE, self.config.mask_radius)
+            if self.config.mask_radius is not None
+            else None
+        )
+        self._cond = threading.Condition()
+        self._thread: threading.Thread | None = None
+        self._stop = threading.Event()
+        self._cap: Any = None
+        self._release_lock = threading.Lock()
+        self._reset_state()
+
+    def _reset_state(self) -> None:
+        self._latest: np.ndarray | None = None
+        self._latest_t = -np.inf
+        self._seq = 0
+        self._served_seq = 0
+        self._first_t: float | None = None
+        self._ended = False
+        self._error: BaseException | None = None
+        self._stats = CameraStats()
+        self._proc_total = 0.0
+        self._reference: np.ndarray | None = None
+        self.native_fps = 0.0
+
+    # --- connection ------------------------------------------------------------------------
+    def _open(self) -> Any:
+        cfg = self.config
+        src: int | str = cfg.source
+        if cfg.source_kind == "device" and isinstance(src, str):
+            src = int(src)
+        if cfg.source_kind == "file":
+            from pathlib import Path
+
+            if not Path(str(src)).is_file():
+                raise ConfigError(
+                    f"camera.source {src!r} is neither a device index, a URL (scheme://...) nor "
+                    "an existing video file"
+                )
+        if self._factory is not None:
+            cap = self._factory(src)
+        else:
+            import cv2
+
+            cap = cv2.VideoCapture(src)
+        if cap is None or not cap.isOpened():
+            raise SensorError(
+                f"could not open the tactile camera source {src!r} ({cfg.source_kind}); check "
+                "the device index / URL / file and that no other program holds the camera"
+            )
+        return cap
+
+    def _connect(self) -> None:
+        import cv2
+
+        self._reset_state()
+        cfg = self.config
+        self._cap = cap = self._open()
+        if cfg.source_kind != "file":
+            for prop, v in (
+                (cv2.CAP_PROP_FRAME_WIDTH, cfg.width),
+                (cv2.CAP_PROP_FRAME_HEIGHT, cfg.height),
+                (cv2.CAP_PROP_FPS, cfg.fps),
+            ):
+                if v is not None:
+                    cap.set(prop, float(v))
+            cap.set(cv2.CAP_PROP_BUFFERSIZE, 1.0)  # newest frame, not a driver queue
+        native = float(cap.get(cv2.CAP_PROP_FPS) or 0.0)
+        self.native_fps = native if np.isfinite(native) and native > 0 else 0.0
+        self._stop.clear()
+        self._thread = threading.Thread(
+            target=self._reader, name=f"tactile-camera:{cfg.source}", daemon=True
+        )
+        self._thread.start()
+        try:
+            self._wait_new(0, cfg.open_timeout, what="the first frame")
+            self._reference = self._median_of(cfg.reference_frames)
+        except BaseException:
+            self._shutdown()
+            raise
+
+    def _disconnect(self) -> None:
+        self._shutdown()
+
+    def _shutdown(self) -> None:
+        self._stop.set()
+        with self._cond:
+            self._cond.notify_all()
+        thread, self._thread = self._thread, None
+        if thread is not None:
+            thread.join(timeout=2.0)
+        if thread is None or not thread.is_alive():
+            self._release()
+        # else: the reader is stuck in the driver; it releases the capture when it returns
+
+    def _release(self) -> None:
+        with self._release_lock:
+            cap, self._cap = self._cap, None
+        if cap is not None:
+            cap.release()
+
+    # --- the reader thread -----------------------------------------------------------------
+    @property
+    def playback_fps(self) -> float:
+        """Rate a video file is played at (0: as fast as it decodes, or a live source)."""
+        cfg = self.config
+        if cfg.source_kind != "file" or not cfg.realtime:
+            return 0.0
+        return float(cfg.fps or self.native_fps or 30.0)
+
+    @property
+    def nominal_fps(self) -> float:
+        """The frame rate drops are measured against (0: unknown, no drop counting)."""
+        return self.playback_fps if self.config.source_kind == "file" else self.native_fps
+
+    def _reader(self) -> None:
+        import cv2
+
+        cap, cfg = self._cap, self.config
+        is_file = cfg.source_kind == "file"
+        fps = self.playback_fps
+        t0 = self._clock()
+        i = 0  # index of the next frame in the file's timeline
+        fails = 0
+        try:
+            while not self._stop.is_set():
+                if fps > 0:
+                    due = t0 + i / fps
+                    now = self._clock()
+                    if due > now:
+                        if self._stop.wait(due - now):
+                            break
+                    else:  # behind schedule: skip frames whose time is over, as a camera would
+                        late = int((now - due) * fps)
+                        for _ in range(late):
+                            if not cap.grab():
+                                break
+                            i += 1
+                            with self._cond:
+                                self._stats.frames_dropped += 1
+                ok, raw = cap.read()
+                if not ok or raw is None:
+                    if is_file:
+                        if cfg.loop and self._seq > 0:
+                            cap.set(cv2.CAP_PROP_POS_FRAMES, 0)
+                            t0, i = self._clock(), 0
+                            continue
+                        with self._cond:
+                            self._ended = True
+                            self._cond.notify_all()
+                        return
+                    fails += 1  # a live source hiccup; read() reports it as a stall
+                    if self._stop.wait(min(0.005 * fails, 0.05)):
+                        break
+                    continue
+                fails = 0
+                i += 1
+                p0 = time.perf_counter()
+                img = preprocess(raw, cfg.crop, cfg.rotate, self._mask)
+                dp = time.perf_counter() - p0
+                t = self._clock()
+                with self._cond:
+                    st = self._stats
+                    if self._latest is not None and self._served_seq < self._seq:
+                        st.frames_skipped += 1
+                    nominal = self.nominal_fps
+                    if not is_file and nominal > 0 and np.isfinite(self._latest_t):
+                        missing = round((t - self._latest_t) * nominal) - 1
+                        if missing > 0:
+                            st.frames_dropped += missing
+                    self._latest, self._latest_t = img, t
+                    self._seq += 1
+                    if self._first_t is None:
+                        self._first_t = t
+                    st.frames_captured += 1
+                    self._proc_total += dp
+                    self._cond.notify_all()
+        except BaseException as e:  # surfaced by read()
+            with self._cond:
+                self._error = e
+                self._cond.notify_all()
+        finally:
+            if self._stop.is_set() and self._thread is None:
+                self._release()  # shut down while this thread was stuck in the driver
+
+    # --- reading ---------------------------------------------------------------------------
+    def _raise_if_unhealthy(self, now: float) -> None:
+        """Raise when the reader failed, the file ended, or the newest frame is too old
+        (called with the condition held)."""
+        if self._error is not None:
+            raise SensorError(
+                f"tactile camera {self.config.source!r} reader failed: {self._error}"
+            ) from self._error
+        age = now - self._latest_t
+        if self._ended:
+            self._stats.stalls += 1
+            raise SensorStalledError(
+                f"tactile video {self.config.source!r} ended after "
+                f"{self._stats.frames_captured} frames (end of file counts as a stall; set "
+                "camera.loop = true to repeat it)"
+            )
+        if age > self.config.stall_timeout:
+            self._stats.stalls += 1
+            raise SensorStalledError(
+                f"no new tactile frame from {self.config.source!r} for {age:.3f} s (allowed: "
+                f"camera.stall_timeout = {self.config.stall_timeout} s); the camera stalled"
+            )
+
+    def read(self) -> TactileFrame:
+        """The newest frame (64, 64, 3) uint8 BGR and its arrival time [s, monotonic clock].
+
+        Never waits. Raises SensorStalledError if that frame is older than ``stall_timeout``
+        or the video file has ended.
+        """
+        self._require_connected()
+        with self._cond:
+            self._raise_if_unhealthy(self._clock())
+            assert self._latest is not None
+            if self._served_seq < self._seq:
+                self._served_seq = self._seq
+                self._stats.frames_served += 1
+            return TactileFrame(self._latest.copy(), float(self._latest_t))
+
+    def _wait_new(self, after_seq: int, timeout: float, what: str = "a new frame") -> int:
+        """Wait until a frame newer than ``after_seq`` exists; returns its sequence number."""
+        deadline = self._clock() + timeout
+        with self._cond:
+            while self._seq <= after_seq:
+                if self._error is not None or self._ended:
+                    self._raise_if_unhealthy(self._clock())
+                left = deadline - self._clock()
+                if left <= 0:
+                    raise SensorStalledError(
+                        f"tactile camera {self.config.source!r} delivered no {what} within "
+                        f"{timeout:.2f} s"
+                    )
+                self._cond.wait(min(left, 0.05))
+            return self._seq
+
+    def wait_for_frame(self, timeout: float | None = None) -> TactileFrame:
+        """Block until a frame newer than the last one served arrives, and return it."""
+        self._require_connected()
+        self._wait_new(self._served_seq, self.config.stall_timeout if timeout is None else timeout)
+        return self.read()
+
+    def _median_of(self, n: int) -> np.ndarray:
+        frames = []
+        seq = self._seq - 1 if self._seq else 0
+        per_frame = self.config.stall_timeout + (1.0 / self.nominal_fps if self.nominal_fps else 0)
+        for _ in range(n):
+            seq = self._wait_new(seq, per_frame, what="frame for the reference image")
+            with self._cond:
+                frames.append(self._latest)
+        return np.median(np.stack(frames), axis=0).round().astype(np.uint8)
+
+    def capture_reference(self, n: int | None = None) -> np.ndarray:
+        """Take a new reference image: the per-pixel median of ``n`` new frames (default
+        ``reference_frames``). Do it with nothing touching the membrane."""
+        self._require_connected()
+        k = self.config.reference_frames if n is None else int(n)
+        if k < 1:
+            raise ConfigError(f"reference frames must be >= 1, got {n!r}")
+        self._reference = self._median_of(k)
+        return self._reference
+
+    def reference(self) -> np.ndarray:
+        self._require_connected()
+        assert self._reference is not None
+        return self._reference.copy()
+
+    # --- health ----------------------------------------------------------------------------
+    def frame_age(self) -> float:
+        """Seconds since the newest frame arrived (inf before the first one, or when the
+        stream ended or failed: nothing fresh will come)."""
+        with self._cond:
+            if self._ended or self._error is not None or not self._connected_or_starting():
+                return float("inf")
+            return float(self._clock() - self._latest_t)
+
+    def _connected_or_starting(self) -> bool:
+        return self._thread is not None
+
+    @property
+    def ended(self) -> bool:
+        """The video file has ended (never for a live source)."""
+        return self._ended
+
+    @property
+    def stats(self) -> CameraStats:
+        with self._cond:
+            st = CameraStats(**vars(self._stats))
+            n = st.frames_captured
+            if n > 1 and self._first_t is not None and self._latest_t > self._first_t:
+                st.fps_measured = (n - 1) / (self._latest_t - self._first_t)
+            st.process_ms = 1000.0 * self._proc_total / n if n else 0.0
+            return st
