@@ -386,12 +386,13 @@ class CameraTactileSensor(TactileSensor):
         return self.read()
 
     def _median_of(self, n: int) -> np.ndarray:
-        frames = []
+        frames: list[np.ndarray] = []
         seq = self._seq - 1 if self._seq else 0
         per_frame = self.config.stall_timeout + (1.0 / self.nominal_fps if self.nominal_fps else 0)
         for _ in range(n):
             seq = self._wait_new(seq, per_frame, what="frame for the reference image")
             with self._cond:
+                assert self._latest is not None
                 frames.append(self._latest)
         return np.median(np.stack(frames), axis=0).round().astype(np.uint8)
 
