@@ -1,0 +1,468 @@
+"""FrankaRobot against a fake ``franky`` that records every command it is sent.
+
+The fake mimics the franky-control names FrankaRobot uses and moves its end effector in
+lockstep: each velocity command is executed for one control period (like SimRobot), so the
+tests can check positions as well as commands.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import threading
+import time
+import types
+
+import numpy as np
+import pytest
+
+from strawpush.control import run_push
+from strawpush.control.open_loop import OpenLoop
+from strawpush.errors import ConfigError, StrawpushError
+from strawpush.robots.base import Robot, TactileFrame, TactileSensor
+from strawpush.robots.config import DEFAULT_TCP, FrankaConfig, Limits, Workspace
+from strawpush.robots.franka import (
+    FrankaRobot,
+    RobotError,
+    SafetyFilter,
+    SafetyStopError,
+    pose_to_matrix,
+)
+from strawpush.trajectories import integrate_pose, linear_push, mat_to_euler
+
+DT = 1.0 / 60.0
+HOME = np.array([0.45, 0.0, 0.40, 0.0, 0.0, 0.0])
+
+
+def _quat_xyzw_to_mat(q) -> np.ndarray:
+    x, y, z, w = q
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def make_fake_franky(dt: float = DT, finger=HOME, tcp=DEFAULT_TCP) -> types.ModuleType:
+    """A stand-in for the ``franky`` module. ``mod.robots`` holds every Robot made; each has
+    ``log``: ("velocity", t, ee_twist, T_before, duration_ms) / ("stop", t) / ("hard_stop", t) /
+    ("join", t) / ("cartesian", t, T_target, dynamics_factor)."""
+    mod = types.ModuleType("franky")
+    mod.robots = []  # type: ignore[attr-defined]
+    T0 = pose_to_matrix(finger) @ np.linalg.inv(pose_to_matrix(tcp))
+
+    class Duration:
+        def __init__(self, ms):
+            assert isinstance(ms, int) and ms > 0
+            self.ms = ms
+
+    class Twist:
+        def __init__(self, linear=(0.0, 0.0, 0.0), angular=(0.0, 0.0, 0.0)):
+            self.linear, self.angular = np.array(linear, float), np.array(angular, float)
+
+    class CartesianVelocityMotion:
+        def __init__(self, target, duration=None, *args, **kwargs):
+            assert isinstance(target, Twist) and isinstance(duration, Duration)
+            self.target, self.duration = target, duration
+
+    class CartesianVelocityStopMotion:
+        pass
+
+    class Affine:
+        def __init__(self, translation=(0.0, 0.0, 0.0), quaternion=(0.0, 0.0, 0.0, 1.0)):
+            self.matrix = np.eye(4)
+            self.matrix[:3, :3] = _quat_xyzw_to_mat(np.asarray(quaternion, float))
+            self.matrix[:3, 3] = translation
+
+    class CartesianMotion:
+        def __init__(self, target, reference_type=None):
+            self.target = target
+
+    class FakeRobot:
+        def __init__(self, host):
+            if host == "unreachable":
+                raise RuntimeError("Network exception: Connection timeout")
+            mod.robots.append(self)
+            self.host = host
+            self.log: list[tuple] = []
+            self.T = T0.copy()
+            self.recovered = 0
+            self.fail_on_move: Exception | None = None
+            self.relative_dynamics_factor = 1.0
+            self._lock = threading.Lock()
+
+        def recover_from_errors(self):
+            self.recovered += 1
+
+        def move(self, motion, asynchronous=False, relative_dynamics_factor=None):
+            with self._lock:
+                t = time.monotonic()
+                if self.fail_on_move is not None:
+                    raise self.fail_on_move
+                if isinstance(motion, CartesianVelocityMotion):
+                    assert asynchronous
+                    tw = np.concatenate([motion.target.linear, motion.target.angular])
+                    self.log.append(("velocity", t, tw, self.T.copy(), motion.duration.ms))
+                    pose = integrate_pose(
+                        np.concatenate([self.T[:3, 3], mat_to_euler(self.T[:3, :3])]), tw, dt
+                    )
+                    self.T = pose_to_matrix(pose)
+                elif isinstance(motion, CartesianVelocityStopMotion):
+                    self.log.append(("stop", t))
+                elif isinstance(motion, CartesianMotion):
+                    self.log.append(
+                        ("cartesian", t, motion.target.matrix, relative_dynamics_factor)
+                    )
+                    self.T = motion.target.matrix.copy()
+                else:  # pragma: no cover
+                    raise TypeError(motion)
+
+        def join_motion(self):
+            self.log.append(("join", time.monotonic()))
+
+        def stop(self):
+            self.log.append(("hard_stop", time.monotonic()))
+
+        @property
+        def current_cartesian_state(self):
+            ee = types.SimpleNamespace(matrix=self.T.copy())
+            return types.SimpleNamespace(pose=types.SimpleNamespace(end_effector_pose=ee))
+
+        @property
+        def current_joint_state(self):
+            return types.SimpleNamespace(position=[0.1] * 7, velocity=[0.0] * 7)
+
+    for name, obj in {
+        "Duration": Duration,
+        "Twist": Twist,
+        "CartesianVelocityMotion": CartesianVelocityMotion,
+        "CartesianVelocityStopMotion": CartesianVelocityStopMotion,
+        "Affine": Affine,
+        "CartesianMotion": CartesianMotion,
+        "Robot": FakeRobot,
+    }.items():
+        setattr(mod, name, obj)
+    return mod
+
+
+def finger_commands(fake_robot, tcp=DEFAULT_TCP):
+    """Every command the fake received, as (kind, t, finger twist or None, finger pos after)."""
+    tcp_m = pose_to_matrix(tcp)
+    out = []
+    for i, e in enumerate(fake_robot.log):
+        if e[0] != "velocity":
+            out.append((e[0], e[1], None, None))
+            continue
+        _, t, tw, T, _ms = e
+        p_ee, p_f = T[:3, 3], (T @ tcp_m)[:3, 3]
+        v_f = tw[:3] + np.cross(tw[3:], p_f - p_ee)
+        nxt = next((x for x in fake_robot.log[i + 1 :] if x[0] == "velocity"), None)
+        after = None if nxt is None else (nxt[3] @ tcp_m)[:3, 3]
+        out.append(("velocity", t, np.concatenate([v_f, tw[3:]]), after))
+    return out
+
+
+def check_limits(fake_robot, cfg: FrankaConfig) -> int:
+    """Assert every velocity command is within speed, acceleration and workspace limits;
+    returns how many velocity commands there were."""
+    lim, ws = cfg.limits, cfg.workspace
+    prev = np.zeros(6)
+    n = 0
+    eps = 1e-9
+    for kind, _t, tw, after in finger_commands(fake_robot, cfg.tcp):
+        if kind in ("stop", "hard_stop"):
+            prev = np.zeros(6)
+            continue
+        if kind != "velocity":
+            continue
+        n += 1
+        assert np.linalg.norm(tw[:3]) <= lim.max_linear_speed + eps
+        assert np.linalg.norm(tw[3:]) <= lim.max_angular_speed + eps
+        assert np.linalg.norm(tw[:3] - prev[:3]) <= lim.max_linear_accel * cfg.control_dt + eps
+        assert np.linalg.norm(tw[3:] - prev[3:]) <= lim.max_angular_accel * cfg.control_dt + eps
+        if after is not None:
+            assert ws.contains(after, margin=1e-5), after
+        prev = tw
+    return n
+
+
+@pytest.fixture
+def fake(monkeypatch):
+    mod = make_fake_franky()
+    monkeypatch.setitem(sys.modules, "franky", mod)
+    return mod
+
+
+# --- SDK import, connection, conventions -------------------------------------------------------
+def test_importing_needs_no_sdk_and_connect_names_the_pip_command(monkeypatch):
+    code = (
+        "import sys, strawpush.robots, strawpush.robots.franka, strawpush.robots.camera; "
+        "print('franky' in sys.modules, 'cv2' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", "False"]
+    monkeypatch.setitem(sys.modules, "franky", None)  # import franky -> ImportError
+    with pytest.raises(RobotError, match=r'pip install "strawpush\[franka\]"'):
+        FrankaRobot().connect()
+
+
+def test_unreachable_robot_is_a_clear_error(fake):
+    with pytest.raises(RobotError, match=r"'unreachable'.*FCI is enabled"):
+        FrankaRobot(FrankaConfig(host="unreachable")).connect()
+
+
+def test_observation_is_the_finger_frame_in_the_sim_convention(fake):
+    with FrankaRobot() as robot:  # franky from sys.modules
+        assert isinstance(robot, Robot) and fake.robots[0].recovered == 1
+        assert fake.robots[0].relative_dynamics_factor == FrankaConfig().dynamics_factor
+        obs = robot.get_observation()
+        np.testing.assert_allclose(obs.ee_pose, HOME, atol=1e-12)
+        assert obs.joint_pos.shape == (7,) and obs.joint_vel.shape == (7,)
+        # the flange is above and behind the lens and upside down (default tcp: roll = pi)
+        T_ee = fake.robots[0].T
+        np.testing.assert_allclose(T_ee[:3, 3], HOME[:3] - [0.02, 0.0, -0.06], atol=1e-12)
+    # another TCP: the pose follows it
+    tcp = (0.0, 0.0, 0.1, 0.0, 0.0, np.pi / 2)
+    mod = make_fake_franky(finger=HOME, tcp=tcp)
+    with FrankaRobot(FrankaConfig(tcp=tcp), backend=mod) as robot:
+        np.testing.assert_allclose(robot.get_observation().ee_pose, HOME, atol=1e-12)
+
+
+def test_a_rotation_about_the_lens_keeps_the_lens_in_place(fake):
+    with FrankaRobot() as robot:
+        for _ in range(40):
+            robot.send_action(np.array([0, 0, 0, 0, 0, 0.5]))
+        obs = robot.get_observation()
+        assert obs.ee_pose[5] > 0.2  # the finger turned about base z
+        np.testing.assert_allclose(obs.ee_pose[:3], HOME[:3], atol=3e-4)  # about its own origin
+        moved = np.linalg.norm(fake.robots[0].T[:3, 3] - (HOME[:3] - [0.02, 0.0, -0.06]))
+        assert moved > 0.004  # while the flange swung around it
+
+
+# --- limits ------------------------------------------------------------------------------------
+def test_no_command_outside_the_limits_ever_reaches_franky(fake):
+    cfg = FrankaConfig(
+        limits=Limits(
+            max_linear_speed=0.1, max_angular_speed=0.8, max_linear_accel=1.0, max_angular_accel=5
+        ),
+        workspace=Workspace(lo=(0.40, -0.03, 0.37), hi=(0.50, 0.03, 0.43)),
+    )
+    rng = np.random.default_rng(0)
+    clipped = {"speed": 0, "workspace": 0, "accel": 0, "hard": 0}
+    with FrankaRobot(cfg) as robot:
+        for k in range(600):
+            if k % 150 < 60:  # a constant shove at a wall of the box
+                tw = np.zeros(6)
+                tw[(k // 150) % 3] = (-1) ** (k // 150) * 2.0
+            else:  # adversarial noise: huge, jumping twists
+                tw = rng.normal(size=6) * np.array([1, 1, 1, 5, 5, 5]) * rng.choice([0.01, 1, 10])
+            sent = robot.send_action(tw)
+            r = robot.last_filter
+            assert r is not None and np.array_equal(sent, r.twist)
+            clipped["speed"] += r.speed_clipped
+            clipped["workspace"] += r.workspace_clipped
+            clipped["accel"] += r.accel_clipped
+            clipped["hard"] += r.hard_wall
+            if k == 300:
+                robot.stop("mid-test stop")  # the ramp restarts from rest
+        with pytest.raises(ConfigError, match="NaN"):
+            robot.send_action(np.array([np.nan, 0, 0, 0, 0, 0]))
+        with pytest.raises(ConfigError, match="shape"):
+            robot.send_action(np.zeros(5))
+    n = check_limits(fake.robots[0], cfg)
+    assert n == 600  # the bad twists sent nothing
+    assert clipped["speed"] > 50 and clipped["workspace"] > 20 and clipped["accel"] > 100
+    assert clipped["hard"] == 0  # braking always fitted in the acceleration limit
+
+
+def test_the_finger_brakes_and_stops_at_the_workspace_wall(fake):
+    cfg = FrankaConfig(workspace=Workspace(lo=(0.3, -0.1, 0.3), hi=(0.6, 0.04, 0.5)))
+    with FrankaRobot(cfg) as robot:
+        ys = []
+        for _ in range(150):
+            sent = robot.send_action(np.array([0.0, 0.1, 0.0, 0.0, 0.0, 0.0]))
+            ys.append(robot.get_observation().ee_pose[1])
+        assert max(ys) <= 0.04 + 1e-12
+        assert ys[-1] > 0.04 - 0.002  # it got to the wall ...
+        assert abs(sent[1]) < 1e-3  # ... and stopped there
+        assert ys[30] > 0.02  # it was cruising at the speed limit before braking
+    assert check_limits(fake.robots[0], cfg) == 150
+
+
+def test_safety_filter_lets_commands_within_limits_through_unchanged():
+    f = SafetyFilter(Limits(), Workspace(), DT)
+    tw = np.array([0.0, 0.01, 0.0, 0.0, 0.0, 0.05])  # small: within every limit
+    r = f(tw, np.array([0.45, 0.0, 0.4]))
+    np.testing.assert_array_equal(r.twist, tw)
+    assert not (r.speed_clipped or r.workspace_clipped or r.accel_clipped or r.hard_wall)
+    # outside the box: only moves back toward it are allowed
+    f.reset()
+    r = f(np.array([0.01, -0.01, 0.0, 0, 0, 0]), np.array([0.80, 0.0, 0.4]))  # beyond hi x
+    assert r.twist[0] == 0.0 and r.twist[1] == -0.01
+
+
+# --- watchdog, stale sensor, exceptions --------------------------------------------------------
+def test_the_watchdog_stops_the_robot_when_commands_stop(fake):
+    cfg = FrankaConfig(watchdog_timeout=0.035)
+    with FrankaRobot(cfg) as robot:
+        for _ in range(5):
+            time.sleep(DT)
+            robot.send_action(np.array([0.0, 0.05, 0.0, 0.0, 0.0, 0.0]))
+        t_last = time.monotonic()
+        time.sleep(0.12)  # the controller hangs
+        log = fake.robots[0].log
+        stops = [e for e in log if e[0] == "stop"]
+        assert stops, "the watchdog did not stop the robot"
+        assert robot.fault is not None and "watchdog" in robot.fault
+        delay = stops[0][1] - t_last
+        assert 0.035 - 0.005 <= delay <= 0.035 + DT, delay
+        # franky itself holds each command only as long as the watchdog allows
+        assert all(e[4] == 35 for e in log if e[0] == "velocity")
+        with pytest.raises(SafetyStopError, match="watchdog"):
+            robot.send_action(np.zeros(6))
+        robot.clear_fault()
+        sent = robot.send_action(np.array([0.0, 0.1, 0.0, 0.0, 0.0, 0.0]))
+        assert sent[1] == pytest.approx(cfg.limits.max_linear_accel * DT)  # from rest again
+    assert issubclass(SafetyStopError, StrawpushError)
+
+
+class FakeCamera(TactileSensor):
+    """A tactile stream whose frames stop arriving at ``stall_at`` (monotonic time)."""
+
+    def __init__(self, stall_at=float("inf")):
+        super().__init__()
+        self.stall_at = stall_at
+        self.img = np.zeros((64, 64, 3), np.uint8)
+
+    def _last(self) -> float:
+        return min(time.monotonic(), self.stall_at)
+
+    def frame_age(self) -> float:
+        return time.monotonic() - self._last()
+
+    def read(self) -> TactileFrame:
+        return TactileFrame(self.img, self._last())
+
+    def reference(self) -> np.ndarray:
+        return self.img
+
+
+def test_a_stale_tactile_stream_refuses_to_start(fake):
+    cam = FakeCamera(stall_at=time.monotonic() - 1.0)
+    with FrankaRobot() as robot:
+        robot.attach_sensor(cam)
+        with pytest.raises(SafetyStopError, match=r"refusing to move: tactile stream stale"):
+            robot.require_ready()
+        with pytest.raises(SafetyStopError, match="max_frame_age"):
+            robot.send_action(np.array([0.0, 0.05, 0.0, 0.0, 0.0, 0.0]))
+        assert not [e for e in fake.robots[0].log if e[0] == "velocity"]  # nothing moved
+        with pytest.raises(ConfigError, match="frame_age"):
+            robot.attach_sensor(object())
+
+
+def test_a_sensor_stalling_mid_motion_stops_the_robot_within_one_period(fake):
+    cfg = FrankaConfig(max_frame_age=0.05)
+    cam = FakeCamera(stall_at=time.monotonic() + 0.15)
+    with FrankaRobot(cfg) as robot:
+        robot.attach_sensor(cam)
+        robot.require_ready()
+        with pytest.raises(SafetyStopError, match="stale"):
+            for _ in range(60):  # one second of commands at 60 Hz
+                robot.send_action(np.array([0.0, 0.05, 0.0, 0.0, 0.0, 0.0]))
+                time.sleep(DT)
+        log = fake.robots[0].log
+        t_detect = cam.stall_at + cfg.max_frame_age
+        t_stop = next(e[1] for e in log if e[0] == "stop")
+        assert t_stop - t_detect <= DT, t_stop - t_detect
+        assert not [e for e in log if e[0] == "velocity" and e[1] > t_stop]
+        assert "tactile stream stale" in robot.fault
+
+
+class Raising(OpenLoop):
+    def __init__(self, at: int):
+        self.at = at
+        self.raised_at = float("nan")
+
+    def act(self, obs):
+        if obs.k == self.at:
+            self.raised_at = time.monotonic()
+            raise RuntimeError("controller bug")
+        return 0.0
+
+
+def test_a_controller_exception_stops_the_robot_within_one_period(fake):
+    traj = linear_push(HOME, distance=0.03, duration=1.0)
+    cam = FakeCamera()
+    ctrl = Raising(8)
+    with pytest.raises(RuntimeError, match="controller bug"), FrankaRobot() as robot:
+        robot.attach_sensor(cam)
+        run_push(robot, cam.__enter__(), traj, ctrl, np.zeros(3), period_s=DT)
+    log = fake.robots[0].log
+    vel = [e for e in log if e[0] == "velocity"]
+    assert len(vel) == 8
+    stop = next(e for e in log if e[0] == "stop")
+    assert 0 <= stop[1] - ctrl.raised_at <= DT
+    assert stop[1] - vel[-1][1] <= 2 * DT  # the last command was one period before the failure
+    assert robot.stops[0].reason == "disconnect" and not robot.is_connected
+    check_limits(fake.robots[0], FrankaConfig())
+
+
+def test_without_cleanup_the_watchdog_still_stops_a_crashed_loop(fake):
+    traj = linear_push(HOME, distance=0.03, duration=1.0)
+    cam = FakeCamera().__enter__()
+    robot = FrankaRobot()
+    robot.connect()
+    try:
+        ctrl = Raising(5)
+        with pytest.raises(RuntimeError):
+            run_push(robot, cam, traj, ctrl, np.zeros(3), period_s=DT)
+        time.sleep(0.1)
+        last = [e for e in fake.robots[0].log if e[0] == "velocity"][-1]
+        stop = next(e for e in fake.robots[0].log if e[0] == "stop")
+        assert stop[1] - last[1] <= robot.config.watchdog_timeout + DT / 2
+        assert stop[1] - ctrl.raised_at <= robot.config.watchdog_timeout
+        assert "watchdog" in robot.fault
+    finally:
+        robot.disconnect()
+
+
+def test_sdk_errors_and_ctrl_c_stop_the_robot(fake):
+    with FrankaRobot() as robot:
+        robot.send_action(np.array([0.0, 0.02, 0, 0, 0, 0]))
+        fake.robots[0].fail_on_move = RuntimeError("cartesian_reflex")
+        with pytest.raises(SafetyStopError, match="cartesian_reflex"):
+            robot.send_action(np.array([0.0, 0.02, 0, 0, 0, 0]))
+        assert [e[0] for e in fake.robots[0].log][-1] == "hard_stop"  # planned stop failed too
+        fake.robots[0].fail_on_move = None
+    with pytest.raises(KeyboardInterrupt), FrankaRobot() as robot2:
+        robot2.send_action(np.array([0.0, 0.02, 0, 0, 0, 0]))
+        raise KeyboardInterrupt
+    kinds = [e[0] for e in fake.robots[1].log]
+    assert kinds[-2:] == ["stop", "join"] and not robot2.is_connected
+
+
+def test_move_to_stays_in_the_workspace(fake):
+    with FrankaRobot() as robot:
+        with pytest.raises(ConfigError, match="outside the workspace"):
+            robot.move_to([2.0, 0.0, 0.4, 0, 0, 0])
+        target = np.array([0.5, 0.05, 0.35, 0.1, -0.05, 0.2])
+        robot.move_to(target)
+        np.testing.assert_allclose(robot.get_observation().ee_pose, target, atol=1e-9)
+        log = fake.robots[0].log
+        assert [e[0] for e in log] == ["stop", "join", "cartesian"]
+        assert log[-1][3] == FrankaConfig().move_speed
+
+
+def test_franka_config_errors_name_the_key_and_the_range():
+    with pytest.raises(ConfigError, match=r"franka\.limits\.max_linear_speed must be in"):
+        FrankaConfig.from_dict({"limits": {"max_linear_speed": 3.0}})
+    with pytest.raises(ConfigError, match=r"unknown key\(s\) franka\.hots"):
+        FrankaConfig.from_dict({"hots": "x"})
+    with pytest.raises(ConfigError, match=r"watchdog_timeout .* at least one control period"):
+        FrankaConfig(control_dt=0.05, watchdog_timeout=0.02)
+    with pytest.raises(ConfigError, match=r"home_pose .* outside the workspace"):
+        FrankaConfig(home_pose=(2.0, 0, 0, 0, 0, 0))
+    with pytest.raises(ConfigError, match=r"franka\.workspace\.lo must be a list of 3 numbers"):
+        FrankaConfig.from_dict({"workspace": {"lo": [0, 0]}})
