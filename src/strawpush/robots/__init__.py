@@ -1,9 +1,84 @@
-"""Robots and tactile sensors behind one interface, for simulation and (later) real hardware.
+"""Robots and tactile sensors behind one interface, for simulation, real hardware and replay.
 
-Hardware SDKs are never imported here; real devices live in their own modules, imported lazily.
+``base`` (the interfaces) and ``config`` (typed device configs) are light. The implementations
+are imported on first use, so importing this package pulls in neither MuJoCo and OpenCV (sim,
+camera) nor a hardware SDK (franky is imported in ``FrankaRobot.connect``)::
+
+    sim.py     SimRobot, SimTactileSensor        the MuJoCo testbed
+    franka.py  FrankaRobot                       the real arm (franky-control), with safety
+    camera.py  CameraTactileSensor               the real tactile camera (OpenCV)
+    replay.py  ReplayRobot, ReplaySensor         recorded episodes played back in lockstep
 """
 
-from .base import Observation, Robot, TactileFrame, TactileSensor
-from .sim import SimRobot, SimTactileSensor
+from __future__ import annotations
 
-__all__ = ["Observation", "Robot", "SimRobot", "SimTactileSensor", "TactileFrame", "TactileSensor"]
+import importlib
+from typing import TYPE_CHECKING, Any
+
+from .base import Observation, Robot, TactileFrame, TactileSensor
+from .config import (
+    CameraConfig,
+    FrankaConfig,
+    Limits,
+    PushConfig,
+    ReplayConfig,
+    SimRobotConfig,
+    SimSensorConfig,
+    Workspace,
+)
+
+if TYPE_CHECKING:
+    from .camera import CameraTactileSensor, SensorError, SensorStalledError
+    from .franka import FrankaRobot, RobotError, SafetyStopError
+    from .replay import ReplayEpisode, ReplayRobot, ReplaySensor, open_replay
+    from .sim import SimRobot, SimTactileSensor
+
+_LAZY = {
+    "SimRobot": "sim",
+    "SimTactileSensor": "sim",
+    "FrankaRobot": "franka",
+    "RobotError": "franka",
+    "SafetyStopError": "franka",
+    "CameraTactileSensor": "camera",
+    "SensorError": "camera",
+    "SensorStalledError": "camera",
+    "ReplayEpisode": "replay",
+    "ReplayRobot": "replay",
+    "ReplaySensor": "replay",
+    "open_replay": "replay",
+}
+
+
+def __getattr__(name: str) -> Any:
+    mod = _LAZY.get(name)
+    if mod is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(f".{mod}", __name__), name)
+
+
+__all__ = [
+    "CameraConfig",
+    "CameraTactileSensor",
+    "FrankaConfig",
+    "FrankaRobot",
+    "Limits",
+    "Observation",
+    "PushConfig",
+    "ReplayConfig",
+    "ReplayEpisode",
+    "ReplayRobot",
+    "ReplaySensor",
+    "Robot",
+    "RobotError",
+    "SafetyStopError",
+    "SensorError",
+    "SensorStalledError",
+    "SimRobot",
+    "SimRobotConfig",
+    "SimSensorConfig",
+    "SimTactileSensor",
+    "TactileFrame",
+    "TactileSensor",
+    "Workspace",
+    "open_replay",
+]

@@ -1,0 +1,131 @@
+"""ReplayRobot / ReplaySensor: a recorded episode played back in lockstep."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from strawpush.control import run_push
+from strawpush.control.base import Controller, ControlObservation
+from strawpush.control.open_loop import OpenLoop
+from strawpush.data.generate_push import GeneratorConfig, make_episode
+from strawpush.data.store import Dataset
+from strawpush.errors import ConfigError
+from strawpush.robots import ReplayConfig, Robot, TactileSensor, open_replay
+from strawpush.robots.base import DeviceNotConnectedError
+from strawpush.robots.replay import ReplayEndError, ReplayEpisode, ReplayRobot, ReplaySensor
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory):
+    """Two short simulated episodes with a random residual rotation in their commands."""
+    root = tmp_path_factory.mktemp("replay") / "ds"
+    cfg = GeneratorConfig(
+        seed=3, mix=(("linear", 1.0),), residual_fraction=1.0, randomize_scene=False
+    )
+    ds = Dataset.create(root, "push", cfg.to_json(), fps=60.0)
+    for i in range(2):
+        arrays, attrs = make_episode(cfg, i)
+        ds.write_item(i, arrays, attrs)
+    return ds
+
+
+class Recorder(Controller):
+    """Remembers the images and poses it was shown."""
+
+    def reset(self, context):
+        super().reset(context)
+        self.images, self.poses = [], []
+
+    def act(self, obs: ControlObservation) -> float:
+        self.images.append(obs.image.copy())
+        self.poses.append(obs.ee_pose.copy())
+        return 0.0
+
+
+def test_each_command_advances_one_frame(dataset):
+    arrays, _ = dataset.read_item(0)
+    robot, sensor = open_replay(ReplayConfig(path=str(dataset.root), episode=0))
+    assert isinstance(robot, Robot) and isinstance(sensor, TactileSensor)
+    with pytest.raises(DeviceNotConnectedError):
+        robot.send_action(np.zeros(6))
+    with robot, sensor:
+        np.testing.assert_array_equal(sensor.read().image, arrays["tactile"][0])
+        np.testing.assert_array_equal(sensor.reference(), arrays["tactile"][0])
+        obs = robot.get_observation()
+        np.testing.assert_array_equal(obs.ee_pose, arrays["ee_pose"][0])
+        assert np.isnan(obs.joint_pos).all()
+        sensor.read()  # reading does not advance
+        np.testing.assert_array_equal(sensor.read().image, arrays["tactile"][0])
+        sent = robot.send_action(np.array([0.0, 0.01, 0.0, 0.0, 0.0, 0.1]))
+        f1 = sensor.read()
+        np.testing.assert_array_equal(f1.image, arrays["tactile"][1])
+        assert f1.timestamp == arrays["timestamp"][1]
+        np.testing.assert_array_equal(robot.get_observation().ee_pose, arrays["ee_pose"][1])
+        assert len(robot.commands) == 1 and np.array_equal(robot.commands[0], sent)
+        # a command beyond the speed limit is recorded as the clipped command it would be
+        robot.send_action(np.array([0.0, 5.0, 0.0, 0.0, 0.0, 0.0]))
+        assert np.linalg.norm(robot.commands[-1][:3]) == pytest.approx(robot.max_linear_speed)
+
+
+def test_open_loop_replay_resends_the_logged_commands(dataset):
+    arrays, _ = dataset.read_item(1)
+    ep = ReplayEpisode(dataset.root, 1)
+
+    robot, sensor = ReplayRobot(ep), ReplaySensor(ep)
+    traj = ep.trajectory()
+    assert traj.n_steps == len(arrays["timestamp"]) - 1 and traj.fps == 60.0
+    rec = Recorder()
+    with robot, sensor:
+        log = run_push(robot, sensor, traj, rec, np.zeros(3), truth=ep.labels, keep_images=True)
+    logged = arrays["twist"][1:]
+    assert np.abs(logged[:, 5]).max() > 0.01  # the log has a residual rotation in it
+    np.testing.assert_allclose(np.array(robot.commands), logged, atol=1e-12)
+    np.testing.assert_array_equal(log.tactile, arrays["tactile"])
+    np.testing.assert_array_equal(log.ee_pose, arrays["ee_pose"])
+    np.testing.assert_allclose(log.timestamp, arrays["timestamp"] - arrays["timestamp"][0])
+    # the controller saw frame k at step k
+    np.testing.assert_array_equal(np.array(rec.images), arrays["tactile"][:-1])
+    np.testing.assert_array_equal(np.array(rec.poses), arrays["ee_pose"][:-1])
+    inc = np.array([t.in_contact for t in log.truth])
+    np.testing.assert_array_equal(inc, arrays["in_contact"])
+    assert inc.any()
+    # one more command than the log has frames for is an error
+    with robot, sensor:
+        for _ in range(traj.n_steps):
+            robot.send_action(np.zeros(6))
+        with pytest.raises(ReplayEndError, match=r"at most \d+ commands"):
+            robot.send_action(np.zeros(6))
+    assert ep.source == "sim" and ep.has_ground_truth
+
+
+def test_replay_runs_any_controller_in_lockstep(dataset):
+    """A controller that rotates: its commands differ from the log, the frames do not."""
+
+    class Turn(OpenLoop):
+        def act(self, obs):
+            return 0.3
+
+    arrays, _ = dataset.read_item(0)
+    ep = ReplayEpisode(dataset.item_path(0))  # an episode file works too
+
+    robot, sensor = ReplayRobot(ep), ReplaySensor(ep)
+    with robot, sensor:
+        log = run_push(robot, sensor, ep.trajectory(), Turn(), np.array([0.037, 0.01, 0.0]))
+    diff = np.array(robot.commands) - arrays["twist"][1:]
+    assert np.abs(diff[:, 5]).max() > 0.2  # its own rotation on top of the logged commands
+    np.testing.assert_array_equal(log.ee_pose, arrays["ee_pose"])
+
+
+def test_bad_replay_sources_are_clear_errors(dataset, tmp_path):
+    with pytest.raises(ConfigError, match="neither an episode file nor a dataset folder"):
+        ReplayEpisode(tmp_path / "missing")
+    with pytest.raises(ConfigError, match=r"has no episode 7; it has 0..1 \(2 episodes\)"):
+        ReplayEpisode(dataset.root, 7)
+    with pytest.raises(ConfigError, match=r"replay\.path is required"):
+        ReplayConfig()
+    with pytest.raises(ConfigError, match=r"replay\.episode must be in \[0, 1e\+06\]"):
+        ReplayConfig(path="x", episode=-1)
+    clm = Dataset.create(tmp_path / "clm", "clm", {"x": 1})
+    with pytest.raises(ConfigError, match="'clm' dataset; replay needs push"):
+        ReplayEpisode(clm.root)
