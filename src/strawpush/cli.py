@@ -1,4 +1,4 @@
-"""``strawpush`` command line: demo, perf, generate, dataset, build-assets, snapshot, view.
+"""``strawpush`` command line: demo, perf, generate, record, dataset, build-assets, snapshot, view.
 
 argparse (standard library) parses the command line: the interface is a handful of subcommands
 with typed options, which argparse covers without another dependency.
@@ -76,6 +76,13 @@ def _parser() -> argparse.ArgumentParser:
     generate_push.add_arguments(
         gsub.add_parser("push", help="pushing episodes: linear, circular and planner-like pushes")
     )
+    from . import record  # light module: the devices are imported when it runs
+
+    record.add_arguments(
+        sub.add_parser(
+            "record", help="record pushes with a controller: sim, replay or the real robot"
+        )
+    )
     ds = sub.add_parser("dataset", help="inspect datasets (validate | info)")
     dsub = ds.add_subparsers(dest="what", required=True, metavar="WHAT")
     from .data import tools
@@ -128,6 +135,10 @@ def main(argv: list[str] | None = None) -> int:
             from .data import generate_clm, generate_push
 
             return int((generate_clm if args.what == "clm" else generate_push).main(args) or 0)
+        elif args.command == "record":
+            from . import record
+
+            return int(record.main(args) or 0)
         elif args.command == "dataset":
             from .data import tools
 

@@ -1,0 +1,750 @@
+"""``strawpush record``: run a controller on a robot + tactile sensor and record the pushes.
+
+The same loop (:func:`strawpush.control.run_push`) runs on every device pair, and every episode is
+written in the dataset schema (:mod:`strawpush.data.schema`: one atomic HDF5 file per episode,
+``meta/info.json``, resumable), so real recordings can fine-tune the models trained on
+synthetic ones:
+
+    --robot sim    --sensor sim      the MuJoCo testbed; ground-truth labels from the physics
+    --robot replay --sensor replay   a recorded episode played back in lockstep (the logged
+                                     labels are kept)
+    --robot franka --sensor camera   the real robot and tactile camera; no ground truth
+
+Real episodes have no ground truth: their label keys hold the schema's "no contact" values
+(``stem_location_mm`` NaN, ``in_contact`` False, ``zone`` 0, ``contact_force`` 0) and their
+attributes say ``"source": "real", "ground_truth": false``, so they validate and every reader
+can tell them apart (the TFM needs only images, poses and actions; the CLM's labels come from
+calibration sets).
+
+Episode ``i`` is recorded as ``episode_i``; re-running the same command skips the finished
+ones. A failure (a controller exception, a safety stop, Ctrl-C) stops the robot and the
+recording, and every episode finished before it stays intact. Simulated episodes whose
+physics blew up are dropped and listed in ``meta/failed.jsonl``, as ``generate push`` does.
+
+Controllers are looked up by name (:func:`make_controller`): the control package's registry
+when it has one, the built-in ``open_loop``, or any ``module:Class`` path.
+"""
+
+from __future__ import annotations
+
+import abc
+import argparse
+import contextlib
+import dataclasses
+import importlib
+import sys
+import time
+import traceback
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .constants import TACTILE_FPS
+from .errors import ConfigError, PhysicsError, StrawpushError
+from .robots.base import Robot, TactileSensor
+from .robots.config import (
+    CameraConfig,
+    FrankaConfig,
+    PushConfig,
+    ReplayConfig,
+    SimRobotConfig,
+    SimSensorConfig,
+    load_config_file,
+)
+
+__all__ = [
+    "DEVICE_PAIRS",
+    "EpisodeSetup",
+    "HardwareRig",
+    "ReplayRig",
+    "Rig",
+    "SimRig",
+    "add_arguments",
+    "controller_names",
+    "episode_arrays",
+    "main",
+    "make_controller",
+    "record",
+]
+
+RECORDER_VERSION = "record/v1"
+
+#: The robot kinds, and the sensor each one can run with.
+DEVICE_PAIRS: dict[str, tuple[str, ...]] = {
+    "sim": ("sim",),
+    "replay": ("replay",),
+    "franka": ("camera",),
+}
+DEFAULT_SENSOR = {"sim": "sim", "replay": "replay", "franka": "camera"}
+
+#: Controllers strawpush ships, by name (a ``module:Class`` path). The control package's own
+#: registry, when it has one, comes first.
+BUILTIN_CONTROLLERS: dict[str, str] = {"open_loop": "strawpush.control.open_loop:OpenLoop"}
+
+
+# --- controllers -----------------------------------------------------------------------------
+def _registry() -> Callable[[str], Any] | None:
+    from . import control
+
+    for name in ("make_controller", "get_controller", "controller_by_name"):
+        fn = getattr(control, name, None)
+        if callable(fn):
+            return fn
+    return None
+
+
+def controller_names() -> list[str]:
+    """Names ``--controller`` accepts (besides ``module:Class``)."""
+    from . import control
+
+    names = set(BUILTIN_CONTROLLERS)
+    for attr in ("CONTROLLERS", "CONTROLLER_NAMES"):
+        reg = getattr(control, attr, None)
+        if isinstance(reg, dict):
+            names |= set(reg)
+        elif isinstance(reg, (list, tuple)):
+            names |= set(map(str, reg))
+    fn = getattr(control, "controller_names", None)
+    if callable(fn):
+        names |= set(fn())
+    return sorted(names)
+
+
+def _load(path: str) -> Any:
+    mod, _, cls = path.partition(":")
+    try:
+        return getattr(importlib.import_module(mod), cls)
+    except (ImportError, AttributeError) as e:
+        raise ConfigError(f"controller {path!r} cannot be imported ({e})") from e
+
+
+def make_controller(name: str) -> Any:
+    """A controller by name: the control package's registry, the built-ins, or a
+    ``module:Class`` path (a class taking no arguments)."""
+    from .control.base import Controller
+
+    if ":" in name:
+        obj = _load(name)()
+    else:
+        fn = _registry()
+        obj = None
+        if fn is not None:
+            try:
+                obj = fn(name)
+            except (KeyError, ValueError, ConfigError):
+                obj = None
+        if obj is None:
+            if name not in BUILTIN_CONTROLLERS:
+                raise ConfigError(
+                    f"unknown controller {name!r}; available: {', '.join(controller_names())} "
+                    "(or a module:Class path)"
+                )
+            obj = _load(BUILTIN_CONTROLLERS[name])()
+    if not isinstance(obj, Controller):
+        raise ConfigError(f"controller {name!r} is a {type(obj).__name__}, not a Controller")
+    return obj
+
+
+# --- episodes --------------------------------------------------------------------------------
+@dataclasses.dataclass
+class EpisodeSetup:
+    """Everything ``run_push`` needs for one episode, and what to note in its attributes."""
+
+    robot: Robot
+    sensor: TactileSensor
+    trajectory: Any
+    pivot_finger: np.ndarray
+    facing: int
+    finger_length_mm: float
+    truth: Callable[[], Any] | None
+    period_s: float | None
+    attrs: dict[str, Any]
+
+
+class Rig(abc.ABC):
+    """A robot + sensor pair and how each episode is set up on it."""
+
+    robot_kind: str = ""
+    sensor_kind: str = ""
+    source: str = "sim"  # "sim" or "real": what the labels are
+
+    def __enter__(self) -> Rig:
+        self.open()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def open(self) -> None:  # noqa: B027 - optional hook
+        pass
+
+    def close(self) -> None:  # noqa: B027 - optional hook
+        pass
+
+    @property
+    def fps(self) -> float:
+        return TACTILE_FPS
+
+    @abc.abstractmethod
+    def config(self) -> dict[str, Any]:
+        """The device configs that decide the content (saved in meta/info.json)."""
+
+    @abc.abstractmethod
+    def episode(self, index: int) -> contextlib.AbstractContextManager[EpisodeSetup]:
+        """Set up episode ``index``; leaving the context stops the robot."""
+
+
+def _pivot(contact_m: float, facing: int, stem_radius_m: float) -> np.ndarray:
+    from .finger import FingerGeometry
+
+    g = FingerGeometry()
+    return np.array([contact_m, facing * (float(g.radius(contact_m)) + stem_radius_m), 0.0])
+
+
+class SimRig(Rig):
+    """The MuJoCo testbed: episode ``i`` is a fresh :class:`~strawpush.task.PushTask` in zone
+    ``zones[i % len(zones)]``; its random draws come from ``SeedSequence([seed, i])``."""
+
+    robot_kind = sensor_kind = "sim"
+    source = "sim"
+
+    def __init__(self, sim: SimRobotConfig, sensor: SimSensorConfig):
+        self.sim, self.sensor_cfg = sim, sensor
+
+    def config(self) -> dict[str, Any]:
+        return {"sim": self.sim.to_dict(), "sim_sensor": self.sensor_cfg.to_dict()}
+
+    def task_options(self, index: int) -> tuple[Any, np.random.Generator]:
+        from .task import TaskOptions
+
+        s = self.sim
+        rng = np.random.default_rng(np.random.SeedSequence([s.seed, index]))
+        opts = TaskOptions(
+            trajectory=s.trajectory,
+            scene=s.scene,
+            zone=s.zones[index % len(s.zones)],
+            direction=s.direction,
+            distance=s.distance,
+            angle=s.angle,
+            duration=s.duration,
+            hold=s.hold,
+            seed=int(rng.integers(0, 2**31 - 1)),
+        )
+        return opts, rng
+
+    @contextlib.contextmanager
+    def episode(self, index: int) -> Iterator[EpisodeSetup]:
+        from .task import PushTask
+
+        opts, rng = self.task_options(index)
+        task = PushTask(opts, rng=np.random.default_rng(rng.integers(0, 2**63 - 1)))
+        if self.sensor_cfg.noise_std > 0:
+            from .tactile import TactileRenderer, TactileStyle
+
+            task.sensor.renderer = TactileRenderer(
+                task.physics.geometry, TactileStyle(noise_std=self.sensor_cfg.noise_std)
+            )
+        attrs = {
+            "options": dataclasses.asdict(opts),
+            "scene_config_kind": opts.scene,
+            "trajectory": opts.trajectory,
+            "direction": opts.direction,
+            "nominal_zone": opts.zone,
+            "reference_location_mm": task.reference_location_mm,
+        }
+        try:
+            yield EpisodeSetup(
+                task.robot,
+                task.sensor,
+                task.trajectory,
+                task.pivot_finger,
+                task.scene_config.facing,
+                task.finger_length_mm,
+                task.physics.contact_state,
+                None,
+                attrs,
+            )
+        finally:
+            task.robot.disconnect()
+            task.sensor.disconnect()
+
+
+class ReplayRig(Rig):
+    """Recorded episodes in lockstep: episode ``i`` plays ``config.episode + i``."""
+
+    robot_kind = sensor_kind = "replay"
+
+    def __init__(self, cfg: ReplayConfig):
+        from .robots.replay import ReplayEpisode, resolve_episode
+
+        self.cfg = cfg
+        first = ReplayEpisode(cfg.path, cfg.episode)
+        self.source = first.source
+        self._fps = first.fps
+        self._resolve = resolve_episode
+
+    @property
+    def fps(self) -> float:
+        return self._fps
+
+    def config(self) -> dict[str, Any]:
+        d = self.cfg.to_dict()
+        d["path"] = str(Path(self.cfg.path).resolve())
+        return {"replay": d}
+
+    @contextlib.contextmanager
+    def episode(self, index: int) -> Iterator[EpisodeSetup]:
+        from .robots.replay import ReplayEpisode, ReplayRobot, ReplaySensor
+
+        ep = ReplayEpisode(self.cfg.path, self.cfg.episode + index)
+        m = ep.meta
+        facing = int(m.get("direction", 1)) if m.get("direction") in (1, -1) else 1
+        if isinstance(m.get("pivot_finger"), list) and len(m["pivot_finger"]) == 3:
+            pivot = np.asarray(m["pivot_finger"], dtype=float)
+        else:
+            loc = m.get("reference_location_mm")
+            loc_m = float(loc) / 1000.0 if isinstance(loc, (int, float)) else 0.037
+            pivot = _pivot(loc_m, facing, 0.0012)
+        robot, sensor = ReplayRobot(ep), ReplaySensor(ep)
+        attrs = {
+            "replayed_from": str(ep.path.resolve()),
+            "replayed_source": ep.source,
+            "trajectory": m.get("trajectory", "replay"),
+            "direction": facing,
+            "nominal_zone": m.get("nominal_zone"),
+            "reference_location_mm": m.get("reference_location_mm"),
+        }
+        with robot, sensor:
+            yield EpisodeSetup(
+                robot,
+                sensor,
+                ep.trajectory(),
+                pivot,
+                facing,
+                float(m.get("finger_length_mm", 50.0)),
+                ep.labels if ep.has_ground_truth else None,
+                None,
+                attrs,
+            )
+
+
+class HardwareRig(Rig):
+    """The real Franka and tactile camera.
+
+    Before each episode: brake, move back to the home pose (``franka.home_pose``, or where the
+    robot was when the recording started), ask the operator to reset the stem (unless
+    ``prompt`` is None), take a fresh reference image with the membrane untouched, and refuse
+    to start if the tactile stream is stale. The reference push must stay inside the workspace.
+    """
+
+    robot_kind, sensor_kind = "franka", "camera"
+    source = "real"
+
+    def __init__(
+        self,
+        franka: FrankaConfig,
+        camera: CameraConfig,
+        push: PushConfig,
+        prompt: Callable[[str], Any] | None = input,
+        backend: Any = None,
+    ):
+        self.franka, self.camera, self.push = franka, camera, push
+        self.prompt = prompt
+        self._backend = backend
+        self.robot: Any = None
+        self.sensor: Any = None
+        self.home: np.ndarray | None = None
+
+    @property
+    def fps(self) -> float:
+        return 1.0 / self.franka.control_dt
+
+    def config(self) -> dict[str, Any]:
+        return {
+            "franka": self.franka.to_dict(),
+            "camera": self.camera.to_dict(),
+            "push": self.push.to_dict(),
+        }
+
+    def open(self) -> None:
+        from .robots.camera import CameraTactileSensor
+        from .robots.franka import FrankaRobot
+
+        self.sensor = CameraTactileSensor(self.camera)
+        self.robot = FrankaRobot(self.franka, backend=self._backend)
+        self.sensor.connect()
+        try:
+            self.robot.connect()
+            self.robot.attach_sensor(self.sensor)
+            hp = self.franka.home_pose
+            self.home = (
+                np.asarray(hp, dtype=float)
+                if hp is not None
+                else self.robot.get_observation().ee_pose
+            )
+        except BaseException:
+            self.close()
+            raise
+
+    def close(self) -> None:
+        try:
+            if self.robot is not None:
+                self.robot.disconnect()  # always stops
+        finally:
+            if self.sensor is not None:
+                self.sensor.disconnect()
+
+    def _contact_m(self) -> float:
+        from .finger import FingerGeometry
+
+        if self.push.contact_mm is not None:
+            return self.push.contact_mm / 1000.0
+        return FingerGeometry().zone_location(self.push.zone)
+
+    def trajectory(self, start: np.ndarray) -> Any:
+        from .trajectories import make_trajectory
+
+        p = self.push
+        kw: dict[str, Any] = {"duration": p.duration, "hold": p.hold, "fps": self.fps}
+        if p.trajectory == "linear":
+            kw["distance"] = p.distance
+        else:
+            kw["angle"] = p.angle
+        traj = make_trajectory(
+            p.trajectory,
+            start,
+            pivot=None if p.pivot is None else np.asarray(p.pivot),
+            direction=p.direction,
+            **kw,
+        )
+        ws = self.franka.workspace
+        out = [k for k in range(traj.n_steps) if not ws.contains(traj.pose[k])]
+        if out:
+            k = out[0]
+            raise ConfigError(
+                f"the reference push leaves the workspace box at step {k} "
+                f"({traj.pose[k, :3].round(4).tolist()} m; lo={list(ws.lo)}, hi={list(ws.hi)}); "
+                "shorten the push or move franka.home_pose"
+            )
+        return traj
+
+    @contextlib.contextmanager
+    def episode(self, index: int) -> Iterator[EpisodeSetup]:
+        robot, sensor = self.robot, self.sensor
+        assert self.home is not None
+        robot.move_to(self.home)
+        if self.prompt is not None:
+            self.prompt(
+                f"episode {index}: place the stem at the finger's "
+                f"{'zone ' + str(self.push.zone) if self.push.contact_mm is None else 'contact'}"
+                ", nothing touching the membrane; Enter to push (Ctrl-C stops) "
+            )
+        sensor.capture_reference()
+        robot.require_ready()  # refuses a stale tactile stream before anything moves
+        start = robot.get_observation().ee_pose
+        traj = self.trajectory(start)
+        facing = self.push.direction
+        pivot = _pivot(self._contact_m(), facing, self.push.stem_radius_mm / 1000.0)
+        attrs = {
+            "trajectory": self.push.trajectory,
+            "direction": facing,
+            "nominal_zone": self.push.zone if self.push.contact_mm is None else None,
+            "reference_location_mm": 1000.0 * self._contact_m(),
+            "start_pose": start.tolist(),
+        }
+        try:
+            yield EpisodeSetup(
+                robot,
+                sensor,
+                traj,
+                pivot,
+                facing,
+                50.0,
+                None,
+                self.franka.control_dt,
+                attrs,
+            )
+        finally:
+            robot.stop("episode end")
+            attrs["camera_stats"] = dataclasses.asdict(sensor.stats)
+            attrs["safety_stops"] = [dataclasses.asdict(s) for s in robot.stops]
+
+
+def episode_arrays(log: Any) -> dict[str, np.ndarray]:
+    """A :class:`~strawpush.control.PushLog` (with images) as the schema's arrays. Without
+    truth, the label keys get the schema's no-contact values."""
+    n = len(log.timestamp)
+    loc = np.full(n, np.nan, np.float32)
+    inc = np.zeros(n, bool)
+    zone = np.zeros(n, np.int8)
+    force = np.zeros(n, np.float32)
+    for k, c in enumerate(log.truth):
+        inc[k] = bool(c.in_contact)
+        force[k] = float(c.force) if np.isfinite(c.force) else 0.0
+        if inc[k]:
+            loc[k] = c.location_mm
+            zone[k] = c.zone
+    return {
+        "timestamp": np.asarray(log.timestamp, np.float64),
+        "tactile": np.asarray(log.tactile, np.uint8),
+        "ee_pose": np.asarray(log.ee_pose, np.float64),
+        "planned_pose": np.asarray(log.planned_pose, np.float64),
+        "twist": np.asarray(log.twist, np.float64),
+        "stem_location_mm": loc,
+        "in_contact": inc,
+        "zone": zone,
+        "contact_force": force,
+    }
+
+
+# --- the recording loop ----------------------------------------------------------------------
+def record(
+    out: Path | str,
+    episodes: int,
+    rig: Rig,
+    controller: str = "open_loop",
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Record (or resume) ``episodes`` episodes with ``controller`` on ``rig`` into ``out``.
+
+    Returns a summary. Exceptions other than unstable sim physics stop the recording (the rig
+    stops the robot); the episodes written before stay intact.
+    """
+    from tqdm import tqdm
+
+    from .control import run_push
+    from .data.schema import PUSH_KEYS
+    from .data.stats import compute_stats, item_partials
+    from .data.store import Dataset
+
+    if episodes < 1:
+        raise ConfigError(f"--episodes must be >= 1, got {episodes}")
+    ctrl = make_controller(controller)
+    config = {
+        "recorder": RECORDER_VERSION,
+        "robot": rig.robot_kind,
+        "sensor": rig.sensor_kind,
+        "controller": controller,
+        "devices": rig.config(),
+    }
+    ds = Dataset.create(out, "push", config, fps=rig.fps)
+    skip = ds.done() | {f["index"] for f in ds.failures()}
+    todo = [i for i in range(episodes) if i not in skip]
+    summary: dict[str, Any] = {
+        "requested": episodes,
+        "already_done": episodes - len(todo),
+        "written": 0,
+        "failed": [],
+        "frames": 0,
+        "bytes": 0,
+        "untouched": 0,
+    }
+    t0 = time.perf_counter()
+    try:
+        if todo:
+            with (
+                rig,
+                tqdm(total=len(todo), desc="episodes", unit="ep", disable=not progress) as bar,
+            ):
+                for i in todo:
+                    try:
+                        with rig.episode(i) as ep:
+                            log = run_push(
+                                ep.robot,
+                                ep.sensor,
+                                ep.trajectory,
+                                ctrl,
+                                ep.pivot_finger,
+                                facing=ep.facing,
+                                finger_length_mm=ep.finger_length_mm,
+                                truth=ep.truth,
+                                keep_images=True,
+                                period_s=ep.period_s,
+                            )
+                    except PhysicsError as e:
+                        if rig.robot_kind != "sim":
+                            raise
+                        ds.record_failure(i, f"physics unstable: {e}")
+                        summary["failed"].append({"index": i, "reason": str(e)})
+                        bar.update(1)
+                        continue
+                    arrays = episode_arrays(log)
+                    touched = bool(arrays["in_contact"].any())
+                    has_truth = ep.truth is not None
+                    attrs = {
+                        "index": i,
+                        "source": rig.source,
+                        "ground_truth": has_truth,
+                        "robot": rig.robot_kind,
+                        "sensor": rig.sensor_kind,
+                        "controller": controller,
+                        "fps": rig.fps,
+                        **ep.attrs,
+                        "initial_zone": int(arrays["zone"][np.argmax(arrays["in_contact"])])
+                        if touched
+                        else 0,
+                        "touched": touched,
+                        "finger_length_mm": ep.finger_length_mm,
+                        "pivot_finger": np.asarray(ep.pivot_finger).tolist(),
+                        "controller_estimate_mm": log.estimate_mm.tolist(),
+                        "compute_ms": (1000.0 * log.compute_s).round(4).tolist(),
+                    }
+                    attrs["partial_stats"] = item_partials(arrays, PUSH_KEYS)
+                    summary["bytes"] += ds.write_item(i, arrays, attrs)
+                    summary["written"] += 1
+                    summary["frames"] += len(arrays["timestamp"])
+                    summary["untouched"] += 0 if (touched or not has_truth) else 1
+                    bar.update(1)
+    finally:
+        summary["wall_s"] = wall = time.perf_counter() - t0
+        summary["episodes_per_s"] = summary["written"] / wall if wall > 0 else 0.0
+        summary["frames_per_s"] = summary["frames"] / wall if wall > 0 else 0.0
+        summary["total_done"] = len(ds.done())
+        summary["root"] = str(ds.root)
+        if ds.done():
+            ds.write_stats(compute_stats(ds))
+    return summary
+
+
+# --- command line ----------------------------------------------------------------------------
+def _zones(s: str) -> tuple[int, ...]:
+    try:
+        zs = tuple(int(z) for z in s.split(",") if z.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"zones must be a comma list of 1, 2, 3; got {s!r}"
+        ) from None
+    if not zs or any(z not in (1, 2, 3) for z in zs):
+        raise argparse.ArgumentTypeError(f"zones must be a comma list of 1, 2, 3; got {s!r}")
+    return zs
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", type=Path, required=True, help="dataset folder (created or resumed)")
+    p.add_argument("--episodes", type=int, default=1, help="number of episodes (default 1)")
+    p.add_argument("--robot", choices=sorted(DEVICE_PAIRS), default="sim", help="default sim")
+    p.add_argument(
+        "--sensor",
+        choices=sorted({s for v in DEVICE_PAIRS.values() for s in v}),
+        default=None,
+        help="default: sim for sim, replay for replay, camera for franka",
+    )
+    p.add_argument(
+        "--controller",
+        default="open_loop",
+        help="controller name (open_loop, ... as the control package provides) or module:Class",
+    )
+    p.add_argument(
+        "--config",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="device config file (.json or .toml) with [sim] [sim_sensor] [franka] [camera] "
+        "[replay] [push] sections; command-line options override it",
+    )
+    g = p.add_argument_group("simulation (--robot sim)")
+    g.add_argument("--trajectory", choices=["linear", "circular", "planner"], default=None)
+    g.add_argument("--zones", type=_zones, default=None, help="zones cycled over episodes: 1,2,3")
+    g.add_argument("--scene", choices=["single", "cluster"], default=None)
+    g.add_argument("--direction", type=int, choices=[1, -1], default=None)
+    g.add_argument("--distance", type=float, default=None, help="linear push distance [m]")
+    g.add_argument("--duration", type=float, default=None, help="push duration [s]")
+    g.add_argument("--seed", type=int, default=None)
+    g.add_argument("--noise", type=float, default=None, help="tactile pixel noise std")
+    r = p.add_argument_group("replay (--robot replay)")
+    r.add_argument("--replay", type=str, default=None, metavar="PATH", help="dataset or .h5 file")
+    r.add_argument("--episode", type=int, default=None, help="first episode to replay")
+    h = p.add_argument_group("real robot (--robot franka)")
+    h.add_argument("--yes", action="store_true", help="do not wait for Enter before each push")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _section(file: dict[str, dict], name: str, overrides: dict[str, Any]) -> dict[str, Any]:
+    d = dict(file.get(name) or {})
+    d.update({k: v for k, v in overrides.items() if v is not None})
+    return d
+
+
+def rig_from_args(args: argparse.Namespace, backend: Any = None) -> Rig:
+    """The rig the command line (and its config file) describes; errors say what is allowed."""
+    robot = args.robot
+    sensor = args.sensor or DEFAULT_SENSOR[robot]
+    if sensor not in DEVICE_PAIRS[robot]:
+        pairs = ", ".join(f"--robot {r} --sensor {s}" for r, ss in DEVICE_PAIRS.items() for s in ss)
+        raise ConfigError(
+            f"--robot {robot} cannot run with --sensor {sensor}; the pairs are: {pairs}"
+        )
+    file = load_config_file(args.config) if args.config is not None else {}
+    if robot == "sim":
+        sim = SimRobotConfig.from_dict(
+            _section(
+                file,
+                "sim",
+                {
+                    "trajectory": args.trajectory,
+                    "zones": args.zones,
+                    "scene": args.scene,
+                    "direction": args.direction,
+                    "distance": args.distance,
+                    "duration": args.duration,
+                    "seed": args.seed,
+                },
+            )
+        )
+        sens = SimSensorConfig.from_dict(_section(file, "sim_sensor", {"noise_std": args.noise}))
+        return SimRig(sim, sens)
+    if robot == "replay":
+        return ReplayRig(
+            ReplayConfig.from_dict(
+                _section(file, "replay", {"path": args.replay, "episode": args.episode})
+            )
+        )
+    return HardwareRig(
+        FrankaConfig.from_dict(file.get("franka")),
+        CameraConfig.from_dict(file.get("camera")),
+        PushConfig.from_dict(file.get("push")),
+        prompt=None if args.yes else input,
+        backend=backend,
+    )
+
+
+def main(args: argparse.Namespace) -> int:
+    rig = rig_from_args(args)
+    try:
+        s = record(args.out, args.episodes, rig, args.controller, progress=not args.quiet)
+    except KeyboardInterrupt:
+        print(
+            f"interrupted: the robot was stopped; finished episodes in {args.out} are kept; "
+            "re-run the same command to resume"
+        )
+        return 130
+    except Exception as e:
+        done = _done(args.out)
+        print(
+            f"strawpush record: stopped by {type(e).__name__}: {e}\n  the robot was stopped; "
+            f"{done} finished episode(s) in {args.out} are intact; fix the cause and re-run the "
+            "same command to resume",
+            file=sys.stderr,
+        )
+        if isinstance(e, StrawpushError):
+            return 2
+        traceback.print_exc()
+        return 1
+    print(
+        f"recorded {s['root']}: {s['total_done']}/{s['requested']} episodes done "
+        f"({s['written']} now, {s['already_done']} before), {len(s['failed'])} dropped; "
+        f"{s['frames']} frames in {s['wall_s']:.1f} s ({s['episodes_per_s']:.2f} episodes/s, "
+        f"{s['frames_per_s']:.0f} frames/s)"
+    )
+    return 0
+
+
+def _done(out: Path) -> int:
+    try:
+        from .data.store import Dataset
+
+        return len(Dataset.open(out).done())
+    except StrawpushError:
+        return 0
