@@ -1,0 +1,256 @@
+"""``strawpush record``: sim, replay and (fake) Franka + camera recordings in the dataset schema."""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+
+import cv2
+import numpy as np
+import pytest
+
+from strawpush.cli import main
+from strawpush.control.open_loop import OpenLoop
+from strawpush.data.store import Dataset
+from strawpush.data.tools import validate
+from strawpush.errors import ConfigError
+from strawpush.record import HardwareRig, make_controller
+from strawpush.robots.config import CameraConfig, FrankaConfig, PushConfig
+from strawpush.robots.franka import SafetyStopError
+from test_franka import check_limits, make_fake_franky
+
+SIM = ["--duration", "0.5", "--quiet"]  # short pushes (46 frames), still with contact
+
+
+def _episodes(root) -> list[tuple[dict, dict]]:
+    return [(a, m) for _, a, m in Dataset.open(root).iter_items()]
+
+
+@pytest.fixture(scope="module")
+def sim_set(tmp_path_factory):
+    root = tmp_path_factory.mktemp("rec") / "sim"
+    assert main(["record", "--out", str(root), "--episodes", "2", "--zones", "1,2", *SIM]) == 0
+    return root
+
+
+def test_sim_recording_is_a_valid_dataset_with_ground_truth(sim_set):
+    rep = validate(sim_set)
+    assert rep.ok, rep.problems
+    assert rep.items == 2 and rep.frames == 92
+    info = json.loads((sim_set / "meta" / "info.json").read_text())
+    assert info["fps"] == 60.0 and info["config"]["robot"] == "sim"
+    assert info["config"]["devices"]["sim"]["zones"] == [1, 2]
+    eps = _episodes(sim_set)
+    for i, (a, m) in enumerate(eps):
+        assert m["source"] == "sim" and m["ground_truth"] is True and m["index"] == i
+        assert m["nominal_zone"] == (1, 2)[i] and m["controller"] == "open_loop"
+        assert a["in_contact"].sum() > 30
+        assert np.isfinite(a["stem_location_mm"][a["in_contact"]]).all()
+        assert len(m["compute_ms"]) == len(a["timestamp"]) - 1
+    # zone 1 (tip side) starts further from the lens than zone 2
+    first = [a["stem_location_mm"][np.argmax(a["in_contact"])] for a, _ in eps]
+    assert first[0] > first[1] + 10
+
+
+def test_sim_recording_is_the_simulated_push(sim_set):
+    """Episode 0 is exactly what PushTask gives when stepped by hand with the same options."""
+    from strawpush.record import SimRig
+    from strawpush.robots.config import SimRobotConfig, SimSensorConfig
+    from strawpush.task import PushTask
+
+    rig = SimRig(SimRobotConfig(zones=(1, 2), duration=0.5), SimSensorConfig())
+    opts, rng = rig.task_options(0)
+    task = PushTask(opts, rng=np.random.default_rng(rng.integers(0, 2**63 - 1)))
+    poses = [task.observe().ee_pose]
+    for _ in range(task.trajectory.n_steps):
+        poses.append(task.step(0.0).ee_pose)
+    a, _ = _episodes(sim_set)[0]
+    np.testing.assert_allclose(a["ee_pose"], np.array(poses), atol=1e-9)
+
+
+def test_rerun_resumes_and_other_options_are_refused(sim_set, tmp_path, capsys):
+    import shutil
+
+    root = tmp_path / "copy"
+    shutil.copytree(sim_set, root)
+    before = {p.name: p.stat().st_mtime_ns for p in (root / "episodes").iterdir()}
+    argv = ["record", "--out", str(root), "--episodes", "3", "--zones", "1,2", *SIM]
+    assert main(argv) == 0
+    assert "3/3 episodes done (1 now, 2 before)" in capsys.readouterr().out
+    after = {p.name: p.stat().st_mtime_ns for p in (root / "episodes").iterdir()}
+    assert {k: after[k] for k in before} == before  # finished episodes untouched
+    assert set(after) - set(before) == {"episode_000002.h5"}
+    assert main(["record", "--out", str(root), "--episodes", "3", "--zones", "3", *SIM]) == 2
+    assert "different config" in capsys.readouterr().err
+
+
+FAIL = {"on": True}
+
+
+class FailsOnThirdEpisode(OpenLoop):
+    """Raises in the middle of the third episode it runs while FAIL['on']."""
+
+    name = "flaky"
+    resets = 0
+
+    def reset(self, context):
+        super().reset(context)
+        type(self).resets += 1
+
+    def act(self, obs):
+        if FAIL["on"] and type(self).resets == 3 and obs.k == 20:
+            raise RuntimeError("controller crashed mid-episode")
+        return 0.0
+
+
+def test_a_crash_mid_recording_keeps_finished_episodes_and_resumes(tmp_path, capsys):
+    root = tmp_path / "crash"
+    argv = ["record", "--out", str(root), "--episodes", "4", "--controller"]
+    argv += ["test_record:FailsOnThirdEpisode", *SIM]
+    FailsOnThirdEpisode.resets = 0
+    FAIL["on"] = True
+    assert main(argv) == 1
+    err = capsys.readouterr().err
+    assert "controller crashed mid-episode" in err and "2 finished episode(s)" in err
+    ds = Dataset.open(root)
+    assert ds.done() == {0, 1}
+    assert not list(root.rglob("*.tmp"))
+    rep = validate(root)
+    assert rep.ok and rep.items == 2, rep.problems
+    assert main(["dataset", "validate", str(root)]) == 0
+    FAIL["on"] = False  # fixed: the same command resumes at episode 2
+    assert main(argv) == 0
+    assert Dataset.open(root).done() == {0, 1, 2, 3} and validate(root).ok
+
+
+def test_replay_recording_resends_the_log_and_keeps_its_labels(sim_set, tmp_path):
+    root = tmp_path / "replayed"
+    argv = ["record", "--robot", "replay", "--replay", str(sim_set), "--episodes", "2"]
+    assert main([*argv, "--out", str(root), "--quiet"]) == 0
+    assert validate(root).ok
+    src, out = _episodes(sim_set), _episodes(root)
+    for (a, _), (b, m) in zip(src, out, strict=True):
+        np.testing.assert_array_equal(b["tactile"], a["tactile"])
+        np.testing.assert_array_equal(b["ee_pose"], a["ee_pose"])
+        np.testing.assert_allclose(b["twist"], a["twist"], atol=1e-12)  # open loop = the log
+        np.testing.assert_array_equal(b["in_contact"], a["in_contact"])
+        np.testing.assert_array_equal(b["zone"], a["zone"])
+        assert m["ground_truth"] is True and m["replayed_from"].endswith(".h5")
+    # a config file works as well as the options; a missing episode is a clear error
+    cfg = tmp_path / "replay.json"
+    cfg.write_text(json.dumps({"replay": {"path": str(sim_set), "episode": 1}}))
+    one = tmp_path / "one"
+    assert (
+        main(["record", "--robot", "replay", "--config", str(cfg), "--out", str(one), "--quiet"])
+        == 0
+    )
+    a1, _ = _episodes(sim_set)[1]
+    np.testing.assert_array_equal(_episodes(one)[0][0]["tactile"], a1["tactile"])
+    assert main([*argv[:-1], "5", "--out", str(tmp_path / "x"), "--quiet"]) == 2
+
+
+# --- the real-robot path, with a fake franky and a video-file camera ---------------------------
+def _video(path, n=50, fps=50.0) -> str:
+    vw = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), fps, (80, 60))
+    for i in range(n):
+        vw.write(np.full((60, 80, 3), 40 + 3 * i, np.uint8))
+    vw.release()
+    return str(path)
+
+
+def test_franka_and_camera_recording_writes_real_episodes(tmp_path, monkeypatch, capsys):
+    fake = make_fake_franky()
+    monkeypatch.setitem(sys.modules, "franky", fake)
+    video = _video(tmp_path / "tactile.avi")
+    cfg = tmp_path / "lab.toml"
+    cfg.write_text(
+        "[franka]\nhost = '10.0.0.2'\n[franka.limits]\nmax_linear_speed = 0.2\n"
+        f"[camera]\nsource = '{video}'\nloop = true\nreference_frames = 3\n"
+        "[push]\ntrajectory = 'linear'\ndistance = 0.03\nduration = 0.3\nhold = 0.0\nzone = 2\n"
+    )
+    root = tmp_path / "real"
+    argv = ["record", "--robot", "franka", "--config", str(cfg), "--episodes", "2", "--yes"]
+    assert main([*argv, "--out", str(root), "--quiet"]) == 0, capsys.readouterr().err
+    rep = validate(root)
+    assert rep.ok, rep.problems
+    eps = _episodes(root)
+    assert len(eps) == 2
+    for a, m in eps:
+        assert m["source"] == "real" and m["ground_truth"] is False and m["robot"] == "franka"
+        assert len(a["timestamp"]) == 19  # 18 commands at 60 Hz + the first frame
+        assert np.isnan(a["stem_location_mm"]).all() and not a["in_contact"].any()
+        assert (a["zone"] == 0).all() and (a["contact_force"] == 0).all()
+        assert a["tactile"].std() > 0  # real camera frames, not a blank
+        dt = np.diff(a["timestamp"])
+        assert np.all(dt > 0) and abs(np.median(dt) - 1 / 60) < 0.005  # paced in real time
+        assert a["ee_pose"][-1, 1] - a["ee_pose"][0, 1] == pytest.approx(0.03, abs=0.004)
+        assert m["camera_stats"]["frames_captured"] > 10
+    robot = fake.robots[0]
+    assert robot.host == "10.0.0.2"
+    kinds = [e[0] for e in robot.log]
+    # back home before each episode (a Cartesian move), a stop after each one, and the
+    # disconnect's stop at the end
+    assert kinds.count("cartesian") == 2 and kinds[-2:] == ["stop", "join"]
+    assert kinds.count("velocity") == 36
+    franka = FrankaConfig.from_dict({"limits": {"max_linear_speed": 0.2}})
+    assert check_limits(robot, franka) == 36
+    info = json.loads((root / "meta" / "info.json").read_text())
+    assert info["config"]["devices"]["franka"]["host"] == "10.0.0.2"
+
+
+def test_a_stale_camera_keeps_the_robot_still(tmp_path):
+    from test_camera import FakeLive
+
+    fake = make_fake_franky()
+    cam_cfg = CameraConfig(source=0, reference_frames=2, stall_timeout=1.0)
+    rig = HardwareRig(FrankaConfig(), cam_cfg, PushConfig(), prompt=None, backend=fake)
+    live = FakeLive(pause_after=12)  # the camera dies after 12 frames
+    import strawpush.robots.camera as camera_mod
+
+    orig = camera_mod.CameraTactileSensor
+
+    class WithFake(orig):  # type: ignore[misc, valid-type]
+        def __init__(self, config):
+            super().__init__(config, capture_factory=lambda s: live)
+
+    camera_mod.CameraTactileSensor = WithFake
+    try:
+        with rig:
+            rig.sensor.capture_reference = lambda n=None: None  # skip: we test the guard
+            time.sleep(0.3)
+            with pytest.raises(SafetyStopError, match="refusing to move: tactile stream stale"):
+                with rig.episode(0):
+                    pass  # pragma: no cover
+    finally:
+        camera_mod.CameraTactileSensor = orig
+    assert "velocity" not in [e[0] for e in fake.robots[0].log]
+
+
+def test_device_pairs_and_config_files_are_checked(tmp_path, capsys):
+    out = str(tmp_path / "x")
+    assert main(["record", "--robot", "sim", "--sensor", "camera", "--out", out]) == 2
+    assert "the pairs are: --robot sim --sensor sim" in capsys.readouterr().err
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[camera]\nfps = 'fast'\n")
+    assert main(["record", "--robot", "franka", "--config", str(bad), "--out", out]) == 2
+    assert "camera.fps must be a number or null, got 'fast'" in capsys.readouterr().err
+    bad.write_text("[robot]\nhost = 'x'\n")
+    assert main(["record", "--config", str(bad), "--out", out]) == 2
+    assert "unknown section(s) ['robot']; allowed: sim" in capsys.readouterr().err
+    bad.write_text("[sim]\nzone = 1\n")
+    assert main(["record", "--config", str(bad), "--out", out]) == 2
+    assert "unknown key(s) sim.zone; allowed in [sim]" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["record", "--out", out, "--zones", "4"])
+
+
+def test_controllers_are_found_by_name_or_path():
+    assert type(make_controller("open_loop")).__name__ == "OpenLoop"
+    assert isinstance(make_controller("test_record:FailsOnThirdEpisode"), FailsOnThirdEpisode)
+    with pytest.raises(ConfigError, match=r"unknown controller 'nope'; available: .*open_loop"):
+        make_controller("nope")
+    with pytest.raises(ConfigError, match="not a Controller"):
+        make_controller("collections:OrderedDict")
+    with pytest.raises(ConfigError, match="cannot be imported"):
+        make_controller("no_such_module:X")
