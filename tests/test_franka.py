@@ -325,6 +325,13 @@ def test_the_watchdog_stops_the_robot_when_commands_stop(fake):
         robot.clear_fault()
         sent = robot.send_action(np.array([0.0, 0.1, 0.0, 0.0, 0.0, 0.0]))
         assert sent[1] == pytest.approx(cfg.limits.max_linear_accel * DT)  # from rest again
+        # after a zero command (the end of a push) the watchdog brakes but raises no fault
+        robot.send_action(np.zeros(6))
+        n_stops = len(robot.stops)
+        time.sleep(0.08)
+        assert len(robot.stops) == n_stops + 1 and "idle" in robot.stops[-1].reason
+        assert robot.fault is None
+        robot.send_action(np.array([0.0, 0.01, 0.0, 0.0, 0.0, 0.0]))
     assert issubclass(SafetyStopError, StrawpushError)
 
 

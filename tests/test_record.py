@@ -254,3 +254,43 @@ def test_controllers_are_found_by_name_or_path():
         make_controller("collections:OrderedDict")
     with pytest.raises(ConfigError, match="cannot be imported"):
         make_controller("no_such_module:X")
+
+
+# --- CLM calibration on the real sensor ---------------------------------------------------------
+def test_calibration_on_the_camera_writes_a_clm_set_the_trainer_reads(tmp_path, monkeypatch):
+    video = _video(tmp_path / "tactile.avi")
+    cfg = tmp_path / "cal.toml"
+    cfg.write_text(
+        f"[camera]\nsource = '{video}'\nloop = true\nreference_frames = 2\n"
+        "[calibration]\nlocations = 2\nspacing_mm = 10.0\nfaces_deg = [0.0]\n"
+        "penetrations_mm = [1.0, 2.0]\nframes = 2\nsamples_per_shard = 3\n"
+    )
+    prompts: list[str] = []
+    monkeypatch.setattr("builtins.input", lambda msg="": prompts.append(msg))
+    root = tmp_path / "cal"
+    argv = ["record", "--calibration", "--config", str(cfg), "--out", str(root), "--quiet"]
+    assert main(argv) == 0
+    # a reference (rod lifted) per location, then one press per sample, in generate clm's order
+    words = [p.split(":")[1].split()[0] for p in prompts]
+    assert words == ["lift", "press", "press", "lift", "press", "press"]
+    assert "32.0 mm from the lens, face +0 deg, 1 mm deep" in prompts[1]
+    rep = validate(root)
+    assert rep.ok and rep.kind == "clm" and rep.frames == 4, rep.problems
+    items = _episodes(root)
+    assert [len(a["location_mm"]) for a, _ in items] == [3, 1]
+    loc = np.concatenate([a["location_mm"] for a, _ in items])
+    np.testing.assert_allclose(loc, [32.0, 32.0, 42.0, 42.0])  # centred, 10 mm apart
+    pen = np.concatenate([a["penetration_mm"] for a, _ in items])
+    np.testing.assert_allclose(pen, [1.0, 2.0, 1.0, 2.0])
+    assert all(m["source"] == "real" and m["force_measured"] is False for _, m in items)
+    assert main(argv) == 0 and len(prompts) == 6  # resuming: nothing left to press
+    pytest.importorskip("torch")
+    from strawpush.data.torch_datasets import CLMDataset
+
+    d = CLMDataset(root, split="all")
+    assert len(d) == 4 and float(d[2]["location_mm"]) == pytest.approx(42.0)
+    bad = tmp_path / "bad.toml"
+    bad.write_text(f"[camera]\nsource = '{video}'\n[calibration]\nlocations = 30\n")
+    assert (
+        main(["record", "--calibration", "--config", str(bad), "--out", str(tmp_path / "b")]) == 2
+    )

@@ -23,6 +23,13 @@ physics blew up are dropped and listed in ``meta/failed.jsonl``, as ``generate p
 
 Controllers are looked up by name (:func:`make_controller`): the control package's registry
 when it has one, the built-in ``open_loop``, or any ``module:Class`` path.
+
+``strawpush record --calibration --sensor camera`` records a CLM calibration set (kind ``clm``)
+on the real sensor with the grid of ``strawpush generate clm``: the operator presses a rod at
+each planned location, face and depth when asked, and every sample is the median of a few
+camera frames, with a reference image taken with the rod lifted at each location
+(:func:`record_calibration`). Force and membrane stiffness are not measured on the real rig:
+those keys are 0 and the shard attributes say ``"force_measured": false``.
 """
 
 from __future__ import annotations
@@ -45,6 +52,7 @@ from .constants import TACTILE_FPS
 from .errors import ConfigError, PhysicsError, StrawpushError
 from .robots.base import Robot, TactileSensor
 from .robots.config import (
+    CalibrationConfig,
     CameraConfig,
     FrankaConfig,
     PushConfig,
@@ -67,6 +75,7 @@ __all__ = [
     "main",
     "make_controller",
     "record",
+    "record_calibration",
 ]
 
 RECORDER_VERSION = "record/v1"
@@ -466,8 +475,17 @@ class HardwareRig(Rig):
                 self.franka.control_dt,
                 attrs,
             )
-        finally:
+        except BaseException:
+            robot.stop("episode failed")
+            raise
+        else:
             robot.stop("episode end")
+            # run_push returned, so every command was sent in time: a watchdog stop now came
+            # after the last command (a slow loop tail), not during the push
+            if robot.fault is not None and robot.fault.startswith("watchdog"):
+                attrs["watchdog_after_last_command"] = robot.fault
+                robot.clear_fault()
+        finally:
             attrs["camera_stats"] = dataclasses.asdict(sensor.stats)
             attrs["safety_stops"] = [dataclasses.asdict(s) for s in robot.stops]
 
@@ -608,6 +626,134 @@ def record(
     return summary
 
 
+# --- CLM calibration on the real sensor ------------------------------------------------------
+def calibration_plan(cal: CalibrationConfig) -> Any:
+    """The ``generate clm`` grid (a ``ClmConfig``) for this plan; checks that the locations lie
+    on the membrane."""
+    from .data.generate_clm import ClmConfig
+
+    try:
+        return ClmConfig(
+            locations=cal.locations,
+            spacing_mm=cal.spacing_mm,
+            faces_deg=cal.faces_deg,
+            penetrations_mm=cal.penetrations_mm,
+            samples_per_shard=cal.samples_per_shard,
+        )
+    except ConfigError as e:
+        raise ConfigError(f"[calibration] plan: {e}") from None
+
+
+def record_calibration(
+    out: Path | str,
+    sensor: Any,
+    cal: CalibrationConfig,
+    camera: dict[str, Any] | None = None,
+    prompt: Callable[[str], Any] = input,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Record (or resume) a CLM calibration set with a connected camera sensor.
+
+    Samples follow ``generate clm``'s order (face, then location, then penetration). Before the
+    first depth at each location ``prompt`` asks to lift the rod and a reference image is taken;
+    before each sample it asks to press the rod at the location, face and depth; the sample is
+    the median of ``cal.frames`` new frames. A shard is written (atomically) when all its
+    samples are taken; re-running resumes at the first unfinished shard.
+    """
+    from tqdm import tqdm
+
+    from .data.schema import CLM_KEYS
+    from .data.stats import compute_stats, item_partials
+    from .data.store import Dataset
+
+    plan = calibration_plan(cal)
+    config = {
+        "recorder": "record-clm/v1",
+        "source": "real",
+        "plan": cal.to_dict(),
+        "camera": camera or {},
+    }
+    ds = Dataset.create(out, "clm", config)
+    locs = plan.locations_mm()
+    todo = [sh for sh in range(plan.n_shards) if sh not in ds.done()]
+    n_todo = sum(len(plan.shard_samples(sh)) for sh in todo)
+    summary: dict[str, Any] = {"requested": plan.n_samples, "written": 0, "shards": 0}
+    reference: np.ndarray | None = None
+    ref_key: tuple[int, int] | None = None
+    with tqdm(total=n_todo, desc="samples", unit="sample", disable=not progress) as bar:
+        for sh in todo:
+            rows: dict[str, list] = {k: [] for k in CLM_KEYS}
+            samples = list(plan.shard_samples(sh))
+            for k in samples:
+                fi, li, pi = plan.grid_index(k)
+                face, loc = plan.faces_deg[fi], float(locs[li])
+                pen = plan.penetrations_mm[pi]
+                if ref_key != (fi, li):
+                    prompt(f"sample {k}: lift the rod off the membrane (reference image); Enter ")
+                    reference = sensor.capture_reference()
+                    ref_key = (fi, li)
+                prompt(
+                    f"sample {k}/{plan.n_samples}: press the rod at {loc:.1f} mm from the lens, "
+                    f"face {face:+.0f} deg, {pen:g} mm deep; Enter when it is still "
+                )
+                rows["tactile"].append(sensor.capture_median(cal.frames))
+                rows["reference"].append(reference)
+                rows["location_mm"].append(loc)
+                rows["penetration_mm"].append(pen)
+                rows["force"].append(0.0)
+                rows["face_deg"].append(face)
+                rows["rod_angle_deg"].append(0.0)
+                rows["membrane_stiffness"].append(0.0)
+                bar.update(1)
+            arrays = {
+                name: np.asarray(v, dtype=np.dtype(CLM_KEYS[name].dtype))
+                for name, v in rows.items()
+            }
+            attrs = {
+                "shard": sh,
+                "samples": samples,
+                "source": "real",
+                "force_measured": False,
+                "stiffness_known": False,
+                "frames_per_sample": cal.frames,
+                "partial_stats": item_partials(arrays, CLM_KEYS),
+            }
+            ds.write_item(sh, arrays, attrs)
+            summary["written"] += len(samples)
+            summary["shards"] += 1
+    ds.write_stats(compute_stats(ds))
+    summary["total_done"] = sum(len(plan.shard_samples(sh)) for sh in ds.done())
+    summary["root"] = str(ds.root)
+    return summary
+
+
+def _calibrate(args: argparse.Namespace) -> int:
+    from .robots.camera import CameraTactileSensor
+
+    if (args.sensor or "camera") != "camera":
+        raise ConfigError(
+            f"--calibration records the real sensor: use --sensor camera, not "
+            f"--sensor {args.sensor}"
+        )
+    file = load_config_file(args.config) if args.config is not None else {}
+    cam = CameraConfig.from_dict(file.get("camera"))
+    cal = CalibrationConfig.from_dict(file.get("calibration"))
+    calibration_plan(cal)  # plan errors before the camera opens
+    try:
+        with CameraTactileSensor(cam) as sensor:
+            s = record_calibration(
+                args.out, sensor, cal, cam.to_dict(), input, progress=not args.quiet
+            )
+    except KeyboardInterrupt:
+        print(f"interrupted: finished shards in {args.out} are kept; re-run to resume")
+        return 130
+    print(
+        f"calibration set {s['root']}: {s['total_done']}/{s['requested']} samples "
+        f"({s['written']} now); train with: strawpush train clm --data {s['root']}"
+    )
+    return 0
+
+
 # --- command line ----------------------------------------------------------------------------
 def _zones(s: str) -> tuple[int, ...]:
     try:
@@ -658,6 +804,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     r.add_argument("--episode", type=int, default=None, help="first episode to replay")
     h = p.add_argument_group("real robot (--robot franka)")
     h.add_argument("--yes", action="store_true", help="do not wait for Enter before each push")
+    h.add_argument(
+        "--calibration",
+        action="store_true",
+        help="record a CLM calibration set on the camera instead of pushes ([calibration] "
+        "section: the generate clm grid; the operator presses a rod when asked)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -711,6 +863,8 @@ def rig_from_args(args: argparse.Namespace, backend: Any = None) -> Rig:
 
 
 def main(args: argparse.Namespace) -> int:
+    if getattr(args, "calibration", False):
+        return _calibrate(args)
     rig = rig_from_args(args)
     try:
         s = record(args.out, args.episodes, rig, args.controller, progress=not args.quiet)

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 from .base import Observation, Robot, TactileFrame, TactileSensor
 from .config import (
+    CalibrationConfig,
     CameraConfig,
     FrankaConfig,
     Limits,
@@ -57,6 +58,7 @@ def __getattr__(name: str) -> Any:
 
 
 __all__ = [
+    "CalibrationConfig",
     "CameraConfig",
     "CameraTactileSensor",
     "FrankaConfig",

@@ -396,14 +396,18 @@ class CameraTactileSensor(TactileSensor):
                 frames.append(self._latest)
         return np.median(np.stack(frames), axis=0).round().astype(np.uint8)
 
-    def capture_reference(self, n: int | None = None) -> np.ndarray:
-        """Take a new reference image: the per-pixel median of ``n`` new frames (default
-        ``reference_frames``). Do it with nothing touching the membrane."""
+    def capture_median(self, n: int) -> np.ndarray:
+        """The per-pixel median of the next ``n`` frames (the newest one included): a steady
+        image of a static membrane, with the camera noise removed."""
         self._require_connected()
-        k = self.config.reference_frames if n is None else int(n)
-        if k < 1:
-            raise ConfigError(f"reference frames must be >= 1, got {n!r}")
-        self._reference = self._median_of(k)
+        if int(n) < 1:
+            raise ConfigError(f"the number of frames must be >= 1, got {n!r}")
+        return self._median_of(int(n))
+
+    def capture_reference(self, n: int | None = None) -> np.ndarray:
+        """Take a new reference image: the median of ``n`` new frames (default
+        ``reference_frames``). Do it with nothing touching the membrane."""
+        self._reference = self.capture_median(self.config.reference_frames if n is None else n)
         return self._reference
 
     def reference(self) -> np.ndarray:

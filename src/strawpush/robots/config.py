@@ -41,6 +41,7 @@ from ..errors import ConfigError
 
 __all__ = [
     "SECTIONS",
+    "CalibrationConfig",
     "CameraConfig",
     "FrankaConfig",
     "Limits",
@@ -456,6 +457,28 @@ class PushConfig(DeviceConfig):
             )
 
 
+# --- CLM calibration on the real sensor ------------------------------------------------------
+@dataclass(frozen=True)
+class CalibrationConfig(DeviceConfig):
+    """The CLM calibration plan for the real sensor (``strawpush record --calibration``): the
+    same grid as ``strawpush generate clm`` - ``locations`` rod positions ``spacing_mm`` apart
+    along the cone axis, centred on the membrane, on each face (angle around the axis) and at
+    each penetration depth. frames: new camera frames whose median is one sample."""
+
+    SECTION: ClassVar[str] = "calibration"
+
+    locations: int = _f(10, lo=1, hi=100)
+    spacing_mm: float = _f(5.0, lo=0.05, hi=50.0, unit="mm")
+    faces_deg: tuple[float, ...] = _f((-60.0, -30.0, 0.0, 30.0, 60.0), lo=-90.0, hi=90.0)
+    penetrations_mm: tuple[float, ...] = _f((1.0, 2.0, 3.0), lo=0.1, hi=10.0, unit="mm")
+    frames: int = _f(5, lo=1, hi=100)
+    samples_per_shard: int = _f(30, lo=1, hi=100_000)
+
+    def _check(self) -> None:
+        if not self.faces_deg or not self.penetrations_mm:
+            raise ConfigError("calibration.faces_deg and penetrations_mm need one value at least")
+
+
 #: Sections of a device config file and their configs.
 SECTIONS: dict[str, type[DeviceConfig]] = {
     "sim": SimRobotConfig,
@@ -464,6 +487,7 @@ SECTIONS: dict[str, type[DeviceConfig]] = {
     "camera": CameraConfig,
     "replay": ReplayConfig,
     "push": PushConfig,
+    "calibration": CalibrationConfig,
 }
 
 

@@ -25,7 +25,7 @@ Every command passes :class:`SafetyFilter` before it reaches franky:
    the acceleration limit, and only when 2-3 could not brake in time).
 
 A watchdog thread stops the robot when no command arrived for ``watchdog_timeout`` (about two
-control periods) or, with a sensor attached (:meth:`FrankaRobot.attach_sensor`), when the
+control periods; after a zero command it only brakes, without a fault) or, with a sensor attached (:meth:`FrankaRobot.attach_sensor`), when the
 tactile image is older than ``max_frame_age``; franky itself holds each velocity command for
 ``watchdog_timeout`` only and then brakes, so the robot stops even if this process dies. After
 such a safety stop every command raises :class:`SafetyStopError` until :meth:`clear_fault`.
@@ -367,6 +367,9 @@ class FrankaRobot(Robot):
                 continue
             since = self._clock() - self._last_cmd_t
             if since > cfg.watchdog_timeout:
+                if not np.any(self.filter.prev):  # the last command was rest: just disarm
+                    self.stop("watchdog: idle after a zero command")
+                    continue
                 self._trip(
                     f"watchdog: no command for {since:.3f} s (allowed: franka.watchdog_timeout "
                     f"= {cfg.watchdog_timeout} s)"
