@@ -606,21 +606,72 @@ def run_shard(cfg: ClmConfig, root: Path | str, shard: int, progress=None) -> Sh
     return ShardResult(shard, len(rows), len(failures), nbytes)
 
 
+def _finished_shard(root: Path | str, shard: int) -> ShardResult | None:
+    """The result of shard ``shard`` if its file exists (a retried task: never written twice)."""
+    import json
+    import os
+    import socket
+
+    import h5py
+
+    from ..errors import DatasetError
+    from .store import Dataset
+
+    try:
+        path = Dataset.open(root).item_path(shard)
+    except DatasetError as e:
+        raise DatasetError(
+            f"{e} (seen from host {socket.gethostname()}, pid {os.getpid()}: the output folder "
+            "must be reachable at the same path on every node, e.g. on a shared filesystem)"
+        ) from None
+    if not path.exists():
+        return None
+    with h5py.File(path, "r") as f:
+        meta = json.loads(f.attrs.get("meta", "{}"))
+    return ShardResult(
+        shard, len(meta.get("sample_index", [])), len(meta.get("failed", [])), path.stat().st_size
+    )
+
+
 def _worker(job: tuple[dict, str, int]) -> ShardResult:
+    from ..errors import DatasetError
+
     cfg_json, root, shard = job
-    return run_shard(ClmConfig.from_json(cfg_json), root, shard)
+    done = _finished_shard(root, shard)
+    if done is not None:
+        return done
+    try:
+        return run_shard(ClmConfig.from_json(cfg_json), root, shard)
+    except DatasetError:
+        done = _finished_shard(root, shard)  # another attempt finished it meanwhile
+        if done is None:
+            raise
+        return done
 
 
 def generate(
-    cfg: ClmConfig, out: Path | str, workers: int = 1, progress_bar: bool = True
+    cfg: ClmConfig,
+    out: Path | str,
+    workers: int | None = None,
+    progress_bar: bool = True,
+    backend: str = "local",
+    address: str | None = None,
 ) -> dict[str, Any]:
-    """Generate (or resume) the calibration set of ``cfg`` in ``out``; returns a summary."""
+    """Generate (or resume) the calibration set of ``cfg`` in ``out``; returns a summary.
+
+    ``backend``/``workers``/``address`` choose where shards run (:func:`strawpush.parallel.
+    run_tasks`): ``workers`` local processes (default 1), or Ray tasks on the cluster at
+    ``address`` (``workers`` then caps the tasks in flight; None: the cluster's CPUs).
+    """
     from tqdm import tqdm
 
+    from ..parallel import RunStats, check_backend, run_tasks
     from .stats import compute_stats
     from .store import Dataset
 
-    workers = _int("--workers", workers, 1, 256)
+    if workers is not None or backend == "local":
+        workers = _int("--workers", 1 if workers is None else workers, 1, 256)
+    check_backend(backend, workers)
     ds = Dataset.create(out, "clm", cfg.to_json())
     done = ds.done()
     todo = [s for s in range(cfg.n_shards) if s not in done]
@@ -634,20 +685,23 @@ def generate(
         disable=not progress_bar or n_todo == 0,
         mininterval=0.5,
     )
+    run = RunStats()
     try:
-        n_proc = min(workers, len(todo))
-        if n_proc <= 1:
+        n_proc = min(workers, len(todo)) if workers is not None else None
+        if backend == "local" and n_proc is not None and n_proc <= 1:
             for s in todo:
                 results.append(run_shard(cfg, ds.root, s, progress=bar.update))
         else:
-            import multiprocessing as mp
-
-            ctx = mp.get_context("spawn")
-            jobs = [(cfg.to_json(), str(ds.root), s) for s in todo]
-            with ctx.Pool(n_proc) as pool:
-                for res in pool.imap_unordered(_worker, jobs):
+            jobs = [(cfg.to_json(), str(ds.root.resolve()), s) for s in todo]
+            tasks = run_tasks(
+                _worker, jobs, backend=backend, workers=n_proc, address=address, stats=run
+            )
+            try:
+                for res in tasks:
                     results.append(res)
                     bar.update(len(cfg.shard_samples(res.shard)))
+            finally:
+                tasks.close()  # on an error or Ctrl-C: stops the workers
     finally:
         bar.close()
     seconds = time.perf_counter() - t0
@@ -670,7 +724,10 @@ def generate(
         "samples_per_s": new / seconds if seconds > 0 else float("nan"),
         "bytes_total": total_bytes,
         "bytes_per_sample": total_bytes / total_samples if total_samples else float("nan"),
-        "workers": workers,
+        "workers": workers if backend == "local" else run.slots,
+        "backend": backend,
+        "startup_s": run.startup_s,
+        "overhead_ms": run.overhead_ms,
     }
 
 
@@ -743,7 +800,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="LED brightness jitter per sample, e.g. 0.2 = +-20%%",
     )
     p.add_argument("--samples-per-shard", type=int, default=64, help="samples per shard file")
-    p.add_argument("--workers", type=int, default=1, help="processes (each does whole shards)")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="processes, each doing whole shards (default 1); with --ray: most shards in flight "
+        "(default: the cluster's CPUs)",
+    )
+    from ..parallel import add_ray_argument
+
+    add_ray_argument(p, "shards")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument(
         "--rod-radius", type=float, default=1.5, help="rod radius [mm] (a stem is 1.2-2 mm)"
@@ -775,14 +841,30 @@ def config_from_args(args: argparse.Namespace) -> ClmConfig:
 
 
 def main(args: argparse.Namespace) -> int:
+    from ..parallel import backend_of
+
     cfg = config_from_args(args)
-    s = generate(cfg, args.out, workers=args.workers, progress_bar=not args.no_progress)
+    backend, address = backend_of(args)
+    s = generate(
+        cfg,
+        args.out,
+        workers=args.workers,
+        progress_bar=not args.no_progress,
+        backend=backend,
+        address=address,
+    )
     kib = s["bytes_per_sample"] / 1024.0
+    where = f"{s['workers']} Ray task slot(s)" if backend == "ray" else f"{s['workers']} worker(s)"
     print(
         f"clm: {s['samples_new']} new samples in {s['shards_new']} shards "
         f"({s['shards_skipped']} finished shards kept) in {s['seconds']:.1f} s: "
-        f"{s['samples_per_s']:.1f} samples/s with {s['workers']} worker(s)"
+        f"{s['samples_per_s']:.1f} samples/s with {where}"
     )
+    if s["shards_new"] and (backend == "ray" or s["workers"] > 1):
+        print(
+            f"clm: scheduling start-up {s['startup_s']:.1f} s, overhead "
+            f"{s['overhead_ms']:.1f} ms per shard"
+        )
     print(
         f"clm: {s['out']}: {s['samples_total']} samples in {s['shards_total']} shards, "
         f"{s['bytes_total'] / 1e6:.2f} MB, {kib:.1f} KiB per sample (tactile + reference image)"

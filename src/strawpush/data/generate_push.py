@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import multiprocessing as mp
+import json
 import os
 import time
 from pathlib import Path
@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from ..constants import TACTILE_FPS
-from ..errors import ConfigError, PhysicsError
+from ..errors import ConfigError, DatasetError, PhysicsError
 
 __all__ = ["GeneratorConfig", "add_arguments", "generate", "main", "make_episode"]
 
@@ -228,24 +228,54 @@ _WORKER: dict[str, Any] = {}
 
 
 def _init_worker(root: str, cfg: GeneratorConfig) -> None:
-    import signal
+    import socket
 
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
     from .store import Dataset
 
-    _WORKER["ds"] = Dataset.open(root)
+    try:
+        _WORKER["ds"] = Dataset.open(root)
+    except DatasetError as e:
+        raise DatasetError(
+            f"{e} (seen from host {socket.gethostname()}, pid {os.getpid()}: the output folder "
+            "must be reachable at the same path on every node, e.g. on a shared filesystem)"
+        ) from None
     _WORKER["cfg"] = cfg
+
+
+def _finished_result(ds: Any, index: int) -> dict[str, Any]:
+    """Result of an episode whose file exists (written by an earlier attempt of the same task)."""
+    import h5py
+
+    path = ds.item_path(index)
+    with h5py.File(path, "r") as f:
+        frames = int(f["timestamp"].shape[0])
+        touched = bool(json.loads(f.attrs.get("meta", "{}")).get("touched", True))
+    return {
+        "index": index,
+        "status": "ok",
+        "frames": frames,
+        "bytes": path.stat().st_size,
+        "wall": 0.0,
+        "touched": touched,
+        "reused": True,
+    }
 
 
 def _run_one(index: int) -> dict[str, Any]:
     ds, cfg = _WORKER["ds"], _WORKER["cfg"]
+    if ds.item_path(index).exists():  # a retried task (its worker died after writing): keep it
+        return _finished_result(ds, index)
     t0 = time.perf_counter()
     try:
         arrays, attrs = make_episode(cfg, index)
     except PhysicsError as e:
         return {"index": index, "status": "failed", "reason": f"physics unstable: {e}"}
-    nbytes = ds.write_item(index, arrays, attrs)
+    try:
+        nbytes = ds.write_item(index, arrays, attrs)
+    except DatasetError:
+        if ds.item_path(index).exists():  # another attempt finished it meanwhile: never twice
+            return _finished_result(ds, index)
+        raise
     return {
         "index": index,
         "status": "ok",
@@ -257,18 +287,33 @@ def _run_one(index: int) -> dict[str, Any]:
 
 
 def generate(
-    out: Path | str, episodes: int, cfg: GeneratorConfig, workers: int = 1, progress: bool = True
+    out: Path | str,
+    episodes: int,
+    cfg: GeneratorConfig,
+    workers: int | None = None,
+    progress: bool = True,
+    backend: str = "local",
+    address: str | None = None,
 ) -> dict[str, Any]:
-    """Generate (or resume) ``episodes`` episodes into ``out``; returns a summary dict."""
+    """Generate (or resume) ``episodes`` episodes into ``out``; returns a summary dict.
+
+    ``backend``/``workers``/``address`` choose where episodes run (:func:`strawpush.parallel.
+    run_tasks`): ``workers`` local processes (default 1), or Ray tasks on the cluster at
+    ``address`` (``workers`` then caps the tasks in flight; None: the cluster's CPUs).
+    """
     from tqdm import tqdm
 
+    from ..parallel import RunStats, check_backend, run_tasks
     from .stats import compute_stats
     from .store import Dataset
 
     if episodes < 1:
         raise ConfigError(f"--episodes must be >= 1, got {episodes}")
-    if workers < 1:
+    if workers is not None and workers < 1:
         raise ConfigError(f"--workers must be >= 1, got {workers}")
+    if backend == "local" and workers is None:
+        workers = 1
+    check_backend(backend, workers)
     ds = Dataset.create(out, "push", cfg.to_json(), fps=TACTILE_FPS)
     failed_before = {f["index"] for f in ds.failures()}
     skip = ds.done() | failed_before
@@ -282,21 +327,20 @@ def generate(
         "bytes": 0,
         "untouched": 0,
     }
+    run = RunStats()
     t0 = time.perf_counter()
     if todo:
         bar = tqdm(total=len(todo), desc="episodes", unit="ep", disable=not progress)
-        results: Any
-        pool = None
-        if workers == 1:
-            _init_worker(str(ds.root), cfg)
-            import signal
-
-            signal.signal(signal.SIGINT, signal.default_int_handler)
-            results = map(_run_one, todo)
-        else:
-            ctx = mp.get_context("spawn")
-            pool = ctx.Pool(workers, initializer=_init_worker, initargs=(str(ds.root), cfg))
-            results = pool.imap_unordered(_run_one, todo)
+        results = run_tasks(
+            _run_one,
+            todo,
+            backend=backend,
+            workers=workers,
+            address=address,
+            initializer=_init_worker,
+            initargs=(str(ds.root.resolve()), cfg),
+            stats=run,
+        )
         try:
             for r in results:
                 if r["status"] == "ok":
@@ -308,22 +352,21 @@ def generate(
                     ds.record_failure(r["index"], r["reason"])
                     summary["failed"].append(r)
                 bar.update(1)
-        except KeyboardInterrupt:
-            if pool is not None:
-                pool.terminate()
-            bar.close()
-            raise
         finally:
-            if pool is not None:
-                pool.close()
-                pool.join()
-        bar.close()
+            results.close()  # on an error or Ctrl-C: stops the workers
+            bar.close()
     wall = time.perf_counter() - t0
     summary["wall_s"] = wall
     summary["episodes_per_s"] = summary["written"] / wall if wall > 0 else 0.0
     summary["frames_per_s"] = summary["frames"] / wall if wall > 0 else 0.0
     summary["bytes_per_frame"] = summary["bytes"] / summary["frames"] if summary["frames"] else 0.0
     summary["total_done"] = len(ds.done())
+    summary["backend"] = backend
+    summary["workers"] = workers if backend == "local" else run.slots
+    summary["startup_s"] = run.startup_s
+    summary["overhead_ms"] = run.overhead_ms
+    steady = wall - run.startup_s
+    summary["steady_episodes_per_s"] = summary["written"] / steady if steady > 0 else 0.0
     ds.write_stats(compute_stats(ds))
     return summary
 
@@ -336,7 +379,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=DEFAULT_EPISODES,
         help=f"number of episodes (default {DEFAULT_EPISODES}, the paper's size)",
     )
-    p.add_argument("--workers", type=int, default=1, help="parallel processes")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="parallel processes (default 1); with --ray: most tasks in flight (default: the "
+        "cluster's CPUs)",
+    )
+    from ..parallel import add_ray_argument
+
+    add_ray_argument(p, "episodes")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument(
         "--mix",
@@ -384,8 +436,19 @@ def main(args: argparse.Namespace) -> int:
         randomize_scene=not args.no_randomize_scene,
         noise_std=args.noise,
     )
+    from ..parallel import backend_of
+
+    backend, address = backend_of(args)
     try:
-        s = generate(args.out, args.episodes, cfg, workers=args.workers, progress=not args.quiet)
+        s = generate(
+            args.out,
+            args.episodes,
+            cfg,
+            workers=args.workers,
+            progress=not args.quiet,
+            backend=backend,
+            address=address,
+        )
     except KeyboardInterrupt:
         print(
             f"interrupted: finished episodes in {args.out} are kept; re-run the same command "
@@ -399,9 +462,15 @@ def main(args: argparse.Namespace) -> int:
     )
     for f in s["failed"][:10]:
         print(f"  dropped episode {f['index']:06d}: {f['reason']}")
+    where = f"{s['workers']} Ray task slot(s)" if backend == "ray" else f"{s['workers']} worker(s)"
     print(
         f"throughput: {s['episodes_per_s']:.2f} episodes/s, {s['frames_per_s']:.0f} frames/s "
-        f"with {args.workers} worker(s), {s['wall_s']:.1f} s; "
+        f"with {where}, {s['wall_s']:.1f} s; "
         f"{s['bytes_per_frame']:.0f} bytes per frame on disk"
     )
+    if s["written"]:
+        print(
+            f"scheduling: start-up {s['startup_s']:.1f} s, then {s['steady_episodes_per_s']:.2f} "
+            f"episodes/s; overhead {s['overhead_ms']:.1f} ms per episode"
+        )
     return 0
