@@ -25,10 +25,11 @@ Every command passes :class:`SafetyFilter` before it reaches franky:
    the acceleration limit, and only when 2-3 could not brake in time).
 
 A watchdog thread stops the robot when no command arrived for ``watchdog_timeout`` (about two
-control periods; after a zero command it only brakes, without a fault) or, with a sensor attached (:meth:`FrankaRobot.attach_sensor`), when the
+control periods) or, with a sensor attached (:meth:`FrankaRobot.attach_sensor`), when the
 tactile image is older than ``max_frame_age``; franky itself holds each velocity command for
 ``watchdog_timeout`` only and then brakes, so the robot stops even if this process dies. After
-such a safety stop every command raises :class:`SafetyStopError` until :meth:`clear_fault`.
+such a safety stop every command raises :class:`SafetyStopError` until :meth:`clear_fault`
+(a timeout after a zero command, the end of a push, only brakes: no fault).
 ``disconnect()`` (and leaving the ``with`` block, by an exception or Ctrl-C) always stops.
 
 Not verified without the robot: franky's exact signatures across versions (the calls used are
