@@ -294,3 +294,22 @@ def test_calibration_on_the_camera_writes_a_clm_set_the_trainer_reads(tmp_path, 
     assert (
         main(["record", "--calibration", "--config", str(bad), "--out", str(tmp_path / "b")]) == 2
     )
+
+
+def test_the_lab_config_in_docs_hardware_md_is_valid(tmp_path):
+    """The example in the docs parses and every section validates (docs stay true)."""
+    from pathlib import Path
+
+    from strawpush.robots.config import SECTIONS, load_config_file
+
+    text = (Path(__file__).parents[1] / "docs" / "hardware.md").read_text()
+    block = text.split("```toml\n", 1)[1].split("```", 1)[0]
+    f = tmp_path / "lab.toml"
+    f.write_text(block)
+    sections = load_config_file(f)
+    assert set(sections) == {"franka", "camera", "push", "calibration"}
+    cfgs = {name: SECTIONS[name].from_dict(d) for name, d in sections.items()}
+    assert cfgs["franka"].workspace.contains(cfgs["franka"].home_pose)
+    rig = HardwareRig(cfgs["franka"], cfgs["camera"], cfgs["push"], prompt=None)
+    traj = rig.trajectory(np.asarray(cfgs["franka"].home_pose))  # stays in the workspace
+    assert traj.n_steps == 135 and np.abs(traj.twist[:, 1]).max() < 0.1
