@@ -788,7 +788,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=None,
         metavar="FILE",
         help="device config file (.json or .toml) with [sim] [sim_sensor] [franka] [camera] "
-        "[replay] [push] sections; command-line options override it",
+        "[replay] [push] [calibration] sections; command-line options override it",
     )
     g = p.add_argument_group("simulation (--robot sim)")
     g.add_argument("--trajectory", choices=["linear", "circular", "planner"], default=None)
