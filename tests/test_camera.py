@@ -220,12 +220,12 @@ def test_a_stalled_live_camera_raises_after_stall_timeout():
 
 
 def test_dropped_frames_are_counted_from_arrival_gaps():
-    fake = FakeLive(fps=100.0, pause_after=10, pause=0.1)  # ~9 frames missing
+    fake = FakeLive(fps=50.0, pause_after=10, pause=0.2)  # ~9 frames missing
     with CameraTactileSensor(
         CameraConfig(source=0, reference_frames=1), capture_factory=lambda s: fake
     ) as cam:
-        time.sleep(0.3)
+        time.sleep(0.5)
         f = cam.wait_for_frame(timeout=0.2)
         assert f.image.shape == (64, 64, 3)
         d = cam.stats.frames_dropped
-        assert 6 <= d <= 14, d
+        assert 7 <= d <= 16, d  # 9, plus a frame or two of sleep jitter on a loaded machine

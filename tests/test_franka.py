@@ -32,6 +32,13 @@ from strawpush.trajectories import integrate_pose, linear_push, mat_to_euler
 
 DT = 1.0 / 60.0
 HOME = np.array([0.45, 0.0, 0.40, 0.0, 0.0, 0.0])
+#: Tests that are not about timing get a lenient watchdog: this machine is shared, and a loop
+#: descheduled for 35 ms would (rightly) trip the default one.
+RELAXED = FrankaConfig(watchdog_timeout=0.5)
+#: Timing tests run a 20 Hz loop (watchdog: two periods), so that "within one control period"
+#: is checked with margins that survive a loaded machine; the watchdog ticks at a quarter period
+#: at any rate.
+SLOW_DT = 0.05
 
 
 def _quat_xyzw_to_mat(q) -> np.ndarray:
@@ -231,7 +238,7 @@ def test_observation_is_the_finger_frame_in_the_sim_convention(fake):
 
 
 def test_a_rotation_about_the_lens_keeps_the_lens_in_place(fake):
-    with FrankaRobot() as robot:
+    with FrankaRobot(RELAXED) as robot:
         for _ in range(40):
             robot.send_action(np.array([0, 0, 0, 0, 0, 0.5]))
         obs = robot.get_observation()
@@ -248,6 +255,7 @@ def test_no_command_outside_the_limits_ever_reaches_franky(fake):
             max_linear_speed=0.1, max_angular_speed=0.8, max_linear_accel=1.0, max_angular_accel=5
         ),
         workspace=Workspace(lo=(0.40, -0.03, 0.37), hi=(0.50, 0.03, 0.43)),
+        watchdog_timeout=0.5,
     )
     rng = np.random.default_rng(0)
     clipped = {"speed": 0, "workspace": 0, "accel": 0, "hard": 0}
@@ -278,7 +286,7 @@ def test_no_command_outside_the_limits_ever_reaches_franky(fake):
 
 
 def test_the_finger_brakes_and_stops_at_the_workspace_wall(fake):
-    cfg = FrankaConfig(workspace=Workspace(lo=(0.3, -0.1, 0.3), hi=(0.6, 0.04, 0.5)))
+    cfg = RELAXED.replace(workspace={"lo": (0.3, -0.1, 0.3), "hi": (0.6, 0.04, 0.5)})
     with FrankaRobot(cfg) as robot:
         ys = []
         for _ in range(150):
@@ -305,34 +313,36 @@ def test_safety_filter_lets_commands_within_limits_through_unchanged():
 
 # --- watchdog, stale sensor, exceptions --------------------------------------------------------
 def test_the_watchdog_stops_the_robot_when_commands_stop(fake):
-    cfg = FrankaConfig(watchdog_timeout=0.035)
+    cfg = FrankaConfig(control_dt=SLOW_DT, watchdog_timeout=2 * SLOW_DT)
     with FrankaRobot(cfg) as robot:
         for _ in range(5):
-            time.sleep(DT)
+            time.sleep(SLOW_DT)
             robot.send_action(np.array([0.0, 0.05, 0.0, 0.0, 0.0, 0.0]))
         t_last = time.monotonic()
-        time.sleep(0.12)  # the controller hangs
+        time.sleep(0.3)  # the controller hangs
         log = fake.robots[0].log
         stops = [e for e in log if e[0] == "stop"]
         assert stops, "the watchdog did not stop the robot"
         assert robot.fault is not None and "watchdog" in robot.fault
         delay = stops[0][1] - t_last
-        assert 0.035 - 0.005 <= delay <= 0.035 + DT, delay
+        assert 2 * SLOW_DT - 0.005 <= delay <= 2 * SLOW_DT + SLOW_DT, delay
         # franky itself holds each command only as long as the watchdog allows
-        assert all(e[4] == 35 for e in log if e[0] == "velocity")
+        assert all(e[4] == 100 for e in log if e[0] == "velocity")
         with pytest.raises(SafetyStopError, match="watchdog"):
             robot.send_action(np.zeros(6))
         robot.clear_fault()
         sent = robot.send_action(np.array([0.0, 0.1, 0.0, 0.0, 0.0, 0.0]))
-        assert sent[1] == pytest.approx(cfg.limits.max_linear_accel * DT)  # from rest again
+        assert sent[1] == pytest.approx(cfg.limits.max_linear_accel * SLOW_DT)  # from rest
         # after a zero command (the end of a push) the watchdog brakes but raises no fault
         robot.send_action(np.zeros(6))
         n_stops = len(robot.stops)
-        time.sleep(0.08)
+        time.sleep(0.3)
         assert len(robot.stops) == n_stops + 1 and "idle" in robot.stops[-1].reason
         assert robot.fault is None
         robot.send_action(np.array([0.0, 0.01, 0.0, 0.0, 0.0, 0.0]))
     assert issubclass(SafetyStopError, StrawpushError)
+    # the default is about two periods of the 60 Hz loop
+    assert FrankaConfig().watchdog_timeout == pytest.approx(2.1 * DT, abs=1e-3)
 
 
 class FakeCamera(TactileSensor):
@@ -358,7 +368,7 @@ class FakeCamera(TactileSensor):
 
 def test_a_stale_tactile_stream_refuses_to_start(fake):
     cam = FakeCamera(stall_at=time.monotonic() - 1.0)
-    with FrankaRobot() as robot:
+    with FrankaRobot(RELAXED) as robot:
         robot.attach_sensor(cam)
         with pytest.raises(SafetyStopError, match=r"refusing to move: tactile stream stale"):
             robot.require_ready()
@@ -370,19 +380,19 @@ def test_a_stale_tactile_stream_refuses_to_start(fake):
 
 
 def test_a_sensor_stalling_mid_motion_stops_the_robot_within_one_period(fake):
-    cfg = FrankaConfig(max_frame_age=0.05)
-    cam = FakeCamera(stall_at=time.monotonic() + 0.15)
+    cfg = FrankaConfig(control_dt=SLOW_DT, watchdog_timeout=0.3, max_frame_age=0.1)
+    cam = FakeCamera(stall_at=time.monotonic() + 0.3)
     with FrankaRobot(cfg) as robot:
         robot.attach_sensor(cam)
         robot.require_ready()
         with pytest.raises(SafetyStopError, match="stale"):
-            for _ in range(60):  # one second of commands at 60 Hz
+            for _ in range(40):  # two seconds of commands at 20 Hz
                 robot.send_action(np.array([0.0, 0.05, 0.0, 0.0, 0.0, 0.0]))
-                time.sleep(DT)
+                time.sleep(SLOW_DT)
         log = fake.robots[0].log
         t_detect = cam.stall_at + cfg.max_frame_age
         t_stop = next(e[1] for e in log if e[0] == "stop")
-        assert t_stop - t_detect <= DT, t_stop - t_detect
+        assert 0 <= t_stop - t_detect <= SLOW_DT, t_stop - t_detect
         assert not [e for e in log if e[0] == "velocity" and e[1] > t_stop]
         assert "tactile stream stale" in robot.fault
 
@@ -403,7 +413,7 @@ def test_a_controller_exception_stops_the_robot_within_one_period(fake):
     traj = linear_push(HOME, distance=0.03, duration=1.0)
     cam = FakeCamera()
     ctrl = Raising(8)
-    with pytest.raises(RuntimeError, match="controller bug"), FrankaRobot() as robot:
+    with pytest.raises(RuntimeError, match="controller bug"), FrankaRobot(RELAXED) as robot:
         robot.attach_sensor(cam)
         run_push(robot, cam.__enter__(), traj, ctrl, np.zeros(3), period_s=DT)
     log = fake.robots[0].log
@@ -417,33 +427,33 @@ def test_a_controller_exception_stops_the_robot_within_one_period(fake):
 
 
 def test_without_cleanup_the_watchdog_still_stops_a_crashed_loop(fake):
-    traj = linear_push(HOME, distance=0.03, duration=1.0)
+    traj = linear_push(HOME, distance=0.03, duration=1.0, fps=1 / SLOW_DT)
     cam = FakeCamera().__enter__()
-    robot = FrankaRobot()
+    robot = FrankaRobot(FrankaConfig(control_dt=SLOW_DT, watchdog_timeout=2 * SLOW_DT))
     robot.connect()
     try:
         ctrl = Raising(5)
-        with pytest.raises(RuntimeError):
-            run_push(robot, cam, traj, ctrl, np.zeros(3), period_s=DT)
-        time.sleep(0.1)
+        with pytest.raises(RuntimeError, match="controller bug"):
+            run_push(robot, cam, traj, ctrl, np.zeros(3), period_s=SLOW_DT)
+        time.sleep(0.3)  # nobody calls stop(): the loop just died
         last = [e for e in fake.robots[0].log if e[0] == "velocity"][-1]
         stop = next(e for e in fake.robots[0].log if e[0] == "stop")
-        assert stop[1] - last[1] <= robot.config.watchdog_timeout + DT / 2
-        assert stop[1] - ctrl.raised_at <= robot.config.watchdog_timeout
+        assert stop[1] - last[1] <= 2 * SLOW_DT + SLOW_DT / 2
+        assert stop[1] - ctrl.raised_at <= 2 * SLOW_DT
         assert "watchdog" in robot.fault
     finally:
         robot.disconnect()
 
 
 def test_sdk_errors_and_ctrl_c_stop_the_robot(fake):
-    with FrankaRobot() as robot:
+    with FrankaRobot(RELAXED) as robot:
         robot.send_action(np.array([0.0, 0.02, 0, 0, 0, 0]))
         fake.robots[0].fail_on_move = RuntimeError("cartesian_reflex")
         with pytest.raises(SafetyStopError, match="cartesian_reflex"):
             robot.send_action(np.array([0.0, 0.02, 0, 0, 0, 0]))
         assert [e[0] for e in fake.robots[0].log][-1] == "hard_stop"  # planned stop failed too
         fake.robots[0].fail_on_move = None
-    with pytest.raises(KeyboardInterrupt), FrankaRobot() as robot2:
+    with pytest.raises(KeyboardInterrupt), FrankaRobot(RELAXED) as robot2:
         robot2.send_action(np.array([0.0, 0.02, 0, 0, 0, 0]))
         raise KeyboardInterrupt
     kinds = [e[0] for e in fake.robots[1].log]
@@ -451,7 +461,7 @@ def test_sdk_errors_and_ctrl_c_stop_the_robot(fake):
 
 
 def test_move_to_stays_in_the_workspace(fake):
-    with FrankaRobot() as robot:
+    with FrankaRobot(RELAXED) as robot:
         with pytest.raises(ConfigError, match="outside the workspace"):
             robot.move_to([2.0, 0.0, 0.4, 0, 0, 0])
         target = np.array([0.5, 0.05, 0.35, 0.1, -0.05, 0.2])

@@ -165,7 +165,8 @@ def test_franka_and_camera_recording_writes_real_episodes(tmp_path, monkeypatch,
     video = _video(tmp_path / "tactile.avi")
     cfg = tmp_path / "lab.toml"
     cfg.write_text(
-        "[franka]\nhost = '10.0.0.2'\n[franka.limits]\nmax_linear_speed = 0.2\n"
+        "[franka]\nhost = '10.0.0.2'\nwatchdog_timeout = 0.3\n"
+        "[franka.limits]\nmax_linear_speed = 0.2\n"
         f"[camera]\nsource = '{video}'\nloop = true\nreference_frames = 3\n"
         "[push]\ntrajectory = 'linear'\ndistance = 0.03\nduration = 0.3\nhold = 0.0\nzone = 2\n"
     )
