@@ -15,7 +15,7 @@ from strawpush.control.open_loop import OpenLoop
 from strawpush.data.store import Dataset
 from strawpush.data.tools import validate
 from strawpush.errors import ConfigError
-from strawpush.record import HardwareRig, make_controller
+from strawpush.record import HardwareRig, controller_names, make_controller
 from strawpush.robots.config import CameraConfig, FrankaConfig, PushConfig
 from strawpush.robots.franka import SafetyStopError
 from test_franka import check_limits, make_fake_franky
@@ -255,6 +255,32 @@ def test_controllers_are_found_by_name_or_path():
         make_controller("collections:OrderedDict")
     with pytest.raises(ConfigError, match="cannot be imported"):
         make_controller("no_such_module:X")
+
+
+def test_builtin_controllers_without_a_registry(monkeypatch):
+    monkeypatch.setattr("strawpush.record._registry", lambda: (None, set()))
+    assert controller_names() == ["open_loop"]
+    assert isinstance(make_controller("open_loop"), OpenLoop)
+    with pytest.raises(ConfigError, match="uses no model weights"):
+        make_controller("open_loop", clm="runs/clm")
+    with pytest.raises(ConfigError, match=r"unknown controller 'pd'; available: open_loop"):
+        make_controller("pd")
+
+
+def test_registered_controllers_come_from_the_control_package(monkeypatch):
+    import strawpush.control as control
+
+    made = []
+
+    def fake_make(name, clm=None, tfm=None):
+        made.append((name, clm, tfm))
+        return OpenLoop()
+
+    monkeypatch.setattr(control, "make_controller", fake_make, raising=False)
+    monkeypatch.setattr(control, "CONTROLLERS", ("open_loop", "mpc9"), raising=False)
+    assert "mpc9" in controller_names()
+    assert isinstance(make_controller("mpc9", clm="runs/clm"), OpenLoop)
+    assert made == [("mpc9", "runs/clm", None)]
 
 
 # --- CLM calibration on the real sensor ---------------------------------------------------------

@@ -94,31 +94,37 @@ BUILTIN_CONTROLLERS: dict[str, str] = {"open_loop": "strawpush.control.open_loop
 
 
 # --- controllers -----------------------------------------------------------------------------
-def _registry() -> Callable[[str], Any] | None:
+def _registries() -> list[Any]:
+    """Where controllers are registered: the control package and its ``registry`` module."""
     from . import control
 
-    for name in ("make_controller", "get_controller", "controller_by_name"):
-        fn = getattr(control, name, None)
-        if callable(fn):
-            return fn
-    return None
+    out: list[Any] = [control]
+    try:
+        out.append(importlib.import_module(".control.registry", __package__))
+    except ImportError:
+        pass
+    return out
+
+
+def _registry() -> tuple[Callable[..., Any] | None, set[str]]:
+    """The control package's ``make_controller`` (if any) and the names it knows."""
+    fn: Callable[..., Any] | None = None
+    names: set[str] = set()
+    for src in _registries():
+        f = getattr(src, "make_controller", None)
+        if fn is None and callable(f):
+            fn = f
+        reg = getattr(src, "CONTROLLERS", None)
+        if isinstance(reg, dict):
+            names |= set(reg)
+        elif isinstance(reg, (list, tuple, set, frozenset)):
+            names |= {str(n) for n in reg}
+    return fn, names
 
 
 def controller_names() -> list[str]:
     """Names ``--controller`` accepts (besides ``module:Class``)."""
-    from . import control
-
-    names = set(BUILTIN_CONTROLLERS)
-    for attr in ("CONTROLLERS", "CONTROLLER_NAMES"):
-        reg = getattr(control, attr, None)
-        if isinstance(reg, dict):
-            names |= set(reg)
-        elif isinstance(reg, (list, tuple)):
-            names |= set(map(str, reg))
-    fn = getattr(control, "controller_names", None)
-    if callable(fn):
-        names |= set(fn())
-    return sorted(names)
+    return sorted(set(BUILTIN_CONTROLLERS) | _registry()[1])
 
 
 def _load(path: str) -> Any:
@@ -129,28 +135,29 @@ def _load(path: str) -> Any:
         raise ConfigError(f"controller {path!r} cannot be imported ({e})") from e
 
 
-def make_controller(name: str) -> Any:
-    """A controller by name: the control package's registry, the built-ins, or a
-    ``module:Class`` path (a class taking no arguments)."""
+def make_controller(name: str, clm: str | None = None, tfm: str | None = None) -> Any:
+    """A controller by name - the control package's registry (``make_controller``), the
+    built-ins, or a ``module:Class`` path (a class taking no arguments). ``clm`` / ``tfm``:
+    model weights for the controllers that use them (passed to the registry)."""
     from .control.base import Controller
 
+    weights = {k: v for k, v in (("clm", clm), ("tfm", tfm)) if v is not None}
+    fn, names = _registry()
     if ":" in name:
+        if weights:
+            raise ConfigError("--clm / --tfm apply to registered controllers, not module:Class")
         obj = _load(name)()
+    elif fn is not None and name in names:
+        obj = fn(name, **weights)
+    elif name in BUILTIN_CONTROLLERS:
+        if weights:
+            raise ConfigError(f"{name} uses no model weights; drop --clm / --tfm")
+        obj = _load(BUILTIN_CONTROLLERS[name])()
     else:
-        fn = _registry()
-        obj = None
-        if fn is not None:
-            try:
-                obj = fn(name)
-            except (KeyError, ValueError, ConfigError):
-                obj = None
-        if obj is None:
-            if name not in BUILTIN_CONTROLLERS:
-                raise ConfigError(
-                    f"unknown controller {name!r}; available: {', '.join(controller_names())} "
-                    "(or a module:Class path)"
-                )
-            obj = _load(BUILTIN_CONTROLLERS[name])()
+        raise ConfigError(
+            f"unknown controller {name!r}; available: {', '.join(controller_names())} "
+            "(or a module:Class path)"
+        )
     if not isinstance(obj, Controller):
         raise ConfigError(f"controller {name!r} is a {type(obj).__name__}, not a Controller")
     return obj
@@ -524,8 +531,11 @@ def record(
     rig: Rig,
     controller: str = "open_loop",
     progress: bool = True,
+    clm: str | None = None,
+    tfm: str | None = None,
 ) -> dict[str, Any]:
-    """Record (or resume) ``episodes`` episodes with ``controller`` on ``rig`` into ``out``.
+    """Record (or resume) ``episodes`` episodes with ``controller`` on ``rig`` into ``out``
+    (``clm`` / ``tfm``: weights for the controllers that use them).
 
     Returns a summary. Exceptions other than unstable sim physics stop the recording (the rig
     stops the robot); the episodes written before stay intact.
@@ -539,12 +549,14 @@ def record(
 
     if episodes < 1:
         raise ConfigError(f"--episodes must be >= 1, got {episodes}")
-    ctrl = make_controller(controller)
+    ctrl = make_controller(controller, clm=clm, tfm=tfm)
     config = {
         "recorder": RECORDER_VERSION,
         "robot": rig.robot_kind,
         "sensor": rig.sensor_kind,
         "controller": controller,
+        **({"clm": str(clm)} if clm is not None else {}),
+        **({"tfm": str(tfm)} if tfm is not None else {}),
         "devices": rig.config(),
     }
     ds = Dataset.create(out, "push", config, fps=rig.fps)
@@ -780,8 +792,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--controller",
         default="open_loop",
-        help="controller name (open_loop, ... as the control package provides) or module:Class",
+        help="controller name (open_loop, pd, dfpc: as the control package provides) or "
+        "module:Class",
     )
+    p.add_argument("--clm", default=None, metavar="RUN", help="CLM weights for pd / dfpc")
+    p.add_argument("--tfm", default=None, metavar="RUN", help="TFM weights for dfpc")
     p.add_argument(
         "--config",
         type=Path,
@@ -867,7 +882,15 @@ def main(args: argparse.Namespace) -> int:
         return _calibrate(args)
     rig = rig_from_args(args)
     try:
-        s = record(args.out, args.episodes, rig, args.controller, progress=not args.quiet)
+        s = record(
+            args.out,
+            args.episodes,
+            rig,
+            args.controller,
+            progress=not args.quiet,
+            clm=args.clm,
+            tfm=args.tfm,
+        )
     except KeyboardInterrupt:
         print(
             f"interrupted: the robot was stopped; finished episodes in {args.out} are kept; "
