@@ -100,6 +100,12 @@ def _parser() -> argparse.ArgumentParser:
         sub.add_parser("latency", help="d-FPC inference latency: TFM rollout + CLM, one core")
     )
 
+    from .bench import run as bench_run
+
+    bench_run.add_arguments(
+        sub.add_parser("bench", help="the paper's Tables I-III: open loop vs PD vs d-FPC")
+    )
+
     v = sub.add_parser("view", help="interactive MuJoCo viewer of a push (needs a display)")
     v.add_argument("--scene", choices=["single", "cluster"], default="cluster")
     v.add_argument("--zone", type=int, choices=[1, 2, 3], default=3)
@@ -155,6 +161,10 @@ def main(argv: list[str] | None = None) -> int:
             from .models import latency
 
             return int(latency.main(args) or 0)
+        elif args.command == "bench":
+            from .bench import run as bench_run
+
+            return int(bench_run.main(args) or 0)
         elif args.command == "snapshot":
             _snapshot(args)
         elif args.command == "view":

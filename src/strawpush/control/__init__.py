@@ -1,6 +1,6 @@
 """Controllers: open loop, PD tactile servoing and d-FPC, behind one interface."""
 
-from .base import ControlContext, ControlObservation, Controller, planned_poses, residual_twist
+from .base import ControlContext, Controller, ControlObservation, planned_poses, residual_twist
 from .runner import PushLog, run_push
 
 __all__ = [

@@ -73,7 +73,7 @@ class Controller(abc.ABC):
     #: short name used in tables and on the command line
     name: str = "controller"
 
-    def reset(self, context: ControlContext) -> None:  # noqa: B027 - optional hook
+    def reset(self, context: ControlContext) -> None:
         """Start a new push."""
         self.context = context
 

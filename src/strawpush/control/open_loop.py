@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .base import ControlObservation, Controller
+from .base import Controller, ControlObservation
 
 __all__ = ["OpenLoop"]
 

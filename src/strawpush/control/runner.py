@@ -23,7 +23,7 @@ import numpy as np
 from .. import constants as C
 from ..robots.base import Robot, TactileSensor
 from ..trajectories import Trajectory, integrate_pose
-from .base import ControlContext, ControlObservation, Controller, residual_twist
+from .base import ControlContext, Controller, ControlObservation, residual_twist
 
 __all__ = ["PushLog", "run_push"]
 

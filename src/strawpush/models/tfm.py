@@ -1021,3 +1021,73 @@ def _main(argv: Sequence[str] | None = None) -> int:
 
 if __name__ == "__main__":
     raise SystemExit(_main())
+
+
+# ------------------------------------------------------------------------------------------------
+# online use (d-FPC)
+# ------------------------------------------------------------------------------------------------
+class TFMPredictor:
+    """The TFM for a controller: feed each new frame with :meth:`observe`, then :meth:`predict`
+    the next ``horizon`` frames for planned poses.
+
+    ``tfm``: a run folder / checkpoint path, a loaded :class:`TFM`, or None for the shipped
+    ``weights/tfm_default.pt``. Keeps the last ``context`` frames (float tensors, converted once
+    per frame) and measured poses; a prediction is one :func:`rollout` without input checks
+    (the inputs are checked as they come in).
+    """
+
+    def __init__(self, tfm: Any = None, context: int | None = None):
+        model: nn.Module
+        if isinstance(tfm, TFM):
+            model, cfg = tfm, {"context": tfm.context, "horizon": tfm.horizon}
+        else:
+            from .train import load_checkpoint
+
+            path = Path(tfm) if tfm is not None else DEFAULT_TFM_WEIGHTS
+            model, cfg = load_checkpoint(path, "tfm")
+        if not isinstance(model, TFM):  # pragma: no cover - get_task("tfm") builds TFM
+            raise ConfigError(f"{tfm}: not a TFM")
+        self.model = model.float().eval()
+        self.context = int(context or cfg["context"])
+        if self.context < 1:
+            raise ConfigError(f"TFMPredictor: context must be >= 1, got {self.context}")
+        self.reset()
+
+    def reset(self) -> None:
+        self._frames: list[Tensor] = []
+        self._poses: list[Tensor] = []
+
+    @property
+    def ready(self) -> bool:
+        return len(self._frames) >= self.context
+
+    def observe(self, image: np.ndarray, pose: np.ndarray) -> None:
+        img = np.asarray(image)
+        if img.shape != (64, 64, 3) or img.dtype != np.uint8:
+            raise ConfigError(
+                f"TFMPredictor: image must be uint8 (64, 64, 3), got {img.dtype} {img.shape}"
+            )
+        p = np.asarray(pose, dtype=np.float32)
+        if p.shape != (POSE_DIM,) or not np.all(np.isfinite(p)):
+            raise ConfigError(f"TFMPredictor: pose must be 6 finite numbers, got {pose!r}")
+        self._frames.append(torch.from_numpy(img.astype(np.float32) / 255.0).permute(2, 0, 1))
+        self._poses.append(torch.from_numpy(p))
+        if len(self._frames) > self.context:
+            del self._frames[0], self._poses[0]
+
+    def predict(self, planned_poses: np.ndarray) -> Tensor:
+        """Predicted frames (H, 3, 64, 64) in [0, 1] for planned poses (H, 6)."""
+        if not self.ready:
+            raise ConfigError(
+                f"TFMPredictor: {len(self._frames)} frames observed, {self.context} needed"
+            )
+        plan = torch.as_tensor(np.asarray(planned_poses, dtype=np.float32))
+        if plan.ndim != 2 or plan.shape[1] != POSE_DIM or not torch.isfinite(plan).all():
+            raise ConfigError(
+                f"TFMPredictor: planned poses must be finite (H, 6), got {tuple(plan.shape)}"
+            )
+        with torch.inference_mode():
+            out = self.model(
+                torch.stack(self._frames)[None], torch.stack(self._poses)[None], plan[None]
+            )
+        return out[0]

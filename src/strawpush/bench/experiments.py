@@ -1,0 +1,221 @@
+"""The paper's experiments in simulation: Tables I-III, open loop vs PD vs d-FPC.
+
+* **Table I** - single stem, linear push (1-DOF along base y), contact zones 1, 2, 3.
+* **Table II** - linear vs circular (3-DOF: y, z and the 45-degree wrist turn) pushes, single
+  stem, zones 1, 2, 3.
+* **Table III** - cluster (five berries), linear and circular pushes, zone 3.
+
+Each case runs ``trials`` seeded trials per controller. Trial ``i`` of a case draws its scene
+variation from ``(seed, i)``: the contact offset along the cone axis (+-1 mm), the plant's
+position (``jitter`` 2 mm) and the stem stiffness (+-10 %); every controller of a case sees the
+same variations. Each trial's metrics (:mod:`strawpush.bench.metrics`) are computed twice: from
+the simulator's ground-truth location (``gt``) and from the CLM's estimate on the recorded frames
+(``clm``: what the paper could measure on the real robot; the same shipped CLM for every
+controller, run after the trial, outside the timed control step).
+
+A trial where the stem is never touched, or whose physics fails, is marked (``status``) and left
+out of the means; the table counts them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..errors import ConfigError, PhysicsError
+from .metrics import trial_metrics
+
+__all__ = [
+    "TABLES",
+    "BenchConfig",
+    "Case",
+    "TrialSpec",
+    "cases_for",
+    "run_trial",
+    "trial_options",
+]
+
+
+@dataclass(frozen=True)
+class Case:
+    table: str
+    scene: str
+    trajectory: str
+    zone: int
+
+    @property
+    def key(self) -> str:
+        return f"{self.table}/{self.scene}/{self.trajectory}/zone{self.zone}"
+
+
+def _table_cases(table: str, zones: Sequence[int]) -> list[Case]:
+    if table == "I":
+        return [Case("I", "single", "linear", z) for z in zones]
+    if table == "II":
+        return [Case("II", "single", t, z) for t in ("linear", "circular") for z in zones]
+    if table == "III":
+        return [Case("III", "cluster", t, 3) for t in ("linear", "circular")]
+    raise ConfigError(f"unknown table {table!r}; choose from I, II, III")
+
+
+TABLES = ("I", "II", "III")
+
+
+def cases_for(tables: Sequence[str], zones: Sequence[int] = (1, 2, 3)) -> list[Case]:
+    """The cases of the given tables (Table II's linear rows are Table I's pushes again)."""
+    for z in zones:
+        if z not in (1, 2, 3):
+            raise ConfigError(f"zones must be 1, 2 or 3, got {z!r}")
+    out: list[Case] = []
+    for t in tables:
+        out += _table_cases(t, zones)
+    return out
+
+
+@dataclass(frozen=True)
+class BenchConfig:
+    """Controllers (name -> settings), trials per case, seed and weights."""
+
+    controllers: dict[str, dict[str, Any]] = field(
+        default_factory=lambda: {"open_loop": {}, "pd": {}, "dfpc": {}}
+    )
+    trials: int = 5
+    seed: int = 0
+    clm: str | None = None
+    tfm: str | None = None
+    offset_mm: float = 1.0
+    jitter_m: float = 0.002
+    stiffness_spread: float = 0.1
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    case: Case
+    controller: str
+    trial: int
+
+
+def trial_options(case: Case, trial: int, cfg: BenchConfig):
+    """The TaskOptions of trial ``trial`` of ``case`` (identical for every controller)."""
+    from ..scene import StemConfig
+    from ..task import TaskOptions
+
+    rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, trial, 4242]))
+    offset = rng.uniform(-cfg.offset_mm, cfg.offset_mm) / 1000.0
+    stiff = StemConfig.stiffness * (1 + rng.uniform(-cfg.stiffness_spread, cfg.stiffness_spread))
+    return TaskOptions(
+        trajectory=case.trajectory,
+        scene=case.scene,
+        zone=case.zone,
+        contact_offset=float(offset),
+        jitter=cfg.jitter_m,
+        stem_stiffness=float(stiff),
+        seed=int(rng.integers(0, 2**31 - 1)),
+    )
+
+
+_CONTROLLER_CACHE: dict[tuple, Any] = {}
+_ESTIMATOR: dict[Any, Any] = {}
+
+
+def _controller(name: str, cfg: BenchConfig):
+    from ..control.registry import make_controller
+
+    settings = cfg.controllers.get(name)
+    if settings is None:
+        raise ConfigError(f"controller {name!r} is not configured in this benchmark")
+    key = (name, repr(sorted(settings.items())), cfg.clm, cfg.tfm)
+    if key not in _CONTROLLER_CACHE:
+        _CONTROLLER_CACHE[key] = make_controller(name, clm=cfg.clm, tfm=cfg.tfm, **settings)
+    return _CONTROLLER_CACHE[key]
+
+
+def _estimator(cfg: BenchConfig):
+    from ..control.perception import ContactEstimator
+
+    if cfg.clm not in _ESTIMATOR:
+        _ESTIMATOR[cfg.clm] = ContactEstimator(cfg.clm)
+    return _ESTIMATOR[cfg.clm]
+
+
+def run_trial(spec: TrialSpec, cfg: BenchConfig, threads: int = 1) -> dict[str, Any]:
+    """Run one trial; returns its record: spec, status, metrics ``gt`` and ``clm``, series."""
+    import torch
+
+    from ..control.runner import run_push
+    from ..task import PushTask
+
+    torch.set_num_threads(threads)
+    options = trial_options(spec.case, spec.trial, cfg)
+    rec: dict[str, Any] = {
+        "table": spec.case.table,
+        "case": spec.case.key,
+        "scene": spec.case.scene,
+        "trajectory": spec.case.trajectory,
+        "zone": spec.case.zone,
+        "controller": spec.controller,
+        "trial": spec.trial,
+        "options": {k: v for k, v in dataclasses.asdict(options).items() if v is not None},
+    }
+    ctrl = _controller(spec.controller, cfg)
+    t0 = time.perf_counter()
+    task = PushTask(options)
+    try:
+        log = run_push(
+            task.robot,
+            task.sensor,
+            task.trajectory,
+            ctrl,
+            task.pivot_finger,
+            task.scene_config.facing,
+            finger_length_mm=task.finger_length_mm,
+            truth=task.physics.contact_state,
+            keep_images=True,
+        )
+    except PhysicsError as e:
+        rec.update(status="failed", error=str(e), wall_s=time.perf_counter() - t0)
+        return rec
+    L = task.finger_length_mm
+    gt = np.array([c.location_mm if c.in_contact else np.nan for c in log.truth[1:]])
+    est = _estimator(cfg)
+    est.set_reference(log.reference_image)
+    assert log.tactile is not None and log.reference_image is not None
+    frames = log.tactile[1:]
+    touched = np.array([est.in_contact(f) for f in frames])
+    clm = np.full(len(frames), np.nan)
+    if touched.any():
+        clm[touched] = est.locate_mm(frames[touched])
+    rate = log.rate[1:]
+    rec["status"] = "ok" if np.isfinite(gt).any() else "untouched"
+    rec["gt"] = trial_metrics(gt, rate, log.compute_s, L)
+    rec["clm"] = trial_metrics(clm, rate, log.compute_s, L)
+    rec["reference_mm"] = task.reference_location_mm
+    rec["finger_length_mm"] = L
+    rec["wall_s"] = time.perf_counter() - t0
+    rec["series"] = {
+        "t": log.timestamp[1:].tolist(),
+        "gt_mm": [None if not np.isfinite(x) else float(x) for x in gt],
+        "clm_mm": [None if not np.isfinite(x) else float(x) for x in clm],
+        "rate": rate.tolist(),
+    }
+    return rec
+
+
+def run_specs(
+    specs: Sequence[TrialSpec],
+    cfg: BenchConfig,
+    progress: Callable[[dict], None] | None = None,
+) -> list[dict]:
+    """Run trials in this process, in order."""
+    out = []
+    for s in specs:
+        r = run_trial(s, cfg)
+        out.append(r)
+        if progress is not None:
+            progress(r)
+    return out

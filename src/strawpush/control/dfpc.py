@@ -1,0 +1,128 @@
+"""Deep functional predictive control (d-FPC, Nazari et al.).
+
+At every control step the tactile forward model (TFM) is rolled out over the horizon with the
+poses the reference push will command next (:func:`~strawpush.control.base.planned_poses`), the
+CLM reads the stem location ``s_i`` on each predicted frame, and with the errors
+``e_i = (s_ref - s_i) / L`` (normalised by the finger length ``L``; ``e_0`` is the current
+frame's) and their steps ``de_i = e_i - e_i-1``
+
+    a_res = -sum_i (kp_i * e_i + kd_i * de_i),    i = 1 .. H          [rad/s]
+
+is added to the reference as a wrist rotation rate about the contact line. ``kp``/``kd`` are
+per-horizon-step gains (length H); a zero gain skips nothing in the TFM (the rollout is
+autoregressive) but the CLM is only run on the frames whose gains are not both zero. Before the
+reference location is known (contact seen and settled, as for PD) and while fewer than
+``context`` frames are in, the rate is 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..errors import ConfigError
+from .base import ControlContext, Controller, ControlObservation, planned_poses
+from .pd import ReferenceTracker, _finite
+from .perception import ContactEstimator
+
+__all__ = ["DFPCConfig", "DFPCController"]
+
+
+def _gains(name: str, v: Any, horizon: int) -> tuple[float, ...]:
+    try:
+        g = tuple(float(x) for x in v)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{name} must be a list of {horizon} numbers, got {v!r}") from None
+    if len(g) != horizon:
+        raise ConfigError(f"{name} must have one gain per horizon step ({horizon}), got {len(g)}")
+    if not all(np.isfinite(x) and x >= 0 for x in g):
+        raise ConfigError(f"{name} gains must be finite and >= 0, got {v!r}")
+    return g
+
+
+@dataclass(frozen=True)
+class DFPCConfig:
+    """Per-horizon-step gains and the reference settling (see the module docstring)."""
+
+    horizon: int = 10
+    kp: tuple[float, ...] = field(default_factory=lambda: (1.0,) * 10)
+    kd: tuple[float, ...] = field(default_factory=lambda: (0.125,) * 10)
+    settle: int = 2
+    ref_frames: int = 4
+    max_rate: float = 1.0
+
+    def __post_init__(self) -> None:
+        if isinstance(self.horizon, bool) or not isinstance(self.horizon, int) or self.horizon < 1:
+            raise ConfigError(f"horizon must be an integer >= 1, got {self.horizon!r}")
+        object.__setattr__(self, "kp", _gains("kp", self.kp, self.horizon))
+        object.__setattr__(self, "kd", _gains("kd", self.kd, self.horizon))
+        _finite("max_rate", self.max_rate, 0.0, 10.0)
+        for name in ("settle", "ref_frames"):
+            v = getattr(self, name)
+            lo = 1 if name == "ref_frames" else 0
+            if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+                raise ConfigError(f"{name} must be an integer >= {lo}, got {v!r}")
+
+
+class DFPCController(Controller):
+    """d-FPC on a TFM (``tfm``: run folder / checkpoint / loaded model; None = shipped) and a
+    CLM (same; or a :class:`ContactEstimator`)."""
+
+    name = "dfpc"
+
+    def __init__(
+        self, config: DFPCConfig | None = None, tfm: Any = None, clm: Any = None, **overrides: Any
+    ):
+        import torch
+
+        from ..models.tfm import TFMPredictor
+
+        cfg = config or DFPCConfig()
+        if overrides:
+            cfg = DFPCConfig(**{**cfg.__dict__, **overrides})
+        self.config = cfg
+        self._torch = torch
+        self.estimator = clm if isinstance(clm, ContactEstimator) else ContactEstimator(clm)
+        # a TFMPredictor, or anything with its observe/predict/reset/ready (e.g. a test double)
+        is_predictor = all(hasattr(tfm, a) for a in ("observe", "predict", "reset", "ready"))
+        self.predictor = tfm if is_predictor else TFMPredictor(tfm)
+        self.tracker = ReferenceTracker(self.estimator, cfg.settle, cfg.ref_frames)
+        kp, kd = np.asarray(cfg.kp), np.asarray(cfg.kd)
+        self._kp, self._kd = kp, kd
+        # frames whose error enters the sum: e_i for kp_i or kd_i, e_i-1 for kd_i
+        need = (kp != 0) | (kd != 0)
+        need_prev = np.zeros_like(need)
+        need_prev[:-1] = kd[1:] != 0
+        self._read = np.flatnonzero(need | need_prev)
+        self.last_prediction_mm = np.full(cfg.horizon, np.nan)
+
+    def reset(self, context: ControlContext) -> None:
+        super().reset(context)
+        self.estimator.set_reference(context.reference_image)
+        self.tracker.reset()
+        self.predictor.reset()
+        self.last_prediction_mm = np.full(self.config.horizon, np.nan)
+
+    def act(self, obs: ControlObservation) -> float:
+        c = self.config
+        self.predictor.observe(obs.image, obs.ee_pose)
+        s0 = self.tracker.update(obs.k, obs.image)
+        if not self.tracker.ready or not self.predictor.ready:
+            return 0.0
+        plan = planned_poses(self.context.trajectory, obs.k, obs.commanded_pose, c.horizon)
+        frames = self.predictor.predict(plan)  # (H, 3, 64, 64) float tensor in [0, 1]
+        s = np.full(c.horizon, np.nan)
+        if len(self._read):
+            s[self._read] = self.estimator.locate_frames_mm(frames[self._read]).numpy()
+        self.last_prediction_mm = s
+        L = self.context.finger_length_mm
+        e = (self.tracker.reference_mm - s) / L
+        e_prev = np.concatenate([[(self.tracker.reference_mm - s0) / L], e[:-1]])
+        de = e - e_prev
+        a = -(np.sum(self._kp * np.nan_to_num(e)) + np.sum(self._kd * np.nan_to_num(de)))
+        return float(np.clip(a, -c.max_rate, c.max_rate))
+
+    def estimate_mm(self) -> float:
+        return self.tracker.estimate

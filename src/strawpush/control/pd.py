@@ -1,0 +1,132 @@
+"""PD tactile servoing on the CLM's current location estimate (the paper's baseline).
+
+``e_t = (s_ref - s_t) / L`` (the location error normalised by the finger length ``L``, as the
+authors' labels are), ``de_t = e_t - e_t-1`` per frame, and the residual rate
+
+    a_t = -(kp * e_t + kd * de_t)            [rad/s]
+
+A stem sliding toward the tip (``s`` grows) gives ``e < 0`` and a positive rate, which turns the
+tip toward the stem and pushes the contact back. ``s_ref`` is the mean CLM estimate over
+``ref_frames`` frames starting ``settle`` frames after contact is first seen (the first frames of
+a contact barely deform the membrane and are read poorly); the rate is 0 until then. The
+authors' gains are ``kp = 10``, ``kd = kp / 8``; the tuned defaults and how they were found are in
+docs/controllers.md.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..errors import ConfigError
+from .base import ControlContext, Controller, ControlObservation
+from .perception import ContactEstimator
+
+__all__ = ["PDConfig", "PDController", "ReferenceTracker"]
+
+
+def _finite(name: str, v: Any, lo: float = -np.inf, hi: float = np.inf) -> float:
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{name} must be a number, got {v!r}") from None
+    if not np.isfinite(f) or not lo <= f <= hi:
+        raise ConfigError(f"{name} must be a finite number in [{lo}, {hi}], got {v!r}")
+    return f
+
+
+@dataclass(frozen=True)
+class PDConfig:
+    """Gains [rad/s per unit of normalised location error] and the reference settling."""
+
+    kp: float = 10.0
+    kd: float = 10.0 / 8.0
+    settle: int = 2
+    ref_frames: int = 4
+    max_rate: float = 1.0  # |a| clip [rad/s]
+
+    def __post_init__(self) -> None:
+        _finite("kp", self.kp, 0.0)
+        _finite("kd", self.kd, 0.0)
+        _finite("max_rate", self.max_rate, 0.0, 10.0)
+        for name in ("settle", "ref_frames"):
+            v = getattr(self, name)
+            if (
+                isinstance(v, bool)
+                or not isinstance(v, int)
+                or v < (1 if name == "ref_frames" else 0)
+            ):
+                raise ConfigError(
+                    f"{name} must be an integer >= {int(name == 'ref_frames')}, got {v!r}"
+                )
+
+
+class ReferenceTracker:
+    """Contact detection and the reference location from the CLM estimates (shared by PD and
+    d-FPC): :meth:`update` returns the current estimate [mm] (NaN before contact) and sets
+    :attr:`reference_mm` once ``ref_frames`` settled estimates are in."""
+
+    def __init__(self, estimator: ContactEstimator, settle: int, ref_frames: int):
+        self.estimator, self.settle, self.ref_frames = estimator, settle, ref_frames
+        self.reset()
+
+    def reset(self) -> None:
+        self.contact_k: int | None = None
+        self._ref: list[float] = []
+        self.reference_mm = float("nan")
+        self.estimate = float("nan")
+
+    @property
+    def ready(self) -> bool:
+        return np.isfinite(self.reference_mm)
+
+    def update(self, k: int, image: np.ndarray, location_mm: float | None = None) -> float:
+        """Feed frame ``k``; ``location_mm`` skips the CLM call when the caller has it."""
+        if self.contact_k is None:
+            if not self.estimator.in_contact(image):
+                self.estimate = float("nan")
+                return self.estimate
+            self.contact_k = k
+        s = float(self.estimator.locate_mm(image)[0]) if location_mm is None else float(location_mm)
+        self.estimate = s
+        if not self.ready and k - self.contact_k >= self.settle:
+            self._ref.append(s)
+            if len(self._ref) >= self.ref_frames:
+                self.reference_mm = float(np.mean(self._ref))
+        return s
+
+
+class PDController(Controller):
+    """``a = -(kp e + kd de)`` on the CLM's estimate of the current frame."""
+
+    name = "pd"
+
+    def __init__(self, config: PDConfig | None = None, clm: Any = None, **overrides: Any):
+        cfg = config or PDConfig()
+        if overrides:
+            cfg = PDConfig(**{**cfg.__dict__, **overrides})
+        self.config = cfg
+        self.estimator = clm if isinstance(clm, ContactEstimator) else ContactEstimator(clm)
+        self.tracker = ReferenceTracker(self.estimator, cfg.settle, cfg.ref_frames)
+        self._prev_e: float | None = None
+
+    def reset(self, context: ControlContext) -> None:
+        super().reset(context)
+        self.estimator.set_reference(context.reference_image)
+        self.tracker.reset()
+        self._prev_e = None
+
+    def act(self, obs: ControlObservation) -> float:
+        s = self.tracker.update(obs.k, obs.image)
+        if not self.tracker.ready:
+            return 0.0
+        e = (self.tracker.reference_mm - s) / self.context.finger_length_mm
+        de = 0.0 if self._prev_e is None else e - self._prev_e
+        self._prev_e = e
+        c = self.config
+        return float(np.clip(-(c.kp * e + c.kd * de), -c.max_rate, c.max_rate))
+
+    def estimate_mm(self) -> float:
+        return self.tracker.estimate

@@ -1,0 +1,119 @@
+"""What the controllers read from a tactile image: contact or not, and where (the CLM).
+
+:class:`ContactEstimator` holds the untouched reference image and a CLM network and gives, for
+uint8 tactile images, the stem location along the cone axis [mm]; :meth:`in_contact` decides
+from the image alone whether anything touches the membrane (enough pixels changed from the
+reference). Inference runs under ``torch.inference_mode`` on pre-allocated tensors, with the
+CLM's 2x2 max pools computed as the max of four strided views (equal to ``MaxPool2d(2)``, ~8x
+faster at batch 10 on one core) - the per-step budget of the controllers is a few ms.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import ConfigError
+
+__all__ = ["ContactEstimator"]
+
+
+def _pool(x: Any) -> Any:
+    import torch
+
+    return torch.maximum(
+        torch.maximum(x[..., ::2, ::2], x[..., 1::2, ::2]),
+        torch.maximum(x[..., ::2, 1::2], x[..., 1::2, 1::2]),
+    )
+
+
+class ContactEstimator:
+    """CLM location [mm] and contact detection on uint8 (64, 64, 3) BGR tactile images.
+
+    ``clm``: a CLM run folder / ``.pt`` file, a loaded ``CLMNet``, or None for the shipped
+    weights. A frame is "in contact" when at least ``contact_pixels`` pixel channels differ from
+    the reference by more than ``contact_grey`` grey levels.
+    """
+
+    def __init__(self, clm: Any = None, contact_grey: float = 12.0, contact_pixels: int = 6):
+        import torch
+
+        from ..models.clm import CLMNet, CLMPredictor
+
+        if isinstance(clm, CLMNet):
+            net = clm
+        elif clm is None or isinstance(clm, (str, Path)):
+            net = CLMPredictor(clm).model
+        else:
+            raise ConfigError(
+                f"clm must be a run folder, a .pt file, a CLMNet or None, got {type(clm).__name__}"
+            )
+        if not contact_grey > 0 or int(contact_pixels) < 1:
+            raise ConfigError(
+                f"contact_grey must be > 0 and contact_pixels >= 1, got {contact_grey}, "
+                f"{contact_pixels}"
+            )
+        self.net = net.float().eval()
+        self.contact_grey = float(contact_grey)
+        self.contact_pixels = int(contact_pixels)
+        self._torch = torch
+        self._ref_u8: np.ndarray | None = None
+        self._ref: Any = None
+
+    @property
+    def image_shape(self) -> tuple[int, int, int]:
+        return tuple(self.net.image_shape)  # type: ignore[return-value]
+
+    def set_reference(self, reference: np.ndarray) -> None:
+        ref = np.asarray(reference)
+        if ref.shape != self.image_shape or ref.dtype != np.uint8:
+            raise ConfigError(
+                f"reference image must be uint8 {self.image_shape}, got {ref.dtype} {ref.shape}"
+            )
+        self._ref_u8 = ref
+        t = self._torch.from_numpy(ref.astype(np.float32) / 255.0).permute(2, 0, 1)
+        self._ref = t.contiguous()
+
+    def _need_ref(self) -> None:
+        if self._ref is None:
+            raise ConfigError("ContactEstimator: set_reference() first")
+
+    def in_contact(self, image: np.ndarray) -> bool:
+        """Whether the membrane is touched, from the image alone."""
+        self._need_ref()
+        assert self._ref_u8 is not None
+        d = np.abs(image.astype(np.int16) - self._ref_u8)
+        return int(np.count_nonzero(d > self.contact_grey)) >= self.contact_pixels
+
+    def diff(self, images: np.ndarray) -> Any:
+        """(N, 3, 64, 64) float tensor of ``image - reference`` in [-1, 1] (N images uint8)."""
+        self._need_ref()
+        a = np.asarray(images)
+        if a.ndim == 3:
+            a = a[None]
+        if a.shape[1:] != self.image_shape:
+            raise ConfigError(f"tactile images must be {self.image_shape}, got {a.shape[1:]}")
+        t = self._torch.from_numpy(a.astype(np.float32) / 255.0).permute(0, 3, 1, 2)
+        return t - self._ref
+
+    def locate_diff_mm(self, diff: Any) -> Any:
+        """Locations [mm] (N,) tensor of difference tensors (N, 3, 64, 64) (no grad)."""
+        torch = self._torch
+        net = self.net
+        with torch.inference_mode():
+            x = diff * net.input_scale
+            f = net.features
+            for i in range(0, len(f), 3):  # conv, ReLU, MaxPool2d(2) triples
+                x = _pool(torch.relu(f[i](x)))
+            return net.to_mm(net.head(x).squeeze(-1))
+
+    def locate_mm(self, images: np.ndarray) -> np.ndarray:
+        """Locations [mm] of uint8 images (N, 64, 64, 3) or one image (64, 64, 3)."""
+        return self.locate_diff_mm(self.diff(images)).numpy().astype(float)
+
+    def locate_frames_mm(self, frames: Any) -> Any:
+        """Locations [mm] of float frames (N, 3, 64, 64) in [0, 1] (e.g. TFM predictions)."""
+        self._need_ref()
+        return self.locate_diff_mm(frames - self._ref)

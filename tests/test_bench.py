@@ -1,0 +1,119 @@
+"""strawpush bench: a tiny benchmark writes its tables, resumes, and refuses a changed config."""
+
+import json
+
+import numpy as np
+import pytest
+
+from strawpush.bench.experiments import BenchConfig, Case, cases_for, trial_options
+from strawpush.bench.run import aggregate, parse_settings, run_bench
+from strawpush.cli import main
+from strawpush.errors import ConfigError, DatasetError
+
+
+def test_cases_and_trial_variation():
+    assert [c.zone for c in cases_for(["I"])] == [1, 2, 3]
+    assert {c.trajectory for c in cases_for(["II"])} == {"linear", "circular"}
+    assert {c.scene for c in cases_for(["III"])} == {"cluster"}
+    with pytest.raises(ConfigError, match="unknown table"):
+        cases_for(["IV"])
+    cfg = BenchConfig()
+    case = Case("I", "single", "linear", 2)
+    a, b = trial_options(case, 0, cfg), trial_options(case, 1, cfg)
+    assert a == trial_options(case, 0, cfg)  # seeded: every controller sees the same trial
+    assert a.contact_offset != b.contact_offset and abs(a.contact_offset) <= 1e-3
+
+
+def test_aggregate_leaves_out_marked_trials():
+    def rec(status, md):
+        m = {"max_displacement_mm": md, "slip_instances": 0}
+        return {
+            "case": "c",
+            "table": "I",
+            "scene": "single",
+            "trajectory": "linear",
+            "zone": 1,
+            "controller": "pd",
+            "status": status,
+            "gt": m
+            | {
+                k: 0.0
+                for k in (
+                    "max_displacement_norm",
+                    "displacement_integral_mm_s",
+                    "action_integral_rad",
+                    "compute_ms_mean",
+                    "compute_ms_median",
+                )
+            },
+            "clm": m
+            | {
+                k: 0.0
+                for k in (
+                    "max_displacement_norm",
+                    "displacement_integral_mm_s",
+                    "action_integral_rad",
+                    "compute_ms_mean",
+                    "compute_ms_median",
+                )
+            },
+        }
+
+    rows = aggregate([rec("ok", 2.0), rec("ok", 4.0), rec("untouched", 100.0)])
+    assert rows[0]["ok"] == 2 and rows[0]["untouched"] == 1
+    assert rows[0]["gt_max_displacement_mm_mean"] == pytest.approx(3.0)
+    assert rows[0]["gt_max_displacement_mm_std"] == pytest.approx(1.0)
+
+
+def test_parse_settings():
+    assert parse_settings(["pd.kp=12", "dfpc.kd=[0, 1]"]) == {
+        "pd": {"kp": 12},
+        "dfpc": {"kd": [0, 1]},
+    }
+    with pytest.raises(ConfigError, match="controller.key=value"):
+        parse_settings(["kp=3"])
+
+
+def test_tiny_bench_writes_results_resumes_and_refuses_other_config(tmp_path):
+    out = tmp_path / "b"
+    cfg = BenchConfig(controllers={"open_loop": {}, "pd": {}}, trials=1)
+    res = run_bench(out, cfg, tables=["I"], zones=[3], progress=False, quiet=True)
+    rows = {r["controller"]: r for r in res["rows"]}
+    assert set(rows) == {"open_loop", "pd"}
+    ol, pd = rows["open_loop"], rows["pd"]
+    assert ol["gt_max_displacement_mm_mean"] > 10.0  # the open-loop stem slides
+    assert pd["gt_max_displacement_mm_mean"] < ol["gt_max_displacement_mm_mean"]
+    assert ol["gt_action_integral_rad_mean"] == 0.0 and pd["gt_action_integral_rad_mean"] > 0
+    # the CLM-based figures measure the same slide, within a couple of mm
+    assert abs(ol["clm_max_displacement_mm_mean"] - ol["gt_max_displacement_mm_mean"]) < 3.0
+    for f in ("table.md", "results.json", "trials.csv", "plots/I_single_linear_zone3.png"):
+        assert (out / f).stat().st_size > 0
+    assert "| I | single | linear | 3 | pd | 1/1 |" in (out / "table.md").read_text()
+    # resume: finished trials are not run again
+    trial = out / "trials" / "I_single_linear_zone3_pd_0.json"
+    mtime = trial.stat().st_mtime_ns
+    res2 = run_bench(out, cfg, tables=["I"], zones=[3], progress=False, quiet=True, plots=False)
+    assert trial.stat().st_mtime_ns == mtime
+    assert json.loads(json.dumps(res2["rows"])) == json.loads(json.dumps(res["rows"]))
+    with pytest.raises(DatasetError, match="another configuration"):
+        run_bench(
+            out,
+            BenchConfig(controllers={"pd": {"kp": 5.0}}, trials=1),
+            tables=["I"],
+            zones=[3],
+            progress=False,
+            quiet=True,
+        )
+
+
+def test_bench_cli_bad_input(tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        main(["bench", "--controllers", "mpc", "--out", str(tmp_path)])
+    assert main(["bench", "--controllers", "pd", "--set", "pd.gain=1", "--out", str(tmp_path)]) == 2
+    assert "unknown settings" in capsys.readouterr().err
+    assert (
+        main(["bench", "--controllers", "dfpc", "--set", "dfpc.kp=[1,2]", "--out", str(tmp_path)])
+        == 2
+    )
+    assert "one gain per horizon step" in capsys.readouterr().err
+    assert not np.any([p.suffix == ".json" for p in tmp_path.glob("trials/*")])

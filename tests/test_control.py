@@ -1,0 +1,155 @@
+"""Controllers: the residual twist, planned poses, the push loop, PD and d-FPC behaviour."""
+
+import numpy as np
+import pytest
+import torch
+
+from strawpush.control import (
+    ControlContext,
+    ControlObservation,
+    planned_poses,
+    residual_twist,
+    run_push,
+)
+from strawpush.control.dfpc import DFPCConfig, DFPCController
+from strawpush.control.open_loop import OpenLoop
+from strawpush.control.pd import PDConfig, PDController
+from strawpush.control.perception import ContactEstimator
+from strawpush.control.registry import make_controller
+from strawpush.errors import ConfigError, StrawpushError
+from strawpush.task import PushTask, TaskOptions
+from strawpush.trajectories import euler_to_mat, integrate_pose, linear_push
+
+
+def _gt(log):
+    return np.array([c.location_mm if c.in_contact else np.nan for c in log.truth])
+
+
+def _run(ctrl, **opts):
+    t = PushTask(TaskOptions(**opts))
+    log = run_push(
+        t.robot,
+        t.sensor,
+        t.trajectory,
+        ctrl,
+        t.pivot_finger,
+        t.scene_config.facing,
+        truth=t.physics.contact_state,
+    )
+    return t, log
+
+
+@pytest.fixture(scope="module")
+def estimator():
+    return ContactEstimator()
+
+
+def test_residual_twist_is_a_rotation_about_the_contact_line():
+    pose = np.array([0.4, 0.1, 0.5, 0.3, -0.2, 1.0])
+    pivot = np.array([0.03, 0.01, 0.0])
+    for facing in (1, -1):
+        tw = residual_twist(0.5, pose, pivot, facing)
+        R = euler_to_mat(pose[3:])
+        assert np.allclose(tw[3:], 0.5 * facing * R[:, 2])
+        # the velocity of the pivot point itself is zero: v_p = v + w x (p - o)
+        p_rel = R @ pivot
+        assert np.allclose(tw[:3] + np.cross(tw[3:], p_rel), 0.0, atol=1e-12)
+    assert np.all(residual_twist(0.0, pose, pivot) == 0)
+    with pytest.raises(ConfigError, match="finite"):
+        residual_twist(np.nan, pose, pivot)
+
+
+def test_planned_poses_follow_the_reference_and_hold_after_it():
+    traj = linear_push(np.array([0.5, 0.0, 0.4, 0.0, 0.0, 0.0]), distance=0.06, duration=0.5)
+    plan = planned_poses(traj, 0, traj.pose[0], 10)
+    assert plan.shape == (10, 6)
+    expect = traj.pose[0].copy()
+    for i in range(10):
+        expect = integrate_pose(expect, traj.twist[i], 1 / traj.fps)
+        assert np.allclose(plan[i], expect)
+    tail = planned_poses(traj, traj.n_steps - 2, traj.pose[-1], 5)
+    assert np.allclose(tail[2:], tail[1])  # past the end: the push holds still
+    with pytest.raises(ConfigError, match="horizon"):
+        planned_poses(traj, 0, traj.pose[0], 0)
+
+
+def test_run_push_open_loop_equals_the_task_loop():
+    t, log = _run(OpenLoop(), zone=3)
+    ref = PushTask(TaskOptions(zone=3))
+    s = [ref.observe().contact.location_mm]
+    while ref.k < ref.trajectory.n_steps:
+        s.append(ref.step(0.0).contact.location_mm)
+    assert np.allclose(np.nan_to_num(_gt(log)), np.nan_to_num(np.array(s)), atol=1e-9)
+    assert log.n_steps == t.trajectory.n_steps and np.all(log.rate == 0)
+    assert np.allclose(log.planned_pose[-1], t.trajectory.pose[-1], atol=1e-6)
+
+
+def test_pd_rotates_the_stem_back_and_cuts_the_slide(estimator):
+    _, ol = _run(OpenLoop(), zone=3, duration=1.5, distance=0.045)
+    _, pd = _run(PDController(clm=estimator), zone=3, duration=1.5, distance=0.045)
+    d_ol = np.nanmax(_gt(ol)) - np.nanmin(_gt(ol))
+    d_pd = np.nanmax(_gt(pd)) - np.nanmin(_gt(pd))
+    assert d_ol > 10.0
+    assert d_pd < 0.6 * d_ol
+    # the stem slides toward the tip (s grows): PD answers with a positive rate
+    assert pd.rate.max() > 0.2 and np.mean(pd.rate[pd.rate != 0] > 0) > 0.5
+    # the controller never saw the truth, but its estimate tracks it
+    est = pd.estimate_mm
+    ok = np.isfinite(est)
+    assert np.nanmedian(np.abs(est[ok] - _gt(pd)[:-1][ok])) < 1.5
+
+
+class _ShiftPredictor:
+    """A test double for the TFM: predicts the current frame (copy-last) for every step."""
+
+    ready = True
+
+    def reset(self):
+        self.last = None
+
+    def observe(self, image, pose):
+        self.last = torch.from_numpy(image.astype(np.float32) / 255).permute(2, 0, 1)
+
+    def predict(self, plan):
+        return self.last[None].expand(len(plan), -1, -1, -1)
+
+
+def test_dfpc_with_copy_last_predictions_is_pd_with_summed_gains(estimator):
+    """With predictions equal to the current frame, every e_i is the current error and the
+    de_i vanish, so a_res = -(sum kp_i) e: PD with kp = sum kp_i (and kd = 0), step by step on
+    the frames of a recorded push."""
+    t = PushTask(TaskOptions(zone=2, duration=1.0, distance=0.03))
+    log = run_push(t.robot, t.sensor, t.trajectory, OpenLoop(), t.pivot_finger, keep_images=True)
+    d = DFPCController(
+        DFPCConfig(kp=[1.0] * 10, kd=[0.5] * 10), tfm=_ShiftPredictor(), clm=estimator
+    )
+    p = PDController(PDConfig(kp=10.0, kd=0.0), clm=estimator)
+    ctx = ControlContext(log.reference_image, t.trajectory)
+    d.reset(ctx)
+    p.reset(ctx)
+    a_d, a_p = [], []
+    for k in range(log.n_steps):
+        obs = ControlObservation(k, log.tactile[k], log.ee_pose[k], log.planned_pose[k])
+        a_d.append(d.act(obs))
+        a_p.append(p.act(obs))
+    a_d, a_p = np.array(a_d), np.array(a_p)
+    assert np.abs(a_p).max() > 0.05  # the push is felt
+    assert np.allclose(a_d, a_p, atol=1e-4)
+    assert np.all(np.isfinite(d.last_prediction_mm))
+
+
+def test_controller_configuration_errors():
+    with pytest.raises(ConfigError, match="one gain per horizon step"):
+        DFPCConfig(kp=[1.0] * 9)
+    with pytest.raises(ConfigError, match=">= 0"):
+        DFPCConfig(kd=[-1.0] * 10)
+    with pytest.raises(ConfigError, match="unknown controller 'mpc'"):
+        make_controller("mpc")
+    with pytest.raises(ConfigError, match="unknown settings"):
+        make_controller("pd", gain=3)
+    with pytest.raises(ConfigError, match="kp"):
+        PDConfig(kp=float("nan"))
+    with pytest.raises(ConfigError, match="no configuration"):
+        make_controller("open_loop", kp=1)
+    with pytest.raises(StrawpushError, match="nonexistent"):
+        make_controller("pd", clm="/nonexistent/clm.pt")
