@@ -13,7 +13,7 @@ from strawpush.cli import main
 
 
 def test_demo_writes_pictures_and_a_summary(tmp_path, capsys):
-    assert main(["demo", "--out", str(tmp_path), "--zones", "2"]) == 0
+    assert main(["demo", "--out", str(tmp_path), "--zones", "2", "--no-table"]) == 0
     sheet = cv2.imread(str(tmp_path / "tactile_contact_sheet.png"))
     plot = cv2.imread(str(tmp_path / "stem_location.png"))
     assert sheet is not None and plot is not None
@@ -29,6 +29,20 @@ def test_demo_writes_pictures_and_a_summary(tmp_path, capsys):
     assert z["final_location_mm"] > z["reference_mm"]
     out = capsys.readouterr().out
     assert "max disp mm" in out and "% length" in out
+
+
+def test_demo_prints_a_quick_table_one(tmp_path, capsys):
+    args = ["demo", "--out", str(tmp_path), "--zones", "3", "--trials", "1"]
+    assert main([*args, "--controllers", "open_loop,pd"]) == 0
+    out = capsys.readouterr().out
+    assert "quick Table I" in out and "| I | single | linear | 3 | pd | 1/1 |" in out
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    rows = {r["controller"]: r for r in summary["table_I"]["rows"]}
+    ol, pd = rows["open_loop"], rows["pd"]
+    assert pd["gt_max_displacement_mm_mean"] < 0.6 * ol["gt_max_displacement_mm_mean"]
+    assert (tmp_path / "bench" / "table.md").exists()
+    assert main([*args, "--controllers", "open_loop,mpc"]) == 2
+    assert "open_loop, pd, dfpc" in capsys.readouterr().err
 
 
 def test_build_assets_reproduces_the_default_scene(tmp_path):

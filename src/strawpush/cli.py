@@ -36,6 +36,19 @@ def _zones(s: str) -> list[int]:
     return zs
 
 
+def _controllers(s: str) -> list[str]:
+    from .control.registry import CONTROLLERS
+    from .errors import ConfigError
+
+    names = [x.strip() for x in s.split(",") if x.strip()]
+    bad = [n for n in names if n not in CONTROLLERS]
+    if not names or bad:
+        raise ConfigError(
+            f"controllers must be a comma list of {', '.join(CONTROLLERS)}; got {s!r}"
+        )
+    return names
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="strawpush",
@@ -43,12 +56,17 @@ def _parser() -> argparse.ArgumentParser:
     )
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    d = sub.add_parser("demo", help="open-loop pushes on the default scene; PNGs + summary")
+    d = sub.add_parser("demo", help="quick Table I (open loop, PD, d-FPC) + tactile pictures")
     d.add_argument("--out", type=Path, default=Path("out/demo"), help="output folder")
     d.add_argument("--zones", type=_zones, default=[1, 2, 3], help="contact zones, e.g. 1,2,3")
     d.add_argument("--scene", choices=["single", "cluster"], default="single")
     d.add_argument("--trajectory", choices=["linear", "circular"], default="linear")
     d.add_argument("--seed", type=int, default=0)
+    d.add_argument("--trials", type=_positive_int, default=2, help="trials per zone and controller")
+    d.add_argument(
+        "--controllers", default="open_loop,pd,dfpc", help="comma list of open_loop, pd, dfpc"
+    )
+    d.add_argument("--no-table", action="store_true", help="only the open-loop pictures")
 
     b = sub.add_parser("perf", help="speed benchmarks: tactile synthesis, whole push, IK")
     b.add_argument("--frames", type=_positive_int, default=3000, help="frames for tactile fps")
@@ -105,6 +123,11 @@ def _parser() -> argparse.ArgumentParser:
     bench_run.add_arguments(
         sub.add_parser("bench", help="the paper's Tables I-III: open loop vs PD vs d-FPC")
     )
+    from .bench import sweep as bench_sweep
+
+    bench_sweep.add_arguments(
+        sub.add_parser("sweep", help="grid/random search over controller gains and scene")
+    )
 
     v = sub.add_parser("view", help="interactive MuJoCo viewer of a push (needs a display)")
     v.add_argument("--scene", choices=["single", "cluster"], default="cluster")
@@ -124,6 +147,9 @@ def main(argv: list[str] | None = None) -> int:
                 scene=args.scene,
                 trajectory=args.trajectory,
                 seed=args.seed,
+                trials=args.trials,
+                controllers=_controllers(args.controllers),
+                table=not args.no_table,
             )
         elif args.command == "perf":
             from .perf import run_perf
@@ -165,6 +191,10 @@ def main(argv: list[str] | None = None) -> int:
             from .bench import run as bench_run
 
             return int(bench_run.main(args) or 0)
+        elif args.command == "sweep":
+            from .bench import sweep as bench_sweep
+
+            return int(bench_sweep.main(args) or 0)
         elif args.command == "snapshot":
             _snapshot(args)
         elif args.command == "view":

@@ -1,13 +1,17 @@
-"""``strawpush demo``: open-loop reference pushes on the default scene, pictures and a summary.
+"""``strawpush demo``: a quick Table I on the default scene and the shipped weights.
 
-For each requested contact zone, one bang-bang push is run with no residual rotation (the
-open-loop baseline). The demo writes
+Two parts. First, for each requested contact zone, one bang-bang push with no residual
+rotation (the open-loop baseline) is recorded for pictures. Then a quick Table I - single stem,
+linear push, zones 1-3, open loop vs PD vs d-FPC with the shipped CLM and TFM, ``trials``
+seeded trials each (``strawpush bench --tables I`` with fewer trials) - is run and printed.
+The demo writes
 
 * ``tactile_contact_sheet.png`` - tactile frames over the push (one row per zone) and, below each,
   the difference from the untouched reference image (amplified x4),
 * ``stem_location.png`` - ground-truth stem location along the cone axis and contact force
   over time,
-* ``summary.json`` - the figures printed at the end.
+* ``summary.json`` - the figures printed at the end,
+* ``bench/`` - the quick Table I: ``table.md``, ``results.json``, ``trials.csv``, ``plots/``.
 """
 
 from __future__ import annotations
@@ -128,6 +132,9 @@ def run_demo(
     scene: str = "single",
     trajectory: str = "linear",
     seed: int = 0,
+    trials: int = 2,
+    controllers: list[str] | None = None,
+    table: bool = True,
 ) -> dict[str, Any]:
     zones = zones or [1, 2, 3]
     out = Path(out)
@@ -179,6 +186,25 @@ def run_demo(
         f"wrote {out / 'tactile_contact_sheet.png'}, {out / 'stem_location.png'}, "
         f"{out / 'summary.json'}"
     )
+    if table:
+        from .bench.experiments import BenchConfig
+        from .bench.run import ratio_table, run_bench
+
+        names = controllers or ["open_loop", "pd", "dfpc"]
+        cfg = BenchConfig(controllers={c: {} for c in names}, trials=trials, seed=seed)
+        print(
+            f"\nquick Table I: single stem, linear push, zones {zones}, "
+            f"{', '.join(names)}, {trials} trial(s) each (strawpush bench --tables I --trials "
+            f"{trials})"
+        )
+        res = run_bench(out / "bench", cfg, tables=["I"], zones=zones, quiet=True)
+        from .bench.run import markdown_table
+
+        print(markdown_table(res["rows"], "gt"))
+        print("\n" + ratio_table(res["ratios_gt"]))
+        print(f"wrote {out / 'bench'}/table.md, results.json, trials.csv, plots/")
+        summary["table_I"] = {"rows": res["rows"], "ratios": res["ratios_gt"]}
+        write_json_atomic(out / "summary.json", summary)
     return summary
 
 

@@ -91,6 +91,17 @@ class BenchConfig:
     offset_mm: float = 1.0
     jitter_m: float = 0.002
     stiffness_spread: float = 0.1
+    #: TaskOptions fields set for every trial (e.g. {"membrane_stiffness": 80.0}); a sweep's
+    #: scene parameters. ``stem_stiffness`` here is the centre of the +-spread draw.
+    scene: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        from ..task import TaskOptions
+
+        allowed = set(TaskOptions.field_names()) - {"trajectory", "scene", "zone", "seed"}
+        bad = sorted(set(self.scene) - allowed)
+        if bad:
+            raise ConfigError(f"unknown scene settings {bad}; allowed: {sorted(allowed)}")
 
 
 @dataclass(frozen=True)
@@ -107,15 +118,20 @@ def trial_options(case: Case, trial: int, cfg: BenchConfig):
 
     rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, trial, 4242]))
     offset = rng.uniform(-cfg.offset_mm, cfg.offset_mm) / 1000.0
-    stiff = StemConfig.stiffness * (1 + rng.uniform(-cfg.stiffness_spread, cfg.stiffness_spread))
-    return TaskOptions(
-        trajectory=case.trajectory,
-        scene=case.scene,
-        zone=case.zone,
-        contact_offset=float(offset),
-        jitter=cfg.jitter_m,
-        stem_stiffness=float(stiff),
-        seed=int(rng.integers(0, 2**31 - 1)),
+    centre = float(cfg.scene.get("stem_stiffness", StemConfig.stiffness))
+    stiff = centre * (1 + rng.uniform(-cfg.stiffness_spread, cfg.stiffness_spread))
+    extra = {k: v for k, v in cfg.scene.items() if k != "stem_stiffness"}
+    return TaskOptions.from_dict(
+        {
+            "trajectory": case.trajectory,
+            "scene": case.scene,
+            "zone": case.zone,
+            "contact_offset": float(offset),
+            "jitter": cfg.jitter_m,
+            "stem_stiffness": float(stiff),
+            "seed": int(rng.integers(0, 2**31 - 1)),
+            **extra,
+        }
     )
 
 
