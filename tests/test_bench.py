@@ -117,3 +117,34 @@ def test_bench_cli_bad_input(tmp_path, capsys):
     )
     assert "one gain per horizon step" in capsys.readouterr().err
     assert not np.any([p.suffix == ".json" for p in tmp_path.glob("trials/*")])
+
+
+def test_sweep_points_grid_random_couple():
+    from strawpush.bench.sweep import sweep_points
+
+    pts = sweep_points(
+        ["pd.kp=5,10", "scene.membrane_stiffness=50,60"], couple=["pd.kd=pd.kp*0.125"]
+    )
+    assert len(pts) == 4 and {p["pd.kd"] for p in pts} == {0.625, 1.25}
+    r = sweep_points(ranges=["pd.kp=1:100:log"], n_random=20, seed=3)
+    assert len(r) == 20 and all(1 <= p["pd.kp"] <= 100 for p in r)
+    assert r == sweep_points(ranges=["pd.kp=1:100:log"], n_random=20, seed=3)
+    with pytest.raises(ConfigError, match="not both"):
+        sweep_points(["pd.kp=1"], ["pd.kp=1:2"], 3)
+    with pytest.raises(ConfigError, match="lo < hi"):
+        sweep_points(ranges=["pd.kp=5:1"], n_random=2)
+
+
+def test_sweep_ranks_gains_by_the_objective(tmp_path):
+    from strawpush.bench.sweep import run_sweep, sweep_points
+
+    pts = sweep_points(["pd.kp=0,20"], couple=["pd.kd=pd.kp*0.125"])
+    base = BenchConfig(controllers={"pd": {}}, trials=1, seed=100)
+    res = run_sweep(tmp_path / "s", "pd", pts, base, tables=["I"], zones=[3], progress=False)
+    best, worst = res["points"]
+    # kp = 0 is open loop: more slide than PD at kp = 20
+    assert best["params"]["pd.kp"] == 20 and worst["params"]["pd.kp"] == 0
+    assert best["objective"] < 0.6 * worst["objective"]
+    assert "| 1 | 20 | 2.5 |" in (tmp_path / "s" / "sweep.md").read_text()
+    with pytest.raises(ConfigError, match="sweep is over"):
+        run_sweep(tmp_path / "t", "pd", [{"dfpc.kp": 1}], base, tables=["I"], zones=[3])
