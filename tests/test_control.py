@@ -110,8 +110,9 @@ class _ShiftPredictor:
     def observe(self, image, pose):
         self.last = torch.from_numpy(image.astype(np.float32) / 255).permute(2, 0, 1)
 
-    def predict(self, plan):
-        return self.last[None].expand(len(plan), -1, -1, -1)
+    def predict(self, plan, steps=None):
+        n = len(plan) if steps is None else len(steps)
+        return self.last[None].expand(n, -1, -1, -1)
 
 
 def test_dfpc_with_copy_last_predictions_is_pd_with_summed_gains(estimator):

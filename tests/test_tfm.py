@@ -21,9 +21,10 @@ TINY = {"enc_channels": (4, 8), "hidden": (8,), "dec_channels": (8, 4)}
 def _model(seed: int = 0, randomise_out: bool = True, **kw) -> T.TFM:
     torch.manual_seed(seed)
     m = T.TFM(**{**TINY, **kw})
-    if randomise_out:  # the output layer starts at zero (copy-last); make it see its inputs
-        with torch.no_grad():
+    if randomise_out:  # the output layer and the gain's action map start at zero; make
+        with torch.no_grad():  # them see their inputs
             m.out.weight.normal_(0, 0.2)
+            m.gain.weight.normal_(0, 0.2)
     return m.eval()
 
 
@@ -63,12 +64,34 @@ def test_untrained_model_extrapolates_the_last_change_and_forward_trains():
     still[:, -2] = still[:, -1]  # no change between the last two frames: copy-last exactly
     assert torch.equal(T.rollout(m, still, p, q), T.copy_last(still, 4))
     y = T.rollout(m, x, p, q)
-    first = (x[:, -1] + torch.tanh(T.EXTRAPOLATION_INIT * (x[:, -1] - x[:, -2]))).clamp(0, 1)
-    torch.testing.assert_close(y[:, 0], first, atol=1e-5, rtol=0)
+    d = x[:, -1] - x[:, -2]
+    for k in range(4):  # step k: 1 - 0.5^(k+1) of the last change again
+        g = 1 - T.EXTRAPOLATION_INIT ** (k + 1)
+        torch.testing.assert_close(y[:, k], (x[:, -1] + g * d).clamp(0, 1), atol=1e-5, rtol=0)
     m.train()
     y = m(x, p, q)
     y.mean().backward()
     assert m.out.weight.grad is not None and m.out.weight.grad.abs().sum() > 0
+    assert m.gain.weight.grad is not None and m.gain.weight.grad.abs().sum() > 0
+
+
+def test_decode_steps_are_independent():
+    """The horizon is rolled out in the latent space and decoded in one batch: decoding a
+    subset of the steps gives those steps' frames exactly (d-FPC decodes only what it reads)."""
+    m = _model()
+    x, p, q = _inputs(1, 5, 6)
+    full = T.rollout(m, x, p, q)
+    poses = torch.cat([p, q], 1)
+    with torch.inference_mode():
+        st = m.init_states(x[:, 0])
+        for t in range(4):
+            st = m.cell_step(
+                m.encode(x[:, t], x[:, max(t - 1, 0)]), m.action(poses[:, t], poses[:, t + 1]), st
+            )
+        acts = torch.stack([m.action(poses[:, 4 + k], poses[:, 5 + k]) for k in range(6)], 1)
+        hs, gs = m.horizon_states(st, m.encode(x[:, 4], x[:, 3]), acts)
+        sub = m.decode(hs[:, [1, 4]], gs[:, [1, 4]], x[:, 4], x[:, 3])
+    torch.testing.assert_close(sub, full[:, [1, 4]], atol=1e-6, rtol=0)
 
 
 def test_rollout_is_causal():
@@ -239,3 +262,28 @@ def test_check_data_refuses_other_kinds(tmp_path):
     root = make_clm(tmp_path / "clm").root
     with pytest.raises(DatasetError, match="push"):
         T.TFMTask().check_data([root], T.TFMTask().default_config())
+
+
+def test_predictor_matches_rollout_on_the_last_context_frames():
+    m = _model(context=3, horizon=4)
+    m.set_stats(np.zeros(6), np.ones(6), np.ones(6))
+    pred = T.TFMPredictor(m)
+    g = np.random.default_rng(0)
+    frames = g.integers(0, 256, (6, 64, 64, 3), dtype=np.uint8)
+    poses = g.normal(size=(6, 6))
+    for f, p in zip(frames, poses, strict=True):
+        pred.observe(f, p)
+    plan = g.normal(size=(4, 6))
+    x = torch.from_numpy(frames[-3:].astype(np.float32) / 255).permute(0, 3, 1, 2)[None]
+    ref = T.rollout(
+        m,
+        x,
+        torch.tensor(poses[-3:], dtype=torch.float32)[None],
+        torch.tensor(plan, dtype=torch.float32)[None],
+    )[0]
+    torch.testing.assert_close(pred.predict(plan), ref, atol=1e-5, rtol=0)
+    torch.testing.assert_close(pred.predict(plan, steps=[3, 1]), ref[[3, 1]], atol=1e-5, rtol=0)
+    with pytest.raises(ConfigError, match="steps"):
+        pred.predict(plan, steps=[4])
+    with pytest.raises(ConfigError, match="uint8"):
+        pred.observe(frames[0].astype(float), poses[0])

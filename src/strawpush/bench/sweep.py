@@ -60,10 +60,13 @@ def _values(spec: str) -> tuple[str, list[Any]]:
     if "=" not in spec:
         raise ConfigError(f"--grid takes NAME=v1,v2,..., got {spec!r}")
     name, vals = spec.split("=", 1)
-    try:
-        out = [json.loads(v) for v in vals.split(",") if v.strip()]
-    except json.JSONDecodeError:
-        raise ConfigError(f"--grid {spec!r}: values must be JSON numbers") from None
+    out = []
+    for v in vals.split(","):
+        if v.strip():
+            try:
+                out.append(json.loads(v))
+            except json.JSONDecodeError:
+                out.append(v.strip())  # a bare word: a string setting (e.g. a gain profile)
     if not out:
         raise ConfigError(f"--grid {spec!r}: no values")
     return name.strip(), out
@@ -263,6 +266,10 @@ def run_sweep(
     (out / "sweep.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     return res
+
+
+def _fmt(v: Any) -> str:
+    return f"{v:.4g}" if isinstance(v, (int, float)) else str(v)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -10,7 +10,8 @@ frame's) and their steps ``de_i = e_i - e_i-1``
 
 is added to the reference as a wrist rotation rate about the contact line. ``kp``/``kd`` are
 per-horizon-step gains (length H); a zero gain skips nothing in the TFM (the rollout is
-autoregressive) but the CLM is only run on the frames whose gains are not both zero. Before the
+autoregressive, in its latent space) but only the frames whose errors enter the sum are
+decoded and read by the CLM. Before the
 reference location is known (contact seen and settled, as for PD) and while fewer than
 ``context`` frames are in, the rate is 0.
 """
@@ -42,6 +43,27 @@ def _gains(name: str, v: Any, horizon: int) -> tuple[float, ...]:
     return g
 
 
+PROFILES = ("uniform", "ramp", "late", "early", "last")
+
+
+def _profile(name: str, h: int) -> np.ndarray:
+    """Weights over the horizon steps 1..h summing to 1."""
+    i = np.arange(1, h + 1, dtype=float)
+    if name == "uniform":
+        w = np.ones(h)
+    elif name == "ramp":  # grows with the step
+        w = i
+    elif name == "late":  # the second half only
+        w = (i > h / 2).astype(float)
+    elif name == "early":  # the first half only
+        w = (i <= max(1, h // 2)).astype(float)
+    elif name == "last":
+        w = (i == h).astype(float)
+    else:
+        raise ConfigError(f"unknown gain profile {name!r}; choose from {', '.join(PROFILES)}")
+    return w / w.sum()
+
+
 @dataclass(frozen=True)
 class DFPCConfig:
     """Per-horizon-step gains and the reference settling (see the module docstring)."""
@@ -52,10 +74,20 @@ class DFPCConfig:
     settle: int = 2
     ref_frames: int = 4
     max_rate: float = 1.0
+    #: optional shorthand (for sweeps): kp = kp_sum * w, kd = kd_sum * w with the profile's
+    #: weights w over the horizon (summing to 1); overrides kp / kd when given
+    kp_sum: float | None = None
+    kd_sum: float | None = None
+    profile: str = "uniform"
 
     def __post_init__(self) -> None:
         if isinstance(self.horizon, bool) or not isinstance(self.horizon, int) or self.horizon < 1:
             raise ConfigError(f"horizon must be an integer >= 1, got {self.horizon!r}")
+        w = _profile(self.profile, self.horizon)
+        if self.kp_sum is not None:
+            object.__setattr__(self, "kp", tuple(_finite("kp_sum", self.kp_sum, 0.0) * w))
+        if self.kd_sum is not None:
+            object.__setattr__(self, "kd", tuple(_finite("kd_sum", self.kd_sum, 0.0) * w))
         object.__setattr__(self, "kp", _gains("kp", self.kp, self.horizon))
         object.__setattr__(self, "kd", _gains("kd", self.kd, self.horizon))
         _finite("max_rate", self.max_rate, 0.0, 10.0)
@@ -112,10 +144,11 @@ class DFPCController(Controller):
         if not self.tracker.ready or not self.predictor.ready:
             return 0.0
         plan = planned_poses(self.context.trajectory, obs.k, obs.commanded_pose, c.horizon)
-        frames = self.predictor.predict(plan)  # (H, 3, 64, 64) float tensor in [0, 1]
         s = np.full(c.horizon, np.nan)
         if len(self._read):
-            s[self._read] = self.estimator.locate_frames_mm(frames[self._read]).numpy()
+            # (len(read), 3, 64, 64) in [0, 1]: only the steps whose errors enter the sum
+            frames = self.predictor.predict(plan, steps=self._read.tolist())
+            s[self._read] = self.estimator.locate_frames_mm(frames).numpy()
         self.last_prediction_mm = s
         L = self.context.finger_length_mm
         e = (self.tracker.reference_mm - s) / L

@@ -84,6 +84,7 @@ DEFAULT_CONFIG: dict[str, Any] = {
     "hidden": [16],
     "dec_channels": [16, 8],
     "kernel": 3,
+    "out_scale": 0.02,  # bound of the learned residual per pixel (tanh * out_scale)
     # data
     "split_seed": 0,
     "fractions": [0.8, 0.1, 0.1],
@@ -98,8 +99,7 @@ DEFAULT_CONFIG: dict[str, Any] = {
     "patience": 5,
     "weight_decay": 0.0,
     "grad_clip": 1.0,
-    "charbonnier_eps": 0.0,  # > 0: train on sqrt(e^2 + eps^2) - eps (L1 far from 0); val: L1
-    "scheduled_sampling_steps": 0,  # >0: teacher forcing decays linearly to 0 over these steps
+    "out_lr_factor": 0.01,  # learning-rate factor of the residual output conv (see docs)
     "seed": 0,
     # evaluation
     "eval_stride": 5,  # window stride on the test split
@@ -193,6 +193,7 @@ class TFM(nn.Module):
         hidden: Sequence[int] = (16,),
         dec_channels: Sequence[int] = (16, 8),
         kernel: int = 3,
+        out_scale: float = 0.02,
         pose_mean: Sequence[float] | None = None,
         pose_std: Sequence[float] | None = None,
         delta_std: Sequence[float] | None = None,
@@ -205,24 +206,36 @@ class TFM(nn.Module):
         k = _pos_int("kernel", kernel)
         if k % 2 == 0:
             raise ConfigError(f"TFM: kernel must be odd, got {k}")
+        if not (isinstance(out_scale, (int, float)) and 0 < out_scale <= 1):
+            raise ConfigError(f"TFM: out_scale must be in (0, 1], got {out_scale!r}")
+        self.out_scale = float(out_scale)
         p = k // 2
-        self.enc1 = nn.Conv2d(3, e1, k, padding=p)
+        # the encoder sees the frame and its change since the previous frame (x10)
+        self.enc1 = nn.Conv2d(6, e1, k, padding=p)
         self.enc2 = nn.Conv2d(e1, e2, k, padding=p)
         cells, cin = [], e2
         for j, h in enumerate(hid):
             cells.append(ConvLSTMCell(cin, h, k, vector=ACTION_DIM if j == 0 else 0))
             cin = h
         self.cells = nn.ModuleList(cells)
+        # horizon steps feed the last hidden state back as the next step's latent input
+        self.feedback = nn.Conv2d(hid[-1], e2, 1)
         self.dec1 = nn.Conv2d(hid[-1], d1, k, padding=p)
         self.dec2 = nn.Conv2d(d1, d2, k, padding=p)
-        # + the step's input image and its change since the previous input, space-to-depth
+        # + the last observed image and its last change, space-to-depth (24 channels at 32x32)
         self.out = nn.Conv2d(d2 + 24, 12, k, padding=p)
         nn.init.zeros_(self.out.weight)
         assert self.out.bias is not None
         nn.init.zeros_(self.out.bias)
-        with torch.no_grad():  # start as "half the last change again" (beats copy-last)
-            for i in range(12):
-                self.out.weight[i, d2 + 12 + i, p, p] = EXTRAPOLATION_INIT
+        # gain on the last frame change per horizon step: g0[k] + a linear map of the pooled
+        # hidden state and the step's action; starts as 1 - 0.5^(k+1) ("half the last change
+        # again, and again": the extrapolation of the first shipped model)
+        self.g0 = nn.Parameter(
+            torch.tensor([1.0 - EXTRAPOLATION_INIT ** (i + 1) for i in range(self.horizon)])
+        )
+        self.gain = nn.Linear(hid[-1] + ACTION_DIM, 1)
+        nn.init.zeros_(self.gain.weight)
+        nn.init.zeros_(self.gain.bias)
         for name, v in (("pose_mean", pose_mean), ("pose_std", pose_std), ("delta_std", delta_std)):
             default = 0.0 if name == "pose_mean" else 1.0
             t = torch.full((POSE_DIM,), default) if v is None else torch.as_tensor(v).float()
@@ -241,8 +254,9 @@ class TFM(nn.Module):
             self.delta_std.copy_(torch.as_tensor(delta_std).float())
             self.stats_set.fill_(True)
 
-    def encode(self, x: Tensor) -> Tensor:
-        z = _max_pool2(F.relu(self.enc1(x)))
+    def encode(self, x: Tensor, prev: Tensor) -> Tensor:
+        """(B,3,64,64) frame and the frame before it -> (B,e2,16,16) latent."""
+        z = _max_pool2(F.relu(self.enc1(torch.cat([x, 10.0 * (x - prev)], 1))))
         return _max_pool2(F.relu(self.enc2(z)))
 
     def action(self, pose: Tensor, nxt: Tensor) -> Tensor:
@@ -256,25 +270,16 @@ class TFM(nn.Module):
             1,
         )
 
-    def step(
-        self, x: Tensor, a: Tensor, states: list[tuple[Tensor, Tensor]]
+    def cell_step(
+        self, inp: Tensor, a: Tensor, states: list[tuple[Tensor, Tensor]]
     ) -> list[tuple[Tensor, Tensor]]:
-        """One ConvLSTM step on image ``x`` (B,3,64,64) and action vector ``a`` (B,18)."""
-        inp = self.encode(x)
+        """One ConvLSTM step of the chain on a latent ``inp`` and action vector ``a``."""
         out = []
         for cell, st in zip(self.cells, states, strict=True):
             st = cell(inp, st, a)
             out.append(st)
             inp = st[0]
         return out
-
-    def decode(self, h: Tensor, x: Tensor, prev: Tensor) -> Tensor:
-        """Last hidden state (B,hid,16,16), the step's input image and the input before it ->
-        the next image."""
-        y = F.relu(self.dec1(h))
-        y = F.relu(self.dec2(F.interpolate(y, scale_factor=2.0, mode="nearest")))
-        y = self.out(torch.cat([y, F.pixel_unshuffle(x, 2), F.pixel_unshuffle(x - prev, 2)], 1))
-        return torch.clamp(x + torch.tanh(F.pixel_shuffle(y, 2)), 0.0, 1.0)
 
     def init_states(self, x: Tensor) -> list[tuple[Tensor, Tensor]]:
         b, _, hgt, wid = x.shape
@@ -285,46 +290,65 @@ class TFM(nn.Module):
             out.append((z, z))
         return out
 
+    def horizon_states(
+        self, states: list[tuple[Tensor, Tensor]], latent: Tensor, actions: Tensor
+    ) -> tuple[Tensor, Tensor]:
+        """From the state before the last observed frame, its latent and the H actions
+        (B, H, 18): the hidden states (B, H, hid, 16, 16) and gains (B, H) of the H steps."""
+        hs, gs = [], []
+        inp = latent
+        for k in range(actions.shape[1]):
+            a = actions[:, k]
+            states = self.cell_step(inp, a, states)
+            h = states[-1][0]
+            hs.append(h)
+            g0 = self.g0[min(k, self.horizon - 1)]
+            gs.append(g0 + self.gain(torch.cat([h.mean((2, 3)), a], 1)).squeeze(1))
+            inp = self.feedback(h)
+        return torch.stack(hs, 1), torch.stack(gs, 1)
+
+    def decode(self, h: Tensor, g: Tensor, x: Tensor, prev: Tensor) -> Tensor:
+        """Hidden states (B, H, hid, 16, 16) and gains (B, H) of H horizon steps, the last
+        observed frame and the one before it -> the H predicted frames (B, H, 3, 64, 64); the
+        steps are independent (decode any subset)."""
+        b, n = h.shape[:2]
+        d = x - prev
+        y = F.relu(self.dec1(h.flatten(0, 1)))
+        y = F.relu(self.dec2(F.interpolate(y, scale_factor=2.0, mode="nearest")))
+        skip = torch.cat([F.pixel_unshuffle(x, 2), F.pixel_unshuffle(d, 2)], 1)
+        skip = skip.repeat_interleave(n, 0)
+        y = self.out(torch.cat([y, skip], 1))
+        res = self.out_scale * torch.tanh(F.pixel_shuffle(y, 2))
+        base = x[:, None] + g[:, :, None, None, None] * d[:, None]
+        return torch.clamp(base + res.view(b, n, 3, 64, 64), 0.0, 1.0)
+
     # -- whole rollouts ---------------------------------------------------------------------
     def forward(
         self,
         past_images: Tensor,
         past_poses: Tensor,
         planned_poses: Tensor,
-        true_future: Tensor | None = None,
-        teacher_prob: float = 0.0,
         quantize: bool = False,
     ) -> Tensor:
         """Predicted frames (B, H, 3, 64, 64) for the H planned poses; no input checks (see
-        :func:`rollout`). With ``true_future`` (B, H-1 or more, 3, 64, 64) and
-        ``teacher_prob`` > 0, each horizon step's input is the true frame with that
-        probability (one draw per step for the whole batch; scheduled sampling). ``quantize``
-        rounds every predicted frame to the 8-bit levels of the sensor (1/255) before it is
-        fed back and returned."""
-        c, h = past_images.shape[1], planned_poses.shape[1]
+        :func:`rollout`). ``quantize`` rounds the predicted frames to the sensor's 8-bit
+        levels (1/255; not differentiable)."""
+        c = past_images.shape[1]
         poses = torch.cat([past_poses, planned_poses], 1)
         states = self.init_states(past_images[:, 0])
         for t in range(c - 1):
-            states = self.step(past_images[:, t], self.action(poses[:, t], poses[:, t + 1]), states)
+            prev = past_images[:, max(t - 1, 0)]
+            inp = self.encode(past_images[:, t], prev)
+            states = self.cell_step(inp, self.action(poses[:, t], poses[:, t + 1]), states)
         x = past_images[:, c - 1]
         prev = past_images[:, c - 2] if c > 1 else x
-        preds = []
-        for k in range(h):
-            t = c - 1 + k
-            states = self.step(x, self.action(poses[:, t], poses[:, t + 1]), states)
-            x, prev = self.decode(states[-1][0], x, prev), x
-            if quantize:  # 8-bit frames, as the sensor gives (not differentiable)
-                x = torch.round(x * 255.0) / 255.0
-            preds.append(x)
-            if (
-                true_future is not None
-                and teacher_prob > 0
-                and k + 1 < h
-                and float(torch.rand(())) < teacher_prob
-            ):
-                x = true_future[:, k]
-                prev = true_future[:, k - 1] if k > 0 else past_images[:, c - 1]
-        return torch.stack(preds, 1)
+        h = planned_poses.shape[1]
+        acts = torch.stack([self.action(poses[:, c - 1 + k], poses[:, c + k]) for k in range(h)], 1)
+        hs, gs = self.horizon_states(states, self.encode(x, prev), acts)
+        y = self.decode(hs, gs, x, prev)
+        if quantize:
+            y = torch.round(y * 255.0) / 255.0
+        return y
 
 
 def _check_rollout_inputs(past_images: Tensor, past_poses: Tensor, planned_poses: Tensor) -> None:
@@ -402,6 +426,7 @@ def build_model(cfg: dict) -> TFM:
         hidden=cfg["hidden"],
         dec_channels=cfg["dec_channels"],
         kernel=cfg["kernel"],
+        out_scale=cfg.get("out_scale", 0.02),
         pose_mean=cfg.get("pose_mean"),
         pose_std=cfg.get("pose_std"),
         delta_std=cfg.get("delta_std"),
@@ -644,26 +669,28 @@ class TFMTask:
         c = cfg["context"]
         images, poses = batch["images"], batch["poses"]
         future = images[:, c:]
-        tf = 0.0
-        if model.training:
-            n = int(cfg.get("scheduled_sampling_steps") or 0)
-            tf = max(0.0, 1.0 - self._calls / n) if n > 0 else 0.0
-            self._calls += 1
-        pred = model(images[:, :c], poses[:, :c], poses[:, c:], true_future=future, teacher_prob=tf)
+        pred = model(images[:, :c], poses[:, :c], poses[:, c:])
         err = pred - future
-        eps = float(cfg.get("charbonnier_eps") or 0.0)
-        if eps > 0 and model.training:  # smooth near 0: no Adam chatter around exact copies
-            loss = (torch.sqrt(err * err + eps * eps) - eps).mean()
-        else:
-            loss = err.abs().mean()
+        loss = err.abs().mean()
         with torch.no_grad():
             base = (copy_last(images[:, :c], future.shape[1]) - future).abs().mean()
         return loss, {
             "l1": float(err.detach().abs().mean()),
             "l1_copy_last": float(base),
             "l1_ratio": float(err.detach().abs().mean() / base.clamp_min(1e-12)),
-            "teacher_prob": tf,
         }
+
+    def param_groups(self, model: TFM, cfg: dict) -> list[dict]:
+        """The residual output conv learns at ``out_lr_factor`` x the rate: at the common
+        rates Adam's steps on it turn into residual noise on every static pixel (frames change
+        by ~1e-3 per step), which made every earlier run worse than its initialisation."""
+        out = list(model.out.parameters())
+        ids = {id(q) for q in out}
+        rest = [q for q in model.parameters() if id(q) not in ids]
+        return [
+            {"params": rest, "lr_factor": 1.0},
+            {"params": out, "lr_factor": float(cfg.get("out_lr_factor", 1.0))},
+        ]
 
     def evaluate(self, model: TFM, data: list[Path], cfg: dict, out_dir: Path | None) -> dict:
         return evaluate(model, data, cfg, None if out_dir is None else Path(out_dir))
@@ -871,7 +898,9 @@ def fit(
     train_ds, val_ds = task.datasets(list(data), cfg)
     model = task.build_model(cfg)
     model.set_stats(cfg["pose_mean"], cfg["pose_std"], cfg["delta_std"])
-    opt = torch.optim.Adam(model.parameters(), lr=cfg["lr"], weight_decay=cfg["weight_decay"])
+    opt = torch.optim.Adam(
+        task.param_groups(model, cfg), lr=cfg["lr"], weight_decay=cfg["weight_decay"]
+    )
     g = torch.Generator().manual_seed(int(cfg["seed"]))
     loader = DataLoader(
         train_ds, batch_size=cfg["batch"], shuffle=True, drop_last=True, generator=g
@@ -927,7 +956,7 @@ def fit(
                 lo = cfg["lr"] * cfg["lr_final_fraction"]
                 lr = lo + 0.5 * (cfg["lr"] - lo) * (1 + math.cos(math.pi * min(1.0, frac)))
                 for grp in opt.param_groups:
-                    grp["lr"] = lr
+                    grp["lr"] = lr * grp.get("lr_factor", 1.0)
             loss, m = task.loss(model, batch, cfg)
             opt.zero_grad(set_to_none=True)
             loss.backward()
@@ -1019,24 +1048,22 @@ def _main(argv: Sequence[str] | None = None) -> int:
     return 0
 
 
-if __name__ == "__main__":
-    raise SystemExit(_main())
-
-
 # ------------------------------------------------------------------------------------------------
 # online use (d-FPC)
 # ------------------------------------------------------------------------------------------------
 class TFMPredictor:
     """The TFM for a controller: feed each new frame with :meth:`observe`, then :meth:`predict`
-    the next ``horizon`` frames for planned poses.
+    the next frames for planned poses.
 
     ``tfm``: a run folder / checkpoint path, a loaded :class:`TFM`, or None for the shipped
-    ``weights/tfm_default.pt``. Keeps the last ``context`` frames (float tensors, converted once
-    per frame) and measured poses; a prediction is one :func:`rollout` without input checks
-    (the inputs are checked as they come in).
+    ``weights/tfm_default.pt``. Each observed frame is encoded once (twice: with its change
+    since the previous frame, and with none, for when it is the first frame of the context
+    window, as in training), so a prediction costs the ``context`` ConvLSTM steps over the
+    cached latents, the ``horizon`` latent steps and one batched decode of the requested steps
+    only - the same frames as :func:`rollout` on the last ``context`` frames (tested).
     """
 
-    def __init__(self, tfm: Any = None, context: int | None = None):
+    def __init__(self, tfm: Any = None, context: int | None = None, threads: int | None = None):
         model: nn.Module
         if isinstance(tfm, TFM):
             model, cfg = tfm, {"context": tfm.context, "horizon": tfm.horizon}
@@ -1049,17 +1076,19 @@ class TFMPredictor:
             raise ConfigError(f"{tfm}: not a TFM")
         self.model = model.float().eval()
         self.context = int(context or cfg["context"])
-        if self.context < 1:
-            raise ConfigError(f"TFMPredictor: context must be >= 1, got {self.context}")
+        self.horizon = int(cfg["horizon"])
+        if self.context < 2:
+            raise ConfigError(f"TFMPredictor: context must be >= 2, got {self.context}")
         self.reset()
 
     def reset(self) -> None:
-        self._frames: list[Tensor] = []
+        self._x: list[Tensor] = []  # frames (1, 3, 64, 64)
+        self._lat: list[tuple[Tensor, Tensor]] = []  # (with change, without change)
         self._poses: list[Tensor] = []
 
     @property
     def ready(self) -> bool:
-        return len(self._frames) >= self.context
+        return len(self._x) >= self.context
 
     def observe(self, image: np.ndarray, pose: np.ndarray) -> None:
         img = np.asarray(image)
@@ -1070,24 +1099,46 @@ class TFMPredictor:
         p = np.asarray(pose, dtype=np.float32)
         if p.shape != (POSE_DIM,) or not np.all(np.isfinite(p)):
             raise ConfigError(f"TFMPredictor: pose must be 6 finite numbers, got {pose!r}")
-        self._frames.append(torch.from_numpy(img.astype(np.float32) / 255.0).permute(2, 0, 1))
-        self._poses.append(torch.from_numpy(p))
-        if len(self._frames) > self.context:
-            del self._frames[0], self._poses[0]
+        x = torch.from_numpy(img.astype(np.float32) / 255.0).permute(2, 0, 1)[None]
+        m = self.model
+        with torch.inference_mode():
+            still = m.encode(x, x)
+            moving = m.encode(x, self._x[-1]) if self._x else still
+        self._x.append(x)
+        self._lat.append((moving, still))
+        self._poses.append(torch.from_numpy(p)[None])
+        if len(self._x) > self.context:
+            del self._x[0], self._lat[0], self._poses[0]
 
-    def predict(self, planned_poses: np.ndarray) -> Tensor:
-        """Predicted frames (H, 3, 64, 64) in [0, 1] for planned poses (H, 6)."""
+    def predict(self, planned_poses: np.ndarray, steps: Sequence[int] | None = None) -> Tensor:
+        """Predicted frames (len(steps) or H, 3, 64, 64) in [0, 1] for planned poses (H, 6);
+        ``steps``: the horizon steps (0-based) to decode, all by default."""
         if not self.ready:
             raise ConfigError(
-                f"TFMPredictor: {len(self._frames)} frames observed, {self.context} needed"
+                f"TFMPredictor: {len(self._x)} frames observed, {self.context} needed"
             )
         plan = torch.as_tensor(np.asarray(planned_poses, dtype=np.float32))
         if plan.ndim != 2 or plan.shape[1] != POSE_DIM or not torch.isfinite(plan).all():
             raise ConfigError(
                 f"TFMPredictor: planned poses must be finite (H, 6), got {tuple(plan.shape)}"
             )
+        m = self.model
+        h = plan.shape[0]
+        idx = list(range(h)) if steps is None else [int(k) for k in steps]
+        if any(not 0 <= k < h for k in idx):
+            raise ConfigError(f"TFMPredictor: steps must be in 0..{h - 1}, got {list(steps or [])}")
+        c = self.context
         with torch.inference_mode():
-            out = self.model(
-                torch.stack(self._frames)[None], torch.stack(self._poses)[None], plan[None]
-            )
+            poses = torch.cat([*self._poses, plan], 0)  # (c + H, 6)
+            states = m.init_states(self._x[0])
+            for t in range(c - 1):
+                lat = self._lat[t][1] if t == 0 else self._lat[t][0]
+                states = m.cell_step(lat, m.action(poses[t : t + 1], poses[t + 1 : t + 2]), states)
+            acts = m.action(poses[c - 1 : c - 1 + h], poses[c : c + h])[None]
+            hs, gs = m.horizon_states(states, self._lat[c - 1][0], acts)
+            out = m.decode(hs[:, idx], gs[:, idx], self._x[-1], self._x[-2])
         return out[0]
+
+
+if __name__ == "__main__":
+    raise SystemExit(_main())

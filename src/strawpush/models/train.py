@@ -15,6 +15,7 @@ One trainer serves both models. A model plugs in as a *task*, an object with thi
 
     optional:
         def table(self, figures: dict) -> str       # the text `strawpush evaluate` prints
+        def param_groups(self, model, cfg) -> list[dict]  # optional: Adam groups, "lr_factor"
 
 Contract:
 
@@ -641,9 +642,12 @@ def train(
         write_json_atomic(out / "config.json", cfg)
         _seed_all(int(cfg["seed"]))
         model = task.build_model(cfg).to(dev)
-        opt = torch.optim.Adam(
-            model.parameters(), lr=float(cfg["lr"]), weight_decay=float(cfg["weight_decay"])
+        groups = (
+            task.param_groups(model, cfg)
+            if hasattr(task, "param_groups")
+            else [{"params": list(model.parameters()), "lr_factor": 1.0}]
         )
+        opt = torch.optim.Adam(groups, lr=float(cfg["lr"]), weight_decay=float(cfg["weight_decay"]))
         if ck is not None:
             model.load_state_dict(ck["state_dict"])
             opt.load_state_dict(ck["optimizer"])
@@ -665,7 +669,7 @@ def train(
         e = state["epoch"] + 1
         lr_e = epoch_lr(cfg, e)
         for g in opt.param_groups:
-            g["lr"] = lr_e
+            g["lr"] = lr_e * g.get("lr_factor", 1.0)
         t0, started = time.monotonic(), time.time()
         desc = f"{task.name} epoch {e}/{cfg['epochs']}"
         tr = _run_epoch(
