@@ -217,7 +217,7 @@ def run_sweep(
         ):
             recs.append(r)
             bar.update()
-    results = []
+    results: list[dict[str, Any]] = []
     for i, p in enumerate(points):
         rows = aggregate([r for r in recs if r["point"] == i])
         key = f"gt_{objective}_mean"
@@ -258,7 +258,7 @@ def run_sweep(
     for rank, r in enumerate(results, 1):
         lines.append(
             f"| {rank} | "
-            + " | ".join(f"{r['params'][n]:.4g}" for n in names)
+            + " | ".join(_fmt(r["params"][n]) for n in names)
             + f" | {r['objective']:.3f} | "
             + " | ".join(f"{r['per_case'][k]:.2f}" for k in case_keys)
             + f" | {r['slips']:.2f} | {r['action_integral']:.3f} |"
