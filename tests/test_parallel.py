@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import multiprocessing as mp
 import os
+import signal
 import socket
 import sys
 import time
@@ -73,6 +74,27 @@ def test_an_exception_in_fn_reaches_the_caller_as_it_was(workers):
     with pytest.raises(ConfigError, match="item 3 is refused"):
         list(run_tasks(_fail_on_3, range(6), workers=workers))
     assert not mp.active_children(), "the pool is terminated on an error"
+
+
+def _die_on_2(job: tuple[int, str]) -> int:
+    x, flag = job
+    if x == 2:
+        open(flag, "w").close()
+        os.kill(os.getpid(), signal.SIGKILL)
+    time.sleep(0.05)
+    return x
+
+
+def test_a_killed_pool_worker_is_an_error_not_a_hang(tmp_path):
+    flag = str(tmp_path / "died")
+    t0 = time.perf_counter()
+    got = []
+    with pytest.raises(ExecutionError, match=r"local worker process died .* re-run to resume"):
+        for r in run_tasks(_die_on_2, [(x, flag) for x in range(8)], workers=2):
+            got.append(r)
+    assert os.path.exists(flag) and 2 not in got
+    assert time.perf_counter() - t0 < 30
+    assert not mp.active_children(), "the pool is terminated"
 
 
 def test_stopping_early_terminates_the_pool():

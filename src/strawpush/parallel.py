@@ -82,6 +82,8 @@ BACKENDS = ("local", "ray")
 RAY_INSTALL_HINT = "pip install 'strawpush[ray]' (or: pip install 'ray>=2.9')"
 #: Object store of a Ray started in-process: task results are small (files carry the data).
 _LOCAL_RAY_OBJECT_STORE = 256 * 2**20
+#: How often a local pool's parent checks, while waiting, that no worker process died [s].
+_POLL_S = 1.0
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -145,11 +147,9 @@ class RunStats:
         self.wall_s = time.time() - self._t0
 
     def summary(self) -> str:
-        where = "in this process" if self.slots == 1 and self.backend == "local" else ""
-        kind = {"local": "local process(es)", "ray": "Ray task slot(s)"}.get(self.backend, "")
         return (
             f"{self.tasks} tasks in {self.wall_s:.1f} s ({self.tasks_per_s:.2f}/s) on "
-            f"{self.slots} {kind}{' ' + where if where else ''}; start-up {self.startup_s:.1f} s, "
+            f"{self.slots} {self.backend} slot(s); start-up {self.startup_s:.1f} s, "
             f"scheduling overhead {self.overhead_ms:.1f} ms per task"
         )
 
@@ -267,10 +267,28 @@ def _run_local(
     n = min(workers, len(todo))
     st._begin("local", n)
     ctx = mp.get_context("spawn")
+    before = {p.pid for p in mp.active_children()}
     pool = ctx.Pool(n, initializer=_local_init, initargs=(initializer, initargs))
+    procs = [p for p in mp.active_children() if p.pid not in before]  # the pool's workers
     finished = False
     try:
-        for r, wid, t0, t1 in pool.imap_unordered(functools.partial(_timed, fn), todo):
+        results = pool.imap_unordered(functools.partial(_timed, fn), todo)
+        while True:
+            try:
+                r, wid, t0, t1 = results.next(timeout=_POLL_S)
+            except StopIteration:
+                break
+            except mp.TimeoutError:
+                # A pool whose worker was killed waits forever for that task: say so instead.
+                dead = [p for p in procs if p.exitcode is not None]
+                if dead:
+                    raise ExecutionError(
+                        f"a local worker process died (pid {dead[0].pid}, exit code "
+                        f"{dead[0].exitcode}: killed or out of memory); its task is lost and the "
+                        "pool stopped; results already yielded are kept - re-run to resume (a "
+                        "Ray backend re-runs such a task by itself)"
+                    ) from None
+                continue
             st._add(wid, t0, t1)
             yield r
         finished = True
