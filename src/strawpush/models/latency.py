@@ -11,7 +11,11 @@ then ``horizon`` autoregressive predictions) and the CLM on the ``horizon`` pred
 * ``jit``: ``torch.jit.trace`` of the whole step, frozen and ``optimize_for_inference``'d;
 * ``compile``: ``torch.compile`` (inductor; needs a C++ compiler, compiles for a minute) -
   only when asked (``--variants all`` or ``compile``);
-* ``onnxruntime``: only when ``onnxruntime`` is installed (it is not a dependency).
+* ``onnxruntime``: only when ``onnxruntime`` is installed (it is not a dependency);
+* ``online``: what the d-FPC controller runs at each step - the new frame encoded once
+  (:class:`~strawpush.models.tfm.TFMPredictor` caches the latents of the context frames), the
+  context and horizon ConvLSTM steps, one batched decode of the horizon frames, and the CLM on
+  them (:class:`~strawpush.control.perception.ContactEstimator`: strided-view max pools).
 
 Untrained models (random initialisation) are used when no weights are given or shipped, so the
 command runs anywhere; the timing does not depend on the weights' values.
@@ -30,8 +34,8 @@ from ..errors import ConfigError
 
 __all__ = ["VARIANTS", "add_arguments", "main", "measure"]
 
-VARIANTS = ("plain", "inference_mode", "channels_last", "jit", "compile", "onnxruntime")
-DEFAULT_VARIANTS = ("plain", "inference_mode", "channels_last", "jit", "onnxruntime")
+VARIANTS = ("online", "plain", "inference_mode", "channels_last", "jit", "compile", "onnxruntime")
+DEFAULT_VARIANTS = ("online", "plain", "inference_mode", "channels_last", "jit", "onnxruntime")
 TARGET_MS = 5.0
 
 
@@ -93,6 +97,34 @@ def _step_module(tfm: Any, clm: Any) -> Any:
             return self.clm.to_mm(self.clm(pred[0] - reference))
 
     return DFPCStep().eval()
+
+
+def _online(tfm: Any, clm: Any, g: Any) -> Any:
+    """One controller step: observe a new frame, predict the horizon, read it with the CLM."""
+    import numpy as np
+    import torch
+
+    from ..control.perception import ContactEstimator
+    from .tfm import TFMPredictor
+
+    pred = TFMPredictor(tfm)
+    est = ContactEstimator(clm)
+    rng = np.random.default_rng(int(torch.randint(0, 2**31 - 1, (1,), generator=g)))
+    frames = rng.integers(0, 256, (8, 64, 64, 3), dtype=np.uint8)
+    est.set_reference(frames[0])
+    mean, std = tfm.pose_mean.numpy(), tfm.pose_std.numpy()
+    poses = mean + std * rng.normal(size=(8, 6))
+    plan = mean + std * rng.normal(size=(tfm.horizon, 6))
+    for k in range(tfm.context):
+        pred.observe(frames[k], poses[k])
+    i = [0]
+
+    def fn() -> Any:
+        i[0] += 1
+        pred.observe(frames[i[0] % 8], poses[i[0] % 8])
+        return est.locate_frames_mm(pred.predict(plan))
+
+    return fn
 
 
 def _time(fn: Any, repeats: int, warmup: int) -> list[float]:
@@ -233,6 +265,9 @@ def measure(
     with torch.no_grad():
         ref_out = step(*args)
     for v in variants:
+        if v == "online":
+            res["variants"][v] = _stats(_time(_online(tfm, clm, g), repeats, warmup))
+            continue
         try:
             fn = _variant(v, step, args, ref_out, threads, res)
         except Exception as e:  # an option that does not work here is reported, not fatal

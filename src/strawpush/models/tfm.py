@@ -2,31 +2,35 @@
 
 Given the last ``context`` tactile frames with the robot poses measured at them and the
 ``horizon`` poses planned for the next frames, the TFM predicts the next ``horizon`` tactile
-frames, autoregressively (each prediction is the next step's input). It follows the authors'
-design (DESIGN.md, "TFM"), scaled down for a one-core latency budget:
+frames. It follows the authors' design (DESIGN.md, "TFM"), scaled down for a one-core latency
+budget and changed where training on CPU needed it (docs/models.md, "TFM"):
 
 ============  ==============================================================================
-encoder       conv3 3->8 + ReLU + maxpool (64->32), conv3 8->16 + ReLU + maxpool (32->16)
+encoder       conv3 6->8 + ReLU + maxpool (64->32), conv3 8->16 + ReLU + maxpool (32->16) on
+              the frame and its change since the previous frame (x10)
 action        the 18-vector [pose_t, pose_t+1, (pose_t+1 - pose_t)] (standardised, see below)
               tiled to 16x16 and concatenated to the 16x16 latent, seen by the first cell
               through a 1x1 kernel (computed as a linear map broadcast over the 16x16 map)
 ConvLSTM      one cell (``hidden=(16,)``), kernel 3, on [latent, tiled action]; more cells
-              chain on the previous cell's hidden state
-decoder       conv3 + ReLU at 16x16, upsample x2 (nearest), conv3 + ReLU at 32x32; skip
-              connections with the input image and with its change since the previous input
-              (each space-to-depth, 12 channels at 32x32); conv3 to 12 channels, pixel shuffle
-              (the second x2 upsample) to 3x64x64; tanh
-output        ``clamp(last_image + tanh(...), 0, 1)``: a residual on the step's input image.
-              The last layer starts as ``0.5 * (x_t - x_t-1)`` (everything else at zero): an
-              untrained TFM extrapolates the last change, which already beats copy-last-frame
-              on this data; training is to refine it (for the shipped weights it did not:
-              docs/models.md, "TFM")
+              chain on the previous cell's hidden state. Context frames are encoded; over the
+              horizon the last hidden state, through a 1x1 conv, is the next step's input
+              (autoregressive in the latent space)
+decoder       per horizon step, all steps in one batch: conv3 + ReLU at 16x16, upsample x2
+              (nearest), conv3 + ReLU at 32x32; skip connections with the last observed image
+              and its last change (each space-to-depth, 12 channels at 32x32); conv3 to 12
+              channels, pixel shuffle (the second x2 upsample) to 3x64x64; tanh
+output        ``clamp(x + g_k * (x - x_prev) + out_scale * tanh(...), 0, 1)`` with ``x`` the
+              last observed frame: the skip connection with the input image, a gain ``g_k``
+              on its last change (``g0[k]`` + a linear map of the pooled hidden state and the
+              step's action; starts at ``1 - 0.5^(k+1)``, the extrapolation the first model
+              shipped with) and a bounded learned residual (its conv starts at zero and
+              learns at ``out_lr_factor`` of the rate)
 ============  ==============================================================================
 
-The authors used conv5 3->64 / 64->128 encoders and a 64x64 output conv. Here the channels
-are 8-16 and every 64x64 operation of the decoder is replaced by its 32x32 space-to-depth
-equivalent; a rollout plus the CLM still takes ~20-28 ms on one core of the development
-machine, above the 5 ms target (``strawpush latency``, docs/models.md).
+The authors used conv5 3->64 / 64->128 encoders, re-encoded each predicted frame and decoded at
+64x64. Here the channels are 8-16, every 64x64 operation of the decoder is its 32x32
+space-to-depth equivalent, and the horizon runs in the latent space so that a controller
+decodes (and reads with the CLM) only the steps it uses, in one batch.
 
 Poses are ``[x y z roll pitch yaw]`` [m, rad] in the base frame, raw; the model standardises
 them itself with statistics stored as buffers (and so in every checkpoint): ``pose_mean`` /
@@ -34,12 +38,12 @@ them itself with statistics stored as buffers (and so in every checkpoint): ``po
 per-frame change of ``planned_pose``) for their difference - one frame's motion is ~1e-3 of the
 pose spread, too small to be seen after the pose standardisation alone.
 
-Step ``t`` of a rollout takes image ``x_t`` (true in the context, predicted after) and the
-poses ``p_t``, ``p_t+1`` of the sequence ``[past_poses (measured), planned_poses]``, and
-predicts ``x_t+1``; a prediction at horizon step ``k`` therefore depends on planned poses
-``0..k`` only (causal).
+Step ``t`` of a rollout takes the poses ``p_t``, ``p_t+1`` of the sequence ``[past_poses
+(measured), planned_poses]``; a prediction at horizon step ``k`` therefore depends on planned
+poses ``0..k`` only (causal).
 
-:class:`TFMTask` is the trainer's side (``strawpush train tfm``/``evaluate tfm``).
+:class:`TFMTask` is the trainer's side (``strawpush train tfm``/``evaluate tfm``);
+:class:`TFMPredictor` the controller's.
 """
 
 from __future__ import annotations
