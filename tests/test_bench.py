@@ -70,7 +70,7 @@ def test_parse_settings():
         "pd": {"kp": 12},
         "dfpc": {"kd": [0, 1]},
     }
-    with pytest.raises(ConfigError, match="controller.key=value"):
+    with pytest.raises(ConfigError, match=r"controller\.key=value"):
         parse_settings(["kp=3"])
 
 
