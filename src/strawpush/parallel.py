@@ -11,7 +11,7 @@ One small API for every command that fans work out (``strawpush generate push|cl
     print(stats.summary())
 
 ``run_tasks(fn, items, *, backend="local", workers=None, address=None, initializer=None,
-initargs=(), max_retries=3, stats=None) -> Iterator[result]``
+initargs=(), max_retries=3, stats=None) -> Generator[result]``
 
 * ``fn(item) -> result`` is called once per item, in a worker. ``fn``, ``initializer``, the items,
   ``initargs`` and the results must be picklable: top-level functions of an importable module
@@ -26,25 +26,30 @@ initargs=(), max_retries=3, stats=None) -> Iterator[result]``
 * ``backend="local"``: ``workers`` processes (default 1) of a ``multiprocessing`` pool with the
   ``spawn`` start method (no fork of a MuJoCo-holding parent); the workers ignore Ctrl-C, the
   parent handles it and terminates the pool. ``workers=1`` runs everything in this process, in
-  item order (simplest to debug; monkeypatching works).
+  item order (simplest to debug; monkeypatching works). A pool worker that dies (SIGKILL, out of
+  memory) raises :class:`ExecutionError` within ~1 s (a bare pool would wait forever); its task
+  is not re-run.
 * ``backend="ray"``: one Ray task per item (``num_cpus=1``) on the cluster at ``address``
   (``host:port``, ``"auto"`` for the cluster this machine was ``ray start``-ed into,
   ``ray://host:10001`` for Ray Client). With ``address=None`` the cluster named by
   ``$RAY_ADDRESS`` is used if set (e.g. under ``ray job submit``), otherwise a private local Ray
   is started in this process on loopback with ``workers`` CPUs (default: all cores). If Ray is
   already initialised in this process, that session is used as it is. Ray is shut down at the
-  end only if this call started or connected it. ``workers`` caps the tasks in flight (default:
-  the cluster's CPUs); twice that many are submitted at a time so that a worker finds its next
-  task waiting. A task whose worker process dies (killed, out of memory, node lost) is run again
-  by Ray, up to ``max_retries`` times; an exception raised by ``fn`` is not retried and is
-  raised here as it was raised in the worker. A task can therefore start twice: ``fn`` must be
-  idempotent (e.g. return the finished file's figures if it already exists).
+  end only if this call started or connected it. ``workers`` caps the tasks running at once
+  (default: the cluster's CPUs); twice that many are submitted at a time so that a worker finds
+  its next task waiting. A task whose worker process dies (killed, out of memory, node lost) is
+  run again by Ray, up to ``max_retries`` times; an exception raised by ``fn`` is not retried
+  and is raised here as it was raised in the worker. A task can therefore start twice: ``fn``
+  must be idempotent (e.g. return the finished file's figures if it already exists).
 * Errors: bad arguments raise :class:`ConfigError`; a missing ``ray`` package, a cluster that
-  cannot be reached, or a task whose workers died more than ``max_retries`` times raise
-  :class:`ExecutionError`, all :class:`StrawpushError` (the CLI prints them, exit code 2). The
-  arguments, and that Ray is installed, are checked when ``run_tasks`` is called; the pool or the
-  cluster is started when the first result is requested. Leaving the loop early (``break``, an
-  exception, Ctrl-C) terminates the local pool / cancels the Ray tasks still pending.
+  cannot be reached, a dead local worker, or a Ray task whose workers died more than
+  ``max_retries`` times raise :class:`ExecutionError`, all :class:`StrawpushError` (the CLI
+  prints them, exit code 2). The arguments, and that Ray is installed, are checked when
+  ``run_tasks`` is called; the pool or the cluster is started when the first result is
+  requested. Leaving the loop early (``break``, an exception, Ctrl-C) terminates the local pool
+  or cancels the Ray tasks still pending once the generator is closed: at once in CPython when
+  nothing else refers to it; if you keep it in a variable, call its ``close()`` (as
+  ``generate`` does in a ``finally``).
 * ``stats``: a :class:`RunStats` filled in as results arrive: wall time, start-up time,
   time inside ``fn`` and the scheduling overhead per task (see :class:`RunStats`).
 
@@ -487,9 +492,9 @@ def add_ray_argument(p: argparse.ArgumentParser, what: str = "tasks") -> None:
         help=f"run {what} as Ray tasks on the cluster at ADDRESS (HOST:PORT of `ray start "
         "--head`, 'auto' on a node of a running cluster, ray://HOST:10001 for Ray Client); "
         "without ADDRESS: $RAY_ADDRESS if set, else a local Ray started in this process. "
-        "--workers then caps the tasks in flight (default: the cluster's CPUs). The output folder "
-        f"must be on a filesystem shared by all nodes. Needs: {RAY_INSTALL_HINT}; see "
-        "docs/scale.md",
+        "--workers then caps the tasks running at once (default: the cluster's CPUs). The "
+        "output folder must be on a filesystem shared by all nodes. Needs: "
+        f"{RAY_INSTALL_HINT}; see docs/scale.md",
     )
 
 

@@ -661,7 +661,7 @@ def generate(
 
     ``backend``/``workers``/``address`` choose where shards run (:func:`strawpush.parallel.
     run_tasks`): ``workers`` local processes (default 1), or Ray tasks on the cluster at
-    ``address`` (``workers`` then caps the tasks in flight; None: the cluster's CPUs).
+    ``address`` (``workers`` then caps the tasks running at once; None: the cluster's CPUs).
     """
     from tqdm import tqdm
 
@@ -804,8 +804,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--workers",
         type=int,
         default=None,
-        help="processes, each doing whole shards (default 1); with --ray: most shards in flight "
-        "(default: the cluster's CPUs)",
+        help="processes, each doing whole shards (default 1); with --ray: most shards running "
+        "at once (default: the cluster's CPUs)",
     )
     from ..parallel import add_ray_argument
 
