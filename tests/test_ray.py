@@ -270,3 +270,36 @@ def test_cli_generate_clm_on_ray_equals_local(ray_head, tmp_path, capsys):
     mtimes = {p.name: p.stat().st_mtime_ns for p in db.item_paths()}
     assert cli_main(["generate", "clm", "--out", str(b), *small, "--ray", ray_head]) == 0
     assert {p.name: p.stat().st_mtime_ns for p in db.item_paths()} == mtimes
+
+
+def test_bench_and_sweep_on_ray_equal_local(ray_head, tmp_path):
+    """`strawpush bench --ray` / `sweep --ray`: the same trials and figures as in-process."""
+    from strawpush.bench.experiments import BenchConfig
+    from strawpush.bench.run import run_bench
+    from strawpush.bench.sweep import run_sweep
+
+    cfg = BenchConfig(controllers={"open_loop": {}}, trials=2)
+    kw = {"tables": ["I"], "zones": [3], "progress": False, "quiet": True, "plots": False}
+    local = run_bench(tmp_path / "local", cfg, **kw)
+    remote = run_bench(tmp_path / "ray", cfg, backend="ray", address=ray_head, **kw)
+
+    def physics(rows):  # everything but the timings, which differ run to run
+        return [{k: v for k, v in r.items() if "compute_ms" not in k} for r in rows]
+
+    assert physics(local["rows"]) == physics(remote["rows"])
+    assert physics(t["gt"] for t in local["trials"]) == physics(t["gt"] for t in remote["trials"])
+    base = BenchConfig(controllers={"pd": {}}, trials=1, seed=100)
+    pts = [{"scene.membrane_stiffness": 60.0}]
+    a = run_sweep(tmp_path / "sl", "pd", pts, base, ["I"], [3], progress=False)
+    b = run_sweep(
+        tmp_path / "sr",
+        "pd",
+        pts,
+        base,
+        ["I"],
+        [3],
+        backend="ray",
+        address=ray_head,
+        progress=False,
+    )
+    assert a["points"][0]["objective"] == b["points"][0]["objective"]
