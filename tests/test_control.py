@@ -139,6 +139,17 @@ def test_dfpc_with_copy_last_predictions_is_pd_with_summed_gains(estimator):
     assert np.all(np.isfinite(d.last_prediction_mm))
 
 
+def test_dfpc_gain_profiles():
+    late = DFPCConfig(kp_sum=10.0, kd_sum=1.25, profile="late")
+    assert late.kp == DFPCConfig().kp and late.kd == DFPCConfig().kd  # the tuned default
+    assert sum(late.kp) == pytest.approx(10.0) and late.kp[:5] == (0.0,) * 5
+    ramp = DFPCConfig(kp_sum=5.5, profile="ramp")
+    assert ramp.kp == pytest.approx(tuple(0.1 * i for i in range(1, 11)))
+    assert DFPCConfig(kp_sum=3.0, profile="last").kp == (0.0,) * 9 + (3.0,)
+    with pytest.raises(ConfigError, match="unknown gain profile"):
+        DFPCConfig(kp_sum=1.0, profile="steep")
+
+
 def test_controller_configuration_errors():
     with pytest.raises(ConfigError, match="one gain per horizon step"):
         DFPCConfig(kp=[1.0] * 9)

@@ -69,8 +69,10 @@ class DFPCConfig:
     """Per-horizon-step gains and the reference settling (see the module docstring)."""
 
     horizon: int = 10
-    kp: tuple[float, ...] = field(default_factory=lambda: (1.0,) * 10)
-    kd: tuple[float, ...] = field(default_factory=lambda: (0.125,) * 10)
+    # tuned defaults (docs/controllers.md): the authors' kp = 10, kd = kp / 8 spread over the
+    # second half of the horizon (t+6 .. t+10)
+    kp: tuple[float, ...] = field(default_factory=lambda: (0.0,) * 5 + (2.0,) * 5)
+    kd: tuple[float, ...] = field(default_factory=lambda: (0.0,) * 5 + (0.25,) * 5)
     settle: int = 2
     ref_frames: int = 4
     max_rate: float = 1.0
