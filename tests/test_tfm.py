@@ -287,3 +287,15 @@ def test_predictor_matches_rollout_on_the_last_context_frames():
         pred.predict(plan, steps=[4])
     with pytest.raises(ConfigError, match="uint8"):
         pred.observe(frames[0].astype(float), poses[0])
+
+
+def test_folded_horizon_steps_equal_the_plain_ones():
+    m = _model()
+    with torch.no_grad():
+        m.feedback.bias.normal_(0, 0.3)  # the bias map at the zero-padded border matters
+    x, p, q = _inputs(2, 4, 6)
+    with torch.no_grad():  # folded (no gradients)
+        folded = m(x, p, q)
+    with torch.enable_grad():
+        plain = m(x, p, q).detach()
+    torch.testing.assert_close(folded, plain, atol=1e-5, rtol=0)

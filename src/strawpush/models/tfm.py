@@ -301,15 +301,51 @@ class TFM(nn.Module):
         (B, H, 18): the hidden states (B, H, hid, 16, 16) and gains (B, H) of the H steps."""
         hs, gs = [], []
         inp = latent
+        folded = self._folded() if len(self.cells) == 1 and not torch.is_grad_enabled() else None
         for k in range(actions.shape[1]):
             a = actions[:, k]
-            states = self.cell_step(inp, a, states)
+            if k > 0 and folded is not None:
+                states = [self._folded_step(folded, states[0], a)]
+            else:
+                states = self.cell_step(inp, a, states)
             h = states[-1][0]
             hs.append(h)
             g0 = self.g0[min(k, self.horizon - 1)]
             gs.append(g0 + self.gain(torch.cat([h.mean((2, 3)), a], 1)).squeeze(1))
-            inp = self.feedback(h)
+            if folded is None:
+                inp = self.feedback(h)
         return torch.stack(hs, 1), torch.stack(gs, 1)
+
+    def _folded(self) -> tuple[Tensor, Tensor]:
+        """For one cell: a horizon step's gates ``conv([feedback(h), h])`` are one conv of
+        ``h`` (the 1x1 feedback folded into the 3x3 kernel) plus a fixed map (the feedback's
+        bias through the zero-padded conv): (weight (4hid, hid, k, k), bias map). Same
+        result, half the input channels; used without gradients."""
+        cell = self.cells[0]
+        assert isinstance(cell, ConvLSTMCell)
+        conv = cell.conv
+        e2 = self.feedback.out_channels
+        wx, wh = conv.weight[:, :e2], conv.weight[:, e2:]
+        fb = self.feedback.weight[:, :, 0, 0]  # (e2, hid)
+        w = torch.einsum("ojkl,ji->oikl", wx, fb) + wh
+        assert self.feedback.bias is not None
+        const = self.feedback.bias.view(1, -1, 1, 1).expand(1, e2, 16, 16)
+        bmap = F.conv2d(const, wx, conv.bias, padding=conv.padding)
+        return w, bmap
+
+    def _folded_step(
+        self, folded: tuple[Tensor, Tensor], state: tuple[Tensor, Tensor], a: Tensor
+    ) -> tuple[Tensor, Tensor]:
+        cell = self.cells[0]
+        assert isinstance(cell, ConvLSTMCell)
+        h, c = state
+        w, bmap = folded
+        gates = F.conv2d(h, w, None, padding=cell.conv.padding) + bmap
+        if cell.vec is not None:
+            gates = gates + cell.vec(a)[:, :, None, None]
+        i, f, o, g = torch.chunk(gates, 4, dim=1)
+        c = torch.sigmoid(f) * c + torch.sigmoid(i) * torch.tanh(g)
+        return torch.sigmoid(o) * torch.tanh(c), c
 
     def decode(self, h: Tensor, g: Tensor, x: Tensor, prev: Tensor) -> Tensor:
         """Hidden states (B, H, hid, 16, 16) and gains (B, H) of H horizon steps, the last
@@ -320,8 +356,13 @@ class TFM(nn.Module):
         y = F.relu(self.dec1(h.flatten(0, 1)))
         y = F.relu(self.dec2(F.interpolate(y, scale_factor=2.0, mode="nearest")))
         skip = torch.cat([F.pixel_unshuffle(x, 2), F.pixel_unshuffle(d, 2)], 1)
-        skip = skip.repeat_interleave(n, 0)
-        y = self.out(torch.cat([y, skip], 1))
+        # the out conv is linear in [y, skip]: its skip part is the same for every step, so
+        # it is computed once per sample instead of once per step (same result)
+        nd = y.shape[1]
+        w = self.out.weight
+        y = F.conv2d(y, w[:, :nd], self.out.bias, padding=self.out.padding)
+        s = F.conv2d(skip, w[:, nd:], None, padding=self.out.padding)
+        y = (y.view(b, n, *y.shape[1:]) + s[:, None]).flatten(0, 1)
         res = self.out_scale * torch.tanh(F.pixel_shuffle(y, 2))
         base = x[:, None] + g[:, :, None, None, None] * d[:, None]
         return torch.clamp(base + res.view(b, n, 3, 64, 64), 0.0, 1.0)
