@@ -95,7 +95,7 @@ def test_tiny_bench_writes_results_resumes_and_refuses_other_config(tmp_path):
     res2 = run_bench(out, cfg, tables=["I"], zones=[3], progress=False, quiet=True, plots=False)
     assert trial.stat().st_mtime_ns == mtime
     assert json.loads(json.dumps(res2["rows"])) == json.loads(json.dumps(res["rows"]))
-    with pytest.raises(DatasetError, match="another configuration"):
+    with pytest.raises(DatasetError, match="another configuration"):  # other pd gains
         run_bench(
             out,
             BenchConfig(controllers={"pd": {"kp": 5.0}}, trials=1),
@@ -148,3 +148,13 @@ def test_sweep_ranks_gains_by_the_objective(tmp_path):
     assert "| 1 | 20 | 2.5 |" in (tmp_path / "s" / "sweep.md").read_text()
     with pytest.raises(ConfigError, match="sweep is over"):
         run_sweep(tmp_path / "t", "pd", [{"dfpc.kp": 1}], base, tables=["I"], zones=[3])
+
+
+def test_bench_adds_a_controller_to_a_finished_folder(tmp_path):
+    out = tmp_path / "b"
+    kw = {"tables": ["I"], "zones": [3], "progress": False, "quiet": True, "plots": False}
+    run_bench(out, BenchConfig(controllers={"open_loop": {}}, trials=1), **kw)
+    res = run_bench(out, BenchConfig(controllers={"open_loop": {}, "pd": {}}, trials=1), **kw)
+    assert {r["controller"] for r in res["rows"]} == {"open_loop", "pd"}
+    with pytest.raises(DatasetError, match="seed"):
+        run_bench(out, BenchConfig(controllers={"pd": {}}, trials=1, seed=5), **kw)

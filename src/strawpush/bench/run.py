@@ -224,8 +224,31 @@ def plot_case(path: Path, case: str, records: Sequence[dict]) -> None:
 def _config_id(cfg: BenchConfig, cases: Sequence[Case]) -> dict:
     d = plain(cfg.__dict__)
     d.pop("trials", None)  # more trials may be added to a finished run
+    ctrls = d.pop("controllers")
     h = hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
-    return {"config": d, "hash": h}
+    return {"config": {**d, "controllers": ctrls}, "hash": h, "controllers": ctrls}
+
+
+def _check_resume(meta: Path, ident: dict) -> dict:
+    """The folder's recorded configuration, merged with ``ident``; DatasetError when the
+    common settings (seed, weights, scene variation) or a controller's settings differ."""
+    if not meta.exists():
+        return ident
+    old = json.loads(meta.read_text())
+    if old.get("hash") != ident["hash"]:
+        raise DatasetError(
+            f"{meta.parent} holds a benchmark with another configuration (seed, weights or "
+            "scene settings differ); use a new --out folder"
+        )
+    prev = old.get("controllers", {})
+    for name, settings in ident["controllers"].items():
+        if name in prev and prev[name] != settings:
+            raise DatasetError(
+                f"{meta.parent} holds {name!r} trials run with another configuration "
+                f"({prev[name]} vs {settings}); use a new --out folder"
+            )
+    merged = {**prev, **ident["controllers"]}
+    return {**ident, "controllers": merged, "config": {**ident["config"], "controllers": merged}}
 
 
 def run_bench(
@@ -256,14 +279,7 @@ def run_bench(
         raise ConfigError(f"trials must be >= 1, got {cfg.trials}")
     ident = _config_id(cfg, cases)
     meta = out / "bench_config.json"
-    if meta.exists():
-        old = json.loads(meta.read_text())
-        if old.get("hash") != ident["hash"]:
-            raise DatasetError(
-                f"{out} holds a benchmark with another configuration (controllers, gains, seed "
-                "or weights differ); use a new --out folder"
-            )
-    write_json_atomic(meta, ident)
+    write_json_atomic(meta, _check_resume(meta, ident))
     # Table II's linear pushes are Table I's: run them once, report them in both
     items, seen = [], set()
     for c in cases:
