@@ -25,6 +25,17 @@ def test_cases_and_trial_variation():
 
 
 def test_aggregate_leaves_out_marked_trials():
+    zeros = dict.fromkeys(
+        (
+            "max_displacement_norm",
+            "displacement_integral_mm_s",
+            "action_integral_rad",
+            "compute_ms_mean",
+            "compute_ms_median",
+        ),
+        0.0,
+    )
+
     def rec(status, md):
         m = {"max_displacement_mm": md, "slip_instances": 0}
         return {
@@ -35,28 +46,8 @@ def test_aggregate_leaves_out_marked_trials():
             "zone": 1,
             "controller": "pd",
             "status": status,
-            "gt": m
-            | {
-                k: 0.0
-                for k in (
-                    "max_displacement_norm",
-                    "displacement_integral_mm_s",
-                    "action_integral_rad",
-                    "compute_ms_mean",
-                    "compute_ms_median",
-                )
-            },
-            "clm": m
-            | {
-                k: 0.0
-                for k in (
-                    "max_displacement_norm",
-                    "displacement_integral_mm_s",
-                    "action_integral_rad",
-                    "compute_ms_mean",
-                    "compute_ms_median",
-                )
-            },
+            "gt": m | zeros,
+            "clm": m | zeros,
         }
 
     rows = aggregate([rec("ok", 2.0), rec("ok", 4.0), rec("untouched", 100.0)])

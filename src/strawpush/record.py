@@ -768,15 +768,9 @@ def _calibrate(args: argparse.Namespace) -> int:
 
 # --- command line ----------------------------------------------------------------------------
 def _zones(s: str) -> tuple[int, ...]:
-    try:
-        zs = tuple(int(z) for z in s.split(",") if z.strip())
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"zones must be a comma list of 1, 2, 3; got {s!r}"
-        ) from None
-    if not zs or any(z not in (1, 2, 3) for z in zs):
-        raise argparse.ArgumentTypeError(f"zones must be a comma list of 1, 2, 3; got {s!r}")
-    return zs
+    from .cli import _zones as zones_list
+
+    return tuple(zones_list(s))
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
