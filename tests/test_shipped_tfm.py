@@ -16,9 +16,7 @@ from strawpush.models import tfm as T
 @pytest.fixture(scope="module")
 def fresh_pushes(tmp_path_factory):
     out = tmp_path_factory.mktemp("fresh") / "push"
-    rc = main(
-        ["generate", "push", "--out", str(out), "--episodes", "4", "--seed", "77", "--quiet"]
-    )
+    rc = main(["generate", "push", "--out", str(out), "--episodes", "4", "--seed", "77", "--quiet"])
     assert rc == 0
     return out
 
