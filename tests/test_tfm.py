@@ -299,3 +299,40 @@ def test_folded_horizon_steps_equal_the_plain_ones():
     with torch.enable_grad():
         plain = m(x, p, q).detach()
     torch.testing.assert_close(folded, plain, atol=1e-5, rtol=0)
+
+
+def test_clm_loss_term_trains_the_tfm_not_the_clm(push_root):
+    task = T.TFMTask()
+    cfg = task.default_config()
+    cfg.update(TINY, context=3, horizon=4, stride=8, clm_loss_weight=1.0, clm_loss_steps=[1, 3])
+    train, _ = task.datasets([push_root], cfg)
+    model = task.build_model(cfg)
+    keys = ("images", "poses", "reference", "in_contact")
+    batch = {k: torch.stack([train[i][k] for i in range(4)]) for k in keys}
+    batch["in_contact"][:] = True
+    model.train()
+    loss, figs = task.loss(model, batch, cfg)
+    assert figs["clm_term"] >= 0 and figs["loss"] == pytest.approx(figs["l1"] + figs["clm_term"])
+    loss.backward()
+    assert model.gain.weight.grad is not None and model.gain.weight.grad.abs().sum() > 0
+    assert all(q.grad is None for q in task._clm.parameters())
+    with pytest.raises(ConfigError, match="clm_loss_steps"):
+        task.loss(model, batch, {**cfg, "clm_loss_steps": [7]})
+
+
+def test_fit_can_start_from_a_checkpoint(push_root, tmp_path):
+    cfg = {**TINY, "context": 2, "horizon": 3, "stride": 8, "batch": 4}
+    T.fit([push_root], tmp_path / "a", cfg, max_steps=2, val_every=1, log=lambda s: None)
+    a, _ = T.load(tmp_path / "a")
+    T.fit(
+        [push_root],
+        tmp_path / "b",
+        {**cfg, "lr": 0.0},
+        max_steps=1,
+        val_every=1,
+        log=lambda s: None,
+        init=tmp_path / "a" / "tfm.pt",
+    )
+    b, _ = T.load(tmp_path / "b")
+    for (k, x), y in zip(a.state_dict().items(), b.state_dict().values(), strict=True):
+        assert torch.equal(x, y), k

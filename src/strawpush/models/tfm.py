@@ -104,6 +104,10 @@ DEFAULT_CONFIG: dict[str, Any] = {
     "weight_decay": 0.0,
     "grad_clip": 1.0,
     "out_lr_factor": 0.01,  # learning-rate factor of the residual output conv (see docs)
+    # > 0: add w * |CLM(pred - ref) - CLM(true - ref)| (label units, in-contact frames) at the
+    # horizon steps clm_loss_steps (0-based), with the frozen CLM of "clm" (or the shipped one)
+    "clm_loss_weight": 0.0,
+    "clm_loss_steps": [4, 9],
     "seed": 0,
     # evaluation
     "eval_stride": 5,  # window stride on the test split
@@ -588,6 +592,11 @@ class _InMemoryTFM:
             "stem_location_mm": torch.from_numpy(np.where(mask, loc, np.float32(0))),
             "stem_mask": torch.from_numpy(mask),
             "in_contact": torch.from_numpy(sm["in_contact"][sl].astype(bool)),
+            # the episode's untouched first frame (the CLM's reference), for clm_loss_weight
+            "reference": torch.from_numpy(
+                np.ascontiguousarray(self.images[e][0].transpose(2, 0, 1)).astype(np.float32)
+                / 255.0
+            ),
             "episode": torch.tensor(e),
             "start": torch.tensor(s),
         }
@@ -719,11 +728,40 @@ class TFMTask:
         loss = err.abs().mean()
         with torch.no_grad():
             base = (copy_last(images[:, :c], future.shape[1]) - future).abs().mean()
-        return loss, {
+        figs = {
             "l1": float(err.detach().abs().mean()),
             "l1_copy_last": float(base),
             "l1_ratio": float(err.detach().abs().mean() / base.clamp_min(1e-12)),
         }
+        w = float(cfg.get("clm_loss_weight") or 0.0)
+        if w > 0:
+            term = self._clm_term(pred, future, batch, cfg)
+            loss = loss + w * term
+            figs["clm_term"] = float(term.detach())
+        figs["loss"] = float(loss.detach())
+        return loss, figs
+
+    def _clm_term(self, pred: Tensor, future: Tensor, batch: dict, cfg: dict) -> Tensor:
+        if "reference" not in batch:
+            raise ConfigError("tfm: clm_loss_weight needs preload=True (reference frames)")
+        if getattr(self, "_clm", None) is None:
+            clm, why = load_clm(cfg.get("clm"))
+            if clm is None:
+                raise ConfigError(f"tfm: clm_loss_weight > 0 but {why}")
+            self._clm = clm.float().eval()
+            for q in self._clm.parameters():
+                q.requires_grad_(False)
+        steps = [k for k in cfg.get("clm_loss_steps") or [] if 0 <= k < pred.shape[1]]
+        if not steps:
+            raise ConfigError(f"tfm: clm_loss_steps must name horizon steps, got {steps}")
+        c = cfg["context"]
+        ref = batch["reference"][:, None]
+        mask = batch["in_contact"][:, c:][:, steps].reshape(-1).float()
+        p = (pred[:, steps] - ref).flatten(0, 1)
+        with torch.no_grad():
+            t = self._clm((future[:, steps] - ref).flatten(0, 1)).reshape(-1)
+        e = (self._clm(p).reshape(-1) - t).abs()
+        return (e * mask).sum() / mask.sum().clamp_min(1.0)
 
     def param_groups(self, model: TFM, cfg: dict) -> list[dict]:
         """The residual output conv learns at ``out_lr_factor`` x the rate: at the common
@@ -929,6 +967,7 @@ def fit(
     val_every: int = 100,
     val_windows: int = 256,
     log: Any = print,
+    init: Path | str | None = None,
 ) -> dict:
     """Train a TFM with :class:`TFMTask` (Adam, the config's lr/batch size) for at most
     ``max_minutes`` / ``max_steps``, validating every ``val_every`` steps on ``val_windows``
@@ -943,6 +982,12 @@ def fit(
     train_ds, val_ds = task.datasets(list(data), cfg)
     model = task.build_model(cfg)
     model.set_stats(cfg["pose_mean"], cfg["pose_std"], cfg["delta_std"])
+    if init is not None:  # fine-tune: start from another run's weights (same architecture)
+        from .train import load_checkpoint
+
+        src, _ = load_checkpoint(init, "tfm")
+        model.load_state_dict(src.state_dict())
+        model.set_stats(cfg["pose_mean"], cfg["pose_std"], cfg["delta_std"])
     opt = torch.optim.Adam(
         task.param_groups(model, cfg), lr=cfg["lr"], weight_decay=cfg["weight_decay"]
     )
@@ -987,7 +1032,8 @@ def fit(
     v0 = validate()  # the initial model (an extrapolation) is a candidate too
     history.append({"step": 0, "minutes": 0.0, **{f"val_{k}": x for k, x in v0.items()}})
     log(json.dumps(history[-1]))
-    best = v0["l1"]
+    key = "loss" if cfg.get("clm_loss_weight") else "l1"  # what "best" means
+    best = v0[key]
     save(out / "tfm.pt", v0)
     done = False
     run: dict[str, float] = {}
@@ -1027,8 +1073,8 @@ def fit(
                 run = {}
                 history.append(rec)
                 log(json.dumps(rec))
-                if v["l1"] < best:
-                    best = v["l1"]
+                if v[key] < best:
+                    best = v[key]
                     save(out / "tfm.pt", v)
             if done:
                 break
@@ -1069,6 +1115,7 @@ def _main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--max-minutes", type=float, default=14.0)
     p.add_argument("--max-steps", type=int, default=None)
     p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--init", type=Path, default=None, help="start from this TFM checkpoint")
     p.add_argument(
         "--set",
         nargs="*",
@@ -1084,7 +1131,7 @@ def _main(argv: Sequence[str] | None = None) -> int:
         if k not in DEFAULT_CONFIG:
             raise ConfigError(f"unknown config key {k!r}; known: {sorted(DEFAULT_CONFIG)}")
         over[k] = json.loads(v)
-    res = fit(a.data, a.out, over, max_minutes=a.max_minutes, max_steps=a.max_steps)
+    res = fit(a.data, a.out, over, max_minutes=a.max_minutes, max_steps=a.max_steps, init=a.init)
     model, cfg = load(res["checkpoint"])
     ev = evaluate(model, a.data, cfg, a.out)
     print(json.dumps({k: v for k, v in ev.items() if k != "per_step"}, indent=1))
