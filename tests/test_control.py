@@ -165,3 +165,16 @@ def test_controller_configuration_errors():
         make_controller("open_loop", kp=1)
     with pytest.raises(StrawpushError, match="nonexistent"):
         make_controller("pd", clm="/nonexistent/clm.pt")
+
+
+def test_dfpc_with_the_shipped_models_cuts_the_slide(estimator):
+    opts = {"zone": 3, "duration": 1.5, "distance": 0.045}
+    _, ol = _run(OpenLoop(), **opts)
+    ctrl = make_controller("dfpc", clm=estimator)
+    _, lg = _run(ctrl, **opts)
+    d_ol = np.nanmax(_gt(ol)) - np.nanmin(_gt(ol))
+    d = np.nanmax(_gt(lg)) - np.nanmin(_gt(lg))
+    assert d < 0.6 * d_ol, (d, d_ol)
+    # it acted on predictions: the horizon locations it read are finite and near the stem
+    assert np.all(np.isfinite(ctrl.last_prediction_mm[5:]))
+    assert np.abs(ctrl.last_prediction_mm[5:] - _gt(lg)[-1]).max() < 5.0
