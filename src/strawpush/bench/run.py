@@ -221,12 +221,37 @@ def plot_case(path: Path, case: str, records: Sequence[dict]) -> None:
 # --------------------------------------------------------------------------------------------
 # the command
 # --------------------------------------------------------------------------------------------
+def _file_sha(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()[:16]
+
+
+def _weights_sha(kind: str, spec: str | None) -> str | None:
+    """Content hash of the weights a benchmark uses (the shipped file when ``spec`` is None),
+    so a resumed benchmark notices new weights behind the same path."""
+    from ..models.clm import default_weights_path
+    from ..models.tfm import DEFAULT_TFM_WEIGHTS
+
+    p = Path(spec) if spec else (default_weights_path() if kind == "clm" else DEFAULT_TFM_WEIGHTS)
+    if p.is_dir():
+        p = p / ("best.pt" if (p / "best.pt").exists() else "tfm.pt")
+    return _file_sha(p) if p.is_file() else None
+
+
 def _config_id(cfg: BenchConfig, cases: Sequence[Case]) -> dict:
     d = plain(cfg.__dict__)
     d.pop("trials", None)  # more trials may be added to a finished run
     ctrls = d.pop("controllers")
+    d["clm_sha256"] = _weights_sha("clm", cfg.clm)
     h = hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
-    return {"config": {**d, "controllers": ctrls}, "hash": h, "controllers": ctrls}
+    ident_ctrls = {
+        k: ({**v, "tfm_sha256": _weights_sha("tfm", cfg.tfm)} if k == "dfpc" else v)
+        for k, v in ctrls.items()
+    }
+    return {"config": {**d, "controllers": ctrls}, "hash": h, "controllers": ident_ctrls}
 
 
 def _check_resume(meta: Path, ident: dict) -> dict:
