@@ -149,3 +149,20 @@ def test_bench_adds_a_controller_to_a_finished_folder(tmp_path):
     assert {r["controller"] for r in res["rows"]} == {"open_loop", "pd"}
     with pytest.raises(DatasetError, match="seed"):
         run_bench(out, BenchConfig(controllers={"pd": {}}, trials=1, seed=5), **kw)
+
+
+def test_a_trial_that_never_touches_the_stem_is_marked_not_averaged(tmp_path):
+    # no push: the finger waits next to the stem and never touches it
+    cfg = BenchConfig(controllers={"open_loop": {}}, trials=1, scene={"distance": 0.0})
+    res = run_bench(
+        tmp_path / "b", cfg, tables=["I"], zones=[3], progress=False, quiet=True, plots=False
+    )
+    (row,) = res["rows"]
+    assert row["untouched"] == 1 and row["ok"] == 0
+    assert np.isnan(row["gt_max_displacement_mm_mean"])
+    assert (
+        "| I | single | linear | 3 | open_loop | 0/1 | - |"
+        in (tmp_path / "b" / "table.md").read_text()
+    )
+    with pytest.raises(ConfigError, match="unknown scene settings"):
+        BenchConfig(scene={"zone": 2})
