@@ -103,4 +103,4 @@ def test_commands_needing_torch_say_how_to_install_it(monkeypatch, capsys):
     monkeypatch.setattr(builtins, "__import__", no_torch)
     assert main(["latency", "--repeats", "1"]) == 2
     err = capsys.readouterr().err
-    assert "needs torch" in err and "[train]" in err
+    assert "needs torch" in err and "pip install torch==2.13.0" in err

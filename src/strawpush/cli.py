@@ -205,7 +205,7 @@ def main(argv: list[str] | None = None) -> int:
     except ModuleNotFoundError as e:
         if e.name not in ("torch", "h5py"):
             raise
-        how = 'pip install -e ".[train]"' if e.name == "torch" else f"pip install {e.name}"
+        how = "pip install torch==2.13.0" if e.name == "torch" else f"pip install {e.name}"
         print(
             f"strawpush {args.command}: error: this command needs {e.name}, which is not "
             f"installed; install it with: {how}",
