@@ -820,6 +820,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "section: the generate clm grid; the operator presses a rod when asked)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--threads",
+        type=int,
+        default=1,
+        help="torch threads for the controller's models (default 1: a control loop should not "
+        "spin up a thread pool per step; more threads were 30x slower on a loaded 2-core machine)",
+    )
 
 
 def _section(file: dict[str, dict], name: str, overrides: dict[str, Any]) -> dict[str, Any]:
@@ -872,6 +879,15 @@ def rig_from_args(args: argparse.Namespace, backend: Any = None) -> Rig:
 
 
 def main(args: argparse.Namespace) -> int:
+    threads = getattr(args, "threads", 1)
+    if threads < 1:
+        from .errors import ConfigError
+
+        raise ConfigError(f"--threads must be >= 1, got {threads}")
+    if args.controller in ("pd", "dfpc"):
+        import torch
+
+        torch.set_num_threads(threads)
     if getattr(args, "calibration", False):
         return _calibrate(args)
     rig = rig_from_args(args)
