@@ -281,7 +281,7 @@ def run_bench(
     cfg: BenchConfig,
     tables: Sequence[str] = TABLES,
     zones: Sequence[int] = (1, 2, 3),
-    workers: int = 1,
+    workers: int | None = None,
     backend: str = "local",
     address: str | None = None,
     progress: bool = True,
@@ -451,7 +451,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--clm", default=None, help="CLM run folder or .pt (default: shipped)")
     p.add_argument("--tfm", default=None, help="TFM run folder or .pt (default: shipped)")
-    p.add_argument("--workers", type=_positive_int, default=1, help="local worker processes")
+    p.add_argument(
+        "--workers",
+        type=_positive_int,
+        default=None,
+        help="local worker processes (default 1); with --ray: tasks at once (default: all CPUs)",
+    )
     add_ray_argument(p, "trials")
     p.add_argument("--json", type=Path, default=None, help="also copy results.json here")
     p.add_argument("--csv", type=Path, default=None, help="also copy trials.csv here")

@@ -168,7 +168,7 @@ def run_sweep(
     tables: Sequence[str] = ("I",),
     zones: Sequence[int] = (1, 2, 3),
     objective: str = "max_displacement_mm",
-    workers: int = 1,
+    workers: int | None = None,
     backend: str = "local",
     address: str | None = None,
     progress: bool = True,
@@ -293,7 +293,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--objective", default="max_displacement_mm")
     p.add_argument("--clm", default=None)
     p.add_argument("--tfm", default=None)
-    p.add_argument("--workers", type=_positive_int, default=1)
+    p.add_argument(
+        "--workers",
+        type=_positive_int,
+        default=None,
+        help="local worker processes (default 1); with --ray: tasks at once (default: all CPUs)",
+    )
     add_ray_argument(p, "trials")
     p.add_argument("--no-progress", action="store_true")
 
