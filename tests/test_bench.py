@@ -61,6 +61,9 @@ def test_parse_settings():
         "pd": {"kp": 12},
         "dfpc": {"kd": [0, 1]},
     }
+    assert parse_settings(["dfpc.profile=last"]) == {"dfpc": {"profile": "last"}}
+    with pytest.raises(ConfigError, match="bare word"):
+        parse_settings(["pd.kp=[1,"])
     with pytest.raises(ConfigError, match=r"controller\.key=value"):
         parse_settings(["kp=3"])
 

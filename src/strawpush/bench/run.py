@@ -420,9 +420,11 @@ def parse_settings(items: Sequence[str]) -> dict[str, dict[str, Any]]:
         try:
             v = json.loads(val)
         except json.JSONDecodeError:
-            raise ConfigError(
-                f"--set {it!r}: the value must be JSON (a number or a list)"
-            ) from None
+            if not val.strip().isidentifier():
+                raise ConfigError(
+                    f"--set {it!r}: the value must be JSON (a number or a list) or a bare word"
+                ) from None
+            v = val.strip()  # a bare word: a string setting (e.g. a gain profile)
         out.setdefault(ctrl, {})[key] = v
     return out
 
