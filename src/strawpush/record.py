@@ -560,8 +560,7 @@ def record(
         "devices": rig.config(),
     }
     ds = Dataset.create(out, "push", config, fps=rig.fps)
-    skip = ds.done() | {f["index"] for f in ds.failures()}
-    todo = [i for i in range(episodes) if i not in skip]
+    todo = ds.pending(episodes)
     summary: dict[str, Any] = {
         "requested": episodes,
         "already_done": episodes - len(todo),

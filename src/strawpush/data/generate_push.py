@@ -315,9 +315,7 @@ def generate(
         workers = 1
     check_backend(backend, workers)
     ds = Dataset.create(out, "push", cfg.to_json(), fps=TACTILE_FPS)
-    failed_before = {f["index"] for f in ds.failures()}
-    skip = ds.done() | failed_before
-    todo = [i for i in range(episodes) if i not in skip]
+    todo = ds.pending(episodes)
     summary: dict[str, Any] = {
         "requested": episodes,
         "already_done": episodes - len(todo),

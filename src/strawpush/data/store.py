@@ -218,6 +218,11 @@ class Dataset:
         """Indices of items whose final file exists (complete by construction)."""
         return {self.index_of(p) for p in self.item_paths()}
 
+    def pending(self, n: int) -> list[int]:
+        """Indices ``0..n-1`` still to do: neither finished nor recorded as failed."""
+        skip = self.done() | {f["index"] for f in self.failures()}
+        return [i for i in range(n) if i not in skip]
+
     def cleanup_partial(self) -> list[Path]:
         """Remove ``.tmp`` files left by an interrupted run; returns what was removed."""
         removed = []
