@@ -37,16 +37,14 @@ def _zones(s: str) -> list[int]:
 
 
 def _controllers(s: str) -> list[str]:
-    from .control.registry import CONTROLLERS
+    """The demo's ``--controllers``, checked when the demo runs (a ConfigError, exit 2)."""
+    from .bench.run import _controller_list
     from .errors import ConfigError
 
-    names = [x.strip() for x in s.split(",") if x.strip()]
-    bad = [n for n in names if n not in CONTROLLERS]
-    if not names or bad:
-        raise ConfigError(
-            f"controllers must be a comma list of {', '.join(CONTROLLERS)}; got {s!r}"
-        )
-    return names
+    try:
+        return _controller_list(s)
+    except argparse.ArgumentTypeError as e:
+        raise ConfigError(str(e)) from None
 
 
 def _parser() -> argparse.ArgumentParser:

@@ -77,6 +77,7 @@ __all__ = [
     "RAY_INSTALL_HINT",
     "ExecutionError",
     "RunStats",
+    "add_parallel_arguments",
     "add_ray_argument",
     "backend_of",
     "check_backend",
@@ -496,6 +497,20 @@ def add_ray_argument(p: argparse.ArgumentParser, what: str = "tasks") -> None:
         "output folder must be on a filesystem shared by all nodes. Needs: "
         f"{RAY_INSTALL_HINT}; see docs/scale.md",
     )
+
+
+def add_parallel_arguments(p: argparse.ArgumentParser, what: str = "tasks") -> None:
+    """``--workers N`` (positive; None = 1 locally, the cluster's CPUs with Ray) and
+    ``--ray [ADDRESS]``."""
+    from .cli import _positive_int
+
+    p.add_argument(
+        "--workers",
+        type=_positive_int,
+        default=None,
+        help="local worker processes (default 1); with --ray: tasks at once (default: all CPUs)",
+    )
+    add_ray_argument(p, what)
 
 
 def backend_of(args: argparse.Namespace) -> tuple[str, str | None]:

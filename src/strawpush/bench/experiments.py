@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -220,18 +220,3 @@ def run_trial(spec: TrialSpec, cfg: BenchConfig, threads: int = 1) -> dict[str, 
         "rate": rate.tolist(),
     }
     return rec
-
-
-def run_specs(
-    specs: Sequence[TrialSpec],
-    cfg: BenchConfig,
-    progress: Callable[[dict], None] | None = None,
-) -> list[dict]:
-    """Run trials in this process, in order."""
-    out = []
-    for s in specs:
-        r = run_trial(s, cfg)
-        out.append(r)
-        if progress is not None:
-            progress(r)
-    return out

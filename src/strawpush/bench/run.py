@@ -54,6 +54,23 @@ def _trial_path(out: Path, spec: TrialSpec) -> Path:
     return out / "trials" / name
 
 
+def trial_items(
+    cases: Sequence[Case], controllers: Sequence[str], trials: int, tables: Sequence[str]
+) -> list[tuple[str, str, str, int, str, int]]:
+    """``(table, scene, trajectory, zone, controller, trial)`` of every trial to run, once
+    each: Table II's linear pushes are Table I's when both tables are asked for."""
+    items: list[tuple[str, str, str, int, str, int]] = []
+    for c in cases:
+        shared = c.table == "II" and c.trajectory == "linear" and "I" in tables
+        table = "I" if shared else c.table
+        for ctrl in controllers:
+            for i in range(trials):
+                it = (table, c.scene, c.trajectory, c.zone, ctrl, i)
+                if it not in items:
+                    items.append(it)
+    return items
+
+
 def _run_one(item: tuple[str, str, str, int, str, int]) -> dict:
     table, scene, traj, zone, ctrl, trial = item
     spec = TrialSpec(Case(table, scene, traj, zone), ctrl, trial)
@@ -295,9 +312,9 @@ def run_bench(
 
     out = Path(out)
     cases = cases_for(tables, zones)
-    for name in cfg.controllers:
-        from ..control.registry import CONTROLLERS
+    from ..control.registry import CONTROLLERS
 
+    for name in cfg.controllers:
         if name not in CONTROLLERS:
             raise ConfigError(f"unknown controller {name!r}; choose from {', '.join(CONTROLLERS)}")
     if cfg.trials < 1:
@@ -305,30 +322,17 @@ def run_bench(
     ident = _config_id(cfg, cases)
     meta = out / "bench_config.json"
     write_json_atomic(meta, _check_resume(meta, ident))
-    # Table II's linear pushes are Table I's: run them once, report them in both
-    items, seen = [], set()
-    for c in cases:
-        for ctrl in cfg.controllers:
-            for i in range(cfg.trials):
-                key = (c.scene, c.trajectory, c.zone, ctrl, i)
-                table = (
-                    "I"
-                    if (c.table == "II" and c.trajectory == "linear" and "I" in tables)
-                    else c.table
-                )
-                if key in seen and table == "I":
-                    continue
-                seen.add(key)
-                items.append((table, c.scene, c.trajectory, c.zone, ctrl, i))
-    done = [it for it in items if _trial_path(out, TrialSpec(Case(*it[:4]), it[4], it[5])).exists()]
-    todo = [it for it in items if it not in done]
-    records = [
-        json.loads(_trial_path(out, TrialSpec(Case(*it[:4]), it[4], it[5])).read_text())
-        for it in done
-    ]
+    items = trial_items(cases, list(cfg.controllers), cfg.trials, tables)
+    todo, records = [], []
+    for it in items:
+        path = _trial_path(out, TrialSpec(Case(*it[:4]), it[4], it[5]))
+        if path.exists():
+            records.append(json.loads(path.read_text()))
+        else:
+            todo.append(it)
     cfg_json = json.dumps(plain(cfg.__dict__))
     bar = tqdm(
-        total=len(items), initial=len(done), desc="trials", unit="trial", disable=not progress
+        total=len(items), initial=len(records), desc="trials", unit="trial", disable=not progress
     )
     try:
         for rec in run_tasks(
@@ -431,7 +435,7 @@ def parse_settings(items: Sequence[str]) -> dict[str, dict[str, Any]]:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     from ..cli import _positive_int, _zones
-    from ..parallel import add_ray_argument
+    from ..parallel import add_parallel_arguments
 
     p.add_argument("--out", type=Path, default=Path("out/bench"), help="output folder")
     p.add_argument("--tables", type=_tables, default=list(TABLES), help="e.g. I,II,III")
@@ -453,13 +457,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--clm", default=None, help="CLM run folder or .pt (default: shipped)")
     p.add_argument("--tfm", default=None, help="TFM run folder or .pt (default: shipped)")
-    p.add_argument(
-        "--workers",
-        type=_positive_int,
-        default=None,
-        help="local worker processes (default 1); with --ray: tasks at once (default: all CPUs)",
-    )
-    add_ray_argument(p, "trials")
+    add_parallel_arguments(p, "trials")
     p.add_argument("--json", type=Path, default=None, help="also copy results.json here")
     p.add_argument("--csv", type=Path, default=None, help="also copy trials.csv here")
     p.add_argument("--no-plots", action="store_true")

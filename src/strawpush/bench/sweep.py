@@ -28,7 +28,7 @@ import numpy as np
 from ..errors import ConfigError
 from ..fileio import plain, write_json_atomic
 from .experiments import BenchConfig, Case, TrialSpec
-from .run import _trial_path, aggregate
+from .run import _trial_path, aggregate, trial_items
 
 __all__ = ["add_arguments", "main", "run_sweep", "sweep_points"]
 
@@ -188,22 +188,8 @@ def run_sweep(
         raise ConfigError(f"{out} holds another sweep; use a new --out folder")
     write_json_atomic(prev, [c.__dict__ for c in cfgs])
     cases = cases_for(tables, zones)
-    items = sorted(
-        {
-            (
-                i,
-                "I" if c.table == "II" and c.trajectory == "linear" else c.table,
-                c.scene,
-                c.trajectory,
-                c.zone,
-                controller,
-                t,
-            )
-            for i in range(len(cfgs))
-            for c in cases
-            for t in range(base.trials)
-        }
-    )
+    trials = trial_items(cases, [controller], base.trials, tables)
+    items = [(i, *it) for i in range(len(cfgs)) for it in trials]
     recs: list[dict] = []
     with tqdm(total=len(items), desc="sweep trials", unit="trial", disable=not progress) as bar:
         for r in run_tasks(
@@ -274,7 +260,7 @@ def _fmt(v: Any) -> str:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     from ..cli import _positive_int, _zones
-    from ..parallel import add_ray_argument
+    from ..parallel import add_parallel_arguments
     from .run import _tables
 
     p.add_argument("controller", choices=["pd", "dfpc"], help="the controller to tune")
@@ -293,13 +279,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--objective", default="max_displacement_mm")
     p.add_argument("--clm", default=None)
     p.add_argument("--tfm", default=None)
-    p.add_argument(
-        "--workers",
-        type=_positive_int,
-        default=None,
-        help="local worker processes (default 1); with --ray: tasks at once (default: all CPUs)",
-    )
-    add_ray_argument(p, "trials")
+    add_parallel_arguments(p, "trials")
     p.add_argument("--no-progress", action="store_true")
 
 
