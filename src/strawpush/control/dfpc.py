@@ -142,15 +142,27 @@ class DFPCController(Controller):
     def act(self, obs: ControlObservation) -> float:
         c = self.config
         self.predictor.observe(obs.image, obs.ee_pose)
-        s0 = self.tracker.update(obs.k, obs.image)
-        if not self.tracker.ready or not self.predictor.ready:
-            return 0.0
+        tr, est = self.tracker, self.estimator
+        # once running, the current frame is read in the same CLM call as the predictions
+        batch = tr.ready and self.predictor.ready and len(self._read) > 0
+        s0 = float("nan")
+        if not batch:
+            s0 = tr.update(obs.k, obs.image)
+            if not tr.ready or not self.predictor.ready:
+                return 0.0
         plan = planned_poses(self.context.trajectory, obs.k, obs.commanded_pose, c.horizon)
         s = np.full(c.horizon, np.nan)
         if len(self._read):
             # (len(read), 3, 64, 64) in [0, 1]: only the steps whose errors enter the sum
             frames = self.predictor.predict(plan, steps=self._read.tolist())
-            s[self._read] = self.estimator.locate_frames_mm(frames).numpy()
+            diffs = est.frame_diff(frames)
+            if batch:
+                diffs = self._torch.cat([est.diff(obs.image), diffs])
+            mm = est.locate_diff_mm(diffs).numpy()
+            if batch:
+                s0 = tr.update(obs.k, obs.image, location_mm=float(mm[0]))
+                mm = mm[1:]
+            s[self._read] = mm
         self.last_prediction_mm = s
         L = self.context.finger_length_mm
         e = (self.tracker.reference_mm - s) / L

@@ -113,7 +113,11 @@ class ContactEstimator:
         """Locations [mm] of uint8 images (N, 64, 64, 3) or one image (64, 64, 3)."""
         return self.locate_diff_mm(self.diff(images)).numpy().astype(float)
 
+    def frame_diff(self, frames: Any) -> Any:
+        """``frames - reference`` for float frames (N, 3, 64, 64) in [0, 1]."""
+        self._need_ref()
+        return frames - self._ref
+
     def locate_frames_mm(self, frames: Any) -> Any:
         """Locations [mm] of float frames (N, 3, 64, 64) in [0, 1] (e.g. TFM predictions)."""
-        self._need_ref()
-        return self.locate_diff_mm(frames - self._ref)
+        return self.locate_diff_mm(self.frame_diff(frames))
