@@ -178,3 +178,21 @@ def test_dfpc_with_the_shipped_models_cuts_the_slide(estimator):
     # it acted on predictions: the horizon locations it read are finite and near the stem
     assert np.all(np.isfinite(ctrl.last_prediction_mm[5:]))
     assert np.abs(ctrl.last_prediction_mm[5:] - _gt(lg)[-1]).max() < 5.0
+
+
+def test_contact_estimator_fast_path_equals_the_clm_forward(estimator):
+    """Pools before ReLUs and pre-transposed dense weights: the same numbers as CLMNet."""
+    import torch
+
+    from strawpush.models.clm import predict_mm
+
+    est = ContactEstimator(estimator.net)  # its own reference; the fixture is shared
+    g = np.random.default_rng(3)
+    ref = g.integers(0, 256, (64, 64, 3), dtype=np.uint8)
+    est.set_reference(ref)
+    imgs = np.clip(ref.astype(int) + g.integers(-60, 60, (7, 64, 64, 3)), 0, 255).astype(np.uint8)
+    fast = est.locate_mm(imgs)
+    with torch.no_grad():
+        slow = predict_mm(est.net, est.diff(imgs)).numpy()
+    np.testing.assert_allclose(fast, slow, atol=1e-4, rtol=0)
+    assert np.ptp(fast) > 0.1  # the images differ, so must their readings

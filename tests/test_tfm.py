@@ -336,3 +336,19 @@ def test_fit_can_start_from_a_checkpoint(push_root, tmp_path):
     b, _ = T.load(tmp_path / "b")
     for (k, x), y in zip(a.state_dict().items(), b.state_dict().values(), strict=True):
         assert torch.equal(x, y), k
+
+
+def test_subpixel_decoder_equals_upsample_then_conv():
+    m = _model(horizon=4)
+    with torch.no_grad():
+        m.out.weight.normal_(0, 0.3)  # the residual path starts at zero; make it count
+        m.dec2.bias.normal_(0, 0.3)
+    g = torch.Generator().manual_seed(1)
+    h = torch.rand(2, 4, 8, 16, 16, generator=g)
+    gains = torch.rand(2, 4, generator=g)
+    x, prev = torch.rand(2, 3, 64, 64, generator=g), torch.rand(2, 3, 64, 64, generator=g)
+    with torch.no_grad():
+        plain = m.decode(h, gains, x, prev)
+        fast = m.decode(h, gains, x, prev, m.subpixel_dec2())
+    torch.testing.assert_close(fast, plain, atol=1e-6, rtol=0)
+    assert (plain - x[:, None]).abs().max() > 1e-3  # the residual path is really exercised

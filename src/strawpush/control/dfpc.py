@@ -14,6 +14,14 @@ autoregressive, in its latent space) but only the frames whose errors enter the 
 decoded and read by the CLM. Before the
 reference location is known (contact seen and settled, as for PD) and while fewer than
 ``context`` frames are in, the rate is 0.
+
+``backend``: where the TFM + CLM inference runs once the controller is running - ``"torch"``
+(:class:`~strawpush.models.tfm.TFMPredictor` + :class:`ContactEstimator`), ``"onnxruntime"``
+(the same computation as one ONNX Runtime graph per step,
+:class:`~strawpush.models.fast_step.OnnxDFPCStep`: ~1.5x faster on one core, same locations
+to ~1e-5 mm; needs onnxruntime and onnx, dependencies of strawpush) or ``"auto"``
+(onnxruntime when installed and the models allow it, else torch);
+:attr:`DFPCController.backend` says which one runs.
 """
 
 from __future__ import annotations
@@ -44,6 +52,7 @@ def _gains(name: str, v: Any, horizon: int) -> tuple[float, ...]:
 
 
 PROFILES = ("uniform", "ramp", "late", "early", "last")
+BACKENDS = ("auto", "torch", "onnxruntime")
 
 
 def _profile(name: str, h: int) -> np.ndarray:
@@ -81,8 +90,12 @@ class DFPCConfig:
     kp_sum: float | None = None
     kd_sum: float | None = None
     profile: str = "uniform"
+    #: inference backend (module docstring): "auto", "torch" or "onnxruntime"
+    backend: str = "auto"
 
     def __post_init__(self) -> None:
+        if self.backend not in BACKENDS:
+            raise ConfigError(f"backend must be one of {', '.join(BACKENDS)}, got {self.backend!r}")
         if isinstance(self.horizon, bool) or not isinstance(self.horizon, int) or self.horizon < 1:
             raise ConfigError(f"horizon must be an integer >= 1, got {self.horizon!r}")
         w = _profile(self.profile, self.horizon)
@@ -123,28 +136,64 @@ class DFPCController(Controller):
         is_predictor = all(hasattr(tfm, a) for a in ("observe", "predict", "reset", "ready"))
         self.predictor = tfm if is_predictor else TFMPredictor(tfm)
         self.tracker = ReferenceTracker(self.estimator, cfg.settle, cfg.ref_frames)
+        self._kp, self._kd = np.asarray(cfg.kp), np.asarray(cfg.kd)
+        self._read = self._read_steps(cfg)
+        self.last_prediction_mm = np.full(cfg.horizon, np.nan)
+        self._step = self._make_step(cfg.backend)
+        #: the backend that runs the inference: "torch" or "onnxruntime"
+        self.backend = "torch" if self._step is None else "onnxruntime"
+
+    @staticmethod
+    def _read_steps(cfg: DFPCConfig) -> np.ndarray:
+        """The horizon steps (0-based) whose frames are decoded and read: e_i enters the sum
+        for kp_i or kd_i, and e_i-1 for kd_i."""
         kp, kd = np.asarray(cfg.kp), np.asarray(cfg.kd)
-        self._kp, self._kd = kp, kd
-        # frames whose error enters the sum: e_i for kp_i or kd_i, e_i-1 for kd_i
         need = (kp != 0) | (kd != 0)
         need_prev = np.zeros_like(need)
         need_prev[:-1] = kd[1:] != 0
-        self._read = np.flatnonzero(need | need_prev)
-        self.last_prediction_mm = np.full(cfg.horizon, np.nan)
+        return np.flatnonzero(need | need_prev)
+
+    def _make_step(self, backend: str) -> Any:
+        """The ONNX Runtime step, or None for the PyTorch path."""
+        if backend == "torch" or len(self._read) == 0:
+            return None
+        from ..models import tfm as tfm_mod
+
+        why = None
+        if not isinstance(self.predictor, tfm_mod.TFMPredictor):
+            why = "the predictor is not a TFMPredictor"
+        else:
+            from ..models.fast_step import INSTALL_HINT, onnxruntime_available, supports
+
+            why = supports(self.predictor)
+            if why is None and not onnxruntime_available():
+                why = f"onnxruntime is not installed ({INSTALL_HINT})"
+        if why is not None:
+            if backend == "onnxruntime":
+                raise ConfigError(f"d-FPC backend 'onnxruntime' cannot run: {why}")
+            return None
+        from ..models.fast_step import OnnxDFPCStep
+
+        return OnnxDFPCStep(self.predictor, self.estimator.net, self._read.tolist())
 
     def reset(self, context: ControlContext) -> None:
         super().reset(context)
         self.estimator.set_reference(context.reference_image)
         self.tracker.reset()
         self.predictor.reset()
+        if self._step is not None:
+            self._step.set_reference(context.reference_image)
         self.last_prediction_mm = np.full(self.config.horizon, np.nan)
 
     def act(self, obs: ControlObservation) -> float:
         c = self.config
-        self.predictor.observe(obs.image, obs.ee_pose)
         tr, est = self.tracker, self.estimator
+        # once running, one ONNX Runtime call observes the frame, predicts and reads both
+        fast = self._step is not None and tr.ready and self._step.can_step
+        if not fast:
+            self.predictor.observe(obs.image, obs.ee_pose)
         # once running, the current frame is read in the same CLM call as the predictions
-        batch = tr.ready and self.predictor.ready and len(self._read) > 0
+        batch = tr.ready and (fast or self.predictor.ready) and len(self._read) > 0
         s0 = float("nan")
         if not batch:
             s0 = tr.update(obs.k, obs.image)
@@ -152,7 +201,11 @@ class DFPCController(Controller):
                 return 0.0
         plan = planned_poses(self.context.trajectory, obs.k, obs.commanded_pose, c.horizon)
         s = np.full(c.horizon, np.nan)
-        if len(self._read):
+        if fast:
+            mm = self._step.step(obs.image, obs.ee_pose, plan)
+            s0 = tr.update(obs.k, obs.image, location_mm=float(mm[0]))
+            s[self._read] = mm[1:]
+        elif len(self._read):
             # (len(read), 3, 64, 64) in [0, 1]: only the steps whose errors enter the sum
             frames = self.predictor.predict(plan, steps=self._read.tolist())
             diffs = est.frame_diff(frames)

@@ -3,9 +3,15 @@
 :class:`ContactEstimator` holds the untouched reference image and a CLM network and gives, for
 uint8 tactile images, the stem location along the cone axis [mm]; :meth:`in_contact` decides
 from the image alone whether anything touches the membrane (enough pixels changed from the
-reference). Inference runs under ``torch.inference_mode`` on pre-allocated tensors, with the
-CLM's 2x2 max pools computed as the max of four strided views (equal to ``MaxPool2d(2)``, ~8x
-faster at batch 10 on one core) - the per-step budget of the controllers is a few ms.
+reference). Inference runs under ``torch.inference_mode`` - the per-step budget of the
+controllers is a few ms - with three rewrites of the CLM's forward pass that give the same
+numbers (tested against ``CLMNet.forward``):
+
+* each 2x2 max pool is the max of four strided views (equal to ``MaxPool2d(2)``, ~8x faster
+  at batch 10 on one core), taken *before* the ReLU (``max`` and ``relu`` commute), so the
+  ReLU runs on a quarter of the values;
+* the dense layers multiply by weights transposed once, contiguous (``addmm(b, x, W.T)``):
+  the 4096x512 first layer takes half the time of ``F.linear``'s transposed read.
 """
 
 from __future__ import annotations
@@ -56,6 +62,14 @@ class ContactEstimator:
                 f"{contact_pixels}"
             )
         self.net = net.float().eval()
+        # (conv, ) per feature stage and (weight^T contiguous, bias) per dense layer
+        self._convs = [m for m in self.net.features if isinstance(m, torch.nn.Conv2d)]
+        with torch.no_grad():
+            self._dense = [
+                (m.weight.detach().t().contiguous(), m.bias.detach().clone())
+                for m in self.net.head
+                if isinstance(m, torch.nn.Linear)
+            ]
         self.contact_grey = float(contact_grey)
         self.contact_pixels = int(contact_pixels)
         self._torch = torch
@@ -103,11 +117,16 @@ class ContactEstimator:
         torch = self._torch
         net = self.net
         with torch.inference_mode():
-            x = diff * net.input_scale
-            f = net.features
-            for i in range(0, len(f), 3):  # conv, ReLU, MaxPool2d(2) triples
-                x = _pool(torch.relu(f[i](x)))
-            return net.to_mm(net.head(x).squeeze(-1))
+            x = diff * net.input_scale if net.input_scale != 1.0 else diff
+            for conv in self._convs:  # conv, ReLU, MaxPool2d(2): pool first (they commute)
+                x = torch.relu(_pool(conv(x)))
+            x = x.flatten(1)
+            last = len(self._dense) - 1
+            for j, (wt, b) in enumerate(self._dense):
+                x = torch.addmm(b, x, wt)
+                if j < last:
+                    x = torch.relu(x)
+            return net.to_mm(x.squeeze(-1))
 
     def locate_mm(self, images: np.ndarray) -> np.ndarray:
         """Locations [mm] of uint8 images (N, 64, 64, 3) or one image (64, 64, 3)."""

@@ -5,17 +5,28 @@ then ``horizon`` autoregressive predictions) and the CLM on the ``horizon`` pred
 (minus the reference image, one batch). This module times that step, batch 1, with
 ``torch.set_num_threads(threads)`` (1 by default), under several PyTorch execution options:
 
+What a d-FPC controller runs per step, on the frames and poses of a short simulated push:
+
+* ``online``: the PyTorch backend - the new frame encoded once
+  (:class:`~strawpush.models.tfm.TFMPredictor` keeps each frame's latent and gate parts), the
+  context and horizon ConvLSTM steps, one batched decode of the horizon frames, the CLM on
+  them and on the new frame (:class:`~strawpush.control.perception.ContactEstimator`), with
+  all ``horizon`` frames decoded and read;
+* ``online_onnxruntime``: the same step as one ONNX Runtime graph
+  (:class:`~strawpush.models.fast_step.OnnxDFPCStep`, d-FPC's default backend);
+* ``controller`` / ``controller_onnxruntime``: the same two with only the frames the default
+  d-FPC gains use (t+6 .. t+10) decoded and read.
+
+The whole rollout of :func:`~strawpush.models.tfm.rollout` (every context frame re-encoded, all
+frames decoded) + the CLM as one module, under PyTorch execution options:
+
 * ``plain``: eval mode under ``torch.no_grad``;
 * ``inference_mode``: ``torch.inference_mode`` instead (no version counters / views tracking);
 * ``channels_last``: inference_mode with the weights and inputs in NHWC memory format;
 * ``jit``: ``torch.jit.trace`` of the whole step, frozen and ``optimize_for_inference``'d;
 * ``compile``: ``torch.compile`` (inductor; needs a C++ compiler, compiles for a minute) -
   only when asked (``--variants all`` or ``compile``);
-* ``onnxruntime``: only when ``onnxruntime`` is installed (it is not a dependency);
-* ``online``: what the d-FPC controller runs at each step - the new frame encoded once
-  (:class:`~strawpush.models.tfm.TFMPredictor` caches the latents of the context frames), the
-  context and horizon ConvLSTM steps, one batched decode of the horizon frames, and the CLM on
-  them (:class:`~strawpush.control.perception.ContactEstimator`: strided-view max pools).
+* ``onnxruntime``: the module exported to ONNX and run by ONNX Runtime.
 
 Untrained models (random initialisation) are used when no weights are given or shipped, so the
 command runs anywhere; the timing does not depend on the weights' values.
@@ -34,8 +45,18 @@ from ..errors import ConfigError
 
 __all__ = ["VARIANTS", "add_arguments", "main", "measure"]
 
-VARIANTS = ("online", "plain", "inference_mode", "channels_last", "jit", "compile", "onnxruntime")
-DEFAULT_VARIANTS = ("online", "plain", "inference_mode", "channels_last", "jit", "onnxruntime")
+#: what a d-FPC controller runs per step (see the module docstring)
+ONLINE = ("online", "online_onnxruntime", "controller", "controller_onnxruntime")
+VARIANTS = (
+    *ONLINE,
+    "plain",
+    "inference_mode",
+    "channels_last",
+    "jit",
+    "compile",
+    "onnxruntime",
+)
+DEFAULT_VARIANTS = (*ONLINE, "plain", "inference_mode", "channels_last", "jit", "onnxruntime")
 TARGET_MS = 5.0
 
 
@@ -99,30 +120,56 @@ def _step_module(tfm: Any, clm: Any) -> Any:
     return DFPCStep().eval()
 
 
-def _online(tfm: Any, clm: Any, g: Any) -> Any:
-    """One controller step: observe a new frame, predict the horizon, read it with the CLM."""
+def _push_recording(tfm: Any) -> tuple[Any, Any, Any]:
+    """Tactile frames, measured and planned poses of a short simulated push (zone 3, the
+    default scene, open loop): realistic inputs for the online variants (a random frame or
+    a random pose jump of a whole standard deviation per frame drives the ConvLSTM gates into
+    saturation, where denormal numbers make the CPU several times slower)."""
+    from ..control import run_push
+    from ..control.open_loop import OpenLoop
+    from ..task import PushTask, TaskOptions
+
+    t = PushTask(TaskOptions(zone=3, duration=1.0, distance=0.03))
+    log = run_push(t.robot, t.sensor, t.trajectory, OpenLoop(), t.pivot_finger, keep_images=True)
+    return log.tactile, log.ee_pose, log.planned_pose
+
+
+def _online(tfm: Any, clm: Any, recording: Any, read: list[int], backend: str) -> Any:
+    """One controller step as d-FPC runs it: observe the new frame, predict the horizon,
+    decode the steps ``read`` and read them and the new frame with the CLM (``backend``
+    "torch": TFMPredictor + ContactEstimator; "onnxruntime": the OnnxDFPCStep graph)."""
     import numpy as np
     import torch
 
     from ..control.perception import ContactEstimator
     from .tfm import TFMPredictor
 
+    frames, ee, planned = recording
     pred = TFMPredictor(tfm)
     est = ContactEstimator(clm)
-    rng = np.random.default_rng(int(torch.randint(0, 2**31 - 1, (1,), generator=g)))
-    frames = rng.integers(0, 256, (8, 64, 64, 3), dtype=np.uint8)
     est.set_reference(frames[0])
-    mean, std = tfm.pose_mean.numpy(), tfm.pose_std.numpy()
-    poses = mean + std * rng.normal(size=(8, 6))
-    plan = mean + std * rng.normal(size=(tfm.horizon, 6))
-    for k in range(tfm.context):
-        pred.observe(frames[k], poses[k])
+    h, c = pred.horizon, pred.context
+    ks = np.arange(c, len(frames) - h - 1)  # steps with a full window and horizon
+    step = None
+    if backend == "onnxruntime":
+        from .fast_step import OnnxDFPCStep
+
+        step = OnnxDFPCStep(pred, est.net, read)
+        step.set_reference(frames[0])
+    for k in range(ks[0] - c, ks[0]):
+        pred.observe(frames[k], ee[k])
     i = [0]
 
     def fn() -> Any:
+        k = int(ks[i[0] % len(ks)])
         i[0] += 1
-        pred.observe(frames[i[0] % 8], poses[i[0] % 8])
-        return est.locate_frames_mm(pred.predict(plan))
+        plan = planned[k + 1 : k + 1 + h]
+        if step is not None:
+            return step.step(frames[k], ee[k], plan)
+        pred.observe(frames[k], ee[k])
+        with torch.inference_mode():
+            out = pred.predict(plan, steps=read)
+            return est.locate_diff_mm(torch.cat([est.diff(frames[k]), est.frame_diff(out)])).numpy()
 
     return fn
 
@@ -206,13 +253,13 @@ def _variant(
         if importlib.util.find_spec("onnxruntime") is None:
             res["variants"][v] = {"error": "onnxruntime is not installed"}
             return None
-        import io  # pragma: no cover - onnxruntime is not a dependency
+        import io
 
         import onnxruntime as ort
 
         buf = io.BytesIO()
         names = ["x", "p", "q", "ref"]
-        torch.onnx.export(step, args, buf, input_names=names)  # type: ignore[arg-type]
+        torch.onnx.export(step, args, buf, input_names=names, dynamo=False)  # type: ignore[arg-type]
         so = ort.SessionOptions()
         so.intra_op_num_threads = threads
         so.inter_op_num_threads = 1
@@ -264,9 +311,23 @@ def measure(
 
     with torch.no_grad():
         ref_out = step(*args)
+    online = [v for v in variants if v in ONLINE]
+    if online:
+        from ..control.dfpc import DFPCConfig, DFPCController
+
+        recording = _push_recording(tfm)
+        ctrl_read = DFPCController._read_steps(DFPCConfig())
+        res["controller_read_steps"] = [int(k) + 1 for k in ctrl_read]
     for v in variants:
-        if v == "online":
-            res["variants"][v] = _stats(_time(_online(tfm, clm, g), repeats, warmup))
+        if v in ONLINE:
+            backend = "onnxruntime" if v.endswith("onnxruntime") else "torch"
+            read = list(range(h)) if v.startswith("online") else [int(k) for k in ctrl_read]
+            try:
+                fn = _online(tfm, clm, recording, read, backend)
+            except Exception as e:  # e.g. onnxruntime missing, or a multi-cell TFM
+                res["variants"][v] = {"error": f"{type(e).__name__}: {str(e).splitlines()[0]}"}
+                continue
+            res["variants"][v] = _stats(_time(fn, repeats, warmup))
             continue
         try:
             fn = _variant(v, step, args, ref_out, threads, res)

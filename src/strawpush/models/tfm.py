@@ -351,14 +351,42 @@ class TFM(nn.Module):
         c = torch.sigmoid(f) * c + torch.sigmoid(i) * torch.tanh(g)
         return torch.sigmoid(o) * torch.tanh(c), c
 
-    def decode(self, h: Tensor, g: Tensor, x: Tensor, prev: Tensor) -> Tensor:
+    def subpixel_dec2(self) -> tuple[Tensor, Tensor]:
+        """``dec2`` after the x2 nearest upsampling as one convolution at the low resolution
+        with 4x the output channels, followed by a pixel shuffle: (weight, bias). Output pixel
+        ``(2i+a, 2j+b)`` sees low-resolution rows ``i-1, i`` (a = 0: kernel rows -1 | 0+1) or
+        ``i, i+1`` (a = 1: rows -1+0 | +1), the same for columns. Exact (3x3 kernels)."""
+        w, bias = self.dec2.weight, self.dec2.bias
+        assert bias is not None
+        if w.shape[-1] != 3:
+            raise ConfigError("subpixel_dec2 needs a 3x3 dec2 kernel")
+        o, i = w.shape[:2]
+        # (parity, low-res offset -1/0/+1, high-res kernel row -1/0/+1) membership
+        m = w.new_zeros(2, 3, 3)
+        m[0, 0, 0] = m[0, 1, 1] = m[0, 1, 2] = 1.0
+        m[1, 1, 0] = m[1, 1, 1] = m[1, 2, 2] = 1.0
+        k = torch.einsum("aru,bsv,oiuv->oabirs", m, m, w).reshape(o * 4, i, 3, 3)
+        return k.contiguous(), bias.repeat_interleave(4)
+
+    def decode(
+        self,
+        h: Tensor,
+        g: Tensor,
+        x: Tensor,
+        prev: Tensor,
+        subpixel: tuple[Tensor, Tensor] | None = None,
+    ) -> Tensor:
         """Hidden states (B, H, hid, 16, 16) and gains (B, H) of H horizon steps, the last
         observed frame and the one before it -> the H predicted frames (B, H, 3, 64, 64); the
-        steps are independent (decode any subset)."""
+        steps are independent (decode any subset). ``subpixel``: :meth:`subpixel_dec2`'s
+        weights (same result, faster)."""
         b, n = h.shape[:2]
         d = x - prev
         y = F.relu(self.dec1(h.flatten(0, 1)))
-        y = F.relu(self.dec2(F.interpolate(y, scale_factor=2.0, mode="nearest")))
+        if subpixel is None:
+            y = F.relu(self.dec2(F.interpolate(y, scale_factor=2.0, mode="nearest")))
+        else:  # the same, without the upsampled copy (see :meth:`subpixel_dec2`)
+            y = F.relu(F.pixel_shuffle(F.conv2d(y, *subpixel, padding=self.dec2.padding), 2))
         skip = torch.cat([F.pixel_unshuffle(x, 2), F.pixel_unshuffle(d, 2)], 1)
         # the out conv is linear in [y, skip]: its skip part is the same for every step, so
         # it is computed once per sample instead of once per step (same result)
@@ -1148,11 +1176,23 @@ class TFMPredictor:
     the next frames for planned poses.
 
     ``tfm``: a run folder / checkpoint path, a loaded :class:`TFM`, or None for the shipped
-    ``weights/tfm_default.pt``. Each observed frame is encoded once (twice: with its change
-    since the previous frame, and with none, for when it is the first frame of the context
-    window, as in training), so a prediction costs the ``context`` ConvLSTM steps over the
-    cached latents, the ``horizon`` latent steps and one batched decode of the requested steps
-    only - the same frames as :func:`rollout` on the last ``context`` frames (tested).
+    ``weights/tfm_default.pt``. The weights are read when the predictor is made (later changes
+    to the model are not seen). Gives the same frames as :func:`rollout` on the last
+    ``context`` frames (tested) at a fraction of its cost, because a controller feeds one new
+    frame per step:
+
+    * each observed frame is encoded once - with its change since the previous frame and with
+      none (for when it is the first frame of the context window, as in training), both in
+      one batch - and the frame's part of the first cell's gate convolution (its latent
+      through the ``x`` half of the kernel, + bias) is kept with it;
+    * the first context step starts from a zero state, so it needs no convolution at all;
+      the others convolve only the hidden state (the ``h`` half of the kernel);
+    * the action terms of all the steps are one matrix product; the horizon steps after the
+      first use the folded kernel (:meth:`TFM._folded`), made once; the gains of all the steps
+      are one linear map after the loop;
+    * only the requested horizon steps are decoded, in one batch.
+
+    Models with more than one ConvLSTM cell use the plain step (same results, slower).
     """
 
     def __init__(self, tfm: Any = None, context: int | None = None, threads: int | None = None):
@@ -1171,18 +1211,40 @@ class TFMPredictor:
         self.horizon = int(cfg["horizon"])
         if self.context < 2:
             raise ConfigError(f"TFMPredictor: context must be >= 2, got {self.context}")
+        self._fast = len(self.model.cells) == 1
+        if self._fast:
+            cell = self.model.cells[0]
+            assert isinstance(cell, ConvLSTMCell)
+            with torch.inference_mode():
+                e2 = self.model.feedback.out_channels
+                w = cell.conv.weight
+                self._wx = w[:, :e2].contiguous()
+                self._wh = w[:, e2:].contiguous()
+                self._bias = cell.conv.bias
+                self._folded_w, self._bmap = self.model._folded()
+                self._vec = cell.vec
+            self._pad: tuple[int, ...] = tuple(int(v) for v in cell.conv.padding)
+            self._hid = cell.hidden
+        self._subpixel = None
+        if self.model.dec2.kernel_size == (3, 3):
+            with torch.inference_mode():
+                self._subpixel = self.model.subpixel_dec2()
         self.reset()
 
     def reset(self) -> None:
         self._x: list[Tensor] = []  # frames (1, 3, 64, 64)
-        self._lat: list[tuple[Tensor, Tensor]] = []  # (with change, without change)
+        # per frame: (latent with change, latent without), and in the fast path their gate
+        # convolution parts (wx * latent + bias)
+        self._lat: list[tuple[Tensor, Tensor]] = []
+        self._gx: list[tuple[Tensor, Tensor]] = []
         self._poses: list[Tensor] = []
 
     @property
     def ready(self) -> bool:
         return len(self._x) >= self.context
 
-    def observe(self, image: np.ndarray, pose: np.ndarray) -> None:
+    def _check_frame(self, image: np.ndarray, pose: np.ndarray) -> tuple[Tensor, np.ndarray]:
+        """(frame (1, 3, 64, 64) in [0, 1], pose (1, 6) float32) or a ConfigError."""
         img = np.asarray(image)
         if img.shape != (64, 64, 3) or img.dtype != np.uint8:
             raise ConfigError(
@@ -1192,15 +1254,41 @@ class TFMPredictor:
         if p.shape != (POSE_DIM,) or not np.all(np.isfinite(p)):
             raise ConfigError(f"TFMPredictor: pose must be 6 finite numbers, got {pose!r}")
         x = torch.from_numpy(img.astype(np.float32) / 255.0).permute(2, 0, 1)[None]
-        m = self.model
-        with torch.inference_mode():
-            still = m.encode(x, x)
-            moving = m.encode(x, self._x[-1]) if self._x else still
+        return x.contiguous(), p[None]
+
+    def _push(
+        self,
+        x: Tensor,
+        pose: Tensor,
+        lat: tuple[Tensor, Tensor] | None,
+        gx: tuple[Tensor, Tensor] | None,
+    ) -> None:
+        """Append a frame with its latents and gate parts (moving, still), keeping ``context``."""
         self._x.append(x)
-        self._lat.append((moving, still))
-        self._poses.append(torch.from_numpy(p)[None])
+        self._lat.append(lat)  # type: ignore[arg-type]  # None: made by the step graph
+        if gx is not None:
+            self._gx.append(gx)
+        self._poses.append(pose)
         if len(self._x) > self.context:
             del self._x[0], self._lat[0], self._poses[0]
+            if self._gx:
+                del self._gx[0]
+
+    def observe(self, image: np.ndarray, pose: np.ndarray) -> None:
+        x, p = self._check_frame(image, pose)
+        m = self.model
+        with torch.inference_mode():
+            if self._x:  # [moving, still] in one batch
+                lat = m.encode(torch.cat([x, x]), torch.cat([self._x[-1], x]))
+                moving, still = lat[:1], lat[1:]
+            else:
+                still = m.encode(x, x)
+                moving, lat = still, still
+            gx = None
+            if self._fast:
+                g = F.conv2d(lat, self._wx, self._bias, padding=self._pad)
+                gx = (g[:1], g[-1:])
+        self._push(x, torch.from_numpy(p), (moving, still), gx)
 
     def predict(self, planned_poses: np.ndarray, steps: Sequence[int] | None = None) -> Tensor:
         """Predicted frames (len(steps) or H, 3, 64, 64) in [0, 1] for planned poses (H, 6);
@@ -1222,14 +1310,45 @@ class TFMPredictor:
         c = self.context
         with torch.inference_mode():
             poses = torch.cat([*self._poses, plan], 0)  # (c + H, 6)
-            states = m.init_states(self._x[0])
-            for t in range(c - 1):
-                lat = self._lat[t][1] if t == 0 else self._lat[t][0]
-                states = m.cell_step(lat, m.action(poses[t : t + 1], poses[t + 1 : t + 2]), states)
-            acts = m.action(poses[c - 1 : c - 1 + h], poses[c : c + h])[None]
-            hs, gs = m.horizon_states(states, self._lat[c - 1][0], acts)
-            out = m.decode(hs[:, idx], gs[:, idx], self._x[-1], self._x[-2])
+            acts = m.action(poses[:-1], poses[1:])  # (c - 1 + H, 18): step t's p_t, p_t+1
+            if self._fast:
+                hs, gs = self._fast_states(acts)
+            else:
+                states = m.init_states(self._x[0])
+                for t in range(c - 1):
+                    lat = self._lat[t][1] if t == 0 else self._lat[t][0]
+                    states = m.cell_step(lat, acts[t : t + 1], states)
+                hs, gs = m.horizon_states(states, self._lat[c - 1][0], acts[None, c - 1 :])
+            out = m.decode(hs[:, idx], gs[:, idx], self._x[-1], self._x[-2], self._subpixel)
         return out[0]
+
+    def _fast_states(self, acts: Tensor) -> tuple[Tensor, Tensor]:
+        """:meth:`TFM.horizon_states` after the context steps, for one cell, batch 1."""
+        m, c, n = self.model, self.context, self._hid
+        av = self._vec(acts)[:, :, None, None] if self._vec is not None else None
+        hs = []
+        hcur = ccur = acts.new_zeros(1)  # the zero state: the first step needs no convolution
+        for t in range(acts.shape[0]):
+            if t == 0:  # zero state: the gates are the frame's part alone
+                gates = self._gx[0][1]
+            elif t < c:  # context steps, and the first horizon step (the last frame's latent)
+                gates = self._gx[t][0] + F.conv2d(hcur, self._wh, None, padding=self._pad)
+            else:  # horizon: the hidden state fed back, folded into one kernel
+                gates = F.conv2d(hcur, self._folded_w, None, padding=self._pad) + self._bmap
+            if av is not None:
+                gates = gates + av[t : t + 1]
+            sig = torch.sigmoid(gates[:, : 3 * n])
+            g = torch.tanh(gates[:, 3 * n :])
+            i, f, o = sig[:, :n], sig[:, n : 2 * n], sig[:, 2 * n :]
+            ccur = i * g if t == 0 else torch.addcmul(f * ccur, i, g)
+            hcur = o * torch.tanh(ccur)
+            if t >= c - 1:
+                hs.append(hcur)
+        hst = torch.cat(hs, 0)  # (H, hid, 16, 16)
+        h = hst.shape[0]
+        g0 = m.g0[torch.clamp(torch.arange(h), max=m.horizon - 1)]
+        gs = g0 + m.gain(torch.cat([hst.mean((2, 3)), acts[c - 1 :]], 1)).squeeze(1)
+        return hst[None], gs[None]
 
 
 if __name__ == "__main__":

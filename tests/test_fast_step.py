@@ -1,0 +1,117 @@
+"""The ONNX Runtime d-FPC step: the same numbers as the PyTorch path, and clear refusals."""
+
+import numpy as np
+import pytest
+import torch
+
+from strawpush.control import ControlContext, ControlObservation, run_push
+from strawpush.control.dfpc import DFPCConfig, DFPCController
+from strawpush.control.open_loop import OpenLoop
+from strawpush.control.perception import ContactEstimator
+from strawpush.errors import ConfigError
+from strawpush.models import tfm as T
+from strawpush.models.clm import CLMNet
+from strawpush.models.fast_step import OnnxDFPCStep
+from strawpush.task import PushTask, TaskOptions
+
+TINY = {"enc_channels": (4, 8), "hidden": (8,), "dec_channels": (8, 4)}
+
+
+def _tiny(context=4, horizon=5, hidden=(8,)):
+    torch.manual_seed(0)
+    m = T.TFM(context=context, horizon=horizon, **{**TINY, "hidden": hidden})
+    with torch.no_grad():  # make the zero-initialised output paths count
+        m.out.weight.normal_(0, 0.2)
+        m.gain.weight.normal_(0, 0.2)
+        m.feedback.bias.normal_(0, 0.3)
+    m.set_stats(np.zeros(6), np.ones(6), np.full(6, 0.01))
+    return m.eval()
+
+
+def _clm():
+    torch.manual_seed(1)
+    return CLMNet(hidden=(32, 8)).eval()
+
+
+def _frames(n, seed=0):
+    g = np.random.default_rng(seed)
+    ref = g.integers(0, 256, (64, 64, 3), dtype=np.uint8)
+    walk = np.cumsum(g.integers(-3, 4, (n, 64, 64, 3)), axis=0)
+    frames = np.clip(ref.astype(int) + walk, 0, 255).astype(np.uint8)
+    poses = np.cumsum(g.normal(0, 0.01, (n + 20, 6)), axis=0)
+    return ref, frames, poses
+
+
+def test_onnx_step_equals_the_torch_predictor_and_estimator():
+    m, clm = _tiny(), _clm()
+    ref, frames, poses = _frames(14)
+    read = [1, 3, 4]
+    torch_pred, onnx_pred = T.TFMPredictor(m), T.TFMPredictor(m)
+    est = ContactEstimator(clm)
+    est.set_reference(ref)
+    step = OnnxDFPCStep(onnx_pred, clm, read)
+    with pytest.raises(ConfigError, match="set_reference"):
+        step.step(frames[0], poses[0], poses[1:6])
+    step.set_reference(ref)
+    for k in range(3):
+        torch_pred.observe(frames[k], poses[k])
+        onnx_pred.observe(frames[k], poses[k])
+    worst, spread = 0.0, []
+    for k in range(3, 14):
+        plan = poses[k + 1 : k + 6]
+        torch_pred.observe(frames[k], poses[k])
+        with torch.inference_mode():
+            want = est.locate_frames_mm(
+                torch.cat([torch_pred._x[-1], torch_pred.predict(plan, steps=read)])
+            ).numpy()
+        got = step.step(frames[k], poses[k], plan)
+        assert got.shape == (1 + len(read),)
+        worst = max(worst, float(np.abs(got - want).max()))
+        spread.append(got)
+    assert worst < 1e-3, worst
+    assert np.ptp(np.array(spread)) > 1e-3  # the readings change with the frames
+    # the ONNX step kept the predictor's cache as observe() would: both predict the same
+    plan = poses[15:20]
+    torch.testing.assert_close(onnx_pred.predict(plan), torch_pred.predict(plan), atol=1e-5, rtol=0)
+
+
+def test_onnx_step_refusals():
+    clm = _clm()
+    with pytest.raises(ConfigError, match="more than one ConvLSTM cell"):
+        OnnxDFPCStep(T.TFMPredictor(_tiny(hidden=(8, 8))), clm, [0])
+    with pytest.raises(ConfigError, match="context"):
+        OnnxDFPCStep(T.TFMPredictor(_tiny(context=2)), clm, [0])
+    with pytest.raises(ConfigError, match="read"):
+        OnnxDFPCStep(T.TFMPredictor(_tiny()), clm, [5])
+    with pytest.raises(ConfigError, match="backend must be one of"):
+        DFPCConfig(backend="tensorrt")
+    with pytest.raises(ConfigError, match="cannot run: the TFM has more than one"):
+        DFPCController(
+            DFPCConfig(horizon=5, kp_sum=1.0, kd_sum=0.1, backend="onnxruntime"),
+            tfm=_tiny(hidden=(8, 8)),
+        )
+    step = OnnxDFPCStep(T.TFMPredictor(_tiny()), clm, [0])
+    step.set_reference(np.zeros((64, 64, 3), np.uint8))
+    with pytest.raises(ConfigError, match="frames observed"):
+        step.step(np.zeros((64, 64, 3), np.uint8), np.zeros(6), np.zeros((5, 6)))
+
+
+def test_dfpc_acts_the_same_on_both_backends():
+    """The shipped models on a recorded push: the same wrist rates from torch and ONNX Runtime."""
+    t = PushTask(TaskOptions(zone=3, duration=1.0, distance=0.03))
+    log = run_push(t.robot, t.sensor, t.trajectory, OpenLoop(), t.pivot_finger, keep_images=True)
+    est = ContactEstimator()
+    ctrls = {b: DFPCController(DFPCConfig(backend=b), clm=est) for b in ("torch", "onnxruntime")}
+    assert ctrls["torch"].backend == "torch" and ctrls["onnxruntime"].backend == "onnxruntime"
+    ctx = ControlContext(log.reference_image, t.trajectory)
+    acts = {}
+    for b, c in ctrls.items():
+        c.reset(ctx)
+        acts[b] = np.array(
+            [
+                c.act(ControlObservation(k, log.tactile[k], log.ee_pose[k], log.planned_pose[k]))
+                for k in range(log.n_steps)
+            ]
+        )
+    assert np.abs(acts["torch"]).max() > 0.01  # it acted
+    np.testing.assert_allclose(acts["onnxruntime"], acts["torch"], atol=1e-4, rtol=0)
