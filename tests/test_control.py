@@ -180,19 +180,25 @@ def test_dfpc_with_the_shipped_models_cuts_the_slide(estimator):
     assert np.abs(ctrl.last_prediction_mm[5:] - _gt(lg)[-1]).max() < 5.0
 
 
-def test_contact_estimator_fast_path_equals_the_clm_forward(estimator):
-    """Pools before ReLUs and pre-transposed dense weights: the same numbers as CLMNet."""
+def test_contact_estimator_fast_paths_equal_the_clm_forward(estimator):
+    """Pools before ReLUs and pre-transposed dense weights (torch), and the ONNX Runtime graph:
+    the same numbers as CLMNet's forward."""
     import torch
 
     from strawpush.models.clm import predict_mm
 
-    est = ContactEstimator(estimator.net)  # its own reference; the fixture is shared
     g = np.random.default_rng(3)
     ref = g.integers(0, 256, (64, 64, 3), dtype=np.uint8)
-    est.set_reference(ref)
     imgs = np.clip(ref.astype(int) + g.integers(-60, 60, (7, 64, 64, 3)), 0, 255).astype(np.uint8)
-    fast = est.locate_mm(imgs)
-    with torch.no_grad():
-        slow = predict_mm(est.net, est.diff(imgs)).numpy()
-    np.testing.assert_allclose(fast, slow, atol=1e-4, rtol=0)
-    assert np.ptp(fast) > 0.1  # the images differ, so must their readings
+    for backend in ("torch", "onnxruntime"):
+        est = ContactEstimator(estimator.net, backend=backend)  # its own reference
+        assert est.backend == backend
+        est.set_reference(ref)
+        fast = est.locate_mm(imgs)
+        with torch.no_grad():
+            slow = predict_mm(est.net, est.diff(imgs)).numpy()
+        np.testing.assert_allclose(fast, slow, atol=1e-4, rtol=0)
+        assert np.ptp(fast) > 0.1  # the images differ, so must their readings
+        assert est.locate_mm(imgs[0]).shape == (1,)  # any batch size
+    with pytest.raises(ConfigError, match="backend must be"):
+        ContactEstimator(estimator.net, backend="cuda")

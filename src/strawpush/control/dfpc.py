@@ -131,7 +131,9 @@ class DFPCController(Controller):
             cfg = DFPCConfig(**{**cfg.__dict__, **overrides})
         self.config = cfg
         self._torch = torch
-        self.estimator = clm if isinstance(clm, ContactEstimator) else ContactEstimator(clm)
+        self.estimator = (
+            clm if isinstance(clm, ContactEstimator) else ContactEstimator(clm, backend=cfg.backend)
+        )
         # a TFMPredictor, or anything with its observe/predict/reset/ready (e.g. a test double)
         is_predictor = all(hasattr(tfm, a) for a in ("observe", "predict", "reset", "ready"))
         self.predictor = tfm if is_predictor else TFMPredictor(tfm)

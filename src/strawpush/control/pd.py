@@ -46,8 +46,14 @@ class PDConfig:
     settle: int = 2
     ref_frames: int = 4
     max_rate: float = 1.0  # |a| clip [rad/s]
+    #: where the CLM runs: "auto" (ONNX Runtime when installed), "torch" or "onnxruntime"
+    backend: str = "auto"
 
     def __post_init__(self) -> None:
+        if self.backend not in ("auto", "torch", "onnxruntime"):
+            raise ConfigError(
+                f"backend must be one of auto, torch, onnxruntime, got {self.backend!r}"
+            )
         _finite("kp", self.kp, 0.0)
         _finite("kd", self.kd, 0.0)
         _finite("max_rate", self.max_rate, 0.0, 10.0)
@@ -108,7 +114,9 @@ class PDController(Controller):
         if overrides:
             cfg = PDConfig(**{**cfg.__dict__, **overrides})
         self.config = cfg
-        self.estimator = clm if isinstance(clm, ContactEstimator) else ContactEstimator(clm)
+        self.estimator = (
+            clm if isinstance(clm, ContactEstimator) else ContactEstimator(clm, backend=cfg.backend)
+        )
         self.tracker = ReferenceTracker(self.estimator, cfg.settle, cfg.ref_frames)
         self._prev_e: float | None = None
 

@@ -12,6 +12,10 @@ numbers (tested against ``CLMNet.forward``):
   ReLU runs on a quarter of the values;
 * the dense layers multiply by weights transposed once, contiguous (``addmm(b, x, W.T)``):
   the 4096x512 first layer takes half the time of ``F.linear``'s transposed read.
+
+``backend="onnxruntime"`` (or ``"auto"``, the default, when onnxruntime and onnx are installed)
+runs the CLM as an ONNX Runtime graph on one thread instead: 0.32 vs 0.77 ms for one frame on
+one core of the development VM, the same locations to ~1e-5 mm (tested).
 """
 
 from __future__ import annotations
@@ -43,7 +47,13 @@ class ContactEstimator:
     the reference by more than ``contact_grey`` grey levels.
     """
 
-    def __init__(self, clm: Any = None, contact_grey: float = 12.0, contact_pixels: int = 6):
+    def __init__(
+        self,
+        clm: Any = None,
+        contact_grey: float = 12.0,
+        contact_pixels: int = 6,
+        backend: str = "auto",
+    ):
         import torch
 
         from ..models.clm import CLMNet, CLMPredictor
@@ -73,8 +83,31 @@ class ContactEstimator:
         self.contact_grey = float(contact_grey)
         self.contact_pixels = int(contact_pixels)
         self._torch = torch
+        self._session = self._onnx_session(backend)
+        #: where the CLM runs: "torch" or "onnxruntime"
+        self.backend = "torch" if self._session is None else "onnxruntime"
         self._ref_u8: np.ndarray | None = None
         self._ref: Any = None
+
+    def _onnx_session(self, backend: str) -> Any:
+        if backend not in ("auto", "torch", "onnxruntime"):
+            raise ConfigError(f"backend must be auto, torch or onnxruntime, got {backend!r}")
+        if backend == "torch":
+            return None
+        from ..models.fast_step import INSTALL_HINT, CLMmm, onnx_session, onnxruntime_available
+
+        if not onnxruntime_available():
+            if backend == "onnxruntime":
+                raise ConfigError(f"the onnxruntime backend needs {INSTALL_HINT}")
+            return None
+        h, w, c = self.net.image_shape
+        return onnx_session(
+            CLMmm(self.net),
+            (self._torch.zeros(2, c, h, w),),
+            ["x"],
+            ["mm"],
+            dynamic={"x": {0: "n"}},
+        )
 
     @property
     def image_shape(self) -> tuple[int, int, int]:
@@ -116,6 +149,9 @@ class ContactEstimator:
         """Locations [mm] (N,) tensor of difference tensors (N, 3, 64, 64) (no grad)."""
         torch = self._torch
         net = self.net
+        if self._session is not None:
+            x = np.ascontiguousarray(diff.detach().numpy(), dtype=np.float32)
+            return torch.from_numpy(self._session.run(None, {"x": x})[0])
         with torch.inference_mode():
             x = diff * net.input_scale if net.input_scale != 1.0 else diff
             for conv in self._convs:  # conv, ReLU, MaxPool2d(2): pool first (they commute)

@@ -34,7 +34,14 @@ from ..errors import ConfigError
 from .clm import CLMNet
 from .tfm import POSE_DIM, TFM, ConvLSTMCell, TFMPredictor
 
-__all__ = ["OnnxDFPCStep", "StepGraph", "onnxruntime_available", "supports"]
+__all__ = [
+    "CLMmm",
+    "OnnxDFPCStep",
+    "StepGraph",
+    "onnx_session",
+    "onnxruntime_available",
+    "supports",
+]
 
 INSTALL_HINT = "pip install onnxruntime onnx"
 
@@ -53,6 +60,55 @@ def supports(predictor: TFMPredictor) -> str | None:
     if predictor.context < 3:
         return f"the context is {predictor.context} frames (the graph needs >= 3)"
     return None
+
+
+def onnx_session(
+    module: nn.Module,
+    example: tuple[Tensor, ...],
+    inputs: list[str],
+    outputs: list[str],
+    threads: int = 1,
+    dynamic: dict[str, dict[int, str]] | None = None,
+) -> Any:
+    """``module`` traced on ``example``, exported to ONNX in memory and loaded in an ONNX
+    Runtime CPU session with ``threads`` intra-op threads (sequential, all graph optimisations).
+    ``dynamic``: ONNX dynamic axes (e.g. a batch dimension)."""
+    import warnings
+
+    import onnxruntime as ort
+
+    if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+        raise ConfigError(f"threads must be an integer >= 1, got {threads!r}")
+    buf = io.BytesIO()
+    with warnings.catch_warnings(), torch.no_grad():
+        warnings.simplefilter("ignore")  # tracer warnings (unrolled loops, constants)
+        torch.onnx.export(
+            module.eval(),
+            example,
+            buf,  # type: ignore[arg-type]  # a file object is accepted
+            dynamo=False,
+            input_names=inputs,
+            output_names=outputs,
+            dynamic_axes=dynamic,
+        )
+    so = ort.SessionOptions()
+    so.intra_op_num_threads = threads
+    so.inter_op_num_threads = 1
+    so.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
+    so.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
+    so.log_severity_level = 3
+    return ort.InferenceSession(buf.getvalue(), so, providers=["CPUExecutionProvider"])
+
+
+class CLMmm(nn.Module):
+    """A CLM returning millimetres (the graph ContactEstimator runs)."""
+
+    def __init__(self, clm: CLMNet):
+        super().__init__()
+        self.clm = clm
+
+    def forward(self, x: Tensor) -> Tensor:
+        return self.clm.to_mm(self.clm(x))
 
 
 class StepGraph(nn.Module):
@@ -172,10 +228,6 @@ class OnnxDFPCStep:
     ):
         if not onnxruntime_available():
             raise ConfigError(f"the onnxruntime backend needs onnxruntime and onnx: {INSTALL_HINT}")
-        import onnxruntime as ort
-
-        if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
-            raise ConfigError(f"threads must be an integer >= 1, got {threads!r}")
         self.predictor = predictor
         self.graph = StepGraph(predictor, clm, read).eval()
         c, h = predictor.context, predictor.horizon
@@ -188,26 +240,13 @@ class OnnxDFPCStep:
             predictor.model.pose_mean.expand(c + h, POSE_DIM).clone(),
             torch.zeros(1, 3, 64, 64),
         )
-        buf = io.BytesIO()
-        import warnings
-
-        with warnings.catch_warnings(), torch.no_grad():
-            warnings.simplefilter("ignore")  # tracer warnings about the unrolled loop
-            torch.onnx.export(
-                self.graph,
-                ex,
-                buf,  # type: ignore[arg-type]  # a file object is accepted
-                dynamo=False,
-                input_names=["gx0", "gxm", "x_new", "x_prev", "poses", "ref"],
-                output_names=["mm", "gx_new"],
-            )
-        so = ort.SessionOptions()
-        so.intra_op_num_threads = threads
-        so.inter_op_num_threads = 1
-        so.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
-        so.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
-        so.log_severity_level = 3
-        self.session = ort.InferenceSession(buf.getvalue(), so, providers=["CPUExecutionProvider"])
+        self.session = onnx_session(
+            self.graph,
+            ex,
+            ["gx0", "gxm", "x_new", "x_prev", "poses", "ref"],
+            ["mm", "gx_new"],
+            threads=threads,
+        )
         self.read = list(self.graph.read)
         self._ref: np.ndarray | None = None
 

@@ -146,7 +146,7 @@ def _online(tfm: Any, clm: Any, recording: Any, read: list[int], backend: str) -
 
     frames, ee, planned = recording
     pred = TFMPredictor(tfm)
-    est = ContactEstimator(clm)
+    est = ContactEstimator(clm, backend=backend)
     est.set_reference(frames[0])
     h, c = pred.horizon, pred.context
     ks = np.arange(c, len(frames) - h - 1)  # steps with a full window and horizon
