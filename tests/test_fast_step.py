@@ -115,3 +115,18 @@ def test_dfpc_acts_the_same_on_both_backends():
         )
     assert np.abs(acts["torch"]).max() > 0.01  # it acted
     np.testing.assert_allclose(acts["onnxruntime"], acts["torch"], atol=1e-4, rtol=0)
+
+
+def test_auto_backend_falls_back_to_torch_without_onnxruntime(monkeypatch):
+    from strawpush.models import fast_step
+
+    monkeypatch.setattr(fast_step, "onnxruntime_available", lambda: False)
+    clm = _clm()
+    d = DFPCController(DFPCConfig(horizon=5, kp_sum=1.0, kd_sum=0.1), tfm=_tiny(), clm=clm)
+    assert d.backend == "torch" and d.estimator.backend == "torch"
+    with pytest.raises(ConfigError, match="onnxruntime"):
+        DFPCController(
+            DFPCConfig(horizon=5, kp_sum=1.0, kd_sum=0.1, backend="onnxruntime"), tfm=_tiny()
+        )
+    with pytest.raises(ConfigError, match="onnxruntime"):
+        ContactEstimator(clm, backend="onnxruntime")

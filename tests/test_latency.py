@@ -11,25 +11,15 @@ pytest.importorskip("torch")
 from strawpush.cli import main
 
 
-def test_latency_runs_with_random_weights(tmp_path, capsys):
+def _latency(tmp_path, variants):
+    """`strawpush latency` with random weights, 3 repeats: (exit code, JSON path)."""
     out = tmp_path / "lat.json"
-    rc = main(
-        [
-            "latency",
-            "--tfm",
-            "random",
-            "--clm",
-            "random",
-            "--repeats",
-            "3",
-            "--warmup",
-            "1",
-            "--variants",
-            "plain,inference_mode,channels_last,jit",
-            "--json",
-            str(out),
-        ]
-    )
+    args = ["latency", "--tfm", "random", "--clm", "random", "--repeats", "3", "--warmup", "1"]
+    return main([*args, "--variants", variants, "--json", str(out)]), out
+
+
+def test_latency_runs_with_random_weights(tmp_path, capsys):
+    rc, out = _latency(tmp_path, "plain,inference_mode,channels_last,jit")
     text = capsys.readouterr().out
     assert rc == 0, text
     assert "median ms" in text and "random initialisation" in text
@@ -43,3 +33,14 @@ def test_latency_unknown_variant_is_a_usage_error(capsys):
     rc = main(["latency", "--tfm", "random", "--clm", "random", "--variants", "warp9"])
     assert rc == 2
     assert "unknown variant" in capsys.readouterr().err
+
+
+def test_latency_online_variants_time_the_controller_paths(tmp_path, capsys):
+    """What d-FPC runs, on a simulated push, both backends (random weights)."""
+    rc, out = _latency(tmp_path, "online,online_onnxruntime,controller,controller_onnxruntime")
+    assert rc == 0, capsys.readouterr().out
+    res = json.loads(out.read_text())
+    for v in ("online", "online_onnxruntime", "controller", "controller_onnxruntime"):
+        assert res["variants"][v]["median_ms"] > 0, res["variants"][v]
+    # the default gains: kp, kd on t+6..t+10, and de_6 needs e_5
+    assert res["controller_read_steps"] == [5, 6, 7, 8, 9, 10]

@@ -15,7 +15,7 @@ What a d-FPC controller runs per step, on the frames and poses of a short simula
 * ``online_onnxruntime``: the same step as one ONNX Runtime graph
   (:class:`~strawpush.models.fast_step.OnnxDFPCStep`, d-FPC's default backend);
 * ``controller`` / ``controller_onnxruntime``: the same two with only the frames the default
-  d-FPC gains use (t+6 .. t+10) decoded and read.
+  d-FPC gains use (t+5 .. t+10: gains on t+6 .. t+10, and de_6 needs e_5) decoded and read.
 
 The whole rollout of :func:`~strawpush.models.tfm.rollout` (every context frame re-encoded, all
 frames decoded) + the CLM as one module, under PyTorch execution options:
