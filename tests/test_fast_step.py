@@ -130,3 +130,18 @@ def test_auto_backend_falls_back_to_torch_without_onnxruntime(monkeypatch):
         )
     with pytest.raises(ConfigError, match="onnxruntime"):
         ContactEstimator(clm, backend="onnxruntime")
+
+
+def test_a_failed_export_falls_back_with_a_warning(monkeypatch):
+    from strawpush.models import fast_step
+
+    def broken(*a, **k):
+        raise RuntimeError("exporter exploded")
+
+    monkeypatch.setattr(fast_step, "onnx_session", broken)
+    cfg = {"horizon": 5, "kp_sum": 1.0, "kd_sum": 0.1}
+    with pytest.warns(RuntimeWarning, match="exporter exploded"):
+        d = DFPCController(DFPCConfig(**cfg), tfm=_tiny(), clm=_clm())
+    assert d.backend == "torch" and d.estimator.backend == "torch"
+    with pytest.raises(ConfigError, match="exporter exploded"):
+        DFPCController(DFPCConfig(**cfg, backend="onnxruntime"), tfm=_tiny(), clm=_clm())

@@ -26,6 +26,7 @@ to ~1e-5 mm; needs onnxruntime and onnx, dependencies of strawpush) or ``"auto"`
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -176,7 +177,14 @@ class DFPCController(Controller):
             return None
         from ..models.fast_step import OnnxDFPCStep
 
-        return OnnxDFPCStep(self.predictor, self.estimator.net, self._read.tolist())
+        try:
+            return OnnxDFPCStep(self.predictor, self.estimator.net, self._read.tolist())
+        except Exception as e:  # an export or runtime failure: say so, keep the torch path
+            msg = f"d-FPC: the ONNX Runtime step could not be built ({type(e).__name__}: {e})"
+            if backend == "onnxruntime":
+                raise ConfigError(msg) from e
+            warnings.warn(f"{msg}; running the PyTorch backend", RuntimeWarning, stacklevel=3)
+            return None
 
     def reset(self, context: ControlContext) -> None:
         super().reset(context)

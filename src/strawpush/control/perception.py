@@ -20,6 +20,7 @@ one core of the development VM, the same locations to ~1e-5 mm (tested).
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -101,13 +102,20 @@ class ContactEstimator:
                 raise ConfigError(f"the onnxruntime backend needs {INSTALL_HINT}")
             return None
         h, w, c = self.net.image_shape
-        return onnx_session(
-            CLMmm(self.net),
-            (self._torch.zeros(2, c, h, w),),
-            ["x"],
-            ["mm"],
-            dynamic={"x": {0: "n"}},
-        )
+        try:
+            return onnx_session(
+                CLMmm(self.net),
+                (self._torch.zeros(2, c, h, w),),
+                ["x"],
+                ["mm"],
+                dynamic={"x": {0: "n"}},
+            )
+        except Exception as e:  # an export or runtime failure: say so, keep the torch path
+            msg = f"the CLM's ONNX Runtime graph could not be built ({type(e).__name__}: {e})"
+            if backend == "onnxruntime":
+                raise ConfigError(msg) from e
+            warnings.warn(f"{msg}; running it in PyTorch", RuntimeWarning, stacklevel=3)
+            return None
 
     @property
     def image_shape(self) -> tuple[int, int, int]:
