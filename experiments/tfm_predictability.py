@@ -12,7 +12,10 @@ windows), what limits that figure:
    squares, and a small MLP) - a bound for any image predictor read by this CLM;
 3. whether the image channels the TFM uses can carry it: scaling the TFM's gain on the last
    frame change, and shifting the current deformation (frame - reference) along the cone axis
-   by the best amount per window (an oracle), with the L1 that costs.
+   by the best amount per window (an oracle), with the L1 that costs;
+4. a crude per-dot oracle: each dot of frame t moved by its measured displacement to t+10
+   (intensity centroids in 5x5 windows at the reference's dots), with and without scaling its
+   brightness by the measured change.
 
     python experiments/tfm_predictability.py --data /tmp/ds430 [--json out.json]
 
@@ -100,6 +103,69 @@ def _shift(img: torch.Tensor, dy: float) -> torch.Tensor:
     theta[:, 1, 2] = -dy * 2.0 / img.shape[-2]
     grid = F.affine_grid(theta, list(img.shape), align_corners=False)
     return F.grid_sample(img, grid, mode="bilinear", padding_mode="zeros", align_corners=False)
+
+
+R_DOT = 2  # half-width of a dot's window [px] (dots are ~6 px apart)
+
+
+def _dots(ref: torch.Tensor) -> np.ndarray:
+    """(K, 2) integer (row, col) of the reference image's dots (5x5 local maxima)."""
+    import cv2
+
+    g = ref.mean(0).numpy()
+    return np.argwhere((g == cv2.dilate(g, np.ones((5, 5), np.uint8))) & (g > 0.25))
+
+
+def _windows_of(pk: np.ndarray) -> list[tuple[slice, slice]]:
+    r = R_DOT
+    return [(slice(max(a - r, 0), a + r + 1), slice(max(b - r, 0), b + r + 1)) for a, b in pk]
+
+
+def _centroids(img: torch.Tensor, wins: list) -> np.ndarray:
+    g = img.mean(0).numpy()
+    yy, xx = np.mgrid[0 : g.shape[0], 0 : g.shape[1]]
+    out = []
+    for sr, sc in wins:
+        w = g[sr, sc]
+        w = np.clip(w - np.percentile(w, 40), 0, None)
+        s = w.sum() + 1e-9
+        out.append(((w * yy[sr, sc]).sum() / s, (w * xx[sr, sc]).sum() / s))
+    return np.asarray(out)
+
+
+def _brightness(img: torch.Tensor, wins: list) -> np.ndarray:
+    g = img.mean(0).numpy()
+    return np.asarray(
+        [np.clip(g[sr, sc] - np.percentile(g[sr, sc], 20), 0, None).sum() for sr, sc in wins]
+    )
+
+
+def _move_dots(img: torch.Tensor, wins: list, delta: np.ndarray, gain: np.ndarray | None):
+    """``img`` with each dot window sampled ``delta`` px back (and scaled by ``gain`` above a
+    blurred background)."""
+    import cv2
+
+    hgt, wid = img.shape[-2:]
+    flow = np.zeros((hgt, wid, 2), np.float32)
+    gmap = np.ones((hgt, wid), np.float32)
+    for j, (sr, sc) in enumerate(wins):
+        flow[sr, sc] = delta[j]
+        if gain is not None:
+            gmap[sr, sc] = gain[j]
+    yy, xx = np.mgrid[0:hgt, 0:wid].astype(np.float32)
+    sy, sx = yy - flow[..., 0], xx - flow[..., 1]
+    grid = np.stack([(sx + 0.5) / (wid / 2) - 1, (sy + 0.5) / (hgt / 2) - 1], -1)
+    out = F.grid_sample(
+        img[None],
+        torch.from_numpy(grid)[None],
+        mode="bilinear",
+        padding_mode="border",
+        align_corners=False,
+    )[0]
+    if gain is None:
+        return out
+    bg = torch.from_numpy(cv2.blur(img.permute(1, 2, 0).numpy().min(2), (9, 9)))[None]
+    return (bg + torch.from_numpy(gmap)[None] * (out - bg)).clamp(0, 1)
 
 
 def main() -> int:
@@ -212,6 +278,28 @@ def main() -> int:
         "clm_mm_t+H": float(e.min(0).values.mean()),
         "l1_ratio_t+H": float(l1[best, torch.arange(len(x))].mean() / (x - fm).abs().mean()),
     }
+    # 4. the per-dot oracle
+    sel = torch.nonzero(mask).flatten().tolist()
+    l1_last = float(np.mean([(past[i, -1] - fut[i, -1]).abs().mean() for i in sel]))
+    res["dot_oracle"] = {}
+    for with_gain in (False, True):
+        frames, l1 = [], []
+        for i in sel:
+            wins = _windows_of(_dots(ref[i]))
+            delta = _centroids(fut[i, -1], wins) - _centroids(past[i, -1], wins)
+            gain = None
+            if with_gain:
+                b0, b1 = _brightness(past[i, -1], wins), _brightness(fut[i, -1], wins)
+                gain = np.clip((b1 + 1e-3) / (b0 + 1e-3), 0.5, 2.0)
+            f = _move_dots(past[i, -1], wins, delta, gain)
+            frames.append(f)
+            l1.append(float((f - fut[i, -1]).abs().mean()))
+        with torch.no_grad():
+            e = (T._clm_mm(clm, torch.stack(frames) - ref[sel]) - true_mm[sel]).abs()
+        res["dot_oracle"]["move_and_scale" if with_gain else "move"] = {
+            "clm_mm_t+H": float(e.mean()),
+            "l1_ratio_t+H": float(np.mean(l1) / l1_last),
+        }
     res["seconds"] = time.perf_counter() - t0
     print(json.dumps(res, indent=1))
     if a.json:
