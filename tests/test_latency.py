@@ -44,3 +44,13 @@ def test_latency_online_variants_time_the_controller_paths(tmp_path, capsys):
         assert res["variants"][v]["median_ms"] > 0, res["variants"][v]
     # the default gains: kp, kd on t+6..t+10, and de_6 needs e_5
     assert res["controller_read_steps"] == [5, 6, 7, 8, 9, 10]
+
+
+def test_steal_fraction_is_the_eighth_field_share():
+    from strawpush.models.latency import steal_fraction
+
+    before = [100, 0, 50, 800, 0, 0, 0, 50, 0, 0]
+    after = [160, 0, 70, 880, 0, 0, 0, 90, 0, 0]  # +60 user +20 system +80 idle +40 steal
+    assert steal_fraction(before, after) == pytest.approx(40 / 200)
+    assert steal_fraction(None, after) is None
+    assert steal_fraction(before, before) is None  # no time passed

@@ -177,20 +177,20 @@ class StepGraph(nn.Module):
         # the per-step fixed part of the gates: the frame's part (context) or the folded
         # feedback's bias map (horizon), + the action's
         fixed = torch.cat([gx0, gxm, gx_new[:1], self.bmap.expand(self.horizon - 1, -1, -1, -1)])
-        fixed = fixed + av
+        # one Split node each, not a Slice per step and per gate (fewer graph nodes)
+        steps = torch.split(fixed + av, 1, dim=0)
         hs = []
         h = cc = fixed.new_zeros(1)  # the zero state: the first step needs no convolution
         for t in range(c - 1 + self.horizon):
             if t == 0:
-                gates = fixed[:1]
+                gates = steps[0]
             elif t < c:
-                gates = fixed[t : t + 1] + F.conv2d(h, self.wh, None, padding=self.pad)
+                gates = steps[t] + F.conv2d(h, self.wh, None, padding=self.pad)
             else:
-                gates = fixed[t : t + 1] + F.conv2d(h, self.folded, None, padding=self.pad)
-            sig = torch.sigmoid(gates[:, : 3 * n])
-            g = torch.tanh(gates[:, 3 * n :])
-            i, f, o = sig[:, :n], sig[:, n : 2 * n], sig[:, 2 * n :]
-            cc = i * g if t == 0 else f * cc + i * g
+                gates = steps[t] + F.conv2d(h, self.folded, None, padding=self.pad)
+            gi, gf, go, gg = torch.split(gates, n, dim=1)
+            i, o, g = torch.sigmoid(gi), torch.sigmoid(go), torch.tanh(gg)
+            cc = i * g if t == 0 else torch.sigmoid(gf) * cc + i * g
             h = o * torch.tanh(cc)
             if t >= c - 1:
                 hs.append(h)

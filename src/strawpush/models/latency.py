@@ -345,6 +345,7 @@ def measure(
                 res["tfm_only"] = _stats(_time(lambda: tfm(x, p, q), repeats, warmup))
                 dif = torch.rand(h, 3, 64, 64, generator=g)
                 res["clm_only"] = _stats(_time(lambda d=dif: clm(d), repeats, warmup))
+    res["yardstick"] = _yardstick(repeats, warmup)
     ok = {k: r for k, r in res["variants"].items() if "median_ms" in r}
     if ok:
         best = min(ok, key=lambda k: ok[k]["median_ms"])
@@ -374,6 +375,17 @@ def format_table(res: dict[str, Any]) -> str:
             lines.append(
                 f"{k:<16} {res[k]['median_ms']:10.2f} {res[k]['p90_ms']:8.2f}  (inference_mode)"
             )
+    if "yardstick" in res:
+        lines.append(
+            f"{'yardstick':<16} {res['yardstick']['median_ms']:10.3f} "
+            f"{res['yardstick']['p90_ms']:8.3f}  (a fixed conv: compare runs by the ratio to it)"
+        )
+    if res.get("cpu_steal_fraction") is not None:
+        steal = 100 * res["cpu_steal_fraction"]
+        lines.append(
+            f"CPU time stolen by the hypervisor during the run: {steal:.1f} % "
+            "(on a shared VM timings drift with it)"
+        )
     if "best" in res:
         verdict = "meets" if res["meets_target"] else "misses"
         lines.append(
@@ -381,6 +393,42 @@ def format_table(res: dict[str, Any]) -> str:
             f"the {res['target_ms']:.0f} ms target"
         )
     return "\n".join(lines)
+
+
+def _yardstick(repeats: int, warmup: int) -> dict[str, float]:
+    """A fixed workload timed beside the variants - a 3x3 convolution 16 -> 64 channels on a
+    (4, 16, 32, 32) input, float32, the current threads - to tell a slower phase of a shared
+    machine from a slower code path: compare runs by their ratio to it."""
+    import torch
+
+    g = torch.Generator().manual_seed(0)
+    x = torch.rand(4, 16, 32, 32, generator=g)
+    w = torch.rand(64, 16, 3, 3, generator=g)
+
+    def fn() -> Any:
+        with torch.inference_mode():
+            return torch.nn.functional.conv2d(x, w, padding=1)
+
+    return _stats(_time(fn, max(repeats, 50), max(warmup, 5)))
+
+
+def _cpu_times() -> list[int] | None:
+    """The machine's aggregate CPU times from /proc/stat (Linux), or None."""
+    try:
+        with open("/proc/stat") as f:
+            return [int(v) for v in f.readline().split()[1:]]
+    except (OSError, ValueError):
+        return None
+
+
+def steal_fraction(before: list[int] | None, after: list[int] | None) -> float | None:
+    """Share of the CPU time between two :func:`_cpu_times` readings that the hypervisor gave
+    to other guests ("steal", field 8): on a shared VM, the reason timings drift."""
+    if not before or not after or len(before) < 8 or len(after) < 8:
+        return None
+    d = [b - a for a, b in zip(before, after, strict=False)]
+    total = sum(d[:8])
+    return d[7] / total if total > 0 else None
 
 
 def main(args: argparse.Namespace) -> int:
@@ -391,9 +439,11 @@ def main(args: argparse.Namespace) -> int:
     )
     tfm, tfm_src = _load("tfm", args.tfm)
     clm, clm_src = _load("clm", args.clm)
+    before = _cpu_times()
     res = measure(
         tfm, clm, variants, repeats=args.repeats, warmup=args.warmup, threads=args.threads
     )
+    res["cpu_steal_fraction"] = steal_fraction(before, _cpu_times())
     res["tfm"], res["clm"] = tfm_src, clm_src
     from .tfm import n_parameters
 
