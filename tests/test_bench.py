@@ -85,6 +85,7 @@ def test_tiny_bench_writes_results_resumes_and_refuses_other_config(tmp_path):
     assert "| I | single | linear | 3 | pd | 1/1 |" in (out / "table.md").read_text()
     # resume: finished trials are not run again
     trial = out / "trials" / "I_single_linear_zone3_pd_0.json"
+    assert json.loads(trial.read_text())["backend"] == "onnxruntime"  # what the timings ran on
     mtime = trial.stat().st_mtime_ns
     res2 = run_bench(out, cfg, tables=["I"], zones=[3], progress=False, quiet=True, plots=False)
     assert trial.stat().st_mtime_ns == mtime

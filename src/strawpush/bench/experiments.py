@@ -212,6 +212,8 @@ def run_trial(spec: TrialSpec, cfg: BenchConfig, threads: int = 1) -> dict[str, 
     rec["clm"] = trial_metrics(clm, rate, log.compute_s, L)
     rec["reference_mm"] = task.reference_location_mm
     rec["finger_length_mm"] = L
+    # where the models ran: the compute times depend on it (torch | onnxruntime; none for OL)
+    rec["backend"] = getattr(ctrl, "backend", None)
     rec["wall_s"] = time.perf_counter() - t0
     rec["series"] = {
         "t": log.timestamp[1:].tolist(),

@@ -117,6 +117,8 @@ class PDController(Controller):
         self.estimator = (
             clm if isinstance(clm, ContactEstimator) else ContactEstimator(clm, backend=cfg.backend)
         )
+        #: where the CLM runs: "torch" or "onnxruntime"
+        self.backend = self.estimator.backend
         self.tracker = ReferenceTracker(self.estimator, cfg.settle, cfg.ref_frames)
         self._prev_e: float | None = None
 

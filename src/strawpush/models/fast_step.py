@@ -8,8 +8,8 @@ module, written the way :class:`~strawpush.models.tfm.TFMPredictor` and
 zero-state first step, folded horizon kernel, sub-pixel decoder, pools before ReLUs), so it
 gives the same numbers (tested, ~1e-5 mm); :class:`OnnxDFPCStep` exports it once and runs it
 with ONNX Runtime on one thread. ONNX Runtime's CPU kernels (NCHWc convolutions, fused Gemm)
-and one call per step instead of ~200 PyTorch operator calls make the step ~1.5x faster than
-the PyTorch path on one core (``strawpush latency`` prints both).
+and one call per step instead of ~200 PyTorch operator calls make the step 1.6-1.8x faster
+than the PyTorch path on one core (``strawpush latency`` prints both).
 
 The graph is specialised to the context length, the horizon and the decoded steps; models with
 more than one ConvLSTM cell or a context below 3 frames keep the PyTorch path.
@@ -289,12 +289,3 @@ class OnnxDFPCStep:
         g = torch.from_numpy(gx_new)
         p._push(x, torch.from_numpy(pz), None, (g[:1], g[1:]))
         return mm.astype(float)
-
-
-def describe(step: Any) -> dict[str, Any]:
-    """What a d-FPC step runs on, for logs: backend, ONNX Runtime version, graph inputs."""
-    if isinstance(step, OnnxDFPCStep):
-        import onnxruntime as ort
-
-        return {"backend": "onnxruntime", "onnxruntime": ort.__version__, "read": step.read}
-    return {"backend": "torch", "torch": torch.__version__}
