@@ -13,9 +13,9 @@ windows), what limits that figure:
 3. whether the image channels the TFM uses can carry it: scaling the TFM's gain on the last
    frame change, and shifting the current deformation (frame - reference) along the cone axis
    by the best amount per window (an oracle), with the L1 that costs;
-4. a crude per-dot oracle: each dot of frame t moved by its measured displacement to t+10
-   (intensity centroids in 5x5 windows at the reference's dots), with and without scaling its
-   brightness by the measured change.
+4. a per-dot oracle: each marker dot of frame t moved by its measured displacement to t+10
+   (intensity centroids in 5x5 windows at the renderer's marker positions), with and without
+   scaling its brightness by the measured change.
 
     python experiments/tfm_predictability.py --data /tmp/ds430 [--json out.json]
 
@@ -108,12 +108,17 @@ def _shift(img: torch.Tensor, dy: float) -> torch.Tensor:
 R_DOT = 2  # half-width of a dot's window [px] (dots are ~6 px apart)
 
 
-def _dots(ref: torch.Tensor) -> np.ndarray:
-    """(K, 2) integer (row, col) of the reference image's dots (5x5 local maxima)."""
-    import cv2
+def _dots() -> np.ndarray:
+    """(K, 2) integer (row, col) of the untouched membrane's markers inside the image: the
+    renderer's own marker positions, projected (the images are the default renderer's)."""
+    from strawpush.tactile import TactileRenderer
 
-    g = ref.mean(0).numpy()
-    return np.argwhere((g == cv2.dilate(g, np.ones((5, 5), np.uint8))) & (g > 0.25))
+    r = TactileRenderer()
+    uv = r.project(r.marker_positions(np.zeros(r.n_markers)))
+    rc = np.round(uv[:, ::-1]).astype(int)
+    size = r.style.size
+    keep = (rc >= R_DOT).all(1) & (rc < size - R_DOT).all(1)
+    return rc[keep]
 
 
 def _windows_of(pk: np.ndarray) -> list[tuple[slice, slice]]:
@@ -280,12 +285,13 @@ def main() -> int:
     }
     # 4. the per-dot oracle
     sel = torch.nonzero(mask).flatten().tolist()
+    dots = _dots()
+    res["dot_oracle"] = {"markers": len(dots)}
     l1_last = float(np.mean([(past[i, -1] - fut[i, -1]).abs().mean() for i in sel]))
-    res["dot_oracle"] = {}
     for with_gain in (False, True):
         frames, l1 = [], []
         for i in sel:
-            wins = _windows_of(_dots(ref[i]))
+            wins = _windows_of(dots)
             delta = _centroids(fut[i, -1], wins) - _centroids(past[i, -1], wins)
             gain = None
             if with_gain:
