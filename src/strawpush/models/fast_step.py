@@ -32,7 +32,7 @@ from torch import Tensor, nn
 
 from ..errors import ConfigError
 from .clm import CLMNet
-from .tfm import POSE_DIM, TFM, ConvLSTMCell, TFMPredictor
+from .tfm import POSE_DIM, TFM, TFMPredictor, gate_rollout
 
 __all__ = [
     "CLMmm",
@@ -160,6 +160,8 @@ class StepGraph(nn.Module):
         self.pad: tuple[int, ...] = predictor._pad
 
     def _encode(self, x: Tensor, prev: Tensor) -> Tensor:
+        """:meth:`TFM.encode` with ``MaxPool2d`` nodes instead of its strided-view max (one
+        fused ONNX Runtime kernel each; the same values)."""
         m = self.tfm
         z = F.max_pool2d(F.relu(m.enc1(torch.cat([x, 10.0 * (x - prev)], 1))), 2)
         return F.max_pool2d(F.relu(m.enc2(z)), 2)
@@ -167,35 +169,12 @@ class StepGraph(nn.Module):
     def forward(
         self, gx0: Tensor, gxm: Tensor, x_new: Tensor, x_prev: Tensor, poses: Tensor, ref: Tensor
     ) -> tuple[Tensor, Tensor]:
-        m, n, c = self.tfm, self.hid, self.context
+        m = self.tfm
         lat = self._encode(torch.cat([x_new, x_new]), torch.cat([x_prev, x_new]))
         gx_new = F.conv2d(lat, self.wx, self.bias, padding=self.pad)  # [moving, still]
         acts = m.action(poses[:-1], poses[1:])  # (c - 1 + H, 18)
-        cell = m.cells[0]
-        assert isinstance(cell, ConvLSTMCell)
-        av = cell.vec(acts)[:, :, None, None] if cell.vec is not None else acts.new_zeros(1)
-        # the per-step fixed part of the gates: the frame's part (context) or the folded
-        # feedback's bias map (horizon), + the action's
-        fixed = torch.cat([gx0, gxm, gx_new[:1], self.bmap.expand(self.horizon - 1, -1, -1, -1)])
-        # one Split node each, not a Slice per step and per gate (fewer graph nodes)
-        steps = torch.split(fixed + av, 1, dim=0)
-        hs = []
-        h = cc = fixed.new_zeros(1)  # the zero state: the first step needs no convolution
-        for t in range(c - 1 + self.horizon):
-            if t == 0:
-                gates = steps[0]
-            elif t < c:
-                gates = steps[t] + F.conv2d(h, self.wh, None, padding=self.pad)
-            else:
-                gates = steps[t] + F.conv2d(h, self.folded, None, padding=self.pad)
-            gi, gf, go, gg = torch.split(gates, n, dim=1)
-            i, o, g = torch.sigmoid(gi), torch.sigmoid(go), torch.tanh(gg)
-            cc = i * g if t == 0 else torch.sigmoid(gf) * cc + i * g
-            h = o * torch.tanh(cc)
-            if t >= c - 1:
-                hs.append(h)
-        hst = torch.cat(hs, 0)
-        gains = m.g0[: self.horizon] + m.gain(torch.cat([hst.mean((2, 3)), acts[c - 1 :]], 1))[:, 0]
+        moving = [*torch.split(gxm, 1, dim=0), gx_new[:1]]
+        hst, gains = gate_rollout(m, gx0, moving, acts, self.wh, self.folded, self.bmap, self.pad)
         idx = self.read
         sub = (self.sub_w, self.sub_b) if self.subpixel else None
         y = m.decode(hst[idx][None], gains[idx][None], x_new, x_prev, sub)[0]

@@ -69,6 +69,7 @@ __all__ = [
     "ConvLSTMCell",
     "TFMTask",
     "copy_last",
+    "gate_rollout",
     "rollout",
     "ssim",
 ]
@@ -1171,6 +1172,57 @@ def _main(argv: Sequence[str] | None = None) -> int:
 # ------------------------------------------------------------------------------------------------
 # online use (d-FPC)
 # ------------------------------------------------------------------------------------------------
+def gate_rollout(
+    model: TFM,
+    first: Tensor,
+    moving: Sequence[Tensor],
+    acts: Tensor,
+    wh: Tensor,
+    folded: Tensor,
+    bmap: Tensor,
+    pad: tuple[int, ...],
+) -> tuple[Tensor, Tensor]:
+    """A one-cell TFM's ConvLSTM over the context window and the horizon, batch 1, from each
+    context frame's part of the gate convolution (its latent through the ``x`` half of the
+    kernel, + bias): ``first`` (1, 4h, 16, 16) that of the window's first frame without its
+    change, ``moving`` those of frames 1..c-1 with theirs, ``acts`` the (c - 1 + H, 18) action
+    vectors, ``wh`` the kernel's ``h`` half, ``folded`` / ``bmap`` the horizon steps' folded
+    kernel and bias map (:meth:`TFM._folded`). The first step starts from the zero state, so it
+    needs no convolution. Returns the H horizon hidden states (H, h, 16, 16) and gains (H,) -
+    those of :meth:`TFM.horizon_states`. Shared by :class:`TFMPredictor` and, traced, by the
+    ONNX Runtime step (:class:`~strawpush.models.fast_step.StepGraph`)."""
+    c = len(moving) + 1
+    h = acts.shape[0] - (c - 1)
+    cell = model.cells[0]
+    assert isinstance(cell, ConvLSTMCell)
+    n = cell.hidden
+    # the per-step fixed part of the gates: the frame's part (context) or the bias map of the
+    # folded feedback (horizon), + the action's; one split, not a slice per step
+    fixed = torch.cat([first, *moving, bmap.expand(h - 1, -1, -1, -1)])
+    if cell.vec is not None:
+        fixed = fixed + cell.vec(acts)[:, :, None, None]
+    steps = torch.split(fixed, 1, dim=0)
+    hs = []
+    hcur = ccur = fixed.new_zeros(1)
+    for t in range(c - 1 + h):
+        if t == 0:
+            gates = steps[0]
+        elif t < c:  # context steps, and the first horizon step (the last frame's latent)
+            gates = steps[t] + F.conv2d(hcur, wh, None, padding=pad)
+        else:  # horizon: the hidden state fed back, folded into one kernel
+            gates = steps[t] + F.conv2d(hcur, folded, None, padding=pad)
+        gi, gf, go, gg = torch.split(gates, n, dim=1)
+        i, o, g = torch.sigmoid(gi), torch.sigmoid(go), torch.tanh(gg)
+        ccur = i * g if t == 0 else torch.sigmoid(gf) * ccur + i * g
+        hcur = o * torch.tanh(ccur)
+        if t >= c - 1:
+            hs.append(hcur)
+    hst = torch.cat(hs, 0)
+    g0 = model.g0[torch.clamp(torch.arange(h), max=model.horizon - 1)]
+    gains = g0 + model.gain(torch.cat([hst.mean((2, 3)), acts[c - 1 :]], 1))[:, 0]
+    return hst, gains
+
+
 class TFMPredictor:
     """The TFM for a controller: feed each new frame with :meth:`observe`, then :meth:`predict`
     the next frames for planned poses.
@@ -1222,7 +1274,6 @@ class TFMPredictor:
                 self._wh = w[:, e2:].contiguous()
                 self._bias = cell.conv.bias
                 self._folded_w, self._bmap = self.model._folded()
-                self._vec = cell.vec
             self._pad: tuple[int, ...] = tuple(int(v) for v in cell.conv.padding)
             self._hid = cell.hidden
         self._subpixel = None
@@ -1314,7 +1365,17 @@ class TFMPredictor:
             poses = torch.cat([*self._poses, plan], 0)  # (c + H, 6)
             acts = m.action(poses[:-1], poses[1:])  # (c - 1 + H, 18): step t's p_t, p_t+1
             if self._fast:
-                hs, gs = self._fast_states(acts)
+                hs, gs = gate_rollout(
+                    m,
+                    self._gx[0][1],
+                    [g[0] for g in self._gx[1:c]],
+                    acts,
+                    self._wh,
+                    self._folded_w,
+                    self._bmap,
+                    self._pad,
+                )
+                hs, gs = hs[None], gs[None]
             else:
                 states = m.init_states(self._x[0])
                 for t in range(c - 1):
@@ -1323,34 +1384,6 @@ class TFMPredictor:
                 hs, gs = m.horizon_states(states, self._lat[c - 1][0], acts[None, c - 1 :])
             out = m.decode(hs[:, idx], gs[:, idx], self._x[-1], self._x[-2], self._subpixel)
         return out[0]
-
-    def _fast_states(self, acts: Tensor) -> tuple[Tensor, Tensor]:
-        """:meth:`TFM.horizon_states` after the context steps, for one cell, batch 1."""
-        m, c, n = self.model, self.context, self._hid
-        av = self._vec(acts)[:, :, None, None] if self._vec is not None else None
-        hs = []
-        hcur = ccur = acts.new_zeros(1)  # the zero state: the first step needs no convolution
-        for t in range(acts.shape[0]):
-            if t == 0:  # zero state: the gates are the frame's part alone
-                gates = self._gx[0][1]
-            elif t < c:  # context steps, and the first horizon step (the last frame's latent)
-                gates = self._gx[t][0] + F.conv2d(hcur, self._wh, None, padding=self._pad)
-            else:  # horizon: the hidden state fed back, folded into one kernel
-                gates = F.conv2d(hcur, self._folded_w, None, padding=self._pad) + self._bmap
-            if av is not None:
-                gates = gates + av[t : t + 1]
-            sig = torch.sigmoid(gates[:, : 3 * n])
-            g = torch.tanh(gates[:, 3 * n :])
-            i, f, o = sig[:, :n], sig[:, n : 2 * n], sig[:, 2 * n :]
-            ccur = i * g if t == 0 else torch.addcmul(f * ccur, i, g)
-            hcur = o * torch.tanh(ccur)
-            if t >= c - 1:
-                hs.append(hcur)
-        hst = torch.cat(hs, 0)  # (H, hid, 16, 16)
-        h = hst.shape[0]
-        g0 = m.g0[torch.clamp(torch.arange(h), max=m.horizon - 1)]
-        gs = g0 + m.gain(torch.cat([hst.mean((2, 3)), acts[c - 1 :]], 1)).squeeze(1)
-        return hst[None], gs[None]
 
 
 if __name__ == "__main__":
