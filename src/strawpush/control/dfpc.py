@@ -26,7 +26,6 @@ to ~1e-5 mm; needs onnxruntime and onnx, dependencies of strawpush) or ``"auto"`
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -35,7 +34,7 @@ import numpy as np
 from ..errors import ConfigError
 from .base import ControlContext, Controller, ControlObservation, planned_poses
 from .pd import ReferenceTracker, _finite
-from .perception import ContactEstimator
+from .perception import ContactEstimator, check_backend, onnx_or_none
 
 __all__ = ["DFPCConfig", "DFPCController"]
 
@@ -53,7 +52,6 @@ def _gains(name: str, v: Any, horizon: int) -> tuple[float, ...]:
 
 
 PROFILES = ("uniform", "ramp", "late", "early", "last")
-BACKENDS = ("auto", "torch", "onnxruntime")
 
 
 def _profile(name: str, h: int) -> np.ndarray:
@@ -95,8 +93,7 @@ class DFPCConfig:
     backend: str = "auto"
 
     def __post_init__(self) -> None:
-        if self.backend not in BACKENDS:
-            raise ConfigError(f"backend must be one of {', '.join(BACKENDS)}, got {self.backend!r}")
+        check_backend(self.backend)
         if isinstance(self.horizon, bool) or not isinstance(self.horizon, int) or self.horizon < 1:
             raise ConfigError(f"horizon must be an integer >= 1, got {self.horizon!r}")
         w = _profile(self.profile, self.horizon)
@@ -158,33 +155,16 @@ class DFPCController(Controller):
 
     def _make_step(self, backend: str) -> Any:
         """The ONNX Runtime step, or None for the PyTorch path."""
-        if backend == "torch" or len(self._read) == 0:
+        if len(self._read) == 0:
             return None
-        from ..models import tfm as tfm_mod
+        from ..models.fast_step import OnnxDFPCStep, supports
+        from ..models.tfm import TFMPredictor
 
-        why = None
-        if not isinstance(self.predictor, tfm_mod.TFMPredictor):
-            why = "the predictor is not a TFMPredictor"
-        else:
-            from ..models.fast_step import INSTALL_HINT, onnxruntime_available, supports
-
-            why = supports(self.predictor)
-            if why is None and not onnxruntime_available():
-                why = f"onnxruntime is not installed ({INSTALL_HINT})"
-        if why is not None:
-            if backend == "onnxruntime":
-                raise ConfigError(f"d-FPC backend 'onnxruntime' cannot run: {why}")
-            return None
-        from ..models.fast_step import OnnxDFPCStep
-
-        try:
-            return OnnxDFPCStep(self.predictor, self.estimator.net, self._read.tolist())
-        except Exception as e:  # an export or runtime failure: say so, keep the torch path
-            msg = f"d-FPC: the ONNX Runtime step could not be built ({type(e).__name__}: {e})"
-            if backend == "onnxruntime":
-                raise ConfigError(msg) from e
-            warnings.warn(f"{msg}; running the PyTorch backend", RuntimeWarning, stacklevel=3)
-            return None
+        p = self.predictor
+        why = supports(p) if isinstance(p, TFMPredictor) else "the predictor is not a TFMPredictor"
+        return onnx_or_none(
+            backend, "d-FPC", lambda: OnnxDFPCStep(p, self.estimator.net, self._read.tolist()), why
+        )
 
     def reset(self, context: ControlContext) -> None:
         super().reset(context)

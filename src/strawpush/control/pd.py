@@ -22,7 +22,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from .base import ControlContext, Controller, ControlObservation
-from .perception import ContactEstimator
+from .perception import ContactEstimator, check_backend
 
 __all__ = ["PDConfig", "PDController", "ReferenceTracker"]
 
@@ -50,10 +50,7 @@ class PDConfig:
     backend: str = "auto"
 
     def __post_init__(self) -> None:
-        if self.backend not in ("auto", "torch", "onnxruntime"):
-            raise ConfigError(
-                f"backend must be one of auto, torch, onnxruntime, got {self.backend!r}"
-            )
+        check_backend(self.backend)
         _finite("kp", self.kp, 0.0)
         _finite("kd", self.kd, 0.0)
         _finite("max_rate", self.max_rate, 0.0, 10.0)

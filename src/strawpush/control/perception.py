@@ -28,7 +28,42 @@ import numpy as np
 
 from ..errors import ConfigError
 
-__all__ = ["ContactEstimator"]
+__all__ = ["BACKENDS", "ContactEstimator", "check_backend", "onnx_or_none"]
+
+#: where the controllers' models run (PDConfig / DFPCConfig / ContactEstimator ``backend``)
+BACKENDS = ("auto", "torch", "onnxruntime")
+
+
+def check_backend(backend: Any) -> str:
+    """``backend`` if it is one of :data:`BACKENDS`, else a ConfigError."""
+    if backend not in BACKENDS:
+        raise ConfigError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
+    return str(backend)
+
+
+def onnx_or_none(backend: str, what: str, build: Any, why_not: str | None = None) -> Any:
+    """``build()`` (an ONNX Runtime session or step) for backend "onnxruntime" or "auto", or
+    None for the PyTorch path: with "torch"; with "auto" when onnxruntime is missing, when
+    ``why_not`` names a reason, or when building fails (a RuntimeWarning says so). With
+    "onnxruntime" each of those is a ConfigError naming ``what`` and the reason."""
+    if check_backend(backend) == "torch":
+        return None
+    from ..models.fast_step import INSTALL_HINT, onnxruntime_available
+
+    if why_not is None and not onnxruntime_available():
+        why_not = f"onnxruntime and onnx are not installed ({INSTALL_HINT})"
+    if why_not is not None:
+        if backend == "onnxruntime":
+            raise ConfigError(f"{what}: the onnxruntime backend cannot run: {why_not}")
+        return None
+    try:
+        return build()
+    except Exception as e:  # an export or runtime failure: say so, keep the torch path
+        msg = f"{what}: the ONNX Runtime graph could not be built ({type(e).__name__}: {e})"
+        if backend == "onnxruntime":
+            raise ConfigError(msg) from e
+        warnings.warn(f"{msg}; running it in PyTorch", RuntimeWarning, stacklevel=3)
+        return None
 
 
 def _pool(x: Any) -> Any:
@@ -91,31 +126,14 @@ class ContactEstimator:
         self._ref: Any = None
 
     def _onnx_session(self, backend: str) -> Any:
-        if backend not in ("auto", "torch", "onnxruntime"):
-            raise ConfigError(f"backend must be auto, torch or onnxruntime, got {backend!r}")
-        if backend == "torch":
-            return None
-        from ..models.fast_step import INSTALL_HINT, CLMmm, onnx_session, onnxruntime_available
+        def build() -> Any:
+            from ..models.fast_step import CLMmm, onnx_session
 
-        if not onnxruntime_available():
-            if backend == "onnxruntime":
-                raise ConfigError(f"the onnxruntime backend needs {INSTALL_HINT}")
-            return None
-        h, w, c = self.net.image_shape
-        try:
-            return onnx_session(
-                CLMmm(self.net),
-                (self._torch.zeros(2, c, h, w),),
-                ["x"],
-                ["mm"],
-                dynamic={"x": {0: "n"}},
-            )
-        except Exception as e:  # an export or runtime failure: say so, keep the torch path
-            msg = f"the CLM's ONNX Runtime graph could not be built ({type(e).__name__}: {e})"
-            if backend == "onnxruntime":
-                raise ConfigError(msg) from e
-            warnings.warn(f"{msg}; running it in PyTorch", RuntimeWarning, stacklevel=3)
-            return None
+            h, w, c = self.net.image_shape
+            example = (self._torch.zeros(2, c, h, w),)
+            return onnx_session(CLMmm(self.net), example, ["x"], ["mm"], dynamic={"x": {0: "n"}})
+
+        return onnx_or_none(backend, "the CLM", build)
 
     @property
     def image_shape(self) -> tuple[int, int, int]:
