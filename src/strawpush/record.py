@@ -545,7 +545,7 @@ def record(
     from .control import run_push
     from .data.schema import PUSH_KEYS
     from .data.stats import compute_stats, item_partials
-    from .data.store import Dataset
+    from .data.store import Dataset, episode_run_summary
 
     if episodes < 1:
         raise ConfigError(f"--episodes must be >= 1, got {episodes}")
@@ -561,15 +561,7 @@ def record(
     }
     ds = Dataset.create(out, "push", config, fps=rig.fps)
     todo = ds.pending(episodes)
-    summary: dict[str, Any] = {
-        "requested": episodes,
-        "already_done": episodes - len(todo),
-        "written": 0,
-        "failed": [],
-        "frames": 0,
-        "bytes": 0,
-        "untouched": 0,
-    }
+    summary = episode_run_summary(episodes, todo)
     t0 = time.perf_counter()
     try:
         if todo:

@@ -305,7 +305,7 @@ def generate(
 
     from ..parallel import RunStats, check_backend, run_tasks
     from .stats import compute_stats
-    from .store import Dataset
+    from .store import Dataset, episode_run_summary
 
     if episodes < 1:
         raise ConfigError(f"--episodes must be >= 1, got {episodes}")
@@ -316,15 +316,7 @@ def generate(
     check_backend(backend, workers)
     ds = Dataset.create(out, "push", cfg.to_json(), fps=TACTILE_FPS)
     todo = ds.pending(episodes)
-    summary: dict[str, Any] = {
-        "requested": episodes,
-        "already_done": episodes - len(todo),
-        "written": 0,
-        "failed": [],
-        "frames": 0,
-        "bytes": 0,
-        "untouched": 0,
-    }
+    summary = episode_run_summary(episodes, todo)
     run = RunStats()
     t0 = time.perf_counter()
     if todo:

@@ -23,12 +23,26 @@ from ..errors import DatasetError
 from ..fileio import plain, write_json_atomic
 from .schema import FORMAT_VERSION, Key, keys_for
 
-__all__ = ["Dataset", "canonical_json", "read_h5", "write_h5_atomic"]
+__all__ = ["Dataset", "canonical_json", "episode_run_summary", "read_h5", "write_h5_atomic"]
 
 #: Item folder and file-name stem per dataset kind.
 ITEM_DIRS = {"push": "episodes", "clm": "shards"}
 ITEM_STEMS = {"push": "episode", "clm": "shard"}
 _CHUNK_FRAMES = 32
+
+
+def episode_run_summary(requested: int, todo: list[int]) -> dict[str, Any]:
+    """The counters a run writing episodes fills in (``strawpush generate push``, ``record``):
+    ``requested`` episodes, of which all but ``todo`` (:meth:`Dataset.pending`) were done."""
+    return {
+        "requested": requested,
+        "already_done": requested - len(todo),
+        "written": 0,
+        "failed": [],
+        "frames": 0,
+        "bytes": 0,
+        "untouched": 0,
+    }
 
 
 def canonical_json(obj: Any) -> str:
