@@ -35,7 +35,6 @@ command runs anywhere; the timing does not depend on the weights' values.
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import json
 import time
 from pathlib import Path
@@ -120,7 +119,7 @@ def _step_module(tfm: Any, clm: Any) -> Any:
     return DFPCStep().eval()
 
 
-def _push_recording(tfm: Any) -> tuple[Any, Any, Any]:
+def _push_recording() -> tuple[Any, Any, Any]:
     """Tactile frames, measured and planned poses of a short simulated push (zone 3, the
     default scene, open loop): realistic inputs for the online variants (a random frame or
     a random pose jump of a whole standard deviation per frame drives the ConvLSTM gates into
@@ -250,20 +249,13 @@ def _variant(
                 return cm(*args)
 
     elif v == "onnxruntime":
-        if importlib.util.find_spec("onnxruntime") is None:
-            res["variants"][v] = {"error": "onnxruntime is not installed"}
+        from .fast_step import onnx_session, onnxruntime_available
+
+        if not onnxruntime_available():
+            res["variants"][v] = {"error": "onnxruntime or onnx is not installed"}
             return None
-        import io
-
-        import onnxruntime as ort
-
-        buf = io.BytesIO()
         names = ["x", "p", "q", "ref"]
-        torch.onnx.export(step, args, buf, input_names=names, dynamo=False)  # type: ignore[arg-type]
-        so = ort.SessionOptions()
-        so.intra_op_num_threads = threads
-        so.inter_op_num_threads = 1
-        sess = ort.InferenceSession(buf.getvalue(), so)
+        sess = onnx_session(step, args, names, ["mm"], threads=threads)
         feed = {k: a.numpy() for k, a in zip(names, args, strict=True)}
 
         def fn() -> Any:
@@ -315,7 +307,7 @@ def measure(
     if online:
         from ..control.dfpc import DFPCConfig, DFPCController
 
-        recording = _push_recording(tfm)
+        recording = _push_recording()
         ctrl_read = DFPCController._read_steps(DFPCConfig())
         res["controller_read_steps"] = [int(k) + 1 for k in ctrl_read]
     for v in variants:
