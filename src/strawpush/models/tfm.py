@@ -1305,7 +1305,7 @@ class TFMPredictor:
         if p.shape != (POSE_DIM,) or not np.all(np.isfinite(p)):
             raise ConfigError(f"TFMPredictor: pose must be 6 finite numbers, got {pose!r}")
         # CHW copy of the uint8 image, then float / 255 in place (the same values as
-        # img.astype(float32) / 255, a third of the time)
+        # img.astype(float32) / 255 and a permute)
         x = torch.from_numpy(np.ascontiguousarray(img.transpose(2, 0, 1))).float().div_(255.0)
         return x[None], p[None]
 
