@@ -114,10 +114,11 @@ class CLMmm(nn.Module):
 class StepGraph(nn.Module):
     """The d-FPC inference step; see the module docstring.
 
-    forward(gx0, gxm, x_new, x_prev, poses, ref) -> (mm, gx_new) with, for context ``c`` and
-    horizon ``H``: ``gx0`` (1, 4h, 16, 16) the gate part of the window's first frame without
-    its change, ``gxm`` (c-2, 4h, 16, 16) those of frames 1..c-2 with their change, ``x_new``
-    / ``x_prev`` (1, 3, 64, 64) the new frame and the one before it in [0, 1], ``poses``
+    forward(gx0, gxm, x_new, x_prev, x_base, poses, ref) -> (mm, gx_new) with, for context
+    ``c`` and horizon ``H``: ``gx0`` (1, 4h, 16, 16) the gate part of the window's first frame
+    without its change, ``gxm`` (c-2, 4h, 16, 16) those of frames 1..c-2 with their change,
+    ``x_new`` / ``x_prev`` / ``x_base`` (1, 3, 64, 64) the new frame, the one before it and
+    the one the decoder's change skip starts from (:meth:`TFM.skip_base`) in [0, 1], ``poses``
     (c + H, 6) the window's measured poses and the H planned ones, ``ref`` (1, 3, 64, 64) the
     untouched reference frame; ``mm`` (1 + len(read),) the CLM's locations on the new frame
     and on the decoded horizon steps ``read``; ``gx_new`` (2, 4h, 16, 16) the new frame's gate
@@ -158,6 +159,8 @@ class StepGraph(nn.Module):
             self.register_buffer("sub_w", sub[0].clone())
             self.register_buffer("sub_b", sub[1].clone())
         self.pad: tuple[int, ...] = predictor._pad
+        #: the change skip's start (index into the window of c frames) and span
+        self.base_index, self.span = self.tfm.skip_base(self.context)
 
     def _encode(self, x: Tensor, prev: Tensor) -> Tensor:
         """:meth:`TFM.encode` with ``MaxPool2d`` nodes instead of its strided-view max (one
@@ -167,7 +170,14 @@ class StepGraph(nn.Module):
         return F.max_pool2d(F.relu(m.enc2(z)), 2)
 
     def forward(
-        self, gx0: Tensor, gxm: Tensor, x_new: Tensor, x_prev: Tensor, poses: Tensor, ref: Tensor
+        self,
+        gx0: Tensor,
+        gxm: Tensor,
+        x_new: Tensor,
+        x_prev: Tensor,
+        x_base: Tensor,
+        poses: Tensor,
+        ref: Tensor,
     ) -> tuple[Tensor, Tensor]:
         m = self.tfm
         lat = self._encode(torch.cat([x_new, x_new]), torch.cat([x_prev, x_new]))
@@ -177,7 +187,7 @@ class StepGraph(nn.Module):
         hst, gains = gate_rollout(m, gx0, moving, acts, self.wh, self.folded, self.bmap, self.pad)
         idx = self.read
         sub = (self.sub_w, self.sub_b) if self.subpixel else None
-        y = m.decode(hst[idx][None], gains[idx][None], x_new, x_prev, sub)[0]
+        y = m.decode(hst[idx][None], gains[idx][None], x_new, x_base, sub, self.span)[0]
         x = torch.cat([x_new, y]) - ref
         net = self.clm
         if net.input_scale != 1.0:
@@ -216,13 +226,14 @@ class OnnxDFPCStep:
             torch.zeros(c - 2, nh, 16, 16),
             torch.zeros(1, 3, 64, 64),
             torch.zeros(1, 3, 64, 64),
+            torch.zeros(1, 3, 64, 64),
             predictor.model.pose_mean.expand(c + h, POSE_DIM).clone(),
             torch.zeros(1, 3, 64, 64),
         )
         self.session = onnx_session(
             self.graph,
             ex,
-            ["gx0", "gxm", "x_new", "x_prev", "poses", "ref"],
+            ["gx0", "gxm", "x_new", "x_prev", "x_base", "poses", "ref"],
             ["mm", "gx_new"],
             threads=threads,
         )
@@ -261,6 +272,8 @@ class OnnxDFPCStep:
             "gxm": np.concatenate([g[0].numpy() for g in gx[1:]]),
             "x_new": x.numpy(),
             "x_prev": p._x[-1].numpy(),
+            # the window's frame base_index (the new frame is its last, c - 1)
+            "x_base": p._x[self.graph.base_index - (c - 1)].numpy(),
             "poses": poses,
             "ref": self._ref,
         }

@@ -19,12 +19,14 @@ decoder       per horizon step, all steps in one batch: conv3 + ReLU at 16x16, u
               (nearest), conv3 + ReLU at 32x32; skip connections with the last observed image
               and its last change (each space-to-depth, 12 channels at 32x32); conv3 to 12
               channels, pixel shuffle (the second x2 upsample) to 3x64x64; tanh
-output        ``clamp(x + g_k * (x - x_prev) + out_scale * tanh(...), 0, 1)`` with ``x`` the
-              last observed frame: the skip connection with the input image, a gain ``g_k``
-              on its last change (``g0[k]`` + a linear map of the pooled hidden state and the
-              step's action; starts at ``1 - 0.5^(k+1)``, the extrapolation the first model
-              shipped with) and a bounded learned residual (its conv starts at zero and
-              learns at ``out_lr_factor`` of the rate)
+output        ``clamp(x + g_k * v + out_scale * tanh(...), 0, 1)`` with ``x`` the last
+              observed frame and ``v`` its change skip, the mean per-frame change over the
+              last ``skip_frames`` frames ``(x - x_{t-m}) / m`` (m = 1: the last change): the
+              skip connection with the input image, a gain ``g_k`` on ``v`` (``g0[k]`` + a
+              linear map of the pooled hidden state and the step's action; starts at
+              ``1 - 0.5^(k+1)`` for m = 1, the extrapolation the first model shipped with, and
+              at ``0.5 (k+1)`` for m > 1) and a bounded learned residual (its conv starts at
+              zero and learns at ``out_lr_factor`` of the rate)
 ============  ==============================================================================
 
 The authors used conv5 3->64 / 64->128 encoders, re-encoded each predicted frame and decoded at
@@ -68,6 +70,7 @@ __all__ = [
     "ConvLSTMCell",
     "build_model",
     "n_parameters",
+    "skip_frames_of",
 ]
 
 IMAGE_CHW = (3, 64, 64)
@@ -135,6 +138,7 @@ class TFM(nn.Module):
         dec_channels: Sequence[int] = (16, 8),
         kernel: int = 3,
         out_scale: float = 0.02,
+        skip_frames: int = 1,
         pose_mean: Sequence[float] | None = None,
         pose_std: Sequence[float] | None = None,
         delta_std: Sequence[float] | None = None,
@@ -146,6 +150,18 @@ class TFM(nn.Module):
         if not (isinstance(out_scale, (int, float)) and 0 < out_scale <= 1):
             raise ConfigError(f"TFM: out_scale must be in (0, 1], got {out_scale!r}")
         self.out_scale = float(out_scale)
+        if (
+            not isinstance(skip_frames, int)
+            or isinstance(skip_frames, bool)
+            or not (1 <= skip_frames <= max(self.context - 1, 1))
+        ):
+            raise ConfigError(
+                f"TFM: skip_frames must be an integer in 1..max(context - 1, 1) = "
+                f"1..{max(self.context - 1, 1)}, "
+                f"got {skip_frames!r}"
+            )
+        #: the decoder's change skip is the mean per-frame change over this many frames
+        self.skip_frames = int(skip_frames)
         p = k // 2
         # the encoder sees the frame and its change since the previous frame (x10)
         self.enc1 = nn.Conv2d(6, e1, k, padding=p)
@@ -164,12 +180,18 @@ class TFM(nn.Module):
         nn.init.zeros_(self.out.weight)
         assert self.out.bias is not None
         nn.init.zeros_(self.out.bias)
-        # gain on the last frame change per horizon step: g0[k] + a linear map of the pooled
-        # hidden state and the step's action; starts as 1 - 0.5^(k+1) ("half the last change
-        # again, and again": the extrapolation of the first shipped model)
-        self.g0 = nn.Parameter(
-            torch.tensor([1.0 - EXTRAPOLATION_INIT ** (i + 1) for i in range(self.horizon)])
-        )
+        # gain on the change skip per horizon step: g0[k] + a linear map of the pooled hidden
+        # state and the step's action. With the last change (skip_frames 1) it starts as
+        # 1 - 0.5^(k+1) ("half the last change again, and again": the first shipped model);
+        # with the mean change over m > 1 frames as 0.5 (k+1), half the linear extrapolation
+        # (on the new finger's data: L1 0.86-0.95x copy-last at every step, docs/models.md)
+        g0 = [
+            1.0 - EXTRAPOLATION_INIT ** (i + 1)
+            if self.skip_frames == 1
+            else EXTRAPOLATION_INIT * (i + 1)
+            for i in range(self.horizon)
+        ]
+        self.g0 = nn.Parameter(torch.tensor(g0))
         self.gain = nn.Linear(hid[-1] + ACTION_DIM, 1)
         nn.init.zeros_(self.gain.weight)
         nn.init.zeros_(self.gain.bias)
@@ -297,20 +319,29 @@ class TFM(nn.Module):
         k = torch.einsum("aru,bsv,oiuv->oabirs", m, m, w).reshape(o * 4, i, 3, 3)
         return k.contiguous(), bias.repeat_interleave(4)
 
+    def skip_base(self, n_frames: int) -> tuple[int, int]:
+        """For ``n_frames`` observed frames: (index of the frame the change skip starts
+        from, the frames it spans) - ``skip_frames`` back, fewer when fewer are there."""
+        j = max(n_frames - 1 - self.skip_frames, 0)
+        return j, max(n_frames - 1 - j, 1)
+
     def decode(
         self,
         h: Tensor,
         g: Tensor,
         x: Tensor,
-        prev: Tensor,
+        base: Tensor,
         subpixel: tuple[Tensor, Tensor] | None = None,
+        span: int | None = None,
     ) -> Tensor:
         """Hidden states (B, H, hid, 16, 16) and gains (B, H) of H horizon steps, the last
-        observed frame and the one before it -> the H predicted frames (B, H, 3, 64, 64); the
+        observed frame ``x`` and the frame ``base`` ``span`` frames before it (default
+        ``skip_frames``; 1: the frame before) -> the H predicted frames (B, H, 3, 64, 64); the
         steps are independent (decode any subset). ``subpixel``: :meth:`subpixel_dec2`'s
         weights (same result, faster)."""
         b, n = h.shape[:2]
-        d = x - prev
+        m = self.skip_frames if span is None else span
+        d = x - base if m == 1 else (x - base) / float(m)
         y = F.relu(self.dec1(h.flatten(0, 1)))
         if subpixel is None:
             y = F.relu(self.dec2(F.interpolate(y, scale_factor=2.0, mode="nearest")))
@@ -351,7 +382,8 @@ class TFM(nn.Module):
         h = planned_poses.shape[1]
         acts = torch.stack([self.action(poses[:, c - 1 + k], poses[:, c + k]) for k in range(h)], 1)
         hs, gs = self.horizon_states(states, self.encode(x, prev), acts)
-        y = self.decode(hs, gs, x, prev)
+        j, span = self.skip_base(c)
+        y = self.decode(hs, gs, x, past_images[:, j], span=span)
         if quantize:
             y = torch.round(y * 255.0) / 255.0
         return y
@@ -367,10 +399,18 @@ def build_model(cfg: dict) -> TFM:
         dec_channels=cfg["dec_channels"],
         kernel=cfg["kernel"],
         out_scale=cfg.get("out_scale", 0.02),
+        skip_frames=skip_frames_of(cfg),
         pose_mean=cfg.get("pose_mean"),
         pose_std=cfg.get("pose_std"),
         delta_std=cfg.get("delta_std"),
     )
+
+
+def skip_frames_of(cfg: dict) -> int:
+    """The config's ``skip_frames``: None means the whole context (``context - 1``, at least
+    1); a config without the key (older checkpoints) means 1, the last change."""
+    m = cfg.get("skip_frames", 1)
+    return max(int(cfg["context"]) - 1, 1) if m is None else m
 
 
 def n_parameters(model: nn.Module) -> int:

@@ -15,7 +15,7 @@ from torch import Tensor, nn
 from strawpush.core.errors import ConfigError
 from strawpush.models.checkpoints import load_checkpoint
 from strawpush.models.tfm import POSE_DIM, TFM, ConvLSTMCell
-from strawpush.models.weights import DEFAULT_TFM_WEIGHTS
+from strawpush.models.weights import DEFAULT_TFM_WEIGHTS, weights_label
 
 __all__ = ["TFMPredictor", "gate_rollout"]
 
@@ -98,11 +98,15 @@ class TFMPredictor:
 
     def __init__(self, tfm: Any = None, context: int | None = None, threads: int | None = None):
         model: nn.Module
+        #: where the weights came from (for messages) and what they were trained under
+        #: (:mod:`strawpush.models.trained_on`; None: not recorded, or a model object given)
+        self.source, self.trained_on = "the given TFM", None
         if isinstance(tfm, TFM):
             model, cfg = tfm, {"context": tfm.context, "horizon": tfm.horizon}
         else:
             path = Path(tfm) if tfm is not None else DEFAULT_TFM_WEIGHTS
             model, cfg = load_checkpoint(path, "tfm")
+            self.source, self.trained_on = weights_label(path), cfg.get("trained_on")
         if not isinstance(model, TFM):  # pragma: no cover - get_task("tfm") builds TFM
             raise ConfigError(f"{tfm}: not a TFM")
         self.model = model.float().eval()
@@ -229,5 +233,6 @@ class TFMPredictor:
                     lat = self._lat[t][1] if t == 0 else self._lat[t][0]
                     states = m.cell_step(lat, acts[t : t + 1], states)
                 hs, gs = m.horizon_states(states, self._lat[c - 1][0], acts[None, c - 1 :])
-            out = m.decode(hs[:, idx], gs[:, idx], self._x[-1], self._x[-2], self._subpixel)
+            j, span = m.skip_base(len(self._x))
+            out = m.decode(hs[:, idx], gs[:, idx], self._x[-1], self._x[j], self._subpixel, span)
         return out[0]

@@ -31,6 +31,10 @@ DEFAULT_CONFIG: dict[str, Any] = {
     "dec_channels": [16, 8],
     "kernel": 3,
     "out_scale": 0.02,  # bound of the learned residual per pixel (tanh * out_scale)
+    # the decoder's change skip: the mean per-frame change over this many frames (1: the last
+    # change, the first shipped model; None: over the whole context, context - 1 frames, the
+    # 8-bit steps of one frame's change averaged out). Absent (older checkpoints): 1
+    "skip_frames": None,
     # data
     "split_seed": 0,
     "fractions": [0.8, 0.1, 0.1],
