@@ -1,10 +1,12 @@
-"""Datasets on the new finger: ``--membrane``, ``--dots``, ``--renderer`` of ``generate push|clm``
-and ``TaskOptions(tactile_style=..., tactile_renderer=...)``: recorded, effective, checked, and
-the shipped finger's records (and older datasets) unchanged."""
+"""The finger of a dataset: ``--membrane``, ``--dots``, ``--renderer`` of ``generate push|clm``
+(and ``record``) and ``TaskOptions(membrane_model=..., tactile_style=..., tactile_renderer=...)``:
+the new finger (shear + dense) by default, recorded always, effective, checked; a dataset made
+before the finger was recorded is the old finger's (pins + pins) and resumes only on it."""
 
 from __future__ import annotations
 
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -18,10 +20,14 @@ from strawpush.collect.clm_rig import CalibrationRig
 from strawpush.collect.generate_push import GeneratorConfig, make_episode
 from strawpush.core.errors import ConfigError
 from strawpush.data.store import Dataset
+from strawpush.scene.config import MembraneConfig
 from strawpush.sim.tactile import TactileRenderer, TactileStyle
+from strawpush.task.finger import FINGER_DEFAULTS, FINGER_LEGACY, recorded_finger
 from strawpush.task.push import PushTask, TaskOptions
 
-NEW = ["--membrane", "shear", "--dots", "dense"]
+OLD = ["--membrane", "pins", "--dots", "pins"]
+NEW_FINGER = {"membrane": "shear", "dots": "dense", "renderer": "analytic"}
+OLD_FINGER = {"membrane": "pins", "dots": "pins", "renderer": "analytic"}
 CLM_SMALL = [
     "--locations", "2", "--spacing", "10", "--faces", "0",
     "--penetrations", "2", "--samples-per-shard", "4", "--no-progress",
@@ -36,83 +42,168 @@ def _items(out) -> list[tuple[dict, dict]]:
     return [(arrays, meta) for _, arrays, meta in Dataset.open(out).iter_items()]
 
 
-def _push(out, *extra: str) -> int:
-    return cli_main(["generate", "push", "--out", str(out), "--episodes", "1", "--quiet", *extra])
+def _push(out, *extra: str, episodes: int = 1) -> int:
+    argv = ["generate", "push", "--out", str(out), "--episodes", str(episodes), "--quiet"]
+    return cli_main([*argv, *extra])
 
 
 def _clm(out, *extra: str) -> int:
     return cli_main(["generate", "clm", "--out", str(out), *CLM_SMALL, *extra])
 
 
+def _as_legacy(made, out, kind: str, items: bool = True) -> None:
+    """``made`` (on the old finger) rewritten as strawpush wrote it before the finger was
+    recorded: no finger keys in the config, no ``finger`` (nor image options) in the items."""
+    src = Dataset.open(made)
+    config = {k: v for k, v in src.info["config"].items() if k not in FINGER_LEGACY}
+    ds = Dataset.create(out, kind, config, fps=src.info["fps"])
+    for path, arrays, meta in src.iter_items() if items else ():
+        meta.pop("finger")
+        for k in ("tactile_style", "tactile_renderer"):
+            meta.get("options", {}).pop(k, None)
+        ds.write_item(src.index_of(path), arrays, meta)
+
+
 @pytest.fixture(scope="module")
 def push_sets(tmp_path_factory):
     root = tmp_path_factory.mktemp("push")
-    assert _push(root / "old") == 0
-    assert _push(root / "new", *NEW) == 0
+    assert _push(root / "old", *OLD) == 0
+    assert _push(root / "new") == 0
     return root / "old", root / "new"
 
 
 @pytest.fixture(scope="module")
 def clm_sets(tmp_path_factory):
     root = tmp_path_factory.mktemp("clm")
-    assert _clm(root / "old") == 0
-    assert _clm(root / "new", *NEW) == 0
+    assert _clm(root / "old", *OLD) == 0
+    assert _clm(root / "new") == 0
     return root / "old", root / "new"
 
 
-def test_push_set_on_the_new_finger_records_it_and_its_images_differ(push_sets):
+def test_the_defaults_are_the_new_finger():
+    assert FINGER_DEFAULTS == NEW_FINGER and FINGER_LEGACY == OLD_FINGER
+    opts = TaskOptions()
+    assert opts.finger() == NEW_FINGER and opts.scene_config().membrane == MembraneConfig()
+    assert MembraneConfig().model == "shear" and MembraneConfig().friction == 0.3
+    for cfg in (GeneratorConfig(), ClmConfig()):
+        assert cfg.finger() == NEW_FINGER
+    assert CalibrationRig().membrane_model == "shear"
+
+
+def test_a_default_push_set_is_on_the_new_finger_and_records_it(push_sets):
     old, new = push_sets
     cfg = _config(new)
-    assert (cfg["membrane"], cfg["dots"]) == ("shear", "dense") and "renderer" not in cfg
+    assert {k: cfg[k] for k in NEW_FINGER} == NEW_FINGER == recorded_finger(cfg)
     (a_new, m_new), (a_old, _) = _items(new)[0], _items(old)[0]
-    assert m_new["finger"] == {"membrane": "shear", "dots": "dense"}
+    assert m_new["finger"] == NEW_FINGER
     assert m_new["options"]["membrane_model"] == "shear"
     assert m_new["options"]["tactile_style"] == "dense"
+    assert m_new["options"]["tactile_renderer"] == "analytic"
     assert not np.array_equal(a_new["tactile"][0], a_old["tactile"][0])  # another dot pattern
     assert cli_main(["dataset", "validate", str(new)]) == 0
 
 
-def test_the_shipped_finger_records_nothing_new(push_sets, clm_sets):
+def test_the_old_finger_is_recorded_explicitly_too(push_sets, clm_sets):
     for out in (push_sets[0], clm_sets[0]):
-        assert not {"membrane", "dots", "renderer"} & set(_config(out))
+        assert {k: _config(out)[k] for k in OLD_FINGER} == OLD_FINGER
         for _, meta in _items(out):
-            assert "finger" not in meta
-            assert not {"tactile_style", "tactile_renderer"} & set(meta.get("options", {}))
+            assert meta["finger"] == OLD_FINGER
+    _, meta = _items(push_sets[0])[0]
+    assert meta["options"]["membrane_model"] == "pins"
+    assert meta["options"]["tactile_style"] == "pins"
 
 
-def test_a_set_made_before_the_choices_resumes(push_sets, clm_sets):
-    # an older dataset's config lacks the keys: exactly the shipped finger's config now
-    assert _push(push_sets[0]) == 0
-    assert _clm(clm_sets[0]) == 0
-    old = ClmConfig().to_json()
-    assert ClmConfig.from_json(old) == ClmConfig() and "membrane" not in old
+def test_a_record_without_the_finger_is_the_old_finger():
+    assert recorded_finger({}) == OLD_FINGER
+    assert recorded_finger({"dots": "dense", "seed": 3}) == {**OLD_FINGER, "dots": "dense"}
+    old = {k: v for k, v in ClmConfig().to_json().items() if k not in OLD_FINGER}
+    assert ClmConfig.from_json(old).finger() == OLD_FINGER
+    assert ClmConfig.from_json(ClmConfig().to_json()) == ClmConfig()
+
+
+def test_a_legacy_push_set_resumes_on_the_old_finger_only(push_sets, tmp_path, capsys):
+    old = push_sets[0]
+    legacy = tmp_path / "legacy"
+    _as_legacy(old, legacy, "push")
+    # the new finger (the defaults, or asked for) is refused, saying what the set was made on
+    for extra in ((), ("--membrane", "shear", "--dots", "dense"), ("--dots", "pins")):
+        assert _push(legacy, *extra, episodes=2) == 2
+        err = capsys.readouterr().err
+        assert "different config" in err and "its config predates" in err
+        assert "membrane: 'pins'" in err or "dots: 'pins'" in err
+        assert len(Dataset.open(legacy).done()) == 1  # nothing written
+    # the old finger resumes it: the new episode is the old finger's, bit for bit
+    assert _push(legacy, *OLD, episodes=2) == 0
+    shutil.copytree(old, tmp_path / "old")
+    assert _push(tmp_path / "old", *OLD, episodes=2) == 0
+    (_, m0), (a1, m1) = _items(legacy)
+    assert "finger" not in m0 and m1["finger"] == OLD_FINGER
+    ref_arrays, _ = _items(tmp_path / "old")[1]
+    for k, v in ref_arrays.items():
+        np.testing.assert_array_equal(a1[k], v, err_msg=k)
+    assert not {"membrane", "dots", "renderer"} & set(_config(legacy))  # info.json as it was
+    assert cli_main(["dataset", "validate", str(legacy)]) == 0
+
+
+def test_a_legacy_clm_set_resumes_on_the_old_finger_only(clm_sets, tmp_path, capsys):
+    legacy = tmp_path / "legacy_clm"
+    _as_legacy(clm_sets[0], legacy, "clm", items=False)  # its config, none of its shards
+    assert _clm(legacy) == 2
+    err = capsys.readouterr().err
+    assert "different config" in err and "its config predates" in err and "'pins'" in err
+    assert _clm(legacy, *OLD) == 0  # resumed on the old finger: its shard, bit for bit
+    ((a, meta),), ((a_old, _),) = _items(legacy), _items(clm_sets[0])
+    assert meta["finger"] == OLD_FINGER
+    for k, v in a_old.items():
+        np.testing.assert_array_equal(a[k], v, err_msg=k)
 
 
 def test_changed_finger_options_are_refused_on_resume(push_sets, clm_sets, capsys):
     old, new = push_sets
     for argv in (
         (old, "--dots", "dense"),
-        (new, "--membrane", "shear"),
-        (old, "--membrane", "shear"),
+        (old,),  # the defaults are the new finger now
+        (new, "--membrane", "pins"),
+        (new, *OLD),
     ):
         assert _push(*argv) == 2
         assert "different config" in capsys.readouterr().err
-    assert _clm(clm_sets[0], "--membrane", "shear") == 2
+    assert _clm(clm_sets[0]) == 2
     assert "different config" in capsys.readouterr().err
-    assert _clm(clm_sets[1], "--dots", "dense") == 2  # the membrane is missing now
+    assert _clm(clm_sets[1], "--dots", "pins") == 2
     assert "different config" in capsys.readouterr().err
 
 
 def test_clm_set_on_the_new_finger_records_it_and_its_images_differ(clm_sets):
     old, new = clm_sets
-    cfg = _config(new)
-    assert (cfg["membrane"], cfg["dots"]) == ("shear", "dense")
+    assert {k: _config(new)[k] for k in NEW_FINGER} == NEW_FINGER
     (a_new, m_new), (a_old, _) = _items(new)[0], _items(old)[0]
-    assert m_new["finger"] == {"membrane": "shear", "dots": "dense"}
+    assert m_new["finger"] == NEW_FINGER
     assert not np.array_equal(a_new["reference"][0], a_old["reference"][0])
     assert (a_new["tactile"] != a_new["reference"]).any()  # the shell's markers moved
     np.testing.assert_allclose(a_new["location_mm"], a_old["location_mm"], atol=1.0)
     assert (a_new["force"] > 0).all()
+
+
+def test_a_sim_recording_records_its_finger_and_a_legacy_one_resumes_on_the_old(tmp_path, capsys):
+    def rec(out, *extra: str) -> int:
+        argv = ["record", "--out", str(out), "--episodes", "1", "--duration", "0.5", "--quiet"]
+        return cli_main([*argv, *extra])
+
+    assert rec(tmp_path / "new") == 0 and rec(tmp_path / "old", *OLD) == 0
+    cfg = _config(tmp_path / "new")
+    assert recorded_finger(cfg) == NEW_FINGER and set(NEW_FINGER) <= set(cfg)
+    ((a_new, meta),), ((a_old, _),) = _items(tmp_path / "new"), _items(tmp_path / "old")
+    assert meta["finger"] == NEW_FINGER and meta["options"]["tactile_style"] == "dense"
+    assert not np.array_equal(a_new["tactile"][0], a_old["tactile"][0])
+    legacy = tmp_path / "legacy"
+    _as_legacy(tmp_path / "old", legacy, "push", items=False)
+    assert rec(legacy) == 2
+    assert "its config predates dots, membrane" in capsys.readouterr().err
+    assert rec(legacy, *OLD) == 0
+    ((a, meta),) = _items(legacy)
+    assert meta["finger"] == OLD_FINGER
+    np.testing.assert_array_equal(a["tactile"], a_old["tactile"])
 
 
 @pytest.mark.parametrize("cmd", ["push", "clm"])
@@ -134,12 +225,13 @@ def test_an_unknown_choice_is_a_one_line_error(tmp_path, capsys, cmd, flag, allo
 
 
 def test_task_options_build_the_chosen_sensor():
-    task = PushTask(TaskOptions())
+    task = PushTask(TaskOptions())  # the default: the dense dots on the shell
     assert isinstance(task.sensor.renderer, TactileRenderer)
-    assert task.sensor.renderer.style == TactileStyle()
-    dense = PushTask(TaskOptions(tactile_style="dense", membrane_model="shear"))
-    assert dense.sensor.renderer.n_dots == 144
-    assert not np.array_equal(dense.sensor.reference(), task.sensor.reference())
+    assert task.sensor.renderer.style == TactileStyle.dense()
+    assert task.sensor.renderer.n_dots == 144 and task.physics.membrane_model == "shear"
+    old = PushTask(TaskOptions(tactile_style="pins", membrane_model="pins"))
+    assert old.sensor.renderer.style == TactileStyle() and old.physics.membrane_model == "pins"
+    assert not np.array_equal(old.sensor.reference(), task.sensor.reference())
     for key in ("tactile_style", "tactile_renderer"):
         with pytest.raises(ConfigError, match=f"{key} must be one of") as e:
             TaskOptions.from_dict({key: "zebra"})
@@ -155,17 +247,17 @@ def test_bench_takes_the_image_options_as_scene_settings():
 
 
 def test_noisy_episode_keeps_the_chosen_dots():
-    cfg = GeneratorConfig(seed=1, dots="dense", noise_std=2.0, randomize_scene=False)
+    cfg = GeneratorConfig(seed=1, dots="pins", noise_std=2.0, randomize_scene=False)
     arrays, attrs = make_episode(cfg, 0)
-    assert attrs["finger"] == {"dots": "dense"} and arrays["tactile"].shape[1:] == (64, 64, 3)
+    assert attrs["finger"] == {**NEW_FINGER, "dots": "pins"}
+    assert arrays["tactile"].shape[1:] == (64, 64, 3)
+    first = arrays["tactile"][0].astype(float)  # before the contact: the noisy reference
+    pins, dense = TactileRenderer().reference, TactileRenderer(style=TactileStyle.dense())
+    assert np.abs(first - pins).mean() < 3.0 < np.abs(first - dense.reference).mean()
 
 
-def test_shell_rig_stiffness_in_place_equals_a_rebuilt_rig():
-    rig = CalibrationRig(membrane_model="shear")
-    rig.set_stiffness(120.0)
-    rebuilt = CalibrationRig(stiffness=120.0, membrane_model="shear")
-    np.testing.assert_array_equal(rig.model.jnt_stiffness, rebuilt.model.jnt_stiffness)
-    assert rig.n_pins == 70
+def test_the_shell_rig_keeps_the_70_markers():
+    assert CalibrationRig().n_pins == 70 == CalibrationRig(membrane_model="pins").n_pins
 
 
 def test_offscreen_renderer_makes_a_clm_set(tmp_path):

@@ -15,6 +15,10 @@ from strawpush.core.errors import ConfigError, DatasetError, PhysicsError
 from strawpush.data.schema import CLM_KEYS
 from strawpush.data.store import Dataset
 from strawpush.sim.tactile import TactileRenderer
+from strawpush.task.finger import finger_style
+
+#: the default finger's image (the dense dots; the rig's default membrane is the shell)
+DEFAULT_STYLE = finger_style()
 
 # 3 locations x 2 faces x 2 penetrations = 12 samples in 3 shards of 4
 SMALL = [
@@ -121,11 +125,11 @@ def test_imprint_moves_along_the_image_with_the_location(small):
 
 def test_pressed_image_differs_from_reference_and_touching_equals_it(small):
     _, a = small
-    ref = TactileRenderer().reference
+    ref = TactileRenderer(style=DEFAULT_STYLE).reference
     assert np.all(a["reference"] == ref)  # noiseless: the renderer's untouched image
     assert np.all(_change(a) > 0)
     rig = CalibrationRig()
-    rend = TactileRenderer(rig.geometry)
+    rend = TactileRenderer(rig.geometry, DEFAULT_STYLE)
     touching = rig.press(0.037, 0.0, 0.0)  # rod surface exactly on the membrane
     assert not touching.in_contact and touching.force < 1e-3
     assert np.array_equal(rend.render(touching.travel), ref)
@@ -209,16 +213,17 @@ def test_randomisation_is_seeded_and_in_range(tmp_path):
         s = r["membrane_stiffness"]
         assert np.all((s >= 40) & (s <= 80)) and s[0] != s[1]
         # noisy reference: not the clean renderer image, but close to it
-        ref = TactileRenderer().reference.astype(np.float64)
+        ref = TactileRenderer(style=DEFAULT_STYLE).reference.astype(np.float64)
         assert not np.array_equal(r["reference"][0], ref)
         assert np.abs(r["reference"][0] - ref).mean() < 10
         assert np.all(np.abs(r["location_mm"] - 37.0) < 1.5)
 
 
-def test_in_place_stiffness_equals_a_rebuilt_scene():
-    rig = CalibrationRig()
+@pytest.mark.parametrize("membrane", ["shear", "pins"])
+def test_in_place_stiffness_equals_a_rebuilt_scene(membrane):
+    rig = CalibrationRig(membrane_model=membrane)
     rig.set_stiffness(120.0)
-    rebuilt = CalibrationRig(stiffness=120.0)
+    rebuilt = CalibrationRig(stiffness=120.0, membrane_model=membrane)
     m1, m2 = rig.model, rebuilt.model
     compared = 0
     for name in dir(m1):

@@ -1,10 +1,11 @@
 """The ``"shear"`` membrane: a smooth shell on a compliant mount whose slide friction sets.
 
-The pin lattice (the default, ``MembraneConfig()``) lets the stem slide by where its pads end;
-the shell (``SHEAR_MEMBRANE``) must not: pushes started more than one pin pitch apart slide
-alike, the largest per-frame move goes with the start, friction shears the marker field before
-the stem slips, and what holds for the pins (the slide, the wrist's way back, the time step)
-holds for it. The full figures: ``experiments/membrane_slide.py``.
+The pin lattice (the old finger's, ``MembraneConfig(model="pins")``) lets the stem slide by where
+its pads end; the shell (``SHEAR_MEMBRANE``, the default ``MembraneConfig()``) must not: pushes
+started more than one pin pitch apart slide alike, the largest per-frame move goes with the
+start, friction shears the marker field before the stem slips, and what holds for the pins (the
+slide, the wrist's way back, the time step) holds for it. The full figures:
+``experiments/membrane_slide.py``.
 """
 
 from __future__ import annotations
@@ -172,7 +173,7 @@ def test_a_frictionless_membrane_does_not_shear():
 
 def test_pin_displacement_is_the_marker_field_in_the_finger_frame():
     pins = GEOM.pins()
-    task = _task(membrane=MembraneConfig())  # the pin lattice: normal travel only
+    task = _task(membrane=MembraneConfig(model="pins"))  # the pin lattice: normal travel only
     for _ in range(60):
         task.step(0.0)
     d, q = task.physics.pin_displacement(), task.physics.pin_travel()
@@ -258,7 +259,7 @@ def test_the_loop_images_show_the_shear_membranes_whole_marker_field():
     img = sensor.renderer.render(field)
     np.testing.assert_array_equal(sensor.read().image, img)
     assert np.abs(img.astype(int) - sensor.renderer.render(ph.pin_travel())).max() > 10
-    pins = PushTask(TaskOptions(zone=2))  # the default: the pin lattice
+    pins = PushTask(TaskOptions(zone=2, membrane_model="pins"))  # the pin lattice
     for _ in range(70):
         pins.step(0.0)
     np.testing.assert_array_equal(

@@ -89,10 +89,12 @@ def test_contact_force_grows_with_push():
 
 
 def test_wrist_yaw_about_contact_line_moves_contact_back():
-    base = open_loop(3)["loc"]
+    # the pin lattice's figures (the shell's, later and slower: tests/test_membrane.py)
+    pins = TaskOptions(zone=3, membrane_model="pins")
+    base = _push(pins)["loc"]
     end = base[np.isfinite(base)][-1]
-    back = _push(TaskOptions(zone=3), hold_rate=+0.5, hold_frames=75)["after"]
-    fwd = _push(TaskOptions(zone=3), hold_rate=-0.5, hold_frames=75)["after"]
+    back = _push(pins, hold_rate=+0.5, hold_frames=75)["after"]
+    fwd = _push(pins, hold_rate=-0.5, hold_frames=75)["after"]
     assert np.isfinite(back[-1]), "yawing back must keep the stem in contact"
     assert back[-1] < end - 4.0, f"yaw +0.5 rad/s: {end:.1f} -> {back[-1]:.1f} mm"
     # the opposite yaw steepens the cone's angle to the stem: no way back

@@ -14,6 +14,7 @@ from strawpush.scene.asset import default_xml_text
 from strawpush.scene.build import build_model, build_spec, load_default_model
 from strawpush.scene.config import (
     DEFAULT_CLUSTER,
+    SHEAR_MEMBRANE,
     BerrySpec,
     MembraneConfig,
     SceneConfig,
@@ -157,7 +158,8 @@ def test_berry_mass_reaches_model():
 
 
 def test_membrane_parameters_reach_model():
-    cfg = SceneConfig(membrane=MembraneConfig(stiffness=321.0, damping=1.5, travel=0.004))
+    mem = MembraneConfig(model="pins", stiffness=321.0, damping=1.5, travel=0.004)
+    cfg = SceneConfig(membrane=mem)
     m = build_model(cfg)
     pins = [j for j in range(m.njnt) if m.joint(j).name.startswith("pin_")]
     assert len(pins) == len(FingerGeometry().pins().position)
@@ -337,7 +339,7 @@ def test_build_spec_not_a_strawpush_scene(tmp_path):
 
 
 def test_pad_radius_reaches_model_and_keeps_pads_on_the_surface():
-    m = build_model(SceneConfig(membrane=MembraneConfig(pad_radius=0.003)))
+    m = build_model(SceneConfig(membrane=MembraneConfig(model="pins", pad_radius=0.003)))
     g = m.geom("pin_4_3")
     assert g.size[0] == pytest.approx(0.003)
     # the pad's outermost point lies on the cone surface: body origin + radius * normal
@@ -352,7 +354,9 @@ def test_task_options_select_the_membrane_model():
     from strawpush.scene.build import SHELL_BODY
     from strawpush.task.push import TaskOptions
 
-    assert TaskOptions().scene_config().membrane.model == "pins"
+    # the default: the shear membrane with its own friction (the realistic finger)
+    assert TaskOptions().scene_config().membrane == MembraneConfig() == SHEAR_MEMBRANE
+    assert MembraneConfig().model == "shear" == SceneConfig().membrane.model
     opts = TaskOptions.from_dict({"membrane_model": "shear", "membrane_stiffness": 80.0})
     cfg = opts.scene_config()
     # the shell's own friction (0.3) unless the options set one; the pins keep theirs (0.12)
@@ -360,9 +364,10 @@ def test_task_options_select_the_membrane_model():
     assert cfg.membrane == MembraneConfig.of_model("shear", stiffness=80.0)
     opts = TaskOptions.from_dict({"membrane_model": "shear", "membrane_friction": 0.12})
     assert opts.scene_config().membrane.friction == 0.12
-    assert (
-        MembraneConfig.of_model("pins") == MembraneConfig() == TaskOptions().scene_config().membrane
-    )
+    assert MembraneConfig.of_model("shear") == MembraneConfig()
+    pins = TaskOptions(membrane_model="pins").scene_config().membrane
+    assert MembraneConfig.of_model("pins") == MembraneConfig(model="pins") == pins
+    assert pins.friction == 0.12 and MembraneConfig(model="pins", friction=0.2).friction == 0.2
     m = build_model(cfg)
     m.body(SHELL_BODY)
     joints = _names(m, mujoco.mjtObj.mjOBJ_JOINT, m.njnt)

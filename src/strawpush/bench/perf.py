@@ -4,9 +4,9 @@
 * a whole push - physics, IK and a tactile image per 60 Hz frame - as a real-time factor, for the
   single and cluster scenes and the linear and circular references, for each membrane model
   asked for (default both, "pins" and "shear"; the pushes of the models alternate, so their
-  ratio holds while the machine's speed drifts); ``push`` holds the default membrane's
-  ("pins") figures, ``membranes`` every model's and ``membrane_ratio`` each model's real-time
-  factor over the default's,
+  ratio holds while the machine's speed drifts; each with the default dots); ``push`` holds the
+  default membrane's ("shear") figures, ``membranes`` every model's and ``membrane_ratio`` each
+  model's real-time factor over the default's,
 * one IK solve and one physics step.
 
 Run it pinned to one core for the "one core" figures: ``taskset -c 0 strawpush perf``.
@@ -29,7 +29,7 @@ from strawpush.scene.config import MEMBRANE_MODELS, MembraneConfig
 from strawpush.sim.tactile import TactileRenderer
 from strawpush.task.push import PushTask, TaskOptions
 
-__all__ = ["membrane_list", "run_perf"]
+__all__ = ["DEFAULT_MEMBRANE", "membrane_list", "run_perf"]
 
 #: The membrane model whose figures are ``push`` (the default one).
 DEFAULT_MEMBRANE: str = MembraneConfig.model

@@ -11,9 +11,11 @@ from strawpush.bench.trials import controller_list, table_list
 from strawpush.core.errors import ConfigError
 from strawpush.core.files import write_json_atomic
 from strawpush.core.ray_backend import RAY_INSTALL_HINT
+from strawpush.task.finger import FINGER_DEFAULTS, FINGER_LEGACY
 
 __all__ = [
     "MAX_WORKERS",
+    "add_finger_arguments",
     "add_parallel_arguments",
     "add_ray_argument",
     "argument_type",
@@ -147,3 +149,31 @@ def backend_of(args: argparse.Namespace) -> tuple[str, str | None]:
     if ray is None:
         return "local", None
     return "ray", (ray or None)
+
+
+def add_finger_arguments(p: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
+    """``--membrane``, ``--dots``, ``--renderer``: the finger (strawpush.task.finger), checked
+    by the command's config (an unknown value names the allowed ones). The defaults are the
+    new finger (FINGER_DEFAULTS); the old one is ``--membrane pins --dots pins``."""
+    d, old = FINGER_DEFAULTS, FINGER_LEGACY
+    p.add_argument(
+        "--membrane",
+        default=d["membrane"],
+        metavar="shear|pins",
+        help=f"membrane model: the sheared shell or the pin lattice (docs/scene.md; default "
+        f"{d['membrane']}; a dataset made before the finger was recorded is on {old['membrane']})",
+    )
+    p.add_argument(
+        "--dots",
+        default=d["dots"],
+        metavar="dense|pins",
+        help=f"dot pattern: the dense 144-dot pattern or a dot per pin (docs/tactile.md; default "
+        f"{d['dots']}; a dataset made before the finger was recorded is on {old['dots']})",
+    )
+    p.add_argument(
+        "--renderer",
+        default=d["renderer"],
+        metavar="analytic|offscreen",
+        help="tactile image backend: NumPy or MuJoCo OpenGL (MUJOCO_GL=egl; default "
+        f"{d['renderer']})",
+    )

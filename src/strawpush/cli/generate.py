@@ -5,10 +5,11 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from strawpush.cli.common import add_ray_argument, backend_of
+from strawpush.cli.common import add_finger_arguments, add_ray_argument, backend_of
 from strawpush.collect import generate_clm, generate_push
 from strawpush.collect.clm_plan import DEFAULT_FACES, DEFAULT_PENETRATIONS, ClmConfig
 from strawpush.collect.generate_push import DEFAULT_EPISODES, GeneratorConfig
+from strawpush.task.finger import FINGER_DEFAULTS
 
 __all__ = ["register"]
 
@@ -102,30 +103,6 @@ def add_push_arguments(p: argparse.ArgumentParser) -> None:
     )
     add_finger_arguments(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-
-
-def add_finger_arguments(p: argparse.ArgumentParser) -> None:
-    """``--membrane``, ``--dots``, ``--renderer``: the finger (strawpush.task.finger), checked
-    by the generator's config (an unknown value names the allowed ones)."""
-    p.add_argument(
-        "--membrane",
-        default="pins",
-        metavar="pins|shear",
-        help="membrane model: the pin lattice or the sheared shell (docs/scene.md; default pins)",
-    )
-    p.add_argument(
-        "--dots",
-        default="pins",
-        metavar="pins|dense",
-        help="dot pattern: a dot per pin or the dense 144-dot pattern (docs/tactile.md; "
-        "default pins)",
-    )
-    p.add_argument(
-        "--renderer",
-        default="analytic",
-        metavar="analytic|offscreen",
-        help="tactile image backend: NumPy or MuJoCo OpenGL (MUJOCO_GL=egl; default analytic)",
-    )
 
 
 def push_config_from_args(args: argparse.Namespace) -> GeneratorConfig:
@@ -324,9 +301,9 @@ def clm_config_from_args(args: argparse.Namespace) -> ClmConfig:
         samples_per_shard=args.samples_per_shard,
         seed=args.seed,
         rod_radius_mm=getattr(args, "rod_radius_mm", 1.5),
-        membrane=getattr(args, "membrane", "pins"),
-        dots=getattr(args, "dots", "pins"),
-        renderer=getattr(args, "renderer", "analytic"),
+        membrane=getattr(args, "membrane", FINGER_DEFAULTS["membrane"]),
+        dots=getattr(args, "dots", FINGER_DEFAULTS["dots"]),
+        renderer=getattr(args, "renderer", FINGER_DEFAULTS["renderer"]),
     )
 
 

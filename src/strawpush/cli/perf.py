@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from strawpush.bench.perf import membrane_list, run_perf
+from strawpush.bench.perf import DEFAULT_MEMBRANE, membrane_list, run_perf
 from strawpush.cli.common import argument_type, bounded_int, write_json
 from strawpush.core.files import check_out_file
 from strawpush.scene.config import MEMBRANE_MODELS
@@ -23,7 +23,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         type=argument_type(membrane_list, "membrane"),
         default=MEMBRANE_MODELS,
         help=f"membrane models to time, comma list (default {','.join(MEMBRANE_MODELS)}); the "
-        "pushes alternate and the ratio to 'pins' is printed",
+        f"pushes alternate and the ratio to the default ({DEFAULT_MEMBRANE}) is printed",
     )
     b.add_argument("--json", type=Path, default=None, help="also write figures to this file")
     b.set_defaults(handler=run)

@@ -15,6 +15,7 @@ import traceback
 from pathlib import Path
 from typing import Any
 
+from strawpush.cli.common import add_finger_arguments
 from strawpush.cli.common import zones as zones_list
 from strawpush.collect.calibration import calibration_plan, record_calibration
 from strawpush.collect.record import record
@@ -105,6 +106,7 @@ def _add_rig_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--duration", type=float, default=None, help="push duration [s]")
     g.add_argument("--seed", type=int, default=None)
     g.add_argument("--noise", type=float, default=None, help="tactile pixel noise std")
+    add_finger_arguments(g)
     r = p.add_argument_group("replay (--robot replay)")
     r.add_argument("--replay", type=str, default=None, metavar="PATH", help="dataset or .h5 file")
     r.add_argument("--episode", type=int, default=None, help="first episode to replay")
@@ -136,7 +138,8 @@ def _sim_rig(args: argparse.Namespace, file: dict[str, dict]) -> SimRig:
     }
     sim = SimRobotConfig.from_dict(_section(file, "sim", overrides))
     sens = SimSensorConfig.from_dict(_section(file, "sim_sensor", {"noise_std": args.noise}))
-    return SimRig(sim, sens)
+    finger = {"membrane": args.membrane, "dots": args.dots, "renderer": args.renderer}
+    return SimRig(sim, sens, finger)
 
 
 def rig_from_args(args: argparse.Namespace, backend: Any = None) -> Rig:

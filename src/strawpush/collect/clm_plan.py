@@ -18,7 +18,7 @@ from strawpush.core.config import check_int, check_number
 from strawpush.core.errors import ConfigError
 from strawpush.scene.config import MembraneConfig
 from strawpush.scene.finger import FingerGeometry
-from strawpush.task.finger import FINGER_DEFAULTS, check_finger, finger_record
+from strawpush.task.finger import FINGER_DEFAULTS, FINGER_LEGACY, check_finger, finger_record
 
 __all__ = [
     "DEFAULT_FACES",
@@ -63,8 +63,9 @@ class ClmConfig:
     samples_per_shard: samples per HDF5 shard file (the unit of work and of resuming).
     seed: base seed; sample k uses SeedSequence([seed, k]).
     membrane / dots / renderer: the finger (:mod:`strawpush.task.finger`): membrane model
-        (pins | shear), dot pattern (pins | dense), image backend (analytic | offscreen);
-        recorded only where they differ from the shipped finger (absent: the shipped one).
+        (shear | pins), dot pattern (dense | pins), image backend (analytic | offscreen);
+        always recorded (a config without them is from before they were: the old finger,
+        ``FINGER_LEGACY``).
     """
 
     locations: int = 10
@@ -81,9 +82,9 @@ class ClmConfig:
     rod_length_mm: float = 30.0
     approach_s: float = 0.15
     settle_s: float = 0.3
-    membrane: str = "pins"
-    dots: str = "pins"
-    renderer: str = "analytic"
+    membrane: str = FINGER_DEFAULTS["membrane"]
+    dots: str = FINGER_DEFAULTS["dots"]
+    renderer: str = FINGER_DEFAULTS["renderer"]
     geometry: FingerGeometry = field(default_factory=FingerGeometry, compare=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -188,17 +189,17 @@ class ClmConfig:
         d["stiffness_range"] = list(self.stiffness_range) if self.stiffness_range else None
         d["generator"] = "clm"
         d["generator_version"] = GENERATOR_VERSION
-        for k in set(FINGER_DEFAULTS) - set(self.finger()):
-            del d[k]  # the shipped finger: the config as before the choice existed
         return d
 
     def finger(self) -> dict[str, str]:
-        """The finger choices that differ from the shipped finger's (empty: the shipped one)."""
+        """The finger the samples are made on, as recorded (membrane, dots, renderer)."""
         return finger_record(self.membrane, self.dots, self.renderer)
 
     @classmethod
     def from_json(cls, d: dict) -> ClmConfig:
+        """The config of :meth:`to_json` (one without the finger: made on ``FINGER_LEGACY``)."""
         d = {k: v for k, v in d.items() if k not in ("generator", "generator_version")}
+        d = {**FINGER_LEGACY, **d}
         d["faces_deg"] = tuple(d["faces_deg"])
         d["penetrations_mm"] = tuple(d["penetrations_mm"])
         if d.get("stiffness_range") is not None:

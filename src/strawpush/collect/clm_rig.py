@@ -11,11 +11,12 @@ arm is held kinematically at its home configuration (the finger is fixed, like t
 paper's calibration stand). :meth:`CalibrationRig.press` is one sample's physics (see
 :mod:`strawpush.collect.generate_clm`).
 
-``membrane_model="shear"`` builds the sheared shell (docs/scene.md) instead of the pin lattice,
-with its own friction (``MembraneConfig.of_model``): the rod presses the shell, whose mount's
-normal springs carry the stiffness (``SHELL_PINS`` x it, as in the scene), the settling is
-judged on the mount's joints and the recorded field is the markers' whole displacement
-(:meth:`Physics.pin_displacement`, (n_pins, 3)).
+``membrane_model``: ``"shear"`` (the default, ``FINGER_DEFAULTS``) builds the sheared shell
+(docs/scene.md), ``"pins"`` the pin lattice, each with its own friction
+(``MembraneConfig.of_model``). On the shell the rod presses the shell, whose mount's normal
+springs carry the stiffness (``SHELL_PINS`` x it, as in the scene), the settling is judged on
+the mount's joints and the recorded field is the markers' whole displacement
+(:meth:`Physics.pin_displacement`, (n_pins, 3)); on the pin lattice, the pins' travels.
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ from strawpush.core.errors import PhysicsError, SceneError
 from strawpush.scene import build as scene
 from strawpush.scene.finger import FingerGeometry
 from strawpush.sim.physics import Physics
+from strawpush.task.finger import FINGER_DEFAULTS
 
 __all__ = ["ROD_BODY", "ROD_GAP", "ROD_GEOM", "SETTLE_SPEED", "CalibrationRig", "PressResult"]
 
@@ -58,8 +60,8 @@ class PressResult(NamedTuple):
 class CalibrationRig:
     """The fixed finger and a rod on a mocap body (see the module docstring).
 
-    Membrane stiffness is changed in place (:meth:`set_stiffness`) on the pin joints; that is all
-    that ``build_spec(SceneConfig(membrane=MembraneConfig(stiffness=s)))`` changes for a stiffness
+    Membrane stiffness is changed in place (:meth:`set_stiffness`) on the membrane's joints; that
+    is all that ``build_spec(SceneConfig(membrane=...))`` changes for a stiffness
     (the tests check the two give identical models), and it costs nothing, whereas a rebuild per
     drawn stiffness would cost more than the sample itself.
     """
@@ -70,7 +72,7 @@ class CalibrationRig:
         rod_length: float = 0.030,
         geometry: FingerGeometry | None = None,
         stiffness: float | None = None,
-        membrane_model: str = "pins",
+        membrane_model: str = FINGER_DEFAULTS["membrane"],
     ):
 
         self.geometry = geometry or FingerGeometry()

@@ -50,7 +50,7 @@ from strawpush.data.schema import CLM_KEYS
 from strawpush.data.stats import compute_stats
 from strawpush.data.store import Dataset
 from strawpush.scene.finger import FingerGeometry
-from strawpush.task.finger import finger_renderer, finger_style
+from strawpush.task.finger import FINGER_LEGACY, finger_renderer, finger_style
 
 __all__ = [
     "NoContact",
@@ -196,8 +196,7 @@ def run_shard(cfg: ClmConfig, root: Path | str, shard: int, progress=None) -> Sh
         "settle_s": [e["settle_s"] for e in extras],
         "failed": [f[0] for f in failures],
     }
-    if cfg.finger():  # the shipped finger: the attributes as before
-        attrs["finger"] = cfg.finger()
+    attrs["finger"] = cfg.finger()
     nbytes = ds.write_item(shard, arrays, attrs)
     return ShardResult(shard, len(rows), len(failures), nbytes)
 
@@ -253,7 +252,8 @@ def generate(
     if workers is not None or backend == "local":
         workers = check_int("workers", 1 if workers is None else workers, 1, 256)
     check_backend(backend, workers)
-    ds = Dataset.create(out, "clm", cfg.to_json())
+    # a set made before the finger was recorded: on the old finger (resumes only on it)
+    ds = Dataset.create(out, "clm", cfg.to_json(), legacy=FINGER_LEGACY)
     corrupt = ds.set_aside_corrupt()  # damaged shard files are redone
     done = ds.done()
     todo = [s for s in range(cfg.n_shards) if s not in done]

@@ -46,7 +46,7 @@ from strawpush.data.schema import PUSH_KEYS
 from strawpush.data.stats import compute_stats, item_partials
 from strawpush.data.store import MAX_ITEMS, Dataset, episode_run_summary
 from strawpush.scene.config import MembraneConfig, StemConfig
-from strawpush.task.finger import FINGER_DEFAULTS, check_finger, finger_record
+from strawpush.task.finger import FINGER_DEFAULTS, FINGER_LEGACY, check_finger, finger_record
 from strawpush.task.push import TaskOptions
 from strawpush.task.rigs import sim_task
 
@@ -81,12 +81,12 @@ class GeneratorConfig(Config):
     #: the loop's delays (a profile name or "lab,compute_frames=4": docs/delays.md); recorded in
     #: meta/info.json and each episode's attrs only when not ideal (ideal: as before)
     delay: str = "ideal"
-    #: the finger (strawpush.task.finger): membrane model (pins | shear), dot pattern (pins |
-    #: dense) and image backend (analytic | offscreen); recorded in meta/info.json and each
-    #: episode's attrs only where they differ from the shipped finger (then: as before)
-    membrane: str = "pins"
-    dots: str = "pins"
-    renderer: str = "analytic"
+    #: the finger (strawpush.task.finger): membrane model (shear | pins), dot pattern (dense |
+    #: pins) and image backend (analytic | offscreen); always recorded in meta/info.json and
+    #: each episode's attrs (a dataset whose records lack them was made on FINGER_LEGACY)
+    membrane: str = FINGER_DEFAULTS["membrane"]
+    dots: str = FINGER_DEFAULTS["dots"]
+    renderer: str = FINGER_DEFAULTS["renderer"]
 
     def _check(self) -> None:
         delay_from(self.delay)  # a bad delay names what is allowed
@@ -110,12 +110,10 @@ class GeneratorConfig(Config):
         d["generator"] = "push/v1"
         if delay_from(self.delay).is_ideal:
             del d["delay"]
-        for k in set(FINGER_DEFAULTS) - set(self.finger()):
-            del d[k]  # the shipped finger: the config as it was before the choice existed
         return d
 
     def finger(self) -> dict[str, str]:
-        """The finger choices that differ from the shipped finger's (empty: the shipped one)."""
+        """The finger the episodes run on, as recorded (membrane, dots, renderer)."""
         return finger_record(self.membrane, self.dots, self.renderer)
 
 
@@ -195,7 +193,8 @@ def make_episode(cfg: GeneratorConfig, index: int) -> tuple[dict[str, np.ndarray
         "index": index,
         "seed": cfg.seed,
         "source": "sim",
-        "options": _recorded_options(options),
+        "options": dataclasses.asdict(options),
+        "finger": cfg.finger(),
         "scene_config_kind": options.scene,
         "trajectory": options.trajectory,
         "direction": options.direction,
@@ -210,19 +209,7 @@ def make_episode(cfg: GeneratorConfig, index: int) -> tuple[dict[str, np.ndarray
     }
     if not log.delay.is_ideal:
         attrs["delay"] = log.delay.to_dict()
-    if cfg.finger():
-        attrs["finger"] = cfg.finger()
     return arrays, attrs
-
-
-_NEW_IMAGE_OPTIONS = {"tactile_style": "pins", "tactile_renderer": "analytic"}
-
-
-def _recorded_options(options: TaskOptions) -> dict[str, Any]:
-    """The episode's TaskOptions; the image options only where not the defaults (an episode
-    on the shipped finger keeps the attributes it had before they existed)."""
-    d = dataclasses.asdict(options)
-    return {k: v for k, v in d.items() if _NEW_IMAGE_OPTIONS.get(k, object()) != v}
 
 
 # --- parallel driver ------------------------------------------------------------------------
@@ -303,7 +290,8 @@ def generate(
     if backend == "local" and workers is None:
         workers = 1
     check_backend(backend, workers)
-    ds = Dataset.create(out, "push", cfg.to_json(), fps=TACTILE_FPS)
+    # a dataset made before the finger was recorded: on the old finger (resumes only on it)
+    ds = Dataset.create(out, "push", cfg.to_json(), fps=TACTILE_FPS, legacy=FINGER_LEGACY)
     corrupt = ds.set_aside_corrupt()  # damaged episode files are redone
     todo = ds.pending(episodes)  # lazy: nothing of size `episodes` is built here
     summary = episode_run_summary(episodes, todo, corrupt)

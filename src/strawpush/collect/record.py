@@ -44,6 +44,7 @@ from strawpush.core.errors import PhysicsError
 from strawpush.data.schema import PUSH_KEYS
 from strawpush.data.stats import compute_stats, item_partials
 from strawpush.data.store import MAX_ITEMS, Dataset, episode_run_summary
+from strawpush.task.finger import FINGER_LEGACY
 from strawpush.task.rigs import Rig
 
 __all__ = ["RECORDER_VERSION", "record"]
@@ -52,6 +53,8 @@ RECORDER_VERSION = "record/v1"
 
 
 def _dataset_config(rig: Rig, controller: str, clm: str | None, tfm: str | None) -> dict:
+    """The recording's config; a simulated finger's three choices at the top level, as
+    ``generate push`` records them (a sim recording without them: the old finger)."""
     return {
         "recorder": RECORDER_VERSION,
         "robot": rig.robot_kind,
@@ -60,6 +63,7 @@ def _dataset_config(rig: Rig, controller: str, clm: str | None, tfm: str | None)
         **({"clm": str(clm)} if clm is not None else {}),
         **({"tfm": str(tfm)} if tfm is not None else {}),
         "devices": rig.config(),
+        **(rig.finger or {}),
     }
 
 
@@ -132,7 +136,9 @@ def record(
     """
     episodes = check_int("episodes", episodes, 1, MAX_ITEMS)
     ctrl = make_controller(controller, clm=clm, tfm=tfm)
-    ds = Dataset.create(out, "push", _dataset_config(rig, controller, clm, tfm), fps=rig.fps)
+    config = _dataset_config(rig, controller, clm, tfm)
+    legacy = FINGER_LEGACY if rig.finger is not None else None  # made before it was recorded
+    ds = Dataset.create(out, "push", config, fps=rig.fps, legacy=legacy)
     corrupt = ds.set_aside_corrupt()  # a damaged episode is recorded again
     todo = ds.pending(episodes)
     summary = episode_run_summary(episodes, todo, corrupt)

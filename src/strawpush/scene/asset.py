@@ -1,7 +1,8 @@
 """The static default scene ``assets/franka_cluster.xml``, and its generator.
 
 The asset (Franka, finger, table, gutter and a five-berry cluster) loads with plain
-``mujoco.MjModel.from_xml_path``. :func:`write_default_asset` (``strawpush build-assets``)
+``mujoco.MjModel.from_xml_path``; its finger has the pin lattice, from which every variant
+(the default shear membrane too) is built. :func:`write_default_asset` (``strawpush build-assets``)
 generates it: the robot, the finger and the furniture are assembled with ``dm_control.mjcf``
 (:func:`base_mjcf_xml`); the plants are added with :func:`~strawpush.scene.plants.add_plants`
 through ``mujoco.MjSpec``; the home arm pose is solved by IK and stored in the XML. dm_control is
@@ -157,9 +158,13 @@ def solve_home_q() -> np.ndarray:
 
 
 def default_xml_text(geom: FingerGeometry | None = None) -> str:
-    """XML of the default scene (cluster of five, zone 3), as written to the asset file."""
+    """XML of the asset (cluster of five, zone 3), as written to the asset file.
+
+    The asset's finger carries the pin lattice (``MembraneConfig(model="pins")``): the base
+    every variant is built from (:func:`~strawpush.scene.build.build_spec` sets the pins' springs
+    or, for the default ``"shear"`` membrane, replaces them by the shell)."""
     geom = geom or FingerGeometry()
-    cfg = SceneConfig(kind="cluster", zone=3)
+    cfg = SceneConfig(kind="cluster", zone=3, membrane=MembraneConfig(model="pins"))
     spec = mujoco.MjSpec.from_string(base_mjcf_xml(geom, cfg.membrane))
     spec.add_numeric(name=HOME_NUMERIC, data=np.round(solve_home_q(), 10).tolist())
     add_plants(spec, cfg, geom)

@@ -112,7 +112,8 @@ def set_home_key(spec: mujoco.MjSpec, model: mujoco.MjModel) -> None:
 
 
 def load_default_model() -> mujoco.MjModel:
-    """The static default scene, exactly as shipped."""
+    """The static asset, exactly as shipped: its finger has the pin lattice (the default
+    scene, the shear membrane, is ``build_model()``)."""
     if not C.DEFAULT_SCENE_XML.exists():
         raise SceneError(
             f"default scene not found at {C.DEFAULT_SCENE_XML}; regenerate it with "
@@ -259,7 +260,8 @@ def _mount_mirrored(spec: mujoco.MjSpec) -> None:
 def build_model(
     cfg: SceneConfig | None = None, xml_path: Path | str | None = None
 ) -> mujoco.MjModel:
-    """Compile the variant described by ``cfg`` (default: single berry, zone 3)."""
+    """Compile the variant described by ``cfg`` (default: single berry, zone 3, the shear
+    membrane)."""
     spec = build_spec(cfg or SceneConfig(), xml_path)
     try:
         return spec.compile()

@@ -37,26 +37,28 @@ MEMBRANE_MODELS: tuple[str, ...] = ("pins", "shear")
 #: Each model's membrane <-> plant friction (silicone on a wire stem), as it was validated: the
 #: pins with 0.12 (their pad rows also hold the stem back), the smooth shell with 0.3 (with 0.12
 #: it lets the stem slide 20-21 mm and off the tip in zone 1; see docs/scene.md). A property of
-#: the membrane, so :meth:`MembraneConfig.of_model` and ``TaskOptions(membrane_model=...)`` use
-#: it unless a friction is given.
+#: the membrane, so :class:`MembraneConfig` (``of_model`` too) and
+#: ``TaskOptions(membrane_model=...)`` use it unless a friction is given.
 MODEL_FRICTION: dict[str, float] = {"pins": 0.12, "shear": 0.3}
 
 
 @dataclass(frozen=True)
 class MembraneConfig(Config):
-    """Soft membrane: the pin lattice (``model="pins"``) or a smooth sheared shell (``"shear"``).
+    """Soft membrane: a smooth sheared shell (``model="shear"``, the default) or the pin lattice
+    (``"pins"``, the old finger's).
 
-    model: "pins" - every marker pin is a capsule pad on a spring-loaded slide joint along its
-        surface normal (the shipped model); "shear" - one smooth collision shell (the half cone
-        with a rounded tip) on a compliant mount that moves along the surface normal and along
-        the two tangents, so friction shears it; the marker field is the elastic superposition
-        of the shell's contact forces (see :mod:`strawpush.scene.build` and
-        :meth:`strawpush.sim.physics.Physics.pin_displacement`).
+    model: "shear" - one smooth collision shell (the half cone with a rounded tip) on a
+        compliant mount that moves along the surface normal and along the two tangents, so
+        friction shears it; the marker field is the elastic superposition of the shell's contact
+        forces (see :mod:`strawpush.scene.build` and
+        :meth:`strawpush.sim.physics.Physics.pin_displacement`); "pins" - every marker pin is a
+        capsule pad on a spring-loaded slide joint along its surface normal.
     stiffness: pin spring stiffness [N/m] (membrane stiffness per pin); the shell's normal
         stiffness is ``SHELL_PINS * stiffness`` (the pins a stem presses, as measured on the
         pin lattice).
     damping: pin damping [N s/m] (the shell's: ``SHELL_PINS * damping``).
-    friction: sliding friction coefficient between membrane and plant.
+    friction: sliding friction coefficient between membrane and plant; not given (None): the
+        model's own (:data:`MODEL_FRICTION`: shear 0.3, pins 0.12), filled in on construction.
     travel: maximum inward pin (shell) travel [m].
     pad_radius: radius of each pin's capsule pad [m] ("pins" only).
     shear_stiffness: the shell's tangential (shear) stiffness [N/m] ("shear" only).
@@ -68,19 +70,26 @@ class MembraneConfig(Config):
     # above ~400 N/m the pads' spring outruns the 1/180 s step (measured: unstable at 500)
     stiffness: float = setting(60.0, lo=5.0, hi=400.0, unit="N/m")
     damping: float = setting(0.6, lo=0.0, hi=50.0, unit="N s/m")
-    friction: float = setting(0.12, lo=0.0, hi=2.0)
+    #: None: the model's own (MODEL_FRICTION), set in __post_init__ (a float once constructed)
+    friction: float = setting(None, lo=0.0, hi=2.0)
     travel: float = setting(0.006, lo=0.001, hi=0.015, unit="m")
     pad_radius: float = setting(0.002, lo=0.0005, hi=0.005, unit="m")
-    model: str = setting("pins", choices=MEMBRANE_MODELS)
+    model: str = setting("shear", choices=MEMBRANE_MODELS)
     # 2000 N/m outran the 1/180 s step undamped (PhysicsError); 1000 held
     shear_stiffness: float = setting(150.0, lo=0.0, hi=1000.0, lo_open=True, unit="N/m")
     spread: float = setting(0.004, lo=0.001, hi=0.02, unit="m")
 
+    def __post_init__(self) -> None:
+        if self.friction is None:  # the model's own (an unknown model: its check names it)
+            object.__setattr__(self, "friction", MODEL_FRICTION.get(self.model, 0.0))
+        super().__post_init__()
+
     @classmethod
-    def of_model(cls, model: str = "pins", **fields: Any) -> MembraneConfig:
+    def of_model(cls, model: str = "shear", **fields: Any) -> MembraneConfig:
         """The membrane ``model`` with its own friction (:data:`MODEL_FRICTION`) unless
-        ``fields`` give one; ``fields`` set the rest (``stiffness=80.0``). ``of_model("pins")``
-        is ``MembraneConfig()``."""
+        ``fields`` give one; ``fields`` set the rest (``stiffness=80.0``). ``of_model("shear")``
+        is ``MembraneConfig()``, ``of_model("pins")`` is ``MembraneConfig(model="pins")``; an
+        unknown model is an error naming ``membrane.model``."""
         if model not in MODEL_FRICTION:
             raise ConfigError(
                 f"membrane.model must be one of {', '.join(MEMBRANE_MODELS)}, got {model!r}",
@@ -92,7 +101,8 @@ class MembraneConfig(Config):
 
 #: The ``"shear"`` membrane with the friction it is measured with (experiments/membrane_slide.py):
 #: a silicone membrane on a wire grips (0.3); with 0.12 the smooth shell lets the stem slide
-#: 20-21 mm and off the tip in zone 1 (the pin lattice's pad steps held it back instead).
+#: 20-21 mm and off the tip in zone 1 (the pin lattice's pad steps held it back instead). The
+#: default, ``MembraneConfig()``.
 SHEAR_MEMBRANE = MembraneConfig.of_model("shear")
 
 

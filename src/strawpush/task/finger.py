@@ -1,22 +1,25 @@
 """The tactile finger a dataset or a task runs on: membrane model, dot pattern, renderer backend.
 
-Three choices, each with the shipped finger as its default (the images the shipped CLM and TFM
-were trained on):
+Three choices; the defaults (:data:`FINGER_DEFAULTS`) are the realistic finger, the sheared
+shell with the dense dots:
 
-* ``membrane``: ``pins`` (the pin lattice) | ``shear`` (the sheared shell, docs/scene.md);
-* ``dots``: ``pins`` (a dot on every pin tip) | ``dense`` (:meth:`TactileStyle.dense`, the
-  144-dot pattern and its optics, docs/tactile.md);
+* ``membrane``: ``shear`` (the sheared shell, docs/scene.md) | ``pins`` (the pin lattice);
+* ``dots``: ``dense`` (:meth:`TactileStyle.dense`, the 144-dot pattern and its optics,
+  docs/tactile.md) | ``pins`` (a dot on every pin tip);
 * ``renderer``: ``analytic`` (NumPy) | ``offscreen`` (MuJoCo OpenGL,
   :class:`~strawpush.sim.render_offscreen.OffscreenTactileRenderer`).
 
-:func:`finger_record` is what a dataset records: only the choices that differ from the
-defaults, so a dataset made on the shipped finger keeps the config (and the item attributes) it
-had before the choices existed, and an older dataset, whose records lack them, resumes.
+:func:`finger_record` is what a dataset records, all three choices, always. A dataset made
+before the finger was recorded lacks them and was made on the old finger,
+:data:`FINGER_LEGACY` (pins, pins, analytic): :func:`recorded_finger` reads a record that way,
+so an older dataset resumes on the old finger (``--membrane pins --dots pins``) and is refused
+on another.
 """
 
 from __future__ import annotations
 
 from collections import OrderedDict
+from collections.abc import Mapping
 from typing import Any
 
 from strawpush.core.errors import ConfigError
@@ -29,19 +32,26 @@ from strawpush.sim.tactile import TactileRenderer, TactileStyle
 __all__ = [
     "FINGER_CHOICES",
     "FINGER_DEFAULTS",
+    "FINGER_LEGACY",
     "check_finger",
     "finger_record",
     "finger_renderer",
     "finger_style",
+    "recorded_finger",
 ]
 
-#: the allowed values of each choice (the first is the default)
+#: the allowed values of each choice
 FINGER_CHOICES: dict[str, tuple[str, ...]] = {
     "membrane": MEMBRANE_MODELS,
     "dots": PATTERNS,
     "renderer": RENDER_BACKENDS,
 }
-FINGER_DEFAULTS: dict[str, str] = {"membrane": "pins", "dots": "pins", "renderer": "analytic"}
+#: the finger a task or a new dataset gets unless told otherwise: the sheared shell (its own
+#: friction, 0.3) with the dense dots
+FINGER_DEFAULTS: dict[str, str] = {"membrane": "shear", "dots": "dense", "renderer": "analytic"}
+#: the old finger (the pin lattice with a dot per pin), the one a record without the finger's
+#: keys was made on: datasets made before the finger was recorded, and the shipped weights'
+FINGER_LEGACY: dict[str, str] = {"membrane": "pins", "dots": "pins", "renderer": "analytic"}
 
 _OFFSCREEN: OrderedDict = OrderedDict()  # OpenGL renderers, one per (geometry, style)
 
@@ -58,14 +68,21 @@ def check_finger(kind: str, value: Any, param: str) -> str:
 
 
 def finger_record(membrane: str, dots: str, renderer: str) -> dict[str, str]:
-    """The choices that differ from :data:`FINGER_DEFAULTS` (empty for the shipped finger)."""
+    """What a dataset records of its finger: all three choices (checked)."""
     given = {"membrane": membrane, "dots": dots, "renderer": renderer}
-    return {k: v for k, v in given.items() if v != FINGER_DEFAULTS[k]}
+    return {k: check_finger(k, v, k) for k, v in given.items()}
 
 
-def finger_style(dots: str = "pins", **overrides: Any) -> TactileStyle:
-    """The image style of dot pattern ``dots`` (``pins``: ``TactileStyle()``; ``dense``:
-    ``TactileStyle.dense()``) with ``overrides`` (e.g. ``noise_std``)."""
+def recorded_finger(record: Mapping[str, Any]) -> dict[str, str]:
+    """The finger a record (a dataset's config, an item's ``finger`` attributes) was made on:
+    its ``membrane`` / ``dots`` / ``renderer`` keys, a key it lacks :data:`FINGER_LEGACY`'s (a
+    record from before the finger was recorded: the old finger)."""
+    return {k: str(record.get(k, v)) for k, v in FINGER_LEGACY.items()}
+
+
+def finger_style(dots: str = FINGER_DEFAULTS["dots"], **overrides: Any) -> TactileStyle:
+    """The image style of dot pattern ``dots`` (``dense``: ``TactileStyle.dense()``; ``pins``:
+    ``TactileStyle()``) with ``overrides`` (e.g. ``noise_std``)."""
     check_finger("dots", dots, "dots")
     return TactileStyle.dense(**overrides) if dots == "dense" else TactileStyle(**overrides)
 

@@ -16,12 +16,14 @@ degrees about its axis so that its membrane faces -y and the plants mirrored to 
 ``distance`` [m], ``angle`` [rad], ``duration`` [s], ``hold`` [s] (the push keys, declared with
 their ranges once in :class:`~strawpush.core.push.PushSettings`),
 ``stem_stiffness``, ``stem_damping``, ``berry_mass``, ``membrane_stiffness``,
-``membrane_model`` (pins | shear: :class:`~strawpush.scene.config.MembraneConfig`),
-``membrane_friction`` (None: the model's own, pins 0.12, shear 0.3), ``n_berries``,
+``membrane_model`` (shear | pins: :class:`~strawpush.scene.config.MembraneConfig`),
+``membrane_friction`` (None: the model's own, shear 0.3, pins 0.12), ``n_berries``,
 ``berry_positions`` (anchor offsets (dx, dy, dz) [m] from the main stem's, the main one first),
 ``contact_offset`` [m], ``jitter`` [m], ``seed``, and the sensor's images:
-``tactile_style`` (pins | dense: the dot pattern, :func:`~strawpush.task.finger.finger_style`)
-and ``tactile_renderer`` (analytic | offscreen: the backend), defaults the shipped finger's.
+``tactile_style`` (dense | pins: the dot pattern, :func:`~strawpush.task.finger.finger_style`)
+and ``tactile_renderer`` (analytic | offscreen: the backend). The finger's defaults are
+:data:`~strawpush.task.finger.FINGER_DEFAULTS` (shear, dense, analytic); the old finger (the
+one the shipped weights were trained on) is ``membrane_model="pins", tactile_style="pins"``.
 
 The loop's delays (:class:`~strawpush.core.delays.DelayConfig`, docs/delays.md) are not a scene
 option: ``PushTask(options, delay="lab")`` applies them to :meth:`PushTask.step` (the env's
@@ -56,7 +58,13 @@ from strawpush.scene import (
 )
 from strawpush.scene.finger import FingerGeometry
 from strawpush.sim.physics import ContactState, Physics
-from strawpush.task.finger import check_finger, finger_renderer, finger_style
+from strawpush.task.finger import (
+    FINGER_DEFAULTS,
+    check_finger,
+    finger_record,
+    finger_renderer,
+    finger_style,
+)
 
 __all__ = ["PushTask", "StepResult", "TaskOptions"]
 
@@ -79,7 +87,7 @@ class TaskOptions(PushSettings):
     stem_damping: float = StemConfig.damping
     berry_mass: float | None = None
     membrane_stiffness: float = MembraneConfig.stiffness
-    membrane_model: str = MembraneConfig.model
+    membrane_model: str = FINGER_DEFAULTS["membrane"]
     #: None: the model's own friction (``MODEL_FRICTION``: pins 0.12, shear 0.3)
     membrane_friction: float | None = None
     n_berries: int | None = None
@@ -87,9 +95,9 @@ class TaskOptions(PushSettings):
     contact_offset: float = 0.0
     jitter: float = 0.0
     seed: int = 0
-    #: the sensor's dot pattern (pins | dense) and image backend (analytic | offscreen)
-    tactile_style: str = "pins"
-    tactile_renderer: str = "analytic"
+    #: the sensor's dot pattern (dense | pins) and image backend (analytic | offscreen)
+    tactile_style: str = FINGER_DEFAULTS["dots"]
+    tactile_renderer: str = FINGER_DEFAULTS["renderer"]
 
     def __post_init__(self) -> None:
         self.check_push_settings()
@@ -147,6 +155,11 @@ class TaskOptions(PushSettings):
             seed=self.seed,
             facing=self.direction,
         )
+
+    def finger(self) -> dict[str, str]:
+        """The finger these options run on, as a dataset records it
+        (:func:`~strawpush.task.finger.finger_record`: membrane, dots, renderer)."""
+        return finger_record(self.membrane_model, self.tactile_style, self.tactile_renderer)
 
     def tactile_renderer_for(self, geometry: FingerGeometry, noise_std: float = 0.0) -> Any:
         """The sensor's renderer: ``tactile_style``'s image style (with pixel noise of

@@ -6,7 +6,8 @@ an :class:`EpisodeSetup` holding everything :func:`strawpush.control.run_push` n
 stops the robot):
 
 * :class:`SimRig`: the MuJoCo testbed, a fresh :class:`~strawpush.task.push.PushTask` per
-  episode, with ground truth from the physics;
+  episode on its finger (:attr:`Rig.finger`, default the new one), with ground truth from the
+  physics;
 * :class:`ReplayRig`: recorded episodes played back in lockstep (the reader of an episode file
   is passed in: the task layer reads no datasets);
 * :class:`HardwareRig`: the real Franka and tactile camera, with the operator's prompts.
@@ -39,6 +40,7 @@ from strawpush.robots.config import (
 from strawpush.robots.franka import FrankaRobot
 from strawpush.robots.replay import ReplayEpisode, ReplayRobot, ReplaySensor
 from strawpush.scene.finger import FingerGeometry
+from strawpush.task.finger import FINGER_DEFAULTS, finger_record
 from strawpush.task.push import PushTask, TaskOptions
 
 __all__ = [
@@ -82,6 +84,9 @@ class Rig(abc.ABC):
     robot_kind: str = ""
     sensor_kind: str = ""
     source: str = "sim"  # "sim" or "real": what the labels are
+    #: the simulated finger (task.finger's record), recorded with the dataset; None: not drawn
+    #: here (the images are replayed, or the real camera's)
+    finger: dict[str, str] | None = None
 
     def __enter__(self) -> Rig:
         self.open()
@@ -129,9 +134,13 @@ class SimRig(Rig):
 
     robot_kind = sensor_kind = "sim"
     source = "sim"
+    finger: dict[str, str]  # ``finger`` (membrane, dots, renderer) over FINGER_DEFAULTS
 
-    def __init__(self, sim: SimRobotConfig, sensor: SimSensorConfig):
+    def __init__(
+        self, sim: SimRobotConfig, sensor: SimSensorConfig, finger: dict[str, str] | None = None
+    ):
         self.sim, self.sensor_cfg = sim, sensor
+        self.finger = finger_record(**{**FINGER_DEFAULTS, **(finger or {})})
 
     def config(self) -> dict[str, Any]:
         return {"sim": self.sim.to_dict(), "sim_sensor": self.sensor_cfg.to_dict()}
@@ -149,6 +158,9 @@ class SimRig(Rig):
             duration=s.duration,
             hold=s.hold,
             seed=int(rng.integers(0, 2**31 - 1)),
+            membrane_model=self.finger["membrane"],
+            tactile_style=self.finger["dots"],
+            tactile_renderer=self.finger["renderer"],
         )
         return opts, rng
 
@@ -158,6 +170,7 @@ class SimRig(Rig):
         task = sim_task(opts, rng, self.sensor_cfg.noise_std)
         attrs = {
             "options": dataclasses.asdict(opts),
+            "finger": opts.finger(),
             "scene_config_kind": opts.scene,
             "trajectory": opts.trajectory,
             "direction": opts.direction,
