@@ -14,7 +14,9 @@ the simulator's ground-truth location (``gt``) and from the CLM's estimate on th
 controller, run after the trial, outside the timed control step).
 
 A trial where the stem is never touched, or whose physics fails, is marked (``status``) and left
-out of the means; the table counts them.
+out of the means; the table counts them. A trial does not warn that the weights were trained
+under other conditions (:class:`~strawpush.core.errors.TrainingConditionWarning`): the run
+does, once (:func:`strawpush.bench.run.warn_conditions`), not each of its worker processes.
 
 ``BenchConfig.delay`` (a :class:`~strawpush.core.delays.DelayConfig` as a dict; None: ``ideal``)
 runs every trial through the loop delay model (``run_push(..., delay=...)``); a trial record
@@ -33,6 +35,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -47,7 +50,7 @@ from strawpush.control.registry import is_privileged, make_controller
 from strawpush.control.runner import run_task
 from strawpush.core.config import check_int
 from strawpush.core.delays import DelayConfig, delay_from
-from strawpush.core.errors import ConfigError, PhysicsError
+from strawpush.core.errors import ConfigError, PhysicsError, TrainingConditionWarning
 from strawpush.scene.config import StemConfig
 from strawpush.task.push import PushTask, TaskOptions
 
@@ -234,7 +237,9 @@ def run_trial(spec: TrialSpec, cfg: BenchConfig, threads: int = 1) -> dict[str, 
         ctrl.attach(SimHandle.from_task(task))
     try:
         delay = None if cfg.delay is None else cfg.delay_config  # None: the ideal loop
-        log = run_task(task, ctrl, keep_images=True, delay=delay)
+        with warnings.catch_warnings():  # the run warned of them once (module docstring)
+            warnings.simplefilter("ignore", TrainingConditionWarning)
+            log = run_task(task, ctrl, keep_images=True, delay=delay)
     except PhysicsError as e:
         rec.update(status="failed", error=str(e), wall_s=time.perf_counter() - t0)
         return rec

@@ -15,6 +15,10 @@ trials through the loop delay model; a non-ideal delay is part of the folder's c
 gains must fit its horizon after the delay (:meth:`~strawpush.control.dfpc.DFPCConfig.read_frames`):
 checked before the first trial. The privileged controllers (the oracles: sim only) are marked in
 every table and file.
+
+Weights trained under another loop delay or finger than the trials run under
+(:mod:`strawpush.control.conditions`) are warned of here, once per run, before the trials; the
+trials themselves (in worker processes or not) do not repeat it.
 """
 
 from __future__ import annotations
@@ -27,18 +31,26 @@ from typing import Any
 
 from tqdm import tqdm
 
-from strawpush.bench.experiments import TABLES, BenchConfig, Case, cases_for, run_trial
+from strawpush.bench.experiments import (
+    TABLES,
+    BenchConfig,
+    Case,
+    cases_for,
+    run_trial,
+    trial_options,
+)
 from strawpush.bench.report import write_report
 from strawpush.bench.trials import TrialItem, item_spec, trial_items, trial_path
+from strawpush.control.conditions import finger_of
 from strawpush.control.dfpc import DFPCConfig
-from strawpush.control.registry import CONTROLLERS, make_controller
+from strawpush.control.registry import CONTROLLERS, make_controller, weights_warner
 from strawpush.core.delays import delay_from
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.core.files import make_dir, plain, read_json, write_json_atomic
 from strawpush.core.parallel import run_tasks
 from strawpush.models.weights import DEFAULT_CLM_WEIGHTS, DEFAULT_TFM_WEIGHTS
 
-__all__ = ["TRIAL_REMEDY", "bench_config", "parse_settings", "run_bench"]
+__all__ = ["TRIAL_REMEDY", "bench_config", "parse_settings", "run_bench", "warn_conditions"]
 
 # --------------------------------------------------------------------------------------------
 # workers (top-level, picklable: strawpush.core.parallel.run_tasks)
@@ -136,6 +148,19 @@ def _check_controllers(cfg: BenchConfig) -> None:
             )
 
 
+def warn_conditions(cfgs: Sequence[BenchConfig], cases: Sequence[Case]) -> list[str]:
+    """Warn (:class:`~strawpush.core.errors.TrainingConditionWarning`) once for each weights'
+    training condition that the trials of ``cfgs`` (one benchmark, or a sweep's points: the same
+    weights) run outside of: their loop delay, and the finger of their scene; the messages."""
+    if not cfgs or not cases:
+        return []
+    warner = weights_warner(list(cfgs[0].controllers), clm=cfgs[0].clm, tfm=cfgs[0].tfm)
+    out: list[str] = []
+    for cfg in cfgs:
+        out += warner.check(cfg.delay_config, finger_of(trial_options(cases[0], 0, cfg)))
+    return out
+
+
 def _run_trials(
     out: Path,
     cfg: BenchConfig,
@@ -195,6 +220,7 @@ def run_bench(
     meta = out / "bench_config.json"
     write_json_atomic(meta, _check_resume(meta, ident))
     items = trial_items(cases, list(cfg.controllers), cfg.trials, tables)
+    warn_conditions([cfg], cases)
     records = _run_trials(
         out, cfg, items, progress, backend=backend, workers=workers, address=address
     )

@@ -29,6 +29,7 @@ from tqdm import tqdm
 
 from strawpush.bench.experiments import BenchConfig, cases_for, run_trial
 from strawpush.bench.report import aggregate
+from strawpush.bench.run import warn_conditions
 from strawpush.bench.trials import item_spec, trial_items, trial_path
 from strawpush.control.registry import make_controller
 from strawpush.core.config import check_int
@@ -303,6 +304,7 @@ def run_sweep(
     ):
         raise ConfigError(f"{out} holds another sweep; use a new output folder", param="out")
     write_json_atomic(prev, [c.__dict__ for c in cfgs])
+    warn_conditions(cfgs, cases_for(tables, zones))  # once for the sweep, not per point
     recs = _run_points(
         out,
         cfgs,

@@ -5,7 +5,9 @@ with typed options, which argparse covers without another dependency. Each comma
 (``strawpush/cli/<command>.py``) has ``register(subparsers)``, which adds its parser and sets
 ``handler`` (a function of the parsed arguments returning the exit code). The library raises errors
 that name its parameters (:class:`~strawpush.core.errors.ConfigError` ``.param``); :func:`main`
-prints them with the command's flag.
+prints them with the command's flag. A :class:`~strawpush.core.errors.TrainingConditionWarning`
+(weights run under another loop or finger than they were trained under) is printed as one
+``strawpush COMMAND: warning: ...`` line, each distinct message once.
 """
 
 from __future__ import annotations
@@ -14,8 +16,10 @@ import argparse
 import importlib
 import os
 import sys
+import warnings
+from typing import Any
 
-from strawpush.core.errors import ConfigError, StrawpushError
+from strawpush.core.errors import ConfigError, StrawpushError, TrainingConditionWarning
 
 __all__ = ["COMMANDS", "main"]
 
@@ -62,6 +66,22 @@ def _flag_of(parser: argparse.ArgumentParser, args: argparse.Namespace, param: s
     return None
 
 
+def _condition_printer(command: str) -> Any:
+    """A ``warnings.showwarning`` that prints each distinct TrainingConditionWarning once, on
+    one line, and hands every other warning to the one it replaces."""
+    shown: set[str] = set()
+    previous = warnings.showwarning
+
+    def show(message: Any, category: Any, filename: str, lineno: int, *rest: Any) -> None:
+        if not issubclass(category, TrainingConditionWarning):
+            previous(message, category, filename, lineno, *rest)
+        elif str(message) not in shown:
+            shown.add(str(message))
+            print(f"strawpush {command}: warning: {message}", file=sys.stderr)
+
+    return show
+
+
 def main(argv: list[str] | None = None) -> int:
     # MuJoCo picks its offscreen OpenGL backend when it is imported (the command modules import
     # it): EGL unless the caller chose one, so `strawpush snapshot` renders without a display
@@ -69,7 +89,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.handler(args) or 0)
+        with warnings.catch_warnings():  # restores the printer on the way out
+            warnings.showwarning = _condition_printer(args.command)
+            return int(args.handler(args) or 0)
     except StrawpushError as e:
         where = ""
         if isinstance(e, ConfigError) and e.param:

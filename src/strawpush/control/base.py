@@ -48,7 +48,12 @@ class ControlContext:
     loop's delays (:class:`~strawpush.core.delays.DelayConfig`): the image of step ``k`` shows the
     membrane ``delay.sensing_frames`` frames ago and the action decided on it takes effect
     ``delay.compute_frames`` frames later (``delay.total_frames`` in all; jitter and a
-    timing-derived compute delay come on top).
+    timing-derived compute delay come on top). ``loop``: what runs the loop - ``"sim"`` (the
+    simulated loop: ``delay`` is all of its delay), ``"real"`` (the real robot and camera: their
+    own delays, not modelled) or ``"replay"``. ``finger``: the simulated finger the images come
+    from (``membrane`` / ``dots`` / ``renderer``, :mod:`strawpush.task.finger`), None when not
+    known (the real sensor, a replay). The last two are for :mod:`~strawpush.control.conditions`
+    (do the weights run under what they were trained under?).
     """
 
     reference_image: np.ndarray
@@ -57,6 +62,8 @@ class ControlContext:
     dt: float = 1.0 / C.TACTILE_FPS
     extra: dict = field(default_factory=dict)
     delay: DelayConfig = field(default_factory=lambda: delay_from(None))
+    loop: str = "sim"
+    finger: dict | None = None
 
 
 class ControlObservation(NamedTuple):

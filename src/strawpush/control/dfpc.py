@@ -23,6 +23,12 @@ prediction of frame ``t + D + i`` (and ``e_0`` that of ``t + D``; the current fr
 read past the horizon is a ConfigError naming ``delay`` (:meth:`DFPCConfig.read_frames`). With
 the ``ideal`` profile (``D = 0``) nothing changes.
 
+**Training conditions.** On :meth:`DFPCController.reset` the weights' ``trained_on`` records
+are compared with the push's loop and finger (:mod:`strawpush.control.conditions`: the TFM's
+delay and finger, the CLM's finger); a mismatch warns once per controller and condition
+(:class:`~strawpush.core.errors.TrainingConditionWarning`). :attr:`DFPCController.trained_on`
+holds the records (None: not recorded).
+
 ``backend``: where the TFM + CLM inference runs once the controller is running - ``"torch"``
 (:class:`~strawpush.models.tfm.TFMPredictor` + :class:`ContactEstimator`), ``"onnxruntime"``
 (the same computation as one ONNX Runtime graph per step,
@@ -40,6 +46,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from strawpush.control.base import ControlContext, Controller, ControlObservation
+from strawpush.control.conditions import ConditionWarner, trained_model
 from strawpush.control.pd import ReferenceTracker
 from strawpush.control.perception import ContactEstimator, check_backend, onnx_or_none
 from strawpush.core.config import Config, setting
@@ -175,6 +182,10 @@ class DFPCController(Controller):
         is_predictor = all(hasattr(tfm, a) for a in ("observe", "predict", "reset", "ready"))
         self.predictor = tfm if is_predictor else TFMPredictor(tfm)
         self.tracker = ReferenceTracker(self.estimator, cfg.settle, cfg.ref_frames)
+        #: the weights' training conditions, checked against each push's (module docstring)
+        self.conditions = ConditionWarner(
+            [trained_model("TFM", self.predictor), trained_model("CLM", self.estimator)]
+        )
         self._kp, self._kd = np.asarray(cfg.kp), np.asarray(cfg.kd)
         self._read = self._read_steps(cfg)
         self.last_prediction_mm = np.full(cfg.horizon, np.nan)
@@ -215,9 +226,15 @@ class DFPCController(Controller):
         self._step, self._read, self.shift = self._steps[shift], read, shift
         self.backend = "torch" if self._step is None else "onnxruntime"
 
+    @property
+    def trained_on(self) -> dict[str, dict | None]:
+        """``{"tfm": ..., "clm": ...}``: what the weights were trained under (None: unknown)."""
+        return self.conditions.trained_on
+
     def reset(self, context: ControlContext) -> None:
         super().reset(context)
         self._set_shift(context_delay(context).total_frames)
+        self.conditions.check_context(context)
         self.estimator.set_reference(context.reference_image)
         self.tracker.reset()
         self.predictor.reset()

@@ -41,6 +41,7 @@ import mujoco
 import numpy as np
 
 from strawpush.control.base import ControlContext, Controller, ControlObservation
+from strawpush.control.conditions import ConditionWarner, trained_model
 from strawpush.control.dfpc import DFPCConfig, context_delay
 from strawpush.control.pd import ReferenceTracker
 from strawpush.control.perception import ContactEstimator
@@ -287,9 +288,12 @@ class OracleFrames(OracleController):
             clm if isinstance(clm, ContactEstimator) else ContactEstimator(clm, backend=cfg.backend)
         )
         self.tracker = ReferenceTracker(self.estimator, cfg.settle, cfg.ref_frames)
+        #: the CLM's training finger, checked against each push's (control.conditions)
+        self.conditions = ConditionWarner([trained_model("CLM", self.estimator)])
 
     def reset(self, context: ControlContext) -> None:
         super().reset(context)
+        self.conditions.check_context(context)
         if self.sim.render is None:
             raise ConfigError(
                 "oracle_frames renders the true future frames: its SimHandle needs render",

@@ -11,6 +11,10 @@ tip toward the stem and pushes the contact back. ``s_ref`` is the mean CLM estim
 a contact barely deform the membrane and are read poorly); the rate is 0 until then. The
 authors' gains are ``kp = 10``, ``kd = kp / 8``; the tuned defaults and how they were found are in
 docs/controllers.md.
+
+On :meth:`PDController.reset` the CLM's ``trained_on`` finger is compared with the push's
+(:mod:`strawpush.control.conditions`; the CLM reads each frame on its own, so its training
+loop's delay is not compared): a mismatch warns once per controller and finger.
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from strawpush.control.base import ControlContext, Controller, ControlObservation
+from strawpush.control.conditions import ConditionWarner, trained_model
 from strawpush.control.perception import ContactEstimator, check_backend
 from strawpush.core.config import Config, setting
 
@@ -96,10 +101,18 @@ class PDController(Controller):
         #: where the CLM runs: "torch" or "onnxruntime"
         self.backend = self.estimator.backend
         self.tracker = ReferenceTracker(self.estimator, cfg.settle, cfg.ref_frames)
+        #: the CLM's training conditions, checked against each push's (module docstring)
+        self.conditions = ConditionWarner([trained_model("CLM", self.estimator)])
         self._prev_e: float | None = None
+
+    @property
+    def trained_on(self) -> dict[str, dict | None]:
+        """``{"clm": ...}``: what the CLM was trained under (None: not recorded)."""
+        return self.conditions.trained_on
 
     def reset(self, context: ControlContext) -> None:
         super().reset(context)
+        self.conditions.check_context(context)
         self.estimator.set_reference(context.reference_image)
         self.tracker.reset()
         self._prev_e = None

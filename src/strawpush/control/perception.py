@@ -94,10 +94,14 @@ class ContactEstimator:
 
         from strawpush.models.clm import CLMNet, CLMPredictor  # loads torch
 
+        #: where the CLM came from and what it was trained under (``trained_on``,
+        #: :mod:`strawpush.models.trained_on`; None: not recorded, or a CLMNet given)
+        self.source, self.trained_on = "the given CLM", None
         if isinstance(clm, CLMNet):
             net = clm
         elif clm is None or isinstance(clm, (str, Path)):
-            net = CLMPredictor(clm).model
+            loaded = CLMPredictor(clm)
+            net, self.source, self.trained_on = loaded.model, loaded.source, loaded.trained_on
         else:
             raise ConfigError(
                 f"clm must be a run folder, a .pt file, a CLMNet or None, got {type(clm).__name__}"

@@ -17,6 +17,11 @@ jitter, the robot's actuation lag), and the residual decided at step ``k`` is qu
 effect at step ``k + d`` (``d``: ``compute_frames``, or ``ceil(compute time / dt)`` with
 ``compute_from_timing``); until the first one arrives the residual is 0. The reference twist is
 not delayed: it is the pre-planned push. The controller reads the delay as ``context.delay``.
+
+``finger`` (membrane / dots / renderer; :func:`run_task` gives the task's) and the kind of loop
+(``"real"`` on the Franka or the camera, ``"replay"`` on a replayed episode, else ``"sim"``)
+reach the controller as ``context.finger`` / ``context.loop``: a learned controller warns when
+its weights were trained under another loop or finger (:mod:`strawpush.control.conditions`).
 """
 
 from __future__ import annotations
@@ -29,12 +34,16 @@ from typing import Any
 import numpy as np
 
 from strawpush.control.base import ControlContext, Controller, ControlObservation
+from strawpush.control.conditions import finger_of
 from strawpush.core import constants as C
 from strawpush.core.delays import DelayConfig, DelayLine, delay_from
 from strawpush.core.spatial import integrate_pose, residual_twist
 from strawpush.core.trajectories import Trajectory
 from strawpush.robots.base import Robot, TactileSensor
+from strawpush.robots.camera import CameraTactileSensor  # no OpenCV until a camera opens
 from strawpush.robots.delayed import with_delay
+from strawpush.robots.franka import FrankaRobot  # franky loads on connect
+from strawpush.robots.replay import ReplayRobot, ReplaySensor
 from strawpush.task.push import PushTask
 
 __all__ = ["PushLog", "run_push", "run_task"]
@@ -70,6 +79,15 @@ def _queue(queue: DelayLine[float], cfg: DelayConfig, k: int, a: float, c: float
     return queue.put(k, a, cfg.compute_delay(c, dt)) - k
 
 
+def _loop_of(robot: Robot, sensor: TactileSensor) -> str:
+    """What runs the loop (``ControlContext.loop``): "real", "replay" or "sim"."""
+    if isinstance(robot, ReplayRobot) or isinstance(sensor, ReplaySensor):
+        return "replay"
+    if isinstance(robot, FrankaRobot) or isinstance(sensor, CameraTactileSensor):
+        return "real"
+    return "sim"
+
+
 def run_push(
     robot: Robot,
     sensor: TactileSensor,
@@ -83,6 +101,7 @@ def run_push(
     period_s: float | None = None,
     on_step: Callable[[int], None] | None = None,
     delay: DelayConfig | str | dict | None = None,
+    finger: dict | None = None,
 ) -> PushLog:
     """Run ``trajectory`` with ``controller``'s residual rotation; returns the :class:`PushLog`."""
     robot._require_connected()
@@ -90,13 +109,12 @@ def run_push(
     cfg = delay_from(delay)
     n = trajectory.n_steps
     dt = 1.0 / trajectory.fps if trajectory.fps else 1.0 / C.TACTILE_FPS
-    robot, sensor = with_delay(robot, sensor, cfg, dt)
+    robot, sensor = with_delay(robot, sensor, cfg, dt)  # the real devices stay undelayed
     # extra["robot"]: the robot the loop drives (a delay model's lagged robot), read only by
     # the privileged sim oracle, so that its rollout goes through the same actuation
-    extra = {"robot": robot}
-    controller.reset(
-        ControlContext(sensor.reference(), trajectory, finger_length_mm, dt, extra, cfg)
-    )
+    ctx = ControlContext(sensor.reference(), trajectory, finger_length_mm, dt, {"robot": robot})
+    ctx.delay, ctx.loop, ctx.finger = cfg, _loop_of(robot, sensor), finger
+    controller.reset(ctx)
     queue: DelayLine[float] = DelayLine(0.0)
     decided, lag = np.zeros(n), np.zeros(n, dtype=np.int64)
     ts = np.zeros(n + 1)
@@ -159,8 +177,9 @@ def run_task(
     **kwargs: Any,
 ) -> PushLog:
     """:func:`run_push` on a simulated :class:`~strawpush.task.push.PushTask`: its robot,
-    sensor, reference push, contact line, facing and finger length; ``truth`` defaults to the
-    task's ground-truth contact state. Other keyword arguments go to :func:`run_push`."""
+    sensor, reference push, contact line, facing, finger length and finger (membrane, dots,
+    renderer); ``truth`` defaults to the task's ground-truth contact state. Other keyword
+    arguments go to :func:`run_push`."""
     return run_push(
         task.robot,
         task.sensor,
@@ -170,5 +189,5 @@ def run_task(
         facing=task.scene_config.facing,
         finger_length_mm=task.finger_length_mm,
         truth=task.physics.contact_state if truth is None else truth,
-        **kwargs,
+        **{"finger": finger_of(task.options), **kwargs},
     )

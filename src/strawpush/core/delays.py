@@ -32,6 +32,8 @@ __all__ = [
     "DelayConfig",
     "DelayLine",
     "delay_from",
+    "profile_of",
+    "same_loop",
 ]
 
 #: the longest sensing / compute delay accepted [frames] (d-FPC's horizon is 10 frames); a
@@ -102,6 +104,21 @@ class DelayConfig(Config):
         """Frames from the membrane state to the effect of the action decided on it (the
         fixed part; jitter and a timing-derived compute delay come on top)."""
         return self.sensing_frames + self.compute_frames
+
+    def describe(self) -> str:
+        """The delays in words, for messages: ``"sensing 2, compute 2 frames, jitter up to 1
+        frame, actuation lag 10 ms, dynamics factor 0.2"``; ``"no delays"`` when ideal."""
+        if self.is_ideal:
+            return "no delays"
+        compute = "compute from timing" if self.compute_from_timing else "compute"
+        parts = [f"sensing {self.sensing_frames}, {compute} {self.compute_frames} frames"]
+        if self.jitter_frames:
+            parts.append(f"jitter up to {self.jitter_frames} frame{'s' * (self.jitter_frames > 1)}")
+        if self.actuation_tau is not None:
+            parts.append(f"actuation lag {1000.0 * self.actuation_tau:g} ms")
+        if self.dynamics_factor is not None:
+            parts.append(f"dynamics factor {self.dynamics_factor:g}")
+        return ", ".join(parts)
 
     def compute_delay(self, compute_s: float, period_s: float) -> int:
         """The compute delay of one step [frames]: ``compute_frames``, or with
@@ -218,6 +235,25 @@ def delay_from(spec: Any) -> DelayConfig:
         f"a DelayConfig, got {type(spec).__name__}",
         param="delay",
     )
+
+
+def _loop_fields(d: DelayConfig) -> tuple:
+    """What makes a loop: every field but the name and the jitter's seed (another seed draws
+    other jitter from the same loop)."""
+    return tuple(getattr(d, k) for k in DelayConfig.field_names() if k not in ("name", "seed"))
+
+
+def same_loop(a: Any, b: Any) -> bool:
+    """Whether two delay specs (:func:`delay_from`'s) describe the same loop: equal in every
+    field but the name and the jitter's seed."""
+    return _loop_fields(delay_from(a)) == _loop_fields(delay_from(b))
+
+
+def profile_of(spec: Any) -> str | None:
+    """The name of the built-in profile (:data:`PROFILES`) a delay spec is the loop of
+    (:func:`same_loop`), or None (a custom loop)."""
+    d = delay_from(spec)
+    return next((n for n, p in PROFILES.items() if _loop_fields(p) == _loop_fields(d)), None)
 
 
 #: the built-in profiles; docs/delays.md cites the source of each ``lab`` number

@@ -1,4 +1,5 @@
-"""One error hierarchy for strawpush, so callers can catch everything with ``StrawpushError``."""
+"""One error hierarchy for strawpush, so callers can catch everything with ``StrawpushError``
+(and the one warning class of its own, :class:`TrainingConditionWarning`)."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ __all__ = [
     "PhysicsError",
     "SceneError",
     "StrawpushError",
+    "TrainingConditionWarning",
 ]
 
 
@@ -38,3 +40,10 @@ class PhysicsError(StrawpushError, RuntimeError):
 
 class DatasetError(StrawpushError):
     """A dataset folder or file is missing, foreign, corrupted or cannot be written."""
+
+
+class TrainingConditionWarning(UserWarning):
+    """Learned weights run under conditions other than those they were trained under: a TFM
+    trained on data recorded under another loop delay than the one it runs in, a model trained
+    on images of another finger (``trained_on`` in the weights' config,
+    :mod:`strawpush.models.trained_on`; :mod:`strawpush.control.conditions` warns)."""

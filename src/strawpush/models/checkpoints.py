@@ -6,7 +6,10 @@ A checkpoint is a ``torch.save`` dict with the tags ``format="strawpush-checkpoi
 (:func:`strawpush.models.train.train`) add the optimizer and RNG states, the epoch and the best
 validation loss (:func:`full_checkpoint`); a *slim* checkpoint (:func:`export_checkpoint`, like
 the shipped weights) holds only the tags, the config and the ``state_dict``, possibly in
-float16. Checkpoints hold tensors and plain JSON-like data only.
+float16. Checkpoints hold tensors and plain JSON-like data only. The config of a run trained
+since the record existed holds ``trained_on`` (the loop delay and finger of its data,
+:mod:`strawpush.models.trained_on`), and so does every slim export of it
+(:func:`read_trained_on`).
 
 Loading never runs code from the file: every ``torch.load`` here uses ``weights_only=True``, so a
 file that holds other Python objects (a crafted pickle) is refused with a
@@ -27,6 +30,7 @@ from strawpush import __version__
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.core.files import plain
 from strawpush.models.tasks import get_task
+from strawpush.models.weights import DEFAULT_CLM_WEIGHTS, DEFAULT_TFM_WEIGHTS
 
 __all__ = [
     "CHECKPOINT_FORMAT",
@@ -36,6 +40,7 @@ __all__ = [
     "full_checkpoint",
     "load_checkpoint",
     "read_checkpoint",
+    "read_trained_on",
     "save_atomic",
 ]
 
@@ -104,6 +109,16 @@ def read_checkpoint(path: Path | str, expected_model: str | None = None) -> dict
             f"{ck['model']!r} model or use another checkpoint"
         )
     return ck
+
+
+def read_trained_on(weights: Path | str | None, model: str) -> dict | None:
+    """The ``trained_on`` record in the config of ``weights`` (a run folder or ``.pt``; None:
+    the shipped ``model`` weights; :mod:`strawpush.models.trained_on`), or None when they have
+    none (trained before it was recorded)."""
+    if weights is None:
+        weights = DEFAULT_CLM_WEIGHTS if model == "clm" else DEFAULT_TFM_WEIGHTS
+    rec = read_checkpoint(weights, model)["config"].get("trained_on")
+    return rec if isinstance(rec, dict) else None
 
 
 def _misfit(state: dict, ref: dict) -> str | None:

@@ -31,7 +31,7 @@ from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.data.schema import IMAGE_SHAPE
 from strawpush.models.checkpoints import load_checkpoint
 from strawpush.models.sizes import check_clm_sizes
-from strawpush.models.weights import DEFAULT_CLM_WEIGHTS
+from strawpush.models.weights import DEFAULT_CLM_WEIGHTS, weights_label
 
 __all__ = ["CLMNet", "CLMPredictor", "load_clm", "predict_mm"]
 
@@ -115,6 +115,10 @@ class CLMPredictor:
             raise DatasetError(f"{path}: not a CLM")
         self.model: CLMNet = model
         self.path = path
+        #: what the weights were trained under (:mod:`strawpush.models.trained_on`; None: not
+        #: recorded) and how messages name them
+        self.trained_on: dict | None = self.config.get("trained_on")
+        self.source = weights_label(path)
         self.image_shape = tuple(self.model.image_shape)
 
     def _check(self, name: str, a: Any) -> np.ndarray:

@@ -9,8 +9,9 @@ a run folder ``RUN``:
   ``model=<task name>``; ``best.pt`` - the same for the epoch with the lowest validation loss.
   Both are written to a temporary file and renamed (``os.replace``), so either is whole
   (:mod:`strawpush.models.checkpoints`).
-* ``config.json`` - the full config; ``history.json`` - one record per finished epoch (train and
-  validation loss and figures, epoch seconds, start/end timestamps) and why training stopped.
+* ``config.json`` - the full config, with ``trained_on`` (the data's loop delay and finger:
+  :mod:`strawpush.models.trained_on`); ``history.json`` - one record per finished epoch (train
+  and validation loss and figures, epoch seconds, start/end timestamps) and why it stopped.
 
 Calling :func:`train` again on the same folder continues from ``last.pt`` (finished epochs are
 never redone; the shuffling of epoch ``e`` is seeded by ``seed`` and ``e`` and the RNG states
@@ -65,6 +66,7 @@ from strawpush.models.train_runtime import (
     set_rng_state,
     to_device,
 )
+from strawpush.models.trained_on import training_conditions
 
 __all__ = ["run_epoch", "train"]
 
@@ -349,6 +351,7 @@ def train(
     check_arguments(data, workers, max_minutes)
     torch.set_num_threads(check_threads(threads) if threads is not None else default_threads())
     cfg = make_config(task, data, overrides)
+    cfg["trained_on"] = training_conditions(cfg["data"])  # in every checkpoint and export
     out = Path(out)
     # not in a dataset folder (a run written there would change the data it reads)
     refuse_inside(out, *[d for d in data if Path(d, "meta", "info.json").is_file()], param="out")

@@ -12,7 +12,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-__all__ = ["DEFAULT_CLM_WEIGHTS", "DEFAULT_TFM_WEIGHTS", "WEIGHTS_DIR", "metadata"]
+__all__ = ["DEFAULT_CLM_WEIGHTS", "DEFAULT_TFM_WEIGHTS", "WEIGHTS_DIR", "metadata", "weights_label"]
 
 WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
 #: the shipped CLM (a slim, pruned, float16 checkpoint)
@@ -24,3 +24,9 @@ DEFAULT_TFM_WEIGHTS = WEIGHTS_DIR / "tfm_default.pt"
 def metadata(weights: Path | str) -> dict[str, Any]:
     """The metadata written beside shipped weights (``<name>.json``: commands, config, figures)."""
     return json.loads(Path(weights).with_suffix(".json").read_text())
+
+
+def weights_label(path: Path | str) -> str:
+    """How a message names weights: a shipped file by its name, others by their path."""
+    p = Path(path)
+    return p.name if p.resolve().parent == WEIGHTS_DIR else str(p)

@@ -1,0 +1,183 @@
+"""Learned weights run under the conditions they were trained under? Warn once if not.
+
+A controller's weights carry ``trained_on`` (:mod:`strawpush.models.trained_on`: the loop delay
+and the finger of their training data). :class:`ConditionWarner` compares it with what a push
+runs under - the loop's delay (``ControlContext.delay``) and finger (``ControlContext.finger``)
+- and warns with one :class:`~strawpush.core.errors.TrainingConditionWarning` per controller
+and condition (the first push under it; not every push), naming both sides.
+
+What is compared, per model:
+
+* **TFM: the delay and the finger.** The TFM predicts the frames a loop records after the
+  planned poses; a sensing delay, a compute delay and the arm's lag change what follows what,
+  so its predictions assume the training loop's lag. Compared in the fields of
+  :func:`~strawpush.core.delays.same_loop` (not the name, not the jitter's seed).
+* **CLM: the finger only.** The CLM reads each frame on its own (the image -> the location
+  shown in it); when a frame arrives does not change what it shows, so the delay is not
+  compared. A different membrane, dot pattern or renderer makes other images of the same
+  contact.
+
+Nothing is compared (no warning) when it is not known: weights without a record (trained
+before it existed: the shipped weights of the time), a record without a loop (a CLM on
+calibration sets) or of the real loop (its delays are not modelled), a loop that is not
+simulated (``ControlContext.loop``: the real robot, a replay) or a finger the push does not
+name (``ControlContext.finger`` None: the real sensor, a replay, ``record`` on the sim rig).
+Weights trained on folders that disagree (``mixed``) warn when the push matches none of them.
+"""
+
+from __future__ import annotations
+
+import json
+import warnings
+from collections.abc import Iterable
+from typing import Any, NamedTuple
+
+from strawpush.core.delays import delay_from, profile_of, same_loop
+from strawpush.core.errors import TrainingConditionWarning
+
+__all__ = [
+    "CONSEQUENCE",
+    "ConditionWarner",
+    "TrainedModel",
+    "finger_of",
+    "mismatches",
+    "trained_model",
+]
+
+#: what a mismatch means, per model and condition
+CONSEQUENCE = {
+    ("TFM", "delay"): "its predictions assume the training loop's lag",
+    ("TFM", "finger"): "its predictions assume the training finger's images",
+    ("CLM", "finger"): "its readings assume the training finger's images",
+}
+#: what each model is compared in (module docstring)
+CHECKS = {"TFM": ("delay", "finger"), "CLM": ("finger",)}
+
+
+class TrainedModel(NamedTuple):
+    """A model a controller runs: ``role`` ("TFM" | "CLM"), ``source`` (the weights, as a
+    message names them) and its ``trained_on`` record (None: not recorded)."""
+
+    role: str
+    source: str
+    trained_on: dict | None
+
+
+def trained_model(role: str, model: Any) -> TrainedModel:
+    """The :class:`TrainedModel` of a loaded model (a ``TFMPredictor``, a ``ContactEstimator``:
+    their ``source`` and ``trained_on``; anything else, a test double, has no record)."""
+    source = str(getattr(model, "source", f"the given {role}"))
+    rec = getattr(model, "trained_on", None)
+    return TrainedModel(role, source, rec if isinstance(rec, dict) else None)
+
+
+def finger_of(options: Any) -> dict[str, str] | None:
+    """The finger a task's options run on (``membrane_model``, ``tactile_style``,
+    ``tactile_renderer`` as membrane, dots, renderer); None when they do not say."""
+    keys = {"membrane": "membrane_model", "dots": "tactile_style", "renderer": "tactile_renderer"}
+    got = {k: getattr(options, a, None) for k, a in keys.items()}
+    return None if any(v is None for v in got.values()) else {k: str(v) for k, v in got.items()}
+
+
+def _loop_words(delay: Any) -> str:
+    d = delay_from(delay)
+    return f"'{profile_of(d) or 'custom'}' ({d.describe()})"
+
+
+def _finger_words(finger: dict) -> str:
+    return f"membrane {finger['membrane']}, dots {finger['dots']}, renderer {finger['renderer']}"
+
+
+def _trained(rec: dict, what: str) -> list[tuple[str, Any]]:
+    """(folder, value) of each known training condition ``what`` ("delay" or "finger")."""
+    if what not in rec.get("mixed", []):
+        value = rec.get(what)
+        return [] if value is None else [("", value)]
+    return [
+        (str(f.get("data", "")), f[what])
+        for f in rec.get("folders", [])
+        if f.get(what) is not None and (what == "finger" or f.get("kind") == "push")
+    ]
+
+
+def _message(model: TrainedModel, what: str, trained: list, running: Any) -> str:
+    words = _loop_words if what == "delay" else _finger_words
+    groups: dict[str, list[str]] = {}  # the words of each trained value: its folders
+    for folder, value in trained:
+        groups.setdefault(words(value), []).append(folder)
+    if len(groups) == 1:
+        was = next(iter(groups))
+        text = f"the {was} loop" if what == "delay" else f"the finger ({was})"
+    else:
+        each = "; ".join(f"{w} in {', '.join(fs)}" for w, fs in groups.items())
+        text = f"several loops ({each})" if what == "delay" else f"several fingers ({each})"
+    if what == "delay":
+        text = f"data recorded under {text} but runs under {words(running)}"
+    else:
+        text = f"images of {text} but runs on the finger ({words(running)})"
+    return (
+        f"the {model.role} in {model.source} was trained on {text}; "
+        f"{CONSEQUENCE[(model.role, what)]}"
+    )
+
+
+def mismatches(
+    model: TrainedModel, delay: Any, finger: dict | None = None, loop: str = "sim"
+) -> list[tuple[tuple, str]]:
+    """(key, message) of each condition ``model`` runs under other than it was trained under
+    (``delay``: the push's loop delay, a :func:`~strawpush.core.delays.delay_from` spec, on a
+    ``loop`` "sim" | "real" | "replay"; ``finger``: membrane/dots/renderer or None)."""
+    rec = model.trained_on
+    if not isinstance(rec, dict):
+        return []
+    out = []
+    for what in CHECKS.get(model.role, ()):
+        if what == "delay":
+            if loop != "sim":
+                continue
+            trained = [(f, d) for f, d in _trained(rec, "delay") if isinstance(d, dict)]
+            running: Any = delay_from(delay)
+            if not trained or any(same_loop(d, running) for _, d in trained):
+                continue
+            key_of = json.dumps(running.to_dict(), sort_keys=True)
+        else:
+            trained = _trained(rec, "finger")
+            running = finger
+            if finger is None or not trained or any(f == finger for _, f in trained):
+                continue
+            key_of = json.dumps(finger, sort_keys=True)
+        key = (model.role, model.source, what, key_of)
+        out.append((key, _message(model, what, trained, running)))
+    return out
+
+
+class ConditionWarner:
+    """Warns once per condition (:func:`mismatches`) over the life of one controller."""
+
+    def __init__(self, models: Iterable[TrainedModel]):
+        self.models = list(models)
+        self._warned: set[tuple] = set()
+
+    @property
+    def trained_on(self) -> dict[str, dict | None]:
+        """Each model's record by role (None: not recorded)."""
+        return {m.role.lower(): m.trained_on for m in self.models}
+
+    def check(self, delay: Any, finger: dict | None = None, loop: str = "sim") -> list[str]:
+        """Warn of each mismatch not warned of before; returns the new messages."""
+        new = []
+        for m in self.models:
+            for key, msg in mismatches(m, delay, finger, loop):
+                if key not in self._warned:
+                    self._warned.add(key)
+                    warnings.warn(msg, TrainingConditionWarning, stacklevel=3)
+                    new.append(msg)
+        return new
+
+    def check_context(self, context: Any) -> list[str]:
+        """:meth:`check` for a push's :class:`~strawpush.control.base.ControlContext`."""
+        return self.check(
+            getattr(context, "delay", None),
+            getattr(context, "finger", None),
+            getattr(context, "loop", "sim"),
+        )

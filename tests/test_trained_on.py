@@ -1,0 +1,213 @@
+"""Weights remember the loop and finger they were trained under (``trained_on``) and warn once
+when a controller runs them under other ones (strawpush.models.trained_on,
+strawpush.control.conditions)."""
+
+from __future__ import annotations
+
+import json
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from strawpush.core.delays import PROFILES, delay_from
+from strawpush.core.errors import TrainingConditionWarning
+from strawpush.core.trajectories import linear_push
+from strawpush.data import Dataset
+from strawpush.data.stats import compute_stats
+from strawpush.models.trained_on import LEGACY_FINGER, training_conditions
+
+torch = pytest.importorskip("torch")
+
+from strawpush.control.base import ControlContext  # noqa: E402
+from strawpush.control.conditions import ConditionWarner, TrainedModel, finger_of  # noqa: E402
+from strawpush.control.dfpc import DFPCConfig, DFPCController  # noqa: E402
+from strawpush.control.pd import PDController  # noqa: E402
+from strawpush.models import train  # noqa: E402
+from strawpush.models.checkpoints import export_checkpoint, read_trained_on  # noqa: E402
+from strawpush.models.clm_task import CLMTask  # noqa: E402
+from strawpush.models.tfm_task import TFMTask  # noqa: E402
+from synthetic_data import PUSH_EPISODES, make_clm, push_episode  # noqa: E402
+
+TFM_TINY = {
+    "enc_channels": (4, 8),
+    "hidden": (8,),
+    "dec_channels": (8, 4),
+    "context": 2,
+    "horizon": 5,
+    "stride": 8,
+    "batch": 4,
+    "epochs": 1,
+}
+CLM_TINY = {"hidden": [32, 8], "channels": [4, 8], "batch": 16, "clm_repeat": 1, "epochs": 1}
+SHEAR = {"membrane": "shear", "dots": "dense", "renderer": "analytic"}
+
+
+def quiet(_msg: str) -> None:
+    pass
+
+
+def push_set(root: Path, **config) -> Path:
+    """A small push set whose info.json config holds ``config`` (e.g. delay="lab")."""
+    ds = Dataset.create(root, "push", {"synthetic": True, **config}, fps=60.0)
+    for i, (n, fc, z, d) in enumerate(PUSH_EPISODES):
+        meta = {"delay": delay_from(config["delay"]).to_dict()} if "delay" in config else {}
+        ds.write_item(i, push_episode(n, fc, z, d), {"seed": i, "initial_zone": z, **meta})
+    ds.write_stats(compute_stats(ds))
+    return ds.root
+
+
+@pytest.fixture(scope="module")
+def sets(tmp_path_factory):
+    base = tmp_path_factory.mktemp("conditions")
+    return {
+        "lab": push_set(base / "lab", delay="lab"),
+        "ideal": push_set(base / "ideal"),
+        "shear": push_set(base / "shear", **SHEAR),
+        "real": push_set(base / "real", recorder="record/v1", robot="franka", sensor="camera"),
+        "clm": make_clm(base / "clm", shards=(40, 40)).root,
+    }
+
+
+@pytest.fixture(scope="module")
+def lab_tfm(sets, tmp_path_factory):
+    """A tiny TFM run trained on the lab set."""
+    out = tmp_path_factory.mktemp("runs") / "tfm_lab"
+    train.train(TFMTask(), [sets["lab"]], out, TFM_TINY, threads=1, progress=False, log=quiet)
+    return out
+
+
+def dfpc(tfm, **over) -> DFPCController:
+    """d-FPC on ``tfm`` (horizon 5: its gain on t+1, so lab's 4 frames of delay still fit) and
+    the shipped CLM, in PyTorch (no ONNX export)."""
+    kp = (1.0, 0.0, 0.0, 0.0, 0.0)
+    cfg = DFPCConfig(horizon=5, kp=kp, kd=(0.0,) * 5, backend="torch", **over)
+    return DFPCController(cfg, tfm=tfm)
+
+
+def context(delay=None, finger=None, loop="sim") -> ControlContext:
+    traj = linear_push(np.array([0.5, 0.0, 0.4, 0.0, 0.0, 0.0]), distance=0.02, duration=0.2)
+    ref = np.full((64, 64, 3), 100, np.uint8)
+    ctx = ControlContext(ref, traj, delay=delay_from(delay), finger=finger)
+    ctx.loop = loop
+    return ctx
+
+
+def resets(ctrl, *contexts) -> list[str]:
+    """The TrainingConditionWarnings of resetting ``ctrl`` for each context (all shown)."""
+    with warnings.catch_warnings(record=True) as got:
+        warnings.simplefilter("always")
+        for ctx in contexts:
+            ctrl.reset(ctx)
+    return [str(w.message) for w in got if issubclass(w.category, TrainingConditionWarning)]
+
+
+# --- the record -------------------------------------------------------------------------------
+def test_training_records_the_loop_and_finger_in_every_checkpoint(lab_tfm, sets, tmp_path):
+    cfg = json.loads((lab_tfm / "config.json").read_text())
+    rec = cfg["trained_on"]
+    assert rec["delay_profile"] == "lab" and rec["delay"] == PROFILES["lab"].to_dict()
+    assert rec["finger"] == LEGACY_FINGER  # the set records no finger: the old one
+    assert rec["mixed"] == [] and [f["data"] for f in rec["folders"]] == cfg["data"]
+    for name in ("best.pt", "last.pt"):
+        assert torch.load(lab_tfm / name, weights_only=True)["config"]["trained_on"] == rec
+    export_checkpoint(lab_tfm, tmp_path / "slim.pt", "tfm")
+    assert read_trained_on(tmp_path / "slim.pt", "tfm") == rec
+    assert dfpc(tmp_path / "slim.pt").trained_on["tfm"] == rec
+    # the shipped weights predate the record: unknown, not a mismatch
+    assert read_trained_on(None, "tfm") is None and read_trained_on(None, "clm") is None
+
+
+def test_a_recorded_finger_and_a_real_loop(sets):
+    shear = training_conditions([sets["shear"]])
+    assert shear["finger"] == SHEAR and shear["delay_profile"] == "ideal"
+    real = training_conditions([sets["real"]])
+    assert real["delay"] is None and real["delay_profile"] == "real" and real["finger"] is None
+    # a calibration set has no loop: the push set's loop is the run's, not a mix
+    both = training_conditions([sets["clm"], sets["lab"]])
+    assert both["delay_profile"] == "lab" and both["mixed"] == []
+    assert training_conditions([sets["clm"]])["delay_profile"] is None
+
+
+def test_folders_that_disagree_are_recorded_as_mixed(sets):
+    rec = training_conditions([sets["ideal"], sets["lab"], sets["shear"]])
+    assert rec["delay_profile"] == "mixed" and rec["delay"] is None and rec["finger"] is None
+    assert rec["mixed"] == ["delay", "finger"]
+    assert [f["delay_profile"] for f in rec["folders"]] == ["ideal", "lab", "ideal"]
+    assert [f["finger"] for f in rec["folders"]] == [LEGACY_FINGER, LEGACY_FINGER, SHEAR]
+    # a controller on such weights warns only where the push matches none of the folders
+    w = ConditionWarner([TrainedModel("TFM", "mixed.pt", rec)])
+    assert w.check("ideal", LEGACY_FINGER) == [] and w.check("lab", SHEAR) == []
+    with pytest.warns(TrainingConditionWarning) as got:
+        (msg,) = w.check("lab,compute_frames=4")
+    assert len(got) == 1 and str(got[0].message) == msg
+    ideal, lab, shear = (str(sets[k]) for k in ("ideal", "lab", "shear"))
+    assert f"under several loops ('ideal' (no delays) in {ideal}, {shear}; 'lab' (" in msg
+    assert f"in {lab}) but runs under 'custom' (sensing 2, compute 4 frames" in msg
+
+
+def test_a_run_begun_before_the_record_resumes_and_gets_one(sets, tmp_path):
+    out = tmp_path / "clm"
+    run = {**CLM_TINY, "noise_grey": 0.0}
+    train.train(CLMTask(), [sets["clm"]], out, run, threads=1, progress=False, log=quiet)
+    for name in ("last.pt", "best.pt"):  # as an older strawpush wrote them
+        ck = torch.load(out / name, weights_only=True)
+        del ck["config"]["trained_on"]
+        torch.save(ck, out / name)
+    s = train.train(
+        CLMTask(), [sets["clm"]], out, {**run, "epochs": 2}, threads=1, progress=False, log=quiet
+    )
+    assert s["resumed_from"] == 1 and s["epochs_done"] == 2
+    assert read_trained_on(out / "last.pt", "clm")["finger"] == LEGACY_FINGER
+
+
+# --- the warning ------------------------------------------------------------------------------
+def test_dfpc_warns_once_under_another_loop_naming_both(lab_tfm):
+    ctrl = dfpc(lab_tfm)
+    got = resets(ctrl, context("ideal"), context("ideal"), context("lab"))
+    assert len(got) == 1, got
+    (msg,) = got
+    assert msg.startswith(f"the TFM in {lab_tfm} was trained on data recorded under the 'lab' ")
+    assert "sensing 2, compute 2 frames, jitter up to 1 frame" in msg
+    assert "runs under 'ideal' (no delays)" in msg and "training loop's lag" in msg
+    # another delay is another condition: warned of once too
+    assert len(resets(ctrl, context("sensing_frames=1"), context("sensing_frames=1"))) == 1
+
+
+def test_no_warning_under_the_training_loop_or_without_a_record(lab_tfm, tmp_path):
+    assert resets(dfpc(lab_tfm), context("lab"), context("lab,seed=5")) == []
+    # the real robot's loop (its own delays, not modelled) is not compared
+    assert resets(dfpc(lab_tfm), context("ideal", loop="real")) == []
+    ck = torch.load(lab_tfm / "best.pt", weights_only=True)
+    del ck["config"]["trained_on"]
+    torch.save(ck, tmp_path / "old.pt")
+    old = dfpc(tmp_path / "old.pt")
+    assert old.trained_on == {"tfm": None, "clm": None}
+    assert resets(old, context("ideal"), context("lab", finger=SHEAR)) == []
+    shipped = dfpc(None)  # the shipped TFM and CLM: no record, no warning
+    assert shipped.trained_on == {"tfm": None, "clm": None}
+    assert resets(shipped, context("lab", finger=SHEAR)) == []
+
+
+def test_a_finger_mismatch_warns_the_tfm_and_the_clm_reader(lab_tfm, sets, tmp_path):
+    assert resets(dfpc(lab_tfm), context("lab", finger=LEGACY_FINGER)) == []
+    (msg,) = resets(dfpc(lab_tfm), context("lab", finger=SHEAR), context("lab", finger=SHEAR))
+    assert "membrane pins, dots pins" in msg and "membrane shear, dots dense" in msg
+    out = tmp_path / "clm"
+    run = {**CLM_TINY, "noise_grey": 0.0}
+    train.train(CLMTask(), [sets["clm"]], out, run, threads=1, progress=False, log=quiet)
+    pd = PDController(clm=out, backend="torch")
+    assert pd.trained_on["clm"]["finger"] == LEGACY_FINGER
+    # the CLM reads each frame on its own: its training loop is not compared, its finger is
+    assert resets(pd, context("lab"), context("ideal", finger=LEGACY_FINGER)) == []
+    (msg,) = resets(pd, context("ideal", finger=SHEAR), context("lab", finger=SHEAR))
+    assert msg.startswith(f"the CLM in {out} was trained on images of the finger")
+
+
+def test_finger_of_task_options():
+    from strawpush.task.push import TaskOptions
+
+    o = TaskOptions(membrane_model="shear", tactile_style="dense")
+    assert finger_of(o) == {"membrane": "shear", "dots": "dense", "renderer": "analytic"}
+    assert finger_of(object()) is None
