@@ -17,7 +17,7 @@ torch = pytest.importorskip("torch")
 from strawpush.models import train as T  # noqa: E402
 from strawpush.models.checkpoints import load_checkpoint  # noqa: E402
 from strawpush.models.clm import CLMNet, CLMPredictor, predict_mm  # noqa: E402
-from strawpush.models.clm_task import CLMTask  # noqa: E402
+from strawpush.models.clm_task import TARGET_MAE_MM, CLMTask  # noqa: E402
 from strawpush.models.evaluate import evaluate_run  # noqa: E402
 from strawpush.models.weights import DEFAULT_CLM_WEIGHTS  # noqa: E402
 from synthetic_data import make_clm, make_push  # noqa: E402
@@ -174,6 +174,16 @@ def test_figures_per_zone():
     assert f["zones"]["3"]["mae_mm"] == pytest.approx(0.5)
     assert f["zones"]["1"]["mae_mm"] == pytest.approx(1.5)
     assert f["meets_target"] is False
+
+
+@pytest.mark.parametrize(("worst_mm", "met"), [(0.45, True), (0.5, True), (0.55, False)])
+def test_the_target_is_half_a_millimetre_in_every_zone(worst_mm, met):
+    assert TARGET_MAE_MM == 0.5
+    true = np.array([20.0, 25.0, 37.0, 50.0, 55.0])  # zones 2, 2, 3, 1, 1
+    pred = true + np.array([0.3, -0.3, worst_mm, 0.4, -0.4])  # the centre zone's error varies
+    f = CLMTask.figures(pred, true, baseline_mm=37.0)
+    assert f["zones"]["3"]["mae_mm"] == pytest.approx(worst_mm)
+    assert f["meets_target"] is met
 
 
 # ------------------------------------------------------------------------------------------------

@@ -2,7 +2,9 @@
 in-memory samples, the loss, and the evaluation in mm per contact zone (with a scatter plot).
 
 It trains on CLM calibration sets and/or the in-contact frames of push sets
-(``CLMDataset(source="auto")``) and evaluates MAE / max error in mm overall and per zone.
+(``CLMDataset(source="auto")``) and evaluates MAE / max error in mm overall and per zone, and
+whether the target - MAE <= :data:`TARGET_MAE_MM` (0.5 mm) in every zone of every folder - is
+met.
 """
 
 from __future__ import annotations
@@ -24,8 +26,9 @@ from strawpush.scene.finger import FingerGeometry, zone_of
 
 __all__ = ["TARGET_MAE_MM", "ZONES", "CLMTask"]
 
-#: The accuracy we aim for on held-out data, in every zone [mm].
-TARGET_MAE_MM = 1.0
+#: The accuracy we aim for on held-out data: the MAE in every zone of every folder [mm] (was
+#: 1 mm, which the shipped CLM met; 0.5 mm since, which it misses in zones 1 and 2)
+TARGET_MAE_MM = 0.5
 ZONES = (1, 2, 3)
 _ZONE_NAMES = {1: "1 (mid-tip)", 2: "2 (mid-base)", 3: "3 (centre)"}
 _ZONE_COLOURS = {1: "tab:red", 2: "tab:blue", 3: "tab:green"}
@@ -130,7 +133,8 @@ class CLMTask:
 
     @staticmethod
     def figures(pred_mm: np.ndarray, true_mm: np.ndarray, baseline_mm: float) -> dict:
-        """MAE / max / RMSE / bias [mm] overall and per zone, and the constant baseline's MAE."""
+        """MAE / max / RMSE / bias [mm] overall and per zone, the constant baseline's MAE, and
+        ``meets_target``: every zone's MAE <= :data:`TARGET_MAE_MM`."""
         g = FingerGeometry()
         zones = np.array([zone_of(g, float(t) / 1000.0) for t in true_mm], dtype=int)
         err = pred_mm - true_mm
