@@ -18,7 +18,7 @@ from strawpush.collect import generate_clm as G
 from strawpush.collect.clm_plan import ClmConfig
 from strawpush.collect.clm_rig import CalibrationRig
 from strawpush.collect.generate_push import GeneratorConfig, make_episode
-from strawpush.core.errors import ConfigError
+from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.data.store import Dataset
 from strawpush.scene.config import MembraneConfig
 from strawpush.sim.tactile import TactileRenderer, TactileStyle
@@ -244,6 +244,30 @@ def test_bench_takes_the_image_options_as_scene_settings():
     assert cfg.scene == {"tactile_style": "dense"} and cfg.controllers == {"open_loop": {}}
     with pytest.raises(ConfigError, match="tactile_renderer must be one of analytic, offscreen"):
         BenchConfig(scene={"tactile_renderer": "zebra"})
+
+
+def test_a_bench_folder_records_its_finger_and_refuses_another(tmp_path):
+    import hashlib
+
+    from strawpush.bench.experiments import cases_for
+    from strawpush.bench.run import _config_id, run_bench
+
+    kw = {"tables": ["I"], "zones": [3], "progress": False, "quiet": True, "plots": False}
+    pins = {"membrane_model": "pins", "tactile_style": "pins"}
+    old = BenchConfig(controllers={"open_loop": {}}, trials=1, scene=pins)
+    new = BenchConfig(controllers={"open_loop": {}}, trials=1)
+    res = run_bench(tmp_path / "old", old, **kw)
+    assert res["config"]["finger"] == OLD_FINGER
+    assert res["trials"][0]["options"]["tactile_style"] == "pins"
+    with pytest.raises(DatasetError, match="finger"):
+        run_bench(tmp_path / "old", new, **kw)
+    assert run_bench(tmp_path / "new", new, **kw)["config"]["finger"] == NEW_FINGER
+    # the old finger hashes as before the finger was hashed: older folders resume on it
+    for cfg, hashed in ((old, False), (new, True)):
+        ident = _config_id(cfg, cases_for(["I"], [3]))
+        d = {k: v for k, v in ident["config"].items() if k not in ("finger", "controllers")}
+        plain_hash = hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+        assert (plain_hash != ident["hash"]) == hashed
 
 
 def test_noisy_episode_keeps_the_chosen_dots():

@@ -49,6 +49,8 @@ from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.core.files import make_dir, plain, read_json, write_json_atomic
 from strawpush.core.parallel import run_tasks
 from strawpush.models.weights import DEFAULT_CLM_WEIGHTS, DEFAULT_TFM_WEIGHTS
+from strawpush.task.finger import FINGER_LEGACY
+from strawpush.task.push import TaskOptions
 
 __all__ = ["TRIAL_REMEDY", "bench_config", "parse_settings", "run_bench", "warn_conditions"]
 
@@ -104,6 +106,9 @@ def _config_id(cfg: BenchConfig, cases: Sequence[Case]) -> dict:
         d.pop("variant", None)
     else:  # the values it resolved to (a changed default is another scene)
         d["variant_settings"] = cfg.variant_settings
+    finger = TaskOptions.from_dict(dict(cfg.scene)).finger()
+    if finger != FINGER_LEGACY:  # a folder from before the finger was hashed: the old finger's
+        d["finger"] = finger
     ctrls = d.pop("controllers")
     d["clm_sha256"] = _weights_sha("clm", cfg.clm)
     h = hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
@@ -111,7 +116,8 @@ def _config_id(cfg: BenchConfig, cases: Sequence[Case]) -> dict:
         k: ({**v, "tfm_sha256": _weights_sha("tfm", cfg.tfm)} if k == "dfpc" else v)
         for k, v in ctrls.items()
     }
-    return {"config": {**d, "controllers": ctrls}, "hash": h, "controllers": ident_ctrls}
+    config = {**d, "finger": finger, "controllers": ctrls}
+    return {"config": config, "hash": h, "controllers": ident_ctrls}
 
 
 def _check_resume(meta: Path, ident: dict) -> dict:
@@ -123,7 +129,7 @@ def _check_resume(meta: Path, ident: dict) -> dict:
     if old.get("hash") != ident["hash"]:
         raise DatasetError(
             f"{meta.parent} holds a benchmark with another configuration (seed, weights, "
-            "scene settings, variant or delay differ); use a new output folder"
+            "scene settings, finger, variant or delay differ); use a new output folder"
         )
     prev = old.get("controllers", {})
     for name, settings in ident["controllers"].items():
