@@ -23,6 +23,7 @@ torch = pytest.importorskip("torch")
 from strawpush.control.base import ControlContext  # noqa: E402
 from strawpush.control.conditions import ConditionWarner, TrainedModel, finger_of  # noqa: E402
 from strawpush.control.dfpc import DFPCConfig, DFPCController  # noqa: E402
+from strawpush.control.open_loop import OpenLoop  # noqa: E402
 from strawpush.control.pd import PDController  # noqa: E402
 from strawpush.models import train  # noqa: E402
 from strawpush.models.checkpoints import export_checkpoint, read_trained_on  # noqa: E402
@@ -211,3 +212,62 @@ def test_finger_of_task_options():
     o = TaskOptions(membrane_model="shear", tactile_style="dense")
     assert finger_of(o) == {"membrane": "shear", "dots": "dense", "renderer": "analytic"}
     assert finger_of(object()) is None
+
+
+# --- one line per run: the loop, the benchmark (worker processes), record -----------------------
+class _Seen(OpenLoop):
+    """Open loop that keeps the context it was reset with."""
+
+    def reset(self, context):
+        super().reset(context)
+        self.seen = context
+
+
+def test_run_task_tells_the_controller_its_loop_and_finger():
+    from strawpush.control.runner import run_task
+    from strawpush.task.push import PushTask, TaskOptions
+
+    o = TaskOptions(duration=0.2, membrane_model="pins", tactile_style="pins")
+    ctrl = _Seen()
+    run_task(PushTask(o), ctrl, delay="lab")
+    assert ctrl.seen.loop == "sim" and ctrl.seen.finger == LEGACY_FINGER
+    assert ctrl.seen.delay.name == "lab"
+
+
+@pytest.fixture(scope="module")
+def legacy_clm(sets, tmp_path_factory):
+    out = tmp_path_factory.mktemp("runs") / "clm"
+    run = {**CLM_TINY, "noise_grey": 0.0}
+    train.train(CLMTask(), [sets["clm"]], out, run, threads=1, progress=False, log=quiet)
+    return out
+
+
+def _warning_lines(err: str, command: str) -> list[str]:
+    assert "TrainingConditionWarning" not in err, err  # printed by the CLI, not by Python
+    return [ln for ln in err.splitlines() if ln.startswith(f"strawpush {command}: warning: ")]
+
+
+def test_bench_warns_once_per_run_not_per_trial_or_worker(lab_tfm, legacy_clm, tmp_path, capfd):
+    from strawpush.cli import main
+
+    dfpc_set = ["horizon=5", "kp=[1,0,0,0,0]", "kd=[0,0,0,0,0]", "backend=torch"]
+    argv = ["bench", "--out", str(tmp_path / "b"), "--tables", "I", "--zones", "1"]
+    argv += ["--trials", "1", "--controllers", "pd,dfpc", "--workers", "2"]
+    argv += ["--tfm", str(lab_tfm), "--clm", str(legacy_clm), "--no-plots", "--no-progress"]
+    argv += [f"--set=dfpc.{s}" for s in dfpc_set] + ["--set=pd.backend=torch"]
+    argv += ["--set=scene.membrane_model=shear", "--set=scene.tactile_style=dense"]
+    assert main(argv) == 0
+    lines = _warning_lines(capfd.readouterr().err, "bench")
+    # the TFM's loop and finger, the CLM's finger (read by PD and d-FPC: one line)
+    assert len(lines) == 3, lines
+    assert sum("the TFM in" in ln and "'lab'" in ln and "'ideal'" in ln for ln in lines) == 1
+    assert sum(f"the CLM in {legacy_clm} " in ln for ln in lines) == 1
+
+
+def test_record_warns_once(lab_tfm, tmp_path, capfd):
+    from strawpush.cli import main
+
+    argv = ["record", "--out", str(tmp_path / "r"), "--episodes", "2", "--controller", "dfpc"]
+    assert main([*argv, "--tfm", str(lab_tfm), "--duration", "0.5", "--quiet"]) == 0
+    (line,) = _warning_lines(capfd.readouterr().err, "record")
+    assert "'lab'" in line and "runs under 'ideal'" in line
