@@ -2,8 +2,8 @@
 
     python experiments/membrane_slide.py [--out DIR] [--quick]
 
-Prints, for the pin lattice (``MembraneConfig()``, the shipped default) and the sheared shell
-(``SHEAR_MEMBRANE``):
+Prints, for the pin lattice (``MembraneConfig(model="pins")``, the old finger's) and the sheared
+shell (``SHEAR_MEMBRANE``, the default ``MembraneConfig()``):
 
 1. open-loop zone-3 linear pushes started 0..6 mm apart along the cone axis (more than one pin
    pitch, 5 mm): the slide per offset, its spread (max - min) / mean in %, and where the largest
@@ -40,7 +40,7 @@ from strawpush.sim.physics import Physics
 from strawpush.task.push import PushTask, TaskOptions
 
 GEOM = FingerGeometry()
-PINS = MembraneConfig()
+PINS = MembraneConfig(model="pins")
 MODELS = {"pins": PINS, "shear": SHEAR_MEMBRANE}
 
 
