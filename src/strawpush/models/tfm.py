@@ -68,9 +68,7 @@ __all__ = [
     "POSE_DIM",
     "TFM",
     "ConvLSTMCell",
-    "build_model",
     "n_parameters",
-    "skip_frames_of",
 ]
 
 IMAGE_CHW = (3, 64, 64)
@@ -387,30 +385,6 @@ class TFM(nn.Module):
         if quantize:
             y = torch.round(y * 255.0) / 255.0
         return y
-
-
-def build_model(cfg: dict) -> TFM:
-    """The TFM a config describes (:data:`strawpush.models.tfm_task.DEFAULT_CONFIG` keys)."""
-    return TFM(
-        context=cfg["context"],
-        horizon=cfg["horizon"],
-        enc_channels=cfg["enc_channels"],
-        hidden=cfg["hidden"],
-        dec_channels=cfg["dec_channels"],
-        kernel=cfg["kernel"],
-        out_scale=cfg.get("out_scale", 0.02),
-        skip_frames=skip_frames_of(cfg),
-        pose_mean=cfg.get("pose_mean"),
-        pose_std=cfg.get("pose_std"),
-        delta_std=cfg.get("delta_std"),
-    )
-
-
-def skip_frames_of(cfg: dict) -> int:
-    """The config's ``skip_frames``: None means the whole context (``context - 1``, at least
-    1); a config without the key (older checkpoints) means 1, the last change."""
-    m = cfg.get("skip_frames", 1)
-    return max(int(cfg["context"]) - 1, 1) if m is None else m
 
 
 def n_parameters(model: nn.Module) -> int:

@@ -15,11 +15,11 @@ from strawpush.data.store import Dataset
 from strawpush.models.clm import load_clm
 from strawpush.models.image_metrics import copy_last
 from strawpush.models.sizes import check_tfm_sizes
-from strawpush.models.tfm import ACTION_DIM, TFM, build_model
+from strawpush.models.tfm import ACTION_DIM, TFM
 from strawpush.models.tfm_data import InMemoryWindows, pose_statistics, tfm_dataset
 from strawpush.models.tfm_eval import evaluate, table
 
-__all__ = ["DEFAULT_CONFIG", "TFMTask"]
+__all__ = ["DEFAULT_CONFIG", "TFMTask", "build_model", "skip_frames_of"]
 
 #: Every hyper-parameter of the TFM and its training/evaluation (``strawpush train tfm``).
 DEFAULT_CONFIG: dict[str, Any] = {
@@ -66,6 +66,30 @@ DEFAULT_CONFIG: dict[str, Any] = {
     "pose_std": None,
     "delta_std": None,
 }
+
+
+def build_model(cfg: dict) -> TFM:
+    """The TFM a config describes (:data:`DEFAULT_CONFIG` keys)."""
+    return TFM(
+        context=cfg["context"],
+        horizon=cfg["horizon"],
+        enc_channels=cfg["enc_channels"],
+        hidden=cfg["hidden"],
+        dec_channels=cfg["dec_channels"],
+        kernel=cfg["kernel"],
+        out_scale=cfg.get("out_scale", 0.02),
+        skip_frames=skip_frames_of(cfg),
+        pose_mean=cfg.get("pose_mean"),
+        pose_std=cfg.get("pose_std"),
+        delta_std=cfg.get("delta_std"),
+    )
+
+
+def skip_frames_of(cfg: dict) -> int:
+    """The config's ``skip_frames``: None means the whole context (``context - 1``, at least
+    1); a config without the key (older checkpoints) means 1, the last change."""
+    m = cfg.get("skip_frames", 1)
+    return max(int(cfg["context"]) - 1, 1) if m is None else m
 
 
 class TFMTask:
