@@ -146,6 +146,21 @@ def test_sweep_ranks_gains_by_the_objective(tmp_path):
         run_sweep(tmp_path / "t", "pd", [{"dfpc.kp": 1}], base, tables=["I"], zones=[3])
 
 
+def test_sweep_runs_its_trials_under_the_given_loop_delay(tmp_path):
+    from strawpush.bench.sweep import run_sweep
+    from strawpush.core.delays import delay_from
+
+    pts = [{"pd.kp": 20.0, "pd.kd": 2.5}]
+    kw = {"tables": ["I"], "zones": [3], "progress": False}
+    ideal = run_sweep(tmp_path / "i", "pd", pts, BenchConfig(trials=1, seed=100), **kw)
+    lab_cfg = BenchConfig(trials=1, seed=100, delay=delay_from("lab").to_dict())
+    lab = run_sweep(tmp_path / "l", "pd", pts, lab_cfg, **kw)
+    (rec,) = [json.loads(f.read_text()) for f in (tmp_path / "l").rglob("trials/*.json")]
+    assert rec["delay"]["sensing_frames"] == 2 and rec["delay"]["compute_frames"] == 2
+    # PD reacting 4 frames late holds the stem worse than in the ideal loop
+    assert lab["points"][0]["objective"] > ideal["points"][0]["objective"] + 0.3
+
+
 def test_bench_adds_a_controller_to_a_finished_folder(tmp_path):
     out = tmp_path / "b"
     kw = {"tables": ["I"], "zones": [3], "progress": False, "quiet": True, "plots": False}

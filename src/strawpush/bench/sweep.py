@@ -185,6 +185,8 @@ def _bench_config(point: dict[str, Any], controller: str, base: BenchConfig) -> 
         clm=base.clm,
         tfm=base.tfm,
         scene=scene,
+        delay=base.delay,
+        variant=base.variant,
     )
 
 

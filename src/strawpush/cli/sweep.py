@@ -10,6 +10,7 @@ from strawpush.bench.sweep import run_sweep, sweep_points
 from strawpush.cli.common import add_parallel_arguments, backend_of, positive_int
 from strawpush.cli.common import tables as table_list
 from strawpush.cli.common import zones as zone_list
+from strawpush.core.delays import delay_from
 
 __all__ = ["register", "run"]
 
@@ -34,6 +35,18 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--seed", type=int, default=100, help="trial seed (default 100: not the benchmark's seed 0)"
     )
     p.add_argument("--objective", default="max_displacement_mm")
+    p.add_argument(
+        "--delay",
+        default=None,
+        metavar="PROFILE|KEY=VALUE,...",
+        help="loop delay of every trial, as for bench (default: ideal)",
+    )
+    p.add_argument(
+        "--variant",
+        default=None,
+        metavar="NAME|KEY=VALUE,...",
+        help="scene variant of every trial, as for bench (default: nominal)",
+    )
     p.add_argument("--clm", default=None)
     p.add_argument("--tfm", default=None)
     add_parallel_arguments(p, "trials")
@@ -51,6 +64,8 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         clm=args.clm,
         tfm=args.tfm,
+        delay=None if args.delay is None else delay_from(args.delay).to_dict(),
+        variant=args.variant,
     )
     backend, address = backend_of(args)
     run_sweep(
