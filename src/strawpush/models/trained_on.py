@@ -42,6 +42,7 @@ from typing import Any
 from strawpush.core.delays import delay_from, profile_of
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.data.store import Dataset
+from strawpush.task.finger import FINGER_LEGACY, recorded_finger
 
 __all__ = [
     "LEGACY_FINGER",
@@ -53,7 +54,8 @@ __all__ = [
 RECORD_VERSION = 1
 #: the finger a dataset config without the finger's keys was made on (the pin lattice with a
 #: dot per pin, the analytic renderer: the finger of every dataset before it was recorded)
-LEGACY_FINGER: dict[str, str] = {"membrane": "pins", "dots": "pins", "renderer": "analytic"}
+#: the finger a record without finger keys was made on (task.finger.FINGER_LEGACY)
+LEGACY_FINGER: dict[str, str] = FINGER_LEGACY
 
 
 def _source(cfg: dict) -> str:
@@ -65,8 +67,7 @@ def _source(cfg: dict) -> str:
 
 
 def _finger(cfg: dict) -> dict[str, str]:
-    given = cfg["finger"] if isinstance(cfg.get("finger"), dict) else cfg
-    return {k: str(given.get(k, v)) for k, v in LEGACY_FINGER.items()}
+    return recorded_finger(cfg["finger"] if isinstance(cfg.get("finger"), dict) else cfg)
 
 
 def folder_conditions(folder: Path | str) -> dict[str, Any]:
