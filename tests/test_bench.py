@@ -159,6 +159,11 @@ def test_sweep_runs_its_trials_under_the_given_loop_delay(tmp_path):
     assert rec["delay"]["sensing_frames"] == 2 and rec["delay"]["compute_frames"] == 2
     # PD reacting 4 frames late holds the stem worse than in the ideal loop
     assert lab["points"][0]["objective"] > ideal["points"][0]["objective"] + 0.3
+    # gains past the horizon under the delay: refused before anything is written
+    late = [{"dfpc.profile": "uniform", "dfpc.kp_sum": 10.0}]
+    with pytest.raises(ConfigError, match="past its horizon"):
+        run_sweep(tmp_path / "d", "dfpc", late, lab_cfg, **kw)
+    assert not (tmp_path / "d").exists()
 
 
 def test_bench_adds_a_controller_to_a_finished_folder(tmp_path):

@@ -31,6 +31,7 @@ from strawpush.bench.experiments import BenchConfig, cases_for, run_trial
 from strawpush.bench.report import aggregate
 from strawpush.bench.run import warn_conditions
 from strawpush.bench.trials import item_spec, trial_items, trial_path
+from strawpush.control.dfpc import DFPCConfig
 from strawpush.control.registry import make_controller
 from strawpush.core.config import check_int
 from strawpush.core.errors import ConfigError
@@ -200,6 +201,8 @@ def _point_configs(
         try:
             c = _bench_config(p, controller, base)
             make_controller(controller, clm=c.clm, tfm=c.tfm, **c.controllers[controller])
+            if controller == "dfpc":  # its gains' frames within the horizon under the delay
+                DFPCConfig(**c.controllers[controller]).read_frames(c.delay_config.total_frames)
         except ConfigError as e:
             raise ConfigError(f"sweep point {i} {plain(p)}: {e}", param="points") from None
         cfgs.append(c)
