@@ -2,6 +2,7 @@
 nobody tuned on - open loop, PD and d-FPC with the shipped gains and models.
 
     python experiments/generalisation.py OUT [--trials 2] [--workers 2] [--variants a,b,...]
+        [--delay ideal|lab|KEY=VALUE,...]
 
 Runs ``strawpush bench --tables I --variant V`` for the nominal scene and every variant of
 :data:`strawpush.bench.variants.VARIANTS` (stem stiffness x0.5 / x2, 40 g berry, membrane
@@ -25,27 +26,35 @@ from strawpush.bench.variants import VARIANTS
 CONTROLLERS = ("open_loop", "pd", "dfpc")
 
 
-def _args(argv: list[str]) -> tuple[Path, int, int, list[str]]:
+def _args(argv: list[str]) -> tuple[Path, int, int, list[str], str | None]:
     if not argv or argv[0].startswith("-"):
         sys.exit(__doc__)
     out, trials, workers, variants = Path(argv[0]), 2, 2, ["nominal", *VARIANTS]
+    delay = None
     it = iter(argv[1:])
     for flag in it:
         val = next(it, None)
-        if val is None or flag not in ("--trials", "--workers", "--variants"):
+        if val is None or flag not in ("--trials", "--workers", "--variants", "--delay"):
             sys.exit(f"unknown or incomplete option {flag!r}\n{__doc__}")
-        if flag == "--trials":
+        if flag == "--delay":
+            delay = val
+        elif flag == "--trials":
             trials = int(val)
         elif flag == "--workers":
             workers = int(val)
         else:
             variants = val.split(",")
-    return out, trials, workers, variants
+    return out, trials, workers, variants, delay
 
 
-def run_variant(out: Path, variant: str, trials: int, workers: int) -> dict:
+def run_variant(
+    out: Path, variant: str, trials: int, workers: int, delay: str | None = None
+) -> dict:
     cfg = bench_config(
-        list(CONTROLLERS), trials=trials, variant=None if variant == "nominal" else variant
+        list(CONTROLLERS),
+        trials=trials,
+        variant=None if variant == "nominal" else variant,
+        delay=delay,
     )
     return run_bench(
         out / variant, cfg, tables=["I"], workers=workers, progress=False, plots=False, quiet=True
@@ -74,9 +83,10 @@ def rows_of(variant: str, res: dict) -> list[dict]:
     return out
 
 
-def table(rows: list[dict], trials: int) -> str:
+def table(rows: list[dict], trials: int, delay: str | None = None) -> str:
     lines = [
-        f"Table I (single stem, linear push), {trials} trials per point; max displacement "
+        f"Table I (single stem, linear push), loop {delay or 'ideal'}, {trials} trials per "
+        "point; max displacement "
         "[mm, ground truth], slips (1 mm/frame | authors' normalisation).",
         "",
         "| variant | zone | open loop | PD | d-FPC | d-FPC / PD | d-FPC beats PD | "
@@ -105,13 +115,14 @@ def table(rows: list[dict], trials: int) -> str:
 
 
 def main(argv: list[str]) -> int:
-    out, trials, workers, variants = _args(argv)
+    out, trials, workers, variants, delay = _args(argv)
     rows: list[dict] = []
     for v in variants:
-        rows += rows_of(v, run_variant(out, v, trials, workers))
-    md = table(rows, trials)
+        rows += rows_of(v, run_variant(out, v, trials, workers, delay))
+    md = table(rows, trials, delay)
     (out / "generalisation.md").write_text(md)
-    (out / "generalisation.json").write_text(json.dumps({"trials": trials, "rows": rows}, indent=1))
+    rec = {"trials": trials, "delay": delay, "rows": rows}
+    (out / "generalisation.json").write_text(json.dumps(rec, indent=1))
     print(md)
     print(f"wrote {out / 'generalisation.md'}, {out / 'generalisation.json'}")
     return 0
