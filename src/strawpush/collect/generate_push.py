@@ -42,6 +42,7 @@ from strawpush.core.delays import delay_from
 from strawpush.core.errors import ConfigError, DatasetError, PhysicsError
 from strawpush.core.parallel import RunStats, check_backend, run_tasks
 from strawpush.core.trajectories import TRAJECTORY_KINDS
+from strawpush.data.alignment import LAG_KEY
 from strawpush.data.schema import PUSH_KEYS
 from strawpush.data.stats import compute_stats, item_partials
 from strawpush.data.store import MAX_ITEMS, Dataset, episode_run_summary
@@ -209,6 +210,8 @@ def make_episode(cfg: GeneratorConfig, index: int) -> tuple[dict[str, np.ndarray
     }
     if not log.delay.is_ideal:
         attrs["delay"] = log.delay.to_dict()
+    if log.image_lag is not None and log.image_lag.any():  # which frame each image shows
+        attrs[LAG_KEY] = [int(v) for v in log.image_lag]
     return arrays, attrs
 
 

@@ -68,6 +68,9 @@ class PushLog:
     # the same without a compute delay) and the frames until it took effect
     decided_rate: np.ndarray | None = None
     compute_delay_frames: np.ndarray | None = None
+    # (n+1,) frames between the moment each image shows and the frame it arrives at (the
+    # sensing delay and its jitter); None without a delayed sensor
+    image_lag: np.ndarray | None = None
 
     @property
     def n_steps(self) -> int:
@@ -165,9 +168,12 @@ def run_push(
         if on_step is not None:
             on_step(k)
     ref = sensor.reference()
+    shown = getattr(sensor, "shown_index", None)  # a delayed sensor: the capture of each read
+    image_lag = np.arange(n + 1) - np.asarray(shown) if shown and len(shown) == n + 1 else None
     return PushLog(
-        ts, ee, planned, twist, rate, compute, est, images, log_truth, ref, cfg, decided, lag
-    )
+        ts, ee, planned, twist, rate, compute, est, images, log_truth, ref, cfg, decided, lag,
+        image_lag,
+    )  # fmt: skip
 
 
 def run_task(

@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from strawpush.core.errors import ConfigError, DatasetError
+from strawpush.data.alignment import image_frames, meta_of
 from strawpush.data.h5files import H5Files, check_image_key, open_index, read_slice
 from strawpush.data.integrity import kind_problem
 from strawpush.data.ranges import label_problem
@@ -163,6 +164,9 @@ class CLMDataset:
             if not (len(contact) == len(loc) == n):
                 raise DatasetError(f"{path}: keys differ in length")
             _check_label(path, "stem_location_mm", loc, kind)
+            # each image's label is that of the moment it shows (a sensing delay's lag)
+            src = image_frames(meta_of(f), n, path)
+            contact, loc = contact[src], loc[src]
             if n == 0:
                 return None, loc
             if contact[0]:
@@ -256,6 +260,8 @@ class TFMDataset:
         self.skipped_short: list[Path] = []
         self.pose_mean: np.ndarray | None = None
         self.pose_std: np.ndarray | None = None
+        #: per episode file, the frame each image shows (labels are read there)
+        self.image_frames: dict[Path, np.ndarray] = {}
         eps: list[np.ndarray] = []
         starts: list[np.ndarray] = []
         datasets = _roots(root)
@@ -296,8 +302,9 @@ class TFMDataset:
             self.pose_mean = norm["pose_mean"].astype(np.float32)
             self.pose_std = norm["pose_std"].astype(np.float32)
 
-    @staticmethod
-    def _episode_frames(path: Path) -> int:
+    def _episode_frames(self, path: Path) -> int:
+        """The episode's frame count, its keys checked; keeps which frame each image shows
+        (:func:`~strawpush.data.alignment.image_frames`) for the window labels."""
         names = ("timestamp", "ee_pose", "planned_pose", "stem_location_mm", "in_contact")
         with open_index(path) as f:
             _check_kind(f, path, "push")
@@ -312,6 +319,7 @@ class TFMDataset:
             for name in ("ee_pose", "planned_pose"):
                 if tuple(f[name].shape[1:]) != (6,):
                     raise DatasetError(f"{path}: key {name!r} is not (n, 6)")
+            self.image_frames[path] = image_frames(meta_of(f), n, path)
         return n
 
     def __len__(self) -> int:
@@ -338,7 +346,8 @@ class TFMDataset:
         if self.pose_mean is not None and self.pose_std is not None:
             poses = (poses - self.pose_mean) / self.pose_std
             planned = (planned - self.pose_mean) / self.pose_std
-        loc = it.small("stem_location_mm")[sl].astype(np.float32)
+        at = self.image_frames[path][sl]  # the labels of the moments the images show
+        loc = it.small("stem_location_mm")[at].astype(np.float32)
         mask = np.isfinite(loc)
         return {
             "images": torch.from_numpy(images),
@@ -346,7 +355,7 @@ class TFMDataset:
             "planned_pose": torch.from_numpy(np.ascontiguousarray(planned)),
             "stem_location_mm": torch.from_numpy(np.where(mask, loc, np.float32(0.0))),
             "stem_mask": torch.from_numpy(mask),
-            "in_contact": torch.from_numpy(it.small("in_contact")[sl].astype(bool)),
+            "in_contact": torch.from_numpy(it.small("in_contact")[at].astype(bool)),
             "timestamp": torch.from_numpy(it.small("timestamp")[sl].astype(np.float64)),
             "episode": torch.tensor(int(self._ep[i]), dtype=torch.int64),
             "start": torch.tensor(s, dtype=torch.int64),

@@ -33,9 +33,11 @@ class InMemoryWindows:
             try:
                 with h5py.File(p, "r") as f:
                     self.images.append(f["tactile"][:])
+                    # the labels of the moments the images show (a sensing delay's lag)
+                    at = getattr(ds, "image_frames", {}).get(p, slice(None))
                     self.small.append(
                         {
-                            k: f[k][:]
+                            k: f[k][:] if k.endswith("pose") else f[k][:][at]
                             for k in ("ee_pose", "planned_pose", "stem_location_mm", "in_contact")
                         }
                     )

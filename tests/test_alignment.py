@@ -1,0 +1,70 @@
+"""Under a sensing delay each stored image shows an earlier moment than its frame's labels: the
+episode records the lag, and the datasets read an image's label where the image was taken."""
+
+import glob
+import json
+
+import h5py
+import numpy as np
+import pytest
+
+from strawpush.cli import main
+from strawpush.core.errors import DatasetError
+from strawpush.data.alignment import LAG_KEY, image_frames
+from strawpush.data.torch_datasets import CLMDataset, TFMDataset
+
+
+@pytest.fixture(scope="module")
+def lab_push(tmp_path_factory):
+    out = tmp_path_factory.mktemp("lag") / "push"
+    args = ["generate", "push", "--out", str(out), "--episodes", "2", "--seed", "5"]
+    assert main([*args, "--delay", "lab", "--quiet"]) == 0
+    return out
+
+
+def _episodes(root):
+    return sorted(glob.glob(str(root / "episodes" / "*.h5")))
+
+
+def test_a_lab_episode_records_each_images_lag(lab_push):
+    for path in _episodes(lab_push):
+        with h5py.File(path, "r") as f:
+            lag = np.asarray(json.loads(f.attrs["meta"])[LAG_KEY])
+            n = f["tactile"].shape[0]
+        assert lag.shape == (n,)
+        # the lab loop: 2 frames of latency plus up to 1 of jitter, once the line has filled
+        assert set(lag[3:]) <= {2, 3} and 3 in lag and 2 in lag
+        assert lag[0] == 0  # before anything arrives the first frame is shown
+        src = np.arange(n) - lag
+        assert np.all(np.diff(src) >= 0)  # frames arrive in order
+
+
+def test_datasets_label_an_image_with_the_moment_it_shows(lab_push):
+    ds = CLMDataset(lab_push, split="all", source="push")
+    tfm = TFMDataset(lab_push, split="all", context=2, horizon=3)
+    checked = 0
+    for k, path in enumerate(ds.files):
+        with h5py.File(path, "r") as f:
+            loc = f["stem_location_mm"][:]
+            lag = np.asarray(json.loads(f.attrs["meta"])[LAG_KEY])
+        sel = ds._file == k
+        frames = ds._frame[sel]
+        np.testing.assert_array_equal(ds.location_mm[sel], loc[frames - lag[frames]])
+        # the frame's own label differs from its image's while the stem slides
+        assert np.nanmax(np.abs(loc[frames] - ds.location_mm[sel])) > 0.2
+        checked += len(frames)
+    assert checked > 100
+    w = tfm[40]
+    path, s = tfm.window(40)
+    with h5py.File(path, "r") as f:
+        loc = f["stem_location_mm"][:]
+    at = tfm.image_frames[path][s : s + tfm.T]
+    np.testing.assert_allclose(w["stem_location_mm"].numpy(), np.nan_to_num(loc[at]), rtol=0)
+
+
+def test_an_ideal_record_or_none_is_aligned_as_it_is_and_a_bad_one_is_refused():
+    assert np.array_equal(image_frames({}, 4), np.arange(4))
+    assert np.array_equal(image_frames({LAG_KEY: [0, 1, 1, 2]}, 4), [0, 0, 1, 1])
+    for bad in ([0, 1], [0, -1, 0, 0], [1, 0, 0, 0], [0.5, 0, 0, 0]):
+        with pytest.raises(DatasetError, match=LAG_KEY):
+            image_frames({LAG_KEY: bad}, 4, "ep.h5")
