@@ -42,8 +42,8 @@ def test_latency_online_variants_time_the_controller_paths(tmp_path, capsys):
     res = json.loads(out.read_text())
     for v in ("online", "online_onnxruntime", "controller", "controller_onnxruntime"):
         assert res["variants"][v]["median_ms"] > 0, res["variants"][v]
-    # the default gains: kp, kd on t+6..t+10, and de_6 needs e_5
-    assert res["controller_read_steps"] == [5, 6, 7, 8, 9, 10]
+    # the default gains in the lab loop (D = 4): kp, kd on t+5..t+9, and de_5 needs e_4
+    assert res["controller_read_steps"] == [4, 5, 6, 7, 8, 9]
 
 
 def test_steal_fraction_is_the_eighth_field_share():

@@ -135,10 +135,12 @@ class _Recorder:
 
 
 def test_dfpc_reads_shifted_frames_and_refuses_a_delay_longer_than_its_horizon():
-    cfg = DFPCConfig()  # gains on t+6 .. t+10
-    assert list(cfg.read_frames(0)) == [4, 5, 6, 7, 8, 9]
+    cfg = DFPCConfig()  # gains on the first 5 steps after the delay
+    assert list(cfg.read_frames(0)) == [0, 1, 2, 3, 4]  # e_0 is the current frame's reading
+    assert list(cfg.read_frames(4)) == [3, 4, 5, 6, 7, 8]  # the lab loop: t+4 .. t+9
+    assert list(cfg.read_frames(5)) == [4, 5, 6, 7, 8, 9]
     with pytest.raises(ConfigError, match="a delay longer than d-FPC's horizon") as e:
-        cfg.read_frames(1)
+        cfg.read_frames(6)
     assert e.value.param == "delay"
     early = DFPCConfig(kp=[1.0] * 4 + [0.0] * 6, kd=[0.5] * 4 + [0.0] * 6)
     assert list(early.read_frames(0)) == [0, 1, 2, 3]

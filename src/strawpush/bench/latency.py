@@ -15,7 +15,8 @@ What a d-FPC controller runs per step, on the frames and poses of a short simula
 * ``online_onnxruntime``: the same step as one ONNX Runtime graph
   (:class:`~strawpush.models.fast_step.OnnxDFPCStep`, d-FPC's default backend);
 * ``controller`` / ``controller_onnxruntime``: the same two with only the frames the default
-  d-FPC gains use (t+5 .. t+10: gains on t+6 .. t+10, and de_6 needs e_5) decoded and read.
+  d-FPC gains read in the ``lab`` loop decoded and read (its delay D = 4 frames: gains on
+  t+5 .. t+9, and de_5 needs e_4: t+4 .. t+9).
 
 The whole rollout of :func:`~strawpush.models.tfm.rollout` (every context frame re-encoded, all
 frames decoded) + the CLM as one module, under PyTorch execution options:
@@ -55,6 +56,7 @@ from strawpush.control.open_loop import OpenLoop
 from strawpush.control.perception import ContactEstimator
 from strawpush.control.runner import run_task
 from strawpush.core.config import check_int
+from strawpush.core.delays import delay_from
 from strawpush.core.errors import ConfigError
 from strawpush.models.checkpoints import load_checkpoint
 from strawpush.models.fast_step import OnnxDFPCStep, onnx_session, onnxruntime_available
@@ -322,7 +324,8 @@ def measure(
         ref_out = step(*args)
     if any(v in ONLINE for v in variants):
         recording = _push_recording()
-        ctrl_read = DFPCController._read_steps(DFPCConfig())
+        # what d-FPC reads in the lab loop (the delay shifts its frames, DFPCConfig.read_frames)
+        ctrl_read = DFPCController._read_steps(DFPCConfig(), delay_from("lab").total_frames)
         res["controller_read_steps"] = [int(k) + 1 for k in ctrl_read]
     for v in variants:
         if v in ONLINE:

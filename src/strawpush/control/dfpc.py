@@ -106,10 +106,11 @@ class DFPCConfig(Config):
     SECTION: ClassVar[str] = "dfpc"
 
     horizon: int = setting(10, lo=1)
-    # tuned defaults (docs/controllers.md): the authors' kp = 10, kd = kp / 8 spread over the
-    # second half of the horizon (t+6 .. t+10)
-    kp: tuple[float, ...] = setting(lo=0.0, factory=lambda: (0.0,) * 5 + (2.0,) * 5)
-    kd: tuple[float, ...] = setting(lo=0.0, factory=lambda: (0.0,) * 5 + (0.25,) * 5)
+    # tuned defaults (docs/controllers.md): kp = 15, kd = kp / 8 spread over the first half of
+    # the horizon after the loop delay (t+D+1 .. t+D+5; the lab loop's D = 4: t+5 .. t+9),
+    # the best of kp = 5..30 under the lab loop on the sweep's seeds
+    kp: tuple[float, ...] = setting(lo=0.0, factory=lambda: (3.0,) * 5 + (0.0,) * 5)
+    kd: tuple[float, ...] = setting(lo=0.0, factory=lambda: (0.375,) * 5 + (0.0,) * 5)
     settle: int = setting(2, lo=0)
     ref_frames: int = setting(4, lo=1)
     max_rate: float = setting(1.0, lo=0.0, hi=10.0, unit="rad/s")
