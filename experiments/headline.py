@@ -1,0 +1,116 @@
+"""The headline comparison of docs/results.md and the README: the lab loop beside the ideal one.
+
+    python experiments/headline.py LAB/results.json IDEAL/results.json [--pd-tuned PD/results.json]
+
+Per case (Tables I-III; Table II's linear pushes are Table I's and are left out) and loop: the
+mean max stem displacement [mm, ground truth] of open loop, PD, d-FPC and the privileged oracle
+(``oracle_dfpc``, when the run has it), and the ratios the benchmark issue sets targets on -
+d-FPC / open loop, PD / d-FPC, d-FPC / oracle - then each target, met or missed, with its
+measured figure. ``--pd-tuned``: a run of PD with other gains (e.g. tuned for the lab loop) on
+the lab loop, compared with d-FPC as a second PD column.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+
+def _by_case(res: dict) -> dict[str, dict[str, float]]:
+    out: dict[str, dict[str, float]] = {}
+    for r in res["rows"]:
+        if r["case"].startswith("II/single/linear"):
+            continue
+        out.setdefault(r["case"], {})[r["controller"]] = r["gt_max_displacement_mm_mean"]
+    return out
+
+
+def _ratio(a: float | None, b: float | None) -> str:
+    return "-" if a is None or b is None else f"{a / b:.2f}"
+
+
+def rows(res: dict, pd_tuned: dict | None = None) -> list[dict]:
+    tuned = _by_case(pd_tuned) if pd_tuned else {}
+    out = []
+    for case, d in _by_case(res).items():
+        r = {
+            "case": case,
+            "open_loop": d.get("open_loop"),
+            "pd": d.get("pd"),
+            "dfpc": d.get("dfpc"),
+            "oracle": d.get("oracle_dfpc"),
+            "pd_tuned": tuned.get(case, {}).get("pd"),
+        }
+        out.append(r)
+    return out
+
+
+def table(lab: list[dict], ideal: list[dict], tuned: bool) -> str:
+    head = "| case | loop | open loop | PD | "
+    head += "PD (lab-tuned) | " if tuned else ""
+    head += "d-FPC | oracle | d-FPC / OL | PD / d-FPC | d-FPC / oracle |"
+    lines = [head, "|---" * (head.count("|") - 1) + "|"]
+    for loop, rs in (("lab", lab), ("ideal", ideal)):
+        for r in rs:
+            cells = [r["case"], loop, f"{r['open_loop']:.2f}", f"{r['pd']:.2f}"]
+            if tuned:
+                cells.append("-" if r["pd_tuned"] is None else f"{r['pd_tuned']:.2f}")
+            cells += [
+                f"**{r['dfpc']:.2f}**",
+                "-" if r["oracle"] is None else f"{r['oracle']:.2f}",
+                _ratio(r["dfpc"], r["open_loop"]),
+                _ratio(r["pd"], r["dfpc"]),
+                _ratio(r["dfpc"], r["oracle"]),
+            ]
+            lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def targets(lab: list[dict]) -> str:
+    t1 = [r for r in lab if r["case"].startswith("I/")]
+    z = {r["case"].rsplit("zone", 1)[1]: r for r in t1}
+    cc = next(r for r in lab if r["case"].startswith("III/cluster/circular"))
+
+    def fmt(vals: list[float]) -> str:
+        return " / ".join(f"{v:.2f}" for v in vals)
+
+    ol = [r["dfpc"] / r["open_loop"] for r in t1]
+    beats = [r["pd"] / r["dfpc"] for r in lab]
+    orc = [r["dfpc"] / r["oracle"] for r in t1 if r["oracle"]]
+    out = [
+        f"* d-FPC <= 0.3x open loop in every Table I zone: "
+        f"{'met' if max(ol) <= 0.3 else 'missed'} ({fmt(ol)})",
+        f"* d-FPC beats PD in every case of Tables I-III: "
+        f"{'met' if min(beats) > 1 else 'missed'} ({sum(b > 1 for b in beats)} of {len(beats)};"
+        f" PD / d-FPC {min(beats):.2f}-{max(beats):.2f})",
+        f"* >= 1.5x better than PD in Table I zones 1 and 3: "
+        f"{'met' if min(z['1']['pd'] / z['1']['dfpc'], z['3']['pd'] / z['3']['dfpc']) >= 1.5 else 'missed'}"  # noqa: E501
+        f" ({z['1']['pd'] / z['1']['dfpc']:.2f} / {z['3']['pd'] / z['3']['dfpc']:.2f})",
+        f"* cluster circular <= 0.5x open loop: "
+        f"{'met' if cc['dfpc'] / cc['open_loop'] <= 0.5 else 'missed'}"
+        f" ({cc['dfpc'] / cc['open_loop']:.2f})",
+    ]
+    if orc:
+        out.append(
+            f"* d-FPC within 1.3x of the oracle in Table I: "
+            f"{'met' if max(orc) <= 1.3 else 'missed'} ({fmt(orc)})"
+        )
+    return "\n".join(out)
+
+
+def main(argv: list[str]) -> int:
+    if len(argv) not in (2, 4) or (len(argv) == 4 and argv[2] != "--pd-tuned"):
+        raise SystemExit(__doc__)
+    lab_res, ideal_res = (json.loads(Path(p).read_text()) for p in argv[:2])
+    tuned = json.loads(Path(argv[3]).read_text()) if len(argv) == 4 else None
+    lab, ideal = rows(lab_res, tuned), rows(ideal_res)
+    print(table(lab, ideal, tuned is not None))
+    print()
+    print("Targets (lab loop):")
+    print(targets(lab))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
