@@ -135,8 +135,10 @@ def test_dfpc_with_copy_last_predictions_is_pd_with_summed_gains(estimator):
 
 
 def test_dfpc_gain_profiles():
+    early = DFPCConfig(kp_sum=15.0, kd_sum=1.875, profile="early")
+    assert early.kp == pytest.approx(DFPCConfig().kp)  # the tuned default
+    assert early.kd == pytest.approx(DFPCConfig().kd)
     late = DFPCConfig(kp_sum=10.0, kd_sum=1.25, profile="late")
-    assert late.kp == DFPCConfig().kp and late.kd == DFPCConfig().kd  # the tuned default
     assert sum(late.kp) == pytest.approx(10.0) and late.kp[:5] == (0.0,) * 5
     ramp = DFPCConfig(kp_sum=5.5, profile="ramp")
     assert ramp.kp == pytest.approx(tuple(0.1 * i for i in range(1, 11)))
@@ -171,8 +173,9 @@ def test_dfpc_with_the_shipped_models_cuts_the_slide(estimator):
     d = np.nanmax(_gt(lg)) - np.nanmin(_gt(lg))
     assert d < 0.6 * d_ol, (d, d_ol)
     # it acted on predictions: the horizon locations it read are finite and near the stem
-    assert np.all(np.isfinite(ctrl.last_prediction_mm[5:]))
-    assert np.abs(ctrl.last_prediction_mm[5:] - _gt(lg)[-1]).max() < 5.0
+    read = ctrl._read  # the frames its gains use (the default: t+1 .. t+5 in the ideal loop)
+    assert np.all(np.isfinite(ctrl.last_prediction_mm[read]))
+    assert np.abs(ctrl.last_prediction_mm[read] - _gt(lg)[-1]).max() < 5.0
 
 
 def test_contact_estimator_fast_paths_equal_the_clm_forward(estimator):

@@ -35,7 +35,7 @@ def test_a_rollout_is_restored_bit_identically_and_predicts_the_zero_residual_fu
     for _ in range(30):
         a.step(0.0)
         b.step(0.0)
-    o = _oracle_at(a, 30)
+    o = _oracle_at(a, 30, kp=(0.0,) * 9 + (1.0,), kd=(0.0,) * 10)  # reads t+10: 10 steps
     pred = o.rollout(30, lambda j: _loc(a))
     assert len(pred) == 11 and np.isfinite(pred).all()  # the stem is on the membrane
     # the copy is back: the state, the derived quantities and the IK's joint command
@@ -101,7 +101,7 @@ def test_oracle_frames_reads_rendered_true_frames_with_the_clm():
     ctrl.attach(SimHandle.from_task(t))
     log = run_push(t.robot, t.sensor, t.trajectory, ctrl, t.pivot_finger)
     assert np.abs(log.rate).max() > 0.05
-    assert np.isfinite(ctrl.last_prediction_mm[5:]).all()
+    assert np.isfinite(ctrl.last_prediction_mm[:5]).all()  # the default gains' t+1 .. t+5
 
 
 def test_the_oracle_under_a_compute_delay_reads_further_and_replays_pending_residuals():
@@ -112,7 +112,7 @@ def test_the_oracle_under_a_compute_delay_reads_further_and_replays_pending_resi
     ctx = ControlContext(t.sensor.reference(), t.trajectory)
     ctx.delay = DelayConfig(compute_frames=3)  # type: ignore[attr-defined]
     o.reset(ctx)
-    assert o.shift == 3 and o._needed() == 13
+    assert o.shift == 3 and o._needed() == 8  # the default gains' t+1..t+5, 3 frames on
     o._rates = [0.0] * 28 + [0.5, 0.5]  # decided at steps 28 and 29, applied at 31 and 32
     assert [o._pending(30, j) for j in range(4)] == [0.0, 0.5, 0.5, 0.0]
 
@@ -178,6 +178,6 @@ def test_dfpc_with_a_delay_shifts_what_it_asks_the_tfm_and_ideal_changes_nothing
     assert np.allclose(a3, a0, atol=1e-6)
     bad = DFPCController(DFPCConfig(backend="torch"), tfm=_Recorder())
     ctx = ControlContext(log.reference_image, t.trajectory)
-    ctx.delay = DelayConfig(sensing_frames=2)  # type: ignore[attr-defined]
+    ctx.delay = DelayConfig(sensing_frames=6)  # type: ignore[attr-defined]
     with pytest.raises(ConfigError, match="a delay longer than d-FPC's horizon"):
         bad.reset(ctx)

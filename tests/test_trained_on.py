@@ -116,8 +116,11 @@ def test_training_records_the_loop_and_finger_in_every_checkpoint(lab_tfm, sets,
     export_checkpoint(lab_tfm, tmp_path / "slim.pt", "tfm")
     assert read_trained_on(tmp_path / "slim.pt", "tfm") == rec
     assert dfpc(tmp_path / "slim.pt").trained_on["tfm"] == rec
-    # the shipped weights predate the record: unknown, not a mismatch
-    assert read_trained_on(None, "tfm") is None and read_trained_on(None, "clm") is None
+    # the shipped weights carry theirs: the lab loop, the default finger
+    for model in ("tfm", "clm"):
+        shipped = read_trained_on(None, model)
+        assert shipped["finger"] == SHEAR
+    assert read_trained_on(None, "tfm")["delay_profile"] == "lab"
 
 
 def test_a_recorded_finger_and_a_real_loop(sets):
@@ -184,15 +187,18 @@ def test_no_warning_under_the_training_loop_or_without_a_record(lab_tfm, tmp_pat
     del ck["config"]["trained_on"]
     torch.save(ck, tmp_path / "old.pt")
     old = dfpc(tmp_path / "old.pt")
-    assert old.trained_on == {"tfm": None, "clm": None}
-    assert resets(old, context("ideal"), context("lab", finger=SHEAR)) == []
-    shipped = dfpc(None)  # the shipped TFM and CLM: no record, no warning
-    assert shipped.trained_on == {"tfm": None, "clm": None}
+    assert old.trained_on["tfm"] is None  # (the shipped CLM beside it has its record)
+    assert resets(old, context("ideal", finger=SHEAR), context("lab", finger=SHEAR)) == []
+    shipped = dfpc(None)  # the shipped TFM and CLM: made under the lab loop, the new finger
     assert resets(shipped, context("lab", finger=SHEAR)) == []
+    (msg,) = resets(dfpc(None), context("ideal", finger=SHEAR))
+    assert "tfm_default.pt" in msg and "'lab'" in msg and "'ideal'" in msg
 
 
 def test_a_finger_mismatch_warns_the_tfm_and_the_clm_reader(lab_tfm, sets, tmp_path):
-    assert resets(dfpc(lab_tfm), context("lab", finger=LEGACY_FINGER)) == []
+    # (the shipped CLM, trained on the new finger, warns here too: only the TFM's is asked)
+    tfm_msgs = [m for m in resets(dfpc(lab_tfm), context("lab", finger=LEGACY_FINGER))]
+    assert [m for m in tfm_msgs if m.startswith("the TFM")] == []
     (msg,) = resets(dfpc(lab_tfm), context("lab", finger=SHEAR), context("lab", finger=SHEAR))
     assert "membrane pins, dots pins" in msg and "membrane shear, dots dense" in msg
     out = tmp_path / "clm"

@@ -82,6 +82,26 @@ def _queue(queue: DelayLine[float], cfg: DelayConfig, k: int, a: float, c: float
     return queue.put(k, a, cfg.compute_delay(c, dt)) - k
 
 
+def _image_lag(sensor: TactileSensor, frames: int) -> np.ndarray | None:
+    """Per read, the frames since the shown image was taken (a delayed sensor's record);
+    None for a sensor without one."""
+    shown = getattr(sensor, "shown_index", None)
+    if not shown or len(shown) != frames:
+        return None
+    return np.arange(frames) - np.asarray(shown)
+
+
+def _pace(next_tick: float, period_s: float | None) -> float:
+    """With a ``period_s``, sleep until the next tick and return it (real-time pacing)."""
+    if period_s is None:
+        return next_tick
+    next_tick += period_s
+    pause = next_tick - time.perf_counter()
+    if pause > 0:
+        time.sleep(pause)
+    return next_tick
+
+
 def _loop_of(robot: Robot, sensor: TactileSensor) -> str:
     """What runs the loop (``ControlContext.loop``): "real", "replay" or "sim"."""
     if isinstance(robot, ReplayRobot) or isinstance(sensor, ReplaySensor):
@@ -115,8 +135,10 @@ def run_push(
     robot, sensor = with_delay(robot, sensor, cfg, dt)  # the real devices stay undelayed
     # extra["robot"]: the robot the loop drives (a delay model's lagged robot), read only by
     # the privileged sim oracle, so that its rollout goes through the same actuation
-    ctx = ControlContext(sensor.reference(), trajectory, finger_length_mm, dt, {"robot": robot})
-    ctx.delay, ctx.loop, ctx.finger = cfg, _loop_of(robot, sensor), finger
+    ctx = ControlContext(
+        sensor.reference(), trajectory, finger_length_mm, dt, {"robot": robot}, cfg,
+        _loop_of(robot, sensor), finger,
+    )  # fmt: skip
     controller.reset(ctx)
     queue: DelayLine[float] = DelayLine(0.0)
     decided, lag = np.zeros(n), np.zeros(n, dtype=np.int64)
@@ -152,11 +174,7 @@ def run_push(
         tw = trajectory.twist[k] + residual_twist(a, obs.ee_pose, pivot_finger, facing)
         sent = robot.send_action(tw)
         commanded = integrate_pose(commanded, sent, dt)
-        if period_s is not None:
-            next_tick += period_s
-            pause = next_tick - time.perf_counter()
-            if pause > 0:
-                time.sleep(pause)
+        next_tick = _pace(next_tick, period_s)
         frame = sensor.read()
         obs = robot.get_observation()
         ts[k + 1] = obs.timestamp - t0
@@ -168,11 +186,9 @@ def run_push(
         if on_step is not None:
             on_step(k)
     ref = sensor.reference()
-    shown = getattr(sensor, "shown_index", None)  # a delayed sensor: the capture of each read
-    image_lag = np.arange(n + 1) - np.asarray(shown) if shown and len(shown) == n + 1 else None
     return PushLog(
         ts, ee, planned, twist, rate, compute, est, images, log_truth, ref, cfg, decided, lag,
-        image_lag,
+        _image_lag(sensor, n + 1),
     )  # fmt: skip
 
 
