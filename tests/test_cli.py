@@ -41,6 +41,9 @@ def test_demo_prints_a_quick_table_one(tmp_path, capsys):
     assert main([*args, "--controllers", "open_loop,pd"]) == 0
     out = capsys.readouterr().out
     assert "quick Table I" in out and "| I | single | linear | 3 | pd | 1/1 |" in out
+    assert "loop lab" in out  # the loop the shipped weights were trained under
+    bench = json.loads((tmp_path / "bench" / "results.json").read_text())
+    assert bench["delay"]["sensing_frames"] == 2
     summary = json.loads((tmp_path / "summary.json").read_text())
     rows = {r["controller"]: r for r in summary["table_I"]["rows"]}
     ol, pd = rows["open_loop"], rows["pd"]
@@ -48,6 +51,8 @@ def test_demo_prints_a_quick_table_one(tmp_path, capsys):
     assert (tmp_path / "bench" / "table.md").exists()
     assert main([*args, "--controllers", "open_loop,mpc"]) == 2
     assert "open_loop, pd, dfpc" in capsys.readouterr().err
+    assert main([*args, "--out", str(tmp_path / "d2"), "--delay", "slow"]) == 2
+    assert "--delay" in capsys.readouterr().err
 
 
 def test_build_assets_reproduces_the_default_scene(tmp_path):

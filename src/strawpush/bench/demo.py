@@ -32,6 +32,7 @@ from strawpush.bench.run import run_bench
 from strawpush.control.base import Controller
 from strawpush.control.open_loop import OpenLoop
 from strawpush.control.runner import run_task
+from strawpush.core.delays import delay_from
 from strawpush.core.files import make_dir, write_json_atomic
 from strawpush.task.push import PushTask, TaskOptions
 
@@ -139,12 +140,21 @@ def run_demo(
     trials: int = 2,
     controllers: list[str] | None = None,
     table: bool = True,
+    delay: str | None = "lab",
 ) -> dict[str, Any]:
+    """``delay``: the quick table's loop (default ``lab``, the loop the shipped weights were
+    trained under; ``ideal``: no delays); the pictures' open-loop pushes have none."""
     zones = zones or [1, 2, 3]
     out = Path(out)
     names = controllers or ["open_loop", "pd", "dfpc"]
     # the quick table's configuration (trials bounded) and the output folder, before any push
-    cfg = BenchConfig(controllers={c: {} for c in names}, trials=trials, seed=seed)
+    loop = None if delay is None else delay_from(delay)
+    cfg = BenchConfig(
+        controllers={c: {} for c in names},
+        trials=trials,
+        seed=seed,
+        delay=None if loop is None or loop.is_ideal else loop.to_dict(),
+    )
     make_dir(out, "out")
     records: dict[int, PushRecord] = {}
     summary: dict[str, Any] = {"scene": scene, "trajectory": trajectory, "zones": {}}
@@ -196,8 +206,8 @@ def run_demo(
     if table:
         print(
             f"\nquick Table I: single stem, linear push, zones {zones}, "
-            f"{', '.join(names)}, {trials} trial(s) each (strawpush bench --tables I --trials "
-            f"{trials})"
+            f"{', '.join(names)}, {trials} trial(s) each, loop {loop.name if loop else 'ideal'} "
+            f"(strawpush bench --tables I --trials {trials} --delay {delay or 'ideal'})"
         )
         res = run_bench(out / "bench", cfg, tables=["I"], zones=zones, quiet=True)
         print(markdown_table(res["rows"], "gt"))

@@ -23,6 +23,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     d.add_argument(
         "--controllers", default="open_loop,pd,dfpc", help="comma list of open_loop, pd, dfpc"
     )
+    d.add_argument(
+        "--delay",
+        default="lab",
+        metavar="PROFILE|KEY=VALUE,...",
+        help="the quick table's loop delay (default lab: the loop the shipped weights were "
+        "trained under; ideal: none)",
+    )
     d.add_argument("--no-table", action="store_true", help="only the open-loop pictures")
     d.set_defaults(handler=run)
 
@@ -38,5 +45,6 @@ def run(args: argparse.Namespace) -> int:
         # checked when the demo runs: a ConfigError naming --controllers, exit code 2
         controllers=controller_list(args.controllers),
         table=not args.no_table,
+        delay=args.delay,
     )
     return 0
