@@ -37,9 +37,12 @@ CLM_SET = [
     "--penetrations", "1", "1.5", "2", "2.5", "3",
     "--random-angles", "10", "--stiffness-range", "50", "75",
 ]  # fmt: skip
-#: the CLM's training run: every in-contact push frame, calibration samples 4x per epoch
+#: the CLM's training run: every in-contact push frame, calibration samples 4x per epoch, each
+#: push frame labelled with its own row (what the shipped CLM saw: its set predates the
+#: tactile_lag record; trained on the images' moments the same recipe overfit, docs/models.md)
 CLM_TRAIN = [
     "--epochs", "24", "--patience", "8", "--set", "push_stride=1", "--set", "clm_repeat=4",
+    "--set", 'push_labels="frame"',
 ]  # fmt: skip
 #: the TFM's: L1 + 0.1 x the CLM reading's error at t+4, t+7, t+10, lr 1e-3, cosine over 8
 #: epochs (the time budget usually stops it earlier)

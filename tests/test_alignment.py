@@ -68,3 +68,22 @@ def test_an_ideal_record_or_none_is_aligned_as_it_is_and_a_bad_one_is_refused():
     for bad in ([0, 1], [0, -1, 0, 0], [1, 0, 0, 0], [0.5, 0, 0, 0]):
         with pytest.raises(DatasetError, match=LAG_KEY):
             image_frames({LAG_KEY: bad}, 4, "ep.h5")
+
+
+def test_frame_labels_on_request_and_a_bad_choice_refused(lab_push):
+    from strawpush.core.errors import ConfigError
+    from strawpush.models.clm_task import CLMTask
+
+    img = CLMDataset(lab_push, split="all", source="push")
+    own = CLMDataset(lab_push, split="all", source="push", align=False)
+    path = own.files[0]
+    with h5py.File(path, "r") as f:
+        loc = f["stem_location_mm"][:]
+    sel = own._file == 0
+    np.testing.assert_array_equal(own.location_mm[sel], loc[own._frame[sel]])
+    assert not np.array_equal(img.location_mm, own.location_mm)
+    task = CLMTask()
+    cfg = task.default_config()
+    assert cfg["push_labels"] == "image"
+    with pytest.raises(ConfigError, match="push_labels"):
+        task.check_config({**cfg, "push_labels": "later"})

@@ -10,7 +10,7 @@ import torch
 
 from strawpush.cli import main
 from strawpush.control.perception import ContactEstimator
-from strawpush.models.image_metrics import copy_last
+from strawpush.models.image_metrics import copy_last, ssim
 from strawpush.models.tfm_predictor import TFMPredictor
 from strawpush.models.tfm_rollout import rollout
 from strawpush.models.weights import DEFAULT_TFM_WEIGHTS
@@ -19,7 +19,9 @@ from strawpush.models.weights import DEFAULT_TFM_WEIGHTS
 @pytest.fixture(scope="module")
 def fresh_pushes(tmp_path_factory):
     out = tmp_path_factory.mktemp("fresh") / "push"
-    rc = main(["generate", "push", "--out", str(out), "--episodes", "4", "--seed", "77", "--quiet"])
+    # the conditions the shipped TFM was trained under: the default finger, the lab loop
+    args = ["generate", "push", "--out", str(out), "--episodes", "4", "--seed", "77"]
+    rc = main([*args, "--delay", "lab", "--quiet"])
     assert rc == 0
     return out
 
@@ -52,6 +54,9 @@ def test_shipped_tfm_beats_copy_last_and_helps_the_clm(fresh_pushes):
     base = (copy_last(x, h) - y).abs().mean((0, 2, 3, 4))
     assert len(xs) > 40
     assert torch.all(l1 < base), (l1 / base).tolist()  # every horizon step
+    s_model = ssim(out, y).mean(0)
+    s_copy = ssim(copy_last(x, h).expand_as(y).contiguous(), y).mean(0)
+    assert torch.all(s_model > s_copy), (s_model - s_copy).tolist()  # every horizon step
     # the CLM reads the predicted t+H frame closer to the truth than the copied last frame
     est = ContactEstimator()
     loc = np.array(loc)
@@ -59,4 +64,8 @@ def test_shipped_tfm_beats_copy_last_and_helps_the_clm(fresh_pushes):
     ref = torch.tensor(np.array(refs))[ok]
     e_pred = est.locate_diff_mm(out[ok, -1] - ref).numpy() - loc[ok]
     e_last = est.locate_diff_mm(x[ok, -1] - ref).numpy() - loc[ok]
-    assert np.mean(np.abs(e_pred)) < np.mean(np.abs(e_last))
+    # ... by a margin (held-out test split: 1.00 vs 1.36 mm at t+10, docs/models.md)
+    assert np.mean(np.abs(e_pred)) < 0.9 * np.mean(np.abs(e_last))
+    # the record says what the weights were trained under: the lab loop, the default finger
+    rec = meta["config"]["trained_on"]
+    assert rec["delay_profile"] == "lab" and rec["finger"]["membrane"] == "shear"

@@ -98,7 +98,11 @@ class CLMDataset:
         fractions: Sequence[float] = (0.8, 0.1, 0.1),
         geometry: Any = None,
         cache_files: int = 8,
+        align: bool = True,
     ):
+        #: label a push frame's image with the moment it shows (False: the frame's own labels,
+        #: 2-3 frames later under the lab loop's sensing delay; docs/dataset.md)
+        self.align = bool(align)
         if source not in ("auto", "clm", "push"):
             raise ConfigError(
                 f"source must be 'auto', 'clm' or 'push', got {source!r}", param="source"
@@ -165,8 +169,9 @@ class CLMDataset:
                 raise DatasetError(f"{path}: keys differ in length")
             _check_label(path, "stem_location_mm", loc, kind)
             # each image's label is that of the moment it shows (a sensing delay's lag)
-            src = image_frames(meta_of(f), n, path)
-            contact, loc = contact[src], loc[src]
+            if self.align:
+                src = image_frames(meta_of(f), n, path)
+                contact, loc = contact[src], loc[src]
             if n == 0:
                 return None, loc
             if contact[0]:

@@ -25,6 +25,7 @@ def clm_dataset(data: list[Path], cfg: dict, split: str) -> CLMDataset:
         source="auto",
         seed=int(cfg["split_seed"]),
         fractions=tuple(cfg["fractions"]),
+        align=cfg.get("push_labels", "image") == "image",
     )
 
 

@@ -64,6 +64,10 @@ class CLMTask:
             "fractions": [0.8, 0.1, 0.1],
             "push_stride": 4,  # every 4th in-contact push frame (60 Hz frames are near copies)
             "clm_repeat": 10,  # calibration samples repeated per epoch (150 vs ~10^4 frames)
+            # push frames under a sensing delay: "image" - each labelled with the moment its
+            # image shows (docs/dataset.md); "frame" - with its own row's labels, 2-3 frames
+            # later in the lab loop (what the shipped CLM was trained on)
+            "push_labels": "image",
             "noise_grey": 1.0,  # augmentation: Gaussian pixel noise [grey levels] on training
         }
 
@@ -71,8 +75,14 @@ class CLMTask:
     size_keys = ("channels", "hidden", "image_shape")
 
     def check_config(self, cfg: dict) -> None:
-        """The network's sizes in their bounds (before data is read or weights allocated)."""
+        """The network's sizes in their bounds (before data is read or weights allocated), and
+        ``push_labels`` one of "image" / "frame"."""
         check_clm_sizes(*(cfg[k] for k in self.size_keys))
+        if cfg.get("push_labels", "image") not in ("image", "frame"):
+            raise ConfigError(
+                f"push_labels must be 'image' or 'frame', got {cfg['push_labels']!r}",
+                param="push_labels",
+            )
 
     def build_model(self, cfg: dict) -> CLMNet:
         return CLMNet(
@@ -161,7 +171,10 @@ class CLMTask:
         return out
 
     def evaluate(self, model: CLMNet, data: list[Path], cfg: dict, out_dir: Path | None) -> dict:
-        """Figures on the test split of each folder and of all together; a scatter PNG."""
+        """Figures on the test split of each folder and of all together; a scatter PNG. Push
+        frames are scored against the moment their image shows, whatever the model was trained
+        on (``push_labels``)."""
+        cfg = {**cfg, "push_labels": "image"}
         # the constant baseline predicts the mean training location (over all folders given)
         tr = clm_dataset(data, cfg, "train")
         baseline = float(np.mean(tr.location_mm)) if len(tr) else float("nan")
