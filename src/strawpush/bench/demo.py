@@ -204,18 +204,25 @@ def run_demo(
         f"{out / 'summary.json'}"
     )
     if table:
-        print(
-            f"\nquick Table I: single stem, linear push, zones {zones}, "
-            f"{', '.join(names)}, {trials} trial(s) each, loop {loop.name if loop else 'ideal'} "
-            f"(strawpush bench --tables I --trials {trials} --delay {delay or 'ideal'})"
-        )
-        res = run_bench(out / "bench", cfg, tables=["I"], zones=zones, quiet=True)
-        print(markdown_table(res["rows"], "gt"))
-        print("\n" + ratio_table(res["ratios_gt"]))
-        print(f"wrote {out / 'bench'}/table.md, results.json, trials.csv, plots/")
-        summary["table_I"] = {"rows": res["rows"], "ratios": res["ratios_gt"]}
+        summary["table_I"] = _quick_table(out, cfg, zones, names, trials, delay)
         write_json_atomic(out / "summary.json", summary)
     return summary
+
+
+def _quick_table(
+    out: Path, cfg: BenchConfig, zones: list[int], names: list[str], trials: int, delay: str | None
+) -> dict[str, Any]:
+    """Run and print the quick Table I into ``out/bench``; its rows and ratios."""
+    print(
+        f"\nquick Table I: single stem, linear push, zones {zones}, "
+        f"{', '.join(names)}, {trials} trial(s) each, loop {cfg.delay_config.name} "
+        f"(strawpush bench --tables I --trials {trials} --delay {delay or 'ideal'})"
+    )
+    res = run_bench(out / "bench", cfg, tables=["I"], zones=zones, quiet=True)
+    print(markdown_table(res["rows"], "gt"))
+    print("\n" + ratio_table(res["ratios_gt"]))
+    print(f"wrote {out / 'bench'}/table.md, results.json, trials.csv, plots/")
+    return {"rows": res["rows"], "ratios": res["ratios_gt"]}
 
 
 def _imwrite(path: Path, img: np.ndarray) -> None:
