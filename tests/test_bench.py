@@ -241,11 +241,13 @@ def test_the_oracle_rows_are_marked_privileged_everywhere(tmp_path):
 def test_bench_delay_is_recorded_refused_on_resume_and_checked_against_dfpc(tmp_path, capsys):
     from strawpush.bench.run import bench_config
 
+    late = {"dfpc": {"profile": "late", "kp_sum": 10.0, "kd_sum": 1.25}}  # t+6 .. t+10
     with pytest.raises(ConfigError, match="a delay longer than d-FPC's horizon") as e:
-        bench_config(["dfpc"], delay={"sensing_frames": 1})
+        bench_config(["dfpc"], late, delay={"sensing_frames": 1})
     assert e.value.param == "delay"
-    early = {"dfpc": {"profile": "early", "kp_sum": 10.0, "kd_sum": 1.25}}
-    assert bench_config(["dfpc"], early, delay={"sensing_frames": 3}).delay["sensing_frames"] == 3
+    with pytest.raises(ConfigError, match="a delay longer than d-FPC's horizon"):
+        bench_config(["dfpc"], delay={"sensing_frames": 6})  # the default gains: t+1 .. t+5
+    assert bench_config(["dfpc"], delay="lab").delay["sensing_frames"] == 2
     assert bench_config(["pd"], delay="ideal").delay is None  # ideal: not recorded
     out = tmp_path / "b"
     kw = {"tables": ["I"], "zones": [3], "progress": False, "quiet": True, "plots": False}
@@ -259,7 +261,8 @@ def test_bench_delay_is_recorded_refused_on_resume_and_checked_against_dfpc(tmp_
     for other in (None, {"sensing_frames": 3}):
         with pytest.raises(DatasetError, match="delay"):
             run_bench(out, bench_config(["pd"], trials=1, delay=other), **kw)
-    assert main(["bench", "--controllers", "dfpc", "--delay", "lab", "--out", str(out)]) == 2
+    args = ["bench", "--controllers", "dfpc", "--delay", "lab", "--out", str(out)]
+    assert main([*args, "--set", 'dfpc.profile="late"', "--set", "dfpc.kp_sum=10"]) == 2
     assert "a delay longer than d-FPC's horizon" in capsys.readouterr().err
 
 
