@@ -89,7 +89,7 @@ def targets(lab: list[dict]) -> str:
         f" ({z['1']['pd'] / z['1']['dfpc']:.2f} / {z['3']['pd'] / z['3']['dfpc']:.2f})",
         f"* cluster circular <= 0.5x open loop: "
         f"{'met' if cc['dfpc'] / cc['open_loop'] <= 0.5 else 'missed'}"
-        f" ({cc['dfpc'] / cc['open_loop']:.2f})",
+        f" ({cc['dfpc'] / cc['open_loop']:.3f})",
     ]
     if orc:
         out.append(
