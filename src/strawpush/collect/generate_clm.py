@@ -27,7 +27,6 @@ from the same reset state, so the data do not depend on the number of workers or
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import socket
@@ -46,6 +45,7 @@ from strawpush.collect.clm_rig import CalibrationRig
 from strawpush.core.config import check_int
 from strawpush.core.errors import DatasetError, PhysicsError
 from strawpush.core.parallel import RunStats, check_backend, run_tasks
+from strawpush.data.itemfile import meta_of
 from strawpush.data.schema import CLM_KEYS
 from strawpush.data.stats import compute_stats
 from strawpush.data.store import Dataset
@@ -214,7 +214,7 @@ def _finished_shard(root: Path | str, shard: int) -> ShardResult | None:
     if not path.exists():
         return None
     with h5py.File(path, "r") as f:
-        meta = json.loads(f.attrs.get("meta", "{}"))
+        meta = meta_of(f)
     return ShardResult(
         shard, len(meta.get("sample_index", [])), len(meta.get("failed", [])), path.stat().st_size
     )

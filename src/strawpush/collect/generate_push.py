@@ -21,7 +21,6 @@ Episodes whose physics went unstable are dropped and listed in ``meta/failed.jso
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 import socket
 import time
@@ -43,6 +42,7 @@ from strawpush.core.errors import ConfigError, DatasetError, PhysicsError
 from strawpush.core.parallel import RunStats, check_backend, run_tasks
 from strawpush.core.trajectories import TRAJECTORY_KINDS
 from strawpush.data.alignment import LAG_KEY
+from strawpush.data.itemfile import meta_of
 from strawpush.data.schema import PUSH_KEYS
 from strawpush.data.stats import compute_stats, item_partials
 from strawpush.data.store import MAX_ITEMS, Dataset, episode_run_summary
@@ -235,7 +235,7 @@ def _finished_result(ds: Any, index: int) -> dict[str, Any]:
     path = ds.item_path(index)
     with h5py.File(path, "r") as f:
         frames = int(f["timestamp"].shape[0])
-        touched = bool(json.loads(f.attrs.get("meta", "{}")).get("touched", True))
+        touched = bool(meta_of(f).get("touched", True))
     return {
         "index": index,
         "status": "ok",

@@ -14,7 +14,6 @@ record (the ideal loop, and every dataset made before it existed) are aligned as
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -23,16 +22,10 @@ import numpy as np
 
 from strawpush.core.errors import DatasetError
 
-__all__ = ["LAG_KEY", "image_frames", "meta_of"]
+__all__ = ["LAG_KEY", "image_frames"]
 
 #: the meta key of the per-frame image lag [frames]
 LAG_KEY = "tactile_lag"
-
-
-def meta_of(f: Any) -> dict:
-    """An open item file's meta (its ``meta`` attribute, JSON; ``{}`` when absent)."""
-    raw = f.attrs.get("meta", "{}")
-    return json.loads(raw.decode() if isinstance(raw, bytes) else raw)
 
 
 def image_frames(meta: Mapping[str, Any] | None, n: int, path: Path | str = "") -> np.ndarray:

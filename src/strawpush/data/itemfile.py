@@ -25,7 +25,7 @@ from strawpush.core.files import plain
 from strawpush.data.integrity import HASH_ATTR, KIND_ATTR, META_HASH_ATTR, array_hash, text_hash
 from strawpush.data.schema import FORMAT_VERSION, Key
 
-__all__ = ["canonical_json", "read_h5", "write_h5_atomic"]
+__all__ = ["canonical_json", "meta_of", "read_h5", "write_h5_atomic"]
 
 _CHUNK_FRAMES = 32
 #: The HDF5 file format written: 1.10's, whose superblock, object headers and chunk indices carry
@@ -121,6 +121,12 @@ def write_h5_atomic(
     return path.stat().st_size
 
 
+def meta_of(f: Any) -> dict:
+    """An open item file's meta (its ``meta`` attribute, JSON; ``{}`` when absent)."""
+    raw = f.attrs.get("meta", "{}")
+    return json.loads(raw.decode() if isinstance(raw, bytes) else raw)
+
+
 def read_h5(path: Path, keys: dict[str, Key] | None = None) -> tuple[dict[str, np.ndarray], dict]:
     """Read every key (or the given ones) of one item file; errors name the file."""
     try:
@@ -131,7 +137,7 @@ def read_h5(path: Path, keys: dict[str, Key] | None = None) -> tuple[dict[str, n
                 if name not in f:
                     raise DatasetError(f"{path}: missing key {name!r}")
                 arrays[name] = f[name][()]
-            meta = json.loads(f.attrs.get("meta", "{}"))
+            meta = meta_of(f)
     except DatasetError:
         raise
     except (OSError, KeyError, ValueError) as e:

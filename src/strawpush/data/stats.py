@@ -10,7 +10,6 @@ is current, else computed from the small (non-image) arrays.
 
 from __future__ import annotations
 
-import json
 import os
 import warnings
 from typing import Any
@@ -19,6 +18,7 @@ import h5py
 import numpy as np
 
 from strawpush.core.errors import DatasetError
+from strawpush.data.itemfile import meta_of
 from strawpush.data.schema import Key
 from strawpush.data.store import Dataset, as_dataset, read_h5
 
@@ -112,7 +112,7 @@ def compute_stats(ds: Dataset) -> dict[str, Any]:
     for p in ds.item_paths():
         try:
             with h5py.File(p, "r") as f:
-                meta = json.loads(f.attrs.get("meta", "{}"))
+                meta = meta_of(f)
         except (OSError, ValueError) as e:
             raise DatasetError(
                 f"{p}: cannot be read ({e}); run `strawpush dataset validate`"

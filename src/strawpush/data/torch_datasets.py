@@ -27,9 +27,10 @@ from typing import Any
 import numpy as np
 
 from strawpush.core.errors import ConfigError, DatasetError
-from strawpush.data.alignment import image_frames, meta_of
+from strawpush.data.alignment import image_frames
 from strawpush.data.h5files import H5Files, check_image_key, open_index, read_slice
 from strawpush.data.integrity import kind_problem
+from strawpush.data.itemfile import meta_of
 from strawpush.data.ranges import label_problem
 from strawpush.data.splits import SPLITS, sample_split, split_items, split_of
 from strawpush.data.stats import normalization
