@@ -36,46 +36,46 @@
       <body name="stem0_seg0" pos="0 0.0149 0">
         <joint name="stem0_j0x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
         <joint name="stem0_j0y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
-        <geom name="stem0_g0" size="0.0012 0.01" pos="0 0 -0.01" type="capsule" contype="260" conaffinity="1048066" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
+        <geom name="stem0_g0" size="0.0012 0.01" pos="0 0 -0.01" type="capsule" contype="260" conaffinity="1048066" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
         <body name="stem0_seg1" pos="0 0 -0.02">
           <joint name="stem0_j1x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
           <joint name="stem0_j1y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
-          <geom name="stem0_g1" size="0.0012 0.01" pos="0 0 -0.01" type="capsule" contype="260" conaffinity="1048066" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
+          <geom name="stem0_g1" size="0.0012 0.01" pos="0 0 -0.01" type="capsule" contype="260" conaffinity="1048066" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
           <body name="stem0_seg2" pos="0 0 -0.02">
             <joint name="stem0_j2x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
             <joint name="stem0_j2y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
-            <geom name="stem0_g2" size="0.0012 0.01" pos="0 0 -0.01" type="capsule" contype="260" conaffinity="1048066" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
-            <geom name="stem0_knot2" size="0.00192" pos="0 0 -0.01" contype="260" conaffinity="1048066" friction="0.12" solmix="0" solref="0.012" rgba="0.4 0.3 0.15 1" mass="0.0001"/>
+            <geom name="stem0_g2" size="0.0012 0.01" pos="0 0 -0.01" type="capsule" contype="260" conaffinity="1048066" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
+            <geom name="stem0_knot2" size="0.00192" pos="0 0 -0.01" contype="260" conaffinity="1048066" priority="-1" friction="0.12" solref="0.012" rgba="0.4 0.3 0.15 1" mass="0.0001"/>
             <body name="stem0_seg3" pos="0 0 -0.02">
               <joint name="stem0_j3x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
               <joint name="stem0_j3y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
-              <geom name="stem0_g3" size="0.0012 0.01" pos="0 0 -0.01" type="capsule" contype="260" conaffinity="1048066" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
+              <geom name="stem0_g3" size="0.0012 0.01" pos="0 0 -0.01" type="capsule" contype="260" conaffinity="1048066" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
               <body name="stem0_seg4" pos="0 0 -0.02">
                 <joint name="stem0_j4x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
                 <joint name="stem0_j4y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
-                <geom name="stem0_g4" size="0.0012 0.01" pos="0 0 -0.01" type="capsule" contype="260" conaffinity="1048066" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
+                <geom name="stem0_g4" size="0.0012 0.01" pos="0 0 -0.01" type="capsule" contype="260" conaffinity="1048066" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
                 <body name="stem0_seg5" pos="0 0 -0.02">
                   <joint name="stem0_j5x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
                   <joint name="stem0_j5y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
-                  <geom name="stem0_g5" size="0.0012 0.01" pos="0 0 -0.01" type="capsule" contype="260" conaffinity="1048066" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
+                  <geom name="stem0_g5" size="0.0012 0.01" pos="0 0 -0.01" type="capsule" contype="260" conaffinity="1048066" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
                   <body name="stem0_seg6" pos="0 0 -0.02">
                     <joint name="stem0_j6x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
                     <joint name="stem0_j6y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
-                    <geom name="stem0_g6" size="0.0012 0.01" pos="0 0 -0.01" type="capsule" contype="260" conaffinity="1048066" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
-                    <geom name="stem0_knot6" size="0.00192" pos="0 0 -0.01" contype="260" conaffinity="1048066" friction="0.12" solmix="0" solref="0.012" rgba="0.4 0.3 0.15 1" mass="0.0001"/>
+                    <geom name="stem0_g6" size="0.0012 0.01" pos="0 0 -0.01" type="capsule" contype="260" conaffinity="1048066" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
+                    <geom name="stem0_knot6" size="0.00192" pos="0 0 -0.01" contype="260" conaffinity="1048066" priority="-1" friction="0.12" solref="0.012" rgba="0.4 0.3 0.15 1" mass="0.0001"/>
                     <body name="stem0_seg7" pos="0 0 -0.02">
                       <joint name="stem0_j7x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
                       <joint name="stem0_j7y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
-                      <geom name="stem0_g7" size="0.0012 0.01" pos="0 0 -0.01" type="capsule" contype="260" conaffinity="1048066" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
+                      <geom name="stem0_g7" size="0.0012 0.01" pos="0 0 -0.01" type="capsule" contype="260" conaffinity="1048066" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
                       <body name="berry0" pos="0 0 -0.02">
-                        <geom name="berry0_calyx" size="0.017 0.0012" pos="0 0 -0.004" type="cylinder" contype="260" conaffinity="1048066" group="3" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 0" mass="0.0005"/>
+                        <geom name="berry0_calyx" size="0.017 0.0012" pos="0 0 -0.004" type="cylinder" contype="260" conaffinity="1048066" group="3" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 0" mass="0.0005"/>
                         <geom name="berry0_calyx_visual" size="0.006 0.002" pos="0 0 -0.002" type="cylinder" contype="0" conaffinity="0" rgba="0.25 0.55 0.2 1" mass="0"/>
                         <geom name="berry0_sepal0" size="0.008 0.003 0.0004" pos="0.011 0 -0.004" quat="0.968912 0 0.247404 0" type="box" contype="0" conaffinity="0" rgba="0.2 0.5 0.15 1" mass="0.0001"/>
                         <geom name="berry0_sepal1" size="0.008 0.003 0.0004" pos="0.00339919 0.0104616 -0.004" quat="0.783867 0.14542 0.200154 0.569512" type="box" contype="0" conaffinity="0" rgba="0.2 0.5 0.15 1" mass="0.0001"/>
                         <geom name="berry0_sepal2" size="0.008 0.003 0.0004" pos="-0.00889919 0.00646564 -0.004" quat="0.29941 0.235295 0.076452 0.92149" type="box" contype="0" conaffinity="0" rgba="0.2 0.5 0.15 1" mass="0.0001"/>
                         <geom name="berry0_sepal3" size="0.008 0.003 0.0004" pos="-0.00889919 -0.00646564 -0.004" quat="-0.29941 0.235295 -0.076452 0.92149" type="box" contype="0" conaffinity="0" rgba="0.2 0.5 0.15 1" mass="0.0001"/>
                         <geom name="berry0_sepal4" size="0.008 0.003 0.0004" pos="0.00339919 -0.0104616 -0.004" quat="-0.783867 0.14542 -0.200154 0.569512" type="box" contype="0" conaffinity="0" rgba="0.2 0.5 0.15 1" mass="0.0001"/>
-                        <geom name="berry0_fruit" size="0.013 0.013 0.017" pos="0 0 -0.019" type="ellipsoid" contype="268" conaffinity="1048066" friction="0.12" solmix="0" solref="0.012" rgba="0.8 0.08 0.1 1" mass="0.025"/>
+                        <geom name="berry0_fruit" size="0.013 0.013 0.017" pos="0 0 -0.019" type="ellipsoid" contype="268" conaffinity="1048066" priority="-1" friction="0.12" solref="0.012" rgba="0.8 0.08 0.1 1" mass="0.025"/>
                       </body>
                     </body>
                   </body>
@@ -88,46 +88,46 @@
       <body name="stem1_seg0" pos="0.028 0.0469 0">
         <joint name="stem1_j0x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
         <joint name="stem1_j0y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
-        <geom name="stem1_g0" size="0.0012 0.0085" pos="0 0 -0.0085" type="capsule" contype="516" conaffinity="1047810" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
+        <geom name="stem1_g0" size="0.0012 0.0085" pos="0 0 -0.0085" type="capsule" contype="516" conaffinity="1047810" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
         <body name="stem1_seg1" pos="0 0 -0.017">
           <joint name="stem1_j1x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
           <joint name="stem1_j1y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
-          <geom name="stem1_g1" size="0.0012 0.0085" pos="0 0 -0.0085" type="capsule" contype="516" conaffinity="1047810" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
+          <geom name="stem1_g1" size="0.0012 0.0085" pos="0 0 -0.0085" type="capsule" contype="516" conaffinity="1047810" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
           <body name="stem1_seg2" pos="0 0 -0.017">
             <joint name="stem1_j2x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
             <joint name="stem1_j2y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
-            <geom name="stem1_g2" size="0.0012 0.0085" pos="0 0 -0.0085" type="capsule" contype="516" conaffinity="1047810" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
-            <geom name="stem1_knot2" size="0.00192" pos="0 0 -0.0085" contype="516" conaffinity="1047810" friction="0.12" solmix="0" solref="0.012" rgba="0.4 0.3 0.15 1" mass="0.0001"/>
+            <geom name="stem1_g2" size="0.0012 0.0085" pos="0 0 -0.0085" type="capsule" contype="516" conaffinity="1047810" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
+            <geom name="stem1_knot2" size="0.00192" pos="0 0 -0.0085" contype="516" conaffinity="1047810" priority="-1" friction="0.12" solref="0.012" rgba="0.4 0.3 0.15 1" mass="0.0001"/>
             <body name="stem1_seg3" pos="0 0 -0.017">
               <joint name="stem1_j3x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
               <joint name="stem1_j3y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
-              <geom name="stem1_g3" size="0.0012 0.0085" pos="0 0 -0.0085" type="capsule" contype="516" conaffinity="1047810" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
+              <geom name="stem1_g3" size="0.0012 0.0085" pos="0 0 -0.0085" type="capsule" contype="516" conaffinity="1047810" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
               <body name="stem1_seg4" pos="0 0 -0.017">
                 <joint name="stem1_j4x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
                 <joint name="stem1_j4y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
-                <geom name="stem1_g4" size="0.0012 0.0085" pos="0 0 -0.0085" type="capsule" contype="516" conaffinity="1047810" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
+                <geom name="stem1_g4" size="0.0012 0.0085" pos="0 0 -0.0085" type="capsule" contype="516" conaffinity="1047810" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
                 <body name="stem1_seg5" pos="0 0 -0.017">
                   <joint name="stem1_j5x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
                   <joint name="stem1_j5y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
-                  <geom name="stem1_g5" size="0.0012 0.0085" pos="0 0 -0.0085" type="capsule" contype="516" conaffinity="1047810" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
+                  <geom name="stem1_g5" size="0.0012 0.0085" pos="0 0 -0.0085" type="capsule" contype="516" conaffinity="1047810" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
                   <body name="stem1_seg6" pos="0 0 -0.017">
                     <joint name="stem1_j6x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
                     <joint name="stem1_j6y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
-                    <geom name="stem1_g6" size="0.0012 0.0085" pos="0 0 -0.0085" type="capsule" contype="516" conaffinity="1047810" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
-                    <geom name="stem1_knot6" size="0.00192" pos="0 0 -0.0085" contype="516" conaffinity="1047810" friction="0.12" solmix="0" solref="0.012" rgba="0.4 0.3 0.15 1" mass="0.0001"/>
+                    <geom name="stem1_g6" size="0.0012 0.0085" pos="0 0 -0.0085" type="capsule" contype="516" conaffinity="1047810" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
+                    <geom name="stem1_knot6" size="0.00192" pos="0 0 -0.0085" contype="516" conaffinity="1047810" priority="-1" friction="0.12" solref="0.012" rgba="0.4 0.3 0.15 1" mass="0.0001"/>
                     <body name="stem1_seg7" pos="0 0 -0.017">
                       <joint name="stem1_j7x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
                       <joint name="stem1_j7y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
-                      <geom name="stem1_g7" size="0.0012 0.0085" pos="0 0 -0.0085" type="capsule" contype="516" conaffinity="1047810" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
+                      <geom name="stem1_g7" size="0.0012 0.0085" pos="0 0 -0.0085" type="capsule" contype="516" conaffinity="1047810" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
                       <body name="berry1" pos="0 0 -0.017">
-                        <geom name="berry1_calyx" size="0.017 0.0012" pos="0 0 -0.004" type="cylinder" contype="516" conaffinity="1047810" group="3" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 0" mass="0.0005"/>
+                        <geom name="berry1_calyx" size="0.017 0.0012" pos="0 0 -0.004" type="cylinder" contype="516" conaffinity="1047810" group="3" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 0" mass="0.0005"/>
                         <geom name="berry1_calyx_visual" size="0.006 0.002" pos="0 0 -0.002" type="cylinder" contype="0" conaffinity="0" rgba="0.25 0.55 0.2 1" mass="0"/>
                         <geom name="berry1_sepal0" size="0.008 0.003 0.0004" pos="0.0105087 0.00325072 -0.004" quat="0.958033 0.0369716 0.244626 0.144792" type="box" contype="0" conaffinity="0" rgba="0.2 0.5 0.15 1" mass="0.0001"/>
                         <geom name="berry1_sepal1" size="0.008 0.003 0.0004" pos="0.000155747 0.0109989 -0.004" quat="0.689958 0.173698 0.176175 0.680257" type="box" contype="0" conaffinity="0" rgba="0.2 0.5 0.15 1" mass="0.0001"/>
                         <geom name="berry1_sepal2" size="0.008 0.003 0.0004" pos="-0.0104124 0.00354697 -0.004" quat="0.158343 0.244078 0.0404315 0.955886" type="box" contype="0" conaffinity="0" rgba="0.2 0.5 0.15 1" mass="0.0001"/>
                         <geom name="berry1_sepal3" size="0.008 0.003 0.0004" pos="-0.00659099 -0.00880675 -0.004" quat="-0.433754 0.221228 -0.110756 0.8664" type="box" contype="0" conaffinity="0" rgba="0.2 0.5 0.15 1" mass="0.0001"/>
                         <geom name="berry1_sepal4" size="0.008 0.003 0.0004" pos="0.00633899 -0.00898984 -0.004" quat="-0.860172 0.113877 -0.219638 0.445978" type="box" contype="0" conaffinity="0" rgba="0.2 0.5 0.15 1" mass="0.0001"/>
-                        <geom name="berry1_fruit" size="0.013 0.013 0.017" pos="0 0 -0.019" type="ellipsoid" contype="524" conaffinity="1047810" friction="0.12" solmix="0" solref="0.012" rgba="0.8 0.08 0.1 1" mass="0.022"/>
+                        <geom name="berry1_fruit" size="0.013 0.013 0.017" pos="0 0 -0.019" type="ellipsoid" contype="524" conaffinity="1047810" priority="-1" friction="0.12" solref="0.012" rgba="0.8 0.08 0.1 1" mass="0.022"/>
                       </body>
                     </body>
                   </body>
@@ -140,46 +140,46 @@
       <body name="stem2_seg0" pos="-0.022 0.0599 0">
         <joint name="stem2_j0x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
         <joint name="stem2_j0y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
-        <geom name="stem2_g0" size="0.0012 0.011" pos="0 0 -0.011" type="capsule" contype="1028" conaffinity="1047298" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
+        <geom name="stem2_g0" size="0.0012 0.011" pos="0 0 -0.011" type="capsule" contype="1028" conaffinity="1047298" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
         <body name="stem2_seg1" pos="0 0 -0.022">
           <joint name="stem2_j1x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
           <joint name="stem2_j1y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
-          <geom name="stem2_g1" size="0.0012 0.011" pos="0 0 -0.011" type="capsule" contype="1028" conaffinity="1047298" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
+          <geom name="stem2_g1" size="0.0012 0.011" pos="0 0 -0.011" type="capsule" contype="1028" conaffinity="1047298" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
           <body name="stem2_seg2" pos="0 0 -0.022">
             <joint name="stem2_j2x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
             <joint name="stem2_j2y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
-            <geom name="stem2_g2" size="0.0012 0.011" pos="0 0 -0.011" type="capsule" contype="1028" conaffinity="1047298" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
-            <geom name="stem2_knot2" size="0.00192" pos="0 0 -0.011" contype="1028" conaffinity="1047298" friction="0.12" solmix="0" solref="0.012" rgba="0.4 0.3 0.15 1" mass="0.0001"/>
+            <geom name="stem2_g2" size="0.0012 0.011" pos="0 0 -0.011" type="capsule" contype="1028" conaffinity="1047298" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
+            <geom name="stem2_knot2" size="0.00192" pos="0 0 -0.011" contype="1028" conaffinity="1047298" priority="-1" friction="0.12" solref="0.012" rgba="0.4 0.3 0.15 1" mass="0.0001"/>
             <body name="stem2_seg3" pos="0 0 -0.022">
               <joint name="stem2_j3x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
               <joint name="stem2_j3y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
-              <geom name="stem2_g3" size="0.0012 0.011" pos="0 0 -0.011" type="capsule" contype="1028" conaffinity="1047298" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
+              <geom name="stem2_g3" size="0.0012 0.011" pos="0 0 -0.011" type="capsule" contype="1028" conaffinity="1047298" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
               <body name="stem2_seg4" pos="0 0 -0.022">
                 <joint name="stem2_j4x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
                 <joint name="stem2_j4y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
-                <geom name="stem2_g4" size="0.0012 0.011" pos="0 0 -0.011" type="capsule" contype="1028" conaffinity="1047298" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
+                <geom name="stem2_g4" size="0.0012 0.011" pos="0 0 -0.011" type="capsule" contype="1028" conaffinity="1047298" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
                 <body name="stem2_seg5" pos="0 0 -0.022">
                   <joint name="stem2_j5x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
                   <joint name="stem2_j5y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
-                  <geom name="stem2_g5" size="0.0012 0.011" pos="0 0 -0.011" type="capsule" contype="1028" conaffinity="1047298" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
+                  <geom name="stem2_g5" size="0.0012 0.011" pos="0 0 -0.011" type="capsule" contype="1028" conaffinity="1047298" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
                   <body name="stem2_seg6" pos="0 0 -0.022">
                     <joint name="stem2_j6x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
                     <joint name="stem2_j6y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
-                    <geom name="stem2_g6" size="0.0012 0.011" pos="0 0 -0.011" type="capsule" contype="1028" conaffinity="1047298" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
-                    <geom name="stem2_knot6" size="0.00192" pos="0 0 -0.011" contype="1028" conaffinity="1047298" friction="0.12" solmix="0" solref="0.012" rgba="0.4 0.3 0.15 1" mass="0.0001"/>
+                    <geom name="stem2_g6" size="0.0012 0.011" pos="0 0 -0.011" type="capsule" contype="1028" conaffinity="1047298" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
+                    <geom name="stem2_knot6" size="0.00192" pos="0 0 -0.011" contype="1028" conaffinity="1047298" priority="-1" friction="0.12" solref="0.012" rgba="0.4 0.3 0.15 1" mass="0.0001"/>
                     <body name="stem2_seg7" pos="0 0 -0.022">
                       <joint name="stem2_j7x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
                       <joint name="stem2_j7y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
-                      <geom name="stem2_g7" size="0.0012 0.011" pos="0 0 -0.011" type="capsule" contype="1028" conaffinity="1047298" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
+                      <geom name="stem2_g7" size="0.0012 0.011" pos="0 0 -0.011" type="capsule" contype="1028" conaffinity="1047298" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
                       <body name="berry2" pos="0 0 -0.022">
-                        <geom name="berry2_calyx" size="0.017 0.0012" pos="0 0 -0.004" type="cylinder" contype="1028" conaffinity="1047298" group="3" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 0" mass="0.0005"/>
+                        <geom name="berry2_calyx" size="0.017 0.0012" pos="0 0 -0.004" type="cylinder" contype="1028" conaffinity="1047298" group="3" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 0" mass="0.0005"/>
                         <geom name="berry2_calyx_visual" size="0.006 0.002" pos="0 0 -0.002" type="cylinder" contype="0" conaffinity="0" rgba="0.25 0.55 0.2 1" mass="0"/>
                         <geom name="berry2_sepal0" size="0.008 0.003 0.0004" pos="0.00907869 0.00621107 -0.004" quat="0.925637 0.0731129 0.236354 0.286333" type="box" contype="0" conaffinity="0" rgba="0.2 0.5 0.15 1" mass="0.0001"/>
                         <geom name="berry2_sepal1" size="0.008 0.003 0.0004" pos="-0.00310161 0.0105537 -0.004" quat="0.580554 0.198075 0.14824 0.775724" type="box" contype="0" conaffinity="0" rgba="0.2 0.5 0.15 1" mass="0.0001"/>
                         <geom name="berry2_sepal2" size="0.008 0.003 0.0004" pos="-0.0109956 0.000311462 -0.004" quat="0.0137186 0.247379 0.00350294 0.968815" type="box" contype="0" conaffinity="0" rgba="0.2 0.5 0.15 1" mass="0.0001"/>
                         <geom name="berry2_sepal3" size="0.008 0.003 0.0004" pos="-0.00369404 -0.0103612 -0.004" quat="-0.558357 0.202193 -0.142572 0.791852" type="box" contype="0" conaffinity="0" rgba="0.2 0.5 0.15 1" mass="0.0001"/>
                         <geom name="berry2_sepal4" size="0.008 0.003 0.0004" pos="0.00871255 -0.00671502 -0.004" quat="-0.917159 0.0797759 -0.234189 0.312428" type="box" contype="0" conaffinity="0" rgba="0.2 0.5 0.15 1" mass="0.0001"/>
-                        <geom name="berry2_fruit" size="0.013 0.013 0.017" pos="0 0 -0.019" type="ellipsoid" contype="1036" conaffinity="1047298" friction="0.12" solmix="0" solref="0.012" rgba="0.8 0.08 0.1 1" mass="0.028"/>
+                        <geom name="berry2_fruit" size="0.013 0.013 0.017" pos="0 0 -0.019" type="ellipsoid" contype="1036" conaffinity="1047298" priority="-1" friction="0.12" solref="0.012" rgba="0.8 0.08 0.1 1" mass="0.028"/>
                       </body>
                     </body>
                   </body>
@@ -192,46 +192,46 @@
       <body name="stem3_seg0" pos="0.012 -0.0201 0">
         <joint name="stem3_j0x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
         <joint name="stem3_j0y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
-        <geom name="stem3_g0" size="0.0012 0.0095" pos="0 0 -0.0095" type="capsule" contype="2052" conaffinity="1046274" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
+        <geom name="stem3_g0" size="0.0012 0.0095" pos="0 0 -0.0095" type="capsule" contype="2052" conaffinity="1046274" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
         <body name="stem3_seg1" pos="0 0 -0.019">
           <joint name="stem3_j1x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
           <joint name="stem3_j1y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
-          <geom name="stem3_g1" size="0.0012 0.0095" pos="0 0 -0.0095" type="capsule" contype="2052" conaffinity="1046274" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
+          <geom name="stem3_g1" size="0.0012 0.0095" pos="0 0 -0.0095" type="capsule" contype="2052" conaffinity="1046274" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
           <body name="stem3_seg2" pos="0 0 -0.019">
             <joint name="stem3_j2x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
             <joint name="stem3_j2y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
-            <geom name="stem3_g2" size="0.0012 0.0095" pos="0 0 -0.0095" type="capsule" contype="2052" conaffinity="1046274" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
-            <geom name="stem3_knot2" size="0.00192" pos="0 0 -0.0095" contype="2052" conaffinity="1046274" friction="0.12" solmix="0" solref="0.012" rgba="0.4 0.3 0.15 1" mass="0.0001"/>
+            <geom name="stem3_g2" size="0.0012 0.0095" pos="0 0 -0.0095" type="capsule" contype="2052" conaffinity="1046274" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
+            <geom name="stem3_knot2" size="0.00192" pos="0 0 -0.0095" contype="2052" conaffinity="1046274" priority="-1" friction="0.12" solref="0.012" rgba="0.4 0.3 0.15 1" mass="0.0001"/>
             <body name="stem3_seg3" pos="0 0 -0.019">
               <joint name="stem3_j3x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
               <joint name="stem3_j3y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
-              <geom name="stem3_g3" size="0.0012 0.0095" pos="0 0 -0.0095" type="capsule" contype="2052" conaffinity="1046274" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
+              <geom name="stem3_g3" size="0.0012 0.0095" pos="0 0 -0.0095" type="capsule" contype="2052" conaffinity="1046274" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
               <body name="stem3_seg4" pos="0 0 -0.019">
                 <joint name="stem3_j4x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
                 <joint name="stem3_j4y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
-                <geom name="stem3_g4" size="0.0012 0.0095" pos="0 0 -0.0095" type="capsule" contype="2052" conaffinity="1046274" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
+                <geom name="stem3_g4" size="0.0012 0.0095" pos="0 0 -0.0095" type="capsule" contype="2052" conaffinity="1046274" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
                 <body name="stem3_seg5" pos="0 0 -0.019">
                   <joint name="stem3_j5x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
                   <joint name="stem3_j5y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
-                  <geom name="stem3_g5" size="0.0012 0.0095" pos="0 0 -0.0095" type="capsule" contype="2052" conaffinity="1046274" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
+                  <geom name="stem3_g5" size="0.0012 0.0095" pos="0 0 -0.0095" type="capsule" contype="2052" conaffinity="1046274" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
                   <body name="stem3_seg6" pos="0 0 -0.019">
                     <joint name="stem3_j6x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
                     <joint name="stem3_j6y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
-                    <geom name="stem3_g6" size="0.0012 0.0095" pos="0 0 -0.0095" type="capsule" contype="2052" conaffinity="1046274" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
-                    <geom name="stem3_knot6" size="0.00192" pos="0 0 -0.0095" contype="2052" conaffinity="1046274" friction="0.12" solmix="0" solref="0.012" rgba="0.4 0.3 0.15 1" mass="0.0001"/>
+                    <geom name="stem3_g6" size="0.0012 0.0095" pos="0 0 -0.0095" type="capsule" contype="2052" conaffinity="1046274" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
+                    <geom name="stem3_knot6" size="0.00192" pos="0 0 -0.0095" contype="2052" conaffinity="1046274" priority="-1" friction="0.12" solref="0.012" rgba="0.4 0.3 0.15 1" mass="0.0001"/>
                     <body name="stem3_seg7" pos="0 0 -0.019">
                       <joint name="stem3_j7x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
                       <joint name="stem3_j7y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
-                      <geom name="stem3_g7" size="0.0012 0.0095" pos="0 0 -0.0095" type="capsule" contype="2052" conaffinity="1046274" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
+                      <geom name="stem3_g7" size="0.0012 0.0095" pos="0 0 -0.0095" type="capsule" contype="2052" conaffinity="1046274" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
                       <body name="berry3" pos="0 0 -0.019">
-                        <geom name="berry3_calyx" size="0.017 0.0012" pos="0 0 -0.004" type="cylinder" contype="2052" conaffinity="1046274" group="3" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 0" mass="0.0005"/>
+                        <geom name="berry3_calyx" size="0.017 0.0012" pos="0 0 -0.004" type="cylinder" contype="2052" conaffinity="1046274" group="3" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 0" mass="0.0005"/>
                         <geom name="berry3_calyx_visual" size="0.006 0.002" pos="0 0 -0.002" type="cylinder" contype="0" conaffinity="0" rgba="0.25 0.55 0.2 1" mass="0"/>
                         <geom name="berry3_sepal0" size="0.008 0.003 0.0004" pos="0.00683771 0.0086166 -0.004" quat="0.872454 0.107612 0.222774 0.421444" type="box" contype="0" conaffinity="0" rgba="0.2 0.5 0.15 1" mass="0.0001"/>
                         <geom name="berry3_sepal1" size="0.008 0.003 0.0004" pos="-0.0060819 0.00916572 -0.004" quat="0.458112 0.218003 0.116975 0.853771" type="box" contype="0" conaffinity="0" rgba="0.2 0.5 0.15 1" mass="0.0001"/>
                         <geom name="berry3_sepal2" size="0.008 0.003 0.0004" pos="-0.0105965 -0.00295187 -0.004" quat="-0.131213 0.245125 -0.0335043 0.959987" type="box" contype="0" conaffinity="0" rgba="0.2 0.5 0.15 1" mass="0.0001"/>
                         <geom name="berry3_sepal3" size="0.008 0.003 0.0004" pos="-0.000467115 -0.0109901 -0.004" quat="-0.67042 0.178617 -0.171186 0.69952" type="box" contype="0" conaffinity="0" rgba="0.2 0.5 0.15 1" mass="0.0001"/>
                         <geom name="berry3_sepal4" size="0.008 0.003 0.0004" pos="0.0103078 -0.00384037 -0.004" quat="-0.953549 0.0438833 -0.243481 0.171861" type="box" contype="0" conaffinity="0" rgba="0.2 0.5 0.15 1" mass="0.0001"/>
-                        <geom name="berry3_fruit" size="0.013 0.013 0.017" pos="0 0 -0.019" type="ellipsoid" contype="2060" conaffinity="1046274" friction="0.12" solmix="0" solref="0.012" rgba="0.8 0.08 0.1 1" mass="0.024"/>
+                        <geom name="berry3_fruit" size="0.013 0.013 0.017" pos="0 0 -0.019" type="ellipsoid" contype="2060" conaffinity="1046274" priority="-1" friction="0.12" solref="0.012" rgba="0.8 0.08 0.1 1" mass="0.024"/>
                       </body>
                     </body>
                   </body>
@@ -244,46 +244,46 @@
       <body name="stem4_seg0" pos="0.06 0.0269 0">
         <joint name="stem4_j0x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
         <joint name="stem4_j0y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
-        <geom name="stem4_g0" size="0.0012 0.008" pos="0 0 -0.008" type="capsule" contype="4100" conaffinity="1044226" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
+        <geom name="stem4_g0" size="0.0012 0.008" pos="0 0 -0.008" type="capsule" contype="4100" conaffinity="1044226" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
         <body name="stem4_seg1" pos="0 0 -0.016">
           <joint name="stem4_j1x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
           <joint name="stem4_j1y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
-          <geom name="stem4_g1" size="0.0012 0.008" pos="0 0 -0.008" type="capsule" contype="4100" conaffinity="1044226" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
+          <geom name="stem4_g1" size="0.0012 0.008" pos="0 0 -0.008" type="capsule" contype="4100" conaffinity="1044226" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
           <body name="stem4_seg2" pos="0 0 -0.016">
             <joint name="stem4_j2x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
             <joint name="stem4_j2y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
-            <geom name="stem4_g2" size="0.0012 0.008" pos="0 0 -0.008" type="capsule" contype="4100" conaffinity="1044226" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
-            <geom name="stem4_knot2" size="0.00192" pos="0 0 -0.008" contype="4100" conaffinity="1044226" friction="0.12" solmix="0" solref="0.012" rgba="0.4 0.3 0.15 1" mass="0.0001"/>
+            <geom name="stem4_g2" size="0.0012 0.008" pos="0 0 -0.008" type="capsule" contype="4100" conaffinity="1044226" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
+            <geom name="stem4_knot2" size="0.00192" pos="0 0 -0.008" contype="4100" conaffinity="1044226" priority="-1" friction="0.12" solref="0.012" rgba="0.4 0.3 0.15 1" mass="0.0001"/>
             <body name="stem4_seg3" pos="0 0 -0.016">
               <joint name="stem4_j3x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
               <joint name="stem4_j3y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
-              <geom name="stem4_g3" size="0.0012 0.008" pos="0 0 -0.008" type="capsule" contype="4100" conaffinity="1044226" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
+              <geom name="stem4_g3" size="0.0012 0.008" pos="0 0 -0.008" type="capsule" contype="4100" conaffinity="1044226" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
               <body name="stem4_seg4" pos="0 0 -0.016">
                 <joint name="stem4_j4x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
                 <joint name="stem4_j4y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
-                <geom name="stem4_g4" size="0.0012 0.008" pos="0 0 -0.008" type="capsule" contype="4100" conaffinity="1044226" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
+                <geom name="stem4_g4" size="0.0012 0.008" pos="0 0 -0.008" type="capsule" contype="4100" conaffinity="1044226" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
                 <body name="stem4_seg5" pos="0 0 -0.016">
                   <joint name="stem4_j5x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
                   <joint name="stem4_j5y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
-                  <geom name="stem4_g5" size="0.0012 0.008" pos="0 0 -0.008" type="capsule" contype="4100" conaffinity="1044226" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
+                  <geom name="stem4_g5" size="0.0012 0.008" pos="0 0 -0.008" type="capsule" contype="4100" conaffinity="1044226" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
                   <body name="stem4_seg6" pos="0 0 -0.016">
                     <joint name="stem4_j6x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
                     <joint name="stem4_j6y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
-                    <geom name="stem4_g6" size="0.0012 0.008" pos="0 0 -0.008" type="capsule" contype="4100" conaffinity="1044226" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
-                    <geom name="stem4_knot6" size="0.00192" pos="0 0 -0.008" contype="4100" conaffinity="1044226" friction="0.12" solmix="0" solref="0.012" rgba="0.4 0.3 0.15 1" mass="0.0001"/>
+                    <geom name="stem4_g6" size="0.0012 0.008" pos="0 0 -0.008" type="capsule" contype="4100" conaffinity="1044226" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
+                    <geom name="stem4_knot6" size="0.00192" pos="0 0 -0.008" contype="4100" conaffinity="1044226" priority="-1" friction="0.12" solref="0.012" rgba="0.4 0.3 0.15 1" mass="0.0001"/>
                     <body name="stem4_seg7" pos="0 0 -0.016">
                       <joint name="stem4_j7x" stiffness="0.05" armature="1e-05" damping="0.002" axis="1 0 0"/>
                       <joint name="stem4_j7y" stiffness="0.05" armature="1e-05" damping="0.002" axis="0 1 0"/>
-                      <geom name="stem4_g7" size="0.0012 0.008" pos="0 0 -0.008" type="capsule" contype="4100" conaffinity="1044226" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
+                      <geom name="stem4_g7" size="0.0012 0.008" pos="0 0 -0.008" type="capsule" contype="4100" conaffinity="1044226" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 1" density="1500"/>
                       <body name="berry4" pos="0 0 -0.016">
-                        <geom name="berry4_calyx" size="0.017 0.0012" pos="0 0 -0.004" type="cylinder" contype="4100" conaffinity="1044226" group="3" friction="0.12" solmix="0" solref="0.012" rgba="0.25 0.55 0.2 0" mass="0.0005"/>
+                        <geom name="berry4_calyx" size="0.017 0.0012" pos="0 0 -0.004" type="cylinder" contype="4100" conaffinity="1044226" group="3" priority="-1" friction="0.12" solref="0.012" rgba="0.25 0.55 0.2 0" mass="0.0005"/>
                         <geom name="berry4_calyx_visual" size="0.006 0.002" pos="0 0 -0.002" type="cylinder" contype="0" conaffinity="0" rgba="0.25 0.55 0.2 1" mass="0"/>
                         <geom name="berry4_sepal0" size="0.008 0.003 0.0004" pos="0.00398594 0.0102524 -0.004" quat="0.799678 0.139695 0.204191 0.547089" type="box" contype="0" conaffinity="0" rgba="0.2 0.5 0.15 1" mass="0.0001"/>
                         <geom name="berry4_sepal1" size="0.008 0.003 0.0004" pos="-0.00851892 0.00695902 -0.004" quat="0.325382 0.233036 0.0830837 0.912643" type="box" contype="0" conaffinity="0" rgba="0.2 0.5 0.15 1" mass="0.0001"/>
                         <geom name="berry4_sepal2" size="0.008 0.003 0.0004" pos="-0.00925092 -0.00595152 -0.004" quat="-0.273199 0.237366 -0.0697591 0.929599" type="box" contype="0" conaffinity="0" rgba="0.2 0.5 0.15 1" mass="0.0001"/>
                         <geom name="berry4_sepal3" size="0.008 0.003 0.0004" pos="0.00280154 -0.0106373 -0.004" quat="-0.767427 0.151029 -0.195956 0.591479" type="box" contype="0" conaffinity="0" rgba="0.2 0.5 0.15 1" mass="0.0001"/>
                         <geom name="berry4_sepal4" size="0.008 0.003 0.0004" pos="0.0109824 -0.000622675 -0.004" quat="-0.968524 0.00700518 -0.247305 0.0274345" type="box" contype="0" conaffinity="0" rgba="0.2 0.5 0.15 1" mass="0.0001"/>
-                        <geom name="berry4_fruit" size="0.013 0.013 0.017" pos="0 0 -0.019" type="ellipsoid" contype="4108" conaffinity="1044226" friction="0.12" solmix="0" solref="0.012" rgba="0.8 0.08 0.1 1" mass="0.021"/>
+                        <geom name="berry4_fruit" size="0.013 0.013 0.017" pos="0 0 -0.019" type="ellipsoid" contype="4108" conaffinity="1044226" priority="-1" friction="0.12" solref="0.012" rgba="0.8 0.08 0.1 1" mass="0.021"/>
                       </body>
                     </body>
                   </body>

@@ -11,9 +11,16 @@ import sys
 
 import pytest
 
-from fake_franky import make_fake_franky
-from strawpush.data import Dataset
-from synthetic_data import make_push
+# before anything imports mujoco (which reads MUJOCO_GL once): the session sets its own
+# offscreen OpenGL backend, probed in a child process, so a broken driver skips the offscreen
+# tests instead of aborting the run
+from strawpush.core.gl import choose_offscreen_gl
+
+GL_ERROR = choose_offscreen_gl()
+
+from fake_franky import make_fake_franky  # noqa: E402
+from strawpush.data import Dataset  # noqa: E402
+from synthetic_data import make_push  # noqa: E402
 
 
 @pytest.fixture(scope="session")

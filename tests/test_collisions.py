@@ -145,14 +145,33 @@ def test_cluster_push_has_no_deep_interpenetration(zone, trajectory, membrane, f
     assert worst_ar < 1e-3
 
 
-def test_plant_contacts_with_the_finger_keep_the_fingers_parameters():
-    m = build_model(SceneConfig(kind="cluster"))
-    p = Physics(m)
-    plant, finger = p._plant_of_geom >= 0, p._is_finger_geom
-    plant &= m.geom_contype != 0
-    np.testing.assert_array_equal(m.geom_solmix[plant], 0.0)  # the other geom's params win
-    np.testing.assert_allclose(m.geom_solref[plant], [PLANT_SOLREF] * int(plant.sum()))
-    assert np.all(m.geom_solmix[finger & (m.geom_contype != 0)] > 0)
+@pytest.mark.parametrize("membrane", ["pins", "shear"])
+def test_plant_contacts_with_the_finger_keep_the_fingers_parameters(membrane):
+    """The contacts MuJoCo makes in a cluster push: finger <-> plant take the finger geom's
+    solref, solimp, friction and condim exactly; plant <-> plant the plants' own."""
+    task = PushTask(TaskOptions(scene="cluster", zone=3, membrane_model=membrane))
+    m, d = task.physics.model, task.physics.data
+    plant = task.physics._plant_of_geom
+    seen = {"finger": 0, "plant": 0}
+    while task.k < 60:
+        task.step(0.0)
+        for c in d.contact[: d.ncon]:
+            a, b = c.geom
+            if (plant[a] >= 0) == (plant[b] >= 0):
+                if plant[a] >= 0:  # two plants
+                    np.testing.assert_allclose(c.solref, PLANT_SOLREF)
+                    seen["plant"] += 1
+                continue
+            other = b if plant[a] >= 0 else a
+            assert task.physics._is_finger_geom[other], _name(m, other)
+            np.testing.assert_array_equal(c.solref, m.geom_solref[other])
+            np.testing.assert_array_equal(c.solimp, m.geom_solimp[other])
+            np.testing.assert_array_equal(c.friction[[0, 2, 3]], m.geom_friction[other])
+            assert c.dim == m.geom_condim[other]
+            seen["finger"] += 1
+    assert seen["finger"] > 0 and seen["plant"] > 0, seen
+    fingers = task.physics._is_finger_geom & (m.geom_contype != 0)
+    assert not np.allclose(m.geom_solref[fingers], PLANT_SOLREF)  # the test can tell them apart
 
 
 def _old_bits(m: mujoco.MjModel) -> None:

@@ -290,7 +290,9 @@ def test_offscreen_renderer_makes_a_clm_set(tmp_path):
     )
     try:
         s = G.generate(cfg, tmp_path / "gl", progress_bar=False)
-    except ConfigError as e:  # no OpenGL context on this machine
+    except ConfigError as e:
+        if "needs an offscreen OpenGL context" not in str(e):
+            raise
         pytest.skip(str(e))
     assert s["samples_total"] == 2
     assert _config(tmp_path / "gl")["renderer"] == "offscreen"

@@ -279,6 +279,28 @@ def test_one_registry_for_record_and_bench(tmp_path, capsys):
 
 
 # --- CLM calibration on the real sensor ---------------------------------------------------------
+def test_calibration_without_a_terminal_is_a_one_line_error(
+    tmp_path, monkeypatch, capsys
+):
+    video = _video(tmp_path / "tactile.avi")
+    cfg = tmp_path / "cal.toml"
+    cfg.write_text(
+        f"[camera]\nsource = '{video}'\nloop = true\nreference_frames = 2\n"
+        "[calibration]\nlocations = 2\nspacing_mm = 10.0\nfaces_deg = [0.0]\n"
+        "penetrations_mm = [1.0]\nframes = 2\n"
+    )
+
+    def closed(msg: str = "") -> str:
+        raise EOFError
+
+    monkeypatch.setattr("builtins.input", closed)
+    argv = ["record", "--calibration", "--config", str(cfg), "--out", str(tmp_path / "c")]
+    assert main([*argv, "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no answer on standard input" in err[0], err
+    assert "lift the rod" in err[0]
+
+
 def test_calibration_on_the_camera_writes_a_clm_set_the_trainer_reads(tmp_path, monkeypatch):
     video = _video(tmp_path / "tactile.avi")
     cfg = tmp_path / "cal.toml"

@@ -20,7 +20,7 @@ def _offscreen(style: TactileStyle | None = None) -> OffscreenTactileRenderer:
     try:
         return OffscreenTactileRenderer(style=style)
     except ConfigError as e:
-        if "no OpenGL context" in str(e):
+        if "needs an offscreen OpenGL context" in str(e):
             pytest.skip(f"no offscreen OpenGL context on this machine: {e}")
         raise
 

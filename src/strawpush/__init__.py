@@ -2,9 +2,15 @@
 
 Importing the package is cheap: it registers the Gymnasium environment ``strawpush/StemPush-v0``
 by entry-point string, and nothing heavy (torch, hardware SDKs, dm_control) is imported until used.
+On Linux it defaults ``MUJOCO_GL`` to ``egl`` (offscreen OpenGL without a display) unless it is
+set already (:mod:`strawpush.core.gl`).
 """
 
 from __future__ import annotations
+
+from strawpush.core.gl import prefer_headless_gl
+
+prefer_headless_gl()  # before anything imports mujoco, which reads MUJOCO_GL once
 
 __version__ = "0.1.0"
 

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import os
 import sys
 import warnings
 from typing import Any
@@ -41,11 +40,41 @@ COMMANDS = (
 )
 
 
+class _Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose options' help ends with their default (where there is one to
+    show: not None, not False, and not already stated in the help text)."""
+
+    def add_argument(self, *args: Any, **kwargs: Any) -> argparse.Action:
+        action = super().add_argument(*args, **kwargs)
+        d, text = action.default, action.help
+        if (
+            action.option_strings
+            and text is not argparse.SUPPRESS
+            and not (d is None or d is False or d is argparse.SUPPRESS)
+            and "default" not in (text or "")
+        ):
+            action.help = f"{text or ''} (default: %(default)s)".lstrip()
+        return action
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    from strawpush import __version__
+
+    try:
+        mj = version("mujoco")
+    except PackageNotFoundError:  # pragma: no cover - mujoco is a core dependency
+        mj = "not installed"
+    return f"strawpush {__version__} (mujoco {mj}, Python {sys.version.split()[0]})"
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = _Parser(
         prog="strawpush",
         description="Tactile-predictive control of robot pushing: MuJoCo testbed.",
     )
+    p.add_argument("--version", action="version", version=_version())
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMANDS:
         importlib.import_module(f"strawpush.cli.{name}").register(sub)
@@ -83,9 +112,6 @@ def _condition_printer(command: str) -> Any:
 
 
 def main(argv: list[str] | None = None) -> int:
-    # MuJoCo picks its offscreen OpenGL backend when it is imported (the command modules import
-    # it): EGL unless the caller chose one, so `strawpush snapshot` renders without a display
-    os.environ.setdefault("MUJOCO_GL", "egl")
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

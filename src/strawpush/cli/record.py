@@ -161,9 +161,21 @@ def rig_from_args(args: argparse.Namespace, backend: Any = None) -> Rig:
         FrankaConfig.from_dict(file.get("franka")),
         CameraConfig.from_dict(file.get("camera")),
         PushConfig.from_dict(file.get("push")),
-        prompt=None if args.yes else input,
+        prompt=None if args.yes else _ask,
         backend=backend,
     )
+
+
+def _ask(text: str) -> str:
+    """``input`` for the operator's prompts; a closed standard input is a one-line error (what
+    was finished stays on disk: every sample and episode is written atomically)."""
+    try:
+        return input(text)
+    except EOFError:
+        raise StrawpushError(
+            f"no answer on standard input to {text.strip()!r}: it is closed or not a terminal; "
+            "run this at a terminal (a person places the rod or confirms the robot)"
+        ) from None
 
 
 def _calibrate(args: argparse.Namespace) -> int:
@@ -179,7 +191,7 @@ def _calibrate(args: argparse.Namespace) -> int:
     try:
         with CameraTactileSensor(cam) as sensor:
             s = record_calibration(
-                args.out, sensor, cal, cam.to_dict(), input, progress=not args.quiet
+                args.out, sensor, cal, cam.to_dict(), _ask, progress=not args.quiet
             )
     except KeyboardInterrupt:
         print(f"interrupted: finished shards in {args.out} are kept; re-run to resume")

@@ -10,6 +10,7 @@ import mujoco
 
 from strawpush.cli.common import bounded_float, bounded_int
 from strawpush.core.errors import StrawpushError
+from strawpush.core.gl import require_offscreen_gl
 from strawpush.core.files import check_out_file, make_dir
 from strawpush.task.push import PushTask, TaskOptions
 
@@ -34,16 +35,12 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     check_out_file(args.out, "out")
+    require_offscreen_gl("strawpush snapshot")
     task = PushTask(TaskOptions(scene=args.scene))
     n = min(round(args.time / task.control_dt), task.trajectory.n_steps)
     for _ in range(max(n, 0)):
         task.step(0.0)
-    try:
-        r = mujoco.Renderer(task.physics.model, args.height, args.width)
-    except Exception as e:  # no OpenGL context available
-        raise StrawpushError(
-            f"offscreen rendering is unavailable ({e}); install EGL or OSMesa"
-        ) from e
+    r = mujoco.Renderer(task.physics.model, args.height, args.width)
     opt = mujoco.MjvOption()
     opt.geomgroup[:] = 1  # show the pads and markers too
     r.update_scene(task.physics.data, camera=args.camera, scene_option=opt)

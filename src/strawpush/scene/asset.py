@@ -51,7 +51,6 @@ def _look_at(pos: list[float], target: list[float]) -> dict:
 
 def base_mjcf_xml(geom: FingerGeometry, mem: MembraneConfig) -> str:
     """MJCF of the scene without plants: options, furniture, the arm and the finger."""
-    os.environ.setdefault("MUJOCO_GL", "egl")
     from dm_control import mjcf  # lazy: dm_control is only needed to (re)build the asset
 
     root = mjcf.RootElement(model="strawpush_franka_cluster")

@@ -337,7 +337,6 @@ def build_arm_model(
         raise ConfigError("tcp_quat must be a non-zero quaternion (w, x, y, z)", param="tcp_quat")
     timestep = check_number("timestep", timestep, lo=1e-6, hi=1.0, unit="s")
 
-    os.environ.setdefault("MUJOCO_GL", "egl")  # no GLFW display probe in dm_control's import
     from dm_control import mjcf  # lazy: dm_control is heavy and only needed to build models
 
     root = mjcf.RootElement(model="panda_arm")

@@ -10,7 +10,8 @@ stem capsules, knots, the calyx's leaf ring and the berry - collides with the fi
 the geoms of every other plant, never with its own plant's (MuJoCo would already skip a body and
 its parent; the bits also keep a bent stem from catching on itself or its own berry).
 Plant <-> plant contacts are as stiff as the step resolves (:data:`PLANT_SOLREF`); a plant geom
-has ``solmix=0``, so its contacts with anything else (the finger) keep that part's parameters.
+has priority -1, below every other geom's 0, so its contacts with anything else (the finger)
+take that part's parameters.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from strawpush.scene.layout import (
     plant_contact_bits,
 )
 
-__all__ = ["PLANT_SOLREF", "add_plants", "main_anchor_in_rig", "remove_plants"]
+__all__ = ["PLANT_PRIORITY", "PLANT_SOLREF", "add_plants", "main_anchor_in_rig", "remove_plants"]
 
 _GREEN = [0.25, 0.55, 0.2, 1]
 
@@ -39,10 +40,12 @@ _GREEN = [0.25, 0.55, 0.2, 1]
 #: push) to 2.7 mm (zone-1 linear) into berry 1 on the smooth shell with friction 0.12; now
 #: 0.41 / 0.17 mm, and 0.2 mm or less in the shipped pushes (docs/scene.md, Contact groups).
 PLANT_SOLREF = (0.012, 1.0)
-#: Contact parameters of every colliding plant geom: ``solmix=0`` gives a contact with a
-#: non-plant geom (the finger, a test rod) that geom's solref / solimp exactly, so the finger
-#: <-> plant contacts do not change (bit for bit); two plant geoms average their own.
-_CONTACT = {"solref": list(PLANT_SOLREF), "solmix": 0.0}
+#: Priority of every colliding plant geom. MuJoCo gives a contact between geoms of different
+#: priority the higher one's solref, solimp, friction and condim, and averages those of equal
+#: priority: a plant geom (-1) meeting a non-plant geom (the finger, a test rod: 0) takes that
+#: geom's parameters exactly, and two plant geoms keep their own (:data:`PLANT_SOLREF`).
+PLANT_PRIORITY = -1
+_CONTACT = {"solref": list(PLANT_SOLREF), "priority": PLANT_PRIORITY}
 
 
 def _rig(spec: mujoco.MjSpec) -> mujoco.MjsBody:

@@ -38,8 +38,9 @@ within 2 px), OpenGL draws the union of the discs (nearer ones hide farther ones
 backend the brightest dot per pixel; this is the residual difference (docs/tactile.md).
 
 Needs an OpenGL context without a display: ``MUJOCO_GL=egl`` (Mesa llvmpipe on CPU; Debian
-``libegl1 libgl1-mesa-dri``) or ``MUJOCO_GL=osmesa`` (``libosmesa6``). Without one the
-constructor raises a ConfigError that names the ``analytic`` backend, which needs none.
+``libegl1 libgl1-mesa-dri``) or ``MUJOCO_GL=osmesa`` (``libosmesa6``). Whether one can be made is
+probed once in a child process (:mod:`strawpush.core.gl`); without one the constructor raises a
+one-line ConfigError that names the ``analytic`` backend, which needs none.
 """
 
 from __future__ import annotations
@@ -50,6 +51,7 @@ import numpy as np
 
 from strawpush.core import constants as C
 from strawpush.core.errors import ConfigError
+from strawpush.core.gl import require_offscreen_gl
 from strawpush.scene.finger import FingerGeometry
 from strawpush.sim.tactile import TactileRenderer, TactileStyle, add_noise
 
@@ -185,19 +187,10 @@ class OffscreenTactileRenderer:
         self._pinhole = np.empty((h, w, 3), np.uint8)
 
     def _make_gl(self):
+        require_offscreen_gl("the offscreen tactile backend (the analytic one needs no OpenGL)")
         model = mujoco.MjModel.from_xml_string(self._xml())
-        data = mujoco.MjData(model)
         w, h = self._pin_size
-        try:
-            renderer = mujoco.Renderer(model, h, w, max_geom=self.n_dots + 8)
-        except Exception as e:  # no EGL / OSMesa / display: name the backend that works
-            raise ConfigError(
-                f"offscreen tactile backend: no OpenGL context could be made "
-                f"({type(e).__name__}: {e}); set MUJOCO_GL=egl (Debian: apt-get install libegl1 "
-                "libgl1-mesa-dri) or MUJOCO_GL=osmesa (libosmesa6), or use the analytic backend "
-                "(TactileRenderer, backend='analytic'), which needs no OpenGL"
-            ) from e
-        return model, data, renderer
+        return model, mujoco.MjData(model), mujoco.Renderer(model, h, w, max_geom=self.n_dots + 8)
 
     def _xml(self) -> str:
         """The finger's inside as a small MJCF model (finger frame = world frame)."""
