@@ -279,9 +279,7 @@ def test_one_registry_for_record_and_bench(tmp_path, capsys):
 
 
 # --- CLM calibration on the real sensor ---------------------------------------------------------
-def test_calibration_without_a_terminal_is_a_one_line_error(
-    tmp_path, monkeypatch, capsys
-):
+def test_calibration_without_a_terminal_is_a_one_line_error(tmp_path, monkeypatch, capsys):
     video = _video(tmp_path / "tactile.avi")
     cfg = tmp_path / "cal.toml"
     cfg.write_text(

@@ -10,8 +10,8 @@ import mujoco
 
 from strawpush.cli.common import bounded_float, bounded_int
 from strawpush.core.errors import StrawpushError
-from strawpush.core.gl import require_offscreen_gl
 from strawpush.core.files import check_out_file, make_dir
+from strawpush.core.gl import require_offscreen_gl
 from strawpush.task.push import PushTask, TaskOptions
 
 __all__ = ["register", "run"]

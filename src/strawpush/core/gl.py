@@ -37,7 +37,7 @@ __all__ = [
 HEADLESS_BACKENDS = ("egl", "osmesa")
 _PROBE = (
     "import mujoco\n"
-    "m = mujoco.MjModel.from_xml_string('<mujoco><worldbody><geom size=\"0.1\"/></worldbody>"
+    'm = mujoco.MjModel.from_xml_string(\'<mujoco><worldbody><geom size="0.1"/></worldbody>'
     "</mujoco>')\n"
     "r = mujoco.Renderer(m, 16, 16)\n"
     "r.update_scene(mujoco.MjData(m))\n"
@@ -73,7 +73,7 @@ def _probe(backend: str) -> str | None:
             check=False,
         )
     except subprocess.TimeoutExpired:
-        return f"MUJOCO_GL={backend or '(unset)'}: an offscreen render hung for {_PROBE_TIMEOUT_S} s"
+        return f"MUJOCO_GL={backend or '(unset)'}: a render hung for {_PROBE_TIMEOUT_S} s"
     if r.returncode == 0:
         return None
     lines = [ln.strip() for ln in r.stderr.splitlines() if ln.strip()]

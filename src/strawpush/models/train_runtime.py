@@ -101,7 +101,8 @@ def set_rng_state(st: dict) -> None:
     """Restore the states of :func:`rng_state`."""
     torch.set_rng_state(st["torch"])
     n = st["numpy"]
-    np.random.set_state((n[0], np.asarray(n[1], dtype=np.uint32), *n[2:]))  # noqa: NPY002
+    legacy: Any = (n[0], np.asarray(n[1], dtype=np.uint32), *n[2:])  # (str, keys, pos, ...)
+    np.random.set_state(legacy)  # noqa: NPY002
     p = st["python"]
     random.setstate((p[0], tuple(p[1]), p[2]))
     if "cuda" in st and torch.cuda.is_available():

@@ -8,7 +8,6 @@ arm-only model with a TCP site, for IK. dm_control is imported only by :func:`bu
 
 from __future__ import annotations
 
-import os
 from collections.abc import Sequence
 from typing import Any
 
