@@ -2,9 +2,9 @@
 
 For the open-loop linear pushes of zones 1, 2 and 3, two fingers side by side: the ``shear``
 membrane (``TaskOptions(membrane_model="shear")``, its own friction 0.3) seen through the
-``dense`` dot pattern (``TactileStyle.dense()``), and the ``pins`` membrane seen through the
-``pins`` pattern (today's default finger). Three frames per push (the same instants for both
-fingers): loading (the first frame over 0.15 N), the frame of largest shear of the shear
+``dense`` dot pattern (``TactileStyle()``), and the ``pins`` membrane seen through the
+``pins`` pattern (the old finger, ``TactileStyle.pins()``). Three frames per push (the same
+instants for both fingers): loading (the first frame over 0.15 N), the frame of largest shear of the shear
 membrane, and the push's last frame (the stem has slipped and the shear relaxed). Each frame has
 three panels:
 
@@ -37,8 +37,8 @@ PANEL = 64 * UP
 GAP, LEFT, TOP, FOOT = 6, 150, 58, 52
 ORANGE, CYAN, WHITE, GREY = (40, 150, 255), (255, 220, 60), (235, 235, 235), (150, 150, 150)
 FINGERS = (
-    ("shear", TactileStyle.dense(), "shear membrane", "dense dots (144)"),
-    ("pins", TactileStyle(), "pins membrane", "pins dots (70)"),
+    ("shear", TactileStyle(), "shear membrane", "dense dots (144)"),
+    ("pins", TactileStyle.pins(), "pins membrane", "pins dots (70)"),
 )
 STAGES = ("loading", "largest shear", "end of push")
 
@@ -99,7 +99,7 @@ def text(img: np.ndarray, s: str, org: tuple[int, int], size: float = 0.45, colo
 def frames_of(run: dict[str, np.ndarray]) -> list[int]:
     """Loading, largest shear and last frame of the shear membrane's push."""
     loading = int(np.flatnonzero(run["force"] > 0.15)[0])
-    r = TactileRenderer()
+    r = TactileRenderer(style=TactileStyle.pins())
     shear = [np.linalg.norm(split(r, d)[1], axis=1).max() for d in run["disp"]]
     return [loading, int(np.argmax(shear)), len(run["force"]) - 1]
 

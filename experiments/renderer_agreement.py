@@ -1,14 +1,14 @@
 """Do the analytic and the offscreen (MuJoCo OpenGL) tactile backends agree, and how fast are they?
 
 For open-loop linear pushes in zones 1, 2 and 3 (the pin displacements of every frame), both
-backends render every frame of the default style (the ``pins`` pattern the shipped CLM was
-trained on) and the ``dense`` preset. Printed:
+backends render every frame of the ``pins`` pattern (``TactileStyle.pins()``) and of the
+default, ``dense`` one. Printed:
 
 * frames/s of each backend on one core (the calling process; pin it with ``taskset -c 0``);
 * dot centroid agreement: intensity centroids of each dot (5x5 window at the projected dot
   centre, the image's 30th-percentile grey subtracted) in both images, median / 99th percentile
   / max distance [px] over all visible, isolated dots of all frames;
-* CLM agreement (``pins`` pattern, default ``pins`` membrane: what the CLM was trained on): the
+* CLM agreement (``pins`` pattern on the ``pins`` membrane, the old finger): the
   shipped CLM (``CLMPredictor``) on image minus reference of each backend, |difference| [mm]:
   median and max over the frames in contact, and p95 / max / frames over 1 mm over the frames
   with contact force > 0.1 N;
@@ -147,7 +147,7 @@ def main() -> None:
     sheared = {z: push_travels(z, "shear") for z in (1, 2)}
     clm = CLMPredictor()
     sheets = []
-    for name, style in (("pins (default)", TactileStyle()), ("dense", TactileStyle.dense())):
+    for name, style in (("pins", TactileStyle.pins()), ("dense (default)", TactileStyle())):
         print(f"{name}: {TactileRenderer(style=style).n_dots} dots")
         for membrane, runs in (("pins", pushes), ("shear", sheared)):
             z1, z2 = pixel_ratio(style, runs)

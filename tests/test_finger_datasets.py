@@ -227,10 +227,10 @@ def test_an_unknown_choice_is_a_one_line_error(tmp_path, capsys, cmd, flag, allo
 def test_task_options_build_the_chosen_sensor():
     task = PushTask(TaskOptions())  # the default: the dense dots on the shell
     assert isinstance(task.sensor.renderer, TactileRenderer)
-    assert task.sensor.renderer.style == TactileStyle.dense()
+    assert task.sensor.renderer.style == TactileStyle()
     assert task.sensor.renderer.n_dots == 144 and task.physics.membrane_model == "shear"
     old = PushTask(TaskOptions(tactile_style="pins", membrane_model="pins"))
-    assert old.sensor.renderer.style == TactileStyle() and old.physics.membrane_model == "pins"
+    assert old.sensor.renderer.style == TactileStyle.pins() and old.physics.membrane_model == "pins"
     assert not np.array_equal(old.sensor.reference(), task.sensor.reference())
     for key in ("tactile_style", "tactile_renderer"):
         with pytest.raises(ConfigError, match=f"{key} must be one of") as e:
@@ -276,8 +276,8 @@ def test_noisy_episode_keeps_the_chosen_dots():
     assert attrs["finger"] == {**NEW_FINGER, "dots": "pins"}
     assert arrays["tactile"].shape[1:] == (64, 64, 3)
     first = arrays["tactile"][0].astype(float)  # before the contact: the noisy reference
-    pins, dense = TactileRenderer().reference, TactileRenderer(style=TactileStyle.dense())
-    assert np.abs(first - pins).mean() < 3.0 < np.abs(first - dense.reference).mean()
+    pins, dense = TactileRenderer(style=TactileStyle.pins()).reference, TactileRenderer().reference
+    assert np.abs(first - pins).mean() < 3.0 < np.abs(first - dense).mean()
 
 
 def test_the_shell_rig_keeps_the_70_markers():

@@ -1,4 +1,4 @@
-"""Benchmark metrics on hand-made signals (DESIGN.md definitions)."""
+"""Benchmark metrics on hand-made signals (docs/reference.md definitions)."""
 
 import math
 

@@ -61,7 +61,7 @@ def _push(zone: int, membrane: str = "pins") -> tuple[np.ndarray, np.ndarray]:
 
 # --- the dense pattern ------------------------------------------------------------------------
 def test_dense_pattern_has_enough_dots_over_the_whole_half_cone():
-    r = TactileRenderer(style=TactileStyle.dense())
+    r = TactileRenderer(style=TactileStyle())
     g = r.geometry
     assert r.n_dots >= 120
     assert r.n_markers == 70  # the physical degrees of freedom stay the pins
@@ -72,7 +72,7 @@ def test_dense_pattern_has_enough_dots_over_the_whole_half_cone():
 
 def test_dense_field_interpolates_the_pins_bilinearly():
     g = FingerGeometry()
-    field = DotField(g, TactileStyle.dense(deadband=0.0, pin_length=0.0))
+    field = DotField(g, TactileStyle(deadband=0.0, pin_length=0.0))
     pins = g.pins()
     # a field linear in (axial position, angle) inside the pin grid is reproduced exactly
     q = 1e-3 * (pins.position[:, 0] - g.x_base) / g.length + 1e-4 * pins.theta
@@ -93,7 +93,7 @@ def test_displacement_along_the_normal_equals_travel():
 
 
 def test_untouched_dense_membrane_is_the_reference():
-    r = TactileRenderer(style=TactileStyle.dense())
+    r = TactileRenderer(style=TactileStyle())
     assert np.array_equal(r.render(np.full(70, 2e-6)), r.reference)
     assert not np.array_equal(r.render(_bump()), r.reference)
 
@@ -102,7 +102,7 @@ def test_untouched_dense_membrane_is_the_reference():
 def test_dense_zone1_changes_at_least_half_the_pixels_of_zone2(membrane):
     """Measured (experiments/renderer_agreement.py): 0.55 with the pins membrane, 0.69 with the
     shear membrane."""
-    r = TactileRenderer(style=TactileStyle.dense())
+    r = TactileRenderer(style=TactileStyle())
     ref = r.reference.astype(int)
     frac = {}
     for zone in (1, 2):
@@ -135,7 +135,7 @@ def test_unknown_backend_lists_the_choices():
 
 
 def test_bad_travel_and_supersample():
-    r = TactileRenderer(style=TactileStyle.dense())
+    r = TactileRenderer(style=TactileStyle())
     with pytest.raises(ConfigError, match="NaN"):
         r.render(np.full(70, np.nan))
     with pytest.raises(ConfigError, match=r"\(70,\)"):
@@ -145,7 +145,7 @@ def test_bad_travel_and_supersample():
 
 
 # --- offscreen backend ------------------------------------------------------------------------
-@pytest.mark.parametrize("style", [TactileStyle(), TactileStyle.dense()], ids=["pins", "dense"])
+@pytest.mark.parametrize("style", [TactileStyle.pins(), TactileStyle()], ids=["pins", "dense"])
 def test_offscreen_dot_centroids_agree_with_analytic(style):
     a, b = TactileRenderer(style=style), _offscreen(style)
     for q in (np.zeros(70), _bump(), _bump(row=8, col=3, depth=6e-4)):
@@ -177,9 +177,9 @@ def test_offscreen_clm_reading_agrees_with_analytic_over_pushes():
     """The shipped CLM on both backends' images of every in-contact frame of the zone 1-3
     open-loop pushes (the frames of experiments/renderer_agreement.py; docs/tactile.md)."""
     pytest.importorskip("torch")
-    from strawpush.models.clm import CLMPredictor  # torch: the [train] extra
+    from strawpush.models.clm import CLMPredictor  # torch: a core dependency
 
-    a, b = TactileRenderer(), _offscreen()
+    a, b = TactileRenderer(style=TactileStyle.pins()), _offscreen(TactileStyle.pins())
     clm = CLMPredictor()
     diff, loaded = [], []
     for zone in (1, 2, 3):
@@ -195,7 +195,7 @@ def test_offscreen_clm_reading_agrees_with_analytic_over_pushes():
     assert np.percentile(pressed, 95) < 1.5 and pressed.max() < 2.0, np.sort(pressed)[-5:]
 
 
-@pytest.mark.parametrize("style", [TactileStyle(), TactileStyle.dense()], ids=["pins", "dense"])
+@pytest.mark.parametrize("style", [TactileStyle.pins(), TactileStyle()], ids=["pins", "dense"])
 def test_both_backends_render_the_shear_membranes_displacement_field(style):
     """The shear membrane's (70, 3) marker field (normal + tangential): its shear moves the
     dots along the membrane, and both backends draw them at the same place."""

@@ -1,4 +1,5 @@
-"""Per-trial metrics from a stem-location signal, as defined in DESIGN.md (the authors' code).
+"""Per-trial metrics from a stem-location signal, as defined by the authors' code
+(docs/reference.md, "Metrics").
 
 ``s`` is the stem location along the cone axis per tactile frame [mm]; frames without contact
 are NaN and are skipped (a loss of contact is reported separately, it is not a displacement).

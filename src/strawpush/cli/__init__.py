@@ -16,8 +16,10 @@ import argparse
 import importlib
 import sys
 import warnings
+from importlib.metadata import PackageNotFoundError, version
 from typing import Any
 
+from strawpush import __version__
 from strawpush.core.errors import ConfigError, StrawpushError, TrainingConditionWarning
 
 __all__ = ["COMMANDS", "main"]
@@ -58,10 +60,6 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _version() -> str:
-    from importlib.metadata import PackageNotFoundError, version
-
-    from strawpush import __version__
-
     try:
         mj = version("mujoco")
     except PackageNotFoundError:  # pragma: no cover - mujoco is a core dependency

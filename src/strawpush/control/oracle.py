@@ -24,8 +24,8 @@ horizon is not a model's, so no delay is too long for it.
 
 They need the simulator: a :class:`SimHandle` given through ``context.extra["sim"]`` or
 :meth:`OracleController.attach` (the benchmark's sim trial does it). Without one - a real
-robot - they refuse to run. Ground truth is what controllers normally never see
-(DESIGN.md): every table marks these rows *privileged (sim only)*.
+robot - they refuse to run. Ground truth is for labels and metrics and never a controller's
+input otherwise: every table marks these rows *privileged (sim only)*.
 """
 
 from __future__ import annotations

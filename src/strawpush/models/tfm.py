@@ -2,8 +2,8 @@
 
 Given the last ``context`` tactile frames with the robot poses measured at them and the
 ``horizon`` poses planned for the next frames, the TFM predicts the next ``horizon`` tactile
-frames. It follows the authors' design (DESIGN.md, "TFM"), scaled down for a one-core latency
-budget and changed where training on CPU needed it (docs/models.md, "TFM"):
+frames. It follows the authors' design (docs/reference.md, "Models"), scaled down for a one-core
+latency budget and changed where training on CPU needed it (docs/models.md, "TFM"):
 
 ============  ==============================================================================
 encoder       conv3 6->8 + ReLU + maxpool (64->32), conv3 8->16 + ReLU + maxpool (32->16) on

@@ -2,10 +2,10 @@
 
 Two patterns (``TactileStyle.pattern``):
 
-* ``"pins"`` (today's default): one dot at the inner tip of every pin of
+* ``"pins"`` (the old finger): one dot at the inner tip of every pin of
   :meth:`~strawpush.scene.finger.FingerGeometry.pins` (10 x 7 = 70 dots).
-* ``"dense"``: a linear pattern of ``dot_rows x dot_cols`` dots (centred bins along the
-  membrane's axis, from the base ring to the tip, and around the whole half circumference, from
+* ``"dense"`` (the default): a linear pattern of ``dot_rows x dot_cols`` dots (centred bins
+  along the membrane's axis, from the base ring to the tip, and around the whole half circumference, from
   -90 to +90 degrees). The physical degrees of freedom stay the pins: the travel field and its
   slopes are interpolated bilinearly over (axial position, angle) from the pin grid (constant
   beyond the outermost pin rows and columns).

@@ -30,10 +30,11 @@ while a real contact (0.1-2 mm of travel) is shifted by a negligible 10 um.
 
 Rendering is pure NumPy + one OpenCV LUT (no OpenGL); ``strawpush perf`` measures its speed.
 
-The dot pattern and its motion live in :mod:`strawpush.sim.dots` (``pattern = "pins"``, today's
-default, or ``"dense"``: :meth:`TactileStyle.dense`), the lens in :mod:`strawpush.sim.optics`;
-:mod:`strawpush.sim.render_offscreen` renders the same dots with MuJoCo's OpenGL camera.
-The defaults give exactly the images the shipped models were trained on.
+The dot pattern and its motion live in :mod:`strawpush.sim.dots` (``pattern = "dense"``, the
+default, or ``"pins"``: :meth:`TactileStyle.pins`, the old finger), the lens in
+:mod:`strawpush.sim.optics`; :mod:`strawpush.sim.render_offscreen` renders the same dots with
+MuJoCo's OpenGL camera. The defaults give exactly the images the shipped models were trained on
+(the dense dots on the shear membrane, docs/models.md).
 """
 
 from __future__ import annotations
@@ -50,25 +51,21 @@ from strawpush.scene.finger import FingerGeometry
 from strawpush.sim.dots import PATTERNS, DotField
 from strawpush.sim.optics import PROJECTIONS, FisheyeLens
 
-__all__ = ["DENSE_DOTS", "TactileRenderer", "TactileStyle"]
+__all__ = ["DENSE_DOTS", "PINS_PRESET", "TactileRenderer", "TactileStyle"]
 
 #: allowed number of dots of the "dense" pattern
 DENSE_DOTS = (120, 4096)
-#: the "dense" preset (TactileStyle.dense): see docs/tactile.md for the choice
-DENSE_PRESET: dict[str, Any] = {
-    "pattern": "dense",
-    "dot_rows": 24,
-    "dot_cols": 6,
-    # camera 50 mm behind the lens, the base ring at the top edge: the tip half is imaged
-    # almost as large as the base half (axial resolution ratio ~0.6 instead of ~0.4)
-    "camera_x": -0.05,
-    "fov_half_angle": 0.3835,  # 1.03 * atan(r_base / (lens_offset + 0.05))
-    "principal_v": 1.0,
-    # dots printed larger toward the tip so that all are imaged alike, 0.75 px radius
-    "dot_size_exponent": 1.0,
-    "marker_radius_px": 0.75,
-    "marker_ref_dist": 0.087,  # the membrane's middle, seen from the camera
-    "led_gain": 1.3,
+#: the old ``pins`` pattern and its optical layout (TactileStyle.pins): a dot on every pin tip, the
+#: camera at the lens, 120 degrees of view; the default is the dense pattern (docs/tactile.md)
+PINS_PRESET: dict[str, Any] = {
+    "pattern": "pins",
+    "camera_x": 0.0,
+    "fov_half_angle": float(np.deg2rad(60.0)),
+    "principal_v": 0.86,
+    "dot_size_exponent": 0.0,
+    "marker_radius_px": 1.35,
+    "marker_ref_dist": 0.03,
+    "led_gain": 2.5,
 }
 
 
@@ -83,17 +80,16 @@ class TactileStyle(Config):
     pin_length: float = setting(0.005, lo=0.0, hi=0.02, unit="m")
     # pin travels below this are invisible (~0.03 px)
     deadband: float = setting(1e-5, lo=0.0, hi=1e-3, unit="m")
-    # principal point row, as a fraction of the image height
-    principal_v: float = setting(0.86, lo=0.5, hi=1.0)
-    # angle mapped to the top edge
-    fov_half_angle: float = setting(
-        float(np.deg2rad(60.0)), lo=0.0, hi=np.pi, lo_open=True, unit="rad"
-    )
+    # principal point row, as a fraction of the image height (the base ring at the top edge)
+    principal_v: float = setting(1.0, lo=0.5, hi=1.0)
+    # angle mapped to the top edge: 1.03 * atan(r_base / (lens_offset + 0.05))
+    fov_half_angle: float = setting(0.3835, lo=0.0, hi=np.pi, lo_open=True, unit="rad")
     # marker dot radius at the reference distance
-    marker_radius_px: float = setting(1.35, lo=0.0, hi=10.0, unit="px")
-    marker_ref_dist: float = setting(0.03, lo=0.0, lo_open=True, unit="m")
+    marker_radius_px: float = setting(0.75, lo=0.0, hi=10.0, unit="px")
+    # the membrane's middle, seen from the camera
+    marker_ref_dist: float = setting(0.087, lo=0.0, lo_open=True, unit="m")
     # LED irradiance at the reference distance on the axis (1 = white)
-    led_gain: float = setting(2.5, lo=0.0)
+    led_gain: float = setting(1.3, lo=0.0)
     led_beam_power: float = setting(2.0, lo=0.0)  # LED beam pattern cos(angle)^power
     # BGR of the dark interior, extra BGR at the LED centre, BGR of a marker at full brightness
     background: tuple[float, float, float] = setting((18.0, 20.0, 26.0), lo=0.0, hi=255.0)
@@ -101,17 +97,18 @@ class TactileStyle(Config):
     marker_color: tuple[float, float, float] = setting((235.0, 240.0, 245.0), lo=0.0, hi=255.0)
     # Gaussian pixel noise (grey levels); 0 = noiseless
     noise_std: float = setting(0.0, lo=0.0, hi=255.0)
-    # printed dot pattern (strawpush.sim.dots): "pins" - a dot on every pin tip (10 x 7);
-    # "dense" - dot_rows x dot_cols dots over the whole half cone, moved by the pin field
-    # interpolated over (axial position, angle)
-    pattern: str = setting("pins", choices=PATTERNS)
+    # printed dot pattern (strawpush.sim.dots): "dense" - dot_rows x dot_cols dots over the
+    # whole half cone, moved by the pin field interpolated over (axial position, angle);
+    # "pins" - a dot on every pin tip (10 x 7)
+    pattern: str = setting("dense", choices=PATTERNS)
     dot_rows: int = setting(24, lo=2, hi=64)
     dot_cols: int = setting(6, lo=2, hi=64)
     # printed dot radius grows as (rest distance / marker_ref_dist)^dot_size_exponent
-    # (0: all dots printed alike; 1: all dots imaged alike)
-    dot_size_exponent: float = setting(0.0, lo=0.0, hi=2.0)
-    # camera position on the cone axis relative to the lens (the finger-frame origin)
-    camera_x: float = setting(0.0, lo=-0.05, hi=0.01, unit="m")
+    # (0: all dots printed alike; 1: all dots imaged alike, 0.75 px radius)
+    dot_size_exponent: float = setting(1.0, lo=0.0, hi=2.0)
+    # camera position on the cone axis relative to the lens (the finger-frame origin): 50 mm
+    # behind it, the tip half is imaged almost as large as the base half
+    camera_x: float = setting(-0.05, lo=-0.05, hi=0.01, unit="m")
     # lens mapping (strawpush.sim.optics): equidistant | equisolid | orthographic
     projection: str = setting("equidistant", choices=PROJECTIONS)
 
@@ -125,12 +122,10 @@ class TactileStyle(Config):
             )
 
     @classmethod
-    def dense(cls, **overrides: Any) -> TactileStyle:
-        """The dense dot pattern and its optical layout (docs/tactile.md), not yet the default:
-        the shipped CLM and TFM were trained on the ``pins`` images."""
-        base: dict[str, Any] = dict(DENSE_PRESET)
-        base.update(overrides)
-        return cls(**base)
+    def pins(cls, **overrides: Any) -> TactileStyle:
+        """The old finger's image: a dot on every pin tip and its optical layout
+        (:data:`PINS_PRESET`); the default style is the dense pattern."""
+        return cls(**{**PINS_PRESET, **overrides})
 
 
 class TactileRenderer:
@@ -154,7 +149,7 @@ class TactileRenderer:
         self.n_dots = self.dots.n_dots
         self._c = self.lens.c
         self._f = self.lens.f
-        # printed dot size per dot (None: all alike, today's pins pattern)
+        # printed dot size per dot (None: all alike, as in the pins pattern)
         self.dot_scale = None
         if st.dot_size_exponent > 0:
             d_rest = self.lens.distance(self.dots.rest)

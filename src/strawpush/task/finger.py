@@ -4,8 +4,8 @@ Three choices; the defaults (:data:`FINGER_DEFAULTS`) are the realistic finger, 
 shell with the dense dots:
 
 * ``membrane``: ``shear`` (the sheared shell, docs/scene.md) | ``pins`` (the pin lattice);
-* ``dots``: ``dense`` (:meth:`TactileStyle.dense`, the 144-dot pattern and its optics,
-  docs/tactile.md) | ``pins`` (a dot on every pin tip);
+* ``dots``: ``dense`` (``TactileStyle()``, the 144-dot pattern and its optics,
+  docs/tactile.md) | ``pins`` (:meth:`TactileStyle.pins`, a dot on every pin tip);
 * ``renderer``: ``analytic`` (NumPy) | ``offscreen`` (MuJoCo OpenGL,
   :class:`~strawpush.sim.render_offscreen.OffscreenTactileRenderer`).
 
@@ -81,10 +81,10 @@ def recorded_finger(record: Mapping[str, Any]) -> dict[str, str]:
 
 
 def finger_style(dots: str = FINGER_DEFAULTS["dots"], **overrides: Any) -> TactileStyle:
-    """The image style of dot pattern ``dots`` (``dense``: ``TactileStyle.dense()``; ``pins``:
-    ``TactileStyle()``) with ``overrides`` (e.g. ``noise_std``)."""
+    """The image style of dot pattern ``dots`` (``dense``: ``TactileStyle()``; ``pins``:
+    ``TactileStyle.pins()``) with ``overrides`` (e.g. ``noise_std``)."""
     check_finger("dots", dots, "dots")
-    return TactileStyle.dense(**overrides) if dots == "dense" else TactileStyle(**overrides)
+    return TactileStyle(**overrides) if dots == "dense" else TactileStyle.pins(**overrides)
 
 
 def finger_renderer(backend: str, geometry: FingerGeometry, style: TactileStyle) -> Any:

@@ -22,8 +22,8 @@ their ranges once in :class:`~strawpush.core.push.PushSettings`),
 ``contact_offset`` [m], ``jitter`` [m], ``seed``, and the sensor's images:
 ``tactile_style`` (dense | pins: the dot pattern, :func:`~strawpush.task.finger.finger_style`)
 and ``tactile_renderer`` (analytic | offscreen: the backend). The finger's defaults are
-:data:`~strawpush.task.finger.FINGER_DEFAULTS` (shear, dense, analytic); the old finger (the
-one the shipped weights were trained on) is ``membrane_model="pins", tactile_style="pins"``.
+:data:`~strawpush.task.finger.FINGER_DEFAULTS` (shear, dense, analytic: the finger the shipped
+weights were trained on); the old finger is ``membrane_model="pins", tactile_style="pins"``.
 
 The loop's delays (:class:`~strawpush.core.delays.DelayConfig`, docs/delays.md) are not a scene
 option: ``PushTask(options, delay="lab")`` applies them to :meth:`PushTask.step` (the env's
