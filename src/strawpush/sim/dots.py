@@ -4,11 +4,11 @@ Two patterns (``TactileStyle.pattern``):
 
 * ``"pins"`` (the old finger): one dot at the inner tip of every pin of
   :meth:`~strawpush.scene.finger.FingerGeometry.pins` (10 x 7 = 70 dots).
-* ``"dense"`` (the default): a linear pattern of ``dot_rows x dot_cols`` dots (centred bins
-  along the membrane's axis, from the base ring to the tip, and around the whole half circumference, from
+* ``"dense"`` (the default): a linear pattern of ``dot_rows x dot_cols`` dots (centred bins along
+  the membrane's axis, from the base ring to the tip, and around the whole half circumference, from
   -90 to +90 degrees). The physical degrees of freedom stay the pins: the travel field and its
-  slopes are interpolated bilinearly over (axial position, angle) from the pin grid (constant
-  beyond the outermost pin rows and columns).
+  slopes are interpolated bilinearly over (axial position, angle) from the pin grid (constant beyond
+  the outermost pin rows and columns).
 
 Each dot is the tip of a pin of length ``pin_length`` normal to the membrane. A pin with travel
 ``q`` moves its tip inward along the normal by ``q``; where the membrane is dented its normal tilts
