@@ -6,9 +6,10 @@ figures (alternate the runs, A B A B, so that the machine's drift falls on both 
     taskset -c 0 python experiments/mujoco_speed.py step --steps 200000
     taskset -c 0 python experiments/mujoco_speed.py push --pushes 5
 
-``step``: ``mj_step`` of the shipped single-stem scene (the asset with the cluster's neighbours
-removed, as ``PushTask`` builds it), the arm at its home pose pressing nothing; prints the mean
-time per step [us]. ``push``: whole open-loop linear pushes of zone 3 on the single scene
+``step``: ``mj_step`` of the single-stem scene (as ``PushTask`` builds it), timed twice: with the
+arm at its home pose, touching nothing, and from the moment 0.75 s into an open-loop zone-3 push,
+the stem pressed on the membrane (the actuators then hold their last targets); prints the mean
+time per step [us] of each. ``push``: whole open-loop linear pushes of zone 3 on the single scene
 (physics, IK and a tactile image per 60 Hz frame, as ``strawpush perf`` times them); prints the
 time per push [s] and the real-time factor. docs/performance.md has the figures.
 """
@@ -23,16 +24,30 @@ import mujoco
 from strawpush.task.push import PushTask, TaskOptions
 
 
-def step(n: int) -> None:
-    task = PushTask(TaskOptions(scene="single", zone=3))
-    m, d = task.physics.model, task.physics.data
+def _time_steps(m: mujoco.MjModel, d: mujoco.MjData, n: int) -> float:
     for _ in range(1000):  # warm the caches
         mujoco.mj_step(m, d)
     t0 = time.perf_counter()
     for _ in range(n):
         mujoco.mj_step(m, d)
-    dt = time.perf_counter() - t0
-    print(f"mujoco {mujoco.__version__}: {1e6 * dt / n:.2f} us per physics step ({n} steps)")
+    return 1e6 * (time.perf_counter() - t0) / n
+
+
+def step(n: int) -> None:
+    task = PushTask(TaskOptions(scene="single", zone=3))
+    m = task.physics.model
+    home = mujoco.MjData(m)
+    mujoco.mj_copyData(home, m, task.physics.data)  # the arm at home, its targets held
+    free = _time_steps(m, home, n)
+    while task.k < 45:  # 0.75 s: the stem pressed on the membrane, sliding
+        task.step(0.0)
+    d = task.physics.data
+    ncon = d.ncon
+    touching = _time_steps(m, d, n)
+    print(
+        f"mujoco {mujoco.__version__}: {free:.2f} us per physics step at rest, "
+        f"{touching:.2f} us in contact ({ncon} contacts; {n} steps each)"
+    )
 
 
 def push(n: int) -> None:
