@@ -50,7 +50,7 @@ def test_demo_prints_a_quick_table_one(tmp_path, capsys):
     assert pd["gt_max_displacement_mm_mean"] < 0.6 * ol["gt_max_displacement_mm_mean"]
     assert (tmp_path / "bench" / "table.md").exists()
     assert main([*args, "--controllers", "open_loop,mpc"]) == 2
-    assert "open_loop, pd, dfpc" in capsys.readouterr().err
+    assert "available: dfpc, open_loop, oracle_dfpc, oracle_frames, pd" in capsys.readouterr().err
     assert main([*args, "--out", str(tmp_path / "d2"), "--delay", "slow"]) == 2
     assert "--delay" in capsys.readouterr().err
 

@@ -158,7 +158,7 @@ def test_controller_configuration_errors():
         make_controller("pd", gain=3)
     with pytest.raises(ConfigError, match="kp"):
         PDConfig(kp=float("nan"))
-    with pytest.raises(ConfigError, match="no configuration"):
+    with pytest.raises(ConfigError, match="takes no settings"):
         make_controller("open_loop", kp=1)
     with pytest.raises(StrawpushError, match="nonexistent"):
         make_controller("pd", clm="/nonexistent/clm.pt")

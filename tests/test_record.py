@@ -269,8 +269,8 @@ def test_one_registry_for_record_and_bench(tmp_path, capsys):
     assert isinstance(make_controller("open_loop"), OpenLoop)
     with pytest.raises(ConfigError, match="not a Controller subclass"):
         make_controller("os:system")
-    with pytest.raises(ConfigError, match="apply to registered controllers"):
-        make_controller("test_record:FailsOnThirdEpisode", clm="runs/clm")
+    with pytest.raises(ConfigError, match="takes no settings"):
+        make_controller("test_record:FailsOnThirdEpisode", kp=3.0)
     out = str(tmp_path / "x")
     assert main(["record", "--out", out, "--controller", "os:system", *SIM]) == 2
     err = capsys.readouterr().err

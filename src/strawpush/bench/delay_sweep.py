@@ -22,23 +22,25 @@ import numpy as np
 
 from strawpush.bench.experiments import BenchConfig, Case
 from strawpush.bench.run import run_bench
+from strawpush.control.registry import controller_entry
 from strawpush.core.config import check_int
 from strawpush.core.delays import MAX_DELAY_FRAMES
 from strawpush.core.errors import ConfigError
 
-__all__ = ["CASES", "CONTROLLERS", "parse_delays", "run_delay_sweep"]
+__all__ = ["CASES", "CONTROLLERS", "GAINS", "parse_delays", "run_delay_sweep"]
 
 CASES = [Case("I", "single", "linear", z) for z in (1, 2, 3)] + [
     Case("II", "single", "circular", 3)
 ]
 GAINS = {"kp": [5.0, 5.0] + [0.0] * 8, "kd": [0.625, 0.625] + [0.0] * 8}
-CONTROLLERS = {"pd": {}, "dfpc": dict(GAINS), "oracle_dfpc": dict(GAINS)}
-STYLE = {
-    "open_loop": ("open loop", "tab:grey", ":"),
-    "pd": ("PD", "tab:blue", "-"),
-    "dfpc": ("d-FPC (TFM)", "tab:red", "-"),
-    "oracle_dfpc": ("oracle d-FPC - privileged (sim only)", "tab:green", "--"),
-}
+#: the default controllers; d-FPC and the oracle with :data:`GAINS`, others with their defaults
+CONTROLLERS = ("pd", "dfpc", "oracle_dfpc")
+_WITH_GAINS = ("dfpc", "oracle_dfpc")
+
+
+def _label(name: str) -> str:
+    e = controller_entry(name)
+    return (e.label or name) + (" - privileged (sim only)" if e.privileged else "")
 
 
 def parse_delays(text: str) -> list[int]:
@@ -77,7 +79,9 @@ def _run_point(
     )
 
 
-def _table(res: dict[int, dict], base: dict, cases: Sequence[Case]) -> tuple[dict, str]:
+def _table(
+    res: dict[int, dict], base: dict, cases: Sequence[Case], controllers: Sequence[str]
+) -> tuple[dict, str]:
     """{(case, controller): [(delay, mean, std)]} and the Markdown table of the sweep."""
     series: dict[tuple[str, str], list[tuple[int, float, float]]] = {}
     for s, r in sorted(res.items()):
@@ -93,15 +97,21 @@ def _table(res: dict[int, dict], base: dict, cases: Sequence[Case]) -> tuple[dic
     ]
     for case in [c.key for c in cases]:
         lines.append(f"| {case} | open loop | " + " | ".join(f"{ol[case]:.2f}" for _ in ds) + " |")
-        for ctrl in CONTROLLERS:
+        for ctrl in controllers:
             vals = {d: (m, sd) for d, m, sd in series.get((case, ctrl), [])}
             cells = [f"{vals[d][0]:.2f} ± {vals[d][1]:.2f}" if d in vals else "-" for d in ds]
-            lines.append(f"| {case} | {STYLE[ctrl][0]} | " + " | ".join(cells) + " |")
+            lines.append(f"| {case} | {_label(ctrl)} | " + " | ".join(cells) + " |")
     return series, "\n".join(lines)
 
 
 def _plot(
-    path: Path, series: dict, base: dict, compute: int, trials: int, cases: Sequence[Case]
+    path: Path,
+    series: dict,
+    base: dict,
+    compute: int,
+    trials: int,
+    cases: Sequence[Case],
+    controllers: Sequence[str],
 ) -> None:
     import matplotlib  # the figure only
 
@@ -115,13 +125,16 @@ def _plot(
     axes = axes[0]
     for ax, case in zip(axes, [c.key for c in cases], strict=True):
         ax.axhline(ol[case], color="tab:grey", ls=":", label="open loop")
-        for ctrl in CONTROLLERS:
+        for ctrl in controllers:
             pts = series.get((case, ctrl), [])
             if not pts:
                 continue
             d, m, sd = (np.array(v) for v in zip(*pts, strict=True))
-            label, col, ls = STYLE[ctrl]
-            ax.errorbar(d, m, yerr=sd, color=col, ls=ls, marker="o", ms=4, capsize=2, label=label)
+            e = controller_entry(ctrl)
+            ax.errorbar(
+                d, m, yerr=sd, color=e.color, ls=e.line, marker="o", ms=4, capsize=2,
+                label=_label(ctrl),
+            )  # fmt: skip
         ax.set_title(case.split("/", 1)[1].replace("/", " "))
         ax.set_xlabel("sensing delay [frames of 1/60 s]")
         ax.grid(alpha=0.3)
@@ -147,18 +160,22 @@ def run_delay_sweep(
     trials: int = 2,
     workers: int = 1,
     cases: Sequence[Case] = tuple(CASES),
+    controllers: Sequence[str] = CONTROLLERS,
     log=print,
 ) -> str:
     """Run the sweep (resumable: one benchmark folder per point under ``out``), write the figure
-    to ``img`` and return the Markdown table of the numbers."""
+    to ``img`` and return the Markdown table of the numbers. ``controllers``: any names the
+    registry resolves (a user's ``module:Class`` too); d-FPC and the oracle run with
+    :data:`GAINS`, the others with their defaults."""
     for d in delays:
         check_int("delays", d, 0, MAX_DELAY_FRAMES)
     c = check_int("compute_frames", compute_frames, 0, MAX_DELAY_FRAMES)
     base = _run_point(out, 0, 0, {"open_loop": {}}, trials, workers, cases)
+    settings = {n: dict(GAINS) if n in _WITH_GAINS else {} for n in controllers}
     res = {}
     for s in delays:
-        res[s] = _run_point(out, s, c, CONTROLLERS, trials, workers, cases)
+        res[s] = _run_point(out, s, c, settings, trials, workers, cases)
         log(f"sensing delay {s} (+ compute {c}) frames: done")
-    series, md = _table(res, base, cases)
-    _plot(img, series, base, c, trials, cases)
+    series, md = _table(res, base, cases, controllers)
+    _plot(img, series, base, c, trials, cases, controllers)
     return md

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from strawpush.control.registry import PRIVILEGED, is_privileged
+from strawpush.control.registry import PRIVILEGED, controller_entry, is_privileged
 from strawpush.core.files import write_json_atomic
 
 __all__ = [
@@ -35,7 +35,6 @@ __all__ = [
 
 #: what the tables write beside a privileged controller's name
 PRIVILEGED_MARK = "privileged (sim only)"
-_ORDER = {"open_loop": 0, "pd": 1, "dfpc": 2, "oracle_frames": 3, "oracle_dfpc": 4}
 
 METRICS = (
     ("max_displacement_mm", "max disp. [mm]", 2),
@@ -78,7 +77,7 @@ def aggregate(records: Sequence[dict]) -> list[dict]:
                 row[f"{src}_{key}_mean"] = float(vals.mean()) if vals.size else float("nan")
                 row[f"{src}_{key}_std"] = float(vals.std()) if vals.size else float("nan")
         rows.append(row)
-    rows.sort(key=lambda r: (r["table"], r["case"], _ORDER.get(r["controller"], 9)))
+    rows.sort(key=lambda r: (r["table"], r["case"], controller_entry(r["controller"]).order))
     return rows
 
 
@@ -182,13 +181,6 @@ def plot_case(path: Path, case: str, records: Sequence[dict]) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt  # after choosing the Agg backend (no display)
 
-    colours = {
-        "open_loop": "tab:grey",
-        "pd": "tab:blue",
-        "dfpc": "tab:red",
-        "oracle_dfpc": "tab:green",
-        "oracle_frames": "tab:olive",
-    }
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
     ref = None
     for r in records:
@@ -196,7 +188,7 @@ def plot_case(path: Path, case: str, records: Sequence[dict]) -> None:
             continue
         s = r["series"]
         t = np.asarray(s["t"])
-        col = colours.get(r["controller"], None)
+        col = controller_entry(r["controller"]).color
         gt = np.array([np.nan if v is None else v for v in s["gt_mm"]])
         cl = np.array([np.nan if v is None else v for v in s["clm_mm"]])
         mark = " [privileged]" if is_privileged(r["controller"]) else ""

@@ -43,7 +43,7 @@ from strawpush.bench.report import write_report
 from strawpush.bench.trials import TrialItem, item_spec, trial_items, trial_path
 from strawpush.control.conditions import finger_of
 from strawpush.control.dfpc import DFPCConfig
-from strawpush.control.registry import CONTROLLERS, make_controller, weights_warner
+from strawpush.control.registry import controller_entry, make_controller, weights_warner
 from strawpush.core.delays import delay_from
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.core.files import make_dir, plain, read_json, write_json_atomic
@@ -147,11 +147,7 @@ def _check_resume(meta: Path, ident: dict) -> dict:
 # --------------------------------------------------------------------------------------------
 def _check_controllers(cfg: BenchConfig) -> None:
     for name in cfg.controllers:
-        if name not in CONTROLLERS:
-            raise ConfigError(
-                f"unknown controller {name!r}; choose from {', '.join(CONTROLLERS)}",
-                param="controllers",
-            )
+        controller_entry(name)
 
 
 def warn_conditions(cfgs: Sequence[BenchConfig], cases: Sequence[Case]) -> list[str]:

@@ -12,7 +12,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from strawpush.bench.experiments import TABLES, Case, TrialSpec
-from strawpush.control.registry import CONTROLLERS
+from strawpush.control.registry import controller_entry
 from strawpush.core.errors import ConfigError
 
 __all__ = [
@@ -37,21 +37,23 @@ def table_list(s: str) -> list[str]:
 
 
 def controller_list(s: str) -> list[str]:
-    """``"open_loop,pd"`` -> ``["open_loop", "pd"]``; ConfigError for an unknown name."""
-    names = [x.strip() for x in s.split(",") if x.strip()]
-    bad = [n for n in names if n not in CONTROLLERS]
-    if not names or bad:
+    """``"open_loop,pd,my_lab.ctrl:Mine"`` -> the names, each once; ConfigError for an empty
+    list or a name :func:`~strawpush.control.registry.controller_entry` cannot resolve."""
+    names = list(dict.fromkeys(x.strip() for x in s.split(",") if x.strip()))
+    if not names:
         raise ConfigError(
-            f"controllers must be a comma list of {', '.join(CONTROLLERS)}; got {s!r}",
-            param="controllers",
+            f"controllers must be a comma list of names; got {s!r}", param="controllers"
         )
+    for n in names:
+        controller_entry(n)
     return names
 
 
 def trial_path(out: Path, spec: TrialSpec) -> Path:
     """The file of one finished trial in the benchmark folder ``out``."""
     c = spec.case
-    name = f"{c.table}_{c.scene}_{c.trajectory}_zone{c.zone}_{spec.controller}_{spec.trial}.json"
+    ctrl = spec.controller.replace(":", "-")  # module:Class names: no ':' in file names
+    name = f"{c.table}_{c.scene}_{c.trajectory}_zone{c.zone}_{ctrl}_{spec.trial}.json"
     return out / "trials" / name
 
 

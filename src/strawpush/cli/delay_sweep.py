@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from strawpush.bench.delay_sweep import parse_delays, run_delay_sweep
+from strawpush.bench.delay_sweep import CONTROLLERS, parse_delays, run_delay_sweep
+from strawpush.bench.trials import controller_list
 from strawpush.cli.common import argument_type, positive_int
 
 __all__ = ["register"]
@@ -26,6 +27,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=list(range(0, 9)),
         help="sensing delays LO:HI in frames (default 0:8)",
     )
+    p.add_argument(
+        "--controllers",
+        type=argument_type(controller_list, "controllers"),
+        default=list(CONTROLLERS),
+        help="comma list of controller names (a module:Class of your own too); d-FPC and the "
+        "oracle run with the sweep's gains",
+    )
     p.add_argument("--compute-frames", type=int, default=0, help="compute delay on top [frames]")
     p.add_argument("--trials", type=positive_int, default=2, help="trials per point")
     p.add_argument("--workers", type=positive_int, default=1, help="local worker processes")
@@ -44,6 +52,7 @@ def run(args: argparse.Namespace) -> int:
         compute_frames=args.compute_frames,
         trials=args.trials,
         workers=args.workers,
+        controllers=args.controllers,
     )
     print(md)
     print(f"wrote {args.img}")

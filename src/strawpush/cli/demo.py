@@ -21,7 +21,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     d.add_argument("--seed", type=int, default=0)
     d.add_argument("--trials", type=positive_int, default=2, help="trials per zone and controller")
     d.add_argument(
-        "--controllers", default="open_loop,pd,dfpc", help="comma list of open_loop, pd, dfpc"
+        "--controllers",
+        default="open_loop,pd,dfpc",
+        help="comma list of controller names (any that bench takes)",
     )
     d.add_argument(
         "--delay",

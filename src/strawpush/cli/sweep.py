@@ -7,17 +7,28 @@ from pathlib import Path
 
 from strawpush.bench.experiments import BenchConfig
 from strawpush.bench.sweep import run_sweep, sweep_points
-from strawpush.cli.common import add_parallel_arguments, backend_of, positive_int
+from strawpush.cli.common import add_parallel_arguments, argument_type, backend_of, positive_int
 from strawpush.cli.common import tables as table_list
 from strawpush.cli.common import zones as zone_list
+from strawpush.control.registry import controller_entry
 from strawpush.core.delays import delay_from
 
 __all__ = ["register", "run"]
 
 
+def controller_entry_name(name: str) -> str:
+    """``name`` if the registry resolves it (ConfigError otherwise)."""
+    return controller_entry(name).name
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("sweep", help="grid/random search over controller gains and scene")
-    p.add_argument("controller", choices=["pd", "dfpc"], help="the controller to tune")
+    p.add_argument(
+        "controller",
+        type=argument_type(controller_entry_name, "controller"),
+        help="the controller to tune: pd, dfpc, or any registered name or module:Class of "
+        "your own (its settings CTRL.KEY, if it has any, and scene.KEY)",
+    )
     p.add_argument("--out", type=Path, default=Path("out/sweep"))
     p.add_argument("--grid", dest="grids", action="append", default=[], metavar="NAME=v1,v2,...")
     p.add_argument(

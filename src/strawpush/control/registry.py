@@ -1,25 +1,34 @@
-"""The one controller registry: controllers by name, with their configuration.
+"""The one controller registry: every controller once, with all that describes it.
 
-``make_controller("pd", kp=12)`` builds a registered controller (:data:`CONTROLLERS`) with the
-fields of its config (:class:`~strawpush.control.pd.PDConfig`,
-:class:`~strawpush.control.dfpc.DFPCConfig`). A name of the form ``module:Class`` names a
-:class:`~strawpush.control.base.Controller` subclass of an importable module, built without
-arguments (``strawpush record --controller my_lab.ctrl:MyController``); anything else there (a
-function, a class that is not a Controller) is a ConfigError before it is called.
+A :class:`ControllerEntry` holds a controller's name, its factory, its config class (the
+settings ``--set NAME.KEY=VALUE`` reaches), the learned weights it reads, whether it is
+privileged (reads the simulator's future: sim only, marked in every table), and how tables and
+plots show it (label, colour, line style, order). :func:`register_controller` adds one;
+``bench``, ``sweep``, ``delay-sweep``, ``record``, the report and the plots read only the
+registry. The built-in ones are ``open_loop``, ``pd``, ``dfpc`` and the oracles
+(:mod:`strawpush.control.oracle`).
 
-:func:`weights_warner` checks the training conditions of the weights the named controllers read
-(:data:`WEIGHTS_READ`) without building them: the benchmark warns once per run this way, before
-its trials (which run in worker processes), not once per worker.
+A controller of the user's own resolves by name (:func:`controller_entry`) as
 
-``oracle_dfpc`` and ``oracle_frames`` (:mod:`strawpush.control.oracle`, settings of
-:class:`~strawpush.control.dfpc.DFPCConfig`) are :data:`PRIVILEGED`: they read the simulator's
-future, run only on a sim robot, and every table marks them.
+* ``module:Class``: a :class:`~strawpush.control.base.Controller` subclass of an importable
+  module, built without arguments (``strawpush bench --controllers open_loop,pd,my_lab.ctrl:Mine``);
+* an entry point of the group ``strawpush.controllers`` of an installed package, whose object is
+  such a class or a :class:`ControllerEntry` (``[project.entry-points."strawpush.controllers"]
+  mine = "my_lab.ctrl:Mine"``).
+
+Anything else there (a function, a class that is not a Controller) is a ConfigError before it is
+called. :func:`weights_warner` checks the training conditions of the weights the named
+controllers read without building them: the benchmark warns once per run this way, before its
+trials (which run in worker processes), not once per worker.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import importlib
+from collections.abc import Callable
+from dataclasses import dataclass
+from importlib.metadata import entry_points
 from pathlib import Path
 from typing import Any
 
@@ -33,44 +42,95 @@ from strawpush.core.errors import ConfigError
 from strawpush.models.weights import DEFAULT_CLM_WEIGHTS, DEFAULT_TFM_WEIGHTS, weights_label
 
 __all__ = [
-    "CONTROLLERS",
+    "ENTRY_POINT_GROUP",
     "PRIVILEGED",
-    "WEIGHTS_READ",
+    "ControllerEntry",
+    "controller_entry",
     "controller_names",
     "is_privileged",
     "load_controller_class",
     "make_controller",
+    "register_controller",
     "weights_warner",
 ]
 
-#: the controller names understood by ``make_controller``, ``strawpush bench`` and ``record``
-CONTROLLERS = ("open_loop", "pd", "dfpc", "oracle_dfpc", "oracle_frames")
-#: the controllers that read the simulator's ground truth (sim only; marked in every table)
-PRIVILEGED = ("oracle_dfpc", "oracle_frames")
-
-#: the learned weights each registered controller reads (the others read none)
-WEIGHTS_READ: dict[str, tuple[str, ...]] = {
-    "pd": ("clm",),
-    "dfpc": ("tfm", "clm"),
-    "oracle_frames": ("clm",),
-}
-
-_CONFIGS: dict[str, type] = {
-    "pd": PDConfig,
-    "dfpc": DFPCConfig,
-    "oracle_dfpc": DFPCConfig,
-    "oracle_frames": DFPCConfig,
-}
+#: the entry-point group an installed package registers its controllers under
+ENTRY_POINT_GROUP = "strawpush.controllers"
 
 
-def is_privileged(name: str) -> bool:
-    """Whether controller ``name`` reads the simulator's ground truth (:data:`PRIVILEGED`)."""
-    return name in PRIVILEGED
+@dataclass(frozen=True)
+class ControllerEntry:
+    """A controller and how the benchmark shows it.
+
+    ``build(config, clm, tfm)``: the controller, from an instance of ``config`` (None when the
+    controller has no settings) and the weights (run folder, ``.pt``, loaded model, or None: the
+    shipped ones). ``weights``: the learned weights it reads (``"clm"``, ``"tfm"``).
+    ``privileged``: reads the simulator's future (sim only; tables mark it). ``label``, ``color``,
+    ``line``: its legend text, matplotlib colour and line style; ``order``: its place in tables.
+    """
+
+    name: str
+    build: Callable[[Any, Any, Any], Controller]
+    config: type | None = None
+    weights: tuple[str, ...] = ()
+    privileged: bool = False
+    label: str = ""
+    color: str | None = None
+    line: str = "-"
+    order: int = 50
+
+    def make(self, clm: Any = None, tfm: Any = None, **settings: Any) -> Controller:
+        """The controller with ``settings`` (fields of :attr:`config`; unknown: ConfigError)."""
+        if self.config is None:
+            if settings:
+                raise ConfigError(
+                    f"{self.name} takes no settings, got {sorted(settings)}", param="settings"
+                )
+            return self.build(None, clm, tfm)
+        fields = {f.name for f in dataclasses.fields(self.config)}
+        unknown = sorted(set(settings) - fields)
+        if unknown:
+            raise ConfigError(
+                f"{self.name}: unknown settings {unknown}; allowed: {sorted(fields)}",
+                param="settings",
+            )
+        return self.build(self.config(**settings), clm, tfm)
+
+
+_REGISTRY: dict[str, ControllerEntry] = {}
+_RESOLVED: dict[str, ControllerEntry] = {}  # module:Class and entry-point names, once resolved
+
+
+def register_controller(entry: ControllerEntry) -> ControllerEntry:
+    """Add ``entry`` under its name (a name already taken is a ConfigError)."""
+    if entry.name in _REGISTRY and _REGISTRY[entry.name] != entry:
+        raise ConfigError(f"a controller named {entry.name!r} is registered already")
+    _REGISTRY[entry.name] = entry
+    return entry
+
+
+for _e in (
+    ControllerEntry("open_loop", lambda c, clm, tfm: OpenLoop(), None, (), False,
+                    "open loop", "tab:grey", ":", 0),
+    ControllerEntry("pd", lambda c, clm, tfm: PDController(c, clm=clm), PDConfig, ("clm",),
+                    False, "PD", "tab:blue", "-", 1),
+    ControllerEntry("dfpc", lambda c, clm, tfm: DFPCController(c, tfm=tfm, clm=clm), DFPCConfig,
+                    ("tfm", "clm"), False, "d-FPC (TFM)", "tab:red", "-", 2),
+    ControllerEntry("oracle_frames", lambda c, clm, tfm: OracleFrames(c, clm=clm), DFPCConfig,
+                    ("clm",), True, "oracle frames", "tab:olive", "--", 3),
+    ControllerEntry("oracle_dfpc", lambda c, clm, tfm: OracleDFPC(c), DFPCConfig, (), True,
+                    "oracle d-FPC", "tab:green", "--", 4),
+):  # fmt: skip
+    register_controller(_e)
+
+#: the built-in controllers that read the simulator's ground truth (sim only; marked in tables)
+PRIVILEGED = tuple(n for n, e in _REGISTRY.items() if e.privileged)
 
 
 def controller_names() -> list[str]:
-    """The registered names (``make_controller`` also takes ``module:Class``)."""
-    return sorted(CONTROLLERS)
+    """The registered names (:func:`controller_entry` also resolves ``module:Class`` and entry
+    points)."""
+    return sorted(_REGISTRY)
 
 
 def load_controller_class(spec: str) -> type[Controller]:
@@ -81,56 +141,69 @@ def load_controller_class(spec: str) -> type[Controller]:
         obj = getattr(importlib.import_module(mod), attr)
     except (ImportError, AttributeError, ValueError) as e:
         raise ConfigError(f"controller {spec!r} cannot be imported ({e})") from e
+    return _checked_class(spec, obj)
+
+
+def _checked_class(spec: str, obj: Any) -> type[Controller]:
     if not (isinstance(obj, type) and issubclass(obj, Controller)):
         what = type(obj).__name__ if not isinstance(obj, type) else f"class {obj.__name__}"
         raise ConfigError(f"controller {spec!r} is a {what}, not a Controller subclass")
     return obj
 
 
-def make_controller(name: str, clm: Any = None, tfm: Any = None, **config: Any) -> Controller:
-    """A controller by name. ``clm``/``tfm``: weights (run folder, .pt, loaded model, or None =
-    shipped defaults); ``config``: fields of :class:`~strawpush.control.pd.PDConfig` or
-    :class:`~strawpush.control.dfpc.DFPCConfig`. ``name`` may also be a ``module:Class`` spec of
-    a Controller subclass taking no arguments. Unknown names or fields are a ConfigError."""
+def _class_entry(name: str, cls: type[Controller]) -> ControllerEntry:
+    return ControllerEntry(name, lambda c, clm, tfm: cls(), label=cls.__name__)
+
+
+def controller_entry(name: str) -> ControllerEntry:
+    """The entry of controller ``name``: a registered one, a ``module:Class`` or an entry point
+    of :data:`ENTRY_POINT_GROUP` (each resolved once per process); else a ConfigError listing
+    what exists."""
+    if name in _REGISTRY:
+        return _REGISTRY[name]
+    if name not in _RESOLVED:
+        _RESOLVED[name] = _resolve(name)
+    return _RESOLVED[name]
+
+
+def _resolve(name: str) -> ControllerEntry:
     if ":" in name:
-        if clm is not None or tfm is not None or config:
-            raise ConfigError(
-                "clm / tfm and settings apply to registered controllers, not module:Class",
-                param="clm",
-            )
-        return load_controller_class(name)()
-    if name == "open_loop":
-        if config:
-            raise ConfigError(f"open_loop takes no configuration, got {sorted(config)}")
-        return OpenLoop()
-    if name in _CONFIGS:
-        cls = _CONFIGS[name]
-        fields = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(config) - fields)
-        if unknown:
-            raise ConfigError(f"{name}: unknown settings {unknown}; allowed: {sorted(fields)}")
-        cfg = cls(**config)
-        if name == "pd":
-            return PDController(cfg, clm=clm)
-        if name == "oracle_dfpc":
-            return OracleDFPC(cfg)
-        if name == "oracle_frames":
-            return OracleFrames(cfg, clm=clm)
-        return DFPCController(cfg, tfm=tfm, clm=clm)
+        return _class_entry(name, load_controller_class(name))
+    for ep in entry_points(group=ENTRY_POINT_GROUP):
+        if ep.name == name:
+            obj = ep.load()
+            if isinstance(obj, ControllerEntry):
+                return dataclasses.replace(obj, name=name)
+            return _class_entry(name, _checked_class(name, obj))
     raise ConfigError(
-        f"unknown controller {name!r}; available: {', '.join(controller_names())} "
-        "(or a module:Class path)"
+        f"unknown controller {name!r}; available: {', '.join(controller_names())}, a "
+        f"module:Class path, or an entry point of {ENTRY_POINT_GROUP!r}",
+        param="controllers",
     )
+
+
+def is_privileged(name: str) -> bool:
+    """Whether controller ``name`` reads the simulator's ground truth."""
+    return controller_entry(name).privileged
+
+
+def make_controller(name: str, clm: Any = None, tfm: Any = None, **config: Any) -> Controller:
+    """A controller by name (:func:`controller_entry`). ``clm``/``tfm``: weights (run folder,
+    .pt, loaded model, or None = shipped defaults), for the controllers that read them;
+    ``config``: fields of its config (:class:`~strawpush.control.pd.PDConfig`,
+    :class:`~strawpush.control.dfpc.DFPCConfig`). Unknown names or fields are a ConfigError."""
+    return controller_entry(name).make(clm=clm, tfm=tfm, **config)
 
 
 def weights_warner(names: Any, clm: Any = None, tfm: Any = None) -> ConditionWarner:
     """A :class:`~strawpush.control.conditions.ConditionWarner` over the weights (``clm`` /
     ``tfm``: run folders or ``.pt`` files, None: the shipped ones) that the controllers
-    ``names`` read (:data:`WEIGHTS_READ`), each once; the records are read, nothing is built."""
+    ``names`` read (their entries' ``weights``), each once; the records are read, nothing is
+    built."""
     from strawpush.models.checkpoints import read_trained_on  # loads torch
 
     given = {"clm": (clm, DEFAULT_CLM_WEIGHTS), "tfm": (tfm, DEFAULT_TFM_WEIGHTS)}
-    kinds = sorted({k for n in names for k in WEIGHTS_READ.get(n, ())}, reverse=True)
+    kinds = sorted({k for n in names for k in controller_entry(n).weights}, reverse=True)
     models = []
     for kind in kinds:  # the TFM first
         spec, shipped = given[kind]

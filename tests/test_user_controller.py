@@ -1,0 +1,114 @@
+"""A user's own controller runs where the built-in ones do: bench (worker processes included),
+sweep, delay-sweep and record, by ``module:Class`` or registered once with its plot style."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from strawpush.cli import main
+from strawpush.control import registry
+from strawpush.control.registry import (
+    ControllerEntry,
+    controller_entry,
+    make_controller,
+    register_controller,
+)
+from strawpush.core.errors import ConfigError
+from strawpush.data.validate import validate
+from toy_controller import Steady
+
+TOY = "toy_controller:Steady"
+
+
+def _rows(out) -> dict[str, float]:
+    res = json.loads((out / "results.json").read_text())
+    return {r["controller"]: r["gt_max_displacement_mm_mean"] for r in res["rows"]}
+
+
+def test_bench_runs_a_module_class_controller_in_worker_processes(tmp_path):
+    out = tmp_path / "bench"
+    argv = ["bench", "--controllers", f"open_loop,{TOY}", "--tables", "I", "--zones", "3"]
+    argv += ["--trials", "2", "--workers", "2", "--out", str(out), "--no-progress"]
+    assert main(argv) == 0
+    disp = _rows(out)
+    # turning the tip toward the stem holds the contact better than not turning at all
+    assert disp[TOY] < 0.8 * disp["open_loop"], disp
+    assert len(list((out / "trials").glob("*toy_controller-Steady*.json"))) == 2
+    assert TOY in (out / "table.md").read_text()
+    assert (out / "plots" / "I_single_linear_zone3.png").read_bytes()[:4] == b"\x89PNG"
+    assert main(argv) == 0  # resumes: nothing left to run, the same figures
+    assert _rows(out) == disp
+
+
+def test_sweep_and_delay_sweep_take_it_too(tmp_path):
+    out = tmp_path / "sweep"
+    argv = ["sweep", TOY, "--grid", "scene.hold=0.0,0.25", "--tables", "I", "--zones", "3"]
+    assert main([*argv, "--trials", "1", "--out", str(out), "--no-progress"]) == 0
+    ranked = json.loads((out / "sweep.json").read_text())["points"]
+    assert sorted(p["params"]["scene.hold"] for p in ranked) == [0.0, 0.25]
+    from strawpush.bench.delay_sweep import run_delay_sweep
+    from strawpush.bench.experiments import Case
+
+    img = tmp_path / "delays.png"
+    case = Case("I", "single", "linear", 3)
+    md = run_delay_sweep(
+        tmp_path / "ds", [0], img, trials=1, cases=[case], controllers=[TOY], log=lambda s: 0
+    )
+    assert any(r.startswith(f"| {case.key} | Steady |") for r in md.splitlines()), md
+    assert img.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_record_takes_it(tmp_path):
+    root = tmp_path / "rec"
+    argv = ["record", "--out", str(root), "--episodes", "1", "--zones", "3", "--controller", TOY]
+    assert main([*argv, "--duration", "0.5", "--quiet"]) == 0
+    assert validate(root).ok
+
+
+def test_registered_once_it_has_its_style_and_order_everywhere(tmp_path, monkeypatch):
+    monkeypatch.setattr(registry, "_REGISTRY", dict(registry._REGISTRY))  # undone after
+    entry = register_controller(
+        ControllerEntry(
+            "steady_test", lambda cfg, clm, tfm: Steady(), label="steady turn",
+            color="tab:purple", line="-.", order=-1,
+        )
+    )  # fmt: skip
+    assert controller_entry("steady_test") is entry and isinstance(
+        make_controller("steady_test"), Steady
+    )
+    with pytest.raises(ConfigError, match="takes no settings"):
+        make_controller("steady_test", gain=2)
+    with pytest.raises(ConfigError, match="registered already"):
+        register_controller(ControllerEntry("pd", lambda c, clm, tfm: Steady()))
+    out = tmp_path / "b"
+    argv = ["bench", "--controllers", "open_loop,steady_test", "--tables", "I", "--zones", "3"]
+    assert main([*argv, "--trials", "1", "--out", str(out), "--no-progress"]) == 0
+    rows = [r for r in (out / "table.md").read_text().splitlines() if "| linear | 3 |" in r]
+    assert "steady_test" in rows[0] and "open_loop" in rows[1]  # its order, -1, comes first
+
+
+def test_a_name_that_resolves_to_nothing_lists_what_exists():
+    with pytest.raises(ConfigError, match="available: dfpc, open_loop") as e:
+        controller_entry("nosuch")
+    assert "module:Class" in str(e.value) and "strawpush.controllers" in str(e.value)
+    with pytest.raises(ConfigError, match="not a Controller subclass"):
+        controller_entry("os:path")
+
+
+def test_an_installed_packages_entry_point_resolves(monkeypatch):
+    class EP:
+        name = "steady_ep"
+
+        def load(self):
+            return Steady
+
+    monkeypatch.setattr(
+        registry,
+        "entry_points",
+        lambda group: [EP()] if group == registry.ENTRY_POINT_GROUP else [],
+    )
+    monkeypatch.setattr(registry, "_RESOLVED", {})
+    assert isinstance(make_controller("steady_ep"), Steady)
+    assert "steady_ep" not in registry.controller_names()  # the built-in list stays as it is
