@@ -172,7 +172,9 @@ def test_dfpc_warns_once_under_another_loop_naming_both(lab_tfm):
     got = resets(ctrl, context("ideal"), context("ideal"), context("lab"))
     assert len(got) == 1, got
     (msg,) = got
-    assert msg.startswith(f"the TFM in {lab_tfm} was trained on data recorded under the 'lab' ")
+    assert msg.startswith(
+        f"the TFM in {lab_tfm / 'best.pt'} was trained on data recorded under the 'lab' "
+    )
     assert "sensing 2, compute 2 frames, jitter up to 1 frame" in msg
     assert "runs under 'ideal' (no delays)" in msg and "training loop's lag" in msg
     # another delay is another condition: warned of once too
@@ -209,7 +211,7 @@ def test_a_finger_mismatch_warns_the_tfm_and_the_clm_reader(lab_tfm, sets, tmp_p
     # the CLM reads each frame on its own: its training loop is not compared, its finger is
     assert resets(pd, context("lab"), context("ideal", finger=LEGACY_FINGER)) == []
     (msg,) = resets(pd, context("ideal", finger=SHEAR), context("lab", finger=SHEAR))
-    assert msg.startswith(f"the CLM in {out} was trained on images of the finger")
+    assert msg.startswith(f"the CLM in {out / 'best.pt'} was trained on images of the finger")
 
 
 def test_finger_of_task_options():
@@ -267,7 +269,7 @@ def test_bench_warns_once_per_run_not_per_trial_or_worker(lab_tfm, legacy_clm, t
     # the TFM's loop and finger, the CLM's finger (read by PD and d-FPC: one line)
     assert len(lines) == 3, lines
     assert sum("the TFM in" in ln and "'lab'" in ln and "'ideal'" in ln for ln in lines) == 1
-    assert sum(f"the CLM in {legacy_clm} " in ln for ln in lines) == 1
+    assert sum(f"the CLM in {legacy_clm / 'best.pt'} " in ln for ln in lines) == 1
 
 
 def test_record_warns_once(lab_tfm, tmp_path, capfd):

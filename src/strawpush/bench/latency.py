@@ -64,7 +64,7 @@ from strawpush.models.tasks import get_task
 from strawpush.models.tfm import n_parameters
 from strawpush.models.tfm_predictor import TFMPredictor
 from strawpush.models.train_runtime import check_threads
-from strawpush.models.weights import DEFAULT_CLM_WEIGHTS, DEFAULT_TFM_WEIGHTS
+from strawpush.models.weights import weights_path
 from strawpush.task.push import PushTask, TaskOptions
 
 __all__ = ["load_model", "measure", "run_latency"]
@@ -75,7 +75,7 @@ def load_model(kind: str, spec: str | None) -> tuple[Any, str]:
     shipped weights if there, else random; "random": random initialisation) in eval mode, and
     where it came from."""
     if spec is None:
-        default = DEFAULT_TFM_WEIGHTS if kind == "tfm" else DEFAULT_CLM_WEIGHTS
+        default = weights_path(kind, None)
         spec = str(default) if default.exists() else "random"
     if spec == "random":
         task = get_task(kind)

@@ -48,7 +48,7 @@ from strawpush.core.delays import delay_from
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.core.files import make_dir, plain, read_json, write_json_atomic
 from strawpush.core.parallel import run_tasks
-from strawpush.models.weights import DEFAULT_CLM_WEIGHTS, DEFAULT_TFM_WEIGHTS
+from strawpush.models.weights import weights_path
 from strawpush.task.finger import FINGER_LEGACY
 from strawpush.task.push import TaskOptions
 
@@ -91,9 +91,7 @@ def _file_sha(path: Path) -> str:
 def _weights_sha(kind: str, spec: str | None) -> str | None:
     """Content hash of the weights a benchmark uses (the shipped file when ``spec`` is None),
     so a resumed benchmark notices new weights behind the same path."""
-    p = Path(spec) if spec else (DEFAULT_CLM_WEIGHTS if kind == "clm" else DEFAULT_TFM_WEIGHTS)
-    if p.is_dir():
-        p = p / ("best.pt" if (p / "best.pt").exists() else "tfm.pt")
+    p = weights_path(kind, spec)  # what the loaders read
     return _file_sha(p) if p.is_file() else None
 
 

@@ -39,7 +39,7 @@ from strawpush.control.open_loop import OpenLoop
 from strawpush.control.oracle import OracleDFPC, OracleFrames
 from strawpush.control.pd import PDConfig, PDController
 from strawpush.core.errors import ConfigError
-from strawpush.models.weights import DEFAULT_CLM_WEIGHTS, DEFAULT_TFM_WEIGHTS, weights_label
+from strawpush.models.weights import weights_label, weights_path
 
 __all__ = [
     "ENTRY_POINT_GROUP",
@@ -202,14 +202,14 @@ def weights_warner(names: Any, clm: Any = None, tfm: Any = None) -> ConditionWar
     built."""
     from strawpush.models.checkpoints import read_trained_on  # loads torch
 
-    given = {"clm": (clm, DEFAULT_CLM_WEIGHTS), "tfm": (tfm, DEFAULT_TFM_WEIGHTS)}
+    given = {"clm": clm, "tfm": tfm}
     kinds = sorted({k for n in names for k in controller_entry(n).weights}, reverse=True)
     models = []
     for kind in kinds:  # the TFM first
-        spec, shipped = given[kind]
+        spec = given[kind]
         if spec is not None and not isinstance(spec, (str, Path)):
             continue  # a loaded model: no record
-        path = Path(spec) if spec is not None else shipped
+        path = weights_path(kind, spec)
         rec = read_trained_on(path, kind)
         models.append(TrainedModel(kind.upper(), weights_label(path), rec))
     return ConditionWarner(models)

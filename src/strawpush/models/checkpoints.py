@@ -30,7 +30,7 @@ from strawpush import __version__
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.core.files import plain
 from strawpush.models.tasks import get_task
-from strawpush.models.weights import DEFAULT_CLM_WEIGHTS, DEFAULT_TFM_WEIGHTS
+from strawpush.models.weights import weights_path
 
 __all__ = [
     "CHECKPOINT_FORMAT",
@@ -87,9 +87,7 @@ def read_checkpoint(path: Path | str, expected_model: str | None = None) -> dict
     DatasetError for a missing, unreadable, unsafe or foreign file; ConfigError for a
     checkpoint of another model than ``expected_model``.
     """
-    path = Path(path)
-    if path.is_dir():
-        path = path / "best.pt"
+    path = weights_path(expected_model or "clm", path)
     if not path.is_file():
         raise DatasetError(f"checkpoint {path} does not exist (train a model first?)")
     ck = _load_plain(path)
@@ -115,9 +113,7 @@ def read_trained_on(weights: Path | str | None, model: str) -> dict | None:
     """The ``trained_on`` record in the config of ``weights`` (a run folder or ``.pt``; None:
     the shipped ``model`` weights; :mod:`strawpush.models.trained_on`), or None when they have
     none (trained before it was recorded)."""
-    if weights is None:
-        weights = DEFAULT_CLM_WEIGHTS if model == "clm" else DEFAULT_TFM_WEIGHTS
-    rec = read_checkpoint(weights, model)["config"].get("trained_on")
+    rec = read_checkpoint(weights_path(model, weights), model)["config"].get("trained_on")
     return rec if isinstance(rec, dict) else None
 
 

@@ -31,7 +31,7 @@ from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.data.schema import IMAGE_SHAPE
 from strawpush.models.checkpoints import load_checkpoint
 from strawpush.models.sizes import check_clm_sizes
-from strawpush.models.weights import DEFAULT_CLM_WEIGHTS, weights_label
+from strawpush.models.weights import weights_label, weights_path
 
 __all__ = ["CLMNet", "CLMPredictor", "load_clm", "predict_mm"]
 
@@ -109,7 +109,7 @@ class CLMPredictor:
     """
 
     def __init__(self, run_or_ckpt: Path | str | None = None, device: str = "cpu"):
-        path = Path(run_or_ckpt) if run_or_ckpt is not None else DEFAULT_CLM_WEIGHTS
+        path = weights_path("clm", run_or_ckpt)
         model, self.config = load_checkpoint(path, "clm", device=device)
         if not isinstance(model, CLMNet):  # pragma: no cover - get_task("clm") builds CLMNet
             raise DatasetError(f"{path}: not a CLM")
@@ -157,7 +157,7 @@ class CLMPredictor:
 def load_clm(spec: Any) -> tuple[Any, str]:
     """(CLM network in eval mode, where it came from) from a CLM run folder or checkpoint
     (``spec``; None: the shipped ``models/weights/clm_default.pt``), or (None, why not)."""
-    path = Path(spec) if spec else DEFAULT_CLM_WEIGHTS
+    path = weights_path("clm", spec)
     if not path.exists():
         return None, f"no CLM at {path}"
     try:

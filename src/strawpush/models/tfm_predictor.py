@@ -4,7 +4,6 @@ over cached gate parts it shares with the ONNX Runtime step (:func:`gate_rollout
 from __future__ import annotations
 
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -15,7 +14,7 @@ from torch import Tensor, nn
 from strawpush.core.errors import ConfigError
 from strawpush.models.checkpoints import load_checkpoint
 from strawpush.models.tfm import POSE_DIM, TFM, ConvLSTMCell
-from strawpush.models.weights import DEFAULT_TFM_WEIGHTS, weights_label
+from strawpush.models.weights import weights_label, weights_path
 
 __all__ = ["TFMPredictor", "gate_rollout"]
 
@@ -104,7 +103,7 @@ class TFMPredictor:
         if isinstance(tfm, TFM):
             model, cfg = tfm, {"context": tfm.context, "horizon": tfm.horizon}
         else:
-            path = Path(tfm) if tfm is not None else DEFAULT_TFM_WEIGHTS
+            path = weights_path("tfm", tfm)
             model, cfg = load_checkpoint(path, "tfm")
             self.source, self.trained_on = weights_label(path), cfg.get("trained_on")
         if not isinstance(model, TFM):  # pragma: no cover - get_task("tfm") builds TFM
