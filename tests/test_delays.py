@@ -245,7 +245,7 @@ def test_ideal_is_the_undelayed_loop_bit_for_bit(ideal_run):
             assert np.array_equal(getattr(log, key), getattr(base, key)), (spec, key)
         assert log.delay.is_ideal
     t = PushTask(TaskOptions(**SHORT), delay="ideal")
-    assert t.loop_robot is t.robot and t.loop_sensor is t.sensor
+    assert t.loop.robot is t.robot and t.loop.sensor is t.sensor
 
 
 def test_profiles_and_specs():

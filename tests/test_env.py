@@ -385,3 +385,40 @@ def test_minus_y_push_touches_the_mirrored_stem():
     assert touched
     assert obs["ee_pose"][1] == pytest.approx(-0.03, abs=3e-3)
     env.close()
+
+
+# --- one push loop ----------------------------------------------------------------------------
+@pytest.mark.parametrize("delay", ["ideal", "lab"])
+def test_the_env_stepped_by_hand_is_run_push_bit_for_bit(delay):
+    """The env, perf, view and snapshot step PushTask.loop, the PushLoop run_push drives: the
+    same rates give the same images, poses and ground truth, bit for bit, with or without the
+    lab loop's delays (sensing latency and jitter, compute delay, actuation lag)."""
+    from strawpush.control.base import Controller
+    from strawpush.control.runner import run_task
+    from strawpush.task.push import PushTask
+
+    opts = {**SHORT, "zone": 2, "seed": 11, "contact_offset": 0.0004}
+    rates = (0.4 * np.sin(np.arange(200) / 9.0)).astype(np.float32)  # the env takes float32
+
+    class Rates(Controller):
+        def act(self, obs):
+            return float(rates[obs.k])
+
+    log = run_task(PushTask(TaskOptions(**opts)), Rates(), keep_images=True, delay=delay)
+    env = _make()
+    obs, info = env.reset(seed=0, options={**opts, "delay": delay})
+    images, poses, where = [obs["tactile"]], [obs["ee_pose"]], [info["stem_location_mm"]]
+    for r in rates[: log.n_steps]:
+        obs, _, term, trunc, info = env.step(np.array([r], np.float32))
+        images.append(obs["tactile"])
+        poses.append(obs["ee_pose"])
+        where.append(info["stem_location_mm"])
+        if term or trunc:
+            break
+    n = len(images)
+    assert n == log.n_steps + 1  # the whole push, in contact to the end
+    assert np.array_equal(np.array(images), log.tactile)
+    assert np.array_equal(np.array(poses), log.ee_pose)
+    truth = [c.location_mm if c.in_contact else None for c in log.truth]
+    assert where == truth
+    assert np.ptp(log.rate) > 0.5 and not np.array_equal(log.tactile[5], log.tactile[-1])

@@ -18,7 +18,6 @@ import pytest
 
 from strawpush.core import constants as C
 from strawpush.core.errors import ConfigError, PhysicsError
-from strawpush.robots.delayed import with_delay
 from strawpush.robots.sim import SimRobot, SimTactileSensor
 from strawpush.scene import FingerGeometry, MembraneConfig, SceneConfig, build_model, drag_rig
 from strawpush.scene.config import SHEAR_MEMBRANE
@@ -49,11 +48,7 @@ def _task(timestep: float | None = None, **kw) -> PushTask:
         task.robot = SimRobot(task.physics)
         task.sensor = SimTactileSensor(task.physics)
         task.robot.connect()
-        task.sensor.connect()
-        # step() drives the loop's (here undelayed) devices: wrap the new ones the same way
-        task.loop_robot, task.loop_sensor = with_delay(
-            task.robot, task.sensor, task.delay, task.control_dt
-        )
+        task.sensor.connect()  # step() makes its loop from these on first use
     return task
 
 

@@ -27,9 +27,11 @@ weights were trained on); the old finger is ``membrane_model="pins", tactile_sty
 
 The loop's delays (:class:`~strawpush.core.delays.DelayConfig`, docs/delays.md) are not a scene
 option: ``PushTask(options, delay="lab")`` applies them to :meth:`PushTask.step` (the env's
-loop: the sensing latency, the robot's actuation and a fixed ``compute_frames`` on the residual);
-``task.robot`` and ``task.sensor`` stay undelayed for :func:`strawpush.control.run_push`, which
-takes its own ``delay=``.
+loop: the sensing latency, the robot's actuation and a fixed ``compute_frames`` on the residual).
+:meth:`PushTask.step` drives :attr:`PushTask.loop`, a :class:`~strawpush.task.loop.PushLoop`:
+the one loop :func:`strawpush.control.run_push` drives too, so a task stepped by hand with a
+controller's rates is that controller's push bit for bit. ``task.robot`` and ``task.sensor``
+stay undelayed for ``run_push``, which takes its own ``delay=``.
 """
 
 from __future__ import annotations
@@ -41,12 +43,11 @@ from typing import Any, ClassVar, NamedTuple
 import numpy as np
 
 from strawpush.core import constants as C
-from strawpush.core.delays import DelayConfig, DelayLine, delay_from
+from strawpush.core.delays import DelayConfig, delay_from
 from strawpush.core.errors import ConfigError, PhysicsError
 from strawpush.core.push import PushSettings
 from strawpush.core.spatial import residual_twist
 from strawpush.core.trajectories import Trajectory, make_trajectory
-from strawpush.robots.delayed import with_delay
 from strawpush.robots.sim import SimRobot, SimTactileSensor
 from strawpush.scene import (
     DEFAULT_CLUSTER,
@@ -65,6 +66,7 @@ from strawpush.task.finger import (
     finger_renderer,
     finger_style,
 )
+from strawpush.task.loop import PushLoop
 
 __all__ = ["PushTask", "StepResult", "TaskOptions"]
 
@@ -238,11 +240,7 @@ class PushTask:
         self.robot.connect()
         self.sensor.connect()
         self.delay = delay_from(delay)
-        # step() and observe() go through the delayed devices; robot / sensor stay undelayed
-        self.loop_robot, self.loop_sensor = with_delay(
-            self.robot, self.sensor, self.delay, self.control_dt
-        )
-        self._residuals: DelayLine[float] = DelayLine(0.0)
+        self._loop: PushLoop | None = None  # step() and observe(): made on first use
         g = self.physics.geometry
         # The reference contact point (finger frame): where the stem first touches, by design.
         self.reference_location = g.zone_location(cfg.zone) + cfg.contact_offset
@@ -254,7 +252,6 @@ class PushTask:
             ]
         )
         self.trajectory = self._reference()
-        self.k = 0
         self.failed: str | None = None
 
     @property
@@ -289,51 +286,50 @@ class PushTask:
             rate, self.physics.ee_pose(), self.pivot_finger, self.scene_config.facing
         )
 
-    def observe(self) -> StepResult:
-        frame = self.loop_sensor.read()
+    @property
+    def loop(self) -> PushLoop:
+        """The push loop :meth:`step` and :meth:`observe` drive (:class:`~strawpush.task.loop.
+        PushLoop`, the one ``run_push`` drives too), made on first use from :attr:`robot` and
+        :attr:`sensor` under :attr:`delay`; it reads the first image then."""
+        if self._loop is None:
+            if self.delay.compute_from_timing:
+                raise ConfigError(
+                    "delay.compute_from_timing needs a timed controller (run_push); a task "
+                    "stepped directly (the env) takes a fixed delay.compute_frames",
+                    param="delay",
+                )
+            self._loop = PushLoop(
+                self.robot, self.sensor, self.trajectory, self.pivot_finger,
+                self.scene_config.facing, self.delay,
+            )  # fmt: skip
+        return self._loop
+
+    @property
+    def k(self) -> int:
+        """Commands sent so far."""
+        return 0 if self._loop is None else self._loop.k
+
+    def _result(self, sent: np.ndarray) -> StepResult:
+        loop = self.loop
         return StepResult(
-            frame.image,
-            self.physics.ee_pose(),
-            np.zeros(6),
-            self.physics.contact_state(),
-            self.k >= self.trajectory.n_steps,
+            loop.frame.image, loop.obs.ee_pose, sent, self.physics.contact_state(), loop.done
         )
+
+    def observe(self) -> StepResult:
+        """The current frame (the first one before any :meth:`step`)."""
+        return self._result(np.zeros(6))
 
     def step(self, residual_rate: float = 0.0) -> StepResult:
         """Advance one tactile frame with residual wrist rotation rate ``residual_rate`` [rad/s]."""
         r = float(residual_rate)
         if not np.isfinite(r):
             raise ConfigError(f"residual rotation rate must be finite, got {residual_rate!r}")
-        if self.k >= self.trajectory.n_steps:
-            raise ConfigError("the reference push is complete; reset the task")
-        if not self.delay.is_ideal:
-            r = self._delayed(r)
-        twist = self.trajectory.twist[self.k] + self.residual_twist(r)
         try:
-            sent = self.loop_robot.send_action(twist)
+            sent = self.loop.step(r)
         except PhysicsError as e:
             self.failed = str(e)
             raise
-        self.k += 1
-        frame = self.loop_sensor.read()
-        return StepResult(
-            frame.image,
-            self.physics.ee_pose(),
-            sent,
-            self.physics.contact_state(),
-            self.k >= self.trajectory.n_steps,
-        )
-
-    def _delayed(self, rate: float) -> float:
-        """The residual in effect now: the one decided ``compute_frames`` steps ago (0 first)."""
-        if self.delay.compute_from_timing:
-            raise ConfigError(
-                "delay.compute_from_timing needs a timed controller (run_push); a task stepped "
-                "directly (the env) takes a fixed delay.compute_frames",
-                param="delay",
-            )
-        self._residuals.put(self.k, rate, self.delay.compute_frames)
-        return self._residuals.get(self.k)
+        return self._result(sent)
 
     @property
     def control_dt(self) -> float:
