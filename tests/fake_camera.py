@@ -14,12 +14,16 @@ def level(i: int) -> int:
 
 class FakeLive:
     """A live camera: ``read()`` blocks for one frame period, like a driver. ``pause_after``
-    frames it stalls for ``pause`` s, or (None) dies: every read fails after a driver timeout."""
+    frames it stalls for ``pause`` s, or (None) dies: every read fails after a driver timeout.
+    ``frame(n)``, when given, makes frame ``n`` (1, 2, ...; default: a uniform grey that changes
+    every frame); ``times[n - 1]`` is when frame ``n`` was delivered (monotonic clock)."""
 
-    def __init__(self, fps=100.0, pause_after=None, pause=None, size=(48, 64)):
+    def __init__(self, fps=100.0, pause_after=None, pause=None, size=(48, 64), frame=None):
         self.fps, self.pause_after, self.pause = fps, pause_after, pause
         self.n = 0
         self.size = size
+        self.frame = frame
+        self.times: list[float] = []
         self.released = False
         self.props: dict[int, float] = {}
 
@@ -45,7 +49,13 @@ class FakeLive:
         else:
             time.sleep(1.0 / self.fps)
         self.n += 1
-        return True, np.full((*self.size, 3), level(self.n % 50), np.uint8)
+        img = self.grey(self.n) if self.frame is None else self.frame(self.n)
+        self.times.append(time.monotonic())
+        return True, img
+
+    def grey(self, n: int) -> np.ndarray:
+        """The default frame ``n``: a uniform grey level (20 .. 216, cycling)."""
+        return np.full((*self.size, 3), level(n % 50), np.uint8)
 
     def release(self):
         self.released = True

@@ -78,6 +78,7 @@ def make_fake_franky(dt: float = DT, finger=HOME, tcp=DEFAULT_TCP) -> types.Modu
             self.T = T0.copy()
             self.recovered = 0
             self.fail_on_move: Exception | None = None
+            self.fail_on_stop: Exception | None = None  # the hard stop() raises it (logged)
             self.relative_dynamics_factor = 1.0
             #: state fields reported instead of the true ones (a broken sensor in a test):
             #: "end_effector_pose" (4x4), "joint_position", "joint_velocity" (7,)
@@ -115,6 +116,8 @@ def make_fake_franky(dt: float = DT, finger=HOME, tcp=DEFAULT_TCP) -> types.Modu
 
         def stop(self):
             self.log.append(("hard_stop", time.monotonic()))
+            if self.fail_on_stop is not None:
+                raise self.fail_on_stop
 
         @property
         def current_cartesian_state(self):

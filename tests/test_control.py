@@ -1,10 +1,12 @@
 """Controllers: the residual twist, planned poses, the push loop, PD and d-FPC behaviour."""
 
+import re
+
 import numpy as np
 import pytest
 import torch
 
-from strawpush.control import ControlContext, ControlObservation, run_push
+from strawpush.control import ControlContext, ControlObservation, run_push, run_task
 from strawpush.control.dfpc import DFPCConfig, DFPCController
 from strawpush.control.open_loop import OpenLoop
 from strawpush.control.pd import PDConfig, PDController
@@ -200,3 +202,29 @@ def test_contact_estimator_fast_paths_equal_the_clm_forward(estimator):
         assert est.locate_mm(imgs[0]).shape == (1,)  # any batch size
     with pytest.raises(ConfigError, match="backend must be"):
         ContactEstimator(estimator.net, backend="cuda")
+
+
+@pytest.mark.parametrize(
+    ("out", "why"),
+    [("0.1", "returned '0.1' (str)"), (None, "returned None"), (True, "returned True (bool)"),
+     (float("nan"), "returned nan"), (ZeroDivisionError("x"), "raised ZeroDivisionError: x")],
+)  # fmt: skip
+def test_run_push_takes_only_a_real_finite_rate_from_a_controller(out, why):
+    """Where a controller's output enters every loop (bench, demo, record, sweep): a number
+    passes (numpy scalars and ints too), anything else is a ControllerError naming it and the
+    step, before a command is computed from it."""
+    from strawpush.control.base import Controller
+    from strawpush.core.errors import ControllerError
+
+    class At3(Controller):
+        def act(self, obs):
+            if obs.k < 3:
+                return (np.float32(0.1), 0, 0.2)[obs.k]
+            if isinstance(out, Exception):
+                raise out
+            return out
+
+    task = PushTask(TaskOptions(duration=0.5))
+    with pytest.raises(ControllerError, match=f"controller 'At3' at step 3 {re.escape(why)}"):
+        run_task(task, At3())
+    assert task.physics.time == pytest.approx(3 * 3 / 180)  # 3 frames were sent, no 4th

@@ -14,13 +14,15 @@ import time
 import numpy as np
 import pytest
 
+from fake_camera import FakeLive
 from fake_franky import DT, HOME, check_limits, make_fake_franky
 from strawpush.control import run_push
 from strawpush.control.open_loop import OpenLoop
 from strawpush.core.errors import ConfigError, StrawpushError
 from strawpush.core.trajectories import linear_push
 from strawpush.robots.base import Robot, TactileFrame, TactileSensor
-from strawpush.robots.config import FrankaConfig, Limits, Workspace
+from strawpush.robots.camera import CameraTactileSensor
+from strawpush.robots.config import CameraConfig, FrankaConfig, Limits, Workspace
 from strawpush.robots.franka import (
     FrankaRobot,
     RobotError,
@@ -414,3 +416,148 @@ def test_franka_config_errors_name_the_key_and_the_range():
         FrankaConfig(home_pose=(2.0, 0, 0, 0, 0, 0))
     with pytest.raises(ConfigError, match=r"franka\.workspace\.lo must be a list of 3 numbers"):
         FrankaConfig.from_dict({"workspace": {"lo": [0, 0]}})
+
+
+# --- robot safety review, items 1, 2 and 4 ------------------------------------------------------
+def _not_rigid(T: np.ndarray, how: str) -> np.ndarray:
+    T = T.copy()
+    if how == "scaled":  # the review's case: 0.5 rad/s became 2 m/s, then 10 m/s
+        T[:3, :3] *= 1000.0
+    elif how == "reflected":
+        T[:3, :3] = T[:3, :3] @ np.diag([1.0, 1.0, -1.0])
+    elif how == "sheared":
+        T[0, 1] += 1e-4
+    else:  # garbage bottom row
+        T[3] = [0.0, 0.1, 0.0, 2.0]
+    return T
+
+
+@pytest.mark.parametrize(
+    ("how", "why"),
+    [
+        (
+            "scaled",
+            r"robot state orientation is not a rotation matrix: max \|R\^T R - I\| = 1e\+06",
+        ),
+        ("sheared", r"orientation is not a rotation matrix: .* \(allowed: 1e-06\)"),
+        ("reflected", r"robot state orientation is a reflection, not a rotation: det R = -1"),
+        ("bottom", r"robot state pose matrix has bottom row \[0\.0, 0\.1, 0\.0, 2\.0\]"),
+    ],
+)
+def test_a_pose_that_is_not_a_rigid_transform_stops_the_robot(fake, how, why):
+    with FrankaRobot(RELAXED) as robot:
+        fr = fake.robots[0]
+        fr.reported = {"end_effector_pose": _not_rigid(fr.T, how)}
+        with pytest.raises(SafetyStopError, match=why):
+            robot.send_action(np.array([0, 0, 0, 0, 0, 0.5]))  # 0.5 rad/s about the finger
+        assert robot.fault is not None and "robot state" in robot.fault
+        assert fr.log[-1][0] == "stop"  # braked at once
+        with pytest.raises(SafetyStopError, match=why):
+            robot.get_observation()
+        fr.reported = {}
+        robot.clear_fault()
+        robot.send_action(np.array([0, 0, 0, 0, 0, 0.5]))
+    sent = [e for e in fr.log if e[0] == "velocity"]
+    assert len(sent) == 1  # only the command after the fault was cleared
+    assert np.linalg.norm(sent[0][2][:3]) <= RELAXED.limits.max_linear_speed
+
+
+def test_a_pose_with_float_rounding_is_a_rotation(fake):
+    """The tolerance (1e-6) passes the rounding a real pose carries (float32: ~1e-7)."""
+    with FrankaRobot(RELAXED) as robot:
+        fr = fake.robots[0]
+        T = fr.T.copy()
+        T[:3, :3] = T[:3, :3].astype(np.float32).astype(float) + 2e-7
+        fr.reported = {"end_effector_pose": T}
+        robot.send_action(np.array([0, 0, 0, 0, 0, 0.5]))
+        assert robot.fault is None
+
+
+def test_a_frozen_camera_stops_the_robot_mid_motion(fake):
+    """Frames 1..40 differ, then the camera delivers the same image: at the 30th identical one
+    (camera.frozen_frames) the stream fails and the robot stops within 0.1 s."""
+    live = FakeLive(fps=100.0)
+    live.frame = lambda n: live.grey(min(n, 41))
+    cfg = FrankaConfig(control_dt=SLOW_DT, watchdog_timeout=0.3, max_frame_age=0.1)
+    cam = CameraTactileSensor(CameraConfig(source=0, reference_frames=2), lambda s: live)
+    with cam, FrankaRobot(cfg) as robot:
+        robot.attach_sensor(cam)
+        robot.require_ready()
+        with pytest.raises(SafetyStopError, match="frozen: 30 bit-identical images in a row"):
+            for _ in range(60):  # three seconds of commands at 20 Hz
+                robot.send_action(np.array([0.0, 0.02, 0.0, 0.0, 0.0, 0.0]))
+                time.sleep(SLOW_DT)
+        log = fake.robots[0].log
+        t_fault = live.times[41 + 30 - 2]  # frame 70: the 30th image like frame 41
+        t_stop = next(e[1] for e in log if e[0] == "stop")
+        assert 0 <= t_stop - t_fault <= 0.1, t_stop - t_fault
+        assert not [e for e in log if e[0] == "velocity" and e[1] > t_stop]
+        assert "tactile stream failed" in robot.fault and "camera.frozen_frames = 30" in robot.fault
+        with pytest.raises(SafetyStopError, match="frozen"):
+            robot.require_ready()  # and it refuses to start again
+
+
+def test_disconnect_reports_a_robot_it_could_not_stop(fake):
+    robot = FrankaRobot(RELAXED)
+    robot.connect()
+    robot.send_action(np.array([0.0, 0.02, 0, 0, 0, 0]))
+    fr = fake.robots[0]
+    fr.fail_on_move = RuntimeError("communication_constraints_violation")
+    fr.fail_on_stop = RuntimeError("connection lost")
+    with pytest.raises(
+        SafetyStopError,
+        match=r"could not stop the robot \(disconnect\): the planned stop failed \(RuntimeError: "
+        r"communication_constraints_violation\) and the hard stop failed \(RuntimeError: "
+        r"connection lost\)",
+    ):
+        robot.disconnect()
+    assert fr.log[-1][0] == "hard_stop"  # both were tried
+    assert not robot.is_connected  # released all the same
+    robot.disconnect()  # a second disconnect has nothing left to stop
+    # the context manager reports it too
+    with pytest.raises(SafetyStopError, match="hard stop failed"), FrankaRobot(RELAXED):
+        fake.robots[1].fail_on_move = RuntimeError("reflex")
+        fake.robots[1].fail_on_stop = RuntimeError("reflex")
+
+
+def test_a_watchdog_stop_that_fails_is_a_fault(fake):
+    cfg = FrankaConfig(control_dt=SLOW_DT, watchdog_timeout=2 * SLOW_DT)
+    robot = FrankaRobot(cfg)
+    robot.connect()
+    try:
+        robot.send_action(np.array([0.0, 0.02, 0, 0, 0, 0]))
+        fr = fake.robots[0]
+        fr.fail_on_move = fr.fail_on_stop = RuntimeError("connection lost")
+        time.sleep(0.3)  # the watchdog fires and cannot stop the robot
+        assert robot.fault is not None and robot.fault.startswith("could not stop the robot (watch")
+        assert robot._watchdog is not None and robot._watchdog.is_alive()
+        with pytest.raises(SafetyStopError, match="could not stop the robot"):
+            robot.send_action(np.zeros(6))
+    finally:
+        fake.robots[0].fail_on_move = fake.robots[0].fail_on_stop = None
+        robot.disconnect()
+
+
+@pytest.mark.parametrize(
+    ("pose", "why"),
+    [
+        (
+            [0.5, 0.0, 0.4, 1e9, 0.0, 0.0],
+            r"angles \(roll pitch yaw\) must be within \[-2 pi, 2 pi\]",
+        ),
+        ([0.5, 0.0, 0.4, 0.0, -7.0, 0.0], r"within \[-2 pi, 2 pi\] rad, got \[0\.0, -7\.0, 0\.0\]"),
+        (["0.5", "0", "0.4", "0", "0", "0"], "text is not a number"),
+        ("0.5 0 0.4 0 0 0", "text is not a number"),
+        ([0.5, 0.0, 0.4, 0.0, 0.0], r"shape \(5,\), expected shape \(6,\)"),
+        ([0.5, 0.0, 0.4, np.nan, 0.0, 0.0], "must be finite"),
+        ([True] * 6, "true/false"),
+    ],
+)
+def test_move_to_refuses_a_pose_it_cannot_reach(fake, pose, why):
+    with FrankaRobot(RELAXED) as robot:
+        with pytest.raises(ConfigError, match=r"^move_to pose") as exc:
+            robot.move_to(pose)
+        assert exc.match(why)
+        assert robot.fault is None
+        assert fake.robots[0].log == []  # nothing moved, not even the stop before the move
+        robot.move_to([0.5, 0.0, 0.4, 6.0, 0.0, -6.0])  # a full turn is allowed

@@ -355,3 +355,195 @@ def test_the_lab_config_in_docs_hardware_md_is_valid(tmp_path):
     rig = HardwareRig(cfgs["franka"], cfgs["camera"], cfgs["push"], prompt=None)
     traj = rig.trajectory(np.asarray(cfgs["franka"].home_pose))  # stays in the workspace
     assert traj.n_steps == 135 and np.abs(traj.twist[:, 1]).max() < 0.1
+
+
+# --- robot safety review, items 2 and 3 ---------------------------------------------------------
+def _dots(n: int, size=(48, 64)) -> np.ndarray:
+    """A dim membrane with a few bright dots and sensor noise (frame ``n``): a good image."""
+    rng = np.random.default_rng(n)
+    img = rng.integers(0, 6, (*size, 3), dtype=np.uint8)
+    for y, x in ((12, 20), (24, 32), (36, 44)):
+        img[y - 2 : y + 2, x - 2 : x + 2] = 200
+    return img
+
+
+def _fault_of(cam, wait_s: float = 1.0) -> str:
+    """Run the camera until its stream fails; what read() and frame_age() then say."""
+    from strawpush.robots.camera import SensorError
+
+    deadline = time.monotonic() + wait_s
+    with cam:
+        while time.monotonic() < deadline:
+            try:
+                cam.frame_age()
+            except SensorError:
+                break
+            time.sleep(0.01)
+        with pytest.raises(SensorError) as by_read:
+            cam.read()
+        with pytest.raises(SensorError) as by_age:
+            cam.frame_age()
+    assert str(by_read.value) == str(by_age.value)
+    return str(by_read.value)
+
+
+@pytest.mark.parametrize(
+    ("frame", "why"),
+    [
+        # black after 20 good frames: the LEDs went off
+        (lambda n: _dots(n) if n <= 20 else np.zeros((48, 64, 3), np.uint8), "black image"),
+        # frozen: the driver delivers the same buffer again and again
+        (lambda n: _dots(min(n, 20)), "frozen: 30 bit-identical images in a row"),
+        # the resolution changes mid-stream
+        (lambda n: _dots(n, (48, 64) if n <= 20 else (96, 128)), "from 64x48 to 128x96 after 20"),
+    ],
+)
+def test_the_camera_fails_on_black_frozen_or_resized_frames(frame, why):
+    from fake_camera import FakeLive
+    from strawpush.robots.camera import CameraTactileSensor
+
+    live = FakeLive(fps=200.0, frame=frame)
+    cam = CameraTactileSensor(CameraConfig(source=0, reference_frames=2), lambda s: live)
+    msg = _fault_of(cam)
+    assert why in msg and "tactile camera 0" in msg, msg
+    assert "reader failed" not in msg
+
+
+def test_camera_content_thresholds_are_the_configured_ones():
+    from fake_camera import FakeLive
+    from strawpush.robots.camera import CameraTactileSensor, SensorError
+
+    def run(frame, seconds=0.6, **cfg):
+        live = FakeLive(fps=200.0, frame=frame)
+        cam = CameraTactileSensor(CameraConfig(source=0, reference_frames=2, **cfg), lambda s: live)
+        with cam:
+            time.sleep(seconds)
+            return cam.read()
+
+    # runs of 29 identical images pass, runs of 30 do not (camera.frozen_frames = 30)
+    run(lambda n: _dots((n - 1) // 29))
+    with pytest.raises(SensorError, match="frozen: 30 bit-identical"):
+        run(lambda n: _dots((n - 1) // 30))
+    with pytest.raises(SensorError, match=r"frozen: 5 .*camera\.frozen_frames = 5"):
+        run(lambda n: _dots((n - 1) // 5), frozen_frames=5)
+    # a dark membrane with bright dots is not black; one whose brightest pixel is 15 is
+    assert int(run(_dots, 0.1).image.max()) == 200
+    dim = np.full((48, 64, 3), 15, np.uint8)
+    with pytest.raises(SensorError, match=r"brightest pixel 15 < camera\.dark_level = 16"):
+        run(lambda n: dim + (n % 2), 0.1)  # at connect: the first frame is black already
+    assert int(run(lambda n: dim + 1 + (n % 2), 0.1, dark_level=16).image.max()) >= 16
+
+
+def _camera_swap(monkeypatch, frame):
+    """HardwareRig's camera reads a FakeLive source making ``frame(n)``."""
+    import strawpush.robots.camera as camera_mod
+    from fake_camera import FakeLive
+
+    orig = camera_mod.CameraTactileSensor
+    live = FakeLive(fps=100.0, frame=frame)
+
+    class WithFake(orig):  # type: ignore[misc, valid-type]
+        def __init__(self, config):
+            super().__init__(config, capture_factory=lambda s: live)
+
+    monkeypatch.setattr(camera_mod, "CameraTactileSensor", WithFake)
+    return live
+
+
+def _franka_lab(tmp_path, camera: str, duration: float = 1.0) -> list[str]:
+    cfg = tmp_path / "lab.toml"
+    cfg.write_text(
+        "[franka]\nhost = '10.0.0.2'\nwatchdog_timeout = 0.3\n"
+        f"[camera]\n{camera}reference_frames = 3\n"
+        f"[push]\ntrajectory = 'linear'\ndistance = 0.03\nduration = {duration}\nhold = 0.0\n"
+    )
+    return ["record", "--robot", "franka", "--config", str(cfg), "--yes", "--quiet"]
+
+
+def test_record_stops_the_robot_when_the_camera_goes_black(tmp_path, monkeypatch, capsys):
+    fake = make_fake_franky()
+    monkeypatch.setitem(sys.modules, "franky", fake)
+    live = _camera_swap(
+        monkeypatch, lambda n: _dots(n) if n <= 40 else np.zeros((48, 64, 3), np.uint8)
+    )
+    root = tmp_path / "real"
+    argv = _franka_lab(tmp_path, "source = 0\n")
+    assert main([*argv, "--out", str(root)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "black image" in err[0], err
+    assert "0 finished episode(s)" in err[0]
+    assert Dataset.open(root).done() == set()  # nothing blind was written
+    log = fake.robots[0].log
+    kinds = [e[0] for e in log]
+    n_vel = kinds.count("velocity")
+    assert 0 < n_vel < 60  # it stopped mid-push (60 commands in the 1 s push)
+    t_black = live.times[40]  # frame 41, the first black one
+    t_stop = next(e[1] for e in log if e[0] == "stop" and e[1] > t_black)
+    assert t_stop - t_black <= 0.1
+    assert not [e for e in log if e[0] == "velocity" and e[1] > t_stop]
+    assert kinds[-2:] == ["stop", "join"]  # and the disconnect's stop
+
+
+class _BadAt5(OpenLoop):
+    out: object = 0.0
+
+    def act(self, obs):
+        if obs.k == 5:
+            if isinstance(self.out, Exception):
+                raise self.out
+            return self.out
+        return 0.0
+
+
+class ReturnsNone(_BadAt5):
+    out = None
+
+
+class ReturnsText(_BadAt5):
+    out = "0.1"
+
+
+class ReturnsTrue(_BadAt5):
+    out = True
+
+
+class ReturnsNaN(_BadAt5):
+    out = float("nan")
+
+
+class ReturnsInf(_BadAt5):
+    out = np.float32("inf")
+
+
+class Raises(_BadAt5):
+    out = ZeroDivisionError("division by zero")
+
+
+@pytest.mark.parametrize(
+    ("name", "why"),
+    [
+        ("ReturnsNone", "returned None (NoneType); a controller must return a real finite"),
+        ("ReturnsText", "returned '0.1' (str); a controller must return a real finite number"),
+        ("ReturnsTrue", "returned True (bool)"),
+        ("ReturnsNaN", "returned nan (float)"),
+        ("ReturnsInf", "returned np.float32(inf) (float32)"),
+        ("Raises", "raised ZeroDivisionError: division by zero"),
+    ],
+)
+def test_a_controller_fault_on_the_robot_is_one_line_and_stops_it(
+    tmp_path, monkeypatch, capsys, name, why
+):
+    fake = make_fake_franky()
+    monkeypatch.setitem(sys.modules, "franky", fake)
+    video = _video(tmp_path / "tactile.avi")
+    argv = _franka_lab(tmp_path, f"source = '{video}'\nloop = true\n", duration=0.3)
+    root = tmp_path / "real"
+    assert main([*argv, "--out", str(root), "--controller", f"test_record:{name}"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err  # no traceback
+    assert f"episode 0: controller 'test_record:{name}' at step 5 {why}" in err[0], err
+    assert "the robot was stopped" in err[0]
+    kinds = [e[0] for e in fake.robots[0].log]
+    assert kinds.count("velocity") == 5  # steps 0-4; nothing computed from the bad output
+    assert "stop" in kinds[kinds.index("velocity") + 5 :]  # stopped after the last one
+    assert Dataset.open(root).done() == set()

@@ -20,7 +20,7 @@ from strawpush.cli.common import zones as zones_list
 from strawpush.collect.calibration import calibration_plan, record_calibration
 from strawpush.collect.record import record
 from strawpush.core.delays import PROFILES, delay_from
-from strawpush.core.errors import ConfigError, StrawpushError
+from strawpush.core.errors import ConfigError, ControllerError, StrawpushError
 from strawpush.data.replay import read_episode
 from strawpush.data.store import Dataset
 from strawpush.robots.camera import CameraTactileSensor
@@ -211,13 +211,17 @@ def _done(out: Path) -> int:
 
 
 def _stopped(args: argparse.Namespace, e: Exception) -> int:
-    """Say what a failure left behind; the exit code (2 for a strawpush error, else 1)."""
+    """Say what a failure left behind, in one line; the exit code: 1 for a controller fault
+    (it raised or returned no real number: the line names it and the step) or an unexpected
+    error (with its traceback: a bug), 2 for another strawpush error."""
     print(
-        f"strawpush record: stopped by {type(e).__name__}: {e}\n  the robot was stopped; "
+        f"strawpush record: stopped by {type(e).__name__}: {e}; the robot was stopped; "
         f"{_done(args.out)} finished episode(s) in {args.out} are intact; fix the cause and "
         "re-run the same command to resume",
         file=sys.stderr,
     )
+    if isinstance(e, ControllerError):
+        return 1
     if isinstance(e, StrawpushError):
         return 2
     traceback.print_exc()

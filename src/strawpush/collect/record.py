@@ -40,11 +40,10 @@ from strawpush.control.base import Controller
 from strawpush.control.registry import make_controller
 from strawpush.control.runner import run_push
 from strawpush.core.config import check_int
-from strawpush.core.errors import PhysicsError
+from strawpush.core.errors import ControllerError, PhysicsError
 from strawpush.data.schema import PUSH_KEYS
 from strawpush.data.stats import compute_stats, item_partials
 from strawpush.data.store import MAX_ITEMS, Dataset, episode_run_summary
-from strawpush.task.finger import FINGER_LEGACY
 from strawpush.task.rigs import Rig
 
 __all__ = ["RECORDER_VERSION", "record"]
@@ -85,6 +84,8 @@ def _record_episode(
                 keep_images=True,
                 period_s=ep.period_s,
             )
+    except ControllerError as e:  # the robot is stopped on the way out of the episode
+        raise ControllerError(f"episode {i}: {e}") from e
     except PhysicsError as e:
         if rig.robot_kind != "sim":
             raise
@@ -137,8 +138,7 @@ def record(
     episodes = check_int("episodes", episodes, 1, MAX_ITEMS)
     ctrl = make_controller(controller, clm=clm, tfm=tfm)
     config = _dataset_config(rig, controller, clm, tfm)
-    legacy = FINGER_LEGACY if rig.finger is not None else None  # made before it was recorded
-    ds = Dataset.create(out, "push", config, fps=rig.fps, legacy=legacy)
+    ds = Dataset.create(out, "push", config, fps=rig.fps)
     corrupt = ds.set_aside_corrupt()  # a damaged episode is recorded again
     todo = ds.pending(episodes)
     summary = episode_run_summary(episodes, todo, corrupt)

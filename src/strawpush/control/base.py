@@ -82,6 +82,9 @@ class Controller(abc.ABC):
 
     #: short name used in tables and on the command line
     name: str = "controller"
+    #: the registry name it was made by (``make_controller``: "pd", "my_lab.ctrl:Mine"), for
+    #: messages; None for one built by hand
+    spec: str | None = None
 
     def reset(self, context: ControlContext) -> None:
         """Start a new push."""

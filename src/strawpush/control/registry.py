@@ -86,15 +86,18 @@ class ControllerEntry:
                 raise ConfigError(
                     f"{self.name} takes no settings, got {sorted(settings)}", param="settings"
                 )
-            return self.build(None, clm, tfm)
-        fields = {f.name for f in dataclasses.fields(self.config)}
-        unknown = sorted(set(settings) - fields)
-        if unknown:
-            raise ConfigError(
-                f"{self.name}: unknown settings {unknown}; allowed: {sorted(fields)}",
-                param="settings",
-            )
-        return self.build(self.config(**settings), clm, tfm)
+            ctrl = self.build(None, clm, tfm)
+        else:
+            fields = {f.name for f in dataclasses.fields(self.config)}
+            unknown = sorted(set(settings) - fields)
+            if unknown:
+                raise ConfigError(
+                    f"{self.name}: unknown settings {unknown}; allowed: {sorted(fields)}",
+                    param="settings",
+                )
+            ctrl = self.build(self.config(**settings), clm, tfm)
+        ctrl.spec = self.name
+        return ctrl
 
 
 _REGISTRY: dict[str, ControllerEntry] = {}

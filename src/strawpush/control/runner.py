@@ -15,6 +15,8 @@ its weights were trained under another loop or finger (:mod:`strawpush.control.c
 
 from __future__ import annotations
 
+import math
+import numbers
 import time
 from collections.abc import Callable
 from typing import Any
@@ -24,6 +26,7 @@ import numpy as np
 from strawpush.control.base import ControlContext, Controller, ControlObservation
 from strawpush.control.conditions import finger_of
 from strawpush.core.delays import DelayConfig
+from strawpush.core.errors import ControllerError, StrawpushError
 from strawpush.core.trajectories import Trajectory
 from strawpush.robots.base import Robot, TactileSensor
 from strawpush.robots.camera import CameraTactileSensor  # no OpenCV until a camera opens
@@ -81,11 +84,31 @@ def run_push(
         k = loop.k
         obs = ControlObservation(k, loop.frame.image, loop.obs.ee_pose, loop.commanded)
         c0 = time.perf_counter()
-        a = float(controller.act(obs))
+        a = _act(controller, obs)
         loop.step(a, time.perf_counter() - c0, controller.estimate_mm())
         if on_step is not None:
             on_step(k)
     return loop.log()
+
+
+def _act(controller: Controller, obs: ControlObservation) -> float:
+    """``controller.act(obs)``, where a controller's output enters every loop: a real finite
+    number [rad/s] or a ControllerError naming the controller and the step (text such as
+    ``"0.1"`` is not converted; bool, None, NaN and inf are faults; an exception it raises is
+    reported, strawpush's own errors pass as they are)."""
+    who = f"controller {controller.spec or type(controller).__name__!r} at step {obs.k}"
+    try:
+        a = controller.act(obs)
+    except StrawpushError:
+        raise
+    except Exception as e:
+        raise ControllerError(f"{who} raised {type(e).__name__}: {e}") from e
+    if not isinstance(a, numbers.Real) or isinstance(a, (bool, np.bool_)) or not math.isfinite(a):
+        raise ControllerError(
+            f"{who} returned {a!r} ({type(a).__name__}); a controller must return a real finite "
+            "number [rad/s] (not bool, text, None, NaN or inf)"
+        )
+    return float(a)
 
 
 def run_task(

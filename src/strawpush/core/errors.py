@@ -5,6 +5,7 @@ from __future__ import annotations
 
 __all__ = [
     "ConfigError",
+    "ControllerError",
     "DatasetError",
     "PhysicsError",
     "SceneError",
@@ -28,6 +29,11 @@ class ConfigError(StrawpushError, ValueError):
     def __init__(self, message: str, *, param: str | None = None):
         super().__init__(message)
         self.param = param
+
+
+class ControllerError(StrawpushError, RuntimeError):
+    """A controller raised, or its ``act`` returned something other than a real finite number
+    (bool, text, None, NaN, inf); the message names the controller and the step."""
 
 
 class SceneError(StrawpushError):

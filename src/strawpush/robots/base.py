@@ -132,9 +132,11 @@ class _Device(abc.ABC):  # noqa: B024 - the abstract methods live in Robot / Tac
         self._connected = True
 
     def disconnect(self) -> None:
-        if self._connected:
-            self._disconnect()
-        self._connected = False
+        try:
+            if self._connected:
+                self._disconnect()
+        finally:  # released even when the hook reports a failure
+            self._connected = False
 
     def _require_connected(self) -> None:
         if not self._connected:

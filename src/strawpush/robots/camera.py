@@ -11,7 +11,9 @@ whose time has passed while the reader was busy are skipped and counted as dropp
 "newest frame" semantics are the real ones. ``realtime=False`` decodes as fast as possible.
 
 Health: ``read()`` raises :class:`SensorStalledError` when the newest frame is older than
-``stall_timeout`` (a camera that stopped delivering, a cable pulled) or the file has ended;
+``stall_timeout`` (a camera that stopped delivering, a cable pulled) or the file has ended, and
+:class:`SensorError` for good once a frame fails :class:`~.camera_image.FrameChecks` (black,
+frozen, resized: such a frame is never served);
 :meth:`CameraTactileSensor.frame_age` gives the age at any time (what
 :class:`~strawpush.robots.franka.FrankaRobot` checks before and while it moves), and
 :attr:`CameraTactileSensor.stats` counts frames captured, served, skipped (superseded before
@@ -40,6 +42,7 @@ from strawpush.core.errors import ConfigError
 from strawpush.robots.base import TactileFrame, TactileSensor
 from strawpush.robots.camera_image import (
     IMAGE_SIZE,
+    FrameChecks,
     SensorError,
     SensorStalledError,
     circle_mask,
@@ -113,6 +116,7 @@ class CameraTactileSensor(TactileSensor):
         self._proc_total = 0.0
         self._reference: np.ndarray | None = None
         self.native_fps = 0.0
+        self._checks = FrameChecks(self.config)
 
     # --- connection ------------------------------------------------------------------------
     def _open(self) -> Any:
@@ -244,9 +248,11 @@ class CameraTactileSensor(TactileSensor):
                     continue
                 fails = 0
                 i += 1
+                self._checks.size(raw)
                 p0 = time.perf_counter()
                 img = preprocess(raw, cfg.crop, cfg.rotate, self._mask)
                 dp = time.perf_counter() - p0
+                self._checks.image(img)
                 t = self._clock()
                 with self._cond:
                     st = self._stats
@@ -273,13 +279,16 @@ class CameraTactileSensor(TactileSensor):
                 self._release()  # shut down while this thread was stuck in the driver
 
     # --- reading ---------------------------------------------------------------------------
+    def _raise_if_failed(self) -> None:  # the reader failed (the content checks: their words)
+        if (e := self._error) is not None:
+            src = self.config.source
+            failed = "" if isinstance(e, SensorError) else f"tactile camera {src!r} reader failed: "
+            raise SensorError(f"{failed}{e}") from e
+
     def _raise_if_unhealthy(self, now: float) -> None:
         """Raise when the reader failed, the file ended, or the newest frame is too old
         (called with the condition held)."""
-        if self._error is not None:
-            raise SensorError(
-                f"tactile camera {self.config.source!r} reader failed: {self._error}"
-            ) from self._error
+        self._raise_if_failed()
         age = now - self._latest_t
         if self._ended:
             self._stats.stalls += 1
@@ -364,10 +373,11 @@ class CameraTactileSensor(TactileSensor):
 
     # --- health ----------------------------------------------------------------------------
     def frame_age(self) -> float:
-        """Seconds since the newest frame arrived (inf before the first one, or when the
-        stream ended or failed: nothing fresh will come)."""
+        """Seconds since the newest frame arrived (inf before the first one or when a file
+        ended); SensorError once the stream failed (its reader, or a frame's content checks)."""
         with self._cond:
-            if self._ended or self._error is not None or not self._connected_or_starting():
+            self._raise_if_failed()
+            if self._ended or not self._connected_or_starting():
                 return float("inf")
             return float(self._clock() - self._latest_t)
 

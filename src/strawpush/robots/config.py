@@ -168,6 +168,13 @@ class CameraConfig(Config):
     per-pixel median is the reference image (taken at connect and by capture_reference()).
     stall_timeout: read() raises when the newest frame is older than this [s]. open_timeout:
     time to wait for the first frame at connect [s].
+
+    The content of every frame is checked too (a fault stops the stream: ``read()`` and
+    ``frame_age()`` raise, so a robot watching it stops). frozen_frames: this many consecutive
+    bit-identical 64x64 images are a frozen camera (a live sensor's noise changes every frame;
+    30 is 0.5 s at 60 frames/s). dark_level: an image whose brightest pixel is below this grey
+    level is black (the LEDs are off or the lens is covered: no dots to see; 0 turns it off).
+    The raw frame size must stay that of the first frame.
     """
 
     SECTION: ClassVar[str] = "camera"
@@ -184,6 +191,8 @@ class CameraConfig(Config):
     reference_frames: int = setting(15, lo=1, hi=300)
     stall_timeout: float = setting(0.25, lo=0.01, hi=10.0, unit="s")
     open_timeout: float = setting(5.0, lo=0.1, hi=60.0, unit="s")
+    frozen_frames: int = setting(30, lo=2, hi=100_000, unit="frames")
+    dark_level: int = setting(16, lo=0, hi=255, unit="grey levels")
 
     def _check(self) -> None:
         if self.crop is not None and (self.crop[2] < 4 or self.crop[3] < 4):

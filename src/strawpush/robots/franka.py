@@ -14,8 +14,10 @@ referred to its end-effector origin (``v_ee = v_f + w x (p_ee - p_f)``).
 Every command passes :class:`~strawpush.robots.safety.SafetyFilter` (speed, workspace braking,
 acceleration, the hard wall; see :mod:`strawpush.robots.safety`) before it reaches franky. The
 robot state franky reports (the end-effector pose, the joint positions and velocities) is
-checked on every read: a NaN or inf in any of them stops the robot and raises
-:class:`SafetyStopError` naming the field, so a non-finite command never reaches franky.
+checked on every read: a NaN or inf in any of them, or a pose matrix that is not a rigid
+transform (:func:`~strawpush.robots.safety.check_pose_matrix`: a scaled, sheared or reflected
+rotation, a bottom row other than ``[0, 0, 0, 1]``), stops the robot and raises
+:class:`SafetyStopError` naming the field, so a command computed from it never reaches franky.
 
 A watchdog thread stops the robot when no command arrived for ``watchdog_timeout`` (about two
 control periods) or, with a sensor attached (:meth:`FrankaRobot.attach_sensor`), when the
@@ -23,7 +25,8 @@ tactile image is older than ``max_frame_age``; franky itself holds each velocity
 ``watchdog_timeout`` only and then brakes, so the robot stops even if this process dies. After
 such a safety stop every command raises :class:`SafetyStopError` until :meth:`clear_fault`
 (a timeout after a zero command, the end of a push, only brakes: no fault).
-``disconnect()`` (and leaving the ``with`` block, by an exception or Ctrl-C) always stops.
+``disconnect()`` (and leaving the ``with`` block, by an exception or Ctrl-C) always stops; a
+stop whose planned and hard stops both fail raises :class:`SafetyStopError` naming both causes.
 
 Not verified without the robot: franky's exact signatures across versions (the calls used are
 ``Robot(host)``, ``recover_from_errors()``, ``relative_dynamics_factor``,
@@ -47,7 +50,7 @@ import numpy as np
 
 from strawpush.core.errors import ConfigError
 from strawpush.core.spatial import finger_to_ee_twist, mat_to_quat, matrix_to_pose, pose_to_matrix
-from strawpush.robots.base import Observation, Robot
+from strawpush.robots.base import Observation, Robot, check_vector
 from strawpush.robots.config import FrankaConfig
 from strawpush.robots.safety import (
     FilterResult,
@@ -67,6 +70,8 @@ __all__ = [
 ]
 
 PIP_HINT = 'pip install "strawpush[franka]"  (or: pip install franky-control)'
+#: Largest |roll|, |pitch|, |yaw| move_to accepts [rad]: one full turn either way.
+MAX_ANGLE = 2.0 * math.pi
 
 
 # --- the robot -------------------------------------------------------------------------------
@@ -178,8 +183,8 @@ class FrankaRobot(Robot):
             return None
         try:
             age = float(self._sensor_age())
-        except Exception as e:  # a broken sensor is a stale sensor
-            return f"tactile stream unreadable ({e})"
+        except Exception as e:  # a broken sensor (a camera fault) is a stale sensor
+            return f"tactile stream failed: {e}"
         if not age <= self.config.max_frame_age:  # NaN/inf too
             return (
                 f"tactile stream stale: newest frame {age:.3f} s old (allowed: "
@@ -218,7 +223,9 @@ class FrankaRobot(Robot):
 
     def stop(self, reason: str = "stop", wait: bool = False) -> None:
         """Brake to rest now (franky plans the deceleration); ``wait`` blocks until at rest.
-        Safe to call at any time, from any thread."""
+        If the planned stop fails, franky's hard ``stop()`` is tried; if that fails too, the
+        robot may still be moving: a fault, and a SafetyStopError naming both causes. Safe to
+        call at any time, from any thread."""
         with self._lock:
             self._armed = False
             self.filter.reset()
@@ -230,31 +237,46 @@ class FrankaRobot(Robot):
                 robot.move(sdk.CartesianVelocityStopMotion(), asynchronous=True)
                 if wait:
                     robot.join_motion()
-            except Exception:  # the planned stop failed: stop hard
-                try:
-                    robot.stop()
-                except Exception:
-                    pass
+                return
+            except Exception as e:  # the planned stop failed: stop hard
+                planned = e
+            try:
+                robot.stop()
+            except Exception as e:
+                msg = (
+                    f"could not stop the robot ({reason}): the planned stop failed "
+                    f"({type(planned).__name__}: {planned}) and the hard stop failed "
+                    f"({type(e).__name__}: {e}); it may still be moving: use the user stop"
+                )
+                self._fault = msg  # it names the reason of the stop too
+                raise SafetyStopError(msg) from e
 
     def _watch(self) -> None:
         cfg = self.config
         tick = min(cfg.control_dt, cfg.watchdog_timeout) / 4.0
         while not self._stop_evt.wait(tick):
-            if not self._armed:
-                continue
-            since = self._clock() - self._last_cmd_t
-            if since > cfg.watchdog_timeout:
-                if not np.any(self.filter.prev):  # the last command was rest: just disarm
-                    self.stop("watchdog: idle after a zero command")
-                    continue
-                self._trip(
-                    f"watchdog: no command for {since:.3f} s (allowed: franka.watchdog_timeout "
-                    f"= {cfg.watchdog_timeout} s)"
-                )
-                continue
-            stale = self._stale()
-            if stale is not None:
-                self._trip(stale)
+            try:
+                self._watch_once(cfg)
+            except SafetyStopError:  # stopping failed: the fault is kept, commands are refused
+                pass
+
+    def _watch_once(self, cfg: FrankaConfig) -> None:
+        """One watchdog tick: stop on a command timeout or a stale tactile stream."""
+        if not self._armed:
+            return
+        since = self._clock() - self._last_cmd_t
+        if since > cfg.watchdog_timeout:
+            if not np.any(self.filter.prev):  # the last command was rest: just disarm
+                self.stop("watchdog: idle after a zero command")
+                return
+            self._trip(
+                f"watchdog: no command for {since:.3f} s (allowed: franka.watchdog_timeout "
+                f"= {cfg.watchdog_timeout} s)"
+            )
+            return
+        stale = self._stale()
+        if stale is not None:
+            self._trip(stale)
 
     # --- state -------------------------------------------------------------------------------
     def _state_fault(self, e: Exception, what: str) -> SafetyStopError:
@@ -344,11 +366,16 @@ class FrankaRobot(Robot):
 
     def move_to(self, pose: Any) -> None:
         """Move the finger frame to ``pose`` ``[x y z roll pitch yaw]`` (a blocking franky
-        Cartesian motion at ``move_speed``); the target must be inside the workspace."""
+        Cartesian motion at ``move_speed``). ``pose`` is six real finite numbers: ``x y z``
+        inside the workspace box [m], each angle within ``[-2 pi, 2 pi]`` [rad]; anything else
+        is a ConfigError and nothing moves."""
         self._require_connected()
-        target = np.asarray(pose, dtype=float)
-        if target.shape != (6,) or not np.all(np.isfinite(target)):
-            raise ConfigError(f"a pose must be a finite [x y z roll pitch yaw], got {pose!r}")
+        target = check_vector("move_to pose [x y z roll pitch yaw]", pose, (6,))
+        if np.any(np.abs(target[3:]) > MAX_ANGLE):
+            raise ConfigError(
+                f"move_to pose angles (roll pitch yaw) must be within [-2 pi, 2 pi] rad, got "
+                f"{target[3:].tolist()}"
+            )
         ws = self.config.workspace
         if not ws.contains(target):
             raise ConfigError(

@@ -17,7 +17,9 @@ under test of the limits):
 Its inputs and its output must be finite: a NaN or inf in the command or in the robot state
 (the finger position) raises :class:`SafetyStopError` naming the field, and the filter's state
 (the previous command) is left as it was, so one bad reading never poisons later commands.
-:func:`check_finite` is the same check for any other piece of robot state.
+:func:`check_finite` is the same check for any other piece of robot state, and
+:func:`check_pose_matrix` the one of a measured 4x4 pose (finite, a proper rotation within
+:data:`POSE_TOLERANCE`, bottom row ``[0, 0, 0, 1]``).
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ from strawpush.robots.base import scale_to_norm, vector_norm
 from strawpush.robots.config import Limits, Workspace
 
 __all__ = [
+    "POSE_TOLERANCE",
     "FilterResult",
     "RobotError",
     "SafetyFilter",
@@ -66,9 +69,17 @@ def check_finite(what: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:
     return a
 
 
+#: Tolerance on a measured pose matrix: ``max |R^T R - I|`` and the bottom row's distance from
+#: ``[0, 0, 0, 1]``. A float64 pose from the arm's kinematics is orthonormal to ~1e-15 (one
+#: rounded to float32 on the way to ~1e-7), while a scaled or sheared matrix is off by orders of
+#: magnitude; at 1e-6 the finger offset computed from the pose is wrong by < 1e-7 m.
+POSE_TOLERANCE = 1e-6
+
+
 def check_pose_matrix(what: str, T: Any) -> np.ndarray:
-    """A 4x4 homogeneous pose with finite entries, else a SafetyStopError naming the part at
-    fault (``"robot state position"``, ``"... orientation"``)."""
+    """A 4x4 homogeneous pose: finite entries, bottom row ``[0, 0, 0, 1]`` and a proper rotation
+    (orthonormal within :data:`POSE_TOLERANCE`, determinant +1), else a SafetyStopError naming
+    the part at fault (``"robot state position"``, ``"... orientation"``)."""
     try:
         a = np.asarray(T, dtype=float)
     except (TypeError, ValueError) as e:
@@ -76,8 +87,27 @@ def check_pose_matrix(what: str, T: Any) -> np.ndarray:
     if a.shape != (4, 4):
         raise SafetyStopError(f"{what} pose has shape {a.shape}, expected a 4x4 matrix")
     check_finite(f"{what} position", a[:3, 3], (3,))
-    check_finite(f"{what} orientation", a[:3, :3], (3, 3))
-    return check_finite(f"{what} pose matrix", a, (4, 4))
+    R = check_finite(f"{what} orientation", a[:3, :3], (3, 3))
+    check_finite(f"{what} pose matrix", a, (4, 4))
+    tol = POSE_TOLERANCE
+    if np.max(np.abs(a[3] - (0.0, 0.0, 0.0, 1.0))) > tol:
+        raise SafetyStopError(
+            f"{what} pose matrix has bottom row {a[3].tolist()}, expected [0, 0, 0, 1] "
+            f"(within {tol:g})"
+        )
+    err = float(np.max(np.abs(R.T @ R - np.eye(3))))
+    if err > tol:
+        raise SafetyStopError(
+            f"{what} orientation is not a rotation matrix: max |R^T R - I| = {err:.3g} "
+            f"(allowed: {tol:g}); R = {R.tolist()}"
+        )
+    det = float(np.linalg.det(R))
+    if det < 0:
+        raise SafetyStopError(
+            f"{what} orientation is a reflection, not a rotation: det R = {det:.6g} "
+            "(a rotation has det +1)"
+        )
+    return a
 
 
 class FilterResult(NamedTuple):
