@@ -19,6 +19,11 @@ GEOM = FingerGeometry()
 ZONE_U = {1: 0.70, 2: 0.30, 3: 0.50}
 
 
+#: the finger the synthetic sets record (their images are drawn by hand, not rendered: the old
+#: finger's names, so that a model trained on them meets the default finger as another one)
+SYNTHETIC_FINGER = {"membrane": "pins", "dots": "pins", "renderer": "analytic"}
+
+
 def push_episode(n: int, first_contact: int, zone: int, disp_mm: float, last_contact: int = -1):
     """One push episode shaped like a simulated one: frames at 1/60 s, smooth poses, contact
     from ``first_contact`` to ``last_contact`` (inclusive; -1: to the end), the stem sliding
@@ -74,7 +79,7 @@ PUSH_EPISODES = [
 
 
 def make_push(root: Path, episodes=PUSH_EPISODES, stats: bool = True, zone_attr: bool = True):
-    ds = Dataset.create(root, "push", {"synthetic": True}, fps=FPS)
+    ds = Dataset.create(root, "push", {"synthetic": True, **SYNTHETIC_FINGER}, fps=FPS)
     for i, (n, fc, z, d) in enumerate(episodes):
         attrs = {"seed": i, **({"initial_zone": z} if zone_attr else {})}
         ds.write_item(i, push_episode(n, fc, z, d), attrs)
@@ -104,7 +109,7 @@ def clm_shard(n: int, seed: int):
 
 
 def make_clm(root: Path, shards=(20, 20, 10), stats: bool = True):
-    ds = Dataset.create(root, "clm", {"synthetic": True})
+    ds = Dataset.create(root, "clm", {"synthetic": True, **SYNTHETIC_FINGER})
     for i, n in enumerate(shards):
         ds.write_item(i, clm_shard(n, i), {"seed": i})
     if stats:

@@ -6,7 +6,6 @@ before the finger was recorded is the old finger's (pins + pins) and resumes onl
 from __future__ import annotations
 
 import json
-import shutil
 
 import numpy as np
 import pytest
@@ -22,7 +21,7 @@ from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.data.store import Dataset
 from strawpush.scene.config import MembraneConfig
 from strawpush.sim.tactile import TactileRenderer, TactileStyle
-from strawpush.task.finger import FINGER_DEFAULTS, FINGER_LEGACY, recorded_finger
+from strawpush.task.finger import FINGER_DEFAULTS, recorded_finger
 from strawpush.task.push import PushTask, TaskOptions
 
 OLD = ["--membrane", "pins", "--dots", "pins"]
@@ -55,7 +54,7 @@ def _as_legacy(made, out, kind: str, items: bool = True) -> None:
     """``made`` (on the old finger) rewritten as strawpush wrote it before the finger was
     recorded: no finger keys in the config, no ``finger`` (nor image options) in the items."""
     src = Dataset.open(made)
-    config = {k: v for k, v in src.info["config"].items() if k not in FINGER_LEGACY}
+    config = {k: v for k, v in src.info["config"].items() if k not in OLD_FINGER}
     ds = Dataset.create(out, kind, config, fps=src.info["fps"])
     for path, arrays, meta in src.iter_items() if items else ():
         meta.pop("finger")
@@ -81,7 +80,7 @@ def clm_sets(tmp_path_factory):
 
 
 def test_the_defaults_are_the_new_finger():
-    assert FINGER_DEFAULTS == NEW_FINGER and FINGER_LEGACY == OLD_FINGER
+    assert FINGER_DEFAULTS == NEW_FINGER
     opts = TaskOptions()
     assert opts.finger() == NEW_FINGER and opts.scene_config().membrane == MembraneConfig()
     assert MembraneConfig().model == "shear" and MembraneConfig().friction == 0.3
@@ -113,49 +112,33 @@ def test_the_old_finger_is_recorded_explicitly_too(push_sets, clm_sets):
     assert meta["options"]["tactile_style"] == "pins"
 
 
-def test_a_record_without_the_finger_is_the_old_finger():
-    assert recorded_finger({}) == OLD_FINGER
-    assert recorded_finger({"dots": "dense", "seed": 3}) == {**OLD_FINGER, "dots": "dense"}
+def test_a_record_without_the_finger_is_refused_saying_regenerate():
+    with pytest.raises(DatasetError, match=r"dots, renderer missing.*regenerate"):
+        recorded_finger({"membrane": "pins", "seed": 3}, "old.json")
     old = {k: v for k, v in ClmConfig().to_json().items() if k not in OLD_FINGER}
-    assert ClmConfig.from_json(old).finger() == OLD_FINGER
+    with pytest.raises(TypeError):
+        ClmConfig.from_json({**old, "bogus": 1})
     assert ClmConfig.from_json(ClmConfig().to_json()) == ClmConfig()
 
 
-def test_a_legacy_push_set_resumes_on_the_old_finger_only(push_sets, tmp_path, capsys):
-    old = push_sets[0]
-    legacy = tmp_path / "legacy"
-    _as_legacy(old, legacy, "push")
-    # the new finger (the defaults, or asked for) is refused, saying what the set was made on
-    for extra in ((), ("--membrane", "shear", "--dots", "dense"), ("--dots", "pins")):
-        assert _push(legacy, *extra, episodes=2) == 2
+@pytest.mark.parametrize("kind", ["push", "clm"])
+def test_a_set_made_before_the_finger_was_recorded_is_refused(
+    push_sets, clm_sets, tmp_path, capsys, kind
+):
+    made = (push_sets if kind == "push" else clm_sets)[0]
+    old = tmp_path / f"old_{kind}"
+    _as_legacy(made, old, kind, items=kind == "push")
+    # resuming it, on either finger, is refused, saying why and what to do; nothing is written
+    for extra in ((), OLD):
+        assert (_push(old, *extra, episodes=2) if kind == "push" else _clm(old, *extra)) == 2
         err = capsys.readouterr().err
-        assert "different config" in err and "its config predates" in err
-        assert "membrane: 'pins'" in err or "dots: 'pins'" in err
-        assert len(Dataset.open(legacy).done()) == 1  # nothing written
-    # the old finger resumes it: the new episode is the old finger's, bit for bit
-    assert _push(legacy, *OLD, episodes=2) == 0
-    shutil.copytree(old, tmp_path / "old")
-    assert _push(tmp_path / "old", *OLD, episodes=2) == 0
-    (_, m0), (a1, m1) = _items(legacy)
-    assert "finger" not in m0 and m1["finger"] == OLD_FINGER
-    ref_arrays, _ = _items(tmp_path / "old")[1]
-    for k, v in ref_arrays.items():
-        np.testing.assert_array_equal(a1[k], v, err_msg=k)
-    assert not {"membrane", "dots", "renderer"} & set(_config(legacy))  # info.json as it was
-    assert cli_main(["dataset", "validate", str(legacy)]) == 0
+        assert "different config" in err and "does not record" in err and "regenerate" in err
+    assert len(Dataset.open(old).done()) == (1 if kind == "push" else 0)
+    # nor can a model learn from it: the trainer's record of its data refuses it
+    from strawpush.models.trained_on import training_conditions
 
-
-def test_a_legacy_clm_set_resumes_on_the_old_finger_only(clm_sets, tmp_path, capsys):
-    legacy = tmp_path / "legacy_clm"
-    _as_legacy(clm_sets[0], legacy, "clm", items=False)  # its config, none of its shards
-    assert _clm(legacy) == 2
-    err = capsys.readouterr().err
-    assert "different config" in err and "its config predates" in err and "'pins'" in err
-    assert _clm(legacy, *OLD) == 0  # resumed on the old finger: its shard, bit for bit
-    ((a, meta),), ((a_old, _),) = _items(legacy), _items(clm_sets[0])
-    assert meta["finger"] == OLD_FINGER
-    for k, v in a_old.items():
-        np.testing.assert_array_equal(a[k], v, err_msg=k)
+    with pytest.raises(DatasetError, match=r"does not record its finger.*regenerate"):
+        training_conditions([old])
 
 
 def test_changed_finger_options_are_refused_on_resume(push_sets, clm_sets, capsys):
@@ -185,7 +168,7 @@ def test_clm_set_on_the_new_finger_records_it_and_its_images_differ(clm_sets):
     assert (a_new["force"] > 0).all()
 
 
-def test_a_sim_recording_records_its_finger_and_a_legacy_one_resumes_on_the_old(tmp_path, capsys):
+def test_a_sim_recording_records_its_finger_and_one_without_it_is_refused(tmp_path, capsys):
     def rec(out, *extra: str) -> int:
         argv = ["record", "--out", str(out), "--episodes", "1", "--duration", "0.5", "--quiet"]
         return cli_main([*argv, *extra])
@@ -198,12 +181,10 @@ def test_a_sim_recording_records_its_finger_and_a_legacy_one_resumes_on_the_old(
     assert not np.array_equal(a_new["tactile"][0], a_old["tactile"][0])
     legacy = tmp_path / "legacy"
     _as_legacy(tmp_path / "old", legacy, "push", items=False)
-    assert rec(legacy) == 2
-    assert "its config predates dots, membrane" in capsys.readouterr().err
-    assert rec(legacy, *OLD) == 0
-    ((a, meta),) = _items(legacy)
-    assert meta["finger"] == OLD_FINGER
-    np.testing.assert_array_equal(a["tactile"], a_old["tactile"])
+    assert rec(legacy, *OLD) == 2
+    err = capsys.readouterr().err
+    assert "it does not record dots, membrane" in err and "regenerate" in err
+    assert not Dataset.open(legacy).done()
 
 
 @pytest.mark.parametrize("cmd", ["push", "clm"])
@@ -262,12 +243,12 @@ def test_a_bench_folder_records_its_finger_and_refuses_another(tmp_path):
     with pytest.raises(DatasetError, match="finger"):
         run_bench(tmp_path / "old", new, **kw)
     assert run_bench(tmp_path / "new", new, **kw)["config"]["finger"] == NEW_FINGER
-    # the old finger hashes as before the finger was hashed: older folders resume on it
-    for cfg, hashed in ((old, False), (new, True)):
+    # every finger is part of the folder's hash, the old one too
+    for cfg in (old, new):
         ident = _config_id(cfg, cases_for(["I"], [3]))
         d = {k: v for k, v in ident["config"].items() if k not in ("finger", "controllers")}
-        plain_hash = hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
-        assert (plain_hash != ident["hash"]) == hashed
+        without = hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+        assert without != ident["hash"]
 
 
 def test_noisy_episode_keeps_the_chosen_dots():

@@ -16,7 +16,7 @@ from strawpush.core.errors import TrainingConditionWarning
 from strawpush.core.trajectories import linear_push
 from strawpush.data import Dataset
 from strawpush.data.stats import compute_stats
-from strawpush.models.trained_on import LEGACY_FINGER, training_conditions
+from strawpush.models.trained_on import training_conditions
 
 torch = pytest.importorskip("torch")
 
@@ -29,7 +29,7 @@ from strawpush.models import train  # noqa: E402
 from strawpush.models.checkpoints import export_checkpoint, read_trained_on  # noqa: E402
 from strawpush.models.clm_task import CLMTask  # noqa: E402
 from strawpush.models.tfm_task import TFMTask  # noqa: E402
-from synthetic_data import PUSH_EPISODES, make_clm, push_episode  # noqa: E402
+from synthetic_data import PUSH_EPISODES, SYNTHETIC_FINGER, make_clm, push_episode  # noqa: E402
 
 TFM_TINY = {
     "enc_channels": (4, 8),
@@ -50,8 +50,9 @@ def quiet(_msg: str) -> None:
 
 
 def push_set(root: Path, **config) -> Path:
-    """A small push set whose info.json config holds ``config`` (e.g. delay="lab")."""
-    ds = Dataset.create(root, "push", {"synthetic": True, **config}, fps=60.0)
+    """A small push set whose info.json config holds ``config`` (e.g. delay="lab"; the finger:
+    the synthetic sets' unless given)."""
+    ds = Dataset.create(root, "push", {"synthetic": True, **SYNTHETIC_FINGER, **config}, fps=60.0)
     for i, (n, fc, z, d) in enumerate(PUSH_EPISODES):
         meta = {"delay": delay_from(config["delay"]).to_dict()} if "delay" in config else {}
         ds.write_item(i, push_episode(n, fc, z, d), {"seed": i, "initial_zone": z, **meta})
@@ -109,7 +110,7 @@ def test_training_records_the_loop_and_finger_in_every_checkpoint(lab_tfm, sets,
     cfg = json.loads((lab_tfm / "config.json").read_text())
     rec = cfg["trained_on"]
     assert rec["delay_profile"] == "lab" and rec["delay"] == PROFILES["lab"].to_dict()
-    assert rec["finger"] == LEGACY_FINGER  # the set records no finger: the old one
+    assert rec["finger"] == SYNTHETIC_FINGER
     assert rec["mixed"] == [] and [f["data"] for f in rec["folders"]] == cfg["data"]
     for name in ("best.pt", "last.pt"):
         assert torch.load(lab_tfm / name, weights_only=True)["config"]["trained_on"] == rec
@@ -139,10 +140,10 @@ def test_folders_that_disagree_are_recorded_as_mixed(sets):
     assert rec["delay_profile"] == "mixed" and rec["delay"] is None and rec["finger"] is None
     assert rec["mixed"] == ["delay", "finger"]
     assert [f["delay_profile"] for f in rec["folders"]] == ["ideal", "lab", "ideal"]
-    assert [f["finger"] for f in rec["folders"]] == [LEGACY_FINGER, LEGACY_FINGER, SHEAR]
+    assert [f["finger"] for f in rec["folders"]] == [SYNTHETIC_FINGER, SYNTHETIC_FINGER, SHEAR]
     # a controller on such weights warns only where the push matches none of the folders
     w = ConditionWarner([TrainedModel("TFM", "mixed.pt", rec)])
-    assert w.check("ideal", LEGACY_FINGER) == [] and w.check("lab", SHEAR) == []
+    assert w.check("ideal", SYNTHETIC_FINGER) == [] and w.check("lab", SHEAR) == []
     with pytest.warns(TrainingConditionWarning) as got:
         (msg,) = w.check("lab,compute_frames=4")
     assert len(got) == 1 and str(got[0].message) == msg
@@ -163,7 +164,7 @@ def test_a_run_begun_before_the_record_resumes_and_gets_one(sets, tmp_path):
         CLMTask(), [sets["clm"]], out, {**run, "epochs": 2}, threads=1, progress=False, log=quiet
     )
     assert s["resumed_from"] == 1 and s["epochs_done"] == 2
-    assert read_trained_on(out / "last.pt", "clm")["finger"] == LEGACY_FINGER
+    assert read_trained_on(out / "last.pt", "clm")["finger"] == SYNTHETIC_FINGER
 
 
 # --- the warning ------------------------------------------------------------------------------
@@ -199,7 +200,7 @@ def test_no_warning_under_the_training_loop_or_without_a_record(lab_tfm, tmp_pat
 
 def test_a_finger_mismatch_warns_the_tfm_and_the_clm_reader(lab_tfm, sets, tmp_path):
     # (the shipped CLM, trained on the new finger, warns here too: only the TFM's is asked)
-    tfm_msgs = [m for m in resets(dfpc(lab_tfm), context("lab", finger=LEGACY_FINGER))]
+    tfm_msgs = [m for m in resets(dfpc(lab_tfm), context("lab", finger=SYNTHETIC_FINGER))]
     assert [m for m in tfm_msgs if m.startswith("the TFM")] == []
     (msg,) = resets(dfpc(lab_tfm), context("lab", finger=SHEAR), context("lab", finger=SHEAR))
     assert "membrane pins, dots pins" in msg and "membrane shear, dots dense" in msg
@@ -207,9 +208,9 @@ def test_a_finger_mismatch_warns_the_tfm_and_the_clm_reader(lab_tfm, sets, tmp_p
     run = {**CLM_TINY, "noise_grey": 0.0}
     train.train(CLMTask(), [sets["clm"]], out, run, threads=1, progress=False, log=quiet)
     pd = PDController(clm=out, backend="torch")
-    assert pd.trained_on["clm"]["finger"] == LEGACY_FINGER
+    assert pd.trained_on["clm"]["finger"] == SYNTHETIC_FINGER
     # the CLM reads each frame on its own: its training loop is not compared, its finger is
-    assert resets(pd, context("lab"), context("ideal", finger=LEGACY_FINGER)) == []
+    assert resets(pd, context("lab"), context("ideal", finger=SYNTHETIC_FINGER)) == []
     (msg,) = resets(pd, context("ideal", finger=SHEAR), context("lab", finger=SHEAR))
     assert msg.startswith(f"the CLM in {out / 'best.pt'} was trained on images of the finger")
 
@@ -238,7 +239,7 @@ def test_run_task_tells_the_controller_its_loop_and_finger():
     o = TaskOptions(duration=0.2, membrane_model="pins", tactile_style="pins")
     ctrl = _Seen()
     run_task(PushTask(o), ctrl, delay="lab")
-    assert ctrl.seen.loop == "sim" and ctrl.seen.finger == LEGACY_FINGER
+    assert ctrl.seen.loop == "sim" and ctrl.seen.finger == SYNTHETIC_FINGER
     assert ctrl.seen.delay.name == "lab"
 
 

@@ -49,7 +49,6 @@ from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.core.files import make_dir, plain, read_json, write_json_atomic
 from strawpush.core.parallel import run_tasks
 from strawpush.models.weights import weights_path
-from strawpush.task.finger import FINGER_LEGACY
 from strawpush.task.push import TaskOptions
 
 __all__ = ["TRIAL_REMEDY", "bench_config", "parse_settings", "run_bench", "warn_conditions"]
@@ -98,15 +97,9 @@ def _weights_sha(kind: str, spec: str | None) -> str | None:
 def _config_id(cfg: BenchConfig, cases: Sequence[Case]) -> dict:
     d = plain(cfg.__dict__)
     d.pop("trials", None)  # more trials may be added to a finished run
-    if d.get("delay") is None:  # ideal: the folder's configuration as before delays existed
-        d.pop("delay", None)
-    if d.get("variant") is None:  # nominal: as before variants existed
-        d.pop("variant", None)
-    else:  # the values it resolved to (a changed default is another scene)
-        d["variant_settings"] = cfg.variant_settings
-    finger = TaskOptions.from_dict(dict(cfg.scene)).finger()
-    if finger != FINGER_LEGACY:  # a folder from before the finger was hashed: the old finger's
-        d["finger"] = finger
+    if d.get("variant") is not None:  # the values it resolved to (a changed default is
+        d["variant_settings"] = cfg.variant_settings  # another scene)
+    finger = d["finger"] = TaskOptions.from_dict(dict(cfg.scene)).finger()
     ctrls = d.pop("controllers")
     d["clm_sha256"] = _weights_sha("clm", cfg.clm)
     h = hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]

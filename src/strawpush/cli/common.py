@@ -11,7 +11,7 @@ from strawpush.bench.trials import controller_list, table_list
 from strawpush.core.errors import ConfigError
 from strawpush.core.files import write_json_atomic
 from strawpush.core.ray_backend import RAY_INSTALL_HINT
-from strawpush.task.finger import FINGER_DEFAULTS, FINGER_LEGACY
+from strawpush.task.finger import FINGER_DEFAULTS
 
 __all__ = [
     "MAX_WORKERS",
@@ -155,20 +155,20 @@ def add_finger_arguments(p: argparse.ArgumentParser | argparse._ArgumentGroup) -
     """``--membrane``, ``--dots``, ``--renderer``: the finger (strawpush.task.finger), checked
     by the command's config (an unknown value names the allowed ones). The defaults are the
     new finger (FINGER_DEFAULTS); the old one is ``--membrane pins --dots pins``."""
-    d, old = FINGER_DEFAULTS, FINGER_LEGACY
+    d = FINGER_DEFAULTS
     p.add_argument(
         "--membrane",
         default=d["membrane"],
         metavar="shear|pins",
         help=f"membrane model: the sheared shell or the pin lattice (docs/scene.md; default "
-        f"{d['membrane']}; a dataset made before the finger was recorded is on {old['membrane']})",
+        f"{d['membrane']})",
     )
     p.add_argument(
         "--dots",
         default=d["dots"],
         metavar="dense|pins",
         help=f"dot pattern: the dense 144-dot pattern or a dot per pin (docs/tactile.md; default "
-        f"{d['dots']}; a dataset made before the finger was recorded is on {old['dots']})",
+        f"{d['dots']})",
     )
     p.add_argument(
         "--renderer",

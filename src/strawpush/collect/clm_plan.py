@@ -18,7 +18,7 @@ from strawpush.core.config import check_int, check_number
 from strawpush.core.errors import ConfigError
 from strawpush.scene.config import MembraneConfig
 from strawpush.scene.finger import FingerGeometry
-from strawpush.task.finger import FINGER_DEFAULTS, FINGER_LEGACY, check_finger, finger_record
+from strawpush.task.finger import FINGER_DEFAULTS, check_finger, finger_record
 
 __all__ = [
     "DEFAULT_FACES",
@@ -64,8 +64,7 @@ class ClmConfig:
     seed: base seed; sample k uses SeedSequence([seed, k]).
     membrane / dots / renderer: the finger (:mod:`strawpush.task.finger`): membrane model
         (shear | pins), dot pattern (dense | pins), image backend (analytic | offscreen);
-        always recorded (a config without them is from before they were: the old finger,
-        ``FINGER_LEGACY``).
+        always recorded.
     """
 
     locations: int = 10
@@ -197,9 +196,8 @@ class ClmConfig:
 
     @classmethod
     def from_json(cls, d: dict) -> ClmConfig:
-        """The config of :meth:`to_json` (one without the finger: made on ``FINGER_LEGACY``)."""
+        """The config of :meth:`to_json`."""
         d = {k: v for k, v in d.items() if k not in ("generator", "generator_version")}
-        d = {**FINGER_LEGACY, **d}
         d["faces_deg"] = tuple(d["faces_deg"])
         d["penetrations_mm"] = tuple(d["penetrations_mm"])
         if d.get("stiffness_range") is not None:

@@ -50,7 +50,7 @@ from strawpush.data.schema import CLM_KEYS
 from strawpush.data.stats import compute_stats
 from strawpush.data.store import Dataset
 from strawpush.scene.finger import FingerGeometry
-from strawpush.task.finger import FINGER_LEGACY, finger_renderer, finger_style
+from strawpush.task.finger import finger_renderer, finger_style
 
 __all__ = [
     "NoContact",
@@ -252,8 +252,7 @@ def generate(
     if workers is not None or backend == "local":
         workers = check_int("workers", 1 if workers is None else workers, 1, 256)
     check_backend(backend, workers)
-    # a set made before the finger was recorded: on the old finger (resumes only on it)
-    ds = Dataset.create(out, "clm", cfg.to_json(), legacy=FINGER_LEGACY)
+    ds = Dataset.create(out, "clm", cfg.to_json())
     corrupt = ds.set_aside_corrupt()  # damaged shard files are redone
     done = ds.done()
     todo = [s for s in range(cfg.n_shards) if s not in done]

@@ -47,7 +47,7 @@ from strawpush.data.schema import PUSH_KEYS
 from strawpush.data.stats import compute_stats, item_partials
 from strawpush.data.store import MAX_ITEMS, Dataset, episode_run_summary
 from strawpush.scene.config import MembraneConfig, StemConfig
-from strawpush.task.finger import FINGER_DEFAULTS, FINGER_LEGACY, check_finger, finger_record
+from strawpush.task.finger import FINGER_DEFAULTS, check_finger, finger_record
 from strawpush.task.push import TaskOptions
 from strawpush.task.rigs import sim_task
 
@@ -84,7 +84,7 @@ class GeneratorConfig(Config):
     delay: str = "ideal"
     #: the finger (strawpush.task.finger): membrane model (shear | pins), dot pattern (dense |
     #: pins) and image backend (analytic | offscreen); always recorded in meta/info.json and
-    #: each episode's attrs (a dataset whose records lack them was made on FINGER_LEGACY)
+    #: each episode's attrs
     membrane: str = FINGER_DEFAULTS["membrane"]
     dots: str = FINGER_DEFAULTS["dots"]
     renderer: str = FINGER_DEFAULTS["renderer"]
@@ -293,8 +293,7 @@ def generate(
     if backend == "local" and workers is None:
         workers = 1
     check_backend(backend, workers)
-    # a dataset made before the finger was recorded: on the old finger (resumes only on it)
-    ds = Dataset.create(out, "push", cfg.to_json(), fps=TACTILE_FPS, legacy=FINGER_LEGACY)
+    ds = Dataset.create(out, "push", cfg.to_json(), fps=TACTILE_FPS)
     corrupt = ds.set_aside_corrupt()  # damaged episode files are redone
     todo = ds.pending(episodes)  # lazy: nothing of size `episodes` is built here
     summary = episode_run_summary(episodes, todo, corrupt)

@@ -117,14 +117,10 @@ class Dataset:
         kind: str,
         config: dict,
         fps: float | None = None,
-        legacy: dict | None = None,
     ) -> Dataset:
         """Create a dataset folder, or resume one made with exactly the same ``config`` and
-        schema. ``legacy``: config keys added since older datasets were made, with the value
-        their absence means (a stored config that lacks one is compared as having it; the
-        stored ``info.json`` is left as it is). A path that cannot hold a dataset (a file, a
-        symlink loop, a folder that cannot be created) is a DatasetError naming it; nothing
-        there is touched."""
+        schema. A path that cannot hold a dataset (a file, a symlink loop, a folder that cannot
+        be created) is a DatasetError naming it; nothing there is touched."""
         root = Path(root)
         keys = keys_for(kind)
         info = {
@@ -150,7 +146,7 @@ class Dataset:
                     f"{root}: the dataset's schema does not match what this generator writes: "
                     f"{bad}; use another output folder"
                 )
-            _check_same_config(root, ds.info.get("config"), config, legacy or {})
+            _check_same_config(root, ds.info.get("config"), config)
             ds.cleanup_partial()
             return ds
         try:
@@ -344,21 +340,20 @@ def _schema_mismatch(info: dict, keys: dict[str, Key]) -> str | None:
     return None
 
 
-def _check_same_config(root: Path, stored: Any, config: dict, legacy: dict) -> None:
-    """A DatasetError unless the ``stored`` config (its keys missing from ``legacy``'s filled
-    in) is ``config``; the message lists what differs."""
-    filled: list[str] = []
-    if isinstance(stored, dict) and legacy:
-        filled = sorted(set(legacy) - set(stored))
-        stored = {**plain(legacy), **stored}
+def _check_same_config(root: Path, stored: Any, config: dict) -> None:
+    """A DatasetError unless the ``stored`` config is ``config``; the message lists what
+    differs, and says when the stored one lacks keys this strawpush records (made before they
+    were recorded: regenerate it)."""
     if canonical_json(stored) != canonical_json(config):
         old = stored if isinstance(stored, dict) else {}
         new = plain(config)
         diff = _config_diff(old, new)
-        shown = [k for k in filled if old.get(k) != new.get(k)]
-        if shown:
-            what = "those are the values" if len(shown) > 1 else "that is the value"
-            diff += f"; its config predates {', '.join(shown)}: {what} it was made with"
+        lacks = sorted(set(new) - set(old))
+        if lacks:
+            diff += (
+                f"; it does not record {', '.join(lacks)}: it was made before strawpush "
+                "recorded them, regenerate it"
+            )
         raise DatasetError(
             f"{root} was generated with a different config ({diff}); use another output "
             "folder or the same options to resume"

@@ -22,8 +22,8 @@ recording on the real robot (``robot`` not ``sim``, or ``source: real``) ran the
 whose delays are not modelled (``delay`` None, ``delay_profile`` ``"real"``, ``"replay"`` for a
 replayed one); a CLM calibration set has no control loop (``delay`` and ``delay_profile`` None).
 The finger is the config's ``membrane`` / ``dots`` / ``renderer`` (or a ``finger`` dict of
-them); a key it lacks is the old finger's, :data:`LEGACY_FINGER` (datasets made before the
-finger was recorded); real data is None (the real sensor).
+them; a simulated set without them is refused: it predates the record); real data is None (the
+real sensor).
 
 Over the folders: the delay of the folders that have a loop (push sets) and the finger of all
 of them when they agree; otherwise ``delay`` / ``finger`` None, ``delay_profile`` ``"mixed"``
@@ -42,20 +42,15 @@ from typing import Any
 from strawpush.core.delays import delay_from, profile_of
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.data.store import Dataset
-from strawpush.task.finger import FINGER_LEGACY, recorded_finger
+from strawpush.task.finger import recorded_finger
 
 __all__ = [
-    "LEGACY_FINGER",
     "RECORD_VERSION",
     "folder_conditions",
     "training_conditions",
 ]
 
 RECORD_VERSION = 1
-#: the finger a dataset config without the finger's keys was made on (the pin lattice with a
-#: dot per pin, the analytic renderer: the finger of every dataset before it was recorded)
-#: the finger a record without finger keys was made on (task.finger.FINGER_LEGACY)
-LEGACY_FINGER: dict[str, str] = FINGER_LEGACY
 
 
 def _source(cfg: dict) -> str:
@@ -66,8 +61,9 @@ def _source(cfg: dict) -> str:
     return "replay" if robot == "replay" else "sim"
 
 
-def _finger(cfg: dict) -> dict[str, str]:
-    return recorded_finger(cfg["finger"] if isinstance(cfg.get("finger"), dict) else cfg)
+def _finger(cfg: dict, folder: Path | str) -> dict[str, str]:
+    rec = cfg["finger"] if isinstance(cfg.get("finger"), dict) else cfg
+    return recorded_finger(rec, f"{folder}: meta/info.json's config")
 
 
 def folder_conditions(folder: Path | str) -> dict[str, Any]:
@@ -92,7 +88,7 @@ def folder_conditions(folder: Path | str) -> dict[str, Any]:
     elif ds.kind == "push":
         profile = source  # the real loop's own delays (not modelled)
     out.update(delay=delay, delay_profile=profile)
-    out["finger"] = _finger(cfg) if source == "sim" else None
+    out["finger"] = _finger(cfg, folder) if source == "sim" else None
     return out
 
 

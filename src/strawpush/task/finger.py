@@ -9,11 +9,8 @@ shell with the dense dots:
 * ``renderer``: ``analytic`` (NumPy) | ``offscreen`` (MuJoCo OpenGL,
   :class:`~strawpush.sim.render_offscreen.OffscreenTactileRenderer`).
 
-:func:`finger_record` is what a dataset records, all three choices, always. A dataset made
-before the finger was recorded lacks them and was made on the old finger,
-:data:`FINGER_LEGACY` (pins, pins, analytic): :func:`recorded_finger` reads a record that way,
-so an older dataset resumes on the old finger (``--membrane pins --dots pins``) and is refused
-on another.
+:func:`finger_record` is what a dataset records, all three choices, always;
+:func:`recorded_finger` reads them back and refuses a record without them.
 """
 
 from __future__ import annotations
@@ -22,7 +19,7 @@ from collections import OrderedDict
 from collections.abc import Mapping
 from typing import Any
 
-from strawpush.core.errors import ConfigError
+from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.scene.config import MEMBRANE_MODELS
 from strawpush.scene.finger import FingerGeometry
 from strawpush.sim.dots import PATTERNS
@@ -32,7 +29,6 @@ from strawpush.sim.tactile import TactileRenderer, TactileStyle
 __all__ = [
     "FINGER_CHOICES",
     "FINGER_DEFAULTS",
-    "FINGER_LEGACY",
     "check_finger",
     "finger_record",
     "finger_renderer",
@@ -49,9 +45,6 @@ FINGER_CHOICES: dict[str, tuple[str, ...]] = {
 #: the finger a task or a new dataset gets unless told otherwise: the sheared shell (its own
 #: friction, 0.3) with the dense dots
 FINGER_DEFAULTS: dict[str, str] = {"membrane": "shear", "dots": "dense", "renderer": "analytic"}
-#: the old finger (the pin lattice with a dot per pin), the one a record without the finger's
-#: keys was made on: datasets made before the finger was recorded, and the shipped weights'
-FINGER_LEGACY: dict[str, str] = {"membrane": "pins", "dots": "pins", "renderer": "analytic"}
 
 _OFFSCREEN: OrderedDict = OrderedDict()  # OpenGL renderers, one per (geometry, style)
 
@@ -73,11 +66,17 @@ def finger_record(membrane: str, dots: str, renderer: str) -> dict[str, str]:
     return {k: check_finger(k, v, k) for k, v in given.items()}
 
 
-def recorded_finger(record: Mapping[str, Any]) -> dict[str, str]:
+def recorded_finger(record: Mapping[str, Any], what: str = "the record") -> dict[str, str]:
     """The finger a record (a dataset's config, an item's ``finger`` attributes) was made on:
-    its ``membrane`` / ``dots`` / ``renderer`` keys, a key it lacks :data:`FINGER_LEGACY`'s (a
-    record from before the finger was recorded: the old finger)."""
-    return {k: str(record.get(k, v)) for k, v in FINGER_LEGACY.items()}
+    its ``membrane`` / ``dots`` / ``renderer`` keys; a DatasetError naming ``what`` when it
+    lacks one (made before strawpush recorded the finger: regenerate it)."""
+    missing = [k for k in FINGER_DEFAULTS if k not in record]
+    if missing:
+        raise DatasetError(
+            f"{what} does not record its finger ({', '.join(missing)} missing): it was made "
+            "before strawpush recorded the finger; regenerate it with this strawpush"
+        )
+    return {k: str(record[k]) for k in FINGER_DEFAULTS}
 
 
 def finger_style(dots: str = FINGER_DEFAULTS["dots"], **overrides: Any) -> TactileStyle:
