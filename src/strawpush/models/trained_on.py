@@ -22,7 +22,7 @@ recording on the real robot (``robot`` not ``sim``, or ``source: real``) ran the
 whose delays are not modelled (``delay`` None, ``delay_profile`` ``"real"``, ``"replay"`` for a
 replayed one); a CLM calibration set has no control loop (``delay`` and ``delay_profile`` None).
 The finger is the config's ``membrane`` / ``dots`` / ``renderer`` (or a ``finger`` dict of
-them; a simulated set without them is refused: it predates the record); real data is None (the
+them; a simulated set without them is refused: regenerate it); real data is None (the
 real sensor).
 
 Over the folders: the delay of the folders that have a loop (push sets) and the finger of all
