@@ -44,6 +44,7 @@ from strawpush.bench.trials import TrialItem, item_spec, trial_items, trial_path
 from strawpush.control.conditions import finger_of
 from strawpush.control.dfpc import DFPCConfig
 from strawpush.control.registry import controller_entry, make_controller, weights_warner
+from strawpush.core.config import parse_assignment
 from strawpush.core.delays import delay_from
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.core.files import make_dir, plain, read_json, write_json_atomic
@@ -221,25 +222,17 @@ def run_bench(
 
 
 def parse_settings(items: Sequence[str]) -> dict[str, dict[str, Any]]:
-    """``controller.key=JSON`` strings -> {controller: {key: value}}."""
+    """``controller.key=value`` strings -> {controller: {key: value}} (the value as
+    :func:`~strawpush.core.config.parse_value` reads it)."""
     out: dict[str, dict[str, Any]] = {}
     for it in items:
-        if "=" not in it or "." not in it.split("=", 1)[0]:
+        lhs, v = parse_assignment(it, "settings", "controller.key=value (e.g. pd.kp=12)")
+        ctrl, dot, key = lhs.partition(".")
+        if not dot or not key:
             raise ConfigError(
                 f"settings take controller.key=value (e.g. pd.kp=12), got {it!r}",
                 param="settings",
             )
-        lhs, val = it.split("=", 1)
-        ctrl, key = lhs.split(".", 1)
-        try:
-            v = json.loads(val)
-        except json.JSONDecodeError:
-            if not val.strip().isidentifier():
-                raise ConfigError(
-                    f"setting {it!r}: the value must be JSON (a number or a list) or a bare word",
-                    param="settings",
-                ) from None
-            v = val.strip()  # a bare word: a string setting (e.g. a gain profile)
         out.setdefault(ctrl, {})[key] = v
     return out
 

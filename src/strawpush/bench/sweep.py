@@ -33,7 +33,7 @@ from strawpush.bench.run import warn_conditions
 from strawpush.bench.trials import item_spec, trial_items, trial_path
 from strawpush.control.dfpc import DFPCConfig
 from strawpush.control.registry import make_controller
-from strawpush.core.config import check_int
+from strawpush.core.config import check_int, parse_assignment, parse_value
 from strawpush.core.errors import ConfigError
 from strawpush.core.files import make_dir, plain, read_json, write_json_atomic
 from strawpush.core.parallel import run_tasks
@@ -66,16 +66,10 @@ def _run_point_trial(item: tuple) -> dict:
 
 
 def _values(spec: str) -> tuple[str, list[Any]]:
-    if "=" not in spec:
+    name, eq, vals = spec.partition("=")
+    if not eq or not name.strip():
         raise ConfigError(f"grids take NAME=v1,v2,..., got {spec!r}", param="grids")
-    name, vals = spec.split("=", 1)
-    out = []
-    for v in vals.split(","):
-        if v.strip():
-            try:
-                out.append(json.loads(v))
-            except json.JSONDecodeError:
-                out.append(v.strip())  # a bare word: a string setting (e.g. a gain profile)
+    out = [parse_value(v, spec, "grids") for v in vals.split(",") if v.strip()]
     if not out:
         raise ConfigError(f"grid {spec!r}: no values", param="grids")
     return name.strip(), out
@@ -137,15 +131,9 @@ def sweep_points(
             "give grids NAME=v1,v2,... or n_random points with ranges NAME=lo:hi", param="grids"
         )
     for f in fixed:
-        if "=" not in f:
-            raise ConfigError(f"fixed values take NAME=JSON, got {f!r}", param="fixed")
-        name, v = f.split("=", 1)
-        try:
-            value = json.loads(v)
-        except json.JSONDecodeError:
-            raise ConfigError(f"fixed value {f!r}: the value must be JSON", param="fixed") from None
+        name, value = parse_assignment(f, "fixed", "NAME=VALUE")
         for p in pts:
-            p[name.strip()] = value
+            p[name] = value
     for c in couple:
         try:
             lhs, rhs = c.split("=", 1)

@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import json
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from strawpush.core.errors import ConfigError
+from strawpush.core.config import parse_assignment
 from strawpush.models.tasks import TASKS, get_task
 
 __all__ = ["parse_set", "register"]
@@ -79,18 +78,9 @@ def add_evaluate_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def parse_set(items: Sequence[str]) -> dict[str, Any]:
-    """``--set key=value`` items as overrides: the value parsed as JSON, else kept a string."""
-    out: dict[str, Any] = {}
-    for item in items or ():
-        if "=" not in item:
-            raise ConfigError(f"--set takes key=value, got {item!r}")
-        k, v = item.split("=", 1)
-        k = k.strip()
-        try:
-            out[k] = json.loads(v)
-        except ValueError:
-            out[k] = v
-    return out
+    """``--set key=value`` items as overrides (:func:`~strawpush.core.config.parse_assignment`:
+    the value JSON, else a bare word or a path)."""
+    return dict(parse_assignment(item, "set", "key=value") for item in items or ())
 
 
 def main_train(args: argparse.Namespace) -> int:

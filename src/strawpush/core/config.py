@@ -6,11 +6,16 @@ range and then the subclass's cross-field ``_check``; every error is a
 :class:`~strawpush.core.errors.ConfigError` that names the key (``franka.limits.max_linear_speed``),
 what was given and what is allowed. ``from_dict`` refuses unknown keys and lists the allowed ones.
 The rules of a value are written once, next to the field.
+
+:func:`parse_assignment` is the one ``KEY=VALUE`` grammar of the command line (``bench --set``,
+``train --set``, ``sweep --grid/--fix``): the value is JSON, else a bare word or a path kept as
+text; text that starts like JSON but does not parse (``[1,``) is an error, never a string.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import types
 import typing
@@ -21,7 +26,15 @@ import numpy as np
 
 from strawpush.core.errors import ConfigError
 
-__all__ = ["Config", "check_int", "check_number", "check_value", "setting"]
+__all__ = [
+    "Config",
+    "check_int",
+    "check_number",
+    "check_value",
+    "parse_assignment",
+    "parse_value",
+    "setting",
+]
 
 T = TypeVar("T", bound="Config")
 
@@ -254,3 +267,29 @@ def check_int(name: str, v: Any, lo: int, hi: int) -> int:
     if not lo <= int(v) <= hi:
         raise ConfigError(f"{name} must be in [{lo}, {hi}], got {v}", param=name)
     return int(v)
+
+
+def parse_value(text: str, what: str, param: str) -> Any:
+    """A command-line value: JSON (a number, a list, true / false / null, a quoted string), else
+    the text itself - a bare word or a path (``last``, ``runs/clm``). Empty text, or text that
+    starts like JSON (a digit, a sign, a bracket, a quote) and does not parse, is a ConfigError
+    naming ``what``."""
+    t = text.strip()
+    try:
+        return json.loads(t)
+    except json.JSONDecodeError:
+        if not t or t[0] in "[{\"'+-." or t[0].isdigit():
+            raise ConfigError(
+                f"{what}: the value {text!r} must be JSON (a number or a list) or a bare word",
+                param=param,
+            ) from None
+        return t
+
+
+def parse_assignment(item: str, param: str, form: str = "KEY=VALUE") -> tuple[str, Any]:
+    """``"KEY=VALUE"`` -> ``(KEY, value)`` (:func:`parse_value`); a ConfigError saying the
+    ``form`` expected when there is no ``=`` or no key."""
+    key, eq, value = str(item).partition("=")
+    if not eq or not key.strip():
+        raise ConfigError(f"{param} takes {form}, got {item!r}", param=param)
+    return key.strip(), parse_value(value, item, param)

@@ -1,0 +1,44 @@
+"""One KEY=VALUE grammar on the command line: bench --set, train --set, sweep --grid / --fix."""
+
+from __future__ import annotations
+
+import pytest
+
+from strawpush.bench.run import parse_settings
+from strawpush.bench.sweep import sweep_points
+from strawpush.cli.train import parse_set
+from strawpush.core.config import parse_assignment, parse_value
+from strawpush.core.errors import ConfigError
+
+
+@pytest.mark.parametrize(
+    ("text", "value"),
+    [("12", 12), (" 1e-3 ", 1e-3), ("-2.5", -2.5), ("[1, 2]", [1, 2]), ("true", True),
+     ('"a b"', "a b"), ("last", "last"), ("runs/clm", "runs/clm"), ("null", None)],
+)  # fmt: skip
+def test_a_value_is_json_else_a_bare_word_or_path(text, value):
+    assert parse_value(text, "x", "p") == value
+
+
+@pytest.mark.parametrize("text", ["[1,", "1,", "", "  ", "-", "{'a': 1}", "0.1.2"])
+def test_text_that_starts_like_json_but_is_not_is_refused(text):
+    with pytest.raises(ConfigError, match="must be JSON"):
+        parse_value(text, "x", "p")
+
+
+def test_the_front_ends_read_the_same_values():
+    items = ["kp=12", "kd=[0, 1]", "profile=last", "clm=runs/clm"]
+    want = {"kp": 12, "kd": [0, 1], "profile": "last", "clm": "runs/clm"}
+    assert parse_set(items) == want
+    assert parse_settings([f"dfpc.{i}" for i in items]) == {"dfpc": want}
+    assert sweep_points(grids=["pd.kp=12,last"], fixed=["pd.clm=runs/clm"]) == [
+        {"pd.kp": 12, "pd.clm": "runs/clm"},
+        {"pd.kp": "last", "pd.clm": "runs/clm"},
+    ]
+    for bad in (lambda: parse_set(["kp=[1,"]), lambda: parse_settings(["pd.kp=[1,"])):
+        with pytest.raises(ConfigError, match="must be JSON"):
+            bad()
+    with pytest.raises(ConfigError, match="fixed takes NAME=VALUE"):
+        sweep_points(grids=["pd.kp=1"], fixed=["pd.kd"])
+    with pytest.raises(ConfigError, match="set takes key=value"):
+        parse_assignment("=3", "set", "key=value")
