@@ -223,7 +223,7 @@ def test_zone_is_defined_for_every_contact_and_only_for_contacts():
     [
         ({"size": 8}, "tactile.size must be in [16, 512] px"),
         ({"principal_v": 0.2}, "tactile.principal_v must be in [0.5, 1]"),
-        ({"noise_std": -1.0}, "tactile.noise_std must be in [0, 255]"),
+        ({"noise_std": -1.0}, "tactile.noise_std must be in [0, 50] grey levels"),
         ({"fov_half_angle": 0.0}, "tactile.fov_half_angle must be in (0, 3.14159] rad"),
         ({"marker_color": (0.0, 0.0, 300.0)}, "tactile.marker_color[2] must be in [0, 255]"),
     ],

@@ -15,6 +15,7 @@ from typing import NamedTuple
 import numpy as np
 
 from strawpush.core.config import check_int, check_number
+from strawpush.core.constants import MAX_NOISE_STD
 from strawpush.core.errors import ConfigError
 from strawpush.scene.config import MembraneConfig
 from strawpush.scene.finger import FingerGeometry
@@ -132,7 +133,7 @@ class ClmConfig:
                     param="stiffness_range",
                 )
             object.__setattr__(self, "stiffness_range", (lo, hi))
-        check_number("noise_std", self.noise_std, 0.0, 64.0, "grey levels")
+        check_number("noise_std", self.noise_std, 0.0, MAX_NOISE_STD, "grey levels")
         check_number("lighting", self.lighting, 0.0, 0.9, "(fraction of the LED brightness)")
         check_int("samples_per_shard", self.samples_per_shard, 1, 100_000)
         check_int("seed", self.seed, 0, 2**63 - 1)

@@ -36,7 +36,7 @@ from strawpush.collect.episodes import episode_arrays, initial_zone
 from strawpush.control.base import Controller, ControlObservation
 from strawpush.control.runner import run_task
 from strawpush.core.config import Config, check_int, setting
-from strawpush.core.constants import TACTILE_FPS
+from strawpush.core.constants import MAX_NOISE_STD, TACTILE_FPS
 from strawpush.core.delays import delay_from
 from strawpush.core.errors import ConfigError, DatasetError, PhysicsError
 from strawpush.core.parallel import RunStats, check_backend, run_tasks
@@ -78,7 +78,7 @@ class GeneratorConfig(Config):
     residual_fraction: float = setting(0.7, lo=0.0, hi=1.0)
     randomize_scene: bool = True
     #: tactile pixel noise
-    noise_std: float = setting(0.0, lo=0.0, hi=50.0, unit="grey levels")
+    noise_std: float = setting(0.0, lo=0.0, hi=MAX_NOISE_STD, unit="grey levels")
     #: the loop's delays (a profile name or "lab,compute_frames=4": docs/delays.md); recorded in
     #: meta/info.json and each episode's attrs only when not ideal (ideal: as before)
     delay: str = "ideal"

@@ -25,6 +25,9 @@ BERRY_PREFIX = "berry"  # berry<k>
 TACTILE_FPS = 60.0
 PHYSICS_SUBSTEPS = 3  # physics steps per tactile frame (dt = 1/180 s)
 TIMESTEP = 1.0 / (TACTILE_FPS * PHYSICS_SUBSTEPS)
+#: the most Gaussian pixel noise any config takes [grey levels], declared once (the image style,
+#: the simulated sensor, both generators): at 50 an 8-bit tactile image is mostly noise
+MAX_NOISE_STD = 50.0
 
 
 def _find_assets() -> Path:

@@ -46,6 +46,7 @@ except ModuleNotFoundError:  # pragma: no cover - Python 3.10
         tomllib = None  # type: ignore[assignment]
 
 from strawpush.core.config import Config, setting
+from strawpush.core.constants import MAX_NOISE_STD
 from strawpush.core.errors import ConfigError
 from strawpush.core.push import PushSettings
 
@@ -240,7 +241,7 @@ class SimSensorConfig(Config):
 
     SECTION: ClassVar[str] = "sim_sensor"
 
-    noise_std: float = setting(0.0, lo=0.0, hi=50.0, unit="grey levels")
+    noise_std: float = setting(0.0, lo=0.0, hi=MAX_NOISE_STD, unit="grey levels")
 
 
 @dataclass(frozen=True)

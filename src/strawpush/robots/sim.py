@@ -70,7 +70,7 @@ class SimRobot(Robot):
     def send_action(self, twist: np.ndarray) -> np.ndarray:
         self._require_connected()
         sent = self.clip_twist(twist)
-        qdot = self._ik.joint_velocity(self._q_cmd, sent, self.control_dt)
+        qdot = self._ik.solve(self._q_cmd, sent, self.control_dt)  # checked once: clip_twist
         q0 = self._q_cmd
         d = self.physics.data
         # Velocity feed-forward: a position actuator with damping kv settles kv/kp * qdot behind

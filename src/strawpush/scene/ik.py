@@ -194,7 +194,13 @@ class CartesianVelocityIK:
         q_arr = _vec(q, (7,), "q")
         twist = _vec(twist, (6,), "twist")
         dt = check_number("dt", dt, lo=0.0, unit="s", lo_open=True)
+        return self.solve(q_arr, twist, dt)
 
+    def solve(self, q: np.ndarray, twist: np.ndarray, dt: float) -> np.ndarray:
+        """:meth:`joint_velocity` for inputs already checked where they entered (``q`` (7,) and
+        ``twist`` (6,) finite float arrays, ``dt`` > 0): :class:`~strawpush.robots.SimRobot`
+        validates a twist once, in ``send_action``, and calls this once per control step."""
+        q_arr = q
         # Clip into the (margin-shrunk) limits: a simulated joint slightly past its limit would
         # otherwise make the ConfigurationLimit infeasible.  dq = 0 is then always feasible.
         cfg = self.configuration

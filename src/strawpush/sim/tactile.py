@@ -45,6 +45,7 @@ from typing import Any, ClassVar
 import cv2
 import numpy as np
 
+from strawpush.core import constants as C
 from strawpush.core.config import Config, setting
 from strawpush.core.errors import ConfigError
 from strawpush.scene.finger import FingerGeometry
@@ -96,7 +97,7 @@ class TactileStyle(Config):
     vignette: tuple[float, float, float] = setting((40.0, 44.0, 52.0), lo=0.0)
     marker_color: tuple[float, float, float] = setting((235.0, 240.0, 245.0), lo=0.0, hi=255.0)
     # Gaussian pixel noise (grey levels); 0 = noiseless
-    noise_std: float = setting(0.0, lo=0.0, hi=255.0)
+    noise_std: float = setting(0.0, lo=0.0, hi=C.MAX_NOISE_STD, unit="grey levels")
     # printed dot pattern (strawpush.sim.dots): "dense" - dot_rows x dot_cols dots over the
     # whole half cone, moved by the pin field interpolated over (axial position, angle);
     # "pins" - a dot on every pin tip (10 x 7)
