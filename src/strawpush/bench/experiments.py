@@ -52,6 +52,7 @@ from strawpush.core.config import check_int
 from strawpush.core.delays import DelayConfig, delay_from
 from strawpush.core.errors import ConfigError, PhysicsError, TrainingConditionWarning
 from strawpush.scene.config import StemConfig
+from strawpush.sim.camera import CameraModel, camera_from
 from strawpush.task.push import PushTask, TaskOptions
 
 __all__ = [
@@ -125,6 +126,8 @@ class BenchConfig:
     delay: dict[str, Any] | None = None
     #: a scene variant (:func:`~strawpush.bench.variants.parse_variant`); None: the nominal scene
     variant: str | None = None
+    #: the tactile camera (CameraModel fields, :mod:`strawpush.sim.camera`); None: ``ideal``
+    camera: dict[str, Any] | None = None
 
     def __post_init__(self) -> None:
         check_int("trials", self.trials, 1, MAX_TRIALS)
@@ -141,6 +144,9 @@ class BenchConfig:
         if self.delay is not None:
             d = delay_from(dict(self.delay))
             object.__setattr__(self, "delay", None if d.is_ideal else d.to_dict())
+        if self.camera is not None:
+            c = camera_from(dict(self.camera))
+            object.__setattr__(self, "camera", None if c.is_ideal else c.to_dict())
         v = parse_variant(self.variant)
         object.__setattr__(self, "variant", None if v is None else v.spec)
         if v is not None:
@@ -154,6 +160,11 @@ class BenchConfig:
         """The scene values the variant sets (key -> value; empty for the nominal scene)."""
         v = parse_variant(self.variant)
         return {} if v is None else v.resolve(self.scene)
+
+    @property
+    def camera_model(self) -> CameraModel:
+        """The tactile camera of every trial (``ideal`` when none is set)."""
+        return camera_from(None if self.camera is None else dict(self.camera))
 
     @property
     def delay_config(self) -> DelayConfig:
@@ -231,7 +242,7 @@ def run_trial(spec: TrialSpec, cfg: BenchConfig, threads: int = 1) -> dict[str, 
     }
     ctrl = _controller(spec.controller, cfg)
     t0 = time.perf_counter()
-    task = PushTask(options)
+    task = PushTask(options, camera=cfg.camera_model)
     privileged = is_privileged(spec.controller)
     if privileged:  # the oracle rolls this simulation forward (sim only)
         ctrl.attach(SimHandle.from_task(task))
@@ -248,6 +259,8 @@ def run_trial(spec: TrialSpec, cfg: BenchConfig, threads: int = 1) -> dict[str, 
             ctrl.attach(None)
     if cfg.delay is not None:
         rec["delay"] = cfg.delay
+    if cfg.camera is not None:
+        rec["camera"] = cfg.camera
     if cfg.variant is not None:
         rec["variant"] = cfg.variant
     if privileged:

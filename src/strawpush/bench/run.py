@@ -50,6 +50,7 @@ from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.core.files import make_dir, plain, read_json, write_json_atomic
 from strawpush.core.parallel import run_tasks
 from strawpush.models.weights import weights_path
+from strawpush.sim.camera import camera_from
 from strawpush.task.push import TaskOptions
 
 __all__ = ["TRIAL_REMEDY", "bench_config", "parse_settings", "run_bench", "warn_conditions"]
@@ -246,9 +247,11 @@ def bench_config(
     tfm: str | None = None,
     delay: Any = None,
     variant: str | None = None,
+    camera: Any = None,
 ) -> BenchConfig:
     """The :class:`BenchConfig` of ``controllers`` with their ``settings`` (as from
-    :func:`parse_settings`) and the loop ``delay`` (:func:`~strawpush.core.delays.delay_from`),
+    :func:`parse_settings`), the loop ``delay`` (:func:`~strawpush.core.delays.delay_from`) and
+    the tactile ``camera`` (:func:`~strawpush.sim.camera.camera_from`: ideal, real or fields),
     every controller built once up front so that a bad setting, missing weights or a delay
     longer than d-FPC's horizon fail before the first trial; ``variant``: a scene variant
     (:func:`~strawpush.bench.variants.parse_variant`). ``settings["scene"]`` (``--set
@@ -270,6 +273,7 @@ def bench_config(
         delay=delay_from(delay).to_dict(),
         variant=variant,
         scene=scene,
+        camera=camera_from(camera).to_dict(),
     )
     shift = cfg.delay_config.total_frames
     for c, s in cfg.controllers.items():  # validate the settings (and the weights) up front

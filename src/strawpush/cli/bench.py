@@ -49,6 +49,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         "(default: ideal)",
     )
     p.add_argument(
+        "--camera",
+        default=None,
+        metavar="PROFILE[,KEY=VALUE,...]",
+        help="the tactile camera between the membrane and the image: ideal (none) or real (the "
+        "authors' rig: 480 px MJPEG, noise, optics; docs/tactile.md), optionally with "
+        "CameraModel fields, e.g. real,jpeg_quality=50 (default: ideal)",
+    )
+    p.add_argument(
         "--variant",
         default=None,
         metavar="NAME|KEY=VALUE,...",
@@ -80,6 +88,7 @@ def run(args: argparse.Namespace) -> int:
         tfm=args.tfm,
         delay=args.delay,
         variant=args.variant,
+        camera=args.camera,
     )
     backend, address = backend_of(args)
     run_bench(

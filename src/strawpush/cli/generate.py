@@ -101,6 +101,13 @@ def add_push_arguments(p: argparse.ArgumentParser) -> None:
         help="the simulated loop's delays while recording: a profile (ideal, lab) or fields, "
         "e.g. lab,compute_frames=4 (docs/delays.md; default: ideal)",
     )
+    p.add_argument(
+        "--camera",
+        default="ideal",
+        metavar="PROFILE[,KEY=VALUE,...]",
+        help="the tactile camera: ideal (none) or real (480 px MJPEG, noise, optics; "
+        "docs/tactile.md), optionally with CameraModel fields (default: ideal)",
+    )
     add_finger_arguments(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -117,6 +124,7 @@ def push_config_from_args(args: argparse.Namespace) -> GeneratorConfig:
         randomize_scene=not args.no_randomize_scene,
         noise_std=args.noise_std,
         delay=args.delay,
+        camera=args.camera,
         membrane=args.membrane,
         dots=args.dots,
         renderer=args.renderer,

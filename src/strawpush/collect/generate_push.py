@@ -47,6 +47,7 @@ from strawpush.data.schema import PUSH_KEYS
 from strawpush.data.stats import compute_stats, item_partials
 from strawpush.data.store import MAX_ITEMS, Dataset, episode_run_summary
 from strawpush.scene.config import MembraneConfig, StemConfig
+from strawpush.sim.camera import camera_from
 from strawpush.task.finger import FINGER_DEFAULTS, check_finger, finger_record
 from strawpush.task.push import TaskOptions
 from strawpush.task.rigs import sim_task
@@ -82,6 +83,9 @@ class GeneratorConfig(Config):
     #: the loop's delays (a profile name or "lab,compute_frames=4": docs/delays.md); recorded in
     #: meta/info.json and each episode's attrs only when not ideal (ideal: as before)
     delay: str = "ideal"
+    #: the tactile camera (a profile name or "real,jpeg_quality=50": docs/tactile.md); recorded
+    #: in meta/info.json and each episode's attrs only when not ideal
+    camera: str = "ideal"
     #: the finger (strawpush.task.finger): membrane model (shear | pins), dot pattern (dense |
     #: pins) and image backend (analytic | offscreen); always recorded in meta/info.json and
     #: each episode's attrs
@@ -91,6 +95,7 @@ class GeneratorConfig(Config):
 
     def _check(self) -> None:
         delay_from(self.delay)  # a bad delay names what is allowed
+        camera_from(self.camera)  # a bad camera too
         check_finger("membrane", self.membrane, "membrane")
         check_finger("dots", self.dots, "dots")
         check_finger("renderer", self.renderer, "renderer")
@@ -111,6 +116,8 @@ class GeneratorConfig(Config):
         d["generator"] = "push/v1"
         if delay_from(self.delay).is_ideal:
             del d["delay"]
+        if camera_from(self.camera).is_ideal:
+            del d["camera"]
         return d
 
     def finger(self) -> dict[str, str]:
@@ -186,7 +193,7 @@ def make_episode(cfg: GeneratorConfig, index: int) -> tuple[dict[str, np.ndarray
     """Simulate episode ``index``; returns (arrays per PUSH_KEYS, attrs). Raises PhysicsError."""
     rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, index]))
     options, residual = _draw_options(cfg, index, rng)
-    task = sim_task(options, rng, cfg.noise_std)
+    task = sim_task(options, rng, cfg.noise_std, camera_from(cfg.camera))
     log = run_task(task, RandomResidual(residual), keep_images=True, delay=cfg.delay)
     arrays = episode_arrays(log)
     touched = bool(arrays["in_contact"].any())
@@ -210,6 +217,8 @@ def make_episode(cfg: GeneratorConfig, index: int) -> tuple[dict[str, np.ndarray
     }
     if not log.delay.is_ideal:
         attrs["delay"] = log.delay.to_dict()
+    if not task.camera.is_ideal:
+        attrs["camera"] = task.camera.to_dict()
     if log.image_lag is not None and log.image_lag.any():  # which frame each image shows
         attrs[LAG_KEY] = [int(v) for v in log.image_lag]
     return arrays, attrs

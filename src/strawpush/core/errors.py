@@ -9,6 +9,7 @@ __all__ = [
     "DatasetError",
     "PhysicsError",
     "SceneError",
+    "SensorError",
     "StrawpushError",
     "TrainingConditionWarning",
 ]
@@ -34,6 +35,10 @@ class ConfigError(StrawpushError, ValueError):
 class ControllerError(StrawpushError, RuntimeError):
     """A controller raised, or its ``act`` returned something other than a real finite number
     (bool, text, None, NaN, inf); the message names the controller and the step."""
+
+
+class SensorError(StrawpushError, RuntimeError):
+    """The tactile camera could not be opened or read, or delivered a frame it must not."""
 
 
 class SceneError(StrawpushError):

@@ -17,6 +17,7 @@ from strawpush.robots.base import Observation, Robot, TactileFrame, TactileSenso
 from strawpush.scene import panda
 from strawpush.scene.build import arm_model
 from strawpush.scene.ik import CartesianVelocityIK
+from strawpush.sim.camera import TactileCamera
 from strawpush.sim.physics import Physics
 from strawpush.sim.tactile import TactileRenderer
 
@@ -92,11 +93,16 @@ class SimTactileSensor(TactileSensor):
         physics: Physics,
         renderer: TactileRenderer | None = None,
         rng: np.random.Generator | None = None,
+        camera: TactileCamera | None = None,
     ):
         super().__init__()
         self.physics = physics
         self.renderer = renderer or TactileRenderer(physics.geometry)
         self.rng = rng
+        #: the camera between the membrane and the image (:mod:`strawpush.sim.camera`; None:
+        #: the renderer's images as they are)
+        self.camera = camera
+        self._reference: np.ndarray | None = None
 
     def read(self) -> TactileFrame:
         self._require_connected()
@@ -105,7 +111,14 @@ class SimTactileSensor(TactileSensor):
         # field); the pin lattice's move along their normals only (bit-identical to before)
         field = ph.pin_displacement() if ph.membrane_model == "shear" else ph.pin_travel()
         img = self.renderer.render(field, rng=self.rng)
+        if self.camera is not None:
+            img = self.camera.capture(img)
         return TactileFrame(img, self.physics.time)
 
     def reference(self) -> np.ndarray:
-        return self.renderer.reference
+        """The untouched membrane, as this sensor's camera captures it (captured once)."""
+        if self.camera is None:
+            return self.renderer.reference
+        if self._reference is None:
+            self._reference = self.camera.reference(self.renderer.reference)
+        return self._reference

@@ -31,6 +31,7 @@ from strawpush.core.config import check_number
 from strawpush.core.delays import delay_from
 from strawpush.core.errors import ConfigError, PhysicsError
 from strawpush.robots.base import check_vector
+from strawpush.sim.camera import camera_from
 from strawpush.task.push import PushTask, StepResult, TaskOptions
 
 __all__ = ["StemPushEnv"]
@@ -62,6 +63,9 @@ class StemPushEnv(gym.Env):
         self.max_rate = rate
         opts = dict(options) if isinstance(options, dict) else options
         self.default_delay = delay_from(opts.pop("delay", None) if isinstance(opts, dict) else None)
+        self.default_camera = camera_from(
+            opts.pop("camera", None) if isinstance(opts, dict) else None
+        )
         self.default_options = TaskOptions.from_dict(opts)
         self.observation_space = spaces.Dict(
             {
@@ -86,12 +90,13 @@ class StemPushEnv(gym.Env):
         super().reset(seed=seed)
         opts = dict(options or {})
         delay = delay_from(opts.pop("delay")) if "delay" in opts else self.default_delay
+        camera = camera_from(opts.pop("camera")) if "camera" in opts else self.default_camera
         if "contact_offset" not in opts:
             opts["contact_offset"] = float(self.np_random.uniform(-0.0015, 0.0015))
         if "seed" not in opts:
             opts["seed"] = int(self.np_random.integers(0, 2**31 - 1))
         task_opts = TaskOptions.from_dict(opts, base=self.default_options)
-        self.task = PushTask(task_opts, delay=delay)
+        self.task = PushTask(task_opts, delay=delay, camera=camera)
         self._touched = False
         self._lost = 0
         self._last = self.task.observe()

@@ -25,6 +25,9 @@ and ``tactile_renderer`` (analytic | offscreen: the backend). The finger's defau
 :data:`~strawpush.task.finger.FINGER_DEFAULTS` (shear, dense, analytic: the finger the shipped
 weights were trained on); the old finger is ``membrane_model="pins", tactile_style="pins"``.
 
+The tactile camera (:class:`~strawpush.sim.camera.CameraModel`: ``ideal`` or ``real``, or
+fields; docs/tactile.md) is not a scene option either: ``PushTask(options, camera="real")``
+puts it between the renderer and every image the sensor delivers, the reference included.
 The loop's delays (:class:`~strawpush.core.delays.DelayConfig`, docs/delays.md) are not a scene
 option: ``PushTask(options, delay="lab")`` applies them to :meth:`PushTask.step` (the env's
 loop: the sensing latency, the robot's actuation and a fixed ``compute_frames`` on the residual).
@@ -58,6 +61,7 @@ from strawpush.scene import (
     build_model,
 )
 from strawpush.scene.finger import FingerGeometry
+from strawpush.sim.camera import CameraModel, TactileCamera, camera_from
 from strawpush.sim.physics import ContactState, Physics
 from strawpush.task.finger import (
     FINGER_DEFAULTS,
@@ -229,6 +233,7 @@ class PushTask:
         options: TaskOptions | None = None,
         rng: np.random.Generator | None = None,
         delay: DelayConfig | str | dict | None = None,
+        camera: CameraModel | str | dict | None = None,
     ):
         self.options = options or TaskOptions()
         cfg = self.options.scene_config()
@@ -236,7 +241,11 @@ class PushTask:
         self.physics = Physics(_model_for(cfg))
         self.robot = SimRobot(self.physics)
         renderer = self.options.tactile_renderer_for(self.physics.geometry)
-        self.sensor = SimTactileSensor(self.physics, renderer, rng=rng)
+        #: the tactile camera's model (:mod:`strawpush.sim.camera`); its draws are seeded by
+        #: the task's seed (``options.seed``)
+        self.camera = camera_from(camera)
+        cam = None if self.camera.is_ideal else TactileCamera(self.camera, self.options.seed)
+        self.sensor = SimTactileSensor(self.physics, renderer, rng=rng, camera=cam)
         self.robot.connect()
         self.sensor.connect()
         self.delay = delay_from(delay)

@@ -119,10 +119,13 @@ def _pivot(contact_m: float, facing: int, stem_radius_m: float) -> np.ndarray:
     return np.array([contact_m, facing * (float(g.radius(contact_m)) + stem_radius_m), 0.0])
 
 
-def sim_task(options: TaskOptions, rng: np.random.Generator, noise_std: float = 0.0) -> PushTask:
+def sim_task(
+    options: TaskOptions, rng: np.random.Generator, noise_std: float = 0.0, camera: Any = None
+) -> PushTask:
     """The :class:`PushTask` of ``options``; its sensor's random draws come from ``rng`` (one draw
-    seeds them) and its images get Gaussian pixel noise of ``noise_std`` grey levels."""
-    task = PushTask(options, rng=np.random.default_rng(rng.integers(0, 2**63 - 1)))
+    seeds them), its images get Gaussian pixel noise of ``noise_std`` grey levels and go through
+    the tactile ``camera`` (:func:`~strawpush.sim.camera.camera_from`; None: ideal)."""
+    task = PushTask(options, rng=np.random.default_rng(rng.integers(0, 2**63 - 1)), camera=camera)
     if noise_std > 0:
         task.sensor.renderer = options.tactile_renderer_for(task.physics.geometry, noise_std)
     return task
