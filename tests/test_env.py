@@ -131,8 +131,9 @@ def test_observation_arrays_do_not_share_memory(env):
     r_env = _make(render_mode="rgb_array")
     obs, _ = r_env.reset(seed=0)
     img = r_env.render()
-    np.testing.assert_array_equal(img, obs["tactile"])
-    assert not np.shares_memory(img, obs["tactile"])
+    np.testing.assert_array_equal(img, obs["tactile"][..., ::-1])  # RGB; the observation is BGR
+    assert img.flags.c_contiguous and not np.shares_memory(img, obs["tactile"])
+    assert not np.array_equal(img, obs["tactile"])  # the channels differ: the order matters
     r_env.close()
 
 

@@ -129,8 +129,10 @@ class StemPushEnv(gym.Env):
         return self._obs(res), float(info["reward_displacement"]), bool(terminated), False, info
 
     def render(self):
+        """``rgb_array``: the newest tactile image in RGB order, as Gymnasium's renderers and
+        video recorders expect (the observation's ``tactile`` stays BGR, the dataset's order)."""
         if self.render_mode == "rgb_array" and self._last is not None:
-            return self._last.image.copy()
+            return np.ascontiguousarray(self._last.image[..., ::-1])
         return None
 
     # --- helpers ------------------------------------------------------------------------------
