@@ -85,6 +85,12 @@ class FingerGeometry(Config):
         xc = np.clip(x, self.x_base, self.x_tip)
         return self.r_base - self.slope * (xc - self.x_base)
 
+    def contact_point(self, x: float, facing: int, stem_radius: float) -> np.ndarray:
+        """The point (finger frame [m]) of the contact line - the axis the residual rotation
+        turns about - for a stem of ``stem_radius`` touching at ``x`` on the ``facing`` side:
+        on the stem's axis, where the membrane meets it."""
+        return np.array([x, facing * (float(self.radius(x)) + stem_radius), 0.0])
+
     @property
     def row_spacing(self) -> float:
         return self.length / self.n_rows

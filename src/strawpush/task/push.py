@@ -253,13 +253,7 @@ class PushTask:
         g = self.physics.geometry
         # The reference contact point (finger frame): where the stem first touches, by design.
         self.reference_location = g.zone_location(cfg.zone) + cfg.contact_offset
-        self.pivot_finger = np.array(
-            [
-                self.reference_location,
-                cfg.facing * (float(g.radius(self.reference_location)) + cfg.stem.radius),
-                0.0,
-            ]
-        )
+        self.pivot_finger = g.contact_point(self.reference_location, cfg.facing, cfg.stem.radius)
         self.trajectory = self._reference()
         self.failed: str | None = None
 

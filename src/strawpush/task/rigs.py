@@ -114,11 +114,6 @@ class Rig(abc.ABC):
         """Set up episode ``index``; leaving the context stops the robot."""
 
 
-def _pivot(contact_m: float, facing: int, stem_radius_m: float) -> np.ndarray:
-    g = FingerGeometry()
-    return np.array([contact_m, facing * (float(g.radius(contact_m)) + stem_radius_m), 0.0])
-
-
 def sim_task(
     options: TaskOptions, rng: np.random.Generator, noise_std: float = 0.0, camera: Any = None
 ) -> PushTask:
@@ -233,7 +228,7 @@ class ReplayRig(Rig):
         else:
             loc = m.get("reference_location_mm")
             loc_m = float(loc) / 1000.0 if isinstance(loc, (int, float)) else 0.037
-            pivot = _pivot(loc_m, facing, 0.0012)
+            pivot = FingerGeometry().contact_point(loc_m, facing, 0.0012)
         robot, sensor = ReplayRobot(ep), ReplaySensor(ep)
         attrs = {
             "replayed_from": str(Path(ep.path or self.cfg.path).resolve()),
@@ -367,7 +362,9 @@ class HardwareRig(Rig):
         start = robot.get_observation().ee_pose
         traj = self.trajectory(start)
         facing = self.push.direction
-        pivot = _pivot(self._contact_m(), facing, self.push.stem_radius_mm / 1000.0)
+        pivot = FingerGeometry().contact_point(
+            self._contact_m(), facing, self.push.stem_radius_mm / 1000.0
+        )
         attrs = {
             "trajectory": self.push.trajectory,
             "direction": facing,
