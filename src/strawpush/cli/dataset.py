@@ -41,7 +41,8 @@ def add_validate_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--quick",
         action="store_true",
-        help="check metadata, keys, shapes and dtypes only (reads no array data)",
+        help="check metadata, kinds, indices, keys, shapes, dtypes, stored frames and checksums "
+        "only (no values or ranges)",
     )
     p.add_argument(
         "--max-problems",

@@ -1,6 +1,8 @@
 """Small file helpers shared by the datasets, the trainer, the benchmark and the CLI.
 
-Outputs a command is asked to write are checked before anything runs: :func:`refuse_inside`
+Inputs that must be regular files are read by :func:`read_text_file` (bounded in size; a FIFO, a
+device or a folder is refused before it is read, :func:`not_regular`). Outputs a command is asked
+to write are checked before anything runs: :func:`refuse_inside`
 (an output may not point into a folder or onto a file the command reads, so it cannot
 overwrite its own input), :func:`check_out_file` (a file path, not a folder) and
 :func:`make_dir` (an output folder that can be created). Their errors name the parameter
@@ -11,6 +13,7 @@ from __future__ import annotations
 
 import json
 import os
+import stat
 from pathlib import Path
 from typing import Any
 
@@ -21,8 +24,10 @@ from strawpush.core.errors import ConfigError, DatasetError
 __all__ = [
     "check_out_file",
     "make_dir",
+    "not_regular",
     "plain",
     "read_json",
+    "read_text_file",
     "refuse_inside",
     "write_json_atomic",
 ]
@@ -73,6 +78,54 @@ def read_json(path: Path | str, remedy: str = "delete it") -> Any:
     except (OSError, UnicodeDecodeError, ValueError) as e:
         why = e.strerror if isinstance(e, OSError) and e.strerror else str(e).splitlines()[0]
         raise DatasetError(f"{path} is unreadable or not JSON ({why}); {remedy}") from e
+
+
+_NOT_REGULAR = {
+    stat.S_IFIFO: "a FIFO (named pipe)",
+    stat.S_IFCHR: "a character device",
+    stat.S_IFBLK: "a block device",
+    stat.S_IFSOCK: "a socket",
+    stat.S_IFDIR: "a folder",
+}
+
+
+def not_regular(path: Path | str | int) -> str | None:
+    """Why ``path`` (or an open file descriptor) is no regular file (``"is a FIFO (named pipe),
+    not a regular file"``), or None when it is one (a symbolic link to one is) or cannot be looked
+    at (its reader then says why). A FIFO would block its reader, a device such as ``/dev/zero``
+    feed it without end."""
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        return None
+    if stat.S_ISREG(mode):
+        return None
+    return f"is {_NOT_REGULAR.get(stat.S_IFMT(mode), 'not a file')}, not a regular file"
+
+
+def read_text_file(path: Path | str, max_bytes: int) -> str:
+    """The UTF-8 text of the regular file ``path``, at most ``max_bytes`` long; DatasetError
+    naming it when it is no regular file (:func:`not_regular`: checked before it is opened, and
+    again on the open file), is longer, or cannot be read or decoded."""
+    path = Path(path)
+    why = not_regular(path)
+    try:
+        if why is None:  # non-blocking: a FIFO swapped in meanwhile cannot block the open
+            with os.fdopen(os.open(path, os.O_RDONLY | os.O_NONBLOCK), "rb") as f:
+                why = not_regular(f.fileno())
+                data = b"" if why else f.read(max_bytes + 1)
+    except OSError as e:
+        raise DatasetError(f"{path} cannot be read: {e.strerror or e}") from e
+    if why:
+        raise DatasetError(f"{path} {why}; it must be a regular file")
+    if len(data) > max_bytes:
+        raise DatasetError(
+            f"{path} is {path.stat().st_size} bytes, more than the {max_bytes} allowed for it"
+        )
+    try:
+        return data.decode()
+    except UnicodeDecodeError as e:
+        raise DatasetError(f"{path} is not UTF-8 text ({e})") from e
 
 
 def _resolved(p: Path | str) -> Path:

@@ -2,7 +2,9 @@
 
 Samples are read as slices from files kept open in :class:`H5Files` (``cache_files`` handles,
 reopened after a fork, dropped when pickled to a worker), so memory does not grow with the
-dataset; :class:`OpenItem` keeps an item's small (non-image) arrays once read.
+dataset; :class:`OpenItem` keeps an item's small (non-image) arrays once read. Only regular files
+are opened (:func:`open_index`), and every array read is checked to store the frames it claims
+(:func:`~strawpush.data.integrity.storage_problem`).
 """
 
 from __future__ import annotations
@@ -16,9 +18,11 @@ import h5py
 import numpy as np
 
 from strawpush.core.errors import ConfigError, DatasetError
+from strawpush.core.files import not_regular
+from strawpush.data.integrity import storage_problem
 from strawpush.data.schema import IMAGE_SHAPE
 
-__all__ = ["H5Files", "OpenItem", "check_image_key", "open_index", "read_slice"]
+__all__ = ["H5Files", "OpenItem", "check_image_key", "open_index", "read_slice", "stored_key"]
 
 
 class OpenItem:
@@ -66,11 +70,7 @@ class H5Files:
         if it is not None:
             self._items.move_to_end(path)
             return it
-        try:
-            f = h5py.File(path, "r")
-        except OSError as e:
-            raise DatasetError(f"{path}: cannot be opened ({e}); corrupted or truncated") from e
-        it = self._items[path] = OpenItem(path, f)
+        it = self._items[path] = OpenItem(path, open_index(path))
         while len(self._items) > self.size:
             _, old = self._items.popitem(last=False)
             old.file.close()
@@ -89,19 +89,36 @@ class H5Files:
         self.__init__(state["size"])  # type: ignore[misc]
 
 
-def read_slice(f: Any, path: Path, name: str, sl: slice | int) -> np.ndarray:
-    """Rows ``sl`` of key ``name`` of the open file ``f``; DatasetError naming ``path``."""
+def stored_key(f: Any, path: Path, name: str) -> Any:
+    """The h5py dataset ``name`` of the open file ``f``; DatasetError naming ``path`` when it is
+    missing, no array, or claims frames the file does not store."""
     try:
-        return f[name][sl]
+        d = f.get(name)
+        if not isinstance(d, h5py.Dataset):
+            what = "missing key" if d is None else "not an array: key"
+            raise DatasetError(f"{path}: {what} {name!r}")
+        why = storage_problem(name, d)
+    except (OSError, KeyError, ValueError) as e:
+        raise DatasetError(f"{path}: key {name!r} cannot be read ({e})") from e
+    if why:
+        raise DatasetError(f"{path}: {why}")
+    return d
+
+
+def read_slice(f: Any, path: Path, name: str, sl: slice | int) -> np.ndarray:
+    """Rows ``sl`` of key ``name`` of the open file ``f`` (:func:`stored_key`); DatasetError
+    naming ``path``."""
+    d = stored_key(f, path, name)
+    try:
+        return d[sl]
     except (OSError, KeyError, ValueError) as e:
         raise DatasetError(f"{path}: key {name!r} cannot be read ({e})") from e
 
 
 def check_image_key(f: Any, path: Path, name: str) -> int:
-    """Frames of image key ``name``; DatasetError naming the file unless uint8 (n, 64, 64, 3)."""
-    if name not in f:
-        raise DatasetError(f"{path}: missing key {name!r}")
-    d = f[name]
+    """Frames of image key ``name``; DatasetError naming the file unless uint8 (n, 64, 64, 3)
+    and stored (:func:`stored_key`)."""
+    d = stored_key(f, path, name)
     if tuple(d.shape[1:]) != IMAGE_SHAPE or d.dtype != np.uint8:
         raise DatasetError(
             f"{path}: key {name!r} holds {tuple(d.shape[1:])} {d.dtype} images, expected "
@@ -111,7 +128,12 @@ def check_image_key(f: Any, path: Path, name: str) -> int:
 
 
 def open_index(path: Path) -> Any:
-    """``path`` opened read-only (to index it and close it); DatasetError when it cannot be."""
+    """``path`` opened read-only with h5py; DatasetError naming it when it is no regular file
+    (:func:`~strawpush.core.files.not_regular`: a FIFO would block the open) or cannot be
+    opened."""
+    why = not_regular(path)
+    if why:
+        raise DatasetError(f"{path}: {why}")
     try:
         return h5py.File(path, "r")
     except OSError as e:

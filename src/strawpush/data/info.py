@@ -94,7 +94,7 @@ def _count_failures(ds: Dataset) -> int | None:
     """Lines of meta/failed.jsonl (None if it cannot be parsed: validate says where)."""
     try:
         return len(ds.failures())
-    except (OSError, ValueError):
+    except (OSError, ValueError, DatasetError):
         return None
 
 

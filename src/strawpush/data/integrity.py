@@ -9,7 +9,14 @@ protection, so that a damaged file is never taken for a finished one:
   too, verified when the file is opened;
 * a SHA-256 of each array's content (name, dtype, shape and bytes) in the array's ``sha256``
   attribute (:data:`HASH_ATTR`), and of the ``meta`` attribute in the file's ``meta_sha256``;
-* the item's kind (``push`` / ``clm``) in the file's ``kind`` attribute.
+* the item's kind (``push`` / ``clm``) in the file's ``kind`` attribute, and its index in its
+  ``index`` attribute (:data:`INDEX_ATTR`): a file copied to another item's name is no item
+  (:func:`index_problem`).
+
+A file of a few kB may also claim millions of frames: HDF5 reads chunks that were never written
+as zeros. :func:`storage_problem` compares every array's shape with what the file stores.
+:func:`content_id` names an item's content by its arrays' checksums: two files with the same one
+hold the same arrays (a copy).
 
 :func:`read_and_hash` reads every array of an open file (images in blocks), which makes HDF5
 verify every chunk, and compares the hashes; :func:`verify_item` does it for one file path (what
@@ -23,6 +30,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
@@ -30,15 +38,21 @@ from typing import Any
 import h5py
 import numpy as np
 
+from strawpush.core.files import not_regular
 from strawpush.data.schema import CLM_KEYS, PUSH_KEYS, Key
 
 __all__ = [
     "HASH_ATTR",
+    "INDEX_ATTR",
     "KIND_ATTR",
     "META_HASH_ATTR",
     "array_hash",
+    "content_id",
+    "index_problem",
     "kind_problem",
+    "name_index",
     "read_and_hash",
+    "storage_problem",
     "text_hash",
     "verify_item",
 ]
@@ -46,6 +60,7 @@ __all__ = [
 HASH_ATTR = "sha256"
 META_HASH_ATTR = "meta_sha256"
 KIND_ATTR = "kind"
+INDEX_ATTR = "index"
 _KEYS = {"push": PUSH_KEYS, "clm": CLM_KEYS}
 _BLOCK = 256  # frames read (and hashed) at a time from an image array
 
@@ -88,6 +103,63 @@ def kind_problem(f: Any, kind: str) -> str | None:
         if other != kind and set(keys) <= names and not set(_KEYS[kind]) <= names:
             return f"holds a {other!r} item (its keys), but this is a {kind!r} dataset"
     return None
+
+
+def name_index(path: Path | str) -> int:
+    """The index in an item file's name ``<stem>_NNNNNN.h5`` (also ``<name>.corrupt``)."""
+    return int(Path(path).name.split("_")[-1].split(".")[0])
+
+
+def index_problem(f: Any, path: Path) -> str | None:
+    """Why the open item file ``f`` is not the item its name ``path`` says (None: it is): its
+    ``index`` attribute is missing or another index (a copy of another item's file)."""
+    stored = f.attrs.get(INDEX_ATTR)
+    if stored is None:
+        return (
+            f"carries no item index (attribute {INDEX_ATTR!r}; written by an older strawpush or "
+            "another tool): regenerate it"
+        )
+    want = name_index(path)
+    if isinstance(stored, (int, np.integer)) and int(stored) == want:
+        return None
+    return (
+        f"holds item {stored} (attribute {INDEX_ATTR!r}), but its name says item {want}: a copy "
+        "of another item's file; delete it (a resumed run redoes the item)"
+    )
+
+
+def storage_problem(name: str, d: Any) -> str | None:
+    """Why the h5py dataset ``d`` (key ``name``) does not hold the frames its shape claims
+    (None: it does): stored outside the file, or chunks never written (read as zeros)."""
+    if d.is_virtual or d.external:
+        return f"key {name!r} is stored outside the file (virtual or external): refused"
+    if d.size == 0:
+        return None
+    if d.chunks is None:
+        stored, want = d.id.get_storage_size(), d.size * d.dtype.itemsize
+        what = f"{stored} of its {want} bytes"
+    else:
+        stored = d.id.get_num_chunks()
+        want = math.prod(-(-s // c) for s, c in zip(d.shape, d.chunks, strict=True))
+        what = f"{stored} of its {want} chunks"
+    if stored >= want:
+        return None
+    return (
+        f"key {name!r} claims {d.shape[0]} frames but stores only {what} (HDF5 would read the "
+        "rest as zeros): a truncated or crafted file"
+    )
+
+
+def content_id(f: Any, keys: dict[str, Key]) -> str | None:
+    """The SHA-256 of the open item file's arrays' stored checksums: two files with the same one
+    hold the same arrays. None when an array carries no checksum."""
+    parts = []
+    for name in keys:
+        digest = _attr_str(f[name].attrs.get(HASH_ATTR)) if name in f else None
+        if digest is None:
+            return None
+        parts.append(f"{name}:{digest}")
+    return text_hash(";".join(parts))
 
 
 def read_and_hash(
@@ -137,22 +209,29 @@ def read_and_hash(
 
 
 def verify_item(path: Path, kind: str) -> list[str]:
-    """Problems that make the item file ``path`` not a finished item of a ``kind`` dataset:
-    unreadable, of another kind, missing a key, or failing a checksum (empty: intact)."""
+    """Problems that make the item file ``path`` not a finished item of a ``kind`` dataset: no
+    regular file, unreadable, of another kind or index, missing a key, claiming more than it
+    stores, or failing a checksum (empty: intact)."""
     keys = _KEYS[kind]
+    why = not_regular(path)
+    if why:
+        return [why]
     try:
         f = h5py.File(path, "r")
     except Exception as e:  # truncated, garbage, a header checksum that fails
         return [f"cannot be opened as HDF5 ({_err(e)}): truncated or corrupted"]
     with f:
         try:
-            why = kind_problem(f, kind)
+            why = kind_problem(f, kind) or index_problem(f, path)
             if why:
                 return [why]
             missing = sorted(set(keys) - set(f.keys()))
             if missing:
                 return [f"missing keys {missing}"]
             good = {name: f[name] for name in keys}
+            short = [m for m in (storage_problem(n, d) for n, d in good.items()) if m]
+            if short:
+                return short
         except Exception as e:
             return [f"cannot be read ({_err(e)}): corrupted"]
         _, problems, _ = read_and_hash(f, good, keys)

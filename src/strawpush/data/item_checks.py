@@ -3,11 +3,13 @@
 
 Per item file (``quick``: only the first four, which read every array but check no value):
 
-* the file opens as HDF5 (its header checksums hold); its ``meta`` attribute is JSON;
+* the file is a regular file and opens as HDF5 (its header checksums hold); its ``meta``
+  attribute is a JSON object of at most :data:`~strawpush.data.schema.MAX_META_BYTES`;
 * the item is of the dataset's kind (its ``kind`` attribute, or its keys: a CLM shard is no push
-  episode);
+  episode) and the item its name says (its ``index`` attribute: no copy of another item);
 * every schema key is present with the schema's per-frame shape and dtype (images uint8
-  64x64x3), all keys have the same number of frames (> 0);
+  64x64x3) and stores every frame it claims (no chunk left unwritten), all keys have the same
+  number of frames (> 0);
 * every array can be read (decompressed) completely, every chunk's Fletcher-32 checksum and
   every array's SHA-256 (:mod:`strawpush.data.integrity`) hold;
 * every value lies in its physical range (:mod:`strawpush.data.ranges`: contact locations on the
@@ -15,7 +17,12 @@ Per item file (``quick``: only the first four, which read every array but check 
 * no NaN/inf, except NaN in keys marked ``nan_ok`` (the stem location of a push) and there only
   where ``in_contact`` is False; an in-contact frame must have a finite location, and a frame
   without contact a NaN one (the schema's "NaN without contact");
-* push: timestamps strictly increasing; zone in {0, 1, 2, 3} and 0 exactly when not in contact.
+* push: timestamps strictly increasing; zone in {0, 1, 2, 3}, 0 exactly when not in contact,
+  and in contact the zone of the location (:func:`~strawpush.scene.finger.zone_of` of the
+  default finger, either zone within :data:`ZONE_TOLERANCE_MM` of a boundary).
+
+:func:`check_item` also gives the item's :func:`~strawpush.data.integrity.content_id`, by which
+:func:`~strawpush.data.validate.validate` finds two files holding the same content.
 
 A damaged file (truncated, garbage bytes, a corrupted compressed chunk) gives a problem, never an
 exception.
@@ -23,48 +30,74 @@ exception.
 
 from __future__ import annotations
 
-import json
 from collections import Counter
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import h5py
 import numpy as np
 
-from strawpush.data.integrity import kind_problem, read_and_hash
+from strawpush.core.files import not_regular
+from strawpush.data.integrity import (
+    content_id,
+    index_problem,
+    kind_problem,
+    read_and_hash,
+    storage_problem,
+)
+from strawpush.data.itemfile import parse_meta
 from strawpush.data.ranges import check_ranges
 from strawpush.data.schema import FORMAT_VERSION, Key
-from strawpush.scene.finger import FingerGeometry
+from strawpush.scene.finger import FingerGeometry, zone_of
 
-__all__ = ["check_item", "check_values"]
+__all__ = ["ZONE_TOLERANCE_MM", "ItemCheck", "check_item", "check_values"]
+
+#: A zone label may be that of any location within this distance of the stored one [mm]: a
+#: contact on a zone boundary (rounded to float32) is either zone.
+ZONE_TOLERANCE_MM = 0.1
 
 
-def check_item(
-    path: Path, keys: dict[str, Key], kind: str, quick: bool
-) -> tuple[list[str], list[str], int]:
-    """Problems and notes of one item file, and its number of frames (0 if unknown)."""
+class ItemCheck(NamedTuple):
+    """What :func:`check_item` found in one item file."""
+
+    problems: list[str]
+    notes: list[str]
+    frames: int  # 0 if unknown
+    content: str | None  # its content_id (None: unknown)
+
+
+def check_item(path: Path, keys: dict[str, Key], kind: str, quick: bool) -> ItemCheck:
+    """Problems and notes of one item file, its number of frames and its content id."""
     problems: list[str] = []
     notes: list[str] = []
+    why = not_regular(path)
+    if why:
+        return ItemCheck([why], [], 0, None)
     try:
         f = h5py.File(path, "r")
     except Exception as e:  # truncated, garbage, not HDF5, unreadable
         size = path.stat().st_size if path.exists() else 0
-        return (
-            [f"cannot be opened as HDF5 ({_err(e)}; {size} bytes): truncated or corrupted"],
-            [],
-            0,
-        )
+        why = f"cannot be opened as HDF5 ({_err(e)}; {size} bytes): truncated or corrupted"
+        return ItemCheck([why], [], 0, None)
+    content = None
     with f:
         try:
-            n = _check_open(f, keys, kind, quick, problems, notes)
+            n = _check_open(f, path, keys, kind, quick, problems, notes)
+            content = content_id(f, keys)
         except Exception as e:  # HDF5 metadata whose checksum fails, a broken link table
             problems.append(f"cannot be read ({_err(e)}): corrupted")
             n = 0
-    return problems, notes, n
+    return ItemCheck(problems, notes, n, content)
 
 
 def _check_open(
-    f: Any, keys: dict[str, Key], kind: str, quick: bool, problems: list[str], notes: list[str]
+    f: Any,
+    path: Path,
+    keys: dict[str, Key],
+    kind: str,
+    quick: bool,
+    problems: list[str],
+    notes: list[str],
 ) -> int:
     """:func:`check_item` on the open file ``f``: appends to problems and notes, returns the
     number of frames."""
@@ -73,6 +106,9 @@ def _check_open(
     if foreign:
         problems.append(foreign)
         return 0
+    copied = index_problem(f, path)
+    if copied:
+        problems.append(copied)
     good, lengths = _check_keys(f, keys, problems)
     extra = sorted(set(f.keys()) - set(keys))
     if extra:
@@ -96,18 +132,24 @@ def _check_open(
 
 
 def _check_attrs(f: Any, problems: list[str], notes: list[str]) -> None:
-    """The file's ``meta`` attribute parses as JSON; its format version is this strawpush's."""
+    """The file's ``meta`` attribute is a JSON object of a bounded size
+    (:func:`~strawpush.data.itemfile.parse_meta`); its format version is this strawpush's."""
     try:
         meta = f.attrs.get("meta")
         if meta is None:
             notes.append("has no 'meta' attribute")
         else:
-            json.loads(meta)
+            parse_meta(meta)
+    except ValueError as e:
+        problems.append(str(e))
+    except Exception as e:
+        problems.append(f"attribute 'meta' is not readable ({_err(e)})")
+    try:
         fv = f.attrs.get("format_version")
         if fv is not None and int(fv) != FORMAT_VERSION:
             problems.append(f"format_version {fv}, this strawpush reads {FORMAT_VERSION}")
     except Exception as e:
-        problems.append(f"attribute 'meta' is not readable JSON ({_err(e)})")
+        problems.append(f"attribute 'format_version' is not readable ({_err(e)})")
 
 
 def _check_keys(
@@ -139,6 +181,10 @@ def _check_keys(
                 f"key {name!r} has per-frame shape {shape[1:]} dtype {dtype}, schema says "
                 f"{key.shape} {key.dtype}"
             )
+            continue
+        short = storage_problem(name, d)
+        if short:
+            problems.append(short)
             continue
         good[name] = d
     return good, lengths
@@ -188,26 +234,53 @@ def check_values(values: dict[str, np.ndarray], keys: dict[str, Key], kind: str)
                 )
         z = values.get("zone")
         if z is not None:
-            bad = ~np.isin(z, (0, 1, 2, 3))
-            if bad.any():
-                i = int(np.flatnonzero(bad)[0])
-                out.append(
-                    f"key 'zone' is {int(z[i])} at {_frames_text(bad)} (allowed: 0, 1, 2, 3)"
-                )
-            if contact is not None:
-                zero_in = (z == 0) & contact
-                if zero_in.any():
-                    out.append(
-                        f"key 'zone' is 0 at {_frames_text(zero_in)} while in contact"
-                        + _off_membrane_hint(values.get("stem_location_mm"), zero_in)
-                    )
-                nz_out = (z != 0) & ~contact & ~bad
-                if nz_out.any():
-                    out.append(
-                        f"key 'zone' is nonzero at {_frames_text(nz_out)} without contact "
-                        "(must be 0)"
-                    )
+            out += _check_zones(z, contact, values.get("stem_location_mm"))
     return out
+
+
+def _check_zones(z: np.ndarray, contact: np.ndarray | None, loc: np.ndarray | None) -> list[str]:
+    """Problems of a push item's zone labels: in {0, 1, 2, 3}, 0 exactly without contact, and in
+    contact the zone of the location (within :data:`ZONE_TOLERANCE_MM`)."""
+    out = []
+    bad = ~np.isin(z, (0, 1, 2, 3))
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        out.append(f"key 'zone' is {int(z[i])} at {_frames_text(bad)} (allowed: 0, 1, 2, 3)")
+    if contact is None:
+        return out
+    zero_in = (z == 0) & contact
+    if zero_in.any():
+        out.append(
+            f"key 'zone' is 0 at {_frames_text(zero_in)} while in contact"
+            + _off_membrane_hint(loc, zero_in)
+        )
+    nz_out = (z != 0) & ~contact & ~bad
+    if nz_out.any():
+        out.append(f"key 'zone' is nonzero at {_frames_text(nz_out)} without contact (must be 0)")
+    if loc is not None:
+        out += _zone_contradiction(z, contact & ~zero_in & ~bad, loc)
+    return out
+
+
+def _zone_contradiction(z: np.ndarray, labelled: np.ndarray, loc: np.ndarray) -> list[str]:
+    """A problem where a ``labelled`` frame's zone is none of the zones
+    (:func:`~strawpush.scene.finger.zone_of`, default finger) within :data:`ZONE_TOLERANCE_MM`
+    of its location."""
+    g = FingerGeometry()
+    tol = ZONE_TOLERANCE_MM
+    bad = np.zeros(len(z), dtype=bool)
+    for i in np.flatnonzero(labelled & np.isfinite(loc)):
+        x = float(loc[i])
+        bad[i] = int(z[i]) not in {zone_of(g, (x + d) / 1000.0) for d in (-tol, 0.0, tol)}
+    if not bad.any():
+        return []
+    k = int(np.flatnonzero(bad)[0])
+    x = float(loc[k])
+    return [
+        f"key 'zone' is {int(z[k])} at {_frames_text(bad)} where stem_location_mm {x:.2f} mm "
+        f"lies in zone {zone_of(g, x / 1000.0)} (the finger's zones; {tol:g} mm tolerance at "
+        "their boundaries)"
+    ]
 
 
 def _off_membrane_hint(loc: np.ndarray | None, bad: np.ndarray) -> str:

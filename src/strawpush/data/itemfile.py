@@ -4,8 +4,8 @@
 disk is a plain ``OSError`` of ours, reported as such, never an HDF5 error inside a half-written
 file), writes it to a temporary name in the same folder, flushes it to disk and renames it: a file
 with its final name is always complete. Every array is stored with Fletcher-32 chunk checksums and
-its SHA-256 (:mod:`strawpush.data.integrity`); the arrays read back are bit-identical to those
-written.
+its SHA-256 (:mod:`strawpush.data.integrity`), the file with its kind and index; the arrays read
+back are bit-identical to those written.
 """
 
 from __future__ import annotations
@@ -22,10 +22,18 @@ import numpy as np
 from strawpush import __version__
 from strawpush.core.errors import DatasetError
 from strawpush.core.files import plain
-from strawpush.data.integrity import HASH_ATTR, KIND_ATTR, META_HASH_ATTR, array_hash, text_hash
-from strawpush.data.schema import FORMAT_VERSION, Key
+from strawpush.data.h5files import open_index
+from strawpush.data.integrity import (
+    HASH_ATTR,
+    INDEX_ATTR,
+    KIND_ATTR,
+    META_HASH_ATTR,
+    array_hash,
+    text_hash,
+)
+from strawpush.data.schema import FORMAT_VERSION, MAX_META_BYTES, Key
 
-__all__ = ["canonical_json", "meta_of", "read_h5", "write_h5_atomic"]
+__all__ = ["canonical_json", "meta_of", "parse_meta", "read_h5", "write_h5_atomic"]
 
 _CHUNK_FRAMES = 32
 #: The HDF5 file format written: 1.10's, whose superblock, object headers and chunk indices carry
@@ -65,7 +73,12 @@ def _check_arrays(path: Path, arrays: dict[str, np.ndarray], keys: dict[str, Key
 
 
 def _file_image(
-    tmp: Path, arrays: dict[str, np.ndarray], attrs: dict[str, Any], keys: dict[str, Key], kind
+    tmp: Path,
+    arrays: dict[str, np.ndarray],
+    attrs: dict[str, Any],
+    keys: dict[str, Key],
+    kind: str | None,
+    index: int | None,
 ) -> bytes:
     """The bytes of the item's HDF5 file, built in memory (HDF5 never writes to the disk, so a
     full disk is a plain OSError of ours, never an HDF5 error in a half-written file)."""
@@ -84,6 +97,8 @@ def _file_image(
         f.attrs["format_version"] = FORMAT_VERSION
         if kind is not None:
             f.attrs[KIND_ATTR] = kind
+        if index is not None:
+            f.attrs[INDEX_ATTR] = int(index)
         f.attrs[META_HASH_ATTR] = text_hash(meta)
         f.flush()
         return bytes(f.id.get_file_image())
@@ -95,16 +110,18 @@ def write_h5_atomic(
     attrs: dict[str, Any],
     keys: dict[str, Key],
     kind: str | None = None,
+    index: int | None = None,
 ) -> int:
     """Write ``arrays`` (checked against ``keys``) and JSON ``attrs`` to ``path`` atomically,
-    with checksums (:mod:`strawpush.data.integrity`) and, given ``kind``, the item's kind.
+    with checksums (:mod:`strawpush.data.integrity`) and, given ``kind`` and ``index``, the
+    item's kind and index.
 
     Returns the file size in bytes. A full disk raises DatasetError and leaves no partial file.
     """
     _check_arrays(path, arrays, keys)
     tmp = path.with_name(path.name + ".tmp")
     try:
-        image = _file_image(tmp, arrays, attrs, keys, kind)
+        image = _file_image(tmp, arrays, attrs, keys, kind, index)
         with open(tmp, "wb") as fh:
             fh.write(image)
             fh.flush()
@@ -121,16 +138,36 @@ def write_h5_atomic(
     return path.stat().st_size
 
 
+def parse_meta(raw: Any) -> dict:
+    """An item's ``meta`` attribute ``raw`` as a dict; ValueError saying why when it is longer
+    than :data:`~strawpush.data.schema.MAX_META_BYTES`, not JSON or not a JSON object."""
+    text = raw.decode() if isinstance(raw, bytes) else str(raw)
+    if len(text) > MAX_META_BYTES:
+        raise ValueError(
+            f"attribute 'meta' is {len(text)} bytes, more than the {MAX_META_BYTES} allowed"
+        )
+    try:
+        meta = json.loads(text)
+    except (ValueError, RecursionError) as e:
+        raise ValueError(f"attribute 'meta' is not JSON ({str(e)[:100]})") from None
+    if not isinstance(meta, dict):
+        raise ValueError("attribute 'meta' is not a JSON object")
+    return meta
+
+
 def meta_of(f: Any) -> dict:
-    """An open item file's meta (its ``meta`` attribute, JSON; ``{}`` when absent)."""
-    raw = f.attrs.get("meta", "{}")
-    return json.loads(raw.decode() if isinstance(raw, bytes) else raw)
+    """An open item file's meta (:func:`parse_meta` of its ``meta`` attribute; ``{}`` when
+    absent); DatasetError naming the file when it is none."""
+    try:
+        return parse_meta(f.attrs.get("meta", "{}"))
+    except ValueError as e:
+        raise DatasetError(f"{f.filename}: {e}") from None
 
 
 def read_h5(path: Path, keys: dict[str, Key] | None = None) -> tuple[dict[str, np.ndarray], dict]:
     """Read every key (or the given ones) of one item file; errors name the file."""
     try:
-        with h5py.File(path, "r") as f:
+        with open_index(path) as f:
             names = list(keys) if keys is not None else list(f.keys())
             arrays = {}
             for name in names:

@@ -29,14 +29,28 @@ from strawpush.core.errors import ConfigError
 __all__ = [
     "CLM_KEYS",
     "FORMAT_VERSION",
+    "FPS_RANGE",
     "IMAGE_SHAPE",
+    "MAX_FAILED_BYTES",
+    "MAX_META_BYTES",
     "PUSH_KEYS",
     "Key",
+    "info_problems",
     "keys_for",
 ]
 
 FORMAT_VERSION = 1
 IMAGE_SHAPE = (64, 64, 3)
+#: The largest ``meta/info.json``, ``meta/stats.json`` and item ``meta`` attribute read [bytes]:
+#: they are kilobytes; an hour-long episode (the timestamps' limit) at 60 Hz with the per-frame
+#: lists a recording keeps (~30 bytes a frame) is 6.5 MB.
+MAX_META_BYTES = 8 * 2**20
+#: The largest ``meta/failed.jsonl`` read [bytes]: a line of 256 bytes for each of a million
+#: dropped items or samples.
+MAX_FAILED_BYTES = 256 * 2**20
+#: The frame rates [Hz] a dataset may declare (``fps`` in ``meta/info.json``; the testbed's
+#: tactile sensor runs at 60 Hz).
+FPS_RANGE = (1.0, 10_000.0)
 
 
 @dataclass(frozen=True)
@@ -107,6 +121,21 @@ def keys_for(kind: str) -> dict[str, Key]:
     if kind == "clm":
         return CLM_KEYS
     raise ConfigError(f"dataset kind must be one of {KINDS}, got {kind!r}", param="kind")
+
+
+def info_problems(info: dict, require_fps: bool = False) -> list[str]:
+    """What is wrong with the values of ``meta/info.json`` (beyond its format and keys): ``fps``
+    (when given, or ``require_fps``: a push dataset's) a number in :data:`FPS_RANGE`, ``config``
+    (the generator's settings) a JSON object."""
+    out = []
+    fps, (lo, hi) = info.get("fps"), FPS_RANGE
+    if fps is not None or require_fps:
+        if not (isinstance(fps, (int, float)) and not isinstance(fps, bool) and lo <= fps <= hi):
+            out.append(f"fps is {fps!r}; a dataset's fps must be a number of {lo:g}..{hi:g} Hz")
+    config = info.get("config")
+    if not isinstance(config, dict):
+        out.append(f"config is {config!r:.60}, not a JSON object (the generator's settings)")
+    return out
 
 
 def numpy_dtype(key: Key) -> np.dtype:

@@ -4,6 +4,9 @@ Push datasets are split by item file (episode), never by frame, so frames of one
 leak across splits (:func:`split_items`); independent calibration samples are split per sample
 (:func:`sample_split`). Both depend only on file names, the fractions and the seed, so a split
 is the same in every process, on every machine and after moving the folder.
+
+A dataset's items are split only after :func:`checked_items` made sure that each file is the item
+its name says; items holding the same content (an exact repeat) are kept in one split.
 """
 
 from __future__ import annotations
@@ -15,10 +18,12 @@ from pathlib import Path
 
 import numpy as np
 
-from strawpush.core.errors import ConfigError
+from strawpush.core.errors import ConfigError, DatasetError
+from strawpush.data.h5files import open_index
+from strawpush.data.integrity import content_id, index_problem, kind_problem
 from strawpush.data.store import Dataset, as_dataset
 
-__all__ = ["SPLITS", "sample_split", "split_items", "split_of"]
+__all__ = ["SPLITS", "checked_items", "sample_split", "split_items", "split_of"]
 
 SPLITS = ("train", "val", "test")
 
@@ -50,6 +55,26 @@ def _counts(n: int, f: tuple[float, float, float]) -> list[int]:
     return c
 
 
+def checked_items(ds: Dataset) -> dict[Path, Path]:
+    """The item files of ``ds``, each mapped to the first file (in name order) holding the same
+    content (:func:`~strawpush.data.integrity.content_id`): itself, or the item it repeats.
+    DatasetError naming the file when it is no regular HDF5 file or holds an item of another
+    kind or index (a copy of another item's file)."""
+    first_with: dict[str, Path] = {}
+    out: dict[Path, Path] = {}
+    for p in ds.item_paths():
+        with open_index(p) as f:
+            try:
+                why = kind_problem(f, ds.kind) or index_problem(f, p)
+                cid = content_id(f, ds.keys)
+            except Exception as e:  # a damaged header
+                raise DatasetError(f"{p}: cannot be read ({e}); corrupted") from e
+        if why:
+            raise DatasetError(f"{p}: {why}")
+        out[p] = p if cid is None else first_with.setdefault(cid, p)
+    return out
+
+
 def split_items(
     ds_or_paths: Dataset | str | os.PathLike | Iterable[str | os.PathLike],
     fractions: Sequence[float] = (0.8, 0.1, 0.1),
@@ -57,33 +82,46 @@ def split_items(
 ) -> dict[str, list[Path]]:
     """Split the item files of a dataset (or the given item paths) into train/val/test.
 
-    Items are ranked by ``sha256(f"{seed}:{file name}")`` and cut at the cumulative counts
-    (largest remainder of ``n * fraction``; a split with a positive fraction gets at least one
-    item when there are enough). The result depends only on the file names, the fractions and
-    the seed: it is the same in every process, on every machine and after moving the folder.
-    Every item is in exactly one split; each list is sorted by path.
+    Items are ranked by ``sha256(f"{seed}:{file name}")`` and dealt out in that order: train
+    until it holds its count, then val, then test (counts: largest remainder of ``n * fraction``;
+    a split with a positive fraction gets at least one item when there are enough). The result
+    depends only on the file names, the fractions and the seed: it is the same in every process,
+    on every machine and after moving the folder. Every item is in exactly one split; each list
+    is sorted by path. A dataset's items are checked first (:func:`checked_items`), and items
+    holding the same content go with the first of them, so no episode is in two splits; given
+    paths, only their names count.
     """
     f = _check_fractions(fractions)
     if isinstance(ds_or_paths, (Dataset, str, os.PathLike)):
-        paths = as_dataset(ds_or_paths).item_paths()
+        first = checked_items(as_dataset(ds_or_paths))
     else:
-        paths = [Path(p) for p in ds_or_paths]
-    if len({str(p) for p in paths}) != len(paths):
-        raise ConfigError("split_items: the same item path was given twice", param="ds_or_paths")
+        given = [Path(p) for p in ds_or_paths]
+        first = {p: p for p in given}
+        if len(first) != len(given):
+            raise ConfigError(
+                "split_items: the same item path was given twice", param="ds_or_paths"
+            )
 
     def rank(p: Path) -> tuple[str, str]:
         return hashlib.sha256(f"{seed}:{p.name}".encode()).hexdigest(), str(p)
 
-    ranked = sorted(paths, key=rank)
-    c = _counts(len(ranked), f)
-    cuts = np.cumsum([0, *c])
-    return {s: sorted(ranked[cuts[i] : cuts[i + 1]]) for i, s in enumerate(SPLITS)}
+    groups: dict[Path, list[Path]] = {}  # the first file holding a content -> all holding it
+    for p, head in first.items():
+        groups.setdefault(head, []).append(p)
+    c = _counts(len(first), f)
+    out: dict[str, list[Path]] = {s: [] for s in SPLITS}
+    i = 0
+    for head in sorted(groups, key=rank):
+        while i < len(SPLITS) - 1 and len(out[SPLITS[i]]) >= c[i]:
+            i += 1
+        out[SPLITS[i]] += groups[head]
+    return {s: sorted(v) for s, v in out.items()}
 
 
 def split_of(ds: Dataset, split: str, fractions: Sequence[float], seed: int) -> list[Path]:
     """The item files of ``split`` (one of :data:`SPLITS`, or ``"all"``: every item)."""
     if split == "all":
-        return ds.item_paths()
+        return list(checked_items(ds))
     if split not in SPLITS:
         raise ConfigError(f"split must be one of {(*SPLITS, 'all')}, got {split!r}", param="split")
     return split_items(ds, fractions, seed)[split]

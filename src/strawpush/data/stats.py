@@ -14,10 +14,10 @@ import os
 import warnings
 from typing import Any
 
-import h5py
 import numpy as np
 
 from strawpush.core.errors import DatasetError
+from strawpush.data.h5files import open_index
 from strawpush.data.itemfile import meta_of
 from strawpush.data.schema import Key
 from strawpush.data.store import Dataset, as_dataset, read_h5
@@ -111,7 +111,7 @@ def compute_stats(ds: Dataset) -> dict[str, Any]:
     acc: dict[str, RunningStats] = {name: RunningStats() for name in ds.keys}
     for p in ds.item_paths():
         try:
-            with h5py.File(p, "r") as f:
+            with open_index(p) as f:  # a regular file (DatasetError naming it otherwise)
                 meta = meta_of(f)
         except (OSError, ValueError) as e:
             raise DatasetError(
@@ -147,7 +147,7 @@ def normalization(ds: Dataset | str | os.PathLike) -> dict[str, Any]:
     stats = None
     try:
         stats = ds.stats()
-    except (OSError, ValueError) as e:
+    except (OSError, ValueError, DatasetError) as e:
         warnings.warn(f"{ds.root}/meta/stats.json cannot be read ({e}); computing", stacklevel=2)
     n_items = len(ds.item_paths())
     source = "meta/stats.json"

@@ -5,8 +5,10 @@ episodes or CLM shards) are numbered; item ``i`` lives in one HDF5 file that is 
 temporary name, flushed to disk and renamed, so a file with its final name is always complete.
 Re-running a generator with the same config finds the finished items and does only the rest;
 a different config, a different schema (or a foreign folder) is refused, and nothing written is
-ever overwritten. Every file carries checksums (:mod:`strawpush.data.integrity`); a resumed run
-checks every finished item (:meth:`Dataset.set_aside_corrupt`) and redoes a damaged one.
+ever overwritten. Every file carries checksums and its index (:mod:`strawpush.data.integrity`); a
+resumed run checks every finished item (:meth:`Dataset.set_aside_corrupt`) and redoes a damaged
+one, or one copied from another item. The metadata files are read only when they are regular files
+of a bounded size (:func:`~strawpush.core.files.read_text_file`).
 """
 
 from __future__ import annotations
@@ -21,10 +23,17 @@ import numpy as np
 
 from strawpush import __version__
 from strawpush.core.errors import DatasetError
-from strawpush.core.files import plain, write_json_atomic
-from strawpush.data.integrity import verify_item
+from strawpush.core.files import plain, read_text_file, write_json_atomic
+from strawpush.data.integrity import name_index, verify_item
 from strawpush.data.itemfile import canonical_json, read_h5, write_h5_atomic
-from strawpush.data.schema import FORMAT_VERSION, Key, keys_for
+from strawpush.data.schema import (
+    FORMAT_VERSION,
+    MAX_FAILED_BYTES,
+    MAX_META_BYTES,
+    Key,
+    info_problems,
+    keys_for,
+)
 
 __all__ = [
     "CORRUPT_SUFFIX",
@@ -75,7 +84,7 @@ class Pending:
 
 def item_index(path: Path) -> int:
     """The index of the item file ``<stem>_NNNNNN.h5`` (or of ``<stem>_NNNNNN.h5.corrupt``)."""
-    return int(Path(path).name.split("_")[-1].split(".")[0])
+    return name_index(path)
 
 
 def episode_run_summary(
@@ -239,11 +248,12 @@ class Dataset:
         return removed
 
     def write_item(self, index: int, arrays: dict[str, np.ndarray], attrs: dict) -> int:
-        """Write item ``index`` atomically; refuses to overwrite a finished item."""
+        """Write item ``index`` atomically (its index stored in it); refuses to overwrite a
+        finished item."""
         path = self.item_path(index)
         if path.exists():
             raise DatasetError(f"{path} already exists; finished items are never overwritten")
-        return write_h5_atomic(path, arrays, attrs, self.keys, self.kind)
+        return write_h5_atomic(path, arrays, attrs, self.keys, self.kind, index)
 
     def read_item(self, index_or_path: int | Path) -> tuple[dict[str, np.ndarray], dict]:
         path = self.item_path(index_or_path) if isinstance(index_or_path, int) else index_or_path
@@ -270,7 +280,7 @@ class Dataset:
         if not p.exists():
             return []
         out = []
-        for line in p.read_text().splitlines():
+        for line in read_text_file(p, MAX_FAILED_BYTES).splitlines():
             try:
                 out.append(json.loads(line))
             except ValueError:
@@ -282,7 +292,7 @@ class Dataset:
 
     def stats(self) -> dict | None:
         p = self.root / "meta" / "stats.json"
-        return json.loads(p.read_text()) if p.exists() else None
+        return json.loads(read_text_file(p, MAX_META_BYTES)) if p.exists() else None
 
 
 def as_dataset(ds: Dataset | str | os.PathLike) -> Dataset:
@@ -306,8 +316,8 @@ def _check_folder_path(root: Path) -> None:
 
 def _read_info(root: Path, info_path: Path) -> dict:
     try:
-        info = json.loads(info_path.read_text())
-    except (OSError, ValueError) as e:
+        info = json.loads(read_text_file(info_path, MAX_META_BYTES))
+    except (ValueError, RecursionError) as e:
         raise DatasetError(f"{info_path} cannot be read: {e}") from e
     if (
         not isinstance(info, dict)
@@ -320,6 +330,9 @@ def _read_info(root: Path, info_path: Path) -> dict:
             f"{info_path}: format version {info.get('format_version')} is not supported "
             f"(this strawpush reads version {FORMAT_VERSION})"
         )
+    bad = info_problems(info)
+    if bad:
+        raise DatasetError(f"{info_path}: {bad[0]}")
     return info
 
 

@@ -12,7 +12,9 @@ read as slices from HDF5 files kept open in a small per-process LRU cache
 (:class:`~strawpush.data.h5files.H5Files`), so memory does not grow with the dataset.
 
 Splits (:mod:`strawpush.data.splits`) are by item file (episode or shard), never by frame, so
-frames of one episode never leak across splits. :func:`split_items` and :func:`normalization`
+frames of one episode never leak across splits; every item file is first checked to be the item
+its name says and no copy of another (:func:`~strawpush.data.splits.checked_items`), and every
+array read to store the frames it claims. :func:`split_items` and :func:`normalization`
 (:mod:`strawpush.data.stats`), which the datasets are built on, are importable from here too.
 """
 
@@ -28,11 +30,10 @@ import numpy as np
 
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.data.alignment import image_frames
-from strawpush.data.h5files import H5Files, check_image_key, open_index, read_slice
-from strawpush.data.integrity import kind_problem
+from strawpush.data.h5files import H5Files, check_image_key, open_index, read_slice, stored_key
 from strawpush.data.itemfile import meta_of
 from strawpush.data.ranges import label_problem
-from strawpush.data.splits import SPLITS, sample_split, split_items, split_of
+from strawpush.data.splits import SPLITS, checked_items, sample_split, split_items, split_of
 from strawpush.data.stats import normalization
 from strawpush.data.store import Dataset, as_dataset
 from strawpush.scene.finger import FingerGeometry
@@ -47,16 +48,6 @@ def _roots(root: Any) -> list[Dataset]:
     if not out:
         raise ConfigError("no dataset folder given", param="root")
     return out
-
-
-def _check_kind(f: Any, path: Path, kind: str) -> None:
-    """DatasetError naming ``path`` unless the open item file ``f`` is a ``kind`` item."""
-    try:
-        why = kind_problem(f, kind)
-    except Exception as e:  # a damaged header
-        raise DatasetError(f"{path}: cannot be read ({e}); corrupted") from e
-    if why:
-        raise DatasetError(f"{path}: {why}")
 
 
 def _check_label(path: Path, name: str, values: np.ndarray, kind: str) -> None:
@@ -127,13 +118,18 @@ class CLMDataset:
                 )
             # push frames are split by episode (frames of one push are correlated); calibration
             # samples are independent, so they are split per sample (shards are only storage)
-            paths = ds.item_paths() if ds.kind == "clm" else split_of(ds, split, fractions, seed)
-            for path in paths:
+            # (a shard repeating another's content is split as that one: no sample in two splits)
+            paths = (
+                checked_items(ds)
+                if ds.kind == "clm"
+                else {p: p for p in split_of(ds, split, fractions, seed)}
+            )
+            for path, first in paths.items():
                 fr, loc = self._index_item(path, ds.kind)
                 if fr is None:
                     continue
                 if ds.kind == "clm" and split != "all":
-                    sel = sample_split(path, fr, split, fractions, seed)
+                    sel = sample_split(first, fr, split, fractions, seed)
                     fr, loc = fr[sel], loc[sel]
                 file_idx.append(np.full(len(fr), len(self.files), dtype=np.int64))
                 frames.append(fr)
@@ -152,8 +148,7 @@ class CLMDataset:
         self.location_mm = np.concatenate(locs) if locs else np.zeros(0, np.float32)
 
     def _index_item(self, path: Path, kind: str) -> tuple[np.ndarray | None, np.ndarray]:
-        with open_index(path) as f:
-            _check_kind(f, path, kind)
+        with open_index(path) as f:  # of its kind and index: checked_items
             n = check_image_key(f, path, "tactile")
             if kind == "clm":
                 if check_image_key(f, path, "reference") != n:
@@ -312,13 +307,10 @@ class TFMDataset:
         """The episode's frame count, its keys checked; keeps which frame each image shows
         (:func:`~strawpush.data.alignment.image_frames`) for the window labels."""
         names = ("timestamp", "ee_pose", "planned_pose", "stem_location_mm", "in_contact")
-        with open_index(path) as f:
-            _check_kind(f, path, "push")
+        with open_index(path) as f:  # of its kind and index: checked_items
             n = check_image_key(f, path, "tactile")
             for name in names:
-                if name not in f:
-                    raise DatasetError(f"{path}: missing key {name!r}")
-                if f[name].shape[0] != n:
+                if stored_key(f, path, name).shape[0] != n:
                     raise DatasetError(
                         f"{path}: key {name!r} has {f[name].shape[0]} frames, 'tactile' {n}"
                     )

@@ -8,11 +8,14 @@ has NaN at frame 12``. A damaged file (truncated, garbage bytes, a corrupted com
 reported, never raised.
 
 What is checked per item file is listed in :mod:`strawpush.data.item_checks` (``quick``: the
-file, its attributes, its kind, the keys' shapes and dtypes and every checksum - every array is
-read - but no value or range). For the
-folder: ``meta/info.json`` is a strawpush schema (format, kind, version, fps, the keys as this
-strawpush defines them); ``meta/stats.json`` and ``meta/failed.jsonl`` parse. ``strawpush dataset
-validate`` (:mod:`strawpush.cli.dataset`) prints the report.
+file, its attributes, its kind and index, the keys' shapes, dtypes and stored frames and every
+checksum - every array is read - but no value or range); two item files holding the same
+content (a copy, or an exact repeat of a deterministic recording) are noted. For the folder:
+``meta/info.json`` is a strawpush schema (format, kind, version, fps in
+:data:`~strawpush.data.schema.FPS_RANGE`, the config a JSON object, the keys as this strawpush
+defines them); ``meta/stats.json`` and ``meta/failed.jsonl`` parse. Metadata files are read only
+when they are regular files of a bounded size (:data:`~strawpush.data.schema.MAX_META_BYTES`).
+``strawpush dataset validate`` (:mod:`strawpush.cli.dataset`) prints the report.
 """
 
 from __future__ import annotations
@@ -23,11 +26,16 @@ from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
-
 from strawpush.core.errors import DatasetError
+from strawpush.core.files import read_text_file
 from strawpush.data.item_checks import check_item
-from strawpush.data.schema import FORMAT_VERSION, keys_for
+from strawpush.data.schema import (
+    FORMAT_VERSION,
+    MAX_FAILED_BYTES,
+    MAX_META_BYTES,
+    info_problems,
+    keys_for,
+)
 from strawpush.data.store import CORRUPT_SUFFIX, ITEM_DIRS, ITEM_STEMS, Dataset
 
 __all__ = ["Problem", "Report", "short_list", "validate"]
@@ -120,13 +128,22 @@ def validate(root: Path | str, quick: bool = False) -> Report:
     rep.items = len(paths)
     if not paths:
         rep.problems.append(Problem(ITEM_DIRS[rep.kind] + "/", "holds no items"))
+    first_with: dict[str, str] = {}  # content id -> the first item holding it
     for p in paths:
         rel = p.relative_to(root).as_posix()
-        problems, notes, n = check_item(p, keys, rep.kind, quick)
-        rep.frames += n
-        rep.problems += [Problem(rel, m) for m in problems]
+        c = check_item(p, keys, rep.kind, quick)
+        notes = c.notes
+        if c.content is not None and first_with.setdefault(c.content, rel) != rel:
+            notes = [
+                *notes,
+                f"holds the same content as {first_with[c.content]} (every array's checksum): "
+                "a copy made under its index, or an exact repeat; the splits keep the two "
+                "together",
+            ]
+        rep.frames += c.frames
+        rep.problems += [Problem(rel, m) for m in c.problems]
         rep.notes += [Problem(rel, m) for m in notes]
-        if problems:
+        if c.problems:
             rep.bad_items.append(rel)
     _check_folder(root, ds, paths, rep)
     return rep
@@ -141,9 +158,12 @@ def _check_info(root: Path, info_path: Path, present: list[str], rep: Report) ->
         if guess:
             rep.notes.append(Problem(where, f"checking items as kind {guess!r} (from the folders)"))
         return guess
+    text = _read_meta(root, where, rep)
+    if text is None:
+        return guess
     try:
-        info = json.loads(info_path.read_text())
-    except (OSError, ValueError) as e:
+        info = json.loads(text)
+    except (ValueError, RecursionError) as e:
         rep.problems.append(Problem(where, f"cannot be read as JSON ({e})"))
         return guess
     if not isinstance(info, dict):
@@ -167,11 +187,7 @@ def _check_info(root: Path, info_path: Path, present: list[str], rep: Report) ->
             Problem(where, f"kind is {kind!r}, expected one of {sorted(ITEM_DIRS)}")
         )
         return guess
-    fps = info.get("fps")
-    if kind == "push" and not (
-        isinstance(fps, (int, float)) and not isinstance(fps, bool) and np.isfinite(fps) and fps > 0
-    ):
-        rep.problems.append(Problem(where, f"fps is {fps!r}; a push dataset needs a positive fps"))
+    rep.problems += [Problem(where, m) for m in info_problems(info, require_fps=kind == "push")]
     schema = keys_for(kind)
     declared = info.get("keys")
     if not isinstance(declared, dict):
@@ -198,10 +214,10 @@ def _check_info(root: Path, info_path: Path, present: list[str], rep: Report) ->
 def _check_folder(root: Path, ds: Dataset, paths: list[Path], rep: Report) -> None:
     """Notes on leftovers, stray files, gaps, failures and stats; problems on unreadable meta."""
     _note_leftovers(root, ds, rep)
-    failed_path = root / "meta" / "failed.jsonl"
     failures: list[dict] = []
-    if failed_path.exists():
-        for i, line in enumerate(failed_path.read_text().splitlines(), 1):
+    lines = _read_meta(root, "meta/failed.jsonl", rep, MAX_FAILED_BYTES)
+    if lines is not None:
+        for i, line in enumerate(lines.splitlines(), 1):
             if not line.strip():
                 continue
             try:
@@ -238,12 +254,11 @@ def _check_folder(root: Path, ds: Dataset, paths: list[Path], rep: Report) -> No
                     f"{short_list(gaps)} (generation unfinished?)",
                 )
             )
-    stats_path = root / "meta" / "stats.json"
-    if not stats_path.exists():
+    if not (root / "meta" / "stats.json").exists():
         rep.notes.append(Problem("meta/stats.json", "missing (written when generation completes)"))
-    else:
+    elif (stats_text := _read_meta(root, "meta/stats.json", rep)) is not None:
         try:
-            stats = json.loads(stats_path.read_text())
+            stats = json.loads(stats_text)
             if stats.get("items") != len(paths):
                 rep.notes.append(
                     Problem(
@@ -252,8 +267,21 @@ def _check_folder(root: Path, ds: Dataset, paths: list[Path], rep: Report) -> No
                         f"{len(paths)} (stale)",
                     )
                 )
-        except (OSError, ValueError, AttributeError) as e:
+        except (ValueError, RecursionError, AttributeError) as e:
             rep.problems.append(Problem("meta/stats.json", f"cannot be read as JSON ({e})"))
+
+
+def _read_meta(root: Path, rel: str, rep: Report, max_bytes: int = MAX_META_BYTES) -> str | None:
+    """The text of the metadata file ``root/rel`` (None when it is missing); a problem on
+    ``rel`` when it is no regular file of at most ``max_bytes`` or cannot be read."""
+    path = root / rel
+    if not path.exists():
+        return None
+    try:
+        return read_text_file(path, max_bytes)
+    except DatasetError as e:  # "<path> is a FIFO ...": the report names the file
+        rep.problems.append(Problem(rel, str(e).removeprefix(f"{path} ")))
+        return None
 
 
 def _note_leftovers(root: Path, ds: Dataset, rep: Report) -> None:

@@ -13,14 +13,19 @@ since the record existed holds ``trained_on`` (the loop delay and finger of its 
 
 Loading never runs code from the file: every ``torch.load`` here uses ``weights_only=True``, so a
 file that holds other Python objects (a crafted pickle) is refused with a
-:class:`~strawpush.core.errors.DatasetError` naming it, before anything in it runs.
+:class:`~strawpush.core.errors.DatasetError` naming it, before anything in it runs. Every loader
+reads through :func:`read_checkpoint`, which also refuses weights or a config that are not
+finite numbers (NaN or inf in any tensor of the ``state_dict``, or any number of the config),
+naming the file and the first such tensor or key.
 """
 
 from __future__ import annotations
 
+import math
 import os
 import pickle
 import re
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -106,7 +111,37 @@ def read_checkpoint(path: Path | str, expected_model: str | None = None) -> dict
             f"{path} holds a {ck['model']!r} model, not a {expected_model!r} one; load it as a "
             f"{ck['model']!r} model or use another checkpoint"
         )
+    why = _not_finite(ck["state_dict"], ck["config"])
+    if why:
+        raise DatasetError(f"{path}: {why}; only finite weights and settings are loaded")
     return ck
+
+
+def _numbers(obj: Any, at: str = "") -> Iterator[tuple[str, float]]:
+    """(key path, value) of every float in a JSON-like config: ``fractions[1]``, ``a.b``."""
+    if isinstance(obj, float):
+        yield at, obj
+    elif isinstance(obj, dict):
+        for k, v in obj.items():
+            yield from _numbers(v, f"{at}.{k}" if at else str(k))
+    elif isinstance(obj, (list, tuple)):
+        for i, v in enumerate(obj):
+            yield from _numbers(v, f"{at}[{i}]")
+
+
+def _not_finite(state: Any, cfg: Any) -> str | None:
+    """The first tensor of ``state`` holding NaN or inf, or number of ``cfg`` that is one, in
+    words (None: all finite)."""
+    for k, v in state.items() if isinstance(state, dict) else ():
+        if isinstance(v, torch.Tensor) and (v.is_floating_point() or v.is_complex()):
+            bad = v[~torch.isfinite(v)]
+            if bad.numel():
+                what = "NaN" if torch.isnan(bad).any() else "inf"
+                return f"tensor {k!r} holds {what} ({bad.numel()} of {v.numel()} values)"
+    for k, x in _numbers(cfg):
+        if not math.isfinite(x):
+            return f"config key {k!r} is {x}"
+    return None
 
 
 def read_trained_on(weights: Path | str | None, model: str) -> dict | None:

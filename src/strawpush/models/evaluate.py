@@ -1,14 +1,20 @@
-"""Evaluating a trained model on the held-out test split (``strawpush evaluate clm|tfm``)."""
+"""Evaluating a trained model on the held-out test split (``strawpush evaluate clm|tfm``).
+
+An evaluation whose figures are not all finite numbers (a model whose outputs overflow) is a
+failure, not a result: :func:`evaluate_run` raises a DatasetError naming them (the CLI exits 2)
+and writes no ``json_out``.
+"""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import torch
 
-from strawpush.core.errors import ConfigError
+from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.core.files import check_out_file, make_dir, refuse_inside, write_json_atomic
 from strawpush.models.checkpoints import load_checkpoint
 from strawpush.models.tasks import get_task
@@ -54,6 +60,13 @@ def evaluate_run(
     model = model.to(dev)
     with torch.no_grad():
         figures = task.evaluate(model, dirs, cfg, od)
+    bad = [f"{k} = {v}" for k, v in _flat(figures) if isinstance(v, float) and not math.isfinite(v)]
+    if bad:
+        raise DatasetError(
+            f"evaluating {run} gave figures that are not finite numbers ({', '.join(bad[:3])}"
+            f"{', ...' if len(bad) > 3 else ''}): the model's outputs are not finite numbers; "
+            "no --json written"
+        )
     res = {"model": model_name, "run": str(run), "data": [str(d) for d in dirs], **figures}
     if json_out is not None:
         write_json_atomic(json_out, res)
