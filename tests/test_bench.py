@@ -338,3 +338,15 @@ def test_bench_variant_is_recorded_and_refused_on_resume(tmp_path, capsys):
     assert main(["bench", "--variant", "stem_wobbly", "--out", str(tmp_path / "c")]) == 2
     err = capsys.readouterr().err
     assert "unknown variant" in err and err.rstrip().endswith("(--variant)")
+
+
+def test_a_plot_title_names_the_loop_and_the_camera():
+    from strawpush.bench.report import _loop_words
+    from strawpush.core.delays import PROFILES
+    from strawpush.sim.camera import PROFILES as CAMERAS
+
+    assert _loop_words([{}]) == "loop ideal; camera ideal"
+    lab = {"delay": PROFILES["lab"].to_dict(), "camera": CAMERAS["real"].to_dict()}
+    assert _loop_words([lab]) == "loop lab; camera real"
+    custom = _loop_words([{"delay": {"sensing_frames": 3}}])
+    assert custom == "loop custom (sensing 3, compute 0 frames); camera ideal"

@@ -20,7 +20,9 @@ from typing import Any
 import numpy as np
 
 from strawpush.control.registry import PRIVILEGED, controller_entry, is_privileged
+from strawpush.core.delays import delay_from, profile_of
 from strawpush.core.files import write_json_atomic
+from strawpush.sim.camera import camera_from
 
 __all__ = [
     "METRICS",
@@ -174,8 +176,18 @@ def write_csv(path: Path, records: Sequence[dict]) -> None:
     os.replace(tmp, path)
 
 
+def _loop_words(records: Sequence[dict]) -> str:
+    """The loop and the camera the trials ran under, for a plot's title."""
+    r = records[0] if records else {}
+    d = delay_from(r.get("delay"))
+    cam = camera_from(r["camera"]).name if r.get("camera") else "ideal"
+    loop = profile_of(d) or f"custom ({d.describe()})"  # a profile by its name (docs/delays.md)
+    return f"loop {loop}; camera {cam}"
+
+
 def plot_case(path: Path, case: str, records: Sequence[dict]) -> None:
-    """Stem location (ground truth, solid; CLM, dotted) and residual rate over time, trial 0."""
+    """Stem location (ground truth, solid; CLM, dotted) and residual rate over time, trial 0;
+    the title names the case, the trial, the loop and the camera."""
     import matplotlib  # optional plots: only a finished run's figures need it
 
     matplotlib.use("Agg")
@@ -199,7 +211,12 @@ def plot_case(path: Path, case: str, records: Sequence[dict]) -> None:
     if ref is not None:
         a1.axhline(ref, color="k", lw=0.8, ls="--", label="reference contact")
     a1.set_ylabel("stem location [mm from lens]")
-    a1.set_title(f"{case}: stem location (solid: simulator, dotted: CLM)")
+    trial = records[0]["trial"] if records else 0
+    a1.set_title(
+        f"{case}, trial {trial}: stem location (solid: simulator, dotted: CLM)\n"
+        f"{_loop_words(records)}",
+        fontsize=9,
+    )
     a1.legend(fontsize=8, loc="best")
     a1.grid(alpha=0.3)
     a2.set_ylabel("residual rate a_res [rad/s]")
