@@ -138,7 +138,9 @@ def _plot(
         ax.set_title(case.split("/", 1)[1].replace("/", " "))
         ax.set_xlabel("sensing delay [frames of 1/60 s]")
         ax.grid(alpha=0.3)
-        ax.set_ylim(bottom=0)
+    # every line in view, the open-loop ones included (the axes share y)
+    top = max([*ol.values(), *(m + sd for pts in series.values() for _, m, sd in pts)])
+    axes[0].set_ylim(0.0, 1.08 * top)
     axes[0].set_ylabel("max displacement [mm] (ground truth)")
     axes[0].legend(fontsize=8, loc="upper left")
     fig.suptitle(
