@@ -142,13 +142,14 @@ def _plot(
     top = max([*ol.values(), *(m + sd for pts in series.values() for _, m, sd in pts)])
     axes[0].set_ylim(0.0, 1.08 * top)
     axes[0].set_ylabel("max displacement [mm] (ground truth)")
-    axes[0].legend(fontsize=8, loc="upper left")
+    handles, labels = axes[0].get_legend_handles_labels()  # below the plots: no line hidden
+    fig.legend(handles, labels, fontsize=8, loc="lower center", ncol=len(labels))
     fig.suptitle(
         f"Max stem displacement vs sensing delay (compute delay {compute} frames; "
         f"{trials} trials per point, mean ± std)",
         fontsize=10,
     )
-    fig.tight_layout()
+    fig.tight_layout(rect=(0.0, 0.08, 1.0, 1.0))
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)
