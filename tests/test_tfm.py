@@ -368,3 +368,15 @@ def test_subpixel_decoder_equals_upsample_then_conv():
         fast = m.decode(h, gains, x, prev, m.subpixel_dec2())
     torch.testing.assert_close(fast, plain, atol=1e-6, rtol=0)
     assert (plain - x[:, None]).abs().max() > 1e-3  # the residual path is really exercised
+
+
+def test_the_strip_labels_its_rows_and_columns():
+    from strawpush.models.tfm_eval import STRIP_ROWS, _labelled
+
+    img = np.zeros((2 * (4 * 64 + 3), 2 * (66 + 65 * 3), 3), np.uint8)  # one window, horizon 3
+    out = _labelled(img, [7], 3, 4.0)
+    assert out.shape[0] > img.shape[0] and out.shape[1] > img.shape[1]
+    margin, header = out[26:, :190], out[:26, 190:]
+    assert margin.max() == 255 and header.max() == 255  # text in the label column and header
+    for r in range(len(STRIP_ROWS)):  # a label beside each row of the window
+        assert out[26 + 128 * r + 55 : 26 + 128 * r + 75, :190].max() == 255, r

@@ -175,9 +175,14 @@ def table(res: dict) -> str:
     return "\n".join(lines)
 
 
+#: the strip's row labels, per window (the difference rows scaled by the strip's gain)
+STRIP_ROWS = ("true frames", "TFM prediction", "|TFM - true| x{g:g}", "|copy-last - true| x{g:g}")
+
+
 def write_strip(model: TFM, ds: Any, windows: Sequence[int], path: Path, gain: float = 4.0) -> Path:
     """PNG: per window, rows of true frames t+1..t+H, predicted frames, |pred - true| x gain
-    and |last - true| x gain (the copy-last error), with the last context frame on the left."""
+    and |last - true| x gain (the copy-last error), with the last context frame on the left;
+    every row and column labelled (:data:`STRIP_ROWS`, ``t`` .. ``t+H``)."""
     c = ds.context
     rows = []
     for i in windows:
@@ -204,8 +209,31 @@ def write_strip(model: TFM, ds: Any, windows: Sequence[int], path: Path, gain: f
             rows.append(row)
         rows.append(torch.ones(3, 3, rows[-1].shape[2]))
     img8 = (torch.cat(rows, 1).permute(1, 2, 0).numpy() * 255).round().astype(np.uint8)
-    img = cv2.resize(img8, None, fx=2, fy=2, interpolation=cv2.INTER_NEAREST)
+    img = _labelled(cv2.resize(img8, None, fx=2, fy=2, interpolation=cv2.INTER_NEAREST),
+                    windows, ds.horizon if hasattr(ds, "horizon") else len(fut), gain)  # fmt: skip
     path.parent.mkdir(parents=True, exist_ok=True)
     if not cv2.imwrite(str(path), img):
         raise DatasetError(f"cannot write {path}")
     return path
+
+
+def _labelled(img: np.ndarray, windows: Sequence[int], horizon: int, gain: float) -> np.ndarray:
+    """The 2x strip with a column header (``t (last context)``, ``t+1`` ..) and row labels."""
+    left, top, white = 190, 26, (255, 255, 255)
+    out = np.zeros((img.shape[0] + top, img.shape[1] + left, 3), np.uint8)
+    out[top:, left:] = img
+    font = cv2.FONT_HERSHEY_SIMPLEX
+
+    def put(text: str, x: int, y: int) -> None:
+        cv2.putText(out, text, (x, y), font, 0.42, white, 1, cv2.LINE_AA)
+
+    put("t (last context)", left + 2, 18)
+    for j in range(horizon):
+        put(f"t+{j + 1}", left + 2 * (66 + 65 * j) + 44, 18)
+    block = 2 * (4 * 64 + 3)
+    for w, i in enumerate(windows):
+        y0 = top + w * block
+        put(f"window {i}", 6, y0 + 16)
+        for r, name in enumerate(STRIP_ROWS):
+            put(name.format(g=gain), 6, y0 + 128 * r + 70)
+    return out
