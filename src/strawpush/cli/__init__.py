@@ -13,6 +13,7 @@ prints them with the command's flag. A :class:`~strawpush.core.errors.TrainingCo
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
 import sys
 import warnings
@@ -130,6 +131,15 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"strawpush {args.command}: error: this command needs {e.name}, which is not "
             f"installed; install it with: {how}",
+            file=sys.stderr,
+        )
+        return 2
+    except OSError as e:  # a path the checks did not see (inputs too): one line, not a traceback
+        if e.errno != errno.ENAMETOOLONG:
+            raise
+        print(
+            f"strawpush {args.command}: error: {e.filename}: a name in this path is too long "
+            "(a file or folder name has at most 255 bytes)",
             file=sys.stderr,
         )
         return 2

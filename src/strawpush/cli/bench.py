@@ -8,7 +8,13 @@ from pathlib import Path
 
 from strawpush.bench.experiments import TABLES
 from strawpush.bench.run import bench_config, parse_settings, run_bench
-from strawpush.cli.common import add_parallel_arguments, backend_of, controllers, positive_int
+from strawpush.cli.common import (
+    add_parallel_arguments,
+    backend_of,
+    check_seed,
+    controllers,
+    positive_int,
+)
 from strawpush.cli.common import tables as table_list
 from strawpush.cli.common import zones as zone_list
 from strawpush.core.errors import DatasetError
@@ -75,6 +81,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    check_seed(args.seed)
     # the copies go outside the benchmark folder, which is read on resume (OUT/trials/*.json)
     for param in ("json", "csv"):
         refuse_inside(getattr(args, param), args.out, param=param)

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from strawpush.core import constants as C
+from strawpush.core.files import check_out_file
 from strawpush.scene.asset import write_default_asset
 
 __all__ = ["register", "run"]
@@ -18,6 +19,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    check_out_file(args.out, "out")
     path = write_default_asset(args.out or C.DEFAULT_SCENE_XML)
     print(f"wrote {path}")
     return 0

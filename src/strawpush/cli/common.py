@@ -8,12 +8,14 @@ from pathlib import Path
 from typing import TypeVar
 
 from strawpush.bench.trials import controller_list, table_list
+from strawpush.core.config import check_int
 from strawpush.core.errors import ConfigError
 from strawpush.core.files import write_json_atomic
 from strawpush.core.ray_backend import RAY_INSTALL_HINT
 from strawpush.task.finger import FINGER_DEFAULTS
 
 __all__ = [
+    "MAX_SEED",
     "MAX_WORKERS",
     "add_finger_arguments",
     "add_parallel_arguments",
@@ -22,6 +24,7 @@ __all__ = [
     "backend_of",
     "bounded_float",
     "bounded_int",
+    "check_seed",
     "controllers",
     "positive_int",
     "tables",
@@ -35,6 +38,13 @@ T = TypeVar("T")
 
 #: the most worker processes (or Ray tasks at once) a command may ask for
 MAX_WORKERS = 4096
+#: the largest ``--seed`` (NumPy's legacy seeds end there; a negative one is refused)
+MAX_SEED = 2**32 - 1
+
+
+def check_seed(seed: int) -> int:
+    """``--seed``: an integer in [0, MAX_SEED], else a ConfigError naming ``seed``."""
+    return check_int("seed", seed, 0, MAX_SEED)
 
 
 def positive_int(s: str) -> int:

@@ -19,6 +19,7 @@ from strawpush.cli.common import add_finger_arguments
 from strawpush.cli.common import zones as zones_list
 from strawpush.collect.calibration import calibration_plan, record_calibration
 from strawpush.collect.record import record
+from strawpush.core.config import check_int
 from strawpush.core.delays import PROFILES, delay_from
 from strawpush.core.errors import ConfigError, ControllerError, StrawpushError
 from strawpush.data.replay import read_episode
@@ -54,7 +55,12 @@ def _zones(s: str) -> tuple[int, ...]:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, required=True, help="dataset folder (created or resumed)")
     p.add_argument("--episodes", type=int, default=1, help="number of episodes (default 1)")
-    p.add_argument("--robot", choices=sorted(DEVICE_PAIRS), default="sim", help="default sim")
+    p.add_argument(
+        "--robot",
+        choices=sorted(DEVICE_PAIRS),
+        default=None,
+        help="default sim (franka with --calibration); another robot's options are refused",
+    )
     p.add_argument(
         "--sensor",
         choices=sorted({s for v in DEVICE_PAIRS.values() for s in v}),
@@ -144,7 +150,7 @@ def _sim_rig(args: argparse.Namespace, file: dict[str, dict]) -> SimRig:
 
 def rig_from_args(args: argparse.Namespace, backend: Any = None) -> Rig:
     """The rig the command line (and its config file) describes; errors say what is allowed."""
-    robot = args.robot
+    robot = args.robot or "sim"
     sensor = args.sensor or DEFAULT_SENSOR[robot]
     if sensor not in DEVICE_PAIRS[robot]:
         pairs = ", ".join(f"--robot {r} --sensor {s}" for r, ss in DEVICE_PAIRS.items() for s in ss)
@@ -244,11 +250,34 @@ def _refuse_delay(args: argparse.Namespace) -> None:
     )
 
 
+#: each robot's own options (parser destinations), refused with another robot
+_ROBOT_OPTIONS = {
+    "sim": ("trajectory", "zones", "scene", "direction", "distance", "duration", "seed", "noise"),
+    "replay": ("replay", "episode"),
+    "franka": ("yes", "calibration"),
+}
+
+
+def _robot(args: argparse.Namespace) -> str:
+    """The robot (default sim, franka with --calibration); ConfigError when an option of
+    another robot is given (it would be ignored)."""
+    robot = args.robot or ("franka" if getattr(args, "calibration", False) else "sim")
+    for owner, dests in _ROBOT_OPTIONS.items():
+        given = [d for d in dests if getattr(args, d, None) not in (None, False)]
+        if given and owner != robot:
+            raise ConfigError(
+                f"--{given[0]} is an option of --robot {owner} and cannot run with --robot "
+                f"{robot}; leave it out or use --robot {owner}",
+                param=given[0],
+            )
+    return robot
+
+
 def run(args: argparse.Namespace) -> int:
+    args.robot = _robot(args)
     _refuse_delay(args)
-    threads = getattr(args, "threads", 1)
-    if threads < 1:
-        raise ConfigError(f"threads must be >= 1, got {threads}", param="threads")
+    # models.train_runtime.MAX_THREADS, as train and latency (importing it would load torch)
+    threads = check_int("threads", getattr(args, "threads", 1), 1, 256)
     if args.controller in ("pd", "dfpc"):
         import torch  # the models' thread pool: a sim-only recording must not load torch
 

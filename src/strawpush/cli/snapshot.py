@@ -9,7 +9,7 @@ import cv2
 import mujoco
 
 from strawpush.cli.common import bounded_float, bounded_int
-from strawpush.core.errors import StrawpushError
+from strawpush.core.errors import ConfigError, StrawpushError
 from strawpush.core.files import check_out_file, make_dir
 from strawpush.core.gl import require_offscreen_gl
 from strawpush.task.push import PushTask, TaskOptions
@@ -34,6 +34,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.out.suffix.lower() not in (".png", ".jpg", ".jpeg"):
+        raise ConfigError(
+            f"out {args.out} must be a .png or .jpg (.jpeg) file, got {args.out.suffix or 'none'}",
+            param="out",
+        )
     check_out_file(args.out, "out")
     require_offscreen_gl("strawpush snapshot")
     task = PushTask(TaskOptions(scene=args.scene))

@@ -6,12 +6,20 @@ import argparse
 from pathlib import Path
 
 from strawpush.bench.experiments import BenchConfig
+from strawpush.bench.report import METRICS
 from strawpush.bench.sweep import run_sweep, sweep_points
-from strawpush.cli.common import add_parallel_arguments, argument_type, backend_of, positive_int
+from strawpush.cli.common import (
+    add_parallel_arguments,
+    argument_type,
+    backend_of,
+    check_seed,
+    positive_int,
+)
 from strawpush.cli.common import tables as table_list
 from strawpush.cli.common import zones as zone_list
 from strawpush.control.registry import controller_entry
 from strawpush.core.delays import delay_from
+from strawpush.core.errors import ConfigError
 
 __all__ = ["register", "run"]
 
@@ -65,7 +73,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(handler=run)
 
 
+#: what ``--objective`` may rank by: a benchmark metric (the mean of its ground truth, gt_*)
+OBJECTIVES = (*(k for k, _, _ in METRICS), "compute_ms_median")
+
+
 def run(args: argparse.Namespace) -> int:
+    check_seed(args.seed)
+    if args.objective not in OBJECTIVES:
+        raise ConfigError(
+            f"objective must be one of {', '.join(OBJECTIVES)}, got {args.objective!r}",
+            param="objective",
+        )
     pts = sweep_points(
         args.grids, args.ranges, args.n_random, args.fixed, args.couple, seed=args.seed
     )

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from strawpush.core.config import parse_assignment
+from strawpush.core.errors import ConfigError
 from strawpush.models.tasks import TASKS, get_task
 
 __all__ = ["parse_set", "register"]
@@ -83,9 +84,23 @@ def parse_set(items: Sequence[str]) -> dict[str, Any]:
     return dict(parse_assignment(item, "set", "key=value") for item in items or ())
 
 
+def _refuse_repeated(data: Sequence[Path]) -> None:
+    """ConfigError naming ``data`` when a folder is given twice (symlinks resolved)."""
+    seen: dict[Path, Path] = {}
+    for d in data:
+        r = d.expanduser().resolve()
+        if r in seen:
+            raise ConfigError(
+                f"data {d} is given twice (as {seen[r]} too); give each dataset folder once",
+                param="data",
+            )
+        seen[r] = d
+
+
 def main_train(args: argparse.Namespace) -> int:
     from strawpush.models.train import train  # the trainer: torch loads with it
 
+    _refuse_repeated(args.data)
     task = get_task(args.model)
     overrides = parse_set(args.set)
     for k in ("epochs", "batch", "lr", "patience", "seed"):

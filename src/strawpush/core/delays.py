@@ -189,6 +189,11 @@ def _from_text(spec: str) -> DelayConfig:
                 f",key=value overrides (lab,compute_frames=4), got {spec!r}",
                 param="delay",
             )
+        if key.strip() in fields:
+            raise ConfigError(
+                f"delay key {key.strip()} is given twice in {spec!r}; give each key once",
+                param="delay",
+            )
         fields[key.strip()] = _parse_value(value)
     return delay_from(fields)
 

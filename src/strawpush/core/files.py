@@ -5,8 +5,11 @@ device or a folder is refused before it is read, :func:`not_regular`). Outputs a
 to write are checked before anything runs: :func:`refuse_inside`
 (an output may not point into a folder or onto a file the command reads, so it cannot
 overwrite its own input), :func:`check_out_file` (a file path, not a folder) and
-:func:`make_dir` (an output folder that can be created). Their errors name the parameter
-(:class:`~strawpush.core.errors.ConfigError` ``.param``), so the CLI prints the flag.
+:func:`make_dir` (an output folder that can be created); both refuse a name longer than a file
+name may be and a path inside any strawpush dataset, training run or benchmark folder
+(:func:`refuse_foreign`: a command may write beside them, never into them). Their errors name
+the parameter (:class:`~strawpush.core.errors.ConfigError` ``.param``), so the CLI prints the
+flag.
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ __all__ = [
     "plain",
     "read_json",
     "read_text_file",
+    "refuse_foreign",
     "refuse_inside",
     "write_json_atomic",
 ]
@@ -151,12 +155,60 @@ def refuse_inside(out: Path | str | None, *inputs: Path | str | None, param: str
             )
 
 
+#: the most bytes one file or folder name may have (NAME_MAX of Linux, macOS and Windows)
+NAME_MAX = 255
+#: files that mark a folder as a strawpush run (besides a dataset's meta/info.json)
+_RUN_MARKS = {
+    "best.pt": "training run",
+    "last.pt": "training run",
+    "bench_config.json": "benchmark",
+}
+
+
+def _kind_of(folder: Path) -> str | None:
+    """``"dataset"``, ``"training run"`` or ``"benchmark"`` when ``folder`` is a strawpush one."""
+    info = folder / "meta" / "info.json"
+    try:
+        if info.is_file() and json.loads(read_text_file(info, 1 << 20))["format"] == (
+            "strawpush-dataset"
+        ):
+            return "dataset"
+    except (DatasetError, ValueError, TypeError, KeyError, RecursionError):
+        pass  # a foreign or damaged info.json: not a dataset
+    return next((k for name, k in _RUN_MARKS.items() if (folder / name).is_file()), None)
+
+
+def refuse_foreign(out: Path | str, param: str) -> None:
+    """ConfigError naming ``param`` when a name in ``out`` is longer than :data:`NAME_MAX`
+    bytes, or when a folder above ``out`` (its parent and up, symlinks resolved) is a strawpush
+    dataset (``meta/info.json`` of format ``strawpush-dataset``), training run (``best.pt`` or
+    ``last.pt``) or benchmark folder (``bench_config.json``): an output written there would
+    overwrite what another command made. ``out`` itself may be one (a run resumed)."""
+    for part in Path(out).parts:
+        if len(os.fsencode(part)) > NAME_MAX:
+            raise ConfigError(
+                f"{param} {out}: the name {part[:16]}... is {len(os.fsencode(part))} bytes long, "
+                f"too long (a file or folder name has at most {NAME_MAX})",
+                param=param,
+            )
+    for folder in _resolved(out).parents:
+        kind = _kind_of(folder)
+        if kind:
+            raise ConfigError(
+                f"{param} {out} points inside {folder}, a strawpush {kind} folder; refusing to "
+                "overwrite it: write it outside (nothing was written)",
+                param=param,
+            )
+
+
 def check_out_file(path: Path | str | None, param: str) -> None:
-    """ConfigError naming ``param`` when the output file ``path`` is an existing folder or
-    has a file where one of its folders should be (``None``: nothing to check)."""
+    """ConfigError naming ``param`` when the output file ``path`` is an existing folder, has a
+    file where one of its folders should be, or may not be written (:func:`refuse_foreign`;
+    ``None``: nothing to check)."""
     if path is None:
         return
     p = Path(path)
+    refuse_foreign(p, param)
     if p.is_dir():
         raise ConfigError(f"{param} {p} is a folder; give a file path", param=param)
     for parent in p.parents:
@@ -168,8 +220,10 @@ def check_out_file(path: Path | str | None, param: str) -> None:
 
 def make_dir(path: Path | str, param: str = "out") -> Path:
     """Create the output folder ``path`` (and its parents) if needed; ConfigError naming
-    ``param`` and the path when it is a file or cannot be created (read-only parent, ...)."""
+    ``param`` and the path when it is a file, cannot be created (read-only parent, ...) or may
+    not be written (:func:`refuse_foreign`)."""
     p = Path(path)
+    refuse_foreign(p, param)
     if p.exists() and not p.is_dir():
         raise ConfigError(f"{param} {p} is a file, not a folder", param=param)
     try:
