@@ -24,10 +24,11 @@ def test_demo_writes_pictures_and_a_summary(tmp_path, capsys):
     assert sheet is not None and plot is not None
     # one zone: a row of frames and a row of differences, 8 frames of 64 px scaled x3
     assert sheet.shape == (2 * 64 * 3, 8 * 64 * 3, 3)
-    # the difference row is black before contact and lit after it
+    # the difference row is black before contact (below its label) and lit after it
     diff_row = sheet[192:, :, :]
-    assert diff_row[:, :192].max() == 0
-    assert diff_row[:, -192:].max() > 100
+    assert diff_row[:, :192].max() == 255  # the label
+    assert diff_row[16:, :192].max() == 0
+    assert diff_row[16:, -192:].max() > 100
     summary = json.loads((tmp_path / "summary.json").read_text())
     z = summary["zones"]["2"]
     assert z["max_displacement_frac"] >= 0.2

@@ -84,7 +84,8 @@ def _label(img: np.ndarray, text: str) -> np.ndarray:
 
 
 def contact_sheet(records: dict[int, PushRecord], n_cols: int = 8, scale: int = 3) -> np.ndarray:
-    """Grid of tactile frames (and their differences from the reference) over each push."""
+    """Grid of tactile frames over each push, each labelled with its zone, time and the stem's
+    location, and under each row their differences from the reference (x4, labelled)."""
     rows = []
     for zone, rec in records.items():
         imgs = rec["images"]
@@ -98,7 +99,8 @@ def contact_sheet(records: dict[int, PushRecord], n_cols: int = 8, scale: int = 
             top.append(_label(big, txt))
             diff = cv2.absdiff(imgs[i], rec["reference"])
             diff = np.clip(diff.astype(np.int32) * 4, 0, 255).astype(np.uint8)
-            bot.append(cv2.resize(diff, None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST))
+            big = cv2.resize(diff, None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST)
+            bot.append(_label(big, f"z{zone} |frame - reference| x4"))
         rows.append(np.concatenate(top, axis=1))
         rows.append(np.concatenate(bot, axis=1))
     return np.concatenate(rows, axis=0)
