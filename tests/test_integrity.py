@@ -13,6 +13,7 @@ import shutil
 import struct
 import time
 import tracemalloc
+import types
 from pathlib import Path
 
 import h5py
@@ -299,6 +300,9 @@ def test_a_large_valid_count_starts_at_once_in_bounded_memory(tmp_path, monkeypa
         raise _Stop
 
     monkeypatch.setattr(generate_push, "_run_one", first_episode)
+    # a disk that holds them all (a smaller one is refused up front: tests/test_fs_errors.py)
+    plenty = types.SimpleNamespace(total=10**16, used=0, free=10**15)
+    monkeypatch.setattr(generate_push.shutil, "disk_usage", lambda p: plenty)
     ds = Dataset.create(tmp_path / "x", "push", {})
     todo = ds.pending(MAX_ITEMS)
     assert len(todo) == MAX_ITEMS and next(iter(todo)) == 0

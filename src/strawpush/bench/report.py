@@ -21,7 +21,7 @@ import numpy as np
 
 from strawpush.control.registry import PRIVILEGED, controller_entry, is_privileged
 from strawpush.core.delays import delay_from, profile_of
-from strawpush.core.files import write_json_atomic
+from strawpush.core.files import remove_temp, write_json_atomic
 from strawpush.sim.camera import camera_from
 
 __all__ = [
@@ -225,9 +225,14 @@ def plot_case(path: Path, case: str, records: Sequence[dict]) -> None:
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.stem + ".tmp.png")
-    fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    os.replace(tmp, path)
+    try:
+        fig.savefig(tmp, dpi=110)
+        os.replace(tmp, path)
+    except BaseException:  # a full disk: no half-written temporary png is left behind
+        remove_temp(tmp)
+        raise
+    finally:
+        plt.close(fig)
 
 
 def _add_table_two_linear(records: list[dict], tables: Sequence[str]) -> list[dict]:

@@ -110,6 +110,17 @@ def _condition_printer(command: str) -> Any:
     return show
 
 
+#: filesystem errors :func:`main` prints as one line (what was wrong and what to do), by errno
+_FS_ERRORS = {
+    errno.ENAMETOOLONG: "a name in this path is too long (a file or folder name has at most "
+    "255 bytes)",
+    errno.EROFS: "the filesystem is read-only; write the output to a writable folder",
+    errno.ENOSPC: "no space left on the disk; free some space or write to another disk",
+    errno.EDQUOT: "the disk quota is exceeded; free some space or write to another disk",
+    errno.EACCES: "permission denied; use a path you may read (inputs) or write (outputs)",
+}
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -135,13 +146,11 @@ def main(argv: list[str] | None = None) -> int:
         )
         return 2
     except OSError as e:  # a path the checks did not see (inputs too): one line, not a traceback
-        if e.errno != errno.ENAMETOOLONG:
+        why = _FS_ERRORS.get(e.errno or 0)
+        if why is None:
             raise
-        print(
-            f"strawpush {args.command}: error: {e.filename}: a name in this path is too long "
-            "(a file or folder name has at most 255 bytes)",
-            file=sys.stderr,
-        )
+        where = f"{e.filename}: " if e.filename else ""
+        print(f"strawpush {args.command}: error: {where}{why}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"strawpush {args.command}: interrupted", file=sys.stderr)

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import shutil
 import socket
 import time
 from dataclasses import dataclass
@@ -281,6 +282,39 @@ def _run_one(index: int) -> dict[str, Any]:
     }
 
 
+#: disk estimate of one episode, with a margin: docs/dataset.md measured 969 and 1,029 bytes per
+#: 64x64x3 frame (gzip) and 650 frames/s at 4.6 episodes/s, i.e. about 141 frames per episode
+EST_BYTES_PER_FRAME = 1100
+EST_FRAMES_PER_EPISODE = 141
+
+
+def _check_disk(out: Path, episodes: int) -> None:
+    """ConfigError (``episodes``) when the episodes still to do in ``out`` (all of them in a new
+    folder) would not fit in the free space of its disk (that of its nearest existing folder),
+    estimated at :data:`EST_BYTES_PER_FRAME` x :data:`EST_FRAMES_PER_EPISODE` each. Checked
+    before anything is written."""
+    todo = episodes
+    if (out / "meta" / "info.json").is_file():  # resumed: only what is left
+        try:
+            todo = len(Dataset.open(out).pending(episodes))
+        except DatasetError:
+            return  # Dataset.create says what is wrong with the folder
+    need = todo * EST_FRAMES_PER_EPISODE * EST_BYTES_PER_FRAME
+    where = next((p for p in (out.absolute(), *out.absolute().parents) if p.is_dir()), None)
+    if where is None or need == 0:
+        return  # Dataset.create says what is wrong with the path
+    free = shutil.disk_usage(where).free
+    if need > free:
+        raise ConfigError(
+            f"episodes: {todo} episodes to do need about {need / 1e9:.1f} GB "
+            f"({EST_FRAMES_PER_EPISODE} frames x {EST_BYTES_PER_FRAME} bytes each), more than the "
+            f"{free / 1e9:.1f} GB free on the disk of {where}; ask for at most "
+            f"{episodes - todo + free // (EST_FRAMES_PER_EPISODE * EST_BYTES_PER_FRAME)} episodes "
+            "or write to a disk with more space (nothing was written)",
+            param="episodes",
+        )
+
+
 def generate(
     out: Path | str,
     episodes: int,
@@ -302,6 +336,7 @@ def generate(
     if backend == "local" and workers is None:
         workers = 1
     check_backend(backend, workers)
+    _check_disk(Path(out), episodes)
     ds = Dataset.create(out, "push", cfg.to_json(), fps=TACTILE_FPS)
     corrupt = ds.set_aside_corrupt()  # damaged episode files are redone
     todo = ds.pending(episodes)  # lazy: nothing of size `episodes` is built here

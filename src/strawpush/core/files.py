@@ -33,6 +33,7 @@ __all__ = [
     "read_text_file",
     "refuse_foreign",
     "refuse_inside",
+    "remove_temp",
     "write_json_atomic",
 ]
 
@@ -52,6 +53,17 @@ def plain(obj: Any) -> Any:
     return obj
 
 
+def remove_temp(path: Path | str) -> bool:
+    """Remove the temporary file ``path`` if it is there; never raises (the one place that
+    cleans up a temporary file): on a read-only or failing filesystem the cleanup must not hide
+    the error that caused it. True when it is gone (or was never there)."""
+    try:
+        Path(path).unlink(missing_ok=True)
+    except OSError:
+        return False
+    return True
+
+
 def write_json_atomic(path: Path | str, obj: Any, indent: int = 2) -> None:
     """Write ``obj`` as indented JSON to ``path`` via a flushed temporary file and a rename,
     so the file is either the old one or the whole new one. DatasetError (naming ``path``)
@@ -69,7 +81,7 @@ def write_json_atomic(path: Path | str, obj: Any, indent: int = 2) -> None:
             os.fsync(f.fileno())
         os.replace(tmp, path)
     except OSError as e:
-        tmp.unlink(missing_ok=True)
+        remove_temp(tmp)
         raise DatasetError(f"could not write {path}: {e.strerror or e}") from e
 
 

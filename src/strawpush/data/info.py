@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from strawpush.core.errors import DatasetError
+from strawpush.core.files import remove_temp
 from strawpush.data.store import Dataset, read_h5
 from strawpush.data.validate import short_list
 from strawpush.scene.finger import FingerGeometry, zone_of
@@ -300,6 +301,6 @@ def save_hist(inf: dict, path: Path | str) -> Path:
         fig.savefig(tmp, format="png")
         os.replace(tmp, path)
     except OSError as e:
-        tmp.unlink(missing_ok=True)
+        remove_temp(tmp)
         raise DatasetError(f"could not write {path}: {e}") from e
     return path

@@ -23,7 +23,7 @@ import numpy as np
 
 from strawpush import __version__
 from strawpush.core.errors import DatasetError
-from strawpush.core.files import plain, read_text_file, write_json_atomic
+from strawpush.core.files import plain, read_text_file, remove_temp, write_json_atomic
 from strawpush.data.integrity import name_index, verify_item
 from strawpush.data.itemfile import canonical_json, read_h5, write_h5_atomic
 from strawpush.data.schema import (
@@ -239,12 +239,13 @@ class Dataset:
         return moved
 
     def cleanup_partial(self) -> list[Path]:
-        """Remove ``.tmp`` files left by an interrupted run; returns what was removed."""
+        """Remove ``.tmp`` files left by an interrupted run; returns what was removed (one that
+        cannot be removed, on a read-only disk, is left: it is never read as an item)."""
         removed = []
         for folder in (self.item_dir, self.root / "meta"):
             for p in folder.glob("*.tmp"):
-                p.unlink(missing_ok=True)
-                removed.append(p)
+                if remove_temp(p):
+                    removed.append(p)
         return removed
 
     def write_item(self, index: int, arrays: dict[str, np.ndarray], attrs: dict) -> int:

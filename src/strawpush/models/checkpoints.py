@@ -33,7 +33,7 @@ import torch
 
 from strawpush import __version__
 from strawpush.core.errors import ConfigError, DatasetError
-from strawpush.core.files import plain
+from strawpush.core.files import plain, remove_temp
 from strawpush.models.tasks import get_task
 from strawpush.models.weights import weights_path
 
@@ -62,9 +62,12 @@ def save_atomic(obj: dict, path: Path) -> None:
         with open(tmp, "rb+") as fh:
             os.fsync(fh.fileno())
         os.replace(tmp, path)
-    except OSError as e:
-        tmp.unlink(missing_ok=True)
-        raise DatasetError(f"could not write checkpoint {path}: {e}") from e
+    except BaseException as e:  # a full disk, an interrupt: no temporary file is left behind
+        remove_temp(tmp)
+        if isinstance(e, (OSError, RuntimeError)):  # torch's writer reports a full disk so
+            why = e.strerror if isinstance(e, OSError) and e.strerror else str(e).splitlines()[0]
+            raise DatasetError(f"could not write checkpoint {path}: {why}") from e
+        raise
 
 
 def _load_plain(path: Path) -> Any:

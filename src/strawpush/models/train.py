@@ -39,6 +39,7 @@ from typing import Any
 import torch
 from tqdm import tqdm
 
+from strawpush.core import files
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.core.files import make_dir, plain, refuse_inside, write_json_atomic
 from strawpush.models.checkpoints import (
@@ -362,7 +363,7 @@ def train(
     task.check_data([Path(d) for d in cfg["data"]], cfg)
     dev = device_of(device)
     for p in out.glob("*.tmp") if out.exists() else ():
-        p.unlink(missing_ok=True)
+        files.remove_temp(p)
     make_dir(out, "out")
     state, history = _start_state(ck, out, task.name)
     resumed_from = state["epoch"]
