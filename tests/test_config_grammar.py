@@ -42,3 +42,10 @@ def test_the_front_ends_read_the_same_values():
         sweep_points(grids=["pd.kp=1"], fixed=["pd.kd"])
     with pytest.raises(ConfigError, match="set takes key=value"):
         parse_assignment("=3", "set", "key=value")
+
+
+def test_a_parameter_swept_twice_is_refused():
+    with pytest.raises(ConfigError, match=r"grids: pd\.kp given more than once"):
+        sweep_points(grids=["pd.kp=1,2", "pd.kp=3"])
+    with pytest.raises(ConfigError, match=r"ranges: pd\.kp given more than once"):
+        sweep_points(ranges=["pd.kp=1:2", "pd.kp=3:4"], n_random=2)

@@ -75,6 +75,13 @@ def _values(spec: str) -> tuple[str, list[Any]]:
     return name.strip(), out
 
 
+def _once(names: Sequence[str], param: str) -> None:
+    """A ConfigError when a parameter is swept twice (the later values would silently win)."""
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise ConfigError(f"{param}: {', '.join(twice)} given more than once", param=param)
+
+
 def _range(spec: str) -> tuple[str, float, float, bool]:
     try:
         name, r = spec.split("=", 1)
@@ -105,6 +112,7 @@ def sweep_points(
     check_int("n_random", n_random, 0, MAX_POINTS)
     if grids:
         named = [_values(g) for g in grids]
+        _once([n for n, _ in named], "grids")
         size = math.prod(len(v) for _, v in named)
         if size > MAX_POINTS:
             raise ConfigError(
@@ -119,6 +127,7 @@ def sweep_points(
             raise ConfigError("n_random needs at least one range NAME=lo:hi", param="ranges")
         rng = np.random.default_rng(seed)
         rs = [_range(r) for r in ranges]
+        _once([r[0] for r in rs], "ranges")
         pts = []
         for _ in range(n_random):
             p = {}
