@@ -16,7 +16,7 @@ import pytest
 # tests instead of aborting the run
 from strawpush.core.gl import choose_offscreen_gl
 
-GL_ERROR = choose_offscreen_gl()
+choose_offscreen_gl()  # a missing or broken GL: the offscreen tests skip, saying why
 
 from fake_franky import make_fake_franky  # noqa: E402
 from strawpush.data import Dataset  # noqa: E402

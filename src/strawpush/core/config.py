@@ -33,6 +33,7 @@ __all__ = [
     "check_value",
     "parse_assignment",
     "parse_value",
+    "profile_spec_fields",
     "setting",
 ]
 
@@ -293,3 +294,44 @@ def parse_assignment(item: str, param: str, form: str = "KEY=VALUE") -> tuple[st
     if not eq or not key.strip():
         raise ConfigError(f"{param} takes {form}, got {item!r}", param=param)
     return key.strip(), parse_value(value, item, param)
+
+
+def _spec_value(text: str) -> Any:
+    """A value of a profile spec: none / true / false (any case), an int, a float, else text."""
+    low = text.strip().lower()
+    if low in ("none", "null"):
+        return None
+    if low in ("true", "false"):
+        return low == "true"
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text.strip()
+
+
+def profile_spec_fields(spec: str, param: str, profiles: Any, example: str) -> dict[str, Any]:
+    """The fields of a profile spec's text form - ``"lab"``, ``"lab,compute_frames=4"`` or
+    ``"sensing_frames=3,jitter_frames=1"`` (``--delay``, ``--camera``) - as a dict, a leading
+    profile name under ``"profile"``; a ConfigError naming ``param`` for a part that is no
+    ``key=value`` or a key given twice."""
+    parts = [p.strip() for p in spec.split(",") if p.strip()]
+    fields: dict[str, Any] = {}
+    if parts and "=" not in parts[0]:
+        fields["profile"] = parts.pop(0)
+    for p in parts:
+        key, sep, value = p.partition("=")
+        if not sep or not key.strip():
+            raise ConfigError(
+                f"{param} must be a profile name ({', '.join(profiles)}) optionally followed by "
+                f",key=value overrides ({example}), got {spec!r}",
+                param=param,
+            )
+        if key.strip() in fields:
+            raise ConfigError(
+                f"{param} key {key.strip()} is given twice in {spec!r}; give each key once",
+                param=param,
+            )
+        fields[key.strip()] = _spec_value(value)
+    return fields

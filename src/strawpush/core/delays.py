@@ -22,7 +22,7 @@ from collections import deque
 from dataclasses import dataclass
 from typing import Any, ClassVar, Generic, TypeVar
 
-from strawpush.core.config import Config, setting
+from strawpush.core.config import Config, profile_spec_fields, setting
 from strawpush.core.errors import ConfigError
 
 __all__ = [
@@ -161,43 +161,6 @@ class DelayLine(Generic[T]):
         return self._current
 
 
-def _parse_value(text: str) -> Any:
-    low = text.strip().lower()
-    if low in ("none", "null"):
-        return None
-    if low in ("true", "false"):
-        return low == "true"
-    for kind in (int, float):
-        try:
-            return kind(text)
-        except ValueError:
-            pass
-    return text.strip()
-
-
-def _from_text(spec: str) -> DelayConfig:
-    """``"lab"``, ``"lab,compute_frames=4"`` or ``"sensing_frames=3,jitter_frames=1"``."""
-    parts = [p.strip() for p in spec.split(",") if p.strip()]
-    fields: dict[str, Any] = {}
-    if parts and "=" not in parts[0]:
-        fields["profile"] = parts.pop(0)
-    for p in parts:
-        key, sep, value = p.partition("=")
-        if not sep or not key.strip():
-            raise ConfigError(
-                f"delay must be a profile name ({', '.join(PROFILES)}) optionally followed by "
-                f",key=value overrides (lab,compute_frames=4), got {spec!r}",
-                param="delay",
-            )
-        if key.strip() in fields:
-            raise ConfigError(
-                f"delay key {key.strip()} is given twice in {spec!r}; give each key once",
-                param="delay",
-            )
-        fields[key.strip()] = _parse_value(value)
-    return delay_from(fields)
-
-
 def delay_from(spec: Any) -> DelayConfig:
     """A :class:`DelayConfig` from a profile name (optionally with ``,key=value`` overrides:
     ``"lab,compute_frames=4"``), a dict of fields (``{"sensing_frames": 3}``, optionally with
@@ -210,7 +173,7 @@ def delay_from(spec: Any) -> DelayConfig:
         if spec in PROFILES:
             return PROFILES[spec]
         if "," in spec or "=" in spec:
-            return _from_text(spec)
+            return delay_from(profile_spec_fields(spec, "delay", PROFILES, "lab,compute_frames=4"))
         raise ConfigError(
             f"delay profile must be one of {', '.join(PROFILES)}, got {spec!r}", param="delay"
         )

@@ -33,7 +33,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from strawpush.core.config import Config, parse_assignment, setting
+from strawpush.core.config import Config, profile_spec_fields, setting
 from strawpush.core.errors import ConfigError, SensorError
 
 __all__ = [
@@ -164,9 +164,9 @@ def camera_from(spec: Any) -> CameraModel:
     if isinstance(spec, CameraModel):
         return spec
     if isinstance(spec, str):
-        head, *rest = [p for p in spec.split(",") if p.strip()] or [""]
-        fields = dict(parse_assignment(r, "camera", "profile,key=value,...") for r in rest)
-        return camera_from({"profile": head.strip(), **fields})
+        if spec in PROFILES:
+            return PROFILES[spec]
+        return camera_from(profile_spec_fields(spec, "camera", PROFILES, "real,jpeg_quality=50"))
     if isinstance(spec, dict):
         fields = dict(spec)
         profile = fields.pop("profile", "ideal")
@@ -176,8 +176,6 @@ def camera_from(spec: Any) -> CameraModel:
                 param="camera",
             )
         base = PROFILES[profile]
-        if "shift_px" in fields:
-            fields["shift_px"] = tuple(fields["shift_px"])
         return base.replace(**{"name": "custom", **fields}) if fields else base
     raise ConfigError(
         f"camera must be a profile name ({', '.join(PROFILES)}), a dict of CameraModel fields "
