@@ -49,3 +49,67 @@ def test_a_parameter_swept_twice_is_refused():
         sweep_points(grids=["pd.kp=1,2", "pd.kp=3"])
     with pytest.raises(ConfigError, match=r"ranges: pd\.kp given more than once"):
         sweep_points(ranges=["pd.kp=1:2", "pd.kp=3:4"], n_random=2)
+
+
+# --- flags generated from config fields -------------------------------------------------------
+def _parser(cls):
+    import argparse
+
+    from strawpush.cli.common import add_config_flags
+
+    p = argparse.ArgumentParser()
+    add_config_flags(p, cls)
+    return p
+
+
+def test_config_flags_take_their_defaults_and_help_from_the_fields():
+    from strawpush.cli.common import config_from_args
+    from strawpush.core.delays import DelayConfig
+
+    p = _parser(DelayConfig)
+    text = " ".join(p.format_help().split())
+    assert DelayConfig.field_help("compute_frames").endswith("(in [0, 10]; default: 0)")
+    assert f"--compute-frames VALUE {DelayConfig.field_help('compute_frames')}" in text
+    assert "--no-compute-from-timing" in text
+    assert config_from_args(DelayConfig, p.parse_args([])) == DelayConfig()
+    got = config_from_args(
+        DelayConfig, p.parse_args(["--jitter-frames", "2", "--compute-from-timing"])
+    )
+    assert (got.jitter_frames, got.compute_from_timing) == (2, True)
+    base = DelayConfig(sensing_frames=3)
+    assert config_from_args(DelayConfig, p.parse_args(["--seed", "4"]), base) == base.replace(
+        seed=4
+    )
+
+
+def test_a_bad_flag_value_is_refused_by_the_config_naming_the_flag(capsys):
+    import argparse
+
+    from strawpush.cli import _flag_of
+    from strawpush.cli.common import config_from_args
+    from strawpush.core.push import PushSettings
+
+    p = _parser(PushSettings)
+    args = p.parse_args(["--distance", "0.5"])
+    with pytest.raises(ConfigError, match=r"push.distance must be in \[0, 0.2\] m, got 0.5") as e:
+        config_from_args(PushSettings, args)
+    assert _flag_of(p, argparse.Namespace(), e.value.param) == "--distance"
+    with pytest.raises(SystemExit):
+        p.parse_args(["--distance", "[1,"])  # not a value at all: argparse's usage error
+    assert "must be JSON" in capsys.readouterr().err
+
+
+def test_set_applies_section_keys_once_each():
+    from strawpush.cli.common import apply_settings
+    from strawpush.core.delays import DelayConfig
+    from strawpush.core.push import PushSettings
+
+    cfgs = {"delay": DelayConfig(), "push": PushSettings()}
+    out = apply_settings(cfgs, ["push.distance=0.08", "delay.sensing_frames=2"])
+    assert out["push"].distance == 0.08 and out["delay"].sensing_frames == 2
+    with pytest.raises(ConfigError, match="SECTION one of delay, push"):
+        apply_settings(cfgs, ["pd.kp=3"])
+    with pytest.raises(ConfigError, match="given twice"):
+        apply_settings(cfgs, ["push.hold=1", "push.hold=2"])
+    with pytest.raises(ConfigError, match="unknown key"):
+        apply_settings(cfgs, ["push.speed=1"])

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import argparse
-from collections.abc import Callable
+import dataclasses
+import typing
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
-from typing import TypeVar
+from typing import Any, TypeVar
 
 from strawpush.bench.trials import controller_list, table_list
-from strawpush.core.config import check_int
+from strawpush.core.config import Config, check_int, parse_assignment, parse_value
 from strawpush.core.errors import ConfigError
 from strawpush.core.files import write_json_atomic
 from strawpush.core.ray_backend import RAY_INSTALL_HINT
@@ -17,14 +19,17 @@ from strawpush.task.finger import FINGER_DEFAULTS
 __all__ = [
     "MAX_SEED",
     "MAX_WORKERS",
+    "add_config_flags",
     "add_finger_arguments",
     "add_parallel_arguments",
     "add_ray_argument",
+    "apply_settings",
     "argument_type",
     "backend_of",
     "bounded_float",
     "bounded_int",
     "check_seed",
+    "config_from_args",
     "controllers",
     "positive_int",
     "tables",
@@ -187,3 +192,76 @@ def add_finger_arguments(p: argparse.ArgumentParser | argparse._ArgumentGroup) -
         help="tactile image backend: NumPy or MuJoCo OpenGL (MUJOCO_GL=egl; default "
         f"{d['renderer']})",
     )
+
+
+# --- flags generated from a config's fields ---------------------------------------------------
+C = TypeVar("C", bound=Config)
+
+
+def _flag_dest(cls: type[Config], name: str) -> str:
+    # the key a field's errors name (Config.__post_init__), so main() prints this flag for them
+    return f"{cls.SECTION}.{name}"
+
+
+def add_config_flags(
+    p: argparse.ArgumentParser | argparse._ArgumentGroup,
+    cls: type[Config],
+    names: Iterable[str] | None = None,
+    *,
+    prefix: str = "",
+) -> None:
+    """One ``--name`` flag per field of ``cls`` (``names``: only those, in that order): the
+    field name with ``-`` for ``_`` after ``prefix``; true/false fields get ``--x`` / ``--no-x``,
+    the others take a :func:`~strawpush.core.config.parse_value` value (a number, a JSON list,
+    a word). The help is the field's ``doc``, allowed values and default
+    (:meth:`Config.field_help`): the default is declared once, on the field; a flag not given
+    leaves it
+    (:func:`config_from_args`), and the config checks the value."""
+    hints = typing.get_type_hints(cls)
+    for name in names or cls.field_names():
+        flag = f"--{prefix}{name.replace('_', '-')}"
+        kw: dict[str, Any] = {
+            "dest": _flag_dest(cls, name),
+            "default": argparse.SUPPRESS,
+            "help": cls.field_help(name),
+        }
+        if hints[name] is bool:
+            kw["action"] = argparse.BooleanOptionalAction
+        else:
+            kw["type"] = argument_type(
+                lambda s, flag=flag, name=name: parse_value(s, flag, name), name
+            )
+            kw["metavar"] = "VALUE"
+        p.add_argument(flag, **kw)
+
+
+def config_from_args(cls: type[C], args: argparse.Namespace, base: C | None = None) -> C:
+    """``cls`` from the flags :func:`add_config_flags` added that were given, over ``base``
+    (default: the config's defaults)."""
+    given = {
+        f.name: getattr(args, _flag_dest(cls, f.name))
+        for f in dataclasses.fields(cls)  # type: ignore[arg-type]
+        if hasattr(args, _flag_dest(cls, f.name))
+    }
+    return base.replace(**given) if base is not None else cls.from_dict(given)
+
+
+def apply_settings(
+    configs: Mapping[str, Config], items: Iterable[str], param: str = "set"
+) -> dict[str, Config]:
+    """``--set SECTION.KEY=VALUE`` items applied to ``configs`` (by section name): the one
+    ``KEY=VALUE`` grammar (:func:`~strawpush.core.config.parse_assignment`); an unknown
+    section or key is a ConfigError naming the allowed ones, a key given twice is refused."""
+    changes: dict[str, dict[str, Any]] = {}
+    for item in items:
+        key, value = parse_assignment(item, param, "SECTION.KEY=VALUE")
+        section, dot, name = key.rpartition(".")
+        if not dot or section not in configs:
+            raise ConfigError(
+                f"{param}: {key!r} must be SECTION.KEY with SECTION one of {', '.join(configs)}",
+                param=param,
+            )
+        if name in changes.setdefault(section, {}):
+            raise ConfigError(f"{param}: {key} is given twice; give each key once", param=param)
+        changes[section][name] = value
+    return {s: c.replace(**changes[s]) if s in changes else c for s, c in configs.items()}

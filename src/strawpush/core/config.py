@@ -49,10 +49,12 @@ def setting(
     choices: tuple | None = None,
     factory: Any = None,
     lo_open: bool = False,
+    doc: str = "",
 ) -> Any:
     """A dataclass field with its allowed range (inclusive; ``lo_open``: ``lo`` itself is
-    excluded, for quantities that must be positive) or choices and its unit."""
-    meta = {"lo": lo, "hi": hi, "unit": unit, "choices": choices, "lo_open": lo_open}
+    excluded, for quantities that must be positive) or choices, its unit and ``doc``, the one
+    line the command line shows as the flag's help (``strawpush.cli.common.add_config_flags``)."""
+    meta = {"lo": lo, "hi": hi, "unit": unit, "choices": choices, "lo_open": lo_open, "doc": doc}
     if factory is not None:
         return field(default_factory=factory, metadata=meta)
     return field(default=default, metadata=meta)
@@ -70,7 +72,11 @@ class Config:
         hints = typing.get_type_hints(type(self))
         for f in dataclasses.fields(self):  # type: ignore[arg-type]
             where = f"{self.SECTION}.{f.name}"
-            v = check_value(where, getattr(self, f.name), hints[f.name], f.metadata)
+            try:
+                v = check_value(where, getattr(self, f.name), hints[f.name], f.metadata)
+            except ConfigError as e:  # the key at fault, for a front end to name its flag
+                e.param = e.param or where
+                raise
             object.__setattr__(self, f.name, v)
         self._check()
 
@@ -98,6 +104,18 @@ class Config:
                 f"[{cls.SECTION}]: {', '.join(names)}"
             )
         return cls(**data)
+
+    @classmethod
+    def field_help(cls, name: str) -> str:
+        """The field's doc, allowed values and default as one line (a flag's ``--help``)."""
+        f = next(f for f in dataclasses.fields(cls) if f.name == name)  # type: ignore[arg-type]
+        default = f.default_factory() if f.default is dataclasses.MISSING else f.default  # type: ignore[misc]
+        if isinstance(default, Config):
+            default = default.to_dict()
+        choices = f.metadata.get("choices")
+        allowed = f"one of {', '.join(map(str, choices))}" if choices else _range_text(f.metadata)
+        parts = [p for p in (allowed, f"default: {default}") if p]
+        return f"{f.metadata.get('doc', '')} ({'; '.join(parts)})".lstrip()
 
     def replace(self: T, **changes: Any) -> T:
         """A copy with some fields changed (validated); unknown names are an error."""
@@ -134,16 +152,12 @@ def _describe(tp: Any) -> str:
 
 
 def _range_text(meta: Any) -> str:
-    lo, hi, unit = meta.get("lo"), meta.get("hi"), meta.get("unit") or ""
-    u = f" {unit}" if unit else ""
-    lo_open = bool(meta.get("lo_open"))
-    if lo is not None and hi is not None:
-        return f"in {'(' if lo_open else '['}{lo:g}, {hi:g}]{u}"
-    if lo is not None:
-        return f"{'>' if lo_open else '>='} {lo:g}{u}"
-    if hi is not None:
-        return f"<= {hi:g}{u}"
-    return ""
+    lo, hi = meta.get("lo"), meta.get("hi")
+    if lo is None and hi is None:
+        return ""
+    lo = -math.inf if lo is None else lo
+    hi = math.inf if hi is None else hi
+    return _bounds_text(lo, hi, meta.get("unit") or "", bool(meta.get("lo_open")))
 
 
 def check_value(where: str, v: Any, tp: Any, meta: Any) -> Any:

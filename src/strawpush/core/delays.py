@@ -54,19 +54,36 @@ class DelayConfig(Config):
 
     SECTION: ClassVar[str] = "delay"
 
-    name: str = "custom"  # the profile's name in tables and metadata
-    sensing_frames: int = setting(0, lo=0, hi=MAX_DELAY_FRAMES)
-    compute_frames: int = setting(0, lo=0, hi=MAX_DELAY_FRAMES)
-    # derive the compute delay from the controller's measured compute time (ceil(t / period),
-    # per step, at most MAX_DELAY_FRAMES) instead of ``compute_frames``
-    compute_from_timing: bool = False
-    # first-order lag of the robot's response to a velocity command [s]; None: no lag
-    actuation_tau: float | None = setting(None, lo=0.0, lo_open=True, hi=0.5, unit="s")
-    # motion-generator smoothing: the Franka's Cartesian acceleration limits times this factor
-    # (franky's relative_dynamics_factor); None: no limit
-    dynamics_factor: float | None = setting(None, lo=0.0, lo_open=True, hi=1.0)
-    jitter_frames: int = setting(0, lo=0, hi=4)
-    seed: int = setting(0, lo=0)
+    name: str = setting("custom", doc="the profile's name in tables and metadata")
+    sensing_frames: int = setting(
+        0, lo=0, hi=MAX_DELAY_FRAMES, doc="frames from the membrane to the controller's image"
+    )
+    compute_frames: int = setting(
+        0, lo=0, hi=MAX_DELAY_FRAMES, doc="frames the controller's decision takes to apply"
+    )
+    compute_from_timing: bool = setting(
+        False,
+        doc="derive the compute delay from the controller's measured compute time (ceil(t / "
+        "period), per step, at most MAX_DELAY_FRAMES) instead of compute_frames",
+    )
+    actuation_tau: float | None = setting(
+        None,
+        lo=0.0,
+        lo_open=True,
+        hi=0.5,
+        unit="s",
+        doc="first-order lag of the robot's response to a velocity command; null: no lag",
+    )
+    dynamics_factor: float | None = setting(
+        None,
+        lo=0.0,
+        lo_open=True,
+        hi=1.0,
+        doc="motion-generator smoothing: the Franka's Cartesian acceleration limits times this "
+        "factor (franky's relative_dynamics_factor); null: no limit",
+    )
+    jitter_frames: int = setting(0, lo=0, hi=4, doc="extra sensing delay drawn per step, up to")
+    seed: int = setting(0, lo=0, doc="seed of the jitter draws")
 
     def __post_init__(self) -> None:
         try:

@@ -48,13 +48,17 @@ class PushSettings(Config):
 
     SECTION: ClassVar[str] = "push"
 
-    trajectory: str = setting("linear", choices=TRAJECTORY_KINDS)
+    trajectory: str = setting("linear", choices=TRAJECTORY_KINDS, doc="the reference push")
     #: +1 or -1, checked in ``_check`` (so the message can say "+1 or -1")
-    direction: int = setting(1)
-    distance: float = setting(0.06, lo=0.0, hi=0.2, unit="m")
-    angle: float = setting(math.pi / 4, lo=0.0, hi=math.pi / 2, unit="rad")
-    duration: float = setting(2.0, lo=0.2, hi=20.0, unit="s")
-    hold: float = setting(0.25, lo=0.0, hi=5.0, unit="s")
+    direction: int = setting(
+        1, doc="+1 pushes along base +y, -1 along -y with the finger turned to face -y"
+    )
+    distance: float = setting(0.06, lo=0.0, hi=0.2, unit="m", doc="push length (linear, planner)")
+    angle: float = setting(
+        math.pi / 4, lo=0.0, hi=math.pi / 2, unit="rad", doc="arc about the stem anchor (circular)"
+    )
+    duration: float = setting(2.0, lo=0.2, hi=20.0, unit="s", doc="duration of the motion")
+    hold: float = setting(0.25, lo=0.0, hi=5.0, unit="s", doc="time at rest after the motion")
 
     def _check(self) -> None:
         check_direction(self.direction, f"{self.SECTION}.direction")
