@@ -33,6 +33,7 @@ __all__ = [
     "check_value",
     "parse_assignment",
     "parse_value",
+    "profile_spec",
     "profile_spec_fields",
     "setting",
 ]
@@ -349,3 +350,42 @@ def profile_spec_fields(spec: str, param: str, profiles: Any, example: str) -> d
             )
         fields[key.strip()] = _spec_value(value)
     return fields
+
+
+def profile_spec(spec: Any, cls: type[T], profiles: dict[str, T], param: str, example: str) -> T:
+    """A ``cls`` from a profile spec (``--delay``, ``--camera``): None (the first profile), a
+    ``cls``, a profile name, its text form with ``,key=value`` overrides
+    (``"lab,compute_frames=4"``, :func:`profile_spec_fields`) or a dict of fields
+    (``"profile"``: the base). Overridden fields name the result ``custom``; a ConfigError names
+    ``param`` and what is allowed."""
+    names = ", ".join(profiles)
+    if spec is None:
+        return next(iter(profiles.values()))
+    if isinstance(spec, cls):
+        return spec
+    if isinstance(spec, str):
+        if spec in profiles:
+            return profiles[spec]
+        if "," not in spec and "=" not in spec:
+            raise ConfigError(f"{param} profile must be one of {names}, got {spec!r}", param=param)
+        return profile_spec(
+            profile_spec_fields(spec, param, profiles, example), cls, profiles, param, example
+        )
+    if not isinstance(spec, dict):
+        raise ConfigError(
+            f"{param} must be a profile name ({names}), a dict of {cls.__name__} fields or a "
+            f"{cls.__name__}, got {type(spec).__name__}",
+            param=param,
+        )
+    fields = dict(spec)
+    profile = fields.pop("profile", next(iter(profiles)))
+    if not isinstance(profile, str) or profile not in profiles:
+        raise ConfigError(f"{param} profile must be one of {names}, got {profile!r}", param=param)
+    unknown = sorted(set(fields) - set(cls.field_names()))
+    if unknown:
+        raise ConfigError(
+            f"unknown {param} key(s) {unknown}; allowed: profile, {', '.join(cls.field_names())}",
+            param=param,
+        )
+    base = profiles[profile]
+    return base.replace(**{"name": "custom", **fields}) if fields else base

@@ -22,7 +22,7 @@ from collections import deque
 from dataclasses import dataclass
 from typing import Any, ClassVar, Generic, TypeVar
 
-from strawpush.core.config import Config, profile_spec_fields, setting
+from strawpush.core.config import Config, profile_spec, setting
 from strawpush.core.errors import ConfigError
 
 __all__ = [
@@ -182,44 +182,7 @@ def delay_from(spec: Any) -> DelayConfig:
     """A :class:`DelayConfig` from a profile name (optionally with ``,key=value`` overrides:
     ``"lab,compute_frames=4"``), a dict of fields (``{"sensing_frames": 3}``, optionally with
     ``"profile": "lab"`` as the base), a DelayConfig, or None (``ideal``)."""
-    if spec is None:
-        return PROFILES["ideal"]
-    if isinstance(spec, DelayConfig):
-        return spec
-    if isinstance(spec, str):
-        if spec in PROFILES:
-            return PROFILES[spec]
-        if "," in spec or "=" in spec:
-            return delay_from(profile_spec_fields(spec, "delay", PROFILES, "lab,compute_frames=4"))
-        raise ConfigError(
-            f"delay profile must be one of {', '.join(PROFILES)}, got {spec!r}", param="delay"
-        )
-    if isinstance(spec, dict):
-        fields = dict(spec)
-        base = PROFILES["ideal"]
-        if "profile" in fields:
-            profile = fields.pop("profile")
-            if not isinstance(profile, str) or profile not in PROFILES:
-                raise ConfigError(
-                    f"delay profile must be one of {', '.join(PROFILES)}, got {profile!r}",
-                    param="delay",
-                )
-            base = PROFILES[profile]
-        unknown = sorted(set(fields) - set(DelayConfig.field_names()))
-        if unknown:
-            raise ConfigError(
-                f"unknown delay key(s) {unknown}; allowed: profile, "
-                f"{', '.join(DelayConfig.field_names())}",
-                param="delay",
-            )
-        if fields:
-            return base.replace(**{"name": "custom", **fields})
-        return base
-    raise ConfigError(
-        f"delay must be a profile name ({', '.join(PROFILES)}), a dict of DelayConfig fields or "
-        f"a DelayConfig, got {type(spec).__name__}",
-        param="delay",
-    )
+    return profile_spec(spec, DelayConfig, PROFILES, "delay", "lab,compute_frames=4")
 
 
 def _loop_fields(d: DelayConfig) -> tuple:
