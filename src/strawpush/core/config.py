@@ -110,7 +110,7 @@ class Config:
     def field_help(cls, name: str) -> str:
         """The field's doc, allowed values and default as one line (a flag's ``--help``)."""
         f = next(f for f in dataclasses.fields(cls) if f.name == name)  # type: ignore[arg-type]
-        default = f.default_factory() if f.default is dataclasses.MISSING else f.default  # type: ignore[misc]
+        default = f.default_factory() if f.default is dataclasses.MISSING else f.default  # type: ignore[misc,operator]
         if isinstance(default, Config):
             default = default.to_dict()
         choices = f.metadata.get("choices")
