@@ -198,9 +198,6 @@ def add_finger_arguments(p: argparse.ArgumentParser | argparse._ArgumentGroup) -
 C = TypeVar("C", bound=Config)
 
 
-def _flag_dest(cls: type[Config], name: str) -> str:
-    # the key a field's errors name (Config.__post_init__), so main() prints this flag for them
-    return f"{cls.SECTION}.{name}"
 
 
 def add_config_flags(
@@ -221,7 +218,9 @@ def add_config_flags(
     for name in names or cls.field_names():
         flag = f"--{prefix}{name.replace('_', '-')}"
         kw: dict[str, Any] = {
-            "dest": _flag_dest(cls, name),
+            # the field's name: what its errors name (Config.__post_init__), so main() prints
+            # this flag for them
+            "dest": prefix.replace("-", "_") + name,
             "default": argparse.SUPPRESS,
             "help": cls.field_help(name),
         }
@@ -235,13 +234,16 @@ def add_config_flags(
         p.add_argument(flag, **kw)
 
 
-def config_from_args(cls: type[C], args: argparse.Namespace, base: C | None = None) -> C:
-    """``cls`` from the flags :func:`add_config_flags` added that were given, over ``base``
-    (default: the config's defaults)."""
+def config_from_args(
+    cls: type[C], args: argparse.Namespace, base: C | None = None, *, prefix: str = ""
+) -> C:
+    """``cls`` from the flags :func:`add_config_flags` added (with the same ``prefix``) that
+    were given, over ``base`` (default: the config's defaults)."""
+    dest = prefix.replace("-", "_")
     given = {
-        f.name: getattr(args, _flag_dest(cls, f.name))
+        f.name: getattr(args, dest + f.name)
         for f in dataclasses.fields(cls)  # type: ignore[arg-type]
-        if hasattr(args, _flag_dest(cls, f.name))
+        if hasattr(args, dest + f.name)
     }
     return base.replace(**given) if base is not None else cls.from_dict(given)
 

@@ -75,8 +75,8 @@ class Config:
             where = f"{self.SECTION}.{f.name}"
             try:
                 v = check_value(where, getattr(self, f.name), hints[f.name], f.metadata)
-            except ConfigError as e:  # the key at fault, for a front end to name its flag
-                e.param = e.param or where
+            except ConfigError as e:  # the field at fault, for a front end (the CLI's flag)
+                e.param = e.param or f.name
                 raise
             object.__setattr__(self, f.name, v)
         self._check()
