@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 import typing
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
@@ -198,8 +199,6 @@ def add_finger_arguments(p: argparse.ArgumentParser | argparse._ArgumentGroup) -
 C = TypeVar("C", bound=Config)
 
 
-
-
 def add_config_flags(
     p: argparse.ArgumentParser | argparse._ArgumentGroup,
     cls: type[Config],
@@ -227,9 +226,7 @@ def add_config_flags(
         if hints[name] is bool:
             kw["action"] = argparse.BooleanOptionalAction
         else:
-            kw["type"] = argument_type(
-                lambda s, flag=flag, name=name: parse_value(s, flag, name), name
-            )
+            kw["type"] = argument_type(functools.partial(parse_value, what=flag, param=name), name)
             kw["metavar"] = "VALUE"
         p.add_argument(flag, **kw)
 
