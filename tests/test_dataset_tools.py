@@ -14,15 +14,19 @@ import pytest
 
 from strawpush.cli import main
 from strawpush.data.info import dataset_info
+from strawpush.data.itemfile import array_hash, text_hash
+from strawpush.data.schema import HASH_ATTR
 from synthetic_data import PUSH_EPISODES, clm_shard, make_clm, make_push
 
 
 def _rewrite_key(path: Path, name: str, value: np.ndarray | None) -> None:
-    """Replace (or, with None, delete) one key of an item file with h5py directly."""
+    """Replace (or, with None, delete) one key of an item file with h5py directly, with its
+    checksum (a crafted file that passes them)."""
     with h5py.File(path, "r+") as f:
         del f[name]
         if value is not None:
             f.create_dataset(name, data=value)
+            f[name].attrs[HASH_ATTR] = array_hash(name, value.dtype, value.shape, [value])
 
 
 def _validate(root: Path, capsys, *extra: str) -> tuple[int, str]:
@@ -214,7 +218,7 @@ def test_metadata_problems(tmp_path, capsys):
     rc, out = _validate(ds.root, capsys)
     assert rc == 1
     assert "meta/info.json: format_version is 99" in out
-    assert "meta/info.json: key 'ee_pose' declared as [6] float32" in out
+    assert "meta/info.json: key 'ee_pose' is declared as shape [6] float32" in out
     assert "note: meta/stats.json: missing" in out
     assert "first bad item" not in out  # the items themselves are fine
     info_path.write_text("{ not json")
@@ -231,7 +235,8 @@ def test_info_push_counts(tmp_path, capsys):
     ds = make_push(tmp_path / "push", episodes=eps, stats=False)
     # the last episode has no zone attribute: its zone comes from its first contact frame
     with h5py.File(ds.item_path(6), "r+") as f:
-        f.attrs["meta"] = json.dumps({"seed": 6})
+        f.attrs["meta"] = meta = json.dumps({"seed": 6})
+        f.attrs["meta_sha256"] = text_hash(meta)
     inf = dataset_info(ds.root)
     n = sum(e[0] for e in eps)
     n_contact = sum(e[0] - e[1] for e in eps)

@@ -25,11 +25,13 @@ from strawpush.collect import generate_clm, generate_push
 from strawpush.collect.clm_plan import ClmConfig
 from strawpush.collect.generate_push import GeneratorConfig
 from strawpush.core.errors import ConfigError, DatasetError
-from strawpush.data.integrity import HASH_ATTR, KIND_ATTR, verify_item
-from strawpush.data.ranges import FORCE_MAX_N, location_range_mm
+from strawpush.data.item_checks import check_item
+from strawpush.data.itemfile import array_hash
+from strawpush.data.schema import HASH_ATTR, KIND_ATTR
 from strawpush.data.store import MAX_ITEMS, Dataset
 from strawpush.data.torch_datasets import CLMDataset, TFMDataset
 from strawpush.data.validate import validate
+from strawpush.data.values import FORCE_MAX_N, location_range_mm
 from synthetic_data import make_clm
 
 CFG = GeneratorConfig(seed=3)
@@ -107,7 +109,7 @@ def test_damage_anywhere_with_data_is_caught(push, where):
     size = p.stat().st_size
     off = {"header": 0, "middle": size // 2, "end": size - 2000}[where]
     _flip(p, off)
-    assert verify_item(p, "push")
+    assert check_item(p, "push", values=False).problems  # what a resume runs
     assert not validate(push, quick=True).ok
 
 
@@ -124,10 +126,12 @@ def test_a_damaged_clm_shard_is_redone(tmp_path):
 
 # --- 2. physical ranges ---------------------------------------------------------------------------
 def _rewrite(path: Path, name: str, fn) -> None:
+    """Replace key ``name`` by ``fn`` of it, with its checksum: a crafted file that passes them."""
     with h5py.File(path, "r+") as f:
         a = fn(f[name][()])
         del f[name]
         f.create_dataset(name, data=a)
+        f[name].attrs[HASH_ATTR] = array_hash(name, a.dtype, a.shape, [a])
 
 
 def _flip_bit30(a: np.ndarray) -> np.ndarray:
@@ -191,14 +195,10 @@ def test_out_of_range_push_values_fail_validate(push, key, fn, needle):
 
 
 # --- 3. kinds and schemas -------------------------------------------------------------------------
-@pytest.mark.parametrize("keep_kind_attr", [True, False])
-def test_a_clm_shard_in_a_push_dataset_is_refused(tmp_path, push, keep_kind_attr):
+def test_a_clm_shard_in_a_push_dataset_is_refused(tmp_path, push):
     clm = make_clm(tmp_path / "clm")
     dest = Dataset.open(push).item_path(3)
     shutil.copy(clm.item_path(0), dest)
-    if not keep_kind_attr:  # as an older strawpush wrote it: judged by its keys
-        with h5py.File(dest, "r+") as f:
-            del f.attrs[KIND_ATTR]
     for quick in (True, False):
         rep = validate(push, quick=quick)
         assert "episodes/episode_000003.h5: holds a" in _errors(rep)
@@ -206,6 +206,33 @@ def test_a_clm_shard_in_a_push_dataset_is_refused(tmp_path, push, keep_kind_attr
     with pytest.raises(DatasetError, match=r"episode_000003\.h5: holds a.*'clm' item"):
         TFMDataset(push, split="all", context=2, horizon=2)
     with pytest.raises(DatasetError, match=r"episode_000003\.h5: holds a.*'clm' item"):
+        CLMDataset(push, split="all")
+
+
+@pytest.mark.parametrize("attr", [KIND_ATTR, "index", "meta", "meta_sha256", "format_version"])
+def test_an_item_without_an_attribute_this_strawpush_writes_is_refused(push, attr):
+    """As an older strawpush or another tool wrote it: refused, saying how to regenerate."""
+    p = Dataset.open(push).item_path(1)
+    with h5py.File(p, "r+") as f:
+        del f.attrs[attr]
+    for quick in (True, False):
+        rep = validate(push, quick=quick)
+        assert rep.bad_items == ["episodes/episode_000001.h5"], _errors(rep)
+        assert "regenerate it with this strawpush (`strawpush generate push" in _errors(rep)
+    assert check_item(p, "push", values=False).problems  # a resume redoes it
+    with pytest.raises(DatasetError, match=r"episode_000001\.h5: .*regenerate it"):
+        Dataset.open(push).read_item(1)
+    with pytest.raises(DatasetError, match=r"episode_000001\.h5: .*regenerate it"):
+        TFMDataset(push, split="all", context=2, horizon=2)
+
+
+def test_an_array_without_its_checksum_is_refused(push):
+    p = Dataset.open(push).item_path(2)
+    with h5py.File(p, "r+") as f:
+        del f["twist"].attrs[HASH_ATTR]
+    rep = validate(push, quick=True)
+    assert "key 'twist' carries no content checksum ('sha256'): regenerate it" in _errors(rep)
+    with pytest.raises(DatasetError, match=r"episode_000002\.h5: key 'twist' carries no content"):
         CLMDataset(push, split="all")
 
 

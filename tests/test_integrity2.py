@@ -25,7 +25,7 @@ from strawpush.collect import generate_push
 from strawpush.collect.generate_push import GeneratorConfig
 from strawpush.core.errors import DatasetError
 from strawpush.data import schema
-from strawpush.data.integrity import verify_item
+from strawpush.data.item_checks import check_item
 from strawpush.data.splits import split_items
 from strawpush.data.store import Dataset
 from strawpush.data.torch_datasets import CLMDataset, TFMDataset
@@ -120,7 +120,7 @@ def test_an_episode_copied_over_another_is_redone_on_resume(tmp_path):
     generate_push.generate(out, 3, CFG, progress=False)
     ds = Dataset.open(out)
     shutil.copy(ds.item_path(1), ds.item_path(2))
-    assert any("name says item 2" in p for p in verify_item(ds.item_path(2), "push"))
+    assert any("name says item 2" in p for p in check_item(ds.item_path(2), "push").problems)
     assert validate(out, quick=True).bad_items == ["episodes/episode_000002.h5"]
     s = generate_push.generate(out, 3, CFG, progress=False)
     assert (s["written"], s["redone"], s["corrupt_indices"]) == (1, 1, [2])
@@ -293,7 +293,7 @@ def test_an_item_claiming_more_frames_than_it_stores_is_refused_by_quick_resume_
     rep = validate(push_ds.root, quick=True)
     assert rep.bad_items == ["episodes/episode_000000.h5"], _errors(rep)
     assert "claims 20000 frames but stores only" in _errors(rep)
-    assert any("claims 20000 frames" in m for m in verify_item(p, "push"))  # resume redoes it
+    assert any("claims 20000 frames" in m for m in check_item(p, "push").problems)  # resume
     with pytest.raises(DatasetError, match=r"episode_000000\.h5: key '\w+' claims 20000 frames"):
         TFMDataset(push_ds.root, split="all", context=2, horizon=2)
     with pytest.raises(DatasetError, match=r"episode_000000\.h5: key '\w+' claims 20000 frames"):
@@ -326,7 +326,8 @@ def test_info_json_values_out_of_range_are_refused(push_ds, tmp_path, capsys, fi
 
 def _set_frame(path: Path, frame: int, zone: int, loc_mm: float | None = None) -> None:
     """Set one in-contact frame's zone label (and location) in place, checksums recomputed."""
-    from strawpush.data.integrity import HASH_ATTR, array_hash
+    from strawpush.data.itemfile import array_hash
+    from strawpush.data.schema import HASH_ATTR
 
     with h5py.File(path, "r+") as f:
         for name, value in (("zone", zone), ("stem_location_mm", loc_mm)):

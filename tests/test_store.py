@@ -14,15 +14,16 @@ from strawpush.data.store import Dataset
 
 
 def _episode(n: int = 40, seed: int = 0) -> dict[str, np.ndarray]:
+    """Random values within the schema's ranges and rules (zone 3: 32..42 mm)."""
     rng = np.random.default_rng(seed)
     inc = np.arange(n) > 5
-    loc = np.where(inc, 30 + np.cumsum(rng.uniform(0, 0.2, n)), np.nan).astype(np.float32)
+    loc = np.where(inc, 33 + np.cumsum(rng.uniform(0, 0.2, n)), np.nan).astype(np.float32)
     return {
         "timestamp": np.arange(n) / 60.0,
         "tactile": rng.integers(0, 255, (n, 64, 64, 3), dtype=np.uint8),
-        "ee_pose": rng.normal(size=(n, 6)),
-        "planned_pose": rng.normal(size=(n, 6)),
-        "twist": rng.normal(size=(n, 6)),
+        "ee_pose": rng.uniform(-0.5, 0.5, (n, 6)),
+        "planned_pose": rng.uniform(-0.5, 0.5, (n, 6)),
+        "twist": rng.uniform(-0.5, 0.5, (n, 6)),
         "stem_location_mm": loc,
         "in_contact": inc,
         "zone": np.where(inc, 3, 0).astype(np.int8),
@@ -67,7 +68,7 @@ def test_kind_and_version_mismatch_are_refused(tmp_path):
     j = json.loads(info.read_text())
     j["format_version"] = 99
     info.write_text(json.dumps(j))
-    with pytest.raises(DatasetError, match="version 99"):
+    with pytest.raises(DatasetError, match="format_version is 99"):
         Dataset.open(tmp_path / "d")
     with pytest.raises(DatasetError, match="missing"):
         Dataset.open(tmp_path / "nothing")

@@ -165,10 +165,10 @@ def test_tfm_errors_name_the_file(tmp_path, clm_root):
         del f["tactile"]
         f.create_dataset("tactile", data=img[:, :32, :32])
     with pytest.raises(
-        DatasetError, match=r"episode_000001\.h5: key 'tactile' holds \(32, 32, 3\)"
+        DatasetError, match=r"episode_000001\.h5: key 'tactile' has per-frame shape \(32, 32, 3\)"
     ):
         TFMDataset(ds.root, split="all")
-    with pytest.raises(DatasetError, match=r"episode_000001\.h5: key 'tactile' holds"):
+    with pytest.raises(DatasetError, match=r"episode_000001\.h5: key 'tactile' has per-frame"):
         CLMDataset(ds.root, split="all")
     data = ds.item_path(0).read_bytes()
     ds.item_path(0).write_bytes(data[: len(data) // 2])  # truncated

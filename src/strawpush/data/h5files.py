@@ -2,9 +2,8 @@
 
 Samples are read as slices from files kept open in :class:`H5Files` (``cache_files`` handles,
 reopened after a fork, dropped when pickled to a worker), so memory does not grow with the
-dataset; :class:`OpenItem` keeps an item's small (non-image) arrays once read. Only regular files
-are opened (:func:`open_index`), and every array read is checked to store the frames it claims
-(:func:`~strawpush.data.integrity.storage_problem`).
+dataset; :class:`OpenItem` keeps an item's small (non-image) arrays once read. The files are
+those the datasets' index read and checked (:func:`~strawpush.data.item_checks.load_item`).
 """
 
 from __future__ import annotations
@@ -19,10 +18,8 @@ import numpy as np
 
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.core.files import not_regular
-from strawpush.data.integrity import storage_problem
-from strawpush.data.schema import IMAGE_SHAPE
 
-__all__ = ["H5Files", "OpenItem", "check_image_key", "open_index", "read_slice", "stored_key"]
+__all__ = ["H5Files", "OpenItem"]
 
 
 class OpenItem:
@@ -37,12 +34,12 @@ class OpenItem:
         """The whole array ``name`` (a few kB per episode), read once."""
         a = self._small.get(name)
         if a is None:
-            a = self._small[name] = read_slice(self.file, self.path, name, slice(None))
+            a = self._small[name] = self.rows(name, slice(None))
         return a
 
-    def images(self, name: str, sl: slice | int) -> np.ndarray:
-        """Frames ``sl`` of image key ``name``. The h5py dataset stays open: its chunk cache
-        (decompressed chunks of 32 frames) would be dropped with it."""
+    def rows(self, name: str, sl: slice | int) -> np.ndarray:
+        """Frames ``sl`` of key ``name``. The h5py dataset stays open: its chunk cache
+        (decompressed chunks of 32 frames of an image key) would be dropped with it."""
         try:
             d = self._datasets.get(name)
             if d is None:
@@ -70,7 +67,7 @@ class H5Files:
         if it is not None:
             self._items.move_to_end(path)
             return it
-        it = self._items[path] = OpenItem(path, open_index(path))
+        it = self._items[path] = OpenItem(path, _open(path))
         while len(self._items) > self.size:
             _, old = self._items.popitem(last=False)
             old.file.close()
@@ -89,48 +86,10 @@ class H5Files:
         self.__init__(state["size"])  # type: ignore[misc]
 
 
-def stored_key(f: Any, path: Path, name: str) -> Any:
-    """The h5py dataset ``name`` of the open file ``f``; DatasetError naming ``path`` when it is
-    missing, no array, or claims frames the file does not store."""
-    try:
-        d = f.get(name)
-        if not isinstance(d, h5py.Dataset):
-            what = "missing key" if d is None else "not an array: key"
-            raise DatasetError(f"{path}: {what} {name!r}")
-        why = storage_problem(name, d)
-    except (OSError, KeyError, ValueError) as e:
-        raise DatasetError(f"{path}: key {name!r} cannot be read ({e})") from e
-    if why:
-        raise DatasetError(f"{path}: {why}")
-    return d
-
-
-def read_slice(f: Any, path: Path, name: str, sl: slice | int) -> np.ndarray:
-    """Rows ``sl`` of key ``name`` of the open file ``f`` (:func:`stored_key`); DatasetError
-    naming ``path``."""
-    d = stored_key(f, path, name)
-    try:
-        return d[sl]
-    except (OSError, KeyError, ValueError) as e:
-        raise DatasetError(f"{path}: key {name!r} cannot be read ({e})") from e
-
-
-def check_image_key(f: Any, path: Path, name: str) -> int:
-    """Frames of image key ``name``; DatasetError naming the file unless uint8 (n, 64, 64, 3)
-    and stored (:func:`stored_key`)."""
-    d = stored_key(f, path, name)
-    if tuple(d.shape[1:]) != IMAGE_SHAPE or d.dtype != np.uint8:
-        raise DatasetError(
-            f"{path}: key {name!r} holds {tuple(d.shape[1:])} {d.dtype} images, expected "
-            f"{IMAGE_SHAPE} uint8"
-        )
-    return int(d.shape[0])
-
-
-def open_index(path: Path) -> Any:
+def _open(path: Path) -> Any:
     """``path`` opened read-only with h5py; DatasetError naming it when it is no regular file
-    (:func:`~strawpush.core.files.not_regular`: a FIFO would block the open) or cannot be
-    opened."""
+    (:func:`~strawpush.core.files.not_regular`: a FIFO put there since would block the open) or
+    cannot be opened."""
     why = not_regular(path)
     if why:
         raise DatasetError(f"{path}: {why}")

@@ -17,15 +17,14 @@ import numpy as np
 
 from strawpush.core.errors import DatasetError
 from strawpush.core.files import remove_temp
-from strawpush.data.store import Dataset, read_h5
+from strawpush.data.item_checks import load_item
+from strawpush.data.store import Dataset
 from strawpush.data.validate import short_list
 from strawpush.scene.finger import FingerGeometry, zone_of
 
 __all__ = ["dataset_info", "format_info", "save_hist"]
 
 _ZONE_ATTRS = ("initial_zone", "contact_zone")  # as generate_push writes it
-_PUSH_INFO_KEYS = ("timestamp", "in_contact", "zone", "stem_location_mm", "contact_force")
-_CLM_INFO_KEYS = ("location_mm", "penetration_mm", "force", "face_deg", "membrane_stiffness")
 
 
 def _summary(x: np.ndarray) -> dict | None:
@@ -51,8 +50,9 @@ def _initial_zone(meta: dict, zone: np.ndarray, contact: np.ndarray) -> tuple[in
 
 
 def dataset_info(root: Path | str) -> dict:
-    """Sizes and statistics of a dataset, reading no images. Unreadable items are skipped and
-    listed under ``unreadable`` (run :func:`validate` for why)."""
+    """Sizes and statistics of a dataset, reading no images. Items that fail their checks
+    (:func:`~strawpush.data.item_checks.load_item`) are skipped and listed under
+    ``unreadable`` (run :func:`validate` for why)."""
     ds = Dataset.open(root)
     paths = ds.item_paths()
     item_bytes = sum(p.stat().st_size for p in paths)
@@ -67,19 +67,16 @@ def dataset_info(root: Path | str) -> dict:
         "failed": _count_failures(ds),
         "unreadable": [],
     }
-    names = _PUSH_INFO_KEYS if ds.kind == "push" else _CLM_INFO_KEYS
-    sub = {k: ds.keys[k] for k in names}
     loaded: list[tuple[dict[str, np.ndarray], dict]] = []
     for p in paths:
         try:
-            arrays, meta = read_h5(p, sub)
-            if len({len(a) for a in arrays.values()}) != 1:
-                raise DatasetError("keys have different lengths")
+            item = load_item(p, ds.kind, images=False)
         except DatasetError:
             out["unreadable"].append(p.relative_to(ds.root).as_posix())
             continue
-        loaded.append((arrays, meta))
-    n = sum(len(a[names[0]]) for a, _ in loaded)
+        loaded.append((item.arrays, item.meta))
+    first_key = "timestamp" if ds.kind == "push" else "location_mm"
+    n = sum(len(a[first_key]) for a, _ in loaded)
     out["frames" if ds.kind == "push" else "samples"] = n
     out["bytes_per_frame" if ds.kind == "push" else "bytes_per_sample"] = (
         item_bytes / n if n else None

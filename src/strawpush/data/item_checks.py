@@ -1,35 +1,35 @@
-"""The checks of one item file of a dataset (:func:`check_item`), for
-:func:`strawpush.data.validate.validate`.
+"""Reading one item file of a dataset, checked in one place: :func:`check_item` lists every
+problem (``dataset validate``, a resumed generator) and :func:`load_item` refuses the file on
+the first one (every reader: the store, the torch datasets, the statistics, replay).
 
-Per item file (``quick``: only the first four, which read every array but check no value):
+Per item file:
 
-* the file is a regular file and opens as HDF5 (its header checksums hold); its ``meta``
-  attribute is a JSON object of at most :data:`~strawpush.data.schema.MAX_META_BYTES`;
-* the item is of the dataset's kind (its ``kind`` attribute, or its keys: a CLM shard is no push
-  episode) and the item its name says (its ``index`` attribute: no copy of another item);
+* it is a regular file and opens as HDF5 (its header checksums hold);
+* it carries what this strawpush writes (:mod:`strawpush.data.itemfile`): its ``kind`` (the
+  dataset's: a CLM shard is no push episode), its ``index`` (the one its name says: no copy of
+  another item), ``format_version``, a ``meta`` attribute that is a JSON object of at most
+  :data:`~strawpush.data.schema.MAX_META_BYTES` with its ``meta_sha256``, and every array its
+  ``sha256``. A file that lacks one was written by an older strawpush or another tool: it is
+  refused, with how to regenerate it;
 * every schema key is present with the schema's per-frame shape and dtype (images uint8
-  64x64x3) and stores every frame it claims (no chunk left unwritten), all keys have the same
-  number of frames (> 0);
-* every array can be read (decompressed) completely, every chunk's Fletcher-32 checksum and
-  every array's SHA-256 (:mod:`strawpush.data.integrity`) hold;
-* every value lies in its physical range (:mod:`strawpush.data.ranges`: contact locations on the
-  membrane, forces 0..50 N, poses within reach, ...);
-* no NaN/inf, except NaN in keys marked ``nan_ok`` (the stem location of a push) and there only
-  where ``in_contact`` is False; an in-contact frame must have a finite location, and a frame
-  without contact a NaN one (the schema's "NaN without contact");
-* push: timestamps strictly increasing; zone in {0, 1, 2, 3}, 0 exactly when not in contact,
-  and in contact the zone of the location (:func:`~strawpush.scene.finger.zone_of` of the
-  default finger, either zone within :data:`ZONE_TOLERANCE_MM` of a boundary).
+  64x64x3), lies in the file (no virtual or external dataset) and stores every frame it claims
+  (HDF5 reads chunks never written as zeros, so a file of a few kB could claim millions of
+  frames); all keys have the same number of frames;
+* every array read is read completely (HDF5 verifies each chunk's Fletcher-32 checksum) and its
+  SHA-256 compared with the stored one (``images=False``: the image arrays are not read; the
+  torch datasets index a folder so and read images sample by sample later);
+* with ``values``, every value read lies in its physical range and follows the schema's rules
+  (:func:`~strawpush.data.values.value_problems`).
 
-:func:`check_item` also gives the item's :func:`~strawpush.data.integrity.content_id`, by which
-:func:`~strawpush.data.validate.validate` finds two files holding the same content.
-
-A damaged file (truncated, garbage bytes, a corrupted compressed chunk) gives a problem, never an
-exception.
+:func:`check_item` also gives the item's content id (the SHA-256 of its arrays' checksums), by
+which two files holding the same content are found. A damaged file (truncated, garbage bytes, a
+corrupted compressed chunk) gives a problem, never another exception.
 """
 
 from __future__ import annotations
 
+import math
+import re
 from collections import Counter
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -37,24 +37,25 @@ from typing import Any, NamedTuple
 import h5py
 import numpy as np
 
+from strawpush.core.errors import DatasetError
 from strawpush.core.files import not_regular
-from strawpush.data.integrity import (
-    content_id,
-    index_problem,
-    kind_problem,
-    read_and_hash,
-    storage_problem,
+from strawpush.data.itemfile import array_hash, name_index, parse_meta, text_hash
+from strawpush.data.schema import (
+    FORMAT_VERSION,
+    HASH_ATTR,
+    INDEX_ATTR,
+    ITEM_STEMS,
+    KIND_ATTR,
+    META_HASH_ATTR,
+    Key,
+    keys_for,
+    regenerate_hint,
 )
-from strawpush.data.itemfile import parse_meta
-from strawpush.data.ranges import check_ranges
-from strawpush.data.schema import FORMAT_VERSION, Key
-from strawpush.scene.finger import FingerGeometry, zone_of
+from strawpush.data.values import value_problems
 
-__all__ = ["ZONE_TOLERANCE_MM", "ItemCheck", "check_item", "check_values"]
+__all__ = ["ItemCheck", "check_item", "load_item"]
 
-#: A zone label may be that of any location within this distance of the stored one [mm]: a
-#: contact on a zone boundary (rounded to float32) is either zone.
-ZONE_TOLERANCE_MM = 0.1
+_BLOCK = 256  # frames read (and hashed) at a time from an image array that is not kept
 
 
 class ItemCheck(NamedTuple):
@@ -63,53 +64,64 @@ class ItemCheck(NamedTuple):
     problems: list[str]
     notes: list[str]
     frames: int  # 0 if unknown
-    content: str | None  # its content_id (None: unknown)
+    content: str | None  # the content id (None: unknown)
+    arrays: dict[str, np.ndarray]  # the arrays read (images only when kept)
+    meta: dict  # the ``meta`` attribute ({} if unreadable)
 
 
-def check_item(path: Path, keys: dict[str, Key], kind: str, quick: bool) -> ItemCheck:
-    """Problems and notes of one item file, its number of frames and its content id."""
-    problems: list[str] = []
-    notes: list[str] = []
+def _failed(why: str) -> ItemCheck:
+    return ItemCheck([why], [], 0, None, {}, {})
+
+
+def check_item(
+    path: Path, kind: str, *, images: bool = True, values: bool = True, keep: bool = False
+) -> ItemCheck:
+    """The problems and notes of the item file ``path`` of a ``kind`` dataset (module
+    docstring): ``images`` reads and hashes the image arrays too (``keep``: whole, returned in
+    ``arrays``; else block by block), ``values`` checks the values read."""
     why = not_regular(path)
     if why:
-        return ItemCheck([why], [], 0, None)
+        return _failed(why)
     try:
         f = h5py.File(path, "r")
     except Exception as e:  # truncated, garbage, not HDF5, unreadable
         size = path.stat().st_size if path.exists() else 0
-        why = f"cannot be opened as HDF5 ({_err(e)}; {size} bytes): truncated or corrupted"
-        return ItemCheck([why], [], 0, None)
-    content = None
+        return _failed(
+            f"cannot be opened as HDF5 ({_err(e)}; {size} bytes): corrupted or truncated"
+        )
     with f:
         try:
-            n = _check_open(f, path, keys, kind, quick, problems, notes)
-            content = content_id(f, keys)
+            return _inspect(f, path, kind, images, values, keep)
         except Exception as e:  # HDF5 metadata whose checksum fails, a broken link table
-            problems.append(f"cannot be read ({_err(e)}): corrupted")
-            n = 0
-    return ItemCheck(problems, notes, n, content)
+            return _failed(f"cannot be read ({_err(e)}): corrupted")
 
 
-def _check_open(
-    f: Any,
-    path: Path,
-    keys: dict[str, Key],
-    kind: str,
-    quick: bool,
-    problems: list[str],
-    notes: list[str],
-) -> int:
-    """:func:`check_item` on the open file ``f``: appends to problems and notes, returns the
-    number of frames."""
-    _check_attrs(f, problems, notes)
-    foreign = kind_problem(f, kind)
-    if foreign:
-        problems.append(foreign)
-        return 0
-    copied = index_problem(f, path)
-    if copied:
-        problems.append(copied)
-    good, lengths = _check_keys(f, keys, problems)
+def load_item(path: Path, kind: str, *, images: bool = True) -> ItemCheck:
+    """:func:`check_item` with every value checked (the images read and kept, or, with
+    ``images=False``, not read); DatasetError naming ``path`` and its first problem."""
+    c = check_item(Path(path), kind, images=images, values=True, keep=images)
+    if c.problems:
+        more = len(c.problems) - 1
+        also = f" (and {more} more: `strawpush dataset validate` lists them)" if more else ""
+        raise DatasetError(f"{path}: {c.problems[0]}{also}")
+    return c
+
+
+def _inspect(f: Any, path: Path, kind: str, images: bool, values: bool, keep: bool) -> ItemCheck:
+    """:func:`check_item` on the open file ``f``."""
+    keys = keys_for(kind)
+    stored = _attr_str(f.attrs.get(KIND_ATTR))
+    if stored != kind:
+        if stored is None:
+            return _failed(
+                f"carries no item kind (attribute {KIND_ATTR!r}): written by an older strawpush "
+                f"or another tool; {regenerate_hint(kind)}"
+            )
+        return _failed(f"holds a {stored!r} item (attribute kind), but this is a {kind!r} dataset")
+    problems: list[str] = []
+    notes: list[str] = []
+    meta = _check_attrs(f, path, kind, problems)
+    good, lengths = _check_keys(f, keys, kind, problems)
     extra = sorted(set(f.keys()) - set(keys))
     if extra:
         notes.append(f"holds keys not in the schema: {extra}")
@@ -118,55 +130,75 @@ def _check_open(
         common = Counter(lengths.values()).most_common(1)[0][0]
         odd = ", ".join(f"{k} {v}" for k, v in lengths.items() if v != common)
         problems.append(f"keys have different lengths: {common} frames, but {odd}")
-        return n
+        return ItemCheck(problems, notes, n, None, {}, meta)
     if lengths and n == 0:
         notes.append("holds 0 frames (an empty item)")
-        return 0
-    values, damaged, unverified = read_and_hash(f, good, keys)
-    problems += damaged
-    notes += unverified
-    if not quick:
-        problems += check_values(values, keys, kind)
-        problems += check_ranges(values, kind)
-    return n
+    arrays = _read_and_hash(good, keys, images, keep, problems)
+    if values:
+        problems += value_problems(
+            {k: a for k, a in arrays.items() if len(keys[k].shape) < 3}, keys, kind
+        )
+    content = None
+    if len(good) == len(keys):
+        content = text_hash(
+            ";".join(f"{k}:{_attr_str(d.attrs[HASH_ATTR])}" for k, d in good.items())
+        )
+    return ItemCheck(problems, notes, n, content, arrays, meta)
 
 
-def _check_attrs(f: Any, problems: list[str], notes: list[str]) -> None:
-    """The file's ``meta`` attribute is a JSON object of a bounded size
-    (:func:`~strawpush.data.itemfile.parse_meta`); its format version is this strawpush's."""
-    try:
-        meta = f.attrs.get("meta")
-        if meta is None:
-            notes.append("has no 'meta' attribute")
+def _check_attrs(f: Any, path: Path, kind: str, problems: list[str]) -> dict:
+    """The file's ``meta`` attribute (a bounded JSON object whose checksum holds), format
+    version and index; returns the meta ({} when it is unreadable)."""
+    meta: dict = {}
+    raw = f.attrs.get("meta")
+    if raw is None:
+        problems.append(f"has no 'meta' attribute: {regenerate_hint(kind)}")
+    else:
+        try:
+            meta = parse_meta(raw)
+        except ValueError as e:
+            problems.append(str(e))
         else:
-            parse_meta(meta)
-    except ValueError as e:
-        problems.append(str(e))
-    except Exception as e:
-        problems.append(f"attribute 'meta' is not readable ({_err(e)})")
-    try:
-        fv = f.attrs.get("format_version")
-        if fv is not None and int(fv) != FORMAT_VERSION:
-            problems.append(f"format_version {fv}, this strawpush reads {FORMAT_VERSION}")
-    except Exception as e:
-        problems.append(f"attribute 'format_version' is not readable ({_err(e)})")
+            digest = _attr_str(f.attrs.get(META_HASH_ATTR))
+            if digest is None:
+                problems.append(f"attribute 'meta' carries no checksum: {regenerate_hint(kind)}")
+            elif text_hash(_attr_str(raw) or "") != digest:
+                problems.append("attribute 'meta': checksum mismatch: changed after writing")
+    fv = f.attrs.get("format_version")
+    if fv is None or int(fv) != FORMAT_VERSION:
+        problems.append(
+            f"format_version {fv}, this strawpush reads {FORMAT_VERSION}: {regenerate_hint(kind)}"
+        )
+    index = f.attrs.get(INDEX_ATTR)
+    if index is None:
+        problems.append(
+            f"carries no item index (attribute {INDEX_ATTR!r}): written by an older strawpush "
+            f"or another tool; {regenerate_hint(kind)}"
+        )
+    elif re.fullmatch(rf"{ITEM_STEMS[kind]}_\d{{6}}\.h5", path.name):
+        want = name_index(path)
+        if not (isinstance(index, (int, np.integer)) and int(index) == want):
+            problems.append(
+                f"holds item {index} (attribute {INDEX_ATTR!r}), but its name says item {want}: "
+                "a copy of another item's file; delete it (a resumed run redoes the item)"
+            )
+    return meta
 
 
 def _check_keys(
-    f: Any, keys: dict[str, Key], problems: list[str]
+    f: Any, keys: dict[str, Key], kind: str, problems: list[str]
 ) -> tuple[dict[str, Any], dict[str, int]]:
-    """The keys with the schema's shape and dtype (name -> h5py dataset), and every present
-    key's number of frames."""
-    good: dict[str, Any] = {}  # name -> h5py dataset with the schema's shape and dtype
+    """The keys with the schema's shape and dtype that store what they claim and carry a
+    checksum (name -> h5py dataset), and every present key's number of frames."""
+    good: dict[str, Any] = {}
     lengths: dict[str, int] = {}
     for name, key in keys.items():
         try:
-            if name not in f:
-                problems.append(f"missing key {name!r}")
-                continue
-            d = f[name]
+            d = f.get(name)
             if not isinstance(d, h5py.Dataset):
-                problems.append(f"key {name!r} is not an array")
+                problems.append(
+                    f"missing key {name!r}" if d is None else f"key {name!r} is not an array"
+                )
                 continue
             shape, dtype = tuple(d.shape), d.dtype
         except Exception as e:
@@ -182,130 +214,79 @@ def _check_keys(
                 f"{key.shape} {key.dtype}"
             )
             continue
-        short = storage_problem(name, d)
-        if short:
-            problems.append(short)
+        why = _storage_problem(name, d)
+        if why is None and d.attrs.get(HASH_ATTR) is None:
+            why = (
+                f"key {name!r} carries no content checksum ({HASH_ATTR!r}): {regenerate_hint(kind)}"
+            )
+        if why:
+            problems.append(why)
             continue
         good[name] = d
     return good, lengths
 
 
-def check_values(values: dict[str, np.ndarray], keys: dict[str, Key], kind: str) -> list[str]:
-    """Problems of the values of one item: NaN/inf, NaN exactly without contact, and (push)
-    timestamps and zones."""
-    out: list[str] = []
-    contact = values.get("in_contact")
-    for name, a in values.items():
-        key = keys[name]
-        if a.dtype.kind not in "fc":
+def _storage_problem(name: str, d: Any) -> str | None:
+    """Why the h5py dataset ``d`` (key ``name``) does not hold the frames its shape claims
+    (None: it does): stored outside the file, or chunks never written (read as zeros)."""
+    if d.is_virtual or d.external:
+        return f"key {name!r} is stored outside the file (virtual or external): refused"
+    if d.size == 0:
+        return None
+    if d.chunks is None:
+        stored, want = d.id.get_storage_size(), d.size * d.dtype.itemsize
+        what = f"{stored} of its {want} bytes"
+    else:
+        stored = d.id.get_num_chunks()
+        want = math.prod(-(-s // c) for s, c in zip(d.shape, d.chunks, strict=True))
+        what = f"{stored} of its {want} chunks"
+    if stored >= want:
+        return None
+    return (
+        f"key {name!r} claims {d.shape[0]} frames but stores only {what} (HDF5 would read the "
+        "rest as zeros): a truncated or crafted file"
+    )
+
+
+def _read_and_hash(
+    good: dict[str, Any], keys: dict[str, Key], images: bool, keep: bool, problems: list[str]
+) -> dict[str, np.ndarray]:
+    """Read every array in ``good`` (images: only with ``images``; kept whole with ``keep``,
+    else block by block) and compare its hash; returns the arrays kept. Reading makes HDF5
+    verify each chunk's Fletcher-32 checksum; an array that cannot be read is a problem."""
+    out: dict[str, np.ndarray] = {}
+    for name, d in good.items():
+        image = len(keys[name].shape) == 3
+        if image and not images:
             continue
-        per_frame = a.reshape(len(a), -1)
-        nan = np.isnan(per_frame).any(axis=1)
-        inf = np.isinf(per_frame).any(axis=1)
-        if inf.any():
-            out.append(f"key {name!r} has inf at {_frames_text(inf)}")
-        if not key.nan_ok:
-            if nan.any():
-                out.append(f"key {name!r} has NaN at {_frames_text(nan)}")
-        elif contact is not None:
-            bad = nan & contact
-            if bad.any():
-                out.append(
-                    f"key {name!r} is NaN at {_frames_text(bad)} while in_contact is True "
-                    "(in-contact frames need a finite value)"
-                )
-            stray = ~nan & ~inf & ~contact
-            if stray.any():
-                out.append(
-                    f"key {name!r} is finite at {_frames_text(stray)} while in_contact is False "
-                    "(schema: NaN without contact)"
-                )
-    if kind == "push":
-        t = values.get("timestamp")
-        if t is not None and len(t) > 1:
-            with np.errstate(invalid="ignore"):
-                back = np.concatenate([[False], ~(np.diff(t) > 0)])
-            back &= np.isfinite(t) & np.isfinite(np.roll(t, 1))
-            if back.any():
-                i = int(np.flatnonzero(back)[0])
-                out.append(
-                    f"timestamps not strictly increasing at {_frames_text(back)} "
-                    f"(t[{i - 1}]={t[i - 1]:.6g} s, t[{i}]={t[i]:.6g} s)"
-                )
-        z = values.get("zone")
-        if z is not None:
-            out += _check_zones(z, contact, values.get("stem_location_mm"))
+        try:
+            if image and not keep:  # block by block, never all at once
+                blocks = (d[s : s + _BLOCK] for s in range(0, d.shape[0], _BLOCK))
+                digest = array_hash(name, d.dtype, d.shape, blocks)
+            else:
+                a = d[()]
+                digest = array_hash(name, a.dtype, a.shape, [a])
+            stored = _attr_str(d.attrs.get(HASH_ATTR)) or ""
+        except Exception as e:  # a chunk whose checksum or compression fails, a bad header
+            problems.append(f"key {name!r} cannot be read ({_err(e)}): corrupted data")
+            continue
+        if stored != digest:
+            problems.append(
+                f"key {name!r}: content checksum mismatch (sha256 {digest[:12]}..., written as "
+                f"{stored[:12]}...): the data changed after writing (corrupted)"
+            )
+            continue
+        if not image or keep:
+            out[name] = a
     return out
 
 
-def _check_zones(z: np.ndarray, contact: np.ndarray | None, loc: np.ndarray | None) -> list[str]:
-    """Problems of a push item's zone labels: in {0, 1, 2, 3}, 0 exactly without contact, and in
-    contact the zone of the location (within :data:`ZONE_TOLERANCE_MM`)."""
-    out = []
-    bad = ~np.isin(z, (0, 1, 2, 3))
-    if bad.any():
-        i = int(np.flatnonzero(bad)[0])
-        out.append(f"key 'zone' is {int(z[i])} at {_frames_text(bad)} (allowed: 0, 1, 2, 3)")
-    if contact is None:
-        return out
-    zero_in = (z == 0) & contact
-    if zero_in.any():
-        out.append(
-            f"key 'zone' is 0 at {_frames_text(zero_in)} while in contact"
-            + _off_membrane_hint(loc, zero_in)
-        )
-    nz_out = (z != 0) & ~contact & ~bad
-    if nz_out.any():
-        out.append(f"key 'zone' is nonzero at {_frames_text(nz_out)} without contact (must be 0)")
-    if loc is not None:
-        out += _zone_contradiction(z, contact & ~zero_in & ~bad, loc)
-    return out
-
-
-def _zone_contradiction(z: np.ndarray, labelled: np.ndarray, loc: np.ndarray) -> list[str]:
-    """A problem where a ``labelled`` frame's zone is none of the zones
-    (:func:`~strawpush.scene.finger.zone_of`, default finger) within :data:`ZONE_TOLERANCE_MM`
-    of its location."""
-    g = FingerGeometry()
-    tol = ZONE_TOLERANCE_MM
-    bad = np.zeros(len(z), dtype=bool)
-    for i in np.flatnonzero(labelled & np.isfinite(loc)):
-        x = float(loc[i])
-        bad[i] = int(z[i]) not in {zone_of(g, (x + d) / 1000.0) for d in (-tol, 0.0, tol)}
-    if not bad.any():
-        return []
-    k = int(np.flatnonzero(bad)[0])
-    x = float(loc[k])
-    return [
-        f"key 'zone' is {int(z[k])} at {_frames_text(bad)} where stem_location_mm {x:.2f} mm "
-        f"lies in zone {zone_of(g, x / 1000.0)} (the finger's zones; {tol:g} mm tolerance at "
-        "their boundaries)"
-    ]
-
-
-def _off_membrane_hint(loc: np.ndarray | None, bad: np.ndarray) -> str:
-    """' (stem_location_mm 62.05 at frame 77: beyond the membrane, 12.0..62.0 mm)' or ''."""
-    if loc is None:
-        return ""
-    g = FingerGeometry()
-    lo, hi = g.x_base * 1000.0, g.x_tip * 1000.0
-    i = int(np.flatnonzero(bad)[0])
-    x = float(loc[i])
-    if np.isfinite(x) and not lo <= x <= hi:
-        return (
-            f" (stem_location_mm {x:.2f} at frame {i}: off the membrane, {lo:.1f}..{hi:.1f} mm;"
-            " the schema has no zone for in-contact frames there)"
-        )
-    return ""
+def _attr_str(v: Any) -> str | None:
+    if v is None:
+        return None
+    return v.decode() if isinstance(v, bytes) else str(v)
 
 
 def _err(e: BaseException) -> str:
     s = str(e).strip() or type(e).__name__
     return s if len(s) < 160 else s[:157] + "..."
-
-
-def _frames_text(bad: np.ndarray) -> str:
-    """'frame 12' or 'frame 12 (and 3 more frames)' for a boolean per-frame mask."""
-    idx = np.flatnonzero(bad)
-    more = f" (and {len(idx) - 1} more frame{'s' if len(idx) > 2 else ''})" if len(idx) > 1 else ""
-    return f"frame {int(idx[0])}{more}"

@@ -1,18 +1,31 @@
-"""One item file of a dataset (HDF5 via h5py): written atomically with checksums, read back.
+"""One item file of a dataset (HDF5 via h5py), written atomically with checksums.
 
 :func:`write_h5_atomic` builds the file in memory (HDF5 never writes to the disk itself, so a full
 disk is a plain ``OSError`` of ours, reported as such, never an HDF5 error inside a half-written
 file), writes it to a temporary name in the same folder, flushes it to disk and renames it: a file
 with its final name is always complete. Every array is stored with Fletcher-32 chunk checksums and
-its SHA-256 (:mod:`strawpush.data.integrity`), the file with its kind and index; the arrays read
-back are bit-identical to those written.
+its SHA-256, the file with its kind and index; the arrays read back are bit-identical to those
+written. The protection has three layers, so that a damaged file is never taken for a finished
+one:
+
+* HDF5's own: the Fletcher-32 filter (a checksum per chunk, verified by HDF5 whenever the chunk
+  is read), and the HDF5 1.10 format, whose superblock, object headers (the attributes live
+  there) and chunk indices carry checksums too, verified when the file is opened;
+* a SHA-256 of each array's content (:func:`array_hash`: name, dtype, shape and bytes) in the
+  array's ``sha256`` attribute, and of the ``meta`` attribute in the file's ``meta_sha256``;
+* the item's kind (``push`` / ``clm``) in the file's ``kind`` attribute and its index in its
+  ``index`` attribute: a file copied to another item's name is no item.
+
+:mod:`strawpush.data.item_checks` checks all of it whenever an item file is read.
 """
 
 from __future__ import annotations
 
 import errno
+import hashlib
 import json
 import os
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -21,19 +34,27 @@ import numpy as np
 
 from strawpush import __version__
 from strawpush.core.errors import DatasetError
-from strawpush.core.files import plain
-from strawpush.data.h5files import open_index
-from strawpush.data.integrity import (
+from strawpush.core.files import not_regular, plain
+from strawpush.data.schema import (
+    FORMAT_VERSION,
     HASH_ATTR,
     INDEX_ATTR,
     KIND_ATTR,
+    MAX_META_BYTES,
     META_HASH_ATTR,
-    array_hash,
-    text_hash,
+    Key,
 )
-from strawpush.data.schema import FORMAT_VERSION, MAX_META_BYTES, Key
 
-__all__ = ["canonical_json", "meta_of", "parse_meta", "read_h5", "write_h5_atomic"]
+__all__ = [
+    "array_hash",
+    "canonical_json",
+    "meta_of",
+    "name_index",
+    "parse_meta",
+    "read_meta",
+    "text_hash",
+    "write_h5_atomic",
+]
 
 _CHUNK_FRAMES = 32
 #: The HDF5 file format written: 1.10's, whose superblock, object headers and chunk indices carry
@@ -44,6 +65,25 @@ _LIBVER = ("v110", "v110")
 def canonical_json(obj: Any) -> str:
     """JSON with sorted keys and plain floats: equal configs give equal strings."""
     return json.dumps(plain(obj), sort_keys=True, separators=(",", ":"))
+
+
+def array_hash(name: str, dtype: Any, shape: tuple[int, ...], blocks: Iterable[Any]) -> str:
+    """SHA-256 (hex) of array ``name``: its dtype, shape and C-order bytes, given as the whole
+    array or as consecutive blocks along axis 0."""
+    header = json.dumps([name, np.dtype(dtype).str, list(shape)]).encode()
+    h = hashlib.sha256(header)
+    for b in blocks:
+        h.update(np.ascontiguousarray(b).tobytes())
+    return h.hexdigest()
+
+
+def text_hash(s: str) -> str:
+    return hashlib.sha256(s.encode()).hexdigest()
+
+
+def name_index(path: Path | str) -> int:
+    """The index in an item file's name ``<stem>_NNNNNN.h5`` (also ``<name>.corrupt``)."""
+    return int(Path(path).name.split("_")[-1].split(".")[0])
 
 
 def _disk_full(e: BaseException) -> bool:
@@ -156,29 +196,25 @@ def parse_meta(raw: Any) -> dict:
 
 
 def meta_of(f: Any) -> dict:
-    """An open item file's meta (:func:`parse_meta` of its ``meta`` attribute; ``{}`` when
-    absent); DatasetError naming the file when it is none."""
+    """The open item file ``f``'s meta (:func:`parse_meta` of its ``meta`` attribute);
+    DatasetError naming the file when it has none or it is no JSON object."""
+    raw = f.attrs.get("meta")
+    if raw is None:
+        raise DatasetError(f"{f.filename}: has no 'meta' attribute")
     try:
-        return parse_meta(f.attrs.get("meta", "{}"))
+        return parse_meta(raw)
     except ValueError as e:
         raise DatasetError(f"{f.filename}: {e}") from None
 
 
-def read_h5(path: Path, keys: dict[str, Key] | None = None) -> tuple[dict[str, np.ndarray], dict]:
-    """Read every key (or the given ones) of one item file; errors name the file."""
+def read_meta(path: Path) -> dict:
+    """The meta of the item file ``path`` alone (:func:`meta_of`; the arrays are not read or
+    checked: for the generators' statistics of what they wrote); DatasetError naming it."""
+    why = not_regular(path)
+    if why:
+        raise DatasetError(f"{path}: {why}")
     try:
-        with open_index(path) as f:
-            names = list(keys) if keys is not None else list(f.keys())
-            arrays = {}
-            for name in names:
-                if name not in f:
-                    raise DatasetError(f"{path}: missing key {name!r}")
-                arrays[name] = f[name][()]
-            meta = meta_of(f)
-    except DatasetError:
-        raise
-    except (OSError, KeyError, ValueError) as e:
-        raise DatasetError(
-            f"{path}: cannot be read ({e}); the file is corrupted or truncated"
-        ) from e
-    return arrays, meta
+        with h5py.File(path, "r") as f:
+            return meta_of(f)
+    except OSError as e:
+        raise DatasetError(f"{path}: cannot be read ({e}); run `strawpush dataset validate`") from e

@@ -13,8 +13,8 @@ from pathlib import Path
 from typing import Any
 
 from strawpush.core.errors import ConfigError
-from strawpush.data.schema import PUSH_KEYS
-from strawpush.data.store import Dataset, read_h5
+from strawpush.data.item_checks import load_item
+from strawpush.data.store import Dataset
 from strawpush.robots.config import ReplayConfig
 from strawpush.robots.replay import ReplayEpisode, ReplayRobot, ReplaySensor
 
@@ -42,10 +42,11 @@ def resolve_episode(path: Path | str, episode: int = 0) -> Path:
 
 def read_episode(path: Path | str, episode: int = 0) -> ReplayEpisode:
     """Episode ``episode`` of the dataset folder ``path`` (or the episode file ``path``) in
-    memory, ready to play back."""
+    memory, ready to play back; the file is checked as every read of an item file is
+    (:func:`~strawpush.data.item_checks.load_item`)."""
     f = resolve_episode(path, episode)
-    arrays, meta = read_h5(f, PUSH_KEYS)
-    return ReplayEpisode(arrays, meta, path=f)
+    item = load_item(f, "push")
+    return ReplayEpisode(item.arrays, item.meta, path=f)
 
 
 def open_replay(

@@ -15,14 +15,15 @@ Tactile images are stored losslessly (gzip, chunks of 32 frames). Files are writ
 temporary name in the same folder and renamed when complete, so a file with its final name is
 always whole; an interrupted run leaves at most a ``.tmp`` file, which the next run removes.
 
-This module defines the keys; :mod:`strawpush.data.store` reads and writes them.
+This module defines the keys, the attributes every item file carries and what a valid
+``meta/info.json`` holds (:func:`info_problems`: the one check of it, for
+:meth:`~strawpush.data.store.Dataset.open`, a resumed generator and ``dataset validate``);
+:mod:`strawpush.data.store` reads and writes the folder.
 """
 
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
-
-import numpy as np
 
 from strawpush.core.errors import ConfigError
 
@@ -30,13 +31,20 @@ __all__ = [
     "CLM_KEYS",
     "FORMAT_VERSION",
     "FPS_RANGE",
+    "HASH_ATTR",
     "IMAGE_SHAPE",
+    "INDEX_ATTR",
+    "ITEM_DIRS",
+    "ITEM_STEMS",
+    "KIND_ATTR",
     "MAX_FAILED_BYTES",
     "MAX_META_BYTES",
+    "META_HASH_ATTR",
     "PUSH_KEYS",
     "Key",
     "info_problems",
     "keys_for",
+    "regenerate_hint",
 ]
 
 FORMAT_VERSION = 1
@@ -51,6 +59,15 @@ MAX_FAILED_BYTES = 256 * 2**20
 #: The frame rates [Hz] a dataset may declare (``fps`` in ``meta/info.json``; the testbed's
 #: tactile sensor runs at 60 Hz).
 FPS_RANGE = (1.0, 10_000.0)
+#: Item folder and file-name stem per dataset kind.
+ITEM_DIRS = {"push": "episodes", "clm": "shards"}
+ITEM_STEMS = {"push": "episode", "clm": "shard"}
+#: The attributes of an item file: every array's SHA-256 (name, dtype, shape, bytes), the
+#: SHA-256 of the file's ``meta`` attribute, the item's kind and its index.
+HASH_ATTR = "sha256"
+META_HASH_ATTR = "meta_sha256"
+KIND_ATTR = "kind"
+INDEX_ATTR = "index"
 
 
 @dataclass(frozen=True)
@@ -112,22 +129,39 @@ CLM_KEYS: dict[str, Key] = {
     "membrane_stiffness": Key((), "float32", "N/m", "pin stiffness of the sample's membrane"),
 }
 
-KINDS = ("push", "clm")
-
 
 def keys_for(kind: str) -> dict[str, Key]:
     if kind == "push":
         return PUSH_KEYS
     if kind == "clm":
         return CLM_KEYS
-    raise ConfigError(f"dataset kind must be one of {KINDS}, got {kind!r}", param="kind")
+    raise ConfigError(f"dataset kind must be one of {tuple(ITEM_DIRS)}, got {kind!r}", param="kind")
 
 
-def info_problems(info: dict, require_fps: bool = False) -> list[str]:
-    """What is wrong with the values of ``meta/info.json`` (beyond its format and keys): ``fps``
-    (when given, or ``require_fps``: a push dataset's) a number in :data:`FPS_RANGE`, ``config``
-    (the generator's settings) a JSON object."""
+def regenerate_hint(kind: str) -> str:
+    """How to make a dataset of ``kind`` again with this strawpush (for what it refuses)."""
+    command = "generate push" if kind == "push" else "generate clm"
+    return f"regenerate it with this strawpush (`strawpush {command} --out DIR ...`)"
+
+
+def info_problems(info: object, require_fps: bool = False) -> list[str]:
+    """What is wrong with ``meta/info.json`` (parsed): its format, version and kind; ``fps``
+    (when given, or ``require_fps``: a push dataset's) a number in :data:`FPS_RANGE`; ``config``
+    (the generator's settings) a JSON object; every key declared as this strawpush's schema has
+    it (shape and dtype). Empty: valid."""
+    if not isinstance(info, dict):
+        return ["is not a JSON object"]
     out = []
+    if info.get("format") != "strawpush-dataset":
+        out.append(f"format is {info.get('format')!r}, expected 'strawpush-dataset'")
+    if info.get("format_version") != FORMAT_VERSION:
+        out.append(
+            f"format_version is {info.get('format_version')!r}; this strawpush reads version "
+            f"{FORMAT_VERSION}"
+        )
+    kind = info.get("kind")
+    if kind not in ITEM_DIRS:
+        return [*out, f"kind is {kind!r}, expected one of {sorted(ITEM_DIRS)}"]
     fps, (lo, hi) = info.get("fps"), FPS_RANGE
     if fps is not None or require_fps:
         if not (isinstance(fps, (int, float)) and not isinstance(fps, bool) and lo <= fps <= hi):
@@ -135,8 +169,16 @@ def info_problems(info: dict, require_fps: bool = False) -> list[str]:
     config = info.get("config")
     if not isinstance(config, dict):
         out.append(f"config is {config!r:.60}, not a JSON object (the generator's settings)")
+    declared = info.get("keys")
+    if not isinstance(declared, dict):
+        return [*out, "has no 'keys' table"]
+    for name, key in keys_for(kind).items():
+        d = declared.get(name)
+        if not isinstance(d, dict):
+            out.append(f"key {name!r} is not declared (this strawpush writes {list(key.shape)})")
+        elif list(d.get("shape") or []) != list(key.shape) or d.get("dtype") != key.dtype:
+            out.append(
+                f"key {name!r} is declared as shape {d.get('shape')} {d.get('dtype')}, this "
+                f"strawpush writes shape {list(key.shape)} {key.dtype}"
+            )
     return out
-
-
-def numpy_dtype(key: Key) -> np.dtype:
-    return np.dtype(key.dtype)

@@ -5,8 +5,9 @@ leak across splits (:func:`split_items`); independent calibration samples are sp
 (:func:`sample_split`). Both depend only on file names, the fractions and the seed, so a split
 is the same in every process, on every machine and after moving the folder.
 
-A dataset's items are split only after :func:`checked_items` made sure that each file is the item
-its name says; items holding the same content (an exact repeat) are kept in one split.
+A dataset's items are split only after :func:`load_items` read and checked each file
+(:func:`~strawpush.data.item_checks.load_item`: among others, that it is the item its name says);
+items holding the same content (an exact repeat) are kept in one split (:func:`same_content`).
 """
 
 from __future__ import annotations
@@ -18,12 +19,11 @@ from pathlib import Path
 
 import numpy as np
 
-from strawpush.core.errors import ConfigError, DatasetError
-from strawpush.data.h5files import open_index
-from strawpush.data.integrity import content_id, index_problem, kind_problem
+from strawpush.core.errors import ConfigError
+from strawpush.data.item_checks import ItemCheck, load_item
 from strawpush.data.store import Dataset, as_dataset
 
-__all__ = ["SPLITS", "checked_items", "sample_split", "split_items", "split_of"]
+__all__ = ["SPLITS", "load_items", "same_content", "sample_split", "split_items", "split_of"]
 
 SPLITS = ("train", "val", "test")
 
@@ -55,24 +55,17 @@ def _counts(n: int, f: tuple[float, float, float]) -> list[int]:
     return c
 
 
-def checked_items(ds: Dataset) -> dict[Path, Path]:
-    """The item files of ``ds``, each mapped to the first file (in name order) holding the same
-    content (:func:`~strawpush.data.integrity.content_id`): itself, or the item it repeats.
-    DatasetError naming the file when it is no regular HDF5 file or holds an item of another
-    kind or index (a copy of another item's file)."""
-    first_with: dict[str, Path] = {}
-    out: dict[Path, Path] = {}
-    for p in ds.item_paths():
-        with open_index(p) as f:
-            try:
-                why = kind_problem(f, ds.kind) or index_problem(f, p)
-                cid = content_id(f, ds.keys)
-            except Exception as e:  # a damaged header
-                raise DatasetError(f"{p}: cannot be read ({e}); corrupted") from e
-        if why:
-            raise DatasetError(f"{p}: {why}")
-        out[p] = p if cid is None else first_with.setdefault(cid, p)
-    return out
+def load_items(ds: Dataset) -> dict[Path, ItemCheck]:
+    """Every item file of ``ds`` read without its images and checked
+    (:func:`~strawpush.data.item_checks.load_item`): DatasetError naming the first bad one."""
+    return {p: load_item(p, ds.kind, images=False) for p in ds.item_paths()}
+
+
+def same_content(items: dict[Path, ItemCheck]) -> dict[Path, Path]:
+    """Each item file mapped to the first (in name order) holding the same content: itself, or
+    the item it repeats."""
+    first_with: dict[str | None, Path] = {}
+    return {p: first_with.setdefault(it.content, p) for p, it in sorted(items.items())}
 
 
 def split_items(
@@ -87,13 +80,12 @@ def split_items(
     a split with a positive fraction gets at least one item when there are enough). The result
     depends only on the file names, the fractions and the seed: it is the same in every process,
     on every machine and after moving the folder. Every item is in exactly one split; each list
-    is sorted by path. A dataset's items are checked first (:func:`checked_items`), and items
-    holding the same content go with the first of them, so no episode is in two splits; given
-    paths, only their names count.
+    is sorted by path. A dataset's items are checked first (:func:`load_items`), and items
+    holding the same content go with the first of them (:func:`same_content`), so no episode is
+    in two splits; given paths, only their names count.
     """
-    f = _check_fractions(fractions)
     if isinstance(ds_or_paths, (Dataset, str, os.PathLike)):
-        first = checked_items(as_dataset(ds_or_paths))
+        first = same_content(load_items(as_dataset(ds_or_paths)))
     else:
         given = [Path(p) for p in ds_or_paths]
         first = {p: p for p in given}
@@ -101,6 +93,14 @@ def split_items(
             raise ConfigError(
                 "split_items: the same item path was given twice", param="ds_or_paths"
             )
+    return _deal(first, _check_fractions(fractions), seed)
+
+
+def _deal(
+    first: dict[Path, Path], f: tuple[float, float, float], seed: int
+) -> dict[str, list[Path]]:
+    """:func:`split_items` of the item files ``first`` (each mapped to the first holding its
+    content)."""
 
     def rank(p: Path) -> tuple[str, str]:
         return hashlib.sha256(f"{seed}:{p.name}".encode()).hexdigest(), str(p)
@@ -118,27 +118,26 @@ def split_items(
     return {s: sorted(v) for s, v in out.items()}
 
 
-def split_of(ds: Dataset, split: str, fractions: Sequence[float], seed: int) -> list[Path]:
-    """The item files of ``split`` (one of :data:`SPLITS`, or ``"all"``: every item)."""
+def split_of(
+    first: dict[Path, Path], split: str, fractions: Sequence[float], seed: int
+) -> list[Path]:
+    """The item files of ``split`` (one of :data:`SPLITS`, or ``"all"``: every item) among
+    ``first`` (:func:`same_content` of a dataset's items)."""
     if split == "all":
-        return list(checked_items(ds))
+        return sorted(first)
     if split not in SPLITS:
         raise ConfigError(f"split must be one of {(*SPLITS, 'all')}, got {split!r}", param="split")
-    return split_items(ds, fractions, seed)[split]
+    return _deal(first, _check_fractions(fractions), seed)[split]
 
 
 def sample_split(
     path: Path, idx: np.ndarray, split: str, fractions: Sequence[float], seed: int
 ) -> np.ndarray:
-    """Boolean mask of the samples ``idx`` of ``path`` that fall in ``split`` (hash-based)."""
-    names = ("train", "val", "test")
-    if split not in names:
-        raise ConfigError(f"split must be one of {(*names, 'all')}, got {split!r}", param="split")
-    f = np.asarray(fractions, dtype=float)
-    if f.shape != (3,) or np.any(f < 0) or f.sum() <= 0:
-        raise ConfigError(
-            f"fractions must be 3 non-negative numbers, got {fractions!r}", param="fractions"
-        )
+    """Boolean mask of the samples ``idx`` of ``path`` that fall in ``split`` (one of
+    :data:`SPLITS`; hash-based)."""
+    if split not in SPLITS:
+        raise ConfigError(f"split must be one of {(*SPLITS, 'all')}, got {split!r}", param="split")
+    f = np.asarray(_check_fractions(fractions), dtype=float)
     edges = np.cumsum(f / f.sum())
     u = np.array(
         [
@@ -148,4 +147,4 @@ def sample_split(
         dtype=np.float64,
     ) / float(16**12)
     which = np.searchsorted(edges, u, side="right")
-    return which == names.index(split)
+    return which == SPLITS.index(split)

@@ -17,10 +17,10 @@ from typing import Any
 import numpy as np
 
 from strawpush.core.errors import DatasetError
-from strawpush.data.h5files import open_index
-from strawpush.data.itemfile import meta_of
+from strawpush.data.item_checks import load_item
+from strawpush.data.itemfile import read_meta
 from strawpush.data.schema import Key
-from strawpush.data.store import Dataset, as_dataset, read_h5
+from strawpush.data.store import Dataset, as_dataset
 
 __all__ = ["RunningStats", "compute_stats", "item_partials", "normalization"]
 
@@ -110,14 +110,7 @@ def compute_stats(ds: Dataset) -> dict[str, Any]:
     """Mean, std, min, max per key over every item (images: per channel); NaN skipped."""
     acc: dict[str, RunningStats] = {name: RunningStats() for name in ds.keys}
     for p in ds.item_paths():
-        try:
-            with open_index(p) as f:  # a regular file (DatasetError naming it otherwise)
-                meta = meta_of(f)
-        except (OSError, ValueError) as e:
-            raise DatasetError(
-                f"{p}: cannot be read ({e}); run `strawpush dataset validate`"
-            ) from e
-        partials = meta.get("partial_stats")
+        partials = read_meta(p).get("partial_stats")
         if partials is not None and set(partials) >= set(ds.keys):
             for name in ds.keys:
                 q = partials[name]
@@ -188,7 +181,7 @@ def _compute_small_stats(ds: Dataset) -> dict:
     acc: dict[str, RunningStats] = {}
     paths = ds.item_paths()
     for p in paths:
-        arrays, _ = read_h5(p, small)
+        arrays = load_item(p, ds.kind, images=False).arrays
         for name, key in small.items():
             a = arrays[name]
             if key.dtype == "bool":

@@ -5,10 +5,12 @@ episodes or CLM shards) are numbered; item ``i`` lives in one HDF5 file that is 
 temporary name, flushed to disk and renamed, so a file with its final name is always complete.
 Re-running a generator with the same config finds the finished items and does only the rest;
 a different config, a different schema (or a foreign folder) is refused, and nothing written is
-ever overwritten. Every file carries checksums and its index (:mod:`strawpush.data.integrity`); a
-resumed run checks every finished item (:meth:`Dataset.set_aside_corrupt`) and redoes a damaged
-one, or one copied from another item. The metadata files are read only when they are regular files
-of a bounded size (:func:`~strawpush.core.files.read_text_file`).
+ever overwritten. Every file carries checksums and its index (:mod:`strawpush.data.itemfile`);
+a resumed run checks every finished item (:meth:`Dataset.set_aside_corrupt`) and redoes a
+damaged one, or one copied from another item. Every item read is checked first
+(:func:`~strawpush.data.item_checks.load_item`). The metadata files are read only when they are
+regular files of a bounded size (:func:`~strawpush.core.files.read_text_file`), and
+``meta/info.json`` only when it is valid (:func:`~strawpush.data.schema.info_problems`).
 """
 
 from __future__ import annotations
@@ -24,15 +26,17 @@ import numpy as np
 from strawpush import __version__
 from strawpush.core.errors import DatasetError
 from strawpush.core.files import plain, read_text_file, remove_temp, write_json_atomic
-from strawpush.data.integrity import name_index, verify_item
-from strawpush.data.itemfile import canonical_json, read_h5, write_h5_atomic
+from strawpush.data.item_checks import check_item, load_item
+from strawpush.data.itemfile import canonical_json, name_index, write_h5_atomic
 from strawpush.data.schema import (
     FORMAT_VERSION,
+    ITEM_DIRS,
+    ITEM_STEMS,
     MAX_FAILED_BYTES,
     MAX_META_BYTES,
-    Key,
     info_problems,
     keys_for,
+    regenerate_hint,
 )
 
 __all__ = [
@@ -43,16 +47,9 @@ __all__ = [
     "Dataset",
     "Pending",
     "as_dataset",
-    "canonical_json",
     "episode_run_summary",
-    "item_index",
-    "read_h5",
-    "write_h5_atomic",
 ]
 
-#: Item folder and file-name stem per dataset kind.
-ITEM_DIRS = {"push": "episodes", "clm": "shards"}
-ITEM_STEMS = {"push": "episode", "clm": "shard"}
 #: The most items a dataset may be asked for (an episode count above it is refused, not planned).
 MAX_ITEMS = 1_000_000
 #: Suffix of a finished item found damaged by a resumed run and set aside (never deleted).
@@ -82,11 +79,6 @@ class Pending:
         return f"Pending({self.n}, {len(self)} to do)"
 
 
-def item_index(path: Path) -> int:
-    """The index of the item file ``<stem>_NNNNNN.h5`` (or of ``<stem>_NNNNNN.h5.corrupt``)."""
-    return name_index(path)
-
-
 def episode_run_summary(
     requested: int, todo: Pending, corrupt: list[Path] | None = None
 ) -> dict[str, Any]:
@@ -104,7 +96,7 @@ def episode_run_summary(
         "bytes": 0,
         "untouched": 0,
         "corrupt_set_aside": [str(p) for p in corrupt],
-        "corrupt_indices": sorted({item_index(p) for p in corrupt}),
+        "corrupt_indices": sorted({name_index(p) for p in corrupt}),
         "redone": 0,
     }
 
@@ -131,31 +123,24 @@ class Dataset:
         schema. A path that cannot hold a dataset (a file, a symlink loop, a folder that cannot
         be created) is a DatasetError naming it; nothing there is touched."""
         root = Path(root)
-        keys = keys_for(kind)
         info = {
             "format": "strawpush-dataset",
             "format_version": FORMAT_VERSION,
             "kind": kind,
             "fps": fps,
-            "keys": {k: v.to_json() for k, v in keys.items()},
+            "keys": {k: v.to_json() for k, v in keys_for(kind).items()},
             "config": plain(config),
             "strawpush_version": __version__,
         }
         _check_folder_path(root)
         info_path = root / "meta" / "info.json"
         if info_path.exists():
-            ds = cls(root, _read_info(root, info_path))
+            ds = cls(root, _read_info(info_path, "does not match what this generator writes"))
             if ds.kind != kind:
                 raise DatasetError(
                     f"{root} holds a {ds.kind!r} dataset; refusing to add {kind!r} items to it"
                 )
-            bad = _schema_mismatch(ds.info, keys)
-            if bad:
-                raise DatasetError(
-                    f"{root}: the dataset's schema does not match what this generator writes: "
-                    f"{bad}; use another output folder"
-                )
-            _check_same_config(root, ds.info.get("config"), config)
+            _check_same_config(root, ds.info.get("config"), config, kind)
             ds.cleanup_partial()
             return ds
         try:
@@ -181,13 +166,7 @@ class Dataset:
         info_path = root / "meta" / "info.json"
         if not info_path.exists():
             raise DatasetError(f"{root} is not a strawpush dataset: {info_path} is missing")
-        info = _read_info(root, info_path)
-        bad = _schema_mismatch(info, keys_for(info["kind"]))
-        if bad:
-            raise DatasetError(
-                f"{info_path}: the declared schema does not match this strawpush's: {bad}"
-            )
-        return cls(root, info)
+        return cls(root, _read_info(info_path, "is not one this strawpush reads"))
 
     # --- items --------------------------------------------------------------------------------
     @property
@@ -208,7 +187,7 @@ class Dataset:
 
     def index_of(self, path: Path) -> int:
         """The index of an item file (also of one set aside as ``<name>.corrupt``)."""
-        return item_index(path)
+        return name_index(path)
 
     def done(self) -> set[int]:
         """Indices of items whose final file exists (complete by construction)."""
@@ -223,12 +202,13 @@ class Dataset:
         return Pending(n, skip)
 
     def set_aside_corrupt(self) -> list[Path]:
-        """Check every finished item (:func:`~strawpush.data.integrity.verify_item`: readable,
-        of this kind, checksums hold) and rename each damaged one to ``<name>.corrupt`` (kept,
-        never deleted), so that a resumed run redoes it. Returns the new paths."""
+        """Check every finished item (:func:`~strawpush.data.item_checks.check_item` without the
+        values: readable, of this kind and index, every frame stored, checksums hold) and rename
+        each damaged one to ``<name>.corrupt`` (kept, never deleted), so that a resumed run redoes
+        it. Returns the new paths."""
         moved = []
         for p in self.item_paths():
-            if verify_item(p, self.kind):
+            if check_item(p, self.kind, values=False).problems:
                 dest = p.with_name(p.name + CORRUPT_SUFFIX)
                 k = 1
                 while dest.exists():
@@ -257,12 +237,15 @@ class Dataset:
         return write_h5_atomic(path, arrays, attrs, self.keys, self.kind, index)
 
     def read_item(self, index_or_path: int | Path) -> tuple[dict[str, np.ndarray], dict]:
+        """Every array and the meta of one item, checked
+        (:func:`~strawpush.data.item_checks.load_item`: DatasetError naming the file)."""
         path = self.item_path(index_or_path) if isinstance(index_or_path, int) else index_or_path
-        return read_h5(Path(path), self.keys)
+        item = load_item(Path(path), self.kind)
+        return item.arrays, item.meta
 
     def iter_items(self) -> Iterator[tuple[Path, dict[str, np.ndarray], dict]]:
         for p in self.item_paths():
-            arrays, meta = read_h5(p, self.keys)
+            arrays, meta = self.read_item(p)
             yield p, arrays, meta
 
     # --- failures and statistics --------------------------------------------------------------
@@ -315,49 +298,25 @@ def _check_folder_path(root: Path) -> None:
         raise DatasetError(f"{root} exists and is a file, not a dataset folder")
 
 
-def _read_info(root: Path, info_path: Path) -> dict:
+def _read_info(info_path: Path, refusal: str) -> dict:
+    """``meta/info.json``, parsed; DatasetError naming it and saying its first problem
+    (:func:`~strawpush.data.schema.info_problems`) when it is no valid schema, and, for a key
+    declared otherwise, that the schema ``refusal``."""
     try:
         info = json.loads(read_text_file(info_path, MAX_META_BYTES))
     except (ValueError, RecursionError) as e:
         raise DatasetError(f"{info_path} cannot be read: {e}") from e
-    if (
-        not isinstance(info, dict)
-        or info.get("format") != "strawpush-dataset"
-        or info.get("kind") not in ITEM_DIRS
-    ):
-        raise DatasetError(f"{info_path} is not a strawpush dataset schema")
-    if info.get("format_version") != FORMAT_VERSION:
-        raise DatasetError(
-            f"{info_path}: format version {info.get('format_version')} is not supported "
-            f"(this strawpush reads version {FORMAT_VERSION})"
-        )
     bad = info_problems(info)
     if bad:
-        raise DatasetError(f"{info_path}: {bad[0]}")
+        what = f"the declared schema {refusal}" if bad[0].startswith("key ") else "invalid"
+        raise DatasetError(f"{info_path}: {what}: {bad[0]}")
     return info
 
 
-def _schema_mismatch(info: dict, keys: dict[str, Key]) -> str | None:
-    """The first key whose declaration in ``info`` differs from ``keys`` (None: they agree)."""
-    declared = info.get("keys")
-    if not isinstance(declared, dict):
-        return "meta/info.json has no 'keys' table"
-    for name, key in keys.items():
-        d = declared.get(name)
-        if not isinstance(d, dict):
-            return f"key {name!r} is not declared (this strawpush writes {list(key.shape)})"
-        if list(d.get("shape") or []) != list(key.shape) or d.get("dtype") != key.dtype:
-            return (
-                f"key {name!r} is declared as shape {d.get('shape')} {d.get('dtype')}, this "
-                f"strawpush writes shape {list(key.shape)} {key.dtype}"
-            )
-    return None
-
-
-def _check_same_config(root: Path, stored: Any, config: dict) -> None:
+def _check_same_config(root: Path, stored: Any, config: dict, kind: str) -> None:
     """A DatasetError unless the ``stored`` config is ``config``; the message lists what
     differs, and says when the stored one lacks keys this strawpush records (made before they
-    were recorded: regenerate it)."""
+    were recorded, such as the finger: regenerate it)."""
     if canonical_json(stored) != canonical_json(config):
         old = stored if isinstance(stored, dict) else {}
         new = plain(config)
@@ -366,7 +325,7 @@ def _check_same_config(root: Path, stored: Any, config: dict) -> None:
         if lacks:
             diff += (
                 f"; it does not record {', '.join(lacks)}: it was made before strawpush "
-                "recorded them, regenerate it"
+                f"recorded them, {regenerate_hint(kind)}"
             )
         raise DatasetError(
             f"{root} was generated with a different config ({diff}); use another output "

@@ -6,16 +6,16 @@ torch is imported only when a sample is made, so importing this module (and
 datasets (``__len__`` / ``__getitem__``) that :class:`torch.utils.data.DataLoader` takes as they
 are, with any ``num_workers``.
 
-Files are read lazily: the constructor opens each item of the split once to build an index
-(shapes and the small per-frame arrays it needs, never images) and closes it; samples are then
-read as slices from HDF5 files kept open in a small per-process LRU cache
+Files are read lazily: the constructor reads each item of a folder once, without its images,
+checked as every read is (:func:`~strawpush.data.splits.load_items`: its kind, index,
+attributes, keys, stored frames, checksums and values), to split the folder and build an index;
+samples are then read as slices from HDF5 files kept open in a small per-process LRU cache
 (:class:`~strawpush.data.h5files.H5Files`), so memory does not grow with the dataset.
 
 Splits (:mod:`strawpush.data.splits`) are by item file (episode or shard), never by frame, so
-frames of one episode never leak across splits; every item file is first checked to be the item
-its name says and no copy of another (:func:`~strawpush.data.splits.checked_items`), and every
-array read to store the frames it claims. :func:`split_items` and :func:`normalization`
-(:mod:`strawpush.data.stats`), which the datasets are built on, are importable from here too.
+frames of one episode never leak across splits, and items holding the same content go together.
+:func:`split_items` and :func:`normalization` (:mod:`strawpush.data.stats`), which the datasets
+are built on, are importable from here too.
 """
 
 from __future__ import annotations
@@ -30,10 +30,16 @@ import numpy as np
 
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.data.alignment import image_frames
-from strawpush.data.h5files import H5Files, check_image_key, open_index, read_slice, stored_key
-from strawpush.data.itemfile import meta_of
-from strawpush.data.ranges import label_problem
-from strawpush.data.splits import SPLITS, checked_items, sample_split, split_items, split_of
+from strawpush.data.h5files import H5Files
+from strawpush.data.item_checks import ItemCheck
+from strawpush.data.splits import (
+    SPLITS,
+    load_items,
+    same_content,
+    sample_split,
+    split_items,
+    split_of,
+)
 from strawpush.data.stats import normalization
 from strawpush.data.store import Dataset, as_dataset
 from strawpush.scene.finger import FingerGeometry
@@ -48,13 +54,6 @@ def _roots(root: Any) -> list[Dataset]:
     if not out:
         raise ConfigError("no dataset folder given", param="root")
     return out
-
-
-def _check_label(path: Path, name: str, values: np.ndarray, kind: str) -> None:
-    """DatasetError naming ``path`` if a label leaves its physical range (a flipped bit)."""
-    why = label_problem(name, values, kind)
-    if why:
-        raise DatasetError(f"{path}: {why}")
 
 
 class CLMDataset:
@@ -119,17 +118,15 @@ class CLMDataset:
             # push frames are split by episode (frames of one push are correlated); calibration
             # samples are independent, so they are split per sample (shards are only storage)
             # (a shard repeating another's content is split as that one: no sample in two splits)
-            paths = (
-                checked_items(ds)
-                if ds.kind == "clm"
-                else {p: p for p in split_of(ds, split, fractions, seed)}
-            )
-            for path, first in paths.items():
-                fr, loc = self._index_item(path, ds.kind)
+            items = load_items(ds)
+            first = same_content(items)
+            paths = sorted(first) if ds.kind == "clm" else split_of(first, split, fractions, seed)
+            for path in paths:
+                fr, loc = self._index_item(path, items[path], ds.kind)
                 if fr is None:
                     continue
                 if ds.kind == "clm" and split != "all":
-                    sel = sample_split(first, fr, split, fractions, seed)
+                    sel = sample_split(first[path], fr, split, fractions, seed)
                     fr, loc = fr[sel], loc[sel]
                 file_idx.append(np.full(len(fr), len(self.files), dtype=np.int64))
                 frames.append(fr)
@@ -147,34 +144,27 @@ class CLMDataset:
         self._frame = np.concatenate(frames) if frames else np.zeros(0, np.int64)
         self.location_mm = np.concatenate(locs) if locs else np.zeros(0, np.float32)
 
-    def _index_item(self, path: Path, kind: str) -> tuple[np.ndarray | None, np.ndarray]:
-        with open_index(path) as f:  # of its kind and index: checked_items
-            n = check_image_key(f, path, "tactile")
-            if kind == "clm":
-                if check_image_key(f, path, "reference") != n:
-                    raise DatasetError(f"{path}: 'tactile' and 'reference' differ in length")
-                loc = read_slice(f, path, "location_mm", slice(None)).astype(np.float32)
-                if len(loc) != n:
-                    raise DatasetError(f"{path}: 'location_mm' has {len(loc)} rows, expected {n}")
-                _check_label(path, "location_mm", loc, kind)
-                keep = np.flatnonzero(np.isfinite(loc))
-                return keep.astype(np.int64), loc[keep]
-            contact = read_slice(f, path, "in_contact", slice(None)).astype(bool)
-            loc = read_slice(f, path, "stem_location_mm", slice(None)).astype(np.float32)
-            if not (len(contact) == len(loc) == n):
-                raise DatasetError(f"{path}: keys differ in length")
-            _check_label(path, "stem_location_mm", loc, kind)
-            # each image's label is that of the moment it shows (a sensing delay's lag)
-            if self.align:
-                src = image_frames(meta_of(f), n, path)
-                contact, loc = contact[src], loc[src]
-            if n == 0:
-                return None, loc
-            if contact[0]:
-                self.skipped_contact_at_start.append(path)
-                return None, loc
-            keep = np.flatnonzero(contact & np.isfinite(loc))
-            return keep.astype(np.int64), loc[keep]
+    def _index_item(
+        self, path: Path, item: ItemCheck, kind: str
+    ) -> tuple[np.ndarray | None, np.ndarray]:
+        """The samples of one item file (frame indices and locations; None: none), from its
+        arrays read and checked (:func:`~strawpush.data.splits.load_items`)."""
+        n = item.frames
+        if kind == "clm":  # every sample has a finite location (checked)
+            return np.arange(n, dtype=np.int64), item.arrays["location_mm"].astype(np.float32)
+        contact = item.arrays["in_contact"].astype(bool)
+        loc = item.arrays["stem_location_mm"].astype(np.float32)
+        # each image's label is that of the moment it shows (a sensing delay's lag)
+        if self.align:
+            src = image_frames(item.meta, n, path)
+            contact, loc = contact[src], loc[src]
+        if n == 0:
+            return None, loc
+        if contact[0]:
+            self.skipped_contact_at_start.append(path)
+            return None, loc
+        keep = np.flatnonzero(contact)  # finite exactly in contact (checked)
+        return keep.astype(np.int64), loc[keep]
 
     def __len__(self) -> int:
         return len(self._frame)
@@ -194,9 +184,9 @@ class CLMDataset:
         k = int(self._file[i])
         path, frame = self.files[k], int(self._frame[i])
         it = self._cache.get(path)
-        tac = it.images("tactile", frame).astype(np.float32)
+        tac = it.rows("tactile", frame).astype(np.float32)
         ref_key, ref_frame = ("reference", frame) if self._kinds[k] == "clm" else ("tactile", 0)
-        ref = it.images(ref_key, ref_frame).astype(np.float32)
+        ref = it.rows(ref_key, ref_frame).astype(np.float32)
         diff = np.ascontiguousarray(((tac - ref) / 255.0).transpose(2, 0, 1))
         loc = float(self.location_mm[i])
         return {
@@ -272,8 +262,11 @@ class TFMDataset:
                     f"{ds.root} is a {ds.kind!r} dataset; TFMDataset needs a 'push' dataset "
                     "(episodes of frames)"
                 )
-            for path in split_of(ds, split, fractions, seed):
-                n = self._episode_frames(path)
+            items = load_items(ds)
+            for path in split_of(same_content(items), split, fractions, seed):
+                n = items[path].frames
+                # the frame each image shows, where the window's labels are read
+                self.image_frames[path] = image_frames(items[path].meta, n, path)
                 if n < self.T:
                     self.skipped_short.append(path)
                     continue
@@ -303,23 +296,6 @@ class TFMDataset:
             self.pose_mean = norm["pose_mean"].astype(np.float32)
             self.pose_std = norm["pose_std"].astype(np.float32)
 
-    def _episode_frames(self, path: Path) -> int:
-        """The episode's frame count, its keys checked; keeps which frame each image shows
-        (:func:`~strawpush.data.alignment.image_frames`) for the window labels."""
-        names = ("timestamp", "ee_pose", "planned_pose", "stem_location_mm", "in_contact")
-        with open_index(path) as f:  # of its kind and index: checked_items
-            n = check_image_key(f, path, "tactile")
-            for name in names:
-                if stored_key(f, path, name).shape[0] != n:
-                    raise DatasetError(
-                        f"{path}: key {name!r} has {f[name].shape[0]} frames, 'tactile' {n}"
-                    )
-            for name in ("ee_pose", "planned_pose"):
-                if tuple(f[name].shape[1:]) != (6,):
-                    raise DatasetError(f"{path}: key {name!r} is not (n, 6)")
-            self.image_frames[path] = image_frames(meta_of(f), n, path)
-        return n
-
     def __len__(self) -> int:
         return len(self._start)
 
@@ -336,7 +312,7 @@ class TFMDataset:
         path, s = self.window(i)
         sl = slice(s, s + self.T)
         it = self._cache.get(path)
-        img = it.images("tactile", sl)
+        img = it.rows("tactile", sl)
         images = np.ascontiguousarray(img.transpose(0, 3, 1, 2), dtype=np.float32) / 255.0
         ee = it.small("ee_pose")[sl].astype(np.float32)
         planned = it.small("planned_pose")[sl].astype(np.float32)

@@ -7,13 +7,12 @@ file it is in, relative to the dataset folder, e.g. ``episodes/episode_000007.h5
 has NaN at frame 12``. A damaged file (truncated, garbage bytes, a corrupted compressed chunk) is
 reported, never raised.
 
-What is checked per item file is listed in :mod:`strawpush.data.item_checks` (``quick``: the
-file, its attributes, its kind and index, the keys' shapes, dtypes and stored frames and every
-checksum - every array is read - but no value or range); two item files holding the same
-content (a copy, or an exact repeat of a deterministic recording) are noted. For the folder:
-``meta/info.json`` is a strawpush schema (format, kind, version, fps in
-:data:`~strawpush.data.schema.FPS_RANGE`, the config a JSON object, the keys as this strawpush
-defines them); ``meta/stats.json`` and ``meta/failed.jsonl`` parse. Metadata files are read only
+What is checked per item file is what every read of it checks
+(:func:`~strawpush.data.item_checks.check_item`, every array read; ``quick``: no value or range);
+two item files holding the same content (a copy, or an exact repeat of a deterministic
+recording) are noted. For the folder: ``meta/info.json`` is a strawpush schema
+(:func:`~strawpush.data.schema.info_problems`, the check :meth:`Dataset.open` refuses a folder
+by); ``meta/stats.json`` and ``meta/failed.jsonl`` parse. Metadata files are read only
 when they are regular files of a bounded size (:data:`~strawpush.data.schema.MAX_META_BYTES`).
 ``strawpush dataset validate`` (:mod:`strawpush.cli.dataset`) prints the report.
 """
@@ -30,13 +29,13 @@ from strawpush.core.errors import DatasetError
 from strawpush.core.files import read_text_file
 from strawpush.data.item_checks import check_item
 from strawpush.data.schema import (
-    FORMAT_VERSION,
+    ITEM_DIRS,
+    ITEM_STEMS,
     MAX_FAILED_BYTES,
     MAX_META_BYTES,
     info_problems,
-    keys_for,
 )
-from strawpush.data.store import CORRUPT_SUFFIX, ITEM_DIRS, ITEM_STEMS, Dataset
+from strawpush.data.store import CORRUPT_SUFFIX, Dataset
 
 __all__ = ["Problem", "Report", "short_list", "validate"]
 
@@ -119,7 +118,6 @@ def validate(root: Path | str, quick: bool = False) -> Report:
     if rep.kind is None:
         return rep
     ds = Dataset(root, {"kind": rep.kind})
-    keys = ds.keys
     item_dir = ds.item_dir
     if not item_dir.is_dir():
         rep.problems.append(Problem(ITEM_DIRS[rep.kind] + "/", "item folder is missing"))
@@ -131,7 +129,7 @@ def validate(root: Path | str, quick: bool = False) -> Report:
     first_with: dict[str, str] = {}  # content id -> the first item holding it
     for p in paths:
         rel = p.relative_to(root).as_posix()
-        c = check_item(p, keys, rep.kind, quick)
+        c = check_item(p, rep.kind, values=not quick)
         notes = c.notes
         if c.content is not None and first_with.setdefault(c.content, rel) != rel:
             notes = [
@@ -150,7 +148,8 @@ def validate(root: Path | str, quick: bool = False) -> Report:
 
 
 def _check_info(root: Path, info_path: Path, present: list[str], rep: Report) -> str | None:
-    """Check meta/info.json; returns the kind to check items against (None: cannot go on)."""
+    """Check meta/info.json (:func:`~strawpush.data.schema.info_problems`); returns the kind to
+    check items against (None: cannot go on)."""
     where = "meta/info.json"
     guess = present[0] if len(present) == 1 else None
     if not info_path.exists():
@@ -166,49 +165,9 @@ def _check_info(root: Path, info_path: Path, present: list[str], rep: Report) ->
     except (ValueError, RecursionError) as e:
         rep.problems.append(Problem(where, f"cannot be read as JSON ({e})"))
         return guess
-    if not isinstance(info, dict):
-        rep.problems.append(Problem(where, "is not a JSON object"))
-        return guess
-    if info.get("format") != "strawpush-dataset":
-        rep.problems.append(
-            Problem(where, f"format is {info.get('format')!r}, expected 'strawpush-dataset'")
-        )
-    if info.get("format_version") != FORMAT_VERSION:
-        rep.problems.append(
-            Problem(
-                where,
-                f"format_version is {info.get('format_version')!r}; this strawpush reads "
-                f"version {FORMAT_VERSION}",
-            )
-        )
-    kind = info.get("kind")
-    if kind not in ITEM_DIRS:
-        rep.problems.append(
-            Problem(where, f"kind is {kind!r}, expected one of {sorted(ITEM_DIRS)}")
-        )
-        return guess
+    kind = info.get("kind") if isinstance(info, dict) else None
     rep.problems += [Problem(where, m) for m in info_problems(info, require_fps=kind == "push")]
-    schema = keys_for(kind)
-    declared = info.get("keys")
-    if not isinstance(declared, dict):
-        rep.problems.append(Problem(where, "has no 'keys' table"))
-    else:
-        for name, key in schema.items():
-            d = declared.get(name)
-            if not isinstance(d, dict):
-                rep.problems.append(Problem(where, f"key {name!r} is not declared"))
-            elif list(d.get("shape", [])) != list(key.shape) or d.get("dtype") != key.dtype:
-                rep.problems.append(
-                    Problem(
-                        where,
-                        f"key {name!r} declared as {d.get('shape')} {d.get('dtype')}, this "
-                        f"strawpush's schema says {list(key.shape)} {key.dtype}",
-                    )
-                )
-        extra = sorted(set(declared) - set(schema))
-        if extra:
-            rep.notes.append(Problem(where, f"declares keys not in the schema: {extra}"))
-    return kind
+    return kind if kind in ITEM_DIRS else guess
 
 
 def _check_folder(root: Path, ds: Dataset, paths: list[Path], rep: Report) -> None:
