@@ -9,7 +9,7 @@ episode's meta records ``tactile_lag`` (one integer per frame) when any lag is n
 :func:`image_frames` gives, for each frame, the frame its image shows; the datasets read a
 label *of an image* at that frame (the CLM's push samples, the TFM's per-window location and
 contact flags), so that an image and its label describe the same moment. Episodes without the
-record (the ideal loop, and every dataset made before it existed) are aligned as they are.
+record (the ideal loop, which records no lag) are aligned as they are.
 """
 
 from __future__ import annotations

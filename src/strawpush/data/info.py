@@ -24,8 +24,6 @@ from strawpush.scene.finger import FingerGeometry, zone_of
 
 __all__ = ["dataset_info", "format_info", "save_hist"]
 
-_ZONE_ATTRS = ("initial_zone", "contact_zone")  # as generate_push writes it
-
 
 def _summary(x: np.ndarray) -> dict | None:
     x = np.asarray(x, dtype=np.float64)
@@ -41,10 +39,9 @@ def _summary(x: np.ndarray) -> dict | None:
 
 
 def _initial_zone(meta: dict, zone: np.ndarray, contact: np.ndarray) -> tuple[int, str]:
-    for k in _ZONE_ATTRS:
-        v = meta.get(k)
-        if isinstance(v, (int, np.integer)) and not isinstance(v, bool) and 0 <= v <= 3:
-            return int(v), "attrs"
+    v = meta.get("initial_zone")  # as generate_push and record write it
+    if isinstance(v, (int, np.integer)) and not isinstance(v, bool) and 0 <= v <= 3:
+        return int(v), "attrs"
     idx = np.flatnonzero(contact)
     return (int(zone[idx[0]]) if len(idx) else 0), "first contact frame"
 

@@ -5,7 +5,7 @@ Generators attach each item's partial statistics to its attributes (``attrs["par
 see :func:`item_partials`), so the dataset-wide figures of :func:`compute_stats` are merged from
 the attributes without decompressing every image; items without them are read in full.
 :func:`normalization` gives the figures a model normalises with: from ``meta/stats.json`` when it
-is current, else computed from the small (non-image) arrays.
+is current, else computed without the images.
 """
 
 from __future__ import annotations
@@ -106,19 +106,22 @@ def item_partials(arrays: dict[str, np.ndarray], keys: dict[str, Key]) -> dict[s
     return out
 
 
-def compute_stats(ds: Dataset) -> dict[str, Any]:
-    """Mean, std, min, max per key over every item (images: per channel); NaN skipped."""
-    acc: dict[str, RunningStats] = {name: RunningStats() for name in ds.keys}
+def compute_stats(ds: Dataset, images: bool = True) -> dict[str, Any]:
+    """Mean, std, min, max per key over every item (images: per channel, or, with
+    ``images=False``, left out); NaN skipped. An item without partial statistics is read
+    (:func:`~strawpush.data.item_checks.load_item`)."""
+    keys = {k: v for k, v in ds.keys.items() if images or len(v.shape) < 3}
+    acc: dict[str, RunningStats] = {name: RunningStats() for name in keys}
     for p in ds.item_paths():
         partials = read_meta(p).get("partial_stats")
-        if partials is not None and set(partials) >= set(ds.keys):
-            for name in ds.keys:
+        if partials is not None and set(partials) >= set(keys):
+            for name in keys:
                 q = partials[name]
                 if q.get("n", 0):
                     acc[name].merge(q["n"], q["mean"], q["m2"], q["min"], q["max"])
             continue
-        arrays, _ = ds.read_item(p)
-        for name, key in ds.keys.items():
+        arrays = load_item(p, ds.kind, images=images).arrays
+        for name, key in keys.items():
             acc[name].add(_prepare(arrays[name], key))
     return {
         "kind": ds.kind,
@@ -129,7 +132,8 @@ def compute_stats(ds: Dataset) -> dict[str, Any]:
 
 def normalization(ds: Dataset | str | os.PathLike) -> dict[str, Any]:
     """Mean/std/min/max per numeric key, from ``meta/stats.json`` when it is there and covers
-    every item, else computed here (from the small arrays only, no images; a warning says so).
+    every item, else computed here (:func:`compute_stats` without the images; a warning says
+    so).
 
     Returns ``{"source": "meta/stats.json" | "computed", "keys": {name: {"count": int, "mean",
     "std", "min", "max": float64 arrays}}}``; for a push dataset also ``pose_mean`` and
@@ -152,7 +156,7 @@ def normalization(ds: Dataset | str | os.PathLike) -> dict[str, Any]:
         )
         stats = None
     if stats is None:
-        stats = _compute_small_stats(ds)
+        stats = compute_stats(ds, images=False)
         source = "computed"
     keys: dict[str, dict[str, Any]] = {}
     for name, r in (stats.get("keys") or {}).items():
@@ -174,17 +178,3 @@ def normalization(ds: Dataset | str | os.PathLike) -> dict[str, Any]:
         out["pose_mean"] = keys["ee_pose"]["mean"].copy()
         out["pose_std"] = std
     return out
-
-
-def _compute_small_stats(ds: Dataset) -> dict:
-    small = {k: v for k, v in ds.keys.items() if len(v.shape) < 3}  # no images
-    acc: dict[str, RunningStats] = {}
-    paths = ds.item_paths()
-    for p in paths:
-        arrays = load_item(p, ds.kind, images=False).arrays
-        for name, key in small.items():
-            a = arrays[name]
-            if key.dtype == "bool":
-                a = a.astype(np.float64)
-            acc.setdefault(name, RunningStats()).add(a)
-    return {"kind": ds.kind, "items": len(paths), "keys": {k: r.result() for k, r in acc.items()}}

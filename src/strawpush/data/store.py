@@ -47,6 +47,7 @@ __all__ = [
     "Dataset",
     "Pending",
     "as_dataset",
+    "check_folder_path",
     "episode_run_summary",
 ]
 
@@ -69,11 +70,6 @@ class Pending:
 
     def __iter__(self) -> Iterator[int]:
         return (i for i in range(self.n) if i not in self._skip)
-
-    def __eq__(self, other: object) -> bool:
-        if isinstance(other, (list, tuple, Pending)):
-            return list(self) == list(other)
-        return NotImplemented
 
     def __repr__(self) -> str:
         return f"Pending({self.n}, {len(self)} to do)"
@@ -132,7 +128,7 @@ class Dataset:
             "config": plain(config),
             "strawpush_version": __version__,
         }
-        _check_folder_path(root)
+        check_folder_path(root)
         info_path = root / "meta" / "info.json"
         if info_path.exists():
             ds = cls(root, _read_info(info_path, "does not match what this generator writes"))
@@ -162,7 +158,7 @@ class Dataset:
     @classmethod
     def open(cls, root: Path | str) -> Dataset:
         root = Path(root)
-        _check_folder_path(root)
+        check_folder_path(root)
         info_path = root / "meta" / "info.json"
         if not info_path.exists():
             raise DatasetError(f"{root} is not a strawpush dataset: {info_path} is missing")
@@ -284,7 +280,7 @@ def as_dataset(ds: Dataset | str | os.PathLike) -> Dataset:
     return ds if isinstance(ds, Dataset) else Dataset.open(Path(ds))
 
 
-def _check_folder_path(root: Path) -> None:
+def check_folder_path(root: Path) -> None:
     """DatasetError naming ``root`` if it is a symlink loop (or dangling) or not a folder."""
     if root.is_symlink():
         try:

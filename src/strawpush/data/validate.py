@@ -35,7 +35,7 @@ from strawpush.data.schema import (
     MAX_META_BYTES,
     info_problems,
 )
-from strawpush.data.store import CORRUPT_SUFFIX, Dataset
+from strawpush.data.store import CORRUPT_SUFFIX, Dataset, check_folder_path
 
 __all__ = ["Problem", "Report", "short_list", "validate"]
 
@@ -99,14 +99,9 @@ def validate(root: Path | str, quick: bool = False) -> Report:
     folder, or holding neither ``meta/info.json`` nor an ``episodes``/``shards`` folder).
     """
     root = Path(root)
-    if root.is_symlink() and not root.exists():
-        raise DatasetError(
-            f"{root} is a symbolic link that leads nowhere (a loop or a missing target)"
-        )
+    check_folder_path(root)
     if not root.exists():
         raise DatasetError(f"{root} does not exist")
-    if not root.is_dir():
-        raise DatasetError(f"{root} is not a folder")
     info_path = root / "meta" / "info.json"
     present = [k for k, d in ITEM_DIRS.items() if (root / d).is_dir()]
     if not info_path.exists() and not present:
