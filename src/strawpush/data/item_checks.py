@@ -29,7 +29,6 @@ corrupted compressed chunk) gives a problem, never another exception.
 from __future__ import annotations
 
 import math
-import re
 from collections import Counter
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -44,7 +43,7 @@ from strawpush.data.schema import (
     FORMAT_VERSION,
     HASH_ATTR,
     INDEX_ATTR,
-    ITEM_STEMS,
+    ITEM_NAMES,
     KIND_ATTR,
     META_HASH_ATTR,
     Key,
@@ -175,7 +174,7 @@ def _check_attrs(f: Any, path: Path, kind: str, problems: list[str]) -> dict:
             f"carries no item index (attribute {INDEX_ATTR!r}): written by an older strawpush "
             f"or another tool; {regenerate_hint(kind)}"
         )
-    elif re.fullmatch(rf"{ITEM_STEMS[kind]}_\d{{6}}\.h5", path.name):
+    elif ITEM_NAMES[kind].fullmatch(path.name):
         want = name_index(path)
         if not (isinstance(index, (int, np.integer)) and int(index) == want):
             problems.append(

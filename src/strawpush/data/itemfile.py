@@ -117,8 +117,8 @@ def _file_image(
     arrays: dict[str, np.ndarray],
     attrs: dict[str, Any],
     keys: dict[str, Key],
-    kind: str | None,
-    index: int | None,
+    kind: str,
+    index: int,
 ) -> bytes:
     """The bytes of the item's HDF5 file, built in memory (HDF5 never writes to the disk, so a
     full disk is a plain OSError of ours, never an HDF5 error in a half-written file)."""
@@ -135,10 +135,8 @@ def _file_image(
         f.attrs["meta"] = meta
         f.attrs["strawpush_version"] = __version__
         f.attrs["format_version"] = FORMAT_VERSION
-        if kind is not None:
-            f.attrs[KIND_ATTR] = kind
-        if index is not None:
-            f.attrs[INDEX_ATTR] = int(index)
+        f.attrs[KIND_ATTR] = kind
+        f.attrs[INDEX_ATTR] = int(index)
         f.attrs[META_HASH_ATTR] = text_hash(meta)
         f.flush()
         return bytes(f.id.get_file_image())
@@ -149,12 +147,11 @@ def write_h5_atomic(
     arrays: dict[str, np.ndarray],
     attrs: dict[str, Any],
     keys: dict[str, Key],
-    kind: str | None = None,
-    index: int | None = None,
+    kind: str,
+    index: int,
 ) -> int:
     """Write ``arrays`` (checked against ``keys``) and JSON ``attrs`` to ``path`` atomically,
-    with checksums (:mod:`strawpush.data.integrity`) and, given ``kind`` and ``index``, the
-    item's kind and index.
+    with checksums and the item's ``kind`` and ``index`` (module docstring).
 
     Returns the file size in bytes. A full disk raises DatasetError and leaves no partial file.
     """

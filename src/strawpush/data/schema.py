@@ -23,6 +23,7 @@ This module defines the keys, the attributes every item file carries and what a 
 
 from __future__ import annotations
 
+import re
 from dataclasses import asdict, dataclass
 
 from strawpush.core.errors import ConfigError
@@ -35,6 +36,7 @@ __all__ = [
     "IMAGE_SHAPE",
     "INDEX_ATTR",
     "ITEM_DIRS",
+    "ITEM_NAMES",
     "ITEM_STEMS",
     "KIND_ATTR",
     "MAX_FAILED_BYTES",
@@ -59,9 +61,11 @@ MAX_FAILED_BYTES = 256 * 2**20
 #: The frame rates [Hz] a dataset may declare (``fps`` in ``meta/info.json``; the testbed's
 #: tactile sensor runs at 60 Hz).
 FPS_RANGE = (1.0, 10_000.0)
-#: Item folder and file-name stem per dataset kind.
+#: Item folder and file-name stem per dataset kind; an item file is named ``<stem>_NNNNNN.h5``
+#: (:data:`ITEM_NAMES`).
 ITEM_DIRS = {"push": "episodes", "clm": "shards"}
 ITEM_STEMS = {"push": "episode", "clm": "shard"}
+ITEM_NAMES = {kind: re.compile(rf"{stem}_\d{{6}}\.h5") for kind, stem in ITEM_STEMS.items()}
 #: The attributes of an item file: every array's SHA-256 (name, dtype, shape, bytes), the
 #: SHA-256 of the file's ``meta`` attribute, the item's kind and its index.
 HASH_ATTR = "sha256"

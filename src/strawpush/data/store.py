@@ -31,6 +31,7 @@ from strawpush.data.itemfile import canonical_json, name_index, write_h5_atomic
 from strawpush.data.schema import (
     FORMAT_VERSION,
     ITEM_DIRS,
+    ITEM_NAMES,
     ITEM_STEMS,
     MAX_FAILED_BYTES,
     MAX_META_BYTES,
@@ -41,8 +42,6 @@ from strawpush.data.schema import (
 
 __all__ = [
     "CORRUPT_SUFFIX",
-    "ITEM_DIRS",
-    "ITEM_STEMS",
     "MAX_ITEMS",
     "Dataset",
     "Pending",
@@ -174,12 +173,8 @@ class Dataset:
 
     def item_paths(self) -> list[Path]:
         """Finished item files (``<stem>_NNNNNN.h5``; anything else in the folder is ignored)."""
-        stem = ITEM_STEMS[self.kind]
-        return sorted(
-            p
-            for p in self.item_dir.glob(f"{stem}_*.h5")
-            if len(p.stem) == len(stem) + 7 and p.stem[len(stem) + 1 :].isdigit()
-        )
+        names = ITEM_NAMES[self.kind]
+        return sorted(p for p in self.item_dir.glob("*.h5") if names.fullmatch(p.name))
 
     def index_of(self, path: Path) -> int:
         """The index of an item file (also of one set aside as ``<name>.corrupt``)."""

@@ -20,7 +20,6 @@ when they are regular files of a bounded size (:data:`~strawpush.data.schema.MAX
 from __future__ import annotations
 
 import json
-import re
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,6 +29,7 @@ from strawpush.core.files import read_text_file
 from strawpush.data.item_checks import check_item
 from strawpush.data.schema import (
     ITEM_DIRS,
+    ITEM_NAMES,
     ITEM_STEMS,
     MAX_FAILED_BYTES,
     MAX_META_BYTES,
@@ -248,8 +248,7 @@ def _note_leftovers(root: Path, ds: Dataset, rep: Report) -> None:
                 "next generator run removes it)",
             )
         )
-    stem = ITEM_STEMS[ds.kind]
-    pattern = re.compile(rf"{stem}_\d{{6}}\.h5")
+    stem, pattern = ITEM_STEMS[ds.kind], ITEM_NAMES[ds.kind]
     for p in sorted(ds.item_dir.iterdir()):
         if CORRUPT_SUFFIX in p.name and pattern.fullmatch(p.name.split(CORRUPT_SUFFIX)[0]):
             rep.notes.append(
