@@ -10,8 +10,11 @@ import pytest
 
 from strawpush.cli import main
 from strawpush.core.errors import DatasetError
-from strawpush.data.alignment import LAG_KEY, image_frames
+from strawpush.data.alignment import LAG_KEY, image_frames, lag_problem
+from strawpush.data.itemfile import text_hash
 from strawpush.data.torch_datasets import CLMDataset, TFMDataset
+from strawpush.data.validate import validate
+from synthetic_data import PUSH_EPISODES, make_push
 
 
 @pytest.fixture(scope="module")
@@ -62,12 +65,24 @@ def test_datasets_label_an_image_with_the_moment_it_shows(lab_push):
     np.testing.assert_allclose(w["stem_location_mm"].numpy(), np.nan_to_num(loc[at]), rtol=0)
 
 
-def test_an_ideal_record_or_none_is_aligned_as_it_is_and_a_bad_one_is_refused():
+def test_an_ideal_record_or_none_is_aligned_as_it_is_and_a_bad_one_is_refused(tmp_path):
     assert np.array_equal(image_frames({}, 4), np.arange(4))
     assert np.array_equal(image_frames({LAG_KEY: [0, 1, 1, 2]}, 4), [0, 0, 1, 1])
+    assert lag_problem({LAG_KEY: [0, 1, 1, 2]}, 4) is None and lag_problem({}, 4) is None
     for bad in ([0, 1], [0, -1, 0, 0], [1, 0, 0, 0], [0.5, 0, 0, 0]):
-        with pytest.raises(DatasetError, match=LAG_KEY):
-            image_frames({LAG_KEY: bad}, 4, "ep.h5")
+        assert LAG_KEY in lag_problem({LAG_KEY: bad}, 4)
+    # a bad record in a file: a problem for validate, and every read refuses the file
+    ds = make_push(tmp_path / "push", episodes=PUSH_EPISODES[:2])
+    p = ds.item_path(1)
+    with h5py.File(p, "r+") as f:
+        meta = json.loads(f.attrs["meta"])
+        f.attrs["meta"] = text = json.dumps({**meta, LAG_KEY: [1] * 80})  # frame 0 has none before
+        f.attrs["meta_sha256"] = text_hash(text)
+    rep = validate(ds.root)
+    assert rep.bad_items == ["episodes/episode_000001.h5"]
+    assert f"meta '{LAG_KEY}' must be >= 0 and reach no frame before the first" in str(rep.problems)
+    with pytest.raises(DatasetError, match=rf"episode_000001\.h5: meta '{LAG_KEY}'"):
+        TFMDataset(ds.root, split="all", context=2, horizon=2)
 
 
 def test_frame_labels_on_request_and_a_bad_choice_refused(lab_push):

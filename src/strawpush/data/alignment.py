@@ -15,37 +15,35 @@ record (the ideal loop, which records no lag) are aligned as they are.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from strawpush.core.errors import DatasetError
-
-__all__ = ["LAG_KEY", "image_frames"]
+__all__ = ["LAG_KEY", "image_frames", "lag_problem"]
 
 #: the meta key of the per-frame image lag [frames]
 LAG_KEY = "tactile_lag"
 
 
-def image_frames(meta: Mapping[str, Any] | None, n: int, path: Path | str = "") -> np.ndarray:
-    """(n,) int64: for each frame ``k`` the frame whose membrane its image shows,
-    ``k - tactile_lag[k]`` (``arange(n)`` without a record). A record of the wrong length, a
-    negative or non-integer lag, or one reaching before the first frame is a DatasetError
-    naming the file."""
-    lag = None if meta is None else meta.get(LAG_KEY)
-    k = np.arange(n, dtype=np.int64)
+def lag_problem(meta: Mapping[str, Any], n: int) -> str | None:
+    """Why the ``tactile_lag`` record of an episode of ``n`` frames is not one integer >= 0
+    per frame reaching no frame before the first (None: it is, or there is none). Checked
+    whenever an episode file is read (:mod:`strawpush.data.item_checks`)."""
+    lag = meta.get(LAG_KEY)
     if lag is None:
-        return k
+        return None
     a = np.asarray(lag)
     if a.shape != (n,) or a.dtype.kind not in "iu":
-        raise DatasetError(
-            f"{path}: meta {LAG_KEY!r} must hold one integer per frame ({n}), got "
-            f"{a.dtype} {a.shape}"
-        )
-    src = k - a.astype(np.int64)
-    if (a < 0).any() or (src < 0).any():
-        raise DatasetError(
-            f"{path}: meta {LAG_KEY!r} must be >= 0 and reach no frame before the first"
-        )
-    return src
+        return f"meta {LAG_KEY!r} must hold one integer per frame ({n}), got {a.dtype} {a.shape}"
+    if (a < 0).any() or (np.arange(n) - a < 0).any():
+        return f"meta {LAG_KEY!r} must be >= 0 and reach no frame before the first"
+    return None
+
+
+def image_frames(meta: Mapping[str, Any], n: int) -> np.ndarray:
+    """(n,) int64: for each frame ``k`` of an episode read (its record checked:
+    :func:`lag_problem`), the frame whose membrane its image shows, ``k - tactile_lag[k]``
+    (``arange(n)`` without a record)."""
+    k = np.arange(n, dtype=np.int64)
+    lag = meta.get(LAG_KEY)
+    return k if lag is None else k - np.asarray(lag, dtype=np.int64)

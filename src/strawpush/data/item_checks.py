@@ -19,7 +19,8 @@ Per item file:
   SHA-256 compared with the stored one (``images=False``: the image arrays are not read; the
   torch datasets index a folder so and read images sample by sample later);
 * with ``values``, every value read lies in its physical range and follows the schema's rules
-  (:func:`~strawpush.data.values.value_problems`).
+  (:func:`~strawpush.data.values.value_problems`), and a push episode's record of the frame
+  each image shows is whole (:func:`~strawpush.data.alignment.lag_problem`).
 
 :func:`check_item` also gives the item's content id (the SHA-256 of its arrays' checksums), by
 which two files holding the same content are found. A damaged file (truncated, garbage bytes, a
@@ -38,6 +39,7 @@ import numpy as np
 
 from strawpush.core.errors import DatasetError
 from strawpush.core.files import not_regular
+from strawpush.data.alignment import lag_problem
 from strawpush.data.itemfile import array_hash, name_index, parse_meta, text_hash
 from strawpush.data.schema import (
     FORMAT_VERSION,
@@ -133,6 +135,8 @@ def _inspect(f: Any, path: Path, kind: str, images: bool, values: bool, keep: bo
     if lengths and n == 0:
         notes.append("holds 0 frames (an empty item)")
     arrays = _read_and_hash(good, keys, images, keep, problems)
+    if values and kind == "push" and (why := lag_problem(meta, n)):
+        problems.append(why)
     if values:
         problems += value_problems(
             {k: a for k, a in arrays.items() if len(keys[k].shape) < 3}, keys, kind

@@ -156,7 +156,7 @@ class CLMDataset:
         loc = item.arrays["stem_location_mm"].astype(np.float32)
         # each image's label is that of the moment it shows (a sensing delay's lag)
         if self.align:
-            src = image_frames(item.meta, n, path)
+            src = image_frames(item.meta, n)
             contact, loc = contact[src], loc[src]
         if n == 0:
             return None, loc
@@ -266,7 +266,7 @@ class TFMDataset:
             for path in split_of(same_content(items), split, fractions, seed):
                 n = items[path].frames
                 # the frame each image shows, where the window's labels are read
-                self.image_frames[path] = image_frames(items[path].meta, n, path)
+                self.image_frames[path] = image_frames(items[path].meta, n)
                 if n < self.T:
                     self.skipped_short.append(path)
                     continue
