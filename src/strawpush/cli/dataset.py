@@ -15,43 +15,40 @@ from strawpush.core.files import check_out_file, refuse_inside, write_json_atomi
 from strawpush.data.info import dataset_info, format_info, save_hist
 from strawpush.data.validate import validate
 
-__all__ = [
-    "add_info_arguments",
-    "add_validate_arguments",
-    "check_outputs",
-    "info_main",
-    "register",
-    "validate_main",
-]
+__all__ = ["check_outputs", "info_main", "register", "validate_main"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     ds = sub.add_parser("dataset", help="inspect datasets (validate | info)")
     dsub = ds.add_subparsers(dest="what", required=True, metavar="WHAT")
     v = dsub.add_parser("validate", help="check a dataset folder")
-    add_validate_arguments(v)
-    v.set_defaults(handler=validate_main)
-    i = dsub.add_parser("info", help="sizes and statistics of a dataset")
-    add_info_arguments(i)
-    i.set_defaults(handler=info_main)
-
-
-def add_validate_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("dir", type=Path, help="dataset folder (holds meta/info.json)")
-    p.add_argument(
+    v.add_argument("dir", type=Path, help="dataset folder (holds meta/info.json)")
+    v.add_argument(
         "--quick",
         action="store_true",
         help="check metadata, kinds, indices, keys, shapes, dtypes, stored frames and checksums "
         "only (no values or ranges)",
     )
-    p.add_argument(
+    v.add_argument(
         "--max-problems",
         type=int,
         default=100,
         metavar="N",
         help="print at most N problem lines (0: all; default 100)",
     )
-    p.add_argument("--json", type=Path, default=None, help="also write the report to this file")
+    v.add_argument("--json", type=Path, default=None, help="also write the report to this file")
+    v.set_defaults(handler=validate_main)
+    i = dsub.add_parser("info", help="sizes and statistics of a dataset")
+    i.add_argument("dir", type=Path, help="dataset folder (holds meta/info.json)")
+    i.add_argument(
+        "--hist",
+        type=Path,
+        default=None,
+        metavar="PNG",
+        help="save histograms (displacement or locations/forces) and per-zone counts here",
+    )
+    i.add_argument("--json", type=Path, default=None, help="also write the figures to this file")
+    i.set_defaults(handler=info_main)
 
 
 def validate_main(args: argparse.Namespace) -> int:
@@ -85,18 +82,6 @@ def validate_main(args: argparse.Namespace) -> int:
     if args.json:
         write_json_atomic(Path(args.json), rep.to_json())
     return 0 if rep.ok else 1
-
-
-def add_info_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("dir", type=Path, help="dataset folder (holds meta/info.json)")
-    p.add_argument(
-        "--hist",
-        type=Path,
-        default=None,
-        metavar="PNG",
-        help="save histograms (displacement or locations/forces) and per-zone counts here",
-    )
-    p.add_argument("--json", type=Path, default=None, help="also write the figures to this file")
 
 
 def check_outputs(data: Path, **outputs: Path | None) -> None:
