@@ -32,7 +32,10 @@ from strawpush.collect.clm_plan import MAX_SETTLE_S
 from strawpush.core import constants as C
 from strawpush.core.errors import PhysicsError, SceneError
 from strawpush.scene import build as scene
+from strawpush.scene.config import MembraneConfig, SceneConfig
 from strawpush.scene.finger import FingerGeometry
+from strawpush.scene.layout import FINGER_BIT, HOME_TCP_POS, PLANT_BIT
+from strawpush.scene.plants import remove_plants
 from strawpush.sim.physics import Physics
 from strawpush.task.finger import FINGER_DEFAULTS
 
@@ -76,14 +79,14 @@ class CalibrationRig:
     ):
 
         self.geometry = geometry or FingerGeometry()
-        membrane = scene.MembraneConfig.of_model(membrane_model)
+        membrane = MembraneConfig.of_model(membrane_model)
         if stiffness is not None:
             membrane = replace(membrane, stiffness=float(stiffness))
-        spec = scene.build_spec(scene.SceneConfig(membrane=membrane))
-        scene.remove_plants(spec)
+        spec = scene.build_spec(SceneConfig(membrane=membrane))
+        remove_plants(spec)
         home_q = scene.home_q_of(spec)
         # Park the rod well in front of the membrane at the home pose.
-        park = scene.HOME_TCP_POS + np.array(
+        park = HOME_TCP_POS + np.array(
             [self.geometry.x_base + 0.5 * self.geometry.length, 0.1, 0.0]
         )
         rod = spec.worldbody.add_body(name=ROD_BODY, mocap=True, pos=park.tolist())
@@ -93,8 +96,8 @@ class CalibrationRig:
             size=[rod_radius, 0.5 * rod_length, 0.0],
             friction=[membrane.friction, 0.005, 0.0001],
             condim=3,
-            contype=scene._PLANT_BIT,
-            conaffinity=scene._FINGER_BIT,
+            contype=PLANT_BIT,
+            conaffinity=FINGER_BIT,
             density=1500,
             rgba=[0.6, 0.6, 0.65, 1.0],
         )
@@ -155,7 +158,7 @@ class CalibrationRig:
     def set_stiffness(self, stiffness: float) -> None:
         """Membrane (pin) stiffness [N/m], validated like ``MembraneConfig.stiffness`` (the
         shell: its mount's normal springs, ``SHELL_PINS`` x it, as the scene builds them)."""
-        s = scene.MembraneConfig(stiffness=float(stiffness)).stiffness
+        s = MembraneConfig(stiffness=float(stiffness)).stiffness
         if self.membrane_model == "shear":
             on = self._stiff_scale > 0
             self.model.jnt_stiffness[self._pin_jnt[on]] = self._stiff_scale[on] * s

@@ -37,8 +37,8 @@ from strawpush.core.delays import DelayConfig, DelayLine
 from strawpush.core.errors import ConfigError
 from strawpush.robots.base import Observation, Robot, TactileFrame, TactileSensor
 from strawpush.robots.camera import CameraTactileSensor  # no OpenCV until a camera opens
-from strawpush.robots.franka import FrankaRobot  # franky loads on connect
-from strawpush.robots.replay import ReplayRobot, ReplaySensor
+from strawpush.robots.replay import ReplaySensor
+from strawpush.robots.sim import SimRobot
 
 __all__ = [
     "FRANKA_CARTESIAN_LIMITS",
@@ -82,19 +82,14 @@ class DelayedTactileSensor(_Wrapper, TactileSensor):
     """A tactile sensor whose frames arrive ``sensing_frames`` (+ jitter) frames late.
 
     One read per frame; a second read at the same capture timestamp returns the same image
-    without advancing the buffer.
+    without advancing the buffer. The frame counts are a checked
+    :class:`~strawpush.core.delays.DelayConfig`'s.
     """
 
     def __init__(
         self, inner: TactileSensor, sensing_frames: int, jitter_frames: int = 0, seed: int = 0
     ):
         super().__init__()
-        if sensing_frames < 0 or jitter_frames < 0:
-            raise ConfigError(
-                f"sensing_frames and jitter_frames must be >= 0, got {sensing_frames}, "
-                f"{jitter_frames}",
-                param="delay",
-            )
         self.inner = inner
         self.sensing_frames = int(sensing_frames)
         self.jitter_frames = int(jitter_frames)
@@ -148,6 +143,8 @@ def _limit_step(u: np.ndarray, target: np.ndarray, dv_lin: float, dv_ang: float)
 class Actuation:
     """The robot's response to a velocity command (see the module docstring).
 
+    The values are a :class:`~strawpush.core.delays.DelayConfig`'s, checked where it is built.
+
     Args:
         dt: the control period [s] (one frame).
         tau: first-order lag time constant [s], or None for none.
@@ -156,19 +153,6 @@ class Actuation:
     """
 
     def __init__(self, dt: float, tau: float | None = None, dynamics_factor: float | None = None):
-        if not (math.isfinite(dt) and dt > 0):
-            raise ConfigError(f"dt must be a positive period in s, got {dt!r}", param="dt")
-        if tau is not None and not (math.isfinite(tau) and tau > 0):
-            raise ConfigError(
-                f"actuation_tau must be a positive time constant in s or None (no lag), got "
-                f"{tau!r}",
-                param="delay",
-            )
-        if dynamics_factor is not None and not (0 < dynamics_factor <= 1):
-            raise ConfigError(
-                f"dynamics_factor must be in (0, 1] or None, got {dynamics_factor!r}",
-                param="delay",
-            )
         self.dt, self.tau, self.dynamics_factor = float(dt), tau, dynamics_factor
         self.substeps = max(1, math.ceil(dt * FCI_RATE_HZ - 1e-9))
         self.h = self.dt / self.substeps
@@ -198,13 +182,16 @@ class Actuation:
 
 
 class LaggedRobot(_Wrapper, Robot):
-    """A robot that answers a velocity command through :class:`Actuation`.
+    """A simulated robot that answers a velocity command through :class:`Actuation`.
+
+    The twist is checked and clipped once, here; the lag's mean velocity (a convex combination
+    of clipped commands, so within the same limits) drives the :class:`SimRobot` unchecked.
 
     ``send_action`` returns the (clipped) twist *commanded*: the lag is the robot's dynamics, so
     the commanded pose of the loop integrates the commands; :attr:`velocity` is the robot's.
     """
 
-    def __init__(self, inner: Robot, actuation: Actuation):
+    def __init__(self, inner: SimRobot, actuation: Actuation):
         super().__init__()
         self.inner = inner
         self.actuation = actuation
@@ -218,13 +205,10 @@ class LaggedRobot(_Wrapper, Robot):
     def get_observation(self) -> Observation:
         return self.inner.get_observation()
 
-    def clip_twist(self, twist: np.ndarray) -> np.ndarray:
-        return self.inner.clip_twist(twist)
-
     def send_action(self, twist: np.ndarray) -> np.ndarray:
         self._require_connected()
-        sent = self.inner.clip_twist(twist)
-        self.inner.send_action(self.actuation.step(sent))
+        sent = self.clip_twist(twist)  # checked once; the lag's mean stays within the limits
+        self.inner.drive(self.actuation.step(sent))
         return sent
 
     def __getattr__(self, name: str) -> Any:  # physics, control_dt, ... of the inner robot
@@ -233,27 +217,26 @@ class LaggedRobot(_Wrapper, Robot):
         return getattr(self.inner, name)
 
 
-def _refuse_real(robot: Robot, sensor: TactileSensor) -> None:
-    for dev, kinds in ((robot, (FrankaRobot, ReplayRobot)), (sensor, (CameraTactileSensor,))):
-        if isinstance(dev, kinds) or isinstance(dev, ReplaySensor):
-            raise ConfigError(
-                f"a simulated delay cannot run on {type(dev).__name__}: the real robot, its "
-                "camera and a replayed episode have their own delays; use delay 'ideal' there",
-                param="delay",
-            )
-
-
 def with_delay(
     robot: Robot, sensor: TactileSensor, delay: DelayConfig, dt: float
 ) -> tuple[Robot, TactileSensor]:
     """``robot`` and ``sensor`` with ``delay``'s actuation and sensing parts (the compute delay
-    is the loop's: :func:`strawpush.control.runner.run_push`); unchanged when it is ideal."""
+    is the loop's: :func:`strawpush.control.runner.run_push`); unchanged when it is ideal. Only
+    the simulated robot can be delayed (the real one, its camera and a replay are refused)."""
     if delay.is_ideal:
         return robot, sensor
-    _refuse_real(robot, sensor)
     if isinstance(robot, LaggedRobot) or isinstance(sensor, DelayedTactileSensor):
         raise ConfigError(
             "the robot or sensor already carries a delay; pass the undelayed devices",
+            param="delay",
+        )
+    real = isinstance(sensor, (CameraTactileSensor, ReplaySensor))
+    if not isinstance(robot, SimRobot) or real:
+        bad = sensor if isinstance(robot, SimRobot) else robot
+        raise ConfigError(
+            f"a simulated delay cannot run on {type(bad).__name__}: the "
+            "real robot, its camera and a replayed episode have their own delays; use delay "
+            "'ideal' there",
             param="delay",
         )
     if delay.has_actuation:

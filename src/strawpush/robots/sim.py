@@ -70,8 +70,16 @@ class SimRobot(Robot):
 
     def send_action(self, twist: np.ndarray) -> np.ndarray:
         self._require_connected()
-        sent = self.clip_twist(twist)
-        qdot = self._ik.solve(self._q_cmd, sent, self.control_dt)  # checked once: clip_twist
+        sent = self.clip_twist(twist)  # the one check of a twist (shape, real finite, speed)
+        self.drive(sent)
+        return sent
+
+    def drive(self, twist: np.ndarray) -> None:
+        """Advance the simulation by ``control_dt`` under ``twist``, a (6,) float array already
+        checked and clipped (:meth:`send_action`; :class:`~strawpush.robots.delayed.LaggedRobot`
+        drives it with its lagged velocity); the IK runs unchecked
+        (:meth:`~strawpush.scene.ik.CartesianVelocityIK.solve`)."""
+        qdot = self._ik.solve(self._q_cmd, twist, self.control_dt)
         q0 = self._q_cmd
         d = self.physics.data
         # Velocity feed-forward: a position actuator with damping kv settles kv/kp * qdot behind
@@ -82,7 +90,6 @@ class SimRobot(Robot):
             self.physics.step(check=False)
         self.physics.check_stable()
         self._q_cmd = q0 + qdot * self.control_dt
-        return sent
 
 
 class SimTactileSensor(TactileSensor):

@@ -23,8 +23,7 @@ from strawpush.core.spatial import mat_to_quat
 from strawpush.scene import panda, panda_mjcf
 from strawpush.scene.build import HOME_NUMERIC, set_home_key
 from strawpush.scene.config import MembraneConfig, SceneConfig
-from strawpush.scene.finger import FingerGeometry
-from strawpush.scene.finger_mjcf import add_finger
+from strawpush.scene.finger import FingerGeometry, add_finger
 from strawpush.scene.ik import CartesianVelocityIK
 from strawpush.scene.layout import (
     ANCHOR_ABOVE_AXIS,

@@ -20,52 +20,22 @@ import numpy as np
 from strawpush.core import constants as C
 from strawpush.core.errors import SceneError
 from strawpush.core.spatial import mat_to_quat
-
-# The configs and the layout are re-exported: ``scene.build`` is the user-facing entry point.
-from strawpush.scene.config import (
-    DEFAULT_CLUSTER,
-    BerrySpec,
-    MembraneConfig,
-    SceneConfig,
-    StemConfig,
-)
-from strawpush.scene.finger import FingerGeometry
-from strawpush.scene.finger_mjcf import PIN_ARMATURE
-from strawpush.scene.layout import (
-    ANCHOR_ABOVE_AXIS,
-    FINGER_BIT,
-    FINGER_IN_FLANGE,
-    FINGER_MOUNT,
-    HOME_TCP_POS,
-    PLANT_BIT,
-)
-from strawpush.scene.plants import add_plants, main_anchor_in_rig, remove_plants
+from strawpush.scene.config import MembraneConfig, SceneConfig
+from strawpush.scene.finger import PIN_ARMATURE, FingerGeometry
+from strawpush.scene.layout import FINGER_BIT, FINGER_IN_FLANGE, PLANT_BIT
+from strawpush.scene.plants import add_plants, remove_plants
 
 __all__ = [
-    "ANCHOR_ABOVE_AXIS",
-    "DEFAULT_CLUSTER",
-    "FINGER_BIT",
-    "FINGER_IN_FLANGE",
-    "FINGER_MOUNT",
     "HOME_NUMERIC",
-    "HOME_TCP_POS",
-    "PLANT_BIT",
     "SHELL_BODY",
     "SHELL_JOINTS",
     "SHELL_PINS",
     "SHELL_SPREAD_NUMERIC",
-    "BerrySpec",
-    "MembraneConfig",
-    "SceneConfig",
-    "StemConfig",
-    "add_plants",
     "arm_model",
     "build_model",
     "build_spec",
     "home_q_of",
     "load_default_model",
-    "main_anchor_in_rig",
-    "remove_plants",
     "set_home_key",
     "shell_mesh",
 ]
@@ -83,10 +53,6 @@ SHELL_SPREAD_NUMERIC = "membrane_spread"
 
 #: Name of the ``<numeric>`` element that stores the home arm pose in the scene XML.
 HOME_NUMERIC = "home_arm_qpos"
-
-# Old private names of the contact bits, still used by strawpush.collect.generate_clm.
-_PLANT_BIT = PLANT_BIT
-_FINGER_BIT = FINGER_BIT
 
 
 def home_q_of(spec: mujoco.MjSpec) -> np.ndarray:

@@ -17,10 +17,11 @@ import numpy as np
 
 from strawpush.core import constants as C
 from strawpush.core.errors import ConfigError
-from strawpush.scene.build import build_spec, remove_plants, set_home_key
+from strawpush.scene.build import build_spec, set_home_key
 from strawpush.scene.config import MembraneConfig, SceneConfig
 from strawpush.scene.finger import FingerGeometry, PinLayout
 from strawpush.scene.layout import FINGER_BIT, HOME_TCP_POS, PLANT_BIT
+from strawpush.scene.plants import remove_plants
 
 __all__ = [
     "DRAG_ROD",
