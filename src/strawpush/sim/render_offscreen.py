@@ -3,7 +3,8 @@
 :class:`OffscreenTactileRenderer` has the interface of the analytic
 :class:`~strawpush.sim.tactile.TactileRenderer` (``render(travel)``, ``reference``,
 ``marker_positions``) and draws the same dot field (:mod:`strawpush.sim.dots`) through the same
-lens (:mod:`strawpush.sim.optics`), but with OpenGL: a small MuJoCo model of the finger's inside
+lens (:class:`~strawpush.sim.tactile.FisheyeLens`), but with OpenGL: a small MuJoCo model of the
+finger's inside
 - one mocap body per dot carrying a thin white disc that faces the camera, the camera
 ``tactile_cam`` on the cone axis and the LED ``tactile_led`` at the camera (a spot light with the
 style's beam pattern ``cos^led_beam_power`` and inverse-square falloff scaled to ``led_gain``; no
