@@ -11,13 +11,9 @@ import pytest
 from fake_camera import FakeLive
 from strawpush.core.errors import ConfigError, StrawpushError
 from strawpush.robots.base import DeviceNotConnectedError, TactileSensor
-from strawpush.robots.camera import (
-    CameraTactileSensor,
-    SensorError,
-    SensorStalledError,
-    preprocess,
-)
+from strawpush.robots.camera import CameraTactileSensor, SensorError, SensorStalledError
 from strawpush.robots.config import CameraConfig
+from strawpush.sim.camera import preprocess
 
 FPS = 50.0
 

@@ -10,7 +10,7 @@ import pytest
 
 from strawpush.bench.experiments import BenchConfig, Case, TrialSpec, run_trial
 from strawpush.core.errors import ConfigError
-from strawpush.robots import camera_image
+from strawpush.robots import camera as real_camera
 from strawpush.sim import camera as C
 from strawpush.task.push import PushTask, TaskOptions
 
@@ -72,7 +72,7 @@ def test_stages_act_as_physics_says():
 
 
 def test_the_real_adapter_and_the_simulator_preprocess_with_one_function():
-    assert camera_image.preprocess is C.preprocess
+    assert real_camera.preprocess is C.preprocess
     rng = np.random.default_rng(0)
     raw = rng.integers(0, 255, size=(480, 640, 3), dtype=np.uint8)  # a real-sized frame
     out = C.preprocess(raw, crop=(80, 0, 480, 480), interpolation="lanczos")

@@ -22,9 +22,9 @@ between arrivals and the nominal frame rate).
 
 The reference (untouched membrane) image is the per-pixel median of ``reference_frames`` new
 frames, taken at connect and again by :meth:`CameraTactileSensor.capture_reference`. The image
-processing of one frame (:func:`~strawpush.robots.camera_image.preprocess`) and the camera's
-errors are in :mod:`strawpush.robots.camera_image`. OpenCV is imported when a camera opens, so
-importing this module needs no OpenCV.
+processing of one frame is :func:`~strawpush.sim.camera.preprocess` (the simulated camera's
+too); the frames' content checks are in :mod:`strawpush.robots.camera_image`. OpenCV is
+imported when a camera opens, so importing this module needs no OpenCV.
 """
 
 from __future__ import annotations
@@ -38,25 +38,13 @@ from typing import Any
 
 import numpy as np
 
-from strawpush.core.errors import ConfigError
+from strawpush.core.errors import ConfigError, SensorError
 from strawpush.robots.base import TactileFrame, TactileSensor
-from strawpush.robots.camera_image import (
-    IMAGE_SIZE,
-    FrameChecks,
-    SensorError,
-    SensorStalledError,
-    circle_mask,
-    preprocess,
-)
+from strawpush.robots.camera_image import FrameChecks, SensorStalledError
 from strawpush.robots.config import CameraConfig
+from strawpush.sim.camera import IMAGE_SIZE, circle_mask, preprocess
 
-__all__ = [
-    "CameraStats",
-    "CameraTactileSensor",
-    "SensorError",
-    "SensorStalledError",
-    "preprocess",
-]
+__all__ = ["CameraStats", "CameraTactileSensor", "SensorError", "SensorStalledError"]
 
 
 @dataclass

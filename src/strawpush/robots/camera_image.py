@@ -12,16 +12,8 @@ import numpy as np
 
 from strawpush.core.errors import SensorError
 from strawpush.robots.config import CameraConfig
-from strawpush.sim.camera import IMAGE_SIZE, circle_mask, preprocess
 
-__all__ = [
-    "IMAGE_SIZE",
-    "FrameChecks",
-    "SensorError",
-    "SensorStalledError",
-    "circle_mask",
-    "preprocess",
-]
+__all__ = ["FrameChecks", "SensorStalledError"]
 
 
 class SensorStalledError(SensorError):

@@ -34,6 +34,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from strawpush.core.config import Config, profile_spec_fields, setting
+from strawpush.core.constants import MAX_NOISE_STD
 from strawpush.core.errors import ConfigError, SensorError
 
 __all__ = [
@@ -123,8 +124,8 @@ class CameraModel(Config):
     blur_px: float = setting(0.0, lo=0.0, hi=4.0, unit="px")
     vignetting: float = setting(0.0, lo=0.0, hi=0.9)
     native_px: int = setting(64, lo=64, hi=1024, unit="px")
-    shot_noise: float = setting(0.0, lo=0.0, hi=50.0, unit="grey levels")
-    read_noise: float = setting(0.0, lo=0.0, hi=50.0, unit="grey levels")
+    shot_noise: float = setting(0.0, lo=0.0, hi=MAX_NOISE_STD, unit="grey levels")
+    read_noise: float = setting(0.0, lo=0.0, hi=MAX_NOISE_STD, unit="grey levels")
     jpeg_quality: int = setting(0, lo=0, hi=100)
     repeat_prob: float = setting(0.0, lo=0.0, hi=0.5)
     interpolation: str = setting("lanczos", choices=_INTERPOLATION)

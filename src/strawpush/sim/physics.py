@@ -11,6 +11,7 @@ unstable physics (:class:`~strawpush.core.errors.PhysicsError`).
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from typing import NamedTuple
 
 import mujoco
@@ -75,7 +76,7 @@ class Physics:
         self._arm_qadr = np.array([m.jnt_qposadr[m.joint(n).id] for n in C.ARM_JOINTS])
         self._arm_vadr = np.array([m.jnt_dofadr[m.joint(n).id] for n in C.ARM_JOINTS])
         self._pins = self.geometry.pins()
-        self._shell = ShellField(m, self._pins) if _has_body(m, SHELL_BODY) else None
+        self._shell = ShellField(m, self._pins) if _has(m.body, SHELL_BODY) else None
         if self._shell is None:
             self._pin_qadr = _pin_qpos_addresses(m, self._pins)
         self._tcp = m.site(C.TCP_SITE).id
@@ -101,7 +102,7 @@ class Physics:
                         plant[g] = int(digits)
         self._plant_of_geom = plant
         self.n_plants = int(plant.max() + 1) if plant.max() >= 0 else 0
-        self._home_key = m.key("home").id if m.nkey and _has_key(m, "home") else None
+        self._home_key = m.key("home").id if _has(m.key, "home") else None
         self.reset()
 
     # --- time ---------------------------------------------------------------------------------
@@ -269,7 +270,11 @@ class ShellField:
         self._k = m.jnt_stiffness[jnt]  # a view: in-place changes of the model are seen
         self._jnt = jnt
         self._model = m
-        spread = m.numeric(SHELL_SPREAD_NUMERIC).data if _has_numeric(m) else [0.004]
+        spread = (
+            m.numeric(SHELL_SPREAD_NUMERIC).data
+            if _has(m.numeric, SHELL_SPREAD_NUMERIC)
+            else [0.004]
+        )
         self._two_s2 = 2.0 * float(spread[0]) ** 2
         self._pos, self._normal = pins.position, pins.normal
         self._buf = np.zeros(6)
@@ -311,14 +316,6 @@ class ShellField:
         return out
 
 
-def _has_numeric(m: mujoco.MjModel) -> bool:
-    try:
-        m.numeric(SHELL_SPREAD_NUMERIC)
-    except KeyError:
-        return False
-    return True
-
-
 def _pin_qpos_addresses(m: mujoco.MjModel, pins: PinLayout) -> np.ndarray:
     names = [f"{C.PIN_PREFIX}_{r}_{c}" for r, c in zip(pins.row, pins.col, strict=True)]
     try:
@@ -327,17 +324,10 @@ def _pin_qpos_addresses(m: mujoco.MjModel, pins: PinLayout) -> np.ndarray:
         raise PhysicsError(f"scene lacks pin joint {e}; geometry does not match") from None
 
 
-def _has_body(m: mujoco.MjModel, name: str) -> bool:
+def _has(lookup: Callable[[str], object], name: str) -> bool:
+    """Whether the model has the element ``name`` (``lookup``: ``m.body``, ``m.key``, ...)."""
     try:
-        m.body(name)
-    except KeyError:
-        return False
-    return True
-
-
-def _has_key(m: mujoco.MjModel, name: str) -> bool:
-    try:
-        m.key(name)
+        lookup(name)
     except KeyError:
         return False
     return True
