@@ -361,12 +361,10 @@ def test_task_options_select_the_membrane_model():
     cfg = opts.scene_config()
     # the shell's own friction (0.3) unless the options set one; the pins keep theirs (0.12)
     assert cfg.membrane == MembraneConfig(model="shear", stiffness=80.0, friction=0.3)
-    assert cfg.membrane == MembraneConfig.of_model("shear", stiffness=80.0)
     opts = TaskOptions.from_dict({"membrane_model": "shear", "membrane_friction": 0.12})
     assert opts.scene_config().membrane.friction == 0.12
-    assert MembraneConfig.of_model("shear") == MembraneConfig()
     pins = TaskOptions(membrane_model="pins").scene_config().membrane
-    assert MembraneConfig.of_model("pins") == MembraneConfig(model="pins") == pins
+    assert MembraneConfig(model="pins") == pins
     assert pins.friction == 0.12 and MembraneConfig(model="pins", friction=0.2).friction == 0.2
     m = build_model(cfg)
     m.body(SHELL_BODY)

@@ -13,7 +13,7 @@ paper's calibration stand). :meth:`CalibrationRig.press` is one sample's physics
 
 ``membrane_model``: ``"shear"`` (the default, ``FINGER_DEFAULTS``) builds the sheared shell
 (docs/scene.md), ``"pins"`` the pin lattice, each with its own friction
-(``MembraneConfig.of_model``). On the shell the rod presses the shell, whose mount's normal
+(``MembraneConfig(model=...)``). On the shell the rod presses the shell, whose mount's normal
 springs carry the stiffness (``SHELL_PINS`` x it, as in the scene), the settling is judged on
 the mount's joints and the recorded field is the markers' whole displacement
 (:meth:`Physics.pin_displacement`, (n_pins, 3)); on the pin lattice, the pins' travels.
@@ -79,7 +79,7 @@ class CalibrationRig:
     ):
 
         self.geometry = geometry or FingerGeometry()
-        membrane = MembraneConfig.of_model(membrane_model)
+        membrane = MembraneConfig(model=membrane_model)
         if stiffness is not None:
             membrane = replace(membrane, stiffness=float(stiffness))
         spec = scene.build_spec(SceneConfig(membrane=membrane))

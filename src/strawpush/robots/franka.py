@@ -319,11 +319,12 @@ class FrankaRobot(Robot):
 
     # --- commands ----------------------------------------------------------------------------
     def send_action(self, twist: np.ndarray) -> np.ndarray:
-        """Filter the finger twist (speed, workspace, acceleration) and send it to franky for
-        one watchdog period; returns the twist sent (finger frame). A non-finite robot state
+        """Filter the finger twist (speed, workspace, acceleration: the limits are the
+        filter's alone) and send it to franky for one watchdog period; returns the twist sent
+        (finger frame). A non-finite robot state
         stops the robot and raises SafetyStopError; nothing non-finite is ever sent."""
         self._require_connected()
-        t = self.clip_twist(twist)  # shape / real finite numbers (ConfigError), speed
+        t = check_vector("twist", twist, (6,))  # shape, real finite numbers (ConfigError)
         with self._lock:
             if self._fault is not None:
                 raise SafetyStopError(

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import numpy as np
 
@@ -37,8 +37,8 @@ MEMBRANE_MODELS: tuple[str, ...] = ("pins", "shear")
 #: Each model's membrane <-> plant friction (silicone on a wire stem), as it was validated: the
 #: pins with 0.12 (their pad rows also hold the stem back), the smooth shell with 0.3 (with 0.12
 #: it lets the stem slide 20-21 mm and off the tip in zone 1; see docs/scene.md). A property of
-#: the membrane, so :class:`MembraneConfig` (``of_model`` too) and
-#: ``TaskOptions(membrane_model=...)`` use it unless a friction is given.
+#: the membrane, so :class:`MembraneConfig` and ``TaskOptions(membrane_model=...)`` use it unless
+#: a friction is given.
 MODEL_FRICTION: dict[str, float] = {"pins": 0.12, "shear": 0.3}
 
 
@@ -84,26 +84,12 @@ class MembraneConfig(Config):
             object.__setattr__(self, "friction", MODEL_FRICTION.get(self.model, 0.0))
         super().__post_init__()
 
-    @classmethod
-    def of_model(cls, model: str = "shear", **fields: Any) -> MembraneConfig:
-        """The membrane ``model`` with its own friction (:data:`MODEL_FRICTION`) unless
-        ``fields`` give one; ``fields`` set the rest (``stiffness=80.0``). ``of_model("shear")``
-        is ``MembraneConfig()``, ``of_model("pins")`` is ``MembraneConfig(model="pins")``; an
-        unknown model is an error naming ``membrane.model``."""
-        if model not in MODEL_FRICTION:
-            raise ConfigError(
-                f"membrane.model must be one of {', '.join(MEMBRANE_MODELS)}, got {model!r}",
-                param="membrane.model",
-            )
-        fields.setdefault("friction", MODEL_FRICTION[model])
-        return cls(model=model, **fields)
-
 
 #: The ``"shear"`` membrane with the friction it is measured with (experiments/membrane_slide.py):
 #: a silicone membrane on a wire grips (0.3); with 0.12 the smooth shell lets the stem slide
 #: 20-21 mm and off the tip in zone 1 (the pin lattice's pad steps held it back instead). The
 #: default, ``MembraneConfig()``.
-SHEAR_MEMBRANE = MembraneConfig.of_model("shear")
+SHEAR_MEMBRANE = MembraneConfig()
 
 
 @dataclass(frozen=True)

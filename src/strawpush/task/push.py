@@ -176,9 +176,7 @@ class TaskOptions(PushSettings):
     def _membrane(self) -> MembraneConfig:
         """The membrane model with its own friction unless ``membrane_friction`` is set."""
         given = {} if self.membrane_friction is None else {"friction": self.membrane_friction}
-        return MembraneConfig.of_model(
-            self.membrane_model, stiffness=self.membrane_stiffness, **given
-        )
+        return MembraneConfig(model=self.membrane_model, stiffness=self.membrane_stiffness, **given)
 
 
 def _berries_at(positions: object) -> tuple[BerrySpec, ...]:
