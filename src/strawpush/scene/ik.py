@@ -23,20 +23,9 @@ from strawpush.core.constants import ARM_JOINTS, TCP_SITE
 from strawpush.core.errors import ConfigError
 from strawpush.core.spatial import mat_to_quat
 from strawpush.scene import panda
+from strawpush.scene.panda import check_array
 
 __all__ = ["CartesianVelocityIK"]
-
-
-def _vec(x: object, shape: tuple[int, ...], name: str) -> np.ndarray:
-    try:
-        arr = np.asarray(x, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f"{name} must be a numeric array of shape {shape}, got {x!r}") from exc
-    if arr.shape != shape:
-        raise ConfigError(f"{name} must have shape {shape}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ConfigError(f"{name} must be finite (no NaN/inf), got {arr}")
-    return arr
 
 
 #: mujoco object type of each controllable frame type
@@ -104,11 +93,11 @@ class CartesianVelocityIK:
         )
         velocity_scale = check_number("velocity_scale", velocity_scale, 0.0, 1.0, lo_open=True)
         limit_margin = check_number("limit_margin", limit_margin, lo=0.0, unit="rad")
-        q_nom = _vec(panda.Q_HOME if q_nominal is None else q_nominal, (7,), "q_nominal")
-        vmax = _vec(
+        q_nom = check_array("q_nominal", panda.Q_HOME if q_nominal is None else q_nominal, (7,))
+        vmax = check_array(
+            "velocity_limits",
             panda.VELOCITY_LIMITS if velocity_limits is None else velocity_limits,
             (7,),
-            "velocity_limits",
         )
         if np.any(vmax <= 0.0):
             raise ConfigError(f"velocity_limits must be > 0, got {vmax}", param="velocity_limits")
@@ -171,7 +160,7 @@ class CartesianVelocityIK:
     # ------------------------------------------------------------------------------------
     def frame_pose(self, q: np.ndarray | Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
         """Position (3,) and rotation matrix (3, 3) of the controlled frame at ``q``."""
-        q = _vec(q, (7,), "q")
+        q = check_array("q", q, (7,))
         self.configuration.update(q)
         return self._xpos[self._frame_id].copy(), self._xmat[self._frame_id].reshape(3, 3).copy()
 
@@ -191,8 +180,8 @@ class CartesianVelocityIK:
         is achieved only in the least-squares sense.  ``q`` outside the joint limits (minus
         ``limit_margin``) is clipped into them first, so the QP is always feasible.
         """
-        q_arr = _vec(q, (7,), "q")
-        twist = _vec(twist, (6,), "twist")
+        q_arr = check_array("q", q, (7,))
+        twist = check_array("twist", twist, (6,))
         dt = check_number("dt", dt, lo=0.0, unit="s", lo_open=True)
         return self.solve(q_arr, twist, dt)
 
@@ -263,9 +252,9 @@ class CartesianVelocityIK:
             raise_on_failure: Raise :class:`ConfigError` if no attempt meets the tolerances
                 (target unreachable); otherwise return the best configuration found.
         """
-        q_start = _vec(q0, (7,), "q0")
-        p_t = _vec(target_pos, (3,), "target_pos")
-        R_t = _vec(target_rotmat, (3, 3), "target_rotmat")
+        q_start = check_array("q0", q0, (7,))
+        p_t = check_array("target_pos", target_pos, (3,))
+        R_t = check_array("target_rotmat", target_rotmat, (3, 3))
         if not np.allclose(R_t.T @ R_t, np.eye(3), atol=1e-6) or np.linalg.det(R_t) < 0.0:
             raise ConfigError(
                 "target_rotmat must be a proper rotation matrix (R^T R = I, det = 1)",

@@ -44,6 +44,7 @@ __all__ = [
     "Q_HOME",
     "TORQUE_LIMITS",
     "VELOCITY_LIMITS",
+    "check_array",
     "dh_forward_kinematics",
     "dh_link_transforms",
 ]
@@ -114,18 +115,23 @@ def _mdh(a: float, d: float, alpha: float, theta: float) -> np.ndarray:
     )
 
 
-def _check_q(q: np.ndarray | Sequence[float]) -> np.ndarray:
-    q = np.asarray(q, dtype=float)
-    if q.shape != (7,):
-        raise ConfigError(f"joint configuration must have shape (7,), got {q.shape}")
-    if not np.all(np.isfinite(q)):
-        raise ConfigError(f"joint configuration must be finite, got {q}")
-    return q
+def check_array(name: str, x: object, shape: tuple[int, ...]) -> np.ndarray:
+    """``x`` as a finite float array of ``shape`` (a joint vector, a pose), else a ConfigError
+    naming ``name``: the check of every array the kinematics and the IK take."""
+    try:
+        arr = np.asarray(x, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"{name} must be a numeric array of shape {shape}, got {x!r}") from exc
+    if arr.shape != shape:
+        raise ConfigError(f"{name} must have shape {shape}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ConfigError(f"{name} must be finite (no NaN/inf), got {arr}")
+    return arr
 
 
 def dh_link_transforms(q: np.ndarray | Sequence[float]) -> list[np.ndarray]:
     """Base-frame poses (4x4) of link frames 1..7 and the flange (8 matrices)."""
-    q = _check_q(q)
+    q = check_array("joint configuration", q, (7,))
     out: list[np.ndarray] = []
     T = np.eye(4)
     for i in range(7):
