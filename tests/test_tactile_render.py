@@ -12,8 +12,9 @@ import pytest
 from strawpush.core.errors import ConfigError
 from strawpush.scene.finger import FingerGeometry
 from strawpush.sim.dots import DotField
-from strawpush.sim.render_offscreen import OffscreenTactileRenderer, make_renderer
+from strawpush.sim.render_offscreen import OffscreenTactileRenderer
 from strawpush.sim.tactile import TactileRenderer, TactileStyle
+from strawpush.task.finger import finger_renderer
 
 
 def _offscreen(style: TactileStyle | None = None) -> OffscreenTactileRenderer:
@@ -129,9 +130,10 @@ def test_bad_style_is_a_config_error_naming_the_range(kwargs, words):
 
 
 def test_unknown_backend_lists_the_choices():
+    geom, style = FingerGeometry(), TactileStyle()
     with pytest.raises(ConfigError, match="analytic, offscreen"):
-        make_renderer("vulkan")
-    assert isinstance(make_renderer("analytic"), TactileRenderer)
+        finger_renderer("vulkan", geom, style)
+    assert isinstance(finger_renderer("analytic", geom, style), TactileRenderer)
 
 
 def test_bad_travel_and_supersample():

@@ -56,29 +56,15 @@ from strawpush.core.gl import require_offscreen_gl
 from strawpush.scene.finger import FingerGeometry
 from strawpush.sim.tactile import TactileRenderer, TactileStyle, add_noise
 
-__all__ = ["RENDER_BACKENDS", "OffscreenTactileRenderer", "make_renderer"]
+__all__ = ["RENDER_BACKENDS", "OffscreenTactileRenderer"]
 
-#: tactile image backends: analytic (NumPy splatting, no GL) | offscreen (MuJoCo OpenGL)
+#: tactile image backends: analytic (NumPy splatting, no GL) | offscreen (MuJoCo OpenGL);
+#: :func:`strawpush.task.finger.finger_renderer` picks one
 RENDER_BACKENDS = ("analytic", "offscreen")
 _SUPERSAMPLE = (1, 8)
 _SIDES = 12  # disc polygon sides
 _DISC_THICKNESS = 1e-5  # [m]
 _MAX_ANGLE = np.deg2rad(80.0)  # a pinhole cannot cover rays beyond this from the axis
-
-
-def make_renderer(
-    backend: str = "analytic",
-    geometry: FingerGeometry | None = None,
-    style: TactileStyle | None = None,
-) -> TactileRenderer | OffscreenTactileRenderer:
-    """A tactile renderer of ``backend`` (one of :data:`RENDER_BACKENDS`)."""
-    if backend not in RENDER_BACKENDS:
-        raise ConfigError(
-            f"tactile backend must be one of {', '.join(RENDER_BACKENDS)}; got {backend!r}"
-        )
-    if backend == "offscreen":
-        return OffscreenTactileRenderer(geometry, style)
-    return TactileRenderer(geometry, style)
 
 
 class OffscreenTactileRenderer:

@@ -23,7 +23,7 @@ from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.scene.config import MEMBRANE_MODELS
 from strawpush.scene.finger import FingerGeometry
 from strawpush.sim.dots import PATTERNS
-from strawpush.sim.render_offscreen import RENDER_BACKENDS, make_renderer
+from strawpush.sim.render_offscreen import RENDER_BACKENDS, OffscreenTactileRenderer
 from strawpush.sim.tactile import TactileRenderer, TactileStyle
 
 __all__ = [
@@ -98,7 +98,7 @@ def finger_renderer(backend: str, geometry: FingerGeometry, style: TactileStyle)
     key = (geometry, style)
     r = _OFFSCREEN.get(key)
     if r is None:
-        r = make_renderer(backend, geometry, style)
+        r = OffscreenTactileRenderer(geometry, style)
         _OFFSCREEN[key] = r
         while len(_OFFSCREEN) > 4:
             _OFFSCREEN.popitem(last=False)  # closed when no longer used (garbage-collected)
