@@ -365,12 +365,9 @@ class CameraTactileSensor(TactileSensor):
         ended); SensorError once the stream failed (its reader, or a frame's content checks)."""
         with self._cond:
             self._raise_if_failed()
-            if self._ended or not self._connected_or_starting():
+            if self._ended or self._thread is None:  # a file ended, or not connected
                 return float("inf")
             return float(self._clock() - self._latest_t)
-
-    def _connected_or_starting(self) -> bool:
-        return self._thread is not None
 
     @property
     def ended(self) -> bool:

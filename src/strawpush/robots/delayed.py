@@ -77,6 +77,11 @@ class _Wrapper:
     def _require_connected(self) -> None:
         self.inner._require_connected()
 
+    def __getattr__(self, name: str) -> Any:  # physics, renderer, control_dt, ... of the inner
+        if name == "inner":
+            raise AttributeError(name)
+        return getattr(self.inner, name)
+
 
 class DelayedTactileSensor(_Wrapper, TactileSensor):
     """A tactile sensor whose frames arrive ``sensing_frames`` (+ jitter) frames late.
@@ -121,11 +126,6 @@ class DelayedTactileSensor(_Wrapper, TactileSensor):
 
     def reference(self) -> np.ndarray:
         return self.inner.reference()
-
-    def __getattr__(self, name: str) -> Any:  # renderer, physics, ... of the inner sensor
-        if name == "inner":
-            raise AttributeError(name)
-        return getattr(self.inner, name)
 
 
 def _limit_step(u: np.ndarray, target: np.ndarray, dv_lin: float, dv_ang: float) -> np.ndarray:
@@ -210,11 +210,6 @@ class LaggedRobot(_Wrapper, Robot):
         sent = self.clip_twist(twist)  # checked once; the lag's mean stays within the limits
         self.inner.drive(self.actuation.step(sent))
         return sent
-
-    def __getattr__(self, name: str) -> Any:  # physics, control_dt, ... of the inner robot
-        if name == "inner":
-            raise AttributeError(name)
-        return getattr(self.inner, name)
 
 
 def with_delay(

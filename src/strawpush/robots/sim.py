@@ -56,12 +56,12 @@ class SimRobot(Robot):
         self._ik = _ik()
         self._lead = np.asarray(panda.KV) / np.asarray(panda.KP)
 
-    def _connect(self) -> None:
+    def reset_command(self) -> None:
+        """Re-synchronise the joint command with the simulated joints (after a reset; also done
+        on connect)."""
         self._q_cmd = self.physics.arm_qpos
 
-    def reset_command(self) -> None:
-        """Re-synchronise the joint command with the simulated joints (after a reset)."""
-        self._q_cmd = self.physics.arm_qpos
+    _connect = reset_command
 
     def get_observation(self) -> Observation:
         self._require_connected()

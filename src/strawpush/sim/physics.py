@@ -11,6 +11,7 @@ unstable physics (:class:`~strawpush.core.errors.PhysicsError`).
 from __future__ import annotations
 
 import logging
+import re
 from collections.abc import Callable
 from typing import NamedTuple
 
@@ -88,18 +89,11 @@ class Physics:
         self._is_finger_geom = np.isin(m.geom_bodyid, list(finger_bodies))
         # plant id per geom: k for stem<k>_* / berry<k>_*, -1 otherwise
         plant = np.full(m.ngeom, -1, dtype=int)
+        of_plant = re.compile(rf"(?:{C.STEM_PREFIX}|{C.BERRY_PREFIX})(\d+)")
         for g in range(m.ngeom):
-            nm = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or ""
-            for pre in (C.STEM_PREFIX, C.BERRY_PREFIX):
-                if nm.startswith(pre):
-                    digits = ""
-                    for ch in nm[len(pre) :]:
-                        if ch.isdigit():
-                            digits += ch
-                        else:
-                            break
-                    if digits:
-                        plant[g] = int(digits)
+            hit = of_plant.match(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or "")
+            if hit:
+                plant[g] = int(hit.group(1))
         self._plant_of_geom = plant
         self.n_plants = int(plant.max() + 1) if plant.max() >= 0 else 0
         self._home_key = m.key("home").id if _has(m.key, "home") else None
