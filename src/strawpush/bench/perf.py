@@ -98,7 +98,7 @@ def _components(task: PushTask) -> dict[str, float]:
     tw = np.array([0.0, 0.03, 0.0, 0.0, 0.0, 0.2])
     t0 = time.perf_counter()
     for _ in range(200):
-        ik.joint_velocity(q, tw, task.control_dt)
+        ik.solve(q, tw, task.control_dt)  # as SimRobot runs it (the twist checked before)
     ik_us = 1e6 * (time.perf_counter() - t0) / 200
     m, d = task.physics.model, task.physics.data
     t0 = time.perf_counter()
