@@ -59,11 +59,7 @@ class DotField:
     """
 
     def __init__(self, geometry: FingerGeometry, style: DotStyle):
-        if style.pattern not in PATTERNS:
-            raise ConfigError(
-                f"tactile.pattern must be one of {', '.join(PATTERNS)}; got {style.pattern!r}"
-            )
-        g = geometry
+        g = geometry  # style: a TactileStyle, its pattern checked when it was built
         self.style = style
         pins = g.pins()
         self.n_pins = len(pins.position)
