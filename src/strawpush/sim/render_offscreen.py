@@ -1,8 +1,8 @@
 """Tactile images rendered with MuJoCo's offscreen OpenGL camera (the ``offscreen`` backend).
 
-:class:`OffscreenTactileRenderer` has the interface of the analytic
+:class:`OffscreenTactileRenderer` is the analytic
 :class:`~strawpush.sim.tactile.TactileRenderer` (``render(travel)``, ``reference``,
-``marker_positions``) and draws the same dot field (:mod:`strawpush.sim.dots`) through the same
+``marker_positions``, its background) with its own marker layer: it draws the same dot field (:mod:`strawpush.sim.dots`) through the same
 lens (:class:`~strawpush.sim.tactile.FisheyeLens`), but with OpenGL: a small MuJoCo model of the
 finger's inside
 - one mocap body per dot carrying a thin white disc that faces the camera, the camera
@@ -54,7 +54,7 @@ from strawpush.core import constants as C
 from strawpush.core.errors import ConfigError
 from strawpush.core.gl import require_offscreen_gl
 from strawpush.scene.finger import FingerGeometry
-from strawpush.sim.tactile import TactileRenderer, TactileStyle, add_noise
+from strawpush.sim.tactile import TactileRenderer, TactileStyle
 
 __all__ = ["RENDER_BACKENDS", "OffscreenTactileRenderer"]
 
@@ -67,8 +67,9 @@ _DISC_THICKNESS = 1e-5  # [m]
 _MAX_ANGLE = np.deg2rad(80.0)  # a pinhole cannot cover rays beyond this from the axis
 
 
-class OffscreenTactileRenderer:
-    """Pin travels -> tactile images rendered by MuJoCo's offscreen OpenGL camera.
+class OffscreenTactileRenderer(TactileRenderer):
+    """Pin travels -> tactile images rendered by MuJoCo's offscreen OpenGL camera: the analytic
+    renderer (its dots, lens, background and interface) with the marker layer drawn by OpenGL.
 
     Args:
         geometry: finger geometry (pin grid).
@@ -86,10 +87,7 @@ class OffscreenTactileRenderer:
             raise ConfigError(f"supersample must be an integer, got {supersample!r}")
         if not _SUPERSAMPLE[0] <= supersample <= _SUPERSAMPLE[1]:
             raise ConfigError(f"supersample must be in {list(_SUPERSAMPLE)}, got {supersample}")
-        self.analytic = TactileRenderer(geometry, style)
-        self.geometry, self.style = self.analytic.geometry, self.analytic.style
-        self.dots, self.lens = self.analytic.dots, self.analytic.lens
-        self.n_markers, self.n_dots = self.analytic.n_markers, self.analytic.n_dots
+        super().__init__(geometry, style)
         seen = float(np.rad2deg(self.lens.max_angle()))
         if seen > np.rad2deg(_MAX_ANGLE):
             raise ConfigError(
@@ -101,25 +99,6 @@ class OffscreenTactileRenderer:
         self.supersample = int(supersample)
         self._setup_maps()
         self._model, self._data, self._renderer = self._make_gl()
-        self._reference = self._render_clean(np.zeros(self.n_markers))
-
-    # --- public -------------------------------------------------------------------------------
-    @property
-    def reference(self) -> np.ndarray:
-        """Image of the untouched membrane (a copy)."""
-        return self._reference.copy()
-
-    def marker_positions(self, travel: np.ndarray) -> np.ndarray:
-        """Dot positions (n_dots, 3) in the finger frame (as the analytic backend)."""
-        return self.dots.positions(travel)
-
-    def project(self, points: np.ndarray) -> np.ndarray:
-        return self.lens.project(points)
-
-    def render(self, travel: np.ndarray, rng: np.random.Generator | None = None) -> np.ndarray:
-        """Tactile image (H, W, 3) uint8 BGR for pin travels (n_pins,) [m] (or pin
-        displacements (n_pins, 3)); ``rng`` draws pixel noise when ``style.noise_std > 0``."""
-        return add_noise(self._render_clean(travel), self.style.noise_std, rng)
 
     def close(self) -> None:
         """Free the OpenGL context (also done when the renderer is garbage-collected)."""
@@ -147,7 +126,7 @@ class OffscreenTactileRenderer:
         fine = cv2.remap(self._pinhole[..., 1], self._map_u, self._map_v, cv2.INTER_LINEAR)
         s = self.style.size
         level = cv2.resize(fine, (s, s), interpolation=cv2.INTER_AREA)
-        return self.analytic.compose(level)
+        return self.compose(level)
 
     # --- set-up -------------------------------------------------------------------------------
     def _setup_maps(self) -> None:
@@ -185,7 +164,7 @@ class OffscreenTactileRenderer:
         w, h = self._pin_size
         cam = f"{lens.camera_x:.9g} 0 0"
         q = 1.0 / (st.led_gain * st.marker_ref_dist**2)  # inverse square scaled to led_gain
-        meshes, dots = _disc_meshes(self.analytic)
+        meshes, dots = _disc_meshes(self)
         return f"""<mujoco model="tactile_optics">
   <compiler balanceinertia="true"/>
   <visual><quality shadowsize="0" offsamples="0"/>

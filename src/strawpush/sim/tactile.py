@@ -223,7 +223,8 @@ class TactileRenderer:
     """Turns pin travels (membrane deformation) into 64x64x3 uint8 tactile images.
 
     The analytic backend: NumPy splatting, no OpenGL (see the module docstring);
-    :class:`~strawpush.sim.render_offscreen.OffscreenTactileRenderer` is the OpenGL one.
+    :class:`~strawpush.sim.render_offscreen.OffscreenTactileRenderer` is the OpenGL one (this
+    class with its own ``_render_clean``).
 
     Args:
         geometry: finger geometry (pin grid).
@@ -256,12 +257,14 @@ class TactileRenderer:
         du, dv = np.meshgrid(w, w)
         self._win_du = du.ravel()[None, :]
         self._win_dv = dv.ravel()[None, :]
-        self._reference = self._render_clean(np.zeros(self.n_markers))
+        self._reference: np.ndarray | None = None  # drawn on first use (by the subclass's GL)
 
     # --- public -------------------------------------------------------------------------------
     @property
     def reference(self) -> np.ndarray:
         """Image of the untouched membrane (a copy)."""
+        if self._reference is None:
+            self._reference = self._render_clean(np.zeros(self.n_markers))
         return self._reference.copy()
 
     @property
