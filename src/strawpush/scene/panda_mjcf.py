@@ -31,6 +31,7 @@ from strawpush.scene.panda import (
     LINK0_MASS,
     LINK_MASSES,
     TORQUE_LIMITS,
+    check_array,
 )
 
 __all__ = ["add_panda", "build_arm_model"]
@@ -321,16 +322,8 @@ def build_arm_model(
     7 arm DOFs (``qpos`` = joint1..joint7), so IK never sees the DOFs of the rest of a scene.
     Gravity on, ``integrator="implicitfast"``.
     """
-    tcp_pos = np.asarray(tcp_pos, dtype=float)
-    tcp_quat = np.asarray(tcp_quat, dtype=float)
-    if tcp_pos.shape != (3,) or not np.all(np.isfinite(tcp_pos)):
-        raise ConfigError(
-            f"tcp_pos must be a finite array of shape (3,), got {tcp_pos!r}", param="tcp_pos"
-        )
-    if tcp_quat.shape != (4,) or not np.all(np.isfinite(tcp_quat)):
-        raise ConfigError(
-            f"tcp_quat must be a finite array of shape (4,), got {tcp_quat!r}", param="tcp_quat"
-        )
+    tcp_pos = check_array("tcp_pos", tcp_pos, (3,))
+    tcp_quat = check_array("tcp_quat", tcp_quat, (4,))
     qn = float(np.linalg.norm(tcp_quat))
     if qn < 1e-9:
         raise ConfigError("tcp_quat must be a non-zero quaternion (w, x, y, z)", param="tcp_quat")
