@@ -228,11 +228,7 @@ def build_model(
 ) -> mujoco.MjModel:
     """Compile the variant described by ``cfg`` (default: single berry, zone 3, the shear
     membrane)."""
-    spec = build_spec(cfg or SceneConfig(), xml_path)
-    try:
-        return spec.compile()
-    except Exception as e:
-        raise SceneError(f"scene variant failed to compile: {e}") from e
+    return build_spec(cfg or SceneConfig(), xml_path).compile()  # it compiled in build_spec
 
 
 def arm_model(xml_path: Path | str | None = None) -> mujoco.MjModel:
@@ -241,8 +237,7 @@ def arm_model(xml_path: Path | str | None = None) -> mujoco.MjModel:
     Derived from the scene XML by removing the plants and the membrane pins, so the IK model's
     kinematics are the scene's by construction.
     """
-    path = Path(xml_path) if xml_path is not None else C.DEFAULT_SCENE_XML
-    spec = mujoco.MjSpec.from_file(str(path))
+    spec = _load_spec(xml_path)
     remove_plants(spec)
     finger = spec.body(C.FINGER_BODY)
     for b in list(finger.bodies):
