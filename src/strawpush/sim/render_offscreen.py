@@ -1,9 +1,9 @@
 """Tactile images rendered with MuJoCo's offscreen OpenGL camera (the ``offscreen`` backend).
 
-:class:`OffscreenTactileRenderer` is the analytic
-:class:`~strawpush.sim.tactile.TactileRenderer` (``render(travel)``, ``reference``,
-``marker_positions``, its background) with its own marker layer: it draws the same dot field (:mod:`strawpush.sim.dots`) through the same
-lens (:class:`~strawpush.sim.tactile.FisheyeLens`), but with OpenGL: a small MuJoCo model of the
+:class:`OffscreenTactileRenderer` is the analytic :class:`~strawpush.sim.tactile.TactileRenderer`
+(``render(travel)``, ``reference``, ``marker_positions``, its background) with its own marker
+layer: it draws the same dot field (:mod:`strawpush.sim.dots`) through the same lens
+(:class:`~strawpush.sim.tactile.FisheyeLens`), but with OpenGL: a small MuJoCo model of the
 finger's inside
 - one mocap body per dot carrying a thin white disc that faces the camera, the camera
 ``tactile_cam`` on the cone axis and the LED ``tactile_led`` at the camera (a spot light with the
