@@ -22,9 +22,9 @@ between arrivals and the nominal frame rate).
 
 The reference (untouched membrane) image is the per-pixel median of ``reference_frames`` new
 frames, taken at connect and again by :meth:`CameraTactileSensor.capture_reference`. The image
-processing of one frame (:func:`~strawpush.robots.camera_image.preprocess`) and the camera's
-errors are in :mod:`strawpush.robots.camera_image`. OpenCV is imported when a camera opens, so
-importing this module needs no OpenCV.
+processing of one frame is :func:`~strawpush.sim.camera.preprocess` (the simulated camera's
+too); the frames' content checks are in :mod:`strawpush.robots.camera_image`. OpenCV is
+imported when a camera opens, so importing this module needs no OpenCV.
 """
 
 from __future__ import annotations
@@ -38,25 +38,13 @@ from typing import Any
 
 import numpy as np
 
-from strawpush.core.errors import ConfigError
+from strawpush.core.errors import ConfigError, SensorError
 from strawpush.robots.base import TactileFrame, TactileSensor
-from strawpush.robots.camera_image import (
-    IMAGE_SIZE,
-    FrameChecks,
-    SensorError,
-    SensorStalledError,
-    circle_mask,
-    preprocess,
-)
+from strawpush.robots.camera_image import FrameChecks, SensorStalledError
 from strawpush.robots.config import CameraConfig
+from strawpush.sim.camera import IMAGE_SIZE, circle_mask, preprocess
 
-__all__ = [
-    "CameraStats",
-    "CameraTactileSensor",
-    "SensorError",
-    "SensorStalledError",
-    "preprocess",
-]
+__all__ = ["CameraStats", "CameraTactileSensor", "SensorError", "SensorStalledError"]
 
 
 @dataclass
@@ -377,12 +365,9 @@ class CameraTactileSensor(TactileSensor):
         ended); SensorError once the stream failed (its reader, or a frame's content checks)."""
         with self._cond:
             self._raise_if_failed()
-            if self._ended or not self._connected_or_starting():
+            if self._ended or self._thread is None:  # a file ended, or not connected
                 return float("inf")
             return float(self._clock() - self._latest_t)
-
-    def _connected_or_starting(self) -> bool:
-        return self._thread is not None
 
     @property
     def ended(self) -> bool:
