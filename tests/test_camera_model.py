@@ -95,7 +95,7 @@ def test_specs_and_errors():
         C.camera_from("phone")
     with pytest.raises(ConfigError, match="jpeg_quality"):
         C.camera_from("real,jpeg_quality=500")
-    with pytest.raises(ConfigError, match="unknown key"):
+    with pytest.raises(ConfigError, match=r"unknown camera key\(s\) \[.*\]; allowed: profile"):
         C.camera_from({"profile": "real", "iso": 800})
 
 

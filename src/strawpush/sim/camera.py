@@ -33,9 +33,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from strawpush.core.config import Config, profile_spec_fields, setting
+from strawpush.core.config import Config, profile_spec, setting
 from strawpush.core.constants import MAX_NOISE_STD
-from strawpush.core.errors import ConfigError, SensorError
+from strawpush.core.errors import SensorError
 
 __all__ = [
     "IMAGE_SIZE",
@@ -160,29 +160,7 @@ def camera_from(spec: Any) -> CameraModel:
     """A :class:`CameraModel` from a profile name (optionally with ``,key=value`` overrides:
     ``"real,jpeg_quality=50"``), a dict of fields (``"profile"`` the base), a CameraModel, or
     None (``ideal``)."""
-    if spec is None:
-        return PROFILES["ideal"]
-    if isinstance(spec, CameraModel):
-        return spec
-    if isinstance(spec, str):
-        if spec in PROFILES:
-            return PROFILES[spec]
-        return camera_from(profile_spec_fields(spec, "camera", PROFILES, "real,jpeg_quality=50"))
-    if isinstance(spec, dict):
-        fields = dict(spec)
-        profile = fields.pop("profile", "ideal")
-        if profile not in PROFILES:
-            raise ConfigError(
-                f"camera profile must be one of {', '.join(PROFILES)}, got {profile!r}",
-                param="camera",
-            )
-        base = PROFILES[profile]
-        return base.replace(**{"name": "custom", **fields}) if fields else base
-    raise ConfigError(
-        f"camera must be a profile name ({', '.join(PROFILES)}), a dict of CameraModel fields "
-        f"or a CameraModel, got {type(spec).__name__}",
-        param="camera",
-    )
+    return profile_spec(spec, CameraModel, PROFILES, "camera", "real,jpeg_quality=50")
 
 
 class TactileCamera:
