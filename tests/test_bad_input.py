@@ -168,12 +168,12 @@ def test_latency_json_may_not_overwrite_the_weights_it_times(clm_run, capsys):
 
 # --- 2. every size has a stated upper bound, checked before anything is allocated ---------------
 def test_sweep_scene_values_are_checked_before_any_trial(tmp_path, capsys, monkeypatch):
-    import strawpush.bench.sweep as sweep
+    import strawpush.bench.run as runner
 
     def no_trials(*a, **k):
         raise AssertionError("trials ran")
 
-    monkeypatch.setattr(sweep, "run_tasks", no_trials)
+    monkeypatch.setattr(runner, "run_tasks", no_trials)
     out = tmp_path / "sweep"
     argv = ["sweep", "pd", "--grid", "scene.hold=0.1,1000000", "--out", str(out)]
     assert main(argv) == 2

@@ -58,15 +58,17 @@ def test_aggregate_leaves_out_marked_trials():
 
 
 def test_parse_settings():
-    assert parse_settings(["pd.kp=12", "dfpc.kd=[0, 1]"]) == {
-        "pd": {"kp": 12},
-        "dfpc": {"kd": [0, 1]},
-    }
-    assert parse_settings(["dfpc.profile=last"]) == {"dfpc": {"profile": "last"}}
+    assert parse_settings(["pd.kp=12", "dfpc.kd=[0, 1]"]) == {"pd.kp": 12, "dfpc.kd": [0, 1]}
+    assert parse_settings(["dfpc.profile=last"]) == {"dfpc.profile": "last"}
     with pytest.raises(ConfigError, match="bare word"):
         parse_settings(["pd.kp=[1,"])
-    with pytest.raises(ConfigError, match=r"controller\.key=value"):
-        parse_settings(["kp=3"])
+    with pytest.raises(ConfigError, match=r"CTRL\.KEY=VALUE"):
+        parse_settings(["=3"])
+    cfg = BenchConfig().with_settings({"pd.kp": 12, "scene.hold": 0.5})
+    assert cfg.controllers["pd"] == {"kp": 12} and cfg.scene == {"hold": 0.5}
+    for bad in ({"kp": 3}, {"mpc.kp": 3}):
+        with pytest.raises(ConfigError, match=r"give scene\.KEY or CTRL\.KEY"):
+            BenchConfig().with_settings(bad)
 
 
 def test_tiny_bench_writes_results_resumes_and_refuses_other_config(tmp_path):
@@ -142,7 +144,7 @@ def test_sweep_ranks_gains_by_the_objective(tmp_path):
     assert best["params"]["pd.kp"] == 20 and worst["params"]["pd.kp"] == 0
     assert best["objective"] < 0.6 * worst["objective"]
     assert "| 1 | 20 | 2.5 |" in (tmp_path / "s" / "sweep.md").read_text()
-    with pytest.raises(ConfigError, match="sweep is over"):
+    with pytest.raises(ConfigError, match=r"sweep point 0 .*neither scene nor a controller"):
         run_sweep(tmp_path / "t", "pd", [{"dfpc.kp": 1}], base, tables=["I"], zones=[3])
 
 
@@ -207,11 +209,11 @@ def test_trials_are_bounded_before_anything_is_planned(tmp_path, capsys):
 
 def test_library_errors_name_the_parameter_the_cli_the_flag(tmp_path, capsys):
     with pytest.raises(ConfigError) as e:
-        parse_settings(["kp=3"])
+        BenchConfig().with_settings({"kp": 3})
     assert e.value.param == "settings" and "--" not in str(e.value)
     assert main(["bench", "--set", "kp=3", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
-    assert "settings take controller.key=value" in err and err.rstrip().endswith("(--set)")
+    assert "give scene.KEY or CTRL.KEY" in err and err.rstrip().endswith("(--set)")
     assert main(["sweep", "pd", "--grid", "x", "--out", str(tmp_path)]) == 2
     assert capsys.readouterr().err.rstrip().endswith("(--grid)")
 
@@ -241,13 +243,13 @@ def test_the_oracle_rows_are_marked_privileged_everywhere(tmp_path):
 def test_bench_delay_is_recorded_refused_on_resume_and_checked_against_dfpc(tmp_path, capsys):
     from strawpush.bench.run import bench_config
 
-    late = {"dfpc": {"profile": "late", "kp_sum": 10.0, "kd_sum": 1.25}}  # t+6 .. t+10
+    late = {"dfpc.profile": "late", "dfpc.kp_sum": 10.0, "dfpc.kd_sum": 1.25}  # t+6 .. t+10
     with pytest.raises(ConfigError, match="a delay longer than d-FPC's horizon") as e:
         bench_config(["dfpc"], late, delay={"sensing_frames": 1})
     assert e.value.param == "delay"
     with pytest.raises(ConfigError, match="a delay longer than d-FPC's horizon"):
         bench_config(["dfpc"], delay={"sensing_frames": 6})  # the default gains: t+1 .. t+5
-    assert bench_config(["dfpc"], delay="lab").delay["sensing_frames"] == 2
+    assert bench_config(["dfpc"], delay="lab").delay.sensing_frames == 2
     assert bench_config(["pd"], delay="ideal").delay is None  # ideal: not recorded
     out = tmp_path / "b"
     kw = {"tables": ["I"], "zones": [3], "progress": False, "quiet": True, "plots": False}

@@ -101,8 +101,8 @@ def test_specs_and_errors():
 
 def test_a_benchmark_trial_runs_and_records_its_camera():
     spec = TrialSpec(Case("I", "single", "linear", 3), "open_loop", 0)
-    real = run_trial(spec, BenchConfig(controllers={"open_loop": {}}, trials=1, camera={
-        "profile": "real"}))  # fmt: skip
+    real_cam = C.camera_from("real")
+    real = run_trial(spec, BenchConfig(controllers={"open_loop": {}}, trials=1, camera=real_cam))
     ideal = run_trial(spec, BenchConfig(controllers={"open_loop": {}}, trials=1))
     assert real["camera"]["name"] == "real" and "camera" not in ideal
     # the camera changes the images, not the physics: the same slide in ground truth

@@ -30,7 +30,7 @@ def test_the_front_ends_read_the_same_values():
     items = ["kp=12", "kd=[0, 1]", "profile=last", "clm=runs/clm"]
     want = {"kp": 12, "kd": [0, 1], "profile": "last", "clm": "runs/clm"}
     assert parse_set(items) == want
-    assert parse_settings([f"dfpc.{i}" for i in items]) == {"dfpc": want}
+    assert parse_settings([f"dfpc.{i}" for i in items]) == {f"dfpc.{k}": v for k, v in want.items()}
     assert sweep_points(grids=["pd.kp=12,last"], fixed=["pd.clm=runs/clm"]) == [
         {"pd.kp": 12, "pd.clm": "runs/clm"},
         {"pd.kp": "last", "pd.clm": "runs/clm"},

@@ -180,9 +180,9 @@ def test_record_options_of_another_robot_are_refused(extra, flag, tmp_path, caps
 
 
 def test_sweep_objective_is_checked_before_any_trial(tmp_path, capsys, monkeypatch):
-    import strawpush.bench.sweep as sweep
+    import strawpush.bench.run as runner
 
-    monkeypatch.setattr(sweep, "run_tasks", _fail("trials"))
+    monkeypatch.setattr(runner, "run_tasks", _fail("trials"))
     argv = ["sweep", "pd", "--grid", "pd.kp=1", "--objective", "bogus"]
     assert main([*argv, "--out", str(tmp_path / "s")]) == 2
     line = _one_line_error(capsys, "sweep")

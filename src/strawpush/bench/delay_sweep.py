@@ -21,10 +21,11 @@ from pathlib import Path
 import numpy as np
 
 from strawpush.bench.experiments import BenchConfig, Case
+from strawpush.bench.report import controller_label, result_key
 from strawpush.bench.run import run_bench
 from strawpush.control.registry import controller_entry
 from strawpush.core.config import check_int
-from strawpush.core.delays import MAX_DELAY_FRAMES
+from strawpush.core.delays import MAX_DELAY_FRAMES, DelayConfig
 from strawpush.core.errors import ConfigError
 
 __all__ = ["CASES", "CONTROLLERS", "GAINS", "parse_delays", "run_delay_sweep"]
@@ -36,11 +37,11 @@ GAINS = {"kp": [5.0, 5.0] + [0.0] * 8, "kd": [0.625, 0.625] + [0.0] * 8}
 #: the default controllers; d-FPC and the oracle with :data:`GAINS`, others with their defaults
 CONTROLLERS = ("pd", "dfpc", "oracle_dfpc")
 _WITH_GAINS = ("dfpc", "oracle_dfpc")
-
-
-def _label(name: str) -> str:
-    e = controller_entry(name)
-    return (e.label or name) + (" - privileged (sim only)" if e.privileged else "")
+#: the ground-truth max displacement's mean and std in a benchmark's rows
+_MEAN, _STD = (
+    result_key("gt", "max_displacement_mm"),
+    result_key("gt", "max_displacement_mm", "std"),
+)
 
 
 def parse_delays(text: str) -> list[int]:
@@ -65,7 +66,7 @@ def _run_point(
     cfg = BenchConfig(
         controllers=controllers,
         trials=trials,
-        delay={"sensing_frames": s, "compute_frames": c} if s or c else None,
+        delay=DelayConfig(sensing_frames=s, compute_frames=c),
     )
     return run_bench(
         out / f"sensing{s}_compute{c}",
@@ -87,20 +88,24 @@ def _table(
     for s, r in sorted(res.items()):
         for row in r["rows"]:
             key = (row["case"], row["controller"])
-            m, sd = row["gt_max_displacement_mm_mean"], row["gt_max_displacement_mm_std"]
+            m, sd = row[_MEAN], row[_STD]
             series.setdefault(key, []).append((s, m, sd))
-    ol = {row["case"]: row["gt_max_displacement_mm_mean"] for row in base["rows"]}
+    ol = {row["case"]: row[_MEAN] for row in base["rows"]}
     ds = sorted(res)
     lines = [
         "| case | controller | " + " | ".join(f"{d}" for d in ds) + " |",
         "|---|---|" + "---|" * len(ds),
     ]
     for case in [c.key for c in cases]:
-        lines.append(f"| {case} | open loop | " + " | ".join(f"{ol[case]:.2f}" for _ in ds) + " |")
+        lines.append(
+            f"| {case} | {controller_label('open_loop')} | "
+            + " | ".join(f"{ol[case]:.2f}" for _ in ds)
+            + " |"
+        )
         for ctrl in controllers:
             vals = {d: (m, sd) for d, m, sd in series.get((case, ctrl), [])}
             cells = [f"{vals[d][0]:.2f} ± {vals[d][1]:.2f}" if d in vals else "-" for d in ds]
-            lines.append(f"| {case} | {_label(ctrl)} | " + " | ".join(cells) + " |")
+            lines.append(f"| {case} | {controller_label(ctrl)} | " + " | ".join(cells) + " |")
     return series, "\n".join(lines)
 
 
@@ -118,13 +123,14 @@ def _plot(
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt  # after the Agg backend
 
-    ol = {row["case"]: row["gt_max_displacement_mm_mean"] for row in base["rows"]}
+    ol = {row["case"]: row[_MEAN] for row in base["rows"]}
     fig, axes = plt.subplots(
         1, len(cases), figsize=(4.0 * len(cases), 3.8), sharey=True, squeeze=False
     )
     axes = axes[0]
     for ax, case in zip(axes, [c.key for c in cases], strict=True):
-        ax.axhline(ol[case], color="tab:grey", ls=":", label="open loop")
+        e = controller_entry("open_loop")
+        ax.axhline(ol[case], color=e.color, ls=e.line, label=controller_label("open_loop"))
         for ctrl in controllers:
             pts = series.get((case, ctrl), [])
             if not pts:
@@ -133,7 +139,7 @@ def _plot(
             e = controller_entry(ctrl)
             ax.errorbar(
                 d, m, yerr=sd, color=e.color, ls=e.line, marker="o", ms=4, capsize=2,
-                label=_label(ctrl),
+                label=controller_label(ctrl),
             )  # fmt: skip
         ax.set_title(case.split("/", 1)[1].replace("/", " "))
         ax.set_xlabel("sensing delay [frames of 1/60 s]")

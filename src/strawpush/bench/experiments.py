@@ -18,7 +18,7 @@ out of the means; the table counts them. A trial does not warn that the weights 
 under other conditions (:class:`~strawpush.core.errors.TrainingConditionWarning`): the run
 does, once (:func:`strawpush.bench.run.warn_conditions`), not each of its worker processes.
 
-``BenchConfig.delay`` (a :class:`~strawpush.core.delays.DelayConfig` as a dict; None: ``ideal``)
+``BenchConfig.delay`` (a :class:`~strawpush.core.delays.DelayConfig`; None: ``ideal``)
 runs every trial through the loop delay model (``run_push(..., delay=...)``); a trial record
 names it (``delay``) when it is not ideal. The privileged controllers
 (:data:`~strawpush.control.registry.PRIVILEGED`, the oracles) get the simulator through
@@ -38,17 +38,18 @@ import time
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
 from strawpush.bench.metrics import trial_metrics
 from strawpush.bench.variants import parse_variant
+from strawpush.control.dfpc import DFPCConfig
 from strawpush.control.oracle import SimHandle
 from strawpush.control.perception import ContactEstimator
-from strawpush.control.registry import is_privileged, make_controller
+from strawpush.control.registry import controller_entry, is_privileged, make_controller
 from strawpush.control.runner import run_task
-from strawpush.core.config import check_int
+from strawpush.core.config import Config, setting
 from strawpush.core.delays import DelayConfig, delay_from
 from strawpush.core.errors import ConfigError, PhysicsError, TrainingConditionWarning
 from strawpush.scene.config import StemConfig
@@ -62,7 +63,10 @@ __all__ = [
     "Case",
     "TrialSpec",
     "cases_for",
+    "check_controllers",
+    "controller_list",
     "run_trial",
+    "table_list",
     "trial_options",
 ]
 
@@ -105,32 +109,63 @@ def cases_for(tables: Sequence[str], zones: Sequence[int] = (1, 2, 3)) -> list[C
     return out
 
 
-@dataclass(frozen=True)
-class BenchConfig:
-    """Controllers (name -> settings), trials per case, seed and weights."""
+def table_list(s: str) -> list[str]:
+    """``"I,II"`` -> ``["I", "II"]``; ConfigError unless a non-empty comma list of I, II, III."""
+    ts = [x.strip().upper() for x in s.split(",") if x.strip()]
+    if not ts or any(t not in TABLES for t in ts):
+        raise ConfigError(f"tables must be a comma list of I, II, III; got {s!r}", param="tables")
+    return ts
 
+
+def controller_list(s: str) -> list[str]:
+    """``"open_loop,pd,my_lab.ctrl:Mine"`` -> the names, each once; ConfigError for an empty
+    list or a name :func:`~strawpush.control.registry.controller_entry` cannot resolve."""
+    names = list(dict.fromkeys(x.strip() for x in s.split(",") if x.strip()))
+    if not names:
+        raise ConfigError(
+            f"controllers must be a comma list of names; got {s!r}", param="controllers"
+        )
+    for n in names:
+        controller_entry(n)
+    return names
+
+
+@dataclass(frozen=True)
+class BenchConfig(Config):
+    """Controllers (name -> settings), trials per case, seed, weights and every trial's scene,
+    loop and camera; checked on construction (the registry resolves every controller name)."""
+
+    SECTION: ClassVar[str] = "bench"
+
+    #: name -> settings (fields of its config class); a name the registry resolves
     controllers: dict[str, dict[str, Any]] = field(
         default_factory=lambda: {"open_loop": {}, "pd": {}, "dfpc": {}}
     )
-    trials: int = 5
-    seed: int = 0
+    trials: int = setting(5, lo=1, hi=MAX_TRIALS)
+    seed: int = setting(0, lo=0)
     clm: str | None = None
     tfm: str | None = None
-    offset_mm: float = 1.0
-    jitter_m: float = 0.002
-    stiffness_spread: float = 0.1
+    offset_mm: float = setting(1.0, lo=0.0, unit="mm")
+    jitter_m: float = setting(0.002, lo=0.0, unit="m")
+    stiffness_spread: float = setting(0.1, lo=0.0, hi=0.9)
     #: TaskOptions fields set for every trial (e.g. {"membrane_stiffness": 80.0}); a sweep's
     #: scene parameters. ``stem_stiffness`` here is the centre of the +-spread draw.
     scene: dict[str, Any] = field(default_factory=dict)
-    #: the loop delay (DelayConfig fields); None: ``ideal`` (and not recorded: the loop as it was)
-    delay: dict[str, Any] | None = None
+    #: the loop delay; None (or an ideal one): ``ideal``, and not recorded (the loop as it was)
+    delay: DelayConfig | None = None
     #: a scene variant (:func:`~strawpush.bench.variants.parse_variant`); None: the nominal scene
     variant: str | None = None
-    #: the tactile camera (CameraModel fields, :mod:`strawpush.sim.camera`); None: ``ideal``
-    camera: dict[str, Any] | None = None
+    #: the tactile camera (:mod:`strawpush.sim.camera`); None (or an ideal one): ``ideal``
+    camera: CameraModel | None = None
 
-    def __post_init__(self) -> None:
-        check_int("trials", self.trials, 1, MAX_TRIALS)
+    def _check(self) -> None:
+        for name, settings in self.controllers.items():
+            controller_entry(name)  # a built-in, registered, module:Class or entry-point name
+            if not isinstance(settings, dict):
+                raise ConfigError(
+                    f"bench.controllers.{name} must be a table of settings, got {settings!r}",
+                    param="controllers",
+                )
         allowed = set(TaskOptions.field_names()) - {"trajectory", "scene", "zone", "seed"}
         bad = sorted(set(self.scene) - allowed)
         if bad:
@@ -141,12 +176,10 @@ class BenchConfig:
             TaskOptions.from_dict(dict(self.scene))
         except ConfigError as e:
             raise ConfigError(f"scene settings: {e}", param="scene") from None
-        if self.delay is not None:
-            d = delay_from(dict(self.delay))
-            object.__setattr__(self, "delay", None if d.is_ideal else d.to_dict())
-        if self.camera is not None:
-            c = camera_from(dict(self.camera))
-            object.__setattr__(self, "camera", None if c.is_ideal else c.to_dict())
+        if self.delay is not None and self.delay.is_ideal:
+            object.__setattr__(self, "delay", None)
+        if self.camera is not None and self.camera.is_ideal:
+            object.__setattr__(self, "camera", None)
         v = parse_variant(self.variant)
         object.__setattr__(self, "variant", None if v is None else v.spec)
         if v is not None:
@@ -155,6 +188,22 @@ class BenchConfig:
             except ConfigError as e:
                 raise ConfigError(f"variant {v.spec!r}: {e}", param="variant") from None
 
+    def with_settings(self, values: dict[str, Any]) -> BenchConfig:
+        """A copy with ``CTRL.KEY`` / ``scene.KEY`` values set (``pd.kp``, ``scene.hold``): the
+        one reading of such names (``bench --set``, a sweep's points)."""
+        ctrls = {k: dict(v) for k, v in self.controllers.items()}
+        scene = dict(self.scene)
+        for name, v in values.items():
+            head, _, key = name.partition(".")
+            if not key or (head != "scene" and head not in ctrls):
+                raise ConfigError(
+                    f"setting {name!r} names neither scene nor a controller of this run "
+                    f"({', '.join(ctrls)}); give scene.KEY or CTRL.KEY",
+                    param="settings",
+                )
+            (scene if head == "scene" else ctrls[head])[key] = v
+        return self.replace(controllers=ctrls, scene=scene)
+
     @property
     def variant_settings(self) -> dict[str, float]:
         """The scene values the variant sets (key -> value; empty for the nominal scene)."""
@@ -162,14 +211,19 @@ class BenchConfig:
         return {} if v is None else v.resolve(self.scene)
 
     @property
-    def camera_model(self) -> CameraModel:
-        """The tactile camera of every trial (``ideal`` when none is set)."""
-        return camera_from(None if self.camera is None else dict(self.camera))
-
-    @property
     def delay_config(self) -> DelayConfig:
         """The loop delay of every trial (``ideal`` when none is set)."""
-        return delay_from(None if self.delay is None else dict(self.delay))
+        return delay_from(self.delay)
+
+
+def check_controllers(cfg: BenchConfig) -> None:
+    """Build every controller of ``cfg`` once (cached for the trials of this process), so that
+    a bad setting, missing weights or gains past d-FPC's horizon under the delay fail before
+    the first trial."""
+    for name, settings in cfg.controllers.items():
+        _controller(name, cfg)
+        if name == "dfpc":
+            DFPCConfig(**settings).read_frames(cfg.delay_config.total_frames)
 
 
 @dataclass(frozen=True)
@@ -242,15 +296,14 @@ def run_trial(spec: TrialSpec, cfg: BenchConfig, threads: int = 1) -> dict[str, 
     }
     ctrl = _controller(spec.controller, cfg)
     t0 = time.perf_counter()
-    task = PushTask(options, camera=cfg.camera_model)
+    task = PushTask(options, camera=camera_from(cfg.camera))
     privileged = is_privileged(spec.controller)
     if privileged:  # the oracle rolls this simulation forward (sim only)
         ctrl.attach(SimHandle.from_task(task))
     try:
-        delay = None if cfg.delay is None else cfg.delay_config  # None: the ideal loop
         with warnings.catch_warnings():  # the run warned of them once (module docstring)
             warnings.simplefilter("ignore", TrainingConditionWarning)
-            log = run_task(task, ctrl, keep_images=True, delay=delay)
+            log = run_task(task, ctrl, keep_images=True, delay=cfg.delay)  # None: ideal
     except PhysicsError as e:
         rec.update(status="failed", error=str(e), wall_s=time.perf_counter() - t0)
         return rec
@@ -258,9 +311,9 @@ def run_trial(spec: TrialSpec, cfg: BenchConfig, threads: int = 1) -> dict[str, 
         if privileged:
             ctrl.attach(None)
     if cfg.delay is not None:
-        rec["delay"] = cfg.delay
+        rec["delay"] = cfg.delay.to_dict()
     if cfg.camera is not None:
-        rec["camera"] = cfg.camera
+        rec["camera"] = cfg.camera.to_dict()
     if cfg.variant is not None:
         rec["variant"] = cfg.variant
     if privileged:

@@ -27,10 +27,12 @@ from strawpush.sim.camera import camera_from
 __all__ = [
     "METRICS",
     "aggregate",
+    "controller_label",
     "markdown_table",
     "plot_case",
     "ratio_table",
     "ratios",
+    "result_key",
     "write_csv",
     "write_report",
 ]
@@ -47,6 +49,20 @@ METRICS = (
     ("action_integral_rad", "action integral [rad]", 3),
     ("compute_ms_mean", "compute [ms/step]", 2),
 )
+
+
+def result_key(src: str, metric: str, stat: str = "mean") -> str:
+    """The key of an aggregate in a row of :func:`aggregate` (``gt_max_displacement_mm_mean``:
+    ``src`` gt | clm, a :data:`METRICS` key, ``stat`` mean | std): built here, read through
+    this function everywhere."""
+    return f"{src}_{metric}_{stat}"
+
+
+def controller_label(name: str) -> str:
+    """A controller's legend text: its registry label (its name when it has none), marked
+    when it is privileged."""
+    e = controller_entry(name)
+    return (e.label or name) + (f" - {PRIVILEGED_MARK}" if e.privileged else "")
 
 
 def aggregate(records: Sequence[dict]) -> list[dict]:
@@ -76,8 +92,8 @@ def aggregate(records: Sequence[dict]) -> list[dict]:
                 # (a trial file from before a metric existed has none: left out of its mean)
                 vals = np.array([r[src].get(key, np.nan) for r in ok], dtype=float)
                 vals = vals[np.isfinite(vals)]
-                row[f"{src}_{key}_mean"] = float(vals.mean()) if vals.size else float("nan")
-                row[f"{src}_{key}_std"] = float(vals.std()) if vals.size else float("nan")
+                row[result_key(src, key)] = float(vals.mean()) if vals.size else float("nan")
+                row[result_key(src, key, "std")] = float(vals.std()) if vals.size else float("nan")
         rows.append(row)
     rows.sort(key=lambda r: (r["table"], r["case"], controller_entry(r["controller"]).order))
     return rows
@@ -89,6 +105,8 @@ def ratios(rows: Sequence[dict], src: str = "gt") -> list[dict]:
     for r in rows:
         by.setdefault(r["case"], {})[r["controller"]] = r
     out = []
+    md = result_key(src, "max_displacement_mm")
+    sl, sa = result_key(src, "slip_instances"), result_key(src, "slip_instances_authors")
     for case, d in by.items():
         if "open_loop" not in d:
             continue
@@ -96,13 +114,9 @@ def ratios(rows: Sequence[dict], src: str = "gt") -> list[dict]:
         rec: dict[str, Any] = {"case": case}
         for c in ("pd", "dfpc", *PRIVILEGED):
             if c in d:
-                md = f"{src}_max_displacement_mm_mean"
-                sl = f"{src}_slip_instances_mean"
-                sa = f"{src}_slip_instances_authors_mean"
                 rec[f"{c}_disp_ratio"] = d[c][md] / ol[md] if ol[md] else float("nan")
                 rec[f"{c}_slip_ratio"] = d[c][sl] / ol[sl] if ol[sl] else float("nan")
                 rec[f"{c}_slip_ratio_authors"] = d[c][sa] / ol[sa] if ol[sa] else float("nan")
-        md = f"{src}_max_displacement_mm_mean"
         if "pd" in d and "dfpc" in d:
             rec["dfpc_beats_pd"] = bool(d["dfpc"][md] < d["pd"][md])
         for c in PRIVILEGED:
@@ -112,8 +126,8 @@ def ratios(rows: Sequence[dict], src: str = "gt") -> list[dict]:
     return out
 
 
-def _pm(row: dict, key: str, nd: int) -> str:
-    m, s = row[f"{key}_mean"], row[f"{key}_std"]
+def _pm(row: dict, src: str, key: str, nd: int) -> str:
+    m, s = row[result_key(src, key)], row[result_key(src, key, "std")]
     if not np.isfinite(m):
         return "-"
     return f"{m:.{nd}f} ± {s:.{nd}f}"
@@ -127,7 +141,7 @@ def markdown_table(rows: Sequence[dict], src: str = "gt") -> str:
         n = f"{r['ok']}/{r['trials']}"
         name = r["controller"] + (f" - {PRIVILEGED_MARK}" if r.get("privileged") else "")
         cells = [r["table"], r["scene"], r["trajectory"], str(r["zone"]), name, n]
-        cells += [_pm(r, f"{src}_{k}", nd) for k, _, nd in METRICS]
+        cells += [_pm(r, src, k, nd) for k, _, nd in METRICS]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -203,10 +217,10 @@ def plot_case(path: Path, case: str, records: Sequence[dict]) -> None:
         col = controller_entry(r["controller"]).color
         gt = np.array([np.nan if v is None else v for v in s["gt_mm"]])
         cl = np.array([np.nan if v is None else v for v in s["clm_mm"]])
-        mark = " [privileged]" if is_privileged(r["controller"]) else ""
-        a1.plot(t, gt, color=col, label=f"{r['controller']}{mark} (ground truth)")
+        label = controller_label(r["controller"])
+        a1.plot(t, gt, color=col, label=f"{label} (ground truth)")
         a1.plot(t, cl, color=col, ls=":", lw=1)
-        a2.plot(t, s["rate"], color=col, label=r["controller"])
+        a2.plot(t, s["rate"], color=col, label=label)
         ref = r.get("reference_mm", ref)
     if ref is not None:
         a1.axhline(ref, color="k", lw=0.8, ls="--", label="reference contact")

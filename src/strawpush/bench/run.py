@@ -1,7 +1,7 @@
 """``strawpush bench``: the paper's Tables I-III in simulation, with tables, CSV, JSON and plots.
 
 Every trial is written as soon as it finishes to ``OUT/trials/<table>_<scene>_<trajectory>_
-zone<z>_<controller>_<trial>.json`` (atomically, :mod:`strawpush.bench.trials`), so an interrupted
+zone<z>_<controller>_<trial>.json`` (atomically, :func:`run_trials`), so an interrupted
 benchmark resumes where it stopped when the same command is run again; a different configuration
 in the same folder is refused. At the end the report is written (:mod:`strawpush.bench.report`):
 ``OUT/results.json`` (every trial and the aggregates), ``OUT/trials.csv`` (one row per trial and
@@ -35,47 +35,115 @@ from strawpush.bench.experiments import (
     TABLES,
     BenchConfig,
     Case,
+    TrialSpec,
     cases_for,
+    check_controllers,
     run_trial,
     trial_options,
 )
 from strawpush.bench.report import write_report
-from strawpush.bench.trials import TrialItem, item_spec, trial_items, trial_path
 from strawpush.control.conditions import finger_of
-from strawpush.control.dfpc import DFPCConfig
-from strawpush.control.registry import controller_entry, make_controller, weights_warner
+from strawpush.control.registry import weights_warner
 from strawpush.core.config import parse_assignment
 from strawpush.core.delays import delay_from
-from strawpush.core.errors import ConfigError, DatasetError
+from strawpush.core.errors import DatasetError
 from strawpush.core.files import make_dir, plain, read_json, write_json_atomic
 from strawpush.core.parallel import run_tasks
 from strawpush.models.weights import weights_path
 from strawpush.sim.camera import camera_from
 from strawpush.task.push import TaskOptions
 
-__all__ = ["TRIAL_REMEDY", "bench_config", "parse_settings", "run_bench", "warn_conditions"]
+__all__ = [
+    "TRIAL_REMEDY",
+    "bench_config",
+    "parse_settings",
+    "run_bench",
+    "run_trials",
+    "trial_items",
+    "trial_path",
+    "warn_conditions",
+]
 
-# --------------------------------------------------------------------------------------------
-# workers (top-level, picklable: strawpush.core.parallel.run_tasks)
-# --------------------------------------------------------------------------------------------
-_WORKER: dict[str, Any] = {}
 #: what to do about a finished trial's file that cannot be read (a truncated or foreign file)
 TRIAL_REMEDY = "delete it and rerun the same command to run that trial again"
 
 
-def _init_worker(cfg_json: str, out: str, threads: int) -> None:
-    d = json.loads(cfg_json)
-    _WORKER.update(cfg=BenchConfig(**d), out=Path(out), threads=threads)
+# --------------------------------------------------------------------------------------------
+# the trials of a folder, and the workers that run them (top-level, picklable: run_tasks)
+# --------------------------------------------------------------------------------------------
+def trial_path(out: Path, spec: TrialSpec) -> Path:
+    """The file of one finished trial in the benchmark folder ``out``."""
+    c = spec.case
+    ctrl = spec.controller.replace(":", "-")  # module:Class names: no ':' in file names
+    name = f"{c.table}_{c.scene}_{c.trajectory}_zone{c.zone}_{ctrl}_{spec.trial}.json"
+    return out / "trials" / name
 
 
-def _run_one(item: TrialItem) -> dict:
-    spec = item_spec(item)
-    path = trial_path(_WORKER["out"], spec)
+def trial_items(
+    cases: Sequence[Case], controllers: Sequence[str], trials: int, tables: Sequence[str]
+) -> list[TrialSpec]:
+    """Every trial to run, once each: Table II's linear pushes are Table I's when both tables
+    are asked for."""
+    items: dict[TrialSpec, None] = {}
+    for c in cases:
+        shared = c.table == "II" and c.trajectory == "linear" and "I" in tables
+        case = Case("I", c.scene, c.trajectory, c.zone) if shared else c
+        for ctrl in controllers:
+            for i in range(trials):
+                items[TrialSpec(case, ctrl, i)] = None
+    return list(items)
+
+
+_WORKER: dict[str, Any] = {}
+
+
+def _init_worker(cfgs: list[BenchConfig], threads: int) -> None:
+    _WORKER.update(cfgs=cfgs, threads=threads)
+
+
+def _run_one(job: tuple[int, str, TrialSpec]) -> tuple[int, dict]:
+    i, out, spec = job
+    path = trial_path(Path(out), spec)
     if path.exists():  # idempotent: a retried task returns the finished trial
-        return read_json(path, TRIAL_REMEDY)
-    rec = run_trial(spec, _WORKER["cfg"], threads=_WORKER["threads"])
+        return i, read_json(path, TRIAL_REMEDY)
+    rec = run_trial(spec, _WORKER["cfgs"][i], threads=_WORKER["threads"])
     write_json_atomic(path, rec)
-    return rec
+    return i, rec
+
+
+def run_trials(
+    folders: Sequence[tuple[Path, BenchConfig, Sequence[TrialSpec]]],
+    progress: bool = True,
+    desc: str = "trials",
+    **parallel: Any,
+) -> list[list[dict]]:
+    """The records of the trials of every ``(folder, config, trials)``, per folder: read from
+    the trial's file, or run and written there (resume), all folders' trials in one pool
+    (``parallel``: the backend, workers and address of
+    :func:`strawpush.core.parallel.run_tasks`). A benchmark is one folder, a sweep one per
+    point."""
+    records: list[list[dict]] = [[] for _ in folders]
+    todo = []
+    for i, (out, _, specs) in enumerate(folders):
+        for spec in specs:
+            path = trial_path(out, spec)
+            if path.exists():
+                records[i].append(read_json(path, TRIAL_REMEDY))
+            else:
+                todo.append((i, str(out), spec))
+    done = sum(map(len, records))
+    cfgs = [cfg for _, cfg, _ in folders]
+    bar = tqdm(total=done + len(todo), initial=done, desc=desc, unit="trial", disable=not progress)
+    try:
+        for i, rec in run_tasks(
+            _run_one, todo, initializer=_init_worker, initargs=(cfgs, 1), **parallel
+        ):
+            records[i].append(rec)
+            bar.set_postfix_str(f"{rec['case']} {rec['controller']}")
+            bar.update()
+    finally:
+        bar.close()
+    return records
 
 
 # --------------------------------------------------------------------------------------------
@@ -97,7 +165,7 @@ def _weights_sha(kind: str, spec: str | None) -> str | None:
 
 
 def _config_id(cfg: BenchConfig, cases: Sequence[Case]) -> dict:
-    d = plain(cfg.__dict__)
+    d = plain(cfg.to_dict())
     d.pop("trials", None)  # more trials may be added to a finished run
     if d.get("variant") is not None:  # the values it resolved to (a changed default is
         d["variant_settings"] = cfg.variant_settings  # another scene)
@@ -138,11 +206,6 @@ def _check_resume(meta: Path, ident: dict) -> dict:
 # --------------------------------------------------------------------------------------------
 # the run
 # --------------------------------------------------------------------------------------------
-def _check_controllers(cfg: BenchConfig) -> None:
-    for name in cfg.controllers:
-        controller_entry(name)
-
-
 def warn_conditions(cfgs: Sequence[BenchConfig], cases: Sequence[Case]) -> list[str]:
     """Warn (:class:`~strawpush.core.errors.TrainingConditionWarning`) once for each weights'
     training condition that the trials of ``cfgs`` (one benchmark, or a sweep's points: the same
@@ -154,42 +217,6 @@ def warn_conditions(cfgs: Sequence[BenchConfig], cases: Sequence[Case]) -> list[
     for cfg in cfgs:
         out += warner.check(cfg.delay_config, finger_of(trial_options(cases[0], 0, cfg)))
     return out
-
-
-def _run_trials(
-    out: Path,
-    cfg: BenchConfig,
-    items: list[TrialItem],
-    progress: bool,
-    **parallel: Any,
-) -> list[dict]:
-    """The records of every trial in ``items``: read from its file, or run (``parallel``: the
-    backend, workers and address of :func:`strawpush.core.parallel.run_tasks`)."""
-    todo, records = [], []
-    for it in items:
-        path = trial_path(out, item_spec(it))
-        if path.exists():
-            records.append(read_json(path, TRIAL_REMEDY))
-        else:
-            todo.append(it)
-    cfg_json = json.dumps(plain(cfg.__dict__))
-    bar = tqdm(
-        total=len(items), initial=len(records), desc="trials", unit="trial", disable=not progress
-    )
-    try:
-        for rec in run_tasks(
-            _run_one,
-            todo,
-            initializer=_init_worker,
-            initargs=(cfg_json, str(out), 1),
-            **parallel,
-        ):
-            records.append(rec)
-            bar.set_postfix_str(f"{rec['case']} {rec['controller']}")
-            bar.update()
-    finally:
-        bar.close()
-    return records
 
 
 def run_bench(
@@ -209,38 +236,28 @@ def run_bench(
     these instead of every case of ``tables`` and ``zones`` (a sweep's selection)."""
     out = Path(out)
     cases = list(cases) if cases is not None else cases_for(tables, zones)
-    _check_controllers(cfg)
     make_dir(out, "out")
     ident = _config_id(cfg, cases)
     meta = out / "bench_config.json"
     write_json_atomic(meta, _check_resume(meta, ident))
     items = trial_items(cases, list(cfg.controllers), cfg.trials, tables)
     warn_conditions([cfg], cases)
-    records = _run_trials(
-        out, cfg, items, progress, backend=backend, workers=workers, address=address
+    (records,) = run_trials(
+        [(out, cfg, items)], progress, backend=backend, workers=workers, address=address
     )
     return write_report(out, records, ident["config"], tables, plots=plots, quiet=quiet)
 
 
-def parse_settings(items: Sequence[str]) -> dict[str, dict[str, Any]]:
-    """``controller.key=value`` strings -> {controller: {key: value}} (the value as
-    :func:`~strawpush.core.config.parse_value` reads it)."""
-    out: dict[str, dict[str, Any]] = {}
-    for it in items:
-        lhs, v = parse_assignment(it, "settings", "controller.key=value (e.g. pd.kp=12)")
-        ctrl, dot, key = lhs.partition(".")
-        if not dot or not key:
-            raise ConfigError(
-                f"settings take controller.key=value (e.g. pd.kp=12), got {it!r}",
-                param="settings",
-            )
-        out.setdefault(ctrl, {})[key] = v
-    return out
+def parse_settings(items: Sequence[str]) -> dict[str, Any]:
+    """``CTRL.KEY=VALUE`` / ``scene.KEY=VALUE`` strings (``bench --set``) -> {name: value}, the
+    value as :func:`~strawpush.core.config.parse_value` reads it; the names are read by
+    :meth:`~strawpush.bench.experiments.BenchConfig.with_settings`."""
+    return dict(parse_assignment(it, "settings", "CTRL.KEY=VALUE (e.g. pd.kp=12)") for it in items)
 
 
 def bench_config(
     controllers: Sequence[str],
-    settings: dict[str, dict[str, Any]] | None = None,
+    settings: dict[str, Any] | None = None,
     trials: int = 5,
     seed: int = 0,
     clm: str | None = None,
@@ -249,35 +266,22 @@ def bench_config(
     variant: str | None = None,
     camera: Any = None,
 ) -> BenchConfig:
-    """The :class:`BenchConfig` of ``controllers`` with their ``settings`` (as from
-    :func:`parse_settings`), the loop ``delay`` (:func:`~strawpush.core.delays.delay_from`) and
-    the tactile ``camera`` (:func:`~strawpush.sim.camera.camera_from`: ideal, real or fields),
-    every controller built once up front so that a bad setting, missing weights or a delay
-    longer than d-FPC's horizon fail before the first trial; ``variant``: a scene variant
-    (:func:`~strawpush.bench.variants.parse_variant`). ``settings["scene"]`` (``--set
-    scene.KEY=VALUE``) are TaskOptions fields for every trial (``BenchConfig.scene``), e.g.
-    ``membrane_model``, ``tactile_style``."""
-    settings = dict(settings or {})
-    scene = dict(settings.pop("scene", {}))
-    unknown = sorted(set(settings) - set(controllers))
-    if unknown:
-        raise ConfigError(
-            f"settings name controllers that are not in controllers: {unknown}", param="settings"
-        )
+    """The :class:`BenchConfig` of ``controllers`` with their ``settings`` (``CTRL.KEY`` /
+    ``scene.KEY`` -> value, as from :func:`parse_settings`; ``scene.KEY``: a TaskOptions field
+    for every trial, e.g. ``membrane_model``), the loop ``delay``
+    (:func:`~strawpush.core.delays.delay_from`: a profile, fields or a DelayConfig), the
+    tactile ``camera`` (:func:`~strawpush.sim.camera.camera_from`) and a scene ``variant``
+    (:func:`~strawpush.bench.variants.parse_variant`); every controller is built once up front
+    (:func:`~strawpush.bench.experiments.check_controllers`)."""
     cfg = BenchConfig(
-        controllers={c: settings.get(c, {}) for c in controllers},
+        controllers={c: {} for c in controllers},
         trials=trials,
         seed=seed,
         clm=clm,
         tfm=tfm,
-        delay=delay_from(delay).to_dict(),
+        delay=delay_from(delay),
         variant=variant,
-        scene=scene,
-        camera=camera_from(camera).to_dict(),
-    )
-    shift = cfg.delay_config.total_frames
-    for c, s in cfg.controllers.items():  # validate the settings (and the weights) up front
-        make_controller(c, clm=clm, tfm=tfm, **s)
-        if c == "dfpc":
-            DFPCConfig(**s).read_frames(shift)
+        camera=camera_from(camera),
+    ).with_settings(settings or {})
+    check_controllers(cfg)
     return cfg

@@ -2,10 +2,11 @@
 
 Each point of the search is a benchmark configuration (one controller's settings and the scene
 settings); every point runs the same seeded trials (tables, zones, trials, seed), all points'
-trials fanned out through :func:`strawpush.core.parallel.run_tasks` (local processes or Ray).
-Points are written to ``OUT/points/<i>/`` as ordinary benchmark folders (so a sweep resumes like
-a benchmark), and ``OUT/sweep.json`` / ``OUT/sweep.md`` rank the points by the objective (the
-mean over cases of a ground-truth metric, lower is better).
+trials run by the benchmark's trial runner in one pool (:func:`strawpush.bench.run.run_trials`:
+local processes or Ray). Points' trials are written to ``OUT/points/<i>/trials/`` as a
+benchmark's are (so a sweep resumes like a benchmark), and ``OUT/sweep.json`` /
+``OUT/sweep.md`` rank the points by the objective (the mean over cases of a ground-truth metric,
+lower is better).
 
 The points (:func:`sweep_points`): ``grids`` ``NAME=v1,v2,...`` (full product of all grids) or
 ``n_random`` points drawn from ``ranges`` ``NAME=lo:hi`` (uniform; ``lo:hi:log`` log-uniform).
@@ -18,51 +19,24 @@ constant). On the command line: ``--grid``, ``--random N``, ``--range``, ``--fix
 from __future__ import annotations
 
 import itertools
-import json
 import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from tqdm import tqdm
 
-from strawpush.bench.experiments import BenchConfig, cases_for, run_trial
-from strawpush.bench.report import aggregate
-from strawpush.bench.run import warn_conditions
-from strawpush.bench.trials import item_spec, trial_items, trial_path
-from strawpush.control.dfpc import DFPCConfig
-from strawpush.control.registry import make_controller
+from strawpush.bench.experiments import BenchConfig, cases_for, check_controllers
+from strawpush.bench.report import aggregate, result_key
+from strawpush.bench.run import run_trials, trial_items, warn_conditions
 from strawpush.core.config import check_int, parse_assignment, parse_value
 from strawpush.core.errors import ConfigError
 from strawpush.core.files import make_dir, plain, read_json, write_json_atomic
-from strawpush.core.parallel import run_tasks
 
 __all__ = ["MAX_POINTS", "run_sweep", "sweep_points", "sweep_table"]
 
 #: the most points a sweep may have (a grid's full product, or n_random)
 MAX_POINTS = 10_000
-
-_W: dict[str, Any] = {}
-
-
-def _init(cfgs_json: str, out: str) -> None:
-    _W["cfgs"] = [BenchConfig(**d) for d in json.loads(cfgs_json)]
-    _W["out"] = Path(out)
-
-
-def _run_point_trial(item: tuple) -> dict:
-    i, table, scene, traj, zone, ctrl, trial = item
-    spec = item_spec((table, scene, traj, zone, ctrl, trial))
-    path = trial_path(_W["out"] / "points" / str(i), spec)
-    if path.exists():
-        rec = read_json(path, "delete it and rerun the same command to run that trial again")
-    else:
-        rec = run_trial(spec, _W["cfgs"][i])
-        rec.pop("series", None)
-        write_json_atomic(path, rec)
-    rec["point"] = i
-    return rec
 
 
 def _values(spec: str) -> tuple[str, list[Any]]:
@@ -161,96 +135,43 @@ def sweep_points(
     return pts
 
 
-def _bench_config(point: dict[str, Any], controller: str, base: BenchConfig) -> BenchConfig:
-    ctrl: dict[str, Any] = dict(base.controllers.get(controller, {}))
-    scene: dict[str, Any] = dict(base.scene)
-    for name, v in point.items():
-        head, _, key = name.partition(".")
-        if not key:
-            raise ConfigError(f"parameter {name!r} must be CTRL.KEY or scene.KEY", param="points")
-        if head == "scene":
-            scene[key] = v
-        elif head == controller:
-            ctrl[key] = v
-        else:
-            raise ConfigError(
-                f"parameter {name!r}: the sweep is over {controller!r} and scene.*", param="points"
-            )
-    return BenchConfig(
-        controllers={controller: ctrl},
-        trials=base.trials,
-        seed=base.seed,
-        clm=base.clm,
-        tfm=base.tfm,
-        scene=scene,
-        delay=base.delay,
-        variant=base.variant,
-    )
-
-
 def _point_configs(
     points: Sequence[dict[str, Any]], controller: str, base: BenchConfig
 ) -> list[BenchConfig]:
-    """Every point's configuration, each checked (scene values in their ranges, controller
-    settings, weights) before any trial runs; an error names the point."""
+    """Every point's configuration (``base`` for ``controller`` alone, with the point's
+    values), each checked (scene values in their ranges, controller settings, weights) before
+    any trial runs; an error names the point."""
+    one = base.replace(controllers={controller: dict(base.controllers.get(controller, {}))})
     cfgs = []
     for i, p in enumerate(points):
         try:
-            c = _bench_config(p, controller, base)
-            make_controller(controller, clm=c.clm, tfm=c.tfm, **c.controllers[controller])
-            if controller == "dfpc":  # its gains' frames within the horizon under the delay
-                DFPCConfig(**c.controllers[controller]).read_frames(c.delay_config.total_frames)
+            c = one.with_settings(p)
+            check_controllers(c)
         except ConfigError as e:
             raise ConfigError(f"sweep point {i} {plain(p)}: {e}", param="points") from None
         cfgs.append(c)
     return cfgs
 
 
-def _run_points(
-    out: Path,
-    cfgs: Sequence[BenchConfig],
-    controller: str,
-    trials: int,
-    tables: Sequence[str],
-    zones: Sequence[int],
-    progress: bool,
-    **parallel: Any,
+def _rank(
+    points: Sequence[dict[str, Any]], recs: Sequence[list[dict]], objective: str
 ) -> list[dict]:
-    """The trial records (tagged with their ``point``) of every point's configuration."""
-    cases = cases_for(tables, zones)
-    items_of_one = trial_items(cases, [controller], trials, tables)
-    items = [(i, *it) for i in range(len(cfgs)) for it in items_of_one]
-    recs: list[dict] = []
-    with tqdm(total=len(items), desc="sweep trials", unit="trial", disable=not progress) as bar:
-        for r in run_tasks(
-            _run_point_trial,
-            items,
-            initializer=_init,
-            initargs=(json.dumps(plain([c.__dict__ for c in cfgs])), str(out)),
-            **parallel,
-        ):
-            recs.append(r)
-            bar.update()
-    return recs
-
-
-def _rank(points: Sequence[dict[str, Any]], recs: list[dict], objective: str) -> list[dict]:
     """Per point: the objective (mean over cases), per case, slips and action; best first."""
     results: list[dict[str, Any]] = []
-    for i, p in enumerate(points):
-        rows = aggregate([r for r in recs if r["point"] == i])
-        key = f"gt_{objective}_mean"
+    key = result_key("gt", objective)
+    slips, action = result_key("gt", "slip_instances"), result_key("gt", "action_integral_rad")
+    for i, (p, point_recs) in enumerate(zip(points, recs, strict=True)):
+        rows = aggregate(point_recs)
         if not rows or key not in rows[0]:
             raise ConfigError(f"unknown objective {objective!r}", param="objective")
-        vals = [r[key] for r in rows]
         results.append(
             {
                 "point": i,
                 "params": p,
-                "objective": float(np.mean(vals)),
+                "objective": float(np.mean([r[key] for r in rows])),
                 "per_case": {r["case"]: r[key] for r in rows},
-                "slips": float(np.mean([r["gt_slip_instances_mean"] for r in rows])),
-                "action_integral": float(np.mean([r["gt_action_integral_rad_mean"] for r in rows])),
+                "slips": float(np.mean([r[slips] for r in rows])),
+                "action_integral": float(np.mean([r[action] for r in rows])),
             }
         )
     results.sort(key=lambda r: r["objective"])
@@ -301,20 +222,17 @@ def run_sweep(
     cfgs = _point_configs(points, controller, base)
     prev = out / "sweep_points.json"
     make_dir(out, "out")
-    if prev.exists() and read_json(prev, "delete it or use a new output folder") != plain(
-        [c.__dict__ for c in cfgs]
-    ):
+    ident = plain([c.to_dict() for c in cfgs])
+    if prev.exists() and read_json(prev, "delete it or use a new output folder") != ident:
         raise ConfigError(f"{out} holds another sweep; use a new output folder", param="out")
-    write_json_atomic(prev, [c.__dict__ for c in cfgs])
-    warn_conditions(cfgs, cases_for(tables, zones))  # once for the sweep, not per point
-    recs = _run_points(
-        out,
-        cfgs,
-        controller,
-        base.trials,
-        tables,
-        zones,
+    write_json_atomic(prev, ident)
+    cases = cases_for(tables, zones)
+    warn_conditions(cfgs, cases)  # once for the sweep, not per point
+    specs = trial_items(cases, [controller], base.trials, tables)
+    recs = run_trials(
+        [(out / "points" / str(i), c, specs) for i, c in enumerate(cfgs)],
         progress,
+        "sweep trials",
         backend=backend,
         workers=workers,
         address=address,

@@ -31,8 +31,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--controllers",
         type=controllers,
         default=["open_loop", "pd", "dfpc"],
-        help="comma list of open_loop, pd, dfpc, oracle_dfpc, oracle_frames (the oracles read "
-        "the simulator's future: privileged, sim only)",
+        help="comma list of controller names: open_loop, pd, dfpc, oracle_dfpc, oracle_frames (the "
+        "oracles read the simulator's future: privileged, sim only), a registered name or "
+        "module:Class of your own (docs/controllers.md)",
     )
     p.add_argument("--zones", type=zone_list, default=[1, 2, 3], help="contact zones, e.g. 1,2,3")
     p.add_argument("--trials", type=positive_int, default=5, help="seeded trials per case")

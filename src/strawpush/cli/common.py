@@ -7,7 +7,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TypeVar
 
-from strawpush.bench.trials import controller_list, table_list
+from strawpush.bench.experiments import controller_list, table_list
 from strawpush.core.config import check_int
 from strawpush.core.errors import ConfigError
 from strawpush.core.files import write_json_atomic

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from strawpush.bench.delay_sweep import CONTROLLERS, parse_delays, run_delay_sweep
-from strawpush.bench.trials import controller_list
+from strawpush.bench.experiments import controller_list
 from strawpush.cli.common import argument_type, positive_int
 
 __all__ = ["register"]

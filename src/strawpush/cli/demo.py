@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from strawpush.bench.demo import run_demo
-from strawpush.bench.trials import controller_list
+from strawpush.bench.experiments import controller_list
 from strawpush.cli.common import positive_int, zones
 
 __all__ = ["register", "run"]

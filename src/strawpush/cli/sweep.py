@@ -93,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         clm=args.clm,
         tfm=args.tfm,
-        delay=None if args.delay is None else delay_from(args.delay).to_dict(),
+        delay=delay_from(args.delay),
         variant=args.variant,
     )
     backend, address = backend_of(args)

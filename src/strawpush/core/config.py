@@ -70,7 +70,11 @@ class Config:
         hints = typing.get_type_hints(type(self))
         for f in dataclasses.fields(self):  # type: ignore[arg-type]
             where = f"{self.SECTION}.{f.name}"
-            v = check_value(where, getattr(self, f.name), hints[f.name], f.metadata)
+            try:
+                v = check_value(where, getattr(self, f.name), hints[f.name], f.metadata)
+            except ConfigError as e:
+                e.param = e.param or f.name  # the front end names its flag (``--trials``)
+                raise
             object.__setattr__(self, f.name, v)
         self._check()
 
@@ -182,6 +186,10 @@ def check_value(where: str, v: Any, tp: Any, meta: Any) -> Any:
         if isinstance(v, dict):
             return tp.from_dict(v)
         raise ConfigError(f"{where} must be a table of keys, got {v!r}")
+    if tp is dict or origin is dict:  # a table of named entries (keys text; values: _check)
+        if not isinstance(v, dict) or not all(isinstance(k, str) for k in v):
+            raise ConfigError(f"{where} must be a table of keys, got {v!r}")
+        return dict(v)
     if tp is bool:
         if not isinstance(v, bool):
             raise ConfigError(f"{where} must be true or false, got {v!r}")
