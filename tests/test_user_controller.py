@@ -1,11 +1,15 @@
 """A user's own controller runs where the built-in ones do: bench (worker processes included),
-sweep, delay-sweep and record, by ``module:Class`` or registered once with its plot style."""
+sweep, delay-sweep and record, by ``module:Class`` from a module outside the package, or
+registered once with its plot style; the report's table and the plots' legends show it."""
 
 from __future__ import annotations
 
 import json
+import os
+import sys
 
 import pytest
+from matplotlib.figure import Figure
 
 from strawpush.cli import main
 from strawpush.control import registry
@@ -17,9 +21,58 @@ from strawpush.control.registry import (
 )
 from strawpush.core.errors import ConfigError
 from strawpush.data.validate import validate
-from toy_controller import Steady
 
-TOY = "toy_controller:Steady"
+#: what docs/controllers.md shows: it turns the wrist at a fixed rate once the membrane looks
+#: touched (0.5 rad/s tip toward the stem once any pixel differs from the reference by > 12)
+TOY_MODULE = """
+import numpy as np
+from strawpush.control.base import Controller
+
+
+class Steady(Controller):
+    def reset(self, context):
+        super().reset(context)
+        self.ref = context.reference_image.astype(np.int16)
+
+    def act(self, obs):
+        touched = np.abs(obs.image.astype(np.int16) - self.ref).max() > 12
+        return 0.5 if touched else 0.0
+"""
+TOY = "my_lab_ctrl:Steady"
+
+
+@pytest.fixture
+def toy(tmp_path, monkeypatch):
+    """The module written outside the package and put on the path: sys.path here, PYTHONPATH
+    for worker processes; the class it holds."""
+    lib = tmp_path / "lib"
+    lib.mkdir()
+    (lib / "my_lab_ctrl.py").write_text(TOY_MODULE)
+    monkeypatch.syspath_prepend(str(lib))
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(lib), os.environ.get("PYTHONPATH", "")]))
+    monkeypatch.setattr(registry, "_RESOLVED", {})
+    monkeypatch.delitem(sys.modules, "my_lab_ctrl", raising=False)
+    import my_lab_ctrl
+
+    yield my_lab_ctrl.Steady
+    sys.modules.pop("my_lab_ctrl", None)
+
+
+@pytest.fixture
+def drawn(monkeypatch):
+    """(label, colour) of every line of every figure saved, legend texts as ``("legend", text)``."""
+    seen: list[tuple[str, str]] = []
+    save = Figure.savefig
+
+    def savefig(fig, *a, **k):
+        for ax in fig.axes:
+            seen.extend((ln.get_label(), ln.get_color()) for ln in ax.get_lines())
+        for leg in [*fig.legends, *(ax.get_legend() for ax in fig.axes)]:
+            seen.extend(("legend", t.get_text()) for t in (leg.get_texts() if leg else []))
+        return save(fig, *a, **k)
+
+    monkeypatch.setattr(Figure, "savefig", savefig)
+    return seen
 
 
 def _rows(out) -> dict[str, float]:
@@ -27,7 +80,8 @@ def _rows(out) -> dict[str, float]:
     return {r["controller"]: r["gt_max_displacement_mm_mean"] for r in res["rows"]}
 
 
-def test_bench_runs_a_module_class_controller_in_worker_processes(tmp_path):
+def test_bench_runs_a_module_class_controller_in_worker_processes(tmp_path, toy, drawn):
+    assert str(tmp_path) in sys.modules["my_lab_ctrl"].__file__  # not the package's, nor tests/
     out = tmp_path / "bench"
     argv = ["bench", "--controllers", f"open_loop,{TOY}", "--tables", "I", "--zones", "3"]
     argv += ["--trials", "2", "--workers", "2", "--out", str(out), "--no-progress"]
@@ -35,14 +89,15 @@ def test_bench_runs_a_module_class_controller_in_worker_processes(tmp_path):
     disp = _rows(out)
     # turning the tip toward the stem holds the contact better than not turning at all
     assert disp[TOY] < 0.8 * disp["open_loop"], disp
-    assert len(list((out / "trials").glob("*toy_controller-Steady*.json"))) == 2
-    assert TOY in (out / "table.md").read_text()
+    assert len(list((out / "trials").glob("*my_lab_ctrl-Steady*.json"))) == 2
+    assert f"| I | single | linear | 3 | {TOY} | 2/2 |" in (out / "table.md").read_text()
     assert (out / "plots" / "I_single_linear_zone3.png").read_bytes()[:4] == b"\x89PNG"
+    assert ("legend", "Steady (ground truth)") in drawn  # its label: the class name
     assert main(argv) == 0  # resumes: nothing left to run, the same figures
     assert _rows(out) == disp
 
 
-def test_sweep_and_delay_sweep_take_it_too(tmp_path):
+def test_sweep_and_delay_sweep_take_it_too(tmp_path, toy, drawn):
     out = tmp_path / "sweep"
     argv = ["sweep", TOY, "--grid", "scene.hold=0.0,0.25", "--tables", "I", "--zones", "3"]
     assert main([*argv, "--trials", "1", "--out", str(out), "--no-progress"]) == 0
@@ -57,17 +112,18 @@ def test_sweep_and_delay_sweep_take_it_too(tmp_path):
         tmp_path / "ds", [0], img, trials=1, cases=[case], controllers=[TOY], log=lambda s: 0
     )
     assert any(r.startswith(f"| {case.key} | Steady |") for r in md.splitlines()), md
-    assert img.read_bytes()[:4] == b"\x89PNG"
+    assert img.read_bytes()[:4] == b"\x89PNG" and ("legend", "Steady") in drawn
 
 
-def test_record_takes_it(tmp_path):
+def test_record_takes_it(tmp_path, toy):
     root = tmp_path / "rec"
     argv = ["record", "--out", str(root), "--episodes", "1", "--zones", "3", "--controller", TOY]
     assert main([*argv, "--duration", "0.5", "--quiet"]) == 0
     assert validate(root).ok
 
 
-def test_registered_once_it_has_its_style_and_order_everywhere(tmp_path, monkeypatch):
+def test_registered_once_it_has_its_style_and_order_everywhere(tmp_path, monkeypatch, toy, drawn):
+    Steady = toy
     monkeypatch.setattr(registry, "_REGISTRY", dict(registry._REGISTRY))  # undone after
     entry = register_controller(
         ControllerEntry(
@@ -87,6 +143,8 @@ def test_registered_once_it_has_its_style_and_order_everywhere(tmp_path, monkeyp
     assert main([*argv, "--trials", "1", "--out", str(out), "--no-progress"]) == 0
     rows = [r for r in (out / "table.md").read_text().splitlines() if "| linear | 3 |" in r]
     assert "steady_test" in rows[0] and "open_loop" in rows[1]  # its order, -1, comes first
+    assert ("steady turn (ground truth)", "tab:purple") in drawn  # its label and colour
+    assert ("open loop (ground truth)", "tab:grey") in drawn
 
 
 def test_a_name_that_resolves_to_nothing_lists_what_exists():
@@ -97,7 +155,9 @@ def test_a_name_that_resolves_to_nothing_lists_what_exists():
         controller_entry("os:path")
 
 
-def test_an_installed_packages_entry_point_resolves(monkeypatch):
+def test_an_installed_packages_entry_point_resolves(monkeypatch, toy):
+    Steady = toy
+
     class EP:
         name = "steady_ep"
 
