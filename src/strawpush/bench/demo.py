@@ -150,12 +150,8 @@ def run_demo(
     out = Path(out)
     names = controllers or ["open_loop", "pd", "dfpc"]
     # the quick table's configuration (trials bounded) and the output folder, before any push
-    loop = None if delay is None else delay_from(delay)
     cfg = BenchConfig(
-        controllers={c: {} for c in names},
-        trials=trials,
-        seed=seed,
-        delay=None if loop is None or loop.is_ideal else loop.to_dict(),
+        controllers={c: {} for c in names}, trials=trials, seed=seed, delay=delay_from(delay)
     )
     make_dir(out, "out")
     records: dict[int, PushRecord] = {}
