@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from strawpush.bench.experiments import BenchConfig, Case
-from strawpush.bench.report import controller_label, result_key
+from strawpush.bench.report import controller_label, figure, result_key, save_figure
 from strawpush.bench.run import run_bench
 from strawpush.control.registry import controller_entry
 from strawpush.core.config import check_int
@@ -118,15 +118,8 @@ def _plot(
     cases: Sequence[Case],
     controllers: Sequence[str],
 ) -> None:
-    import matplotlib  # the figure only
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # after the Agg backend
-
     ol = {row["case"]: row[_MEAN] for row in base["rows"]}
-    fig, axes = plt.subplots(
-        1, len(cases), figsize=(4.0 * len(cases), 3.8), sharey=True, squeeze=False
-    )
+    fig, axes = figure(1, len(cases), figsize=(4.0 * len(cases), 3.8), sharey=True, squeeze=False)
     axes = axes[0]
     for ax, case in zip(axes, [c.key for c in cases], strict=True):
         e = controller_entry("open_loop")
@@ -156,9 +149,7 @@ def _plot(
         fontsize=10,
     )
     fig.tight_layout(rect=(0.0, 0.08, 1.0, 1.0))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def run_delay_sweep(

@@ -27,7 +27,7 @@ from tqdm import tqdm
 
 from strawpush.bench.experiments import BenchConfig
 from strawpush.bench.metrics import max_displacement, slip_instances
-from strawpush.bench.report import markdown_table, ratio_table
+from strawpush.bench.report import figure, markdown_table, ratio_table, save_figure
 from strawpush.bench.run import run_bench
 from strawpush.control.base import Controller
 from strawpush.control.open_loop import OpenLoop
@@ -42,8 +42,8 @@ __all__ = ["PushRecord", "record_push", "run_demo"]
 SLIP_THRESHOLD = 0.02
 
 
-class PushRecord(dict):
-    """Arrays of one push: t, location_mm, force, in_contact, ee_pose, twist, images."""
+#: one push's arrays: t, location_mm, force, in_contact, ee_pose, twist, images, reference
+PushRecord = dict[str, Any]
 
 
 def record_push(
@@ -63,7 +63,7 @@ def record_push(
     wall = time.perf_counter() - wall0
     frames = log.truth[1:]  # the frames after each command
     contact = [c for _, c in frames]
-    rec = PushRecord(
+    rec = dict(
         t=np.asarray([t for t, _ in frames]),
         location_mm=np.asarray([c.location_mm for c in contact]),
         force=np.asarray([c.force for c in contact]),
@@ -107,12 +107,7 @@ def contact_sheet(records: dict[int, PushRecord], n_cols: int = 8, scale: int = 
 
 
 def location_plot(records: dict[int, PushRecord], finger_length_mm: float, path: Path) -> None:
-    import matplotlib  # optional plotting: loaded only when a picture is drawn
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # after the backend is chosen
-
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+    fig, (ax1, ax2) = figure(2, 1, figsize=(7, 5.5), sharex=True)
     for zone, rec in records.items():
         (line,) = ax1.plot(rec["t"], rec["location_mm"], label=f"zone {zone}")
         ax1.axhline(rec["reference_mm"], color=line.get_color(), ls=":", lw=1)
@@ -127,10 +122,7 @@ def location_plot(records: dict[int, PushRecord], finger_length_mm: float, path:
     ax2.set_xlabel("time [s]")
     ax2.grid(alpha=0.3)
     fig.tight_layout()
-    tmp = path.with_suffix(".tmp.png")
-    fig.savefig(tmp, dpi=120)
-    plt.close(fig)
-    os.replace(tmp, path)
+    save_figure(fig, path, dpi=120)
 
 
 def run_demo(

@@ -83,16 +83,6 @@ class Case:
         return f"{self.table}/{self.scene}/{self.trajectory}/zone{self.zone}"
 
 
-def _table_cases(table: str, zones: Sequence[int]) -> list[Case]:
-    if table == "I":
-        return [Case("I", "single", "linear", z) for z in zones]
-    if table == "II":
-        return [Case("II", "single", t, z) for t in ("linear", "circular") for z in zones]
-    if table == "III":
-        return [Case("III", "cluster", t, 3) for t in ("linear", "circular")]
-    raise ConfigError(f"unknown table {table!r}; choose from I, II, III", param="tables")
-
-
 TABLES = ("I", "II", "III")
 #: the most seeded trials per case and controller (every trial's file is looked for up front)
 MAX_TRIALS = 10_000
@@ -105,7 +95,14 @@ def cases_for(tables: Sequence[str], zones: Sequence[int] = (1, 2, 3)) -> list[C
             raise ConfigError(f"zones must be 1, 2 or 3, got {z!r}", param="zones")
     out: list[Case] = []
     for t in tables:
-        out += _table_cases(t, zones)
+        if t == "I":
+            out += [Case("I", "single", "linear", z) for z in zones]
+        elif t == "II":
+            out += [Case("II", "single", tr, z) for tr in ("linear", "circular") for z in zones]
+        elif t == "III":
+            out += [Case("III", "cluster", tr, 3) for tr in ("linear", "circular")]
+        else:
+            raise ConfigError(f"unknown table {t!r}; choose from I, II, III", param="tables")
     return out
 
 

@@ -51,7 +51,7 @@ from strawpush.bench.latency_report import (
     cpu_times,
     steal_fraction,
 )
-from strawpush.control.dfpc import DFPCConfig, DFPCController
+from strawpush.control.dfpc import DFPCConfig
 from strawpush.control.open_loop import OpenLoop
 from strawpush.control.perception import ContactEstimator
 from strawpush.control.runner import run_task
@@ -325,7 +325,7 @@ def measure(
     if any(v in ONLINE for v in variants):
         recording = _push_recording()
         # what d-FPC reads in the lab loop (the delay shifts its frames, DFPCConfig.read_frames)
-        ctrl_read = DFPCController._read_steps(DFPCConfig(), delay_from("lab").total_frames)
+        ctrl_read = DFPCConfig().read_frames(delay_from("lab").total_frames)
         res["controller_read_steps"] = [int(k) + 1 for k in ctrl_read]
     for v in variants:
         if v in ONLINE:

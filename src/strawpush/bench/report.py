@@ -28,11 +28,13 @@ __all__ = [
     "METRICS",
     "aggregate",
     "controller_label",
+    "figure",
     "markdown_table",
     "plot_case",
     "ratio_table",
     "ratios",
     "result_key",
+    "save_figure",
     "write_csv",
     "write_report",
 ]
@@ -199,15 +201,38 @@ def _loop_words(records: Sequence[dict]) -> str:
     return f"loop {loop}; camera {cam}"
 
 
+def figure(*args: Any, **kwargs: Any) -> Any:
+    """``plt.subplots(*args, **kwargs)`` on the Agg backend (no display): every figure of the
+    benchmark, the sweeps and the demo."""
+    import matplotlib  # optional plots: only the figures need it
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt  # after choosing the Agg backend
+
+    return plt.subplots(*args, **kwargs)
+
+
+def save_figure(fig: Any, path: Path, dpi: int = 110) -> None:
+    """Write ``fig`` to ``path`` (its folder made) atomically and close it; a failed write (a
+    full disk) leaves no temporary file behind."""
+    import matplotlib.pyplot as plt  # loaded by figure() already
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.stem + ".tmp.png")
+    try:
+        fig.savefig(tmp, dpi=dpi)
+        os.replace(tmp, path)
+    except BaseException:
+        remove_temp(tmp)
+        raise
+    finally:
+        plt.close(fig)
+
+
 def plot_case(path: Path, case: str, records: Sequence[dict]) -> None:
     """Stem location (ground truth, solid; CLM, dotted) and residual rate over time, trial 0;
     the title names the case, the trial, the loop and the camera."""
-    import matplotlib  # optional plots: only a finished run's figures need it
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # after choosing the Agg backend (no display)
-
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+    fig, (a1, a2) = figure(2, 1, figsize=(7, 5.5), sharex=True)
     ref = None
     for r in records:
         if r.get("status") != "ok" or "series" not in r:
@@ -237,16 +262,7 @@ def plot_case(path: Path, case: str, records: Sequence[dict]) -> None:
     a2.set_xlabel("time [s]")
     a2.grid(alpha=0.3)
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.stem + ".tmp.png")
-    try:
-        fig.savefig(tmp, dpi=110)
-        os.replace(tmp, path)
-    except BaseException:  # a full disk: no half-written temporary png is left behind
-        remove_temp(tmp)
-        raise
-    finally:
-        plt.close(fig)
+    save_figure(fig, path)
 
 
 def _add_table_two_linear(records: list[dict], tables: Sequence[str]) -> list[dict]:
