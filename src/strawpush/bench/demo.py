@@ -26,7 +26,7 @@ import numpy as np
 from tqdm import tqdm
 
 from strawpush.bench.experiments import BenchConfig
-from strawpush.bench.metrics import max_displacement, slip_instances
+from strawpush.bench.metrics import SLIP_THRESHOLD_NORM, max_displacement, slip_instances
 from strawpush.bench.report import figure, markdown_table, ratio_table, save_figure
 from strawpush.bench.run import run_bench
 from strawpush.control.base import Controller
@@ -37,9 +37,6 @@ from strawpush.core.files import make_dir, write_json_atomic
 from strawpush.task.push import PushTask, TaskOptions
 
 __all__ = ["PushRecord", "record_push", "run_demo"]
-
-#: Slip threshold on the location normalised by the finger length, per frame (authors' code).
-SLIP_THRESHOLD = 0.02
 
 
 #: one push's arrays: t, location_mm, force, in_contact, ee_pose, twist, images, reference
@@ -165,7 +162,7 @@ def run_demo(
             else None,
             "max_displacement_mm": max_displacement(loc),
             "max_displacement_frac": max_displacement(loc) / finger_len,
-            "slips": slip_instances(loc / finger_len, SLIP_THRESHOLD),
+            "slips": slip_instances(loc / finger_len, SLIP_THRESHOLD_NORM),
             "max_force_N": float(np.max(rec["force"])),
             "contact_fraction": float(np.mean(rec["in_contact"])),
             "realtime_factor": sim_t / rec["wall_s"],

@@ -6,7 +6,7 @@ import argparse
 import shutil
 from pathlib import Path
 
-from strawpush.bench.experiments import TABLES
+from strawpush.bench.experiments import TABLES, BenchConfig
 from strawpush.bench.run import bench_config, parse_settings, run_bench
 from strawpush.cli.common import (
     add_parallel_arguments,
@@ -36,8 +36,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         "module:Class of your own (docs/controllers.md)",
     )
     p.add_argument("--zones", type=zone_list, default=[1, 2, 3], help="contact zones, e.g. 1,2,3")
-    p.add_argument("--trials", type=positive_int, default=5, help="seeded trials per case")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--trials",
+        type=positive_int,
+        default=BenchConfig.trials,
+        help="seeded trials per case (default %(default)s)",
+    )
+    p.add_argument("--seed", type=int, default=BenchConfig.seed, help="default %(default)s")
     p.add_argument(
         "--set",
         dest="settings",
