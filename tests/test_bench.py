@@ -108,7 +108,8 @@ def test_bench_cli_bad_input(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main(["bench", "--controllers", "mpc", "--out", str(tmp_path)])
     assert main(["bench", "--controllers", "pd", "--set", "pd.gain=1", "--out", str(tmp_path)]) == 2
-    assert "unknown settings" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "unknown key(s) pd.gain" in err and err.rstrip().endswith("(--set)")
     assert (
         main(["bench", "--controllers", "dfpc", "--set", "dfpc.kp=[1,2]", "--out", str(tmp_path)])
         == 2

@@ -156,7 +156,7 @@ def test_controller_configuration_errors():
         DFPCConfig(kd=[-1.0] * 10)
     with pytest.raises(ConfigError, match="unknown controller 'mpc'"):
         make_controller("mpc")
-    with pytest.raises(ConfigError, match="unknown settings"):
+    with pytest.raises(ConfigError, match=r"pd: unknown key\(s\) pd\.gain; allowed in \[pd\]: kp"):
         make_controller("pd", gain=3)
     with pytest.raises(ConfigError, match="kp"):
         PDConfig(kp=float("nan"))

@@ -38,6 +38,7 @@ from strawpush.control.dfpc import DFPCConfig, DFPCController
 from strawpush.control.open_loop import OpenLoop
 from strawpush.control.oracle import OracleDFPC, OracleFrames
 from strawpush.control.pd import PDConfig, PDController
+from strawpush.core.config import Config
 from strawpush.core.errors import ConfigError
 from strawpush.models.weights import weights_label, weights_path
 
@@ -62,16 +63,17 @@ ENTRY_POINT_GROUP = "strawpush.controllers"
 class ControllerEntry:
     """A controller and how the benchmark shows it.
 
-    ``build(config, clm, tfm)``: the controller, from an instance of ``config`` (None when the
-    controller has no settings) and the weights (run folder, ``.pt``, loaded model, or None: the
-    shipped ones). ``weights``: the learned weights it reads (``"clm"``, ``"tfm"``).
-    ``privileged``: reads the simulator's future (sim only; tables mark it). ``label``, ``color``,
-    ``line``: its legend text, matplotlib colour and line style; ``order``: its place in tables.
+    ``build(config, clm, tfm)``: the controller, from an instance of ``config`` (a
+    :class:`~strawpush.core.config.Config` subclass; None when the controller has no settings)
+    and the weights (run folder, ``.pt``, loaded model, or None: the shipped ones).
+    ``weights``: the learned weights it reads (``"clm"``, ``"tfm"``). ``privileged``: reads the
+    simulator's future (sim only; tables mark it). ``label``, ``color``, ``line``: its legend
+    text, matplotlib colour and line style; ``order``: its place in tables.
     """
 
     name: str
     build: Callable[[Any, Any, Any], Controller]
-    config: type | None = None
+    config: type[Config] | None = None
     weights: tuple[str, ...] = ()
     privileged: bool = False
     label: str = ""
@@ -80,22 +82,17 @@ class ControllerEntry:
     order: int = 50
 
     def make(self, clm: Any = None, tfm: Any = None, **settings: Any) -> Controller:
-        """The controller with ``settings`` (fields of :attr:`config`; unknown: ConfigError)."""
-        if self.config is None:
-            if settings:
-                raise ConfigError(
-                    f"{self.name} takes no settings, got {sorted(settings)}", param="settings"
-                )
-            ctrl = self.build(None, clm, tfm)
-        else:
-            fields = {f.name for f in dataclasses.fields(self.config)}
-            unknown = sorted(set(settings) - fields)
-            if unknown:
-                raise ConfigError(
-                    f"{self.name}: unknown settings {unknown}; allowed: {sorted(fields)}",
-                    param="settings",
-                )
-            ctrl = self.build(self.config(**settings), clm, tfm)
+        """The controller with ``settings`` (fields of :attr:`config`, checked by it: an unknown
+        key or a value out of range is a ConfigError naming the controller)."""
+        if self.config is None and settings:
+            raise ConfigError(
+                f"{self.name} takes no settings, got {sorted(settings)}", param="settings"
+            )
+        try:
+            config = None if self.config is None else self.config.from_dict(settings)
+        except ConfigError as e:
+            raise ConfigError(f"{self.name}: {e}", param="settings") from None
+        ctrl = self.build(config, clm, tfm)
         ctrl.spec = self.name
         return ctrl
 
