@@ -34,6 +34,7 @@ per-trial variation, the others as they are; a trial record names it (``variant`
 from __future__ import annotations
 
 import dataclasses
+import functools
 import time
 import warnings
 from collections.abc import Sequence
@@ -256,7 +257,6 @@ def trial_options(case: Case, trial: int, cfg: BenchConfig):
 
 
 _CONTROLLER_CACHE: dict[tuple, Any] = {}
-_ESTIMATOR: dict[Any, Any] = {}
 
 
 def _controller(name: str, cfg: BenchConfig):
@@ -269,10 +269,9 @@ def _controller(name: str, cfg: BenchConfig):
     return _CONTROLLER_CACHE[key]
 
 
-def _estimator(cfg: BenchConfig):
-    if cfg.clm not in _ESTIMATOR:
-        _ESTIMATOR[cfg.clm] = ContactEstimator(cfg.clm)
-    return _ESTIMATOR[cfg.clm]
+@functools.cache
+def _estimator(clm: str | None) -> ContactEstimator:
+    return ContactEstimator(clm)
 
 
 def run_trial(spec: TrialSpec, cfg: BenchConfig, threads: int = 1) -> dict[str, Any]:
@@ -318,7 +317,7 @@ def run_trial(spec: TrialSpec, cfg: BenchConfig, threads: int = 1) -> dict[str, 
         rec["rollout_ms_mean"] = ctrl.mean_rollout_ms()
     L = task.finger_length_mm
     gt = np.array([c.location_mm if c.in_contact else np.nan for c in log.truth[1:]])
-    est = _estimator(cfg)
+    est = _estimator(cfg.clm)
     est.set_reference(log.reference_image)
     assert log.tactile is not None and log.reference_image is not None
     frames = log.tactile[1:]

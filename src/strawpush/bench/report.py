@@ -102,7 +102,8 @@ def aggregate(records: Sequence[dict]) -> list[dict]:
 
 
 def ratios(rows: Sequence[dict], src: str = "gt") -> list[dict]:
-    """Per case: d-FPC and PD max displacement and slips relative to open loop, and d-FPC vs PD."""
+    """Per case: every controller's max displacement and slips relative to open loop
+    (``<name>_disp_ratio``, ...), d-FPC vs PD and PD vs each oracle."""
     by: dict[str, dict[str, dict]] = {}
     for r in rows:
         by.setdefault(r["case"], {})[r["controller"]] = r
@@ -114,11 +115,11 @@ def ratios(rows: Sequence[dict], src: str = "gt") -> list[dict]:
             continue
         ol = d["open_loop"]
         rec: dict[str, Any] = {"case": case}
-        for c in ("pd", "dfpc", *PRIVILEGED):
-            if c in d:
-                rec[f"{c}_disp_ratio"] = d[c][md] / ol[md] if ol[md] else float("nan")
-                rec[f"{c}_slip_ratio"] = d[c][sl] / ol[sl] if ol[sl] else float("nan")
-                rec[f"{c}_slip_ratio_authors"] = d[c][sa] / ol[sa] if ol[sa] else float("nan")
+        for c, r in d.items():  # in the rows' order: the registry's
+            if c != "open_loop":
+                rec[f"{c}_disp_ratio"] = r[md] / ol[md] if ol[md] else float("nan")
+                rec[f"{c}_slip_ratio"] = r[sl] / ol[sl] if ol[sl] else float("nan")
+                rec[f"{c}_slip_ratio_authors"] = r[sa] / ol[sa] if ol[sa] else float("nan")
         if "pd" in d and "dfpc" in d:
             rec["dfpc_beats_pd"] = bool(d["dfpc"][md] < d["pd"][md])
         for c in PRIVILEGED:
