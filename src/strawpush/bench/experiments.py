@@ -317,9 +317,9 @@ def run_trial(spec: TrialSpec, cfg: BenchConfig, threads: int = 1) -> dict[str, 
         rec["rollout_ms_mean"] = ctrl.mean_rollout_ms()
     L = task.finger_length_mm
     gt = np.array([c.location_mm if c.in_contact else np.nan for c in log.truth[1:]])
+    assert log.tactile is not None and log.reference_image is not None
     est = _estimator(cfg.clm)
     est.set_reference(log.reference_image)
-    assert log.tactile is not None and log.reference_image is not None
     frames = log.tactile[1:]
     touched = np.array([est.in_contact(f) for f in frames])
     clm = np.full(len(frames), np.nan)
