@@ -20,6 +20,7 @@ import json
 import sys
 from pathlib import Path
 
+from strawpush.bench.report import result_key
 from strawpush.bench.run import bench_config, run_bench
 from strawpush.bench.variants import VARIANTS
 
@@ -72,9 +73,9 @@ def rows_of(variant: str, res: dict) -> list[dict]:
         row: dict = {"variant": variant, "zone": zone}
         for c in CONTROLLERS:
             for src in ("gt", "clm"):
-                row[f"{c}_{src}_disp"] = d[c][f"{src}_max_displacement_mm_mean"]
-            row[f"{c}_slips"] = d[c]["gt_slip_instances_mean"]
-            row[f"{c}_slips_authors"] = d[c]["gt_slip_instances_authors_mean"]
+                row[f"{c}_{src}_disp"] = d[c][result_key(src, "max_displacement_mm")]
+            row[f"{c}_slips"] = d[c][result_key("gt", "slip_instances")]
+            row[f"{c}_slips_authors"] = d[c][result_key("gt", "slip_instances_authors")]
             row[f"{c}_ok"] = f"{d[c]['ok']}/{d[c]['trials']}"
         row["dfpc_over_pd"] = row["dfpc_gt_disp"] / row["pd_gt_disp"]
         row["dfpc_beats_pd"] = bool(row["dfpc_gt_disp"] < row["pd_gt_disp"])

@@ -16,13 +16,15 @@ import json
 import sys
 from pathlib import Path
 
+from strawpush.bench.report import result_key
+
 
 def _by_case(res: dict) -> dict[str, dict[str, float]]:
     out: dict[str, dict[str, float]] = {}
     for r in res["rows"]:
         if r["case"].startswith("II/single/linear"):
             continue
-        out.setdefault(r["case"], {})[r["controller"]] = r["gt_max_displacement_mm_mean"]
+        out.setdefault(r["case"], {})[r["controller"]] = r[result_key("gt", "max_displacement_mm")]
     return out
 
 

@@ -13,12 +13,15 @@ import json
 import sys
 from pathlib import Path
 
+from strawpush.bench.report import result_key
+
 NAMES = {"open_loop": "open loop", "pd": "PD", "dfpc": "d-FPC"}
 TABLES = {"I": ("single", "linear"), "II": ("single", "circular"), "III": ("cluster", None)}
 
 
 def _pm(r: dict, key: str, fmt: str = ".2f") -> str:
-    return f"{r[key + '_mean']:{fmt}} ± {r[key + '_std']:{fmt}}"
+    src, metric = key.split("_", 1)  # "gt_max_displacement_mm": source and metric
+    return f"{r[result_key(src, metric)]:{fmt}} ± {r[result_key(src, metric, 'std')]:{fmt}}"
 
 
 def tables(res: dict) -> str:
@@ -43,7 +46,7 @@ def tables(res: dict) -> str:
                 f"{_pm(r, 'gt_slip_instances', '.1f')} | "
                 f"{_pm(r, 'gt_displacement_integral_mm_s')} | "
                 f"{_pm(r, 'gt_action_integral_rad', '.3f')} | "
-                f"{r['gt_compute_ms_median_mean']:.2f} (median) | "
+                f"{r[result_key('gt', 'compute_ms_median')]:.2f} (median) | "
                 f"{_pm(r, 'clm_max_displacement_mm')} | {_pm(r, 'clm_slip_instances', '.1f')} |"
             )
         out.append("")
