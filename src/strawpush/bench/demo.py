@@ -26,8 +26,8 @@ import numpy as np
 from tqdm import tqdm
 
 from strawpush.bench.experiments import BenchConfig
-from strawpush.bench.metrics import max_displacement, slip_instances
-from strawpush.bench.report import markdown_table, ratio_table
+from strawpush.bench.metrics import SLIP_THRESHOLD_NORM, max_displacement, slip_instances
+from strawpush.bench.report import figure, markdown_table, ratio_table, save_figure
 from strawpush.bench.run import run_bench
 from strawpush.control.base import Controller
 from strawpush.control.open_loop import OpenLoop
@@ -38,12 +38,9 @@ from strawpush.task.push import PushTask, TaskOptions
 
 __all__ = ["PushRecord", "record_push", "run_demo"]
 
-#: Slip threshold on the location normalised by the finger length, per frame (authors' code).
-SLIP_THRESHOLD = 0.02
 
-
-class PushRecord(dict):
-    """Arrays of one push: t, location_mm, force, in_contact, ee_pose, twist, images."""
+#: one push's arrays: t, location_mm, force, in_contact, ee_pose, twist, images, reference
+PushRecord = dict[str, Any]
 
 
 def record_push(
@@ -63,7 +60,7 @@ def record_push(
     wall = time.perf_counter() - wall0
     frames = log.truth[1:]  # the frames after each command
     contact = [c for _, c in frames]
-    rec = PushRecord(
+    rec = dict(
         t=np.asarray([t for t, _ in frames]),
         location_mm=np.asarray([c.location_mm for c in contact]),
         force=np.asarray([c.force for c in contact]),
@@ -107,12 +104,7 @@ def contact_sheet(records: dict[int, PushRecord], n_cols: int = 8, scale: int = 
 
 
 def location_plot(records: dict[int, PushRecord], finger_length_mm: float, path: Path) -> None:
-    import matplotlib  # optional plotting: loaded only when a picture is drawn
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # after the backend is chosen
-
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+    fig, (ax1, ax2) = figure(2, 1, figsize=(7, 5.5), sharex=True)
     for zone, rec in records.items():
         (line,) = ax1.plot(rec["t"], rec["location_mm"], label=f"zone {zone}")
         ax1.axhline(rec["reference_mm"], color=line.get_color(), ls=":", lw=1)
@@ -127,10 +119,7 @@ def location_plot(records: dict[int, PushRecord], finger_length_mm: float, path:
     ax2.set_xlabel("time [s]")
     ax2.grid(alpha=0.3)
     fig.tight_layout()
-    tmp = path.with_suffix(".tmp.png")
-    fig.savefig(tmp, dpi=120)
-    plt.close(fig)
-    os.replace(tmp, path)
+    save_figure(fig, path, dpi=120)
 
 
 def run_demo(
@@ -150,12 +139,8 @@ def run_demo(
     out = Path(out)
     names = controllers or ["open_loop", "pd", "dfpc"]
     # the quick table's configuration (trials bounded) and the output folder, before any push
-    loop = None if delay is None else delay_from(delay)
     cfg = BenchConfig(
-        controllers={c: {} for c in names},
-        trials=trials,
-        seed=seed,
-        delay=None if loop is None or loop.is_ideal else loop.to_dict(),
+        controllers={c: {} for c in names}, trials=trials, seed=seed, delay=delay_from(delay)
     )
     make_dir(out, "out")
     records: dict[int, PushRecord] = {}
@@ -177,7 +162,7 @@ def run_demo(
             else None,
             "max_displacement_mm": max_displacement(loc),
             "max_displacement_frac": max_displacement(loc) / finger_len,
-            "slips": slip_instances(loc / finger_len, SLIP_THRESHOLD),
+            "slips": slip_instances(loc / finger_len, SLIP_THRESHOLD_NORM),
             "max_force_N": float(np.max(rec["force"])),
             "contact_fraction": float(np.mean(rec["in_contact"])),
             "realtime_factor": sim_t / rec["wall_s"],

@@ -27,10 +27,14 @@ from strawpush.sim.camera import camera_from
 __all__ = [
     "METRICS",
     "aggregate",
+    "controller_label",
+    "figure",
     "markdown_table",
     "plot_case",
     "ratio_table",
     "ratios",
+    "result_key",
+    "save_figure",
     "write_csv",
     "write_report",
 ]
@@ -47,6 +51,20 @@ METRICS = (
     ("action_integral_rad", "action integral [rad]", 3),
     ("compute_ms_mean", "compute [ms/step]", 2),
 )
+
+
+def result_key(src: str, metric: str, stat: str = "mean") -> str:
+    """The key of an aggregate in a row of :func:`aggregate` (``gt_max_displacement_mm_mean``:
+    ``src`` gt | clm, a :data:`METRICS` key, ``stat`` mean | std): built here, read through
+    this function everywhere."""
+    return f"{src}_{metric}_{stat}"
+
+
+def controller_label(name: str) -> str:
+    """A controller's legend text: its registry label (its name when it has none), marked
+    when it is privileged."""
+    e = controller_entry(name)
+    return (e.label or name) + (f" - {PRIVILEGED_MARK}" if e.privileged else "")
 
 
 def aggregate(records: Sequence[dict]) -> list[dict]:
@@ -76,33 +94,32 @@ def aggregate(records: Sequence[dict]) -> list[dict]:
                 # (a trial file from before a metric existed has none: left out of its mean)
                 vals = np.array([r[src].get(key, np.nan) for r in ok], dtype=float)
                 vals = vals[np.isfinite(vals)]
-                row[f"{src}_{key}_mean"] = float(vals.mean()) if vals.size else float("nan")
-                row[f"{src}_{key}_std"] = float(vals.std()) if vals.size else float("nan")
+                row[result_key(src, key)] = float(vals.mean()) if vals.size else float("nan")
+                row[result_key(src, key, "std")] = float(vals.std()) if vals.size else float("nan")
         rows.append(row)
     rows.sort(key=lambda r: (r["table"], r["case"], controller_entry(r["controller"]).order))
     return rows
 
 
 def ratios(rows: Sequence[dict], src: str = "gt") -> list[dict]:
-    """Per case: d-FPC and PD max displacement and slips relative to open loop, and d-FPC vs PD."""
+    """Per case: every controller's max displacement and slips relative to open loop
+    (``<name>_disp_ratio``, ...), d-FPC vs PD and PD vs each oracle."""
     by: dict[str, dict[str, dict]] = {}
     for r in rows:
         by.setdefault(r["case"], {})[r["controller"]] = r
     out = []
+    md = result_key(src, "max_displacement_mm")
+    sl, sa = result_key(src, "slip_instances"), result_key(src, "slip_instances_authors")
     for case, d in by.items():
         if "open_loop" not in d:
             continue
         ol = d["open_loop"]
         rec: dict[str, Any] = {"case": case}
-        for c in ("pd", "dfpc", *PRIVILEGED):
-            if c in d:
-                md = f"{src}_max_displacement_mm_mean"
-                sl = f"{src}_slip_instances_mean"
-                sa = f"{src}_slip_instances_authors_mean"
-                rec[f"{c}_disp_ratio"] = d[c][md] / ol[md] if ol[md] else float("nan")
-                rec[f"{c}_slip_ratio"] = d[c][sl] / ol[sl] if ol[sl] else float("nan")
-                rec[f"{c}_slip_ratio_authors"] = d[c][sa] / ol[sa] if ol[sa] else float("nan")
-        md = f"{src}_max_displacement_mm_mean"
+        for c, r in d.items():  # in the rows' order: the registry's
+            if c != "open_loop":
+                rec[f"{c}_disp_ratio"] = r[md] / ol[md] if ol[md] else float("nan")
+                rec[f"{c}_slip_ratio"] = r[sl] / ol[sl] if ol[sl] else float("nan")
+                rec[f"{c}_slip_ratio_authors"] = r[sa] / ol[sa] if ol[sa] else float("nan")
         if "pd" in d and "dfpc" in d:
             rec["dfpc_beats_pd"] = bool(d["dfpc"][md] < d["pd"][md])
         for c in PRIVILEGED:
@@ -112,8 +129,8 @@ def ratios(rows: Sequence[dict], src: str = "gt") -> list[dict]:
     return out
 
 
-def _pm(row: dict, key: str, nd: int) -> str:
-    m, s = row[f"{key}_mean"], row[f"{key}_std"]
+def _pm(row: dict, src: str, key: str, nd: int) -> str:
+    m, s = row[result_key(src, key)], row[result_key(src, key, "std")]
     if not np.isfinite(m):
         return "-"
     return f"{m:.{nd}f} ± {s:.{nd}f}"
@@ -127,7 +144,7 @@ def markdown_table(rows: Sequence[dict], src: str = "gt") -> str:
         n = f"{r['ok']}/{r['trials']}"
         name = r["controller"] + (f" - {PRIVILEGED_MARK}" if r.get("privileged") else "")
         cells = [r["table"], r["scene"], r["trajectory"], str(r["zone"]), name, n]
-        cells += [_pm(r, f"{src}_{k}", nd) for k, _, nd in METRICS]
+        cells += [_pm(r, src, k, nd) for k, _, nd in METRICS]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -185,15 +202,38 @@ def _loop_words(records: Sequence[dict]) -> str:
     return f"loop {loop}; camera {cam}"
 
 
+def figure(*args: Any, **kwargs: Any) -> Any:
+    """``plt.subplots(*args, **kwargs)`` on the Agg backend (no display): every figure of the
+    benchmark, the sweeps and the demo."""
+    import matplotlib  # optional plots: only the figures need it
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt  # after choosing the Agg backend
+
+    return plt.subplots(*args, **kwargs)
+
+
+def save_figure(fig: Any, path: Path, dpi: int = 110) -> None:
+    """Write ``fig`` to ``path`` (its folder made) atomically and close it; a failed write (a
+    full disk) leaves no temporary file behind."""
+    import matplotlib.pyplot as plt  # loaded by figure() already
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.stem + ".tmp.png")
+    try:
+        fig.savefig(tmp, dpi=dpi)
+        os.replace(tmp, path)
+    except BaseException:
+        remove_temp(tmp)
+        raise
+    finally:
+        plt.close(fig)
+
+
 def plot_case(path: Path, case: str, records: Sequence[dict]) -> None:
     """Stem location (ground truth, solid; CLM, dotted) and residual rate over time, trial 0;
     the title names the case, the trial, the loop and the camera."""
-    import matplotlib  # optional plots: only a finished run's figures need it
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # after choosing the Agg backend (no display)
-
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+    fig, (a1, a2) = figure(2, 1, figsize=(7, 5.5), sharex=True)
     ref = None
     for r in records:
         if r.get("status") != "ok" or "series" not in r:
@@ -203,10 +243,10 @@ def plot_case(path: Path, case: str, records: Sequence[dict]) -> None:
         col = controller_entry(r["controller"]).color
         gt = np.array([np.nan if v is None else v for v in s["gt_mm"]])
         cl = np.array([np.nan if v is None else v for v in s["clm_mm"]])
-        mark = " [privileged]" if is_privileged(r["controller"]) else ""
-        a1.plot(t, gt, color=col, label=f"{r['controller']}{mark} (ground truth)")
+        label = controller_label(r["controller"])
+        a1.plot(t, gt, color=col, label=f"{label} (ground truth)")
         a1.plot(t, cl, color=col, ls=":", lw=1)
-        a2.plot(t, s["rate"], color=col, label=r["controller"])
+        a2.plot(t, s["rate"], color=col, label=label)
         ref = r.get("reference_mm", ref)
     if ref is not None:
         a1.axhline(ref, color="k", lw=0.8, ls="--", label="reference contact")
@@ -223,16 +263,7 @@ def plot_case(path: Path, case: str, records: Sequence[dict]) -> None:
     a2.set_xlabel("time [s]")
     a2.grid(alpha=0.3)
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.stem + ".tmp.png")
-    try:
-        fig.savefig(tmp, dpi=110)
-        os.replace(tmp, path)
-    except BaseException:  # a full disk: no half-written temporary png is left behind
-        remove_temp(tmp)
-        raise
-    finally:
-        plt.close(fig)
+    save_figure(fig, path)
 
 
 def _add_table_two_linear(records: list[dict], tables: Sequence[str]) -> list[dict]:

@@ -10,7 +10,7 @@ from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from typing import Any, TypeVar
 
-from strawpush.bench.trials import controller_list, table_list
+from strawpush.bench.experiments import controller_list, table_list
 from strawpush.core.config import Config, check_int, parse_assignment, parse_value
 from strawpush.core.errors import ConfigError
 from strawpush.core.files import write_json_atomic

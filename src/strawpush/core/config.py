@@ -197,6 +197,10 @@ def check_value(where: str, v: Any, tp: Any, meta: Any) -> Any:
         if isinstance(v, dict):
             return tp.from_dict(v)
         raise ConfigError(f"{where} must be a table of keys, got {v!r}")
+    if tp is dict or origin is dict:  # a table of named entries (keys text; values: _check)
+        if not isinstance(v, dict) or not all(isinstance(k, str) for k in v):
+            raise ConfigError(f"{where} must be a table of keys, got {v!r}")
+        return dict(v)
     if tp is bool:
         if not isinstance(v, bool):
             raise ConfigError(f"{where} must be true or false, got {v!r}")
