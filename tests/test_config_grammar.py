@@ -69,7 +69,7 @@ def test_config_flags_take_their_defaults_and_help_from_the_fields():
     p = _parser(DelayConfig)
     text = " ".join(p.format_help().split())
     assert DelayConfig.field_help("compute_frames").endswith("(in [0, 10]; default: 0)")
-    assert f"--compute-frames VALUE {DelayConfig.field_help('compute_frames')}" in text
+    assert f"--compute-frames N {DelayConfig.field_help('compute_frames')}" in text
     assert "--no-compute-from-timing" in text
     assert config_from_args(DelayConfig, p.parse_args([])) == DelayConfig()
     got = config_from_args(

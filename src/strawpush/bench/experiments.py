@@ -139,20 +139,30 @@ class BenchConfig(Config):
     controllers: dict[str, dict[str, Any]] = field(
         default_factory=lambda: {"open_loop": {}, "pd": {}, "dfpc": {}}
     )
-    trials: int = setting(5, lo=1, hi=MAX_TRIALS)
-    seed: int = setting(0, lo=0)
-    clm: str | None = None
-    tfm: str | None = None
-    offset_mm: float = setting(1.0, lo=0.0, unit="mm")
-    jitter_m: float = setting(0.002, lo=0.0, unit="m")
-    stiffness_spread: float = setting(0.1, lo=0.0, hi=0.9)
+    trials: int = setting(5, lo=1, hi=MAX_TRIALS, doc="seeded trials per case")
+    seed: int = setting(0, lo=0, doc="seed of the trials' draws")
+    clm: str | None = setting(None, doc="CLM run folder or .pt (null: the shipped weights)")
+    tfm: str | None = setting(None, doc="TFM run folder or .pt (null: the shipped weights)")
+    offset_mm: float = setting(
+        1.0, lo=0.0, unit="mm", doc="spread of each trial's initial contact offset"
+    )
+    jitter_m: float = setting(
+        0.002, lo=0.0, unit="m", doc="random shift of a cluster's neighbours (scene jitter)"
+    )
+    stiffness_spread: float = setting(
+        0.1, lo=0.0, hi=0.9, doc="relative spread of each trial's stem stiffness"
+    )
     #: TaskOptions fields set for every trial (e.g. {"membrane_stiffness": 80.0}); a sweep's
     #: scene parameters. ``stem_stiffness`` here is the centre of the +-spread draw.
     scene: dict[str, Any] = field(default_factory=dict)
     #: the loop delay; None (or an ideal one): ``ideal``, and not recorded (the loop as it was)
     delay: DelayConfig | None = None
-    #: a scene variant (:func:`~strawpush.bench.variants.parse_variant`); None: the nominal scene
-    variant: str | None = None
+    variant: str | None = setting(
+        None,
+        doc="scene variant: a name (stem_soft, stem_stiff, berry_40g, membrane_soft, "
+        "membrane_stiff, contact_tip) or settings, e.g. stem_stiffness=x0.5,berry_mass=0.04,"
+        "contact_offset=+0.003 (xF: a factor on the default, +D: a shift; null: nominal)",
+    )
     #: the tactile camera (:mod:`strawpush.sim.camera`); None (or an ideal one): ``ideal``
     camera: CameraModel | None = None
 

@@ -258,30 +258,22 @@ def parse_settings(items: Sequence[str]) -> dict[str, Any]:
 def bench_config(
     controllers: Sequence[str],
     settings: dict[str, Any] | None = None,
-    trials: int = 5,
-    seed: int = 0,
-    clm: str | None = None,
-    tfm: str | None = None,
     delay: Any = None,
-    variant: str | None = None,
     camera: Any = None,
+    **fields: Any,
 ) -> BenchConfig:
     """The :class:`BenchConfig` of ``controllers`` with their ``settings`` (``CTRL.KEY`` /
     ``scene.KEY`` -> value, as from :func:`parse_settings`; ``scene.KEY``: a TaskOptions field
     for every trial, e.g. ``membrane_model``), the loop ``delay``
     (:func:`~strawpush.core.delays.delay_from`: a profile, fields or a DelayConfig), the
-    tactile ``camera`` (:func:`~strawpush.sim.camera.camera_from`) and a scene ``variant``
-    (:func:`~strawpush.bench.variants.parse_variant`); every controller is built once up front
-    (:func:`~strawpush.bench.experiments.check_controllers`)."""
+    tactile ``camera`` (:func:`~strawpush.sim.camera.camera_from`) and any other BenchConfig
+    ``fields`` (``trials``, ``seed``, ``variant``, ...: their defaults are the config's); every
+    controller is built once up front (:func:`~strawpush.bench.experiments.check_controllers`)."""
     cfg = BenchConfig(
         controllers={c: {} for c in controllers},
-        trials=trials,
-        seed=seed,
-        clm=clm,
-        tfm=tfm,
         delay=delay_from(delay),
-        variant=variant,
         camera=camera_from(camera),
+        **fields,
     ).with_settings(settings or {})
     check_controllers(cfg)
     return cfg

@@ -81,7 +81,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _flag_of(parser: argparse.ArgumentParser, args: argparse.Namespace, param: str) -> str | None:
-    """The option string of the (sub)command's argument whose destination is ``param``."""
+    """The option string of the (sub)command's argument whose destination is ``param``, or a
+    config field ``SECTION.param`` (:func:`strawpush.cli.common.add_config_flags`)."""
     actions = list(parser._actions)
     while actions:
         a = actions.pop(0)
@@ -89,7 +90,7 @@ def _flag_of(parser: argparse.ArgumentParser, args: argparse.Namespace, param: s
             for name, sp in a.choices.items():
                 if name in (getattr(args, "command", None), getattr(args, "what", None)):
                     actions.extend(sp._actions)
-        elif a.dest == param and a.option_strings:
+        elif a.option_strings and (a.dest == param or a.dest.endswith(f".{param}")):
             return max(a.option_strings, key=len)
     return None
 

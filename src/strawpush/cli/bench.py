@@ -9,11 +9,11 @@ from pathlib import Path
 from strawpush.bench.experiments import TABLES, BenchConfig
 from strawpush.bench.run import bench_config, parse_settings, run_bench
 from strawpush.cli.common import (
+    add_config_flags,
     add_parallel_arguments,
     backend_of,
-    check_seed,
+    config_from_args,
     controllers,
-    positive_int,
 )
 from strawpush.cli.common import tables as table_list
 from strawpush.cli.common import zones as zone_list
@@ -36,13 +36,6 @@ def register(sub: argparse._SubParsersAction) -> None:
         "module:Class of your own (docs/controllers.md)",
     )
     p.add_argument("--zones", type=zone_list, default=[1, 2, 3], help="contact zones, e.g. 1,2,3")
-    p.add_argument(
-        "--trials",
-        type=positive_int,
-        default=BenchConfig.trials,
-        help="seeded trials per case (default %(default)s)",
-    )
-    p.add_argument("--seed", type=int, default=BenchConfig.seed, help="default %(default)s")
     p.add_argument(
         "--set",
         dest="settings",
@@ -68,40 +61,33 @@ def register(sub: argparse._SubParsersAction) -> None:
         "authors' rig: 480 px MJPEG, noise, optics; docs/tactile.md), optionally with "
         "CameraModel fields, e.g. real,jpeg_quality=50 (default: ideal)",
     )
-    p.add_argument(
-        "--variant",
-        default=None,
-        metavar="NAME|KEY=VALUE,...",
-        help="scene variant: a name (stem_soft, stem_stiff, berry_40g, membrane_soft, "
-        "membrane_stiff, contact_tip) or settings, e.g. stem_stiffness=x0.5,berry_mass=0.04,"
-        "contact_offset=+0.003 (xF: a factor on the default, +D: a shift; default: nominal)",
+    add_config_flags(
+        p,
+        BenchConfig,
+        ["trials", "seed", "variant", "clm", "tfm", "offset_mm", "jitter_m", "stiffness_spread"],
     )
-    p.add_argument("--clm", default=None, help="CLM run folder or .pt (default: shipped)")
-    p.add_argument("--tfm", default=None, help="TFM run folder or .pt (default: shipped)")
     add_parallel_arguments(p, "trials")
     p.add_argument("--json", type=Path, default=None, help="also copy results.json here")
     p.add_argument("--csv", type=Path, default=None, help="also copy trials.csv here")
-    p.add_argument("--no-plots", action="store_true")
-    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--no-plots", action="store_true", help="write no plots")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(handler=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    check_seed(args.seed)
     # the copies go outside the benchmark folder, which is read on resume (OUT/trials/*.json)
     for param in ("json", "csv"):
         refuse_inside(getattr(args, param), args.out, param=param)
         check_out_file(getattr(args, param), param)
+    fields = config_from_args(BenchConfig, args).to_dict()
+    for name in ("controllers", "scene", "delay", "camera"):  # from --controllers, --set, ...
+        fields.pop(name)
     cfg = bench_config(
         args.controllers,
         parse_settings(args.settings),
-        trials=args.trials,
-        seed=args.seed,
-        clm=args.clm,
-        tfm=args.tfm,
         delay=args.delay,
-        variant=args.variant,
         camera=args.camera,
+        **fields,
     )
     backend, address = backend_of(args)
     run_bench(

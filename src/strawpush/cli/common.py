@@ -199,6 +199,18 @@ def add_finger_arguments(p: argparse.ArgumentParser | argparse._ArgumentGroup) -
 C = TypeVar("C", bound=Config)
 
 
+def _dest(cls: type[Config], prefix: str, name: str) -> str:
+    return f"{cls.SECTION}.{prefix.replace('-', '_')}{name}"
+
+
+def _metavar(tp: Any) -> str:
+    """``N``, ``X``, ``TEXT`` or ``LIST``: what a flag of type ``tp`` takes."""
+    if typing.get_origin(tp) is tuple:
+        return "LIST"
+    kinds = [a for a in typing.get_args(tp) if a is not type(None)] or [tp]
+    return {int: "N", float: "X", str: "TEXT"}.get(kinds[0], "VALUE")
+
+
 def add_config_flags(
     p: argparse.ArgumentParser | argparse._ArgumentGroup,
     cls: type[Config],
@@ -217,9 +229,9 @@ def add_config_flags(
     for name in names or cls.field_names():
         flag = f"--{prefix}{name.replace('_', '-')}"
         kw: dict[str, Any] = {
-            # the field's name: what its errors name (Config.__post_init__), so main() prints
-            # this flag for them
-            "dest": prefix.replace("-", "_") + name,
+            # SECTION.name: no clash with the command's other options; main() prints this flag
+            # for the field's errors (their param is the field's name, Config.__post_init__)
+            "dest": _dest(cls, prefix, name),
             "default": argparse.SUPPRESS,
             "help": cls.field_help(name),
         }
@@ -227,7 +239,7 @@ def add_config_flags(
             kw["action"] = argparse.BooleanOptionalAction
         else:
             kw["type"] = argument_type(functools.partial(parse_value, what=flag, param=name), name)
-            kw["metavar"] = "VALUE"
+            kw["metavar"] = _metavar(hints[name])
         p.add_argument(flag, **kw)
 
 
@@ -236,11 +248,10 @@ def config_from_args(
 ) -> C:
     """``cls`` from the flags :func:`add_config_flags` added (with the same ``prefix``) that
     were given, over ``base`` (default: the config's defaults)."""
-    dest = prefix.replace("-", "_")
     given = {
-        f.name: getattr(args, dest + f.name)
+        f.name: getattr(args, _dest(cls, prefix, f.name))
         for f in dataclasses.fields(cls)  # type: ignore[arg-type]
-        if hasattr(args, dest + f.name)
+        if hasattr(args, _dest(cls, prefix, f.name))
     }
     return base.replace(**given) if base is not None else cls.from_dict(given)
 

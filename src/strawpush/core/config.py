@@ -113,6 +113,8 @@ class Config:
         default = f.default_factory() if f.default is dataclasses.MISSING else f.default  # type: ignore[misc,operator]
         if isinstance(default, Config):
             default = default.to_dict()
+        elif default is None:
+            default = "null"
         choices = f.metadata.get("choices")
         allowed = f"one of {', '.join(map(str, choices))}" if choices else _range_text(f.metadata)
         parts = [p for p in (allowed, f"default: {default}") if p]
