@@ -34,7 +34,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from strawpush.models.checkpoints import load_checkpoint
+from strawpush.models.checkpoints import load_model
 from strawpush.models.clm import load_clm
 from strawpush.models.tfm_data import tfm_dataset
 from strawpush.models.tfm_eval import clm_mm
@@ -186,7 +186,7 @@ def main() -> int:
     a = ap.parse_args()
     torch.set_num_threads(1)
     t0 = time.perf_counter()
-    model, cfg = load_checkpoint(a.tfm, "tfm")
+    model, _, _, cfg = load_model("tfm", a.tfm)
     clm, src = load_clm(None)
     c, h = cfg["context"], cfg["horizon"]
     ds = tfm_dataset(a.data, cfg, "test", 5)

@@ -22,6 +22,15 @@ ZONE_U = {1: 0.70, 2: 0.30, 3: 0.50}
 #: the finger the synthetic sets record (their images are drawn by hand, not rendered: the old
 #: finger's names, so that a model trained on them meets the default finger as another one)
 SYNTHETIC_FINGER = {"membrane": "pins", "dots": "pins", "renderer": "analytic"}
+#: a ``trained_on`` record that names no loop and no finger (hand-made checkpoints)
+NO_CONDITIONS = {
+    "version": 1,
+    "delay": None,
+    "delay_profile": None,
+    "finger": None,
+    "mixed": [],
+    "folders": [],
+}
 
 
 def push_episode(n: int, first_contact: int, zone: int, disp_mm: float, last_contact: int = -1):

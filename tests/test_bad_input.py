@@ -16,12 +16,12 @@ import pytest
 from strawpush.cli import main
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.core.files import check_out_file, make_dir, read_json, refuse_inside
-from synthetic_data import make_clm
+from synthetic_data import NO_CONDITIONS, make_clm
 
 torch = pytest.importorskip("torch")
 
 from strawpush.models import train as T  # noqa: E402
-from strawpush.models.checkpoints import load_checkpoint  # noqa: E402
+from strawpush.models.checkpoints import load_model  # noqa: E402
 from strawpush.models.clm_task import CLMTask  # noqa: E402
 from strawpush.models.sizes import MAX_PARAMETERS  # noqa: E402
 from strawpush.models.tfm_task import TFMTask  # noqa: E402
@@ -73,7 +73,7 @@ def _tfm_checkpoint(path: Path, **over) -> Path:
         "format": "strawpush-checkpoint",
         "format_version": 1,
         "model": "tfm",
-        "config": {**cfg, **over},
+        "config": {**cfg, "trained_on": NO_CONDITIONS, **over},
         "state_dict": model.state_dict(),
     }
     torch.save(ck, path)
@@ -236,7 +236,7 @@ def test_clm_config_sizes_are_bounded_for_train_and_load(over, match, clm_run, t
     ck["config"].update(over)
     torch.save(ck, tmp_path / "big.pt")
     with pytest.raises(DatasetError, match=match) as e:  # load: before the network is built
-        load_checkpoint(tmp_path / "big.pt", "clm")
+        load_model("clm", tmp_path / "big.pt")
     assert str(tmp_path / "big.pt") in str(e.value)
 
 
@@ -257,7 +257,7 @@ def test_tfm_config_sizes_are_bounded_for_train_and_load(over, match, tmp_path):
         make_config(TFMTask(), [], over)
     pt = _tfm_checkpoint(tmp_path / "tfm.pt", **over)
     with pytest.raises(DatasetError, match=match):
-        load_checkpoint(pt, "tfm")
+        load_model("tfm", pt)
 
 
 def test_train_sizes_and_durations_have_upper_bounds(clm_dir, tmp_path, capsys):
@@ -360,7 +360,7 @@ def test_checkpoint_config_that_does_not_fit_its_weights(clm_run, clm_dir, tmp_p
     bad = tmp_path / "clm.pt"
     torch.save(ck, bad)
     with pytest.raises(DatasetError) as e:
-        load_checkpoint(bad, "clm")
+        load_model("clm", bad)
     msg = str(e.value)
     assert "\n" not in msg and str(bad) in msg
     assert "head.1.weight are (32, 2048) but the config makes (64, 2048)" in msg
@@ -372,7 +372,7 @@ def test_checkpoint_config_that_does_not_fit_its_weights(clm_run, clm_dir, tmp_p
     ck["config"]["hidden"] = [32]  # the weights are for [16]
     torch.save(ck, tfm)
     with pytest.raises(DatasetError, match=r"tfm.pt: the weights do not fit the config: .*hidden="):
-        load_checkpoint(tfm, "tfm")
+        load_model("tfm", tfm)
     assert main(["latency", "--tfm", str(tfm), "--clm", "random", "--repeats", "1"]) == 2
     assert "hidden=[32]" in _one_line_error(capsys, "latency")
 

@@ -15,7 +15,7 @@ from strawpush.core.errors import ConfigError, DatasetError
 torch = pytest.importorskip("torch")
 
 from strawpush.models import train as T  # noqa: E402
-from strawpush.models.checkpoints import load_checkpoint  # noqa: E402
+from strawpush.models.checkpoints import load_model  # noqa: E402
 from strawpush.models.clm import CLMNet, CLMPredictor, predict_mm  # noqa: E402
 from strawpush.models.clm_task import TARGET_MAE_MM, CLMTask  # noqa: E402
 from strawpush.models.evaluate import evaluate_run  # noqa: E402
@@ -81,7 +81,7 @@ def test_clm_learns(run, clm_dir):
 
 
 def test_checkpoint_round_trip(run, clm_dir):
-    model, cfg = load_checkpoint(run, "clm")
+    model, _, _, cfg = load_model("clm", run)
     assert not model.training and cfg["hidden"] == [64, 16]
     ck = torch.load(run / "best.pt", weights_only=True)
     again = CLMTask().build_model(ck["config"])

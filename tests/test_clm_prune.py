@@ -3,7 +3,7 @@
 import numpy as np
 import torch
 
-from strawpush.models.checkpoints import CHECKPOINT_FORMAT, CHECKPOINT_VERSION, load_checkpoint
+from strawpush.models.checkpoints import CHECKPOINT_FORMAT, CHECKPOINT_VERSION, load_model
 from strawpush.models.clm import CLMNet
 from strawpush.models.clm_prune import dataset_differences, export_pruned, prune_dead_units
 from strawpush.models.clm_task import CLMTask
@@ -38,11 +38,11 @@ def test_pruned_clm_gives_the_same_readings_with_fewer_units():
 
 
 def test_export_pruned_writes_a_loadable_smaller_checkpoint(tmp_path):
-    from synthetic_data import make_clm
+    from synthetic_data import NO_CONDITIONS, make_clm
 
     data = make_clm(tmp_path / "clm").root
     net = _net()
-    cfg = {**CLMTask().default_config(), "hidden": [64, 16]}
+    cfg = {**CLMTask().default_config(), "hidden": [64, 16], "trained_on": NO_CONDITIONS}
     src = tmp_path / "full.pt"
     torch.save(
         {
@@ -55,7 +55,7 @@ def test_export_pruned_writes_a_loadable_smaller_checkpoint(tmp_path):
         src,
     )
     info = export_pruned(src, [data], tmp_path / "pruned.pt", half=False)
-    small, small_cfg = load_checkpoint(tmp_path / "pruned.pt", "clm")
+    small, _, _, small_cfg = load_model("clm", tmp_path / "pruned.pt")
     assert small_cfg["hidden"] == info["hidden_after"] and info["hidden_after"][0] < 64
     assert info["bytes"] < src.stat().st_size
     x = torch.cat(list(dataset_differences([data])))

@@ -15,6 +15,7 @@ from strawpush.control.registry import make_controller
 from strawpush.core.errors import ConfigError, StrawpushError
 from strawpush.core.spatial import euler_to_mat, integrate_pose, residual_twist
 from strawpush.core.trajectories import linear_push, planned_poses
+from strawpush.models.tfm import TFM
 from strawpush.task.push import PushTask, TaskOptions
 
 
@@ -96,20 +97,13 @@ def test_pd_rotates_the_stem_back_and_cuts_the_slide(estimator):
     assert np.nanmedian(np.abs(est[ok] - _gt(pd)[:-1][ok])) < 1.5
 
 
-class _ShiftPredictor:
-    """A test double for the TFM: predicts the current frame (copy-last) for every step."""
-
-    ready = True
-
-    def reset(self):
-        self.last = None
-
-    def observe(self, image, pose):
-        self.last = torch.from_numpy(image.astype(np.float32) / 255).permute(2, 0, 1)
-
-    def predict(self, plan, steps=None):
-        n = len(plan) if steps is None else len(steps)
-        return self.last[None].expand(n, -1, -1, -1)
+def _copy_last_tfm() -> TFM:
+    """A TFM whose every prediction is the last frame: no residual, no change gain."""
+    m = TFM(context=4, horizon=10, enc_channels=(4, 8), hidden=(8,), dec_channels=(8, 4))
+    with torch.no_grad():
+        for t in (m.out.weight, m.out.bias, m.gain.weight, m.gain.bias, m.g0):
+            t.zero_()
+    return m.eval()
 
 
 def test_dfpc_with_copy_last_predictions_is_pd_with_summed_gains(estimator):
@@ -119,7 +113,7 @@ def test_dfpc_with_copy_last_predictions_is_pd_with_summed_gains(estimator):
     t = PushTask(TaskOptions(zone=2, duration=1.0, distance=0.03))
     log = run_push(t.robot, t.sensor, t.trajectory, OpenLoop(), t.pivot_finger, keep_images=True)
     d = DFPCController(
-        DFPCConfig(kp=[1.0] * 10, kd=[0.5] * 10), tfm=_ShiftPredictor(), clm=estimator
+        DFPCConfig(kp=[1.0] * 10, kd=[0.5] * 10), tfm=_copy_last_tfm(), clm=estimator
     )
     p = PDController(PDConfig(kp=10.0, kd=0.0), clm=estimator)
     ctx = ControlContext(log.reference_image, t.trajectory)
@@ -180,9 +174,8 @@ def test_dfpc_with_the_shipped_models_cuts_the_slide(estimator):
     assert np.abs(ctrl.last_prediction_mm[read] - _gt(lg)[-1]).max() < 5.0
 
 
-def test_contact_estimator_fast_paths_equal_the_clm_forward(estimator):
-    """Pools before ReLUs and pre-transposed dense weights (torch), and the ONNX Runtime graph:
-    the same numbers as CLMNet's forward."""
+def test_contact_estimator_onnx_graph_equals_the_clm_forward(estimator):
+    """The ONNX Runtime graph the estimator runs: the same numbers as CLMNet's forward."""
     import torch
 
     from strawpush.models.clm import predict_mm
@@ -190,18 +183,17 @@ def test_contact_estimator_fast_paths_equal_the_clm_forward(estimator):
     g = np.random.default_rng(3)
     ref = g.integers(0, 256, (64, 64, 3), dtype=np.uint8)
     imgs = np.clip(ref.astype(int) + g.integers(-60, 60, (7, 64, 64, 3)), 0, 255).astype(np.uint8)
-    for backend in ("torch", "onnxruntime"):
-        est = ContactEstimator(estimator.net, backend=backend)  # its own reference
-        assert est.backend == backend
-        est.set_reference(ref)
-        fast = est.locate_mm(imgs)
-        with torch.no_grad():
-            slow = predict_mm(est.net, est.diff(imgs)).numpy()
-        np.testing.assert_allclose(fast, slow, atol=1e-4, rtol=0)
-        assert np.ptp(fast) > 0.1  # the images differ, so must their readings
-        assert est.locate_mm(imgs[0]).shape == (1,)  # any batch size
-    with pytest.raises(ConfigError, match="backend must be"):
-        ContactEstimator(estimator.net, backend="cuda")
+    est = ContactEstimator(estimator.net)  # its own reference
+    assert est.backend == "onnxruntime"
+    est.set_reference(ref)
+    fast = est.locate_mm(imgs)
+    with torch.no_grad():
+        slow = predict_mm(est.net, torch.from_numpy(est.diff(imgs))).numpy()
+    np.testing.assert_allclose(fast, slow, atol=1e-4, rtol=0)
+    assert np.ptp(fast) > 0.1  # the images differ, so must their readings
+    assert est.locate_mm(imgs[0]).shape == (1,)  # any batch size
+    with pytest.raises(ConfigError, match="must be a CLMNet, got TFM"):
+        ContactEstimator(TFM())
 
 
 @pytest.mark.parametrize(

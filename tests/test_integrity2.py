@@ -30,11 +30,11 @@ from strawpush.data.splits import split_items
 from strawpush.data.store import Dataset
 from strawpush.data.torch_datasets import CLMDataset, TFMDataset
 from strawpush.data.validate import validate
-from synthetic_data import make_clm
+from synthetic_data import NO_CONDITIONS, make_clm
 
 torch = pytest.importorskip("torch")
 
-from strawpush.models.checkpoints import load_checkpoint  # noqa: E402
+from strawpush.models.checkpoints import load_model  # noqa: E402
 from strawpush.models.clm_task import CLMTask  # noqa: E402
 
 CFG = GeneratorConfig(seed=3)
@@ -149,7 +149,7 @@ def _clm_checkpoint(path: Path, weights: float | None = None, **over) -> Path:
         "format": "strawpush-checkpoint",
         "format_version": 1,
         "model": "clm",
-        "config": {**cfg, **over},
+        "config": {**cfg, "trained_on": NO_CONDITIONS, **over},
         "state_dict": sd,
     }
     torch.save(ck, path)
@@ -171,7 +171,7 @@ def test_non_finite_weights_or_config_are_refused_naming_the_file(
 ):
     ck = _clm_checkpoint(tmp_path / "bad.pt", weights, **over)
     with pytest.raises(DatasetError, match=f"{ck}: .*{needle}".replace("[", r"\[")):
-        load_checkpoint(ck, "clm")
+        load_model("clm", ck)
     assert main(["evaluate", "clm", str(ck), "--data", str(clm_dir)]) == 2
     line = _one_line_error(capsys, "evaluate")
     assert str(ck) in line and needle in line

@@ -36,11 +36,11 @@ def test_latency_unknown_variant_is_a_usage_error(capsys):
 
 
 def test_latency_online_variants_time_the_controller_paths(tmp_path, capsys):
-    """What d-FPC runs, on a simulated push, both backends (random weights)."""
-    rc, out = _latency(tmp_path, "online,online_onnxruntime,controller,controller_onnxruntime")
+    """What d-FPC runs, on a simulated push (random weights)."""
+    rc, out = _latency(tmp_path, "online_onnxruntime,controller_onnxruntime")
     assert rc == 0, capsys.readouterr().out
     res = json.loads(out.read_text())
-    for v in ("online", "online_onnxruntime", "controller", "controller_onnxruntime"):
+    for v in ("online_onnxruntime", "controller_onnxruntime"):
         assert res["variants"][v]["median_ms"] > 0, res["variants"][v]
     # the default gains in the lab loop (D = 4): kp, kd on t+5..t+9, and de_5 needs e_4
     assert res["controller_read_steps"] == [4, 5, 6, 7, 8, 9]

@@ -11,6 +11,7 @@ from strawpush.control.oracle import OracleDFPC, SimHandle
 from strawpush.control.registry import PRIVILEGED, is_privileged, make_controller
 from strawpush.core.delays import DelayConfig
 from strawpush.core.errors import ConfigError
+from strawpush.models.tfm import TFM
 from strawpush.task.push import PushTask, TaskOptions
 
 OPTS = {"zone": 3, "duration": 1.2, "distance": 0.04}
@@ -118,45 +119,22 @@ def test_the_oracle_under_a_compute_delay_reads_further_and_replays_pending_resi
 
 
 # --- d-FPC reads its horizon where its action takes effect ----------------------------------
-class _Recorder:
-    """A TFM double: copy-last frames; records the horizon steps asked for."""
-
-    ready = True
-
-    def reset(self):
-        self.asked = []
-
-    def observe(self, image, pose):
-        self.last = torch.from_numpy(image.astype(np.float32) / 255).permute(2, 0, 1)
-
-    def predict(self, plan, steps=None):
-        self.asked.append(list(steps))
-        return self.last[None].expand(len(steps), -1, -1, -1)
-
-
-def test_dfpc_reads_shifted_frames_and_refuses_a_delay_longer_than_its_horizon():
-    cfg = DFPCConfig()  # gains on the first 5 steps after the delay
-    assert list(cfg.read_frames(0)) == [0, 1, 2, 3, 4]  # e_0 is the current frame's reading
-    assert list(cfg.read_frames(4)) == [3, 4, 5, 6, 7, 8]  # the lab loop: t+4 .. t+9
-    assert list(cfg.read_frames(5)) == [4, 5, 6, 7, 8, 9]
-    with pytest.raises(ConfigError, match="a delay longer than d-FPC's horizon") as e:
-        cfg.read_frames(6)
-    assert e.value.param == "delay"
-    early = DFPCConfig(kp=[1.0] * 4 + [0.0] * 6, kd=[0.5] * 4 + [0.0] * 6)
-    assert list(early.read_frames(0)) == [0, 1, 2, 3]
-    assert list(early.read_frames(3)) == [2, 3, 4, 5, 6]  # e_0 is frame t+3 for kd_1
-    assert list(early.read_frames(6)) == [5, 6, 7, 8, 9]
-    with pytest.raises(ConfigError, match="past its horizon of 10"):
-        early.read_frames(7)
+def _copy_last_tfm() -> TFM:
+    """A TFM whose every prediction is the last frame: no residual, no change gain."""
+    m = TFM(context=4, horizon=10, enc_channels=(4, 8), hidden=(8,), dec_channels=(8, 4))
+    with torch.no_grad():
+        for t in (m.out.weight, m.out.bias, m.gain.weight, m.gain.bias, m.g0):
+            t.zero_()
+    return m.eval()
 
 
 def test_dfpc_with_a_delay_shifts_what_it_asks_the_tfm_and_ideal_changes_nothing():
     t = PushTask(TaskOptions(zone=2, duration=1.0, distance=0.03))
     log = run_push(t.robot, t.sensor, t.trajectory, OpenLoop(), t.pivot_finger, keep_images=True)
-    cfg = DFPCConfig(kp=[1.0] * 4 + [0.0] * 6, kd=[0.5] * 4 + [0.0] * 6, backend="torch")
+    cfg = DFPCConfig(kp=[1.0] * 4 + [0.0] * 6, kd=[0.5] * 4 + [0.0] * 6)
+    d = DFPCController(cfg, tfm=_copy_last_tfm())
 
     def rates(delay):
-        d = DFPCController(cfg, tfm=_Recorder(), clm=None)
         ctx = ControlContext(log.reference_image, t.trajectory)
         if delay is not None:
             ctx.delay = delay  # type: ignore[attr-defined]
@@ -168,15 +146,17 @@ def test_dfpc_with_a_delay_shifts_what_it_asks_the_tfm_and_ideal_changes_nothing
         return np.array(out), d
 
     a0, d0 = rates(None)
+    assert np.abs(a0).max() > 0.01 and d0._step.read == [0, 1, 2, 3]
     a1, d1 = rates(DelayConfig(name="ideal"))
     assert np.array_equal(a0, a1) and d0.shift == d1.shift == 0
-    assert d0.predictor.asked[-1] == [0, 1, 2, 3]
     a3, d3 = rates(DelayConfig(sensing_frames=2, compute_frames=1))
-    assert d3.shift == 3 and d3.predictor.asked[-1] == [2, 3, 4, 5, 6]
+    assert d3.shift == 3 and d3._step.read == [2, 3, 4, 5, 6]
     # copy-last predictions: every e_i is the current error, the de_i vanish, so a shift
     # changes nothing but which frames are asked for (e_0 included: kd_1 reads frame t+3)
     assert np.allclose(a3, a0, atol=1e-6)
-    bad = DFPCController(DFPCConfig(backend="torch"), tfm=_Recorder())
+    a0_again, _ = rates(None)  # back to no delay: the step graph of shift 0 again
+    assert np.array_equal(a0_again, a0)
+    bad = DFPCController(DFPCConfig(), tfm=_copy_last_tfm())
     ctx = ControlContext(log.reference_image, t.trajectory)
     ctx.delay = DelayConfig(sensing_frames=6)  # type: ignore[attr-defined]
     with pytest.raises(ConfigError, match="a delay longer than d-FPC's horizon"):

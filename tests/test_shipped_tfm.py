@@ -10,8 +10,8 @@ import torch
 
 from strawpush.cli import main
 from strawpush.control.perception import ContactEstimator
+from strawpush.models.checkpoints import load_model
 from strawpush.models.image_metrics import copy_last, ssim
-from strawpush.models.tfm_predictor import TFMPredictor
 from strawpush.models.tfm_rollout import rollout
 from strawpush.models.weights import DEFAULT_TFM_WEIGHTS
 
@@ -31,8 +31,7 @@ def test_shipped_tfm_beats_copy_last_and_helps_the_clm(fresh_pushes):
     assert path.is_file() and path.stat().st_size < 1_000_000
     meta = json.loads(path.with_suffix(".json").read_text())
     assert "command" in meta and "config" in meta
-    pred = TFMPredictor()
-    m = pred.model
+    m = load_model("tfm", None).net
     c, h = m.context, m.horizon
     xs, ps, qs, fut, refs, loc = [], [], [], [], [], []
     for f in sorted(glob.glob(str(fresh_pushes / "episodes" / "*.h5"))):
@@ -62,8 +61,8 @@ def test_shipped_tfm_beats_copy_last_and_helps_the_clm(fresh_pushes):
     loc = np.array(loc)
     ok = np.isfinite(loc)
     ref = torch.tensor(np.array(refs))[ok]
-    e_pred = est.locate_diff_mm(out[ok, -1] - ref).numpy() - loc[ok]
-    e_last = est.locate_diff_mm(x[ok, -1] - ref).numpy() - loc[ok]
+    e_pred = est.locate_diff_mm(out[ok, -1] - ref) - loc[ok]
+    e_last = est.locate_diff_mm(x[ok, -1] - ref) - loc[ok]
     # ... by a margin (held-out test split: 1.00 vs 1.36 mm at t+10, docs/models.md)
     assert np.mean(np.abs(e_pred)) < 0.9 * np.mean(np.abs(e_last))
     # the record says what the weights were trained under: the lab loop, the default finger

@@ -13,10 +13,9 @@ from strawpush.core.errors import ConfigError
 torch = pytest.importorskip("torch")
 
 from strawpush.models import train  # noqa: E402
-from strawpush.models.checkpoints import load_checkpoint  # noqa: E402
+from strawpush.models.checkpoints import load_model  # noqa: E402
 from strawpush.models.image_metrics import copy_last, ssim  # noqa: E402
 from strawpush.models.tfm import EXTRAPOLATION_INIT, TFM  # noqa: E402
-from strawpush.models.tfm_predictor import TFMPredictor  # noqa: E402
 from strawpush.models.tfm_rollout import rollout  # noqa: E402
 from strawpush.models.tfm_task import TFMTask  # noqa: E402
 from synthetic_data import make_push  # noqa: E402  (tests/ is on sys.path under pytest)
@@ -258,7 +257,7 @@ def test_the_trainer_writes_a_loadable_tfm_checkpoint(push_root, tmp_path):
     """The one trainer (atomic checkpoints, resume, early stopping) trains the TFM too."""
     s = _train_tiny(push_root, tmp_path / "run")
     assert s["epochs_done"] == 1 and s["best_epoch"] == 1
-    model, cfg2 = load_checkpoint(tmp_path / "run", "tfm")
+    model, _, _, cfg2 = load_model("tfm", tmp_path / "run")
     assert isinstance(model, TFM) and not model.training
     assert cfg2["horizon"] == 3 and bool(model.stats_set) and len(cfg2["pose_mean"]) == 6
     torch.testing.assert_close(model.pose_mean, torch.tensor(cfg2["pose_mean"]))
@@ -281,31 +280,6 @@ def test_check_data_refuses_other_kinds(tmp_path):
     root = make_clm(tmp_path / "clm").root
     with pytest.raises(DatasetError, match="push"):
         TFMTask().check_data([root], TFMTask().default_config())
-
-
-def test_predictor_matches_rollout_on_the_last_context_frames():
-    m = _model(context=3, horizon=4)
-    m.set_stats(np.zeros(6), np.ones(6), np.ones(6))
-    pred = TFMPredictor(m)
-    g = np.random.default_rng(0)
-    frames = g.integers(0, 256, (6, 64, 64, 3), dtype=np.uint8)
-    poses = g.normal(size=(6, 6))
-    for f, p in zip(frames, poses, strict=True):
-        pred.observe(f, p)
-    plan = g.normal(size=(4, 6))
-    x = torch.from_numpy(frames[-3:].astype(np.float32) / 255).permute(0, 3, 1, 2)[None]
-    ref = rollout(
-        m,
-        x,
-        torch.tensor(poses[-3:], dtype=torch.float32)[None],
-        torch.tensor(plan, dtype=torch.float32)[None],
-    )[0]
-    torch.testing.assert_close(pred.predict(plan), ref, atol=1e-5, rtol=0)
-    torch.testing.assert_close(pred.predict(plan, steps=[3, 1]), ref[[3, 1]], atol=1e-5, rtol=0)
-    with pytest.raises(ConfigError, match="steps"):
-        pred.predict(plan, steps=[4])
-    with pytest.raises(ConfigError, match="uint8"):
-        pred.observe(frames[0].astype(float), poses[0])
 
 
 def test_folded_horizon_steps_equal_the_plain_ones():
@@ -341,16 +315,16 @@ def test_clm_loss_term_trains_the_tfm_not_the_clm(push_root):
 
 def test_the_trainer_can_start_from_a_checkpoint(push_root, tmp_path):
     _train_tiny(push_root, tmp_path / "a")
-    a, _ = load_checkpoint(tmp_path / "a", "tfm")
+    a = load_model("tfm", tmp_path / "a").net
     # another seed and a vanishing rate: the weights stay those of "a" (to Adam's ~lr steps)
     _train_tiny(push_root, tmp_path / "b", lr=1e-12, seed=1, init=tmp_path / "a" / "best.pt")
-    b, _ = load_checkpoint(tmp_path / "b", "tfm")
+    b = load_model("tfm", tmp_path / "b").net
     for (k, x), y in zip(a.state_dict().items(), b.state_dict().values(), strict=True):
         torch.testing.assert_close(y, x, atol=1e-9, rtol=0, msg=k)
     assert json.loads((tmp_path / "b" / "history.json").read_text())["init"].endswith("best.pt")
     # without init the same run starts from its own initialisation
     _train_tiny(push_root, tmp_path / "c", lr=1e-12, seed=1)
-    c, _ = load_checkpoint(tmp_path / "c", "tfm")
+    c = load_model("tfm", tmp_path / "c").net
     assert (c.enc1.weight - a.enc1.weight).abs().max() > 1e-3
 
 

@@ -21,7 +21,7 @@ from strawpush.models import train as T  # noqa: E402
 from strawpush.models.checkpoints import (  # noqa: E402
     CHECKPOINT_FORMAT,
     export_checkpoint,
-    load_checkpoint,
+    load_model,
 )
 from strawpush.models.clm_task import CLMTask  # noqa: E402
 from strawpush.models.tasks import TrainTask, get_task  # noqa: E402
@@ -119,6 +119,7 @@ class ConstantTask:
     """A task whose validation loss never improves: early stopping must end it."""
 
     name = "dummy"
+    model_type = torch.nn.Linear
 
     def default_config(self):
         return {"epochs": 10, "batch": 4, "lr": 1e-3, "patience": 1, "seed": 0, "stat": None}
@@ -184,20 +185,20 @@ def test_foreign_missing_and_wrong_model_checkpoints(clm_dir, tmp_path):
     run = tmp_path / "run"
     run_train(clm_dir, run, epochs=1)
     with pytest.raises(DatasetError, match="does not exist"):
-        load_checkpoint(tmp_path / "nothing", "clm")
+        load_model("clm", tmp_path / "nothing")
     junk = tmp_path / "junk.pt"
     junk.write_bytes(np.random.default_rng(0).bytes(1000))
     with pytest.raises(DatasetError, match="not a strawpush checkpoint"):
-        load_checkpoint(junk, "clm")
+        load_model("clm", junk)
     plain = tmp_path / "plain.pt"
     torch.save({"state_dict": {}}, plain)
     with pytest.raises(DatasetError, match="no 'strawpush-checkpoint' tag"):
-        load_checkpoint(plain, "clm")
+        load_model("clm", plain)
     ck = torch.load(run / "best.pt", weights_only=True)
     ck["model"] = "tfm"
     torch.save(ck, tmp_path / "tfm.pt")
     with pytest.raises(ConfigError, match="holds a 'tfm' model, not a 'clm' one"):
-        load_checkpoint(tmp_path / "tfm.pt", "clm")
+        load_model("clm", tmp_path / "tfm.pt")
     # through the CLI: exit code 2 and the message
     assert main(["evaluate", "clm", str(tmp_path / "tfm.pt"), "--data", str(clm_dir)]) == 2
     assert main(["evaluate", "clm", str(junk), "--data", str(clm_dir)]) == 2
@@ -206,7 +207,7 @@ def test_foreign_missing_and_wrong_model_checkpoints(clm_dir, tmp_path):
     ck["config"]["hidden"] = [64, 8]
     torch.save(ck, tmp_path / "bad.pt")
     with pytest.raises(DatasetError, match="do not fit"):
-        load_checkpoint(tmp_path / "bad.pt", "clm")
+        load_model("clm", tmp_path / "bad.pt")
 
 
 def test_export_slim_half(clm_dir, tmp_path):
@@ -218,7 +219,7 @@ def test_export_slim_half(clm_dir, tmp_path):
     ck = torch.load(tmp_path / "slim.pt", weights_only=True)
     assert "optimizer" not in ck and ck["note"] == "x"
     assert all(v.dtype == torch.float16 for v in ck["state_dict"].values() if v.is_floating_point())
-    model, _cfg = load_checkpoint(tmp_path / "slim.pt", "clm")
+    model, _, _, _cfg = load_model("clm", tmp_path / "slim.pt")
     assert next(model.parameters()).dtype == torch.float32 and not model.training
 
 
@@ -290,10 +291,11 @@ class _RunsCode:
 
 @pytest.mark.parametrize("how", ["system", "exec"])
 def test_a_crafted_checkpoint_is_refused_by_every_loader_before_it_runs(clm_dir, tmp_path, how):
+    from strawpush.control.dfpc import DFPCController
+    from strawpush.control.perception import ContactEstimator
     from strawpush.models.checkpoints import read_checkpoint
     from strawpush.models.clm import CLMPredictor, load_clm
     from strawpush.models.clm_prune import export_pruned
-    from strawpush.models.tfm_predictor import TFMPredictor
 
     marker = tmp_path / "ran"
     evil = tmp_path / "evil.pt"
@@ -313,11 +315,12 @@ def test_a_crafted_checkpoint_is_refused_by_every_loader_before_it_runs(clm_dir,
     for path in (evil, raw):
         loaders = [
             lambda p: read_checkpoint(p),
-            lambda p: load_checkpoint(p, "clm"),  # the CLM checkpoint
-            lambda p: load_checkpoint(p, "tfm"),  # the TFM checkpoint
+            lambda p: load_model("clm", p),  # the CLM checkpoint
+            lambda p: load_model("tfm", p),  # the TFM checkpoint
             lambda p: export_checkpoint(p, tmp_path / "slim.pt", "clm"),
             lambda p: CLMPredictor(p),
-            lambda p: TFMPredictor(p),
+            lambda p: ContactEstimator(p),
+            lambda p: DFPCController(tfm=p),
             lambda p: export_pruned(p, [clm_dir], tmp_path / "pruned.pt"),
             lambda p: T.train(CLMTask(), [clm_dir], tmp_path / "new", TINY, init=p, log=quiet),
         ]

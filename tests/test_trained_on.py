@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from strawpush.core.delays import PROFILES, delay_from
-from strawpush.core.errors import TrainingConditionWarning
+from strawpush.core.errors import DatasetError, TrainingConditionWarning
 from strawpush.core.trajectories import linear_push
 from strawpush.data import Dataset
 from strawpush.data.stats import compute_stats
@@ -26,7 +26,11 @@ from strawpush.control.dfpc import DFPCConfig, DFPCController  # noqa: E402
 from strawpush.control.open_loop import OpenLoop  # noqa: E402
 from strawpush.control.pd import PDController  # noqa: E402
 from strawpush.models import train  # noqa: E402
-from strawpush.models.checkpoints import export_checkpoint, read_trained_on  # noqa: E402
+from strawpush.models.checkpoints import (  # noqa: E402
+    export_checkpoint,
+    load_model,
+    read_trained_on,
+)
 from strawpush.models.clm_task import CLMTask  # noqa: E402
 from strawpush.models.tfm_task import TFMTask  # noqa: E402
 from synthetic_data import PUSH_EPISODES, SYNTHETIC_FINGER, make_clm, push_episode  # noqa: E402
@@ -35,7 +39,7 @@ TFM_TINY = {
     "enc_channels": (4, 8),
     "hidden": (8,),
     "dec_channels": (8, 4),
-    "context": 2,
+    "context": 3,
     "horizon": 5,
     "stride": 8,
     "batch": 4,
@@ -82,9 +86,9 @@ def lab_tfm(sets, tmp_path_factory):
 
 def dfpc(tfm, **over) -> DFPCController:
     """d-FPC on ``tfm`` (horizon 5: its gain on t+1, so lab's 4 frames of delay still fit) and
-    the shipped CLM, in PyTorch (no ONNX export)."""
+    the shipped CLM."""
     kp = (1.0, 0.0, 0.0, 0.0, 0.0)
-    cfg = DFPCConfig(horizon=5, kp=kp, kd=(0.0,) * 5, backend="torch", **over)
+    cfg = DFPCConfig(horizon=5, kp=kp, kd=(0.0,) * 5, **over)
     return DFPCController(cfg, tfm=tfm)
 
 
@@ -115,13 +119,13 @@ def test_training_records_the_loop_and_finger_in_every_checkpoint(lab_tfm, sets,
     for name in ("best.pt", "last.pt"):
         assert torch.load(lab_tfm / name, weights_only=True)["config"]["trained_on"] == rec
     export_checkpoint(lab_tfm, tmp_path / "slim.pt", "tfm")
-    assert read_trained_on(tmp_path / "slim.pt", "tfm") == rec
+    assert read_trained_on("tfm", tmp_path / "slim.pt") == rec
     assert dfpc(tmp_path / "slim.pt").trained_on["tfm"] == rec
     # the shipped weights carry theirs: the lab loop, the default finger
     for model in ("tfm", "clm"):
-        shipped = read_trained_on(None, model)
+        shipped = read_trained_on(model, None)
         assert shipped["finger"] == SHEAR
-    assert read_trained_on(None, "tfm")["delay_profile"] == "lab"
+    assert read_trained_on("tfm", None)["delay_profile"] == "lab"
 
 
 def test_a_recorded_finger_and_a_real_loop(sets):
@@ -152,7 +156,7 @@ def test_folders_that_disagree_are_recorded_as_mixed(sets):
     assert f"in {lab}) but runs under 'custom' (sensing 2, compute 4 frames" in msg
 
 
-def test_a_run_begun_before_the_record_resumes_and_gets_one(sets, tmp_path):
+def test_weights_made_before_the_record_are_refused_saying_how_to_remake_them(sets, tmp_path):
     out = tmp_path / "clm"
     run = {**CLM_TINY, "noise_grey": 0.0}
     train.train(CLMTask(), [sets["clm"]], out, run, threads=1, progress=False, log=quiet)
@@ -160,11 +164,13 @@ def test_a_run_begun_before_the_record_resumes_and_gets_one(sets, tmp_path):
         ck = torch.load(out / name, weights_only=True)
         del ck["config"]["trained_on"]
         torch.save(ck, out / name)
-    s = train.train(
-        CLMTask(), [sets["clm"]], out, {**run, "epochs": 2}, threads=1, progress=False, log=quiet
-    )
-    assert s["resumed_from"] == 1 and s["epochs_done"] == 2
-    assert read_trained_on(out / "last.pt", "clm")["finger"] == SYNTHETIC_FINGER
+    why = r"do not record what they were trained under .* train them again \(strawpush train clm"
+    with pytest.raises(DatasetError, match=why):  # resuming
+        again = {**run, "epochs": 2}
+        train.train(CLMTask(), [sets["clm"]], out, again, threads=1, progress=False, log=quiet)
+    for load in (lambda: read_trained_on("clm", out), lambda: PDController(clm=out)):
+        with pytest.raises(DatasetError, match=why):
+            load()
 
 
 # --- the warning ------------------------------------------------------------------------------
@@ -186,10 +192,7 @@ def test_no_warning_under_the_training_loop_or_without_a_record(lab_tfm, tmp_pat
     assert resets(dfpc(lab_tfm), context("lab"), context("lab,seed=5")) == []
     # the real robot's loop (its own delays, not modelled) is not compared
     assert resets(dfpc(lab_tfm), context("ideal", loop="real")) == []
-    ck = torch.load(lab_tfm / "best.pt", weights_only=True)
-    del ck["config"]["trained_on"]
-    torch.save(ck, tmp_path / "old.pt")
-    old = dfpc(tmp_path / "old.pt")
+    old = dfpc(load_model("tfm", lab_tfm).net)  # a model object: no record to compare
     assert old.trained_on["tfm"] is None  # (the shipped CLM beside it has its record)
     assert resets(old, context("ideal", finger=SHEAR), context("lab", finger=SHEAR)) == []
     shipped = dfpc(None)  # the shipped TFM and CLM: made under the lab loop, the new finger
@@ -207,7 +210,7 @@ def test_a_finger_mismatch_warns_the_tfm_and_the_clm_reader(lab_tfm, sets, tmp_p
     out = tmp_path / "clm"
     run = {**CLM_TINY, "noise_grey": 0.0}
     train.train(CLMTask(), [sets["clm"]], out, run, threads=1, progress=False, log=quiet)
-    pd = PDController(clm=out, backend="torch")
+    pd = PDController(clm=out)
     assert pd.trained_on["clm"]["finger"] == SYNTHETIC_FINGER
     # the CLM reads each frame on its own: its training loop is not compared, its finger is
     assert resets(pd, context("lab"), context("ideal", finger=SYNTHETIC_FINGER)) == []
@@ -259,11 +262,11 @@ def _warning_lines(err: str, command: str) -> list[str]:
 def test_bench_warns_once_per_run_not_per_trial_or_worker(lab_tfm, legacy_clm, tmp_path, capfd):
     from strawpush.cli import main
 
-    dfpc_set = ["horizon=5", "kp=[1,0,0,0,0]", "kd=[0,0,0,0,0]", "backend=torch"]
+    dfpc_set = ["horizon=5", "kp=[1,0,0,0,0]", "kd=[0,0,0,0,0]"]
     argv = ["bench", "--out", str(tmp_path / "b"), "--tables", "I", "--zones", "1"]
     argv += ["--trials", "1", "--controllers", "pd,dfpc", "--workers", "2"]
     argv += ["--tfm", str(lab_tfm), "--clm", str(legacy_clm), "--no-plots", "--no-progress"]
-    argv += [f"--set=dfpc.{s}" for s in dfpc_set] + ["--set=pd.backend=torch"]
+    argv += [f"--set=dfpc.{s}" for s in dfpc_set]
     argv += ["--set=scene.membrane_model=shear", "--set=scene.tactile_style=dense"]
     assert main(argv) == 0
     lines = _warning_lines(capfd.readouterr().err, "bench")

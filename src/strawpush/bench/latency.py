@@ -7,15 +7,12 @@ then ``horizon`` autoregressive predictions) and the CLM on the ``horizon`` pred
 
 What a d-FPC controller runs per step, on the frames and poses of a short simulated push:
 
-* ``online``: the PyTorch backend - the new frame encoded once
-  (:class:`~strawpush.models.tfm.TFMPredictor` keeps each frame's latent and gate parts), the
-  context and horizon ConvLSTM steps, one batched decode of the horizon frames, the CLM on
-  them and on the new frame (:class:`~strawpush.control.perception.ContactEstimator`), with
-  all ``horizon`` frames decoded and read;
-* ``online_onnxruntime``: the same step as one ONNX Runtime graph
-  (:class:`~strawpush.models.fast_step.OnnxDFPCStep`, d-FPC's default backend);
-* ``controller`` / ``controller_onnxruntime``: the same two with only the frames the default
-  d-FPC gains read in the ``lab`` loop decoded and read (its delay D = 4 frames: gains on
+* ``online_onnxruntime``: the step as d-FPC runs it, one ONNX Runtime graph
+  (:class:`~strawpush.models.fast_step.OnnxDFPCStep`): the new frame encoded once, the context
+  and horizon ConvLSTM steps, one batched decode of the horizon frames, the CLM on them and on
+  the new frame, with all ``horizon`` frames decoded and read;
+* ``controller_onnxruntime``: the same with only the frames the default d-FPC gains read in
+  the ``lab`` loop decoded and read (its delay D = 4 frames: gains on
   t+5 .. t+9, and de_5 needs e_4: t+4 .. t+9).
 
 The whole rollout of :func:`~strawpush.models.tfm.rollout` (every context frame re-encoded, all
@@ -51,18 +48,16 @@ from strawpush.bench.latency_report import (
     cpu_times,
     steal_fraction,
 )
-from strawpush.control.dfpc import DFPCConfig, DFPCController
+from strawpush.control.dfpc import DFPCConfig
 from strawpush.control.open_loop import OpenLoop
-from strawpush.control.perception import ContactEstimator
 from strawpush.control.runner import run_task
 from strawpush.core.config import check_int
 from strawpush.core.delays import delay_from
 from strawpush.core.errors import ConfigError
-from strawpush.models.checkpoints import load_checkpoint
-from strawpush.models.fast_step import OnnxDFPCStep, onnx_session, onnxruntime_available
+from strawpush.models.checkpoints import load_model as load_weights
+from strawpush.models.fast_step import OnnxDFPCStep, onnx_session
 from strawpush.models.tasks import get_task
 from strawpush.models.tfm import n_parameters
-from strawpush.models.tfm_predictor import TFMPredictor
 from strawpush.models.train_runtime import check_threads
 from strawpush.models.weights import weights_path
 from strawpush.task.push import PushTask, TaskOptions
@@ -81,8 +76,8 @@ def load_model(kind: str, spec: str | None) -> tuple[Any, str]:
         task = get_task(kind)
         cfg = dict(task.default_config())
         return task.build_model(cfg).eval(), "random initialisation"
-    model, _ = load_checkpoint(spec, kind)
-    return model.eval(), str(spec)
+    loaded = load_weights(kind, spec)
+    return loaded.net, loaded.source
 
 
 def _step_module(tfm: Any, clm: Any) -> Any:
@@ -111,34 +106,23 @@ def _push_recording() -> tuple[Any, Any, Any]:
     return log.tactile, log.ee_pose, log.planned_pose
 
 
-def _online(tfm: Any, clm: Any, recording: Any, read: list[int], backend: str) -> Any:
-    """One controller step as d-FPC runs it: observe the new frame, predict the horizon,
-    decode the steps ``read`` and read them and the new frame with the CLM (``backend``
-    "torch": TFMPredictor + ContactEstimator; "onnxruntime": the OnnxDFPCStep graph)."""
+def _online(tfm: Any, clm: Any, recording: Any, read: list[int]) -> Any:
+    """One controller step as d-FPC runs it (:class:`~strawpush.models.fast_step.OnnxDFPCStep`):
+    observe the new frame, predict the horizon, decode the steps ``read`` and read them and
+    the new frame with the CLM."""
     frames, ee, planned = recording
-    pred = TFMPredictor(tfm)
-    est = ContactEstimator(clm, backend=backend)
-    est.set_reference(frames[0])
-    h, c = pred.horizon, pred.context
+    step = OnnxDFPCStep(tfm, clm, read)
+    step.set_reference(frames[0])
+    h, c = step.horizon, step.context
     ks = np.arange(c, len(frames) - h - 1)  # steps with a full window and horizon
-    step = None
-    if backend == "onnxruntime":
-        step = OnnxDFPCStep(pred, est.net, read)
-        step.set_reference(frames[0])
     for k in range(ks[0] - c, ks[0]):
-        pred.observe(frames[k], ee[k])
+        step.observe(frames[k], ee[k])
     i = [0]
 
     def fn() -> Any:
         k = int(ks[i[0] % len(ks)])
         i[0] += 1
-        plan = planned[k + 1 : k + 1 + h]
-        if step is not None:
-            return step.step(frames[k], ee[k], plan)
-        pred.observe(frames[k], ee[k])
-        with torch.inference_mode():
-            out = pred.predict(plan, steps=read)
-            return est.locate_diff_mm(torch.cat([est.diff(frames[k]), est.frame_diff(out)])).numpy()
+        return step.step(frames[k], ee[k], planned[k + 1 : k + 1 + h])
 
     return fn
 
@@ -213,9 +197,6 @@ def _variant(
                 return cm(*args)
 
     elif v == "onnxruntime":
-        if not onnxruntime_available():
-            res["variants"][v] = {"error": "onnxruntime or onnx is not installed"}
-            return None
         names = ["x", "p", "q", "ref"]
         sess = onnx_session(step, args, names, ["mm"], threads=threads)
         feed = {k: a.numpy() for k, a in zip(names, args, strict=True)}
@@ -236,11 +217,10 @@ def _time_online(
     v: str, tfm: Any, clm: Any, recording: Any, ctrl_read: Any, repeats: int, warmup: int
 ) -> dict[str, Any]:
     """Timing (or the error) of an online variant: what d-FPC runs per step."""
-    backend = "onnxruntime" if v.endswith("onnxruntime") else "torch"
     read = list(range(tfm.horizon)) if v.startswith("online") else [int(k) for k in ctrl_read]
     try:
-        fn = _online(tfm, clm, recording, read, backend)
-    except Exception as e:  # e.g. onnxruntime missing, or a multi-cell TFM
+        fn = _online(tfm, clm, recording, read)
+    except Exception as e:  # e.g. a multi-cell TFM
         return _error(e)
     return _stats(_time(fn, repeats, warmup))
 
@@ -325,7 +305,7 @@ def measure(
     if any(v in ONLINE for v in variants):
         recording = _push_recording()
         # what d-FPC reads in the lab loop (the delay shifts its frames, DFPCConfig.read_frames)
-        ctrl_read = DFPCController._read_steps(DFPCConfig(), delay_from("lab").total_frames)
+        ctrl_read = DFPCConfig().read_frames(delay_from("lab").total_frames)
         res["controller_read_steps"] = [int(k) + 1 for k in ctrl_read]
     for v in variants:
         if v in ONLINE:

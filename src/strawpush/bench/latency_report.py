@@ -23,7 +23,7 @@ __all__ = [
 ]
 
 #: what a d-FPC controller runs per step (see strawpush.bench.latency)
-ONLINE = ("online", "online_onnxruntime", "controller", "controller_onnxruntime")
+ONLINE = ("online_onnxruntime", "controller_onnxruntime")
 VARIANTS = (
     *ONLINE,
     "plain",

@@ -29,13 +29,10 @@ delay and finger, the CLM's finger); a mismatch warns once per controller and co
 (:class:`~strawpush.core.errors.TrainingConditionWarning`). :attr:`DFPCController.trained_on`
 holds the records (None: not recorded).
 
-``backend``: where the TFM + CLM inference runs once the controller is running - ``"torch"``
-(:class:`~strawpush.models.tfm.TFMPredictor` + :class:`ContactEstimator`), ``"onnxruntime"``
-(the same computation as one ONNX Runtime graph per step,
-:class:`~strawpush.models.fast_step.OnnxDFPCStep`: ~1.5x faster on one core, same locations
-to ~1e-5 mm; needs onnxruntime and onnx, dependencies of strawpush) or ``"auto"``
-(onnxruntime when installed and the models allow it, else torch);
-:attr:`DFPCController.backend` says which one runs.
+**Runtime.** The TFM and the CLM run as one ONNX Runtime graph per step
+(:class:`~strawpush.models.fast_step.OnnxDFPCStep`, ~1.5x faster than PyTorch on one core);
+while the controller waits for contact each frame is encoded into the context window once. A
+TFM the graph cannot run (more than one ConvLSTM cell, a context below 3 frames) is refused.
 """
 
 from __future__ import annotations
@@ -46,9 +43,9 @@ from typing import Any, ClassVar
 import numpy as np
 
 from strawpush.control.base import ControlContext, Controller, ControlObservation
-from strawpush.control.conditions import ConditionWarner, trained_model
+from strawpush.control.conditions import ConditionWarner, TrainedModel, trained_model
 from strawpush.control.pd import ReferenceTracker
-from strawpush.control.perception import ContactEstimator, check_backend, onnx_or_none
+from strawpush.control.perception import ContactEstimator
 from strawpush.core.config import Config, setting
 from strawpush.core.delays import DelayConfig, delay_from
 from strawpush.core.errors import ConfigError
@@ -101,7 +98,7 @@ class DFPCConfig(Config):
 
     The field rules are :func:`~strawpush.core.config.setting` calls; ``_check`` adds what they
     cannot say: the gain profile, one gain per horizon step, ``kp_sum`` / ``kd_sum`` spread over
-    the horizon, and the backend name."""
+    the horizon."""
 
     SECTION: ClassVar[str] = "dfpc"
 
@@ -119,11 +116,8 @@ class DFPCConfig(Config):
     kp_sum: float | None = setting(None, lo=0.0)
     kd_sum: float | None = setting(None, lo=0.0)
     profile: str = "uniform"
-    #: inference backend (module docstring): "auto", "torch" or "onnxruntime"
-    backend: str = "auto"
 
     def _check(self) -> None:
-        check_backend(self.backend)
         w = _profile(self.profile, self.horizon)
         if self.kp_sum is not None:
             object.__setattr__(self, "kp", tuple(self.kp_sum * w))
@@ -163,69 +157,59 @@ class DFPCController(Controller):
     CLM (same; or a :class:`ContactEstimator`)."""
 
     name = "dfpc"
+    #: where the models run (module docstring; recorded with each benchmark trial)
+    backend = "onnxruntime"
 
     def __init__(
         self, config: DFPCConfig | None = None, tfm: Any = None, clm: Any = None, **overrides: Any
     ):
-        import torch  # the models: importing the controllers must not load torch
-
-        from strawpush.models.tfm_predictor import TFMPredictor  # loads torch
+        from strawpush.models.checkpoints import load_model  # loads torch
+        from strawpush.models.fast_step import supports  # loads torch and onnx
 
         cfg = config or DFPCConfig()
         if overrides:
             cfg = DFPCConfig(**{**cfg.__dict__, **overrides})
         self.config = cfg
-        self._torch = torch
-        self.estimator = (
-            clm if isinstance(clm, ContactEstimator) else ContactEstimator(clm, backend=cfg.backend)
-        )
-        # a TFMPredictor, or anything with its observe/predict/reset/ready (e.g. a test double)
-        is_predictor = all(hasattr(tfm, a) for a in ("observe", "predict", "reset", "ready"))
-        self.predictor = tfm if is_predictor else TFMPredictor(tfm)
+        self.estimator = clm if isinstance(clm, ContactEstimator) else ContactEstimator(clm)
+        #: the TFM, where it came from and what it was trained under
+        self.tfm = load_model("tfm", tfm)
+        why = supports(self.tfm.net)  # type: ignore[arg-type]  # the tfm task builds TFM
+        if why:
+            raise ConfigError(
+                f"d-FPC runs its TFM as one ONNX Runtime step, and {self.tfm.source} cannot: "
+                f"{why}; train a TFM with one cell (hidden=[n]) and a context of 3 or more",
+                param="tfm",
+            )
         self.tracker = ReferenceTracker(self.estimator, cfg.settle, cfg.ref_frames)
         #: the weights' training conditions, checked against each push's (module docstring)
         self.conditions = ConditionWarner(
-            [trained_model("TFM", self.predictor), trained_model("CLM", self.estimator)]
+            [
+                TrainedModel("TFM", self.tfm.source, self.tfm.trained_on),
+                trained_model("CLM", self.estimator),
+            ]
         )
         self._kp, self._kd = np.asarray(cfg.kp), np.asarray(cfg.kd)
-        self._read = self._read_steps(cfg)
         self.last_prediction_mm = np.full(cfg.horizon, np.nan)
-        self._step = self._make_step(cfg.backend, self._read)
-        #: the loop delay [frames] the reads are shifted by, and the ONNX step of each shift
-        self.shift = 0
-        self._steps = {0: self._step}
-        #: the backend that runs the inference: "torch" or "onnxruntime"
-        self.backend = "torch" if self._step is None else "onnxruntime"
-
-    @staticmethod
-    def _read_steps(cfg: DFPCConfig, shift: int = 0) -> np.ndarray:
-        """The horizon steps (0-based) whose frames are decoded and read
-        (:meth:`DFPCConfig.read_frames`)."""
-        return cfg.read_frames(shift)
-
-    def _make_step(self, backend: str, read: np.ndarray) -> Any:
-        """The ONNX Runtime step decoding horizon steps ``read``, or None for PyTorch."""
-        if len(read) == 0:
-            return None
-        from strawpush.models.fast_step import OnnxDFPCStep, supports  # loads torch and onnx
-        from strawpush.models.tfm_predictor import TFMPredictor  # loads torch
-
-        p = self.predictor
-        why = supports(p) if isinstance(p, TFMPredictor) else "the predictor is not a TFMPredictor"
-        return onnx_or_none(
-            backend, "d-FPC", lambda: OnnxDFPCStep(p, self.estimator.net, read.tolist()), why
-        )
+        #: the loop delay [frames] the reads are shifted by, the horizon steps read and the
+        #: step graph of each shift (None: no gains, nothing to predict)
+        self.shift = -1
+        self._steps: dict[int, Any] = {}
+        self._set_shift(0)
 
     def _set_shift(self, shift: int) -> None:
         """Read the frames where an action decided now takes effect, ``shift`` frames on
         (a ConfigError naming ``delay`` when they pass the horizon)."""
-        read = self._read_steps(self.config, shift)
+        from strawpush.models.fast_step import OnnxDFPCStep  # loads torch and onnx
+
+        c = self.config
+        read = c.read_frames(shift)
         if shift == self.shift:
             return
         if shift not in self._steps:
-            self._steps[shift] = self._make_step(self.config.backend, read)
+            tfm, clm = self.tfm.net, self.estimator.net
+            step = OnnxDFPCStep(tfm, clm, read.tolist(), c.horizon) if len(read) else None  # type: ignore[arg-type]
+            self._steps[shift] = step
         self._step, self._read, self.shift = self._steps[shift], read, shift
-        self.backend = "torch" if self._step is None else "onnxruntime"
 
     @property
     def trained_on(self) -> dict[str, dict | None]:
@@ -238,42 +222,32 @@ class DFPCController(Controller):
         self.conditions.check_context(context)
         self.estimator.set_reference(context.reference_image)
         self.tracker.reset()
-        self.predictor.reset()
         if self._step is not None:
+            self._step.reset()
             self._step.set_reference(context.reference_image)
         self.last_prediction_mm = np.full(self.config.horizon, np.nan)
 
     def act(self, obs: ControlObservation) -> float:
         c = self.config
-        tr, est = self.tracker, self.estimator
-        # once running, one ONNX Runtime call observes the frame, predicts and reads both
-        fast = self._step is not None and tr.ready and self._step.can_step
-        if not fast:
-            self.predictor.observe(obs.image, obs.ee_pose)
-        # once running, the current frame is read in the same CLM call as the predictions
-        batch = tr.ready and (fast or self.predictor.ready) and len(self._read) > 0
-        s0 = float("nan")
-        if not batch:
-            s0 = tr.update(obs.k, obs.image)
-            if not tr.ready or not self.predictor.ready:
-                return 0.0
-        plan = planned_poses(self.context.trajectory, obs.k, obs.commanded_pose, c.horizon)
+        tr, step, est = self.tracker, self._step, self.estimator
+        if step is None:  # no gains: the rate is 0
+            tr.update(obs.k, obs.image)
+            return 0.0
         s = np.full(c.horizon, np.nan)
-        if fast:
-            mm = self._step.step(obs.image, obs.ee_pose, plan)
+        if tr.ready and step.can_step:
+            # running: one ONNX Runtime call observes the frame, predicts and reads it and them
+            plan = planned_poses(self.context.trajectory, obs.k, obs.commanded_pose, c.horizon)
+            mm = step.step(obs.image, obs.ee_pose, plan)
             s0 = tr.update(obs.k, obs.image, location_mm=float(mm[0]))
             s[self._read] = mm[1:]
-        elif len(self._read):
-            # (len(read), 3, 64, 64) in [0, 1]: only the steps whose errors enter the sum
-            frames = self.predictor.predict(plan, steps=self._read.tolist())
-            diffs = est.frame_diff(frames)
-            if batch:
-                diffs = self._torch.cat([est.diff(obs.image), diffs])
-            mm = est.locate_diff_mm(diffs).numpy()
-            if batch:
-                s0 = tr.update(obs.k, obs.image, location_mm=float(mm[0]))
-                mm = mm[1:]
-            s[self._read] = mm
+        else:  # waiting: the frame goes into the window
+            step.observe(obs.image, obs.ee_pose)
+            s0 = tr.update(obs.k, obs.image)
+            if not tr.ready or not step.ready:
+                return 0.0
+            # the reference was fixed on this frame: its prediction from the window
+            plan = planned_poses(self.context.trajectory, obs.k, obs.commanded_pose, c.horizon)
+            s[self._read] = est.locate_diff_mm(step.predict(plan).numpy() - est.reference)
         self.last_prediction_mm = s
         L = self.context.finger_length_mm
         e = (self.tracker.reference_mm - s) / L

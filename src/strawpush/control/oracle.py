@@ -284,9 +284,7 @@ class OracleFrames(OracleController):
     def __init__(self, config: DFPCConfig | None = None, clm: Any = None, **overrides: Any):
         super().__init__(config, **overrides)
         cfg = self.config
-        self.estimator = (
-            clm if isinstance(clm, ContactEstimator) else ContactEstimator(clm, backend=cfg.backend)
-        )
+        self.estimator = clm if isinstance(clm, ContactEstimator) else ContactEstimator(clm)
         self.tracker = ReferenceTracker(self.estimator, cfg.settle, cfg.ref_frames)
         #: the CLM's training finger, checked against each push's (control.conditions)
         self.conditions = ConditionWarner([trained_model("CLM", self.estimator)])

@@ -26,7 +26,7 @@ import numpy as np
 
 from strawpush.control.base import ControlContext, Controller, ControlObservation
 from strawpush.control.conditions import ConditionWarner, trained_model
-from strawpush.control.perception import ContactEstimator, check_backend
+from strawpush.control.perception import ContactEstimator
 from strawpush.core.config import Config, setting
 
 __all__ = ["PDConfig", "PDController", "ReferenceTracker"]
@@ -43,11 +43,6 @@ class PDConfig(Config):
     settle: int = setting(2, lo=0)
     ref_frames: int = setting(4, lo=1)
     max_rate: float = setting(1.0, lo=0.0, hi=10.0, unit="rad/s")  # |a| clip
-    #: where the CLM runs: "auto" (ONNX Runtime when installed), "torch" or "onnxruntime"
-    backend: str = "auto"
-
-    def _check(self) -> None:
-        check_backend(self.backend)
 
 
 class ReferenceTracker:
@@ -95,10 +90,8 @@ class PDController(Controller):
         if overrides:
             cfg = PDConfig(**{**cfg.__dict__, **overrides})
         self.config = cfg
-        self.estimator = (
-            clm if isinstance(clm, ContactEstimator) else ContactEstimator(clm, backend=cfg.backend)
-        )
-        #: where the CLM runs: "torch" or "onnxruntime"
+        self.estimator = clm if isinstance(clm, ContactEstimator) else ContactEstimator(clm)
+        #: where the CLM runs (recorded with each benchmark trial)
         self.backend = self.estimator.backend
         self.tracker = ReferenceTracker(self.estimator, cfg.settle, cfg.ref_frames)
         #: the CLM's training conditions, checked against each push's (module docstring)

@@ -212,7 +212,6 @@ def weights_warner(names: Any, clm: Any = None, tfm: Any = None) -> ConditionWar
         spec = given[kind]
         if spec is not None and not isinstance(spec, (str, Path)):
             continue  # a loaded model: no record
-        path = weights_path(kind, spec)
-        rec = read_trained_on(path, kind)
-        models.append(TrainedModel(kind.upper(), weights_label(path), rec))
+        rec = read_trained_on(kind, spec)
+        models.append(TrainedModel(kind.upper(), weights_label(weights_path(kind, spec)), rec))
     return ConditionWarner(models)

@@ -6,15 +6,17 @@ A checkpoint is a ``torch.save`` dict with the tags ``format="strawpush-checkpoi
 (:func:`strawpush.models.train.train`) add the optimizer and RNG states, the epoch and the best
 validation loss (:func:`full_checkpoint`); a *slim* checkpoint (:func:`export_checkpoint`, like
 the shipped weights) holds only the tags, the config and the ``state_dict``, possibly in
-float16. Checkpoints hold tensors and plain JSON-like data only. The config of a run trained
-since the record existed holds ``trained_on`` (the loop delay and finger of its data,
-:mod:`strawpush.models.trained_on`), and so does every slim export of it
-(:func:`read_trained_on`).
+float16. Checkpoints hold tensors and plain JSON-like data only. The config holds
+``trained_on`` (the loop delay and finger of the data, :mod:`strawpush.models.trained_on`), and
+so does every slim export; weights without it are refused (:func:`read_trained_on`).
+
+:func:`load_model` is the one door to weights at use: what a spec means (None: the shipped
+file), the network, where it came from and its record.
 
 Loading never runs code from the file: every ``torch.load`` here uses ``weights_only=True``, so a
 file that holds other Python objects (a crafted pickle) is refused with a
-:class:`~strawpush.core.errors.DatasetError` naming it, before anything in it runs. Every loader
-reads through :func:`read_checkpoint`, which also refuses weights or a config that are not
+:class:`~strawpush.core.errors.DatasetError` naming it, before anything in it runs. Every reader
+goes through :func:`read_checkpoint`, which also refuses weights or a config that are not
 finite numbers (NaN or inf in any tensor of the ``state_dict``, or any number of the config),
 naming the file and the first such tensor or key.
 """
@@ -27,7 +29,7 @@ import pickle
 import re
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import torch
 
@@ -35,15 +37,16 @@ from strawpush import __version__
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.core.files import plain, remove_temp
 from strawpush.models.tasks import get_task
-from strawpush.models.weights import weights_path
+from strawpush.models.weights import weights_label, weights_path
 
 __all__ = [
     "CHECKPOINT_FORMAT",
     "CHECKPOINT_VERSION",
+    "LoadedModel",
     "copy_parameters",
     "export_checkpoint",
     "full_checkpoint",
-    "load_checkpoint",
+    "load_model",
     "read_checkpoint",
     "read_trained_on",
     "save_atomic",
@@ -92,8 +95,9 @@ def _load_plain(path: Path) -> Any:
 def read_checkpoint(path: Path | str, expected_model: str | None = None) -> dict:
     """The raw checkpoint dict of ``path`` (a ``.pt`` file, or a run folder: its ``best.pt``).
 
-    DatasetError for a missing, unreadable, unsafe or foreign file; ConfigError for a
-    checkpoint of another model than ``expected_model``.
+    DatasetError for a missing, unreadable, unsafe or foreign file, or one without a
+    ``trained_on`` record (:func:`read_trained_on`); ConfigError for a checkpoint of another
+    model than ``expected_model``.
     """
     path = weights_path(expected_model or "clm", path)
     if not path.is_file():
@@ -117,6 +121,7 @@ def read_checkpoint(path: Path | str, expected_model: str | None = None) -> dict
     why = _not_finite(ck["state_dict"], ck["config"])
     if why:
         raise DatasetError(f"{path}: {why}; only finite weights and settings are loaded")
+    _record(ck, path)
     return ck
 
 
@@ -147,12 +152,24 @@ def _not_finite(state: Any, cfg: Any) -> str | None:
     return None
 
 
-def read_trained_on(weights: Path | str | None, model: str) -> dict | None:
-    """The ``trained_on`` record in the config of ``weights`` (a run folder or ``.pt``; None:
-    the shipped ``model`` weights; :mod:`strawpush.models.trained_on`), or None when they have
-    none (trained before it was recorded)."""
-    rec = read_checkpoint(weights_path(model, weights), model)["config"].get("trained_on")
-    return rec if isinstance(rec, dict) else None
+def read_trained_on(kind: str, spec: Path | str | None) -> dict:
+    """The ``trained_on`` record of weights ``spec`` (:func:`~strawpush.models.weights.
+    weights_path`: None the shipped ``kind`` weights; :mod:`strawpush.models.trained_on`),
+    read without building the model. Weights without one (made before strawpush recorded the
+    loop delay and finger of the training data) are refused: a DatasetError saying how to
+    make new ones."""
+    return read_checkpoint(weights_path(kind, spec), kind)["config"]["trained_on"]
+
+
+def _record(ck: dict, path: Path) -> None:
+    rec = ck["config"].get("trained_on") if isinstance(ck["config"], dict) else None
+    if not isinstance(rec, dict):
+        raise DatasetError(
+            f"{path}: the weights do not record what they were trained under (the config's "
+            "'trained_on': the loop delay and finger of their data), so they were made before "
+            f"strawpush recorded it; train them again (strawpush train {ck['model']} --data ...) "
+            "on data made by this strawpush"
+        )
 
 
 def _misfit(state: dict, ref: dict) -> str | None:
@@ -185,15 +202,43 @@ def _build(task: Any, cfg: dict, path: Path | str) -> torch.nn.Module:
         raise DatasetError(f"{path}: its config {what}") from None
 
 
-def load_checkpoint(
-    path: Path | str, expected_model: str, device: str | torch.device = "cpu"
-) -> tuple[torch.nn.Module, dict]:
-    """(model in eval mode on ``device``, config) from a run folder (its ``best.pt``) or a
-    ``.pt`` file. Float16 weights (slim checkpoints) are cast to the model's dtype. The
-    config's sizes are checked before the model is built, and the weights' shapes against it
-    before they are loaded (DatasetError naming the file and the first misfit)."""
-    ck = read_checkpoint(path, expected_model)
-    task = get_task(expected_model)
+class LoadedModel(NamedTuple):
+    """What :func:`load_model` gives: the network in eval mode, where it came from (as a
+    message names it: a shipped file by its name, others by their path), its ``trained_on``
+    record (None only for a network given as an object) and its checkpoint's config."""
+
+    net: torch.nn.Module
+    source: str
+    trained_on: dict | None
+    config: dict
+
+
+def load_model(kind: str, spec: Any = None, device: str | torch.device = "cpu") -> LoadedModel:
+    """The one door to learned weights: the ``kind`` ("clm" | "tfm") model of ``spec``.
+
+    ``spec``: None (or "") the shipped weights, a run folder its ``best.pt``, a ``.pt`` file
+    (:func:`~strawpush.models.weights.weights_path`: the file a benchmark hashes is the file
+    read here), or a network of the kind's class, passed through (no record). Float16 weights
+    (slim checkpoints) are cast to the model's dtype. The config's sizes are checked before
+    the model is built, and the weights' shapes against it before they are loaded
+    (DatasetError naming the file and the first misfit); weights without a ``trained_on``
+    record are refused (:func:`read_trained_on`)."""
+    task = get_task(kind)
+    if isinstance(spec, torch.nn.Module):
+        if not isinstance(spec, task.model_type):
+            raise ConfigError(
+                f"a {kind} model must be a {task.model_type.__name__}, got {type(spec).__name__}",
+                param=kind,
+            )
+        return LoadedModel(spec.to(device).eval(), f"the given {kind.upper()}", None, {})
+    if spec is not None and not isinstance(spec, (str, Path)):
+        raise ConfigError(
+            f"{kind} weights must be a run folder, a .pt file, a {kind.upper()} or None, got "
+            f"{type(spec).__name__}",
+            param=kind,
+        )
+    path = weights_path(kind, spec)
+    ck = read_checkpoint(path, kind)
     cfg = dict(ck["config"])
     model = _build(task, cfg, path)
     ref = model.state_dict()
@@ -217,7 +262,7 @@ def load_checkpoint(
         raise DatasetError(
             f"{path}: weights do not fit the model its config describes: {first}"
         ) from e
-    return model.to(device).eval(), cfg
+    return LoadedModel(model.to(device).eval(), weights_label(path), cfg["trained_on"], cfg)
 
 
 def copy_parameters(model: torch.nn.Module, state_dict: dict, source: Path | str) -> None:

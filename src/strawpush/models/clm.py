@@ -25,15 +25,15 @@ from typing import Any
 
 import numpy as np
 import torch
-from torch import nn
+from torch import Tensor, nn
 
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.data.schema import IMAGE_SHAPE
-from strawpush.models.checkpoints import load_checkpoint
+from strawpush.models.checkpoints import load_model
 from strawpush.models.sizes import check_clm_sizes
-from strawpush.models.weights import weights_label, weights_path
+from strawpush.models.weights import weights_path
 
-__all__ = ["CLMNet", "CLMPredictor", "load_clm", "predict_mm"]
+__all__ = ["CLMNet", "CLMPredictor", "CLMmm", "load_clm", "predict_mm"]
 
 
 class CLMNet(nn.Module):
@@ -84,6 +84,17 @@ class CLMNet(nn.Module):
         return label * (self.x_tip_mm - self.x_base_mm) + self.x_base_mm
 
 
+class CLMmm(nn.Module):
+    """A CLM returning millimetres (the graph ContactEstimator runs)."""
+
+    def __init__(self, clm: CLMNet):
+        super().__init__()
+        self.clm = clm
+
+    def forward(self, x: Tensor) -> Tensor:
+        return self.clm.to_mm(self.clm(x))
+
+
 def predict_mm(model: CLMNet, images_minus_ref: torch.Tensor) -> torch.Tensor:
     """Locations [mm] of (N, 3, H, W) (or one (3, H, W)) difference images in [-1, 1]."""
     x = images_minus_ref
@@ -109,16 +120,12 @@ class CLMPredictor:
     """
 
     def __init__(self, run_or_ckpt: Path | str | None = None, device: str = "cpu"):
-        path = weights_path("clm", run_or_ckpt)
-        model, self.config = load_checkpoint(path, "clm", device=device)
-        if not isinstance(model, CLMNet):  # pragma: no cover - get_task("clm") builds CLMNet
-            raise DatasetError(f"{path}: not a CLM")
-        self.model: CLMNet = model
-        self.path = path
-        #: what the weights were trained under (:mod:`strawpush.models.trained_on`; None: not
-        #: recorded) and how messages name them
-        self.trained_on: dict | None = self.config.get("trained_on")
-        self.source = weights_label(path)
+        loaded = load_model("clm", run_or_ckpt, device=device)
+        self.model: CLMNet = loaded.net  # type: ignore[assignment]  # the clm task builds CLMNet
+        self.config = loaded.config
+        #: what the weights were trained under (:mod:`strawpush.models.trained_on`) and how
+        #: messages name them
+        self.trained_on, self.source = loaded.trained_on, loaded.source
         self.image_shape = tuple(self.model.image_shape)
 
     def _check(self, name: str, a: Any) -> np.ndarray:
@@ -161,7 +168,6 @@ def load_clm(spec: Any) -> tuple[Any, str]:
     if not path.exists():
         return None, f"no CLM at {path}"
     try:
-        model, _ = load_checkpoint(path, "clm")
+        return load_model("clm", path).net, str(path)
     except (ConfigError, DatasetError) as e:
         return None, f"CLM at {path} cannot be loaded ({e})"
-    return model, str(path)

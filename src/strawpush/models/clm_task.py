@@ -38,6 +38,7 @@ class CLMTask:
     """:class:`strawpush.models.tasks.TrainTask` for the CLM."""
 
     name = "clm"
+    model_type = CLMNet
 
     def default_config(self) -> dict:
         g = FingerGeometry()

@@ -16,7 +16,7 @@ import torch
 
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.core.files import check_out_file, make_dir, refuse_inside, write_json_atomic
-from strawpush.models.checkpoints import load_checkpoint
+from strawpush.models.checkpoints import load_model
 from strawpush.models.tasks import get_task
 from strawpush.models.train_runtime import device_of
 
@@ -47,7 +47,7 @@ def evaluate_run(
     check_out_file(json_out, "json")
     refuse_inside(json_out, *_run_files(run), param="json")
     refuse_inside(out_dir, *_run_files(run), param="out")
-    model, cfg = load_checkpoint(run, model_name)
+    model, _, _, cfg = load_model(model_name, run)
     task = get_task(model_name)
     dirs = [Path(d) for d in (data if data else cfg.get("data", []))]
     if not dirs:

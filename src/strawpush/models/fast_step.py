@@ -1,27 +1,31 @@
-"""One d-FPC inference step as one ONNX Runtime graph (the ``onnxruntime`` backend).
+"""The models at control time: the CLM and the d-FPC step as ONNX Runtime graphs.
 
-At each control step d-FPC encodes the new tactile frame, runs the TFM's ConvLSTM over the
-context window and the horizon, decodes the horizon frames its gains use and reads them - and
-the current frame - with the CLM. :class:`StepGraph` is that whole step as one traceable torch
-module, written the way :class:`~strawpush.models.tfm_predictor.TFMPredictor` and
-:class:`~strawpush.control.perception.ContactEstimator` compute it (cached gate parts per frame,
-zero-state first step, folded horizon kernel, sub-pixel decoder, pools before ReLUs), so it
-gives the same numbers (tested, ~1e-5 mm); :class:`OnnxDFPCStep` exports it once and runs it
-with ONNX Runtime on one thread. ONNX Runtime's CPU kernels (NCHWc convolutions, fused Gemm)
-and one call per step instead of ~200 PyTorch operator calls make the step faster than the
-PyTorch path (``strawpush latency`` times both; docs/models.md has measured figures).
+Each learned model runs one way in a controller: exported once to ONNX (in memory, at the
+controller's construction, ~1 s) and run by ONNX Runtime on one thread. ONNX Runtime's CPU
+kernels (NCHWc convolutions, fused Gemm) and one call per step instead of ~200 PyTorch operator
+calls make a d-FPC step ~1.5x faster than PyTorch on one core, the CLM ~2.4x (``strawpush
+latency``; docs/models.md has measured figures). PyTorch runs the models in training and
+evaluation (``strawpush train`` / ``evaluate``).
 
-The graph is specialised to the context length, the horizon and the decoded steps; models with
-more than one ConvLSTM cell or a context below 3 frames keep the PyTorch path.
+* :func:`onnx_session` - a module exported and loaded in ONNX Runtime (the CLM:
+  :class:`~strawpush.models.clm.CLMmm`, which
+  :class:`~strawpush.control.perception.ContactEstimator` runs);
+* :class:`StepGraph` - one d-FPC inference step as one traceable module: the new tactile frame
+  encoded, the TFM's ConvLSTM over the context window (cached gate parts per frame, a zero
+  state at the first step) and the horizon (the feedback folded into one kernel,
+  :meth:`~strawpush.models.tfm.TFM.folded_feedback`), the decoded horizon frames the gains
+  use (sub-pixel ``dec2``) and the CLM on them and on the current frame (pools before ReLUs);
+* :class:`OnnxDFPCStep` - keeps the context window (each frame's gate parts, encoded once by
+  the TFM as it arrives) and runs :class:`StepGraph` in ONNX Runtime.
 
-Needs ``onnxruntime`` and ``onnx`` (the exporter; both are dependencies of strawpush, imported
-only when an :class:`OnnxDFPCStep` is made); without them d-FPC's ``backend="auto"`` falls back
-to PyTorch.
+The step graph is specialised to the context length, the horizon and the decoded steps. It
+runs one-cell TFMs with a context of at least 3 frames (:func:`supports`); a TFM trained with
+more cells or a shorter context is refused by d-FPC with a ConfigError saying so (it still
+trains and evaluates in PyTorch).
 """
 
 from __future__ import annotations
 
-import importlib.util
 import io
 import warnings
 from collections.abc import Sequence
@@ -34,33 +38,23 @@ from torch import Tensor, nn
 
 from strawpush.core.errors import ConfigError
 from strawpush.models.clm import CLMNet
-from strawpush.models.tfm import POSE_DIM, TFM
-from strawpush.models.tfm_predictor import TFMPredictor, gate_rollout
+from strawpush.models.tfm import POSE_DIM, TFM, ConvLSTMCell
 
 __all__ = [
-    "INSTALL_HINT",
-    "CLMmm",
     "OnnxDFPCStep",
     "StepGraph",
+    "gate_rollout",
     "onnx_session",
-    "onnxruntime_available",
     "supports",
 ]
 
-INSTALL_HINT = "pip install onnxruntime onnx"
 
-
-def onnxruntime_available() -> bool:
-    """Whether ``onnxruntime`` and ``onnx`` can be imported (without importing them)."""
-    return all(importlib.util.find_spec(m) is not None for m in ("onnxruntime", "onnx"))
-
-
-def supports(predictor: TFMPredictor) -> str | None:
-    """None when the step graph can run this predictor's TFM, else why not."""
-    if not predictor._fast:
-        return "the TFM has more than one ConvLSTM cell"
-    if predictor.context < 3:
-        return f"the context is {predictor.context} frames (the graph needs >= 3)"
+def supports(tfm: TFM) -> str | None:
+    """None when the step graph can run ``tfm``, else why not."""
+    if len(tfm.cells) != 1:
+        return f"the TFM has {len(tfm.cells)} ConvLSTM cells (the step graph runs one)"
+    if tfm.context < 3:
+        return f"the TFM's context is {tfm.context} frames (the step graph needs >= 3)"
     return None
 
 
@@ -75,7 +69,7 @@ def onnx_session(
     """``module`` traced on ``example``, exported to ONNX in memory and loaded in an ONNX
     Runtime CPU session with ``threads`` intra-op threads (sequential, all graph optimisations).
     ``dynamic``: ONNX dynamic axes (e.g. a batch dimension)."""
-    import onnxruntime as ort  # optional backend: loaded only when a session is made
+    import onnxruntime as ort  # heavy: loaded only when a session is made
 
     if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
         raise ConfigError(f"threads must be an integer >= 1, got {threads!r}")
@@ -100,29 +94,69 @@ def onnx_session(
     return ort.InferenceSession(buf.getvalue(), so, providers=["CPUExecutionProvider"])
 
 
-class CLMmm(nn.Module):
-    """A CLM returning millimetres (the graph ContactEstimator runs)."""
-
-    def __init__(self, clm: CLMNet):
-        super().__init__()
-        self.clm = clm
-
-    def forward(self, x: Tensor) -> Tensor:
-        return self.clm.to_mm(self.clm(x))
+def gate_rollout(
+    model: TFM,
+    first: Tensor,
+    moving: Sequence[Tensor],
+    acts: Tensor,
+    wh: Tensor,
+    folded: Tensor,
+    bmap: Tensor,
+    pad: tuple[int, ...],
+) -> tuple[Tensor, Tensor]:
+    """A one-cell TFM's ConvLSTM over the context window and the horizon, batch 1, from each
+    context frame's part of the gate convolution (its latent through the ``x`` half of the
+    kernel, + bias): ``first`` (1, 4h, 16, 16) that of the window's first frame without its
+    change, ``moving`` those of frames 1..c-1 with theirs, ``acts`` the (c - 1 + H, 18) action
+    vectors, ``wh`` the kernel's ``h`` half, ``folded`` / ``bmap`` the horizon steps' folded
+    kernel and bias map (:meth:`TFM.folded_feedback`). The first step starts from the zero
+    state, so it needs no convolution. Returns the H horizon hidden states (H, h, 16, 16) and
+    gains (H,) - those of :meth:`TFM.horizon_states`."""
+    c = len(moving) + 1
+    h = acts.shape[0] - (c - 1)
+    cell = model.cells[0]
+    assert isinstance(cell, ConvLSTMCell)
+    n = cell.hidden
+    # the per-step fixed part of the gates: the frame's part (context) or the bias map of the
+    # folded feedback (horizon), + the action's; one split, not a slice per step
+    fixed = torch.cat([first, *moving, bmap.expand(h - 1, -1, -1, -1)])
+    if cell.vec is not None:
+        fixed = fixed + cell.vec(acts)[:, :, None, None]
+    steps = torch.split(fixed, 1, dim=0)
+    hs = []
+    hcur = ccur = fixed.new_zeros(1)
+    for t in range(c - 1 + h):
+        if t == 0:
+            gates = steps[0]
+        elif t < c:  # context steps, and the first horizon step (the last frame's latent)
+            gates = steps[t] + F.conv2d(hcur, wh, None, padding=pad)
+        else:  # horizon: the hidden state fed back, folded into one kernel
+            gates = steps[t] + F.conv2d(hcur, folded, None, padding=pad)
+        gi, gf, go, gg = torch.split(gates, n, dim=1)
+        i, o, g = torch.sigmoid(gi), torch.sigmoid(go), torch.tanh(gg)
+        ccur = i * g if t == 0 else torch.sigmoid(gf) * ccur + i * g
+        hcur = o * torch.tanh(ccur)
+        if t >= c - 1:
+            hs.append(hcur)
+    hst = torch.cat(hs, 0)
+    g0 = model.g0[torch.clamp(torch.arange(h), max=model.horizon - 1)]
+    gains = g0 + model.gain(torch.cat([hst.mean((2, 3)), acts[c - 1 :]], 1))[:, 0]
+    return hst, gains
 
 
 class StepGraph(nn.Module):
     """The d-FPC inference step; see the module docstring.
 
     forward(gx0, gxm, x_new, x_prev, x_base, poses, ref) -> (mm, gx_new) with, for context
-    ``c`` and horizon ``H``: ``gx0`` (1, 4h, 16, 16) the gate part of the window's first frame
-    without its change, ``gxm`` (c-2, 4h, 16, 16) those of frames 1..c-2 with their change,
-    ``x_new`` / ``x_prev`` / ``x_base`` (1, 3, 64, 64) the new frame, the one before it and
-    the one the decoder's change skip starts from (:meth:`TFM.skip_base`) in [0, 1], ``poses``
-    (c + H, 6) the window's measured poses and the H planned ones, ``ref`` (1, 3, 64, 64) the
-    untouched reference frame; ``mm`` (1 + len(read),) the CLM's locations on the new frame
-    and on the decoded horizon steps ``read``; ``gx_new`` (2, 4h, 16, 16) the new frame's gate
-    parts (with, without its change) for the next steps.
+    ``c`` and horizon ``H`` (``horizon``; default the TFM's): ``gx0`` (1, 4h, 16, 16) the
+    gate part of the window's first frame without its change, ``gxm`` (c-2, 4h, 16, 16)
+    those of frames 1..c-2 with their change, ``x_new`` / ``x_prev`` / ``x_base`` (1, 3, 64,
+    64) the new frame, the one before it and the one the decoder's change skip starts from
+    (:meth:`TFM.skip_base`) in [0, 1], ``poses`` (c + H, 6) the window's measured poses and
+    the H planned ones, ``ref`` (1, 3, 64, 64) the untouched reference frame; ``mm``
+    (1 + len(read),) the CLM's locations on the new frame and on the decoded horizon steps
+    ``read``; ``gx_new`` (2, 4h, 16, 16) the new frame's gate parts (with, without its
+    change) for the next steps.
     """
 
     wx: Tensor
@@ -133,34 +167,39 @@ class StepGraph(nn.Module):
     sub_w: Tensor
     sub_b: Tensor
 
-    def __init__(self, predictor: TFMPredictor, clm: CLMNet, read: Sequence[int]):
+    def __init__(self, tfm: TFM, clm: CLMNet, read: Sequence[int], horizon: int | None = None):
         super().__init__()
-        why = supports(predictor)
+        why = supports(tfm)
         if why:
             raise ConfigError(f"StepGraph: {why}")
-        self.tfm: TFM = predictor.model
-        self.clm: CLMNet = clm
-        self.context, self.horizon = predictor.context, predictor.horizon
+        self.tfm, self.clm = tfm, clm
+        self.context, self.horizon = tfm.context, int(horizon or tfm.horizon)
         self.read = [int(k) for k in read]
         if not self.read or any(not 0 <= k < self.horizon for k in self.read):
             raise ConfigError(
                 f"StepGraph: read must be horizon steps in 0..{self.horizon - 1}, got {read!r}"
             )
-        self.hid = predictor._hid
-        self.register_buffer("wx", predictor._wx.clone())
-        self.register_buffer("wh", predictor._wh.clone())
-        assert predictor._bias is not None
-        self.register_buffer("bias", predictor._bias.detach().clone())
-        self.register_buffer("folded", predictor._folded_w.contiguous().clone())
-        self.register_buffer("bmap", predictor._bmap.clone())
-        sub = predictor._subpixel
-        self.subpixel = sub is not None
-        if sub is not None:
-            self.register_buffer("sub_w", sub[0].clone())
-            self.register_buffer("sub_b", sub[1].clone())
-        self.pad: tuple[int, ...] = predictor._pad
+        cell = tfm.cells[0]
+        assert isinstance(cell, ConvLSTMCell)
+        self.hid = cell.hidden
+        self.pad: tuple[int, ...] = tuple(int(v) for v in cell.conv.padding)
+        e2 = tfm.feedback.out_channels
+        with torch.inference_mode():
+            w = cell.conv.weight
+            self.register_buffer("wx", w[:, :e2].contiguous().clone())
+            self.register_buffer("wh", w[:, e2:].contiguous().clone())
+            assert cell.conv.bias is not None
+            self.register_buffer("bias", cell.conv.bias.detach().clone())
+            folded, bmap = tfm.folded_feedback()
+            self.register_buffer("folded", folded.contiguous().clone())
+            self.register_buffer("bmap", bmap.clone())
+            self.subpixel = tfm.dec2.kernel_size == (3, 3)
+            if self.subpixel:
+                sub_w, sub_b = tfm.subpixel_dec2()
+                self.register_buffer("sub_w", sub_w.clone())
+                self.register_buffer("sub_b", sub_b.clone())
         #: the change skip's start (index into the window of c frames) and span
-        self.base_index, self.span = self.tfm.skip_base(self.context)
+        self.base_index, self.span = tfm.skip_base(self.context)
 
     def _encode(self, x: Tensor, prev: Tensor) -> Tensor:
         """:meth:`TFM.encode` with ``MaxPool2d`` nodes instead of its strided-view max (one
@@ -199,27 +238,29 @@ class StepGraph(nn.Module):
 
 
 class OnnxDFPCStep:
-    """Runs :class:`StepGraph` in ONNX Runtime and keeps ``predictor``'s frame cache as
-    :meth:`TFMPredictor.observe` would (so the two paths can be mixed and compared).
+    """d-FPC's TFM + CLM at control time: the context window and :class:`StepGraph` in ONNX
+    Runtime.
 
-    ``step(image, pose, plan)``: observe the new frame (uint8 (64, 64, 3), its measured pose)
-    and return the CLM's locations [mm] on it and on the predicted horizon steps ``read``
-    (numpy (1 + len(read),)). Needs :attr:`can_step` (``context - 1`` frames observed) and a
-    reference frame (:meth:`set_reference`).
+    :meth:`observe` adds a frame (uint8 (64, 64, 3), its measured pose) to the window while the
+    controller waits (its gate parts made by the TFM's encoder and gate convolution, once);
+    :meth:`step` observes the new frame in the graph and returns the CLM's locations [mm] on it
+    and on the predicted horizon steps ``read`` (numpy (1 + len(read),)). It needs
+    :attr:`can_step` (``context - 1`` frames observed) and a reference frame
+    (:meth:`set_reference`). ``tfm`` must be one :func:`supports` runs (else a ConfigError);
+    ``horizon``: the predicted frames (default the TFM's; it rolls out any number).
     """
 
     def __init__(
         self,
-        predictor: TFMPredictor,
+        tfm: TFM,
         clm: CLMNet,
         read: Sequence[int],
+        horizon: int | None = None,
         threads: int = 1,
     ):
-        if not onnxruntime_available():
-            raise ConfigError(f"the onnxruntime backend needs onnxruntime and onnx: {INSTALL_HINT}")
-        self.predictor = predictor
-        self.graph = StepGraph(predictor, clm, read).eval()
-        c, h = predictor.context, predictor.horizon
+        self.tfm = tfm.float().eval()
+        self.graph = StepGraph(self.tfm, clm, read, horizon).eval()
+        c, h = self.context, self.horizon = self.graph.context, self.graph.horizon
         nh = 4 * self.graph.hid
         ex = (
             torch.zeros(1, nh, 16, 16),
@@ -227,7 +268,7 @@ class OnnxDFPCStep:
             torch.zeros(1, 3, 64, 64),
             torch.zeros(1, 3, 64, 64),
             torch.zeros(1, 3, 64, 64),
-            predictor.model.pose_mean.expand(c + h, POSE_DIM).clone(),
+            self.tfm.pose_mean.expand(c + h, POSE_DIM).clone(),
             torch.zeros(1, 3, 64, 64),
         )
         self.session = onnx_session(
@@ -238,11 +279,28 @@ class OnnxDFPCStep:
             threads=threads,
         )
         self.read = list(self.graph.read)
+        with torch.inference_mode():  # the folded kernel as einsum lays it out (not the
+            # graph's contiguous copy): PyTorch's convolution rounds by the layout
+            self._folded = self.tfm.folded_feedback()[0]
         self._ref: np.ndarray | None = None
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the observed frames (a new push)."""
+        # the last ``context`` frames (1, 3, 64, 64) in [0, 1], their poses (1, 6) and gate
+        # parts (wx * latent + bias: with the frame's change, without)
+        self._x: list[Tensor] = []
+        self._poses: list[np.ndarray] = []
+        self._gx: list[tuple[Tensor, Tensor]] = []
 
     @property
     def can_step(self) -> bool:
-        return len(self.predictor._x) >= self.predictor.context - 1
+        return len(self._x) >= self.context - 1
+
+    @property
+    def ready(self) -> bool:
+        """A whole context window observed (what :meth:`predict` needs)."""
+        return len(self._x) >= self.context
 
     def set_reference(self, reference: np.ndarray) -> None:
         ref = np.asarray(reference)
@@ -250,34 +308,93 @@ class OnnxDFPCStep:
             raise ConfigError(f"reference must be uint8 (64, 64, 3), got {ref.dtype} {ref.shape}")
         self._ref = np.ascontiguousarray(ref.transpose(2, 0, 1)[None], dtype=np.float32) / 255.0
 
+    def _frame(self, image: np.ndarray, pose: np.ndarray) -> tuple[Tensor, np.ndarray]:
+        """(frame (1, 3, 64, 64) in [0, 1], pose (1, 6) float32) or a ConfigError."""
+        img = np.asarray(image)
+        if img.shape != (64, 64, 3) or img.dtype != np.uint8:
+            raise ConfigError(
+                f"d-FPC: image must be uint8 (64, 64, 3), got {img.dtype} {img.shape}"
+            )
+        p = np.asarray(pose, dtype=np.float32)
+        if p.shape != (POSE_DIM,) or not np.all(np.isfinite(p)):
+            raise ConfigError(f"d-FPC: pose must be 6 finite numbers, got {pose!r}")
+        # CHW copy of the uint8 image, then float / 255 in place
+        x = torch.from_numpy(np.ascontiguousarray(img.transpose(2, 0, 1))).float().div_(255.0)
+        return x[None], p[None]
+
+    def _push(self, x: Tensor, pose: np.ndarray, gx: tuple[Tensor, Tensor]) -> None:
+        self._x.append(x)
+        self._poses.append(pose)
+        self._gx.append(gx)
+        if len(self._x) > self.context:
+            del self._x[0], self._poses[0], self._gx[0]
+
+    def observe(self, image: np.ndarray, pose: np.ndarray) -> None:
+        """Add a frame to the window without a step."""
+        x, p = self._frame(image, pose)
+        m, g = self.tfm, self.graph
+        with torch.inference_mode():
+            if self._x:  # [moving, still] in one batch
+                lat = m.encode(torch.cat([x, x]), torch.cat([self._x[-1], x]))
+            else:
+                lat = m.encode(x, x)
+            gx = F.conv2d(lat, g.wx, g.bias, padding=g.pad)
+        self._push(x, p, (gx[:1], gx[-1:]))
+
+    def _plan(self, plan: np.ndarray) -> np.ndarray:
+        q = np.asarray(plan, dtype=np.float32)
+        if q.shape != (self.horizon, POSE_DIM) or not np.all(np.isfinite(q)):
+            raise ConfigError(
+                f"OnnxDFPCStep: planned poses must be finite ({self.horizon}, 6), got {q.shape}"
+            )
+        return q
+
+    def predict(self, plan: np.ndarray) -> Tensor:
+        """The horizon frames ``read`` (len(read), 3, 64, 64) in [0, 1] after the window's last
+        frame, for the planned poses ``plan`` (H, 6): the graph's TFM part run eagerly in
+        PyTorch (d-FPC's one step a push whose frame was observed without a step, the step
+        that fixes its reference location)."""
+        if not self.ready:
+            raise ConfigError(
+                f"OnnxDFPCStep: {len(self._x)} frames observed, {self.context} needed"
+            )
+        m, g, c = self.tfm, self.graph, self.context
+        with torch.inference_mode():
+            poses = torch.from_numpy(np.concatenate([*self._poses, self._plan(plan)]))
+            acts = m.action(poses[:-1], poses[1:])  # (c - 1 + H, 18): step t's p_t, p_t+1
+            moving = [gx[0] for gx in self._gx[1:c]]
+            hs, gs = gate_rollout(
+                m, self._gx[0][1], moving, acts, g.wh, self._folded, g.bmap, g.pad
+            )
+            hs, gs = hs[None][:, g.read], gs[None][:, g.read]
+            sub = (g.sub_w, g.sub_b) if g.subpixel else None
+            out = m.decode(hs, gs, self._x[-1], self._x[g.base_index], sub, g.span)
+        return out[0]
+
     def step(self, image: np.ndarray, pose: np.ndarray, plan: np.ndarray) -> np.ndarray:
-        p = self.predictor
+        """Observe ``image`` at ``pose`` and read it and the horizon frames of the planned
+        poses ``plan`` (H, 6)."""
         if self._ref is None:
             raise ConfigError("OnnxDFPCStep: set_reference() first")
+        c = self.context
         if not self.can_step:
             raise ConfigError(
-                f"OnnxDFPCStep: {len(p._x)} frames observed, {p.context - 1} needed before a step"
+                f"OnnxDFPCStep: {len(self._x)} frames observed, {c - 1} needed before a step"
             )
-        x, pz = p._check_frame(image, pose)
-        q = np.asarray(plan, dtype=np.float32)
-        if q.shape != (p.horizon, POSE_DIM) or not np.all(np.isfinite(q)):
-            raise ConfigError(
-                f"OnnxDFPCStep: planned poses must be finite ({p.horizon}, 6), got {q.shape}"
-            )
-        c = p.context
-        gx = p._gx[-(c - 1) :]
-        poses = np.concatenate([np.concatenate([t.numpy() for t in p._poses[-(c - 1) :]]), pz, q])
+        x, pz = self._frame(image, pose)
+        q = self._plan(plan)
+        gx = self._gx[-(c - 1) :]
         feeds = {
             "gx0": gx[0][1].numpy(),
             "gxm": np.concatenate([g[0].numpy() for g in gx[1:]]),
             "x_new": x.numpy(),
-            "x_prev": p._x[-1].numpy(),
+            "x_prev": self._x[-1].numpy(),
             # the window's frame base_index (the new frame is its last, c - 1)
-            "x_base": p._x[self.graph.base_index - (c - 1)].numpy(),
-            "poses": poses,
+            "x_base": self._x[self.graph.base_index - (c - 1)].numpy(),
+            "poses": np.concatenate([*self._poses[-(c - 1) :], pz, q]),
             "ref": self._ref,
         }
         mm, gx_new = self.session.run(None, feeds)
         g = torch.from_numpy(gx_new)
-        p._push(x, torch.from_numpy(pz), None, (g[:1], g[1:]))
+        self._push(x, pz, (g[:1], g[1:]))
         return mm.astype(float)

@@ -6,6 +6,7 @@ the TFM's :class:`strawpush.models.tfm_task.TFMTask`; :func:`get_task` imports t
 
     class TrainTask(Protocol):
         name: str                                   # "clm" | "tfm": the checkpoint's model tag
+        model_type: type[torch.nn.Module]           # the class build_model makes
         def default_config(self) -> dict            # every hyper-parameter, JSON-able
         def build_model(self, cfg: dict) -> torch.nn.Module
         def datasets(self, data: list[Path], cfg: dict) -> tuple[Dataset, Dataset]  # train, val
@@ -30,7 +31,7 @@ Contract:
   collate stacks them); the trainer moves every tensor of a batch to the device. It may add
   *derived* entries to ``cfg`` (e.g. normalisation statistics of the training split) that
   ``build_model`` or ``evaluate`` need later: they are saved in ``config.json`` and in the
-  checkpoints (so :func:`~strawpush.models.checkpoints.load_checkpoint` sees them) and are not
+  checkpoints (so :func:`~strawpush.models.checkpoints.load_model` sees them) and are not
   compared on resume. It is called before the model is built; it is not called when a resumed
   run has nothing left to do.
 * ``loss()`` is called in train mode (with gradients) and in eval mode under ``no_grad`` for
@@ -68,6 +69,7 @@ class TrainTask(Protocol):
     """What a model provides to the trainer; see the module docstring for the contract."""
 
     name: str
+    model_type: type
 
     def default_config(self) -> dict: ...
 

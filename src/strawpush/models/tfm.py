@@ -46,7 +46,7 @@ poses ``0..k`` only (causal).
 
 :func:`strawpush.models.tfm_rollout.rollout` predicts with it;
 :class:`strawpush.models.tfm_task.TFMTask` trains it (``strawpush train tfm``/``evaluate tfm``);
-:class:`strawpush.models.tfm_predictor.TFMPredictor` runs it in a controller.
+:class:`strawpush.models.fast_step.OnnxDFPCStep` runs it in a controller.
 """
 
 from __future__ import annotations
@@ -254,7 +254,8 @@ class TFM(nn.Module):
         (B, H, 18): the hidden states (B, H, hid, 16, 16) and gains (B, H) of the H steps."""
         hs, gs = [], []
         inp = latent
-        folded = self._folded() if len(self.cells) == 1 and not torch.is_grad_enabled() else None
+        fold = len(self.cells) == 1 and not torch.is_grad_enabled()
+        folded = self.folded_feedback() if fold else None
         for k in range(actions.shape[1]):
             a = actions[:, k]
             if k > 0 and folded is not None:
@@ -269,7 +270,7 @@ class TFM(nn.Module):
                 inp = self.feedback(h)
         return torch.stack(hs, 1), torch.stack(gs, 1)
 
-    def _folded(self) -> tuple[Tensor, Tensor]:
+    def folded_feedback(self) -> tuple[Tensor, Tensor]:
         """For one cell: a horizon step's gates ``conv([feedback(h), h])`` are one conv of
         ``h`` (the 1x1 feedback folded into the 3x3 kernel) plus a fixed map (the feedback's
         bias through the zero-padded conv): (weight (4hid, hid, k, k), bias map). Same

@@ -96,6 +96,7 @@ class TFMTask:
     """:class:`strawpush.models.tasks.TrainTask` for the TFM."""
 
     name = "tfm"
+    model_type = TFM
 
     def __init__(self) -> None:
         self._calls = 0

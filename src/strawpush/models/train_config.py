@@ -126,9 +126,8 @@ def make_config(
 def config_diff(old: dict, new: dict, ignore: frozenset = RESUMABLE_KEYS) -> list[str]:
     """Differences in the keys of ``new`` (a fresh config); keys only ``old`` has were added by
     the task's ``datasets()`` (derived values such as normalisation statistics) and are not
-    compared, nor is a ``trained_on`` record that ``old`` lacks (a run begun before the record
-    existed: it resumes and gets one)."""
-    keys = sorted(set(new) - ignore - ({"trained_on"} - set(old)))
+    compared."""
+    keys = sorted(set(new) - ignore)
     return [
         f"{k}: {json.dumps(old.get(k))} -> {json.dumps(new.get(k))}"
         for k in keys
