@@ -17,8 +17,8 @@ What is compared, per model:
   compared. A different membrane, dot pattern or renderer makes other images of the same
   contact.
 
-Nothing is compared (no warning) when it is not known: weights without a record (trained
-before it existed: the shipped weights of the time), a record without a loop (a CLM on
+Nothing is compared (no warning) when it is not known: a model given as an object (no
+record; weights files without one are refused when loaded), a record without a loop (a CLM on
 calibration sets) or of the real loop (its delays are not modelled), a loop that is not
 simulated (``ControlContext.loop``: the real robot, a replay) or a finger the push does not
 name (``ControlContext.finger`` None: the real sensor, a replay, ``record`` on the sim rig).
@@ -64,8 +64,8 @@ class TrainedModel(NamedTuple):
 
 
 def trained_model(role: str, model: Any) -> TrainedModel:
-    """The :class:`TrainedModel` of a loaded model (a ``TFMPredictor``, a ``ContactEstimator``:
-    their ``source`` and ``trained_on``; anything else, a test double, has no record)."""
+    """The :class:`TrainedModel` of a loaded model (a ``ContactEstimator``: its ``source`` and
+    ``trained_on``; anything else has no record)."""
     source = str(getattr(model, "source", f"the given {role}"))
     rec = getattr(model, "trained_on", None)
     return TrainedModel(role, source, rec if isinstance(rec, dict) else None)

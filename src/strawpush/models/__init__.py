@@ -2,8 +2,8 @@
 
 The networks (:mod:`~strawpush.models.clm`, :mod:`~strawpush.models.tfm`), their training
 tasks (``clm_task``, ``tfm_task``), the one trainer (:mod:`~strawpush.models.train`), the
-checkpoint format (:mod:`~strawpush.models.checkpoints`), the online TFM predictor
-(:mod:`~strawpush.models.tfm_predictor`), the ONNX Runtime step
+checkpoint format and the one weights door ``load_model``
+(:mod:`~strawpush.models.checkpoints`), the models at control time in ONNX Runtime
 (:mod:`~strawpush.models.fast_step`) and the shipped weights (:mod:`~strawpush.models.weights`).
 
 This is the torch layer: its modules import torch when they are imported. The package itself

@@ -29,8 +29,9 @@ Over the folders: the delay of the folders that have a loop (push sets) and the 
 of them when they agree; otherwise ``delay`` / ``finger`` None, ``delay_profile`` ``"mixed"``
 and the condition named in ``mixed`` (each folder's own values stay in ``folders``).
 
-Weights trained before the record existed (the shipped ones at the time) have none:
-:func:`~strawpush.models.checkpoints.read_trained_on` gives None - unknown, not a mismatch.
+Every checkpoint reader refuses weights without the record
+(:func:`~strawpush.models.checkpoints.read_trained_on`): they were made before it existed and
+are trained again on data made by this strawpush.
 """
 
 from __future__ import annotations

@@ -3,8 +3,9 @@
 ``weights/clm_default.pt`` (the CLM) and ``weights/tfm_default.pt`` (the TFM) are slim
 checkpoints (:func:`strawpush.models.checkpoints.export_checkpoint`); the ``.json`` beside each
 holds the commands that made it, its config and its figures (docs/models.md).
-:func:`weights_path` is what every loader, the benchmark's hash and the training-condition check
-read: None means the shipped file, a run folder its ``best.pt``, a file itself. This module loads
+:func:`weights_path` is what the one loader (:func:`strawpush.models.checkpoints.load_model`),
+the benchmark's hash and the training-condition check read: None means the shipped file, a run
+folder its ``best.pt``, a file itself. This module loads
 nothing heavy, so front ends can name the files without importing torch.
 """
 
