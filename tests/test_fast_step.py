@@ -11,7 +11,7 @@ from strawpush.core.errors import ConfigError
 from strawpush.models.clm import CLMNet, predict_mm
 from strawpush.models.fast_step import OnnxDFPCStep
 from strawpush.models.tfm import TFM
-from strawpush.models.tfm_rollout import rollout
+from strawpush.models.tfm_eval import rollout
 from strawpush.task.push import PushTask, TaskOptions
 
 TINY = {"enc_channels": (4, 8), "hidden": (8,), "dec_channels": (8, 4)}

@@ -11,8 +11,7 @@ import torch
 from strawpush.cli import main
 from strawpush.control.perception import ContactEstimator
 from strawpush.models.checkpoints import load_model
-from strawpush.models.image_metrics import copy_last, ssim
-from strawpush.models.tfm_rollout import rollout
+from strawpush.models.tfm_eval import copy_last, rollout, ssim
 from strawpush.models.weights import DEFAULT_TFM_WEIGHTS
 
 

@@ -14,9 +14,12 @@ torch = pytest.importorskip("torch")
 
 from strawpush.models import train  # noqa: E402
 from strawpush.models.checkpoints import load_model  # noqa: E402
-from strawpush.models.image_metrics import copy_last, ssim  # noqa: E402
 from strawpush.models.tfm import EXTRAPOLATION_INIT, TFM  # noqa: E402
-from strawpush.models.tfm_rollout import rollout  # noqa: E402
+from strawpush.models.tfm_eval import (  # noqa: E402
+    copy_last,
+    rollout,
+    ssim,
+)
 from strawpush.models.tfm_task import TFMTask  # noqa: E402
 from synthetic_data import make_push  # noqa: E402  (tests/ is on sys.path under pytest)
 

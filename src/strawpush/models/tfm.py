@@ -44,7 +44,7 @@ Step ``t`` of a rollout takes the poses ``p_t``, ``p_t+1`` of the sequence ``[pa
 (measured), planned_poses]``; a prediction at horizon step ``k`` therefore depends on planned
 poses ``0..k`` only (causal).
 
-:func:`strawpush.models.tfm_rollout.rollout` predicts with it;
+:func:`strawpush.models.tfm_eval.rollout` predicts with it;
 :class:`strawpush.models.tfm_task.TFMTask` trains it (``strawpush train tfm``/``evaluate tfm``);
 :class:`strawpush.models.fast_step.OnnxDFPCStep` runs it in a controller.
 """
@@ -119,7 +119,7 @@ class ConvLSTMCell(nn.Module):
 
 
 class TFM(nn.Module):
-    """The network; see the module docstring. Use :func:`~strawpush.models.tfm_rollout.rollout` for
+    """The network; see the module docstring. Use :func:`~strawpush.models.tfm_eval.rollout` for
     predictions."""
 
     pose_mean: Tensor

@@ -1,5 +1,8 @@
-"""The TFM evaluation on the test split: per-step L1 and SSIM against copy-last, the CLM's
-reading of predicted frames, the text table and the PNG strip."""
+"""The TFM evaluation on the test split: predictions from a batch of windows (:func:`rollout`,
+with its input checks), per-step L1 and SSIM (:func:`ssim`) against the copy-last-frame
+baseline (:func:`copy_last`), the CLM's reading of predicted frames, the text table and the
+PNG strip. A controller feeding one frame at a time runs the TFM as
+:class:`~strawpush.models.fast_step.OnnxDFPCStep` instead (the same frames, cheaper per step)."""
 
 from __future__ import annotations
 
@@ -15,17 +18,19 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from strawpush.core.errors import DatasetError
+from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.models.clm import load_clm, predict_mm
-from strawpush.models.image_metrics import copy_last, ssim
-from strawpush.models.tfm import TFM
+from strawpush.models.tfm import IMAGE_CHW, POSE_DIM, TFM
 from strawpush.models.tfm_data import tfm_dataset
-from strawpush.models.tfm_rollout import rollout
 
 __all__ = [
     "METRICS",
+    "check_rollout_inputs",
     "clm_mm",
+    "copy_last",
     "evaluate",
+    "rollout",
+    "ssim",
     "table",
     "write_strip",
 ]
@@ -38,6 +43,126 @@ METRICS = (
     "ssim_model_8bit",
     "ssim_copy_last",
 )
+
+
+def check_rollout_inputs(past_images: Tensor, past_poses: Tensor, planned_poses: Tensor) -> None:
+    for name, t in (
+        ("past_images", past_images),
+        ("past_poses", past_poses),
+        ("planned_poses", planned_poses),
+    ):
+        if not isinstance(t, torch.Tensor):
+            raise ConfigError(f"rollout: {name} must be a torch.Tensor, got {type(t).__name__}")
+        if not t.is_floating_point():
+            raise ConfigError(f"rollout: {name} must be a floating-point tensor, got {t.dtype}")
+    if past_images.ndim != 5 or tuple(past_images.shape[2:]) != IMAGE_CHW:
+        raise ConfigError(
+            f"rollout: past_images must be (B, C, 3, 64, 64), got {tuple(past_images.shape)}"
+        )
+    b, c = past_images.shape[:2]
+    if b < 1 or c < 1:
+        raise ConfigError(f"rollout: need a batch and a context of >= 1 frame, got {b}, {c}")
+    if tuple(past_poses.shape) != (b, c, POSE_DIM):
+        raise ConfigError(
+            f"rollout: past_poses must be (B, C, 6) = {(b, c, POSE_DIM)}, got "
+            f"{tuple(past_poses.shape)}"
+        )
+    if planned_poses.ndim != 3 or planned_poses.shape[0] != b or planned_poses.shape[2] != 6:
+        raise ConfigError(
+            f"rollout: planned_poses must be (B, H, 6) with B = {b}, got "
+            f"{tuple(planned_poses.shape)}"
+        )
+    if planned_poses.shape[1] < 1:
+        raise ConfigError("rollout: the horizon (planned_poses.shape[1]) must be >= 1, got 0")
+    for name, t in (
+        ("past_images", past_images),
+        ("past_poses", past_poses),
+        ("planned_poses", planned_poses),
+    ):
+        if not torch.isfinite(t).all():
+            raise ConfigError(f"rollout: {name} holds NaN or infinite values")
+
+
+def rollout(
+    model: TFM,
+    past_images: Tensor,
+    past_poses: Tensor,
+    planned_poses: Tensor,
+    check: bool = True,
+    quantize: bool = False,
+) -> Tensor:
+    """Predict the next H frames (B, H, 3, 64, 64) in [0, 1].
+
+    past_images: (B, C, 3, 64, 64) float in [0, 1] (BGR as stored); past_poses: (B, C, 6)
+    measured poses at those frames; planned_poses: (B, H, 6) poses planned for the next H frames
+    [m, rad]. The ConvLSTM is warmed up on the C context frames, then fed its own predictions.
+    C and H may differ from the lengths the model was trained with. Runs without gradients
+    (``torch.inference_mode``) and in eval mode; ``check=False`` skips the input checks
+    (ConfigError on a wrong shape, NaN, an empty horizon) for benchmarking. ``quantize``:
+    each predicted frame is rounded to 1/255 (the sensor's 8-bit levels) before it is fed back.
+    """
+    if check:
+        check_rollout_inputs(past_images, past_poses, planned_poses)
+    was = model.training
+    model.eval()
+    try:
+        with torch.inference_mode():
+            return model(past_images, past_poses, planned_poses, quantize=quantize)
+    finally:
+        model.train(was)
+
+
+def copy_last(past_images: Tensor, horizon: int) -> Tensor:
+    """The copy-last-frame baseline: the last context frame repeated H times."""
+    return past_images[:, -1:].expand(-1, horizon, -1, -1, -1)
+
+
+def _gaussian_1d(size: int, sigma: float, like: Tensor) -> Tensor:
+    x = torch.arange(size, dtype=like.dtype, device=like.device) - (size - 1) / 2
+    g = torch.exp(-(x**2) / (2 * sigma**2))
+    return g / g.sum()
+
+
+def ssim(
+    x: Tensor, y: Tensor, data_range: float = 1.0, window: int = 11, sigma: float = 1.5
+) -> Tensor:
+    """Structural similarity (Wang et al. 2004) per image: x, y (..., C, H, W) -> (...).
+
+    Gaussian window (11, sigma 1.5; separable, applied as two banded matrix products), K1 = 0.01,
+    K2 = 0.03, per channel, averaged over the valid (unpadded) positions and the channels;
+    float32 unless the input is float64. 1 for identical images.
+    """
+    if x.shape != y.shape or x.ndim < 3:
+        raise ConfigError(
+            f"ssim: x and y must have the same (..., C, H, W) shape, got "
+            f"{tuple(x.shape)} and {tuple(y.shape)}"
+        )
+    lead, (c, h, w) = x.shape[:-3], x.shape[-3:]
+    if h < window or w < window:
+        raise ConfigError(f"ssim: images of {h}x{w} are smaller than the {window}-px window")
+    dt = torch.float64 if x.dtype == torch.float64 else torch.float32
+    x = x.reshape(-1, h, w).to(dt)
+    y = y.reshape(-1, h, w).to(dt)
+    g = _gaussian_1d(window, sigma, x)
+
+    def band(n: int) -> Tensor:  # (n - window + 1, n): valid 1-D correlation as a matrix
+        m = torch.zeros(n - window + 1, n, dtype=dt, device=x.device)
+        for i in range(n - window + 1):
+            m[i, i : i + window] = g
+        return m
+
+    bv, bh = band(h), band(w).T
+
+    def blur(t: Tensor) -> Tensor:
+        return bv @ t @ bh
+
+    mx, my = blur(x), blur(y)
+    sxx = blur(x * x) - mx * mx
+    syy = blur(y * y) - my * my
+    sxy = blur(x * y) - mx * my
+    c1, c2 = (0.01 * data_range) ** 2, (0.03 * data_range) ** 2
+    s = ((2 * mx * my + c1) * (2 * sxy + c2)) / ((mx * mx + my * my + c1) * (sxx + syy + c2))
+    return s.reshape(-1, c, s.shape[-2], s.shape[-1]).mean(dim=(1, 2, 3)).float().reshape(lead)
 
 
 def clm_mm(clm: Any, diff: Tensor) -> Tensor:

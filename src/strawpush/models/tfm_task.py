@@ -13,11 +13,10 @@ from torch import Tensor
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.data.store import Dataset
 from strawpush.models.clm import load_clm
-from strawpush.models.image_metrics import copy_last
 from strawpush.models.sizes import check_tfm_sizes
 from strawpush.models.tfm import ACTION_DIM, TFM
 from strawpush.models.tfm_data import InMemoryWindows, pose_statistics, tfm_dataset
-from strawpush.models.tfm_eval import evaluate, table
+from strawpush.models.tfm_eval import copy_last, evaluate, table
 
 __all__ = ["DEFAULT_CONFIG", "TFMTask", "build_model", "skip_frames_of"]
 
