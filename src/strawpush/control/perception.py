@@ -11,11 +11,14 @@ we wrote (docs/models.md).
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar, cast
 
 import numpy as np
 
 from strawpush.core.errors import ConfigError
+
+if TYPE_CHECKING:  # pragma: no cover - the models load torch
+    from strawpush.models.clm import CLMNet
 
 __all__ = ["ContactEstimator"]
 
@@ -36,7 +39,7 @@ class ContactEstimator:
         import torch  # heavy: importing the controllers must not load torch
 
         from strawpush.models.checkpoints import load_model  # loads torch
-        from strawpush.models.clm import CLMmm  # loads torch
+        from strawpush.models.clm import CLMmm, CLMNet  # loads torch
         from strawpush.models.fast_step import onnx_session  # loads torch and onnx
 
         if not contact_grey > 0 or int(contact_pixels) < 1:
@@ -48,7 +51,7 @@ class ContactEstimator:
         #: where the CLM came from and what it was trained under (``trained_on``,
         #: :mod:`strawpush.models.trained_on`; None for a CLMNet given)
         self.source, self.trained_on = loaded.source, loaded.trained_on
-        self.net = loaded.net.float().eval()
+        self.net: CLMNet = cast(CLMNet, loaded.net).float().eval()
         self.contact_grey = float(contact_grey)
         self.contact_pixels = int(contact_pixels)
         h, w, c = self.net.image_shape
@@ -61,7 +64,8 @@ class ContactEstimator:
 
     @property
     def image_shape(self) -> tuple[int, int, int]:
-        return tuple(self.net.image_shape)  # type: ignore[return-value]
+        h, w, c = self.net.image_shape
+        return (h, w, c)
 
     def set_reference(self, reference: np.ndarray) -> None:
         ref = np.asarray(reference)
