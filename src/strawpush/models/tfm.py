@@ -44,9 +44,9 @@ Step ``t`` of a rollout takes the poses ``p_t``, ``p_t+1`` of the sequence ``[pa
 (measured), planned_poses]``; a prediction at horizon step ``k`` therefore depends on planned
 poses ``0..k`` only (causal).
 
-:func:`strawpush.models.tfm_rollout.rollout` predicts with it;
+:func:`strawpush.models.tfm_eval.rollout` predicts with it;
 :class:`strawpush.models.tfm_task.TFMTask` trains it (``strawpush train tfm``/``evaluate tfm``);
-:class:`strawpush.models.tfm_predictor.TFMPredictor` runs it in a controller.
+:class:`strawpush.models.fast_step.OnnxDFPCStep` runs it in a controller.
 """
 
 from __future__ import annotations
@@ -119,7 +119,7 @@ class ConvLSTMCell(nn.Module):
 
 
 class TFM(nn.Module):
-    """The network; see the module docstring. Use :func:`~strawpush.models.tfm_rollout.rollout` for
+    """The network; see the module docstring. Use :func:`~strawpush.models.tfm_eval.rollout` for
     predictions."""
 
     pose_mean: Tensor
@@ -254,7 +254,8 @@ class TFM(nn.Module):
         (B, H, 18): the hidden states (B, H, hid, 16, 16) and gains (B, H) of the H steps."""
         hs, gs = [], []
         inp = latent
-        folded = self._folded() if len(self.cells) == 1 and not torch.is_grad_enabled() else None
+        fold = len(self.cells) == 1 and not torch.is_grad_enabled()
+        folded = self.folded_feedback() if fold else None
         for k in range(actions.shape[1]):
             a = actions[:, k]
             if k > 0 and folded is not None:
@@ -269,7 +270,7 @@ class TFM(nn.Module):
                 inp = self.feedback(h)
         return torch.stack(hs, 1), torch.stack(gs, 1)
 
-    def _folded(self) -> tuple[Tensor, Tensor]:
+    def folded_feedback(self) -> tuple[Tensor, Tensor]:
         """For one cell: a horizon step's gates ``conv([feedback(h), h])`` are one conv of
         ``h`` (the 1x1 feedback folded into the 3x3 kernel) plus a fixed map (the feedback's
         bias through the zero-padded conv): (weight (4hid, hid, k, k), bias map). Same
