@@ -213,18 +213,20 @@ def _metavar(tp: Any) -> str:
 
 def add_config_flags(
     p: argparse.ArgumentParser | argparse._ArgumentGroup,
-    cls: type[Config],
+    config: type[Config] | Config,
     names: Iterable[str] | None = None,
     *,
     prefix: str = "",
 ) -> None:
-    """One ``--name`` flag per field of ``cls`` (``names``: only those, in that order): the
-    field name with ``-`` for ``_`` after ``prefix``; true/false fields get ``--x`` / ``--no-x``,
-    the others take a :func:`~strawpush.core.config.parse_value` value (a number, a JSON list,
-    a word). The help is the field's ``doc``, allowed values and default
-    (:meth:`Config.field_help`): the default is declared once, on the field; a flag not given
-    leaves it
-    (:func:`config_from_args`), and the config checks the value."""
+    """One ``--name`` flag per field of ``config``, a Config class or an instance whose values
+    are the command's defaults (``names``: only those fields, in that order): the field name
+    with ``-`` for ``_`` after ``prefix``; true/false fields get ``--x`` / ``--no-x``, the
+    others take a :func:`~strawpush.core.config.parse_value` value (a number, a JSON list, a
+    word). The help is the field's ``doc``, allowed values and default
+    (:meth:`Config.field_help`): the default is declared once, on the field (or the instance);
+    a flag not given leaves it (:func:`config_from_args`), and the config checks the value."""
+    cls = config if isinstance(config, type) else type(config)
+    base = None if isinstance(config, type) else config
     hints = typing.get_type_hints(cls)
     for name in names or cls.field_names():
         flag = f"--{prefix}{name.replace('_', '-')}"
@@ -233,7 +235,7 @@ def add_config_flags(
             # for the field's errors (their param is the field's name, Config.__post_init__)
             "dest": _dest(cls, prefix, name),
             "default": argparse.SUPPRESS,
-            "help": cls.field_help(name),
+            "help": cls.field_help(name, base),
         }
         if hints[name] is bool:
             kw["action"] = argparse.BooleanOptionalAction

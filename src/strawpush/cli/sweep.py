@@ -9,19 +9,26 @@ from strawpush.bench.experiments import BenchConfig
 from strawpush.bench.report import METRICS
 from strawpush.bench.sweep import run_sweep, sweep_points
 from strawpush.cli.common import (
+    add_config_flags,
     add_parallel_arguments,
     argument_type,
     backend_of,
-    check_seed,
-    positive_int,
+    config_from_args,
 )
 from strawpush.cli.common import tables as table_list
 from strawpush.cli.common import zones as zone_list
 from strawpush.control.registry import controller_entry
 from strawpush.core.delays import delay_from
 from strawpush.core.errors import ConfigError
+from strawpush.sim.camera import camera_from
 
 __all__ = ["register", "run"]
+
+#: what ``--objective`` may rank by: a benchmark metric (the mean of its ground truth, gt_*)
+OBJECTIVES = (*(k for k, _, _ in METRICS), "compute_ms_median")
+#: a sweep's trials: 2 per case from seed 100, never the benchmark's own (5 from seed 0), so a
+#: tuned setting is reported on trials it was not tuned on
+SWEEP_TRIALS = BenchConfig(controllers={}, trials=2, seed=100)
 
 
 def controller_entry_name(name: str) -> str:
@@ -37,23 +44,55 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="the controller to tune: pd, dfpc, or any registered name or module:Class of "
         "your own (its settings CTRL.KEY, if it has any, and scene.KEY)",
     )
-    p.add_argument("--out", type=Path, default=Path("out/sweep"))
-    p.add_argument("--grid", dest="grids", action="append", default=[], metavar="NAME=v1,v2,...")
+    p.add_argument("--out", type=Path, default=Path("out/sweep"), help="output folder")
     p.add_argument(
-        "--random", dest="n_random", type=int, default=0, metavar="N", help="N random points"
+        "--grid",
+        dest="grids",
+        action="append",
+        default=[],
+        metavar="NAME=v1,v2,...",
+        help="a grid axis: CTRL.KEY or scene.KEY and its values (repeat for more axes; the "
+        "points are every combination)",
     )
     p.add_argument(
-        "--range", dest="ranges", action="append", default=[], metavar="NAME=lo:hi[:log]"
+        "--random",
+        dest="n_random",
+        type=int,
+        default=0,
+        metavar="N",
+        help="N random points drawn from the --range axes instead of a grid",
     )
-    p.add_argument("--fix", dest="fixed", action="append", default=[], metavar="NAME=JSON")
-    p.add_argument("--couple", action="append", default=[], metavar="NAME=OTHER*FACTOR")
-    p.add_argument("--tables", type=table_list, default=["I"])
-    p.add_argument("--zones", type=zone_list, default=[1, 2, 3])
-    p.add_argument("--trials", type=positive_int, default=2)
     p.add_argument(
-        "--seed", type=int, default=100, help="trial seed (default 100: not the benchmark's seed 0)"
+        "--range",
+        dest="ranges",
+        action="append",
+        default=[],
+        metavar="NAME=lo:hi[:log]",
+        help="a random-search axis: uniform in [lo, hi], or log-uniform with :log",
     )
-    p.add_argument("--objective", default="max_displacement_mm")
+    p.add_argument(
+        "--fix",
+        dest="fixed",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="a setting held at VALUE at every point",
+    )
+    p.add_argument(
+        "--couple",
+        action="append",
+        default=[],
+        metavar="NAME=OTHER*FACTOR",
+        help="a setting tied to another at every point, e.g. pd.kd=pd.kp*0.125",
+    )
+    p.add_argument("--tables", type=table_list, default=["I"], help="e.g. I,II")
+    p.add_argument("--zones", type=zone_list, default=[1, 2, 3], help="contact zones, e.g. 1,3")
+    p.add_argument(
+        "--objective",
+        default="max_displacement_mm",
+        metavar="METRIC",
+        help=f"what ranks the points (lower is better): {', '.join(OBJECTIVES)}",
+    )
     p.add_argument(
         "--delay",
         default=None,
@@ -61,40 +100,30 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="loop delay of every trial, as for bench (default: ideal)",
     )
     p.add_argument(
-        "--variant",
+        "--camera",
         default=None,
-        metavar="NAME|KEY=VALUE,...",
-        help="scene variant of every trial, as for bench (default: nominal)",
+        metavar="PROFILE[,KEY=VALUE,...]",
+        help="the tactile camera of every trial, as for bench (default: ideal)",
     )
-    p.add_argument("--clm", default=None)
-    p.add_argument("--tfm", default=None)
+    add_config_flags(p, SWEEP_TRIALS, ["trials", "seed", "variant", "clm", "tfm"])
     add_parallel_arguments(p, "trials")
-    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(handler=run)
 
 
-#: what ``--objective`` may rank by: a benchmark metric (the mean of its ground truth, gt_*)
-OBJECTIVES = (*(k for k, _, _ in METRICS), "compute_ms_median")
-
-
 def run(args: argparse.Namespace) -> int:
-    check_seed(args.seed)
     if args.objective not in OBJECTIVES:
         raise ConfigError(
             f"objective must be one of {', '.join(OBJECTIVES)}, got {args.objective!r}",
             param="objective",
         )
-    pts = sweep_points(
-        args.grids, args.ranges, args.n_random, args.fixed, args.couple, seed=args.seed
-    )
-    base = BenchConfig(
+    base = config_from_args(BenchConfig, args, SWEEP_TRIALS).replace(
         controllers={args.controller: {}},
-        trials=args.trials,
-        seed=args.seed,
-        clm=args.clm,
-        tfm=args.tfm,
         delay=delay_from(args.delay),
-        variant=args.variant,
+        camera=camera_from(args.camera),
+    )
+    pts = sweep_points(
+        args.grids, args.ranges, args.n_random, args.fixed, args.couple, seed=base.seed
     )
     backend, address = backend_of(args)
     run_sweep(

@@ -107,10 +107,16 @@ class Config:
         return cls(**data)
 
     @classmethod
-    def field_help(cls, name: str) -> str:
-        """The field's doc, allowed values and default as one line (a flag's ``--help``)."""
+    def field_help(cls, name: str, base: Config | None = None) -> str:
+        """The field's doc, allowed values and default (``base``'s value, if given) as one
+        line (a flag's ``--help``)."""
         f = next(f for f in dataclasses.fields(cls) if f.name == name)  # type: ignore[arg-type]
-        default = f.default_factory() if f.default is dataclasses.MISSING else f.default  # type: ignore[misc,operator]
+        if base is not None:
+            default = getattr(base, name)
+        elif f.default is dataclasses.MISSING:
+            default = f.default_factory()  # type: ignore[misc,operator]
+        else:
+            default = f.default
         if isinstance(default, Config):
             default = default.to_dict()
         elif default is None:
