@@ -1,11 +1,12 @@
 """Contact sheet of the marker flow: tactile image, difference and dot displacements as arrows.
 
 For the open-loop linear pushes of zones 1, 2 and 3, two fingers side by side: the ``shear``
-membrane (``TaskOptions(membrane_model="shear")``, its own friction 0.3) seen through the ``dense``
-dot pattern (``TactileStyle()``), and the ``pins`` membrane seen through the ``pins`` pattern (the
-old finger, ``TactileStyle.pins()``). Three frames per push (the same instants for both fingers):
-loading (the first frame over 0.15 N), the frame of largest shear of the shear membrane, and the
-push's last frame (the stem has slipped and the shear relaxed). Each frame has three panels:
+membrane (``TaskOptions(finger={"membrane": "shear"})``, its own friction 0.3) seen through the
+``dense`` dot pattern (``TactileStyle()``), and the ``pins`` membrane seen through the ``pins``
+pattern (the old finger, ``TactileStyle.pins()``). Three frames per push (the same instants for
+both fingers): loading (the first frame over 0.15 N), the frame of largest shear of the shear
+membrane, and the push's last frame (the stem has slipped and the shear relaxed). Each frame has
+three panels:
 
 * the tactile image (analytic backend);
 * |image - reference| x 4;
@@ -44,7 +45,7 @@ STAGES = ("loading", "largest shear", "end of push")
 
 def push(zone: int, membrane: str) -> dict[str, np.ndarray]:
     """Per frame of an open-loop linear push: pin displacements, force, contact location, time."""
-    task = PushTask(TaskOptions(zone=zone, membrane_model=membrane))
+    task = PushTask(TaskOptions(zone=zone, finger={"membrane": membrane}))
     out: dict[str, list] = {"disp": [], "force": [], "loc": [], "t": []}
     while task.k < task.trajectory.n_steps:
         res = task.step(0.0)

@@ -14,7 +14,7 @@ default, ``dense`` one. Printed:
   with contact force > 0.1 N;
 * the zone-1 / zone-2 ratio of the largest fraction of pixels changed by more than 10 grey
   levels in a frame, for both patterns (analytic backend), with the ``pins`` membrane and with
-  the ``shear`` membrane (``TaskOptions(membrane_model="shear")``, its own friction 0.3).
+  the ``shear`` membrane (``TaskOptions(finger={"membrane": "shear"})``, its own friction 0.3).
 
 A contact sheet (both backends side by side over the zone-3 push) is written to ``--sheet``.
 
@@ -40,7 +40,7 @@ from strawpush.task.push import PushTask, TaskOptions
 def push_travels(zone: int, membrane: str = "pins") -> tuple[np.ndarray, np.ndarray]:
     """(pin displacements (frames, 70, 3), contact force per frame) of an open-loop linear
     push with the ``membrane`` model."""
-    task = PushTask(TaskOptions(zone=zone, membrane_model=membrane))
+    task = PushTask(TaskOptions(zone=zone, finger={"membrane": membrane}))
     disp, force = [], []
     while task.k < task.trajectory.n_steps:
         res = task.step(0.0)

@@ -130,7 +130,7 @@ def test_cluster_push_has_no_deep_interpenetration(zone, trajectory, membrane, f
             scene="cluster",
             zone=zone,
             trajectory=trajectory,
-            membrane_model=membrane,
+            finger={"membrane": membrane},
             membrane_friction=friction,
         )
     )
@@ -149,7 +149,7 @@ def test_cluster_push_has_no_deep_interpenetration(zone, trajectory, membrane, f
 def test_plant_contacts_with_the_finger_keep_the_fingers_parameters(membrane):
     """The contacts MuJoCo makes in a cluster push: finger <-> plant take the finger geom's
     solref, solimp, friction and condim exactly; plant <-> plant the plants' own."""
-    task = PushTask(TaskOptions(scene="cluster", zone=3, membrane_model=membrane))
+    task = PushTask(TaskOptions(scene="cluster", zone=3, finger={"membrane": membrane}))
     m, d = task.physics.model, task.physics.data
     plant = task.physics._plant_of_geom
     seen = {"finger": 0, "plant": 0}

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from strawpush.control import ControlContext, ControlObservation, run_push, run_task
+from strawpush.control import ControlContext, ControlObservation, run_push
 from strawpush.control.dfpc import DFPCConfig, DFPCController
 from strawpush.control.open_loop import OpenLoop
 from strawpush.control.pd import PDConfig, PDController
@@ -24,15 +24,7 @@ def _gt(log):
 
 def _run(ctrl, **opts):
     t = PushTask(TaskOptions(**opts))
-    log = run_push(
-        t.robot,
-        t.sensor,
-        t.trajectory,
-        ctrl,
-        t.pivot_finger,
-        t.scene_config.facing,
-        truth=t.physics.contact_state,
-    )
+    log = run_push(t.setup, ctrl)
     return t, log
 
 
@@ -117,7 +109,7 @@ def test_dfpc_with_copy_last_predictions_is_pd_with_summed_gains(estimator):
     de_i vanish, so a_res = -(sum kp_i) e: PD with kp = sum kp_i (and kd = 0), step by step on
     the frames of a recorded push."""
     t = PushTask(TaskOptions(zone=2, duration=1.0, distance=0.03))
-    log = run_push(t.robot, t.sensor, t.trajectory, OpenLoop(), t.pivot_finger, keep_images=True)
+    log = run_push(t.setup, OpenLoop(), keep_images=True)
     d = DFPCController(
         DFPCConfig(kp=[1.0] * 10, kd=[0.5] * 10), tfm=_ShiftPredictor(), clm=estimator
     )
@@ -226,5 +218,5 @@ def test_run_push_takes_only_a_real_finite_rate_from_a_controller(out, why):
 
     task = PushTask(TaskOptions(duration=0.5))
     with pytest.raises(ControllerError, match=f"controller 'At3' at step 3 {re.escape(why)}"):
-        run_task(task, At3())
+        run_push(task.setup, At3())
     assert task.physics.time == pytest.approx(3 * 3 / 180)  # 3 frames were sent, no 4th

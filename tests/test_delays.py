@@ -53,17 +53,7 @@ class Recorder(Controller):
 
 def _run(ctrl, delay=None, **opts):
     t = PushTask(TaskOptions(**{**SHORT, **opts}))
-    log = run_push(
-        t.robot,
-        t.sensor,
-        t.trajectory,
-        ctrl,
-        t.pivot_finger,
-        t.scene_config.facing,
-        truth=t.physics.contact_state,
-        keep_images=True,
-        delay=delay,
-    )
+    log = run_push(t.setup, ctrl, keep_images=True, delay=delay)
     return t, log
 
 

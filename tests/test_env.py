@@ -395,7 +395,7 @@ def test_the_env_stepped_by_hand_is_run_push_bit_for_bit(delay):
     same rates give the same images, poses and ground truth, bit for bit, with or without the
     lab loop's delays (sensing latency and jitter, compute delay, actuation lag)."""
     from strawpush.control.base import Controller
-    from strawpush.control.runner import run_task
+    from strawpush.control.runner import run_push
     from strawpush.task.push import PushTask
 
     opts = {**SHORT, "zone": 2, "seed": 11, "contact_offset": 0.0004}
@@ -405,7 +405,7 @@ def test_the_env_stepped_by_hand_is_run_push_bit_for_bit(delay):
         def act(self, obs):
             return float(rates[obs.k])
 
-    log = run_task(PushTask(TaskOptions(**opts)), Rates(), keep_images=True, delay=delay)
+    log = run_push(PushTask(TaskOptions(**opts)).setup, Rates(), keep_images=True, delay=delay)
     env = _make()
     obs, info = env.reset(seed=0, options={**opts, "delay": delay})
     images, poses, where = [obs["tactile"]], [obs["ee_pose"]], [info["stem_location_mm"]]

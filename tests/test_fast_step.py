@@ -100,7 +100,7 @@ def test_onnx_step_refusals():
 def test_dfpc_acts_the_same_on_both_backends():
     """The shipped models on a recorded push: the same wrist rates from torch and ONNX Runtime."""
     t = PushTask(TaskOptions(zone=3, duration=1.0, distance=0.03))
-    log = run_push(t.robot, t.sensor, t.trajectory, OpenLoop(), t.pivot_finger, keep_images=True)
+    log = run_push(t.setup, OpenLoop(), keep_images=True)
     ctrls = {b: DFPCController(DFPCConfig(backend=b)) for b in ("torch", "onnxruntime")}
     for b, c in ctrls.items():
         assert c.backend == b and c.estimator.backend == b

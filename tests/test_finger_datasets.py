@@ -1,7 +1,7 @@
 """The finger of a dataset: ``--membrane``, ``--dots``, ``--renderer`` of ``generate push|clm``
-(and ``record``) and ``TaskOptions(membrane_model=..., tactile_style=..., tactile_renderer=...)``:
-the new finger (shear + dense) by default, recorded always, effective, checked; a dataset made
-before the finger was recorded is the old finger's (pins + pins) and resumes only on it."""
+(and ``record``) and ``TaskOptions(finger=Finger(...))``: the new finger (shear + dense) by
+default, recorded always, effective, checked; a dataset made before the finger was recorded
+is the old finger's (pins + pins) and resumes only on it."""
 
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.data.store import Dataset
 from strawpush.scene.config import MembraneConfig
 from strawpush.sim.tactile import TactileRenderer, TactileStyle
-from strawpush.task.finger import FINGER_DEFAULTS, recorded_finger
+from strawpush.task.finger import Finger
 from strawpush.task.push import PushTask, TaskOptions
 
 OLD = ["--membrane", "pins", "--dots", "pins"]
@@ -80,19 +80,19 @@ def clm_sets(tmp_path_factory):
 
 
 def test_the_defaults_are_the_new_finger():
-    assert FINGER_DEFAULTS == NEW_FINGER
+    assert Finger().to_dict() == NEW_FINGER
     opts = TaskOptions()
-    assert opts.finger() == NEW_FINGER and opts.scene_config().membrane == MembraneConfig()
+    assert opts.finger == Finger() and opts.scene_config().membrane == MembraneConfig()
     assert MembraneConfig().model == "shear" and MembraneConfig().friction == 0.3
     for cfg in (GeneratorConfig(), ClmConfig()):
-        assert cfg.finger() == NEW_FINGER
+        assert cfg.finger == Finger()
     assert CalibrationRig().membrane_model == "shear"
 
 
 def test_a_default_push_set_is_on_the_new_finger_and_records_it(push_sets):
     old, new = push_sets
     cfg = _config(new)
-    assert {k: cfg[k] for k in NEW_FINGER} == NEW_FINGER == recorded_finger(cfg)
+    assert {k: cfg[k] for k in NEW_FINGER} == NEW_FINGER == Finger.recorded(cfg).to_dict()
     (a_new, m_new), (a_old, _) = _items(new)[0], _items(old)[0]
     assert m_new["finger"] == NEW_FINGER
     assert m_new["options"]["membrane_model"] == "shear"
@@ -114,9 +114,11 @@ def test_the_old_finger_is_recorded_explicitly_too(push_sets, clm_sets):
 
 def test_a_record_without_the_finger_is_refused_saying_regenerate():
     with pytest.raises(DatasetError, match=r"dots, renderer missing.*regenerate"):
-        recorded_finger({"membrane": "pins", "seed": 3}, "old.json")
+        Finger.recorded({"membrane": "pins", "seed": 3}, "old.json")
+    with pytest.raises(DatasetError, match=r"old.json: finger.dots must be one of"):
+        Finger.recorded({**OLD_FINGER, "dots": "zebra"}, "old.json")
     old = {k: v for k, v in ClmConfig().to_json().items() if k not in OLD_FINGER}
-    with pytest.raises(TypeError):
+    with pytest.raises(ConfigError, match=r"unknown key\(s\) clm.bogus"):
         ClmConfig.from_json({**old, "bogus": 1})
     assert ClmConfig.from_json(ClmConfig().to_json()) == ClmConfig()
 
@@ -175,7 +177,7 @@ def test_a_sim_recording_records_its_finger_and_one_without_it_is_refused(tmp_pa
 
     assert rec(tmp_path / "new") == 0 and rec(tmp_path / "old", *OLD) == 0
     cfg = _config(tmp_path / "new")
-    assert recorded_finger(cfg) == NEW_FINGER and set(NEW_FINGER) <= set(cfg)
+    assert Finger.recorded(cfg).to_dict() == NEW_FINGER and set(NEW_FINGER) <= set(cfg)
     ((a_new, meta),), ((a_old, _),) = _items(tmp_path / "new"), _items(tmp_path / "old")
     assert meta["finger"] == NEW_FINGER and meta["options"]["tactile_style"] == "dense"
     assert not np.array_equal(a_new["tactile"][0], a_old["tactile"][0])
@@ -210,21 +212,27 @@ def test_task_options_build_the_chosen_sensor():
     assert isinstance(task.sensor.renderer, TactileRenderer)
     assert task.sensor.renderer.style == TactileStyle()
     assert task.sensor.renderer.n_dots == 144 and task.physics.membrane_model == "shear"
-    old = PushTask(TaskOptions(tactile_style="pins", membrane_model="pins"))
+    old = PushTask(TaskOptions(finger=Finger(dots="pins", membrane="pins")))
     assert old.sensor.renderer.style == TactileStyle.pins() and old.physics.membrane_model == "pins"
     assert not np.array_equal(old.sensor.reference(), task.sensor.reference())
-    for key in ("tactile_style", "tactile_renderer"):
-        with pytest.raises(ConfigError, match=f"{key} must be one of") as e:
-            TaskOptions.from_dict({key: "zebra"})
+    for key in ("dots", "renderer"):
+        with pytest.raises(ConfigError, match=rf"finger\.{key} must be one of") as e:
+            TaskOptions.from_dict({"finger": {key: "zebra"}})
         assert e.value.param == key
+    # the keys given are over the base's finger
+    base = TaskOptions(finger=Finger(membrane="pins"))
+    assert TaskOptions.from_dict({"finger": {"dots": "pins"}}, base).finger == Finger(
+        "pins", "pins"
+    )
 
 
-def test_bench_takes_the_image_options_as_scene_settings():
-    assert BenchConfig(scene={"tactile_style": "dense"}).scene == {"tactile_style": "dense"}
-    cfg = bench_config(["open_loop"], parse_settings(["scene.tactile_style=dense"]))
-    assert cfg.scene == {"tactile_style": "dense"} and cfg.controllers == {"open_loop": {}}
-    with pytest.raises(ConfigError, match="tactile_renderer must be one of analytic, offscreen"):
-        BenchConfig(scene={"tactile_renderer": "zebra"})
+def test_bench_takes_the_finger_as_a_scene_setting():
+    dense = {"finger": {"dots": "dense"}}
+    assert BenchConfig(scene=dense).scene == dense
+    cfg = bench_config(["open_loop"], parse_settings(['scene.finger={"dots": "dense"}']))
+    assert cfg.scene == dense and cfg.controllers == {"open_loop": {}}
+    with pytest.raises(ConfigError, match=r"finger\.renderer must be one of analytic, offscreen"):
+        BenchConfig(scene={"finger": {"renderer": "zebra"}})
 
 
 def test_a_bench_folder_records_its_finger_and_refuses_another(tmp_path):
@@ -234,7 +242,7 @@ def test_a_bench_folder_records_its_finger_and_refuses_another(tmp_path):
     from strawpush.bench.run import _config_id, run_bench
 
     kw = {"tables": ["I"], "zones": [3], "progress": False, "quiet": True, "plots": False}
-    pins = {"membrane_model": "pins", "tactile_style": "pins"}
+    pins = {"finger": {"membrane": "pins", "dots": "pins"}}
     old = BenchConfig(controllers={"open_loop": {}}, trials=1, scene=pins)
     new = BenchConfig(controllers={"open_loop": {}}, trials=1)
     res = run_bench(tmp_path / "old", old, **kw)
@@ -252,7 +260,7 @@ def test_a_bench_folder_records_its_finger_and_refuses_another(tmp_path):
 
 
 def test_noisy_episode_keeps_the_chosen_dots():
-    cfg = GeneratorConfig(seed=1, dots="pins", noise_std=2.0, randomize_scene=False)
+    cfg = GeneratorConfig(seed=1, finger=Finger(dots="pins"), noise_std=2.0, randomize_scene=False)
     arrays, attrs = make_episode(cfg, 0)
     assert attrs["finger"] == {**NEW_FINGER, "dots": "pins"}
     assert arrays["tactile"].shape[1:] == (64, 64, 3)
@@ -267,7 +275,11 @@ def test_the_shell_rig_keeps_the_70_markers():
 
 def test_offscreen_renderer_makes_a_clm_set(tmp_path):
     cfg = ClmConfig(
-        locations=2, spacing_mm=10.0, faces_deg=(0.0,), penetrations_mm=(2.0,), renderer="offscreen"
+        locations=2,
+        spacing_mm=10.0,
+        faces_deg=(0.0,),
+        penetrations_mm=(2.0,),
+        finger=Finger(renderer="offscreen"),
     )
     try:
         s = G.generate(cfg, tmp_path / "gl", progress_bar=False)

@@ -29,6 +29,7 @@ from strawpush.robots.franka import (
     SafetyFilter,
     SafetyStopError,
 )
+from strawpush.task.loop import PushSetup
 
 #: Tests that are not about timing get a lenient watchdog: this machine is shared, and a loop
 #: descheduled for 35 ms would (rightly) trip the default one.
@@ -348,7 +349,9 @@ def test_a_controller_exception_stops_the_robot_within_one_period(fake):
     ctrl = Raising(8)
     with pytest.raises(RuntimeError, match="controller bug"), FrankaRobot(RELAXED) as robot:
         robot.attach_sensor(cam)
-        run_push(robot, cam.__enter__(), traj, ctrl, np.zeros(3), period_s=DT)
+        run_push(
+            PushSetup(robot, cam.__enter__(), traj, np.zeros(3), loop="real", period_s=DT), ctrl
+        )
     log = fake.robots[0].log
     vel = [e for e in log if e[0] == "velocity"]
     assert len(vel) == 8
@@ -367,7 +370,7 @@ def test_without_cleanup_the_watchdog_still_stops_a_crashed_loop(fake):
     try:
         ctrl = Raising(5)
         with pytest.raises(RuntimeError, match="controller bug"):
-            run_push(robot, cam, traj, ctrl, np.zeros(3), period_s=SLOW_DT)
+            run_push(PushSetup(robot, cam, traj, np.zeros(3), loop="real", period_s=SLOW_DT), ctrl)
         time.sleep(0.3)  # nobody calls stop(): the loop just died
         last = [e for e in fake.robots[0].log if e[0] == "velocity"][-1]
         stop = next(e for e in fake.robots[0].log if e[0] == "stop")

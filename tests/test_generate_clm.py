@@ -15,10 +15,10 @@ from strawpush.core.errors import ConfigError, DatasetError, PhysicsError
 from strawpush.data.schema import CLM_KEYS
 from strawpush.data.store import Dataset
 from strawpush.sim.tactile import TactileRenderer
-from strawpush.task.finger import finger_style
+from strawpush.task.finger import Finger
 
 #: the default finger's image (the dense dots; the rig's default membrane is the shell)
-DEFAULT_STYLE = finger_style()
+DEFAULT_STYLE = Finger().style()
 
 # 3 locations x 2 faces x 2 penetrations = 12 samples in 3 shards of 4
 SMALL = [

@@ -10,6 +10,7 @@ slide, the wrist's way back, the time step) holds for it. The full figures:
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from dataclasses import dataclass, replace
 
@@ -48,7 +49,10 @@ def _task(timestep: float | None = None, **kw) -> PushTask:
         task.robot = SimRobot(task.physics)
         task.sensor = SimTactileSensor(task.physics)
         task.robot.connect()
-        task.sensor.connect()  # step() makes its loop from these on first use
+        task.sensor.connect()  # step() makes its loop from the setup on first use
+        task.setup = dataclasses.replace(
+            task.setup, robot=task.robot, sensor=task.sensor, truth=task.physics.contact_state
+        )
     return task
 
 
@@ -254,7 +258,7 @@ def test_the_loop_images_show_the_shear_membranes_whole_marker_field():
     img = sensor.renderer.render(field)
     np.testing.assert_array_equal(sensor.read().image, img)
     assert np.abs(img.astype(int) - sensor.renderer.render(ph.pin_travel())).max() > 10
-    pins = PushTask(TaskOptions(zone=2, membrane_model="pins"))  # the pin lattice
+    pins = PushTask(TaskOptions(zone=2, finger={"membrane": "pins"}))  # the pin lattice
     for _ in range(70):
         pins.step(0.0)
     np.testing.assert_array_equal(

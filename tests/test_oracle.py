@@ -79,9 +79,7 @@ def test_the_oracle_holds_the_stem_and_times_its_rollout():
         t = PushTask(TaskOptions(**OPTS))
         if hasattr(ctrl, "attach"):
             ctrl.attach(SimHandle.from_task(t))
-        log = run_push(
-            t.robot, t.sensor, t.trajectory, ctrl, t.pivot_finger, truth=t.physics.contact_state
-        )
+        log = run_push(t.setup, ctrl)
         s = np.array([c.location_mm if c.in_contact else np.nan for c in log.truth])
         return np.nanmax(s) - np.nanmin(s), log
 
@@ -99,7 +97,7 @@ def test_oracle_frames_reads_rendered_true_frames_with_the_clm():
     t = PushTask(TaskOptions(**OPTS))
     ctrl = make_controller("oracle_frames")
     ctrl.attach(SimHandle.from_task(t))
-    log = run_push(t.robot, t.sensor, t.trajectory, ctrl, t.pivot_finger)
+    log = run_push(t.setup, ctrl)
     assert np.abs(log.rate).max() > 0.05
     assert np.isfinite(ctrl.last_prediction_mm[:5]).all()  # the default gains' t+1 .. t+5
 
@@ -152,7 +150,7 @@ def test_dfpc_reads_shifted_frames_and_refuses_a_delay_longer_than_its_horizon()
 
 def test_dfpc_with_a_delay_shifts_what_it_asks_the_tfm_and_ideal_changes_nothing():
     t = PushTask(TaskOptions(zone=2, duration=1.0, distance=0.03))
-    log = run_push(t.robot, t.sensor, t.trajectory, OpenLoop(), t.pivot_finger, keep_images=True)
+    log = run_push(t.setup, OpenLoop(), keep_images=True)
     cfg = DFPCConfig(kp=[1.0] * 4 + [0.0] * 6, kd=[0.5] * 4 + [0.0] * 6, backend="torch")
 
     def rates(delay):

@@ -90,7 +90,7 @@ def test_contact_force_grows_with_push():
 
 def test_wrist_yaw_about_contact_line_moves_contact_back():
     # the pin lattice's figures (the shell's, later and slower: tests/test_membrane.py)
-    pins = TaskOptions(zone=3, membrane_model="pins")
+    pins = TaskOptions(zone=3, finger={"membrane": "pins"})
     base = _push(pins)["loc"]
     end = base[np.isfinite(base)][-1]
     back = _push(pins, hold_rate=+0.5, hold_frames=75)["after"]

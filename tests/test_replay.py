@@ -15,6 +15,7 @@ from strawpush.data.store import Dataset
 from strawpush.robots import ReplayConfig, Robot, TactileSensor
 from strawpush.robots.base import DeviceNotConnectedError
 from strawpush.robots.replay import ReplayEndError, ReplayEpisode, ReplayRobot, ReplaySensor
+from strawpush.task.loop import PushSetup
 
 
 @pytest.fixture(scope="module")
@@ -78,7 +79,8 @@ def test_open_loop_replay_resends_the_logged_commands(dataset):
     assert traj.n_steps == len(arrays["timestamp"]) - 1 and traj.fps == 60.0
     rec = Recorder()
     with robot, sensor:
-        log = run_push(robot, sensor, traj, rec, np.zeros(3), truth=ep.labels, keep_images=True)
+        setup = PushSetup(robot, sensor, traj, np.zeros(3), truth=ep.labels, loop="replay")
+        log = run_push(setup, rec, keep_images=True)
     logged = arrays["twist"][1:]
     assert np.abs(logged[:, 5]).max() > 0.01  # the log has a residual rotation in it
     np.testing.assert_allclose(np.array(robot.commands), logged, atol=1e-12)
@@ -112,7 +114,10 @@ def test_replay_runs_any_controller_in_lockstep(dataset):
 
     robot, sensor = ReplayRobot(ep), ReplaySensor(ep)
     with robot, sensor:
-        log = run_push(robot, sensor, ep.trajectory(), Turn(), np.array([0.037, 0.01, 0.0]))
+        setup = PushSetup(
+            robot, sensor, ep.trajectory(), np.array([0.037, 0.01, 0.0]), loop="replay"
+        )
+        log = run_push(setup, Turn())
     diff = np.array(robot.commands) - arrays["twist"][1:]
     assert np.abs(diff[:, 5]).max() > 0.2  # its own rotation on top of the logged commands
     np.testing.assert_array_equal(log.ee_pose, arrays["ee_pose"])

@@ -357,20 +357,20 @@ def test_task_options_select_the_membrane_model():
     # the default: the shear membrane with its own friction (the realistic finger)
     assert TaskOptions().scene_config().membrane == MembraneConfig() == SHEAR_MEMBRANE
     assert MembraneConfig().model == "shear" == SceneConfig().membrane.model
-    opts = TaskOptions.from_dict({"membrane_model": "shear", "membrane_stiffness": 80.0})
+    opts = TaskOptions.from_dict({"finger": {"membrane": "shear"}, "membrane_stiffness": 80.0})
     cfg = opts.scene_config()
     # the shell's own friction (0.3) unless the options set one; the pins keep theirs (0.12)
     assert cfg.membrane == MembraneConfig(model="shear", stiffness=80.0, friction=0.3)
     assert cfg.membrane == MembraneConfig.of_model("shear", stiffness=80.0)
-    opts = TaskOptions.from_dict({"membrane_model": "shear", "membrane_friction": 0.12})
+    opts = TaskOptions.from_dict({"finger": {"membrane": "shear"}, "membrane_friction": 0.12})
     assert opts.scene_config().membrane.friction == 0.12
     assert MembraneConfig.of_model("shear") == MembraneConfig()
-    pins = TaskOptions(membrane_model="pins").scene_config().membrane
+    pins = TaskOptions(finger={"membrane": "pins"}).scene_config().membrane
     assert MembraneConfig.of_model("pins") == MembraneConfig(model="pins") == pins
     assert pins.friction == 0.12 and MembraneConfig(model="pins", friction=0.2).friction == 0.2
     m = build_model(cfg)
     m.body(SHELL_BODY)
     joints = _names(m, mujoco.mjtObj.mjOBJ_JOINT, m.njnt)
     assert not any(j.startswith(C.PIN_PREFIX + "_") for j in joints)
-    with pytest.raises(ConfigError, match=r"membrane\.model"):
-        TaskOptions(membrane_model="gel")
+    with pytest.raises(ConfigError, match=r"finger\.membrane must be one of pins, shear"):
+        TaskOptions(finger={"membrane": "gel"})

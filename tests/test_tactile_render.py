@@ -51,7 +51,7 @@ def _push(zone: int, membrane: str = "pins") -> tuple[np.ndarray, np.ndarray]:
     push."""
     from strawpush.task.push import PushTask, TaskOptions  # the task layer: test-only use
 
-    task = PushTask(TaskOptions(zone=zone, membrane_model=membrane))
+    task = PushTask(TaskOptions(zone=zone, finger={"membrane": membrane}))
     disp, force = [], []
     while task.k < task.trajectory.n_steps:
         force.append(task.step(0.0).contact.force)

@@ -21,7 +21,7 @@ from strawpush.models.trained_on import training_conditions
 torch = pytest.importorskip("torch")
 
 from strawpush.control.base import ControlContext  # noqa: E402
-from strawpush.control.conditions import ConditionWarner, TrainedModel, finger_of  # noqa: E402
+from strawpush.control.conditions import ConditionWarner, TrainedModel  # noqa: E402
 from strawpush.control.dfpc import DFPCConfig, DFPCController  # noqa: E402
 from strawpush.control.open_loop import OpenLoop  # noqa: E402
 from strawpush.control.pd import PDController  # noqa: E402
@@ -215,14 +215,6 @@ def test_a_finger_mismatch_warns_the_tfm_and_the_clm_reader(lab_tfm, sets, tmp_p
     assert msg.startswith(f"the CLM in {out / 'best.pt'} was trained on images of the finger")
 
 
-def test_finger_of_task_options():
-    from strawpush.task.push import TaskOptions
-
-    o = TaskOptions(membrane_model="shear", tactile_style="dense")
-    assert finger_of(o) == {"membrane": "shear", "dots": "dense", "renderer": "analytic"}
-    assert finger_of(object()) is None
-
-
 # --- one line per run: the loop, the benchmark (worker processes), record -----------------------
 class _Seen(OpenLoop):
     """Open loop that keeps the context it was reset with."""
@@ -232,13 +224,13 @@ class _Seen(OpenLoop):
         self.seen = context
 
 
-def test_run_task_tells_the_controller_its_loop_and_finger():
-    from strawpush.control.runner import run_task
+def test_run_push_tells_the_controller_its_loop_and_finger():
+    from strawpush.control.runner import run_push
     from strawpush.task.push import PushTask, TaskOptions
 
-    o = TaskOptions(duration=0.2, membrane_model="pins", tactile_style="pins")
+    o = TaskOptions(duration=0.2, finger={"membrane": "pins", "dots": "pins"})
     ctrl = _Seen()
-    run_task(PushTask(o), ctrl, delay="lab")
+    run_push(PushTask(o).setup, ctrl, delay="lab")
     assert ctrl.seen.loop == "sim" and ctrl.seen.finger == SYNTHETIC_FINGER
     assert ctrl.seen.delay.name == "lab"
 
@@ -264,7 +256,7 @@ def test_bench_warns_once_per_run_not_per_trial_or_worker(lab_tfm, legacy_clm, t
     argv += ["--trials", "1", "--controllers", "pd,dfpc", "--workers", "2"]
     argv += ["--tfm", str(lab_tfm), "--clm", str(legacy_clm), "--no-plots", "--no-progress"]
     argv += [f"--set=dfpc.{s}" for s in dfpc_set] + ["--set=pd.backend=torch"]
-    argv += ["--set=scene.membrane_model=shear", "--set=scene.tactile_style=dense"]
+    argv += ['--set=scene.finger={"membrane": "shear", "dots": "dense"}']
     assert main(argv) == 0
     lines = _warning_lines(capfd.readouterr().err, "bench")
     # the TFM's loop and finger, the CLM's finger (read by PD and d-FPC: one line)
@@ -278,5 +270,7 @@ def test_record_warns_once(lab_tfm, tmp_path, capfd):
 
     argv = ["record", "--out", str(tmp_path / "r"), "--episodes", "2", "--controller", "dfpc"]
     assert main([*argv, "--tfm", str(lab_tfm), "--duration", "0.5", "--quiet"]) == 0
-    (line,) = _warning_lines(capfd.readouterr().err, "record")
-    assert "'lab'" in line and "runs under 'ideal'" in line
+    # the sim rig's setup names its finger, so the finger is checked as well as the loop
+    loop, finger = _warning_lines(capfd.readouterr().err, "record")
+    assert "'lab'" in loop and "runs under 'ideal'" in loop
+    assert "membrane pins" in finger and "runs on the finger (membrane shear" in finger

@@ -16,6 +16,7 @@ The demo writes
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import time
 from pathlib import Path
@@ -31,7 +32,7 @@ from strawpush.bench.report import markdown_table, ratio_table
 from strawpush.bench.run import run_bench
 from strawpush.control.base import Controller
 from strawpush.control.open_loop import OpenLoop
-from strawpush.control.runner import run_task
+from strawpush.control.runner import run_push
 from strawpush.core.delays import delay_from
 from strawpush.core.files import make_dir, write_json_atomic
 from strawpush.task.push import PushTask, TaskOptions
@@ -54,12 +55,8 @@ def record_push(
     task = PushTask(options)
     physics = task.physics
     wall0 = time.perf_counter()
-    log = run_task(
-        task,
-        controller or OpenLoop(),
-        truth=lambda: (physics.time, physics.contact_state()),
-        keep_images=True,
-    )
+    setup = dataclasses.replace(task.setup, truth=lambda: (physics.time, physics.contact_state()))
+    log = run_push(setup, controller or OpenLoop(), keep_images=True)
     wall = time.perf_counter() - wall0
     frames = log.truth[1:]  # the frames after each command
     contact = [c for _, c in frames]

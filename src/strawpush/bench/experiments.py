@@ -33,7 +33,6 @@ per-trial variation, the others as they are; a trial record names it (``variant`
 
 from __future__ import annotations
 
-import dataclasses
 import time
 import warnings
 from collections.abc import Sequence
@@ -47,7 +46,7 @@ from strawpush.bench.variants import parse_variant
 from strawpush.control.oracle import SimHandle
 from strawpush.control.perception import ContactEstimator
 from strawpush.control.registry import is_privileged, make_controller
-from strawpush.control.runner import run_task
+from strawpush.control.runner import run_push
 from strawpush.core.config import check_int
 from strawpush.core.delays import DelayConfig, delay_from
 from strawpush.core.errors import ConfigError, PhysicsError, TrainingConditionWarning
@@ -238,7 +237,7 @@ def run_trial(spec: TrialSpec, cfg: BenchConfig, threads: int = 1) -> dict[str, 
         "zone": spec.case.zone,
         "controller": spec.controller,
         "trial": spec.trial,
-        "options": {k: v for k, v in dataclasses.asdict(options).items() if v is not None},
+        "options": {k: v for k, v in options.to_record().items() if v is not None},
     }
     ctrl = _controller(spec.controller, cfg)
     t0 = time.perf_counter()
@@ -250,7 +249,7 @@ def run_trial(spec: TrialSpec, cfg: BenchConfig, threads: int = 1) -> dict[str, 
         delay = None if cfg.delay is None else cfg.delay_config  # None: the ideal loop
         with warnings.catch_warnings():  # the run warned of them once (module docstring)
             warnings.simplefilter("ignore", TrainingConditionWarning)
-            log = run_task(task, ctrl, keep_images=True, delay=delay)
+            log = run_push(task.setup, ctrl, keep_images=True, delay=delay)
     except PhysicsError as e:
         rec.update(status="failed", error=str(e), wall_s=time.perf_counter() - t0)
         return rec

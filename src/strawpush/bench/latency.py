@@ -54,7 +54,7 @@ from strawpush.bench.latency_report import (
 from strawpush.control.dfpc import DFPCConfig, DFPCController
 from strawpush.control.open_loop import OpenLoop
 from strawpush.control.perception import ContactEstimator
-from strawpush.control.runner import run_task
+from strawpush.control.runner import run_push
 from strawpush.core.config import check_int
 from strawpush.core.delays import delay_from
 from strawpush.core.errors import ConfigError
@@ -107,7 +107,7 @@ def _push_recording() -> tuple[Any, Any, Any]:
     a random pose jump of a whole standard deviation per frame drives the ConvLSTM gates into
     saturation, where denormal numbers make the CPU several times slower)."""
     t = PushTask(TaskOptions(zone=3, duration=1.0, distance=0.03))
-    log = run_task(t, OpenLoop(), keep_images=True)
+    log = run_push(t.setup, OpenLoop(), keep_images=True)
     return log.tactile, log.ee_pose, log.planned_pose
 
 

@@ -27,6 +27,7 @@ from tqdm import tqdm
 from strawpush.core.errors import ConfigError
 from strawpush.scene.config import MEMBRANE_MODELS, MembraneConfig
 from strawpush.sim.tactile import TactileRenderer
+from strawpush.task.finger import Finger
 from strawpush.task.push import PushTask, TaskOptions
 
 __all__ = ["DEFAULT_MEMBRANE", "membrane_list", "run_perf"]
@@ -145,7 +146,10 @@ def run_perf(
     print(f"tactile synthesis: {fps:,.0f} frames/s (target >= 1000)")
     by_model: dict[str, dict[str, dict[str, float]]] = {k: {} for k in membranes}
     for scene, traj in tqdm(_CASES, desc="pushes", unit="case"):
-        opts = {k: TaskOptions(scene=scene, trajectory=traj, membrane_model=k) for k in membranes}
+        opts = {
+            k: TaskOptions(scene=scene, trajectory=traj, finger=Finger(membrane=k))
+            for k in membranes
+        }
         for k, r in _push_rtf(opts, pushes).items():
             by_model[k][f"{scene}/{traj}"] = r
     out["membranes"] = by_model

@@ -41,7 +41,6 @@ from strawpush.bench.experiments import (
 )
 from strawpush.bench.report import write_report
 from strawpush.bench.trials import TrialItem, item_spec, trial_items, trial_path
-from strawpush.control.conditions import finger_of
 from strawpush.control.dfpc import DFPCConfig
 from strawpush.control.registry import controller_entry, make_controller, weights_warner
 from strawpush.core.config import parse_assignment
@@ -101,7 +100,7 @@ def _config_id(cfg: BenchConfig, cases: Sequence[Case]) -> dict:
     d.pop("trials", None)  # more trials may be added to a finished run
     if d.get("variant") is not None:  # the values it resolved to (a changed default is
         d["variant_settings"] = cfg.variant_settings  # another scene)
-    finger = d["finger"] = TaskOptions.from_dict(dict(cfg.scene)).finger()
+    finger = d["finger"] = TaskOptions.from_dict(dict(cfg.scene)).finger.to_dict()
     ctrls = d.pop("controllers")
     d["clm_sha256"] = _weights_sha("clm", cfg.clm)
     h = hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
@@ -152,7 +151,7 @@ def warn_conditions(cfgs: Sequence[BenchConfig], cases: Sequence[Case]) -> list[
     warner = weights_warner(list(cfgs[0].controllers), clm=cfgs[0].clm, tfm=cfgs[0].tfm)
     out: list[str] = []
     for cfg in cfgs:
-        out += warner.check(cfg.delay_config, finger_of(trial_options(cases[0], 0, cfg)))
+        out += warner.check(cfg.delay_config, trial_options(cases[0], 0, cfg).finger.to_dict())
     return out
 
 
@@ -256,7 +255,7 @@ def bench_config(
     longer than d-FPC's horizon fail before the first trial; ``variant``: a scene variant
     (:func:`~strawpush.bench.variants.parse_variant`). ``settings["scene"]`` (``--set
     scene.KEY=VALUE``) are TaskOptions fields for every trial (``BenchConfig.scene``), e.g.
-    ``membrane_model``, ``tactile_style``."""
+    ``membrane_stiffness``, ``finger`` (``{"dots": "pins"}``)."""
     settings = dict(settings or {})
     scene = dict(settings.pop("scene", {}))
     unknown = sorted(set(settings) - set(controllers))

@@ -12,7 +12,7 @@ from strawpush.core.config import check_int
 from strawpush.core.errors import ConfigError
 from strawpush.core.files import write_json_atomic
 from strawpush.core.ray_backend import RAY_INSTALL_HINT
-from strawpush.task.finger import FINGER_DEFAULTS
+from strawpush.task.finger import Finger
 
 __all__ = [
     "MAX_SEED",
@@ -26,6 +26,7 @@ __all__ = [
     "bounded_int",
     "check_seed",
     "controllers",
+    "finger_of_args",
     "positive_int",
     "tables",
     "worker_count",
@@ -164,8 +165,8 @@ def backend_of(args: argparse.Namespace) -> tuple[str, str | None]:
 def add_finger_arguments(p: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
     """``--membrane``, ``--dots``, ``--renderer``: the finger (strawpush.task.finger), checked
     by the command's config (an unknown value names the allowed ones). The defaults are the
-    new finger (FINGER_DEFAULTS); the old one is ``--membrane pins --dots pins``."""
-    d = FINGER_DEFAULTS
+    new finger (``Finger()``); the old one is ``--membrane pins --dots pins``."""
+    d = Finger().to_dict()
     p.add_argument(
         "--membrane",
         default=d["membrane"],
@@ -187,3 +188,8 @@ def add_finger_arguments(p: argparse.ArgumentParser | argparse._ArgumentGroup) -
         help="tactile image backend: NumPy or MuJoCo OpenGL (MUJOCO_GL=egl; default "
         f"{d['renderer']})",
     )
+
+
+def finger_of_args(args: argparse.Namespace) -> Finger:
+    """The :class:`~strawpush.task.finger.Finger` of :func:`add_finger_arguments`' options."""
+    return Finger(membrane=args.membrane, dots=args.dots, renderer=args.renderer)

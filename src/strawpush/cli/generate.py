@@ -5,11 +5,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from strawpush.cli.common import add_finger_arguments, add_ray_argument, backend_of
+from strawpush.cli.common import add_finger_arguments, add_ray_argument, backend_of, finger_of_args
 from strawpush.collect import generate_clm, generate_push
 from strawpush.collect.clm_plan import DEFAULT_FACES, DEFAULT_PENETRATIONS, ClmConfig
 from strawpush.collect.generate_push import DEFAULT_EPISODES, GeneratorConfig
-from strawpush.task.finger import FINGER_DEFAULTS
 
 __all__ = ["register"]
 
@@ -125,9 +124,7 @@ def push_config_from_args(args: argparse.Namespace) -> GeneratorConfig:
         noise_std=args.noise_std,
         delay=args.delay,
         camera=args.camera,
-        membrane=args.membrane,
-        dots=args.dots,
-        renderer=args.renderer,
+        finger=finger_of_args(args),
     )
 
 
@@ -309,9 +306,7 @@ def clm_config_from_args(args: argparse.Namespace) -> ClmConfig:
         samples_per_shard=args.samples_per_shard,
         seed=args.seed,
         rod_radius_mm=getattr(args, "rod_radius_mm", 1.5),
-        membrane=getattr(args, "membrane", FINGER_DEFAULTS["membrane"]),
-        dots=getattr(args, "dots", FINGER_DEFAULTS["dots"]),
-        renderer=getattr(args, "renderer", FINGER_DEFAULTS["renderer"]),
+        finger=finger_of_args(args),
     )
 
 

@@ -15,7 +15,7 @@ import traceback
 from pathlib import Path
 from typing import Any
 
-from strawpush.cli.common import add_finger_arguments
+from strawpush.cli.common import add_finger_arguments, finger_of_args
 from strawpush.cli.common import zones as zones_list
 from strawpush.collect.calibration import calibration_plan, record_calibration
 from strawpush.collect.record import record
@@ -144,8 +144,7 @@ def _sim_rig(args: argparse.Namespace, file: dict[str, dict]) -> SimRig:
     }
     sim = SimRobotConfig.from_dict(_section(file, "sim", overrides))
     sens = SimSensorConfig.from_dict(_section(file, "sim_sensor", {"noise_std": args.noise}))
-    finger = {"membrane": args.membrane, "dots": args.dots, "renderer": args.renderer}
-    return SimRig(sim, sens, finger)
+    return SimRig(sim, sens, finger_of_args(args))
 
 
 def rig_from_args(args: argparse.Namespace, backend: Any = None) -> Rig:

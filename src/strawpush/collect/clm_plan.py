@@ -9,22 +9,24 @@ random draws (rod tilt, membrane stiffness, lighting) come from
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
-from typing import NamedTuple
+import dataclasses
+from dataclasses import dataclass, field
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 
-from strawpush.core.config import check_int, check_number
+from strawpush.core.config import Config, setting
 from strawpush.core.constants import MAX_NOISE_STD
 from strawpush.core.errors import ConfigError
 from strawpush.scene.config import MembraneConfig
 from strawpush.scene.finger import FingerGeometry
-from strawpush.task.finger import FINGER_DEFAULTS, check_finger, finger_record
+from strawpush.task.finger import Finger
 
 __all__ = [
     "DEFAULT_FACES",
     "DEFAULT_PENETRATIONS",
     "GENERATOR_VERSION",
+    "GEOMETRY",
     "LOCATION_MARGIN_MM",
     "MAX_SETTLE_S",
     "ClmConfig",
@@ -45,104 +47,65 @@ DEFAULT_FACES = (-60.0, -30.0, 0.0, 30.0, 60.0)
 DEFAULT_PENETRATIONS = (1.0, 2.0, 3.0)
 
 
+#: the finger every set is made on (its membrane's extent bounds the grid)
+GEOMETRY = FingerGeometry()
+_HALF_CONE_DEG = float(np.rad2deg(GEOMETRY.theta_max))
+_STIFFNESS = {f.name: f.metadata for f in dataclasses.fields(MembraneConfig)}["stiffness"]
+
+
 @dataclass(frozen=True)
-class ClmConfig:
-    """Everything that determines the content of a CLM calibration set. Validated on creation.
+class ClmConfig(Config):
+    """Everything that determines the content of a CLM calibration set (lengths in mm and
+    angles in degrees, as on the command line); each field's range is declared with it."""
 
-    Lengths in mm and angles in degrees (as on the command line).
+    SECTION: ClassVar[str] = "clm"
 
-    locations / spacing_mm: number of rod locations along the cone axis and their spacing,
-        centred on the membrane.
-    faces_deg: angles around the cone axis of the pressed faces (0 = the ridge facing the stem).
-    penetrations_mm: commanded penetrations of the rod into the undeformed membrane.
-    random_angles_deg: rod tilt drawn uniformly in +-this (0: the rod lies straight across).
-    stiffness_range: membrane (pin) stiffness drawn uniformly in [lo, hi] N/m per sample; None
-        keeps the scene's default membrane.
-    noise_std: Gaussian pixel noise (grey levels) on the tactile and the reference image.
-    lighting: LED brightness jitter, a fraction: led_gain and the LED glow are scaled by a factor
-        drawn uniformly in [1 - lighting, 1 + lighting] per sample.
-    samples_per_shard: samples per HDF5 shard file (the unit of work and of resuming).
-    seed: base seed; sample k uses SeedSequence([seed, k]).
-    membrane / dots / renderer: the finger (:mod:`strawpush.task.finger`): membrane model
-        (shear | pins), dot pattern (dense | pins), image backend (analytic | offscreen);
-        always recorded.
-    """
+    #: rod locations along the cone axis and their spacing, centred on the membrane
+    locations: int = setting(10, lo=1, hi=1000)
+    spacing_mm: float = setting(5.0, lo=0.05, hi=50.0, unit="mm")
+    #: angles around the cone axis of the pressed faces (0 = the ridge facing the stem), distinct
+    faces_deg: tuple[float, ...] = setting(
+        DEFAULT_FACES, lo=-_HALF_CONE_DEG, hi=_HALF_CONE_DEG, unit="deg (the half-cone's extent)"
+    )
+    #: commanded penetrations of the rod into the undeformed membrane, distinct
+    penetrations_mm: tuple[float, ...] = setting(
+        DEFAULT_PENETRATIONS, lo=0.0, hi=min(5.0, 1000.0 * MembraneConfig().travel - 1.0), unit="mm"
+    )
+    #: rod tilt drawn uniformly in +-this (0: the rod lies straight across)
+    random_angles_deg: float = setting(0.0, lo=0.0, hi=60.0, unit="deg")
+    #: membrane (pin) stiffness drawn uniformly in [lo, hi] per sample; None keeps the scene's
+    stiffness_range: tuple[float, float] | None = setting(
+        None, lo=_STIFFNESS["lo"], hi=_STIFFNESS["hi"], unit=_STIFFNESS["unit"]
+    )
+    #: Gaussian pixel noise on the tactile and the reference image
+    noise_std: float = setting(0.0, lo=0.0, hi=MAX_NOISE_STD, unit="grey levels")
+    #: LED brightness jitter: led_gain and the LED glow are scaled by a factor drawn uniformly
+    #: in [1 - lighting, 1 + lighting] per sample
+    lighting: float = setting(0.0, lo=0.0, hi=0.9, unit="(fraction of the LED brightness)")
+    #: samples per HDF5 shard file (the unit of work and of resuming)
+    samples_per_shard: int = setting(64, lo=1, hi=100_000)
+    #: base seed; sample k uses SeedSequence([seed, k])
+    seed: int = setting(0, lo=0, hi=2**63 - 1)
+    rod_radius_mm: float = setting(1.5, lo=0.3, hi=5.0, unit="mm")
+    rod_length_mm: float = setting(30.0, lo=4.0, hi=100.0, unit="mm")
+    approach_s: float = setting(0.15, lo=0.01, hi=2.0, unit="s")
+    settle_s: float = setting(0.3, lo=0.01, hi=MAX_SETTLE_S, unit="s")
+    #: the finger; always recorded (at the top level of the set's config)
+    finger: Finger = field(default_factory=Finger)
 
-    locations: int = 10
-    spacing_mm: float = 5.0
-    faces_deg: tuple[float, ...] = DEFAULT_FACES
-    penetrations_mm: tuple[float, ...] = DEFAULT_PENETRATIONS
-    random_angles_deg: float = 0.0
-    stiffness_range: tuple[float, float] | None = None
-    noise_std: float = 0.0
-    lighting: float = 0.0
-    samples_per_shard: int = 64
-    seed: int = 0
-    rod_radius_mm: float = 1.5
-    rod_length_mm: float = 30.0
-    approach_s: float = 0.15
-    settle_s: float = 0.3
-    membrane: str = FINGER_DEFAULTS["membrane"]
-    dots: str = FINGER_DEFAULTS["dots"]
-    renderer: str = FINGER_DEFAULTS["renderer"]
-    geometry: FingerGeometry = field(default_factory=FingerGeometry, compare=False, repr=False)
-
-    def __post_init__(self) -> None:
-        check_int("locations", self.locations, 1, 1000)
-        check_number("spacing_mm", self.spacing_mm, 0.05, 50.0, "mm")
-        faces = tuple(float(f) for f in self.faces_deg)
-        if not faces:
-            raise ConfigError("faces_deg needs at least one angle", param="faces_deg")
-        tmax = float(np.rad2deg(self.geometry.theta_max))
-        for f in faces:
-            check_number("faces_deg", f, -tmax, tmax, "deg (the half-cone's extent)")
-        if len(set(faces)) != len(faces):
-            raise ConfigError(
-                f"faces_deg must be distinct angles, got {list(faces)}", param="faces_deg"
-            )
-        pens = tuple(float(p) for p in self.penetrations_mm)
-        if not pens:
-            raise ConfigError("penetrations_mm needs at least one depth", param="penetrations_mm")
-        max_pen = min(5.0, 1000.0 * MembraneConfig().travel - 1.0)
-        for p in pens:
-            check_number("penetrations_mm", p, 0.0, max_pen, "mm")
-        if len(set(pens)) != len(pens):
-            raise ConfigError(
-                f"penetrations_mm must be distinct depths, got {list(pens)}",
-                param="penetrations_mm",
-            )
-        object.__setattr__(self, "faces_deg", faces)
-        object.__setattr__(self, "penetrations_mm", pens)
-        check_number("random_angles_deg", self.random_angles_deg, 0.0, 60.0, "deg")
-        if self.stiffness_range is not None:
-            rng = tuple(float(v) for v in self.stiffness_range)
-            if len(rng) != 2:
+    def _check(self) -> None:
+        for name in ("faces_deg", "penetrations_mm"):
+            v = getattr(self, name)
+            if not v or len(set(v)) != len(v):
                 raise ConfigError(
-                    f"stiffness_range takes (lo, hi), got {self.stiffness_range!r}",
-                    param="stiffness_range",
+                    f"{self.SECTION}.{name} must be one or more distinct values, got {list(v)}",
+                    param=name,
                 )
-            lo, hi = rng
-            try:
-                MembraneConfig(stiffness=lo)
-                MembraneConfig(stiffness=hi)
-            except ConfigError as e:
-                raise ConfigError(f"stiffness_range: {e}", param="stiffness_range") from None
-            if lo > hi:
-                raise ConfigError(
-                    f"stiffness_range needs LO <= HI, got {lo:g} > {hi:g}",
-                    param="stiffness_range",
-                )
-            object.__setattr__(self, "stiffness_range", (lo, hi))
-        check_number("noise_std", self.noise_std, 0.0, MAX_NOISE_STD, "grey levels")
-        check_number("lighting", self.lighting, 0.0, 0.9, "(fraction of the LED brightness)")
-        check_int("samples_per_shard", self.samples_per_shard, 1, 100_000)
-        check_int("seed", self.seed, 0, 2**63 - 1)
-        check_number("rod_radius_mm", self.rod_radius_mm, 0.3, 5.0, "mm")
-        check_number("rod_length_mm", self.rod_length_mm, 4.0, 100.0, "mm")
-        check_number("approach_s", self.approach_s, 0.01, 2.0, "s")
-        check_number("settle_s", self.settle_s, 0.01, MAX_SETTLE_S, "s")
-        for kind in FINGER_DEFAULTS:
-            check_finger(kind, getattr(self, kind), kind)
+        if self.stiffness_range is not None and self.stiffness_range[0] > self.stiffness_range[1]:
+            lo, hi = self.stiffness_range
+            raise ConfigError(
+                f"stiffness_range needs LO <= HI, got {lo:g} > {hi:g}", param="stiffness_range"
+            )
         x = self.locations_mm()
         g = self.geometry
         lo_ok = 1000.0 * g.x_base + LOCATION_MARGIN_MM
@@ -154,6 +117,10 @@ class ClmConfig:
                 f"lie on the membrane, {lo_ok:g} .. {hi_ok:g} mm ({hi_ok - lo_ok:g} mm); use fewer "
                 "locations or a smaller spacing_mm"
             )
+
+    @property
+    def geometry(self) -> FingerGeometry:
+        return GEOMETRY
 
     # --- the grid -----------------------------------------------------------------------------
     def locations_mm(self) -> np.ndarray:
@@ -181,29 +148,20 @@ class ClmConfig:
         return k // (n_loc * n_pen), (k // n_pen) % n_loc, k % n_pen
 
     def to_json(self) -> dict:
-        """The dataset config (everything that affects the content; not workers)."""
-        d = asdict(self)
-        d.pop("geometry")
-        d["faces_deg"] = list(self.faces_deg)
-        d["penetrations_mm"] = list(self.penetrations_mm)
-        d["stiffness_range"] = list(self.stiffness_range) if self.stiffness_range else None
+        """The dataset config (everything that affects the content; not workers): the fields,
+        the finger's at the top level."""
+        d = self.to_dict()
+        d.update(d.pop("finger"))
         d["generator"] = "clm"
         d["generator_version"] = GENERATOR_VERSION
         return d
-
-    def finger(self) -> dict[str, str]:
-        """The finger the samples are made on, as recorded (membrane, dots, renderer)."""
-        return finger_record(self.membrane, self.dots, self.renderer)
 
     @classmethod
     def from_json(cls, d: dict) -> ClmConfig:
         """The config of :meth:`to_json`."""
         d = {k: v for k, v in d.items() if k not in ("generator", "generator_version")}
-        d["faces_deg"] = tuple(d["faces_deg"])
-        d["penetrations_mm"] = tuple(d["penetrations_mm"])
-        if d.get("stiffness_range") is not None:
-            d["stiffness_range"] = tuple(d["stiffness_range"])
-        return cls(**d)
+        finger = {k: d.pop(k) for k in Finger.field_names() if k in d}
+        return cls.from_dict({**d, "finger": finger})
 
 
 class SamplePlan(NamedTuple):

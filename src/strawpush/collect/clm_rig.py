@@ -11,7 +11,7 @@ arm is held kinematically at its home configuration (the finger is fixed, like t
 paper's calibration stand). :meth:`CalibrationRig.press` is one sample's physics (see
 :mod:`strawpush.collect.generate_clm`).
 
-``membrane_model``: ``"shear"`` (the default, ``FINGER_DEFAULTS``) builds the sheared shell
+``membrane_model``: ``"shear"`` (the default, ``Finger.membrane``) builds the sheared shell
 (docs/scene.md), ``"pins"`` the pin lattice, each with its own friction
 (``MembraneConfig.of_model``). On the shell the rod presses the shell, whose mount's normal
 springs carry the stiffness (``SHELL_PINS`` x it, as in the scene), the settling is judged on
@@ -34,7 +34,7 @@ from strawpush.core.errors import PhysicsError, SceneError
 from strawpush.scene import build as scene
 from strawpush.scene.finger import FingerGeometry
 from strawpush.sim.physics import Physics
-from strawpush.task.finger import FINGER_DEFAULTS
+from strawpush.task.finger import Finger
 
 __all__ = ["ROD_BODY", "ROD_GAP", "ROD_GEOM", "SETTLE_SPEED", "CalibrationRig", "PressResult"]
 
@@ -72,7 +72,7 @@ class CalibrationRig:
         rod_length: float = 0.030,
         geometry: FingerGeometry | None = None,
         stiffness: float | None = None,
-        membrane_model: str = FINGER_DEFAULTS["membrane"],
+        membrane_model: str = Finger.membrane,
     ):
 
         self.geometry = geometry or FingerGeometry()

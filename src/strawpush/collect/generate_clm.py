@@ -50,7 +50,7 @@ from strawpush.data.schema import CLM_KEYS
 from strawpush.data.stats import compute_stats
 from strawpush.data.store import Dataset
 from strawpush.scene.finger import FingerGeometry
-from strawpush.task.finger import finger_renderer, finger_style
+from strawpush.task.finger import Finger
 
 __all__ = [
     "NoContact",
@@ -69,11 +69,11 @@ class NoContact(Exception):
 _RENDERERS: OrderedDict = OrderedDict()
 
 
-def _renderer(geometry: FingerGeometry, style: Any, backend: str = "analytic"):
-    key = (geometry, style, backend)
+def _renderer(geometry: FingerGeometry, style: Any, finger: Finger):
+    key = (geometry, style, finger)
     r = _RENDERERS.get(key)
     if r is None:
-        r = finger_renderer(backend, geometry, style)
+        r = finger.make_renderer(geometry, style)
         _RENDERERS[key] = r
         while len(_RENDERERS) > 8:
             _RENDERERS.popitem(last=False)
@@ -83,7 +83,7 @@ def _renderer(geometry: FingerGeometry, style: Any, backend: str = "analytic"):
 
 
 def sample_style(cfg: ClmConfig, plan: SamplePlan):
-    base = finger_style(cfg.dots)
+    base = cfg.finger.style()
     g = plan.light_gain
     return replace(
         base,
@@ -110,7 +110,7 @@ def make_sample(rig: CalibrationRig, cfg: ClmConfig, k: int) -> tuple[dict[str, 
     )
     if not res.in_contact:
         raise NoContact(f"the rod did not touch the membrane (force {res.force:.2e} N)")
-    rend = _renderer(rig.geometry, sample_style(cfg, plan), cfg.renderer)
+    rend = _renderer(rig.geometry, sample_style(cfg, plan), cfg.finger)
     if cfg.noise_std > 0:
         tactile = rend.render(res.travel, rng)
         reference = rend.render(np.zeros(rig.n_pins), rng)
@@ -147,13 +147,13 @@ _RIG_KEY: tuple | None = None
 
 def _rig_for(cfg: ClmConfig) -> CalibrationRig:
     global _RIG, _RIG_KEY
-    key = (cfg.rod_radius_mm, cfg.rod_length_mm, cfg.geometry, cfg.membrane)
+    key = (cfg.rod_radius_mm, cfg.rod_length_mm, cfg.geometry, cfg.finger.membrane)
     if _RIG is None or key != _RIG_KEY:
         _RIG = CalibrationRig(
             cfg.rod_radius_mm / 1000.0,
             cfg.rod_length_mm / 1000.0,
             cfg.geometry,
-            membrane_model=cfg.membrane,
+            membrane_model=cfg.finger.membrane,
         )
         _RIG_KEY = key
     return _RIG
@@ -196,7 +196,7 @@ def run_shard(cfg: ClmConfig, root: Path | str, shard: int, progress=None) -> Sh
         "settle_s": [e["settle_s"] for e in extras],
         "failed": [f[0] for f in failures],
     }
-    attrs["finger"] = cfg.finger()
+    attrs["finger"] = cfg.finger.to_dict()
     nbytes = ds.write_item(shard, arrays, attrs)
     return ShardResult(shard, len(rows), len(failures), nbytes)
 

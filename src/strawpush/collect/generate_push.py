@@ -25,7 +25,7 @@ import os
 import shutil
 import socket
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -35,7 +35,7 @@ from tqdm import tqdm
 
 from strawpush.collect.episodes import episode_arrays, initial_zone
 from strawpush.control.base import Controller, ControlObservation
-from strawpush.control.runner import run_task
+from strawpush.control.runner import run_push
 from strawpush.core.config import Config, check_int, setting
 from strawpush.core.constants import MAX_NOISE_STD, TACTILE_FPS
 from strawpush.core.delays import delay_from
@@ -49,7 +49,7 @@ from strawpush.data.stats import compute_stats, item_partials
 from strawpush.data.store import MAX_ITEMS, Dataset, episode_run_summary
 from strawpush.scene.config import MembraneConfig, StemConfig
 from strawpush.sim.camera import camera_from
-from strawpush.task.finger import FINGER_DEFAULTS, check_finger, finger_record
+from strawpush.task.finger import Finger
 from strawpush.task.push import TaskOptions
 from strawpush.task.rigs import sim_task
 
@@ -87,19 +87,14 @@ class GeneratorConfig(Config):
     #: the tactile camera (a profile name or "real,jpeg_quality=50": docs/tactile.md); recorded
     #: in meta/info.json and each episode's attrs only when not ideal
     camera: str = "ideal"
-    #: the finger (strawpush.task.finger): membrane model (shear | pins), dot pattern (dense |
-    #: pins) and image backend (analytic | offscreen); always recorded in meta/info.json and
-    #: each episode's attrs
-    membrane: str = FINGER_DEFAULTS["membrane"]
-    dots: str = FINGER_DEFAULTS["dots"]
-    renderer: str = FINGER_DEFAULTS["renderer"]
+    #: the finger: membrane model (shear | pins), dot pattern (dense | pins) and image backend
+    #: (analytic | offscreen); always recorded, in meta/info.json at the top level (as
+    #: ``membrane``, ``dots``, ``renderer``) and in each episode's attrs
+    finger: Finger = field(default_factory=Finger)
 
     def _check(self) -> None:
         delay_from(self.delay)  # a bad delay names what is allowed
         camera_from(self.camera)  # a bad camera too
-        check_finger("membrane", self.membrane, "membrane")
-        check_finger("dots", self.dots, "dots")
-        check_finger("renderer", self.renderer, "renderer")
         kinds = dict(self.mix)
         bad = sorted(set(kinds) - set(TRAJECTORY_KINDS))
         if bad or not kinds:
@@ -113,6 +108,7 @@ class GeneratorConfig(Config):
 
     def to_json(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
+        d.update(d.pop("finger"))
         d["mix"] = {k: v for k, v in self.mix}
         d["generator"] = "push/v1"
         if delay_from(self.delay).is_ideal:
@@ -120,10 +116,6 @@ class GeneratorConfig(Config):
         if camera_from(self.camera).is_ideal:
             del d["camera"]
         return d
-
-    def finger(self) -> dict[str, str]:
-        """The finger the episodes run on, as recorded (membrane, dots, renderer)."""
-        return finger_record(self.membrane, self.dots, self.renderer)
 
 
 def _draw_options(cfg: GeneratorConfig, index: int, rng: np.random.Generator):
@@ -140,9 +132,7 @@ def _draw_options(cfg: GeneratorConfig, index: int, rng: np.random.Generator):
         "zone": zone,
         "direction": direction,
         "seed": int(rng.integers(0, 2**31 - 1)),
-        "membrane_model": cfg.membrane,
-        "tactile_style": cfg.dots,
-        "tactile_renderer": cfg.renderer,
+        "finger": cfg.finger,
     }
     if cfg.randomize_scene:
         opts.update(
@@ -195,15 +185,15 @@ def make_episode(cfg: GeneratorConfig, index: int) -> tuple[dict[str, np.ndarray
     rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, index]))
     options, residual = _draw_options(cfg, index, rng)
     task = sim_task(options, rng, cfg.noise_std, camera_from(cfg.camera))
-    log = run_task(task, RandomResidual(residual), keep_images=True, delay=cfg.delay)
+    log = run_push(task.setup, RandomResidual(residual), keep_images=True, delay=cfg.delay)
     arrays = episode_arrays(log)
     touched = bool(arrays["in_contact"].any())
     attrs = {
         "index": index,
         "seed": cfg.seed,
         "source": "sim",
-        "options": dataclasses.asdict(options),
-        "finger": cfg.finger(),
+        "options": options.to_record(),
+        "finger": cfg.finger.to_dict(),
         "scene_config_kind": options.scene,
         "trajectory": options.trajectory,
         "direction": options.direction,

@@ -62,7 +62,7 @@ def _dataset_config(rig: Rig, controller: str, clm: str | None, tfm: str | None)
         **({"clm": str(clm)} if clm is not None else {}),
         **({"tfm": str(tfm)} if tfm is not None else {}),
         "devices": rig.config(),
-        **(rig.finger or {}),
+        **(rig.finger.to_dict() if rig.finger is not None else {}),
     }
 
 
@@ -72,18 +72,7 @@ def _record_episode(
     """Run and write episode ``i`` (or, on the simulator, note it as failed); counts it."""
     try:
         with rig.episode(i) as ep:
-            log = run_push(
-                ep.robot,
-                ep.sensor,
-                ep.trajectory,
-                ctrl,
-                ep.pivot_finger,
-                facing=ep.facing,
-                finger_length_mm=ep.finger_length_mm,
-                truth=ep.truth,
-                keep_images=True,
-                period_s=ep.period_s,
-            )
+            log = run_push(ep, ctrl, keep_images=True)
     except ControllerError as e:  # the robot is stopped on the way out of the episode
         raise ControllerError(f"episode {i}: {e}") from e
     except PhysicsError as e:

@@ -1,7 +1,7 @@
 """Controllers: open loop, PD tactile servoing and d-FPC, behind one interface."""
 
 from strawpush.control.base import ControlContext, Controller, ControlObservation
-from strawpush.control.runner import PushLog, run_push, run_task
+from strawpush.control.runner import PushLog, run_push
 
 __all__ = [
     "ControlContext",
@@ -9,5 +9,4 @@ __all__ = [
     "Controller",
     "PushLog",
     "run_push",
-    "run_task",
 ]

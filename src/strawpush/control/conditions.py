@@ -21,7 +21,7 @@ Nothing is compared (no warning) when it is not known: weights without a record 
 before it existed: the shipped weights of the time), a record without a loop (a CLM on
 calibration sets) or of the real loop (its delays are not modelled), a loop that is not
 simulated (``ControlContext.loop``: the real robot, a replay) or a finger the push does not
-name (``ControlContext.finger`` None: the real sensor, a replay, ``record`` on the sim rig).
+name (``ControlContext.finger`` None: the real sensor, a replay).
 Weights trained on folders that disagree (``mixed``) warn when the push matches none of them.
 """
 
@@ -39,7 +39,6 @@ __all__ = [
     "CONSEQUENCE",
     "ConditionWarner",
     "TrainedModel",
-    "finger_of",
     "mismatches",
     "trained_model",
 ]
@@ -69,14 +68,6 @@ def trained_model(role: str, model: Any) -> TrainedModel:
     source = str(getattr(model, "source", f"the given {role}"))
     rec = getattr(model, "trained_on", None)
     return TrainedModel(role, source, rec if isinstance(rec, dict) else None)
-
-
-def finger_of(options: Any) -> dict[str, str] | None:
-    """The finger a task's options run on (``membrane_model``, ``tactile_style``,
-    ``tactile_renderer`` as membrane, dots, renderer); None when they do not say."""
-    keys = {"membrane": "membrane_model", "dots": "tactile_style", "renderer": "tactile_renderer"}
-    got = {k: getattr(options, a, None) for k, a in keys.items()}
-    return None if any(v is None for v in got.values()) else {k: str(v) for k, v in got.items()}
 
 
 def _loop_words(delay: Any) -> str:

@@ -70,7 +70,11 @@ class Config:
         hints = typing.get_type_hints(type(self))
         for f in dataclasses.fields(self):  # type: ignore[arg-type]
             where = f"{self.SECTION}.{f.name}"
-            v = check_value(where, getattr(self, f.name), hints[f.name], f.metadata)
+            try:
+                v = check_value(where, getattr(self, f.name), hints[f.name], f.metadata)
+            except ConfigError as e:  # the field at fault, for a front end (the CLI's flag)
+                e.param = e.param or f.name
+                raise
             object.__setattr__(self, f.name, v)
         self._check()
 

@@ -42,7 +42,7 @@ from typing import Any
 from strawpush.core.delays import delay_from, profile_of
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.data.store import Dataset
-from strawpush.task.finger import recorded_finger
+from strawpush.task.finger import Finger
 
 __all__ = [
     "RECORD_VERSION",
@@ -63,7 +63,7 @@ def _source(cfg: dict) -> str:
 
 def _finger(cfg: dict, folder: Path | str) -> dict[str, str]:
     rec = cfg["finger"] if isinstance(cfg.get("finger"), dict) else cfg
-    return recorded_finger(rec, f"{folder}: meta/info.json's config")
+    return Finger.recorded(rec, f"{folder}: meta/info.json's config").to_dict()
 
 
 def folder_conditions(folder: Path | str) -> dict[str, Any]:

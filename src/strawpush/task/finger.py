@@ -1,7 +1,8 @@
 """The tactile finger a dataset or a task runs on: membrane model, dot pattern, renderer backend.
 
-Three choices; the defaults (:data:`FINGER_DEFAULTS`) are the realistic finger, the sheared
-shell with the dense dots:
+One config, :class:`Finger`, spelled the same everywhere (a task's options, the generators, the
+rigs, ``--membrane/--dots/--renderer``, a dataset's record); the defaults are the realistic
+finger, the sheared shell with the dense dots:
 
 * ``membrane``: ``shear`` (the sheared shell, docs/scene.md) | ``pins`` (the pin lattice);
 * ``dots``: ``dense`` (``TactileStyle()``, the 144-dot pattern and its optics,
@@ -9,16 +10,18 @@ shell with the dense dots:
 * ``renderer``: ``analytic`` (NumPy) | ``offscreen`` (MuJoCo OpenGL,
   :class:`~strawpush.sim.render_offscreen.OffscreenTactileRenderer`).
 
-:func:`finger_record` is what a dataset records, all three choices, always;
-:func:`recorded_finger` reads them back and refuses a record without them.
+A dataset records all three, always (:meth:`Finger.to_dict`); :meth:`Finger.recorded` reads them
+back and refuses a record without them.
 """
 
 from __future__ import annotations
 
 from collections import OrderedDict
 from collections.abc import Mapping
-from typing import Any
+from dataclasses import dataclass
+from typing import Any, ClassVar
 
+from strawpush.core.config import Config, setting
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.scene.config import MEMBRANE_MODELS
 from strawpush.scene.finger import FingerGeometry
@@ -26,82 +29,62 @@ from strawpush.sim.dots import PATTERNS
 from strawpush.sim.render_offscreen import RENDER_BACKENDS, make_renderer
 from strawpush.sim.tactile import TactileRenderer, TactileStyle
 
-__all__ = [
-    "FINGER_CHOICES",
-    "FINGER_DEFAULTS",
-    "check_finger",
-    "finger_record",
-    "finger_renderer",
-    "finger_style",
-    "recorded_finger",
-]
-
-#: the allowed values of each choice
-FINGER_CHOICES: dict[str, tuple[str, ...]] = {
-    "membrane": MEMBRANE_MODELS,
-    "dots": PATTERNS,
-    "renderer": RENDER_BACKENDS,
-}
-#: the finger a task or a new dataset gets unless told otherwise: the sheared shell (its own
-#: friction, 0.3) with the dense dots
-FINGER_DEFAULTS: dict[str, str] = {"membrane": "shear", "dots": "dense", "renderer": "analytic"}
+__all__ = ["Finger"]
 
 _OFFSCREEN: OrderedDict = OrderedDict()  # OpenGL renderers, one per (geometry, style)
 
 
-def check_finger(kind: str, value: Any, param: str) -> str:
-    """``value`` if it is one of the ``kind`` choices, else a ConfigError naming ``param`` and
-    the allowed values."""
-    allowed = FINGER_CHOICES[kind]
-    if not isinstance(value, str) or value not in allowed:
-        raise ConfigError(
-            f"{param} must be one of {', '.join(allowed)}; got {value!r}", param=param
-        )
-    return value
+@dataclass(frozen=True)
+class Finger(Config):
+    """The simulated tactile finger: membrane model, dot pattern and image backend."""
 
+    SECTION: ClassVar[str] = "finger"
 
-def finger_record(membrane: str, dots: str, renderer: str) -> dict[str, str]:
-    """What a dataset records of its finger: all three choices (checked)."""
-    given = {"membrane": membrane, "dots": dots, "renderer": renderer}
-    return {k: check_finger(k, v, k) for k, v in given.items()}
+    #: the sheared shell (its own friction, 0.3) or the pin lattice (0.12)
+    membrane: str = setting("shear", choices=MEMBRANE_MODELS)
+    #: the dense 144-dot pattern or a dot per pin
+    dots: str = setting("dense", choices=PATTERNS)
+    #: NumPy or MuJoCo OpenGL (MUJOCO_GL=egl)
+    renderer: str = setting("analytic", choices=RENDER_BACKENDS)
 
+    @classmethod
+    def recorded(cls, record: Mapping[str, Any], what: str = "the record") -> Finger:
+        """The finger a record (a dataset's config, an item's ``finger`` attributes) was made
+        on; a DatasetError naming ``what`` when it lacks a choice (made before strawpush
+        recorded the finger: regenerate it) or holds an unknown one."""
+        missing = [k for k in cls.field_names() if k not in record]
+        if missing:
+            raise DatasetError(
+                f"{what} does not record its finger ({', '.join(missing)} missing): it was made "
+                "before strawpush recorded the finger; regenerate it with this strawpush"
+            )
+        try:
+            return cls(**{k: str(record[k]) for k in cls.field_names()})
+        except ConfigError as e:
+            raise DatasetError(f"{what}: {e}") from None
 
-def recorded_finger(record: Mapping[str, Any], what: str = "the record") -> dict[str, str]:
-    """The finger a record (a dataset's config, an item's ``finger`` attributes) was made on:
-    its ``membrane`` / ``dots`` / ``renderer`` keys; a DatasetError naming ``what`` when it
-    lacks one (made before strawpush recorded the finger: regenerate it)."""
-    missing = [k for k in FINGER_DEFAULTS if k not in record]
-    if missing:
-        raise DatasetError(
-            f"{what} does not record its finger ({', '.join(missing)} missing): it was made "
-            "before strawpush recorded the finger; regenerate it with this strawpush"
-        )
-    return {k: str(record[k]) for k in FINGER_DEFAULTS}
+    def style(self, **overrides: Any) -> TactileStyle:
+        """The image style of the dot pattern (``dense``: ``TactileStyle()``; ``pins``:
+        ``TactileStyle.pins()``) with ``overrides`` (e.g. ``noise_std``)."""
+        return TactileStyle(**overrides) if self.dots == "dense" else TactileStyle.pins(**overrides)
 
+    def make_renderer(self, geometry: FingerGeometry, style: TactileStyle | None = None) -> Any:
+        """A tactile renderer of the backend for ``geometry`` and ``style`` (default: the dot
+        pattern's, :meth:`style`).
 
-def finger_style(dots: str = FINGER_DEFAULTS["dots"], **overrides: Any) -> TactileStyle:
-    """The image style of dot pattern ``dots`` (``dense``: ``TactileStyle()``; ``pins``:
-    ``TactileStyle.pins()``) with ``overrides`` (e.g. ``noise_std``)."""
-    check_finger("dots", dots, "dots")
-    return TactileStyle(**overrides) if dots == "dense" else TactileStyle.pins(**overrides)
-
-
-def finger_renderer(backend: str, geometry: FingerGeometry, style: TactileStyle) -> Any:
-    """A tactile renderer of ``backend`` for ``geometry`` and ``style``.
-
-    ``analytic``: a new :class:`TactileRenderer` (as before). ``offscreen``: one OpenGL renderer
-    per (geometry, style) and process, reused (an OpenGL context per episode would cost more
-    than the episode's images); a renderer holds no per-episode state."""
-    check_finger("renderer", backend, "renderer")
-    if backend == "analytic":
-        return TactileRenderer(geometry, style)
-    key = (geometry, style)
-    r = _OFFSCREEN.get(key)
-    if r is None:
-        r = make_renderer(backend, geometry, style)
-        _OFFSCREEN[key] = r
-        while len(_OFFSCREEN) > 4:
-            _OFFSCREEN.popitem(last=False)  # closed when no longer used (garbage-collected)
-    else:
-        _OFFSCREEN.move_to_end(key)
-    return r
+        ``analytic``: a new :class:`TactileRenderer`. ``offscreen``: one OpenGL renderer per
+        (geometry, style) and process, reused (an OpenGL context per episode would cost more
+        than the episode's images); a renderer holds no per-episode state."""
+        style = self.style() if style is None else style
+        if self.renderer == "analytic":
+            return TactileRenderer(geometry, style)
+        key = (geometry, style)
+        r = _OFFSCREEN.get(key)
+        if r is None:
+            r = make_renderer(self.renderer, geometry, style)
+            _OFFSCREEN[key] = r
+            while len(_OFFSCREEN) > 4:
+                _OFFSCREEN.popitem(last=False)  # closed when no longer used (garbage-collected)
+        else:
+            _OFFSCREEN.move_to_end(key)
+        return r

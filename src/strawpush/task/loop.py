@@ -1,22 +1,25 @@
 """The one push loop: a reference push plus a residual wrist rotation on a Robot + TactileSensor.
 
-A :class:`PushLoop` owns what every way of running a push shares: the devices behind the
+A :class:`PushSetup` is one push ready to run, whoever set it up (a
+:class:`~strawpush.task.push.PushTask`, or a rig of :mod:`strawpush.task.rigs`): the devices, the
+reference push, the contact line, the finger and what kind of loop it is. A :class:`PushLoop`
+owns what every way of running a push shares: the devices behind the
 simulated loop's delays (:func:`strawpush.robots.delayed.with_delay`), the queue that makes a
 residual decided at step ``k`` take effect ``compute_frames`` later, the commanded pose, and the
 log. Per tactile frame ``k``, :meth:`PushLoop.step` takes the residual rate ``a_k`` [rad/s],
-sends ``trajectory.twist[k] + residual_twist(a_k)`` (a rotation about the contact line through
-``pivot_finger``), integrates the commanded pose and reads the next image and pose.
+sends ``trajectory.twist[k] + residual_twist(a_k)`` (a rotation about the setup's contact line),
+integrates the commanded pose and reads the next image and pose.
 :func:`strawpush.control.run_push` steps it with a controller (and times the controller);
 :class:`~strawpush.task.push.PushTask` (the Gymnasium env, ``perf``, ``view``, ``snapshot``)
 steps it with the rates it is given.
 
 The log has the dataset schema's layout: frame 0 is the state before the first command, frame
-``k + 1`` the state after command ``k`` (``n + 1`` frames for ``n`` commands). ``truth``, when
-given (the simulator), is called after every frame for ground-truth labels and metrics.
-``period_s`` paces the loop in wall-clock time (a real robot); ``None`` runs as fast as the
-simulator allows. ``delay`` (a :class:`~strawpush.core.delays.DelayConfig`, a profile name or
-a dict; default ``ideal``: no delay at all) is docs/delays.md's model; the reference twist is
-not delayed (it is the pre-planned push).
+``k + 1`` the state after command ``k`` (``n + 1`` frames for ``n`` commands). The setup's
+``truth``, when given (the simulator), is called after every frame for ground-truth labels and
+metrics; its ``period_s`` paces the loop in wall-clock time (a real robot; ``None`` runs as fast
+as the simulator allows). ``delay`` (a :class:`~strawpush.core.delays.DelayConfig`, a profile
+name or a dict; default ``ideal``: no delay at all) is docs/delays.md's model; the reference
+twist is not delayed (it is the pre-planned push).
 """
 
 from __future__ import annotations
@@ -35,8 +38,33 @@ from strawpush.core.spatial import integrate_pose, residual_twist
 from strawpush.core.trajectories import Trajectory
 from strawpush.robots.base import Observation, Robot, TactileFrame, TactileSensor
 from strawpush.robots.delayed import with_delay
+from strawpush.task.finger import Finger
 
-__all__ = ["PushLog", "PushLoop"]
+__all__ = ["LOOP_KINDS", "PushLog", "PushLoop", "PushSetup"]
+
+#: What runs a loop (``ControlContext.loop``): the simulator, a replayed episode, the real robot.
+LOOP_KINDS = ("sim", "replay", "real")
+
+
+@dataclass
+class PushSetup:
+    """One push ready to run: the devices (connected), the reference push, the contact line
+    through ``pivot_finger`` (finger frame [m]) on the ``facing`` side, the finger's length, the
+    ground truth (``truth``, called per frame; None without one), the simulated ``finger`` (None:
+    the images are replayed or a real camera's), the ``loop`` kind (:data:`LOOP_KINDS`), the
+    wall-clock period (a real robot) and what a recording notes of the episode (``attrs``)."""
+
+    robot: Robot
+    sensor: TactileSensor
+    trajectory: Trajectory
+    pivot_finger: np.ndarray
+    facing: int = 1
+    finger_length_mm: float = 50.0
+    truth: Callable[[], Any] | None = None
+    finger: Finger | None = None
+    loop: str = "sim"
+    period_s: float | None = None
+    attrs: dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass
@@ -68,30 +96,25 @@ class PushLog:
 
 
 class PushLoop:
-    """One push of ``trajectory`` on ``robot`` and ``sensor`` (both connected), the residual a
-    rotation about the contact line through ``pivot_finger`` (finger frame [m]; ``facing``: the
-    side the stem is on). Reads the first image and pose on construction."""
+    """The push of ``setup`` under ``delay`` (images kept in the log with ``keep_images``), the
+    residual a rotation about the setup's contact line. Reads the first image and pose on
+    construction."""
 
     def __init__(
         self,
-        robot: Robot,
-        sensor: TactileSensor,
-        trajectory: Trajectory,
-        pivot_finger: np.ndarray,
-        facing: int = 1,
+        setup: PushSetup,
         delay: DelayConfig | str | dict | None = None,
-        truth: Callable[[], Any] | None = None,
         keep_images: bool = False,
-        period_s: float | None = None,
     ):
-        robot._require_connected()
-        sensor._require_connected()
+        setup.robot._require_connected()
+        setup.sensor._require_connected()
+        self.setup = setup
         self.delay = cfg = delay_from(delay)
-        self.trajectory, self.pivot_finger, self.facing = trajectory, pivot_finger, facing
+        self.trajectory = trajectory = setup.trajectory
         self.dt = 1.0 / trajectory.fps if trajectory.fps else 1.0 / C.TACTILE_FPS
         # the real devices stay undelayed; these are what the loop reads and drives
-        self.robot, self.sensor = with_delay(robot, sensor, cfg, self.dt)
-        self._truth, self._period = truth, period_s
+        self.robot, self.sensor = with_delay(setup.robot, setup.sensor, cfg, self.dt)
+        self._truth, self._period = setup.truth, setup.period_s
         n = self.n = trajectory.n_steps
         self._queue: DelayLine[float] = DelayLine(0.0)
         self._decided, self._lag = np.zeros(n), np.zeros(n, dtype=np.int64)
@@ -127,7 +150,8 @@ class PushLoop:
             self._lag[k] = self._queue.put(k, a, cfg.compute_delay(compute_s, self.dt)) - k
             a = self._queue.get(k)
         pose = self.obs.ee_pose
-        tw = self.trajectory.twist[k] + residual_twist(a, pose, self.pivot_finger, self.facing)
+        su = self.setup
+        tw = self.trajectory.twist[k] + residual_twist(a, pose, su.pivot_finger, su.facing)
         sent = self.robot.send_action(tw)
         self.commanded = integrate_pose(self.commanded, sent, self.dt)
         self._pace()

@@ -16,14 +16,14 @@ degrees about its axis so that its membrane faces -y and the plants mirrored to 
 ``distance`` [m], ``angle`` [rad], ``duration`` [s], ``hold`` [s] (the push keys, declared with
 their ranges once in :class:`~strawpush.core.push.PushSettings`),
 ``stem_stiffness``, ``stem_damping``, ``berry_mass``, ``membrane_stiffness``,
-``membrane_model`` (shear | pins: :class:`~strawpush.scene.config.MembraneConfig`),
-``membrane_friction`` (None: the model's own, shear 0.3, pins 0.12), ``n_berries``,
+``membrane_friction`` (None: the membrane model's own, shear 0.3, pins 0.12), ``n_berries``,
 ``berry_positions`` (anchor offsets (dx, dy, dz) [m] from the main stem's, the main one first),
-``contact_offset`` [m], ``jitter`` [m], ``seed``, and the sensor's images:
-``tactile_style`` (dense | pins: the dot pattern, :func:`~strawpush.task.finger.finger_style`)
-and ``tactile_renderer`` (analytic | offscreen: the backend). The finger's defaults are
-:data:`~strawpush.task.finger.FINGER_DEFAULTS` (shear, dense, analytic: the finger the shipped
-weights were trained on); the old finger is ``membrane_model="pins", tactile_style="pins"``.
+``contact_offset`` [m], ``jitter`` [m], ``seed``, and ``finger`` (a
+:class:`~strawpush.task.finger.Finger` or a dict of its keys over the base's: ``membrane``
+shear | pins, ``dots`` dense | pins, ``renderer`` analytic | offscreen). The finger's defaults
+are the finger the shipped weights were trained on (shear, dense, analytic); the old finger is
+``finger={"membrane": "pins", "dots": "pins"}``. Files record the options as
+:meth:`TaskOptions.to_record` writes them.
 
 The tactile camera (:class:`~strawpush.sim.camera.CameraModel`: ``ideal`` or ``real``, or
 fields; docs/tactile.md) is not a scene option either: ``PushTask(options, camera="real")``
@@ -40,14 +40,15 @@ stay undelayed for ``run_push``, which takes its own ``delay=``.
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 
 from strawpush.core import constants as C
+from strawpush.core.config import check_value
 from strawpush.core.delays import DelayConfig, delay_from
-from strawpush.core.errors import ConfigError, PhysicsError
+from strawpush.core.errors import ConfigError
 from strawpush.core.push import PushSettings
 from strawpush.core.spatial import residual_twist
 from strawpush.core.trajectories import Trajectory, make_trajectory
@@ -60,17 +61,10 @@ from strawpush.scene import (
     StemConfig,
     build_model,
 )
-from strawpush.scene.finger import FingerGeometry
 from strawpush.sim.camera import CameraModel, TactileCamera, camera_from
 from strawpush.sim.physics import ContactState, Physics
-from strawpush.task.finger import (
-    FINGER_DEFAULTS,
-    check_finger,
-    finger_record,
-    finger_renderer,
-    finger_style,
-)
-from strawpush.task.loop import PushLoop
+from strawpush.task.finger import Finger
+from strawpush.task.loop import PushLoop, PushSetup
 
 __all__ = ["PushTask", "StepResult", "TaskOptions"]
 
@@ -93,7 +87,8 @@ class TaskOptions(PushSettings):
     stem_damping: float = StemConfig.damping
     berry_mass: float | None = None
     membrane_stiffness: float = MembraneConfig.stiffness
-    membrane_model: str = FINGER_DEFAULTS["membrane"]
+    #: the finger: membrane model, dot pattern, image backend
+    finger: Finger = field(default_factory=Finger)
     #: None: the model's own friction (``MODEL_FRICTION``: pins 0.12, shear 0.3)
     membrane_friction: float | None = None
     n_berries: int | None = None
@@ -101,14 +96,10 @@ class TaskOptions(PushSettings):
     contact_offset: float = 0.0
     jitter: float = 0.0
     seed: int = 0
-    #: the sensor's dot pattern (dense | pins) and image backend (analytic | offscreen)
-    tactile_style: str = FINGER_DEFAULTS["dots"]
-    tactile_renderer: str = FINGER_DEFAULTS["renderer"]
 
     def __post_init__(self) -> None:
         self.check_push_settings()
-        check_finger("dots", self.tactile_style, "tactile_style")
-        check_finger("renderer", self.tactile_renderer, "tactile_renderer")
+        object.__setattr__(self, "finger", check_value("finger", self.finger, Finger, {}))
         if self.berry_positions is not None:
             canon = tuple((b.dx, b.dy, b.dz) for b in _berries_at(self.berry_positions))
             object.__setattr__(self, "berry_positions", canon)
@@ -136,7 +127,22 @@ class TaskOptions(PushSettings):
             raise ConfigError(
                 f"unknown option(s) {unknown}; allowed: {', '.join(cls.field_names())}"
             )
+        if isinstance(options.get("finger"), dict):  # the keys given, over the base's finger
+            options = {**options, "finger": base.finger.replace(**options["finger"])}
         return dataclasses.replace(base, **options)
+
+    def to_record(self) -> dict[str, Any]:
+        """The options as an episode's or a trial's ``options`` record them: the fields, the
+        finger's as ``membrane_model``, ``tactile_style`` and ``tactile_renderer`` (the names
+        the files have always had)."""
+        out: dict[str, Any] = {}
+        for k, v in dataclasses.asdict(self).items():
+            if k == "finger":
+                out["membrane_model"] = v["membrane"]
+            else:
+                out[k] = v
+        out.update(tactile_style=self.finger.dots, tactile_renderer=self.finger.renderer)
+        return out
 
     def scene_config(self) -> SceneConfig:
         if self.scene not in ("single", "cluster"):
@@ -162,22 +168,11 @@ class TaskOptions(PushSettings):
             facing=self.direction,
         )
 
-    def finger(self) -> dict[str, str]:
-        """The finger these options run on, as a dataset records it
-        (:func:`~strawpush.task.finger.finger_record`: membrane, dots, renderer)."""
-        return finger_record(self.membrane_model, self.tactile_style, self.tactile_renderer)
-
-    def tactile_renderer_for(self, geometry: FingerGeometry, noise_std: float = 0.0) -> Any:
-        """The sensor's renderer: ``tactile_style``'s image style (with pixel noise of
-        ``noise_std`` grey levels) drawn by the ``tactile_renderer`` backend."""
-        style = finger_style(self.tactile_style, noise_std=noise_std)
-        return finger_renderer(self.tactile_renderer, geometry, style)
-
     def _membrane(self) -> MembraneConfig:
         """The membrane model with its own friction unless ``membrane_friction`` is set."""
         given = {} if self.membrane_friction is None else {"friction": self.membrane_friction}
         return MembraneConfig.of_model(
-            self.membrane_model, stiffness=self.membrane_stiffness, **given
+            self.finger.membrane, stiffness=self.membrane_stiffness, **given
         )
 
 
@@ -234,13 +229,17 @@ class PushTask:
         rng: np.random.Generator | None = None,
         delay: DelayConfig | str | dict | None = None,
         camera: CameraModel | str | dict | None = None,
+        noise_std: float = 0.0,
     ):
         self.options = options or TaskOptions()
         cfg = self.options.scene_config()
         self.scene_config = cfg
         self.physics = Physics(_model_for(cfg))
         self.robot = SimRobot(self.physics)
-        renderer = self.options.tactile_renderer_for(self.physics.geometry)
+        finger = self.options.finger
+        # the sensor's renderer: the finger's image style, with pixel noise of ``noise_std``
+        # grey levels, drawn by its backend
+        renderer = finger.make_renderer(self.physics.geometry, finger.style(noise_std=noise_std))
         #: the tactile camera's model (:mod:`strawpush.sim.camera`); its draws are seeded by
         #: the task's seed (``options.seed``)
         self.camera = camera_from(camera)
@@ -253,9 +252,29 @@ class PushTask:
         g = self.physics.geometry
         # The reference contact point (finger frame): where the stem first touches, by design.
         self.reference_location = g.zone_location(cfg.zone) + cfg.contact_offset
-        self.pivot_finger = g.contact_point(self.reference_location, cfg.facing, cfg.stem.radius)
-        self.trajectory = self._reference()
-        self.failed: str | None = None
+        #: the push, ready to run (:func:`strawpush.control.run_push`); the ground truth is the
+        #: physics' contact state
+        self.setup = PushSetup(
+            robot=self.robot,
+            sensor=self.sensor,
+            trajectory=self._reference(),
+            pivot_finger=g.contact_point(self.reference_location, cfg.facing, cfg.stem.radius),
+            facing=cfg.facing,
+            finger_length_mm=1000.0 * g.length,
+            truth=self.physics.contact_state,
+            finger=finger,
+            loop="sim",
+        )
+
+    @property
+    def trajectory(self) -> Trajectory:
+        """The reference push."""
+        return self.setup.trajectory
+
+    @property
+    def pivot_finger(self) -> np.ndarray:
+        """The reference contact point (finger frame [m]): the contact line goes through it."""
+        return self.setup.pivot_finger
 
     @property
     def reference_location_mm(self) -> float:
@@ -263,7 +282,7 @@ class PushTask:
 
     @property
     def finger_length_mm(self) -> float:
-        return 1000.0 * self.physics.geometry.length
+        return self.setup.finger_length_mm
 
     def _reference(self) -> Trajectory:
         o = self.options
@@ -278,16 +297,11 @@ class PushTask:
             common["pivot"] = self.physics.plant_anchor(0)
         return make_trajectory(o.trajectory, self.physics.ee_pose(), **common)
 
-    def pivot_world(self) -> np.ndarray:
-        return self.physics.to_world(self.pivot_finger)
-
     def residual_twist(self, rate: float) -> np.ndarray:
         """Twist at the finger-frame origin of a rotation ``rate`` [rad/s] about the contact
         line (the finger's z axis through the reference contact point). A positive rate turns
         the finger's tip toward the stem, which pushes the contact back toward the base."""
-        return residual_twist(
-            rate, self.physics.ee_pose(), self.pivot_finger, self.scene_config.facing
-        )
+        return residual_twist(rate, self.physics.ee_pose(), self.pivot_finger, self.setup.facing)
 
     @property
     def loop(self) -> PushLoop:
@@ -301,10 +315,8 @@ class PushTask:
                     "stepped directly (the env) takes a fixed delay.compute_frames",
                     param="delay",
                 )
-            self._loop = PushLoop(
-                self.robot, self.sensor, self.trajectory, self.pivot_finger,
-                self.scene_config.facing, self.delay,
-            )  # fmt: skip
+            # the ground truth is read per step (StepResult.contact), not logged
+            self._loop = PushLoop(dataclasses.replace(self.setup, truth=None), self.delay)
         return self._loop
 
     @property
@@ -327,12 +339,7 @@ class PushTask:
         r = float(residual_rate)
         if not np.isfinite(r):
             raise ConfigError(f"residual rotation rate must be finite, got {residual_rate!r}")
-        try:
-            sent = self.loop.step(r)
-        except PhysicsError as e:
-            self.failed = str(e)
-            raise
-        return self._result(sent)
+        return self._result(self.loop.step(r))
 
     @property
     def control_dt(self) -> float:

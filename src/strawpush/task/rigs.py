@@ -2,12 +2,11 @@
 
 A :class:`Rig` opens its devices (``with rig:``), describes them for the dataset's
 ``meta/info.json`` (:meth:`Rig.config`) and sets up episode ``i`` (``with rig.episode(i) as ep``:
-an :class:`EpisodeSetup` holding everything :func:`strawpush.control.run_push` needs; leaving it
-stops the robot):
+the episode's :class:`~strawpush.task.loop.PushSetup`, everything
+:func:`strawpush.control.run_push` needs; leaving it stops the robot):
 
 * :class:`SimRig`: the MuJoCo testbed, a fresh :class:`~strawpush.task.push.PushTask` per
-  episode on its finger (:attr:`Rig.finger`, default the new one), with ground truth from the
-  physics;
+  episode on its finger (:attr:`Rig.finger`), with ground truth from the physics;
 * :class:`ReplayRig`: recorded episodes played back in lockstep (the reader of an episode file
   is passed in: the task layer reads no datasets);
 * :class:`HardwareRig`: the real Franka and tactile camera, with the operator's prompts.
@@ -28,7 +27,6 @@ from strawpush.core.constants import TACTILE_FPS
 from strawpush.core.errors import ConfigError
 from strawpush.core.trajectories import Trajectory, make_trajectory
 from strawpush.robots import camera as camera_module
-from strawpush.robots.base import Robot, TactileSensor
 from strawpush.robots.config import (
     CameraConfig,
     FrankaConfig,
@@ -40,13 +38,13 @@ from strawpush.robots.config import (
 from strawpush.robots.franka import FrankaRobot
 from strawpush.robots.replay import ReplayEpisode, ReplayRobot, ReplaySensor
 from strawpush.scene.finger import FingerGeometry
-from strawpush.task.finger import FINGER_DEFAULTS, finger_record
+from strawpush.task.finger import Finger
+from strawpush.task.loop import PushSetup
 from strawpush.task.push import PushTask, TaskOptions
 
 __all__ = [
     "DEFAULT_SENSOR",
     "DEVICE_PAIRS",
-    "EpisodeSetup",
     "HardwareRig",
     "ReplayRig",
     "Rig",
@@ -63,30 +61,15 @@ DEVICE_PAIRS: dict[str, tuple[str, ...]] = {
 DEFAULT_SENSOR = {"sim": "sim", "replay": "replay", "franka": "camera"}
 
 
-@dataclasses.dataclass
-class EpisodeSetup:
-    """Everything ``run_push`` needs for one episode, and what to note in its attributes."""
-
-    robot: Robot
-    sensor: TactileSensor
-    trajectory: Trajectory
-    pivot_finger: np.ndarray
-    facing: int
-    finger_length_mm: float
-    truth: Callable[[], Any] | None
-    period_s: float | None
-    attrs: dict[str, Any]
-
-
 class Rig(abc.ABC):
     """A robot + sensor pair and how each episode is set up on it."""
 
     robot_kind: str = ""
     sensor_kind: str = ""
     source: str = "sim"  # "sim" or "real": what the labels are
-    #: the simulated finger (task.finger's record), recorded with the dataset; None: not drawn
-    #: here (the images are replayed, or the real camera's)
-    finger: dict[str, str] | None = None
+    #: the simulated finger, recorded with the dataset; None: not drawn here (the images are
+    #: replayed, or the real camera's)
+    finger: Finger | None = None
 
     def __enter__(self) -> Rig:
         self.open()
@@ -110,7 +93,7 @@ class Rig(abc.ABC):
         """The device configs that decide the content (saved in meta/info.json)."""
 
     @abc.abstractmethod
-    def episode(self, index: int) -> contextlib.AbstractContextManager[EpisodeSetup]:
+    def episode(self, index: int) -> contextlib.AbstractContextManager[PushSetup]:
         """Set up episode ``index``; leaving the context stops the robot."""
 
 
@@ -120,10 +103,8 @@ def sim_task(
     """The :class:`PushTask` of ``options``; its sensor's random draws come from ``rng`` (one draw
     seeds them), its images get Gaussian pixel noise of ``noise_std`` grey levels and go through
     the tactile ``camera`` (:func:`~strawpush.sim.camera.camera_from`; None: ideal)."""
-    task = PushTask(options, rng=np.random.default_rng(rng.integers(0, 2**63 - 1)), camera=camera)
-    if noise_std > 0:
-        task.sensor.renderer = options.tactile_renderer_for(task.physics.geometry, noise_std)
-    return task
+    seeded = np.random.default_rng(rng.integers(0, 2**63 - 1))
+    return PushTask(options, rng=seeded, camera=camera, noise_std=noise_std)
 
 
 class SimRig(Rig):
@@ -132,13 +113,11 @@ class SimRig(Rig):
 
     robot_kind = sensor_kind = "sim"
     source = "sim"
-    finger: dict[str, str]  # ``finger`` (membrane, dots, renderer) over FINGER_DEFAULTS
+    finger: Finger
 
-    def __init__(
-        self, sim: SimRobotConfig, sensor: SimSensorConfig, finger: dict[str, str] | None = None
-    ):
+    def __init__(self, sim: SimRobotConfig, sensor: SimSensorConfig, finger: Finger | None = None):
         self.sim, self.sensor_cfg = sim, sensor
-        self.finger = finger_record(**{**FINGER_DEFAULTS, **(finger or {})})
+        self.finger = finger or Finger()
 
     def config(self) -> dict[str, Any]:
         return {"sim": self.sim.to_dict(), "sim_sensor": self.sensor_cfg.to_dict()}
@@ -156,19 +135,17 @@ class SimRig(Rig):
             duration=s.duration,
             hold=s.hold,
             seed=int(rng.integers(0, 2**31 - 1)),
-            membrane_model=self.finger["membrane"],
-            tactile_style=self.finger["dots"],
-            tactile_renderer=self.finger["renderer"],
+            finger=self.finger,
         )
         return opts, rng
 
     @contextlib.contextmanager
-    def episode(self, index: int) -> Iterator[EpisodeSetup]:
+    def episode(self, index: int) -> Iterator[PushSetup]:
         opts, rng = self.task_options(index)
         task = sim_task(opts, rng, self.sensor_cfg.noise_std)
-        attrs = {
-            "options": dataclasses.asdict(opts),
-            "finger": opts.finger(),
+        task.setup.attrs = {
+            "options": opts.to_record(),
+            "finger": opts.finger.to_dict(),
             "scene_config_kind": opts.scene,
             "trajectory": opts.trajectory,
             "direction": opts.direction,
@@ -176,17 +153,7 @@ class SimRig(Rig):
             "reference_location_mm": task.reference_location_mm,
         }
         try:
-            yield EpisodeSetup(
-                task.robot,
-                task.sensor,
-                task.trajectory,
-                task.pivot_finger,
-                task.scene_config.facing,
-                task.finger_length_mm,
-                task.physics.contact_state,
-                None,
-                attrs,
-            )
+            yield task.setup
         finally:
             task.robot.disconnect()
             task.sensor.disconnect()
@@ -219,7 +186,7 @@ class ReplayRig(Rig):
         return {"replay": d}
 
     @contextlib.contextmanager
-    def episode(self, index: int) -> Iterator[EpisodeSetup]:
+    def episode(self, index: int) -> Iterator[PushSetup]:
         ep = self._load(self.cfg.path, self.cfg.episode + index)
         m = ep.meta
         facing = int(m.get("direction", 1)) if m.get("direction") in (1, -1) else 1
@@ -239,16 +206,16 @@ class ReplayRig(Rig):
             "reference_location_mm": m.get("reference_location_mm"),
         }
         with robot, sensor:
-            yield EpisodeSetup(
-                robot,
-                sensor,
-                ep.trajectory(),
-                pivot,
-                facing,
-                float(m.get("finger_length_mm", 50.0)),
-                ep.labels if ep.has_ground_truth else None,
-                None,
-                attrs,
+            yield PushSetup(
+                robot=robot,
+                sensor=sensor,
+                trajectory=ep.trajectory(),
+                pivot_finger=pivot,
+                facing=facing,
+                finger_length_mm=float(m.get("finger_length_mm", 50.0)),
+                truth=ep.labels if ep.has_ground_truth else None,
+                loop="replay",
+                attrs=attrs,
             )
 
 
@@ -347,7 +314,7 @@ class HardwareRig(Rig):
         return traj
 
     @contextlib.contextmanager
-    def episode(self, index: int) -> Iterator[EpisodeSetup]:
+    def episode(self, index: int) -> Iterator[PushSetup]:
         robot, sensor = self.robot, self.sensor
         assert self.home is not None
         robot.move_to(self.home)
@@ -373,16 +340,15 @@ class HardwareRig(Rig):
             "start_pose": start.tolist(),
         }
         try:
-            yield EpisodeSetup(
-                robot,
-                sensor,
-                traj,
-                pivot,
-                facing,
-                50.0,
-                None,
-                self.franka.control_dt,
-                attrs,
+            yield PushSetup(
+                robot=robot,
+                sensor=sensor,
+                trajectory=traj,
+                pivot_finger=pivot,
+                facing=facing,
+                loop="real",
+                period_s=self.franka.control_dt,
+                attrs=attrs,
             )
         except BaseException:
             robot.stop("episode failed")
