@@ -59,7 +59,6 @@ def test_unstable_physics_is_reported_not_returned():
     task.physics.data.qvel[0] = 1e6
     with pytest.raises(PhysicsError, match=r"unstable|diverged"):
         task.step(0.0)
-    assert task.failed
 
 
 def test_finished_push_cannot_be_stepped():

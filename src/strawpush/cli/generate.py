@@ -7,7 +7,7 @@ from pathlib import Path
 
 from strawpush.cli.common import add_finger_arguments, add_ray_argument, backend_of, finger_of_args
 from strawpush.collect import generate_clm, generate_push
-from strawpush.collect.clm_plan import DEFAULT_FACES, DEFAULT_PENETRATIONS, ClmConfig
+from strawpush.collect.clm_plan import ClmConfig
 from strawpush.collect.generate_push import DEFAULT_EPISODES, GeneratorConfig
 
 __all__ = ["register"]
@@ -54,30 +54,30 @@ def add_push_arguments(p: argparse.ArgumentParser) -> None:
         "(default: the cluster's CPUs)",
     )
     add_ray_argument(p, "episodes")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=GeneratorConfig.seed)
     p.add_argument(
         "--mix",
         type=_mix,
         default=None,
         help="trajectory mix, e.g. linear=0.35,circular=0.35,planner=0.3",
     )
-    p.add_argument("--cluster-fraction", type=float, default=0.5)
+    p.add_argument("--cluster-fraction", type=float, default=GeneratorConfig.cluster_fraction)
     p.add_argument(
         "--minus-y-fraction",
         type=float,
-        default=0.5,
+        default=GeneratorConfig.minus_y_fraction,
         help="fraction of pushes along -y (mirrored finger mount)",
     )
     p.add_argument(
         "--residual-max",
         type=float,
-        default=0.6,
+        default=GeneratorConfig.residual_max,
         help="peak random residual wrist rotation rate [rad/s]",
     )
     p.add_argument(
         "--residual-fraction",
         type=float,
-        default=0.7,
+        default=GeneratorConfig.residual_fraction,
         help="fraction of episodes with a random residual rotation",
     )
     p.add_argument(
@@ -88,21 +88,21 @@ def add_push_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--noise",
         type=float,
-        default=0.0,
+        default=GeneratorConfig.noise_std,
         dest="noise_std",
         metavar="NOISE",
         help="tactile pixel noise std [grey levels]",
     )
     p.add_argument(
         "--delay",
-        default="ideal",
+        default=GeneratorConfig.delay,
         metavar="PROFILE|KEY=VALUE,...",
         help="the simulated loop's delays while recording: a profile (ideal, lab) or fields, "
         "e.g. lab,compute_frames=4 (docs/delays.md; default: ideal)",
     )
     p.add_argument(
         "--camera",
-        default="ideal",
+        default=GeneratorConfig.camera,
         metavar="PROFILE[,KEY=VALUE,...]",
         help="the tactile camera: ideal (none) or real (480 px MJPEG, noise, optics; "
         "docs/tactile.md), optionally with CameraModel fields (default: ideal)",
@@ -199,11 +199,13 @@ def add_clm_arguments(p: argparse.ArgumentParser) -> None:
         "samples, the paper's set). Re-running the same command resumes."
     )
     p.add_argument("--out", type=Path, required=True, help="dataset folder (created or resumed)")
-    p.add_argument("--locations", type=int, default=10, help="rod locations along the axis")
+    p.add_argument(
+        "--locations", type=int, default=ClmConfig.locations, help="rod locations along the axis"
+    )
     p.add_argument(
         "--spacing",
         type=float,
-        default=5.0,
+        default=ClmConfig.spacing_mm,
         dest="spacing_mm",
         metavar="SPACING",
         help="location spacing [mm]",
@@ -230,7 +232,7 @@ def add_clm_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--random-angles",
         type=float,
-        default=0.0,
+        default=ClmConfig.random_angles_deg,
         dest="random_angles_deg",
         metavar="DEG",
         help="rod tilt drawn uniformly in +-DEG per sample (default 0: straight across)",
@@ -252,7 +254,7 @@ def _add_clm_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--noise",
         type=float,
-        default=0.0,
+        default=ClmConfig.noise_std,
         dest="noise_std",
         metavar="NOISE",
         help="pixel noise std [grey levels]",
@@ -260,11 +262,16 @@ def _add_clm_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--lighting",
         type=float,
-        default=0.0,
+        default=ClmConfig.lighting,
         metavar="FRAC",
         help="LED brightness jitter per sample, e.g. 0.2 = +-20%%",
     )
-    p.add_argument("--samples-per-shard", type=int, default=64, help="samples per shard file")
+    p.add_argument(
+        "--samples-per-shard",
+        type=int,
+        default=ClmConfig.samples_per_shard,
+        help="samples per shard file",
+    )
     p.add_argument(
         "--workers",
         type=int,
@@ -273,11 +280,11 @@ def _add_clm_run_arguments(p: argparse.ArgumentParser) -> None:
         "at once (default: the cluster's CPUs)",
     )
     add_ray_argument(p, "shards")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=ClmConfig.seed)
     p.add_argument(
         "--rod-radius",
         type=float,
-        default=1.5,
+        default=ClmConfig.rod_radius_mm,
         dest="rod_radius_mm",
         metavar="ROD_RADIUS",
         help="rod radius [mm] (a stem is 1.2-2 mm)",
@@ -293,19 +300,19 @@ def _flatten(v: list | None, default: tuple[float, ...]) -> tuple[float, ...]:
 
 
 def clm_config_from_args(args: argparse.Namespace) -> ClmConfig:
-    sr = getattr(args, "stiffness_range", None)
+    sr = args.stiffness_range
     return ClmConfig(
         locations=args.locations,
         spacing_mm=args.spacing_mm,
-        faces_deg=_flatten(args.faces_deg, DEFAULT_FACES),
-        penetrations_mm=_flatten(args.penetrations_mm, DEFAULT_PENETRATIONS),
+        faces_deg=_flatten(args.faces_deg, ClmConfig.faces_deg),
+        penetrations_mm=_flatten(args.penetrations_mm, ClmConfig.penetrations_mm),
         random_angles_deg=args.random_angles_deg,
         stiffness_range=tuple(sr) if sr is not None else None,
         noise_std=args.noise_std,
         lighting=args.lighting,
         samples_per_shard=args.samples_per_shard,
         seed=args.seed,
-        rod_radius_mm=getattr(args, "rod_radius_mm", 1.5),
+        rod_radius_mm=args.rod_radius_mm,
         finger=finger_of_args(args),
     )
 

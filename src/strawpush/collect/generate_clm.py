@@ -31,7 +31,6 @@ import math
 import os
 import socket
 import time
-from collections import OrderedDict
 from dataclasses import replace
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -49,8 +48,6 @@ from strawpush.data.itemfile import meta_of
 from strawpush.data.schema import CLM_KEYS
 from strawpush.data.stats import compute_stats
 from strawpush.data.store import Dataset
-from strawpush.scene.finger import FingerGeometry
-from strawpush.task.finger import Finger
 
 __all__ = [
     "NoContact",
@@ -64,22 +61,6 @@ __all__ = [
 
 class NoContact(Exception):
     """The rod did not touch the membrane (e.g. 0 mm penetration): nothing to label."""
-
-
-_RENDERERS: OrderedDict = OrderedDict()
-
-
-def _renderer(geometry: FingerGeometry, style: Any, finger: Finger):
-    key = (geometry, style, finger)
-    r = _RENDERERS.get(key)
-    if r is None:
-        r = finger.make_renderer(geometry, style)
-        _RENDERERS[key] = r
-        while len(_RENDERERS) > 8:
-            _RENDERERS.popitem(last=False)
-    else:
-        _RENDERERS.move_to_end(key)
-    return r
 
 
 def sample_style(cfg: ClmConfig, plan: SamplePlan):
@@ -110,7 +91,7 @@ def make_sample(rig: CalibrationRig, cfg: ClmConfig, k: int) -> tuple[dict[str, 
     )
     if not res.in_contact:
         raise NoContact(f"the rod did not touch the membrane (force {res.force:.2e} N)")
-    rend = _renderer(rig.geometry, sample_style(cfg, plan), cfg.finger)
+    rend = cfg.finger.make_renderer(rig.geometry, sample_style(cfg, plan))
     if cfg.noise_std > 0:
         tactile = rend.render(res.travel, rng)
         reference = rend.render(np.zeros(rig.n_pins), rng)

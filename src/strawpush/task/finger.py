@@ -31,7 +31,7 @@ from strawpush.sim.tactile import TactileRenderer, TactileStyle
 
 __all__ = ["Finger"]
 
-_OFFSCREEN: OrderedDict = OrderedDict()  # OpenGL renderers, one per (geometry, style)
+_RENDERERS: OrderedDict = OrderedDict()  # the renderers made, by (backend, geometry, style)
 
 
 @dataclass(frozen=True)
@@ -69,22 +69,24 @@ class Finger(Config):
         return TactileStyle(**overrides) if self.dots == "dense" else TactileStyle.pins(**overrides)
 
     def make_renderer(self, geometry: FingerGeometry, style: TactileStyle | None = None) -> Any:
-        """A tactile renderer of the backend for ``geometry`` and ``style`` (default: the dot
+        """The tactile renderer of the backend (``analytic``: :class:`TactileRenderer`;
+        ``offscreen``: MuJoCo OpenGL) for ``geometry`` and ``style`` (default: the dot
         pattern's, :meth:`style`).
 
-        ``analytic``: a new :class:`TactileRenderer`. ``offscreen``: one OpenGL renderer per
-        (geometry, style) and process, reused (an OpenGL context per episode would cost more
-        than the episode's images); a renderer holds no per-episode state."""
+        One renderer per (backend, geometry, style) and process, reused by every task and
+        sample (its set-up - an OpenGL context, the reference image - would cost more than an
+        episode's images); a renderer holds no per-episode state."""
         style = self.style() if style is None else style
-        if self.renderer == "analytic":
-            return TactileRenderer(geometry, style)
-        key = (geometry, style)
-        r = _OFFSCREEN.get(key)
+        key = (self.renderer, geometry, style)
+        r = _RENDERERS.get(key)
         if r is None:
-            r = make_renderer(self.renderer, geometry, style)
-            _OFFSCREEN[key] = r
-            while len(_OFFSCREEN) > 4:
-                _OFFSCREEN.popitem(last=False)  # closed when no longer used (garbage-collected)
+            if self.renderer == "analytic":
+                r = TactileRenderer(geometry, style)
+            else:
+                r = make_renderer(self.renderer, geometry, style)
+            _RENDERERS[key] = r
+            while len(_RENDERERS) > 8:
+                _RENDERERS.popitem(last=False)  # closed when no longer used (garbage-collected)
         else:
-            _OFFSCREEN.move_to_end(key)
+            _RENDERERS.move_to_end(key)
         return r

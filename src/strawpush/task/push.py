@@ -33,8 +33,9 @@ option: ``PushTask(options, delay="lab")`` applies them to :meth:`PushTask.step`
 loop: the sensing latency, the robot's actuation and a fixed ``compute_frames`` on the residual).
 :meth:`PushTask.step` drives :attr:`PushTask.loop`, a :class:`~strawpush.task.loop.PushLoop`:
 the one loop :func:`strawpush.control.run_push` drives too, so a task stepped by hand with a
-controller's rates is that controller's push bit for bit. ``task.robot`` and ``task.sensor``
-stay undelayed for ``run_push``, which takes its own ``delay=``.
+controller's rates is that controller's push bit for bit. :attr:`PushTask.setup` (a
+:class:`~strawpush.task.loop.PushSetup`) is what ``run_push(task.setup, controller)`` runs; its
+devices stay undelayed, and ``run_push`` takes its own ``delay=``.
 """
 
 from __future__ import annotations
@@ -253,7 +254,8 @@ class PushTask:
         # The reference contact point (finger frame): where the stem first touches, by design.
         self.reference_location = g.zone_location(cfg.zone) + cfg.contact_offset
         #: the push, ready to run (:func:`strawpush.control.run_push`); the ground truth is the
-        #: physics' contact state
+        #: physics' contact state; ``attrs``: what a recording notes of the episode
+        o = self.options
         self.setup = PushSetup(
             robot=self.robot,
             sensor=self.sensor,
@@ -264,6 +266,15 @@ class PushTask:
             truth=self.physics.contact_state,
             finger=finger,
             loop="sim",
+            attrs={
+                "options": o.to_record(),
+                "finger": finger.to_dict(),
+                "scene_config_kind": o.scene,
+                "trajectory": o.trajectory,
+                "direction": o.direction,
+                "nominal_zone": o.zone,
+                "reference_location_mm": self.reference_location_mm,
+            },
         )
 
     @property
@@ -297,6 +308,10 @@ class PushTask:
             common["pivot"] = self.physics.plant_anchor(0)
         return make_trajectory(o.trajectory, self.physics.ee_pose(), **common)
 
+    def pivot_world(self) -> np.ndarray:
+        """The reference contact point in the world frame now [m]."""
+        return self.physics.to_world(self.pivot_finger)
+
     def residual_twist(self, rate: float) -> np.ndarray:
         """Twist at the finger-frame origin of a rotation ``rate`` [rad/s] about the contact
         line (the finger's z axis through the reference contact point). A positive rate turns
@@ -306,8 +321,8 @@ class PushTask:
     @property
     def loop(self) -> PushLoop:
         """The push loop :meth:`step` and :meth:`observe` drive (:class:`~strawpush.task.loop.
-        PushLoop`, the one ``run_push`` drives too), made on first use from :attr:`robot` and
-        :attr:`sensor` under :attr:`delay`; it reads the first image then."""
+        PushLoop`, the one ``run_push`` drives too), made on first use from :attr:`setup` under
+        :attr:`delay`; it reads the first image then."""
         if self._loop is None:
             if self.delay.compute_from_timing:
                 raise ConfigError(

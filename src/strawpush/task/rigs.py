@@ -143,15 +143,6 @@ class SimRig(Rig):
     def episode(self, index: int) -> Iterator[PushSetup]:
         opts, rng = self.task_options(index)
         task = sim_task(opts, rng, self.sensor_cfg.noise_std)
-        task.setup.attrs = {
-            "options": opts.to_record(),
-            "finger": opts.finger.to_dict(),
-            "scene_config_kind": opts.scene,
-            "trajectory": opts.trajectory,
-            "direction": opts.direction,
-            "nominal_zone": opts.zone,
-            "reference_location_mm": task.reference_location_mm,
-        }
         try:
             yield task.setup
         finally:
