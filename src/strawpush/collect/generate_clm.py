@@ -140,7 +140,7 @@ def _rig_for(cfg: ClmConfig) -> CalibrationRig:
     return _RIG
 
 
-def run_shard(cfg: ClmConfig, root: Path | str, shard: int, progress=None) -> ShardResult:
+def run_shard(cfg: ClmConfig, root: Path | str, shard: int) -> ShardResult:
     """Generate shard ``shard`` of ``cfg`` into the dataset at ``root`` (written atomically)."""
     ds = Dataset.open(root)
     rig = _rig_for(cfg)
@@ -158,8 +158,6 @@ def run_shard(cfg: ClmConfig, root: Path | str, shard: int, progress=None) -> Sh
             detail = {"shard": shard, "message": str(e), **plan._asdict()}
             detail.pop("sample")
             failures.append((k, reason, detail))
-        if progress is not None:
-            progress(1)
     # Record the drops first (once per sample, also across resumed runs), then the shard.
     known = {(f.get("index"), f.get("reason")) for f in ds.failures()}
     for k, reason, detail in failures:
@@ -248,28 +246,19 @@ def generate(
         mininterval=0.5,
     )
     run = RunStats()
-    in_process = 0  # shards run in this process (one worker: no pool)
+    n_proc = max(1, min(workers, len(todo))) if workers is not None else None
+    jobs = [(cfg.to_json(), str(ds.root.resolve()), s) for s in todo]
+    # one worker runs the shards in this process (run_tasks), more a pool or Ray tasks
+    tasks = run_tasks(_worker, jobs, backend=backend, workers=n_proc, address=address, stats=run)
     try:
-        n_proc = min(workers, len(todo)) if workers is not None else None
-        if backend == "local" and n_proc is not None and n_proc <= 1:
-            for s in todo:
-                in_process = 1
-                results.append(run_shard(cfg, ds.root, s, progress=bar.update))
-        else:
-            jobs = [(cfg.to_json(), str(ds.root.resolve()), s) for s in todo]
-            tasks = run_tasks(
-                _worker, jobs, backend=backend, workers=n_proc, address=address, stats=run
-            )
-            try:
-                for res in tasks:
-                    results.append(res)
-                    bar.update(len(cfg.shard_samples(res.shard)))
-            finally:
-                tasks.close()  # on an error or Ctrl-C: stops the workers
+        for res in tasks:
+            results.append(res)
+            bar.update(len(cfg.shard_samples(res.shard)))
     finally:
+        tasks.close()  # on an error or Ctrl-C: stops the workers
         bar.close()
     seconds = time.perf_counter() - t0
-    return _summary(ds, cfg, results, done, corrupt, seconds, run, in_process, backend)
+    return _summary(ds, cfg, results, done, corrupt, seconds, run, backend)
 
 
 def _summary(
@@ -280,7 +269,6 @@ def _summary(
     corrupt: list[Path],
     seconds: float,
     run: RunStats,
-    in_process: int,
     backend: str,
 ) -> dict[str, Any]:
     """What :func:`generate` returns (and writes the dataset's statistics)."""
@@ -306,7 +294,7 @@ def _summary(
         "bytes_per_sample": total_bytes / total_samples if total_samples else float("nan"),
         "corrupt_set_aside": [str(p) for p in corrupt],
         "shards_redone": sum(1 for r in results if r.shard in bad and r.written),
-        "workers": run.slots or in_process,  # the workers that ran (0: nothing was left to run)
+        "workers": run.slots,  # the workers that ran (0: nothing was left to run)
         "backend": backend,
         "startup_s": run.startup_s,
         "overhead_ms": run.overhead_ms,

@@ -158,13 +158,6 @@ def _draw_options(cfg: GeneratorConfig, index: int, rng: np.random.Generator):
     return TaskOptions(**opts), residual
 
 
-def _residual_rate(residual: dict[str, Any], t: float) -> float:
-    a, f, p = residual["amplitudes"], residual["freqs"], residual["phases"]
-    return float(
-        sum(ai * np.sin(2 * np.pi * fi * t + pi) for ai, fi, pi in zip(a, f, p, strict=True))
-    )
-
-
 class RandomResidual(Controller):
     """The episode's drawn residual rate (a sum of sinusoids of the step's time, or zero), sent
     open loop: it never looks at the images."""
@@ -175,9 +168,13 @@ class RandomResidual(Controller):
         self.residual = residual
 
     def act(self, obs: ControlObservation) -> float:
-        if not self.residual["amplitudes"]:
+        a, f, p = self.residual["amplitudes"], self.residual["freqs"], self.residual["phases"]
+        if not a:
             return 0.0
-        return _residual_rate(self.residual, obs.k * (1.0 / TACTILE_FPS))
+        t = obs.k * (1.0 / TACTILE_FPS)
+        return float(
+            sum(ai * np.sin(2 * np.pi * fi * t + pi) for ai, fi, pi in zip(a, f, p, strict=True))
+        )
 
 
 def make_episode(cfg: GeneratorConfig, index: int) -> tuple[dict[str, np.ndarray], dict]:

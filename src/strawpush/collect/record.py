@@ -51,21 +51,6 @@ __all__ = ["RECORDER_VERSION", "record"]
 RECORDER_VERSION = "record/v1"
 
 
-def _dataset_config(rig: Rig, controller: str, clm: str | None, tfm: str | None) -> dict:
-    """The recording's config; a simulated finger's three choices at the top level, as
-    ``generate push`` records them (a sim recording without them: the old finger)."""
-    return {
-        "recorder": RECORDER_VERSION,
-        "robot": rig.robot_kind,
-        "sensor": rig.sensor_kind,
-        "controller": controller,
-        **({"clm": str(clm)} if clm is not None else {}),
-        **({"tfm": str(tfm)} if tfm is not None else {}),
-        "devices": rig.config(),
-        **(rig.finger.to_dict() if rig.finger is not None else {}),
-    }
-
-
 def _record_episode(
     ds: Dataset, rig: Rig, ctrl: Controller, controller: str, i: int, summary: dict[str, Any]
 ) -> None:
@@ -126,7 +111,16 @@ def record(
     """
     episodes = check_int("episodes", episodes, 1, MAX_ITEMS)
     ctrl = make_controller(controller, clm=clm, tfm=tfm)
-    config = _dataset_config(rig, controller, clm, tfm)
+    config = {  # a simulated finger's three choices at the top level, as generate push has them
+        "recorder": RECORDER_VERSION,
+        "robot": rig.robot_kind,
+        "sensor": rig.sensor_kind,
+        "controller": controller,
+        **({"clm": str(clm)} if clm is not None else {}),
+        **({"tfm": str(tfm)} if tfm is not None else {}),
+        "devices": rig.config(),
+        **(rig.finger.to_dict() if rig.finger is not None else {}),
+    }
     ds = Dataset.create(out, "push", config, fps=rig.fps)
     corrupt = ds.set_aside_corrupt()  # a damaged episode is recorded again
     todo = ds.pending(episodes)
