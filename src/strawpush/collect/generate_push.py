@@ -33,7 +33,7 @@ import h5py
 import numpy as np
 from tqdm import tqdm
 
-from strawpush.collect.episodes import episode_arrays, initial_zone
+from strawpush.collect.record import episode_arrays, initial_zone
 from strawpush.control.base import Controller, ControlObservation
 from strawpush.control.runner import run_push
 from strawpush.core.config import Config, check_int, setting

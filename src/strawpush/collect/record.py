@@ -24,6 +24,12 @@ Controllers are looked up by name in the one registry
 (:func:`strawpush.control.registry.make_controller`: ``open_loop``, ``pd``, ``dfpc``, or a
 ``module:Class`` path of a Controller subclass). CLM calibration sets on the real sensor are
 recorded by :mod:`strawpush.collect.calibration`.
+
+:func:`episode_arrays` is the one conversion of a push's log to an episode, for ``record`` and
+``generate push``: the schema's arrays (:data:`~strawpush.data.schema.PUSH_KEYS`) from the log's
+frames, with the ground-truth labels read from ``log.truth`` (the simulator's
+:class:`~strawpush.sim.physics.ContactState` or a replay's logged labels); without truth, the
+label keys get the schema's no-contact values.
 """
 
 from __future__ import annotations
@@ -35,10 +41,9 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from strawpush.collect.episodes import episode_arrays, initial_zone
 from strawpush.control.base import Controller
 from strawpush.control.registry import make_controller
-from strawpush.control.runner import run_push
+from strawpush.control.runner import PushLog, run_push
 from strawpush.core.config import check_int
 from strawpush.core.errors import ControllerError, PhysicsError
 from strawpush.data.schema import PUSH_KEYS
@@ -46,9 +51,42 @@ from strawpush.data.stats import compute_stats, item_partials
 from strawpush.data.store import MAX_ITEMS, Dataset, episode_run_summary
 from strawpush.task.rigs import Rig
 
-__all__ = ["RECORDER_VERSION", "record"]
+__all__ = ["RECORDER_VERSION", "episode_arrays", "initial_zone", "record"]
 
 RECORDER_VERSION = "record/v1"
+
+
+# --- a push's log as a dataset episode (generate push and record) ----------------------------
+def episode_arrays(log: PushLog) -> dict[str, np.ndarray]:
+    """The schema's arrays of a :class:`~strawpush.control.PushLog` recorded with images."""
+    n = len(log.timestamp)
+    loc = np.full(n, np.nan, np.float32)
+    inc = np.zeros(n, bool)
+    zone = np.zeros(n, np.int8)
+    force = np.zeros(n, np.float32)
+    for k, c in enumerate(log.truth):
+        inc[k] = bool(c.in_contact)
+        force[k] = float(c.force) if np.isfinite(c.force) else 0.0
+        if inc[k]:
+            loc[k] = c.location_mm
+            zone[k] = c.zone
+    return {
+        "timestamp": np.asarray(log.timestamp, np.float64),
+        "tactile": np.asarray(log.tactile, np.uint8),
+        "ee_pose": np.asarray(log.ee_pose, np.float64),
+        "planned_pose": np.asarray(log.planned_pose, np.float64),
+        "twist": np.asarray(log.twist, np.float64),
+        "stem_location_mm": loc,
+        "in_contact": inc,
+        "zone": zone,
+        "contact_force": force,
+    }
+
+
+def initial_zone(arrays: dict[str, Any]) -> int:
+    """The zone of the first frame in contact (0 when the stem was never touched)."""
+    inc = arrays["in_contact"]
+    return int(arrays["zone"][np.argmax(inc)]) if inc.any() else 0
 
 
 def _record_episode(
