@@ -56,9 +56,7 @@ class StemPushEnv(gym.Env):
                 f"render_mode must be one of {self.metadata['render_modes']} or None, "
                 f"got {render_mode!r}"
             )
-        rate = check_number("max_rate", max_rate, 0.0, unit="rad/s")
-        if rate <= 0:
-            raise ConfigError(f"max_rate must be a positive rate in rad/s, got {max_rate!r}")
+        rate = check_number("max_rate", max_rate, 0.0, unit="rad/s", lo_open=True)
         self.render_mode = render_mode
         self.max_rate = rate
         opts = dict(options) if isinstance(options, dict) else options
