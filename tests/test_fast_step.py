@@ -98,7 +98,7 @@ def test_onnx_step_refusals():
 def test_dfpc_runs_the_onnx_step_on_a_recorded_push():
     """The shipped models on a recorded push: d-FPC acts once in contact, reading predictions."""
     t = PushTask(TaskOptions(zone=3, duration=1.0, distance=0.03))
-    log = run_push(t.robot, t.sensor, t.trajectory, OpenLoop(), t.pivot_finger, keep_images=True)
+    log = run_push(t.setup, OpenLoop(), keep_images=True)
     c = DFPCController()
     assert c.backend == "onnxruntime" and c.tfm.source == "tfm_default.pt"
     c.reset(ControlContext(log.reference_image, t.trajectory))

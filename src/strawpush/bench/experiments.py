@@ -33,7 +33,6 @@ per-trial variation, the others as they are; a trial record names it (``variant`
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 import time
 import warnings
@@ -49,7 +48,7 @@ from strawpush.control.dfpc import DFPCConfig
 from strawpush.control.oracle import SimHandle
 from strawpush.control.perception import ContactEstimator
 from strawpush.control.registry import controller_entry, is_privileged, make_controller
-from strawpush.control.runner import run_task
+from strawpush.control.runner import run_push
 from strawpush.core.config import Config, setting
 from strawpush.core.delays import DelayConfig, delay_from
 from strawpush.core.errors import ConfigError, PhysicsError, TrainingConditionWarning
@@ -298,7 +297,7 @@ def run_trial(spec: TrialSpec, cfg: BenchConfig, threads: int = 1) -> dict[str, 
         "zone": spec.case.zone,
         "controller": spec.controller,
         "trial": spec.trial,
-        "options": {k: v for k, v in dataclasses.asdict(options).items() if v is not None},
+        "options": {k: v for k, v in options.to_record().items() if v is not None},
     }
     ctrl = _controller(spec.controller, cfg)
     t0 = time.perf_counter()
@@ -309,7 +308,7 @@ def run_trial(spec: TrialSpec, cfg: BenchConfig, threads: int = 1) -> dict[str, 
     try:
         with warnings.catch_warnings():  # the run warned of them once (module docstring)
             warnings.simplefilter("ignore", TrainingConditionWarning)
-            log = run_task(task, ctrl, keep_images=True, delay=cfg.delay)  # None: ideal
+            log = run_push(task.setup, ctrl, keep_images=True, delay=cfg.delay)  # None: ideal
     except PhysicsError as e:
         rec.update(status="failed", error=str(e), wall_s=time.perf_counter() - t0)
         return rec

@@ -42,7 +42,6 @@ from strawpush.bench.experiments import (
     trial_options,
 )
 from strawpush.bench.report import write_report
-from strawpush.control.conditions import finger_of
 from strawpush.control.registry import weights_warner
 from strawpush.core.config import parse_assignment
 from strawpush.core.delays import delay_from
@@ -169,7 +168,7 @@ def _config_id(cfg: BenchConfig, cases: Sequence[Case]) -> dict:
     d.pop("trials", None)  # more trials may be added to a finished run
     if d.get("variant") is not None:  # the values it resolved to (a changed default is
         d["variant_settings"] = cfg.variant_settings  # another scene)
-    finger = d["finger"] = TaskOptions.from_dict(dict(cfg.scene)).finger()
+    finger = d["finger"] = TaskOptions.from_dict(dict(cfg.scene)).finger.to_dict()
     ctrls = d.pop("controllers")
     d["clm_sha256"] = _weights_sha("clm", cfg.clm)
     h = hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
@@ -215,7 +214,7 @@ def warn_conditions(cfgs: Sequence[BenchConfig], cases: Sequence[Case]) -> list[
     warner = weights_warner(list(cfgs[0].controllers), clm=cfgs[0].clm, tfm=cfgs[0].tfm)
     out: list[str] = []
     for cfg in cfgs:
-        out += warner.check(cfg.delay_config, finger_of(trial_options(cases[0], 0, cfg)))
+        out += warner.check(cfg.delay_config, trial_options(cases[0], 0, cfg).finger.to_dict())
     return out
 
 
@@ -264,9 +263,9 @@ def bench_config(
 ) -> BenchConfig:
     """The :class:`BenchConfig` of ``controllers`` with their ``settings`` (``CTRL.KEY`` /
     ``scene.KEY`` -> value, as from :func:`parse_settings`; ``scene.KEY``: a TaskOptions field
-    for every trial, e.g. ``membrane_model``), the loop ``delay``
-    (:func:`~strawpush.core.delays.delay_from`: a profile, fields or a DelayConfig), the
-    tactile ``camera`` (:func:`~strawpush.sim.camera.camera_from`) and any other BenchConfig
+    for every trial, e.g. ``membrane_stiffness`` or ``finger`` (``{"dots": "pins"}``)), the
+    loop ``delay`` (:func:`~strawpush.core.delays.delay_from`: a profile, fields or a
+    DelayConfig), the tactile ``camera`` (:func:`~strawpush.sim.camera.camera_from`) and any other BenchConfig
     ``fields`` (``trials``, ``seed``, ``variant``, ...: their defaults are the config's); every
     controller is built once up front (:func:`~strawpush.bench.experiments.check_controllers`)."""
     cfg = BenchConfig(

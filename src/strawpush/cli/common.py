@@ -15,7 +15,7 @@ from strawpush.core.config import Config, check_int, parse_assignment, parse_val
 from strawpush.core.errors import ConfigError
 from strawpush.core.files import write_json_atomic
 from strawpush.core.ray_backend import RAY_INSTALL_HINT
-from strawpush.task.finger import FINGER_DEFAULTS
+from strawpush.task.finger import Finger
 
 __all__ = [
     "MAX_SEED",
@@ -32,6 +32,7 @@ __all__ = [
     "check_seed",
     "config_from_args",
     "controllers",
+    "finger_of_args",
     "positive_int",
     "tables",
     "worker_count",
@@ -170,8 +171,8 @@ def backend_of(args: argparse.Namespace) -> tuple[str, str | None]:
 def add_finger_arguments(p: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
     """``--membrane``, ``--dots``, ``--renderer``: the finger (strawpush.task.finger), checked
     by the command's config (an unknown value names the allowed ones). The defaults are the
-    new finger (FINGER_DEFAULTS); the old one is ``--membrane pins --dots pins``."""
-    d = FINGER_DEFAULTS
+    new finger (``Finger()``); the old one is ``--membrane pins --dots pins``."""
+    d = Finger().to_dict()
     p.add_argument(
         "--membrane",
         default=d["membrane"],
@@ -277,3 +278,8 @@ def apply_settings(
             raise ConfigError(f"{param}: {key} is given twice; give each key once", param=param)
         changes[section][name] = value
     return {s: c.replace(**changes[s]) if s in changes else c for s, c in configs.items()}
+
+
+def finger_of_args(args: argparse.Namespace) -> Finger:
+    """The :class:`~strawpush.task.finger.Finger` of :func:`add_finger_arguments`' options."""
+    return Finger(membrane=args.membrane, dots=args.dots, renderer=args.renderer)

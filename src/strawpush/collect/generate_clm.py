@@ -31,7 +31,6 @@ import math
 import os
 import socket
 import time
-from collections import OrderedDict
 from dataclasses import replace
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -49,8 +48,6 @@ from strawpush.data.itemfile import meta_of
 from strawpush.data.schema import CLM_KEYS
 from strawpush.data.stats import compute_stats
 from strawpush.data.store import Dataset
-from strawpush.scene.finger import FingerGeometry
-from strawpush.task.finger import finger_renderer, finger_style
 
 __all__ = [
     "NoContact",
@@ -66,24 +63,8 @@ class NoContact(Exception):
     """The rod did not touch the membrane (e.g. 0 mm penetration): nothing to label."""
 
 
-_RENDERERS: OrderedDict = OrderedDict()
-
-
-def _renderer(geometry: FingerGeometry, style: Any, backend: str = "analytic"):
-    key = (geometry, style, backend)
-    r = _RENDERERS.get(key)
-    if r is None:
-        r = finger_renderer(backend, geometry, style)
-        _RENDERERS[key] = r
-        while len(_RENDERERS) > 8:
-            _RENDERERS.popitem(last=False)
-    else:
-        _RENDERERS.move_to_end(key)
-    return r
-
-
 def sample_style(cfg: ClmConfig, plan: SamplePlan):
-    base = finger_style(cfg.dots)
+    base = cfg.finger.style()
     g = plan.light_gain
     return replace(
         base,
@@ -110,7 +91,7 @@ def make_sample(rig: CalibrationRig, cfg: ClmConfig, k: int) -> tuple[dict[str, 
     )
     if not res.in_contact:
         raise NoContact(f"the rod did not touch the membrane (force {res.force:.2e} N)")
-    rend = _renderer(rig.geometry, sample_style(cfg, plan), cfg.renderer)
+    rend = cfg.finger.make_renderer(rig.geometry, sample_style(cfg, plan))
     if cfg.noise_std > 0:
         tactile = rend.render(res.travel, rng)
         reference = rend.render(np.zeros(rig.n_pins), rng)
@@ -147,19 +128,19 @@ _RIG_KEY: tuple | None = None
 
 def _rig_for(cfg: ClmConfig) -> CalibrationRig:
     global _RIG, _RIG_KEY
-    key = (cfg.rod_radius_mm, cfg.rod_length_mm, cfg.geometry, cfg.membrane)
+    key = (cfg.rod_radius_mm, cfg.rod_length_mm, cfg.geometry, cfg.finger.membrane)
     if _RIG is None or key != _RIG_KEY:
         _RIG = CalibrationRig(
             cfg.rod_radius_mm / 1000.0,
             cfg.rod_length_mm / 1000.0,
             cfg.geometry,
-            membrane_model=cfg.membrane,
+            membrane_model=cfg.finger.membrane,
         )
         _RIG_KEY = key
     return _RIG
 
 
-def run_shard(cfg: ClmConfig, root: Path | str, shard: int, progress=None) -> ShardResult:
+def run_shard(cfg: ClmConfig, root: Path | str, shard: int) -> ShardResult:
     """Generate shard ``shard`` of ``cfg`` into the dataset at ``root`` (written atomically)."""
     ds = Dataset.open(root)
     rig = _rig_for(cfg)
@@ -177,8 +158,6 @@ def run_shard(cfg: ClmConfig, root: Path | str, shard: int, progress=None) -> Sh
             detail = {"shard": shard, "message": str(e), **plan._asdict()}
             detail.pop("sample")
             failures.append((k, reason, detail))
-        if progress is not None:
-            progress(1)
     # Record the drops first (once per sample, also across resumed runs), then the shard.
     known = {(f.get("index"), f.get("reason")) for f in ds.failures()}
     for k, reason, detail in failures:
@@ -196,7 +175,7 @@ def run_shard(cfg: ClmConfig, root: Path | str, shard: int, progress=None) -> Sh
         "settle_s": [e["settle_s"] for e in extras],
         "failed": [f[0] for f in failures],
     }
-    attrs["finger"] = cfg.finger()
+    attrs["finger"] = cfg.finger.to_dict()
     nbytes = ds.write_item(shard, arrays, attrs)
     return ShardResult(shard, len(rows), len(failures), nbytes)
 
@@ -267,28 +246,19 @@ def generate(
         mininterval=0.5,
     )
     run = RunStats()
-    in_process = 0  # shards run in this process (one worker: no pool)
+    n_proc = max(1, min(workers, len(todo))) if workers is not None else None
+    jobs = [(cfg.to_json(), str(ds.root.resolve()), s) for s in todo]
+    # one worker runs the shards in this process (run_tasks), more a pool or Ray tasks
+    tasks = run_tasks(_worker, jobs, backend=backend, workers=n_proc, address=address, stats=run)
     try:
-        n_proc = min(workers, len(todo)) if workers is not None else None
-        if backend == "local" and n_proc is not None and n_proc <= 1:
-            for s in todo:
-                in_process = 1
-                results.append(run_shard(cfg, ds.root, s, progress=bar.update))
-        else:
-            jobs = [(cfg.to_json(), str(ds.root.resolve()), s) for s in todo]
-            tasks = run_tasks(
-                _worker, jobs, backend=backend, workers=n_proc, address=address, stats=run
-            )
-            try:
-                for res in tasks:
-                    results.append(res)
-                    bar.update(len(cfg.shard_samples(res.shard)))
-            finally:
-                tasks.close()  # on an error or Ctrl-C: stops the workers
+        for res in tasks:
+            results.append(res)
+            bar.update(len(cfg.shard_samples(res.shard)))
     finally:
+        tasks.close()  # on an error or Ctrl-C: stops the workers
         bar.close()
     seconds = time.perf_counter() - t0
-    return _summary(ds, cfg, results, done, corrupt, seconds, run, in_process, backend)
+    return _summary(ds, cfg, results, done, corrupt, seconds, run, backend)
 
 
 def _summary(
@@ -299,7 +269,6 @@ def _summary(
     corrupt: list[Path],
     seconds: float,
     run: RunStats,
-    in_process: int,
     backend: str,
 ) -> dict[str, Any]:
     """What :func:`generate` returns (and writes the dataset's statistics)."""
@@ -325,7 +294,7 @@ def _summary(
         "bytes_per_sample": total_bytes / total_samples if total_samples else float("nan"),
         "corrupt_set_aside": [str(p) for p in corrupt],
         "shards_redone": sum(1 for r in results if r.shard in bad and r.written),
-        "workers": run.slots or in_process,  # the workers that ran (0: nothing was left to run)
+        "workers": run.slots,  # the workers that ran (0: nothing was left to run)
         "backend": backend,
         "startup_s": run.startup_s,
         "overhead_ms": run.overhead_ms,
