@@ -265,9 +265,10 @@ def bench_config(
     ``scene.KEY`` -> value, as from :func:`parse_settings`; ``scene.KEY``: a TaskOptions field
     for every trial, e.g. ``membrane_stiffness`` or ``finger`` (``{"dots": "pins"}``)), the
     loop ``delay`` (:func:`~strawpush.core.delays.delay_from`: a profile, fields or a
-    DelayConfig), the tactile ``camera`` (:func:`~strawpush.sim.camera.camera_from`) and any other BenchConfig
-    ``fields`` (``trials``, ``seed``, ``variant``, ...: their defaults are the config's); every
-    controller is built once up front (:func:`~strawpush.bench.experiments.check_controllers`)."""
+    DelayConfig), the tactile ``camera`` (:func:`~strawpush.sim.camera.camera_from`) and any
+    other BenchConfig ``fields`` (``trials``, ``seed``, ``variant``, ...: their defaults are
+    the config's); every controller is built once up front
+    (:func:`~strawpush.bench.experiments.check_controllers`)."""
     cfg = BenchConfig(
         controllers={c: {} for c in controllers},
         delay=delay_from(delay),
