@@ -243,7 +243,7 @@ def test_profiles_and_specs():
     assert set(PROFILES) == {"ideal", "lab"}
     assert not lab.is_ideal and lab.total_frames == lab.sensing_frames + lab.compute_frames
     assert delay_from("lab") is lab and delay_from(None) is PROFILES["ideal"]
-    d = delay_from("lab,compute_frames=4,actuation_tau=none")
+    d = delay_from("lab,compute_frames=4,actuation_tau=null")
     assert d.compute_frames == 4 and d.actuation_tau is None and d.sensing_frames == 2
     assert delay_from({"profile": "lab", "jitter_frames": 0}).jitter_frames == 0
     assert delay_from(lab.to_dict()) == lab.replace(name="lab")

@@ -14,7 +14,7 @@ from strawpush.scene.finger import FingerGeometry
 from strawpush.sim.dots import DotField
 from strawpush.sim.render_offscreen import OffscreenTactileRenderer
 from strawpush.sim.tactile import TactileRenderer, TactileStyle
-from strawpush.task.finger import finger_renderer
+from strawpush.task.finger import Finger
 
 
 def _offscreen(style: TactileStyle | None = None) -> OffscreenTactileRenderer:
@@ -132,8 +132,8 @@ def test_bad_style_is_a_config_error_naming_the_range(kwargs, words):
 def test_unknown_backend_lists_the_choices():
     geom, style = FingerGeometry(), TactileStyle()
     with pytest.raises(ConfigError, match="analytic, offscreen"):
-        finger_renderer("vulkan", geom, style)
-    assert isinstance(finger_renderer("analytic", geom, style), TactileRenderer)
+        Finger(renderer="vulkan")
+    assert isinstance(Finger(renderer="analytic").make_renderer(geom, style), TactileRenderer)
 
 
 def test_bad_travel_and_supersample():

@@ -323,26 +323,12 @@ def parse_assignment(item: str, param: str, form: str = "KEY=VALUE") -> tuple[st
     return key.strip(), parse_value(value, item, param)
 
 
-def _spec_value(text: str) -> Any:
-    """A value of a profile spec: none / true / false (any case), an int, a float, else text."""
-    low = text.strip().lower()
-    if low in ("none", "null"):
-        return None
-    if low in ("true", "false"):
-        return low == "true"
-    for kind in (int, float):
-        try:
-            return kind(text)
-        except ValueError:
-            pass
-    return text.strip()
-
-
 def profile_spec_fields(spec: str, param: str, profiles: Any, example: str) -> dict[str, Any]:
     """The fields of a profile spec's text form - ``"lab"``, ``"lab,compute_frames=4"`` or
     ``"sensing_frames=3,jitter_frames=1"`` (``--delay``, ``--camera``) - as a dict, a leading
-    profile name under ``"profile"``; a ConfigError naming ``param`` for a part that is no
-    ``key=value`` or a key given twice."""
+    profile name under ``"profile"``, each value read as every command-line value is
+    (:func:`parse_value`: ``true``, ``null``, a number, a word); a ConfigError naming
+    ``param`` for a part that is no ``key=value`` or a key given twice."""
     parts = [p.strip() for p in spec.split(",") if p.strip()]
     fields: dict[str, Any] = {}
     if parts and "=" not in parts[0]:
@@ -360,7 +346,7 @@ def profile_spec_fields(spec: str, param: str, profiles: Any, example: str) -> d
                 f"{param} key {key.strip()} is given twice in {spec!r}; give each key once",
                 param=param,
             )
-        fields[key.strip()] = _spec_value(value)
+        fields[key.strip()] = parse_value(value, spec, param)
     return fields
 
 

@@ -59,7 +59,7 @@ from strawpush.sim.tactile import TactileRenderer, TactileStyle
 __all__ = ["RENDER_BACKENDS", "OffscreenTactileRenderer"]
 
 #: tactile image backends: analytic (NumPy splatting, no GL) | offscreen (MuJoCo OpenGL);
-#: :func:`strawpush.task.finger.finger_renderer` picks one
+#: :meth:`strawpush.task.finger.Finger.make_renderer` picks one
 RENDER_BACKENDS = ("analytic", "offscreen")
 _SUPERSAMPLE = (1, 8)
 _SIDES = 12  # disc polygon sides
