@@ -280,17 +280,29 @@ def test_unstable_sample_is_dropped_and_recorded_once(tmp_path, monkeypatch):
 )
 def test_bad_options_fail_clearly(tmp_path, capsys, argv, needle):
     out = tmp_path / "bad"
-    assert cli_main(["generate", "clm", "--out", str(out), "--no-progress", *argv]) == 2
+    assert _exit_code(["generate", "clm", "--out", str(out), "--no-progress", *argv]) == 2
     err = capsys.readouterr().err
     assert needle in err and "error" in err
     assert not (out / "shards").exists() or not any((out / "shards").iterdir())
 
 
-def test_unparsable_options_exit_2(tmp_path):
-    for argv in (["--locations", "abc"], ["--faces", "x"], ["--stiffness-range", "5"]):
-        with pytest.raises(SystemExit) as e:
-            cli_main(["generate", "clm", "--out", str(tmp_path / "x"), *argv])
-        assert e.value.code == 2
+def _exit_code(argv):
+    """The command's exit code, whether argparse (a flag's form) or the config refused it."""
+    try:
+        return cli_main(argv)
+    except SystemExit as e:
+        return e.code
+
+
+def test_unparsable_options_exit_2(tmp_path, capsys):
+    for argv in (
+        ["--locations", "abc"],
+        ["--locations", "[1,"],
+        ["--faces", "x"],
+        ["--stiffness-range", "5"],
+    ):
+        assert _exit_code(["generate", "clm", "--out", str(tmp_path / "x"), *argv]) == 2
+        assert argv[0] in capsys.readouterr().err
 
 
 def test_config_round_trips_through_json():

@@ -243,8 +243,8 @@ def test_device_pairs_and_config_files_are_checked(tmp_path, capsys):
     bad.write_text("[sim]\nzone = 1\n")
     assert main(["record", "--config", str(bad), "--out", out]) == 2
     assert "unknown key(s) sim.zone; allowed in [sim]" in capsys.readouterr().err
-    with pytest.raises(SystemExit):
-        main(["record", "--out", out, "--zones", "4"])
+    assert main(["record", "--out", out, "--zones", "4"]) == 2
+    assert "sim.zones[0] must be in [1, 3], got 4 (--zones)" in capsys.readouterr().err
 
 
 def test_controllers_are_found_by_name_or_path():

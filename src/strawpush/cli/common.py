@@ -15,13 +15,11 @@ from strawpush.core.config import Config, check_int, parse_assignment, parse_val
 from strawpush.core.errors import ConfigError
 from strawpush.core.files import write_json_atomic
 from strawpush.core.ray_backend import RAY_INSTALL_HINT
-from strawpush.task.finger import Finger
 
 __all__ = [
     "MAX_SEED",
     "MAX_WORKERS",
     "add_config_flags",
-    "add_finger_arguments",
     "add_parallel_arguments",
     "add_ray_argument",
     "apply_settings",
@@ -32,7 +30,6 @@ __all__ = [
     "check_seed",
     "config_from_args",
     "controllers",
-    "finger_of_args",
     "positive_int",
     "tables",
     "worker_count",
@@ -168,48 +165,30 @@ def backend_of(args: argparse.Namespace) -> tuple[str, str | None]:
     return "ray", (ray or None)
 
 
-def add_finger_arguments(p: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
-    """``--membrane``, ``--dots``, ``--renderer``: the finger (strawpush.task.finger), checked
-    by the command's config (an unknown value names the allowed ones). The defaults are the
-    new finger (``Finger()``); the old one is ``--membrane pins --dots pins``."""
-    d = Finger().to_dict()
-    p.add_argument(
-        "--membrane",
-        default=d["membrane"],
-        metavar="shear|pins",
-        help=f"membrane model: the sheared shell or the pin lattice (docs/scene.md; default "
-        f"{d['membrane']})",
-    )
-    p.add_argument(
-        "--dots",
-        default=d["dots"],
-        metavar="dense|pins",
-        help=f"dot pattern: the dense 144-dot pattern or a dot per pin (docs/tactile.md; default "
-        f"{d['dots']})",
-    )
-    p.add_argument(
-        "--renderer",
-        default=d["renderer"],
-        metavar="analytic|offscreen",
-        help="tactile image backend: NumPy or MuJoCo OpenGL (MUJOCO_GL=egl; default "
-        f"{d['renderer']})",
-    )
-
-
 # --- flags generated from a config's fields ---------------------------------------------------
 C = TypeVar("C", bound=Config)
 
 
-def _dest(cls: type[Config], prefix: str, name: str) -> str:
-    return f"{cls.SECTION}.{prefix.replace('-', '_')}{name}"
+def _dest(cls: type[Config], name: str) -> str:
+    return f"{cls.SECTION}.{name}"
+
+
+def _is_list(tp: Any) -> bool:
+    return any(typing.get_origin(t) is tuple for t in (tp, *typing.get_args(tp)))
 
 
 def _metavar(tp: Any) -> str:
-    """``N``, ``X``, ``TEXT`` or ``LIST``: what a flag of type ``tp`` takes."""
-    if typing.get_origin(tp) is tuple:
-        return "LIST"
+    """``N``, ``X`` or ``TEXT``: what a flag of type ``tp`` takes."""
     kinds = [a for a in typing.get_args(tp) if a is not type(None)] or [tp]
     return {int: "N", float: "X", str: "TEXT"}.get(kinds[0], "VALUE")
+
+
+def _values(text: str, what: str, param: str) -> list[Any]:
+    """One token of a list flag: ``-60``, ``-60,0,60`` or ``[-60, 0, 60]``, as a list."""
+    if text.lstrip().startswith("["):
+        v = parse_value(text, what, param)
+        return v if isinstance(v, list) else [v]
+    return [parse_value(t, what, param) for t in text.split(",") if t.strip()]
 
 
 def add_config_flags(
@@ -217,45 +196,53 @@ def add_config_flags(
     config: type[Config] | Config,
     names: Iterable[str] | None = None,
     *,
-    prefix: str = "",
+    flags: Mapping[str, str] | None = None,
 ) -> None:
-    """One ``--name`` flag per field of ``config``, a Config class or an instance whose values
-    are the command's defaults (``names``: only those fields, in that order): the field name
-    with ``-`` for ``_`` after ``prefix``; true/false fields get ``--x`` / ``--no-x``, the
-    others take a :func:`~strawpush.core.config.parse_value` value (a number, a JSON list, a
-    word). The help is the field's ``doc``, allowed values and default
-    (:meth:`Config.field_help`): the default is declared once, on the field (or the instance);
-    a flag not given leaves it (:func:`config_from_args`), and the config checks the value."""
+    """One flag per field of ``config``, a Config class or an instance whose values are the
+    command's defaults (``names``: only those fields, in that order). The flag is
+    ``--field-name`` (``flags``: another spelling for some fields, ``{"noise_std":
+    "--noise"}``); a true/false field gets ``--x`` / ``--no-x``, a list field takes values
+    (``--faces -60 0 60``, ``--faces=-60,0,60``), any other a
+    :func:`~strawpush.core.config.parse_value` value (a number, a word). The help is the field's
+    ``doc``, allowed values and default (:meth:`Config.field_help`): the default is declared
+    once, on the field (or the instance); a flag not given leaves it
+    (:func:`config_from_args`), and the config checks the value."""
     cls = config if isinstance(config, type) else type(config)
     base = None if isinstance(config, type) else config
     hints = typing.get_type_hints(cls)
+    meta = {f.name: f.metadata for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
     for name in names or cls.field_names():
-        flag = f"--{prefix}{name.replace('_', '-')}"
+        flag = (flags or {}).get(name, f"--{name.replace('_', '-')}")
         kw: dict[str, Any] = {
             # SECTION.name: no clash with the command's other options; main() prints this flag
             # for the field's errors (their param is the field's name, Config.__post_init__)
-            "dest": _dest(cls, prefix, name),
+            "dest": _dest(cls, name),
             "default": argparse.SUPPRESS,
             "help": cls.field_help(name, base),
         }
-        if hints[name] is bool:
+        tp = hints[name]
+        if tp is bool:
             kw["action"] = argparse.BooleanOptionalAction
+        elif _is_list(tp):
+            parse = functools.partial(_values, what=flag, param=name)
+            kw.update(type=argument_type(parse, name), nargs="+", metavar="X")
         else:
-            kw["type"] = argument_type(functools.partial(parse_value, what=flag, param=name), name)
-            kw["metavar"] = _metavar(hints[name])
+            parse = functools.partial(parse_value, what=flag, param=name)
+            choices = meta[name].get("choices")
+            metavar = "|".join(map(str, choices)) if choices else _metavar(tp)
+            kw.update(type=argument_type(parse, name), metavar=metavar)
         p.add_argument(flag, **kw)
 
 
-def config_from_args(
-    cls: type[C], args: argparse.Namespace, base: C | None = None, *, prefix: str = ""
-) -> C:
-    """``cls`` from the flags :func:`add_config_flags` added (with the same ``prefix``) that
-    were given, over ``base`` (default: the config's defaults)."""
-    given = {
-        f.name: getattr(args, _dest(cls, prefix, f.name))
-        for f in dataclasses.fields(cls)  # type: ignore[arg-type]
-        if hasattr(args, _dest(cls, prefix, f.name))
-    }
+def config_from_args(cls: type[C], args: argparse.Namespace, base: C | None = None) -> C:
+    """``cls`` from the flags :func:`add_config_flags` added that were given, over ``base``
+    (default: the config's defaults)."""
+    hints = typing.get_type_hints(cls)
+    given = {}
+    for f in dataclasses.fields(cls):  # type: ignore[arg-type]
+        if hasattr(args, _dest(cls, f.name)):
+            v = getattr(args, _dest(cls, f.name))
+            given[f.name] = [x for token in v for x in token] if _is_list(hints[f.name]) else v
     return base.replace(**given) if base is not None else cls.from_dict(given)
 
 
@@ -278,8 +265,3 @@ def apply_settings(
             raise ConfigError(f"{param}: {key} is given twice; give each key once", param=param)
         changes[section][name] = value
     return {s: c.replace(**changes[s]) if s in changes else c for s, c in configs.items()}
-
-
-def finger_of_args(args: argparse.Namespace) -> Finger:
-    """The :class:`~strawpush.task.finger.Finger` of :func:`add_finger_arguments`' options."""
-    return Finger(membrane=args.membrane, dots=args.dots, renderer=args.renderer)

@@ -5,10 +5,16 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from strawpush.cli.common import add_finger_arguments, add_ray_argument, backend_of, finger_of_args
+from strawpush.cli.common import (
+    add_config_flags,
+    add_parallel_arguments,
+    backend_of,
+    config_from_args,
+)
 from strawpush.collect import generate_clm, generate_push
 from strawpush.collect.clm_plan import ClmConfig
 from strawpush.collect.generate_push import DEFAULT_EPISODES, GeneratorConfig
+from strawpush.task.finger import Finger
 
 __all__ = ["register"]
 
@@ -46,86 +52,37 @@ def add_push_arguments(p: argparse.ArgumentParser) -> None:
         default=DEFAULT_EPISODES,
         help=f"number of episodes (default {DEFAULT_EPISODES}, the paper's size)",
     )
-    p.add_argument(
-        "--workers",
-        type=int,
-        default=None,
-        help="parallel processes (default 1); with --ray: most episodes running at once "
-        "(default: the cluster's CPUs)",
-    )
-    add_ray_argument(p, "episodes")
-    p.add_argument("--seed", type=int, default=GeneratorConfig.seed)
+    add_parallel_arguments(p, "episodes")
     p.add_argument(
         "--mix",
         type=_mix,
         default=None,
-        help="trajectory mix, e.g. linear=0.35,circular=0.35,planner=0.3",
+        help="trajectory mix, e.g. linear=0.35,circular=0.35,planner=0.3 (default: that)",
     )
-    p.add_argument("--cluster-fraction", type=float, default=GeneratorConfig.cluster_fraction)
-    p.add_argument(
-        "--minus-y-fraction",
-        type=float,
-        default=GeneratorConfig.minus_y_fraction,
-        help="fraction of pushes along -y (mirrored finger mount)",
+    add_config_flags(
+        p,
+        GeneratorConfig,
+        [
+            "seed",
+            "cluster_fraction",
+            "minus_y_fraction",
+            "residual_max",
+            "residual_fraction",
+            "randomize_scene",
+            "noise_std",
+            "delay",
+            "camera",
+        ],
+        flags={"noise_std": "--noise"},
     )
-    p.add_argument(
-        "--residual-max",
-        type=float,
-        default=GeneratorConfig.residual_max,
-        help="peak random residual wrist rotation rate [rad/s]",
-    )
-    p.add_argument(
-        "--residual-fraction",
-        type=float,
-        default=GeneratorConfig.residual_fraction,
-        help="fraction of episodes with a random residual rotation",
-    )
-    p.add_argument(
-        "--no-randomize-scene",
-        action="store_true",
-        help="keep the default scene parameters and push profile",
-    )
-    p.add_argument(
-        "--noise",
-        type=float,
-        default=GeneratorConfig.noise_std,
-        dest="noise_std",
-        metavar="NOISE",
-        help="tactile pixel noise std [grey levels]",
-    )
-    p.add_argument(
-        "--delay",
-        default=GeneratorConfig.delay,
-        metavar="PROFILE|KEY=VALUE,...",
-        help="the simulated loop's delays while recording: a profile (ideal, lab) or fields, "
-        "e.g. lab,compute_frames=4 (docs/delays.md; default: ideal)",
-    )
-    p.add_argument(
-        "--camera",
-        default=GeneratorConfig.camera,
-        metavar="PROFILE[,KEY=VALUE,...]",
-        help="the tactile camera: ideal (none) or real (480 px MJPEG, noise, optics; "
-        "docs/tactile.md), optionally with CameraModel fields (default: ideal)",
-    )
-    add_finger_arguments(p)
+    add_config_flags(p, Finger)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
 def push_config_from_args(args: argparse.Namespace) -> GeneratorConfig:
-    mix = GeneratorConfig.mix if args.mix is None else tuple(args.mix.items())
-    return GeneratorConfig(
-        seed=args.seed,
-        mix=mix,
-        cluster_fraction=args.cluster_fraction,
-        minus_y_fraction=args.minus_y_fraction,
-        residual_max=args.residual_max,
-        residual_fraction=args.residual_fraction,
-        randomize_scene=not args.no_randomize_scene,
-        noise_std=args.noise_std,
-        delay=args.delay,
-        camera=args.camera,
-        finger=finger_of_args(args),
-    )
+    cfg = config_from_args(GeneratorConfig, args)
+    mix = {} if args.mix is None else {"mix": tuple(args.mix.items())}
+    return cfg.replace(finger=config_from_args(Finger, args), **mix)
 
 
 def _print_push_summary(s: dict, out: Path, backend: str) -> None:
@@ -176,145 +133,39 @@ def run_push_generator(args: argparse.Namespace) -> int:
 
 
 # --- generate clm -------------------------------------------------------------------------------
-def _float_list(s: str) -> list[float]:
-    """One token of a list option: a number or a comma list of numbers."""
-    out = []
-    for part in s.split(","):
-        part = part.strip()
-        if not part:
-            continue
-        try:
-            out.append(float(part))
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected numbers, got {s!r}") from None
-    return out
-
-
 def add_clm_arguments(p: argparse.ArgumentParser) -> None:
-    """The options; each ``dest`` is the :class:`ClmConfig` field it sets, so that an error
-    naming the field is printed with the flag."""
+    """The options: one per :class:`ClmConfig` field, its help, range and default read from
+    the field (an error naming the field is printed with its flag)."""
     p.description = (
         "CLM calibration set: a rod pressed on the fixed finger at LOCATIONS points SPACING mm "
         "apart along the cone axis, on each face, at each penetration (default 10 x 5 x 3 = 150 "
         "samples, the paper's set). Re-running the same command resumes."
     )
     p.add_argument("--out", type=Path, required=True, help="dataset folder (created or resumed)")
-    p.add_argument(
-        "--locations", type=int, default=ClmConfig.locations, help="rod locations along the axis"
-    )
-    p.add_argument(
-        "--spacing",
-        type=float,
-        default=ClmConfig.spacing_mm,
-        dest="spacing_mm",
-        metavar="SPACING",
-        help="location spacing [mm]",
-    )
-    p.add_argument(
-        "--faces",
-        type=_float_list,
-        nargs="+",
-        default=None,
-        dest="faces_deg",
-        metavar="DEG",
-        help="faces around the cone axis [deg], e.g. --faces -60 -30 0 30 60 (the default) or "
-        "--faces=-60,0,60",
-    )
-    p.add_argument(
-        "--penetrations",
-        type=_float_list,
-        nargs="+",
-        default=None,
-        dest="penetrations_mm",
-        metavar="MM",
-        help="rod penetrations [mm] (default 1 2 3)",
-    )
-    p.add_argument(
-        "--random-angles",
-        type=float,
-        default=ClmConfig.random_angles_deg,
-        dest="random_angles_deg",
-        metavar="DEG",
-        help="rod tilt drawn uniformly in +-DEG per sample (default 0: straight across)",
-    )
-    p.add_argument(
-        "--stiffness-range",
-        type=float,
-        nargs=2,
-        default=None,
-        metavar=("LO", "HI"),
-        help="membrane pin stiffness drawn uniformly in [LO, HI] N/m per sample (default: the "
-        "scene's 60 N/m; above ~400 N/m the pins are unstable at the scene's 1/180 s timestep and "
-        "such samples are dropped)",
-    )
-    _add_clm_run_arguments(p)
-
-
-def _add_clm_run_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--noise",
-        type=float,
-        default=ClmConfig.noise_std,
-        dest="noise_std",
-        metavar="NOISE",
-        help="pixel noise std [grey levels]",
-    )
-    p.add_argument(
-        "--lighting",
-        type=float,
-        default=ClmConfig.lighting,
-        metavar="FRAC",
-        help="LED brightness jitter per sample, e.g. 0.2 = +-20%%",
-    )
-    p.add_argument(
-        "--samples-per-shard",
-        type=int,
-        default=ClmConfig.samples_per_shard,
-        help="samples per shard file",
-    )
-    p.add_argument(
-        "--workers",
-        type=int,
-        default=None,
-        help="processes, each doing whole shards (default 1); with --ray: most shards running "
-        "at once (default: the cluster's CPUs)",
-    )
-    add_ray_argument(p, "shards")
-    p.add_argument("--seed", type=int, default=ClmConfig.seed)
-    p.add_argument(
-        "--rod-radius",
-        type=float,
-        default=ClmConfig.rod_radius_mm,
-        dest="rod_radius_mm",
-        metavar="ROD_RADIUS",
-        help="rod radius [mm] (a stem is 1.2-2 mm)",
-    )
-    add_finger_arguments(p)
+    fields = [n for n in ClmConfig.field_names() if n != "finger"]
+    add_config_flags(p, ClmConfig, fields, flags=CLM_FLAGS)
+    add_config_flags(p, Finger)
+    add_parallel_arguments(p, "shards")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
-def _flatten(v: list | None, default: tuple[float, ...]) -> tuple[float, ...]:
-    if v is None:
-        return default
-    return tuple(x for token in v for x in (token if isinstance(token, list) else [token]))
+#: the spellings of generate clm's flags that are not their field's (units on the command line
+#: are in the help, not the flag)
+CLM_FLAGS = {
+    "spacing_mm": "--spacing",
+    "faces_deg": "--faces",
+    "penetrations_mm": "--penetrations",
+    "random_angles_deg": "--random-angles",
+    "noise_std": "--noise",
+    "rod_radius_mm": "--rod-radius",
+    "rod_length_mm": "--rod-length",
+    "approach_s": "--approach",
+    "settle_s": "--settle",
+}
 
 
 def clm_config_from_args(args: argparse.Namespace) -> ClmConfig:
-    sr = args.stiffness_range
-    return ClmConfig(
-        locations=args.locations,
-        spacing_mm=args.spacing_mm,
-        faces_deg=_flatten(args.faces_deg, ClmConfig.faces_deg),
-        penetrations_mm=_flatten(args.penetrations_mm, ClmConfig.penetrations_mm),
-        random_angles_deg=args.random_angles_deg,
-        stiffness_range=tuple(sr) if sr is not None else None,
-        noise_std=args.noise_std,
-        lighting=args.lighting,
-        samples_per_shard=args.samples_per_shard,
-        seed=args.seed,
-        rod_radius_mm=args.rod_radius_mm,
-        finger=finger_of_args(args),
-    )
+    return config_from_args(ClmConfig, args).replace(finger=config_from_args(Finger, args))
 
 
 def _print_clm_summary(s: dict, backend: str) -> None:

@@ -15,8 +15,7 @@ import traceback
 from pathlib import Path
 from typing import Any
 
-from strawpush.cli.common import add_finger_arguments, finger_of_args
-from strawpush.cli.common import zones as zones_list
+from strawpush.cli.common import add_config_flags, config_from_args
 from strawpush.collect.calibration import calibration_plan, record_calibration
 from strawpush.collect.record import record
 from strawpush.core.config import check_int
@@ -35,6 +34,7 @@ from strawpush.robots.config import (
     SimSensorConfig,
     load_config_file,
 )
+from strawpush.task.finger import Finger
 from strawpush.task.rigs import DEFAULT_SENSOR, DEVICE_PAIRS, HardwareRig, ReplayRig, Rig, SimRig
 
 __all__ = ["add_arguments", "register", "rig_from_args", "run"]
@@ -46,10 +46,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     add_arguments(r)
     r.set_defaults(handler=run)
-
-
-def _zones(s: str) -> tuple[int, ...]:
-    return tuple(zones_list(s))
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -103,16 +99,26 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _add_rig_arguments(p: argparse.ArgumentParser) -> None:
-    g = p.add_argument_group("simulation (--robot sim)")
-    g.add_argument("--trajectory", choices=["linear", "circular", "planner"], default=None)
-    g.add_argument("--zones", type=_zones, default=None, help="zones cycled over episodes: 1,2,3")
-    g.add_argument("--scene", choices=["single", "cluster"], default=None)
-    g.add_argument("--direction", type=int, choices=[1, -1], default=None)
-    g.add_argument("--distance", type=float, default=None, help="linear push distance [m]")
-    g.add_argument("--duration", type=float, default=None, help="push duration [s]")
-    g.add_argument("--seed", type=int, default=None)
-    g.add_argument("--noise", type=float, default=None, help="tactile pixel noise std")
-    add_finger_arguments(g)
+    g = p.add_argument_group(
+        "simulation (--robot sim; over the config file's [sim] and [sim_sensor])"
+    )
+    add_config_flags(
+        g,
+        SimRobotConfig,
+        [
+            "trajectory",
+            "zones",
+            "scene",
+            "direction",
+            "distance",
+            "duration",
+            "angle",
+            "hold",
+            "seed",
+        ],
+    )
+    add_config_flags(g, SimSensorConfig, flags=_SENSOR_FLAGS)
+    add_config_flags(g, Finger)
     r = p.add_argument_group("replay (--robot replay)")
     r.add_argument("--replay", type=str, default=None, metavar="PATH", help="dataset or .h5 file")
     r.add_argument("--episode", type=int, default=None, help="first episode to replay")
@@ -133,18 +139,11 @@ def _section(file: dict[str, dict], name: str, overrides: dict[str, Any]) -> dic
 
 
 def _sim_rig(args: argparse.Namespace, file: dict[str, dict]) -> SimRig:
-    overrides = {
-        "trajectory": args.trajectory,
-        "zones": args.zones,
-        "scene": args.scene,
-        "direction": args.direction,
-        "distance": args.distance,
-        "duration": args.duration,
-        "seed": args.seed,
-    }
-    sim = SimRobotConfig.from_dict(_section(file, "sim", overrides))
-    sens = SimSensorConfig.from_dict(_section(file, "sim_sensor", {"noise_std": args.noise}))
-    return SimRig(sim, sens, finger_of_args(args))
+    sim = config_from_args(SimRobotConfig, args, SimRobotConfig.from_dict(file.get("sim")))
+    sens = SimSensorConfig.from_dict(file.get("sim_sensor"))
+    return SimRig(
+        sim, config_from_args(SimSensorConfig, args, sens), config_from_args(Finger, args)
+    )
 
 
 def rig_from_args(args: argparse.Namespace, backend: Any = None) -> Rig:
@@ -249,25 +248,36 @@ def _refuse_delay(args: argparse.Namespace) -> None:
     )
 
 
-#: each robot's own options (parser destinations), refused with another robot
-_ROBOT_OPTIONS = {
-    "sim": ("trajectory", "zones", "scene", "direction", "distance", "duration", "seed", "noise"),
-    "replay": ("replay", "episode"),
-    "franka": ("yes", "calibration"),
-}
+#: each robot's own options (parser destinations), refused with another robot; the sim's are
+#: its configs' flags (destinations ``sim.*``, ``sim_sensor.*``, ``finger.*``)
+_ROBOT_OPTIONS = {"replay": ("replay", "episode"), "franka": ("yes", "calibration")}
+_SIM_SECTIONS = (SimRobotConfig.SECTION, SimSensorConfig.SECTION, Finger.SECTION)
+#: the sim sensor's flags not spelled as their field
+_SENSOR_FLAGS = {"noise_std": "--noise"}
+
+
+def _given(args: argparse.Namespace) -> dict[str, list[str]]:
+    """Each robot's options given on the command line, as their flags."""
+    sim = [
+        _SENSOR_FLAGS.get(d.partition(".")[2], "--" + d.partition(".")[2].replace("_", "-"))
+        for d in vars(args)
+        if d.partition(".")[0] in _SIM_SECTIONS
+    ]
+    given = {"sim": sim}
+    for owner, dests in _ROBOT_OPTIONS.items():
+        given[owner] = [f"--{d}" for d in dests if getattr(args, d, None) not in (None, False)]
+    return given
 
 
 def _robot(args: argparse.Namespace) -> str:
     """The robot (default sim, franka with --calibration); ConfigError when an option of
     another robot is given (it would be ignored)."""
     robot = args.robot or ("franka" if getattr(args, "calibration", False) else "sim")
-    for owner, dests in _ROBOT_OPTIONS.items():
-        given = [d for d in dests if getattr(args, d, None) not in (None, False)]
-        if given and owner != robot:
+    for owner, flags in _given(args).items():
+        if flags and owner != robot:
             raise ConfigError(
-                f"--{given[0]} is an option of --robot {owner} and cannot run with --robot "
-                f"{robot}; leave it out or use --robot {owner}",
-                param=given[0],
+                f"{flags[0]} is an option of --robot {owner} and cannot run with --robot "
+                f"{robot}; leave it out or use --robot {owner}"
             )
     return robot
 

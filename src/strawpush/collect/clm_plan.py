@@ -60,36 +60,63 @@ class ClmConfig(Config):
 
     SECTION: ClassVar[str] = "clm"
 
-    #: rod locations along the cone axis and their spacing, centred on the membrane
-    locations: int = setting(10, lo=1, hi=1000)
-    spacing_mm: float = setting(5.0, lo=0.05, hi=50.0, unit="mm")
-    #: angles around the cone axis of the pressed faces (0 = the ridge facing the stem), distinct
+    locations: int = setting(
+        10, lo=1, hi=1000, doc="rod locations along the cone axis, centred on the membrane"
+    )
+    spacing_mm: float = setting(5.0, lo=0.05, hi=50.0, unit="mm", doc="location spacing")
     faces_deg: tuple[float, ...] = setting(
-        DEFAULT_FACES, lo=-_HALF_CONE_DEG, hi=_HALF_CONE_DEG, unit="deg (the half-cone's extent)"
+        DEFAULT_FACES,
+        lo=-_HALF_CONE_DEG,
+        hi=_HALF_CONE_DEG,
+        unit="deg (the half-cone's extent)",
+        doc="distinct angles around the cone axis of the pressed faces (0: the ridge facing the "
+        "stem), e.g. --faces -60 -30 0 30 60 or --faces=-60,0,60",
     )
-    #: commanded penetrations of the rod into the undeformed membrane, distinct
     penetrations_mm: tuple[float, ...] = setting(
-        DEFAULT_PENETRATIONS, lo=0.0, hi=min(5.0, 1000.0 * MembraneConfig().travel - 1.0), unit="mm"
+        DEFAULT_PENETRATIONS,
+        lo=0.0,
+        hi=min(5.0, 1000.0 * MembraneConfig().travel - 1.0),
+        unit="mm",
+        doc="distinct commanded penetrations of the rod into the undeformed membrane",
     )
-    #: rod tilt drawn uniformly in +-this (0: the rod lies straight across)
-    random_angles_deg: float = setting(0.0, lo=0.0, hi=60.0, unit="deg")
-    #: membrane (pin) stiffness drawn uniformly in [lo, hi] per sample; None keeps the scene's
+    random_angles_deg: float = setting(
+        0.0, lo=0.0, hi=60.0, unit="deg", doc="rod tilt drawn uniformly in +-this per sample"
+    )
     stiffness_range: tuple[float, float] | None = setting(
-        None, lo=_STIFFNESS["lo"], hi=_STIFFNESS["hi"], unit=_STIFFNESS["unit"]
+        None,
+        lo=_STIFFNESS["lo"],
+        hi=_STIFFNESS["hi"],
+        unit=_STIFFNESS["unit"],
+        doc="membrane pin stiffness LO HI drawn uniformly per sample (null: the scene's; above "
+        "~400 N/m the pins are unstable at the 1/180 s timestep and such samples are dropped)",
     )
-    #: Gaussian pixel noise on the tactile and the reference image
-    noise_std: float = setting(0.0, lo=0.0, hi=MAX_NOISE_STD, unit="grey levels")
-    #: LED brightness jitter: led_gain and the LED glow are scaled by a factor drawn uniformly
-    #: in [1 - lighting, 1 + lighting] per sample
-    lighting: float = setting(0.0, lo=0.0, hi=0.9, unit="(fraction of the LED brightness)")
-    #: samples per HDF5 shard file (the unit of work and of resuming)
-    samples_per_shard: int = setting(64, lo=1, hi=100_000)
-    #: base seed; sample k uses SeedSequence([seed, k])
-    seed: int = setting(0, lo=0, hi=2**63 - 1)
-    rod_radius_mm: float = setting(1.5, lo=0.3, hi=5.0, unit="mm")
-    rod_length_mm: float = setting(30.0, lo=4.0, hi=100.0, unit="mm")
-    approach_s: float = setting(0.15, lo=0.01, hi=2.0, unit="s")
-    settle_s: float = setting(0.3, lo=0.01, hi=MAX_SETTLE_S, unit="s")
+    noise_std: float = setting(
+        0.0,
+        lo=0.0,
+        hi=MAX_NOISE_STD,
+        unit="grey levels",
+        doc="Gaussian pixel noise on the tactile and the reference image",
+    )
+    lighting: float = setting(
+        0.0,
+        lo=0.0,
+        hi=0.9,
+        unit="(fraction of the LED brightness)",
+        doc="LED brightness jitter: led_gain and the glow scaled by a factor drawn uniformly in "
+        "[1 - lighting, 1 + lighting] per sample",
+    )
+    samples_per_shard: int = setting(
+        64, lo=1, hi=100_000, doc="samples per HDF5 shard file (the unit of work and of resuming)"
+    )
+    seed: int = setting(0, lo=0, hi=2**63 - 1, doc="sample k uses SeedSequence([seed, k])")
+    rod_radius_mm: float = setting(
+        1.5, lo=0.3, hi=5.0, unit="mm", doc="rod radius (a stem is 1.2-2 mm)"
+    )
+    rod_length_mm: float = setting(30.0, lo=4.0, hi=100.0, unit="mm", doc="rod length")
+    approach_s: float = setting(0.15, lo=0.01, hi=2.0, unit="s", doc="the rod's approach time")
+    settle_s: float = setting(
+        0.3, lo=0.01, hi=MAX_SETTLE_S, unit="s", doc="settling time before the image is taken"
+    )
     #: the finger; always recorded (at the top level of the set's config)
     finger: Finger = field(default_factory=Finger)
 

@@ -70,26 +70,40 @@ class GeneratorConfig(Config):
 
     SECTION: ClassVar[str] = "generate"
 
-    seed: int = setting(0, lo=0)
+    seed: int = setting(0, lo=0, doc="episode i's draws come from SeedSequence([seed, i])")
     mix: tuple[tuple[str, float], ...] = (("linear", 0.35), ("circular", 0.35), ("planner", 0.3))
-    cluster_fraction: float = setting(0.5, lo=0.0, hi=1.0)
-    minus_y_fraction: float = setting(0.5, lo=0.0, hi=1.0)
-    #: peak of the random residual yaw rate
-    residual_max: float = setting(0.6, lo=0.0, hi=1.0, unit="rad/s")
-    #: episodes with a residual (others are open loop)
-    residual_fraction: float = setting(0.7, lo=0.0, hi=1.0)
-    randomize_scene: bool = True
-    #: tactile pixel noise
-    noise_std: float = setting(0.0, lo=0.0, hi=MAX_NOISE_STD, unit="grey levels")
-    #: the loop's delays (a profile name or "lab,compute_frames=4": docs/delays.md); recorded in
-    #: meta/info.json and each episode's attrs only when not ideal (ideal: as before)
-    delay: str = "ideal"
-    #: the tactile camera (a profile name or "real,jpeg_quality=50": docs/tactile.md); recorded
-    #: in meta/info.json and each episode's attrs only when not ideal
-    camera: str = "ideal"
-    #: the finger: membrane model (shear | pins), dot pattern (dense | pins) and image backend
-    #: (analytic | offscreen); always recorded, in meta/info.json at the top level (as
-    #: ``membrane``, ``dots``, ``renderer``) and in each episode's attrs
+    cluster_fraction: float = setting(
+        0.5, lo=0.0, hi=1.0, doc="fraction of episodes on the five-berry cluster"
+    )
+    minus_y_fraction: float = setting(
+        0.5, lo=0.0, hi=1.0, doc="fraction of pushes along -y (mirrored finger mount)"
+    )
+    residual_max: float = setting(
+        0.6, lo=0.0, hi=1.0, unit="rad/s", doc="peak of the random residual wrist rotation rate"
+    )
+    residual_fraction: float = setting(
+        0.7, lo=0.0, hi=1.0, doc="fraction of episodes with a random residual (others open loop)"
+    )
+    randomize_scene: bool = setting(
+        True, doc="draw the scene parameters and push profile per episode (docs/dataset.md)"
+    )
+    noise_std: float = setting(
+        0.0, lo=0.0, hi=MAX_NOISE_STD, unit="grey levels", doc="tactile pixel noise std"
+    )
+    #: recorded in meta/info.json and each episode's attrs only when not ideal
+    delay: str = setting(
+        "ideal",
+        doc="the simulated loop's delays while recording: a profile (ideal, lab) or fields, "
+        "e.g. lab,compute_frames=4 (docs/delays.md)",
+    )
+    #: recorded in meta/info.json and each episode's attrs only when not ideal
+    camera: str = setting(
+        "ideal",
+        doc="the tactile camera: ideal (none) or real (480 px MJPEG, noise, optics; "
+        "docs/tactile.md), optionally with CameraModel fields, e.g. real,jpeg_quality=50",
+    )
+    #: always recorded, in meta/info.json at the top level (as ``membrane``, ``dots``,
+    #: ``renderer``) and in each episode's attrs
     finger: Finger = field(default_factory=Finger)
 
     def _check(self) -> None:

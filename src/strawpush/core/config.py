@@ -121,6 +121,10 @@ class Config:
             default = default.to_dict()
         elif default is None:
             default = "null"
+        elif isinstance(default, tuple) and all(isinstance(x, (int, float)) for x in default):
+            default = " ".join(_num(x) for x in default)
+        elif isinstance(default, (int, float)) and not isinstance(default, bool):
+            default = _num(default)
         choices = f.metadata.get("choices")
         allowed = f"one of {', '.join(map(str, choices))}" if choices else _range_text(f.metadata)
         parts = [p for p in (allowed, f"default: {default}") if p]
@@ -251,14 +255,19 @@ def _type_ok(v: Any, tp: Any) -> bool:
     return typing.get_origin(tp) is tuple and isinstance(v, (list, tuple))
 
 
+def _num(x: float) -> str:
+    """``x`` as text: an integer in full (``9223372036854775807``), else ``:g`` (``0.2``)."""
+    return str(int(x)) if float(x).is_integer() and abs(x) < 2**64 else f"{x:g}"
+
+
 def _bounds_text(lo: float, hi: float, unit: str, lo_open: bool = False) -> str:
     u = f" {unit}" if unit else ""
     if math.isfinite(lo) and math.isfinite(hi):
-        return f"in {'(' if lo_open else '['}{lo:g}, {hi:g}]{u}"
+        return f"in {'(' if lo_open else '['}{_num(lo)}, {_num(hi)}]{u}"
     if math.isfinite(lo):
-        return f"{'>' if lo_open else '>='} {lo:g}{u}"
+        return f"{'>' if lo_open else '>='} {_num(lo)}{u}"
     if math.isfinite(hi):
-        return f"<= {hi:g}{u}"
+        return f"<= {_num(hi)}{u}"
     return "finite"
 
 

@@ -49,6 +49,7 @@ from strawpush.core.config import Config, setting
 from strawpush.core.constants import MAX_NOISE_STD
 from strawpush.core.errors import ConfigError
 from strawpush.core.push import PushSettings
+from strawpush.sim.camera import camera_from
 
 __all__ = [
     "SECTIONS",
@@ -225,9 +226,11 @@ class SimRobotConfig(PushSettings):
 
     SECTION: ClassVar[str] = "sim"
 
-    scene: str = setting("single", choices=("single", "cluster"))
-    zones: tuple[int, ...] = setting((1, 2, 3), lo=1, hi=3)
-    seed: int = setting(0, lo=0, hi=2**31 - 1)
+    scene: str = setting("single", choices=("single", "cluster"), doc="one stem or the cluster")
+    zones: tuple[int, ...] = setting(
+        (1, 2, 3), lo=1, hi=3, doc="contact zones cycled over the episodes"
+    )
+    seed: int = setting(0, lo=0, hi=2**31 - 1, doc="episode i's draws: SeedSequence([seed, i])")
 
     def _check(self) -> None:
         super()._check()
@@ -237,11 +240,21 @@ class SimRobotConfig(PushSettings):
 
 @dataclass(frozen=True)
 class SimSensorConfig(Config):
-    """The simulated tactile camera: pixel noise std [grey levels], seeded per episode."""
+    """The simulated tactile sensor: pixel noise and the camera model, seeded per episode."""
 
     SECTION: ClassVar[str] = "sim_sensor"
 
-    noise_std: float = setting(0.0, lo=0.0, hi=MAX_NOISE_STD, unit="grey levels")
+    noise_std: float = setting(
+        0.0, lo=0.0, hi=MAX_NOISE_STD, unit="grey levels", doc="tactile pixel noise std"
+    )
+    camera: str = setting(
+        "ideal",
+        doc="the tactile camera: ideal (none) or real (480 px MJPEG, noise, optics; "
+        "docs/tactile.md), optionally with CameraModel fields, e.g. real,jpeg_quality=50",
+    )
+
+    def _check(self) -> None:
+        camera_from(self.camera)  # a bad camera names what is allowed
 
 
 @dataclass(frozen=True)

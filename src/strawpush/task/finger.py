@@ -40,12 +40,22 @@ class Finger(Config):
 
     SECTION: ClassVar[str] = "finger"
 
-    #: the sheared shell (its own friction, 0.3) or the pin lattice (0.12)
-    membrane: str = setting("shear", choices=MEMBRANE_MODELS)
-    #: the dense 144-dot pattern or a dot per pin
-    dots: str = setting("dense", choices=PATTERNS)
-    #: NumPy or MuJoCo OpenGL (MUJOCO_GL=egl)
-    renderer: str = setting("analytic", choices=RENDER_BACKENDS)
+    membrane: str = setting(
+        "shear",
+        choices=MEMBRANE_MODELS,
+        doc="membrane model: the sheared shell (its own friction, 0.3) or the pin lattice (0.12; "
+        "docs/scene.md)",
+    )
+    dots: str = setting(
+        "dense",
+        choices=PATTERNS,
+        doc="dot pattern: the dense 144-dot pattern or a dot per pin (docs/tactile.md)",
+    )
+    renderer: str = setting(
+        "analytic",
+        choices=RENDER_BACKENDS,
+        doc="tactile image backend: NumPy or MuJoCo OpenGL (MUJOCO_GL=egl)",
+    )
 
     @classmethod
     def recorded(cls, record: Mapping[str, Any], what: str = "the record") -> Finger:

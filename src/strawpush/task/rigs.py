@@ -142,7 +142,7 @@ class SimRig(Rig):
     @contextlib.contextmanager
     def episode(self, index: int) -> Iterator[PushSetup]:
         opts, rng = self.task_options(index)
-        task = sim_task(opts, rng, self.sensor_cfg.noise_std)
+        task = sim_task(opts, rng, self.sensor_cfg.noise_std, self.sensor_cfg.camera)
         try:
             yield task.setup
         finally:
