@@ -108,3 +108,34 @@ def test_a_benchmark_trial_runs_and_records_its_camera():
     # the camera changes the images, not the physics: the same slide in ground truth
     assert real["gt"]["max_displacement_mm"] == ideal["gt"]["max_displacement_mm"]
     assert real["clm"]["max_displacement_mm"] != ideal["clm"]["max_displacement_mm"]
+
+
+def test_the_randomized_profile_draws_each_episodes_camera_around_real():
+    rand, real = C.PROFILES["randomized"], C.PROFILES["real"]
+    models = [C.TactileCamera(rand, seed).model for seed in range(200)]
+    assert models[3] == C.TactileCamera(rand, 3).model  # seeded: the same episode, the same camera
+    ideal = [m for m in models if m.is_ideal]
+    assert 0.1 < len(ideal) / len(models) < 0.3  # 1 in 5 episodes sees the pristine images
+    drawn = [m for m in models if not m.is_ideal]
+    assert len({m.shift_px for m in drawn}) == len(drawn)  # every episode its own camera
+    for m in drawn:
+        assert m.randomize == 0 and m.native_px == real.native_px
+        assert abs(m.exposure - 1) <= 0.15 and abs(m.rotation_deg - real.rotation_deg) <= 2
+        assert 0 <= m.shot_noise <= 2 * real.shot_noise and m.jpeg_quality in (0, *range(50, 96))
+    assert C.TactileCamera(real, 3).model is real  # a fixed camera draws nothing
+
+
+def test_a_clm_set_can_be_recorded_through_the_randomized_camera(tmp_path):
+    from strawpush.cli import main
+    from strawpush.data.store import Dataset
+
+    base = ["generate", "clm", "--locations", "2", "--spacing", "8", "--faces", "0"]
+    base += ["--penetrations", "2", "--no-progress"]
+    assert main([*base, "--out", str(tmp_path / "ideal")]) == 0
+    assert main([*base, "--out", str(tmp_path / "rand"), "--camera", "randomized"]) == 0
+    ideal, rand = Dataset.open(tmp_path / "ideal"), Dataset.open(tmp_path / "rand")
+    assert "camera" not in ideal.info["config"] and rand.info["config"]["camera"] == "randomized"
+    a = ideal.read_item(min(ideal.done()))[0]
+    b = rand.read_item(min(rand.done()))[0]
+    assert np.array_equal(a["location_mm"], b["location_mm"])  # the same presses
+    assert not np.array_equal(a["tactile"], b["tactile"])  # seen through another camera

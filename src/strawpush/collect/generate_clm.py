@@ -48,6 +48,7 @@ from strawpush.data.itemfile import meta_of
 from strawpush.data.schema import CLM_KEYS
 from strawpush.data.stats import compute_stats
 from strawpush.data.store import Dataset
+from strawpush.sim.camera import TactileCamera, camera_from
 
 __all__ = [
     "NoContact",
@@ -98,6 +99,12 @@ def make_sample(rig: CalibrationRig, cfg: ClmConfig, k: int) -> tuple[dict[str, 
     else:
         tactile = rend.render(res.travel)
         reference = rend.reference
+    camera = camera_from(cfg.camera)
+    if not camera.is_ideal:  # the sample's own camera (its draws seeded by the sample)
+        cam = TactileCamera(
+            camera, int(np.random.SeedSequence([cfg.seed, k, 0xCA3]).generate_state(1)[0])
+        )
+        tactile, reference = cam.capture(tactile), cam.reference(reference)
     row = {
         "tactile": tactile,
         "reference": reference,

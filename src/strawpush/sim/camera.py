@@ -129,11 +129,40 @@ class CameraModel(Config):
     jpeg_quality: int = setting(0, lo=0, hi=100)
     repeat_prob: float = setting(0.0, lo=0.0, hi=0.5)
     interpolation: str = setting("lanczos", choices=_INTERPOLATION)
+    #: domain randomisation: 0 uses these values; r > 0 draws each episode's camera around them
+    #: (:meth:`draw`, r scales every spread), for training data that any camera near it reads
+    randomize: float = setting(0.0, lo=0.0, hi=2.0)
 
     @property
     def is_ideal(self) -> bool:
         """Whether the chain changes nothing (every stage off)."""
         return self.replace(name="ideal", interpolation="lanczos") == PROFILES["ideal"]
+
+    def draw(self, rng: np.random.Generator) -> CameraModel:
+        """One camera drawn around this one with spreads times ``randomize`` (itself when 0):
+        exposure x U(1 -+ 0.15r), shift U(-+1r) px each way, rotation U(-+2r) deg, blur, shot and
+        read noise and vignetting x U(0, 1 + r) (r = 1: from none to twice this model's), MJPEG
+        quality U(50, 95) and in 1 of 5 episodes none (lossless); 1 episode in 5 gets the
+        ``ideal`` camera, so that data drawn this way covers the pristine images too."""
+        r = self.randomize
+        if r == 0:
+            return self
+        if rng.random() < 0.2:
+            return PROFILES["ideal"]
+        u = rng.uniform
+        sx, sy = self.shift_px
+        return self.replace(
+            name=f"{self.name}~",
+            randomize=0.0,
+            exposure=float(np.clip(self.exposure * u(1 - 0.15 * r, 1 + 0.15 * r), 0.1, 4.0)),
+            shift_px=[float(sx + u(-r, r)), float(sy + u(-r, r))],
+            rotation_deg=float(self.rotation_deg + u(-2 * r, 2 * r)),
+            blur_px=float(min(self.blur_px * u(0, 1 + r), 4.0)),
+            vignetting=float(min(self.vignetting * u(0, 1 + r), 0.9)),
+            shot_noise=float(min(self.shot_noise * u(0, 1 + r), MAX_NOISE_STD)),
+            read_noise=float(min(self.read_noise * u(0, 1 + r), MAX_NOISE_STD)),
+            jpeg_quality=0 if rng.random() < 0.2 else int(rng.integers(50, 96)),
+        )
 
 
 #: the built-in cameras (docs/tactile.md): ``ideal`` changes nothing; ``real`` the authors' rig
@@ -154,6 +183,9 @@ PROFILES: dict[str, CameraModel] = {
         repeat_prob=0.02,
     ),
 }
+#: ``randomized``: each episode's camera drawn around ``real`` (:meth:`CameraModel.draw`), the
+#: training cameras of models meant to survive a real one
+PROFILES["randomized"] = PROFILES["real"].replace(name="randomized", randomize=1.0)
 
 
 def camera_from(spec: Any) -> CameraModel:
@@ -171,9 +203,10 @@ class TactileCamera:
     """
 
     def __init__(self, model: CameraModel, seed: int = 0):
-        self.model = model
-        self.ideal = model.is_ideal
         self._rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0xCA3E]))
+        #: this episode's camera (drawn from ``model`` when it randomizes)
+        self.model = model = model.draw(self._rng)
+        self.ideal = model.is_ideal
         self.led = float(self._rng.uniform(1 - model.led_drift, 1 + model.led_drift))
         self._last: np.ndarray | None = None
         self._warp: np.ndarray | None = None
