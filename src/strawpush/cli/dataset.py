@@ -1,9 +1,10 @@
-"""``strawpush dataset validate|info``: check and summarise a dataset folder.
+"""``strawpush dataset validate|info|export``: check, summarise and export a dataset folder.
 
 ``validate`` prints one line per problem, the first bad item and a verdict, and exits 0 when the
 dataset is valid (notes allowed), 1 when it has problems (:func:`strawpush.data.validate.validate`).
 ``info`` prints the sizes and statistics (:func:`strawpush.data.info.dataset_info`) and can save
-their histograms.
+their histograms. ``export`` writes a push dataset as a LeRobotDataset v3.0 or a Minari dataset
+(:func:`strawpush.data.export.export_dataset`; docs/dataset.md, "Exporting").
 """
 
 from __future__ import annotations
@@ -12,14 +13,15 @@ import argparse
 from pathlib import Path
 
 from strawpush.core.files import check_out_file, refuse_inside, write_json_atomic
+from strawpush.data.export import FORMATS, MINARI_ID, export_dataset
 from strawpush.data.info import dataset_info, format_info, save_hist
 from strawpush.data.validate import validate
 
-__all__ = ["check_outputs", "info_main", "register", "validate_main"]
+__all__ = ["check_outputs", "export_main", "info_main", "register", "validate_main"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    ds = sub.add_parser("dataset", help="inspect datasets (validate | info)")
+    ds = sub.add_parser("dataset", help="inspect and export datasets (validate | info | export)")
     dsub = ds.add_subparsers(dest="what", required=True, metavar="WHAT")
     v = dsub.add_parser("validate", help="check a dataset folder")
     v.add_argument("dir", type=Path, help="dataset folder (holds meta/info.json)")
@@ -49,6 +51,33 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     i.add_argument("--json", type=Path, default=None, help="also write the figures to this file")
     i.set_defaults(handler=info_main)
+    e = dsub.add_parser(
+        "export", help="write a push dataset as a LeRobotDataset v3.0 or a Minari dataset"
+    )
+    e.add_argument("dir", type=Path, help="push dataset folder (holds meta/info.json)")
+    e.add_argument(
+        "--format",
+        choices=FORMATS,
+        required=True,
+        help="lerobot: LeRobotDataset v3.0 (parquet, PNG frames); minari: a Minari dataset of "
+        "the strawpush/StemPush-v0 episodes",
+    )
+    e.add_argument(
+        "--out",
+        type=Path,
+        required=True,
+        help="new output folder (written to OUT.tmp, renamed when complete; an existing "
+        "non-empty folder is refused)",
+    )
+    e.add_argument(
+        "--minari-id",
+        default=MINARI_ID,
+        metavar="ID",
+        help=f"the Minari dataset id, namespace/name-vN (default {MINARI_ID}); load it with "
+        "MINARI_DATASETS_PATH=OUT and minari.load_dataset(ID)",
+    )
+    e.add_argument("--no-progress", action="store_true", help="no progress bar")
+    e.set_defaults(handler=export_main)
 
 
 def validate_main(args: argparse.Namespace) -> int:
@@ -101,4 +130,19 @@ def info_main(args: argparse.Namespace) -> int:
     if args.json:
         write_json_atomic(Path(args.json), inf)
         print(f"wrote {args.json}")
+    return 0
+
+
+def export_main(args: argparse.Namespace) -> int:
+    extra = {"dataset_id": args.minari_id} if args.format == "minari" else {}
+    summary = export_dataset(
+        args.dir, args.out, args.format, progress=not args.no_progress, **extra
+    )
+    what = f"{summary['frames']} frames" if "frames" in summary else f"{summary['steps']} steps"
+    print(f"wrote {args.out} ({args.format}: {summary['episodes']} episodes, {what})")
+    if args.format == "minari":
+        print(
+            f"load it with: MINARI_DATASETS_PATH={args.out} and "
+            f"minari.load_dataset({summary['dataset_id']!r})"
+        )
     return 0

@@ -1,0 +1,303 @@
+"""Export a push dataset to the formats robot-learning tools load: LeRobotDataset v3.0 and Minari.
+
+``strawpush dataset export DIR --format lerobot|minari --out OUT`` (docs/dataset.md, "Exporting"):
+
+* :func:`export_lerobot`: the LeRobotDataset v3.0 layout (``meta/info.json``, ``meta/stats.json``,
+  ``meta/tasks.parquet``, ``meta/episodes/chunk-000/file-000.parquet``,
+  ``data/chunk-XXX/file-XXX.parquet``), one row per tactile frame: the image as a lossless PNG
+  (RGB) in the parquet, ``observation.state`` (measured and commanded pose), ``action`` (the
+  twist sent after the frame and the residual rate decided at it) and the ground truth
+  (:data:`~strawpush.data.lerobot.LEROBOT_FEATURES`), written by
+  :class:`~strawpush.data.lerobot.LeRobotWriter`.
+* :func:`export_minari`: a Minari dataset of ``strawpush/StemPush-v0``'s episodes: the
+  observations, actions, rewards, terminations and truncations the env gives on each episode's
+  reset options (:func:`env_episode` derives them as :mod:`strawpush.task.env` defines them).
+
+Both read every episode through :meth:`~strawpush.data.store.Dataset.read_item` (checked) and
+write to ``OUT.tmp``, renamed to ``OUT`` when complete; an existing non-empty ``OUT`` is refused.
+The residual rate of an episode is not an array: ``generate push`` stores its profile in the
+episode's ``meta["residual"]`` (amplitudes, frequencies, phases of a sum of sinusoids of the
+step's time), and :func:`residual_rates` evaluates it as the generator's controller does.
+pyarrow and minari are the optional ``[export]`` extra, imported only by the export functions.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import os
+import shutil
+import warnings
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from strawpush import ENV_ID
+from strawpush.core.constants import TACTILE_FPS
+from strawpush.core.errors import ConfigError, DatasetError
+from strawpush.core.files import refuse_foreign, refuse_inside
+from strawpush.data.lerobot import LeRobotWriter
+from strawpush.data.store import Dataset
+
+__all__ = [
+    "FORMATS",
+    "INSTALL_HINT",
+    "MINARI_ID",
+    "env_episode",
+    "export_dataset",
+    "export_lerobot",
+    "export_minari",
+    "lerobot_columns",
+    "reset_options",
+    "residual_rates",
+]
+
+FORMATS = ("lerobot", "minari")
+INSTALL_HINT = 'pip install "strawpush[export]"'
+#: The Minari dataset id ``export_minari`` writes by default (``namespace/name-vN``).
+MINARI_ID = "strawpush/push-v0"
+
+
+def _extra(name: str) -> Any:
+    """Import the optional dependency ``name`` (the ``[export]`` extra), or a one-line
+    DatasetError saying how to install it."""
+    # the [export] extra's modules load only when an export runs (importlib: by name)
+    try:
+        return importlib.import_module(name)
+    except ModuleNotFoundError as e:
+        raise DatasetError(
+            f"dataset export needs {name.split('.')[0]}, which is not installed: {INSTALL_HINT}"
+        ) from e
+
+
+# --- what an episode holds --------------------------------------------------------------------
+def residual_rates(meta: dict, n_steps: int) -> np.ndarray:
+    """The residual rate [rad/s] decided at each of an episode's ``n_steps`` steps: its
+    ``meta["residual"]`` profile at the step's time ``k / fps``, evaluated as ``generate push``'s
+    controller does (the same float operations, so the values are the ones it sent); zero for an
+    episode without a residual. DatasetError when the episode has no profile (a recorded one)."""
+    r = meta.get("residual")
+    if not (isinstance(r, dict) and all(k in r for k in ("amplitudes", "freqs", "phases"))):
+        raise DatasetError(
+            f"episode {meta.get('index')} stores no residual profile (meta 'residual', written "
+            "by `strawpush generate push`): its action cannot be exported"
+        )
+    out = np.zeros(n_steps)
+    if r["amplitudes"]:
+        a, f, p = r["amplitudes"], r["freqs"], r["phases"]
+        for k in range(n_steps):
+            t = k * (1.0 / TACTILE_FPS)
+            out[k] = float(
+                sum(
+                    ai * np.sin(2 * np.pi * fi * t + pi) for ai, fi, pi in zip(a, f, p, strict=True)
+                )
+            )
+    return out
+
+
+def _episodes(root: Path | str) -> Iterator[tuple[Path, dict[str, np.ndarray], dict]]:
+    ds = Dataset.open(root)
+    if ds.kind != "push":
+        raise DatasetError(f"{root} is a {ds.kind!r} dataset; only push episodes are exported")
+    paths = ds.item_paths()
+    if not paths:
+        raise DatasetError(f"{root} has no episodes to export")
+    for p in paths:
+        arrays, meta = ds.read_item(p)
+        yield p, arrays, meta
+
+
+def lerobot_columns(arrays: dict[str, np.ndarray], meta: dict) -> dict[str, np.ndarray]:
+    """One episode's LeRobot features, one row per frame (images still HxWx3 RGB arrays).
+
+    ``action`` row ``k`` is what was sent after frame ``k``: the twist that reached frame
+    ``k + 1`` and the residual rate decided at step ``k``; the last frame has no command after
+    it, its action is zero."""
+    n = len(arrays["timestamp"])
+    action = np.zeros((n, 7))
+    action[:-1, :6] = arrays["twist"][1:]
+    action[:-1, 6] = residual_rates(meta, n - 1)
+    lag = np.asarray(meta.get("tactile_lag") or np.zeros(n), np.int64)
+    return {
+        "observation.images.tactile": np.ascontiguousarray(arrays["tactile"][..., ::-1]),
+        "observation.state": np.hstack([arrays["ee_pose"], arrays["planned_pose"]]).astype(
+            np.float32
+        ),
+        "action": action.astype(np.float32),
+        "ground_truth.stem_location_mm": arrays["stem_location_mm"],
+        "ground_truth.in_contact": arrays["in_contact"],
+        "ground_truth.zone": arrays["zone"],
+        "ground_truth.contact_force": arrays["contact_force"],
+        "ground_truth.tactile_lag": lag,
+        "timestamp": arrays["timestamp"].astype(np.float32),
+    }
+
+
+def reset_options(meta: dict) -> dict[str, Any]:
+    """The ``reset(options=...)`` of ``strawpush/StemPush-v0`` that sets up an episode as it was
+    generated: every TaskOptions field (the seed and contact offset included, so nothing is
+    drawn), and its delay and camera when it had them."""
+    opts = dict(meta["options"])
+    for key in ("delay", "camera"):
+        if key in meta:
+            opts[key] = meta[key]
+    return opts
+
+
+def env_episode(arrays: dict[str, np.ndarray], meta: dict, env: Any) -> dict[str, Any]:
+    """An episode as ``strawpush/StemPush-v0`` gives it (:mod:`strawpush.task.env`): observations
+    ``{"tactile", "ee_pose"}`` of frames ``0..T``; per step ``k < T`` the action (the residual
+    rate, shape (1,)), the reward ``-|s - s_ref| / L`` of frame ``k + 1`` (0 without contact),
+    ``terminated`` (the push is complete or the stem was lost for ``LOST_FRAMES`` frames after a
+    first contact) and ``truncated`` (the TimeLimit). ``T`` is the step the env ends it at.
+    ``env``: the ``gym.make`` of the env, whose ``max_rate`` and step limit apply."""
+    from strawpush.task.env import LOST_FRAMES  # heavy (gymnasium): the env's own rule
+
+    max_steps, max_rate = env.spec.max_episode_steps or np.inf, env.unwrapped.max_rate
+    if meta.get("source", "sim") != "sim" or (meta.get("delay") or {}).get("compute_from_timing"):
+        raise DatasetError(
+            f"episode {meta.get('index')} was not simulated by a loop the env can step (source "
+            f"{meta.get('source')!r}, delay {meta.get('delay')}): no Minari export"
+        )
+    n = len(arrays["timestamp"]) - 1
+    rates = residual_rates(meta, n)
+    if np.any(np.abs(rates) > max_rate):
+        raise DatasetError(f"episode {meta['index']}: a residual rate exceeds the env's max_rate")
+    ref, length = float(meta["reference_location_mm"]), float(meta["finger_length_mm"])
+    loc, inc = arrays["stem_location_mm"].astype(np.float64), arrays["in_contact"]
+    rewards, terms = np.zeros(n), np.zeros(n, bool)
+    touched, lost, steps = False, 0, n
+    for k in range(n):
+        if inc[k + 1]:
+            touched, lost = True, 0
+            rewards[k] = -abs(loc[k + 1] - ref) / length
+        elif touched:
+            lost += 1
+        terms[k] = k + 1 == n or lost >= LOST_FRAMES
+        if terms[k] or k + 1 == max_steps:
+            steps = k + 1
+            break
+    truncs = np.zeros(steps, bool)
+    truncs[-1] = not terms[steps - 1]
+    return {
+        "observations": {
+            "tactile": arrays["tactile"][: steps + 1],
+            "ee_pose": arrays["ee_pose"][: steps + 1].astype(np.float64),
+        },
+        "actions": rates[:steps, None],
+        "rewards": rewards[:steps],
+        "terminations": terms[:steps],
+        "truncations": truncs,
+        "options": reset_options(meta),
+    }
+
+
+# --- output -----------------------------------------------------------------------------------
+def export_dataset(
+    root: Path | str, out: Path | str, fmt: str, progress: bool = True, **kwargs: Any
+) -> dict[str, Any]:
+    """Export the push dataset ``root`` as ``fmt`` (:data:`FORMATS`) to the folder ``out``:
+    written to ``out.tmp`` (a leftover one from an interrupted export is removed) and renamed to
+    ``out`` when complete. ConfigError naming ``out`` when it exists and is not an empty folder,
+    or lies inside the dataset. Returns the export's summary."""
+    if fmt not in FORMATS:
+        raise ConfigError(f"format must be one of {FORMATS}, got {fmt!r}", param="format")
+    out = Path(out)
+    refuse_inside(out, root, param="out")
+    refuse_foreign(out, "out")
+    if out.exists() and not (out.is_dir() and not any(out.iterdir())):
+        raise ConfigError(
+            f"out {out} already exists and is not an empty folder; export to a new path (nothing "
+            "was written)",
+            param="out",
+        )
+    tmp = out.with_name(out.name + ".tmp")
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    tmp.mkdir(parents=True)
+    try:
+        write = export_lerobot if fmt == "lerobot" else export_minari
+        summary = write(root, tmp, progress=progress, **kwargs)
+        if out.exists():
+            out.rmdir()
+        os.replace(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return {**summary, "format": fmt, "out": str(out)}
+
+
+def _bar(root: Path | str, progress: bool) -> tqdm:
+    total = len(Dataset.open(root).item_paths())
+    return tqdm(total=total, desc="export", unit="ep", disable=not progress)
+
+
+def _spec_env(options: dict[str, Any]) -> Any:
+    """``strawpush/StemPush-v0`` on an episode's finger, delay and camera: the env the Minari
+    dataset names (its spec, which ``recover_environment`` makes again)."""
+    import gymnasium as gym  # heavy: the env's spaces and spec, only for this export
+
+    import strawpush.task.env  # noqa: F401  (heavy: gymnasium) the env the spec names
+
+    keys = ("membrane_model", "tactile_style", "tactile_renderer", "delay", "camera")
+    return gym.make(ENV_ID, options={k: v for k, v in options.items() if k in keys})
+
+
+def export_minari(
+    root: Path | str, out: Path, progress: bool = True, dataset_id: str = MINARI_ID
+) -> dict[str, Any]:
+    """Write the Minari dataset ``dataset_id`` of ``root``'s episodes under the folder ``out``
+    (a Minari datasets root: load it with ``MINARI_DATASETS_PATH=out`` and
+    ``minari.load_dataset(dataset_id)``). The images are stored raw (no JPEG): lossless."""
+    minari = _extra("minari")
+    env, dataset, episodes, steps = None, None, 0, 0
+    old = os.environ.get("MINARI_DATASETS_PATH")
+    os.environ["MINARI_DATASETS_PATH"] = str(out)  # where Minari creates the dataset
+    try:
+        with _bar(root, progress) as bar, warnings.catch_warnings():
+            # Minari warns of the metadata strawpush has no value for (author e-mail, link)
+            warnings.filterwarnings("ignore", category=UserWarning, module="minari")
+            for _, arrays, meta in _episodes(root):
+                if env is None:  # one dataset, one finger, delay and camera
+                    env = _spec_env(reset_options(meta))
+                ep = env_episode(arrays, meta, env)
+                options = {"strawpush_json": json.dumps(ep.pop("options"), sort_keys=True)}
+                buffer = [minari.data_collector.EpisodeBuffer(id=episodes, options=options, **ep)]
+                if dataset is None:  # one episode at a time: never the whole dataset in memory
+                    dataset = minari.create_dataset_from_buffers(
+                        dataset_id,
+                        buffer,
+                        env=env,
+                        algorithm_name="strawpush generate push (random residual, open loop)",
+                        author="strawpush developers",
+                        description=f"strawpush push episodes exported from {Path(root).name}",
+                        jpeg_encoding=False,
+                    )
+                else:
+                    dataset.update_dataset_from_buffer(buffer)
+                episodes, steps = episodes + 1, steps + len(ep["rewards"])
+                bar.update(1)
+    finally:
+        if old is None:
+            os.environ.pop("MINARI_DATASETS_PATH", None)
+        else:
+            os.environ["MINARI_DATASETS_PATH"] = old
+    return {"episodes": episodes, "steps": steps, "dataset_id": dataset_id}
+
+
+def export_lerobot(root: Path | str, out: Path, progress: bool = True) -> dict[str, Any]:
+    """Write ``root``'s episodes to the folder ``out`` in the LeRobotDataset v3.0 layout
+    (:mod:`strawpush.data.lerobot`; the features in docs/dataset.md), one task per reference
+    kind."""
+    pa, pq = _extra("pyarrow"), _extra("pyarrow.parquet")
+    writer = LeRobotWriter(out, Dataset.open(root).info["fps"], pa, pq)
+    with _bar(root, progress) as bar:
+        for path, arrays, meta in _episodes(root):
+            task = f"push the hanging strawberry stem ({meta.get('trajectory')} reference)"
+            writer.add(lerobot_columns(arrays, meta), task, path.name)
+            bar.update(1)
+    writer.close()
+    return {"episodes": len(writer.episodes), "frames": writer.frames, "tasks": len(writer.tasks)}

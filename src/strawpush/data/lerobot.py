@@ -1,0 +1,199 @@
+"""The LeRobotDataset v3.0 layout, written with pyarrow (for :mod:`strawpush.data.export`).
+
+A LeRobot v3.0 dataset is a folder::
+
+    meta/info.json                      codebase_version "v3.0", fps, totals, paths, features
+    meta/stats.json                     per feature: min, max, mean, std, count, q01..q99
+    meta/tasks.parquet                  task_index, indexed by the task's text
+    meta/episodes/chunk-000/file-000.parquet   per episode: length, tasks, where its rows are
+    data/chunk-000/file-000.parquet ... one row per frame, every feature a column
+
+:class:`LeRobotWriter` writes it from one episode's columns at a time (the tactile image as a
+lossless PNG inside the parquet, LeRobot's ``image`` feature: what its reader decodes without a
+video codec). The features are :data:`LEROBOT_FEATURES` plus the index columns every LeRobot
+dataset has; docs/dataset.md ("Exporting") has their units. pyarrow is handed in by the caller
+(the optional ``[export]`` extra, imported only when an export runs).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+__all__ = ["LEROBOT_FEATURES", "LeRobotWriter", "feature_stats", "hf_feature"]
+
+_POSE = ["x", "y", "z", "roll", "pitch", "yaw"]
+_TWIST = ["vx", "vy", "vz", "wx", "wy", "wz"]
+#: The exported features (dtype, per-frame shape, names); shape [1] is a scalar column.
+LEROBOT_FEATURES: dict[str, dict[str, Any]] = {
+    "observation.images.tactile": {
+        "dtype": "image",
+        "shape": [64, 64, 3],
+        "names": ["height", "width", "channels"],
+    },
+    "observation.state": {
+        "dtype": "float32",
+        "shape": [12],
+        "names": [f"measured.{n}" for n in _POSE] + [f"commanded.{n}" for n in _POSE],
+    },
+    "action": {"dtype": "float32", "shape": [7], "names": [*_TWIST, "residual_rate"]},
+    "ground_truth.stem_location_mm": {"dtype": "float32", "shape": [1], "names": None},
+    "ground_truth.in_contact": {"dtype": "bool", "shape": [1], "names": None},
+    "ground_truth.zone": {"dtype": "int8", "shape": [1], "names": None},
+    "ground_truth.contact_force": {"dtype": "float32", "shape": [1], "names": None},
+    "ground_truth.tactile_lag": {"dtype": "int64", "shape": [1], "names": None},
+    "timestamp": {"dtype": "float32", "shape": [1], "names": None},
+}
+#: The columns every LeRobot dataset has besides its features (int64 scalars).
+INDEX_COLUMNS = ("frame_index", "episode_index", "index", "task_index")
+DATA_FILE_MB = 100  # LeRobot's default data file size: a new file starts past it
+CHUNK_FILES = 1000  # LeRobot's files per chunk folder
+_QUANTILES = (1, 10, 50, 90, 99)
+
+
+def hf_feature(ft: dict[str, Any]) -> dict[str, Any]:
+    """The Hugging Face ``datasets`` feature of a LeRobot one (the parquet's schema metadata)."""
+    if ft["dtype"] == "image":
+        return {"_type": "Image"}
+    value = {"dtype": ft["dtype"], "_type": "Value"}
+    if ft["shape"] == [1]:
+        return value
+    return {"feature": value, "length": ft["shape"][0], "_type": "List"}
+
+
+def feature_stats(rows: np.ndarray, image: bool) -> dict[str, Any]:
+    """LeRobot's statistics of a feature's rows: min, max, mean, std, count and (not for images)
+    the quantiles q01..q99; an image's per channel in [0, 1], shaped (3, 1, 1); NaN ignored (the
+    stem location without contact)."""
+    if image:
+        ch = rows.reshape(-1, 3).astype(np.float64) / 255.0
+        per = {"min": ch.min(0), "max": ch.max(0), "mean": ch.mean(0), "std": ch.std(0)}
+        return {**{k: v.reshape(3, 1, 1).tolist() for k, v in per.items()}, "count": [len(rows)]}
+    a = rows.reshape(len(rows), -1)
+    f = a.astype(np.float64)
+    lo, hi = (a.min(0), a.max(0)) if a.dtype.kind in "biu" else (np.nanmin(f, 0), np.nanmax(f, 0))
+    out = {"min": lo, "max": hi, "mean": np.nanmean(f, 0), "std": np.nanstd(f, 0)}
+    out.update({f"q{q:02d}": np.nanquantile(f, q / 100, axis=0) for q in _QUANTILES})
+    return {**{k: v.tolist() for k, v in out.items()}, "count": [len(rows)]}
+
+
+class LeRobotWriter:
+    """Writes a LeRobot v3.0 dataset to the folder ``out``, one episode at a time
+    (:meth:`add`), its metadata on :meth:`close`. ``pa``, ``pq``: ``pyarrow`` and
+    ``pyarrow.parquet``."""
+
+    def __init__(self, out: Path, fps: float, pa: Any, pq: Any):
+        self.out, self.pa, self.pq = Path(out), pa, pq
+        self.fps = int(fps) if float(fps).is_integer() else float(fps)  # LeRobot writes an int
+        scalar = {"dtype": "int64", "shape": [1], "names": None}
+        self.features = {**LEROBOT_FEATURES, **{n: dict(scalar) for n in INDEX_COLUMNS}}
+        self.tasks: list[str] = []
+        self.episodes: list[dict[str, Any]] = []
+        self.values: dict[str, list[np.ndarray]] = {n: [] for n in self.features}
+        self.frames = 0
+        self._writer: Any = None
+        self._file_index, self._file_bytes = 0, 0
+
+    def add(self, cols: dict[str, np.ndarray], task: str, source: str) -> None:
+        """Append one episode: ``cols`` holds every feature of :data:`LEROBOT_FEATURES`, one row
+        per frame (images HxWx3 RGB uint8); ``task`` its text, ``source`` its item file."""
+        if task not in self.tasks:
+            self.tasks.append(task)
+        n, ep = len(cols["timestamp"]), len(self.episodes)
+        cols = {**cols, "frame_index": np.arange(n), "episode_index": np.full(n, ep)}
+        cols["index"] = self.frames + np.arange(n)
+        cols["task_index"] = np.full(n, self.tasks.index(task))
+        table = self._table(cols)
+        if self._writer is not None and self._file_bytes > DATA_FILE_MB * 2**20:
+            self._writer.close()
+            self._writer, self._file_index, self._file_bytes = None, self._file_index + 1, 0
+        chunk, file = divmod(self._file_index, CHUNK_FILES)
+        if self._writer is None:
+            path = self.out / "data" / f"chunk-{chunk:03d}" / f"file-{file:03d}.parquet"
+            path.parent.mkdir(parents=True, exist_ok=True)
+            self._writer = self.pq.ParquetWriter(path, table.schema)
+        self._writer.write_table(table)
+        self._file_bytes += table.nbytes
+        self.episodes.append(
+            {
+                "episode_index": ep,
+                "tasks": [task],
+                "length": n,
+                "data/chunk_index": chunk,
+                "data/file_index": file,
+                "dataset_from_index": self.frames,
+                "dataset_to_index": self.frames + n,
+                "meta/episodes/chunk_index": 0,
+                "meta/episodes/file_index": 0,
+                "strawpush/episode_file": source,
+            }
+        )
+        for name in self.features:
+            self.values[name].append(np.asarray(cols[name]))
+        self.frames += n
+
+    def _table(self, cols: dict[str, np.ndarray]) -> Any:
+        """One episode's rows as a pyarrow table of the LeRobot schema (images as PNG bytes)."""
+        pa, fields = self.pa, {}
+        for name, ft in self.features.items():
+            a = cols[name]
+            if ft["dtype"] == "image":  # cv2 encodes from BGR: the PNG holds RGB
+                png = [cv2.imencode(".png", np.ascontiguousarray(im[..., ::-1]))[1] for im in a]
+                fields[name] = pa.StructArray.from_arrays(
+                    [
+                        pa.array([p.tobytes() for p in png], pa.binary()),
+                        pa.nulls(len(a), pa.string()),
+                    ],
+                    names=["bytes", "path"],
+                )
+            elif ft["shape"] == [1]:
+                fields[name] = pa.array(np.asarray(a, ft["dtype"]))
+            else:
+                flat = pa.array(np.asarray(a, ft["dtype"]).reshape(-1))
+                fields[name] = pa.FixedSizeListArray.from_arrays(flat, ft["shape"][0])
+        hf = {"info": {"features": {n: hf_feature(ft) for n, ft in self.features.items()}}}
+        return pa.table(fields).replace_schema_metadata({"huggingface": json.dumps(hf)})
+
+    def close(self) -> None:
+        """Finish the data file and write ``meta/``: episodes, tasks, stats and info."""
+        pa, pq, meta = self.pa, self.pq, self.out / "meta"
+        if self._writer is not None:
+            self._writer.close()
+        (meta / "episodes" / "chunk-000").mkdir(parents=True)
+        pq.write_table(
+            pa.Table.from_pylist(self.episodes), meta / "episodes/chunk-000/file-000.parquet"
+        )
+        # the pandas index LeRobot's reader restores: the task's text
+        column = {"pandas_type": "unicode", "numpy_type": "object", "metadata": None}
+        index = {"index_columns": ["task"], "columns": [{"name": "task", "field_name": "task"}]}
+        index["columns"][0].update(column)
+        tasks = pa.table({"task_index": pa.array(range(len(self.tasks)), pa.int64())})
+        tasks = tasks.append_column("task", pa.array(self.tasks, pa.string()))
+        pq.write_table(
+            tasks.replace_schema_metadata({"pandas": json.dumps(index)}), meta / "tasks.parquet"
+        )
+        stats = {
+            n: feature_stats(np.concatenate(v), self.features[n]["dtype"] == "image")
+            for n, v in self.values.items()
+        }
+        (meta / "stats.json").write_text(json.dumps(stats, indent=2))
+        info = {
+            "codebase_version": "v3.0",
+            "robot_type": "franka_panda_tactile_finger",
+            "total_episodes": len(self.episodes),
+            "total_frames": self.frames,
+            "total_tasks": len(self.tasks),
+            "chunks_size": CHUNK_FILES,
+            "data_files_size_in_mb": DATA_FILE_MB,
+            "video_files_size_in_mb": 200,
+            "fps": self.fps,
+            "splits": {"train": f"0:{len(self.episodes)}"},
+            "data_path": "data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet",
+            "video_path": None,
+            "features": self.features,
+        }
+        (meta / "info.json").write_text(json.dumps(info, indent=4))
