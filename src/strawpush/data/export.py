@@ -253,6 +253,12 @@ def export_minari(
     (a Minari datasets root: load it with ``MINARI_DATASETS_PATH=out`` and
     ``minari.load_dataset(dataset_id)``). The images are stored raw (no JPEG): lossless."""
     minari = _extra("minari")
+    noise = Dataset.open(root).info["config"].get("noise_std") or 0
+    if noise:  # the env renders without pixel noise: its observations would differ
+        raise DatasetError(
+            f"{root} was generated with --noise {noise}, which strawpush/StemPush-v0 does not "
+            "render: its episodes are not the env's (export it with --format lerobot)"
+        )
     env, dataset, episodes, steps = None, None, 0, 0
     old = os.environ.get("MINARI_DATASETS_PATH")
     os.environ["MINARI_DATASETS_PATH"] = str(out)  # where Minari creates the dataset

@@ -168,9 +168,14 @@ class LeRobotWriter:
             pa.Table.from_pylist(self.episodes), meta / "episodes/chunk-000/file-000.parquet"
         )
         # the pandas index LeRobot's reader restores: the task's text
-        column = {"pandas_type": "unicode", "numpy_type": "object", "metadata": None}
-        index = {"index_columns": ["task"], "columns": [{"name": "task", "field_name": "task"}]}
-        index["columns"][0].update(column)
+        column = {
+            "name": "task",
+            "field_name": "task",
+            "pandas_type": "unicode",
+            "numpy_type": "object",
+            "metadata": None,
+        }
+        index = {"index_columns": ["task"], "columns": [column]}
         tasks = pa.table({"task_index": pa.array(range(len(self.tasks)), pa.int64())})
         tasks = tasks.append_column("task", pa.array(self.tasks, pa.string()))
         pq.write_table(
