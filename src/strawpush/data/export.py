@@ -215,8 +215,10 @@ def export_dataset(
             param="out",
         )
     tmp = out.with_name(out.name + ".tmp")
-    if tmp.exists():
+    if tmp.is_dir() and not tmp.is_symlink():
         shutil.rmtree(tmp)
+    elif tmp.exists() or tmp.is_symlink():
+        tmp.unlink()
     tmp.mkdir(parents=True)
     try:
         write = export_lerobot if fmt == "lerobot" else export_minari
