@@ -132,7 +132,11 @@ def test_lerobot_export_reads_back_with_lerobots_reader(push_dir, tmp_path, monk
 
 def _reset_options(meta):
     """What the env is reset with to replay an episode: every TaskOptions field it ran with."""
-    return dict(meta["options"])
+    import dataclasses
+
+    from strawpush.task.push import TaskOptions
+
+    return dataclasses.asdict(TaskOptions.from_record(meta["options"]))
 
 
 def test_minari_export_equals_the_env(push_dir, tmp_path, monkeypatch):

@@ -91,3 +91,10 @@ def test_push_settings_are_declared_once_with_bounds():
 def test_hold_is_bounded(hold):
     with pytest.raises(ConfigError, match=r"options\.hold must be in \[0, 5\] s"):
         TaskOptions(hold=hold)
+
+
+def test_options_read_back_from_their_record():
+    opts = TaskOptions(zone=2, finger={"membrane": "pins", "dots": "pins"}, seed=5)
+    rec = opts.to_record()
+    assert rec["membrane_model"] == "pins" and "finger" not in rec
+    assert TaskOptions.from_record(rec) == opts

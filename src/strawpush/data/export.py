@@ -23,6 +23,7 @@ pyarrow and minari are the optional ``[export]`` extra, imported only by the exp
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 import json
 import os
@@ -41,6 +42,7 @@ from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.core.files import refuse_foreign, refuse_inside
 from strawpush.data.lerobot import LeRobotWriter
 from strawpush.data.store import Dataset
+from strawpush.task.push import TaskOptions
 
 __all__ = [
     "FORMATS",
@@ -140,7 +142,7 @@ def reset_options(meta: dict) -> dict[str, Any]:
     """The ``reset(options=...)`` of ``strawpush/StemPush-v0`` that sets up an episode as it was
     generated: every TaskOptions field (the seed and contact offset included, so nothing is
     drawn), and its delay and camera when it had them."""
-    opts = dict(meta["options"])
+    opts = dataclasses.asdict(TaskOptions.from_record(meta["options"]))
     for key in ("delay", "camera"):
         if key in meta:
             opts[key] = meta[key]

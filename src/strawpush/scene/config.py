@@ -37,7 +37,7 @@ MEMBRANE_MODELS: tuple[str, ...] = ("pins", "shear")
 #: Each model's membrane <-> plant friction (silicone on a wire stem), as it was validated: the
 #: pins with 0.12 (their pad rows also hold the stem back), the smooth shell with 0.3 (with 0.12
 #: it lets the stem slide 20-21 mm and off the tip in zone 1; see docs/scene.md). A property of
-#: the membrane, so :class:`MembraneConfig` and ``TaskOptions(membrane_model=...)`` use it unless
+#: the membrane, so :class:`MembraneConfig` and ``TaskOptions(finger=...)`` use it unless
 #: a friction is given.
 MODEL_FRICTION: dict[str, float] = {"pins": 0.12, "shear": 0.3}
 

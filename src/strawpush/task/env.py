@@ -15,8 +15,8 @@ compute delay on the action and actuation lag, docs/delays.md; default ``ideal``
 constructor's ``options["delay"]``). Unless
 ``contact_offset`` is given, the initial contact is drawn uniformly within +-1.5 mm of the zone's
 nominal location from ``self.np_random`` (so the initial state is randomised under the seed).
-The finger is TaskOptions' (the shear membrane with the dense dots); ``options={"membrane_model":
-"pins", "tactile_style": "pins"}`` (constructor or reset) gives the old one.
+The finger is TaskOptions' (the shear membrane with the dense dots); ``options={"finger":
+{"membrane": "pins", "dots": "pins"}}`` (constructor or reset) gives the old one.
 """
 
 from __future__ import annotations

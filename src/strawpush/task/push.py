@@ -145,6 +145,18 @@ class TaskOptions(PushSettings):
         out.update(tactile_style=self.finger.dots, tactile_renderer=self.finger.renderer)
         return out
 
+    @classmethod
+    def from_record(cls, record: dict[str, Any]) -> TaskOptions:
+        """The options an episode's or a trial's ``options`` record (:meth:`to_record`)."""
+        rec = dict(record)
+        names = {
+            "membrane": "membrane_model",
+            "dots": "tactile_style",
+            "renderer": "tactile_renderer",
+        }
+        finger = {k: rec.pop(v) for k, v in names.items() if v in rec}
+        return cls.from_dict({**rec, "finger": finger})
+
     def scene_config(self) -> SceneConfig:
         if self.scene not in ("single", "cluster"):
             raise ConfigError(f"scene must be one of ('single', 'cluster'), got {self.scene!r}")
