@@ -98,7 +98,7 @@ def test_frame_labels_on_request_and_a_bad_choice_refused(lab_push):
     np.testing.assert_array_equal(own.location_mm[sel], loc[own._frame[sel]])
     assert not np.array_equal(img.location_mm, own.location_mm)
     task = CLMTask()
-    cfg = task.default_config()
+    cfg = task.config_type().to_dict()
     assert cfg["push_labels"] == "image"
-    with pytest.raises(ConfigError, match="push_labels"):
-        task.check_config({**cfg, "push_labels": "later"})
+    with pytest.raises(ConfigError, match="clm.push_labels must be one of image, frame"):
+        task.config_type.from_dict({**cfg, "push_labels": "later"})

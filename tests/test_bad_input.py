@@ -25,7 +25,7 @@ from strawpush.models.checkpoints import load_model  # noqa: E402
 from strawpush.models.clm_task import CLMTask  # noqa: E402
 from strawpush.models.sizes import MAX_PARAMETERS  # noqa: E402
 from strawpush.models.tfm_task import TFMTask  # noqa: E402
-from strawpush.models.train_config import make_config  # noqa: E402
+from strawpush.models.tasks import CLMConfig, TFMConfig  # noqa: E402
 
 TINY = {"hidden": [32, 8], "channels": [4, 8], "batch": 16, "clm_repeat": 1, "noise_grey": 0.0}
 QUICK_BENCH = ["bench", "--tables", "I", "--zones", "3", "--controllers", "open_loop"]
@@ -67,7 +67,7 @@ def clm_run(clm_dir, tmp_path_factory):
 def _tfm_checkpoint(path: Path, **over) -> Path:
     """A slim TFM checkpoint (random weights of a small config) with ``over`` in its config."""
     task = TFMTask()
-    cfg = task.default_config()
+    cfg = task.config_type().to_dict()
     model = task.build_model(cfg)
     ck = {
         "format": "strawpush-checkpoint",
@@ -221,17 +221,18 @@ def test_bench_and_demo_trials_are_bounded_before_anything_runs(tmp_path, capsys
 @pytest.mark.parametrize(
     "over, match",
     [
-        ({"hidden": [1e6, 1e6]}, r"hidden\[0\] must be an integer in \[1, 4096\]"),
-        ({"channels": [8, 100000]}, r"channels\[1\] must be an integer in \[1, 256\]"),
+        ({"hidden": [1e6, 1e6]}, r"clm\.hidden\[0\] must be an integer, got 1000000\.0"),
+        ({"hidden": [10**6, 10]}, r"clm\.hidden\[0\] must be in \[1, 4096\], got 1000000"),
+        ({"channels": [8, 100000]}, r"clm\.channels\[1\] must be in \[1, 256\]"),
         ({"channels": [8] * 9}, r"channels must be a list of 1 to 4 integers"),
-        ({"image_shape": [4096, 4096, 3]}, r"image_shape\[0\] must be an integer in \[1, 512\]"),
+        ({"image_shape": [4096, 4096, 3]}, r"clm\.image_shape\[0\] must be in \[1, 512\]"),
         ({"hidden": [4096, 4096], "channels": [256]}, f"at most {MAX_PARAMETERS:,}"),
         ({"hidden": "big"}, r"hidden must be a list"),
     ],
 )
 def test_clm_config_sizes_are_bounded_for_train_and_load(over, match, clm_run, tmp_path):
     with pytest.raises(ConfigError, match=match):
-        make_config(CLMTask(), [], over)  # train: before any data is read
+        CLMConfig.from_dict(over)  # train: before any data is read
     ck = torch.load(clm_run / "best.pt", weights_only=True)
     ck["config"].update(over)
     torch.save(ck, tmp_path / "big.pt")
@@ -243,18 +244,20 @@ def test_clm_config_sizes_are_bounded_for_train_and_load(over, match, clm_run, t
 @pytest.mark.parametrize(
     "over, match",
     [
-        ({"hidden": [1e6]}, r"hidden\[0\] must be an integer in \[1, 256\]"),
-        ({"context": 1000}, r"context must be an integer in \[1, 64\]"),
-        ({"horizon": 10**9}, r"horizon must be an integer in \[1, 64\]"),
-        ({"enc_channels": [8, 4096]}, r"enc_channels\[1\] must be an integer in \[1, 256\]"),
-        ({"dec_channels": [4096, 8]}, r"dec_channels\[0\] must be an integer in \[1, 256\]"),
-        ({"kernel": 99}, r"kernel must be an integer in \[1, 7\]"),
+        ({"hidden": [1e6]}, r"tfm\.hidden\[0\] must be an integer, got 1000000\.0"),
+        ({"hidden": [1000]}, r"tfm\.hidden\[0\] must be in \[1, 256\], got 1000"),
+        ({"context": 1000}, r"tfm\.context must be in \[1, 64\]"),
+        ({"horizon": 10**9}, r"tfm\.horizon must be in \[1, 64\]"),
+        ({"enc_channels": [8, 4096]}, r"tfm\.enc_channels\[1\] must be in \[1, 256\]"),
+        ({"dec_channels": [4096, 8]}, r"tfm\.dec_channels\[0\] must be in \[1, 256\]"),
+        ({"kernel": 99}, r"tfm\.kernel must be in \[1, 7\]"),
+        ({"kernel": 4}, r"TFM: kernel must be odd"),
         ({"hidden": [256] * 4, "kernel": 7}, f"at most {MAX_PARAMETERS:,}"),
     ],
 )
 def test_tfm_config_sizes_are_bounded_for_train_and_load(over, match, tmp_path):
     with pytest.raises(ConfigError, match=match):
-        make_config(TFMTask(), [], over)
+        TFMConfig.from_dict(over)
     pt = _tfm_checkpoint(tmp_path / "tfm.pt", **over)
     with pytest.raises(DatasetError, match=match):
         load_model("tfm", pt)

@@ -18,6 +18,7 @@ from strawpush.models import train as T  # noqa: E402
 from strawpush.models.checkpoints import load_model  # noqa: E402
 from strawpush.models.clm import CLMNet, CLMPredictor, predict_mm  # noqa: E402
 from strawpush.models.clm_task import TARGET_MAE_MM, CLMTask  # noqa: E402
+from strawpush.models.tasks import CLMConfig  # noqa: E402
 from strawpush.models.evaluate import evaluate_run  # noqa: E402
 from strawpush.models.weights import DEFAULT_CLM_WEIGHTS  # noqa: E402
 from synthetic_data import make_clm, make_push  # noqa: E402
@@ -61,7 +62,7 @@ def test_shapes_and_defaults():
     # label -> mm over the membrane 12..62 mm
     assert float(m.to_mm(torch.tensor(0.0))) == pytest.approx(12.0)
     assert float(m.to_mm(torch.tensor(1.0))) == pytest.approx(62.0)
-    cfg = CLMTask().default_config()
+    cfg = CLMConfig().to_dict()
     assert cfg["x_base_mm"] == pytest.approx(12.0) and cfg["x_tip_mm"] == pytest.approx(62.0)
 
 

@@ -7,6 +7,7 @@ from strawpush.models.checkpoints import CHECKPOINT_FORMAT, CHECKPOINT_VERSION, 
 from strawpush.models.clm import CLMNet
 from strawpush.models.clm_prune import dataset_differences, export_pruned, prune_dead_units
 from strawpush.models.clm_task import CLMTask
+from strawpush.models.tasks import CLMConfig
 
 
 def _net(seed=0):
@@ -42,7 +43,7 @@ def test_export_pruned_writes_a_loadable_smaller_checkpoint(tmp_path):
 
     data = make_clm(tmp_path / "clm").root
     net = _net()
-    cfg = {**CLMTask().default_config(), "hidden": [64, 16], "trained_on": NO_CONDITIONS}
+    cfg = {**CLMConfig().to_dict(), "hidden": [64, 16], "trained_on": NO_CONDITIONS}
     src = tmp_path / "full.pt"
     torch.save(
         {

@@ -141,7 +141,7 @@ def _clm_checkpoint(path: Path, weights: float | None = None, **over) -> Path:
     """A slim CLM checkpoint (random weights of a small config): with ``weights``, its first
     tensor (``features.0.weight``) filled with that value; ``over`` set in its config."""
     task = CLMTask()
-    cfg = {**task.default_config(), **TINY_CLM}
+    cfg = {**task.config_type().to_dict(), **TINY_CLM}
     sd = task.build_model(cfg).state_dict()
     if weights is not None:
         sd["features.0.weight"].fill_(weights)

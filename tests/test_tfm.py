@@ -20,6 +20,7 @@ from strawpush.models.tfm_eval import (  # noqa: E402
     rollout,
     ssim,
 )
+from strawpush.models.tasks import TFMConfig  # noqa: E402
 from strawpush.models.tfm_task import TFMTask  # noqa: E402
 from synthetic_data import make_push  # noqa: E402  (tests/ is on sys.path under pytest)
 
@@ -212,7 +213,7 @@ def test_bad_input_is_a_config_error():
 # --- the task on a synthetic dataset ------------------------------------------------------------
 def test_task_trains_evaluates_and_checks_data(push_root, tmp_path):
     task = TFMTask()
-    cfg = task.default_config()
+    cfg = task.config_type().to_dict()
     cfg.update(
         TINY,
         context=3,
@@ -282,7 +283,7 @@ def test_check_data_refuses_other_kinds(tmp_path):
 
     root = make_clm(tmp_path / "clm").root
     with pytest.raises(DatasetError, match="push"):
-        TFMTask().check_data([root], TFMTask().default_config())
+        TFMTask().check_data([root], TFMConfig().to_dict())
 
 
 def test_folded_horizon_steps_equal_the_plain_ones():
@@ -299,7 +300,7 @@ def test_folded_horizon_steps_equal_the_plain_ones():
 
 def test_clm_loss_term_trains_the_tfm_not_the_clm(push_root):
     task = TFMTask()
-    cfg = task.default_config()
+    cfg = task.config_type().to_dict()
     cfg.update(TINY, context=3, horizon=4, stride=8, clm_loss_weight=1.0, clm_loss_steps=[1, 3])
     train, _ = task.datasets([push_root], cfg)
     model = task.build_model(cfg)

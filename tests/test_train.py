@@ -3,6 +3,8 @@ and the CLI plumbing, with the CLM on a tiny synthetic set and a dummy task."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import json
 import os
 import pickle
@@ -24,8 +26,14 @@ from strawpush.models.checkpoints import (  # noqa: E402
     load_model,
 )
 from strawpush.models.clm_task import CLMTask  # noqa: E402
-from strawpush.models.tasks import TrainTask, get_task  # noqa: E402
-from strawpush.models.train_config import make_config  # noqa: E402
+from strawpush.models.tasks import (  # noqa: E402
+    CLMConfig,
+    TrainConfig,
+    TrainTask,
+    get_task,
+    run_config,
+    trainer_default,
+)
 from synthetic_data import make_clm  # noqa: E402
 
 TINY = {"hidden": [32, 8], "channels": [4, 8], "batch": 16, "clm_repeat": 1, "noise_grey": 0.0}
@@ -51,20 +59,30 @@ def history(run: Path) -> dict:
 # ------------------------------------------------------------------------------------------------
 # config
 # ------------------------------------------------------------------------------------------------
-def test_make_config_overrides_and_errors(clm_dir):
-    cfg = make_config(CLMTask(), [clm_dir], {"lr": 1, "hidden": [16, 4]})
+def test_run_config_overrides_and_errors(clm_dir):
+    cfg = run_config(CLMConfig.from_dict({"lr": 1, "hidden": [16, 4]}), "clm", [clm_dir])
     assert cfg["lr"] == 1.0 and isinstance(cfg["lr"], float)
     assert cfg["hidden"] == [16, 4] and cfg["model"] == "clm"
     assert cfg["data"] == [str(Path(clm_dir).resolve())]
-    with pytest.raises(ConfigError, match="unknown clm hyper-parameter 'nope'"):
-        make_config(CLMTask(), [clm_dir], {"nope": 1})
-    with pytest.raises(ConfigError, match="epochs must be an integer"):
-        make_config(CLMTask(), [clm_dir], {"epochs": 1.5})
-    with pytest.raises(ConfigError, match="lr must be a positive"):
-        make_config(CLMTask(), [clm_dir], {"lr": -1.0})
+    assert cfg["epochs"] == 14 and TrainConfig().epochs == 10  # the task's own default
+    with pytest.raises(ConfigError, match=r"unknown key\(s\) clm.nope; allowed in \[clm\]: epochs"):
+        CLMConfig.from_dict({"nope": 1})
+    for k in ("model", "data"):  # the task and the data set them, not the config
+        with pytest.raises(ConfigError, match=f"unknown key\\(s\\) clm.{k}"):
+            CLMConfig.from_dict({k: "x"})
+    with pytest.raises(ConfigError, match="clm.epochs must be an integer"):
+        CLMConfig(epochs=1.5)
+    with pytest.raises(ConfigError, match=r"clm.lr must be > 0"):
+        CLMConfig(lr=-1.0)
+    with pytest.raises(ConfigError, match="clm.lr_schedule must be one of constant, cosine"):
+        CLMConfig(lr_schedule="step")
     assert parse_set(["a=1", "b=[1, 2]", "c=abc"]) == {"a": 1, "b": [1, 2], "c": "abc"}
     with pytest.raises(ConfigError, match="key=value"):
         parse_set(["novalue"])
+    with pytest.raises(ConfigError, match="set: a is given twice"):
+        parse_set(["a=1", "a=2"])
+    with pytest.raises(ConfigError, match="set: epochs is given twice"):
+        parse_set(["epochs=1"], given=["epochs"])
 
 
 def test_get_task():
@@ -115,14 +133,18 @@ def test_different_config_on_same_run_is_refused(clm_dir, tmp_path):
         run_train(clm_dir, tmp_path / "foreign", epochs=1)
 
 
+@dataclasses.dataclass(frozen=True)
+class ConstantConfig(TrainConfig):
+    batch: int = trainer_default("batch", 4)
+    patience: int = trainer_default("patience", 1)
+
+
 class ConstantTask:
     """A task whose validation loss never improves: early stopping must end it."""
 
     name = "dummy"
     model_type = torch.nn.Linear
-
-    def default_config(self):
-        return {"epochs": 10, "batch": 4, "lr": 1e-3, "patience": 1, "seed": 0, "stat": None}
+    config_type = ConstantConfig
 
     def build_model(self, cfg):
         return torch.nn.Linear(2, 1)

@@ -5,37 +5,49 @@ from __future__ import annotations
 import argparse
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
+from strawpush.cli.common import add_config_flags, config_from_args
 from strawpush.core.config import parse_assignment
 from strawpush.core.errors import ConfigError
-from strawpush.models.tasks import TASKS, get_task
+from strawpush.models.tasks import CONFIGS, TASKS, TrainConfig, get_task
 
-__all__ = ["parse_set", "register"]
+__all__ = ["FLAGS", "parse_set", "register", "train_config"]
+
+C = TypeVar("C", bound=TrainConfig)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    t = sub.add_parser("train", help="train the CLM or the TFM")
-    add_train_arguments(t)
+    t = sub.add_parser(
+        "train",
+        help="train the CLM or the TFM",
+        description="Train the CLM or the TFM. Re-running the same command resumes from "
+        "RUN/last.pt; raise --epochs to train longer. `strawpush train MODEL --help` lists its "
+        "flags and their defaults; docs/models.md every key.",
+    )
+    models = t.add_subparsers(dest="what", required=True, metavar="MODEL")
+    for name, cls in CONFIGS.items():
+        add_train_arguments(models.add_parser(name, help=f"train the {name.upper()}"), cls)
     t.set_defaults(handler=main_train)
     e = sub.add_parser("evaluate", help="evaluate a trained CLM or TFM on held-out data")
     add_evaluate_arguments(e)
     e.set_defaults(handler=main_evaluate)
 
 
-def add_train_arguments(p: argparse.ArgumentParser) -> None:
+#: the config fields that have a flag of their own (any field: ``--set KEY=VALUE``)
+FLAGS = ("epochs", "batch", "lr", "patience", "seed")
+
+
+def add_train_arguments(p: argparse.ArgumentParser, cls: type[TrainConfig]) -> None:
+    """The flags of ``train MODEL``: the data, the run folder, the runtime, and the config's
+    :data:`FLAGS` (generated from ``cls``'s fields: their defaults and help) and ``--set``."""
     p.description = (
-        "Train the CLM or the TFM. Re-running the same command resumes from RUN/last.pt; raise "
-        "--epochs to train longer. Defaults come from the model's config (see docs/models.md)."
+        f"Train the {cls.SECTION.upper()}. Re-running the same command resumes from "
+        "RUN/last.pt; raise --epochs to train longer. Every config key is listed under --set."
     )
-    p.add_argument("model", choices=sorted(TASKS))
     p.add_argument("--data", type=Path, nargs="+", required=True, metavar="DIR")
     p.add_argument("--out", type=Path, required=True, metavar="RUN", help="run folder")
-    p.add_argument("--epochs", type=int, default=None)
-    p.add_argument("--batch", type=int, default=None)
-    p.add_argument("--lr", type=float, default=None)
-    p.add_argument("--patience", type=int, default=None, help="early stopping; <= 0: off")
-    p.add_argument("--seed", type=int, default=None)
+    add_config_flags(p, cls, names=FLAGS)
     p.add_argument("--workers", type=int, default=0, help="DataLoader worker processes")
     p.add_argument(
         "--threads", type=int, default=None, help="torch CPU threads (default: cores, max 8)"
@@ -47,7 +59,8 @@ def add_train_arguments(p: argparse.ArgumentParser) -> None:
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help="any other hyper-parameter (JSON value), repeatable",
+        help="any config key (JSON value), repeatable; keys: "
+        + ", ".join(k for k in cls.field_names() if k not in FLAGS),
     )
     p.add_argument(
         "--init",
@@ -78,10 +91,25 @@ def add_evaluate_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--device", choices=["auto", "cpu", "cuda"], default="auto")
 
 
-def parse_set(items: Sequence[str]) -> dict[str, Any]:
-    """``--set key=value`` items as overrides (:func:`~strawpush.core.config.parse_assignment`:
-    the value JSON, else a bare word or a path)."""
-    return dict(parse_assignment(item, "set", "key=value") for item in items or ())
+def parse_set(items: Sequence[str], given: Sequence[str] = ()) -> dict[str, Any]:
+    """``--set KEY=VALUE`` items as config changes (:func:`~strawpush.core.config.
+    parse_assignment`: the value JSON, else a bare word or a path); a key given twice (or also
+    as its own flag, ``given``) is refused."""
+    changes: dict[str, Any] = {}
+    for item in items or ():
+        key, value = parse_assignment(item, "set", "key=value")
+        if key in changes or key in given:
+            raise ConfigError(f"set: {key} is given twice; give each key once", param="set")
+        changes[key] = value
+    return changes
+
+
+def train_config(cls: type[C], args: argparse.Namespace) -> C:
+    """The config of ``train MODEL``'s flags and ``--set`` items (unknown keys: the config's
+    error listing the allowed ones)."""
+    flags = config_from_args(cls, args)
+    given = [k for k in FLAGS if hasattr(args, f"{cls.SECTION}.{k}")]
+    return flags.replace(**parse_set(args.set, given))
 
 
 def _refuse_repeated(data: Sequence[Path]) -> None:
@@ -101,17 +129,12 @@ def main_train(args: argparse.Namespace) -> int:
     from strawpush.models.train import train  # the trainer: torch loads with it
 
     _refuse_repeated(args.data)
-    task = get_task(args.model)
-    overrides = parse_set(args.set)
-    for k in ("epochs", "batch", "lr", "patience", "seed"):
-        v = getattr(args, k, None)
-        if v is not None:
-            overrides[k] = v
+    config = train_config(CONFIGS[args.what], args)
     s = train(
-        task,
+        get_task(args.what),
         args.data,
         args.out,
-        overrides,
+        config,
         device=args.device,
         workers=args.workers,
         threads=args.threads,
@@ -120,7 +143,7 @@ def main_train(args: argparse.Namespace) -> int:
         init=args.init,
     )
     print(
-        f"{args.model}: {s['epochs_done']} epochs in {args.out} (best val {s['best_val']:.6g} at "
+        f"{args.what}: {s['epochs_done']} epochs in {args.out} (best val {s['best_val']:.6g} at "
         f"epoch {s['best_epoch']}); {s['stopped']}; {s['seconds']:.1f} s"
     )
     return 0

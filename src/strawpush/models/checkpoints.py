@@ -36,7 +36,7 @@ import torch
 from strawpush import __version__
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.core.files import plain, remove_temp
-from strawpush.models.tasks import get_task
+from strawpush.models.tasks import check_run_config, get_task
 from strawpush.models.weights import weights_label, weights_path
 
 __all__ = [
@@ -188,12 +188,11 @@ def _misfit(state: dict, ref: dict) -> str | None:
 
 
 def _build(task: Any, cfg: dict, path: Path | str) -> torch.nn.Module:
-    """``task.build_model(cfg)`` (its sizes checked first); DatasetError naming the file when
-    the checkpoint's config does not describe a model (a missing key, a size out of bounds)."""
+    """``task.build_model(cfg)`` (the config checked by the task's first:
+    :func:`~strawpush.models.tasks.check_run_config`); DatasetError naming the file when the
+    checkpoint's config does not describe a model (a missing key, a size out of bounds)."""
     try:
-        check = getattr(task, "check_config", None)
-        if callable(check):
-            check(cfg)
+        check_run_config(task, cfg)
         return task.build_model(cfg)
     except ConfigError as e:
         raise DatasetError(f"{path}: its config does not describe a model: {e}") from None

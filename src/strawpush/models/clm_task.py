@@ -1,4 +1,5 @@
-"""The CLM's side of the trainer: :class:`CLMTask` - its hyper-parameters, data checks, the
+"""The CLM's side of the trainer: :class:`CLMTask` - its config
+(:class:`~strawpush.models.tasks.CLMConfig`), data checks, the
 in-memory samples, the loss, and the evaluation in mm per contact zone (with a scatter plot).
 
 It trains on CLM calibration sets and/or the in-contact frames of push sets
@@ -22,7 +23,7 @@ from strawpush.data.schema import IMAGE_SHAPE
 from strawpush.data.store import Dataset
 from strawpush.data.torch_datasets import CLMDataset
 from strawpush.models.clm import CLMNet
-from strawpush.models.sizes import check_clm_sizes
+from strawpush.models.tasks import CLMConfig
 from strawpush.scene.finger import FingerGeometry, zone_of
 
 __all__ = ["TARGET_MAE_MM", "ZONES", "CLMTask", "InMemoryCLM", "clm_dataset"]
@@ -119,50 +120,9 @@ class CLMTask:
     name = "clm"
     model_type = CLMNet
 
-    def default_config(self) -> dict:
-        g = FingerGeometry()
-        return {
-            # trainer
-            "epochs": 14,
-            "batch": 64,
-            "lr": 1e-3,
-            "weight_decay": 0.0,
-            "grad_clip": 0.0,
-            "patience": 4,
-            "seed": 0,
-            "lr_schedule": "cosine",
-            "lr_final_fraction": 0.05,
-            # model (the authors' sizes)
-            "channels": [8, 16],
-            "hidden": [512, 32],
-            "input_scale": 1.0,
-            "image_shape": list(IMAGE_SHAPE),
-            "x_base_mm": g.x_base * 1000.0,
-            "x_tip_mm": g.x_tip * 1000.0,
-            # data
-            "split_seed": 0,
-            "fractions": [0.8, 0.1, 0.1],
-            "push_stride": 4,  # every 4th in-contact push frame (60 Hz frames are near copies)
-            "clm_repeat": 10,  # calibration samples repeated per epoch (150 vs ~10^4 frames)
-            # push frames under a sensing delay: "image" - each labelled with the moment its
-            # image shows (docs/dataset.md); "frame" - with its own row's labels, 2-3 frames
-            # later in the lab loop (what the shipped CLM was trained on)
-            "push_labels": "image",
-            "noise_grey": 1.0,  # augmentation: Gaussian pixel noise [grey levels] on training
-        }
-
+    config_type = CLMConfig
     #: the config keys that set the network's shape (named when weights do not fit a config)
     size_keys = ("channels", "hidden", "image_shape")
-
-    def check_config(self, cfg: dict) -> None:
-        """The network's sizes in their bounds (before data is read or weights allocated), and
-        ``push_labels`` one of "image" / "frame"."""
-        check_clm_sizes(*(cfg[k] for k in self.size_keys))
-        if cfg.get("push_labels", "image") not in ("image", "frame"):
-            raise ConfigError(
-                f"push_labels must be 'image' or 'frame', got {cfg['push_labels']!r}",
-                param="push_labels",
-            )
 
     def build_model(self, cfg: dict) -> CLMNet:
         return CLMNet(
@@ -175,9 +135,6 @@ class CLMTask:
         )
 
     def datasets(self, data: list[Path], cfg: dict) -> tuple[InMemoryCLM, InMemoryCLM]:
-        for k in ("push_stride", "clm_repeat"):
-            if int(cfg[k]) < 1:
-                raise ConfigError(f"clm {k} must be >= 1, got {cfg[k]}")
         tr = InMemoryCLM(
             clm_dataset(data, cfg, "train"), int(cfg["push_stride"]), int(cfg["clm_repeat"])
         )

@@ -22,6 +22,8 @@ __all__ = [
     "MAX_LAYERS",
     "MAX_PARAMETERS",
     "MAX_STEPS",
+    "POSE_DIM",
+    "ACTION_DIM",
     "check_clm_sizes",
     "check_parameters",
     "check_tfm_sizes",
@@ -43,6 +45,9 @@ MAX_STEPS = 64
 MAX_KERNEL = 7
 #: the most parameters of one network (200 MB of float32 weights)
 MAX_PARAMETERS = 50_000_000
+#: the TFM's pose (position and rotation vector) and action (past, planned and their change)
+POSE_DIM = 6
+ACTION_DIM = 3 * POSE_DIM
 
 
 def size(model: str, name: str, v: Any, hi: int, lo: int = 1) -> int:
@@ -108,12 +113,10 @@ def check_tfm_sizes(
     hidden: Any,
     dec_channels: Any,
     kernel: Any,
-    action_dim: int,
 ) -> tuple[int, int, list[int], list[int], list[int], int]:
     """The TFM's sizes as ints, each in its bounds (:mod:`strawpush.models.sizes`, kernel odd
     and at most :data:`MAX_KERNEL`) and the whole network at most ``MAX_PARAMETERS``; else a
-    ConfigError. ``action_dim``: the length of the action vector the first cell sees.
-    Called before any layer is built."""
+    ConfigError. Called before any layer is built."""
     c, h = size("TFM", "context", context, MAX_STEPS), size("TFM", "horizon", horizon, MAX_STEPS)
     enc = sizes("TFM", "enc_channels", enc_channels, MAX_CHANNELS, count=(2, 2))
     hid = sizes("TFM", "hidden", hidden, MAX_CHANNELS)
@@ -125,9 +128,9 @@ def check_tfm_sizes(
     n = 6 * enc[0] * kk + enc[0] + enc[0] * enc[1] * kk + enc[1]
     cin = enc[1]
     for j, u in enumerate(hid):
-        n += (cin + u) * 4 * u * kk + 4 * u + (action_dim * 4 * u if j == 0 else 0)
+        n += (cin + u) * 4 * u * kk + 4 * u + (ACTION_DIM * 4 * u if j == 0 else 0)
         cin = u
     n += hid[-1] * enc[1] + enc[1] + hid[-1] * dec[0] * kk + dec[0] + dec[0] * dec[1] * kk
-    n += dec[1] + (dec[1] + 24) * 12 * kk + 12 + h + hid[-1] + action_dim + 1
+    n += dec[1] + (dec[1] + 24) * 12 * kk + 12 + h + hid[-1] + ACTION_DIM + 1
     check_parameters("TFM", n)
     return c, h, enc, hid, dec, k

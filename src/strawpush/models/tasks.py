@@ -1,4 +1,5 @@
-"""What a model gives the trainer: the :class:`TrainTask` protocol and the registry of tasks.
+"""What a model gives the trainer: its config (a :class:`~strawpush.core.config.Config`), the
+:class:`TrainTask` protocol and the registry of tasks.
 
 One trainer (:func:`strawpush.models.train.train`) serves both models. A model plugs in as a
 *task*, an object with this interface (the CLM's is :class:`strawpush.models.clm_task.CLMTask`,
@@ -7,7 +8,7 @@ the TFM's :class:`strawpush.models.tfm_task.TFMTask`; :func:`get_task` imports t
     class TrainTask(Protocol):
         name: str                                   # "clm" | "tfm": the checkpoint's model tag
         model_type: type[torch.nn.Module]           # the class build_model makes
-        def default_config(self) -> dict            # every hyper-parameter, JSON-able
+        config_type: type[TrainConfig]              # every hyper-parameter, its default and rule
         def build_model(self, cfg: dict) -> torch.nn.Module
         def datasets(self, data: list[Path], cfg: dict) -> tuple[Dataset, Dataset]  # train, val
         def loss(self, model, batch: dict, cfg: dict) -> tuple[Tensor, dict[str, float]]
@@ -17,16 +18,16 @@ the TFM's :class:`strawpush.models.tfm_task.TFMTask`; :func:`get_task` imports t
     optional:
         def table(self, figures: dict) -> str       # the text `strawpush evaluate` prints
         def param_groups(self, model, cfg) -> list[dict]  # optional: Adam groups, "lr_factor"
-        def check_config(self, cfg: dict) -> None   # the model's sizes in their bounds
 
 Contract:
 
-* ``default_config()`` must hold the trainer's keys ``epochs, batch, lr, patience, seed`` (and
-  may hold ``weight_decay``, ``grad_clip``; missing ones get
-  :data:`~strawpush.models.train_config.TRAINER_DEFAULTS`) plus every model/data
-  hyper-parameter. The trainer's ``overrides`` may only change keys that are there (and must
-  match the default's type). The trainer adds ``data`` (the absolute dataset folders) and
-  ``model`` (the task name).
+* ``config_type`` subclasses :class:`TrainConfig` (the trainer's keys ``epochs, batch, lr,
+  patience, seed, ...``, with the task's own defaults) and adds every model/data
+  hyper-parameter, each with its default and bounds; its ``_check`` bounds the network's sizes
+  (:mod:`strawpush.models.sizes`). The same class checks a checkpoint's config before its model
+  is built (:func:`check_run_config`). The trainer works on the config's dict
+  (:func:`run_config`): the fields plus ``model`` (the task name), ``data`` (the absolute
+  dataset folders) and ``trained_on``.
 * ``datasets()`` returns map-style torch datasets whose items are dicts of tensors (the default
   collate stacks them); the trainer moves every tensor of a batch to the device. It may add
   *derived* entries to ``cfg`` (e.g. normalisation statistics of the training split) that
@@ -44,24 +45,202 @@ Contract:
 * ``check_data()`` raises :class:`~strawpush.core.errors.DatasetError` when a folder's kind,
   schema or image size does not fit the model (called before training and before evaluation).
 
-This module does not import torch (front ends read :data:`TASKS` without loading it).
+This module does not import torch (front ends read :data:`TASKS` and the configs without it).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
+from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, ClassVar, Protocol, runtime_checkable
 
+from strawpush.core.config import Config, setting
 from strawpush.core.errors import ConfigError
+from strawpush.data.schema import IMAGE_SHAPE
+from strawpush.models import sizes as S
+from strawpush.scene.finger import FingerGeometry
 
 if TYPE_CHECKING:  # pragma: no cover
     import torch
 
-__all__ = ["TASKS", "TrainTask", "get_task"]
+__all__ = [
+    "MAX_BATCH",
+    "MAX_EPOCHS",
+    "SCHEDULES",
+    "TASKS",
+    "CONFIGS",
+    "CLMConfig",
+    "TFMConfig",
+    "TrainConfig",
+    "TrainTask",
+    "check_run_config",
+    "get_task",
+    "run_config",
+    "trainer_default",
+]
+
+#: upper bounds of the trainer's sizes
+MAX_EPOCHS = 100_000
+MAX_BATCH = 65_536
+SCHEDULES = ("constant", "cosine")
+_SPLIT = "the split's fractions (train, val, test) of each folder's episodes or samples"
+
+
+@dataclass(frozen=True)
+class TrainConfig(Config):
+    """The trainer's hyper-parameters, common to every task (a task's config subclasses it and
+    sets its own defaults with :func:`trainer_default`)."""
+
+    SECTION: ClassVar[str] = "train"
+
+    epochs: int = setting(10, lo=1, hi=MAX_EPOCHS, doc="epochs to train (raise it to go on)")
+    batch: int = setting(16, lo=1, hi=MAX_BATCH, doc="samples per batch")
+    lr: float = setting(1e-3, lo=0.0, lo_open=True, doc="Adam learning rate")
+    patience: int = setting(
+        5, hi=MAX_EPOCHS, doc="early stopping: epochs without a better validation loss; <= 0: off"
+    )
+    seed: int = setting(0, lo=0, doc="seed of the initialisation and shuffling")
+    weight_decay: float = setting(0.0, lo=0.0, doc="Adam weight decay")
+    grad_clip: float = setting(0.0, lo=0.0, doc="gradient norm clip; 0: off")
+    lr_schedule: str = setting(
+        "constant", choices=SCHEDULES, doc="cosine: lr decays to lr * lr_final_fraction"
+    )
+    lr_final_fraction: float = setting(0.05, lo=0.0, hi=1.0, doc="the cosine schedule's end")
+
+
+def trainer_default(name: str, default: Any) -> Any:
+    """The :class:`TrainConfig` field ``name`` (its rule and doc) with a task's own default."""
+    meta = dict(TrainConfig.__dataclass_fields__[name].metadata)
+    return dataclasses.field(default=default, metadata=meta)
+
+
+@dataclass(frozen=True)
+class CLMConfig(TrainConfig):
+    """The CLM's hyper-parameters (the authors' sizes) and those of its data."""
+
+    SECTION: ClassVar[str] = "clm"
+
+    epochs: int = trainer_default("epochs", 14)
+    batch: int = trainer_default("batch", 64)
+    patience: int = trainer_default("patience", 4)
+    lr_schedule: str = trainer_default("lr_schedule", "cosine")
+    channels: tuple[int, ...] = setting(
+        (8, 16), lo=1, hi=S.MAX_CHANNELS, doc="channels of each conv layer"
+    )
+    hidden: tuple[int, ...] = setting((512, 32), lo=1, hi=S.MAX_HIDDEN, doc="dense layer units")
+    input_scale: float = setting(1.0, lo=0.0, lo_open=True, doc="gain on the difference image")
+    image_shape: tuple[int, int, int] = setting(
+        IMAGE_SHAPE, lo=1, hi=S.MAX_IMAGE_SIDE, doc="tactile image (height, width, colours)"
+    )
+    x_base_mm: float = setting(FingerGeometry().x_base * 1000.0, unit="mm", doc="label 0")
+    x_tip_mm: float = setting(FingerGeometry().x_tip * 1000.0, unit="mm", doc="label 1")
+    split_seed: int = setting(0, lo=0, doc="seed of the train/val/test split")
+    fractions: tuple[float, float, float] = setting((0.8, 0.1, 0.1), lo=0.0, hi=1.0, doc=_SPLIT)
+    push_stride: int = setting(
+        4, lo=1, doc="every n-th in-contact push frame (60 Hz frames are near copies)"
+    )
+    clm_repeat: int = setting(
+        10, lo=1, doc="calibration samples repeated per epoch (150 vs ~10^4 frames)"
+    )
+    push_labels: str = setting(
+        "image",
+        choices=("image", "frame"),
+        doc="push frames under a sensing delay: labelled with the moment their image shows "
+        "(image) or with their own row (frame, what the shipped CLM was trained on)",
+    )
+    noise_grey: float = setting(
+        1.0, lo=0.0, unit="grey levels", doc="augmentation: Gaussian pixel noise in training"
+    )
+
+    def _check(self) -> None:
+        S.check_clm_sizes(self.channels, self.hidden, self.image_shape)
+
+
+@dataclass(frozen=True)
+class TFMConfig(TrainConfig):
+    """The TFM's hyper-parameters and those of its training and evaluation."""
+
+    SECTION: ClassVar[str] = "tfm"
+
+    epochs: int = trainer_default("epochs", 20)
+    lr: float = trainer_default("lr", 1e-4)
+    lr_schedule: str = trainer_default("lr_schedule", "cosine")
+    lr_final_fraction: float = trainer_default("lr_final_fraction", 0.01)
+    grad_clip: float = trainer_default("grad_clip", 1.0)
+    context: int = setting(5, lo=1, hi=S.MAX_STEPS, doc="past frames the model sees")
+    horizon: int = setting(10, lo=1, hi=S.MAX_STEPS, doc="future frames it predicts")
+    enc_channels: tuple[int, int] = setting((8, 16), lo=1, hi=S.MAX_CHANNELS, doc="encoder")
+    hidden: tuple[int, ...] = setting((16,), lo=1, hi=S.MAX_CHANNELS, doc="ConvLSTM cells")
+    dec_channels: tuple[int, int] = setting((16, 8), lo=1, hi=S.MAX_CHANNELS, doc="decoder")
+    kernel: int = setting(3, lo=1, hi=S.MAX_KERNEL, doc="convolution kernel (odd)")
+    out_scale: float = setting(
+        0.02, lo=0.0, hi=1.0, lo_open=True, doc="bound of the learned residual per pixel"
+    )
+    skip_frames: int | None = setting(
+        None,
+        lo=1,
+        hi=S.MAX_STEPS,
+        doc="the decoder's change skip: the mean change over this many frames (null: the "
+        "whole context; a checkpoint without the key: 1)",
+    )
+    split_seed: int = setting(0, lo=0, doc="seed of the train/val/test split")
+    fractions: tuple[float, float, float] = setting((0.8, 0.1, 0.1), lo=0.0, hi=1.0, doc=_SPLIT)
+    stride: int = setting(4, lo=1, doc="window stride for training and validation")
+    preload: bool = setting(True, doc="keep the split's images in memory (uint8)")
+    out_lr_factor: float = setting(
+        0.01, lo=0.0, doc="learning-rate factor of the residual output conv (docs/models.md)"
+    )
+    clm_loss_weight: float = setting(
+        0.0, lo=0.0, doc="> 0: add w * |CLM(pred) - CLM(true)| at the clm_loss_steps"
+    )
+    clm_loss_steps: tuple[int, ...] = setting(
+        (4, 9), lo=0, hi=S.MAX_STEPS, doc="horizon steps (0-based) of the CLM loss"
+    )
+    eval_stride: int = setting(5, lo=1, doc="window stride on the test split")
+    eval_max_windows: int = setting(2000, lo=1, doc="the most test windows evaluated")
+    eval_batch_size: int = setting(32, lo=1, doc="windows per evaluation batch")
+    strip_windows: int = setting(3, lo=0, doc="windows drawn in the evaluation's strip figure")
+    clm: str | None = setting(
+        None, doc="CLM run folder or checkpoint of the CLM loss (null: the shipped CLM)"
+    )
+
+    def _check(self) -> None:
+        S.check_tfm_sizes(
+            self.context,
+            self.horizon,
+            self.enc_channels,
+            self.hidden,
+            self.dec_channels,
+            self.kernel,
+        )
+
+
+def run_config(config: TrainConfig, model: str, data: Sequence[Path | str]) -> dict:
+    """The dict the trainer, the checkpoints and ``config.json`` hold: the config's fields plus
+    ``model`` and ``data`` (absolute folders); the trainer adds ``trained_on`` and the task's
+    derived keys."""
+    return {
+        **config.to_dict(),
+        "model": model,
+        "data": [str(Path(d).expanduser().resolve()) for d in data],
+    }
+
+
+def check_run_config(task: TrainTask, cfg: dict) -> None:
+    """A stored run config (a checkpoint's) checked by the task's config: each of its fields
+    that the file holds (a missing one takes the default; the run's other keys - model, data,
+    trained_on, derived values - are not the config's)."""
+    names = task.config_type.field_names()
+    task.config_type.from_dict({k: v for k, v in cfg.items() if k in names})
+
 
 #: model name -> "module:class" of its task
 TASKS = {"clm": "strawpush.models.clm_task:CLMTask", "tfm": "strawpush.models.tfm_task:TFMTask"}
+#: model name -> its config (no torch needed: front ends build flags from it)
+CONFIGS: dict[str, type[TrainConfig]] = {"clm": CLMConfig, "tfm": TFMConfig}
 
 
 @runtime_checkable
@@ -70,8 +249,7 @@ class TrainTask(Protocol):
 
     name: str
     model_type: type
-
-    def default_config(self) -> dict: ...
+    config_type: type[TrainConfig]
 
     def build_model(self, cfg: dict) -> torch.nn.Module: ...
 

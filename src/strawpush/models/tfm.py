@@ -59,7 +59,7 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from strawpush.core.errors import ConfigError
-from strawpush.models.sizes import check_tfm_sizes
+from strawpush.models.sizes import ACTION_DIM, POSE_DIM, check_tfm_sizes
 
 __all__ = [
     "ACTION_DIM",
@@ -74,8 +74,6 @@ __all__ = [
 IMAGE_CHW = (3, 64, 64)
 #: initial gain of the skip path from the last frame change to the predicted residual
 EXTRAPOLATION_INIT = 0.5
-POSE_DIM = 6
-ACTION_DIM = 3 * POSE_DIM
 
 
 def _max_pool2(x: Tensor) -> Tensor:
@@ -143,7 +141,7 @@ class TFM(nn.Module):
     ):
         super().__init__()
         self.context, self.horizon, (e1, e2), hid, (d1, d2), k = check_tfm_sizes(
-            context, horizon, enc_channels, hidden, dec_channels, kernel, ACTION_DIM
+            context, horizon, enc_channels, hidden, dec_channels, kernel
         )
         if not (isinstance(out_scale, (int, float)) and 0 < out_scale <= 1):
             raise ConfigError(f"TFM: out_scale must be in (0, 1], got {out_scale!r}")

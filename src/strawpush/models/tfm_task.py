@@ -1,9 +1,9 @@
-"""The TFM's side of the trainer: its hyper-parameters (:data:`DEFAULT_CONFIG`) and
-:class:`TFMTask` (data checks, windows, the loss, Adam groups, the evaluation)."""
+"""The TFM's side of the trainer: :class:`TFMTask` (its config
+:class:`~strawpush.models.tasks.TFMConfig`, data checks, windows, the loss, Adam groups, the
+evaluation)."""
 
 from __future__ import annotations
 
-import copy
 from pathlib import Path
 from typing import Any
 
@@ -13,82 +13,12 @@ from torch import Tensor
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.data.store import Dataset
 from strawpush.models.clm import load_clm
-from strawpush.models.sizes import check_tfm_sizes
-from strawpush.models.tfm import ACTION_DIM, TFM
+from strawpush.models.tasks import TFMConfig
+from strawpush.models.tfm import TFM
 from strawpush.models.tfm_data import InMemoryWindows, pose_statistics, tfm_dataset
 from strawpush.models.tfm_eval import copy_last, evaluate, table
 
-__all__ = ["DEFAULT_CONFIG", "TFMTask", "build_model", "skip_frames_of"]
-
-#: Every hyper-parameter of the TFM and its training/evaluation (``strawpush train tfm``).
-DEFAULT_CONFIG: dict[str, Any] = {
-    # model
-    "context": 5,
-    "horizon": 10,
-    "enc_channels": [8, 16],
-    "hidden": [16],
-    "dec_channels": [16, 8],
-    "kernel": 3,
-    "out_scale": 0.02,  # bound of the learned residual per pixel (tanh * out_scale)
-    # the decoder's change skip: the mean per-frame change over this many frames (1: the last
-    # change, the first shipped model; None: over the whole context, context - 1 frames, the
-    # 8-bit steps of one frame's change averaged out). Absent (older checkpoints): 1
-    "skip_frames": None,
-    # data
-    "split_seed": 0,
-    "fractions": [0.8, 0.1, 0.1],
-    "stride": 4,  # window stride for training and validation (windows overlap by 11/15)
-    "preload": True,  # keep the split's images in memory (uint8; ~12 kB a frame)
-    # training (the trainer's keys: epochs, batch, lr, patience, seed, lr_schedule, ...)
-    "epochs": 20,
-    "batch": 16,
-    "lr": 1e-4,
-    "lr_schedule": "cosine",  # "constant" or "cosine" (to lr * lr_final_fraction)
-    "lr_final_fraction": 0.01,
-    "patience": 5,
-    "weight_decay": 0.0,
-    "grad_clip": 1.0,
-    "out_lr_factor": 0.01,  # learning-rate factor of the residual output conv (see docs)
-    # > 0: add w * |CLM(pred - ref) - CLM(true - ref)| (label units, in-contact frames) at the
-    # horizon steps clm_loss_steps (0-based), with the frozen CLM of "clm" (or the shipped one)
-    "clm_loss_weight": 0.0,
-    "clm_loss_steps": [4, 9],
-    "seed": 0,
-    # evaluation
-    "eval_stride": 5,  # window stride on the test split
-    "eval_max_windows": 2000,
-    "eval_batch_size": 32,
-    "strip_windows": 3,
-    "clm": None,  # CLM run folder / checkpoint; None: models/weights/clm_default.pt if there
-    # filled from the training split by TFMTask.datasets (also buffers of the model)
-    "pose_mean": None,
-    "pose_std": None,
-    "delta_std": None,
-}
-
-
-def build_model(cfg: dict) -> TFM:
-    """The TFM a config describes (:data:`DEFAULT_CONFIG` keys)."""
-    return TFM(
-        context=cfg["context"],
-        horizon=cfg["horizon"],
-        enc_channels=cfg["enc_channels"],
-        hidden=cfg["hidden"],
-        dec_channels=cfg["dec_channels"],
-        kernel=cfg["kernel"],
-        out_scale=cfg.get("out_scale", 0.02),
-        skip_frames=skip_frames_of(cfg),
-        pose_mean=cfg.get("pose_mean"),
-        pose_std=cfg.get("pose_std"),
-        delta_std=cfg.get("delta_std"),
-    )
-
-
-def skip_frames_of(cfg: dict) -> int:
-    """The config's ``skip_frames``: None means the whole context (``context - 1``, at least
-    1); a config without the key (older checkpoints) means 1, the last change."""
-    m = cfg.get("skip_frames", 1)
-    return max(int(cfg["context"]) - 1, 1) if m is None else m
+__all__ = ["TFMTask"]
 
 
 class TFMTask:
@@ -100,19 +30,28 @@ class TFMTask:
     def __init__(self) -> None:
         self._calls = 0
 
-    def default_config(self) -> dict:
-        return copy.deepcopy(DEFAULT_CONFIG)
-
+    config_type = TFMConfig
     #: the config keys that set the network's shape (named when weights do not fit a config)
     size_keys = ("context", "horizon", "enc_channels", "hidden", "dec_channels", "kernel")
 
-    def check_config(self, cfg: dict) -> None:
-        """The network's sizes in their bounds (before data is read or weights allocated)."""
-        c, h, e, hid, d, k = (cfg[key] for key in self.size_keys)
-        check_tfm_sizes(c, h, e, hid, d, k, ACTION_DIM)
-
     def build_model(self, cfg: dict) -> TFM:
-        return build_model(cfg)
+        """The TFM a run config describes. ``skip_frames`` None means the whole context
+        (``context - 1``, at least 1); a config without the key (older checkpoints) means 1,
+        the last change."""
+        m = cfg.get("skip_frames", 1)
+        return TFM(
+            context=cfg["context"],
+            horizon=cfg["horizon"],
+            enc_channels=cfg["enc_channels"],
+            hidden=cfg["hidden"],
+            dec_channels=cfg["dec_channels"],
+            kernel=cfg["kernel"],
+            out_scale=cfg.get("out_scale", 0.02),
+            skip_frames=max(int(cfg["context"]) - 1, 1) if m is None else m,
+            pose_mean=cfg.get("pose_mean"),
+            pose_std=cfg.get("pose_std"),
+            delta_std=cfg.get("delta_std"),
+        )
 
     def check_data(self, data: list[Path], cfg: dict) -> None:
         if not data:

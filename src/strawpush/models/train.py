@@ -9,14 +9,15 @@ a run folder ``RUN``:
   ``model=<task name>``; ``best.pt`` - the same for the epoch with the lowest validation loss.
   Both are written to a temporary file and renamed (``os.replace``), so either is whole
   (:mod:`strawpush.models.checkpoints`).
-* ``config.json`` - the full config, with ``trained_on`` (the data's loop delay and finger:
+* ``config.json`` - the full config (:func:`~strawpush.models.tasks.run_config`: the task's
+  :class:`~strawpush.models.tasks.TrainConfig` fields, ``model``, ``data``), with ``trained_on`` (the data's loop delay and finger:
   :mod:`strawpush.models.trained_on`); ``history.json`` - one record per finished epoch (train
   and validation loss and figures, epoch seconds, start/end timestamps) and why it stopped.
 
 Calling :func:`train` again on the same folder continues from ``last.pt`` (finished epochs are
 never redone; the shuffling of epoch ``e`` is seeded by ``seed`` and ``e`` and the RNG states
 are restored, so an interrupted and resumed run trains like an uninterrupted one). The keys in
-:data:`~strawpush.models.train_config.RESUMABLE_KEYS` (``epochs``, ``patience``) may change
+:data:`~strawpush.models.train_runtime.RESUMABLE_KEYS` (``epochs``, ``patience``) may change
 between runs - raise ``epochs`` to train longer (with ``lr_schedule="cosine"`` the remaining
 epochs then follow the schedule of the new length); any other difference is a ConfigError
 naming it. Training stops after ``epochs`` epochs, when the validation loss has not improved
@@ -48,19 +49,16 @@ from strawpush.models.checkpoints import (
     read_checkpoint,
     save_atomic,
 )
-from strawpush.models.tasks import TrainTask
-from strawpush.models.train_config import (
-    RESUMABLE_KEYS,
-    check_arguments,
-    config_diff,
-    epoch_lr,
-    make_config,
-)
+from strawpush.models.tasks import TrainConfig, TrainTask, run_config
 from strawpush.models.train_runtime import (
+    RESUMABLE_KEYS,
     batch_size,
+    check_arguments,
     check_threads,
+    config_diff,
     default_threads,
     device_of,
+    epoch_lr,
     make_loader,
     rng_state,
     seed_all,
@@ -69,32 +67,42 @@ from strawpush.models.train_runtime import (
 )
 from strawpush.models.trained_on import training_conditions
 
-__all__ = ["run_epoch", "train"]
+__all__ = ["train"]
 
 
-def run_epoch(
-    task: TrainTask,
-    model: Any,
-    loader: Any,
-    cfg: dict,
-    device: Any,
-    opt: Any | None,
-    desc: str,
-    progress: bool,
-) -> dict[str, float]:
-    """One pass; trains when ``opt`` is given. Returns the batch-size-weighted means of the
-    loss (``loss``) and of the task's figures."""
-    train_mode = opt is not None
-    model.train(train_mode)
+@dataclass
+class _Run:
+    """A run being trained: what every epoch needs."""
+
+    task: TrainTask
+    cfg: dict
+    out: Path
+    device: torch.device
+    model: torch.nn.Module
+    opt: torch.optim.Optimizer
+    train_ds: Any
+    val_ds: Any
+    derived: list[str]
+    state: dict[str, Any]
+    history: dict[str, Any]
+
+
+def _pass(run: _Run, epoch: int, training: bool, desc: str, workers: int, progress: bool) -> dict:
+    """One pass of epoch ``epoch`` over the training (``training``: and train) or the validation
+    split. Returns the batch-size-weighted means of the loss (``loss``) and the task's figures."""
+    model, cfg, opt = run.model, run.cfg, run.opt if training else None
+    ds = run.train_ds if training else run.val_ds
+    model.train(training)
     sums: dict[str, float] = {}
     n_total = 0
+    loader = make_loader(ds, cfg, workers, training, epoch, run.device)
     bar = tqdm(loader, desc=desc, leave=False, disable=not progress, dynamic_ncols=True)
-    clip = float(cfg.get("grad_clip") or 0.0)
-    with torch.set_grad_enabled(train_mode):
+    clip = float(cfg["grad_clip"])
+    with torch.set_grad_enabled(training):
         for batch in bar:
-            batch = to_device(batch, device)
+            batch = to_device(batch, run.device)
             n = batch_size(batch)
-            loss, figs = task.loss(model, batch, cfg)
+            loss, figs = run.task.loss(model, batch, cfg)
             if not torch.isfinite(loss):
                 raise ConfigError(
                     f"{desc}: the loss became {loss.item()} (diverged); lower lr or check the data",
@@ -117,23 +125,6 @@ def run_epoch(
     if n_total == 0:
         raise DatasetError(f"{desc}: no samples")
     return {k: v / n_total for k, v in sums.items()}
-
-
-@dataclass
-class _Run:
-    """A run being trained: what every epoch needs."""
-
-    task: TrainTask
-    cfg: dict
-    out: Path
-    device: torch.device
-    model: torch.nn.Module
-    opt: torch.optim.Optimizer
-    train_ds: Any
-    val_ds: Any
-    derived: list[str]
-    state: dict[str, Any]
-    history: dict[str, Any]
 
 
 def _open_run(task: TrainTask, cfg: dict, out: Path) -> tuple[dict | None, list[str]]:
@@ -250,26 +241,8 @@ def _one_epoch(run: _Run, workers: int, progress: bool, log: Any) -> float:
         g["lr"] = lr_e * g.get("lr_factor", 1.0)
     t0, started = time.monotonic(), time.time()
     desc = f"{run.task.name} epoch {e}/{cfg['epochs']}"
-    tr = run_epoch(
-        run.task,
-        run.model,
-        make_loader(run.train_ds, cfg, workers, True, e, run.device),
-        cfg,
-        run.device,
-        run.opt,
-        desc,
-        progress,
-    )
-    va = run_epoch(
-        run.task,
-        run.model,
-        make_loader(run.val_ds, cfg, workers, False, e, run.device),
-        cfg,
-        run.device,
-        None,
-        desc + " val",
-        progress,
-    )
+    tr = _pass(run, e, True, desc, workers, progress)
+    va = _pass(run, e, False, desc + " val", workers, progress)
     seconds = time.monotonic() - t0
     improved = va["loss"] < state["best_val"]
     state["epoch"] = e
@@ -328,7 +301,7 @@ def train(
     task: TrainTask,
     data: Sequence[Path | str],
     out: Path | str,
-    overrides: dict[str, Any] | None = None,
+    config: TrainConfig | dict | None = None,
     *,
     device: str = "auto",
     workers: int = 0,
@@ -340,7 +313,8 @@ def train(
 ) -> dict:
     """Train ``task`` on ``data`` into run folder ``out`` (created, or resumed from last.pt).
 
-    ``overrides``: hyper-parameters (keys of the task's default config); ``workers``: DataLoader
+    ``config``: the task's :class:`~strawpush.models.tasks.TrainConfig` (``task.config_type``),
+    or a dict of some of its fields (the others their defaults); ``workers``: DataLoader
     worker processes; ``threads``: torch CPU threads (default: the cores, at most 8);
     ``max_minutes``: wall-time budget of this call; ``init``: a checkpoint (or run folder) whose
     weights a new run starts from (the same architecture; ignored when resuming).
@@ -351,7 +325,7 @@ def train(
     log = log if log is not None else (lambda s: print(s, file=sys.stderr))
     check_arguments(data, workers, max_minutes)
     torch.set_num_threads(check_threads(threads) if threads is not None else default_threads())
-    cfg = make_config(task, data, overrides)
+    cfg = run_config(task.config_type.from_dict(config), task.name, data)
     cfg["trained_on"] = training_conditions(cfg["data"])  # in every checkpoint and export
     out = Path(out)
     # not in a dataset folder (a run written there would change the data it reads)

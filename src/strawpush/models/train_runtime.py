@@ -1,27 +1,37 @@
-"""The torch side of a training run: device and threads, batches to the device, seeding, the
-RNG states a checkpoint keeps (so a resumed run trains like an uninterrupted one) and the
-epoch-seeded data loaders."""
+"""The trainer's runtime: its arguments besides the config, what may change on resume, the
+learning-rate schedule; device and threads, batches to the device, seeding, the RNG states a
+checkpoint keeps (so a resumed run trains like an uninterrupted one) and the epoch-seeded data
+loaders."""
 
 from __future__ import annotations
 
+import json
+import math
 import os
 import random
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 import torch
 from torch.utils.data import DataLoader
 
-from strawpush.core.config import check_int
+from strawpush.core.config import check_int, check_number
 from strawpush.core.errors import ConfigError
 from strawpush.core.files import plain
 
 __all__ = [
+    "MAX_MINUTES",
     "MAX_THREADS",
+    "MAX_WORKERS",
+    "RESUMABLE_KEYS",
     "batch_size",
+    "check_arguments",
     "check_threads",
+    "config_diff",
     "default_threads",
     "device_of",
+    "epoch_lr",
     "make_loader",
     "rng_state",
     "seed_all",
@@ -33,6 +43,42 @@ __all__ = [
 
 #: the most torch CPU threads a command may ask for (``train``, ``latency``)
 MAX_THREADS = 256
+MAX_WORKERS = 256  # DataLoader worker processes
+MAX_MINUTES = 7 * 24 * 60.0  # the wall-time budget of one call: a week
+#: Config keys that may differ when a run is resumed.
+RESUMABLE_KEYS = frozenset({"epochs", "patience"})
+
+
+def check_arguments(data: Sequence[Any], workers: Any, max_minutes: Any) -> None:
+    """The trainer's arguments besides the config: at least one dataset folder, DataLoader
+    ``workers`` in [0, MAX_WORKERS], ``max_minutes`` in (0, MAX_MINUTES] or None."""
+    if not data:
+        raise ConfigError("data: give at least one dataset folder", param="data")
+    check_int("workers", workers, 0, MAX_WORKERS)
+    if max_minutes is not None:
+        check_number("max_minutes", max_minutes, 0.0, MAX_MINUTES, "min", lo_open=True)
+
+
+def config_diff(old: dict, new: dict, ignore: frozenset) -> list[str]:
+    """Differences in the keys of ``new`` (a fresh run config) but those in ``ignore``; keys only
+    ``old`` has were added by the task's ``datasets()`` (derived values such as normalisation
+    statistics) and are not compared."""
+    return [
+        f"{k}: {json.dumps(old.get(k))} -> {json.dumps(new.get(k))}"
+        for k in sorted(set(new) - ignore)
+        if plain(old.get(k)) != plain(new.get(k))
+    ]
+
+
+def epoch_lr(cfg: dict, epoch: int) -> float:
+    """Learning rate of epoch ``epoch`` (1-based) under ``cfg``'s schedule: constant, or cosine
+    ``lr * (f + (1 - f) (1 + cos(pi (e-1) / (epochs-1))) / 2)`` with ``f = lr_final_fraction``."""
+    lr = float(cfg["lr"])
+    if cfg["lr_schedule"] == "cosine":
+        f = float(cfg["lr_final_fraction"])
+        n = max(int(cfg["epochs"]) - 1, 1)
+        return lr * (f + (1.0 - f) * 0.5 * (1.0 + math.cos(math.pi * min(epoch - 1, n) / n)))
+    return lr
 
 
 def check_threads(threads: Any) -> int:
