@@ -100,5 +100,5 @@ def test_frame_labels_on_request_and_a_bad_choice_refused(lab_push):
     task = CLMTask()
     cfg = task.config_type().to_dict()
     assert cfg["push_labels"] == "image"
-    with pytest.raises(ConfigError, match="clm.push_labels must be one of image, frame"):
+    with pytest.raises(ConfigError, match=r"clm\.push_labels must be one of image, frame"):
         task.config_type.from_dict({**cfg, "push_labels": "later"})

@@ -23,9 +23,8 @@ torch = pytest.importorskip("torch")
 from strawpush.models import train as T  # noqa: E402
 from strawpush.models.checkpoints import load_model  # noqa: E402
 from strawpush.models.clm_task import CLMTask  # noqa: E402
-from strawpush.models.sizes import MAX_PARAMETERS  # noqa: E402
+from strawpush.models.tasks import MAX_PARAMETERS, CLMConfig, TFMConfig  # noqa: E402
 from strawpush.models.tfm_task import TFMTask  # noqa: E402
-from strawpush.models.tasks import CLMConfig, TFMConfig  # noqa: E402
 
 TINY = {"hidden": [32, 8], "channels": [4, 8], "batch": 16, "clm_repeat": 1, "noise_grey": 0.0}
 QUICK_BENCH = ["bench", "--tables", "I", "--zones", "3", "--controllers", "open_loop"]
@@ -224,7 +223,7 @@ def test_bench_and_demo_trials_are_bounded_before_anything_runs(tmp_path, capsys
         ({"hidden": [1e6, 1e6]}, r"clm\.hidden\[0\] must be an integer, got 1000000\.0"),
         ({"hidden": [10**6, 10]}, r"clm\.hidden\[0\] must be in \[1, 4096\], got 1000000"),
         ({"channels": [8, 100000]}, r"clm\.channels\[1\] must be in \[1, 256\]"),
-        ({"channels": [8] * 9}, r"channels must be a list of 1 to 4 integers"),
+        ({"channels": [8] * 9}, r"clm.channels must be a list of 1 to 4 sizes"),
         ({"image_shape": [4096, 4096, 3]}, r"clm\.image_shape\[0\] must be in \[1, 512\]"),
         ({"hidden": [4096, 4096], "channels": [256]}, f"at most {MAX_PARAMETERS:,}"),
         ({"hidden": "big"}, r"hidden must be a list"),

@@ -18,8 +18,8 @@ from strawpush.models import train as T  # noqa: E402
 from strawpush.models.checkpoints import load_model  # noqa: E402
 from strawpush.models.clm import CLMNet, CLMPredictor, predict_mm  # noqa: E402
 from strawpush.models.clm_task import TARGET_MAE_MM, CLMTask  # noqa: E402
-from strawpush.models.tasks import CLMConfig  # noqa: E402
 from strawpush.models.evaluate import evaluate_run  # noqa: E402
+from strawpush.models.tasks import CLMConfig  # noqa: E402
 from strawpush.models.weights import DEFAULT_CLM_WEIGHTS  # noqa: E402
 from synthetic_data import make_clm, make_push  # noqa: E402
 

@@ -14,13 +14,13 @@ torch = pytest.importorskip("torch")
 
 from strawpush.models import train  # noqa: E402
 from strawpush.models.checkpoints import load_model  # noqa: E402
+from strawpush.models.tasks import TFMConfig  # noqa: E402
 from strawpush.models.tfm import EXTRAPOLATION_INIT, TFM  # noqa: E402
 from strawpush.models.tfm_eval import (  # noqa: E402
     copy_last,
     rollout,
     ssim,
 )
-from strawpush.models.tasks import TFMConfig  # noqa: E402
 from strawpush.models.tfm_task import TFMTask  # noqa: E402
 from synthetic_data import make_push  # noqa: E402  (tests/ is on sys.path under pytest)
 
@@ -202,10 +202,14 @@ def test_bad_input_is_a_config_error():
         rollout(m, x, p, q[:, :0])
     with pytest.raises(ConfigError, match="past_poses"):
         rollout(m, x, p[:, :3], q)
-    with pytest.raises(ConfigError, match="integer"):
-        TFM(horizon=0)
-    with pytest.raises(ConfigError):
-        TFM(hidden=())
+    with pytest.raises(ConfigError, match=r"tfm\.horizon must be in \[1, 64\]"):
+        TFMConfig(horizon=0)  # the sizes are bounded by the config, before a TFM is built
+    with pytest.raises(ConfigError, match=r"tfm\.hidden must be a list of 1 to 4 sizes"):
+        TFMConfig(hidden=())
+    with pytest.raises(ConfigError, match=r"tfm\.skip_frames must be null or in"):
+        TFMConfig(context=3, skip_frames=3)
+    with pytest.raises(ConfigError, match=r"tfm\.out_scale must be in \(0, 1\]"):
+        TFMConfig(out_scale=0.0)
     with pytest.raises(ConfigError):
         TFM(pose_std=[1, 1, 1, 0, 1, 1])
 

@@ -4,7 +4,6 @@ and the CLI plumbing, with the CLM on a tiny synthetic set and a dummy task."""
 from __future__ import annotations
 
 import dataclasses
-
 import json
 import os
 import pickle
@@ -70,11 +69,11 @@ def test_run_config_overrides_and_errors(clm_dir):
     for k in ("model", "data"):  # the task and the data set them, not the config
         with pytest.raises(ConfigError, match=f"unknown key\\(s\\) clm.{k}"):
             CLMConfig.from_dict({k: "x"})
-    with pytest.raises(ConfigError, match="clm.epochs must be an integer"):
+    with pytest.raises(ConfigError, match=r"clm\.epochs must be an integer"):
         CLMConfig(epochs=1.5)
-    with pytest.raises(ConfigError, match=r"clm.lr must be > 0"):
+    with pytest.raises(ConfigError, match=r"clm\.lr must be > 0"):
         CLMConfig(lr=-1.0)
-    with pytest.raises(ConfigError, match="clm.lr_schedule must be one of constant, cosine"):
+    with pytest.raises(ConfigError, match=r"clm\.lr_schedule must be one of constant, cosine"):
         CLMConfig(lr_schedule="step")
     assert parse_set(["a=1", "b=[1, 2]", "c=abc"]) == {"a": 1, "b": [1, 2], "c": "abc"}
     with pytest.raises(ConfigError, match="key=value"):

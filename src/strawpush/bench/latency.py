@@ -74,8 +74,7 @@ def load_model(kind: str, spec: str | None) -> tuple[Any, str]:
         spec = str(default) if default.exists() else "random"
     if spec == "random":
         task = get_task(kind)
-        cfg = dict(task.default_config())
-        return task.build_model(cfg).eval(), "random initialisation"
+        return task.build_model(task.config_type().to_dict()).eval(), "random initialisation"
     loaded = load_weights(kind, spec)
     return loaded.net, loaded.source
 

@@ -10,7 +10,7 @@ from typing import Any, TypeVar
 from strawpush.cli.common import add_config_flags, config_from_args
 from strawpush.core.config import parse_assignment
 from strawpush.core.errors import ConfigError
-from strawpush.models.tasks import CONFIGS, TASKS, TrainConfig, get_task
+from strawpush.models.tasks import TASKS, TrainConfig, get_task
 
 __all__ = ["FLAGS", "parse_set", "register", "train_config"]
 
@@ -26,7 +26,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "flags and their defaults; docs/models.md every key.",
     )
     models = t.add_subparsers(dest="what", required=True, metavar="MODEL")
-    for name, cls in CONFIGS.items():
+    for name, cls in TASKS.items():
         add_train_arguments(models.add_parser(name, help=f"train the {name.upper()}"), cls)
     t.set_defaults(handler=main_train)
     e = sub.add_parser("evaluate", help="evaluate a trained CLM or TFM on held-out data")
@@ -129,7 +129,7 @@ def main_train(args: argparse.Namespace) -> int:
     from strawpush.models.train import train  # the trainer: torch loads with it
 
     _refuse_repeated(args.data)
-    config = train_config(CONFIGS[args.what], args)
+    config = train_config(TASKS[args.what], args)
     s = train(
         get_task(args.what),
         args.data,

@@ -30,7 +30,6 @@ from torch import Tensor, nn
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.data.schema import IMAGE_SHAPE
 from strawpush.models.checkpoints import load_model
-from strawpush.models.sizes import check_clm_sizes
 from strawpush.models.weights import weights_path
 
 __all__ = ["CLMNet", "CLMPredictor", "CLMmm", "load_clm", "predict_mm"]
@@ -56,9 +55,8 @@ class CLMNet(nn.Module):
         x_tip_mm: float = 62.0,
     ):
         super().__init__()
-        ch, hid, (h, w, c) = check_clm_sizes(channels, hidden, image_shape)
-        channels, hidden = tuple(ch), tuple(hid)
-        self.image_shape = (h, w, c)
+        channels, hidden = tuple(channels), tuple(hidden)  # bounded by CLMConfig
+        h, w, c = self.image_shape = tuple(image_shape)  # type: ignore[assignment]
         layers: list[nn.Module] = []
         cin = c
         for cout in channels:

@@ -18,7 +18,7 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader
 
-from strawpush.core.errors import ConfigError, DatasetError
+from strawpush.core.errors import DatasetError
 from strawpush.data.schema import IMAGE_SHAPE
 from strawpush.data.store import Dataset
 from strawpush.data.torch_datasets import CLMDataset

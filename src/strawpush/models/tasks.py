@@ -23,9 +23,9 @@ Contract:
 
 * ``config_type`` subclasses :class:`TrainConfig` (the trainer's keys ``epochs, batch, lr,
   patience, seed, ...``, with the task's own defaults) and adds every model/data
-  hyper-parameter, each with its default and bounds; its ``_check`` bounds the network's sizes
-  (:mod:`strawpush.models.sizes`). The same class checks a checkpoint's config before its model
-  is built (:func:`check_run_config`). The trainer works on the config's dict
+  hyper-parameter, each with its default and bounds; its fields and ``_check`` bound the
+  network's sizes (:data:`MAX_PARAMETERS`). The same class checks a checkpoint's config before
+  its model is built (:func:`check_run_config`). The trainer works on the config's dict
   (:func:`run_config`): the fields plus ``model`` (the task name), ``data`` (the absolute
   dataset folders) and ``trained_on``.
 * ``datasets()`` returns map-style torch datasets whose items are dicts of tensors (the default
@@ -60,18 +60,25 @@ from typing import TYPE_CHECKING, Any, ClassVar, Protocol, runtime_checkable
 from strawpush.core.config import Config, setting
 from strawpush.core.errors import ConfigError
 from strawpush.data.schema import IMAGE_SHAPE
-from strawpush.models import sizes as S
 from strawpush.scene.finger import FingerGeometry
 
 if TYPE_CHECKING:  # pragma: no cover
     import torch
 
 __all__ = [
+    "ACTION_DIM",
     "MAX_BATCH",
+    "MAX_CHANNELS",
     "MAX_EPOCHS",
+    "MAX_HIDDEN",
+    "MAX_IMAGE_SIDE",
+    "MAX_KERNEL",
+    "MAX_LAYERS",
+    "MAX_PARAMETERS",
+    "MAX_STEPS",
+    "POSE_DIM",
     "SCHEDULES",
     "TASKS",
-    "CONFIGS",
     "CLMConfig",
     "TFMConfig",
     "TrainConfig",
@@ -85,6 +92,27 @@ __all__ = [
 #: upper bounds of the trainer's sizes
 MAX_EPOCHS = 100_000
 MAX_BATCH = 65_536
+# Upper bounds of a network's sizes: a config (the trainer's, or a checkpoint file's) may ask
+# for one that would not fit in memory (``hidden=[1e6, 1e6]``: 16 GB of weights), so every size
+# has a bound on its field and the whole network's parameters one here, and a bad config is a
+# one-line ConfigError before anything is allocated.
+#: the most channels of a convolution (CLM ``channels``, TFM ``enc_channels``, ``hidden``, ...)
+MAX_CHANNELS = 256
+#: the most units of a dense layer (CLM ``hidden``)
+MAX_HIDDEN = 4096
+#: the most layers of a list of sizes (CLM ``channels`` and ``hidden``, TFM ``hidden``)
+MAX_LAYERS = 4
+#: the longest image side [pixels] (CLM ``image_shape``)
+MAX_IMAGE_SIDE = 512
+#: the most frames of a TFM ``context`` or ``horizon``
+MAX_STEPS = 64
+#: the largest (odd) convolution kernel of a TFM
+MAX_KERNEL = 7
+#: the most parameters of one network (200 MB of float32 weights)
+MAX_PARAMETERS = 50_000_000
+#: the TFM's pose (position and rotation vector) and action (past, planned and their change)
+POSE_DIM = 6
+ACTION_DIM = 3 * POSE_DIM
 SCHEDULES = ("constant", "cosine")
 _SPLIT = "the split's fractions (train, val, test) of each folder's episodes or samples"
 
@@ -95,6 +123,8 @@ class TrainConfig(Config):
     sets its own defaults with :func:`trainer_default`)."""
 
     SECTION: ClassVar[str] = "train"
+    #: "module:class" of the task that trains with this config (:func:`get_task`)
+    TASK: ClassVar[str] = ""
 
     epochs: int = setting(10, lo=1, hi=MAX_EPOCHS, doc="epochs to train (raise it to go on)")
     batch: int = setting(16, lo=1, hi=MAX_BATCH, doc="samples per batch")
@@ -122,18 +152,19 @@ class CLMConfig(TrainConfig):
     """The CLM's hyper-parameters (the authors' sizes) and those of its data."""
 
     SECTION: ClassVar[str] = "clm"
+    TASK: ClassVar[str] = "strawpush.models.clm_task:CLMTask"
 
     epochs: int = trainer_default("epochs", 14)
     batch: int = trainer_default("batch", 64)
     patience: int = trainer_default("patience", 4)
     lr_schedule: str = trainer_default("lr_schedule", "cosine")
     channels: tuple[int, ...] = setting(
-        (8, 16), lo=1, hi=S.MAX_CHANNELS, doc="channels of each conv layer"
+        (8, 16), lo=1, hi=MAX_CHANNELS, doc="channels of each conv layer"
     )
-    hidden: tuple[int, ...] = setting((512, 32), lo=1, hi=S.MAX_HIDDEN, doc="dense layer units")
+    hidden: tuple[int, ...] = setting((512, 32), lo=1, hi=MAX_HIDDEN, doc="dense layer units")
     input_scale: float = setting(1.0, lo=0.0, lo_open=True, doc="gain on the difference image")
     image_shape: tuple[int, int, int] = setting(
-        IMAGE_SHAPE, lo=1, hi=S.MAX_IMAGE_SIDE, doc="tactile image (height, width, colours)"
+        IMAGE_SHAPE, lo=1, hi=MAX_IMAGE_SIDE, doc="tactile image (height, width, colours)"
     )
     x_base_mm: float = setting(FingerGeometry().x_base * 1000.0, unit="mm", doc="label 0")
     x_tip_mm: float = setting(FingerGeometry().x_tip * 1000.0, unit="mm", doc="label 1")
@@ -156,7 +187,24 @@ class CLMConfig(TrainConfig):
     )
 
     def _check(self) -> None:
-        S.check_clm_sizes(self.channels, self.hidden, self.image_shape)
+        """The layer counts, the image halvable once per conv layer, at most 4 colours and
+        :data:`MAX_PARAMETERS`."""
+        ch, hid, (h, w, c) = self.channels, self.hidden, self.image_shape
+        _layers("clm.channels", ch, 1)
+        _layers("clm.hidden", hid, 0)
+        if c > 4:
+            raise ConfigError(f"clm: image_shape has {c} colour channels; at most 4")
+        if h % (2 ** len(ch)) or w % (2 ** len(ch)):
+            raise ConfigError(f"image {h}x{w} cannot be halved {len(ch)} times")
+        n_params, cin = 0, c
+        for cout in ch:
+            n_params += cin * cout * 9 + cout
+            cin = cout
+        n = cin * (h // 2 ** len(ch)) * (w // 2 ** len(ch))
+        for k in [*hid, 1]:
+            n_params += n * k + k
+            n = k
+        _parameters("clm", n_params)
 
 
 @dataclass(frozen=True)
@@ -164,25 +212,26 @@ class TFMConfig(TrainConfig):
     """The TFM's hyper-parameters and those of its training and evaluation."""
 
     SECTION: ClassVar[str] = "tfm"
+    TASK: ClassVar[str] = "strawpush.models.tfm_task:TFMTask"
 
     epochs: int = trainer_default("epochs", 20)
     lr: float = trainer_default("lr", 1e-4)
     lr_schedule: str = trainer_default("lr_schedule", "cosine")
     lr_final_fraction: float = trainer_default("lr_final_fraction", 0.01)
     grad_clip: float = trainer_default("grad_clip", 1.0)
-    context: int = setting(5, lo=1, hi=S.MAX_STEPS, doc="past frames the model sees")
-    horizon: int = setting(10, lo=1, hi=S.MAX_STEPS, doc="future frames it predicts")
-    enc_channels: tuple[int, int] = setting((8, 16), lo=1, hi=S.MAX_CHANNELS, doc="encoder")
-    hidden: tuple[int, ...] = setting((16,), lo=1, hi=S.MAX_CHANNELS, doc="ConvLSTM cells")
-    dec_channels: tuple[int, int] = setting((16, 8), lo=1, hi=S.MAX_CHANNELS, doc="decoder")
-    kernel: int = setting(3, lo=1, hi=S.MAX_KERNEL, doc="convolution kernel (odd)")
+    context: int = setting(5, lo=1, hi=MAX_STEPS, doc="past frames the model sees")
+    horizon: int = setting(10, lo=1, hi=MAX_STEPS, doc="future frames it predicts")
+    enc_channels: tuple[int, int] = setting((8, 16), lo=1, hi=MAX_CHANNELS, doc="encoder")
+    hidden: tuple[int, ...] = setting((16,), lo=1, hi=MAX_CHANNELS, doc="ConvLSTM cells")
+    dec_channels: tuple[int, int] = setting((16, 8), lo=1, hi=MAX_CHANNELS, doc="decoder")
+    kernel: int = setting(3, lo=1, hi=MAX_KERNEL, doc="convolution kernel (odd)")
     out_scale: float = setting(
         0.02, lo=0.0, hi=1.0, lo_open=True, doc="bound of the learned residual per pixel"
     )
     skip_frames: int | None = setting(
         None,
         lo=1,
-        hi=S.MAX_STEPS,
+        hi=MAX_STEPS,
         doc="the decoder's change skip: the mean change over this many frames (null: the "
         "whole context; a checkpoint without the key: 1)",
     )
@@ -197,7 +246,7 @@ class TFMConfig(TrainConfig):
         0.0, lo=0.0, doc="> 0: add w * |CLM(pred) - CLM(true)| at the clm_loss_steps"
     )
     clm_loss_steps: tuple[int, ...] = setting(
-        (4, 9), lo=0, hi=S.MAX_STEPS, doc="horizon steps (0-based) of the CLM loss"
+        (4, 9), lo=0, hi=MAX_STEPS, doc="horizon steps (0-based) of the CLM loss"
     )
     eval_stride: int = setting(5, lo=1, doc="window stride on the test split")
     eval_max_windows: int = setting(2000, lo=1, doc="the most test windows evaluated")
@@ -208,13 +257,40 @@ class TFMConfig(TrainConfig):
     )
 
     def _check(self) -> None:
-        S.check_tfm_sizes(
-            self.context,
-            self.horizon,
-            self.enc_channels,
-            self.hidden,
-            self.dec_channels,
-            self.kernel,
+        """The ConvLSTM's layer count, ``skip_frames`` within the context, an odd kernel and
+        :data:`MAX_PARAMETERS`."""
+        _layers("tfm.hidden", self.hidden, 1)
+        most = max(self.context - 1, 1)
+        if self.skip_frames is not None and self.skip_frames > most:
+            raise ConfigError(
+                f"tfm.skip_frames must be null or in [1, max(context - 1, 1) = {most}], got "
+                f"{self.skip_frames}",
+                param="skip_frames",
+            )
+        k, enc, hid, dec = self.kernel, self.enc_channels, self.hidden, self.dec_channels
+        if k % 2 == 0:
+            raise ConfigError(f"TFM: kernel must be odd, got {k}")
+        kk = k * k
+        n = 6 * enc[0] * kk + enc[0] + enc[0] * enc[1] * kk + enc[1]
+        cin = enc[1]
+        for j, u in enumerate(hid):
+            n += (cin + u) * 4 * u * kk + 4 * u + (ACTION_DIM * 4 * u if j == 0 else 0)
+            cin = u
+        n += hid[-1] * enc[1] + enc[1] + hid[-1] * dec[0] * kk + dec[0] + dec[0] * dec[1] * kk
+        n += dec[1] + (dec[1] + 24) * 12 * kk + 12 + self.horizon + hid[-1] + ACTION_DIM + 1
+        _parameters("TFM", n)
+
+
+def _layers(key: str, v: tuple, lo: int) -> None:
+    if not lo <= len(v) <= MAX_LAYERS:
+        raise ConfigError(f"{key} must be a list of {lo} to {MAX_LAYERS} sizes, got {list(v)}")
+
+
+def _parameters(model: str, n: int) -> None:
+    if n > MAX_PARAMETERS:
+        raise ConfigError(
+            f"{model}: the config describes a network of {n:,} parameters; at most "
+            f"{MAX_PARAMETERS:,} are allowed (smaller channels or hidden sizes)"
         )
 
 
@@ -237,10 +313,9 @@ def check_run_config(task: TrainTask, cfg: dict) -> None:
     task.config_type.from_dict({k: v for k, v in cfg.items() if k in names})
 
 
-#: model name -> "module:class" of its task
-TASKS = {"clm": "strawpush.models.clm_task:CLMTask", "tfm": "strawpush.models.tfm_task:TFMTask"}
-#: model name -> its config (no torch needed: front ends build flags from it)
-CONFIGS: dict[str, type[TrainConfig]] = {"clm": CLMConfig, "tfm": TFMConfig}
+#: model name -> its config, which names its task (no torch needed: front ends build flags
+#: from the configs; :func:`get_task` imports the task)
+TASKS: dict[str, type[TrainConfig]] = {"clm": CLMConfig, "tfm": TFMConfig}
 
 
 @runtime_checkable
@@ -263,20 +338,9 @@ class TrainTask(Protocol):
 
 
 def get_task(name: str) -> TrainTask:
-    """The task object of model ``name`` ("clm" or "tfm"). Imported by name when asked for: the
-    task modules load torch and use the checkpoints, which use this registry."""
+    """The task object of model ``name`` ("clm" or "tfm"), its module imported when asked for
+    (the task modules load torch and use the checkpoints, which use this registry)."""
     if name not in TASKS:
         raise ConfigError(f"model must be one of {sorted(TASKS)}, got {name!r}", param="model")
-    mod_name, cls_name = TASKS[name].split(":")
-    try:
-        mod = importlib.import_module(mod_name)
-        cls = getattr(mod, cls_name)
-    except ImportError as e:
-        if getattr(e, "name", None) == "torch":
-            raise ConfigError(
-                "torch is needed to train or evaluate models: pip install torch==2.13.0"
-            ) from e
-        raise ConfigError(f"model {name!r} is not available ({mod_name}: {e})") from e
-    except AttributeError as e:
-        raise ConfigError(f"model {name!r} is not available ({mod_name} has no {cls_name})") from e
-    return cls()
+    mod_name, cls_name = TASKS[name].TASK.split(":")
+    return getattr(importlib.import_module(mod_name), cls_name)()

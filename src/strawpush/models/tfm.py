@@ -59,7 +59,7 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from strawpush.core.errors import ConfigError
-from strawpush.models.sizes import ACTION_DIM, POSE_DIM, check_tfm_sizes
+from strawpush.models.tasks import ACTION_DIM, POSE_DIM
 
 __all__ = [
     "ACTION_DIM",
@@ -140,22 +140,10 @@ class TFM(nn.Module):
         delta_std: Sequence[float] | None = None,
     ):
         super().__init__()
-        self.context, self.horizon, (e1, e2), hid, (d1, d2), k = check_tfm_sizes(
-            context, horizon, enc_channels, hidden, dec_channels, kernel
-        )
-        if not (isinstance(out_scale, (int, float)) and 0 < out_scale <= 1):
-            raise ConfigError(f"TFM: out_scale must be in (0, 1], got {out_scale!r}")
+        # the sizes are bounded by TFMConfig (the trainer's config and a checkpoint's)
+        self.context, self.horizon, k = int(context), int(horizon), int(kernel)
+        (e1, e2), hid, (d1, d2) = enc_channels, [int(u) for u in hidden], dec_channels
         self.out_scale = float(out_scale)
-        if (
-            not isinstance(skip_frames, int)
-            or isinstance(skip_frames, bool)
-            or not (1 <= skip_frames <= max(self.context - 1, 1))
-        ):
-            raise ConfigError(
-                f"TFM: skip_frames must be an integer in 1..max(context - 1, 1) = "
-                f"1..{max(self.context - 1, 1)}, "
-                f"got {skip_frames!r}"
-            )
         #: the decoder's change skip is the mean per-frame change over this many frames
         self.skip_frames = int(skip_frames)
         p = k // 2

@@ -10,9 +10,10 @@ a run folder ``RUN``:
   Both are written to a temporary file and renamed (``os.replace``), so either is whole
   (:mod:`strawpush.models.checkpoints`).
 * ``config.json`` - the full config (:func:`~strawpush.models.tasks.run_config`: the task's
-  :class:`~strawpush.models.tasks.TrainConfig` fields, ``model``, ``data``), with ``trained_on`` (the data's loop delay and finger:
-  :mod:`strawpush.models.trained_on`); ``history.json`` - one record per finished epoch (train
-  and validation loss and figures, epoch seconds, start/end timestamps) and why it stopped.
+  :class:`~strawpush.models.tasks.TrainConfig` fields, ``model``, ``data``), with
+  ``trained_on`` (the data's loop delay and finger: :mod:`strawpush.models.trained_on`);
+  ``history.json`` - one record per finished epoch (train and validation loss and figures,
+  epoch seconds, start/end timestamps) and why it stopped.
 
 Calling :func:`train` again on the same folder continues from ``last.pt`` (finished epochs are
 never redone; the shuffling of epoch ``e`` is seeded by ``seed`` and ``e`` and the RNG states
@@ -325,7 +326,8 @@ def train(
     log = log if log is not None else (lambda s: print(s, file=sys.stderr))
     check_arguments(data, workers, max_minutes)
     torch.set_num_threads(check_threads(threads) if threads is not None else default_threads())
-    cfg = run_config(task.config_type.from_dict(config), task.name, data)
+    fields = config.to_dict() if isinstance(config, TrainConfig) else config
+    cfg = run_config(task.config_type.from_dict(fields), task.name, data)
     cfg["trained_on"] = training_conditions(cfg["data"])  # in every checkpoint and export
     out = Path(out)
     # not in a dataset folder (a run written there would change the data it reads)
