@@ -163,6 +163,9 @@ class ConstantTask:
     def check_data(self, data, cfg):
         pass
 
+    def table(self, figures):
+        return ""
+
 
 def test_early_stopping_and_protocol(tmp_path):
     task = ConstantTask()

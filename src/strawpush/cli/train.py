@@ -150,12 +150,12 @@ def main_train(args: argparse.Namespace) -> int:
 
 
 def main_evaluate(args: argparse.Namespace) -> int:
-    from strawpush.models.evaluate import evaluate_run, figures_table  # torch loads with them
+    from strawpush.models.evaluate import evaluate_run  # torch loads with it
 
     figures = evaluate_run(
         args.model, args.run, args.data, args.out, args.device, json_out=args.json
     )
-    print(figures_table(args.model, figures))
+    print(get_task(args.model).table(figures))
     if args.json is not None:
         print(f"wrote {args.json}")
     return 0

@@ -254,13 +254,7 @@ def load_model(kind: str, spec: Any = None, device: str | torch.device = "cpu") 
     state = {}
     for k, v in ck["state_dict"].items():
         state[k] = v.to(ref[k].dtype) if k in ref and v.is_floating_point() else v
-    try:
-        model.load_state_dict(state)
-    except RuntimeError as e:
-        first = str(e).splitlines()[0] if str(e) else type(e).__name__
-        raise DatasetError(
-            f"{path}: weights do not fit the model its config describes: {first}"
-        ) from e
+    model.load_state_dict(state)  # they fit: _misfit compared every name and shape
     return LoadedModel(model.to(device).eval(), weights_label(path), cfg["trained_on"], cfg)
 
 

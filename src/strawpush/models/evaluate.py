@@ -20,7 +20,7 @@ from strawpush.models.checkpoints import load_model
 from strawpush.models.tasks import get_task
 from strawpush.models.train_runtime import device_of
 
-__all__ = ["RUN_FILES", "evaluate_run", "figures_table"]
+__all__ = ["RUN_FILES", "evaluate_run"]
 
 
 #: the files of a run folder (:func:`strawpush.models.train.train`) an output may not replace
@@ -80,17 +80,3 @@ def _flat(d: Any, prefix: str = "") -> list[tuple[str, Any]]:
             out += _flat(v, f"{prefix}.{k}" if prefix else str(k))
         return out
     return [(prefix, d)]
-
-
-def _generic_table(figures: dict) -> str:
-    rows = _flat(figures)
-    w = max((len(k) for k, _ in rows), default=0)
-    return "\n".join(
-        f"{k:<{w}}  {v:.4g}" if isinstance(v, float) else f"{k:<{w}}  {v}" for k, v in rows
-    )
-
-
-def figures_table(model_name: str, figures: dict) -> str:
-    """The evaluation as text: the task's ``table`` when it has one, else one row per figure."""
-    table = getattr(get_task(model_name), "table", None)
-    return table(figures) if callable(table) else _generic_table(figures)

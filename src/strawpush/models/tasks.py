@@ -14,9 +14,9 @@ the TFM's :class:`strawpush.models.tfm_task.TFMTask`; :func:`get_task` imports t
         def loss(self, model, batch: dict, cfg: dict) -> tuple[Tensor, dict[str, float]]
         def evaluate(self, model, data: list[Path], cfg: dict, out_dir: Path | None) -> dict
         def check_data(self, data: list[Path], cfg: dict) -> None   # DatasetError on mismatch
+        def table(self, figures: dict) -> str       # the text `strawpush evaluate` prints
 
     optional:
-        def table(self, figures: dict) -> str       # the text `strawpush evaluate` prints
         def param_groups(self, model, cfg) -> list[dict]  # optional: Adam groups, "lr_factor"
 
 Contract:
@@ -335,6 +335,8 @@ class TrainTask(Protocol):
     def evaluate(self, model: Any, data: list[Path], cfg: dict, out_dir: Path | None) -> dict: ...
 
     def check_data(self, data: list[Path], cfg: dict) -> None: ...
+
+    def table(self, figures: dict) -> str: ...
 
 
 def get_task(name: str) -> TrainTask:

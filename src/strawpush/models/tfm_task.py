@@ -27,9 +27,6 @@ class TFMTask:
     name = "tfm"
     model_type = TFM
 
-    def __init__(self) -> None:
-        self._calls = 0
-
     config_type = TFMConfig
     #: the config keys that set the network's shape (named when weights do not fit a config)
     size_keys = ("context", "horizon", "enc_channels", "hidden", "dec_channels", "kernel")

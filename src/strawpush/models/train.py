@@ -53,7 +53,6 @@ from strawpush.models.checkpoints import (
 from strawpush.models.tasks import TrainConfig, TrainTask, run_config
 from strawpush.models.train_runtime import (
     RESUMABLE_KEYS,
-    batch_size,
     check_arguments,
     check_threads,
     config_diff,
@@ -64,7 +63,6 @@ from strawpush.models.train_runtime import (
     rng_state,
     seed_all,
     set_rng_state,
-    to_device,
 )
 from strawpush.models.trained_on import training_conditions
 
@@ -101,8 +99,9 @@ def _pass(run: _Run, epoch: int, training: bool, desc: str, workers: int, progre
     clip = float(cfg["grad_clip"])
     with torch.set_grad_enabled(training):
         for batch in bar:
-            batch = to_device(batch, run.device)
-            n = batch_size(batch)
+            # a batch: a dict of tensors (the contract of TrainTask.datasets), to the device
+            batch = {k: v.to(run.device, non_blocking=True) for k, v in batch.items()}
+            n = len(next(iter(batch.values())))
             loss, figs = run.task.loss(model, batch, cfg)
             if not torch.isfinite(loss):
                 raise ConfigError(

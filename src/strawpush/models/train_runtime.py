@@ -25,7 +25,6 @@ __all__ = [
     "MAX_THREADS",
     "MAX_WORKERS",
     "RESUMABLE_KEYS",
-    "batch_size",
     "check_arguments",
     "check_threads",
     "config_diff",
@@ -37,7 +36,6 @@ __all__ = [
     "seed_all",
     "seed_worker",
     "set_rng_state",
-    "to_device",
 ]
 
 
@@ -105,29 +103,6 @@ def device_of(name: str) -> torch.device:
     if name == "cuda" and not torch.cuda.is_available():
         raise ConfigError("device cuda: no CUDA device is available", param="device")
     return torch.device(name)
-
-
-def to_device(batch: Any, device: torch.device) -> Any:
-    """``batch`` (tensors in dicts, lists, tuples) with every tensor moved to ``device``."""
-    if isinstance(batch, torch.Tensor):
-        return batch.to(device, non_blocking=True)
-    if isinstance(batch, dict):
-        return {k: to_device(v, device) for k, v in batch.items()}
-    if isinstance(batch, (list, tuple)):
-        return type(batch)(to_device(v, device) for v in batch)
-    return batch
-
-
-def batch_size(batch: Any) -> int:
-    """The first dimension of the first tensor in ``batch``."""
-    if isinstance(batch, torch.Tensor):
-        return int(batch.shape[0]) if batch.ndim else 1
-    if isinstance(batch, dict):
-        for v in batch.values():
-            return batch_size(v)
-    if isinstance(batch, (list, tuple)) and batch:
-        return batch_size(batch[0])
-    return 1
 
 
 def rng_state() -> dict:
