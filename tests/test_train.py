@@ -250,6 +250,22 @@ def test_export_slim_half(clm_dir, tmp_path):
 # ------------------------------------------------------------------------------------------------
 # CLI
 # ------------------------------------------------------------------------------------------------
+@pytest.mark.parametrize(("model", "epochs", "lr"), [("clm", 14, "0.001"), ("tfm", 20, "0.0001")])
+def test_train_flags_show_the_models_defaults_from_its_config(model, epochs, lr, capsys):
+    with pytest.raises(SystemExit):
+        main(["train", model, "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert f"default: {epochs})" in text and f"(> 0; default: {lr})" in text
+    assert "lr_schedule" in text  # --set names the other keys
+
+
+def test_cli_train_refuses_a_key_given_twice(clm_dir, tmp_path, capsys):
+    argv = ["train", "clm", "--data", str(clm_dir), "--out", str(tmp_path / "r"), "--epochs", "2"]
+    assert main([*argv, "--set", "epochs=3"]) == 2
+    assert "set: epochs is given twice" in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()
+
+
 def test_cli_train_and_evaluate(clm_dir, tmp_path, capsys):
     run = tmp_path / "run"
     argv = [
