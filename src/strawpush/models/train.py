@@ -202,12 +202,10 @@ def _prepare(
     derived keys; the weights come from ``ck`` when resuming, from ``init`` (path, checkpoint)
     for a new run that names one."""
     seed_all(int(cfg["seed"]))
-    before = json.loads(json.dumps(plain(cfg)))
+    given = set(cfg)
     train_ds, val_ds = task.datasets([Path(d) for d in cfg["data"]], cfg)
     cfg.update(plain(cfg))
-    derived = sorted(
-        set(derived) | {k for k in cfg if k not in before or plain(cfg[k]) != before[k]}
-    )
+    derived = sorted(set(derived) | (set(cfg) - given))  # the keys datasets() added
     if len(train_ds) == 0 or len(val_ds) == 0:
         raise DatasetError(
             f"{task.name}: the train split has {len(train_ds)} and the validation split "
