@@ -27,8 +27,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     models = t.add_subparsers(dest="what", required=True, metavar="MODEL")
     for name, cls in TASKS.items():
-        add_train_arguments(models.add_parser(name, help=f"train the {name.upper()}"), cls)
-    t.set_defaults(handler=main_train)
+        m = models.add_parser(name, help=f"train the {name.upper()}")
+        add_train_arguments(m, cls)
+        m.set_defaults(handler=main_train)
     e = sub.add_parser("evaluate", help="evaluate a trained CLM or TFM on held-out data")
     add_evaluate_arguments(e)
     e.set_defaults(handler=main_evaluate)
