@@ -263,13 +263,9 @@ def copy_parameters(model: torch.nn.Module, state_dict: dict, source: Path | str
     architecture), e.g. to fine-tune from another run. The buffers stay ``model``'s: they come
     from its config (normalisation statistics, the membrane's ends)."""
     params = dict(model.named_parameters())
-    bad = [
-        n
-        for n, p in params.items()
-        if n not in state_dict or tuple(state_dict[n].shape) != tuple(p.shape)
-    ]
-    if bad:
-        raise DatasetError(f"{source}: weights do not fit the model (parameters {bad})")
+    misfit = _misfit({k: v for k, v in state_dict.items() if k in params}, params)
+    if misfit is not None:
+        raise DatasetError(f"{source}: the weights do not fit the model: {misfit}")
     with torch.no_grad():
         for n, p in params.items():
             p.copy_(state_dict[n].to(p.dtype))

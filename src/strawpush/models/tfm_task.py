@@ -51,8 +51,6 @@ class TFMTask:
         )
 
     def check_data(self, data: list[Path], cfg: dict) -> None:
-        if not data:
-            raise ConfigError("tfm: no dataset folder given", param="data")
         for d in data:
             ds = Dataset.open(Path(d))
             if ds.kind != "push":
