@@ -14,6 +14,7 @@ torch = pytest.importorskip("torch")
 
 from strawpush.models import train  # noqa: E402
 from strawpush.models.checkpoints import load_model  # noqa: E402
+from strawpush.models.tasks import TFMConfig  # noqa: E402
 from strawpush.models.tfm import EXTRAPOLATION_INIT, TFM  # noqa: E402
 from strawpush.models.tfm_eval import (  # noqa: E402
     copy_last,
@@ -201,10 +202,14 @@ def test_bad_input_is_a_config_error():
         rollout(m, x, p, q[:, :0])
     with pytest.raises(ConfigError, match="past_poses"):
         rollout(m, x, p[:, :3], q)
-    with pytest.raises(ConfigError, match="integer"):
-        TFM(horizon=0)
-    with pytest.raises(ConfigError):
-        TFM(hidden=())
+    with pytest.raises(ConfigError, match=r"tfm\.horizon must be in \[1, 64\]"):
+        TFMConfig(horizon=0)  # the sizes are bounded by the config, before a TFM is built
+    with pytest.raises(ConfigError, match=r"tfm\.hidden must be a list of 1 to 4 sizes"):
+        TFMConfig(hidden=())
+    with pytest.raises(ConfigError, match=r"tfm\.skip_frames must be null or in"):
+        TFMConfig(context=3, skip_frames=3)
+    with pytest.raises(ConfigError, match=r"tfm\.out_scale must be in \(0, 1\]"):
+        TFMConfig(out_scale=0.0)
     with pytest.raises(ConfigError):
         TFM(pose_std=[1, 1, 1, 0, 1, 1])
 
@@ -212,7 +217,7 @@ def test_bad_input_is_a_config_error():
 # --- the task on a synthetic dataset ------------------------------------------------------------
 def test_task_trains_evaluates_and_checks_data(push_root, tmp_path):
     task = TFMTask()
-    cfg = task.default_config()
+    cfg = task.config_type().to_dict()
     cfg.update(
         TINY,
         context=3,
@@ -282,7 +287,7 @@ def test_check_data_refuses_other_kinds(tmp_path):
 
     root = make_clm(tmp_path / "clm").root
     with pytest.raises(DatasetError, match="push"):
-        TFMTask().check_data([root], TFMTask().default_config())
+        TFMTask().check_data([root], TFMConfig().to_dict())
 
 
 def test_folded_horizon_steps_equal_the_plain_ones():
@@ -299,7 +304,7 @@ def test_folded_horizon_steps_equal_the_plain_ones():
 
 def test_clm_loss_term_trains_the_tfm_not_the_clm(push_root):
     task = TFMTask()
-    cfg = task.default_config()
+    cfg = task.config_type().to_dict()
     cfg.update(TINY, context=3, horizon=4, stride=8, clm_loss_weight=1.0, clm_loss_steps=[1, 3])
     train, _ = task.datasets([push_root], cfg)
     model = task.build_model(cfg)

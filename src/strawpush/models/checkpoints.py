@@ -36,7 +36,7 @@ import torch
 from strawpush import __version__
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.core.files import plain, remove_temp
-from strawpush.models.tasks import get_task
+from strawpush.models.tasks import check_run_config, get_task
 from strawpush.models.weights import weights_label, weights_path
 
 __all__ = [
@@ -188,12 +188,11 @@ def _misfit(state: dict, ref: dict) -> str | None:
 
 
 def _build(task: Any, cfg: dict, path: Path | str) -> torch.nn.Module:
-    """``task.build_model(cfg)`` (its sizes checked first); DatasetError naming the file when
-    the checkpoint's config does not describe a model (a missing key, a size out of bounds)."""
+    """``task.build_model(cfg)`` (the config checked by the task's first:
+    :func:`~strawpush.models.tasks.check_run_config`); DatasetError naming the file when the
+    checkpoint's config does not describe a model (a missing key, a size out of bounds)."""
     try:
-        check = getattr(task, "check_config", None)
-        if callable(check):
-            check(cfg)
+        check_run_config(task, cfg)
         return task.build_model(cfg)
     except ConfigError as e:
         raise DatasetError(f"{path}: its config does not describe a model: {e}") from None
@@ -255,13 +254,7 @@ def load_model(kind: str, spec: Any = None, device: str | torch.device = "cpu") 
     state = {}
     for k, v in ck["state_dict"].items():
         state[k] = v.to(ref[k].dtype) if k in ref and v.is_floating_point() else v
-    try:
-        model.load_state_dict(state)
-    except RuntimeError as e:
-        first = str(e).splitlines()[0] if str(e) else type(e).__name__
-        raise DatasetError(
-            f"{path}: weights do not fit the model its config describes: {first}"
-        ) from e
+    model.load_state_dict(state)  # they fit: _misfit compared every name and shape
     return LoadedModel(model.to(device).eval(), weights_label(path), cfg["trained_on"], cfg)
 
 
@@ -270,13 +263,9 @@ def copy_parameters(model: torch.nn.Module, state_dict: dict, source: Path | str
     architecture), e.g. to fine-tune from another run. The buffers stay ``model``'s: they come
     from its config (normalisation statistics, the membrane's ends)."""
     params = dict(model.named_parameters())
-    bad = [
-        n
-        for n, p in params.items()
-        if n not in state_dict or tuple(state_dict[n].shape) != tuple(p.shape)
-    ]
-    if bad:
-        raise DatasetError(f"{source}: weights do not fit the model (parameters {bad})")
+    misfit = _misfit({k: v for k, v in state_dict.items() if k in params}, params)
+    if misfit is not None:
+        raise DatasetError(f"{source}: the weights do not fit the model: {misfit}")
     with torch.no_grad():
         for n, p in params.items():
             p.copy_(state_dict[n].to(p.dtype))
