@@ -130,7 +130,7 @@ def test_bad_replay_sources_are_clear_errors(dataset, tmp_path):
         read_episode(dataset.root, 7)
     with pytest.raises(ConfigError, match=r"replay\.path is required"):
         ReplayConfig()
-    with pytest.raises(ConfigError, match=r"replay\.episode must be in \[0, 1e\+06\]"):
+    with pytest.raises(ConfigError, match=r"replay\.episode must be in \[0, 1000000\]"):
         ReplayConfig(path="x", episode=-1)
     clm = Dataset.create(tmp_path / "clm", "clm", {"x": 1})
     with pytest.raises(ConfigError, match="'clm' dataset; replay needs push"):
