@@ -55,7 +55,8 @@ from strawpush.core.config import check_int
 from strawpush.core.delays import delay_from
 from strawpush.core.errors import ConfigError
 from strawpush.models.checkpoints import load_model as load_weights
-from strawpush.models.fast_step import OnnxDFPCStep, onnx_session
+from strawpush.models.fast_step import OnnxDFPCStep
+from strawpush.models.onnx_files import onnx_session
 from strawpush.models.tasks import get_task
 from strawpush.models.tfm import n_parameters
 from strawpush.models.train_runtime import check_threads

@@ -36,6 +36,7 @@ COMMANDS = (
     "generate",
     "dataset",
     "train",
+    "models",
     "latency",
     "build_assets",
     "snapshot",

@@ -33,6 +33,11 @@ holds the records (None: not recorded).
 (:class:`~strawpush.models.fast_step.OnnxDFPCStep`, ~1.5x faster than PyTorch on one core);
 while the controller waits for contact each frame is encoded into the context window once. A
 TFM the graph cannot run (more than one ConvLSTM cell, a context below 3 frames) is refused.
+With ``tfm`` and ``clm`` a folder of exported ONNX files (``strawpush models export``) the
+controller runs the step and the CLM from its ``dfpc_step.onnx`` and ``clm.onnx``
+(:meth:`~strawpush.models.fast_step.OnnxDFPCStep.load`) instead of building them; the step
+file decodes the frames of one loop delay and horizon, and another is a ConfigError naming
+``delay``.
 """
 
 from __future__ import annotations
@@ -45,11 +50,12 @@ import numpy as np
 from strawpush.control.base import ControlContext, Controller, ControlObservation
 from strawpush.control.conditions import ConditionWarner, TrainedModel, trained_model
 from strawpush.control.pd import ReferenceTracker
-from strawpush.control.perception import ContactEstimator
+from strawpush.control.perception import ContactEstimator, onnx_file
 from strawpush.core.config import Config, setting
 from strawpush.core.delays import DelayConfig, delay_from
 from strawpush.core.errors import ConfigError
 from strawpush.core.trajectories import planned_poses
+from strawpush.models.weights import exported
 
 __all__ = ["DFPCConfig", "DFPCController", "context_delay"]
 
@@ -154,7 +160,8 @@ class DFPCConfig(Config):
 
 class DFPCController(Controller):
     """d-FPC on a TFM (``tfm``: run folder / checkpoint / loaded model; None = shipped) and a
-    CLM (same; or a :class:`ContactEstimator`)."""
+    CLM (same; or a :class:`ContactEstimator`), or on the files of an exported folder (both
+    ``tfm`` and ``clm``; module docstring)."""
 
     name = "dfpc"
     #: where the models run (module docstring; recorded with each benchmark trial)
@@ -171,9 +178,18 @@ class DFPCController(Controller):
             cfg = DFPCConfig(**{**cfg.__dict__, **overrides})
         self.config = cfg
         self.estimator = clm if isinstance(clm, ContactEstimator) else ContactEstimator(clm)
-        #: the TFM, where it came from and what it was trained under
-        self.tfm = load_model("tfm", tfm)
-        why = supports(self.tfm.net)  # type: ignore[arg-type]  # the tfm task builds TFM
+        #: the exported ``dfpc_step.onnx`` the step runs from (None: built from the TFM)
+        self.file = onnx_file("tfm", tfm)
+        #: the TFM, where it came from and what it was trained under (its net None when the
+        #: step runs from a file)
+        self.tfm = self._file_tfm() if self.file is not None else load_model("tfm", tfm)
+        if self.file is None and self.estimator.net is None:
+            raise ConfigError(
+                f"d-FPC builds its step from the TFM's and the CLM's weights, and the CLM is the "
+                f"exported {self.estimator.source}: give tfm the same folder",
+                param="tfm",
+            )
+        why = None if self.file is not None else supports(self.tfm.net)  # type: ignore[arg-type]
         if why:
             raise ConfigError(
                 f"d-FPC runs its TFM as one ONNX Runtime step, and {self.tfm.source} cannot: "
@@ -194,7 +210,27 @@ class DFPCController(Controller):
         #: step graph of each shift (None: no gains, nothing to predict)
         self.shift = -1
         self._steps: dict[int, Any] = {}
-        self._set_shift(0)
+        self._set_shift(self._file_delay if self.file is not None else 0)
+
+    def _file_tfm(self) -> Any:
+        """The step of :attr:`file` (loaded once; the CLM must be its folder's) and the
+        TFM's record."""
+        from strawpush.models.checkpoints import LoadedModel  # loads torch
+        from strawpush.models.fast_step import OnnxDFPCStep  # loads torch and onnx
+
+        assert self.file is not None
+        est = self.estimator.file
+        if est is None or est.parent.resolve() != self.file.parent.resolve():
+            raise ConfigError(
+                f"d-FPC runs its step from {self.file}, which holds its CLM: give clm the same "
+                f"folder ({self.file.parent}), not {self.estimator.source}",
+                param="clm",
+            )
+        self._file_step = OnnxDFPCStep.load(self.file)
+        entry = exported(self.file)
+        self._file_delay = int(entry["metadata"]["delay_frames"])
+        rec = entry["weights"]["tfm"]["trained_on"]
+        return LoadedModel(None, str(self.file), rec, {})  # type: ignore[arg-type]
 
     def _set_shift(self, shift: int) -> None:
         """Read the frames where an action decided now takes effect, ``shift`` frames on
@@ -205,11 +241,25 @@ class DFPCController(Controller):
         read = c.read_frames(shift)
         if shift == self.shift:
             return
+        if self.file is not None:
+            self._check_file(shift, read)
+            self._steps[shift] = self._file_step if len(read) else None
         if shift not in self._steps:
             tfm, clm = self.tfm.net, self.estimator.net
             step = OnnxDFPCStep(tfm, clm, read.tolist(), c.horizon) if len(read) else None  # type: ignore[arg-type]
             self._steps[shift] = step
         self._step, self._read, self.shift = self._steps[shift], read, shift
+
+    def _check_file(self, shift: int, read: np.ndarray) -> None:
+        step, c = self._file_step, self.config
+        if step.horizon != c.horizon or (len(read) and step.read != read.tolist()):
+            raise ConfigError(
+                f"{self.file} decodes horizon frames {step.read} of {step.horizon} (exported for "
+                f"a loop delay of {self._file_delay} frames); d-FPC's gains under this loop "
+                f"delay of {shift} frames read {read.tolist()} of {c.horizon}: export the "
+                f"models for this loop and these gains (strawpush models export --delay, --set)",
+                param="delay",
+            )
 
     @property
     def trained_on(self) -> dict[str, dict | None]:
@@ -247,7 +297,7 @@ class DFPCController(Controller):
                 return 0.0
             # the reference was fixed on this frame: its prediction from the window
             plan = planned_poses(self.context.trajectory, obs.k, obs.commanded_pose, c.horizon)
-            s[self._read] = est.locate_diff_mm(step.predict(plan).numpy() - est.reference)
+            s[self._read] = step.predict_mm(plan, est.locate_diff_mm, est.reference)
         self.last_prediction_mm = s
         L = self.context.finger_length_mm
         e = (self.tracker.reference_mm - s) / L

@@ -4,30 +4,42 @@
 uint8 tactile images, the stem location along the cone axis [mm]; :meth:`in_contact` decides
 from the image alone whether anything touches the membrane (enough pixels changed from the
 reference). The CLM runs as an ONNX Runtime graph on one thread
-(:class:`~strawpush.models.clm.CLMmm`, exported when the estimator is made): 0.32 ms for
-one frame on one core of the development VM, against 0.77 ms for the fastest PyTorch forward
-we wrote (docs/models.md).
+(:func:`~strawpush.models.onnx_files.clm_onnx`, exported when the estimator is made, or read
+from the ``clm.onnx`` of a folder ``strawpush models export`` wrote): 0.32 ms for one frame on
+one core of the development VM, against 0.77 ms for the fastest PyTorch forward we wrote
+(docs/models.md).
 """
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar, cast
 
 import numpy as np
 
 from strawpush.core.errors import ConfigError
+from strawpush.models.weights import exported, weights_path
 
 if TYPE_CHECKING:  # pragma: no cover - the models load torch
     from strawpush.models.clm import CLMNet
 
-__all__ = ["ContactEstimator"]
+__all__ = ["ContactEstimator", "onnx_file"]
+
+
+def onnx_file(kind: str, spec: Any) -> Path | None:
+    """The exported ``.onnx`` file a ``kind`` weights ``spec`` names, else None."""
+    if not spec or not isinstance(spec, (str, Path)):
+        return None
+    p = weights_path(kind, spec)
+    return p if p.suffix == ".onnx" else None
 
 
 class ContactEstimator:
     """CLM location [mm] and contact detection on uint8 (64, 64, 3) BGR tactile images.
 
     ``clm``: a CLM run folder / ``.pt`` file, a loaded ``CLMNet``, or None for the shipped
-    weights (:func:`~strawpush.models.checkpoints.load_model`). A frame is "in contact" when at
+    weights (:func:`~strawpush.models.checkpoints.load_model`), or a folder of exported ONNX
+    files (its ``clm.onnx``, run as it is: :attr:`net` is None). A frame is "in contact" when at
     least ``contact_pixels`` pixel channels differ from the reference by more than
     ``contact_grey`` grey levels.
     """
@@ -36,36 +48,46 @@ class ContactEstimator:
     backend: ClassVar[str] = "onnxruntime"
 
     def __init__(self, clm: Any = None, contact_grey: float = 12.0, contact_pixels: int = 6):
-        import torch  # heavy: importing the controllers must not load torch
-
-        from strawpush.models.checkpoints import load_model  # loads torch
-        from strawpush.models.clm import CLMmm, CLMNet  # loads torch
-        from strawpush.models.fast_step import onnx_session  # loads torch and onnx
-
         if not contact_grey > 0 or int(contact_pixels) < 1:
             raise ConfigError(
                 f"contact_grey must be > 0 and contact_pixels >= 1, got {contact_grey}, "
                 f"{contact_pixels}"
             )
+        self.contact_grey = float(contact_grey)
+        self.contact_pixels = int(contact_pixels)
+        #: the exported file the CLM runs from (None: built from weights)
+        self.file = onnx_file("clm", clm)
+        if self.file is not None:
+            from strawpush.models.onnx_files import ort_session  # loads onnxruntime
+
+            entry = exported(self.file)
+            shape = entry["inputs"][0]["shape"]
+            self.net: CLMNet | None = None
+            self._shape = (int(shape[2]), int(shape[3]), int(shape[1]))
+            self.source = str(self.file)
+            self.trained_on = entry["weights"]["clm"]["trained_on"]
+            self._session = ort_session(self.file)
+        else:
+            self._from_weights(clm)
+        self._ref_u8: np.ndarray | None = None
+        self._ref: np.ndarray | None = None
+
+    def _from_weights(self, clm: Any) -> None:
+        from strawpush.models.checkpoints import load_model  # loads torch
+        from strawpush.models.onnx_files import clm_onnx, ort_session  # loads torch and onnx
+
         loaded = load_model("clm", clm)
         #: where the CLM came from and what it was trained under (``trained_on``,
         #: :mod:`strawpush.models.trained_on`; None for a CLMNet given)
         self.source, self.trained_on = loaded.source, loaded.trained_on
-        self.net: CLMNet = cast(CLMNet, loaded.net).float().eval()
-        self.contact_grey = float(contact_grey)
-        self.contact_pixels = int(contact_pixels)
-        h, w, c = self.net.image_shape
-        example = (torch.zeros(2, c, h, w),)
-        self._session = onnx_session(
-            CLMmm(self.net), example, ["x"], ["mm"], dynamic={"x": {0: "n"}}
-        )
-        self._ref_u8: np.ndarray | None = None
-        self._ref: np.ndarray | None = None
+        net = self.net = cast("CLMNet", loaded.net).float().eval()
+        h, w, c = net.image_shape
+        self._shape = (h, w, c)
+        self._session = ort_session(clm_onnx(net))
 
     @property
     def image_shape(self) -> tuple[int, int, int]:
-        h, w, c = self.net.image_shape
-        return (h, w, c)
+        return self._shape
 
     def set_reference(self, reference: np.ndarray) -> None:
         ref = np.asarray(reference)

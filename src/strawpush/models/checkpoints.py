@@ -37,7 +37,7 @@ from strawpush import __version__
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.core.files import plain, remove_temp
 from strawpush.models.tasks import get_task
-from strawpush.models.weights import weights_label, weights_path
+from strawpush.models.weights import exported, weights_label, weights_path
 
 __all__ = [
     "CHECKPOINT_FORMAT",
@@ -157,8 +157,11 @@ def read_trained_on(kind: str, spec: Path | str | None) -> dict:
     weights_path`: None the shipped ``kind`` weights; :mod:`strawpush.models.trained_on`),
     read without building the model. Weights without one (made before strawpush recorded the
     loop delay and finger of the training data) are refused: a DatasetError saying how to
-    make new ones."""
-    return read_checkpoint(weights_path(kind, spec), kind)["config"]["trained_on"]
+    make new ones. An exported ``.onnx`` file: its manifest's record."""
+    path = weights_path(kind, spec)
+    if path.suffix == ".onnx":  # an exported file (strawpush models export)
+        return exported(path)["weights"][kind]["trained_on"]
+    return read_checkpoint(path, kind)["config"]["trained_on"]
 
 
 def _record(ck: dict, path: Path) -> None:

@@ -85,7 +85,7 @@ class CLMNet(nn.Module):
 
 
 class CLMmm(nn.Module):
-    """A CLM returning millimetres (the graph ContactEstimator runs)."""
+    """A CLM returning millimetres (the graph ContactEstimator runs; ``clm.onnx``)."""
 
     def __init__(self, clm: CLMNet):
         super().__init__()

@@ -7,16 +7,15 @@ calls make a d-FPC step ~1.5x faster than PyTorch on one core, the CLM ~2.4x (``
 latency``; docs/models.md has measured figures). PyTorch runs the models in training and
 evaluation (``strawpush train`` / ``evaluate``).
 
-* :func:`onnx_session` - a module exported and loaded in ONNX Runtime (the CLM:
-  :class:`~strawpush.models.clm.CLMmm`, which
-  :class:`~strawpush.control.perception.ContactEstimator` runs);
 * :class:`StepGraph` - one d-FPC inference step as one traceable module: the new tactile frame
   encoded, the TFM's ConvLSTM over the context window (cached gate parts per frame, a zero
   state at the first step) and the horizon (the feedback folded into one kernel,
   :meth:`~strawpush.models.tfm.TFM.folded_feedback`), the decoded horizon frames the gains
   use (sub-pixel ``dec2``) and the CLM on them and on the current frame (pools before ReLUs);
 * :class:`OnnxDFPCStep` - keeps the context window (each frame's gate parts, encoded once by
-  the TFM as it arrives) and runs :class:`StepGraph` in ONNX Runtime.
+  the TFM as it arrives) and runs :class:`StepGraph` in ONNX Runtime: the graph it builds
+  (:func:`~strawpush.models.onnx_files.step_onnx`) or the same graph read from ``dfpc_step.onnx``
+  (:meth:`OnnxDFPCStep.load`, :mod:`strawpush.models.onnx_files`).
 
 The step graph is specialised to the context length, the horizon and the decoded steps. It
 runs one-cell TFMs with a context of at least 3 frames (:func:`supports`); a TFM trained with
@@ -26,9 +25,9 @@ trains and evaluates in PyTorch).
 
 from __future__ import annotations
 
-import io
-import warnings
+import json
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -38,13 +37,14 @@ from torch import Tensor, nn
 
 from strawpush.core.errors import ConfigError
 from strawpush.models.clm import CLMNet
+from strawpush.models.onnx_files import ort_session, step_onnx
 from strawpush.models.tfm import POSE_DIM, TFM, ConvLSTMCell
+from strawpush.models.weights import exported
 
 __all__ = [
     "OnnxDFPCStep",
     "StepGraph",
     "gate_rollout",
-    "onnx_session",
     "supports",
 ]
 
@@ -56,42 +56,6 @@ def supports(tfm: TFM) -> str | None:
     if tfm.context < 3:
         return f"the TFM's context is {tfm.context} frames (the step graph needs >= 3)"
     return None
-
-
-def onnx_session(
-    module: nn.Module,
-    example: tuple[Tensor, ...],
-    inputs: list[str],
-    outputs: list[str],
-    threads: int = 1,
-    dynamic: dict[str, dict[int, str]] | None = None,
-) -> Any:
-    """``module`` traced on ``example``, exported to ONNX in memory and loaded in an ONNX
-    Runtime CPU session with ``threads`` intra-op threads (sequential, all graph optimisations).
-    ``dynamic``: ONNX dynamic axes (e.g. a batch dimension)."""
-    import onnxruntime as ort  # heavy: loaded only when a session is made
-
-    if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
-        raise ConfigError(f"threads must be an integer >= 1, got {threads!r}")
-    buf = io.BytesIO()
-    with warnings.catch_warnings(), torch.no_grad():
-        warnings.simplefilter("ignore")  # tracer warnings (unrolled loops, constants)
-        torch.onnx.export(
-            module.eval(),
-            example,
-            buf,  # type: ignore[arg-type]  # a file object is accepted
-            dynamo=False,
-            input_names=inputs,
-            output_names=outputs,
-            dynamic_axes=dynamic,
-        )
-    so = ort.SessionOptions()
-    so.intra_op_num_threads = threads
-    so.inter_op_num_threads = 1
-    so.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
-    so.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
-    so.log_severity_level = 3
-    return ort.InferenceSession(buf.getvalue(), so, providers=["CPUExecutionProvider"])
 
 
 def gate_rollout(
@@ -258,30 +222,36 @@ class OnnxDFPCStep:
         horizon: int | None = None,
         threads: int = 1,
     ):
-        self.tfm = tfm.float().eval()
-        self.graph = StepGraph(self.tfm, clm, read, horizon).eval()
-        c, h = self.context, self.horizon = self.graph.context, self.graph.horizon
-        nh = 4 * self.graph.hid
-        ex = (
-            torch.zeros(1, nh, 16, 16),
-            torch.zeros(c - 2, nh, 16, 16),
-            torch.zeros(1, 3, 64, 64),
-            torch.zeros(1, 3, 64, 64),
-            torch.zeros(1, 3, 64, 64),
-            self.tfm.pose_mean.expand(c + h, POSE_DIM).clone(),
-            torch.zeros(1, 3, 64, 64),
-        )
-        self.session = onnx_session(
-            self.graph,
-            ex,
-            ["gx0", "gxm", "x_new", "x_prev", "x_base", "poses", "ref"],
-            ["mm", "gx_new"],
-            threads=threads,
-        )
-        self.read = list(self.graph.read)
+        m = tfm.float().eval()
+        #: the TFM (None: the step read from a file, :meth:`load`)
+        self.tfm: TFM | None = m
+        g = self.graph = StepGraph(m, clm, read, horizon).eval()
+        self._setup(ort_session(step_onnx(g), threads), g.context, g.horizon, g.read, g.base_index)
         with torch.inference_mode():  # the folded kernel as einsum lays it out (not the
             # graph's contiguous copy): PyTorch's convolution rounds by the layout
-            self._folded = self.tfm.folded_feedback()[0]
+            self._folded = m.folded_feedback()[0]
+
+    @classmethod
+    def load(cls, path: Path | str, threads: int = 1) -> OnnxDFPCStep:
+        """The step of an exported ``dfpc_step.onnx`` (checked against its manifest,
+        :func:`~strawpush.models.weights.exported`), run without the TFM's weights: a frame
+        observed while waiting is encoded by the graph (its ``gx_new``), the prediction of
+        :meth:`predict_mm` is the graph run on the window."""
+        exported(path)
+        sess = ort_session(Path(path), threads)
+        meta = {k: json.loads(v) for k, v in sess.get_modelmeta().custom_metadata_map.items()}
+        step = cls.__new__(cls)
+        step.tfm = None
+        step._setup(sess, *(meta[k] for k in ("context", "horizon", "read", "base_index")))
+        return step
+
+    def _setup(
+        self, session: Any, context: int, horizon: int, read: Sequence[int], base_index: int
+    ) -> None:
+        self.session, self.context, self.horizon = session, int(context), int(horizon)
+        self.read, self.base_index = [int(k) for k in read], int(base_index)
+        #: zeros of each input's shape (the inputs the graph's encoding of a frame ignores)
+        self._blank = {i.name: np.zeros(i.shape, dtype=np.float32) for i in session.get_inputs()}
         self._ref: np.ndarray | None = None
         self.reset()
 
@@ -332,7 +302,14 @@ class OnnxDFPCStep:
     def observe(self, image: np.ndarray, pose: np.ndarray) -> None:
         """Add a frame to the window without a step."""
         x, p = self._frame(image, pose)
-        m, g = self.tfm, self.graph
+        m = self.tfm
+        if m is None:  # the graph's encoding of the frame (its other inputs unused)
+            prev = self._x[-1] if self._x else x
+            feeds = {**self._blank, "x_new": x.numpy(), "x_prev": prev.numpy()}
+            gxn = torch.from_numpy(self.session.run(["gx_new"], feeds)[0])
+            self._push(x, p, (gxn[:1], gxn[1:]))
+            return
+        g = self.graph
         with torch.inference_mode():
             if self._x:  # [moving, still] in one batch
                 lat = m.encode(torch.cat([x, x]), torch.cat([self._x[-1], x]))
@@ -359,6 +336,8 @@ class OnnxDFPCStep:
                 f"OnnxDFPCStep: {len(self._x)} frames observed, {self.context} needed"
             )
         m, g, c = self.tfm, self.graph, self.context
+        if m is None:
+            raise ConfigError("OnnxDFPCStep: a step read from a file predicts mm (predict_mm)")
         with torch.inference_mode():
             poses = torch.from_numpy(np.concatenate([*self._poses, self._plan(plan)]))
             acts = m.action(poses[:-1], poses[1:])  # (c - 1 + H, 18): step t's p_t, p_t+1
@@ -370,6 +349,36 @@ class OnnxDFPCStep:
             sub = (g.sub_w, g.sub_b) if g.subpixel else None
             out = m.decode(hs, gs, self._x[-1], self._x[g.base_index], sub, g.span)
         return out[0]
+
+    def predict_mm(self, plan: np.ndarray, locate: Any, reference: np.ndarray) -> np.ndarray:
+        """The CLM's locations [mm] (len(read),) on :meth:`predict`'s frames: ``locate``
+        (difference images -> mm) of them minus ``reference`` (3, 64, 64); for a step read
+        from a file (no TFM), the graph's on the window, its last frame as the new one."""
+        if self.tfm is not None:
+            return locate(self.predict(plan).numpy() - reference)
+        if not self.ready:
+            raise ConfigError(
+                f"OnnxDFPCStep: {len(self._x)} frames observed, {self.context} needed"
+            )
+        if self._ref is None:
+            raise ConfigError("OnnxDFPCStep: set_reference() first")
+        c = self.context
+        feeds = self._feeds(self._x[-1], self._poses[-1], -c, -1, self._plan(plan))
+        return self.session.run(["mm"], feeds)[0][1:]
+
+    def _feeds(self, x: Tensor, pose: np.ndarray, a: int, b: int, q: np.ndarray) -> dict:
+        """The graph's inputs for the new frame ``x`` at ``pose`` after the window's frames
+        ``a:b`` (the c - 1 before it) and the planned poses ``q``."""
+        xs, gx = self._x[a : b or None], self._gx[a : b or None]
+        return {
+            "gx0": gx[0][1].numpy(),
+            "gxm": np.concatenate([g[0].numpy() for g in gx[1:]]),
+            "x_new": x.numpy(),
+            "x_prev": xs[-1].numpy(),
+            "x_base": [*xs, x][self.base_index].numpy(),  # the window of c frames' base_index
+            "poses": np.concatenate([*self._poses[a : b or None], pose, q]),
+            "ref": self._ref,
+        }
 
     def step(self, image: np.ndarray, pose: np.ndarray, plan: np.ndarray) -> np.ndarray:
         """Observe ``image`` at ``pose`` and read it and the horizon frames of the planned
@@ -383,17 +392,7 @@ class OnnxDFPCStep:
             )
         x, pz = self._frame(image, pose)
         q = self._plan(plan)
-        gx = self._gx[-(c - 1) :]
-        feeds = {
-            "gx0": gx[0][1].numpy(),
-            "gxm": np.concatenate([g[0].numpy() for g in gx[1:]]),
-            "x_new": x.numpy(),
-            "x_prev": self._x[-1].numpy(),
-            # the window's frame base_index (the new frame is its last, c - 1)
-            "x_base": self._x[self.graph.base_index - (c - 1)].numpy(),
-            "poses": np.concatenate([*self._poses[-(c - 1) :], pz, q]),
-            "ref": self._ref,
-        }
+        feeds = self._feeds(x, pz, -(c - 1), 0, q)
         mm, gx_new = self.session.run(None, feeds)
         g = torch.from_numpy(gx_new)
         self._push(x, pz, (g[:1], g[1:]))

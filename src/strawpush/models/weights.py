@@ -5,21 +5,32 @@ checkpoints (:func:`strawpush.models.checkpoints.export_checkpoint`); the ``.jso
 holds the commands that made it, its config and its figures (docs/models.md).
 :func:`weights_path` is what the one loader (:func:`strawpush.models.checkpoints.load_model`),
 the benchmark's hash and the training-condition check read: None means the shipped file, a run
-folder its ``best.pt``, a file itself. This module loads
-nothing heavy, so front ends can name the files without importing torch.
+folder its ``best.pt``, a folder of exported ONNX files (``strawpush models export``, with its
+:data:`EXPORT_MANIFEST`) its ``clm.onnx`` / ``dfpc_step.onnx`` (what the controllers then run,
+:mod:`strawpush.models.onnx_files`), a file itself; :func:`exported` reads and checks the
+manifest's entry of such a file. This module loads nothing heavy, so front ends can name the
+files without importing torch.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 from pathlib import Path
 from typing import Any
 
+from strawpush.core.errors import DatasetError
+from strawpush.core.files import read_json
+
 __all__ = [
     "DEFAULT_CLM_WEIGHTS",
     "DEFAULT_TFM_WEIGHTS",
+    "EXPORT_FILES",
+    "EXPORT_MANIFEST",
     "WEIGHTS_DIR",
+    "exported",
     "metadata",
+    "sha256_file",
     "weights_label",
     "weights_path",
 ]
@@ -29,19 +40,59 @@ WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
 DEFAULT_CLM_WEIGHTS = WEIGHTS_DIR / "clm_default.pt"
 #: the shipped TFM (a slim float32 checkpoint)
 DEFAULT_TFM_WEIGHTS = WEIGHTS_DIR / "tfm_default.pt"
+#: what describes a folder of exported ONNX files, and the file of each weights kind in it (the
+#: TFM's: the d-FPC step, which holds the CLM too)
+EXPORT_MANIFEST = "models.json"
+EXPORT_FILES = {"clm": "clm.onnx", "tfm": "dfpc_step.onnx"}
 
 
 def weights_path(kind: str, spec: Path | str | None) -> Path:
     """The checkpoint file weights ``spec`` names for model ``kind`` ("clm" | "tfm"): None (or
-    "") the shipped one, a run folder its ``best.pt``, anything else the path itself (whether it
-    exists is the loader's to say)."""
+    "") the shipped one, a folder of exported ONNX files its file of ``kind``
+    (:data:`EXPORT_FILES`), a run folder its ``best.pt``, anything else the path itself (whether
+    it exists is the loader's to say)."""
     if not spec:
         shipped = {"clm": DEFAULT_CLM_WEIGHTS, "tfm": DEFAULT_TFM_WEIGHTS}
         if kind not in shipped:
             raise ValueError(f"only 'clm' and 'tfm' weights are shipped, not {kind!r}")
         return shipped[kind]
     p = Path(spec)
+    if p.is_dir() and (p / EXPORT_MANIFEST).is_file() and kind in EXPORT_FILES:
+        return p / EXPORT_FILES[kind]
     return p / "best.pt" if p.is_dir() else p
+
+
+def sha256_file(path: Path | str) -> str:
+    """The sha256 (hex) of a file's bytes."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def exported(path: Path | str) -> dict[str, Any]:
+    """The manifest entry (:data:`EXPORT_MANIFEST` beside it) of an exported ``.onnx`` file,
+    after checking the file's sha256 against it: a DatasetError naming the file when the
+    manifest or its entry is missing or the file is not the one it describes."""
+    path = Path(path)
+    manifest = read_json(path.parent / EXPORT_MANIFEST, "export the models again")
+    entry = manifest.get("files", {}).get(path.name) if isinstance(manifest, dict) else None
+    if not isinstance(entry, dict):
+        raise DatasetError(
+            f"{path}: {path.parent / EXPORT_MANIFEST} does not describe it; export the models "
+            "again (strawpush models export)"
+        )
+    try:
+        sha = sha256_file(path)
+    except OSError as e:
+        raise DatasetError(f"{path}: cannot be read ({e.strerror or e})") from e
+    if sha != entry.get("sha256"):
+        raise DatasetError(
+            f"{path}: its sha256 is not the one {EXPORT_MANIFEST} records (a changed or "
+            "truncated file); export the models again (strawpush models export)"
+        )
+    return entry
 
 
 def metadata(weights: Path | str) -> dict[str, Any]:

@@ -1,0 +1,275 @@
+"""The models as ONNX graphs: built once, run in ONNX Runtime, in memory or from ``.onnx`` files.
+
+One path makes every control-time graph (:func:`graph_bytes`): a module traced on its example
+inputs, exported to ONNX with named inputs and outputs, each documented in the file (its
+``doc_string``: shape, units, meaning, from :data:`IO_DOCS`) and the graph's facts in its
+metadata (``metadata_props``). A controller loads those bytes in an ONNX Runtime CPU session
+(:func:`ort_session`) either straight from memory (:func:`onnx_session`, what it does by
+default) or from a file :func:`export_models` wrote from the same bytes
+(``strawpush models export``; a folder of them is a weights spec,
+:func:`~strawpush.models.weights.weights_path`):
+
+* ``clm.onnx`` - :class:`~strawpush.models.clm.CLMmm`, the graph
+  :class:`~strawpush.control.perception.ContactEstimator` runs;
+* ``dfpc_step.onnx`` - :class:`~strawpush.models.fast_step.StepGraph`, the d-FPC step
+  :class:`~strawpush.models.fast_step.OnnxDFPCStep` runs (specialised to the context, the
+  horizon and the decoded frames ``read``);
+* ``models.json`` - for each file its inputs and outputs (name, shape, dtype, units, meaning),
+  its sha256 and that of the weights it came from, their ``trained_on`` records, the opset and
+  the strawpush version (:data:`~strawpush.models.weights.EXPORT_MANIFEST`).
+
+The files are written atomically (a temporary file, flushed, renamed); docs/models.md ("ONNX
+files") has the table.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import warnings
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from strawpush import __version__
+from strawpush.core.errors import ConfigError, DatasetError
+from strawpush.core.files import remove_temp, write_json_atomic
+from strawpush.models.weights import (
+    EXPORT_FILES,
+    EXPORT_MANIFEST,
+    sha256_file,
+    weights_label,
+    weights_path,
+)
+
+__all__ = [
+    "IO_DOCS",
+    "clm_onnx",
+    "export_models",
+    "graph_bytes",
+    "onnx_session",
+    "ort_session",
+    "step_onnx",
+]
+
+#: what each graph's inputs and outputs hold: (units, meaning) by graph and name; ``c`` is the
+#: TFM's context, ``H`` the horizon, ``h`` its hidden channels, ``R`` the number of decoded
+#: horizon frames (``read``)
+IO_DOCS: dict[str, dict[str, tuple[str, str]]] = {
+    "clm": {
+        "x": ("1", "difference images (tactile - reference) / 255 in [-1, 1], NCHW, BGR"),
+        "mm": ("mm", "the CLM's contact location along the finger, from the lens"),
+    },
+    "dfpc_step": {
+        "gx0": (
+            "1",
+            "gate part (the x half of the ConvLSTM kernel + bias) of the window's "
+            "first frame, without its change",
+        ),
+        "gxm": ("1", "the gate parts of window frames 1..c-2, with their change"),
+        "x_new": ("1", "the new tactile frame / 255 in [0, 1], NCHW, BGR"),
+        "x_prev": ("1", "the frame before it / 255 in [0, 1]"),
+        "x_base": ("1", "the window frame the decoder's change skip starts from / 255 in [0, 1]"),
+        "poses": (
+            "m, rad",
+            "the window's measured end-effector poses (x, y, z, roll, pitch, "
+            "yaw: c - 1 before the new frame's, then its) and the H planned ones",
+        ),
+        "ref": ("1", "the untouched reference frame / 255 in [0, 1]"),
+        "mm": (
+            "mm",
+            "the CLM's locations on the new frame, then on the R decoded horizon frames read",
+        ),
+        "gx_new": ("1", "the new frame's gate parts (with, without its change) for the next steps"),
+    },
+}
+
+
+def ort_session(model: bytes | Path, threads: int = 1) -> Any:
+    """An ONNX Runtime CPU session of ``model`` (the graph's bytes or an ``.onnx`` file) with
+    ``threads`` intra-op threads (sequential, all graph optimisations)."""
+    import onnxruntime as ort  # heavy: loaded only when a session is made
+
+    if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+        raise ConfigError(f"threads must be an integer >= 1, got {threads!r}")
+    so = ort.SessionOptions()
+    so.intra_op_num_threads = threads
+    so.inter_op_num_threads = 1
+    so.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
+    so.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
+    so.log_severity_level = 3
+    src = str(model) if isinstance(model, Path) else model
+    return ort.InferenceSession(src, so, providers=["CPUExecutionProvider"])
+
+
+def graph_bytes(
+    module: Any,
+    example: tuple[Any, ...],
+    inputs: Sequence[str],
+    outputs: Sequence[str],
+    dynamic: dict[str, dict[int, str]] | None = None,
+    graph: str = "",
+    meta: dict[str, Any] | None = None,
+) -> bytes:
+    """``module`` traced on ``example`` and exported to ONNX (its inputs and outputs named
+    ``inputs`` / ``outputs``, documented from :data:`IO_DOCS` of ``graph``, ``meta`` as
+    metadata strings). ``dynamic``: ONNX dynamic axes (e.g. a batch dimension)."""
+    import io
+
+    import onnx  # heavy: loaded only when a graph is made
+    import torch  # heavy: loaded only when a graph is made
+
+    buf = io.BytesIO()
+    with warnings.catch_warnings(), torch.no_grad():
+        warnings.simplefilter("ignore")  # tracer warnings (unrolled loops, constants)
+        torch.onnx.export(
+            module.eval(),
+            example,
+            buf,  # type: ignore[arg-type]  # a file object is accepted
+            dynamo=False,
+            input_names=list(inputs),
+            output_names=list(outputs),
+            dynamic_axes=dynamic,
+        )
+    model = onnx.load_from_string(buf.getvalue())
+    docs = IO_DOCS.get(graph, {})
+    for v in [*model.graph.input, *model.graph.output]:
+        units, meaning = docs.get(v.name, ("", ""))
+        v.doc_string = f"{meaning} [{units}]" if meaning else ""
+    for k, val in (meta or {}).items():
+        model.metadata_props.add(key=k, value=str(val))
+    model.producer_name, model.producer_version = "strawpush", __version__
+    return bytes(model.SerializeToString())
+
+
+def onnx_session(
+    module: Any,
+    example: tuple[Any, ...],
+    inputs: Sequence[str],
+    outputs: Sequence[str],
+    threads: int = 1,
+    dynamic: dict[str, dict[int, str]] | None = None,
+) -> Any:
+    """:func:`graph_bytes` loaded in memory in :func:`ort_session`."""
+    return ort_session(graph_bytes(module, example, inputs, outputs, dynamic), threads)
+
+
+def clm_onnx(net: Any) -> bytes:
+    """The graph :class:`~strawpush.control.perception.ContactEstimator` runs (``clm.onnx``):
+    :class:`~strawpush.models.clm.CLMmm` of the CLM ``net``, input ``x`` (N, 3, 64, 64)
+    difference images, output ``mm`` (N,)."""
+    import torch  # heavy: loaded only when a graph is made
+
+    from strawpush.models.clm import CLMmm  # loads torch
+
+    h, w, c = net.image_shape
+    example = (torch.zeros(2, c, h, w),)
+    return graph_bytes(CLMmm(net), example, ["x"], ["mm"], {"x": {0: "n"}}, "clm")
+
+
+def step_onnx(graph: Any, delay_frames: int = 0) -> bytes:
+    """The d-FPC step ``graph`` (a :class:`~strawpush.models.fast_step.StepGraph`) in ONNX
+    (``dfpc_step.onnx``; inputs and outputs named as in its ``forward``), its metadata the
+    context, the horizon, the frames ``read``, ``base_index`` and the loop delay [frames] it
+    was made for (JSON values)."""
+    import torch  # heavy: loaded only when a graph is made
+
+    c, h, nh = graph.context, graph.horizon, 4 * graph.hid
+    frames = [torch.zeros(1, 3, 64, 64) for _ in range(4)]  # x_new, x_prev, x_base, ref
+    poses = graph.tfm.pose_mean.expand(c + h, graph.tfm.pose_mean.shape[-1]).clone()
+    gates = (torch.zeros(1, nh, 16, 16), torch.zeros(c - 2, nh, 16, 16))
+    ex = (*gates, *frames[:3], poses, frames[3])
+    meta = dict(context=c, horizon=h, read=graph.read, base_index=graph.base_index)
+    meta["delay_frames"] = int(delay_frames)
+    inputs = list(IO_DOCS["dfpc_step"])[:7]
+    return graph_bytes(
+        graph,
+        ex,
+        inputs,
+        ["mm", "gx_new"],
+        None,
+        "dfpc_step",
+        {k: json.dumps(v) for k, v in meta.items()},
+    )
+
+
+def _write_atomic(path: Path, data: bytes) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    try:
+        with open(tmp, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except OSError as e:
+        remove_temp(tmp)
+        raise DatasetError(f"could not write {path}: {e.strerror or e}") from e
+
+
+def _io(values: Any, docs: dict[str, tuple[str, str]]) -> list[dict[str, Any]]:
+    """name, shape, dtype, units, meaning of a graph's inputs or outputs."""
+    from onnx import helper  # heavy: loaded only when a graph is made
+
+    rows = []
+    for v in values:
+        t = v.type.tensor_type
+        shape = [d.dim_param or d.dim_value for d in t.shape.dim]
+        units, meaning = docs.get(v.name, ("", ""))
+        dtype = str(helper.tensor_dtype_to_np_dtype(t.elem_type))
+        rows.append(dict(name=v.name, shape=shape, dtype=dtype, units=units, meaning=meaning))
+    return rows
+
+
+def _entry(graph: str, data: bytes, weights: dict[str, Any], path: Path) -> dict[str, Any]:
+    import onnx  # heavy: loaded only when a graph is made
+
+    model, docs = onnx.load_from_string(data), IO_DOCS[graph]
+    return {
+        "graph": graph,
+        "sha256": sha256_file(path),
+        "opset": max(o.version for o in model.opset_import if o.domain in ("", "ai.onnx")),
+        "inputs": _io(model.graph.input, docs),
+        "outputs": _io(model.graph.output, docs),
+        "metadata": {p.key: json.loads(p.value) for p in model.metadata_props},
+        "weights": weights,
+    }
+
+
+def export_models(
+    clm: Any, tfm: Any, out: Path | str, read: Sequence[int], horizon: int, delay_frames: int = 0
+) -> dict[str, Any]:
+    """Write ``out``/clm.onnx and ``out``/dfpc_step.onnx - the graphs the controllers build from
+    the CLM and TFM weights specs ``clm`` / ``tfm`` (None: the shipped ones), the step for
+    ``horizon`` predicted frames of which it decodes ``read`` (d-FPC's
+    :meth:`~strawpush.control.dfpc.DFPCConfig.read_frames` for a loop delay of
+    ``delay_frames``) - and ``out``/models.json describing them; returns that description."""
+    from strawpush.models.checkpoints import load_model  # loads torch
+    from strawpush.models.fast_step import StepGraph  # loads torch
+
+    out = Path(out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise DatasetError(f"could not make {out}: {e.strerror or e}") from e
+    loaded = {k: load_model(k, s) for k, s in (("clm", clm), ("tfm", tfm))}
+    source = {
+        k: {
+            "source": weights_label(weights_path(k, s)),
+            "sha256": sha256_file(weights_path(k, s)),
+            "trained_on": loaded[k].trained_on,
+        }
+        for k, s in (("clm", clm), ("tfm", tfm))
+    }
+    clm_net = loaded["clm"].net.float().eval()
+    graph = StepGraph(loaded["tfm"].net.float().eval(), clm_net, read, horizon)  # type: ignore[arg-type]
+    made = {
+        EXPORT_FILES["clm"]: ("clm", clm_onnx(clm_net), {"clm": source["clm"]}),
+        EXPORT_FILES["tfm"]: ("dfpc_step", step_onnx(graph, delay_frames), source),
+    }
+    files = {}
+    for name, (kind, data, weights) in made.items():
+        _write_atomic(out / name, data)
+        files[name] = _entry(kind, data, weights, out / name)
+    manifest = {"format": "strawpush-onnx", "strawpush_version": __version__, "files": files}
+    write_json_atomic(out / EXPORT_MANIFEST, manifest)
+    return manifest
