@@ -50,7 +50,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def main_export(args: argparse.Namespace) -> int:
-    from strawpush.models.onnx_files import export_models  # loads torch and onnx
+    from strawpush.models.onnx_export import export_models  # loads torch and onnx
 
     cfg = apply_settings({"dfpc": DFPCConfig()}, args.settings)["dfpc"]
     assert isinstance(cfg, DFPCConfig)

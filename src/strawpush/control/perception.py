@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any, ClassVar, cast
 import numpy as np
 
 from strawpush.core.errors import ConfigError
+from strawpush.models.onnx_files import clm_onnx, ort_session
 from strawpush.models.weights import exported, weights_path
 
 if TYPE_CHECKING:  # pragma: no cover - the models load torch
@@ -58,8 +59,6 @@ class ContactEstimator:
         #: the exported file the CLM runs from (None: built from weights)
         self.file = onnx_file("clm", clm)
         if self.file is not None:
-            from strawpush.models.onnx_files import ort_session  # loads onnxruntime
-
             entry = exported(self.file)
             shape = entry["inputs"][0]["shape"]
             self.net: CLMNet | None = None
@@ -74,7 +73,6 @@ class ContactEstimator:
 
     def _from_weights(self, clm: Any) -> None:
         from strawpush.models.checkpoints import load_model  # loads torch
-        from strawpush.models.onnx_files import clm_onnx, ort_session  # loads torch and onnx
 
         loaded = load_model("clm", clm)
         #: where the CLM came from and what it was trained under (``trained_on``,

@@ -1,0 +1,111 @@
+"""``strawpush models export``: the controllers' graphs written as ``.onnx`` files.
+
+:func:`export_models` builds the graphs the controllers build from the weights
+(:func:`~strawpush.models.onnx_files.clm_onnx`, :func:`~strawpush.models.onnx_files.step_onnx`),
+writes each atomically (a temporary file, flushed, renamed) and describes them in
+``models.json`` (:data:`~strawpush.models.weights.EXPORT_MANIFEST`: each file's inputs and
+outputs - name, shape, dtype, units, meaning -, its sha256, the weights' sha256 and
+``trained_on`` records, the opset, the strawpush version). docs/models.md, "ONNX files".
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import onnx
+from onnx import helper
+
+from strawpush import __version__
+from strawpush.core.errors import DatasetError
+from strawpush.core.files import remove_temp, write_json_atomic
+from strawpush.models.checkpoints import load_model
+from strawpush.models.fast_step import StepGraph
+from strawpush.models.onnx_files import IO_DOCS, clm_onnx, step_onnx
+from strawpush.models.weights import (
+    EXPORT_FILES,
+    EXPORT_MANIFEST,
+    sha256_file,
+    weights_label,
+    weights_path,
+)
+
+__all__ = ["export_models"]
+
+
+def _write_atomic(path: Path, data: bytes) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    try:
+        with open(tmp, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except OSError as e:
+        remove_temp(tmp)
+        raise DatasetError(f"could not write {path}: {e.strerror or e}") from e
+
+
+def _io(values: Any, docs: dict[str, tuple[str, str]]) -> list[dict[str, Any]]:
+    """name, shape, dtype, units, meaning of a graph's inputs or outputs."""
+    rows = []
+    for v in values:
+        t = v.type.tensor_type
+        shape = [d.dim_param or d.dim_value for d in t.shape.dim]
+        units, meaning = docs.get(v.name, ("", ""))
+        dtype = str(helper.tensor_dtype_to_np_dtype(t.elem_type))
+        rows.append(dict(name=v.name, shape=shape, dtype=dtype, units=units, meaning=meaning))
+    return rows
+
+
+def _entry(graph: str, data: bytes, weights: dict[str, Any], path: Path) -> dict[str, Any]:
+    model, docs = onnx.load_from_string(data), IO_DOCS[graph]
+    return {
+        "graph": graph,
+        "sha256": sha256_file(path),
+        "opset": max(o.version for o in model.opset_import if o.domain in ("", "ai.onnx")),
+        "inputs": _io(model.graph.input, docs),
+        "outputs": _io(model.graph.output, docs),
+        "metadata": {p.key: json.loads(p.value) for p in model.metadata_props},
+        "weights": weights,
+    }
+
+
+def export_models(
+    clm: Any, tfm: Any, out: Path | str, read: Sequence[int], horizon: int, delay_frames: int = 0
+) -> dict[str, Any]:
+    """Write ``out``/clm.onnx and ``out``/dfpc_step.onnx - the graphs the controllers build from
+    the CLM and TFM weights specs ``clm`` / ``tfm`` (None: the shipped ones), the step for
+    ``horizon`` predicted frames of which it decodes ``read`` (d-FPC's
+    :meth:`~strawpush.control.dfpc.DFPCConfig.read_frames` for a loop delay of
+    ``delay_frames``) - and ``out``/models.json describing them; returns that description."""
+    out = Path(out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise DatasetError(f"could not make {out}: {e.strerror or e}") from e
+    loaded = {k: load_model(k, s) for k, s in (("clm", clm), ("tfm", tfm))}
+    source = {
+        k: {
+            "source": weights_label(weights_path(k, s)),
+            "sha256": sha256_file(weights_path(k, s)),
+            "trained_on": loaded[k].trained_on,
+        }
+        for k, s in (("clm", clm), ("tfm", tfm))
+    }
+    clm_net = loaded["clm"].net.float().eval()
+    graph = StepGraph(loaded["tfm"].net.float().eval(), clm_net, read, horizon)  # type: ignore[arg-type]
+    made = {
+        EXPORT_FILES["clm"]: ("clm", clm_onnx(clm_net), {"clm": source["clm"]}),
+        EXPORT_FILES["tfm"]: ("dfpc_step", step_onnx(graph, delay_frames), source),
+    }
+    files = {}
+    for name, (kind, data, weights) in made.items():
+        _write_atomic(out / name, data)
+        files[name] = _entry(kind, data, weights, out / name)
+    manifest = {"format": "strawpush-onnx", "strawpush_version": __version__, "files": files}
+    write_json_atomic(out / EXPORT_MANIFEST, manifest)
+    return manifest
