@@ -167,3 +167,8 @@ def test_exported_files_refusals(exported, push, tmp_path):
         f.write(b"\0\0\0\0")
     with pytest.raises(DatasetError, match=r"clm\.onnx: its sha256"):
         PDController(clm=str(bad))
+    # a run folder is not overwritten into an export (its spec would change meaning)
+    (tmp_path / "run").mkdir()
+    (tmp_path / "run" / "best.pt").write_bytes(b"")
+    assert main(["models", "export", "--out", str(tmp_path / "run")]) == 2
+    assert not (tmp_path / "run" / "models.json").exists()

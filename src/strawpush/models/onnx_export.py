@@ -20,8 +20,8 @@ import onnx
 from onnx import helper
 
 from strawpush import __version__
-from strawpush.core.errors import DatasetError
-from strawpush.core.files import remove_temp, write_json_atomic
+from strawpush.core.errors import ConfigError, DatasetError
+from strawpush.core.files import refuse_foreign, remove_temp, write_json_atomic
 from strawpush.models.checkpoints import load_model
 from strawpush.models.fast_step import StepGraph
 from strawpush.models.onnx_files import IO_DOCS, clm_onnx, step_onnx
@@ -83,11 +83,18 @@ def export_models(
     :meth:`~strawpush.control.dfpc.DFPCConfig.read_frames` for a loop delay of
     ``delay_frames``) - and ``out``/models.json describing them; returns that description."""
     out = Path(out)
+    refuse_foreign(out, "out")
+    if out.is_dir() and any(out.iterdir()) and not (out / EXPORT_MANIFEST).is_file():
+        raise ConfigError(
+            f"out {out} is a folder with other files; export into a new or empty folder or an "
+            "earlier export (its files would be read in place of the weights there)",
+            param="out",
+        )
+    loaded = {k: load_model(k, s) for k, s in (("clm", clm), ("tfm", tfm))}
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise DatasetError(f"could not make {out}: {e.strerror or e}") from e
-    loaded = {k: load_model(k, s) for k, s in (("clm", clm), ("tfm", tfm))}
     source = {
         k: {
             "source": weights_label(weights_path(k, s)),
