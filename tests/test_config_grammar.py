@@ -97,3 +97,19 @@ def test_a_bad_flag_value_is_refused_by_the_config_naming_the_flag(capsys):
     with pytest.raises(SystemExit):
         p.parse_args(["--distance", "[1,"])  # not a value at all: argparse's usage error
     assert "must be JSON" in capsys.readouterr().err
+
+
+def test_set_applies_section_keys_once_each():
+    from strawpush.cli.common import apply_settings
+    from strawpush.core.delays import DelayConfig
+    from strawpush.core.push import PushSettings
+
+    cfgs = {"delay": DelayConfig(), "push": PushSettings()}
+    out = apply_settings(cfgs, ["push.distance=0.08", "delay.sensing_frames=2"])
+    assert out["push"].distance == 0.08 and out["delay"].sensing_frames == 2
+    with pytest.raises(ConfigError, match="SECTION one of delay, push"):
+        apply_settings(cfgs, ["pd.kp=3"])
+    with pytest.raises(ConfigError, match="given twice"):
+        apply_settings(cfgs, ["push.hold=1", "push.hold=2"])
+    with pytest.raises(ConfigError, match="unknown key"):
+        apply_settings(cfgs, ["push.speed=1"])

@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from strawpush.bench.experiments import controller_list, table_list
-from strawpush.core.config import Config, check_int, parse_value
+from strawpush.core.config import Config, check_int, parse_assignment, parse_value
 from strawpush.core.errors import ConfigError
 from strawpush.core.files import write_json_atomic
 from strawpush.core.ray_backend import RAY_INSTALL_HINT
@@ -22,6 +22,7 @@ __all__ = [
     "add_config_flags",
     "add_parallel_arguments",
     "add_ray_argument",
+    "apply_settings",
     "argument_type",
     "backend_of",
     "bounded_float",
@@ -243,3 +244,24 @@ def config_from_args(cls: type[C], args: argparse.Namespace, base: C | None = No
             v = getattr(args, _dest(cls, f.name))
             given[f.name] = [x for token in v for x in token] if _is_list(hints[f.name]) else v
     return base.replace(**given) if base is not None else cls.from_dict(given)
+
+
+def apply_settings(
+    configs: Mapping[str, Config], items: Iterable[str], param: str = "set"
+) -> dict[str, Config]:
+    """``--set SECTION.KEY=VALUE`` items applied to ``configs`` (by section name): the one
+    ``KEY=VALUE`` grammar (:func:`~strawpush.core.config.parse_assignment`); an unknown
+    section or key is a ConfigError naming the allowed ones, a key given twice is refused."""
+    changes: dict[str, dict[str, Any]] = {}
+    for item in items:
+        key, value = parse_assignment(item, param, "SECTION.KEY=VALUE")
+        section, dot, name = key.rpartition(".")
+        if not dot or section not in configs:
+            raise ConfigError(
+                f"{param}: {key!r} must be SECTION.KEY with SECTION one of {', '.join(configs)}",
+                param=param,
+            )
+        if name in changes.setdefault(section, {}):
+            raise ConfigError(f"{param}: {key} is given twice; give each key once", param=param)
+        changes[section][name] = value
+    return {s: c.replace(**changes[s]) if s in changes else c for s, c in configs.items()}
