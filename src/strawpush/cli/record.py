@@ -4,7 +4,9 @@
 episode in lockstep) and ``--robot franka --sensor camera`` (the real robot and tactile camera)
 build the rigs of :mod:`strawpush.task.rigs`; :func:`strawpush.collect.record.record` runs them.
 ``--calibration`` records a CLM calibration set on the camera instead
-(:func:`strawpush.collect.calibration.record_calibration`).
+(:func:`strawpush.collect.calibration.record_calibration`). ``--dry-run`` runs either against
+the simulated franky and camera of :mod:`strawpush.robots.dryrun` (a rehearsal; its recordings
+say ``source: "dry-run"``).
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from __future__ import annotations
 import argparse
 import sys
 import traceback
+from collections import Counter
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +37,7 @@ from strawpush.robots.config import (
     SimSensorConfig,
     load_config_file,
 )
+from strawpush.robots.dryrun import SOURCE, DryRun
 from strawpush.task.finger import Finger
 from strawpush.task.rigs import DEFAULT_SENSOR, DEVICE_PAIRS, HardwareRig, ReplayRig, Rig, SimRig
 
@@ -130,6 +134,16 @@ def _add_rig_arguments(p: argparse.ArgumentParser) -> None:
         help="record a CLM calibration set on the camera instead of pushes ([calibration] "
         "section: the generate clm grid; the operator presses a rod when asked)",
     )
+    h.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="rehearse without the lab: a simulated franky and tactile camera replace the robot "
+        "and the camera; the config file, safety filter, watchdog, state and frame checks, "
+        "reference images, prompts (answered by --yes) and the recording run as in the lab; "
+        "not exercised: the arm's dynamics and latencies, franky's own errors, the camera's "
+        "latency and contact (the simulated membrane is never touched); the data say "
+        f"source {SOURCE!r}",
+    )
 
 
 def _section(file: dict[str, dict], name: str, overrides: dict[str, Any]) -> dict[str, Any]:
@@ -161,13 +175,21 @@ def rig_from_args(args: argparse.Namespace, backend: Any = None) -> Rig:
     if robot == "replay":
         replay = _section(file, "replay", {"path": args.replay, "episode": args.episode})
         return ReplayRig(ReplayConfig.from_dict(replay), read_episode)
-    return HardwareRig(
-        FrankaConfig.from_dict(file.get("franka")),
-        CameraConfig.from_dict(file.get("camera")),
-        PushConfig.from_dict(file.get("push")),
-        prompt=None if args.yes else _ask,
-        backend=backend,
-    )
+    franka = FrankaConfig.from_dict(file.get("franka"))
+    camera = CameraConfig.from_dict(file.get("camera"))
+    push = PushConfig.from_dict(file.get("push"))
+    if not getattr(args, "dry_run", False):
+        prompt = None if args.yes else _ask
+        return HardwareRig(franka, camera, push, prompt=prompt, backend=backend)
+    dry = DryRun(franka, camera)
+    return HardwareRig(franka, camera, push, _prompt(args), dry.franky, dry.capture, source=SOURCE)
+
+
+def _prompt(args: argparse.Namespace) -> Any:
+    """A dry run's operator prompts: asked (``_ask``), or with ``--yes`` shown and answered."""
+    if not args.yes:
+        return _ask
+    return lambda text: None if args.quiet else print(f"[dry run, --yes] {text.strip()}")
 
 
 def _ask(text: str) -> str:
@@ -192,10 +214,18 @@ def _calibrate(args: argparse.Namespace) -> int:
     cam = CameraConfig.from_dict(file.get("camera"))
     cal = CalibrationConfig.from_dict(file.get("calibration"))
     calibration_plan(cal)  # plan errors before the camera opens
+    dry = args.dry_run
+    factory = DryRun(camera=cam).capture if dry else None
     try:
-        with CameraTactileSensor(cam) as sensor:
+        with CameraTactileSensor(cam, factory) as sensor:
             s = record_calibration(
-                args.out, sensor, cal, cam.to_dict(), _ask, progress=not args.quiet
+                args.out,
+                sensor,
+                cal,
+                cam.to_dict(),
+                _prompt(args) if dry else _ask,
+                progress=not args.quiet,
+                source=SOURCE if dry else "real",
             )
     except KeyboardInterrupt:
         print(f"interrupted: finished shards in {args.out} are kept; re-run to resume")
@@ -250,7 +280,7 @@ def _refuse_delay(args: argparse.Namespace) -> None:
 
 #: each robot's own options (parser destinations), refused with another robot; the sim's are
 #: its configs' flags (destinations ``sim.*``, ``sim_sensor.*``, ``finger.*``)
-_ROBOT_OPTIONS = {"replay": ("replay", "episode"), "franka": ("yes", "calibration")}
+_ROBOT_OPTIONS = {"replay": ("replay", "episode"), "franka": ("yes", "calibration", "dry_run")}
 _SIM_SECTIONS = (SimRobotConfig.SECTION, SimSensorConfig.SECTION, Finger.SECTION)
 #: the sim sensor's flags not spelled as their field
 _SENSOR_FLAGS = {"noise_std": "--noise"}
@@ -265,7 +295,9 @@ def _given(args: argparse.Namespace) -> dict[str, list[str]]:
     ]
     given = {"sim": sim}
     for owner, dests in _ROBOT_OPTIONS.items():
-        given[owner] = [f"--{d}" for d in dests if getattr(args, d, None) not in (None, False)]
+        given[owner] = [
+            "--" + d.replace("_", "-") for d in dests if getattr(args, d, None) not in (None, False)
+        ]
     return given
 
 
@@ -318,4 +350,11 @@ def run(args: argparse.Namespace) -> int:
         f"{s['frames']} frames in {s['wall_s']:.1f} s ({s['episodes_per_s']:.2f} episodes/s, "
         f"{s['frames_per_s']:.0f} frames/s)"
     )
+    if getattr(args, "dry_run", False) and isinstance(rig, HardwareRig) and rig.robot is not None:
+        stops = Counter(e.reason for e in rig.robot.stops)
+        print(
+            f"dry run: {rig.robot.commands_sent} velocity commands passed the safety filter to "
+            f"the simulated Franka; stops: {dict(stops)}; the simulated camera delivered "
+            f"{rig.sensor.stats.frames_captured} frames; no robot or camera was used"
+        )
     return 0

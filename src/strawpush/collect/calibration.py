@@ -75,12 +75,14 @@ class _Session:
         rows["membrane_stiffness"].append(0.0)
 
 
-def _write_shard(ds: Dataset, sh: int, samples: list[int], rows: dict[str, list], frames: int):
+def _write_shard(
+    ds: Dataset, sh: int, samples: list[int], rows: dict[str, list], frames: int, source: str
+):
     arrays = {name: np.asarray(v, dtype=np.dtype(CLM_KEYS[name].dtype)) for name, v in rows.items()}
     attrs = {
         "shard": sh,
         "samples": samples,
-        "source": "real",
+        "source": source,
         "force_measured": False,
         "stiffness_known": False,
         "frames_per_sample": frames,
@@ -96,6 +98,7 @@ def record_calibration(
     camera: dict[str, Any] | None = None,
     prompt: Callable[[str], Any] = input,
     progress: bool = True,
+    source: str = "real",
 ) -> dict[str, Any]:
     """Record (or resume) a CLM calibration set with a connected camera sensor.
 
@@ -103,12 +106,13 @@ def record_calibration(
     first depth at each location ``prompt`` asks to lift the rod and a reference image is taken;
     before each sample it asks to press the rod at the location, face and depth; the sample is
     the median of ``cal.frames`` new frames. A shard is written (atomically) when all its
-    samples are taken; re-running resumes at the first unfinished shard.
+    samples are taken; re-running resumes at the first unfinished shard. ``source`` is what the
+    set says it is (``"dry-run"``: the simulated camera of ``record --calibration --dry-run``).
     """
     plan = calibration_plan(cal)
     config = {
         "recorder": "record-clm/v1",
-        "source": "real",
+        "source": source,
         "plan": cal.to_dict(),
         "camera": camera or {},
     }
@@ -130,7 +134,7 @@ def record_calibration(
             for k in samples:
                 session.sample(k, rows)
                 bar.update(1)
-            _write_shard(ds, sh, samples, rows, cal.frames)
+            _write_shard(ds, sh, samples, rows, cal.frames, source)
             summary["written"] += len(samples)
             summary["shards"] += 1
     ds.write_stats(compute_stats(ds))

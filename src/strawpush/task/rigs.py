@@ -66,7 +66,7 @@ class Rig(abc.ABC):
 
     robot_kind: str = ""
     sensor_kind: str = ""
-    source: str = "sim"  # "sim" or "real": what the labels are
+    source: str = "sim"  # "sim", "real" or "dry-run": what the labels and images are
     #: the simulated finger, recorded with the dataset; None: not drawn here (the images are
     #: replayed, or the real camera's)
     finger: Finger | None = None
@@ -217,6 +217,10 @@ class HardwareRig(Rig):
     robot was when the recording started), ask the operator to reset the stem (unless
     ``prompt`` is None), take a fresh reference image with the membrane untouched, and refuse
     to start if the tactile stream is stale. The reference push must stay inside the workspace.
+
+    ``backend`` (a franky module) and ``capture_factory`` (the camera's ``cv2.VideoCapture``)
+    replace the devices: :class:`~strawpush.robots.dryrun.DryRun` passes its simulated ones,
+    with ``source`` ``"dry-run"`` (the episodes' and the device config's ``source``).
     """
 
     robot_kind, sensor_kind = "franka", "camera"
@@ -229,10 +233,14 @@ class HardwareRig(Rig):
         push: PushConfig,
         prompt: Callable[[str], Any] | None = input,
         backend: Any = None,
+        capture_factory: Callable[[int | str], Any] | None = None,
+        source: str = "real",
     ):
         self.franka, self.camera, self.push = franka, camera, push
         self.prompt = prompt
         self._backend = backend
+        self._capture_factory = capture_factory
+        self.source = source
         self.robot: Any = None
         self.sensor: Any = None
         self.home: np.ndarray | None = None
@@ -242,15 +250,16 @@ class HardwareRig(Rig):
         return 1.0 / self.franka.control_dt
 
     def config(self) -> dict[str, Any]:
-        return {
+        devices = {
             "franka": self.franka.to_dict(),
             "camera": self.camera.to_dict(),
             "push": self.push.to_dict(),
         }
+        return devices if self.source == "real" else {"source": self.source, **devices}
 
     def open(self) -> None:
         # looked up when the rig opens (tests swap in a camera double)
-        self.sensor = camera_module.CameraTactileSensor(self.camera)
+        self.sensor = camera_module.CameraTactileSensor(self.camera, self._capture_factory)
         self.robot = FrankaRobot(self.franka, backend=self._backend)
         self.sensor.connect()
         try:
