@@ -1,165 +1,69 @@
-"""A fake ``franky`` module that records every command it is sent, and checks on its log.
+"""The package's simulated ``franky`` module (:mod:`strawpush.robots.dryrun`) with the tests'
+failure injection, and a check of its log against the limits.
 
-The fake mimics the franky-control names FrankaRobot uses and moves its end effector in
-lockstep: each velocity command is executed for one control period (like SimRobot), so the
-tests can check positions as well as commands. Used by test_franka.py and test_record.py; the
-``fake`` fixture that installs it lives in conftest.py.
+The simulated robot moves its end effector in lockstep: each velocity command is executed for
+one control period (like SimRobot), so the tests can check positions as well as commands. Used
+by test_franka.py and test_record.py; the ``fake`` fixture that installs it lives in
+conftest.py.
 """
 
 from __future__ import annotations
 
-import threading
-import time
 import types
 
 import numpy as np
 
-from strawpush.core.spatial import integrate_pose, mat_to_euler, pose_to_matrix
 from strawpush.robots.config import DEFAULT_TCP, FrankaConfig
+from strawpush.robots.dryrun import HOME, finger_commands, simulated_franky
 
 DT = 1.0 / 60.0
-HOME = np.array([0.45, 0.0, 0.40, 0.0, 0.0, 0.0])
-
-
-def _quat_xyzw_to_mat(q) -> np.ndarray:
-    x, y, z, w = q
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
+__all__ = ["DT", "HOME", "check_limits", "finger_commands", "make_fake_franky"]
 
 
 def make_fake_franky(dt: float = DT, finger=HOME, tcp=DEFAULT_TCP) -> types.ModuleType:
-    """A stand-in for the ``franky`` module. ``mod.robots`` holds every Robot made; each has
-    ``log``: ("velocity", t, ee_twist, T_before, duration_ms) / ("stop", t) / ("hard_stop", t) /
-    ("join", t) / ("cartesian", t, T_target, dynamics_factor); ``reported`` overrides the state
-    it reports (a test's broken reading)."""
-    mod = types.ModuleType("franky")
-    mod.robots = []  # type: ignore[attr-defined]
-    T0 = pose_to_matrix(finger) @ np.linalg.inv(pose_to_matrix(tcp))
+    """The simulated ``franky`` module; its robots (``mod.robots``) can fail on request: host
+    ``"unreachable"`` does not connect, ``fail_on_move`` is raised by ``move`` (nothing logged),
+    ``fail_on_stop`` by the hard ``stop()`` (logged), and ``reported`` overrides the state it
+    reports (a test's broken reading: "end_effector_pose" (4x4), "joint_position",
+    "joint_velocity" (7,))."""
+    mod = simulated_franky(dt, finger, tcp)
+    base = mod.Robot
 
-    class Duration:
-        def __init__(self, ms):
-            assert isinstance(ms, int) and ms > 0
-            self.ms = ms
-
-    class Twist:
-        def __init__(self, linear=(0.0, 0.0, 0.0), angular=(0.0, 0.0, 0.0)):
-            self.linear, self.angular = np.array(linear, float), np.array(angular, float)
-
-    class CartesianVelocityMotion:
-        def __init__(self, target, duration=None, *args, **kwargs):
-            assert isinstance(target, Twist) and isinstance(duration, Duration)
-            self.target, self.duration = target, duration
-
-    class CartesianVelocityStopMotion:
-        pass
-
-    class Affine:
-        def __init__(self, translation=(0.0, 0.0, 0.0), quaternion=(0.0, 0.0, 0.0, 1.0)):
-            self.matrix = np.eye(4)
-            self.matrix[:3, :3] = _quat_xyzw_to_mat(np.asarray(quaternion, float))
-            self.matrix[:3, 3] = translation
-
-    class CartesianMotion:
-        def __init__(self, target, reference_type=None):
-            self.target = target
-
-    class FakeRobot:
+    class FakeRobot(base):  # type: ignore[misc, valid-type]
         def __init__(self, host):
             if host == "unreachable":
                 raise RuntimeError("Network exception: Connection timeout")
-            mod.robots.append(self)
-            self.host = host
-            self.log: list[tuple] = []
-            self.T = T0.copy()
-            self.recovered = 0
+            super().__init__(host)
             self.fail_on_move: Exception | None = None
-            self.fail_on_stop: Exception | None = None  # the hard stop() raises it (logged)
-            self.relative_dynamics_factor = 1.0
-            #: state fields reported instead of the true ones (a broken sensor in a test):
-            #: "end_effector_pose" (4x4), "joint_position", "joint_velocity" (7,)
+            self.fail_on_stop: Exception | None = None
             self.reported: dict[str, object] = {}
-            self._lock = threading.Lock()
-
-        def recover_from_errors(self):
-            self.recovered += 1
 
         def move(self, motion, asynchronous=False, relative_dynamics_factor=None):
-            with self._lock:
-                t = time.monotonic()
-                if self.fail_on_move is not None:
-                    raise self.fail_on_move
-                if isinstance(motion, CartesianVelocityMotion):
-                    assert asynchronous
-                    tw = np.concatenate([motion.target.linear, motion.target.angular])
-                    self.log.append(("velocity", t, tw, self.T.copy(), motion.duration.ms))
-                    pose = integrate_pose(
-                        np.concatenate([self.T[:3, 3], mat_to_euler(self.T[:3, :3])]), tw, dt
-                    )
-                    self.T = pose_to_matrix(pose)
-                elif isinstance(motion, CartesianVelocityStopMotion):
-                    self.log.append(("stop", t))
-                elif isinstance(motion, CartesianMotion):
-                    self.log.append(
-                        ("cartesian", t, motion.target.matrix, relative_dynamics_factor)
-                    )
-                    self.T = motion.target.matrix.copy()
-                else:  # pragma: no cover
-                    raise TypeError(motion)
-
-        def join_motion(self):
-            self.log.append(("join", time.monotonic()))
+            if self.fail_on_move is not None:
+                raise self.fail_on_move
+            super().move(motion, asynchronous, relative_dynamics_factor)
 
         def stop(self):
-            self.log.append(("hard_stop", time.monotonic()))
+            super().stop()
             if self.fail_on_stop is not None:
                 raise self.fail_on_stop
 
         @property
         def current_cartesian_state(self):
-            ee = types.SimpleNamespace(matrix=self.reported.get("end_effector_pose", self.T.copy()))
-            return types.SimpleNamespace(pose=types.SimpleNamespace(end_effector_pose=ee))
+            state = super().current_cartesian_state
+            if "end_effector_pose" in self.reported:
+                state.pose.end_effector_pose.matrix = self.reported["end_effector_pose"]
+            return state
 
         @property
         def current_joint_state(self):
-            r = self.reported
-            return types.SimpleNamespace(
-                position=r.get("joint_position", [0.1] * 7),
-                velocity=r.get("joint_velocity", [0.0] * 7),
-            )
+            r, state = self.reported, super().current_joint_state
+            state.position = r.get("joint_position", state.position)
+            state.velocity = r.get("joint_velocity", state.velocity)
+            return state
 
-    for name, obj in {
-        "Duration": Duration,
-        "Twist": Twist,
-        "CartesianVelocityMotion": CartesianVelocityMotion,
-        "CartesianVelocityStopMotion": CartesianVelocityStopMotion,
-        "Affine": Affine,
-        "CartesianMotion": CartesianMotion,
-        "Robot": FakeRobot,
-    }.items():
-        setattr(mod, name, obj)
+    mod.Robot = FakeRobot  # type: ignore[attr-defined]
     return mod
-
-
-def finger_commands(fake_robot, tcp=DEFAULT_TCP):
-    """Every command the fake received, as (kind, t, finger twist or None, finger pos after)."""
-    tcp_m = pose_to_matrix(tcp)
-    out = []
-    for i, e in enumerate(fake_robot.log):
-        if e[0] != "velocity":
-            out.append((e[0], e[1], None, None))
-            continue
-        _, t, tw, T, _ms = e
-        p_ee, p_f = T[:3, 3], (T @ tcp_m)[:3, 3]
-        v_f = tw[:3] + np.cross(tw[3:], p_f - p_ee)
-        nxt = next((x for x in fake_robot.log[i + 1 :] if x[0] == "velocity"), None)
-        after = None if nxt is None else (nxt[3] @ tcp_m)[:3, 3]
-        out.append(("velocity", t, np.concatenate([v_f, tw[3:]]), after))
-    return out
 
 
 def check_limits(fake_robot, cfg: FrankaConfig) -> int:

@@ -206,26 +206,16 @@ def test_a_stale_camera_keeps_the_robot_still(tmp_path):
 
     fake = make_fake_franky()
     cam_cfg = CameraConfig(source=0, reference_frames=2, stall_timeout=1.0)
-    rig = HardwareRig(FrankaConfig(), cam_cfg, PushConfig(), prompt=None, backend=fake)
     live = FakeLive(pause_after=12)  # the camera dies after 12 frames
-    import strawpush.robots.camera as camera_mod
-
-    orig = camera_mod.CameraTactileSensor
-
-    class WithFake(orig):  # type: ignore[misc, valid-type]
-        def __init__(self, config):
-            super().__init__(config, capture_factory=lambda s: live)
-
-    camera_mod.CameraTactileSensor = WithFake
-    try:
-        with rig:
-            rig.sensor.capture_reference = lambda n=None: None  # skip: we test the guard
-            time.sleep(0.3)
-            with pytest.raises(SafetyStopError, match="refusing to move: tactile stream stale"):
-                with rig.episode(0):
-                    pass  # pragma: no cover
-    finally:
-        camera_mod.CameraTactileSensor = orig
+    rig = HardwareRig(
+        FrankaConfig(), cam_cfg, PushConfig(), None, backend=fake, capture_factory=lambda s: live
+    )
+    with rig:
+        rig.sensor.capture_reference = lambda n=None: None  # skip: we test the guard
+        time.sleep(0.3)
+        with pytest.raises(SafetyStopError, match="refusing to move: tactile stream stale"):
+            with rig.episode(0):
+                pass  # pragma: no cover
     assert "velocity" not in [e[0] for e in fake.robots[0].log]
 
 
@@ -443,7 +433,7 @@ def _camera_swap(monkeypatch, frame):
     live = FakeLive(fps=100.0, frame=frame)
 
     class WithFake(orig):  # type: ignore[misc, valid-type]
-        def __init__(self, config):
+        def __init__(self, config, capture_factory=None):
             super().__init__(config, capture_factory=lambda s: live)
 
     monkeypatch.setattr(camera_mod, "CameraTactileSensor", WithFake)

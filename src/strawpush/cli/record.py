@@ -59,7 +59,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--robot",
         choices=sorted(DEVICE_PAIRS),
         default=None,
-        help="default sim (franka with --calibration); another robot's options are refused",
+        help="default sim (franka with --calibration or --dry-run); another robot's options are "
+        "refused",
     )
     p.add_argument(
         "--sensor",
@@ -230,9 +231,12 @@ def _calibrate(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         print(f"interrupted: finished shards in {args.out} are kept; re-run to resume")
         return 130
+    then = f"train with: strawpush train clm --data {s['root']}"
+    if dry:
+        then = "a dry run: the simulated membrane was never touched, so it is not for training"
     print(
         f"calibration set {s['root']}: {s['total_done']}/{s['requested']} samples "
-        f"({s['written']} now); train with: strawpush train clm --data {s['root']}"
+        f"({s['written']} now); {then}"
     )
     return 0
 
@@ -302,9 +306,10 @@ def _given(args: argparse.Namespace) -> dict[str, list[str]]:
 
 
 def _robot(args: argparse.Namespace) -> str:
-    """The robot (default sim, franka with --calibration); ConfigError when an option of
-    another robot is given (it would be ignored)."""
-    robot = args.robot or ("franka" if getattr(args, "calibration", False) else "sim")
+    """The robot (default sim, franka with --calibration or --dry-run); ConfigError when an
+    option of another robot is given (it would be ignored)."""
+    hardware = getattr(args, "calibration", False) or getattr(args, "dry_run", False)
+    robot = args.robot or ("franka" if hardware else "sim")
     for owner, flags in _given(args).items():
         if flags and owner != robot:
             raise ConfigError(

@@ -303,9 +303,9 @@ class SimulatedCapture:
         time.sleep(max(0.0, self._due - now))
 
     def read(self) -> tuple[bool, np.ndarray | None]:
+        img = self.frame(self.n + 1)  # made while the next frame is being exposed
         self.wait()
         self.n += 1
-        img = self.frame(self.n)
         self.times.append(time.monotonic())
         return True, img
 
