@@ -86,9 +86,7 @@ def test_a_dry_run_records_valid_episodes_within_the_limits(tmp_path, dry_runs, 
     assert len(dry_runs) == 2 and not dry_runs[1].franky.robots
 
 
-def test_a_tightened_limit_in_the_config_file_changes_what_is_commanded(
-    tmp_path, dry_runs, capsys
-):
+def test_a_tightened_limit_in_the_config_file_changes_what_is_commanded(tmp_path, dry_runs, capsys):
     argv, _ = _record(tmp_path, "default")
     assert main([*argv, "--quiet"]) == 0, capsys.readouterr().err
     slow = "[franka.limits]\nmax_linear_speed = 0.03\n"
