@@ -9,6 +9,7 @@ camera) nor a hardware SDK (franky is imported in ``FrankaRobot.connect``)::
     safety.py  SafetyFilter, SafetyStopError     the limits every Franka command passes
     camera.py  CameraTactileSensor               the real tactile camera (OpenCV)
     replay.py  ReplayRobot, ReplaySensor         recorded episodes played back in lockstep
+    dryrun.py  DryRun, simulated_franky          a simulated franky and camera (record --dry-run)
 
 Reading recorded episodes from files is the data layer's (:mod:`strawpush.data.replay`:
 ``read_episode``, ``open_replay``); nothing here imports :mod:`strawpush.data`.

@@ -242,19 +242,19 @@ def membrane_frames(
             f"camera.crop {list(camera.crop or ())} exceeds the {width}x{height} dry-run frame"
         )
     turn = {90: cv2.ROTATE_90_COUNTERCLOCKWISE, 180: cv2.ROTATE_180, 270: cv2.ROTATE_90_CLOCKWISE}
-    img = TactileRenderer().reference.astype(np.float32)
+    img: Any = TactileRenderer().reference.astype(np.float32)
     if camera.rotate:
         img = cv2.rotate(img, turn[camera.rotate])
     clean = cv2.resize(img, (w, h), interpolation=cv2.INTER_CUBIC)
     sd = np.sqrt(np.maximum(clean, 0.0) * (m.shot_noise**2 / 255.0) + m.read_noise**2)
     rng = np.random.default_rng(seed)
-    frames = []
+    frames: list[np.ndarray] = []
     for _ in range(n):
         raw = np.zeros((height, width, 3), np.uint8)
         noisy = clean + sd * rng.standard_normal(clean.shape, dtype=np.float32)
         raw[y : y + h, x : x + w] = np.clip(noisy, 0, 255).round().astype(np.uint8)
         _, buf = cv2.imencode(".jpg", raw, [cv2.IMWRITE_JPEG_QUALITY, m.jpeg_quality])
-        frames.append(cv2.imdecode(buf, cv2.IMREAD_COLOR))
+        frames.append(np.asarray(cv2.imdecode(buf, cv2.IMREAD_COLOR)))
     return frames
 
 
