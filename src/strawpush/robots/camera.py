@@ -66,7 +66,7 @@ class CameraTactileSensor(TactileSensor):
     Args:
         config: the camera settings (:class:`~strawpush.robots.config.CameraConfig`).
         capture_factory: builds the capture from the source (default ``cv2.VideoCapture``);
-            tests pass fakes with the same ``isOpened/read/grab/get/set/release`` methods.
+            the dry run passes :class:`~strawpush.robots.dryrun.SimulatedCapture` (same methods).
         clock: monotonic time source [s].
     """
 

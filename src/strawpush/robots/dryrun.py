@@ -262,7 +262,8 @@ class SimulatedCapture:
     """A live ``cv2.VideoCapture`` stand-in: ``read()`` blocks until the next frame is due
     (``fps`` frames/s, or the rate the camera set) and returns ``frame(n)`` for frame ``n``
     (1, 2, ...; default: :func:`membrane_frames` of ``camera``, cycled, at the size the camera
-    asked for, or the ``real`` model's native square). ``times[n - 1]`` is when frame ``n``
+    asked for, else the ``real`` model's native square or what ``camera.crop`` needs).
+    ``times[n - 1]`` is when frame ``n``
     was delivered (monotonic clock); ``props`` what the camera set."""
 
     def __init__(
@@ -311,9 +312,10 @@ class SimulatedCapture:
 
     def _membrane(self, n: int) -> np.ndarray:
         if self._pool is None:
-            side = PROFILES["real"].native_px
-            w = int(self.props.get(CAP_WIDTH) or side)
-            h = int(self.props.get(CAP_HEIGHT) or side)
+            side = PROFILES["real"].native_px  # or as large as camera.crop needs
+            x, y, cw, ch = self.camera.crop or (0, 0, side, side)
+            w = int(self.props.get(CAP_WIDTH) or max(side, x + cw))
+            h = int(self.props.get(CAP_HEIGHT) or max(side, y + ch))
             self._pool = membrane_frames(w, h, self.camera)
         return self._pool[n % len(self._pool)]
 

@@ -3,7 +3,7 @@
 ``FrankaRobot`` implements :class:`~strawpush.robots.base.Robot`: a controller written for
 :class:`~strawpush.robots.sim.SimRobot` runs on it unchanged. The SDK (``pip install
 "strawpush[franka]"``, i.e. ``franky-control``) is imported in :meth:`FrankaRobot.connect`, never
-at import time; tests pass a fake module as ``backend``.
+at import time; a dry run passes :mod:`strawpush.robots.dryrun`'s simulated one as ``backend``.
 
 Conventions (as in :mod:`strawpush.robots.base`): the pose is the finger frame (the tactile
 camera's lens) ``[x y z roll pitch yaw]`` in the base frame, extrinsic xyz Euler angles; the finger
@@ -100,8 +100,8 @@ class FrankaRobot(Robot):
     Args:
         config: :class:`~strawpush.robots.config.FrankaConfig` (host, limits, workspace, tcp,
             watchdog, ...).
-        backend: the franky module (default: ``import franky`` at connect); tests pass a fake
-            with the same names.
+        backend: the franky module (default: ``import franky`` at connect); the dry run and
+            the tests pass :func:`~strawpush.robots.dryrun.simulated_franky`'s.
         clock: monotonic time source [s].
     """
 
