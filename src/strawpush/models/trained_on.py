@@ -55,8 +55,11 @@ RECORD_VERSION = 1
 
 
 def _source(cfg: dict) -> str:
-    """What made a dataset's frames: "sim", "real" or "replay"."""
+    """What made a dataset's frames: "sim", "real", "replay" or "dry-run" (the simulated franky
+    and camera of ``record --dry-run``, never real frames)."""
     robot = cfg.get("robot")
+    if "dry-run" in (cfg.get("source"), (cfg.get("devices") or {}).get("source")):
+        return "dry-run"
     if cfg.get("source") == "real" or robot == "franka" or cfg.get("sensor") == "camera":
         return "real"
     return "replay" if robot == "replay" else "sim"
