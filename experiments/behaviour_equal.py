@@ -40,7 +40,7 @@ def record(out: Path) -> None:
         )  # fmt: skip
     _strawpush(
         "generate", "push", "--out", str(out / "push4"), "--episodes", "4", "--workers", "2",
-        "--delay", "lab", "--quiet",
+        "--delay", "lab", "--no-progress",
     )  # fmt: skip
 
 

@@ -90,7 +90,7 @@ def main() -> int:
     log: list[dict] = []
     t0 = time.perf_counter()
     _run([*sp, "generate", "push", "--out", str(work / "ds430"), "--workers",
-          str(args.workers), "--delay", "lab", "--quiet"], log)  # fmt: skip
+          str(args.workers), "--delay", "lab", "--no-progress"], log)  # fmt: skip
     _run([*sp, "generate", "clm", "--out", str(work / "clm_big"), *CLM_SET], log)
     data = [str(work / "clm_big"), str(work / "ds430")]
     _run([*sp, "train", "clm", "--data", *data, "--out", str(work / "runs" / "clm"),

@@ -21,7 +21,7 @@ from synthetic_data import PUSH_EPISODES, make_push
 def lab_push(tmp_path_factory):
     out = tmp_path_factory.mktemp("lag") / "push"
     args = ["generate", "push", "--out", str(out), "--episodes", "2", "--seed", "5"]
-    assert main([*args, "--delay", "lab", "--quiet"]) == 0
+    assert main([*args, "--delay", "lab", "--no-progress"]) == 0
     return out
 
 

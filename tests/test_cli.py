@@ -157,3 +157,26 @@ def test_cli_parser_loads_no_torch():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_every_option_says_what_it_does_and_progress_has_one_spelling():
+    import argparse
+
+    from strawpush.cli import build_parser
+
+    bare, progress = [], set()
+
+    def walk(parser, path):
+        for a in parser._actions:
+            if isinstance(a, argparse._SubParsersAction):
+                for name, sp in a.choices.items():
+                    walk(sp, [*path, name])
+            elif a.option_strings and a.dest != "help":
+                text = (a.help or "").replace("(default: %(default)s)", "").strip()
+                if not text or text.startswith("("):
+                    bare.append(f"{' '.join(path)} {a.option_strings[0]}")
+                progress.update(s for s in a.option_strings if "quiet" in s or "progress" in s)
+
+    walk(build_parser(), [])
+    assert not bare, f"options without a help text: {bare}"
+    assert progress == {"--no-progress"}

@@ -339,7 +339,17 @@ def test_generate_push_records_the_delay_it_ran_with(tmp_path):
     out = tmp_path / "ds"
     assert (
         main(
-            ["generate", "push", "--out", str(out), "--episodes", "1", "--delay", "lab", "--quiet"]
+            [
+                "generate",
+                "push",
+                "--out",
+                str(out),
+                "--episodes",
+                "1",
+                "--delay",
+                "lab",
+                "--no-progress",
+            ]
         )
         == 0
     )

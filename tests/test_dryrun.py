@@ -88,10 +88,10 @@ def test_a_dry_run_records_valid_episodes_within_the_limits(tmp_path, dry_runs, 
 
 def test_a_tightened_limit_in_the_config_file_changes_what_is_commanded(tmp_path, dry_runs, capsys):
     argv, _ = _record(tmp_path, "default")
-    assert main([*argv, "--quiet"]) == 0, capsys.readouterr().err
+    assert main([*argv, "--no-progress"]) == 0, capsys.readouterr().err
     slow = "[franka.limits]\nmax_linear_speed = 0.03\n"
     argv, out = _record(tmp_path, "slow", slow)
-    assert main([*argv, "--quiet"]) == 0, capsys.readouterr().err
+    assert main([*argv, "--no-progress"]) == 0, capsys.readouterr().err
     assert main(["dataset", "validate", out]) == 0
     default, tight = dry_runs
     tight_cfg = FrankaConfig.from_dict({"limits": {"max_linear_speed": 0.03}})
@@ -121,7 +121,7 @@ def test_a_dry_run_calibration_set_is_valid_and_marked(tmp_path, capsys):
     )
     out = str(tmp_path / "cal")
     argv = ["record", "--calibration", "--dry-run", "--yes", "--config", str(cfg), "--out", out]
-    assert main([*argv, "--quiet"]) == 0, capsys.readouterr().err
+    assert main([*argv, "--no-progress"]) == 0, capsys.readouterr().err
     assert "a dry run" in capsys.readouterr().out
     assert main(["dataset", "validate", out]) == 0
     info = json.loads((tmp_path / "cal" / "meta" / "info.json").read_text())

@@ -42,7 +42,7 @@ def _items(out) -> list[tuple[dict, dict]]:
 
 
 def _push(out, *extra: str, episodes: int = 1) -> int:
-    argv = ["generate", "push", "--out", str(out), "--episodes", str(episodes), "--quiet"]
+    argv = ["generate", "push", "--out", str(out), "--episodes", str(episodes), "--no-progress"]
     return cli_main([*argv, *extra])
 
 
@@ -172,7 +172,16 @@ def test_clm_set_on_the_new_finger_records_it_and_its_images_differ(clm_sets):
 
 def test_a_sim_recording_records_its_finger_and_one_without_it_is_refused(tmp_path, capsys):
     def rec(out, *extra: str) -> int:
-        argv = ["record", "--out", str(out), "--episodes", "1", "--duration", "0.5", "--quiet"]
+        argv = [
+            "record",
+            "--out",
+            str(out),
+            "--episodes",
+            "1",
+            "--duration",
+            "0.5",
+            "--no-progress",
+        ]
         return cli_main([*argv, *extra])
 
     assert rec(tmp_path / "new") == 0 and rec(tmp_path / "old", *OLD) == 0

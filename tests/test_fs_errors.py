@@ -48,7 +48,7 @@ def test_remove_temp_never_raises(tmp_path, monkeypatch):
     assert remove_temp(f) is False  # left there, no error
 
 
-PUSH = ["generate", "push", "--episodes", "1", "--seed", "3", "--quiet"]
+PUSH = ["generate", "push", "--episodes", "1", "--seed", "3", "--no-progress"]
 
 
 def test_resume_generate_push_on_a_read_only_disk(tmp_path, monkeypatch, capsys):
@@ -153,7 +153,7 @@ def fake_free(monkeypatch, free: int) -> None:
 def test_generate_push_refuses_what_the_disk_cannot_hold(tmp_path, monkeypatch, capsys):
     fake_free(monkeypatch, 10**9)
     out = tmp_path / "new" / "ds"
-    argv = ["generate", "push", "--out", str(out), "--episodes", "1000000", "--quiet"]
+    argv = ["generate", "push", "--out", str(out), "--episodes", "1000000", "--no-progress"]
     assert main(argv) == 2
     line = one_error_line(capsys, "generate")
     assert "1000000 episodes to do need about 155.1 GB" in line and "1.0 GB free" in line

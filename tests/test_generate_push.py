@@ -99,7 +99,7 @@ def test_killed_run_resumes_without_losing_or_duplicating(tmp_path):
         "2",
         "--seed",
         "3",
-        "--quiet",
+        "--no-progress",
     ]
     proc = subprocess.Popen(
         cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True

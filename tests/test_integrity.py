@@ -279,7 +279,9 @@ def test_full_disk_with_one_worker_is_one_clear_line(tmp_path, monkeypatch, caps
     out = tmp_path / "push"
     Dataset.create(out, "push", CFG.to_json(), fps=60.0)  # info.json written before the disk fills
     fake(monkeypatch)
-    rc = main(["generate", "push", "--out", str(out), "--episodes", "2", "--seed", "3", "--quiet"])
+    rc = main(
+        ["generate", "push", "--out", str(out), "--episodes", "2", "--seed", "3", "--no-progress"]
+    )
     err = capsys.readouterr().err
     assert rc == 2
     assert err.count("\n") == 1 and "disk full while writing" in err and "re-run" in err, err
@@ -298,7 +300,17 @@ def test_full_disk_with_two_workers_says_the_same(tmp_path, monkeypatch, capsys)
     )
     monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(site), os.environ.get("PYTHONPATH", "")]))
     out = tmp_path / "push"
-    argv = ["generate", "push", "--out", str(out), "--episodes", "2", "--workers", "2", "--quiet"]
+    argv = [
+        "generate",
+        "push",
+        "--out",
+        str(out),
+        "--episodes",
+        "2",
+        "--workers",
+        "2",
+        "--no-progress",
+    ]
     rc = main([*argv, "--seed", "3"])
     err = capsys.readouterr().err
     assert rc == 2 and "disk full while writing" in err and "re-run" in err, err
@@ -357,9 +369,9 @@ def test_the_workers_reported_are_the_workers_that_ran(tmp_path):
 # --- 6. output paths that cannot hold a dataset ---------------------------------------------------
 def _generators(out: Path):
     return [
-        ["generate", "push", "--out", str(out), "--episodes", "1", "--quiet"],
+        ["generate", "push", "--out", str(out), "--episodes", "1", "--no-progress"],
         ["generate", "clm", "--out", str(out), "--locations", "1", "--faces", "0", "--no-progress"],
-        ["record", "--out", str(out), "--episodes", "1", "--quiet"],
+        ["record", "--out", str(out), "--episodes", "1", "--no-progress"],
     ]
 
 

@@ -170,7 +170,7 @@ def test_an_unreachable_cluster_fails_fast_and_clearly(tmp_path, capsys):
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     t0 = time.perf_counter()
-    argv = ["generate", "push", "--out", str(tmp_path / "x"), "--episodes", "1", "--quiet"]
+    argv = ["generate", "push", "--out", str(tmp_path / "x"), "--episodes", "1", "--no-progress"]
     rc = cli_main([*argv, "--ray", f"127.0.0.1:{port}"])
     err = capsys.readouterr().err
     assert rc == 2 and "cannot reach the Ray cluster" in err and "ray start --head" in err

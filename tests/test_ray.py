@@ -220,7 +220,7 @@ def test_generate_push_on_ray_survives_a_killed_worker_and_equals_local(
 def _cli(out: Path, address: str, episodes: int) -> list[str]:
     return [
         sys.executable, "-m", "strawpush.cli", "generate", "push", "--out", str(out),
-        "--episodes", str(episodes), "--seed", "3", "--quiet", "--ray", address,
+        "--episodes", str(episodes), "--seed", "3", "--no-progress", "--ray", address,
     ]  # fmt: skip
 
 

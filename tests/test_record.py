@@ -21,7 +21,7 @@ from strawpush.robots.config import CameraConfig, FrankaConfig, PushConfig
 from strawpush.robots.franka import SafetyStopError
 from strawpush.task.rigs import HardwareRig
 
-SIM = ["--duration", "0.5", "--quiet"]  # short pushes (46 frames), still with contact
+SIM = ["--duration", "0.5", "--no-progress"]  # short pushes (46 frames), still with contact
 
 
 def _episodes(root) -> list[tuple[dict, dict]]:
@@ -128,7 +128,7 @@ def test_a_crash_mid_recording_keeps_finished_episodes_and_resumes(tmp_path, cap
 def test_replay_recording_resends_the_log_and_keeps_its_labels(sim_set, tmp_path):
     root = tmp_path / "replayed"
     argv = ["record", "--robot", "replay", "--replay", str(sim_set), "--episodes", "2"]
-    assert main([*argv, "--out", str(root), "--quiet"]) == 0
+    assert main([*argv, "--out", str(root), "--no-progress"]) == 0
     assert validate(root).ok
     src, out = _episodes(sim_set), _episodes(root)
     for (a, _), (b, m) in zip(src, out, strict=True):
@@ -143,12 +143,23 @@ def test_replay_recording_resends_the_log_and_keeps_its_labels(sim_set, tmp_path
     cfg.write_text(json.dumps({"replay": {"path": str(sim_set), "episode": 1}}))
     one = tmp_path / "one"
     assert (
-        main(["record", "--robot", "replay", "--config", str(cfg), "--out", str(one), "--quiet"])
+        main(
+            [
+                "record",
+                "--robot",
+                "replay",
+                "--config",
+                str(cfg),
+                "--out",
+                str(one),
+                "--no-progress",
+            ]
+        )
         == 0
     )
     a1, _ = _episodes(sim_set)[1]
     np.testing.assert_array_equal(_episodes(one)[0][0]["tactile"], a1["tactile"])
-    assert main([*argv[:-1], "5", "--out", str(tmp_path / "x"), "--quiet"]) == 2
+    assert main([*argv[:-1], "5", "--out", str(tmp_path / "x"), "--no-progress"]) == 2
 
 
 # --- the real-robot path, with a fake franky and a video-file camera ---------------------------
@@ -173,7 +184,7 @@ def test_franka_and_camera_recording_writes_real_episodes(tmp_path, monkeypatch,
     )
     root = tmp_path / "real"
     argv = ["record", "--robot", "franka", "--config", str(cfg), "--episodes", "2", "--yes"]
-    assert main([*argv, "--out", str(root), "--quiet"]) == 0, capsys.readouterr().err
+    assert main([*argv, "--out", str(root), "--no-progress"]) == 0, capsys.readouterr().err
     rep = validate(root)
     assert rep.ok, rep.problems
     eps = _episodes(root)
@@ -283,7 +294,7 @@ def test_calibration_without_a_terminal_is_a_one_line_error(tmp_path, monkeypatc
 
     monkeypatch.setattr("builtins.input", closed)
     argv = ["record", "--calibration", "--config", str(cfg), "--out", str(tmp_path / "c")]
-    assert main([*argv, "--quiet"]) == 2
+    assert main([*argv, "--no-progress"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no answer on standard input" in err[0], err
     assert "lift the rod" in err[0]
@@ -300,7 +311,7 @@ def test_calibration_on_the_camera_writes_a_clm_set_the_trainer_reads(tmp_path, 
     prompts: list[str] = []
     monkeypatch.setattr("builtins.input", lambda msg="": prompts.append(msg))
     root = tmp_path / "cal"
-    argv = ["record", "--calibration", "--config", str(cfg), "--out", str(root), "--quiet"]
+    argv = ["record", "--calibration", "--config", str(cfg), "--out", str(root), "--no-progress"]
     assert main(argv) == 0
     # a reference (rod lifted) per location, then one press per sample, in generate clm's order
     words = [p.split(":")[1].split()[0] for p in prompts]
@@ -447,7 +458,7 @@ def _franka_lab(tmp_path, camera: str, duration: float = 1.0) -> list[str]:
         f"[camera]\n{camera}reference_frames = 3\n"
         f"[push]\ntrajectory = 'linear'\ndistance = 0.03\nduration = {duration}\nhold = 0.0\n"
     )
-    return ["record", "--robot", "franka", "--config", str(cfg), "--yes", "--quiet"]
+    return ["record", "--robot", "franka", "--config", str(cfg), "--yes", "--no-progress"]
 
 
 def test_record_stops_the_robot_when_the_camera_goes_black(tmp_path, monkeypatch, capsys):

@@ -20,7 +20,7 @@ def fresh_pushes(tmp_path_factory):
     out = tmp_path_factory.mktemp("fresh") / "push"
     # the conditions the shipped TFM was trained under: the default finger, the lab loop
     args = ["generate", "push", "--out", str(out), "--episodes", "4", "--seed", "77"]
-    rc = main([*args, "--delay", "lab", "--quiet"])
+    rc = main([*args, "--delay", "lab", "--no-progress"])
     assert rc == 0
     return out
 

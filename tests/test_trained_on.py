@@ -272,7 +272,7 @@ def test_record_warns_once(lab_tfm, tmp_path, capfd):
     from strawpush.cli import main
 
     argv = ["record", "--out", str(tmp_path / "r"), "--episodes", "2", "--controller", "dfpc"]
-    assert main([*argv, "--tfm", str(lab_tfm), "--duration", "0.5", "--quiet"]) == 0
+    assert main([*argv, "--tfm", str(lab_tfm), "--duration", "0.5", "--no-progress"]) == 0
     # the sim rig's setup names its finger, so the finger is checked as well as the loop
     loop, finger = _warning_lines(capfd.readouterr().err, "record")
     assert "'lab'" in loop and "runs under 'ideal'" in loop

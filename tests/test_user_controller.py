@@ -118,7 +118,7 @@ def test_sweep_and_delay_sweep_take_it_too(tmp_path, toy, drawn):
 def test_record_takes_it(tmp_path, toy):
     root = tmp_path / "rec"
     argv = ["record", "--out", str(root), "--episodes", "1", "--zones", "3", "--controller", TOY]
-    assert main([*argv, "--duration", "0.5", "--quiet"]) == 0
+    assert main([*argv, "--duration", "0.5", "--no-progress"]) == 0
     assert validate(root).ok
 
 

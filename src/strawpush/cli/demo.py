@@ -16,9 +16,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     d = sub.add_parser("demo", help="quick Table I (open loop, PD, d-FPC) + tactile pictures")
     d.add_argument("--out", type=Path, default=Path("out/demo"), help="output folder")
     d.add_argument("--zones", type=zones, default=[1, 2, 3], help="contact zones, e.g. 1,2,3")
-    d.add_argument("--scene", choices=["single", "cluster"], default="single")
-    d.add_argument("--trajectory", choices=["linear", "circular"], default="linear")
-    d.add_argument("--seed", type=int, default=0)
+    d.add_argument(
+        "--scene", choices=["single", "cluster"], default="single", help="one stem or the cluster"
+    )
+    d.add_argument(
+        "--trajectory", choices=["linear", "circular"], default="linear", help="the reference push"
+    )
+    d.add_argument("--seed", type=int, default=0, help="seed of the trials' draws")
     d.add_argument("--trials", type=positive_int, default=2, help="trials per zone and controller")
     d.add_argument(
         "--controllers",

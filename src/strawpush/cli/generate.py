@@ -76,7 +76,7 @@ def add_push_arguments(p: argparse.ArgumentParser) -> None:
         flags={"noise_std": "--noise"},
     )
     add_config_flags(p, Finger)
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
 def push_config_from_args(args: argparse.Namespace) -> GeneratorConfig:
@@ -118,7 +118,7 @@ def run_push_generator(args: argparse.Namespace) -> int:
             args.episodes,
             cfg,
             workers=args.workers,
-            progress=not args.quiet,
+            progress=not args.no_progress,
             backend=backend,
             address=address,
         )

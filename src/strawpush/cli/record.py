@@ -93,7 +93,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "sim loop runs through bench or the env",
     )
     _add_rig_arguments(p)
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument(
         "--threads",
         type=int,
@@ -190,7 +190,7 @@ def _prompt(args: argparse.Namespace) -> Any:
     """A dry run's operator prompts: asked (``_ask``), or with ``--yes`` shown and answered."""
     if not args.yes:
         return _ask
-    return lambda text: None if args.quiet else print(f"[dry run, --yes] {text.strip()}")
+    return lambda text: print(f"[dry run, --yes] {text.strip()}")
 
 
 def _ask(text: str) -> str:
@@ -225,7 +225,7 @@ def _calibrate(args: argparse.Namespace) -> int:
                 cal,
                 cam.to_dict(),
                 _prompt(args) if dry else _ask,
-                progress=not args.quiet,
+                progress=not args.no_progress,
                 source=SOURCE if dry else "real",
             )
     except KeyboardInterrupt:
@@ -337,7 +337,7 @@ def run(args: argparse.Namespace) -> int:
             args.episodes,
             rig,
             args.controller,
-            progress=not args.quiet,
+            progress=not args.no_progress,
             clm=args.clm,
             tfm=args.tfm,
         )

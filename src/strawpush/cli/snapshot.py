@@ -19,17 +19,23 @@ __all__ = ["register", "run"]
 
 def register(sub: argparse._SubParsersAction) -> None:
     s = sub.add_parser("snapshot", help="render the scene to a PNG (needs OpenGL: EGL/OSMesa)")
-    s.add_argument("--out", type=Path, default=Path("out/scene.png"))
-    s.add_argument("--scene", choices=["single", "cluster"], default="cluster")
-    s.add_argument("--camera", choices=["overview", "closeup"], default="closeup")
+    s.add_argument("--out", type=Path, default=Path("out/scene.png"), help="PNG to write")
+    s.add_argument(
+        "--scene", choices=["single", "cluster"], default="cluster", help="one stem or the cluster"
+    )
+    s.add_argument(
+        "--camera", choices=["overview", "closeup"], default="closeup", help="the scene camera"
+    )
     s.add_argument(
         "--time",
         type=bounded_float(0.0, 60.0, "s", "time"),
         default=1.2,
         help="seconds into the push (at most 60)",
     )
-    s.add_argument("--width", type=bounded_int(4096, "width"), default=960)
-    s.add_argument("--height", type=bounded_int(4096, "height"), default=720)
+    s.add_argument("--width", type=bounded_int(4096, "width"), default=960, help="image width [px]")
+    s.add_argument(
+        "--height", type=bounded_int(4096, "height"), default=720, help="image height [px]"
+    )
     s.set_defaults(handler=run)
 
 

@@ -46,14 +46,21 @@ def add_train_arguments(p: argparse.ArgumentParser, cls: type[TrainConfig]) -> N
         f"Train the {cls.SECTION.upper()}. Re-running the same command resumes from "
         "RUN/last.pt; raise --epochs to train longer. Every config key is listed under --set."
     )
-    p.add_argument("--data", type=Path, nargs="+", required=True, metavar="DIR")
+    p.add_argument(
+        "--data", type=Path, nargs="+", required=True, metavar="DIR", help="dataset folders"
+    )
     p.add_argument("--out", type=Path, required=True, metavar="RUN", help="run folder")
     add_config_flags(p, cls, names=FLAGS)
     p.add_argument("--workers", type=int, default=0, help="DataLoader worker processes")
     p.add_argument(
         "--threads", type=int, default=None, help="torch CPU threads (default: cores, max 8)"
     )
-    p.add_argument("--device", choices=["auto", "cpu", "cuda"], default="auto")
+    p.add_argument(
+        "--device",
+        choices=["auto", "cpu", "cuda"],
+        default="auto",
+        help="where torch runs (auto: CUDA when present)",
+    )
     p.add_argument("--max-minutes", type=float, default=None, help="wall-time budget of this call")
     p.add_argument(
         "--set",
@@ -89,7 +96,12 @@ def add_evaluate_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--json", type=Path, default=None, metavar="FILE", help="write all figures")
     p.add_argument("--out", type=Path, default=None, metavar="DIR", help="write the plots here")
-    p.add_argument("--device", choices=["auto", "cpu", "cuda"], default="auto")
+    p.add_argument(
+        "--device",
+        choices=["auto", "cpu", "cuda"],
+        default="auto",
+        help="where torch runs (auto: CUDA when present)",
+    )
 
 
 def parse_set(items: Sequence[str], given: Sequence[str] = ()) -> dict[str, Any]:

@@ -15,8 +15,12 @@ __all__ = ["register", "run"]
 
 def register(sub: argparse._SubParsersAction) -> None:
     v = sub.add_parser("view", help="interactive MuJoCo viewer of a push (needs a display)")
-    v.add_argument("--scene", choices=["single", "cluster"], default="cluster")
-    v.add_argument("--zone", type=int, choices=[1, 2, 3], default=3)
+    v.add_argument(
+        "--scene", choices=["single", "cluster"], default="cluster", help="one stem or the cluster"
+    )
+    v.add_argument(
+        "--zone", type=int, choices=[1, 2, 3], default=3, help="the contact zone of the push"
+    )
     v.set_defaults(handler=run)
 
 
