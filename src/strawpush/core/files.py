@@ -34,6 +34,7 @@ __all__ = [
     "refuse_foreign",
     "refuse_inside",
     "remove_temp",
+    "write_atomic",
     "write_json_atomic",
 ]
 
@@ -64,25 +65,29 @@ def remove_temp(path: Path | str) -> bool:
     return True
 
 
-def write_json_atomic(path: Path | str, obj: Any, indent: int = 2) -> None:
-    """Write ``obj`` as indented JSON to ``path`` via a flushed temporary file and a rename,
-    so the file is either the old one or the whole new one. DatasetError (naming ``path``)
-    when it cannot be written."""
+def write_atomic(path: Path | str, data: bytes | str) -> None:
+    """Write ``data`` to ``path`` via a flushed temporary file and a rename, so the file is
+    either the old one or the whole new one. DatasetError (naming ``path``) when it cannot be
+    written."""
     path = Path(path)
     if path.is_dir() or not path.name:
         raise DatasetError(f"could not write {path}: it is a folder, not a file")
     tmp = path.with_name(path.name + ".tmp")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        with open(tmp, "w") as f:
-            json.dump(plain(obj), f, indent=indent, allow_nan=True)
-            f.write("\n")
+        with open(tmp, "wb") as f:
+            f.write(data.encode() if isinstance(data, str) else data)
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
     except OSError as e:
         remove_temp(tmp)
         raise DatasetError(f"could not write {path}: {e.strerror or e}") from e
+
+
+def write_json_atomic(path: Path | str, obj: Any, indent: int = 2) -> None:
+    """Write ``obj`` as indented JSON to ``path`` atomically (:func:`write_atomic`)."""
+    write_atomic(path, json.dumps(plain(obj), indent=indent, allow_nan=True) + "\n")
 
 
 def read_json(path: Path | str, remedy: str = "delete it") -> Any:

@@ -11,7 +11,6 @@ outputs - name, shape, dtype, units, meaning -, its sha256, the weights' sha256 
 from __future__ import annotations
 
 import json
-import os
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -21,7 +20,7 @@ from onnx import helper
 
 from strawpush import __version__
 from strawpush.core.errors import ConfigError, DatasetError
-from strawpush.core.files import refuse_foreign, remove_temp, write_json_atomic
+from strawpush.core.files import refuse_foreign, write_atomic, write_json_atomic
 from strawpush.models.checkpoints import load_model
 from strawpush.models.fast_step import StepGraph
 from strawpush.models.onnx_files import IO_DOCS, clm_onnx, step_onnx
@@ -34,19 +33,6 @@ from strawpush.models.weights import (
 )
 
 __all__ = ["export_models"]
-
-
-def _write_atomic(path: Path, data: bytes) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    try:
-        with open(tmp, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except OSError as e:
-        remove_temp(tmp)
-        raise DatasetError(f"could not write {path}: {e.strerror or e}") from e
 
 
 def _io(values: Any, docs: dict[str, tuple[str, str]]) -> list[dict[str, Any]]:
@@ -111,7 +97,7 @@ def export_models(
     }
     files = {}
     for name, (kind, data, weights) in made.items():
-        _write_atomic(out / name, data)
+        write_atomic(out / name, data)
         files[name] = _entry(kind, data, weights, out / name)
     manifest = {"format": "strawpush-onnx", "strawpush_version": __version__, "files": files}
     write_json_atomic(out / EXPORT_MANIFEST, manifest)

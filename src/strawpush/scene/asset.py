@@ -11,7 +11,6 @@ imported only here, and only when the asset is (re)built.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import Any
 
@@ -19,6 +18,7 @@ import mujoco
 import numpy as np
 
 from strawpush.core import constants as C
+from strawpush.core.files import write_atomic
 from strawpush.core.spatial import mat_to_quat
 from strawpush.scene import panda, panda_mjcf
 from strawpush.scene.build import HOME_NUMERIC, set_home_key
@@ -174,9 +174,5 @@ def default_xml_text(geom: FingerGeometry | None = None) -> str:
 def write_default_asset(path: Path | str = C.DEFAULT_SCENE_XML) -> Path:
     """(Re)generate ``assets/franka_cluster.xml`` atomically."""
     path = Path(path)
-    text = default_xml_text()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".xml.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+    write_atomic(path, default_xml_text())
     return path
