@@ -9,8 +9,9 @@ For each camera, two benchmarks of Table I (``strawpush bench``, the given CLM, 
   compared with): the CLM's reading of every frame against the simulator's stem location, per
   contact zone - MAE over frames where both exist; frames the image check calls touched while
   the stem is not on the membrane ("false contact", the fraction of untouched frames); and the
-  reading's frame-to-frame jitter, the std of its frame differences where the true location moves
-  less than 0.02 mm per frame (a steady contact);
+  reading's frame-to-frame jitter, the std of the frame differences of its error (reading minus
+  truth) over consecutive contact frames: the truth's own motion taken out, since an open-loop
+  push never holds the stem still (fewer than 2 frames per trial move under 0.02 mm);
 * **control**, the given controllers in the ``lab`` loop: the max stem displacement per zone.
 
 It prints one Markdown table per part and writes ``OUT/summary.json``. The benchmarks' folders
@@ -28,8 +29,6 @@ from pathlib import Path
 import numpy as np
 
 from strawpush.bench.report import result_key
-
-STEADY_MM = 0.02  # a steady contact: the true location moves less than this per frame
 
 
 def _bench(out: Path, camera: str, delay: str, controllers: str, a: argparse.Namespace) -> Path:
@@ -61,8 +60,8 @@ def perception(folder: Path) -> dict[int, dict[str, float]]:
             errs.extend(np.abs(cl[both] - gt[both]))
             untouched += int(np.sum(~np.isfinite(gt)))
             false += int(np.sum(~np.isfinite(gt) & np.isfinite(cl)))
-            steady = both[1:] & both[:-1] & (np.abs(np.diff(gt)) < STEADY_MM)
-            jit.extend(np.diff(cl)[steady])
+            pair = both[1:] & both[:-1]
+            jit.extend(np.diff(cl - gt)[pair])
         out[zone] = {
             "mae_mm": float(np.mean(errs)),
             "false_contact": false / max(untouched, 1),
