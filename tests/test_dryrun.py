@@ -144,3 +144,12 @@ def test_the_simulated_camera_delivers_the_untouched_membrane(crop, rotate):
     err = np.abs(ref.astype(float) - clean)
     assert err.mean() < 3.0, err.mean()  # the renderer's image, through the real chain
     assert 30 <= fps <= 65, fps  # paced at camera.fps (60), not free-running (slower if loaded)
+
+
+def test_a_dry_runs_frames_are_never_taken_for_real(tmp_path):
+    from strawpush.models.trained_on import folder_conditions
+
+    out = tmp_path / "dry"
+    assert main(["record", "--dry-run", "--yes", "--episodes", "1", "--out", str(out)]) == 0
+    got = folder_conditions(out)
+    assert got["source"] == "dry-run" and got["delay_profile"] == "dry-run"

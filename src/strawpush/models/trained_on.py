@@ -8,7 +8,7 @@ export_checkpoint`, :func:`~strawpush.models.clm_prune.export_pruned`) carries i
     {
       "version": 1,
       "delay": {...} | None,        # DelayConfig.to_dict() of the training loop
-      "delay_profile": "ideal" | "lab" | "custom" | "real" | "mixed" | None,
+      "delay_profile": "ideal" | "lab" | "custom" | "real" | "dry-run" | "mixed" | None,
       "finger": {"membrane": ..., "dots": ..., "renderer": ...} | None,
       "mixed": [],                  # "delay" and/or "finger" when the folders disagree
       "folders": [{"data", "kind", "source", "delay", "delay_profile", "finger"}, ...],
@@ -20,7 +20,8 @@ push``, ``record`` on the sim rig) ran the loop of its ``"delay"`` (a profile na
 built-in profile that loop is (:func:`~strawpush.core.delays.profile_of`) or ``"custom"``; a
 recording on the real robot (``robot`` not ``sim``, or ``source: real``) ran the real loop,
 whose delays are not modelled (``delay`` None, ``delay_profile`` ``"real"``, ``"replay"`` for a
-replayed one); a CLM calibration set has no control loop (``delay`` and ``delay_profile`` None).
+replayed one, ``"dry-run"`` for ``record --dry-run``'s simulated robot and camera); a CLM
+calibration set has no control loop (``delay`` and ``delay_profile`` None).
 The finger is the config's ``membrane`` / ``dots`` / ``renderer`` (or a ``finger`` dict of
 them; a simulated set without them is refused: regenerate it); real data is None (the
 real sensor).
