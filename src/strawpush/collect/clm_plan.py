@@ -20,7 +20,7 @@ from strawpush.core.constants import MAX_NOISE_STD
 from strawpush.core.errors import ConfigError
 from strawpush.scene.config import MembraneConfig
 from strawpush.scene.finger import FingerGeometry
-from strawpush.sim.camera import camera_from
+from strawpush.sim.camera import camera_from, camera_setting
 from strawpush.task.finger import Finger
 
 __all__ = [
@@ -120,16 +120,11 @@ class ClmConfig(Config):
     )
     #: recorded in the set's config only when not ideal (each sample draws its own camera,
     #: seeded by the sample)
-    camera: str = setting(
-        "ideal",
-        doc="the tactile camera of each sample: ideal (none), real, randomized (each sample's "
-        "drawn around real: docs/tactile.md) or CameraModel fields, e.g. real,jpeg_quality=50",
-    )
+    camera: str = camera_setting()
     #: the finger; always recorded (at the top level of the set's config)
     finger: Finger = field(default_factory=Finger)
 
     def _check(self) -> None:
-        camera_from(self.camera)  # a bad camera names what is allowed
         for name in ("faces_deg", "penetrations_mm"):
             v = getattr(self, name)
             if not v or len(set(v)) != len(v):

@@ -48,7 +48,7 @@ from strawpush.data.schema import PUSH_KEYS
 from strawpush.data.stats import compute_stats, item_partials
 from strawpush.data.store import MAX_ITEMS, Dataset, episode_run_summary
 from strawpush.scene.config import MembraneConfig, StemConfig
-from strawpush.sim.camera import camera_from
+from strawpush.sim.camera import camera_from, camera_setting
 from strawpush.task.finger import Finger
 from strawpush.task.push import TaskOptions
 from strawpush.task.rigs import sim_task
@@ -95,20 +95,15 @@ class GeneratorConfig(Config):
         "ideal",
         doc="the simulated loop's delays while recording: a profile (ideal, lab) or fields, "
         "e.g. lab,compute_frames=4 (docs/delays.md)",
+        check=delay_from,
     )
     #: recorded in meta/info.json and each episode's attrs only when not ideal
-    camera: str = setting(
-        "ideal",
-        doc="the tactile camera: ideal (none) or real (480 px MJPEG, noise, optics; "
-        "docs/tactile.md), optionally with CameraModel fields, e.g. real,jpeg_quality=50",
-    )
+    camera: str = camera_setting()
     #: always recorded, in meta/info.json at the top level (as ``membrane``, ``dots``,
     #: ``renderer``) and in each episode's attrs
     finger: Finger = field(default_factory=Finger)
 
     def _check(self) -> None:
-        delay_from(self.delay)  # a bad delay names what is allowed
-        camera_from(self.camera)  # a bad camera too
         kinds = dict(self.mix)
         bad = sorted(set(kinds) - set(TRAJECTORY_KINDS))
         if bad or not kinds:

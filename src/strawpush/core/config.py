@@ -34,7 +34,6 @@ __all__ = [
     "parse_assignment",
     "parse_value",
     "profile_spec",
-    "profile_spec_fields",
     "setting",
 ]
 
@@ -51,11 +50,15 @@ def setting(
     factory: Any = None,
     lo_open: bool = False,
     doc: str = "",
+    check: Any = None,
 ) -> Any:
     """A dataclass field with its allowed range (inclusive; ``lo_open``: ``lo`` itself is
     excluded, for quantities that must be positive) or choices, its unit and ``doc``, the one
-    line the command line shows as the flag's help (``strawpush.cli.common.add_config_flags``)."""
+    line the command line shows as the flag's help (``strawpush.cli.common.add_config_flags``);
+    ``check``: a function of the value that raises ConfigError when it is not allowed (a profile
+    spec: ``delay_from``, ``camera_from``)."""
     meta = {"lo": lo, "hi": hi, "unit": unit, "choices": choices, "lo_open": lo_open, "doc": doc}
+    meta["check"] = check
     if factory is not None:
         return field(default_factory=factory, metadata=meta)
     return field(default=default, metadata=meta)
@@ -75,6 +78,8 @@ class Config:
             where = f"{self.SECTION}.{f.name}"
             try:
                 v = check_value(where, getattr(self, f.name), hints[f.name], f.metadata)
+                if f.metadata.get("check") is not None:
+                    f.metadata["check"](v)
             except ConfigError as e:  # the field at fault, for a front end (the CLI's flag)
                 e.param = e.param or f.name
                 raise
@@ -332,37 +337,30 @@ def parse_assignment(item: str, param: str, form: str = "KEY=VALUE") -> tuple[st
     return key.strip(), parse_value(value, item, param)
 
 
-def profile_spec_fields(spec: str, param: str, profiles: Any, example: str) -> dict[str, Any]:
+def _spec_fields(spec: str, param: str, profiles: Any, example: str) -> dict[str, Any]:
     """The fields of a profile spec's text form - ``"lab"``, ``"lab,compute_frames=4"`` or
-    ``"sensing_frames=3,jitter_frames=1"`` (``--delay``, ``--camera``) - as a dict, a leading
-    profile name under ``"profile"``, each value read as every command-line value is
-    (:func:`parse_value`: ``true``, ``null``, a number, a word); a ConfigError naming
-    ``param`` for a part that is no ``key=value`` or a key given twice."""
+    ``"sensing_frames=3,jitter_frames=1"`` - as a dict, a leading profile name under
+    ``"profile"``, each part read by :func:`parse_assignment`; a key given twice is refused."""
     parts = [p.strip() for p in spec.split(",") if p.strip()]
     fields: dict[str, Any] = {}
     if parts and "=" not in parts[0]:
         fields["profile"] = parts.pop(0)
+    names = ", ".join(profiles)
+    form = f"a profile name ({names}) optionally followed by ,key=value overrides ({example})"
     for p in parts:
-        key, sep, value = p.partition("=")
-        if not sep or not key.strip():
+        key, value = parse_assignment(p, param, form)
+        if key in fields:
             raise ConfigError(
-                f"{param} must be a profile name ({', '.join(profiles)}) optionally followed by "
-                f",key=value overrides ({example}), got {spec!r}",
-                param=param,
+                f"{param} key {key} is given twice in {spec!r}; give each key once", param=param
             )
-        if key.strip() in fields:
-            raise ConfigError(
-                f"{param} key {key.strip()} is given twice in {spec!r}; give each key once",
-                param=param,
-            )
-        fields[key.strip()] = parse_value(value, spec, param)
+        fields[key] = value
     return fields
 
 
 def profile_spec(spec: Any, cls: type[T], profiles: dict[str, T], param: str, example: str) -> T:
     """A ``cls`` from a profile spec (``--delay``, ``--camera``): None (the first profile), a
     ``cls``, a profile name, its text form with ``,key=value`` overrides
-    (``"lab,compute_frames=4"``, :func:`profile_spec_fields`) or a dict of fields
+    (``"lab,compute_frames=4"``) or a dict of fields
     (``"profile"``: the base). Overridden fields name the result ``custom``; a ConfigError names
     ``param`` and what is allowed."""
     names = ", ".join(profiles)
@@ -376,7 +374,7 @@ def profile_spec(spec: Any, cls: type[T], profiles: dict[str, T], param: str, ex
         if "," not in spec and "=" not in spec:
             raise ConfigError(f"{param} profile must be one of {names}, got {spec!r}", param=param)
         return profile_spec(
-            profile_spec_fields(spec, param, profiles, example), cls, profiles, param, example
+            _spec_fields(spec, param, profiles, example), cls, profiles, param, example
         )
     if not isinstance(spec, dict):
         raise ConfigError(

@@ -49,7 +49,7 @@ from strawpush.core.config import Config, setting
 from strawpush.core.constants import MAX_NOISE_STD
 from strawpush.core.errors import ConfigError
 from strawpush.core.push import PushSettings
-from strawpush.sim.camera import camera_from
+from strawpush.sim.camera import camera_setting
 
 __all__ = [
     "SECTIONS",
@@ -247,14 +247,7 @@ class SimSensorConfig(Config):
     noise_std: float = setting(
         0.0, lo=0.0, hi=MAX_NOISE_STD, unit="grey levels", doc="tactile pixel noise std"
     )
-    camera: str = setting(
-        "ideal",
-        doc="the tactile camera: ideal (none) or real (480 px MJPEG, noise, optics; "
-        "docs/tactile.md), optionally with CameraModel fields, e.g. real,jpeg_quality=50",
-    )
-
-    def _check(self) -> None:
-        camera_from(self.camera)  # a bad camera names what is allowed
+    camera: str = camera_setting()
 
 
 @dataclass(frozen=True)

@@ -43,6 +43,7 @@ __all__ = [
     "CameraModel",
     "TactileCamera",
     "camera_from",
+    "camera_setting",
     "circle_mask",
     "preprocess",
 ]
@@ -193,6 +194,18 @@ def camera_from(spec: Any) -> CameraModel:
     ``"real,jpeg_quality=50"``), a dict of fields (``"profile"`` the base), a CameraModel, or
     None (``ideal``)."""
     return profile_spec(spec, CameraModel, PROFILES, "camera", "real,jpeg_quality=50")
+
+
+def camera_setting() -> Any:
+    """The field of a config that names its tactile camera: a :func:`camera_from` spec, ``ideal``
+    by default, checked when the config is made."""
+    return setting(
+        "ideal",
+        doc="the tactile camera: ideal (none), real (480 px MJPEG, noise, optics), randomized "
+        "(each episode's drawn around real; docs/tactile.md) or CameraModel fields, e.g. "
+        "real,jpeg_quality=50",
+        check=camera_from,
+    )
 
 
 class TactileCamera:
