@@ -41,7 +41,7 @@ from strawpush.core.constants import MAX_NOISE_STD, TACTILE_FPS
 from strawpush.core.delays import delay_from
 from strawpush.core.errors import ConfigError, DatasetError, PhysicsError
 from strawpush.core.parallel import RunStats, check_backend, run_tasks
-from strawpush.core.trajectories import TRAJECTORY_KINDS
+from strawpush.core.trajectories import TRAJECTORY_KINDS, residual_rate
 from strawpush.data.alignment import LAG_KEY
 from strawpush.data.itemfile import meta_of
 from strawpush.data.schema import PUSH_KEYS
@@ -177,13 +177,7 @@ class RandomResidual(Controller):
         self.residual = residual
 
     def act(self, obs: ControlObservation) -> float:
-        a, f, p = self.residual["amplitudes"], self.residual["freqs"], self.residual["phases"]
-        if not a:
-            return 0.0
-        t = obs.k * (1.0 / TACTILE_FPS)
-        return float(
-            sum(ai * np.sin(2 * np.pi * fi * t + pi) for ai, fi, pi in zip(a, f, p, strict=True))
-        )
+        return residual_rate(self.residual, obs.k)
 
 
 def make_episode(cfg: GeneratorConfig, index: int) -> tuple[dict[str, np.ndarray], dict]:

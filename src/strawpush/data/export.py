@@ -37,9 +37,9 @@ import numpy as np
 from tqdm import tqdm
 
 from strawpush import ENV_ID
-from strawpush.core.constants import TACTILE_FPS
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.core.files import refuse_foreign, refuse_inside
+from strawpush.core.trajectories import residual_rate
 from strawpush.data.lerobot import LeRobotWriter
 from strawpush.data.store import Dataset
 from strawpush.task.push import TaskOptions
@@ -78,8 +78,8 @@ def _extra(name: str) -> Any:
 # --- what an episode holds --------------------------------------------------------------------
 def residual_rates(meta: dict, n_steps: int) -> np.ndarray:
     """The residual rate [rad/s] decided at each of an episode's ``n_steps`` steps: its
-    ``meta["residual"]`` profile at the step's time ``k / fps``, evaluated as ``generate push``'s
-    controller does (the same float operations, so the values are the ones it sent); zero for an
+    ``meta["residual"]`` profile at the step's time ``k / fps``
+    (:func:`~strawpush.core.trajectories.residual_rate`, what ``generate push`` sent); zero for an
     episode without a residual. DatasetError when the episode has no profile (a recorded one)."""
     r = meta.get("residual")
     if not (isinstance(r, dict) and all(k in r for k in ("amplitudes", "freqs", "phases"))):
@@ -87,17 +87,7 @@ def residual_rates(meta: dict, n_steps: int) -> np.ndarray:
             f"episode {meta.get('index')} stores no residual profile (meta 'residual', written "
             "by `strawpush generate push`): its action cannot be exported"
         )
-    out = np.zeros(n_steps)
-    if r["amplitudes"]:
-        a, f, p = r["amplitudes"], r["freqs"], r["phases"]
-        for k in range(n_steps):
-            t = k * (1.0 / TACTILE_FPS)
-            out[k] = float(
-                sum(
-                    ai * np.sin(2 * np.pi * fi * t + pi) for ai, fi, pi in zip(a, f, p, strict=True)
-                )
-            )
-    return out
+    return np.array([residual_rate(r, k) for k in range(n_steps)], dtype=float)
 
 
 def _episodes(root: Path | str) -> Iterator[tuple[Path, dict[str, np.ndarray], dict]]:
