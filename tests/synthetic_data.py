@@ -124,3 +124,16 @@ def make_clm(root: Path, shards=(20, 20, 10), stats: bool = True):
     if stats:
         ds.write_stats(compute_stats(ds))
     return ds
+
+
+def copy_last_tfm():
+    """A TFM whose every prediction is the last frame: no residual, no change gain."""
+    import torch
+
+    from strawpush.models.tfm import TFM
+
+    m = TFM(context=4, horizon=10, enc_channels=(4, 8), hidden=(8,), dec_channels=(8, 4))
+    with torch.no_grad():
+        for t in (m.out.weight, m.out.bias, m.gain.weight, m.gain.bias, m.g0):
+            t.zero_()
+    return m.eval()

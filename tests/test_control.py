@@ -17,6 +17,7 @@ from strawpush.core.spatial import euler_to_mat, integrate_pose, residual_twist
 from strawpush.core.trajectories import linear_push, planned_poses
 from strawpush.models.tfm import TFM
 from strawpush.task.push import PushTask, TaskOptions
+from synthetic_data import copy_last_tfm
 
 
 def _gt(log):
@@ -89,24 +90,13 @@ def test_pd_rotates_the_stem_back_and_cuts_the_slide(estimator):
     assert np.nanmedian(np.abs(est[ok] - _gt(pd)[:-1][ok])) < 1.5
 
 
-def _copy_last_tfm() -> TFM:
-    """A TFM whose every prediction is the last frame: no residual, no change gain."""
-    m = TFM(context=4, horizon=10, enc_channels=(4, 8), hidden=(8,), dec_channels=(8, 4))
-    with torch.no_grad():
-        for t in (m.out.weight, m.out.bias, m.gain.weight, m.gain.bias, m.g0):
-            t.zero_()
-    return m.eval()
-
-
 def test_dfpc_with_copy_last_predictions_is_pd_with_summed_gains(estimator):
     """With predictions equal to the current frame, every e_i is the current error and the
     de_i vanish, so a_res = -(sum kp_i) e: PD with kp = sum kp_i (and kd = 0), step by step on
     the frames of a recorded push."""
     t = PushTask(TaskOptions(zone=2, duration=1.0, distance=0.03))
     log = run_push(t.setup, OpenLoop(), keep_images=True)
-    d = DFPCController(
-        DFPCConfig(kp=[1.0] * 10, kd=[0.5] * 10), tfm=_copy_last_tfm(), clm=estimator
-    )
+    d = DFPCController(DFPCConfig(kp=[1.0] * 10, kd=[0.5] * 10), tfm=copy_last_tfm(), clm=estimator)
     p = PDController(PDConfig(kp=10.0, kd=0.0), clm=estimator)
     ctx = ControlContext(log.reference_image, t.trajectory)
     d.reset(ctx)
@@ -168,7 +158,6 @@ def test_dfpc_with_the_shipped_models_cuts_the_slide(estimator):
 
 def test_contact_estimator_onnx_graph_equals_the_clm_forward(estimator):
     """The ONNX Runtime graph the estimator runs: the same numbers as CLMNet's forward."""
-    import torch
 
     from strawpush.models.clm import predict_mm
 

@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-import torch
 
 from strawpush.control import ControlContext, ControlObservation, run_push
 from strawpush.control.dfpc import DFPCConfig, DFPCController
@@ -11,8 +10,8 @@ from strawpush.control.oracle import OracleDFPC, SimHandle
 from strawpush.control.registry import PRIVILEGED, is_privileged, make_controller
 from strawpush.core.delays import DelayConfig
 from strawpush.core.errors import ConfigError
-from strawpush.models.tfm import TFM
 from strawpush.task.push import PushTask, TaskOptions
+from synthetic_data import copy_last_tfm
 
 OPTS = {"zone": 3, "duration": 1.2, "distance": 0.04}
 
@@ -117,20 +116,13 @@ def test_the_oracle_under_a_compute_delay_reads_further_and_replays_pending_resi
 
 
 # --- d-FPC reads its horizon where its action takes effect ----------------------------------
-def _copy_last_tfm() -> TFM:
-    """A TFM whose every prediction is the last frame: no residual, no change gain."""
-    m = TFM(context=4, horizon=10, enc_channels=(4, 8), hidden=(8,), dec_channels=(8, 4))
-    with torch.no_grad():
-        for t in (m.out.weight, m.out.bias, m.gain.weight, m.gain.bias, m.g0):
-            t.zero_()
-    return m.eval()
 
 
 def test_dfpc_with_a_delay_shifts_what_it_asks_the_tfm_and_ideal_changes_nothing():
     t = PushTask(TaskOptions(zone=2, duration=1.0, distance=0.03))
     log = run_push(t.setup, OpenLoop(), keep_images=True)
     cfg = DFPCConfig(kp=[1.0] * 4 + [0.0] * 6, kd=[0.5] * 4 + [0.0] * 6)
-    d = DFPCController(cfg, tfm=_copy_last_tfm())
+    d = DFPCController(cfg, tfm=copy_last_tfm())
 
     def rates(delay):
         ctx = ControlContext(log.reference_image, t.trajectory)
@@ -154,7 +146,7 @@ def test_dfpc_with_a_delay_shifts_what_it_asks_the_tfm_and_ideal_changes_nothing
     assert np.allclose(a3, a0, atol=1e-6)
     a0_again, _ = rates(None)  # back to no delay: the step graph of shift 0 again
     assert np.array_equal(a0_again, a0)
-    bad = DFPCController(DFPCConfig(), tfm=_copy_last_tfm())
+    bad = DFPCController(DFPCConfig(), tfm=copy_last_tfm())
     ctx = ControlContext(log.reference_image, t.trajectory)
     ctx.delay = DelayConfig(sensing_frames=6)  # type: ignore[attr-defined]
     with pytest.raises(ConfigError, match="a delay longer than d-FPC's horizon"):
