@@ -16,20 +16,12 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+from camera_sheet import frames  # the same push and frame as the camera sheet
 
 from strawpush.sim.markers import MarkerTracker
-from strawpush.task.push import PushTask, TaskOptions
 
 SCALE = 8
 ARROW = 4.0
-
-
-def frames(camera: str, k: int = 60) -> tuple[np.ndarray, np.ndarray]:
-    task = PushTask(TaskOptions(zone=3, seed=3), camera=camera)
-    img = task.observe().image
-    while task.k < k:
-        img = task.step(0.0).image
-    return task.sensor.reference(), img
 
 
 def panel(camera: str) -> np.ndarray:
