@@ -97,6 +97,8 @@ def test_negative_seed_is_refused_before_anything_runs(tmp_path, capsys, monkeyp
     for cmd, argv in (
         ("bench", [*QUICK_BENCH, "--seed", "-1", "--out", out]),
         ("sweep", ["sweep", "pd", "--grid", "pd.kp=1", "--seed", "-1", "--out", out]),
+        ("bench", [*QUICK_BENCH, "--seed", str(2**32), "--out", out]),
+        ("sweep", ["sweep", "pd", "--grid", "pd.kp=1", "--seed", str(2**32), "--out", out]),
     ):
         assert main(argv) == 2
         line = _one_line_error(capsys, cmd)

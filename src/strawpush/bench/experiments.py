@@ -50,6 +50,7 @@ from strawpush.control.perception import ContactEstimator
 from strawpush.control.registry import controller_entry, is_privileged, make_controller
 from strawpush.control.runner import run_push
 from strawpush.core.config import Config, setting
+from strawpush.core.constants import MAX_SEED
 from strawpush.core.delays import DelayConfig, delay_from
 from strawpush.core.errors import ConfigError, PhysicsError, TrainingConditionWarning
 from strawpush.scene.config import StemConfig
@@ -139,7 +140,7 @@ class BenchConfig(Config):
         default_factory=lambda: {"open_loop": {}, "pd": {}, "dfpc": {}}
     )
     trials: int = setting(5, lo=1, hi=MAX_TRIALS, doc="seeded trials per case")
-    seed: int = setting(0, lo=0, doc="seed of the trials' draws")
+    seed: int = setting(0, lo=0, hi=MAX_SEED, doc="seed of the trials' draws")
     clm: str | None = setting(None, doc="CLM run folder or .pt (null: the shipped weights)")
     tfm: str | None = setting(None, doc="TFM run folder or .pt (null: the shipped weights)")
     offset_mm: float = setting(

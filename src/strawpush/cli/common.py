@@ -11,13 +11,12 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from strawpush.bench.experiments import controller_list, table_list
-from strawpush.core.config import Config, check_int, parse_assignment, parse_value
+from strawpush.core.config import Config, parse_assignment, parse_value
 from strawpush.core.errors import ConfigError
 from strawpush.core.files import write_json_atomic
 from strawpush.core.ray_backend import RAY_INSTALL_HINT
 
 __all__ = [
-    "MAX_SEED",
     "MAX_WORKERS",
     "add_config_flags",
     "add_parallel_arguments",
@@ -27,7 +26,6 @@ __all__ = [
     "backend_of",
     "bounded_float",
     "bounded_int",
-    "check_seed",
     "config_from_args",
     "controllers",
     "positive_int",
@@ -42,13 +40,6 @@ T = TypeVar("T")
 
 #: the most worker processes (or Ray tasks at once) a command may ask for
 MAX_WORKERS = 4096
-#: the largest ``--seed`` (NumPy's legacy seeds end there; a negative one is refused)
-MAX_SEED = 2**32 - 1
-
-
-def check_seed(seed: int) -> int:
-    """``--seed``: an integer in [0, MAX_SEED], else a ConfigError naming ``seed``."""
-    return check_int("seed", seed, 0, MAX_SEED)
 
 
 def positive_int(s: str) -> int:

@@ -28,6 +28,8 @@ TIMESTEP = 1.0 / (TACTILE_FPS * PHYSICS_SUBSTEPS)
 #: the most Gaussian pixel noise any config takes [grey levels], declared once (the image style,
 #: the simulated sensor, both generators): at 50 an 8-bit tactile image is mostly noise
 MAX_NOISE_STD = 50.0
+#: the largest seed a command takes (NumPy's legacy seeds end there)
+MAX_SEED = 2**32 - 1
 
 
 def _find_assets() -> Path:
