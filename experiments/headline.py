@@ -5,9 +5,11 @@
 Per case (Tables I-III; Table II's linear pushes are Table I's and are left out) and loop: the
 mean max stem displacement [mm, ground truth] of open loop, PD, d-FPC and the privileged oracle
 (``oracle_dfpc``, when the run has it), and the ratios the benchmark issue sets targets on -
-d-FPC / open loop, PD / d-FPC, d-FPC / oracle - then each target, met or missed, with its
-measured figure. ``--pd-tuned``: a run of PD with other gains (e.g. tuned for the lab loop) on
-the lab loop, compared with d-FPC as a second PD column.
+d-FPC / open loop, PD / d-FPC, d-FPC / oracle - and the paired verdict of d-FPC against PD
+(``strawpush.bench.compare``: ahead, behind or tie at 95 %, trial by trial over the same
+scenes), then each target, met or missed, with its measured figure. ``--pd-tuned``: a run of PD
+with other gains (e.g. tuned for the lab loop) on the lab loop, compared with d-FPC as a second
+PD column; the verdict is then against that PD.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import json
 import sys
 from pathlib import Path
 
+from strawpush.bench.compare import compare_pairs
 from strawpush.bench.report import result_key
 
 
@@ -32,8 +35,22 @@ def _ratio(a: float | None, b: float | None) -> str:
     return "-" if a is None or b is None else f"{a / b:.2f}"
 
 
+def _verdicts(res: dict, pd_run: dict) -> dict[str, dict]:
+    """Per case: the paired comparison of ``res``'s d-FPC with ``pd_run``'s PD."""
+    recs = [t for t in res["trials"] if t["controller"] == "dfpc"]
+    recs += [t for t in pd_run["trials"] if t["controller"] == "pd"]
+    return {c["case"]: c for c in compare_pairs(recs) if (c["a"], c["b"]) == ("dfpc", "pd")}
+
+
+def _verdict_text(c: dict | None) -> str:
+    if c is None or "ci_lo" not in c:
+        return "-" if c is None else c["verdict"]
+    return f"{c['verdict']} ({c['ci_lo']:+.2f} .. {c['ci_hi']:+.2f})"
+
+
 def rows(res: dict, pd_tuned: dict | None = None) -> list[dict]:
     tuned = _by_case(pd_tuned) if pd_tuned else {}
+    verdicts = _verdicts(res, pd_tuned or res)
     out = []
     for case, d in _by_case(res).items():
         r = {
@@ -43,6 +60,7 @@ def rows(res: dict, pd_tuned: dict | None = None) -> list[dict]:
             "dfpc": d.get("dfpc"),
             "oracle": d.get("oracle_dfpc"),
             "pd_tuned": tuned.get(case, {}).get("pd"),
+            "vs_pd": verdicts.get(case),
         }
         out.append(r)
     return out
@@ -51,7 +69,8 @@ def rows(res: dict, pd_tuned: dict | None = None) -> list[dict]:
 def table(lab: list[dict], ideal: list[dict], tuned: bool) -> str:
     head = "| case | loop | open loop | PD | "
     head += "PD (lab-tuned) | " if tuned else ""
-    head += "d-FPC | oracle | d-FPC / OL | PD / d-FPC | d-FPC / oracle |"
+    head += "d-FPC | oracle | d-FPC / OL | PD / d-FPC | d-FPC / oracle | "
+    head += "d-FPC vs PD: d-FPC - PD [mm] (95 %) |"
     lines = [head, "|---" * (head.count("|") - 1) + "|"]
     for loop, rs in (("lab", lab), ("ideal", ideal)):
         for r in rs:
@@ -64,6 +83,7 @@ def table(lab: list[dict], ideal: list[dict], tuned: bool) -> str:
                 _ratio(r["dfpc"], r["open_loop"]),
                 _ratio(r["pd"], r["dfpc"]),
                 _ratio(r["dfpc"], r["oracle"]),
+                _verdict_text(r["vs_pd"]),
             ]
             lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
@@ -79,12 +99,13 @@ def targets(lab: list[dict]) -> str:
 
     ol = [r["dfpc"] / r["open_loop"] for r in t1]
     beats = [r["pd"] / r["dfpc"] for r in lab]
+    ahead = sum(r["vs_pd"] is not None and r["vs_pd"]["verdict"] == "ahead" for r in lab)
     orc = [r["dfpc"] / r["oracle"] for r in t1 if r["oracle"]]
     out = [
         f"* d-FPC <= 0.3x open loop in every Table I zone: "
         f"{'met' if max(ol) <= 0.3 else 'missed'} ({fmt(ol)})",
-        f"* d-FPC beats PD in every case of Tables I-III: "
-        f"{'met' if min(beats) > 1 else 'missed'} ({sum(b > 1 for b in beats)} of {len(beats)};"
+        f"* d-FPC ahead of PD in every case of Tables I-III (paired, 95 %): "
+        f"{'met' if ahead == len(lab) else 'missed'} ({ahead} of {len(lab)} ahead;"
         f" PD / d-FPC {min(beats):.2f}-{max(beats):.2f})",
         f"* >= 1.5x better than PD in Table I zones 1 and 3: "
         f"{'met' if min(z['1']['pd'] / z['1']['dfpc'], z['3']['pd'] / z['3']['dfpc']) >= 1.5 else 'missed'}"  # noqa: E501

@@ -51,11 +51,14 @@ def tables(res: dict) -> str:
             )
         out.append("")
     clm = {r["case"]: r for r in res["ratios_clm"]}
+    vs_pd = {
+        c["case"]: c["verdict"] for c in res["comparisons_gt"] if (c["a"], c["b"]) == ("dfpc", "pd")
+    }
     out += [
         "#### Ratios to open loop (ground truth)",
         "",
         "| case | PD / OL max disp. | d-FPC / OL max disp. | d-FPC / OL slips | "
-        "d-FPC max disp. < PD | d-FPC / OL (from CLM) |",
+        "d-FPC vs PD (paired, 95 %) | d-FPC / OL (from CLM) |",
         "|---|---|---|---|---|---|",
     ]
     for r in res["ratios_gt"]:
@@ -63,7 +66,7 @@ def tables(res: dict) -> str:
             continue  # Table II's linear pushes are Table I's
         out.append(
             f"| {r['case']} | {r['pd_disp_ratio']:.2f} | {r['dfpc_disp_ratio']:.2f} | "
-            f"{r['dfpc_slip_ratio']:.2f} | {'yes' if r['dfpc_beats_pd'] else 'no'} | "
+            f"{r['dfpc_slip_ratio']:.2f} | {vs_pd.get(r['case'], '-')} | "
             f"{clm[r['case']]['dfpc_disp_ratio']:.2f} |"
         )
     return "\n".join(out)

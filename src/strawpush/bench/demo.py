@@ -204,7 +204,7 @@ def _quick_table(
     )
     res = run_bench(out / "bench", cfg, tables=["I"], zones=zones, quiet=True)
     print(markdown_table(res["rows"], "gt"))
-    print("\n" + ratio_table(res["ratios_gt"]))
+    print("\n" + ratio_table(res["ratios_gt"], res["comparisons_gt"]))
     print(f"wrote {out / 'bench'}/table.md, results.json, trials.csv, plots/")
     return {"rows": res["rows"], "ratios": res["ratios_gt"]}
 

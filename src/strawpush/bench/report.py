@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from strawpush.bench.compare import compare_pairs, comparison_table
 from strawpush.control.registry import PRIVILEGED, controller_entry, is_privileged
 from strawpush.core.delays import delay_from, profile_of
 from strawpush.core.files import remove_temp, write_json_atomic
@@ -103,7 +104,8 @@ def aggregate(records: Sequence[dict]) -> list[dict]:
 
 def ratios(rows: Sequence[dict], src: str = "gt") -> list[dict]:
     """Per case: every controller's max displacement and slips relative to open loop
-    (``<name>_disp_ratio``, ...), d-FPC vs PD and PD vs each oracle."""
+    (``<name>_disp_ratio``, ...) and PD vs each oracle (ratios of the means; whether one
+    controller is ahead of another is :func:`compare_pairs`' verdict)."""
     by: dict[str, dict[str, dict]] = {}
     for r in rows:
         by.setdefault(r["case"], {})[r["controller"]] = r
@@ -120,8 +122,6 @@ def ratios(rows: Sequence[dict], src: str = "gt") -> list[dict]:
                 rec[f"{c}_disp_ratio"] = r[md] / ol[md] if ol[md] else float("nan")
                 rec[f"{c}_slip_ratio"] = r[sl] / ol[sl] if ol[sl] else float("nan")
                 rec[f"{c}_slip_ratio_authors"] = r[sa] / ol[sa] if ol[sa] else float("nan")
-        if "pd" in d and "dfpc" in d:
-            rec["dfpc_beats_pd"] = bool(d["dfpc"][md] < d["pd"][md])
         for c in PRIVILEGED:
             if c in d and "pd" in d:
                 rec[f"pd_over_{c}"] = d["pd"][md] / d[c][md] if d[c][md] else float("nan")
@@ -149,11 +149,14 @@ def markdown_table(rows: Sequence[dict], src: str = "gt") -> str:
     return "\n".join(lines)
 
 
-def ratio_table(rat: Sequence[dict]) -> str:
+def ratio_table(rat: Sequence[dict], comps: Sequence[dict] = ()) -> str:
+    """Ratios of the means to open loop and to the oracles; the d-FPC vs PD column is the
+    paired verdict of ``comps`` (:func:`compare_pairs`)."""
+    verdict = {c["case"]: c["verdict"] for c in comps if (c["a"], c["b"]) == ("dfpc", "pd")}
     oracles = [c for c in PRIVILEGED if any(f"{c}_disp_ratio" in r for r in rat)]
     head = (
         "| case | PD / open loop (disp.) | d-FPC / open loop (disp.) | d-FPC / open loop "
-        "(slips) | d-FPC / open loop (slips, authors' norm.) | d-FPC beats PD |"
+        "(slips) | d-FPC / open loop (slips, authors' norm.) | d-FPC vs PD (paired) |"
     )
     for c in oracles:
         head += f" {c} / open loop (disp.), {PRIVILEGED_MARK} | PD / {c} (disp.) |"
@@ -163,8 +166,7 @@ def ratio_table(rat: Sequence[dict]) -> str:
         return "-" if x is None or not np.isfinite(x) else f"{x:.2f}"
 
     for r in rat:
-        beats = r.get("dfpc_beats_pd")
-        b = "-" if beats is None else ("yes" if beats else "no")
+        b = verdict.get(r["case"], "-")
         line = (
             f"| {r['case']} | {f(r.get('pd_disp_ratio'))} | {f(r.get('dfpc_disp_ratio'))} | "
             f"{f(r.get('dfpc_slip_ratio'))} | {f(r.get('dfpc_slip_ratio_authors'))} | {b} |"
@@ -294,6 +296,7 @@ def write_report(
         "rows": rows,
         "ratios_gt": ratios(rows, "gt"),
         "ratios_clm": ratios(rows, "clm"),
+        "comparisons_gt": compare_pairs(records, "gt"),
         "trials": [{k: v for k, v in r.items() if k != "series"} for r in records],
     }
     priv = sorted({r["controller"] for r in records if is_privileged(r["controller"])})
@@ -328,7 +331,12 @@ def write_report(
         + "\n\n## From the CLM estimate\n\n"
         + markdown_table(rows, "clm")
         + "\n\n## Ratios (ground truth)\n\n"
-        + ratio_table(res["ratios_gt"])
+        + ratio_table(res["ratios_gt"], res["comparisons_gt"])
+        + "\n\n## Paired comparisons (ground truth, max displacement; lower is better)\n\n"
+        + "Each trial draws the same scene for every controller. *ahead*: the 95 % Student-t "
+        + "interval of the mean difference A - B lies below 0; *behind*: above 0; *tie*: it "
+        + "holds 0.\n\n"
+        + comparison_table(res["comparisons_gt"])
         + "\n"
     )
     tmp = out / "table.md.tmp"
