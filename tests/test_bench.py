@@ -86,6 +86,14 @@ def test_tiny_bench_writes_results_resumes_and_refuses_other_config(tmp_path):
     for f in ("table.md", "results.json", "trials.csv", "plots/I_single_linear_zone3.png"):
         assert (out / f).stat().st_size > 0
     assert "| I | single | linear | 3 | pd | 1/1 |" in (out / "table.md").read_text()
+    (cmp,) = res["comparisons_gt"]  # PD against open loop, one pair: no interval yet
+    assert (cmp["a"], cmp["b"], cmp["n"], cmp["verdict"]) == (
+        "pd",
+        "open_loop",
+        1,
+        "too few trials",
+    )
+    assert "| pd vs open_loop | 1 |" in (out / "table.md").read_text()
     # resume: finished trials are not run again
     trial = out / "trials" / "I_single_linear_zone3_pd_0.json"
     assert json.loads(trial.read_text())["backend"] == "onnxruntime"  # what the timings ran on

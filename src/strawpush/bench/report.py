@@ -330,15 +330,18 @@ def write_report(
         + markdown_table(rows, "gt")
         + "\n\n## From the CLM estimate\n\n"
         + markdown_table(rows, "clm")
-        + "\n\n## Ratios (ground truth)\n\n"
-        + ratio_table(res["ratios_gt"], res["comparisons_gt"])
-        + "\n\n## Paired comparisons (ground truth, max displacement; lower is better)\n\n"
-        + "Each trial draws the same scene for every controller. *ahead*: the 95 % Student-t "
-        + "interval of the mean difference A - B lies below 0; *behind*: above 0; *tie*: it "
-        + "holds 0.\n\n"
-        + comparison_table(res["comparisons_gt"])
         + "\n"
     )
+    if res["ratios_gt"]:  # (a run without open loop has no ratios)
+        md += "\n## Ratios (ground truth)\n\n"
+        md += ratio_table(res["ratios_gt"], res["comparisons_gt"]) + "\n"
+    if res["comparisons_gt"]:  # (nor a run of one controller comparisons)
+        md += (
+            "\n## Paired comparisons (ground truth, max displacement; lower is better)\n\n"
+            "Each trial draws the same scene for every controller. *ahead*: the 95 % Student-t "
+            "interval of the mean difference A - B lies below 0; *behind*: above 0; *tie*: it "
+            "holds 0.\n\n" + comparison_table(res["comparisons_gt"]) + "\n"
+        )
     tmp = out / "table.md.tmp"
     tmp.write_text(md)
     os.replace(tmp, out / "table.md")
