@@ -70,7 +70,8 @@ def table(lab: list[dict], ideal: list[dict], tuned: bool) -> str:
     head = "| case | loop | open loop | PD | "
     head += "PD (lab-tuned) | " if tuned else ""
     head += "d-FPC | oracle | d-FPC / OL | PD / d-FPC | d-FPC / oracle | "
-    head += "d-FPC vs PD: d-FPC - PD [mm] (95 %) |"
+    head += "d-FPC vs PD" + (" (lab: the lab-tuned PD)" if tuned else "")
+    head += ": d-FPC - PD [mm] (95 %) |"
     lines = [head, "|---" * (head.count("|") - 1) + "|"]
     for loop, rs in (("lab", lab), ("ideal", ideal)):
         for r in rs:
