@@ -9,7 +9,8 @@ Runs ``strawpush bench --tables I --variant V`` for the nominal scene and every 
 stiffness x0.67 / x1.5, the contact 3 mm toward the tip), each into ``OUT/<variant>`` (resumable:
 a finished folder is read, not run again), then writes ``OUT/generalisation.md`` and
 ``OUT/generalisation.json``: per variant and zone the max displacement [mm, ground truth] of
-each controller, d-FPC / PD, whether d-FPC beats PD (a lower mean max displacement), the slips
+each controller, d-FPC / PD, whether d-FPC beats PD (a lower mean max displacement) and the
+paired verdict at 95 % (``strawpush.bench.compare``: ahead, behind, tie), the slips
 (both counts, :mod:`strawpush.bench.metrics`), and the share of variant-zones where d-FPC beats
 PD (the nominal rows are shown for reference and not counted).
 """
@@ -67,6 +68,11 @@ def rows_of(variant: str, res: dict) -> list[dict]:
     by: dict[int, dict[str, dict]] = {}
     for r in res["rows"]:
         by.setdefault(r["zone"], {})[r["controller"]] = r
+    verdict = {
+        int(c["case"].rsplit("zone", 1)[1]): c["verdict"]
+        for c in res["comparisons_gt"]
+        if (c["a"], c["b"]) == ("dfpc", "pd")
+    }
     out = []
     for zone in sorted(by):
         d = by[zone]
@@ -80,6 +86,7 @@ def rows_of(variant: str, res: dict) -> list[dict]:
         row["dfpc_over_pd"] = row["dfpc_gt_disp"] / row["pd_gt_disp"]
         row["dfpc_beats_pd"] = bool(row["dfpc_gt_disp"] < row["pd_gt_disp"])
         row["dfpc_beats_pd_clm"] = bool(row["dfpc_clm_disp"] < row["pd_clm_disp"])
+        row["dfpc_vs_pd"] = verdict.get(zone, "-")
         out.append(row)
     return out
 
@@ -91,26 +98,28 @@ def table(rows: list[dict], trials: int, delay: str | None = None) -> str:
         "[mm, ground truth], slips (1 mm/frame | authors' normalisation).",
         "",
         "| variant | zone | open loop | PD | d-FPC | d-FPC / PD | d-FPC beats PD | "
-        "beats (from CLM) | slips OL | slips PD | slips d-FPC |",
-        "|---" * 11 + "|",
+        "paired, 95 % | beats (from CLM) | slips OL | slips PD | slips d-FPC |",
+        "|---" * 12 + "|",
     ]
     for r in rows:
         sl = [f"{r[f'{c}_slips']:.1f} \\| {r[f'{c}_slips_authors']:.1f}" for c in CONTROLLERS]
         lines.append(
             f"| {r['variant']} | {r['zone']} | {r['open_loop_gt_disp']:.2f} | "
             f"{r['pd_gt_disp']:.2f} | {r['dfpc_gt_disp']:.2f} | {r['dfpc_over_pd']:.2f} | "
-            f"{'yes' if r['dfpc_beats_pd'] else 'no'} | "
+            f"{'yes' if r['dfpc_beats_pd'] else 'no'} | {r['dfpc_vs_pd']} | "
             f"{'yes' if r['dfpc_beats_pd_clm'] else 'no'} | {' | '.join(sl)} |"
         )
     counted = [r for r in rows if r["variant"] != "nominal"]
     if counted:
         k = sum(r["dfpc_beats_pd"] for r in counted)
         kc = sum(r["dfpc_beats_pd_clm"] for r in counted)
+        ka = sum(r["dfpc_vs_pd"] == "ahead" for r in counted)
         lines += [
             "",
             f"d-FPC beats PD in {k} of {len(counted)} variant-zones "
             f"({100.0 * k / len(counted):.0f} %; from the CLM estimate: {kc} of {len(counted)}, "
-            f"{100.0 * kc / len(counted):.0f} %); the nominal rows are not counted.",
+            f"{100.0 * kc / len(counted):.0f} %); ahead at 95 % in {ka}; the nominal rows are "
+            "not counted.",
         ]
     return "\n".join(lines) + "\n"
 
