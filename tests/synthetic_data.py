@@ -13,6 +13,7 @@ import numpy as np
 from strawpush.data import Dataset
 from strawpush.data.stats import compute_stats
 from strawpush.scene.finger import FingerGeometry, zone_of
+from strawpush.task.outcome import episode_outcome
 
 FPS = 60.0
 GEOM = FingerGeometry()
@@ -31,6 +32,18 @@ NO_CONDITIONS = {
     "mixed": [],
     "folders": [],
 }
+
+
+def learner_arrays(contact: np.ndarray, loc: np.ndarray) -> dict[str, np.ndarray]:
+    """A push episode's learner keys for its contact: no reference location (reward 0), the
+    env's end flags, a small steady action, 0.5 ms a decision and no controller estimate."""
+    n = len(contact)
+    return {
+        "action_residual_rate": np.where(np.arange(n) < n - 1, 0.1, 0.0),
+        "compute_ms": np.where(np.arange(n) < n - 1, 0.5, 0.0).astype(np.float32),
+        "controller_estimate_mm": np.full(n, np.nan, np.float32),
+        **episode_outcome(contact, loc, None, 50.0),
+    }
 
 
 def push_episode(n: int, first_contact: int, zone: int, disp_mm: float, last_contact: int = -1):
@@ -73,6 +86,7 @@ def push_episode(n: int, first_contact: int, zone: int, disp_mm: float, last_con
         "in_contact": contact,
         "zone": zones,
         "contact_force": np.where(contact, 0.5 + frac, 0.0).astype(np.float32),
+        **learner_arrays(contact, loc),
     }
 
 

@@ -125,6 +125,17 @@ def _inf_force(p):
     return a
 
 
+def _set(key, frame, value):
+    """Rewrite ``key`` with ``value`` at ``frame``."""
+
+    def change(p):
+        a = _read(p, key)
+        a[frame] = value
+        return a
+
+    return _k(key, change)
+
+
 @pytest.mark.parametrize(
     "corrupt, expected",
     [
@@ -157,6 +168,25 @@ def _inf_force(p):
         (_k("zone", _zone_bad), "key 'zone' is 5 at frame 50"),
         (_k("zone", _zone_zero_in_contact), "key 'zone' is 0 at frame 50 while in contact"),
         (_k("contact_force", _inf_force), "key 'contact_force' has inf at frame 7"),
+        # the learner's keys: present, of the schema's dtype, finite, the env's reward and ends
+        (_k("reward", lambda p: None), "missing key 'reward'"),
+        (
+            _k("action_residual_rate", lambda p: _read(p, "action_residual_rate").astype("f4")),
+            "key 'action_residual_rate' has per-frame shape () dtype float32, schema says ()",
+        ),
+        (_set("action_residual_rate", 4, np.nan), "key 'action_residual_rate' has NaN at frame 4"),
+        (_set("compute_ms", 3, -1.0), "key 'compute_ms' is -1 ms at frame 3, outside the physical"),
+        (
+            _set("controller_estimate_mm", 5, np.inf),
+            "key 'controller_estimate_mm' has inf at frame 5",
+        ),
+        (_set("reward", 50, -0.1), "key 'reward' is -0.1 at frame 50, but the env's is 0.0"),
+        (
+            _set("terminated", 60, True),
+            "key 'terminated' is True at frame 60, but the env's is False",
+        ),
+        (_set("terminated", -1, False), "key 'terminated' is False at frame 119, but the env's is"),
+        (_set("truncated", 7, True), "key 'truncated' is True at frame 7, but the env's is False"),
     ],
 )
 def test_each_corruption_is_caught_and_names_the_file(tmp_path, capsys, push_ds, corrupt, expected):

@@ -52,13 +52,14 @@ def _applied_rates(meta, n):
     return np.array([ctl.act(ControlObservation(k, None, None, None)) for k in range(n)])
 
 
-def test_residual_rates_are_the_ones_the_generator_sent(push_dir):
-    for arrays, meta in _episodes(push_dir):
-        n = len(arrays["timestamp"]) - 1
-        assert np.array_equal(export.residual_rates(meta, n), _applied_rates(meta, n))
-    assert any(m["residual"]["amplitudes"] for _, m in _episodes(push_dir))
-    with pytest.raises(DatasetError, match="no residual profile"):
-        export.residual_rates({"index": 3}, 5)
+def test_minari_refuses_a_recording(tmp_path):
+    """A ``record`` set is not the env's loop (its sensor's noise and camera are not in the
+    episodes): refused, as a set generated with --noise is."""
+    _reader("minari")
+    rec = tmp_path / "rec"
+    assert main(["record", "--out", str(rec), "--duration", "0.3", "--no-progress"]) == 0
+    with pytest.raises(DatasetError, match="not made by `strawpush generate push` without"):
+        export.export_dataset(rec, tmp_path / "mi", "minari", progress=False)
 
 
 def test_lerobot_export_parquet_holds_every_frame(push_dir, tmp_path):
@@ -141,9 +142,8 @@ def _reset_options(meta):
 
 def test_minari_export_equals_the_env(push_dir, tmp_path, monkeypatch):
     """load_dataset reads it; stepping the env from each episode's reset options with its
-    actions gives its observations (exact), rewards (within 1e-6: the dataset stores the stem
-    location as float32, the env computes the reward from the float64 one), terminations and
-    truncations (exact), and ends where it ends."""
+    actions gives its observations, rewards, terminations and truncations (all exact: the
+    episode stores them as the env defines them), and ends where it ends."""
     minari = _reader("minari")
     export.export_dataset(push_dir, tmp_path / "mi", "minari", progress=False)
     monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "mi"))
@@ -160,10 +160,11 @@ def test_minari_export_equals_the_env(push_dir, tmp_path, monkeypatch):
             obs, reward, term, trunc, _ = env.step(action)
             assert np.array_equal(ep.observations["tactile"][k + 1], obs["tactile"]), k
             assert np.array_equal(ep.observations["ee_pose"][k + 1], obs["ee_pose"]), k
-            assert abs(ep.rewards[k] - reward) < 1e-6, k
+            assert ep.rewards[k] == reward, k
             assert (ep.terminations[k], ep.truncations[k]) == (term, trunc), k
             assert (term or trunc) == (k == len(ep.actions) - 1), k
         lost_ending |= len(ep.actions) < len(arrays["timestamp"]) - 1
+        assert np.array_equal(ep.actions[:, 0], arrays["action_residual_rate"][: len(ep.actions)])
     assert lost_ending  # the fixture has an episode the env ends early (the stem lost)
 
 

@@ -11,7 +11,8 @@ import time
 import numpy as np
 import pytest
 
-from strawpush.collect.generate_push import GeneratorConfig, generate, make_episode
+from strawpush.collect.generate_push import GeneratorConfig, RandomResidual, generate, make_episode
+from strawpush.control.base import ControlObservation
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.data.schema import PUSH_KEYS
 from strawpush.data.store import Dataset
@@ -38,13 +39,21 @@ def test_episode_content_follows_the_schema_and_the_physics():
     err = np.abs(arrays["planned_pose"][:, :3] - arrays["ee_pose"][:, :3]).max()
     assert err < 2e-3
     assert attrs["index"] == 0 and attrs["touched"]
+    # the learner's arrays: the residual the generator's controller sent, its time, no estimate
+    ctl = RandomResidual(attrs["residual"])
+    sent = [ctl.act(ControlObservation(k, None, None, None)) for k in range(n - 1)]
+    assert attrs["residual"]["amplitudes"] and arrays["action_residual_rate"].tolist() == [*sent, 0]
+    assert (arrays["compute_ms"][:-1] > 0).all() and np.isnan(
+        arrays["controller_estimate_mm"]
+    ).all()
 
 
 def test_episode_depends_only_on_seed_and_index():
     a, _ = make_episode(FAST, 5)
     b, _ = make_episode(FAST, 5)
-    for k in a:
-        np.testing.assert_array_equal(a[k], b[k])
+    for k in a:  # but the controller's time, which a clock measures
+        if not PUSH_KEYS[k].clock:
+            np.testing.assert_array_equal(a[k], b[k])
     c, _ = make_episode(FAST, 6)
     assert a["tactile"].shape != c["tactile"].shape or not np.array_equal(
         a["tactile"], c["tactile"]

@@ -27,7 +27,7 @@ from strawpush.collect.generate_push import GeneratorConfig
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.data.item_checks import check_item
 from strawpush.data.itemfile import array_hash
-from strawpush.data.schema import HASH_ATTR, KIND_ATTR
+from strawpush.data.schema import HASH_ATTR, KIND_ATTR, PUSH_KEYS
 from strawpush.data.store import MAX_ITEMS, Dataset
 from strawpush.data.torch_datasets import CLMDataset, TFMDataset
 from strawpush.data.validate import validate
@@ -76,7 +76,8 @@ def test_every_array_carries_fletcher32_and_a_sha256_and_the_file_its_kind(push)
     arrays, _ = Dataset.open(push).read_item(1)
     fresh, _ = generate_push.make_episode(CFG, 1)
     for k, a in fresh.items():
-        np.testing.assert_array_equal(arrays[k], a)
+        if not PUSH_KEYS[k].clock:  # the controller's time is measured anew
+            np.testing.assert_array_equal(arrays[k], a)
 
 
 def test_flipped_bytes_fail_quick_and_full_validate_and_resume_redoes_the_file(push, capsys):
@@ -94,7 +95,8 @@ def test_flipped_bytes_fail_quick_and_full_validate_and_resume_redoes_the_file(p
     assert Path(s["corrupt_set_aside"][0]).exists(), "the damaged file is kept, not deleted"
     after, _ = Dataset.open(push).read_item(1)
     for k in before:
-        np.testing.assert_array_equal(after[k], before[k])
+        if not PUSH_KEYS[k].clock:  # the controller's time is measured anew
+            np.testing.assert_array_equal(after[k], before[k])
     rep = validate(push)
     assert rep.ok, _errors(rep)
     assert any("set aside by a resumed run" in str(n) for n in rep.notes)

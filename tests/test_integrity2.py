@@ -127,7 +127,8 @@ def test_an_episode_copied_over_another_is_redone_on_resume(tmp_path):
     arrays, _ = ds.read_item(2)
     fresh, _ = generate_push.make_episode(CFG, 2)
     for k, a in fresh.items():  # the real episode 2, not the copy of episode 1
-        np.testing.assert_array_equal(arrays[k], a)
+        if not schema.PUSH_KEYS[k].clock:  # (the controller's time is measured anew)
+            np.testing.assert_array_equal(arrays[k], a)
     assert validate(out).ok
 
 
@@ -289,7 +290,7 @@ def test_an_item_claiming_more_frames_than_it_stores_is_refused_by_quick_resume_
 ):
     p = push_ds.item_path(0)
     _claim_frames(p, 20_000)
-    assert p.stat().st_size < 100_000
+    assert p.stat().st_size < 200_000  # the 20,000 frames it claims are 250 MB
     rep = validate(push_ds.root, quick=True)
     assert rep.bad_items == ["episodes/episode_000000.h5"], _errors(rep)
     assert "claims 20000 frames but stores only" in _errors(rep)

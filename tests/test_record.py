@@ -2,15 +2,18 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import sys
 import time
 
 import cv2
+import gymnasium as gym
 import numpy as np
 import pytest
 
 from fake_franky import check_limits, make_fake_franky
+from strawpush import ENV_ID
 from strawpush.cli import main
 from strawpush.control.open_loop import OpenLoop
 from strawpush.control.registry import controller_names, make_controller
@@ -48,7 +51,10 @@ def test_sim_recording_is_a_valid_dataset_with_ground_truth(sim_set):
         assert m["nominal_zone"] == (1, 2)[i] and m["controller"] == "open_loop"
         assert a["in_contact"].sum() > 30
         assert np.isfinite(a["stem_location_mm"][a["in_contact"]]).all()
-        assert len(m["compute_ms"]) == len(a["timestamp"]) - 1
+        assert "compute_ms" not in m and "controller_estimate_mm" not in m  # arrays now
+        assert (a["compute_ms"][:-1] > 0).all() and a["compute_ms"][-1] == 0
+        assert not a["action_residual_rate"].any()  # open loop sends no residual
+        assert np.isnan(a["controller_estimate_mm"]).all()  # and has no estimate
     # zone 1 (tip side) starts further from the lens than zone 2
     first = [a["stem_location_mm"][np.argmax(a["in_contact"])] for a, _ in eps]
     assert first[0] > first[1] + 10
@@ -68,6 +74,43 @@ def test_sim_recording_is_the_simulated_push(sim_set):
         poses.append(task.step(0.0).ee_pose)
     a, _ = _episodes(sim_set)[0]
     np.testing.assert_allclose(a["ee_pose"], np.array(poses), atol=1e-9)
+    # its reward and end flags are the env's, stepped by hand on the same options
+    env = gym.make(ENV_ID)
+    env.reset(options=dataclasses.asdict(opts))
+    steps = [env.step(np.zeros(1))[1:4] for _ in range(task.trajectory.n_steps)]
+    assert [r for r, _, _ in steps] == a["reward"][1:].tolist()
+    assert [t for _, t, _ in steps] == a["terminated"][1:].tolist()  # no lost stem here
+    assert not any(t for _, _, t in steps) and not a["truncated"].any()
+    assert a["terminated"][-1] and not a["terminated"][:-1].any()
+    assert (a["reward"][a["in_contact"]] < 0).all() and not a["reward"][~a["in_contact"]].any()
+
+
+class Wiggle(OpenLoop):
+    """A residual of its own and an estimate at every other step: what the episode stores."""
+
+    name = "wiggle"
+
+    def act(self, obs):
+        self.k = obs.k
+        return 0.3 * np.sin(0.2 * obs.k)
+
+    def estimate_mm(self):
+        return 30.0 + self.k if self.k % 2 else float("nan")
+
+
+def test_an_episode_stores_the_controllers_action_and_estimate(tmp_path):
+    root = tmp_path / "w"
+    argv = ["record", "--out", str(root), "--controller", "test_record:Wiggle", "--episodes", "2"]
+    assert main([*argv, "--zones", "1,1", *SIM]) == 0
+    rep = validate(root)
+    # a repeat of the push differs only in the time its controller took: the same content
+    assert rep.ok and "holds the same content as episodes/episode_000000.h5" in str(rep.notes)
+    (a, _), (b, _) = _episodes(root)
+    assert not np.array_equal(a["compute_ms"], b["compute_ms"])
+    k = np.arange(len(a["timestamp"]) - 1)
+    assert a["action_residual_rate"].tolist() == [*(0.3 * np.sin(0.2 * k)), 0.0]
+    want = np.where(k % 2, 30.0 + k, np.nan).astype(np.float32)
+    np.testing.assert_array_equal(a["controller_estimate_mm"], [*want, np.nan])
 
 
 def test_rerun_resumes_and_other_options_are_refused(sim_set, tmp_path, capsys):

@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 from strawpush.core.errors import DatasetError
-from strawpush.data.schema import PUSH_KEYS
+from strawpush.data.schema import FORMAT_VERSION, PUSH_KEYS
 from strawpush.data.store import Dataset
+from synthetic_data import learner_arrays
 
 
 def _episode(n: int = 40, seed: int = 0) -> dict[str, np.ndarray]:
@@ -28,6 +29,7 @@ def _episode(n: int = 40, seed: int = 0) -> dict[str, np.ndarray]:
         "in_contact": inc,
         "zone": np.where(inc, 3, 0).astype(np.int8),
         "contact_force": np.where(inc, 0.3, 0.0).astype(np.float32),
+        **learner_arrays(inc, loc),
     }
 
 
@@ -66,10 +68,11 @@ def test_kind_and_version_mismatch_are_refused(tmp_path):
         Dataset.create(tmp_path / "d", "clm", {})
     info = tmp_path / "d" / "meta" / "info.json"
     j = json.loads(info.read_text())
-    j["format_version"] = 99
-    info.write_text(json.dumps(j))
-    with pytest.raises(DatasetError, match="format_version is 99"):
-        Dataset.open(tmp_path / "d")
+    for old in (99, FORMAT_VERSION - 1):  # an older one lacks the learner's keys
+        j["format_version"] = old
+        info.write_text(json.dumps(j))
+        with pytest.raises(DatasetError, match=f"format_version is {old}.*regenerate it with"):
+            Dataset.open(tmp_path / "d")
     with pytest.raises(DatasetError, match="missing"):
         Dataset.open(tmp_path / "nothing")
 

@@ -15,6 +15,8 @@ prefer_headless_gl()  # before anything imports mujoco, which reads MUJOCO_GL on
 __version__ = "0.1.0"
 
 ENV_ID = "strawpush/StemPush-v0"
+#: The env's time limit [steps] (Gymnasium's TimeLimit, ``truncated``).
+ENV_MAX_STEPS = 900
 
 
 def _register() -> None:
@@ -24,10 +26,10 @@ def _register() -> None:
         return
     if ENV_ID not in gymnasium.registry:
         gymnasium.register(
-            id=ENV_ID, entry_point="strawpush.task.env:StemPushEnv", max_episode_steps=900
+            id=ENV_ID, entry_point="strawpush.task.env:StemPushEnv", max_episode_steps=ENV_MAX_STEPS
         )
 
 
 _register()
 
-__all__ = ["ENV_ID", "__version__"]
+__all__ = ["ENV_ID", "ENV_MAX_STEPS", "__version__"]

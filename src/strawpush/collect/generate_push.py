@@ -41,7 +41,7 @@ from strawpush.core.constants import MAX_NOISE_STD, TACTILE_FPS
 from strawpush.core.delays import delay_from
 from strawpush.core.errors import ConfigError, DatasetError, PhysicsError
 from strawpush.core.parallel import RunStats, check_backend, run_tasks
-from strawpush.core.trajectories import TRAJECTORY_KINDS, residual_rate
+from strawpush.core.trajectories import TRAJECTORY_KINDS
 from strawpush.data.alignment import LAG_KEY
 from strawpush.data.itemfile import meta_of
 from strawpush.data.schema import PUSH_KEYS
@@ -177,7 +177,13 @@ class RandomResidual(Controller):
         self.residual = residual
 
     def act(self, obs: ControlObservation) -> float:
-        return residual_rate(self.residual, obs.k)
+        a, f, p = self.residual["amplitudes"], self.residual["freqs"], self.residual["phases"]
+        if not a:
+            return 0.0
+        t = obs.k * (1.0 / TACTILE_FPS)
+        return float(
+            sum(ai * np.sin(2 * np.pi * fi * t + pi) for ai, fi, pi in zip(a, f, p, strict=True))
+        )
 
 
 def make_episode(cfg: GeneratorConfig, index: int) -> tuple[dict[str, np.ndarray], dict]:
@@ -186,7 +192,7 @@ def make_episode(cfg: GeneratorConfig, index: int) -> tuple[dict[str, np.ndarray
     options, residual = _draw_options(cfg, index, rng)
     task = sim_task(options, rng, cfg.noise_std, camera_from(cfg.camera))
     log = run_push(task.setup, RandomResidual(residual), keep_images=True, delay=cfg.delay)
-    arrays = episode_arrays(log)
+    arrays = episode_arrays(log, task.setup)
     touched = bool(arrays["in_contact"].any())
     attrs = {
         "index": index,

@@ -28,8 +28,9 @@ recorded by :mod:`strawpush.collect.calibration`.
 :func:`episode_arrays` is the one conversion of a push's log to an episode, for ``record`` and
 ``generate push``: the schema's arrays (:data:`~strawpush.data.schema.PUSH_KEYS`) from the log's
 frames, with the ground-truth labels read from ``log.truth`` (the simulator's
-:class:`~strawpush.sim.physics.ContactState` or a replay's logged labels); without truth, the
-label keys get the schema's no-contact values.
+:class:`~strawpush.sim.physics.ContactState` or a replay's logged labels; without truth, the
+label keys get the schema's no-contact values), the controller's decisions, and the env's
+reward and end flags of those labels (:func:`~strawpush.task.outcome.episode_outcome`).
 """
 
 from __future__ import annotations
@@ -49,6 +50,8 @@ from strawpush.core.errors import ControllerError, PhysicsError
 from strawpush.data.schema import PUSH_KEYS
 from strawpush.data.stats import compute_stats, item_partials
 from strawpush.data.store import MAX_ITEMS, Dataset, episode_run_summary
+from strawpush.task.loop import PushSetup
+from strawpush.task.outcome import episode_outcome
 from strawpush.task.rigs import Rig
 
 __all__ = ["RECORDER_VERSION", "episode_arrays", "initial_zone", "record"]
@@ -57,10 +60,11 @@ RECORDER_VERSION = "record/v1"
 
 
 # --- a push's log as a dataset episode (generate push and record) ----------------------------
-def episode_arrays(log: PushLog) -> dict[str, np.ndarray]:
-    """The schema's arrays of a :class:`~strawpush.control.PushLog` recorded with images."""
+def episode_arrays(log: PushLog, setup: PushSetup) -> dict[str, np.ndarray]:
+    """The schema's arrays of a :class:`~strawpush.control.PushLog` of ``setup``'s push
+    recorded with images; a decision's arrays hold, after the last frame's, none (0, NaN)."""
     n = len(log.timestamp)
-    loc = np.full(n, np.nan, np.float32)
+    loc = np.full(n, np.nan)
     inc = np.zeros(n, bool)
     zone = np.zeros(n, np.int8)
     force = np.zeros(n, np.float32)
@@ -76,10 +80,16 @@ def episode_arrays(log: PushLog) -> dict[str, np.ndarray]:
         "ee_pose": np.asarray(log.ee_pose, np.float64),
         "planned_pose": np.asarray(log.planned_pose, np.float64),
         "twist": np.asarray(log.twist, np.float64),
-        "stem_location_mm": loc,
+        "stem_location_mm": loc.astype(np.float32),
         "in_contact": inc,
         "zone": zone,
         "contact_force": force,
+        "action_residual_rate": np.append(np.asarray(log.decided_rate, np.float64), 0.0),
+        "compute_ms": np.append(1000.0 * log.compute_s, 0.0).astype(np.float32),
+        "controller_estimate_mm": np.append(log.estimate_mm, np.nan).astype(np.float32),
+        **episode_outcome(
+            inc, loc, setup.attrs.get("reference_location_mm"), setup.finger_length_mm
+        ),
     }
 
 
@@ -104,7 +114,7 @@ def _record_episode(
         ds.record_failure(i, f"physics unstable: {e}")
         summary["failed"].append({"index": i, "reason": str(e)})
         return
-    arrays = episode_arrays(log)
+    arrays = episode_arrays(log, ep)
     touched = bool(arrays["in_contact"].any())
     has_truth = ep.truth is not None
     # ep.attrs is complete once the episode's context has closed (the robot's stops, the camera)
@@ -121,8 +131,6 @@ def _record_episode(
         "touched": touched,
         "finger_length_mm": ep.finger_length_mm,
         "pivot_finger": np.asarray(ep.pivot_finger).tolist(),
-        "controller_estimate_mm": log.estimate_mm.tolist(),
-        "compute_ms": (1000.0 * log.compute_s).round(4).tolist(),
     }
     attrs["partial_stats"] = item_partials(arrays, PUSH_KEYS)
     summary["bytes"] += ds.write_item(i, arrays, attrs)

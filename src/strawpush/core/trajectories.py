@@ -36,7 +36,6 @@ __all__ = [
     "make_trajectory",
     "planned_poses",
     "planner_push",
-    "residual_rate",
 ]
 
 TrajectoryKind = Literal["linear", "circular"]
@@ -242,16 +241,3 @@ def planned_poses(
         p = integrate_pose(p, tw, dt)
         out[i] = p
     return out
-
-
-def residual_rate(residual: dict[str, Any], k: int) -> float:
-    """A random residual profile's wrist rotation rate [rad/s] at step ``k`` (time
-    ``k / TACTILE_FPS``): ``sum_i a_i sin(2 pi f_i t + phase_i)`` of its ``amplitudes``,
-    ``freqs`` and ``phases`` (0 without any): what ``generate push`` sends and records."""
-    a, f, p = residual["amplitudes"], residual["freqs"], residual["phases"]
-    if not a:
-        return 0.0
-    t = k * (1.0 / TACTILE_FPS)
-    return float(
-        sum(ai * np.sin(2 * np.pi * fi * t + pi) for ai, fi, pi in zip(a, f, p, strict=True))
-    )

@@ -11,13 +11,11 @@
   :class:`~strawpush.data.lerobot.LeRobotWriter`.
 * :func:`export_minari`: a Minari dataset of ``strawpush/StemPush-v0``'s episodes: the
   observations, actions, rewards, terminations and truncations the env gives on each episode's
-  reset options (:func:`env_episode` derives them as :mod:`strawpush.task.env` defines them).
+  reset options (:func:`env_episode`: the episode's stored action, reward and end flags, which
+  are the env's, :mod:`strawpush.task.outcome`).
 
 Both read every episode through :meth:`~strawpush.data.store.Dataset.read_item` (checked) and
 write to ``OUT.tmp``, renamed to ``OUT`` when complete; an existing non-empty ``OUT`` is refused.
-The residual rate of an episode is not an array: ``generate push`` stores its profile in the
-episode's ``meta["residual"]`` (amplitudes, frequencies, phases of a sum of sinusoids of the
-step's time), and :func:`residual_rates` evaluates it as the generator's controller does.
 pyarrow and minari are the optional ``[export]`` extra, imported only by the export functions.
 """
 
@@ -39,7 +37,6 @@ from tqdm import tqdm
 from strawpush import ENV_ID
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.core.files import refuse_foreign, refuse_inside
-from strawpush.core.trajectories import residual_rate
 from strawpush.data.lerobot import LeRobotWriter
 from strawpush.data.store import Dataset
 from strawpush.task.push import TaskOptions
@@ -54,7 +51,6 @@ __all__ = [
     "export_minari",
     "lerobot_columns",
     "reset_options",
-    "residual_rates",
 ]
 
 FORMATS = ("lerobot", "minari")
@@ -76,20 +72,6 @@ def _extra(name: str) -> Any:
 
 
 # --- what an episode holds --------------------------------------------------------------------
-def residual_rates(meta: dict, n_steps: int) -> np.ndarray:
-    """The residual rate [rad/s] decided at each of an episode's ``n_steps`` steps: its
-    ``meta["residual"]`` profile at the step's time ``k / fps``
-    (:func:`~strawpush.core.trajectories.residual_rate`, what ``generate push`` sent); zero for an
-    episode without a residual. DatasetError when the episode has no profile (a recorded one)."""
-    r = meta.get("residual")
-    if not (isinstance(r, dict) and all(k in r for k in ("amplitudes", "freqs", "phases"))):
-        raise DatasetError(
-            f"episode {meta.get('index')} stores no residual profile (meta 'residual', written "
-            "by `strawpush generate push`): its action cannot be exported"
-        )
-    return np.array([residual_rate(r, k) for k in range(n_steps)], dtype=float)
-
-
 def _episodes(root: Path | str) -> Iterator[tuple[Path, dict[str, np.ndarray], dict]]:
     ds = Dataset.open(root)
     if ds.kind != "push":
@@ -106,12 +88,12 @@ def lerobot_columns(arrays: dict[str, np.ndarray], meta: dict) -> dict[str, np.n
     """One episode's LeRobot features, one row per frame (images still HxWx3 RGB arrays).
 
     ``action`` row ``k`` is what was sent after frame ``k``: the twist that reached frame
-    ``k + 1`` and the residual rate decided at step ``k``; the last frame has no command after
+    ``k + 1`` and the residual rate decided at frame ``k``; the last frame has no command after
     it, its action is zero."""
     n = len(arrays["timestamp"])
     action = np.zeros((n, 7))
     action[:-1, :6] = arrays["twist"][1:]
-    action[:-1, 6] = residual_rates(meta, n - 1)
+    action[:, 6] = arrays["action_residual_rate"]
     lag = np.asarray(meta.get("tactile_lag") or np.zeros(n), np.int64)
     return {
         "observation.images.tactile": np.ascontiguousarray(arrays["tactile"][..., ::-1]),
@@ -142,47 +124,28 @@ def reset_options(meta: dict) -> dict[str, Any]:
 def env_episode(arrays: dict[str, np.ndarray], meta: dict, env: Any) -> dict[str, Any]:
     """An episode as ``strawpush/StemPush-v0`` gives it (:mod:`strawpush.task.env`): observations
     ``{"tactile", "ee_pose"}`` of frames ``0..T``; per step ``k < T`` the action (the residual
-    rate, shape (1,)), the reward ``-|s - s_ref| / L`` of frame ``k + 1`` (0 without contact),
-    ``terminated`` (the push is complete or the stem was lost for ``LOST_FRAMES`` frames after a
-    first contact) and ``truncated`` (the TimeLimit). ``T`` is the step the env ends it at.
-    ``env``: the ``gym.make`` of the env, whose ``max_rate`` and step limit apply."""
-    from strawpush.task.env import LOST_FRAMES  # heavy (gymnasium): the env's own rule
-
-    max_steps, max_rate = env.spec.max_episode_steps or np.inf, env.unwrapped.max_rate
+    rate decided at frame ``k``, shape (1,)) and frame ``k + 1``'s reward, ``terminated`` and
+    ``truncated`` (stored as the env defines them). ``T`` is the first frame by which the env's
+    episode has ended. ``env``: the ``gym.make`` of the env, whose ``max_rate`` applies."""
     if meta.get("source", "sim") != "sim" or (meta.get("delay") or {}).get("compute_from_timing"):
         raise DatasetError(
             f"episode {meta.get('index')} was not simulated by a loop the env can step (source "
             f"{meta.get('source')!r}, delay {meta.get('delay')}): no Minari export"
         )
-    n = len(arrays["timestamp"]) - 1
-    rates = residual_rates(meta, n)
-    if np.any(np.abs(rates) > max_rate):
+    steps = int(np.argmax(arrays["terminated"][1:] | arrays["truncated"][1:])) + 1
+    rates = arrays["action_residual_rate"][:steps]
+    if np.any(np.abs(rates) > env.unwrapped.max_rate):
         raise DatasetError(f"episode {meta['index']}: a residual rate exceeds the env's max_rate")
-    ref, length = float(meta["reference_location_mm"]), float(meta["finger_length_mm"])
-    loc, inc = arrays["stem_location_mm"].astype(np.float64), arrays["in_contact"]
-    rewards, terms = np.zeros(n), np.zeros(n, bool)
-    touched, lost, steps = False, 0, n
-    for k in range(n):
-        if inc[k + 1]:
-            touched, lost = True, 0
-            rewards[k] = -abs(loc[k + 1] - ref) / length
-        elif touched:
-            lost += 1
-        terms[k] = k + 1 == n or lost >= LOST_FRAMES
-        if terms[k] or k + 1 == max_steps:
-            steps = k + 1
-            break
-    truncs = np.zeros(steps, bool)
-    truncs[-1] = not terms[steps - 1]
+    after = slice(1, steps + 1)
     return {
         "observations": {
             "tactile": arrays["tactile"][: steps + 1],
             "ee_pose": arrays["ee_pose"][: steps + 1].astype(np.float64),
         },
-        "actions": rates[:steps, None],
-        "rewards": rewards[:steps],
-        "terminations": terms[:steps],
-        "truncations": truncs,
+        "actions": rates[:, None],
+        "rewards": arrays["reward"][after],
+        "terminations": arrays["terminated"][after],
+        "truncations": arrays["truncated"][after],
         "options": reset_options(meta),
     }
 
@@ -247,11 +210,11 @@ def export_minari(
     (a Minari datasets root: load it with ``MINARI_DATASETS_PATH=out`` and
     ``minari.load_dataset(dataset_id)``). The images are stored raw (no JPEG): lossless."""
     minari = _extra("minari")
-    noise = Dataset.open(root).info["config"].get("noise_std") or 0
-    if noise:  # the env renders without pixel noise: its observations would differ
+    config = Dataset.open(root).info["config"]
+    if "generator" not in config or config.get("noise_std"):  # recorded; or noise the env lacks
         raise DatasetError(
-            f"{root} was generated with --noise {noise}, which strawpush/StemPush-v0 does not "
-            "render: its episodes are not the env's (export it with --format lerobot)"
+            f"{root} was not made by `strawpush generate push` without --noise: its episodes are "
+            "not strawpush/StemPush-v0's (export it with --format lerobot)"
         )
     env, dataset, episodes, steps = None, None, 0, 0
     old = os.environ.get("MINARI_DATASETS_PATH")

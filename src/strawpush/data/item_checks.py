@@ -20,11 +20,13 @@ Per item file:
   torch datasets index a folder so and read images sample by sample later);
 * with ``values``, every value read lies in its physical range and follows the schema's rules
   (:func:`~strawpush.data.values.value_problems`), and a push episode's record of the frame
-  each image shows is whole (:func:`~strawpush.data.alignment.lag_problem`).
+  each image shows is whole (:func:`~strawpush.data.alignment.lag_problem`) and its reward and
+  end flags are the env's (:func:`~strawpush.data.values.outcome_problems`).
 
-:func:`check_item` also gives the item's content id (the SHA-256 of its arrays' checksums), by
-which two files holding the same content are found. A damaged file (truncated, garbage bytes, a
-corrupted compressed chunk) gives a problem, never another exception.
+:func:`check_item` also gives the item's content id (the SHA-256 of its arrays' checksums, but
+those a clock measures: ``compute_ms``), by which two files holding the same content are found.
+A damaged file (truncated, garbage bytes, a corrupted compressed chunk) gives a problem, never
+another exception.
 """
 
 from __future__ import annotations
@@ -52,7 +54,7 @@ from strawpush.data.schema import (
     keys_for,
     regenerate_hint,
 )
-from strawpush.data.values import value_problems
+from strawpush.data.values import outcome_problems, value_problems
 
 __all__ = ["ItemCheck", "check_item", "load_item"]
 
@@ -141,10 +143,13 @@ def _inspect(f: Any, path: Path, kind: str, images: bool, values: bool, keep: bo
         problems += value_problems(
             {k: a for k, a in arrays.items() if len(keys[k].shape) < 3}, keys, kind
         )
+        problems += outcome_problems(arrays, meta) if kind == "push" else []
     content = None
     if len(good) == len(keys):
         content = text_hash(
-            ";".join(f"{k}:{_attr_str(d.attrs[HASH_ATTR])}" for k, d in good.items())
+            ";".join(
+                f"{k}:{_attr_str(d.attrs[HASH_ATTR])}" for k, d in good.items() if not keys[k].clock
+            )
         )
     return ItemCheck(problems, notes, n, content, arrays, meta)
 

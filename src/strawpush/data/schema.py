@@ -49,11 +49,11 @@ __all__ = [
     "regenerate_hint",
 ]
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: a push episode's action, reward, end flags, compute time, estimate
 IMAGE_SHAPE = (64, 64, 3)
 #: The largest ``meta/info.json``, ``meta/stats.json`` and item ``meta`` attribute read [bytes]:
-#: they are kilobytes; an hour-long episode (the timestamps' limit) at 60 Hz with the per-frame
-#: lists a recording keeps (~30 bytes a frame) is 6.5 MB.
+#: they are kilobytes; an hour-long episode (the timestamps' limit) at 60 Hz with a per-frame
+#: list of ~30 bytes a frame would be 6.5 MB.
 MAX_META_BYTES = 8 * 2**20
 #: The largest ``meta/failed.jsonl`` read [bytes]: a line of 256 bytes for each of a million
 #: dropped items or samples.
@@ -78,14 +78,17 @@ INDEX_ATTR = "index"
 class Key:
     """One array of a dataset item: per-frame (or per-sample) ``shape`` and ``dtype``.
 
-    nan_ok: NaN is allowed where the item is not in contact (stem location without contact).
+    nan: where NaN is allowed: ``""`` nowhere, ``"without contact"`` exactly where
+    ``in_contact`` is False (the stem location), ``"anywhere"``. clock: a clock measures it, so
+    a repeat of the push differs in it; an item's content id leaves it out.
     """
 
     shape: tuple[int, ...]
     dtype: str
     unit: str
     description: str
-    nan_ok: bool = False
+    nan: str = ""
+    clock: bool = False
 
     def to_json(self) -> dict:
         d = asdict(self)
@@ -112,11 +115,40 @@ PUSH_KEYS: dict[str, Key] = {
         "float32",
         "mm",
         "ground-truth stem contact along the cone axis from the lens; NaN without contact",
-        nan_ok=True,
+        nan="without contact",
     ),
     "in_contact": Key((), "bool", "", "ground truth: the main stem touches the finger"),
     "zone": Key((), "int8", "", "ground-truth contact zone 1/2/3, 0 without contact"),
     "contact_force": Key((), "float32", "N", "ground-truth normal force of the main stem"),
+    # what a learner needs: the action at each frame, the env's reward and end of episode
+    # (strawpush.task.outcome), what the controller measured; after the last frame no action
+    "action_residual_rate": Key(
+        (),
+        "float64",
+        "rad/s",
+        "residual wrist rotation rate the controller decided at this frame (the env's action; "
+        "under a compute delay applied later); 0 at the last frame",
+    ),
+    "reward": Key(
+        (),
+        "float64",
+        "",
+        "the env's reward of this frame: -|s - s_ref| / L, 0 without contact (or ground truth)",
+    ),
+    "terminated": Key(
+        (), "bool", "", "the env's episode has ended by this frame (push done, stem lost)"
+    ),
+    "truncated": Key((), "bool", "", "the env's time limit has passed by this frame"),
+    "compute_ms": Key(
+        (), "float32", "ms", "the controller's time to decide this frame's action", clock=True
+    ),
+    "controller_estimate_mm": Key(
+        (),
+        "float32",
+        "mm",
+        "the controller's stem-location estimate when deciding at this frame; NaN: none",
+        nan="anywhere",
+    ),
 }
 
 #: Keys of a CLM calibration sample (a rod pressed on the fixed finger).
@@ -158,12 +190,12 @@ def info_problems(info: object, require_fps: bool = False) -> list[str]:
     out = []
     if info.get("format") != "strawpush-dataset":
         out.append(f"format is {info.get('format')!r}, expected 'strawpush-dataset'")
+    kind = info.get("kind")
     if info.get("format_version") != FORMAT_VERSION:
         out.append(
             f"format_version is {info.get('format_version')!r}; this strawpush reads version "
-            f"{FORMAT_VERSION}"
+            f"{FORMAT_VERSION}: {regenerate_hint(kind if kind == 'clm' else 'push')}"
         )
-    kind = info.get("kind")
     if kind not in ITEM_DIRS:
         return [*out, f"kind is {kind!r}, expected one of {sorted(ITEM_DIRS)}"]
     fps, (lo, hi) = info.get("fps"), FPS_RANGE

@@ -29,11 +29,14 @@ lens):
   rig; above 400 N/m the simulated pins are unstable).
 
 The schema's rules (:func:`value_problems` after the ranges): no NaN/inf, except NaN in keys
-marked ``nan_ok`` (the stem location of a push) and there only where ``in_contact`` is False; an
+whose ``nan`` allows it: anywhere (the controller's estimate), or (the stem location of a push)
+only where ``in_contact`` is False; an
 in-contact frame must have a finite location, and a frame without contact a NaN one; push:
 timestamps strictly increasing; zone in {0, 1, 2, 3}, 0 exactly when not in contact, and in
 contact the zone of the location (:func:`~strawpush.scene.finger.zone_of` of the default
-finger, either zone within :data:`ZONE_TOLERANCE_MM` of a boundary).
+finger, either zone within :data:`ZONE_TOLERANCE_MM` of a boundary); ``compute_ms`` 0 .. 3.6e6 ms
+(a step within the episode's hour). A push episode's ``reward``, ``terminated`` and
+``truncated`` must be the env's (:func:`outcome_problems`).
 """
 
 from __future__ import annotations
@@ -46,6 +49,7 @@ import numpy as np
 
 from strawpush.data.schema import Key
 from strawpush.scene.finger import FingerGeometry, zone_of
+from strawpush.task.outcome import episode_outcome
 
 __all__ = [
     "FORCE_MAX_N",
@@ -55,12 +59,16 @@ __all__ = [
     "ZONE_TOLERANCE_MM",
     "Range",
     "location_range_mm",
+    "outcome_problems",
     "value_problems",
 ]
 
 #: A zone label may be that of any location within this distance of the stored one [mm]: a
 #: contact on a zone boundary (rounded to float32) is either zone.
 ZONE_TOLERANCE_MM = 0.1
+#: A stored reward may differ this much from the one of its stored contact: the stored stem
+#: location is float32, the reward was computed from the float64 one.
+REWARD_TOLERANCE = 1e-6
 
 LOCATION_MARGIN_MM = 5.0
 FORCE_MAX_N = 50.0
@@ -131,6 +139,7 @@ def _ranges() -> dict[str, list[Range]]:
             Range("twist", 0.0, ANGULAR_SPEED_MAX, "rad/s", "angular speed", _angular),
             Range("stem_location_mm", lo, hi, "mm"),
             Range("contact_force", 0.0, FORCE_MAX_N, "N"),
+            Range("compute_ms", 0.0, 1000.0 * TIME_MAX_S, "ms"),
         ],
         "clm": [
             Range("location_mm", lo, hi, "mm"),
@@ -184,10 +193,10 @@ def _rule_problems(values: dict[str, np.ndarray], keys: dict[str, Key], kind: st
         inf = np.isinf(per_frame).any(axis=1)
         if inf.any():
             out.append(f"key {name!r} has inf at {_frames_text(inf)}")
-        if not key.nan_ok:
+        if not key.nan:
             if nan.any():
                 out.append(f"key {name!r} has NaN at {_frames_text(nan)}")
-        elif contact is not None:
+        elif key.nan == "without contact" and contact is not None:
             bad = nan & contact
             if bad.any():
                 out.append(
@@ -215,6 +224,31 @@ def _rule_problems(values: dict[str, np.ndarray], keys: dict[str, Key], kind: st
         z = values.get("zone")
         if z is not None:
             out += _check_zones(z, contact, values.get("stem_location_mm"))
+    return out
+
+
+def outcome_problems(values: dict[str, np.ndarray], meta: dict) -> list[str]:
+    """Where a push episode's ``reward`` (within :data:`REWARD_TOLERANCE`), ``terminated`` and
+    ``truncated`` are not the env's (:func:`~strawpush.task.outcome.episode_outcome` of its
+    stored contact, and its ``meta``'s reference location and finger length)."""
+    names = ("in_contact", "stem_location_mm", "reward", "terminated", "truncated")
+    if any(k not in values for k in names) or len(values["in_contact"]) == 0:
+        return []
+    ref, length = meta.get("reference_location_mm"), meta.get("finger_length_mm", 50.0)
+    if not all(isinstance(v, (int, float)) for v in (ref, length)):
+        ref, length = None, 50.0  # no reference: no reward
+    want = episode_outcome(values["in_contact"], values["stem_location_mm"], ref, length)
+    out = []
+    for name, w in want.items():
+        a = values[name]
+        with np.errstate(invalid="ignore"):
+            bad = ~(np.abs(a - w) <= REWARD_TOLERANCE) if name == "reward" else a != w
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            out.append(
+                f"key {name!r} is {a[i]} at {_frames_text(bad)}, but the env's is {w[i]} "
+                "(strawpush.task.outcome, of the stored contact)"
+            )
     return out
 
 

@@ -6,7 +6,8 @@ the reference push. ``info["stem_location_mm"]`` is the ground truth (None witho
 One step is one 60 Hz tactile frame; the episode terminates when the
 reference push is complete, when the stem is lost, or when the physics goes unstable (then
 ``info["failed"]`` says why). Reward: ``-|s - s_ref| / L``, the ground-truth stem displacement
-along the cone axis normalised by the finger length; its terms are in ``info``.
+along the cone axis normalised by the finger length; its terms are in ``info``. The reward and
+the lost stem are :mod:`strawpush.task.outcome`'s, which a dataset episode stores too.
 
 ``reset(options=...)`` takes the keys of :class:`strawpush.task.push.TaskOptions` and ``delay``
 (a profile name, ``"lab,compute_frames=4"``, a dict of
@@ -32,12 +33,10 @@ from strawpush.core.delays import delay_from
 from strawpush.core.errors import ConfigError, PhysicsError
 from strawpush.robots.base import check_vector
 from strawpush.sim.camera import camera_from
+from strawpush.task.outcome import LostStem, frame_reward
 from strawpush.task.push import PushTask, StepResult, TaskOptions
 
 __all__ = ["StemPushEnv"]
-
-#: Frames without contact (after the first contact) that count as losing the stem.
-LOST_FRAMES = 12
 
 
 class StemPushEnv(gym.Env):
@@ -74,8 +73,7 @@ class StemPushEnv(gym.Env):
         self.action_space = spaces.Box(-self.max_rate, self.max_rate, shape=(1,), dtype=np.float32)
         self.task: PushTask | None = None
         self._last: StepResult | None = None
-        self._touched = False
-        self._lost = 0
+        self._lost = LostStem()
 
     # --- gymnasium API ------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -95,8 +93,7 @@ class StemPushEnv(gym.Env):
             opts["seed"] = int(self.np_random.integers(0, 2**31 - 1))
         task_opts = TaskOptions.from_dict(opts, base=self.default_options)
         self.task = PushTask(task_opts, delay=delay, camera=camera)
-        self._touched = False
-        self._lost = 0
+        self._lost = LostStem()
         self._last = self.task.observe()
         return self._obs(self._last), self._info(self._last)
 
@@ -113,16 +110,11 @@ class StemPushEnv(gym.Env):
             info["failed"] = f"physics unstable: {e}"
             return self._obs(self._last), 0.0, True, False, info
         self._last = res
-        c = res.contact
-        if c.in_contact:
-            self._touched = True
-            self._lost = 0
-        elif self._touched:
-            self._lost += 1
+        lost = self._lost.update(res.contact.in_contact)
         info = self._info(res)
         info["action_clipped"] = bool(rate != a[0])
-        terminated = res.done or self._lost >= LOST_FRAMES
-        if self._lost >= LOST_FRAMES:
+        terminated = res.done or lost
+        if lost:
             info["lost"] = True
         return self._obs(res), float(info["reward_displacement"]), bool(terminated), False, info
 
@@ -144,7 +136,7 @@ class StemPushEnv(gym.Env):
         # No contact: location and displacement are None (not NaN, so infos compare equal).
         loc = float(c.location_mm) if c.in_contact else None
         disp = (loc - ref) if loc is not None else None
-        reward = -abs(disp) / self.task.finger_length_mm if disp is not None else 0.0
+        reward = frame_reward(c.in_contact, c.location_mm, ref, self.task.finger_length_mm)
         return {
             "stem_location_mm": loc,
             "reference_location_mm": ref,
