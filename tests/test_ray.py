@@ -68,7 +68,7 @@ def _assert_same_episodes(ds: Dataset, ref: Dataset, n: int) -> None:
     for i in range(n):
         a, meta_a = ds.read_item(i)
         b, meta_b = ref.read_item(i)
-        for k in PUSH_KEYS:
+        for k in (k for k, key in PUSH_KEYS.items() if not key.clock):  # a clock's differ
             np.testing.assert_array_equal(a[k], b[k], err_msg=f"episode {i} key {k}")
         assert meta_a == meta_b, f"episode {i} attributes"
 

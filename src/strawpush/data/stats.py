@@ -97,9 +97,12 @@ def _prepare(a: np.ndarray, key: Key) -> np.ndarray:
 
 
 def item_partials(arrays: dict[str, np.ndarray], keys: dict[str, Key]) -> dict[str, Any]:
-    """Partial statistics of one item, to store in its attributes."""
+    """Partial statistics of one item, to store in its attributes (not of the keys a clock
+    measures: a repeat of the item has the same attributes)."""
     out = {}
     for name, key in keys.items():
+        if key.clock:
+            continue
         r = RunningStats()
         r.add(_prepare(arrays[name], key))
         out[name] = r.partial()
@@ -108,9 +111,9 @@ def item_partials(arrays: dict[str, np.ndarray], keys: dict[str, Key]) -> dict[s
 
 def compute_stats(ds: Dataset, images: bool = True) -> dict[str, Any]:
     """Mean, std, min, max per key over every item (images: per channel, or, with
-    ``images=False``, left out); NaN skipped. An item without partial statistics is read
-    (:func:`~strawpush.data.item_checks.load_item`)."""
-    keys = {k: v for k, v in ds.keys.items() if images or len(v.shape) < 3}
+    ``images=False``, left out; not the keys a clock measures); NaN skipped. An item without
+    partial statistics is read (:func:`~strawpush.data.item_checks.load_item`)."""
+    keys = {k: v for k, v in ds.keys.items() if (images or len(v.shape) < 3) and not v.clock}
     acc: dict[str, RunningStats] = {name: RunningStats() for name in keys}
     for p in ds.item_paths():
         partials = read_meta(p).get("partial_stats")

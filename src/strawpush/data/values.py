@@ -30,13 +30,13 @@ lens):
 
 The schema's rules (:func:`value_problems` after the ranges): no NaN/inf, except NaN in keys
 whose ``nan`` allows it: anywhere (the controller's estimate), or (the stem location of a push)
-only where ``in_contact`` is False; an
-in-contact frame must have a finite location, and a frame without contact a NaN one; push:
-timestamps strictly increasing; zone in {0, 1, 2, 3}, 0 exactly when not in contact, and in
-contact the zone of the location (:func:`~strawpush.scene.finger.zone_of` of the default
-finger, either zone within :data:`ZONE_TOLERANCE_MM` of a boundary); ``compute_ms`` 0 .. 3.6e6 ms
-(a step within the episode's hour). A push episode's ``reward``, ``terminated`` and
-``truncated`` must be the env's (:func:`outcome_problems`).
+only where ``in_contact`` is False; an in-contact frame must have a finite location, and a frame
+without contact a NaN one; push: timestamps strictly increasing; zone in {0, 1, 2, 3}, 0 exactly
+when not in contact, and in contact the zone of the location
+(:func:`~strawpush.scene.finger.zone_of` of the default finger, either zone within
+:data:`ZONE_TOLERANCE_MM` of a boundary); ``compute_ms`` 0 .. 3.6e6 ms (a decision within the
+episode's hour). A push episode's ``reward``, ``terminated`` and ``truncated`` must be the env's
+(:func:`outcome_problems`).
 """
 
 from __future__ import annotations
