@@ -82,6 +82,11 @@ def test_lerobot_export_parquet_holds_every_frame(push_dir, tmp_path):
         assert np.array_equal(action[:-1, :6], arrays["twist"][1:].astype(np.float32))
         assert np.array_equal(action[:-1, 6], _applied_rates(meta, n - 1).astype(np.float32))
         assert not action[-1].any()  # no command after the last frame
+        # what each action led to: the next frame's reward and end flag, as the env gives them
+        reward = np.array(table["next.reward"][rows], np.float32)
+        assert np.array_equal(reward[:-1], arrays["reward"][1:].astype(np.float32))
+        done = np.array(table["next.done"][rows], bool)
+        assert np.array_equal(done[:-1], arrays["terminated"][1:]) and done[-1]
         start += n
     stats = json.loads((out / "meta" / "stats.json").read_text())
     assert np.array(stats["observation.images.tactile"]["mean"]).shape == (3, 1, 1)
@@ -119,6 +124,10 @@ def test_lerobot_export_reads_back_with_lerobots_reader(push_dir, tmp_path, monk
             else:
                 act = np.zeros(7, np.float32)
             assert np.array_equal(item["action"].numpy(), act)
+            last = k == n - 1
+            reward = 0.0 if last else np.float32(arrays["reward"][k + 1])
+            assert float(item["next.reward"]) == reward
+            assert bool(item["next.done"]) == (last or bool(arrays["terminated"][k + 1]))
             loc = float(item["ground_truth.stem_location_mm"])
             assert loc == arrays["stem_location_mm"][k] or (
                 np.isnan(loc) and np.isnan(arrays["stem_location_mm"][k])

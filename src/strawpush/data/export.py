@@ -89,11 +89,16 @@ def lerobot_columns(arrays: dict[str, np.ndarray], meta: dict) -> dict[str, np.n
 
     ``action`` row ``k`` is what was sent after frame ``k``: the twist that reached frame
     ``k + 1`` and the residual rate decided at frame ``k``; the last frame has no command after
-    it, its action is zero."""
+    it, its action is zero. ``next.reward`` / ``next.done`` row ``k`` are what that action
+    led to: frame ``k + 1``'s ``reward`` and ``terminated | truncated`` (the last frame: 0 and
+    done)."""
     n = len(arrays["timestamp"])
     action = np.zeros((n, 7))
     action[:-1, :6] = arrays["twist"][1:]
     action[:, 6] = arrays["action_residual_rate"]
+    reward, done = np.zeros(n, np.float32), np.ones(n, bool)
+    reward[:-1] = arrays["reward"][1:]
+    done[:-1] = (arrays["terminated"] | arrays["truncated"])[1:]
     lag = np.asarray(meta.get("tactile_lag") or np.zeros(n), np.int64)
     return {
         "observation.images.tactile": np.ascontiguousarray(arrays["tactile"][..., ::-1]),
@@ -101,6 +106,8 @@ def lerobot_columns(arrays: dict[str, np.ndarray], meta: dict) -> dict[str, np.n
             np.float32
         ),
         "action": action.astype(np.float32),
+        "next.reward": reward,
+        "next.done": done,
         "ground_truth.stem_location_mm": arrays["stem_location_mm"],
         "ground_truth.in_contact": arrays["in_contact"],
         "ground_truth.zone": arrays["zone"],

@@ -41,6 +41,8 @@ LEROBOT_FEATURES: dict[str, dict[str, Any]] = {
         "names": [f"measured.{n}" for n in _POSE] + [f"commanded.{n}" for n in _POSE],
     },
     "action": {"dtype": "float32", "shape": [7], "names": [*_TWIST, "residual_rate"]},
+    "next.reward": {"dtype": "float32", "shape": [1], "names": None},
+    "next.done": {"dtype": "bool", "shape": [1], "names": None},
     "ground_truth.stem_location_mm": {"dtype": "float32", "shape": [1], "names": None},
     "ground_truth.in_contact": {"dtype": "bool", "shape": [1], "names": None},
     "ground_truth.zone": {"dtype": "int8", "shape": [1], "names": None},
