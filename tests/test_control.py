@@ -7,8 +7,8 @@ import pytest
 import torch
 
 from strawpush.control import ControlContext, ControlObservation, run_push
+from strawpush.control.base import OpenLoop
 from strawpush.control.dfpc import DFPCConfig, DFPCController
-from strawpush.control.open_loop import OpenLoop
 from strawpush.control.pd import PDConfig, PDController
 from strawpush.control.perception import ContactEstimator
 from strawpush.control.registry import make_controller
@@ -121,7 +121,7 @@ def test_dfpc_gain_profiles():
     ramp = DFPCConfig(kp_sum=5.5, profile="ramp")
     assert ramp.kp == pytest.approx(tuple(0.1 * i for i in range(1, 11)))
     assert DFPCConfig(kp_sum=3.0, profile="last").kp == (0.0,) * 9 + (3.0,)
-    with pytest.raises(ConfigError, match="unknown gain profile"):
+    with pytest.raises(ConfigError, match=r"dfpc\.profile must be one of uniform, ramp"):
         DFPCConfig(kp_sum=1.0, profile="steep")
 
 

@@ -394,8 +394,7 @@ def test_the_env_stepped_by_hand_is_run_push_bit_for_bit(delay):
     """The env, perf, view and snapshot step PushTask.loop, the PushLoop run_push drives: the
     same rates give the same images, poses and ground truth, bit for bit, with or without the
     lab loop's delays (sensing latency and jitter, compute delay, actuation lag)."""
-    from strawpush.control.base import Controller
-    from strawpush.control.runner import run_push
+    from strawpush.control.base import Controller, run_push
     from strawpush.task.push import PushTask
 
     opts = {**SHORT, "zone": 2, "seed": 11, "contact_offset": 0.0004}

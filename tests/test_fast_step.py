@@ -5,8 +5,8 @@ import pytest
 import torch
 
 from strawpush.control import ControlContext, ControlObservation, run_push
+from strawpush.control.base import OpenLoop
 from strawpush.control.dfpc import DFPCConfig, DFPCController
-from strawpush.control.open_loop import OpenLoop
 from strawpush.core.errors import ConfigError
 from strawpush.models.clm import CLMNet, predict_mm
 from strawpush.models.fast_step import OnnxDFPCStep

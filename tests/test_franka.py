@@ -17,7 +17,7 @@ import pytest
 from fake_camera import FakeLive
 from fake_franky import DT, HOME, check_limits, make_fake_franky
 from strawpush.control import run_push
-from strawpush.control.open_loop import OpenLoop
+from strawpush.control.base import OpenLoop
 from strawpush.core.errors import ConfigError, StrawpushError
 from strawpush.core.trajectories import linear_push
 from strawpush.robots.base import Robot, TactileFrame, TactileSensor

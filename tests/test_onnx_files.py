@@ -11,8 +11,8 @@ import torch.nn.functional as F
 
 from strawpush.cli import main
 from strawpush.control import ControlContext, ControlObservation, run_push
+from strawpush.control.base import OpenLoop
 from strawpush.control.dfpc import DFPCController
-from strawpush.control.open_loop import OpenLoop
 from strawpush.control.pd import PDController
 from strawpush.core.delays import delay_from
 from strawpush.core.errors import ConfigError, DatasetError

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from strawpush.control import ControlContext, ControlObservation, run_push
+from strawpush.control.base import OpenLoop
 from strawpush.control.dfpc import DFPCConfig, DFPCController
-from strawpush.control.open_loop import OpenLoop
 from strawpush.control.oracle import OracleDFPC, SimHandle
 from strawpush.control.registry import PRIVILEGED, is_privileged, make_controller
 from strawpush.core.delays import DelayConfig

@@ -12,7 +12,7 @@ import pytest
 
 from fake_franky import check_limits, make_fake_franky
 from strawpush.cli import main
-from strawpush.control.open_loop import OpenLoop
+from strawpush.control.base import OpenLoop
 from strawpush.control.registry import controller_names, make_controller
 from strawpush.core.errors import ConfigError
 from strawpush.data.store import Dataset

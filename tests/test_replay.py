@@ -7,8 +7,7 @@ import pytest
 
 from strawpush.collect.generate_push import GeneratorConfig, make_episode
 from strawpush.control import run_push
-from strawpush.control.base import Controller, ControlObservation
-from strawpush.control.open_loop import OpenLoop
+from strawpush.control.base import Controller, ControlObservation, OpenLoop
 from strawpush.core.errors import ConfigError
 from strawpush.data.replay import open_replay, read_episode
 from strawpush.data.store import Dataset

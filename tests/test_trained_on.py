@@ -20,10 +20,9 @@ from strawpush.models.trained_on import training_conditions
 
 torch = pytest.importorskip("torch")
 
-from strawpush.control.base import ControlContext  # noqa: E402
+from strawpush.control.base import ControlContext, OpenLoop  # noqa: E402
 from strawpush.control.conditions import ConditionWarner, TrainedModel  # noqa: E402
 from strawpush.control.dfpc import DFPCConfig, DFPCController  # noqa: E402
-from strawpush.control.open_loop import OpenLoop  # noqa: E402
 from strawpush.control.pd import PDController  # noqa: E402
 from strawpush.models import train  # noqa: E402
 from strawpush.models.checkpoints import (  # noqa: E402
@@ -228,7 +227,7 @@ class _Seen(OpenLoop):
 
 
 def test_run_push_tells_the_controller_its_loop_and_finger():
-    from strawpush.control.runner import run_push
+    from strawpush.control.base import run_push
     from strawpush.task.push import PushTask, TaskOptions
 
     o = TaskOptions(duration=0.2, finger={"membrane": "pins", "dots": "pins"})

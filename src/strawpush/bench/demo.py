@@ -30,9 +30,7 @@ from strawpush.bench.experiments import BenchConfig
 from strawpush.bench.metrics import SLIP_THRESHOLD_NORM, max_displacement, slip_instances
 from strawpush.bench.report import figure, markdown_table, ratio_table, save_figure
 from strawpush.bench.run import run_bench
-from strawpush.control.base import Controller
-from strawpush.control.open_loop import OpenLoop
-from strawpush.control.runner import run_push
+from strawpush.control.base import Controller, OpenLoop, run_push
 from strawpush.core.delays import delay_from
 from strawpush.core.files import make_dir, write_json_atomic
 from strawpush.task.push import PushTask, TaskOptions

@@ -44,11 +44,11 @@ import numpy as np
 
 from strawpush.bench.metrics import trial_metrics
 from strawpush.bench.variants import parse_variant
+from strawpush.control.base import run_push
 from strawpush.control.dfpc import DFPCConfig
 from strawpush.control.oracle import SimHandle
 from strawpush.control.perception import ContactEstimator
 from strawpush.control.registry import controller_entry, is_privileged, make_controller
-from strawpush.control.runner import run_push
 from strawpush.core.config import Config, setting
 from strawpush.core.constants import MAX_SEED
 from strawpush.core.delays import DelayConfig, delay_from

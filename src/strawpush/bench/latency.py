@@ -48,9 +48,8 @@ from strawpush.bench.latency_report import (
     cpu_times,
     steal_fraction,
 )
+from strawpush.control.base import OpenLoop, run_push
 from strawpush.control.dfpc import DFPCConfig
-from strawpush.control.open_loop import OpenLoop
-from strawpush.control.runner import run_push
 from strawpush.core.config import check_int
 from strawpush.core.delays import delay_from
 from strawpush.core.errors import ConfigError

@@ -34,8 +34,7 @@ import numpy as np
 from tqdm import tqdm
 
 from strawpush.collect.record import episode_arrays, initial_zone
-from strawpush.control.base import Controller, ControlObservation
-from strawpush.control.runner import run_push
+from strawpush.control.base import Controller, ControlObservation, run_push
 from strawpush.core.config import Config, check_int, setting
 from strawpush.core.constants import MAX_NOISE_STD, TACTILE_FPS
 from strawpush.core.delays import delay_from

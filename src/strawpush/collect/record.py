@@ -41,9 +41,8 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from strawpush.control.base import Controller
+from strawpush.control.base import Controller, PushLog, run_push
 from strawpush.control.registry import make_controller
-from strawpush.control.runner import PushLog, run_push
 from strawpush.core.config import check_int
 from strawpush.core.errors import ControllerError, PhysicsError
 from strawpush.data.schema import PUSH_KEYS

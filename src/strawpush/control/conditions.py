@@ -35,13 +35,7 @@ from typing import Any, NamedTuple
 from strawpush.core.delays import delay_from, profile_of, same_loop
 from strawpush.core.errors import TrainingConditionWarning
 
-__all__ = [
-    "CONSEQUENCE",
-    "ConditionWarner",
-    "TrainedModel",
-    "mismatches",
-    "trained_model",
-]
+__all__ = ["CONSEQUENCE", "ConditionWarner", "TrainedModel", "mismatches"]
 
 #: what a mismatch means, per model and condition
 CONSEQUENCE = {
@@ -60,14 +54,6 @@ class TrainedModel(NamedTuple):
     role: str
     source: str
     trained_on: dict | None
-
-
-def trained_model(role: str, model: Any) -> TrainedModel:
-    """The :class:`TrainedModel` of a loaded model (a ``ContactEstimator``: its ``source`` and
-    ``trained_on``; anything else has no record)."""
-    source = str(getattr(model, "source", f"the given {role}"))
-    rec = getattr(model, "trained_on", None)
-    return TrainedModel(role, source, rec if isinstance(rec, dict) else None)
 
 
 def _loop_words(delay: Any) -> str:
@@ -167,8 +153,4 @@ class ConditionWarner:
 
     def check_context(self, context: Any) -> list[str]:
         """:meth:`check` for a push's :class:`~strawpush.control.base.ControlContext`."""
-        return self.check(
-            getattr(context, "delay", None),
-            getattr(context, "finger", None),
-            getattr(context, "loop", "sim"),
-        )
+        return self.check(context.delay, context.finger, context.loop)

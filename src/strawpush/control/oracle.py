@@ -41,10 +41,8 @@ import mujoco
 import numpy as np
 
 from strawpush.control.base import ControlContext, Controller, ControlObservation
-from strawpush.control.conditions import ConditionWarner, trained_model
-from strawpush.control.dfpc import DFPCConfig, context_delay
-from strawpush.control.pd import ReferenceTracker
-from strawpush.control.perception import ContactEstimator
+from strawpush.control.dfpc import DFPCConfig, dfpc_rate
+from strawpush.control.pd import CLMReader
 from strawpush.core.errors import ConfigError, PhysicsError
 from strawpush.core.spatial import residual_twist
 from strawpush.robots.sim import SimRobot
@@ -142,11 +140,8 @@ class OracleController(Controller):
     privileged = True
     backend = "simulator"
 
-    def __init__(self, config: DFPCConfig | None = None, **overrides: Any):
-        cfg = config or DFPCConfig()
-        if overrides:
-            cfg = DFPCConfig(**{**cfg.__dict__, **overrides})
-        self.config = cfg
+    def __init__(self, config: DFPCConfig | None = None):
+        cfg = self.config = config or DFPCConfig()
         self._kp, self._kd = np.asarray(cfg.kp), np.asarray(cfg.kd)
         self._handle: SimHandle | None = None
         self.shift = 0
@@ -174,8 +169,7 @@ class OracleController(Controller):
         drv = context.extra.get("robot")
         self._driver = drv if drv is not None and h.robot in _stateful(drv) else h.robot
         self.snapshot = SimSnapshot(h.robot, self._driver)
-        delay = context_delay(context)
-        self.shift = delay.compute_frames
+        self.shift = context.delay.compute_frames
         self._rates: list[float] = []
         self.rollout_s = []
         self.last_prediction_mm = np.full(self.config.horizon, np.nan)
@@ -228,9 +222,7 @@ class OracleController(Controller):
         m = min(H, len(s) - 1 - D)
         e[:m] = e_all[D + 1 : D + 1 + m]
         self.last_prediction_mm = reference_mm - e * L
-        de = e - np.concatenate([[e_all[D]], e[:-1]])
-        a = -(np.sum(self._kp * np.nan_to_num(e)) + np.sum(self._kd * np.nan_to_num(de)))
-        return float(np.clip(a, -self.config.max_rate, self.config.max_rate))
+        return dfpc_rate(self.config, e, e_all[D])
 
     def decided(self, a: float) -> float:
         self._rates.append(a)
@@ -276,29 +268,22 @@ class OracleDFPC(OracleController):
         return self._estimate
 
 
-class OracleFrames(OracleController):
+class OracleFrames(OracleController, CLMReader):
     """The d-FPC law on the true future tactile frames, read by the CLM (module docstring)."""
 
     name = "oracle_frames"
 
-    def __init__(self, config: DFPCConfig | None = None, clm: Any = None, **overrides: Any):
-        super().__init__(config, **overrides)
-        cfg = self.config
-        self.estimator = clm if isinstance(clm, ContactEstimator) else ContactEstimator(clm)
-        self.tracker = ReferenceTracker(self.estimator, cfg.settle, cfg.ref_frames)
-        #: the CLM's training finger, checked against each push's (control.conditions)
-        self.conditions = ConditionWarner([trained_model("CLM", self.estimator)])
+    def __init__(self, config: DFPCConfig | None = None, clm: Any = None):
+        super().__init__(config)
+        CLMReader.__init__(self, self.config, clm)
 
     def reset(self, context: ControlContext) -> None:
-        super().reset(context)
-        self.conditions.check_context(context)
+        super().reset(context)  # the rollout's, then the CLM reader's
         if self.sim.render is None:
             raise ConfigError(
                 "oracle_frames renders the true future frames: its SimHandle needs render",
                 param="controller",
             )
-        self.estimator.set_reference(context.reference_image)
-        self.tracker.reset()
 
     def act(self, obs: ControlObservation) -> float:
         tr = self.tracker
@@ -329,6 +314,3 @@ class OracleFrames(OracleController):
         want = {int(i) + D for i in used}
         want |= {int(i) - 1 + D for i in np.flatnonzero(kd != 0) + 1}
         return want
-
-    def estimate_mm(self) -> float:
-        return self.tracker.estimate

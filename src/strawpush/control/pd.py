@@ -12,9 +12,10 @@ a contact barely deform the membrane and are read poorly); the rate is 0 until t
 authors' gains are ``kp = 10``, ``kd = kp / 8``; the tuned defaults and how they were found are in
 docs/controllers.md.
 
-On :meth:`PDController.reset` the CLM's ``trained_on`` finger is compared with the push's
+Every controller that reads the CLM (PD, d-FPC, ``oracle_frames``) is a :class:`CLMReader`: on
+each reset it compares the CLM's ``trained_on`` finger with the push's
 (:mod:`strawpush.control.conditions`; the CLM reads each frame on its own, so its training
-loop's delay is not compared): a mismatch warns once per controller and finger.
+loop's delay is not compared) and warns once per controller and finger.
 """
 
 from __future__ import annotations
@@ -25,11 +26,11 @@ from typing import Any, ClassVar
 import numpy as np
 
 from strawpush.control.base import ControlContext, Controller, ControlObservation
-from strawpush.control.conditions import ConditionWarner, trained_model
+from strawpush.control.conditions import ConditionWarner, TrainedModel
 from strawpush.control.perception import ContactEstimator
 from strawpush.core.config import Config, setting
 
-__all__ = ["PDConfig", "PDController", "ReferenceTracker"]
+__all__ = ["CLMReader", "PDConfig", "PDController", "ReferenceTracker"]
 
 
 @dataclass(frozen=True)
@@ -46,8 +47,8 @@ class PDConfig(Config):
 
 
 class ReferenceTracker:
-    """Contact detection and the reference location from the CLM estimates (shared by PD and
-    d-FPC): :meth:`update` returns the current estimate [mm] (NaN before contact) and sets
+    """Contact detection and the reference location from the CLM estimates:
+    :meth:`update` returns the current estimate [mm] (NaN before contact) and sets
     :attr:`reference_mm` once ``ref_frames`` settled estimates are in."""
 
     def __init__(self, estimator: ContactEstimator, settle: int, ref_frames: int):
@@ -80,27 +81,24 @@ class ReferenceTracker:
         return s
 
 
-class PDController(Controller):
-    """``a = -(kp e + kd de)`` on the CLM's estimate of the current frame."""
+class CLMReader(Controller):
+    """A controller that reads the CLM on each frame: its :class:`ContactEstimator` (``clm``:
+    weights, a loaded CLM or an estimator), its :class:`ReferenceTracker` (``config``'s
+    ``settle`` and ``ref_frames``) and the check of its weights' training conditions."""
 
-    name = "pd"
+    #: where the CLM runs (recorded with each benchmark trial)
+    backend = "onnxruntime"
 
-    def __init__(self, config: PDConfig | None = None, clm: Any = None, **overrides: Any):
-        cfg = config or PDConfig()
-        if overrides:
-            cfg = PDConfig(**{**cfg.__dict__, **overrides})
-        self.config = cfg
+    def __init__(self, config: Any, clm: Any):
+        self.config = config
         self.estimator = clm if isinstance(clm, ContactEstimator) else ContactEstimator(clm)
-        #: where the CLM runs (recorded with each benchmark trial)
-        self.backend = self.estimator.backend
-        self.tracker = ReferenceTracker(self.estimator, cfg.settle, cfg.ref_frames)
-        #: the CLM's training conditions, checked against each push's (module docstring)
-        self.conditions = ConditionWarner([trained_model("CLM", self.estimator)])
-        self._prev_e: float | None = None
+        self.tracker = ReferenceTracker(self.estimator, config.settle, config.ref_frames)
+        est = self.estimator
+        self.conditions = ConditionWarner([TrainedModel("CLM", est.source, est.trained_on)])
 
     @property
     def trained_on(self) -> dict[str, dict | None]:
-        """``{"clm": ...}``: what the CLM was trained under (None: not recorded)."""
+        """What the weights were trained under, by model (``{"clm": ...}``; None: not known)."""
         return self.conditions.trained_on
 
     def reset(self, context: ControlContext) -> None:
@@ -108,6 +106,22 @@ class PDController(Controller):
         self.conditions.check_context(context)
         self.estimator.set_reference(context.reference_image)
         self.tracker.reset()
+
+    def estimate_mm(self) -> float:
+        return self.tracker.estimate
+
+
+class PDController(CLMReader):
+    """``a = -(kp e + kd de)`` on the CLM's estimate of the current frame."""
+
+    name = "pd"
+
+    def __init__(self, config: PDConfig | None = None, clm: Any = None):
+        super().__init__(config or PDConfig(), clm)
+        self._prev_e: float | None = None
+
+    def reset(self, context: ControlContext) -> None:
+        super().reset(context)
         self._prev_e = None
 
     def act(self, obs: ControlObservation) -> float:
@@ -119,6 +133,3 @@ class PDController(Controller):
         self._prev_e = e
         c = self.config
         return float(np.clip(-(c.kp * e + c.kd * de), -c.max_rate, c.max_rate))
-
-    def estimate_mm(self) -> float:
-        return self.tracker.estimate

@@ -1,13 +1,12 @@
 """What the controllers read from a tactile image: contact or not, and where (the CLM).
 
-:class:`ContactEstimator` holds the untouched reference image and a CLM network and gives, for
-uint8 tactile images, the stem location along the cone axis [mm]; :meth:`in_contact` decides
-from the image alone whether anything touches the membrane (enough pixels changed from the
-reference). The CLM runs as an ONNX Runtime graph on one thread
-(:func:`~strawpush.models.onnx_files.clm_onnx`, exported when the estimator is made, or read
-from the ``clm.onnx`` of a folder ``strawpush models export`` wrote): 0.32 ms for one frame on
-one core of the development VM, against 0.77 ms for the fastest PyTorch forward we wrote
-(docs/models.md).
+:class:`ContactEstimator` holds the untouched reference image and a CLM and gives, for uint8
+tactile images, the stem location along the cone axis [mm]; :meth:`~ContactEstimator.in_contact`
+decides from the image alone whether anything touches the membrane. The CLM runs as an ONNX
+Runtime graph on one thread (:func:`~strawpush.models.onnx_files.clm_onnx`, exported when the
+estimator is made, or the ``clm.onnx`` of a folder ``strawpush models export`` wrote): 0.32 ms
+for one frame on one core of the development VM, against 0.77 ms for the fastest PyTorch
+forward we wrote (docs/models.md).
 """
 
 from __future__ import annotations
@@ -38,54 +37,38 @@ def onnx_file(kind: str, spec: Any) -> Path | None:
 class ContactEstimator:
     """CLM location [mm] and contact detection on uint8 (64, 64, 3) BGR tactile images.
 
-    ``clm``: a CLM run folder / ``.pt`` file, a loaded ``CLMNet``, or None for the shipped
-    weights (:func:`~strawpush.models.checkpoints.load_model`), or a folder of exported ONNX
-    files (its ``clm.onnx``, run as it is: :attr:`net` is None). A frame is "in contact" when at
-    least ``contact_pixels`` pixel channels differ from the reference by more than
-    ``contact_grey`` grey levels.
+    ``clm``: a CLM run folder / ``.pt`` file, a loaded ``CLMNet``, None for the shipped weights
+    (:func:`~strawpush.models.checkpoints.load_model`), or a folder of exported ONNX files (its
+    ``clm.onnx``, run as it is: :attr:`net` is None). :attr:`source` and :attr:`trained_on` say
+    where the CLM came from and what it was trained under (None for a CLMNet given). A frame is
+    "in contact" when at least :attr:`contact_pixels` pixel channels differ from the reference
+    by more than :attr:`contact_grey` grey levels.
     """
 
-    #: where the CLM runs (recorded with each benchmark trial)
     backend: ClassVar[str] = "onnxruntime"
+    contact_grey: ClassVar[float] = 12.0
+    contact_pixels: ClassVar[int] = 6
 
-    def __init__(self, clm: Any = None, contact_grey: float = 12.0, contact_pixels: int = 6):
-        if not contact_grey > 0 or int(contact_pixels) < 1:
-            raise ConfigError(
-                f"contact_grey must be > 0 and contact_pixels >= 1, got {contact_grey}, "
-                f"{contact_pixels}"
-            )
-        self.contact_grey = float(contact_grey)
-        self.contact_pixels = int(contact_pixels)
+    def __init__(self, clm: Any = None):
         #: the exported file the CLM runs from (None: built from weights)
         self.file = onnx_file("clm", clm)
+        self.net: CLMNet | None = None
         if self.file is not None:
             entry = exported(self.file)
-            shape = entry["inputs"][0]["shape"]
-            self.net: CLMNet | None = None
-            self._shape = (int(shape[2]), int(shape[3]), int(shape[1]))
+            _, c, h, w = entry["inputs"][0]["shape"]
+            self.image_shape = (int(h), int(w), int(c))
             self.source = str(self.file)
             self.trained_on = entry["weights"]["clm"]["trained_on"]
             self._session = ort_session(self.file)
         else:
-            self._from_weights(clm)
-        self._ref_u8: np.ndarray | None = None
-        self._ref: np.ndarray | None = None
+            from strawpush.models.checkpoints import load_model  # loads torch
 
-    def _from_weights(self, clm: Any) -> None:
-        from strawpush.models.checkpoints import load_model  # loads torch
-
-        loaded = load_model("clm", clm)
-        #: where the CLM came from and what it was trained under (``trained_on``,
-        #: :mod:`strawpush.models.trained_on`; None for a CLMNet given)
-        self.source, self.trained_on = loaded.source, loaded.trained_on
-        net = self.net = cast("CLMNet", loaded.net).float().eval()
-        h, w, c = net.image_shape
-        self._shape = (h, w, c)
-        self._session = ort_session(clm_onnx(net))
-
-    @property
-    def image_shape(self) -> tuple[int, int, int]:
-        return self._shape
+            loaded = load_model("clm", clm)
+            self.source, self.trained_on = loaded.source, loaded.trained_on
+            net = self.net = cast("CLMNet", loaded.net).float().eval()
+            self.image_shape = net.image_shape
+            self._session = ort_session(clm_onnx(net))
+        self._ref: tuple[np.ndarray, np.ndarray] | None = None
 
     def set_reference(self, reference: np.ndarray) -> None:
         ref = np.asarray(reference)
@@ -93,10 +76,10 @@ class ContactEstimator:
             raise ConfigError(
                 f"reference image must be uint8 {self.image_shape}, got {ref.dtype} {ref.shape}"
             )
-        self._ref_u8 = ref
-        self._ref = np.ascontiguousarray((ref.astype(np.float32) / 255.0).transpose(2, 0, 1))
+        self._ref = (ref, np.ascontiguousarray((ref.astype(np.float32) / 255.0).transpose(2, 0, 1)))
 
-    def _need_ref(self) -> np.ndarray:
+    def _refs(self) -> tuple[np.ndarray, np.ndarray]:
+        """The reference image as given (uint8) and as the CLM's input reads it."""
         if self._ref is None:
             raise ConfigError("ContactEstimator: set_reference() first")
         return self._ref
@@ -104,18 +87,16 @@ class ContactEstimator:
     @property
     def reference(self) -> np.ndarray:
         """The reference image (3, 64, 64) float32 in [0, 1]."""
-        return self._need_ref()
+        return self._refs()[1]
 
     def in_contact(self, image: np.ndarray) -> bool:
         """Whether the membrane is touched, from the image alone."""
-        self._need_ref()
-        assert self._ref_u8 is not None
-        d = np.abs(image.astype(np.int16) - self._ref_u8)
+        d = np.abs(image.astype(np.int16) - self._refs()[0])
         return int(np.count_nonzero(d > self.contact_grey)) >= self.contact_pixels
 
     def diff(self, images: np.ndarray) -> np.ndarray:
         """(N, 3, 64, 64) float32 ``image - reference`` in [-1, 1] (N uint8 images, or one)."""
-        ref = self._need_ref()
+        ref = self.reference
         a = np.asarray(images)
         if a.ndim == 3:
             a = a[None]

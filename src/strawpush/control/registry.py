@@ -17,9 +17,7 @@ A controller of the user's own resolves by name (:func:`controller_entry`) as
   mine = "my_lab.ctrl:Mine"``).
 
 Anything else there (a function, a class that is not a Controller) is a ConfigError before it is
-called. :func:`weights_warner` checks the training conditions of the weights the named
-controllers read without building them: the benchmark warns once per run this way, before its
-trials (which run in worker processes), not once per worker.
+called.
 """
 
 from __future__ import annotations
@@ -32,10 +30,9 @@ from importlib.metadata import entry_points
 from pathlib import Path
 from typing import Any
 
-from strawpush.control.base import Controller
+from strawpush.control.base import Controller, OpenLoop
 from strawpush.control.conditions import ConditionWarner, TrainedModel
 from strawpush.control.dfpc import DFPCConfig, DFPCController
-from strawpush.control.open_loop import OpenLoop
 from strawpush.control.oracle import OracleDFPC, OracleFrames
 from strawpush.control.pd import PDConfig, PDController
 from strawpush.core.config import Config
@@ -49,7 +46,6 @@ __all__ = [
     "controller_entry",
     "controller_names",
     "is_privileged",
-    "load_controller_class",
     "make_controller",
     "register_controller",
     "weights_warner",
@@ -110,17 +106,54 @@ def register_controller(entry: ControllerEntry) -> ControllerEntry:
 
 
 for _e in (
-    ControllerEntry("open_loop", lambda c, clm, tfm: OpenLoop(), None, (), False,
-                    "open loop", "tab:grey", ":", 0),
-    ControllerEntry("pd", lambda c, clm, tfm: PDController(c, clm=clm), PDConfig, ("clm",),
-                    False, "PD", "tab:blue", "-", 1),
-    ControllerEntry("dfpc", lambda c, clm, tfm: DFPCController(c, tfm=tfm, clm=clm), DFPCConfig,
-                    ("tfm", "clm"), False, "d-FPC (TFM)", "tab:red", "-", 2),
-    ControllerEntry("oracle_frames", lambda c, clm, tfm: OracleFrames(c, clm=clm), DFPCConfig,
-                    ("clm",), True, "oracle frames", "tab:olive", "--", 3),
-    ControllerEntry("oracle_dfpc", lambda c, clm, tfm: OracleDFPC(c), DFPCConfig, (), True,
-                    "oracle d-FPC", "tab:green", "--", 4),
-):  # fmt: skip
+    ControllerEntry(
+        "open_loop",
+        lambda c, clm, tfm: OpenLoop(),
+        label="open loop",
+        color="tab:grey",
+        line=":",
+        order=0,
+    ),
+    ControllerEntry(
+        "pd",
+        lambda c, clm, tfm: PDController(c, clm=clm),
+        PDConfig,
+        ("clm",),
+        label="PD",
+        color="tab:blue",
+        order=1,
+    ),
+    ControllerEntry(
+        "dfpc",
+        lambda c, clm, tfm: DFPCController(c, tfm=tfm, clm=clm),
+        DFPCConfig,
+        ("tfm", "clm"),
+        label="d-FPC (TFM)",
+        color="tab:red",
+        order=2,
+    ),
+    ControllerEntry(
+        "oracle_frames",
+        lambda c, clm, tfm: OracleFrames(c, clm=clm),
+        DFPCConfig,
+        ("clm",),
+        privileged=True,
+        label="oracle frames",
+        color="tab:olive",
+        line="--",
+        order=3,
+    ),
+    ControllerEntry(
+        "oracle_dfpc",
+        lambda c, clm, tfm: OracleDFPC(c),
+        DFPCConfig,
+        privileged=True,
+        label="oracle d-FPC",
+        color="tab:green",
+        line="--",
+        order=4,
+    ),
+):
     register_controller(_e)
 
 #: the built-in controllers that read the simulator's ground truth (sim only; marked in tables)
@@ -131,17 +164,6 @@ def controller_names() -> list[str]:
     """The registered names (:func:`controller_entry` also resolves ``module:Class`` and entry
     points)."""
     return sorted(_REGISTRY)
-
-
-def load_controller_class(spec: str) -> type[Controller]:
-    """The Controller subclass a ``module:Class`` spec names; a ConfigError if the module or the
-    attribute is missing or the attribute is not a Controller subclass."""
-    mod, _, attr = spec.partition(":")
-    try:
-        obj = getattr(importlib.import_module(mod), attr)
-    except (ImportError, AttributeError, ValueError) as e:
-        raise ConfigError(f"controller {spec!r} cannot be imported ({e})") from e
-    return _checked_class(spec, obj)
 
 
 def _checked_class(spec: str, obj: Any) -> type[Controller]:
@@ -167,8 +189,13 @@ def controller_entry(name: str) -> ControllerEntry:
 
 
 def _resolve(name: str) -> ControllerEntry:
-    if ":" in name:
-        return _class_entry(name, load_controller_class(name))
+    if ":" in name:  # module:Class
+        mod, _, attr = name.partition(":")
+        try:
+            obj = getattr(importlib.import_module(mod), attr)
+        except (ImportError, AttributeError, ValueError) as e:
+            raise ConfigError(f"controller {name!r} cannot be imported ({e})") from e
+        return _class_entry(name, _checked_class(name, obj))
     for ep in entry_points(group=ENTRY_POINT_GROUP):
         if ep.name == name:
             obj = ep.load()

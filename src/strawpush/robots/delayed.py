@@ -216,7 +216,7 @@ def with_delay(
     robot: Robot, sensor: TactileSensor, delay: DelayConfig, dt: float
 ) -> tuple[Robot, TactileSensor]:
     """``robot`` and ``sensor`` with ``delay``'s actuation and sensing parts (the compute delay
-    is the loop's: :func:`strawpush.control.runner.run_push`); unchanged when it is ideal. Only
+    is the loop's: :func:`strawpush.control.base.run_push`); unchanged when it is ideal. Only
     the simulated robot can be delayed (the real one, its camera and a replay are refused)."""
     if delay.is_ideal:
         return robot, sensor
