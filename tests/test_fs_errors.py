@@ -107,15 +107,14 @@ def test_a_filesystem_error_is_one_line(tmp_path, push_ds, monkeypatch, capsys, 
 
 # --- a full disk: no temporary file is left -------------------------------------------------------
 def test_checkpoint_save_on_a_full_disk_leaves_no_tmp(tmp_path, monkeypatch):
-    torch = pytest.importorskip("torch")
+    pytest.importorskip("torch")
     from strawpush.models.checkpoints import save_atomic
 
-    def full(obj, f, *a, **k):  # torch's zip writer reports a full disk as a RuntimeError
-        Path(f).write_bytes(b"PK\x03\x04 half")
-        raise RuntimeError("PytorchStreamWriter failed writing file data/0: file write failed")
+    def full(fd):  # the disk fills while the checkpoint's bytes are flushed
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
 
-    monkeypatch.setattr(torch, "save", full)
-    with pytest.raises(DatasetError, match=r"could not write checkpoint .*best\.pt"):
+    monkeypatch.setattr(os, "fsync", full)
+    with pytest.raises(DatasetError, match=r"could not write .*best\.pt: No space left on device"):
         save_atomic({"a": 1}, tmp_path / "best.pt")
     assert list(tmp_path.iterdir()) == []
 

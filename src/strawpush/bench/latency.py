@@ -55,7 +55,7 @@ from strawpush.core.delays import delay_from
 from strawpush.core.errors import ConfigError
 from strawpush.models.checkpoints import load_model as load_weights
 from strawpush.models.fast_step import OnnxDFPCStep
-from strawpush.models.onnx_files import onnx_session
+from strawpush.models.onnx_files import graph_bytes, ort_session
 from strawpush.models.tasks import get_task
 from strawpush.models.tfm import n_parameters
 from strawpush.models.train_runtime import check_threads
@@ -197,7 +197,7 @@ def _variant(
 
     elif v == "onnxruntime":
         names = ["x", "p", "q", "ref"]
-        sess = onnx_session(step, args, names, ["mm"], threads=threads)
+        sess = ort_session(graph_bytes(step, args, names, ["mm"]), threads)
         feed = {k: a.numpy() for k, a in zip(names, args, strict=True)}
 
         def fn() -> Any:

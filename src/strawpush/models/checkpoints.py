@@ -1,30 +1,23 @@
-"""Checkpoint files: the format, atomic writes, safe loading, slim exports.
+"""Checkpoint files: the format, atomic writes, safe loading, slim exports, the weights door.
 
-A checkpoint is a ``torch.save`` dict with the tags ``format="strawpush-checkpoint"``,
-``format_version`` (:data:`CHECKPOINT_VERSION`) and ``model`` (the task name: ``"clm"`` or
-``"tfm"``), the full ``config`` and the ``state_dict``. A run folder's ``last.pt`` / ``best.pt``
-(:func:`strawpush.models.train.train`) add the optimizer and RNG states, the epoch and the best
-validation loss (:func:`full_checkpoint`); a *slim* checkpoint (:func:`export_checkpoint`, like
-the shipped weights) holds only the tags, the config and the ``state_dict``, possibly in
-float16. Checkpoints hold tensors and plain JSON-like data only. The config holds
-``trained_on`` (the loop delay and finger of the data, :mod:`strawpush.models.trained_on`), and
-so does every slim export; weights without it are refused (:func:`read_trained_on`).
+A checkpoint is a ``torch.save`` dict (:func:`checkpoint`) with the tags ``format`` and
+``format_version`` (:data:`CHECKPOINT_VERSION`), ``model`` (the task name, ``"clm"`` or
+``"tfm"``), the full ``config`` (which holds ``trained_on``, :mod:`strawpush.models.trained_on`)
+and the ``state_dict``. A run folder's ``last.pt`` / ``best.pt`` add the optimizer and RNG
+states and the trainer's state; a *slim* checkpoint (:func:`export_checkpoint`, like the shipped
+weights) holds only the tags, the config and the ``state_dict``, possibly in float16.
 
-:func:`load_model` is the one door to weights at use: what a spec means (None: the shipped
-file), the network, where it came from and its record.
-
-Loading never runs code from the file: every ``torch.load`` here uses ``weights_only=True``, so a
-file that holds other Python objects (a crafted pickle) is refused with a
-:class:`~strawpush.core.errors.DatasetError` naming it, before anything in it runs. Every reader
-goes through :func:`read_checkpoint`, which also refuses weights or a config that are not
-finite numbers (NaN or inf in any tensor of the ``state_dict``, or any number of the config),
-naming the file and the first such tensor or key.
+:func:`load_model` is the one door to weights at use. Every reader goes through
+:func:`read_checkpoint`: ``torch.load`` with ``weights_only=True`` (a file that holds other
+Python objects, a crafted pickle, is refused with a DatasetError naming it before anything in
+it runs), and weights or a config that are not finite numbers, or a config without its
+``trained_on`` record, are refused naming the file and the first such tensor or key.
 """
 
 from __future__ import annotations
 
+import io
 import math
-import os
 import pickle
 import re
 from collections.abc import Iterator
@@ -33,9 +26,8 @@ from typing import Any, NamedTuple
 
 import torch
 
-from strawpush import __version__
 from strawpush.core.errors import ConfigError, DatasetError
-from strawpush.core.files import plain, remove_temp
+from strawpush.core.files import plain, write_atomic
 from strawpush.models.tasks import check_run_config, get_task
 from strawpush.models.weights import exported, weights_label, weights_path
 
@@ -43,41 +35,54 @@ __all__ = [
     "CHECKPOINT_FORMAT",
     "CHECKPOINT_VERSION",
     "LoadedModel",
+    "checkpoint",
     "copy_parameters",
     "export_checkpoint",
-    "full_checkpoint",
+    "float_items",
     "load_model",
     "read_checkpoint",
     "read_trained_on",
     "save_atomic",
+    "save_slim",
 ]
 
 CHECKPOINT_FORMAT = "strawpush-checkpoint"
 CHECKPOINT_VERSION = 1
 
 
+def checkpoint(model: str, config: dict, state_dict: dict, **fields: Any) -> dict:
+    """A checkpoint dict: the tags, ``model`` (the task name), ``config``, ``state_dict`` and
+    ``fields``."""
+    return {
+        "format": CHECKPOINT_FORMAT,
+        "format_version": CHECKPOINT_VERSION,
+        "model": model,
+        "config": config,
+        "state_dict": state_dict,
+        **fields,
+    }
+
+
 def save_atomic(obj: dict, path: Path) -> None:
-    """``torch.save`` to a temporary file, flushed to disk and renamed: ``path`` is either the
-    old file or the whole new one."""
-    tmp = path.with_name(path.name + ".tmp")
-    try:
-        torch.save(obj, tmp)
-        with open(tmp, "rb+") as fh:
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException as e:  # a full disk, an interrupt: no temporary file is left behind
-        remove_temp(tmp)
-        if isinstance(e, (OSError, RuntimeError)):  # torch's writer reports a full disk so
-            why = e.strerror if isinstance(e, OSError) and e.strerror else str(e).splitlines()[0]
-            raise DatasetError(f"could not write checkpoint {path}: {why}") from e
-        raise
+    """``torch.save`` of ``obj`` written atomically (:func:`~strawpush.core.files.write_atomic`):
+    ``path`` is either the old file or the whole new one."""
+    buf = io.BytesIO()
+    torch.save(obj, buf)
+    write_atomic(path, buf.getvalue())
 
 
-def _load_plain(path: Path) -> Any:
-    """``torch.load`` of tensors and plain data only (``weights_only=True``): a file holding
-    other Python objects is refused before any of it runs."""
-    try:
-        return torch.load(path, map_location="cpu", weights_only=True)
+def read_checkpoint(path: Path | str, expected_model: str | None = None) -> dict:
+    """The raw checkpoint dict of ``path`` (a ``.pt`` file, or a run folder: its ``best.pt``).
+
+    DatasetError for a missing, unreadable, unsafe or foreign file, one whose weights or config
+    are not finite numbers or that has no ``trained_on`` record; ConfigError for a checkpoint
+    of another model than ``expected_model``.
+    """
+    path = weights_path(expected_model or "clm", path)
+    if not path.is_file():
+        raise DatasetError(f"checkpoint {path} does not exist (train a model first?)")
+    try:  # tensors and plain data only: a file holding other objects is refused unrun
+        ck = torch.load(path, map_location="cpu", weights_only=True)
     except pickle.UnpicklingError as e:
         found = re.search(r"GLOBAL (\S+)", str(e))
         what = f"the Python object {found.group(1)}" if found else "data other than tensors"
@@ -90,19 +95,6 @@ def _load_plain(path: Path) -> Any:
             f"{path} is not a strawpush checkpoint (cannot be loaded: {type(e).__name__}: "
             f"{str(e).splitlines()[0] if str(e) else ''})"
         ) from e
-
-
-def read_checkpoint(path: Path | str, expected_model: str | None = None) -> dict:
-    """The raw checkpoint dict of ``path`` (a ``.pt`` file, or a run folder: its ``best.pt``).
-
-    DatasetError for a missing, unreadable, unsafe or foreign file, or one without a
-    ``trained_on`` record (:func:`read_trained_on`); ConfigError for a checkpoint of another
-    model than ``expected_model``.
-    """
-    path = weights_path(expected_model or "clm", path)
-    if not path.is_file():
-        raise DatasetError(f"checkpoint {path} does not exist (train a model first?)")
-    ck = _load_plain(path)
     if not isinstance(ck, dict) or ck.get("format") != CHECKPOINT_FORMAT:
         raise DatasetError(f"{path} is not a strawpush checkpoint (no '{CHECKPOINT_FORMAT}' tag)")
     if ck.get("format_version") != CHECKPOINT_VERSION:
@@ -121,20 +113,27 @@ def read_checkpoint(path: Path | str, expected_model: str | None = None) -> dict
     why = _not_finite(ck["state_dict"], ck["config"])
     if why:
         raise DatasetError(f"{path}: {why}; only finite weights and settings are loaded")
-    _record(ck, path)
+    rec = ck["config"].get("trained_on") if isinstance(ck["config"], dict) else None
+    if not isinstance(rec, dict):
+        raise DatasetError(
+            f"{path}: the weights do not record what they were trained under (the config's "
+            "'trained_on': the loop delay and finger of their data), so they were made before "
+            f"strawpush recorded it; train them again (strawpush train {ck['model']} --data ...) "
+            "on data made by this strawpush"
+        )
     return ck
 
 
-def _numbers(obj: Any, at: str = "") -> Iterator[tuple[str, float]]:
-    """(key path, value) of every float in a JSON-like config: ``fractions[1]``, ``a.b``."""
+def float_items(obj: Any, at: str = "") -> Iterator[tuple[str, float]]:
+    """(key path, value) of every float in JSON-like data: ``fractions[1]``, ``a.b``."""
     if isinstance(obj, float):
         yield at, obj
     elif isinstance(obj, dict):
         for k, v in obj.items():
-            yield from _numbers(v, f"{at}.{k}" if at else str(k))
+            yield from float_items(v, f"{at}.{k}" if at else str(k))
     elif isinstance(obj, (list, tuple)):
         for i, v in enumerate(obj):
-            yield from _numbers(v, f"{at}[{i}]")
+            yield from float_items(v, f"{at}[{i}]")
 
 
 def _not_finite(state: Any, cfg: Any) -> str | None:
@@ -146,7 +145,7 @@ def _not_finite(state: Any, cfg: Any) -> str | None:
             if bad.numel():
                 what = "NaN" if torch.isnan(bad).any() else "inf"
                 return f"tensor {k!r} holds {what} ({bad.numel()} of {v.numel()} values)"
-    for k, x in _numbers(cfg):
+    for k, x in float_items(cfg):
         if not math.isfinite(x):
             return f"config key {k!r} is {x}"
     return None
@@ -164,17 +163,6 @@ def read_trained_on(kind: str, spec: Path | str | None) -> dict:
     return read_checkpoint(path, kind)["config"]["trained_on"]
 
 
-def _record(ck: dict, path: Path) -> None:
-    rec = ck["config"].get("trained_on") if isinstance(ck["config"], dict) else None
-    if not isinstance(rec, dict):
-        raise DatasetError(
-            f"{path}: the weights do not record what they were trained under (the config's "
-            "'trained_on': the loop delay and finger of their data), so they were made before "
-            f"strawpush recorded it; train them again (strawpush train {ck['model']} --data ...) "
-            "on data made by this strawpush"
-        )
-
-
 def _misfit(state: dict, ref: dict) -> str | None:
     """The first difference between a file's ``state_dict`` and the one its config's model
     has (a missing, extra or differently shaped tensor), in words; None when they fit."""
@@ -188,20 +176,6 @@ def _misfit(state: dict, ref: dict) -> str | None:
             return f"weights for {k} are {tuple(got)} but the config makes {tuple(v.shape)}"
     extra = sorted(set(state) - set(ref))
     return f"the weights hold {extra[0]}, which the config's model has not" if extra else None
-
-
-def _build(task: Any, cfg: dict, path: Path | str) -> torch.nn.Module:
-    """``task.build_model(cfg)`` (the config checked by the task's first:
-    :func:`~strawpush.models.tasks.check_run_config`); DatasetError naming the file when the
-    checkpoint's config does not describe a model (a missing key, a size out of bounds)."""
-    try:
-        check_run_config(task, cfg)
-        return task.build_model(cfg)
-    except ConfigError as e:
-        raise DatasetError(f"{path}: its config does not describe a model: {e}") from None
-    except (KeyError, TypeError, ValueError) as e:
-        what = f"lacks the key {e}" if isinstance(e, KeyError) else f"is malformed ({e})"
-        raise DatasetError(f"{path}: its config {what}") from None
 
 
 class LoadedModel(NamedTuple):
@@ -221,10 +195,10 @@ def load_model(kind: str, spec: Any = None, device: str | torch.device = "cpu") 
     ``spec``: None (or "") the shipped weights, a run folder its ``best.pt``, a ``.pt`` file
     (:func:`~strawpush.models.weights.weights_path`: the file a benchmark hashes is the file
     read here), or a network of the kind's class, passed through (no record). Float16 weights
-    (slim checkpoints) are cast to the model's dtype. The config's sizes are checked before
-    the model is built, and the weights' shapes against it before they are loaded
-    (DatasetError naming the file and the first misfit); weights without a ``trained_on``
-    record are refused (:func:`read_trained_on`)."""
+    (slim checkpoints) are cast to the model's dtype. The file is read by
+    :func:`read_checkpoint`; the config's sizes are checked before the model is built, and the
+    weights' shapes against it before they are loaded (DatasetError naming the file and the
+    first misfit)."""
     task = get_task(kind)
     if isinstance(spec, torch.nn.Module):
         if not isinstance(spec, task.model_type):
@@ -242,7 +216,14 @@ def load_model(kind: str, spec: Any = None, device: str | torch.device = "cpu") 
     path = weights_path(kind, spec)
     ck = read_checkpoint(path, kind)
     cfg = dict(ck["config"])
-    model = _build(task, cfg, path)
+    try:  # the config checked by the task's first (its sizes bounded)
+        check_run_config(task, cfg)
+        model = task.build_model(cfg)
+    except ConfigError as e:
+        raise DatasetError(f"{path}: its config does not describe a model: {e}") from None
+    except (KeyError, TypeError, ValueError) as e:
+        what = f"lacks the key {e}" if isinstance(e, KeyError) else f"is malformed ({e})"
+        raise DatasetError(f"{path}: its config {what}") from None
     ref = model.state_dict()
     if not isinstance(ck["state_dict"], dict):
         raise DatasetError(f"{path}: its state_dict is not a dict of tensors")
@@ -274,22 +255,19 @@ def copy_parameters(model: torch.nn.Module, state_dict: dict, source: Path | str
             p.copy_(state_dict[n].to(p.dtype))
 
 
-def full_checkpoint(
-    model: torch.nn.Module, opt: Any, cfg: dict, state: dict, name: str, rng: dict
-) -> dict:
-    """A run folder's checkpoint: tags, config, weights (CPU copies), optimizer and RNG states
-    (``rng``) and the trainer's ``state`` (epoch, best validation loss, ...)."""
-    return {
-        "format": CHECKPOINT_FORMAT,
-        "format_version": CHECKPOINT_VERSION,
-        "model": name,
-        "config": cfg,
-        "state_dict": {k: v.detach().cpu().clone() for k, v in model.state_dict().items()},
-        "optimizer": opt.state_dict(),
-        "rng": rng,
-        "strawpush_version": __version__,
-        **state,
+def save_slim(ck: dict, dst: Path | str, state_dict: dict, half: bool = True, **fields: Any) -> int:
+    """Write a slim checkpoint of the checkpoint ``ck`` (as read) to ``dst``: its tags, config,
+    ``epoch``, ``best_val`` and strawpush version, ``state_dict`` (float16 when ``half``) and
+    ``fields``; returns its size in bytes. Optimizer and RNG states are left out: a slim
+    checkpoint is for inference, not resuming."""
+    sd = {
+        k: (v.half() if half and v.is_floating_point() else v).clone()
+        for k, v in state_dict.items()
     }
+    keep = {k: ck.get(k) for k in ("epoch", "best_val", "strawpush_version")}
+    dst = Path(dst)
+    save_atomic(checkpoint(ck["model"], ck["config"], sd, **keep, **fields), dst)
+    return dst.stat().st_size
 
 
 def export_checkpoint(
@@ -299,26 +277,7 @@ def export_checkpoint(
     half: bool = True,
     extra: dict | None = None,
 ) -> int:
-    """Write a slim checkpoint (tags, config, ``state_dict`` - float16 when ``half`` - and
-    ``extra`` fields) of ``src`` (run folder or ``.pt``) to ``dst``; returns its size in bytes.
-    Optimizer and RNG states are left out: a slim checkpoint is for inference, not resuming."""
+    """Write a slim checkpoint (:func:`save_slim`, with the ``extra`` fields) of ``src`` (run
+    folder or ``.pt``) to ``dst``; returns its size in bytes."""
     ck = read_checkpoint(src, expected_model)
-    sd: dict[str, torch.Tensor] = {
-        k: (v.half() if half and v.is_floating_point() else v).clone()
-        for k, v in ck["state_dict"].items()
-    }
-    slim = {
-        "format": CHECKPOINT_FORMAT,
-        "format_version": CHECKPOINT_VERSION,
-        "model": ck["model"],
-        "config": ck["config"],
-        "state_dict": sd,
-        "epoch": ck.get("epoch"),
-        "best_val": ck.get("best_val"),
-        "strawpush_version": ck.get("strawpush_version"),
-        **(plain(extra) if extra else {}),
-    }
-    dst = Path(dst)
-    dst.parent.mkdir(parents=True, exist_ok=True)
-    save_atomic(slim, dst)
-    return dst.stat().st_size
+    return save_slim(ck, dst, ck["state_dict"], half, **(plain(extra) if extra else {}))

@@ -1,21 +1,13 @@
 """The contact localisation model (CLM): tactile image minus reference -> stem location [mm].
 
-Architecture (the paper authors' code): conv3 3->8, ReLU, maxpool 2, conv3 8->16, ReLU,
-maxpool 2, dense 4096->512->32->1 with ReLU between; the input is the tactile image minus the
-untouched reference image, ``(tactile - reference) / 255`` in [-1, 1], CHW (as
+The authors' architecture (:class:`CLMNet`; sizes from its config): conv3 3->8, ReLU, maxpool 2,
+conv3 8->16, ReLU, maxpool 2, dense 4096->512->32->1 with ReLU between. The input is
+``(tactile - reference) / 255`` in [-1, 1], CHW (as
 :class:`strawpush.data.torch_datasets.CLMDataset` gives it); the output is the location scaled
-to [0, 1] over the membrane (MSE loss); in mm, ``label * (x_tip - x_base) + x_base`` with the
-:class:`~strawpush.scene.finger.FingerGeometry` ends (12 and 62 mm by default).
-
-* :class:`CLMNet` - the torch module (sizes from the config);
-* :func:`predict_mm` - a batch of difference images -> locations [mm] (tensor);
-* :class:`CLMPredictor` - numpy in, mm out, from a run folder, a ``.pt`` file or the shipped
-  default weights (:data:`~strawpush.models.weights.DEFAULT_CLM_WEIGHTS`), with shape/NaN
-  checks;
-* :func:`load_clm` - the CLM of a run folder or checkpoint if one loads (the TFM's evaluation).
-
-Training and evaluation: :class:`strawpush.models.clm_task.CLMTask`; removing never-active
-units: :mod:`strawpush.models.clm_prune`.
+to [0, 1] over the membrane (MSE loss), in mm ``label * (x_tip - x_base) + x_base`` with the
+:class:`~strawpush.scene.finger.FingerGeometry` ends (12 and 62 mm by default). Training and
+evaluation: :class:`strawpush.models.clm_task.CLMTask`; removing never-active units:
+:mod:`strawpush.models.clm_prune`.
 """
 
 from __future__ import annotations

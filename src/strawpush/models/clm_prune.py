@@ -14,14 +14,8 @@ from torch import nn
 
 from strawpush.core.errors import DatasetError
 from strawpush.data.store import Dataset
-from strawpush.models.checkpoints import (
-    CHECKPOINT_FORMAT,
-    CHECKPOINT_VERSION,
-    read_checkpoint,
-    save_atomic,
-)
+from strawpush.models.checkpoints import load_model, read_checkpoint, save_slim
 from strawpush.models.clm import CLMNet
-from strawpush.models.clm_task import CLMTask
 
 __all__ = ["dataset_differences", "export_pruned", "prune_dead_units"]
 
@@ -108,26 +102,9 @@ def export_pruned(src: Path | str, data: list[Path], dst: Path | str, half: bool
     over every frame of ``data``) as a slim checkpoint ``dst``; its config's ``hidden`` holds
     the kept sizes and ``pruned`` the figures. Returns those figures (+ ``bytes``)."""
     ck = read_checkpoint(src, "clm")
-    model = CLMTask().build_model(dict(ck["config"]))
-    ref = model.state_dict()
-    model.load_state_dict({k: v.to(ref[k].dtype) for k, v in ck["state_dict"].items()})
-    pruned, info = prune_dead_units(model.eval(), dataset_differences(list(data)))
+    model: CLMNet = load_model("clm", src).net  # type: ignore[assignment]  # the clm task's
+    pruned, info = prune_dead_units(model, dataset_differences(list(data)))
     info["data"] = [str(d) for d in data]
-    cfg = {**ck["config"], "hidden": info["hidden_after"]}
-    sd = {
-        k: (v.half() if half and v.is_floating_point() else v)
-        for k, v in pruned.state_dict().items()
-    }
-    out = {
-        **{k: v for k, v in ck.items() if k not in ("state_dict", "config", "optimizer", "rng")},
-        "format": CHECKPOINT_FORMAT,
-        "format_version": CHECKPOINT_VERSION,
-        "config": cfg,
-        "state_dict": sd,
-        "pruned": info,
-    }
-    dst = Path(dst)
-    dst.parent.mkdir(parents=True, exist_ok=True)
-    save_atomic(out, dst)
-    info["bytes"] = dst.stat().st_size
+    ck = {**ck, "config": {**ck["config"], "hidden": info["hidden_after"]}}
+    info["bytes"] = save_slim(ck, dst, pruned.state_dict(), half, pruned=info)
     return info

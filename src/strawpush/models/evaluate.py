@@ -10,13 +10,12 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
 import torch
 
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.core.files import check_out_file, make_dir, refuse_inside, write_json_atomic
-from strawpush.models.checkpoints import load_model
+from strawpush.models.checkpoints import float_items, load_model
 from strawpush.models.tasks import get_task
 from strawpush.models.train_runtime import device_of
 
@@ -25,11 +24,6 @@ __all__ = ["RUN_FILES", "evaluate_run"]
 
 #: the files of a run folder (:func:`strawpush.models.train.train`) an output may not replace
 RUN_FILES = ("best.pt", "last.pt", "config.json", "history.json")
-
-
-def _run_files(run: Path) -> list[Path]:
-    """The checkpoint ``run`` names and, for a run folder, the files the trainer keeps there."""
-    return [run / n for n in RUN_FILES] if run.is_dir() else [run]
 
 
 def evaluate_run(
@@ -45,8 +39,9 @@ def evaluate_run(
     (when given: both checked before the evaluation, outside the data and the run's files)."""
     run = Path(run)
     check_out_file(json_out, "json")
-    refuse_inside(json_out, *_run_files(run), param="json")
-    refuse_inside(out_dir, *_run_files(run), param="out")
+    kept = [run / n for n in RUN_FILES] if run.is_dir() else [run]  # the run's own files
+    refuse_inside(json_out, *kept, param="json")
+    refuse_inside(out_dir, *kept, param="out")
     model, _, _, cfg = load_model(model_name, run)
     task = get_task(model_name)
     dirs = [Path(d) for d in (data if data else cfg.get("data", []))]
@@ -60,7 +55,7 @@ def evaluate_run(
     model = model.to(dev)
     with torch.no_grad():
         figures = task.evaluate(model, dirs, cfg, od)
-    bad = [f"{k} = {v}" for k, v in _flat(figures) if isinstance(v, float) and not math.isfinite(v)]
+    bad = [f"{k} = {v}" for k, v in float_items(figures) if not math.isfinite(v)]
     if bad:
         raise DatasetError(
             f"evaluating {run} gave figures that are not finite numbers ({', '.join(bad[:3])}"
@@ -71,12 +66,3 @@ def evaluate_run(
     if json_out is not None:
         write_json_atomic(json_out, res)
     return res
-
-
-def _flat(d: Any, prefix: str = "") -> list[tuple[str, Any]]:
-    if isinstance(d, dict):
-        out = []
-        for k, v in d.items():
-            out += _flat(v, f"{prefix}.{k}" if prefix else str(k))
-        return out
-    return [(prefix, d)]

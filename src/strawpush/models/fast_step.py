@@ -1,26 +1,14 @@
-"""The models at control time: the CLM and the d-FPC step as ONNX Runtime graphs.
+"""The d-FPC step at control time: the TFM and the CLM as one ONNX Runtime graph.
 
 Each learned model runs one way in a controller: exported once to ONNX (in memory, at the
-controller's construction, ~1 s) and run by ONNX Runtime on one thread. ONNX Runtime's CPU
-kernels (NCHWc convolutions, fused Gemm) and one call per step instead of ~200 PyTorch operator
-calls make a d-FPC step ~1.5x faster than PyTorch on one core, the CLM ~2.4x (``strawpush
-latency``; docs/models.md has measured figures). PyTorch runs the models in training and
-evaluation (``strawpush train`` / ``evaluate``).
+controller's construction, ~1 s) and run by ONNX Runtime on one thread. Its CPU kernels and one
+call per step instead of ~200 PyTorch operator calls make a d-FPC step ~1.5x faster than PyTorch
+on one core, the CLM ~2.4x (``strawpush latency``, docs/models.md). PyTorch runs the models in
+training and evaluation.
 
-* :class:`StepGraph` - one d-FPC inference step as one traceable module: the new tactile frame
-  encoded, the TFM's ConvLSTM over the context window (cached gate parts per frame, a zero
-  state at the first step) and the horizon (the feedback folded into one kernel,
-  :meth:`~strawpush.models.tfm.TFM.folded_feedback`), the decoded horizon frames the gains
-  use (sub-pixel ``dec2``) and the CLM on them and on the current frame (pools before ReLUs);
-* :class:`OnnxDFPCStep` - keeps the context window (each frame's gate parts, encoded once by
-  the TFM as it arrives) and runs :class:`StepGraph` in ONNX Runtime: the graph it builds
-  (:func:`~strawpush.models.onnx_files.step_onnx`) or the same graph read from ``dfpc_step.onnx``
-  (:meth:`OnnxDFPCStep.load`, :mod:`strawpush.models.onnx_files`).
-
-The step graph is specialised to the context length, the horizon and the decoded steps. It
-runs one-cell TFMs with a context of at least 3 frames (:func:`supports`); a TFM trained with
-more cells or a shorter context is refused by d-FPC with a ConfigError saying so (it still
-trains and evaluates in PyTorch).
+:class:`StepGraph` is one step as one traceable module, specialised to the context, the horizon
+and the decoded steps; :class:`OnnxDFPCStep` keeps the context window and runs it. It runs
+one-cell TFMs with a context of at least 3 frames (:func:`supports`); d-FPC refuses others.
 """
 
 from __future__ import annotations
@@ -69,13 +57,11 @@ def gate_rollout(
     pad: tuple[int, ...],
 ) -> tuple[Tensor, Tensor]:
     """A one-cell TFM's ConvLSTM over the context window and the horizon, batch 1, from each
-    context frame's part of the gate convolution (its latent through the ``x`` half of the
-    kernel, + bias): ``first`` (1, 4h, 16, 16) that of the window's first frame without its
-    change, ``moving`` those of frames 1..c-1 with theirs, ``acts`` the (c - 1 + H, 18) action
-    vectors, ``wh`` the kernel's ``h`` half, ``folded`` / ``bmap`` the horizon steps' folded
-    kernel and bias map (:meth:`TFM.folded_feedback`). The first step starts from the zero
-    state, so it needs no convolution. Returns the H horizon hidden states (H, h, 16, 16) and
-    gains (H,) - those of :meth:`TFM.horizon_states`."""
+    context frame's gate part (its latent through the ``x`` half of the kernel, + bias):
+    ``first`` (1, 4h, 16, 16) the window's first frame's without its change, ``moving`` frames
+    1..c-1's with theirs; ``acts`` the (c - 1 + H, 18) action vectors, ``wh`` the kernel's ``h``
+    half, ``folded`` / ``bmap`` :meth:`TFM.folded_feedback`. The first step starts from the zero
+    state (no convolution). Returns :meth:`TFM.horizon_states`' H hidden states and gains."""
     c = len(moving) + 1
     h = acts.shape[0] - (c - 1)
     cell = model.cells[0]
@@ -109,18 +95,13 @@ def gate_rollout(
 
 
 class StepGraph(nn.Module):
-    """The d-FPC inference step; see the module docstring.
+    """One d-FPC inference step: the new tactile frame encoded, the TFM's ConvLSTM over the
+    context window (cached gate parts per frame) and the ``horizon`` (default the TFM's; the
+    feedback folded into one kernel), the decoded horizon steps ``read`` (sub-pixel ``dec2``)
+    and the CLM on them and on the new frame (pools before ReLUs).
 
-    forward(gx0, gxm, x_new, x_prev, x_base, poses, ref) -> (mm, gx_new) with, for context
-    ``c`` and horizon ``H`` (``horizon``; default the TFM's): ``gx0`` (1, 4h, 16, 16) the
-    gate part of the window's first frame without its change, ``gxm`` (c-2, 4h, 16, 16)
-    those of frames 1..c-2 with their change, ``x_new`` / ``x_prev`` / ``x_base`` (1, 3, 64,
-    64) the new frame, the one before it and the one the decoder's change skip starts from
-    (:meth:`TFM.skip_base`) in [0, 1], ``poses`` (c + H, 6) the window's measured poses and
-    the H planned ones, ``ref`` (1, 3, 64, 64) the untouched reference frame; ``mm``
-    (1 + len(read),) the CLM's locations on the new frame and on the decoded horizon steps
-    ``read``; ``gx_new`` (2, 4h, 16, 16) the new frame's gate parts (with, without its
-    change) for the next steps.
+    ``forward(gx0, gxm, x_new, x_prev, x_base, poses, ref) -> (mm, gx_new)``: the inputs and
+    outputs of ``dfpc_step.onnx``, documented in :data:`~strawpush.models.onnx_files.IO_DOCS`.
     """
 
     wx: Tensor
@@ -203,15 +184,13 @@ class StepGraph(nn.Module):
 
 class OnnxDFPCStep:
     """d-FPC's TFM + CLM at control time: the context window and :class:`StepGraph` in ONNX
-    Runtime.
+    Runtime, built from ``tfm`` and ``clm`` or read from a file (:meth:`load`).
 
     :meth:`observe` adds a frame (uint8 (64, 64, 3), its measured pose) to the window while the
-    controller waits (its gate parts made by the TFM's encoder and gate convolution, once);
-    :meth:`step` observes the new frame in the graph and returns the CLM's locations [mm] on it
-    and on the predicted horizon steps ``read`` (numpy (1 + len(read),)). It needs
-    :attr:`can_step` (``context - 1`` frames observed) and a reference frame
-    (:meth:`set_reference`). ``tfm`` must be one :func:`supports` runs (else a ConfigError);
-    ``horizon``: the predicted frames (default the TFM's; it rolls out any number).
+    controller waits (its gate parts encoded once); :meth:`step` observes the new frame in the
+    graph and returns the CLM's locations [mm] on it and on the horizon steps ``read`` (numpy
+    (1 + len(read),)). It needs :attr:`can_step` (``context - 1`` frames observed) and a
+    reference frame (:meth:`set_reference`).
     """
 
     def __init__(
@@ -326,20 +305,26 @@ class OnnxDFPCStep:
             )
         return q
 
-    def predict(self, plan: np.ndarray) -> Tensor:
-        """The horizon frames ``read`` (len(read), 3, 64, 64) in [0, 1] after the window's last
-        frame, for the planned poses ``plan`` (H, 6): the graph's TFM part run eagerly in
-        PyTorch (d-FPC's one step a push whose frame was observed without a step, the step
-        that fixes its reference location)."""
+    def predict_mm(self, plan: np.ndarray, locate: Any, reference: np.ndarray) -> np.ndarray:
+        """The CLM's locations [mm] (len(read),) on the horizon frames ``read`` after the
+        window's last frame, for the planned poses ``plan`` (H, 6): d-FPC's one step a push
+        whose frame was observed without a step (the step that fixes its reference location).
+        The graph's TFM part runs eagerly in PyTorch and ``locate`` (difference images -> mm)
+        reads its frames minus ``reference`` (3, 64, 64); a step read from a file (no TFM) runs
+        the graph on the window, its last frame as the new one."""
         if not self.ready:
             raise ConfigError(
                 f"OnnxDFPCStep: {len(self._x)} frames observed, {self.context} needed"
             )
-        m, g, c = self.tfm, self.graph, self.context
+        m, c, q = self.tfm, self.context, self._plan(plan)
         if m is None:
-            raise ConfigError("OnnxDFPCStep: a step read from a file predicts mm (predict_mm)")
+            if self._ref is None:
+                raise ConfigError("OnnxDFPCStep: set_reference() first")
+            feeds = self._feeds(self._x[-1], self._poses[-1], -c, -1, q)
+            return self.session.run(["mm"], feeds)[0][1:]
+        g = self.graph
         with torch.inference_mode():
-            poses = torch.from_numpy(np.concatenate([*self._poses, self._plan(plan)]))
+            poses = torch.from_numpy(np.concatenate([*self._poses, q]))
             acts = m.action(poses[:-1], poses[1:])  # (c - 1 + H, 18): step t's p_t, p_t+1
             moving = [gx[0] for gx in self._gx[1:c]]
             hs, gs = gate_rollout(
@@ -348,23 +333,7 @@ class OnnxDFPCStep:
             hs, gs = hs[None][:, g.read], gs[None][:, g.read]
             sub = (g.sub_w, g.sub_b) if g.subpixel else None
             out = m.decode(hs, gs, self._x[-1], self._x[g.base_index], sub, g.span)
-        return out[0]
-
-    def predict_mm(self, plan: np.ndarray, locate: Any, reference: np.ndarray) -> np.ndarray:
-        """The CLM's locations [mm] (len(read),) on :meth:`predict`'s frames: ``locate``
-        (difference images -> mm) of them minus ``reference`` (3, 64, 64); for a step read
-        from a file (no TFM), the graph's on the window, its last frame as the new one."""
-        if self.tfm is not None:
-            return locate(self.predict(plan).numpy() - reference)
-        if not self.ready:
-            raise ConfigError(
-                f"OnnxDFPCStep: {len(self._x)} frames observed, {self.context} needed"
-            )
-        if self._ref is None:
-            raise ConfigError("OnnxDFPCStep: set_reference() first")
-        c = self.context
-        feeds = self._feeds(self._x[-1], self._poses[-1], -c, -1, self._plan(plan))
-        return self.session.run(["mm"], feeds)[0][1:]
+        return locate(out[0].numpy() - reference)
 
     def _feeds(self, x: Tensor, pose: np.ndarray, a: int, b: int, q: np.ndarray) -> dict:
         """The graph's inputs for the new frame ``x`` at ``pose`` after the window's frames

@@ -1,12 +1,6 @@
-"""``strawpush models export``: the controllers' graphs written as ``.onnx`` files.
-
-:func:`export_models` builds the graphs the controllers build from the weights
-(:func:`~strawpush.models.onnx_files.clm_onnx`, :func:`~strawpush.models.onnx_files.step_onnx`),
-writes each atomically (a temporary file, flushed, renamed) and describes them in
-``models.json`` (:data:`~strawpush.models.weights.EXPORT_MANIFEST`: each file's inputs and
-outputs - name, shape, dtype, units, meaning -, its sha256, the weights' sha256 and
-``trained_on`` records, the opset, the strawpush version). docs/models.md, "ONNX files".
-"""
+"""``strawpush models export``: the controllers' graphs written as ``.onnx`` files, described
+in ``models.json`` (:data:`~strawpush.models.weights.EXPORT_MANIFEST`; docs/models.md, "ONNX
+files")."""
 
 from __future__ import annotations
 

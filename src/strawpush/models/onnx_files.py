@@ -1,23 +1,12 @@
 """The models as ONNX graphs: built once, run in ONNX Runtime, in memory or from ``.onnx`` files.
 
 One path makes every control-time graph (:func:`graph_bytes`): a module traced on its example
-inputs, exported to ONNX with named inputs and outputs, each documented in the file (its
-``doc_string``: shape, units, meaning, from :data:`IO_DOCS`) and the graph's facts in its
-metadata (``metadata_props``). A controller loads those bytes in an ONNX Runtime CPU session
-(:func:`ort_session`) either straight from memory (what it does by default) or from a file
-:func:`~strawpush.models.onnx_export.export_models` wrote from the same bytes
-(``strawpush models export``; a folder of them is a weights spec,
-:func:`~strawpush.models.weights.weights_path`):
-
-* ``clm.onnx`` - :class:`~strawpush.models.clm.CLMmm`, the graph
-  :class:`~strawpush.control.perception.ContactEstimator` runs;
-* ``dfpc_step.onnx`` - :class:`~strawpush.models.fast_step.StepGraph`, the d-FPC step
-  :class:`~strawpush.models.fast_step.OnnxDFPCStep` runs (specialised to the context, the
-  horizon and the decoded frames ``read``);
-* ``models.json`` - for each file its inputs and outputs (name, shape, dtype, units, meaning),
-  its sha256 and that of the weights it came from, their ``trained_on`` records, the opset and
-  the strawpush version (:data:`~strawpush.models.weights.EXPORT_MANIFEST`).
-
+inputs, exported to ONNX with named inputs and outputs, each documented in the file (from
+:data:`IO_DOCS`) and the graph's facts in its metadata. A controller runs those bytes in an ONNX
+Runtime CPU session (:func:`ort_session`), from memory or from the file
+:func:`~strawpush.models.onnx_export.export_models` wrote from the same bytes: ``clm.onnx``
+(:func:`clm_onnx`, run by :class:`~strawpush.control.perception.ContactEstimator`) and
+``dfpc_step.onnx`` (:func:`step_onnx`, run by :class:`~strawpush.models.fast_step.OnnxDFPCStep`).
 docs/models.md ("ONNX files") has the table.
 """
 
@@ -37,7 +26,6 @@ __all__ = [
     "IO_DOCS",
     "clm_onnx",
     "graph_bytes",
-    "onnx_session",
     "ort_session",
     "step_onnx",
 ]
@@ -130,18 +118,6 @@ def graph_bytes(
     return bytes(model.SerializeToString())
 
 
-def onnx_session(
-    module: Any,
-    example: tuple[Any, ...],
-    inputs: Sequence[str],
-    outputs: Sequence[str],
-    threads: int = 1,
-    dynamic: dict[str, dict[int, str]] | None = None,
-) -> Any:
-    """:func:`graph_bytes` loaded in memory in :func:`ort_session`."""
-    return ort_session(graph_bytes(module, example, inputs, outputs, dynamic), threads)
-
-
 def clm_onnx(net: Any) -> bytes:
     """The graph :class:`~strawpush.control.perception.ContactEstimator` runs (``clm.onnx``):
     :class:`~strawpush.models.clm.CLMmm` of the CLM ``net``, input ``x`` (N, 3, 64, 64)
@@ -169,13 +145,6 @@ def step_onnx(graph: Any, delay_frames: int = 0) -> bytes:
     ex = (*gates, *frames[:3], poses, frames[3])
     meta = dict(context=c, horizon=h, read=graph.read, base_index=graph.base_index)
     meta["delay_frames"] = int(delay_frames)
+    meta_json = {k: json.dumps(v) for k, v in meta.items()}
     inputs = list(IO_DOCS["dfpc_step"])[:7]
-    return graph_bytes(
-        graph,
-        ex,
-        inputs,
-        ["mm", "gx_new"],
-        None,
-        "dfpc_step",
-        {k: json.dumps(v) for k, v in meta.items()},
-    )
+    return graph_bytes(graph, ex, inputs, ["mm", "gx_new"], None, "dfpc_step", meta_json)

@@ -1,49 +1,14 @@
 """What a model gives the trainer: its config (a :class:`~strawpush.core.config.Config`), the
-:class:`TrainTask` protocol and the registry of tasks.
+:class:`TrainTask` protocol and the registry of tasks (:data:`TASKS`, :func:`get_task`).
 
-One trainer (:func:`strawpush.models.train.train`) serves both models. A model plugs in as a
-*task*, an object with this interface (the CLM's is :class:`strawpush.models.clm_task.CLMTask`,
-the TFM's :class:`strawpush.models.tfm_task.TFMTask`; :func:`get_task` imports them by name)::
-
-    class TrainTask(Protocol):
-        name: str                                   # "clm" | "tfm": the checkpoint's model tag
-        model_type: type[torch.nn.Module]           # the class build_model makes
-        config_type: type[TrainConfig]              # every hyper-parameter, its default and rule
-        def build_model(self, cfg: dict) -> torch.nn.Module
-        def datasets(self, data: list[Path], cfg: dict) -> tuple[Dataset, Dataset]  # train, val
-        def loss(self, model, batch: dict, cfg: dict) -> tuple[Tensor, dict[str, float]]
-        def evaluate(self, model, data: list[Path], cfg: dict, out_dir: Path | None) -> dict
-        def check_data(self, data: list[Path], cfg: dict) -> None   # DatasetError on mismatch
-        def table(self, figures: dict) -> str       # the text `strawpush evaluate` prints
-
-    optional:
-        def param_groups(self, model, cfg) -> list[dict]  # optional: Adam groups, "lr_factor"
-
-Contract:
-
-* ``config_type`` subclasses :class:`TrainConfig` (the trainer's keys ``epochs, batch, lr,
-  patience, seed, ...``, with the task's own defaults) and adds every model/data
-  hyper-parameter, each with its default and bounds; its fields and ``_check`` bound the
-  network's sizes (:data:`MAX_PARAMETERS`). The same class checks a checkpoint's config before
-  its model is built (:func:`check_run_config`). The trainer works on the config's dict
-  (:func:`run_config`): the fields plus ``model`` (the task name), ``data`` (the absolute
-  dataset folders) and ``trained_on``.
-* ``datasets()`` returns map-style torch datasets whose items are dicts of tensors (the default
-  collate stacks them); the trainer moves every tensor of a batch to the device. It may add
-  *derived* entries to ``cfg`` (e.g. normalisation statistics of the training split) that
-  ``build_model`` or ``evaluate`` need later: they are saved in ``config.json`` and in the
-  checkpoints (so :func:`~strawpush.models.checkpoints.load_model` sees them) and are not
-  compared on resume. It is called before the model is built; it is not called when a resumed
-  run has nothing left to do.
-* ``loss()`` is called in train mode (with gradients) and in eval mode under ``no_grad`` for
-  validation; augmentation belongs in ``loss`` behind ``model.training``. The second return
-  value holds extra per-batch figures (floats), averaged over the epoch (weighted by batch
-  size, the batch size being the first dimension of the first tensor in the batch).
-* ``evaluate()`` computes every figure on the held-out **test** split of ``data`` (the split
-  defined by ``cfg``, so it is the one training never saw), writes its PNGs to ``out_dir``
-  (when given) and returns a JSON-able dict.
-* ``check_data()`` raises :class:`~strawpush.core.errors.DatasetError` when a folder's kind,
-  schema or image size does not fit the model (called before training and before evaluation).
+One trainer (:func:`strawpush.models.train.train`) serves both models; each plugs in as a task
+(the CLM's :class:`strawpush.models.clm_task.CLMTask`, the TFM's
+:class:`strawpush.models.tfm_task.TFMTask`). A task's ``config_type`` subclasses
+:class:`TrainConfig` and declares every hyper-parameter with its default and bounds; its fields
+and ``_check`` bound the network's sizes (:data:`MAX_PARAMETERS`), so a config that would not fit
+in memory is a one-line ConfigError before anything is allocated. The same class checks a
+checkpoint's config before its model is built (:func:`check_run_config`). The trainer works on
+the config's dict (:func:`run_config`).
 
 This module does not import torch (front ends read :data:`TASKS` and the configs without it).
 """
@@ -67,17 +32,8 @@ if TYPE_CHECKING:  # pragma: no cover
 
 __all__ = [
     "ACTION_DIM",
-    "MAX_BATCH",
-    "MAX_CHANNELS",
-    "MAX_EPOCHS",
-    "MAX_HIDDEN",
-    "MAX_IMAGE_SIDE",
-    "MAX_KERNEL",
-    "MAX_LAYERS",
     "MAX_PARAMETERS",
-    "MAX_STEPS",
     "POSE_DIM",
-    "SCHEDULES",
     "TASKS",
     "CLMConfig",
     "TFMConfig",
@@ -92,10 +48,6 @@ __all__ = [
 #: upper bounds of the trainer's sizes
 MAX_EPOCHS = 100_000
 MAX_BATCH = 65_536
-# Upper bounds of a network's sizes: a config (the trainer's, or a checkpoint file's) may ask
-# for one that would not fit in memory (``hidden=[1e6, 1e6]``: 16 GB of weights), so every size
-# has a bound on its field and the whole network's parameters one here, and a bad config is a
-# one-line ConfigError before anything is allocated.
 #: the most channels of a convolution (CLM ``channels``, TFM ``enc_channels``, ``hidden``, ...)
 MAX_CHANNELS = 256
 #: the most units of a dense layer (CLM ``hidden``)
@@ -233,7 +185,7 @@ class TFMConfig(TrainConfig):
         lo=1,
         hi=MAX_STEPS,
         doc="the decoder's change skip: the mean change over this many frames (null: the "
-        "whole context; a checkpoint without the key: 1)",
+        "whole context)",
     )
     split_seed: int = setting(0, lo=0, doc="seed of the train/val/test split")
     fractions: tuple[float, float, float] = setting((0.8, 0.1, 0.1), lo=0.0, hi=1.0, doc=_SPLIT)
@@ -320,7 +272,22 @@ TASKS: dict[str, type[TrainConfig]] = {"clm": CLMConfig, "tfm": TFMConfig}
 
 @runtime_checkable
 class TrainTask(Protocol):
-    """What a model provides to the trainer; see the module docstring for the contract."""
+    """What a model provides to the trainer.
+
+    ``name`` is the checkpoint's model tag, ``model_type`` the class ``build_model(cfg)`` makes.
+    ``datasets(data, cfg)`` returns the (train, val) map-style torch datasets, whose items are
+    dicts of tensors (the trainer moves every tensor of a batch to the device); it is called
+    before the model is built (not when a resumed run has nothing left to do) and may add
+    *derived* entries to ``cfg`` (normalisation statistics of the training split) that
+    ``build_model`` or ``evaluate`` need: they are saved with the run and not compared on
+    resume. ``loss(model, batch, cfg)`` runs in train mode with gradients and in eval mode under
+    ``no_grad`` (augmentation goes behind ``model.training``) and returns the loss and extra
+    per-batch figures (floats, averaged over the epoch by batch size). ``evaluate`` computes
+    every figure on the held-out **test** split of ``data``, writes its PNGs to ``out_dir``
+    (when given) and returns a JSON-able dict; ``table`` is its text. ``check_data`` raises a
+    DatasetError when a folder does not fit the model (before training and evaluation). An
+    optional ``param_groups(model, cfg)`` gives Adam's groups (with an ``lr_factor`` each).
+    """
 
     name: str
     model_type: type

@@ -2,51 +2,22 @@
 
 Given the last ``context`` tactile frames with the robot poses measured at them and the
 ``horizon`` poses planned for the next frames, the TFM predicts the next ``horizon`` tactile
-frames. It follows the authors' design (docs/reference.md, "Models"), scaled down for a one-core
-latency budget and changed where training on CPU needed it (docs/models.md, "TFM"):
-
-============  ==============================================================================
-encoder       conv3 6->8 + ReLU + maxpool (64->32), conv3 8->16 + ReLU + maxpool (32->16) on
-              the frame and its change since the previous frame (x10)
-action        the 18-vector [pose_t, pose_t+1, (pose_t+1 - pose_t)] (standardised, see below)
-              tiled to 16x16 and concatenated to the 16x16 latent, seen by the first cell
-              through a 1x1 kernel (computed as a linear map broadcast over the 16x16 map)
-ConvLSTM      one cell (``hidden=(16,)``), kernel 3, on [latent, tiled action]; more cells
-              chain on the previous cell's hidden state. Context frames are encoded; over the
-              horizon the last hidden state, through a 1x1 conv, is the next step's input
-              (autoregressive in the latent space)
-decoder       per horizon step, all steps in one batch: conv3 + ReLU at 16x16, upsample x2
-              (nearest), conv3 + ReLU at 32x32; skip connections with the last observed image
-              and its last change (each space-to-depth, 12 channels at 32x32); conv3 to 12
-              channels, pixel shuffle (the second x2 upsample) to 3x64x64; tanh
-output        ``clamp(x + g_k * v + out_scale * tanh(...), 0, 1)`` with ``x`` the last
-              observed frame and ``v`` its change skip, the mean per-frame change over the
-              last ``skip_frames`` frames ``(x - x_{t-m}) / m`` (m = 1: the last change): the
-              skip connection with the input image, a gain ``g_k`` on ``v`` (``g0[k]`` + a
-              linear map of the pooled hidden state and the step's action; starts at
-              ``1 - 0.5^(k+1)`` for m = 1, the extrapolation the first model shipped with, and
-              at ``0.5 (k+1)`` for m > 1) and a bounded learned residual (its conv starts at
-              zero and learns at ``out_lr_factor`` of the rate)
-============  ==============================================================================
-
-The authors used conv5 3->64 / 64->128 encoders, re-encoded each predicted frame and decoded at
-64x64. Here the channels are 8-16, every 64x64 operation of the decoder is its 32x32
-space-to-depth equivalent, and the horizon runs in the latent space so that a controller
-decodes (and reads with the CLM) only the steps it uses, in one batch.
+frames. It follows the authors' design, scaled down for a one-core latency budget and changed
+where training on CPU needed it (docs/models.md, "TFM", has the layer table and the authors'):
+a conv encoder of the frame and its change (16x16 latent), a ConvLSTM on [latent, action] whose
+horizon runs in the latent space (the last hidden state, through a 1x1 conv, is the next step's
+input), and a decoder per horizon step, all steps in one batch, so a controller decodes only the
+steps it reads. The output is ``clamp(x + g_k * v + out_scale * tanh(...), 0, 1)`` with ``x`` the
+last observed frame, ``v`` its change skip (the mean per-frame change over the last
+``skip_frames`` frames), ``g_k`` a gain per step (``g0[k]`` + a linear map of the pooled hidden
+state and the action) and a bounded learned residual (its conv starts at zero).
 
 Poses are ``[x y z roll pitch yaw]`` [m, rad] in the base frame, raw; the model standardises
-them itself with statistics stored as buffers (and so in every checkpoint): ``pose_mean`` /
-``pose_std`` (of the training split's ``ee_pose``) for the two poses, and ``delta_std`` (of the
-per-frame change of ``planned_pose``) for their difference - one frame's motion is ~1e-3 of the
-pose spread, too small to be seen after the pose standardisation alone.
-
-Step ``t`` of a rollout takes the poses ``p_t``, ``p_t+1`` of the sequence ``[past_poses
-(measured), planned_poses]``; a prediction at horizon step ``k`` therefore depends on planned
-poses ``0..k`` only (causal).
-
-:func:`strawpush.models.tfm_eval.rollout` predicts with it;
-:class:`strawpush.models.tfm_task.TFMTask` trains it (``strawpush train tfm``/``evaluate tfm``);
-:class:`strawpush.models.fast_step.OnnxDFPCStep` runs it in a controller.
+them with statistics stored as buffers (so in every checkpoint): ``pose_mean`` / ``pose_std``
+(of the training split's ``ee_pose``) for the poses, ``delta_std`` (of the per-frame change of
+``planned_pose``) for their difference - one frame's motion is ~1e-3 of the pose spread. Step
+``t`` of a rollout takes the poses ``p_t``, ``p_t+1`` of ``[past_poses, planned_poses]``, so a
+prediction at horizon step ``k`` depends on planned poses ``0..k`` only (causal).
 """
 
 from __future__ import annotations
@@ -107,13 +78,15 @@ class ConvLSTMCell(nn.Module):
         self, x: Tensor, state: tuple[Tensor, Tensor], v: Tensor | None = None
     ) -> tuple[Tensor, Tensor]:
         h, c = state
-        gates = self.conv(torch.cat([x, h], 1))
+        return self.update(self.conv(torch.cat([x, h], 1)), c, v)
+
+    def update(self, gates: Tensor, c: Tensor, v: Tensor | None) -> tuple[Tensor, Tensor]:
+        """The new (h, c) from the gates' convolution, the cell state ``c`` and the vector."""
         if self.vec is not None and v is not None:
             gates = gates + self.vec(v)[:, :, None, None]
         i, f, o, g = torch.chunk(gates, 4, dim=1)
         c = torch.sigmoid(f) * c + torch.sigmoid(i) * torch.tanh(g)
-        h = torch.sigmoid(o) * torch.tanh(c)
-        return h, c
+        return torch.sigmoid(o) * torch.tanh(c), c
 
 
 class TFM(nn.Module):
@@ -240,12 +213,15 @@ class TFM(nn.Module):
         (B, H, 18): the hidden states (B, H, hid, 16, 16) and gains (B, H) of the H steps."""
         hs, gs = [], []
         inp = latent
+        cell = self.cells[0]
+        assert isinstance(cell, ConvLSTMCell)
         fold = len(self.cells) == 1 and not torch.is_grad_enabled()
         folded = self.folded_feedback() if fold else None
         for k in range(actions.shape[1]):
             a = actions[:, k]
-            if k > 0 and folded is not None:
-                states = [self._folded_step(folded, states[0], a)]
+            if k > 0 and folded is not None:  # one cell: the feedback folded into its kernel
+                (h, c), (w, bmap) = states[0], folded
+                states = [cell.update(F.conv2d(h, w, None, padding=cell.conv.padding) + bmap, c, a)]
             else:
                 states = self.cell_step(inp, a, states)
             h = states[-1][0]
@@ -272,20 +248,6 @@ class TFM(nn.Module):
         const = self.feedback.bias.view(1, -1, 1, 1).expand(1, e2, 16, 16)
         bmap = F.conv2d(const, wx, conv.bias, padding=conv.padding)
         return w, bmap
-
-    def _folded_step(
-        self, folded: tuple[Tensor, Tensor], state: tuple[Tensor, Tensor], a: Tensor
-    ) -> tuple[Tensor, Tensor]:
-        cell = self.cells[0]
-        assert isinstance(cell, ConvLSTMCell)
-        h, c = state
-        w, bmap = folded
-        gates = F.conv2d(h, w, None, padding=cell.conv.padding) + bmap
-        if cell.vec is not None:
-            gates = gates + cell.vec(a)[:, :, None, None]
-        i, f, o, g = torch.chunk(gates, 4, dim=1)
-        c = torch.sigmoid(f) * c + torch.sigmoid(i) * torch.tanh(g)
-        return torch.sigmoid(o) * torch.tanh(c), c
 
     def subpixel_dec2(self) -> tuple[Tensor, Tensor]:
         """``dec2`` after the x2 nearest upsampling as one convolution at the low resolution
@@ -345,16 +307,9 @@ class TFM(nn.Module):
         return torch.clamp(base + res.view(b, n, 3, 64, 64), 0.0, 1.0)
 
     # -- whole rollouts ---------------------------------------------------------------------
-    def forward(
-        self,
-        past_images: Tensor,
-        past_poses: Tensor,
-        planned_poses: Tensor,
-        quantize: bool = False,
-    ) -> Tensor:
+    def forward(self, past_images: Tensor, past_poses: Tensor, planned_poses: Tensor) -> Tensor:
         """Predicted frames (B, H, 3, 64, 64) for the H planned poses; no input checks (see
-        :func:`rollout`). ``quantize`` rounds the predicted frames to the sensor's 8-bit
-        levels (1/255; not differentiable)."""
+        :func:`~strawpush.models.tfm_eval.rollout`)."""
         c = past_images.shape[1]
         poses = torch.cat([past_poses, planned_poses], 1)
         states = self.init_states(past_images[:, 0])
@@ -368,10 +323,7 @@ class TFM(nn.Module):
         acts = torch.stack([self.action(poses[:, c - 1 + k], poses[:, c + k]) for k in range(h)], 1)
         hs, gs = self.horizon_states(states, self.encode(x, prev), acts)
         j, span = self.skip_base(c)
-        y = self.decode(hs, gs, x, past_images[:, j], span=span)
-        if quantize:
-            y = torch.round(y * 255.0) / 255.0
-        return y
+        return self.decode(hs, gs, x, past_images[:, j], span=span)
 
 
 def n_parameters(model: nn.Module) -> int:

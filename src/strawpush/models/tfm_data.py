@@ -55,10 +55,8 @@ class InMemoryWindows:
         sl = slice(s, s + self.T)
         img = self.images[e][sl].transpose(0, 3, 1, 2).astype(np.float32) / 255.0
         sm = self.small[e]
-        ee, planned = (
-            sm["ee_pose"][sl].astype(np.float32),
-            sm["planned_pose"][sl].astype(np.float32),
-        )
+        ee = sm["ee_pose"][sl].astype(np.float32)
+        planned = sm["planned_pose"][sl].astype(np.float32)
         poses = np.concatenate([ee[: self.context], planned[self.context :]], 0)
         loc = sm["stem_location_mm"][sl].astype(np.float32)
         mask = np.isfinite(loc)
@@ -94,7 +92,8 @@ def tfm_dataset(data: Sequence[Path], cfg: dict, split: str, stride: int) -> TFM
 
 def pose_statistics(paths: Sequence[Path]) -> dict[str, list[float]]:
     """``pose_mean``/``pose_std`` of ``ee_pose`` and ``delta_std`` of the per-frame change of
-    ``planned_pose`` over the given episode files (a std below 1e-6 becomes 1)."""
+    ``planned_pose`` over the given episode files (a std below 1e-6, 1e-9 for the change,
+    becomes 1)."""
     ee, dp = [], []
     for p in paths:
         with h5py.File(p, "r") as f:
@@ -104,14 +103,11 @@ def pose_statistics(paths: Sequence[Path]) -> dict[str, list[float]]:
     if not (np.isfinite(e).all() and np.isfinite(d).all()):
         raise DatasetError("ee_pose / planned_pose hold NaN or infinite values")
 
-    def safe(s: np.ndarray) -> list[float]:
-        return [float(x) if x >= 1e-6 else 1.0 for x in s]
-
-    def safe_delta(s: np.ndarray) -> list[float]:
-        return [float(x) if x >= 1e-9 else 1.0 for x in s]
+    def safe(s: np.ndarray, least: float) -> list[float]:
+        return [float(x) if x >= least else 1.0 for x in s]
 
     return {
         "pose_mean": [float(x) for x in e.mean(0)],
-        "pose_std": safe(e.std(0)),
-        "delta_std": safe_delta(d.std(0)) if len(d) else [1.0] * POSE_DIM,
+        "pose_std": safe(e.std(0), 1e-6),
+        "delta_std": safe(d.std(0), 1e-9) if len(d) else [1.0] * POSE_DIM,
     }

@@ -46,15 +46,12 @@ METRICS = (
 
 
 def check_rollout_inputs(past_images: Tensor, past_poses: Tensor, planned_poses: Tensor) -> None:
-    for name, t in (
-        ("past_images", past_images),
-        ("past_poses", past_poses),
-        ("planned_poses", planned_poses),
-    ):
-        if not isinstance(t, torch.Tensor):
-            raise ConfigError(f"rollout: {name} must be a torch.Tensor, got {type(t).__name__}")
-        if not t.is_floating_point():
-            raise ConfigError(f"rollout: {name} must be a floating-point tensor, got {t.dtype}")
+    """A ConfigError naming the input that is not a finite float tensor of its shape."""
+    named = {"past_images": past_images, "past_poses": past_poses, "planned_poses": planned_poses}
+    for name, t in named.items():
+        if not isinstance(t, torch.Tensor) or not t.is_floating_point():
+            what = t.dtype if isinstance(t, torch.Tensor) else type(t).__name__
+            raise ConfigError(f"rollout: {name} must be a floating-point torch.Tensor, got {what}")
     if past_images.ndim != 5 or tuple(past_images.shape[2:]) != IMAGE_CHW:
         raise ConfigError(
             f"rollout: past_images must be (B, C, 3, 64, 64), got {tuple(past_images.shape)}"
@@ -67,18 +64,13 @@ def check_rollout_inputs(past_images: Tensor, past_poses: Tensor, planned_poses:
             f"rollout: past_poses must be (B, C, 6) = {(b, c, POSE_DIM)}, got "
             f"{tuple(past_poses.shape)}"
         )
-    if planned_poses.ndim != 3 or planned_poses.shape[0] != b or planned_poses.shape[2] != 6:
+    q = planned_poses.shape
+    if len(q) != 3 or q[0] != b or q[2] != POSE_DIM or q[1] < 1:
         raise ConfigError(
-            f"rollout: planned_poses must be (B, H, 6) with B = {b}, got "
-            f"{tuple(planned_poses.shape)}"
+            f"rollout: planned_poses must be (B, H, 6) with B = {b} and a horizon H >= 1, got "
+            f"{tuple(q)}"
         )
-    if planned_poses.shape[1] < 1:
-        raise ConfigError("rollout: the horizon (planned_poses.shape[1]) must be >= 1, got 0")
-    for name, t in (
-        ("past_images", past_images),
-        ("past_poses", past_poses),
-        ("planned_poses", planned_poses),
-    ):
+    for name, t in named.items():
         if not torch.isfinite(t).all():
             raise ConfigError(f"rollout: {name} holds NaN or infinite values")
 
@@ -88,26 +80,24 @@ def rollout(
     past_images: Tensor,
     past_poses: Tensor,
     planned_poses: Tensor,
-    check: bool = True,
     quantize: bool = False,
 ) -> Tensor:
     """Predict the next H frames (B, H, 3, 64, 64) in [0, 1].
 
     past_images: (B, C, 3, 64, 64) float in [0, 1] (BGR as stored); past_poses: (B, C, 6)
     measured poses at those frames; planned_poses: (B, H, 6) poses planned for the next H frames
-    [m, rad]. The ConvLSTM is warmed up on the C context frames, then fed its own predictions.
-    C and H may differ from the lengths the model was trained with. Runs without gradients
-    (``torch.inference_mode``) and in eval mode; ``check=False`` skips the input checks
-    (ConfigError on a wrong shape, NaN, an empty horizon) for benchmarking. ``quantize``:
-    each predicted frame is rounded to 1/255 (the sensor's 8-bit levels) before it is fed back.
+    [m, rad]. The ConvLSTM is warmed up on the C context frames, then rolls out the horizon in
+    its latent space; C and H may differ from the lengths the model was trained with. Checks
+    the inputs (:func:`check_rollout_inputs`) and runs without gradients, in eval mode.
+    ``quantize``: the frames rounded to 1/255 (the sensor's 8-bit levels).
     """
-    if check:
-        check_rollout_inputs(past_images, past_poses, planned_poses)
+    check_rollout_inputs(past_images, past_poses, planned_poses)
     was = model.training
     model.eval()
     try:
         with torch.inference_mode():
-            return model(past_images, past_poses, planned_poses, quantize=quantize)
+            y = model(past_images, past_poses, planned_poses)
+            return torch.round(y * 255.0) / 255.0 if quantize else y
     finally:
         model.train(was)
 
@@ -115,12 +105,6 @@ def rollout(
 def copy_last(past_images: Tensor, horizon: int) -> Tensor:
     """The copy-last-frame baseline: the last context frame repeated H times."""
     return past_images[:, -1:].expand(-1, horizon, -1, -1, -1)
-
-
-def _gaussian_1d(size: int, sigma: float, like: Tensor) -> Tensor:
-    x = torch.arange(size, dtype=like.dtype, device=like.device) - (size - 1) / 2
-    g = torch.exp(-(x**2) / (2 * sigma**2))
-    return g / g.sum()
 
 
 def ssim(
@@ -143,7 +127,9 @@ def ssim(
     dt = torch.float64 if x.dtype == torch.float64 else torch.float32
     x = x.reshape(-1, h, w).to(dt)
     y = y.reshape(-1, h, w).to(dt)
-    g = _gaussian_1d(window, sigma, x)
+    i = torch.arange(window, dtype=dt, device=x.device) - (window - 1) / 2
+    g = torch.exp(-(i**2) / (2 * sigma**2))
+    g = g / g.sum()
 
     def band(n: int) -> Tensor:  # (n - window + 1, n): valid 1-D correlation as a matrix
         m = torch.zeros(n - window + 1, n, dtype=dt, device=x.device)
@@ -193,7 +179,7 @@ def _accumulate(model: TFM, ds: Any, idx: np.ndarray, cfg: dict, clm: Any) -> tu
         poses = torch.stack([it["poses"] for it in items])
         past, fut = imgs[:, :c], imgs[:, c:]
         pred = rollout(model, past, poses[:, :c], poses[:, c:])
-        pred_q = rollout(model, past, poses[:, :c], poses[:, c:], check=False, quantize=True)
+        pred_q = torch.round(pred * 255.0) / 255.0  # rollout's quantize
         base = copy_last(past, h)
         eb = (base - fut).abs().mean(dim=(2, 3, 4)).double()
         for key, frames in (("model", pred), ("model_8bit", pred_q), ("copy_last", base)):
@@ -334,8 +320,8 @@ def write_strip(model: TFM, ds: Any, windows: Sequence[int], path: Path, gain: f
             rows.append(row)
         rows.append(torch.ones(3, 3, rows[-1].shape[2]))
     img8 = (torch.cat(rows, 1).permute(1, 2, 0).numpy() * 255).round().astype(np.uint8)
-    img = _labelled(cv2.resize(img8, None, fx=2, fy=2, interpolation=cv2.INTER_NEAREST),
-                    windows, ds.horizon if hasattr(ds, "horizon") else len(fut), gain)  # fmt: skip
+    big = cv2.resize(img8, None, fx=2, fy=2, interpolation=cv2.INTER_NEAREST)
+    img = _labelled(big, windows, ds.horizon, gain)
     path.parent.mkdir(parents=True, exist_ok=True)
     if not cv2.imwrite(str(path), img):
         raise DatasetError(f"cannot write {path}")

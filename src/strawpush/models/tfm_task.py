@@ -1,6 +1,6 @@
 """The TFM's side of the trainer: :class:`TFMTask` (its config
-:class:`~strawpush.models.tasks.TFMConfig`, data checks, windows, the loss, Adam groups, the
-evaluation)."""
+:class:`~strawpush.models.tasks.TFMConfig`, data checks, windows, the loss, Adam groups; the
+evaluation is :mod:`strawpush.models.tfm_eval`'s)."""
 
 from __future__ import annotations
 
@@ -32,10 +32,9 @@ class TFMTask:
     size_keys = ("context", "horizon", "enc_channels", "hidden", "dec_channels", "kernel")
 
     def build_model(self, cfg: dict) -> TFM:
-        """The TFM a run config describes. ``skip_frames`` None means the whole context
-        (``context - 1``, at least 1); a config without the key (older checkpoints) means 1,
-        the last change."""
-        m = cfg.get("skip_frames", 1)
+        """The TFM a run config describes (``skip_frames`` None: the whole context, ``context -
+        1``, at least 1)."""
+        m = cfg["skip_frames"]
         return TFM(
             context=cfg["context"],
             horizon=cfg["horizon"],
@@ -43,7 +42,7 @@ class TFMTask:
             hidden=cfg["hidden"],
             dec_channels=cfg["dec_channels"],
             kernel=cfg["kernel"],
-            out_scale=cfg.get("out_scale", 0.02),
+            out_scale=cfg["out_scale"],
             skip_frames=max(int(cfg["context"]) - 1, 1) if m is None else m,
             pose_mean=cfg.get("pose_mean"),
             pose_std=cfg.get("pose_std"),
@@ -134,8 +133,5 @@ class TFMTask:
             {"params": out, "lr_factor": float(cfg.get("out_lr_factor", 1.0))},
         ]
 
-    def evaluate(self, model: TFM, data: list[Path], cfg: dict, out_dir: Path | None) -> dict:
-        return evaluate(model, data, cfg, None if out_dir is None else Path(out_dir))
-
-    def table(self, figures: dict) -> str:
-        return table(figures)
+    evaluate = staticmethod(evaluate)
+    table = staticmethod(table)

@@ -1,30 +1,15 @@
 """The one training loop for the learned models (``strawpush train clm|tfm``).
 
 :func:`train` trains a :class:`~strawpush.models.tasks.TrainTask` (the CLM's or the TFM's) into
-a run folder ``RUN``:
-
-* ``last.pt`` - the state after the latest finished epoch: model and optimizer state, epoch,
-  best validation loss and epoch, epochs since the best, the RNG states (torch, numpy, python),
-  the full config and the tags ``format="strawpush-checkpoint"``, ``format_version``,
-  ``model=<task name>``; ``best.pt`` - the same for the epoch with the lowest validation loss.
-  Both are written to a temporary file and renamed (``os.replace``), so either is whole
-  (:mod:`strawpush.models.checkpoints`).
-* ``config.json`` - the full config (:func:`~strawpush.models.tasks.run_config`: the task's
-  :class:`~strawpush.models.tasks.TrainConfig` fields, ``model``, ``data``), with
-  ``trained_on`` (the data's loop delay and finger: :mod:`strawpush.models.trained_on`);
-  ``history.json`` - one record per finished epoch (train and validation loss and figures,
-  epoch seconds, start/end timestamps) and why it stopped.
-
-Calling :func:`train` again on the same folder continues from ``last.pt`` (finished epochs are
-never redone; the shuffling of epoch ``e`` is seeded by ``seed`` and ``e`` and the RNG states
-are restored, so an interrupted and resumed run trains like an uninterrupted one). The keys in
-:data:`~strawpush.models.train_runtime.RESUMABLE_KEYS` (``epochs``, ``patience``) may change
-between runs - raise ``epochs`` to train longer (with ``lr_schedule="cosine"`` the remaining
-epochs then follow the schedule of the new length); any other difference is a ConfigError
-naming it. Training stops after ``epochs`` epochs, when the validation loss has not improved
-for ``patience`` epochs (``patience <= 0`` disables early stopping) or before an epoch that
-would end past ``max_minutes`` (estimated from the previous epoch; a re-run continues).
-``init`` starts a new run from another checkpoint's weights (fine-tuning).
+a run folder: ``last.pt`` (the state after the latest finished epoch: model, optimizer, trainer
+state, RNG states, config) and ``best.pt`` (the epoch with the lowest validation loss), each
+written atomically (:mod:`strawpush.models.checkpoints`); ``config.json`` (the run config,
+:func:`~strawpush.models.tasks.run_config`, with ``trained_on``:
+:mod:`strawpush.models.trained_on`) and ``history.json`` (one record per epoch, and why it
+stopped). Calling it again on the same folder resumes from ``last.pt`` and trains like an
+uninterrupted run (epoch ``e`` shuffles with a generator seeded by ``seed`` and ``e``; the RNG
+states are restored); only :data:`~strawpush.models.train_runtime.RESUMABLE_KEYS` may change.
+docs/models.md, "The trainer", has the whole contract.
 """
 
 from __future__ import annotations
@@ -41,15 +26,11 @@ from typing import Any
 import torch
 from tqdm import tqdm
 
+from strawpush import __version__
 from strawpush.core import files
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.core.files import make_dir, plain, refuse_inside, write_json_atomic
-from strawpush.models.checkpoints import (
-    copy_parameters,
-    full_checkpoint,
-    read_checkpoint,
-    save_atomic,
-)
+from strawpush.models.checkpoints import checkpoint, copy_parameters, read_checkpoint, save_atomic
 from strawpush.models.tasks import TrainConfig, TrainTask, run_config
 from strawpush.models.train_runtime import (
     RESUMABLE_KEYS,
@@ -260,8 +241,16 @@ def _one_epoch(run: _Run, workers: int, progress: bool, log: Any) -> float:
         "started_at": started,
         "finished_at": time.time(),
     }
-    ckd = full_checkpoint(
-        run.model, run.opt, cfg, {**state, "derived_keys": run.derived}, run.task.name, rng_state()
+    weights = {k: v.detach().cpu().clone() for k, v in run.model.state_dict().items()}
+    ckd = checkpoint(
+        run.task.name,
+        cfg,
+        weights,
+        optimizer=run.opt.state_dict(),
+        rng=rng_state(),
+        strawpush_version=__version__,
+        **state,
+        derived_keys=run.derived,
     )
     if improved:
         save_atomic(ckd, run.out / "best.pt")

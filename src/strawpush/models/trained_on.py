@@ -1,38 +1,18 @@
 """What weights were trained under: the loop delay and the finger of their training data.
 
 The trainer (:func:`strawpush.models.train.train`) stores :func:`training_conditions` of the
-run's dataset folders in the run's config as ``config["trained_on"]``, so every checkpoint
-(``last.pt``, ``best.pt``) and every slim export (:func:`~strawpush.models.checkpoints.
-export_checkpoint`, :func:`~strawpush.models.clm_prune.export_pruned`) carries it::
+run's dataset folders as ``config["trained_on"]``, so every checkpoint and slim export carries
+it; weights without it are refused (:func:`~strawpush.models.checkpoints.read_checkpoint`). The
+record (docs/delays.md, "Weights remember the loop they were trained under") holds ``version``,
+``delay`` (the loop's ``DelayConfig.to_dict()``), ``delay_profile``, ``finger``, ``mixed`` (the
+conditions the folders disagree in; those are then None, ``delay_profile`` ``"mixed"``) and each
+folder's own values (:func:`folder_conditions`) under ``folders``.
 
-    {
-      "version": 1,
-      "delay": {...} | None,        # DelayConfig.to_dict() of the training loop
-      "delay_profile": "ideal" | "lab" | "custom" | "real" | "dry-run" | "mixed" | None,
-      "finger": {"membrane": ..., "dots": ..., "renderer": ...} | None,
-      "mixed": [],                  # "delay" and/or "finger" when the folders disagree
-      "folders": [{"data", "kind", "source", "delay", "delay_profile", "finger"}, ...],
-    }
-
-Per folder, from its ``meta/info.json`` config: a push set made in simulation (``generate
-push``, ``record`` on the sim rig) ran the loop of its ``"delay"`` (a profile name, a
-``"lab,compute_frames=4"`` spec or a DelayConfig dict; absent: ``ideal``), ``delay_profile`` the
-built-in profile that loop is (:func:`~strawpush.core.delays.profile_of`) or ``"custom"``; a
-recording on the real robot (``robot`` not ``sim``, or ``source: real``) ran the real loop,
-whose delays are not modelled (``delay`` None, ``delay_profile`` ``"real"``, ``"replay"`` for a
-replayed one, ``"dry-run"`` for ``record --dry-run``'s simulated robot and camera); a CLM
-calibration set has no control loop (``delay`` and ``delay_profile`` None).
-The finger is the config's ``membrane`` / ``dots`` / ``renderer`` (or a ``finger`` dict of
-them; a simulated set without them is refused: regenerate it); real data is None (the
-real sensor).
-
-Over the folders: the delay of the folders that have a loop (push sets) and the finger of all
-of them when they agree; otherwise ``delay`` / ``finger`` None, ``delay_profile`` ``"mixed"``
-and the condition named in ``mixed`` (each folder's own values stay in ``folders``).
-
-Every checkpoint reader refuses weights without the record
-(:func:`~strawpush.models.checkpoints.read_trained_on`): they were made before it existed and
-are trained again on data made by this strawpush.
+Per folder, from its ``meta/info.json`` config: a push set made in simulation ran the loop of
+its ``"delay"`` (absent: ``ideal``); a recording on the real robot ran the real loop, whose
+delays are not modelled (``delay`` None, ``delay_profile`` ``"real"``, ``"replay"`` or
+``"dry-run"``); a CLM calibration set has no loop. The finger is the config's ``membrane`` /
+``dots`` / ``renderer`` (a simulated set without them is refused); real data has None.
 """
 
 from __future__ import annotations
@@ -66,11 +46,6 @@ def _source(cfg: dict) -> str:
     return "replay" if robot == "replay" else "sim"
 
 
-def _finger(cfg: dict, folder: Path | str) -> dict[str, str]:
-    rec = cfg["finger"] if isinstance(cfg.get("finger"), dict) else cfg
-    return Finger.recorded(rec, f"{folder}: meta/info.json's config").to_dict()
-
-
 def folder_conditions(folder: Path | str) -> dict[str, Any]:
     """The loop and finger one dataset folder was recorded under (see the module docstring);
     all None for a folder that is not a strawpush dataset (a task's own data: not known)."""
@@ -93,7 +68,11 @@ def folder_conditions(folder: Path | str) -> dict[str, Any]:
     elif ds.kind == "push":
         profile = source  # the real loop's own delays (not modelled)
     out.update(delay=delay, delay_profile=profile)
-    out["finger"] = _finger(cfg, folder) if source == "sim" else None
+    if source == "sim":
+        rec = cfg["finger"] if isinstance(cfg.get("finger"), dict) else cfg
+        out["finger"] = Finger.recorded(rec, f"{folder}: meta/info.json's config").to_dict()
+    else:
+        out["finger"] = None
     return out
 
 

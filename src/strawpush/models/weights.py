@@ -1,21 +1,16 @@
-"""The shipped weights and the one door to any weights: which file a weights spec means.
+"""The shipped weights and what a weights spec names (:func:`weights_path`).
 
 ``weights/clm_default.pt`` (the CLM) and ``weights/tfm_default.pt`` (the TFM) are slim
 checkpoints (:func:`strawpush.models.checkpoints.export_checkpoint`); the ``.json`` beside each
-holds the commands that made it, its config and its figures (docs/models.md).
-:func:`weights_path` is what the one loader (:func:`strawpush.models.checkpoints.load_model`),
-the benchmark's hash and the training-condition check read: None means the shipped file, a run
-folder its ``best.pt``, a folder of exported ONNX files (``strawpush models export``, with its
-:data:`EXPORT_MANIFEST`) its ``clm.onnx`` / ``dfpc_step.onnx`` (what the controllers then run,
-:mod:`strawpush.models.onnx_files`), a file itself; :func:`exported` reads and checks the
-manifest's entry of such a file. This module loads nothing heavy, so front ends can name the
-files without importing torch.
+holds the commands that made it, its config and its figures (docs/models.md). A folder of
+exported ONNX files (``strawpush models export``) is described by its :data:`EXPORT_MANIFEST`,
+which :func:`exported` checks. This module loads nothing heavy, so front ends can name the files
+without importing torch.
 """
 
 from __future__ import annotations
 
 import hashlib
-import json
 from pathlib import Path
 from typing import Any
 
@@ -29,7 +24,6 @@ __all__ = [
     "EXPORT_MANIFEST",
     "WEIGHTS_DIR",
     "exported",
-    "metadata",
     "sha256_file",
     "weights_label",
     "weights_path",
@@ -47,10 +41,11 @@ EXPORT_FILES = {"clm": "clm.onnx", "tfm": "dfpc_step.onnx"}
 
 
 def weights_path(kind: str, spec: Path | str | None) -> Path:
-    """The checkpoint file weights ``spec`` names for model ``kind`` ("clm" | "tfm"): None (or
-    "") the shipped one, a folder of exported ONNX files its file of ``kind``
-    (:data:`EXPORT_FILES`), a run folder its ``best.pt``, anything else the path itself (whether
-    it exists is the loader's to say)."""
+    """The file weights ``spec`` names for model ``kind`` ("clm" | "tfm"), the one the loader
+    (:func:`~strawpush.models.checkpoints.load_model`), the benchmark's hash and the
+    training-condition check read: None (or "") the shipped one, a folder of exported ONNX files
+    its file of ``kind`` (:data:`EXPORT_FILES`), a run folder its ``best.pt``, anything else the
+    path itself (whether it exists is the loader's to say)."""
     if not spec:
         shipped = {"clm": DEFAULT_CLM_WEIGHTS, "tfm": DEFAULT_TFM_WEIGHTS}
         if kind not in shipped:
@@ -93,11 +88,6 @@ def exported(path: Path | str) -> dict[str, Any]:
             "truncated file); export the models again (strawpush models export)"
         )
     return entry
-
-
-def metadata(weights: Path | str) -> dict[str, Any]:
-    """The metadata written beside shipped weights (``<name>.json``: commands, config, figures)."""
-    return json.loads(Path(weights).with_suffix(".json").read_text())
 
 
 def weights_label(path: Path | str) -> str:
