@@ -9,7 +9,7 @@ is not redone):
    pushing set on the default (shear, dense-dot) finger, recorded under the ``lab`` loop;
 2. ``strawpush generate clm --out WORK/clm_big ...`` - the scaled-up calibration set;
 3. ``strawpush train clm`` on both (:data:`CLM_TRAIN`), then the dead-unit pruning export
-   (:func:`strawpush.models.clm_prune.export_pruned`) to ``WORK/clm_default.pt``;
+   (:func:`strawpush.models.clm.export_pruned`) to ``WORK/clm_default.pt``;
 4. ``strawpush train tfm`` on the pushing set with the CLM-consistency loss read by that CLM
    (:data:`TFM_TRAIN`), stopping before an epoch would end past ``--tfm-minutes``, then the
    float32 export to ``WORK/tfm_default.pt``;
@@ -62,7 +62,7 @@ def _run(cmd: list[str], log: list[dict]) -> None:
 
 def _export(work: Path, log: list[dict]) -> None:
     from strawpush.models.checkpoints import export_checkpoint  # loads torch
-    from strawpush.models.clm_prune import export_pruned  # loads torch
+    from strawpush.models.clm import export_pruned  # loads torch
 
     t0 = time.perf_counter()
     if not (work / "clm_default.pt").exists():

@@ -4,8 +4,7 @@ import numpy as np
 import torch
 
 from strawpush.models.checkpoints import CHECKPOINT_FORMAT, CHECKPOINT_VERSION, load_model
-from strawpush.models.clm import CLMNet
-from strawpush.models.clm_prune import dataset_differences, export_pruned, prune_dead_units
+from strawpush.models.clm import CLMNet, dataset_differences, export_pruned, prune_dead_units
 from strawpush.models.tasks import CLMConfig
 
 

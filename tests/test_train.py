@@ -334,8 +334,7 @@ def test_a_crafted_checkpoint_is_refused_by_every_loader_before_it_runs(clm_dir,
     from strawpush.control.dfpc import DFPCController
     from strawpush.control.perception import ContactEstimator
     from strawpush.models.checkpoints import read_checkpoint
-    from strawpush.models.clm import CLMPredictor, load_clm
-    from strawpush.models.clm_prune import export_pruned
+    from strawpush.models.clm import CLMPredictor, export_pruned, load_clm
 
     marker = tmp_path / "ran"
     evil = tmp_path / "evil.pt"

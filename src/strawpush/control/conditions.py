@@ -1,28 +1,15 @@
 """Learned weights run under the conditions they were trained under? Warn once if not.
 
-A controller's weights carry ``trained_on`` (:mod:`strawpush.models.trained_on`: the loop delay
-and the finger of their training data). :class:`ConditionWarner` compares it with what a push
-runs under - the loop's delay (``ControlContext.delay``) and finger (``ControlContext.finger``)
-- and warns with one :class:`~strawpush.core.errors.TrainingConditionWarning` per controller
-and condition (the first push under it; not every push), naming both sides.
-
-What is compared, per model:
-
-* **TFM: the delay and the finger.** The TFM predicts the frames a loop records after the
-  planned poses; a sensing delay, a compute delay and the arm's lag change what follows what,
-  so its predictions assume the training loop's lag. Compared in the fields of
-  :func:`~strawpush.core.delays.same_loop` (not the name, not the jitter's seed).
-* **CLM: the finger only.** The CLM reads each frame on its own (the image -> the location
-  shown in it); when a frame arrives does not change what it shows, so the delay is not
-  compared. A different membrane, dot pattern or renderer makes other images of the same
-  contact.
-
-Nothing is compared (no warning) when it is not known: a model given as an object (no
-record; weights files without one are refused when loaded), a record without a loop (a CLM on
-calibration sets) or of the real loop (its delays are not modelled), a loop that is not
-simulated (``ControlContext.loop``: the real robot, a replay) or a finger the push does not
-name (``ControlContext.finger`` None: the real sensor, a replay).
-Weights trained on folders that disagree (``mixed``) warn when the push matches none of them.
+A controller's weights carry ``trained_on`` (:mod:`strawpush.models.trained_on`).
+:class:`ConditionWarner` compares it with what a push runs under (``ControlContext.delay`` and
+``.finger``) and warns with one :class:`~strawpush.core.errors.TrainingConditionWarning` per
+controller and condition, naming both sides (docs/delays.md). The TFM is compared in the delay
+(the fields of :func:`~strawpush.core.delays.same_loop`: its predictions assume the training
+loop's lag) and the finger; the CLM in the finger only (it reads each frame on its own, so when
+a frame arrives does not change what it shows). Nothing is compared when it is not known: a
+model given as an object, a record without a simulated loop, a push on the real robot or a
+replay (``ControlContext.loop``), a push that names no finger. Weights trained on folders that
+disagree (``mixed``) warn when the push matches none of them.
 """
 
 from __future__ import annotations

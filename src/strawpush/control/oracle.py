@@ -1,31 +1,20 @@
 """Oracle predictors: the d-FPC law on the simulator's true future. **Privileged, sim only.**
 
-d-FPC's prediction is the TFM's; how much better it could do with a perfect predictor is what
-the oracles measure. At every control step they copy the simulation (:class:`SimSnapshot`: the
-whole ``MjData`` - ``mj_copyData``, a superset of ``mj_getState(mjSTATE_FULLPHYSICS)`` with the
-actuator targets ``ctrl``, the solver's warm start and the derived quantities the next reads
-see - and the sim robot's plain state: the IK's joint command, and whatever delay state it
-keeps), push the planned reference twists through the sim robot for the frames the gains read,
-read the truth on each, and restore the copy: the simulation then continues bit-identically
-(tests/test_oracle.py).
+How much better d-FPC could do with a perfect predictor is what the oracles measure
+(docs/controllers.md). At every control step they copy the simulation (:class:`SimSnapshot`),
+push the planned reference twists through the sim robot for the frames the gains read, read the
+truth on each and restore the copy, after which the simulation continues bit-identically.
+``oracle_dfpc`` reads the **true stem location** of each future frame (its reference the true
+location ``settle`` frames after the true first contact, over ``ref_frames`` frames);
+``oracle_frames`` renders the **true future tactile frames** and reads them with the CLM, as
+d-FPC reads the TFM's. Both apply :func:`~strawpush.control.dfpc.dfpc_rate` with
+:class:`DFPCConfig`'s gains. Under a loop delay the action decided now takes effect
+``compute_frames`` frames on, and the rollout starts from the simulator's present: the errors
+are read ``compute_frames`` further on, and the residuals already decided but not yet applied
+are replayed in the rollout (the oracle's horizon is not a model's: no delay is too long).
 
-* ``oracle_dfpc`` reads the **true stem location** of each future frame (and its reference,
-  ``settle`` frames after the true first contact, over ``ref_frames`` frames).
-* ``oracle_frames`` renders the **true future tactile frames** and reads them with the CLM, as
-  d-FPC reads the TFM's (the reference from the CLM on the images it is sent, as d-FPC's): a
-  perfect TFM, the same perception.
-
-Both apply ``a_res = -sum_i (kp_i e_i + kd_i de_i)`` with :class:`DFPCConfig`'s gains. Under a
-loop delay (``context.delay``) the action decided now takes effect ``compute_frames`` frames on,
-and the rollout starts from the simulator's present (which a perfect predictor reconstructs from
-the delayed image and the actions since): the errors are read ``compute_frames`` further on, and
-the residuals already decided but not yet applied are replayed in the rollout. The oracle's
-horizon is not a model's, so no delay is too long for it.
-
-They need the simulator: a :class:`SimHandle` given through ``context.extra["sim"]`` or
-:meth:`OracleController.attach` (the benchmark's sim trial does it). Without one - a real
-robot - they refuse to run. Ground truth is for labels and metrics and never a controller's
-input otherwise: every table marks these rows *privileged (sim only)*.
+They need a :class:`SimHandle` (``context.extra["sim"]`` or :meth:`OracleController.attach`);
+without one - a real robot - they refuse to run. Every table marks them *privileged (sim only)*.
 """
 
 from __future__ import annotations
@@ -100,9 +89,10 @@ def _stateful(robot: Any) -> list[Any]:
 
 class SimSnapshot:
     """A copy of the simulation that :meth:`restore` puts back exactly: the whole ``MjData``
-    and the plain attributes of the robot and what it wraps (arrays, numbers, containers: the
-    IK's joint command ``_q_cmd``, an actuation lag's state; a random generator's state is put
-    back in place)."""
+    (``mj_copyData``: a superset of ``mj_getState(mjSTATE_FULLPHYSICS)`` with the actuator
+    targets, the solver's warm start and the derived quantities the next reads see) and the
+    plain attributes of the robot and what it wraps (arrays, numbers, containers: the IK's joint
+    command ``_q_cmd``, an actuation lag's state; a random generator's state in place)."""
 
     def __init__(self, robot: SimRobot, driver: Any = None):
         self.physics = robot.physics
@@ -164,7 +154,7 @@ class OracleController(Controller):
                 param="controller",
             )
         self.sim = h
-        # the robot the loop drives, when the runner says (a delay model's lagged robot around
+        # the robot the loop drives, when run_push says (a delay model's lagged robot around
         # the sim robot): the rollout goes through its actuation too; else the sim robot's
         drv = context.extra.get("robot")
         self._driver = drv if drv is not None and h.robot in _stateful(drv) else h.robot

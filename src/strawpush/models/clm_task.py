@@ -154,9 +154,7 @@ class CLMTask:
     def check_data(self, data: list[Path], cfg: dict) -> None:
         shape = list(cfg.get("image_shape", IMAGE_SHAPE))
         for d in data:
-            ds = Dataset.open(Path(d))
-            if ds.kind not in ("clm", "push"):  # pragma: no cover - Dataset.open refuses
-                raise DatasetError(f"{d}: a {ds.kind!r} dataset cannot train the CLM")
+            ds = Dataset.open(Path(d))  # a clm or push set (it refuses other kinds)
             keys = ds.info.get("keys", {})
             for k in ("tactile", "reference") if ds.kind == "clm" else ("tactile",):
                 got = (keys.get(k) or {}).get("shape")

@@ -35,14 +35,8 @@ __all__ = [
     "write_strip",
 ]
 
-METRICS = (
-    "l1_model",
-    "l1_model_8bit",
-    "l1_copy_last",
-    "ssim_model",
-    "ssim_model_8bit",
-    "ssim_copy_last",
-)
+#: the per-step figures: L1 and SSIM of the model, its 8-bit frames and copy-last
+METRICS = tuple(f"{m}_{k}" for m in ("l1", "ssim") for k in ("model", "model_8bit", "copy_last"))
 
 
 def check_rollout_inputs(past_images: Tensor, past_poses: Tensor, planned_poses: Tensor) -> None:
