@@ -36,8 +36,7 @@ import torch.nn.functional as F
 
 from strawpush.models.checkpoints import load_model
 from strawpush.models.clm import load_clm
-from strawpush.models.tfm_data import tfm_dataset
-from strawpush.models.tfm_eval import clm_mm, rollout
+from strawpush.models.tfm_eval import clm_mm, rollout, tfm_dataset
 from strawpush.models.weights import DEFAULT_TFM_WEIGHTS
 
 

@@ -1,23 +1,13 @@
 """The one controller registry: every controller once, with all that describes it.
 
-A :class:`ControllerEntry` holds a controller's name, its factory, its config class (the
-settings ``--set NAME.KEY=VALUE`` reaches), the learned weights it reads, whether it is
-privileged (reads the simulator's future: sim only, marked in every table), and how tables and
-plots show it (label, colour, line style, order). :func:`register_controller` adds one;
-``bench``, ``sweep``, ``delay-sweep``, ``record``, the report and the plots read only the
-registry. The built-in ones are ``open_loop``, ``pd``, ``dfpc`` and the oracles
-(:mod:`strawpush.control.oracle`).
-
-A controller of the user's own resolves by name (:func:`controller_entry`) as
-
-* ``module:Class``: a :class:`~strawpush.control.base.Controller` subclass of an importable
-  module, built without arguments (``strawpush bench --controllers open_loop,pd,my_lab.ctrl:Mine``);
-* an entry point of the group ``strawpush.controllers`` of an installed package, whose object is
-  such a class or a :class:`ControllerEntry` (``[project.entry-points."strawpush.controllers"]
-  mine = "my_lab.ctrl:Mine"``).
-
-Anything else there (a function, a class that is not a Controller) is a ConfigError before it is
-called.
+A :class:`ControllerEntry` holds a controller's name, factory, config class, the weights it
+reads, whether it is privileged (reads the simulator's future: sim only) and how tables and
+plots show it; ``bench``, ``sweep``, ``delay-sweep``, ``record``, the report and the plots read
+only the registry. :func:`controller_entry` also resolves a user's own controller: a
+``module:Class`` path to a :class:`~strawpush.control.base.Controller` subclass (built without
+arguments), or an entry point of :data:`ENTRY_POINT_GROUP` whose object is such a class or a
+:class:`ControllerEntry`; anything else is a ConfigError before it is called
+(docs/controllers.md, "Your own controller").
 """
 
 from __future__ import annotations

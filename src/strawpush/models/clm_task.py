@@ -22,7 +22,7 @@ from strawpush.core.errors import DatasetError
 from strawpush.data.schema import IMAGE_SHAPE
 from strawpush.data.store import Dataset
 from strawpush.data.torch_datasets import CLMDataset
-from strawpush.models.clm import CLMNet
+from strawpush.models.clm import CLMNet, predict_mm
 from strawpush.models.tasks import CLMConfig
 from strawpush.scene.finger import FingerGeometry, zone_of
 
@@ -168,12 +168,10 @@ class CLMTask:
     # --- evaluation ---------------------------------------------------------------------------
     def predict_dataset(self, model: CLMNet, ds: Any, batch: int = 256) -> np.ndarray:
         """Predicted locations [mm] of every sample of ``ds`` (in order)."""
-        p = next(model.parameters())
-        out = []
         model.eval()
-        with torch.no_grad():
-            for b in DataLoader(ds, batch_size=batch, shuffle=False):
-                out.append(model.to_mm(model(b["image"].to(p.device, p.dtype))).cpu().numpy())
+        out = [
+            predict_mm(model, b["image"]).cpu().numpy() for b in DataLoader(ds, batch_size=batch)
+        ]
         return np.concatenate(out).astype(np.float64) if out else np.zeros(0)
 
     @staticmethod

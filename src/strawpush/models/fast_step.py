@@ -146,13 +146,6 @@ class StepGraph(nn.Module):
         #: the change skip's start (index into the window of c frames) and span
         self.base_index, self.span = tfm.skip_base(self.context)
 
-    def _encode(self, x: Tensor, prev: Tensor) -> Tensor:
-        """:meth:`TFM.encode` with ``MaxPool2d`` nodes instead of its strided-view max (one
-        fused ONNX Runtime kernel each; the same values)."""
-        m = self.tfm
-        z = F.max_pool2d(F.relu(m.enc1(torch.cat([x, 10.0 * (x - prev)], 1))), 2)
-        return F.max_pool2d(F.relu(m.enc2(z)), 2)
-
     def forward(
         self,
         gx0: Tensor,
@@ -164,7 +157,11 @@ class StepGraph(nn.Module):
         ref: Tensor,
     ) -> tuple[Tensor, Tensor]:
         m = self.tfm
-        lat = self._encode(torch.cat([x_new, x_new]), torch.cat([x_prev, x_new]))
+        # TFM.encode of [moving, still], with MaxPool2d nodes instead of its strided-view max
+        # (one fused ONNX Runtime kernel each; the same values)
+        x, prev = torch.cat([x_new, x_new]), torch.cat([x_prev, x_new])
+        z = F.max_pool2d(F.relu(m.enc1(torch.cat([x, 10.0 * (x - prev)], 1))), 2)
+        lat = F.max_pool2d(F.relu(m.enc2(z)), 2)
         gx_new = F.conv2d(lat, self.wx, self.bias, padding=self.pad)  # [moving, still]
         acts = m.action(poses[:-1], poses[1:])  # (c - 1 + H, 18)
         moving = [*torch.split(gxm, 1, dim=0), gx_new[:1]]

@@ -1,7 +1,7 @@
-"""The TFM evaluation on the test split: predictions from a batch of windows (:func:`rollout`,
-with its input checks), per-step L1 and SSIM (:func:`ssim`) against the copy-last-frame
-baseline (:func:`copy_last`), the CLM's reading of predicted frames, the text table and the
-PNG strip. A controller feeding one frame at a time runs the TFM as
+"""The TFM evaluation on the test split: a split's windows (:func:`tfm_dataset`), predictions
+from a batch of them (:func:`rollout`, with its input checks), per-step L1 and SSIM
+(:func:`ssim`) against the copy-last-frame baseline (:func:`copy_last`), the CLM's reading of
+predicted frames, the text table and the PNG strip. A controller runs the TFM as
 :class:`~strawpush.models.fast_step.OnnxDFPCStep` instead (the same frames, cheaper per step)."""
 
 from __future__ import annotations
@@ -19,9 +19,9 @@ import torch
 from torch import Tensor
 
 from strawpush.core.errors import ConfigError, DatasetError
+from strawpush.data.torch_datasets import TFMDataset
 from strawpush.models.clm import load_clm, predict_mm
 from strawpush.models.tfm import IMAGE_CHW, POSE_DIM, TFM
-from strawpush.models.tfm_data import tfm_dataset
 
 __all__ = [
     "METRICS",
@@ -32,6 +32,7 @@ __all__ = [
     "rollout",
     "ssim",
     "table",
+    "tfm_dataset",
     "write_strip",
 ]
 
@@ -94,6 +95,19 @@ def rollout(
             return torch.round(y * 255.0) / 255.0 if quantize else y
     finally:
         model.train(was)
+
+
+def tfm_dataset(data: Sequence[Path], cfg: dict, split: str, stride: int) -> TFMDataset:
+    """The TFM windows of ``split`` with the context, horizon and split of ``cfg``."""
+    return TFMDataset(
+        [Path(d) for d in data],
+        split=split,
+        context=cfg["context"],
+        horizon=cfg["horizon"],
+        stride=stride,
+        seed=cfg["split_seed"],
+        fractions=cfg["fractions"],
+    )
 
 
 def copy_last(past_images: Tensor, horizon: int) -> Tensor:
