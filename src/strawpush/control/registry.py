@@ -1,25 +1,13 @@
 """The one controller registry: every controller once, with all that describes it.
 
-A :class:`ControllerEntry` holds a controller's name, its factory, its config class (the
-settings ``--set NAME.KEY=VALUE`` reaches), the learned weights it reads, whether it is
-privileged (reads the simulator's future: sim only, marked in every table), and how tables and
-plots show it (label, colour, line style, order). :func:`register_controller` adds one;
-``bench``, ``sweep``, ``delay-sweep``, ``record``, the report and the plots read only the
-registry. The built-in ones are ``open_loop``, ``pd``, ``dfpc`` and the oracles
-(:mod:`strawpush.control.oracle`).
-
-A controller of the user's own resolves by name (:func:`controller_entry`) as
-
-* ``module:Class``: a :class:`~strawpush.control.base.Controller` subclass of an importable
-  module, built without arguments (``strawpush bench --controllers open_loop,pd,my_lab.ctrl:Mine``);
-* an entry point of the group ``strawpush.controllers`` of an installed package, whose object is
-  such a class or a :class:`ControllerEntry` (``[project.entry-points."strawpush.controllers"]
-  mine = "my_lab.ctrl:Mine"``).
-
-Anything else there (a function, a class that is not a Controller) is a ConfigError before it is
-called. :func:`weights_warner` checks the training conditions of the weights the named
-controllers read without building them: the benchmark warns once per run this way, before its
-trials (which run in worker processes), not once per worker.
+A :class:`ControllerEntry` holds a controller's name, factory, config class, the weights it
+reads, whether it is privileged (reads the simulator's future: sim only) and how tables and
+plots show it; ``bench``, ``sweep``, ``delay-sweep``, ``record``, the report and the plots read
+only the registry. :func:`controller_entry` also resolves a user's own controller: a
+``module:Class`` path to a :class:`~strawpush.control.base.Controller` subclass (built without
+arguments), or an entry point of :data:`ENTRY_POINT_GROUP` whose object is such a class or a
+:class:`ControllerEntry`; anything else is a ConfigError before it is called
+(docs/controllers.md, "Your own controller").
 """
 
 from __future__ import annotations
@@ -32,10 +20,9 @@ from importlib.metadata import entry_points
 from pathlib import Path
 from typing import Any
 
-from strawpush.control.base import Controller
+from strawpush.control.base import Controller, OpenLoop
 from strawpush.control.conditions import ConditionWarner, TrainedModel
 from strawpush.control.dfpc import DFPCConfig, DFPCController
-from strawpush.control.open_loop import OpenLoop
 from strawpush.control.oracle import OracleDFPC, OracleFrames
 from strawpush.control.pd import PDConfig, PDController
 from strawpush.core.config import Config
@@ -49,7 +36,6 @@ __all__ = [
     "controller_entry",
     "controller_names",
     "is_privileged",
-    "load_controller_class",
     "make_controller",
     "register_controller",
     "weights_warner",
@@ -110,17 +96,54 @@ def register_controller(entry: ControllerEntry) -> ControllerEntry:
 
 
 for _e in (
-    ControllerEntry("open_loop", lambda c, clm, tfm: OpenLoop(), None, (), False,
-                    "open loop", "tab:grey", ":", 0),
-    ControllerEntry("pd", lambda c, clm, tfm: PDController(c, clm=clm), PDConfig, ("clm",),
-                    False, "PD", "tab:blue", "-", 1),
-    ControllerEntry("dfpc", lambda c, clm, tfm: DFPCController(c, tfm=tfm, clm=clm), DFPCConfig,
-                    ("tfm", "clm"), False, "d-FPC (TFM)", "tab:red", "-", 2),
-    ControllerEntry("oracle_frames", lambda c, clm, tfm: OracleFrames(c, clm=clm), DFPCConfig,
-                    ("clm",), True, "oracle frames", "tab:olive", "--", 3),
-    ControllerEntry("oracle_dfpc", lambda c, clm, tfm: OracleDFPC(c), DFPCConfig, (), True,
-                    "oracle d-FPC", "tab:green", "--", 4),
-):  # fmt: skip
+    ControllerEntry(
+        "open_loop",
+        lambda c, clm, tfm: OpenLoop(),
+        label="open loop",
+        color="tab:grey",
+        line=":",
+        order=0,
+    ),
+    ControllerEntry(
+        "pd",
+        lambda c, clm, tfm: PDController(c, clm=clm),
+        PDConfig,
+        ("clm",),
+        label="PD",
+        color="tab:blue",
+        order=1,
+    ),
+    ControllerEntry(
+        "dfpc",
+        lambda c, clm, tfm: DFPCController(c, tfm=tfm, clm=clm),
+        DFPCConfig,
+        ("tfm", "clm"),
+        label="d-FPC (TFM)",
+        color="tab:red",
+        order=2,
+    ),
+    ControllerEntry(
+        "oracle_frames",
+        lambda c, clm, tfm: OracleFrames(c, clm=clm),
+        DFPCConfig,
+        ("clm",),
+        privileged=True,
+        label="oracle frames",
+        color="tab:olive",
+        line="--",
+        order=3,
+    ),
+    ControllerEntry(
+        "oracle_dfpc",
+        lambda c, clm, tfm: OracleDFPC(c),
+        DFPCConfig,
+        privileged=True,
+        label="oracle d-FPC",
+        color="tab:green",
+        line="--",
+        order=4,
+    ),
+):
     register_controller(_e)
 
 #: the built-in controllers that read the simulator's ground truth (sim only; marked in tables)
@@ -131,17 +154,6 @@ def controller_names() -> list[str]:
     """The registered names (:func:`controller_entry` also resolves ``module:Class`` and entry
     points)."""
     return sorted(_REGISTRY)
-
-
-def load_controller_class(spec: str) -> type[Controller]:
-    """The Controller subclass a ``module:Class`` spec names; a ConfigError if the module or the
-    attribute is missing or the attribute is not a Controller subclass."""
-    mod, _, attr = spec.partition(":")
-    try:
-        obj = getattr(importlib.import_module(mod), attr)
-    except (ImportError, AttributeError, ValueError) as e:
-        raise ConfigError(f"controller {spec!r} cannot be imported ({e})") from e
-    return _checked_class(spec, obj)
 
 
 def _checked_class(spec: str, obj: Any) -> type[Controller]:
@@ -167,8 +179,13 @@ def controller_entry(name: str) -> ControllerEntry:
 
 
 def _resolve(name: str) -> ControllerEntry:
-    if ":" in name:
-        return _class_entry(name, load_controller_class(name))
+    if ":" in name:  # module:Class
+        mod, _, attr = name.partition(":")
+        try:
+            obj = getattr(importlib.import_module(mod), attr)
+        except (ImportError, AttributeError, ValueError) as e:
+            raise ConfigError(f"controller {name!r} cannot be imported ({e})") from e
+        return _class_entry(name, _checked_class(name, obj))
     for ep in entry_points(group=ENTRY_POINT_GROUP):
         if ep.name == name:
             obj = ep.load()
