@@ -48,6 +48,7 @@ HEAVY = {
     "psutil",
     "threadpoolctl",
     "mujoco.viewer",  # the GUI viewer: GLFW and a display
+    "scipy",  # scipy.stats takes 1.4 s to import: only the benchmark report's intervals need it
     "cv2",  # OpenCV: the real camera imports it when it opens, so importing strawpush.robots
     # (the hardware interfaces, a Franka-only setup) loads none (test_franka checks it)
 }
