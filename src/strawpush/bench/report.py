@@ -34,6 +34,7 @@ __all__ = [
     "plot_case",
     "ratio_table",
     "ratios",
+    "report_markdown",
     "result_key",
     "save_figure",
     "write_csv",
@@ -278,36 +279,10 @@ def _add_table_two_linear(records: list[dict], tables: Sequence[str]) -> list[di
     return records
 
 
-def write_report(
-    out: Path,
-    records: list[dict],
-    config: dict,
-    tables: Sequence[str],
-    plots: bool = True,
-    quiet: bool = False,
-) -> dict:
-    """Aggregate the trial records of a finished run and write its files into ``out``; returns
-    the results dict (as written to ``results.json``)."""
-    records = _add_table_two_linear(records, tables)
-    rows = aggregate(records)
-    res: dict[str, Any] = {
-        "config": config,
-        "tables": list(tables),
-        "rows": rows,
-        "ratios_gt": ratios(rows, "gt"),
-        "ratios_clm": ratios(rows, "clm"),
-        "comparisons_gt": compare_pairs(records, "gt"),
-        "trials": [{k: v for k, v in r.items() if k != "series"} for r in records],
-    }
-    priv = sorted({r["controller"] for r in records if is_privileged(r["controller"])})
-    if priv:  # (absent when none: the results of a benchmark without oracles are as before)
-        res["privileged"] = priv
-    if config.get("delay") is not None:
-        res["delay"] = config["delay"]
-    if config.get("variant") is not None:
-        res["variant"] = {"spec": config["variant"], "settings": config.get("variant_settings")}
-    write_json_atomic(out / "results.json", res)
-    write_csv(out / "trials.csv", records)
+def report_markdown(res: dict, config: dict) -> str:
+    """``table.md`` of a finished run: notes on the oracles, the loop and the scene variant, the
+    tables from the ground truth and from the CLM, the ratios and the paired comparisons."""
+    rows, priv = res["rows"], res.get("privileged", [])
     note = ""
     if priv:
         note = (
@@ -342,6 +317,40 @@ def write_report(
             "interval of the mean difference A - B lies below 0; *behind*: above 0; *tie*: it "
             "holds 0.\n\n" + comparison_table(res["comparisons_gt"]) + "\n"
         )
+    return md
+
+
+def write_report(
+    out: Path,
+    records: list[dict],
+    config: dict,
+    tables: Sequence[str],
+    plots: bool = True,
+    quiet: bool = False,
+) -> dict:
+    """Aggregate the trial records of a finished run and write its files into ``out``; returns
+    the results dict (as written to ``results.json``)."""
+    records = _add_table_two_linear(records, tables)
+    rows = aggregate(records)
+    res: dict[str, Any] = {
+        "config": config,
+        "tables": list(tables),
+        "rows": rows,
+        "ratios_gt": ratios(rows, "gt"),
+        "ratios_clm": ratios(rows, "clm"),
+        "comparisons_gt": compare_pairs(records, "gt"),
+        "trials": [{k: v for k, v in r.items() if k != "series"} for r in records],
+    }
+    priv = sorted({r["controller"] for r in records if is_privileged(r["controller"])})
+    if priv:  # (absent when none: the results of a benchmark without oracles are as before)
+        res["privileged"] = priv
+    if config.get("delay") is not None:
+        res["delay"] = config["delay"]
+    if config.get("variant") is not None:
+        res["variant"] = {"spec": config["variant"], "settings": config.get("variant_settings")}
+    write_json_atomic(out / "results.json", res)
+    write_csv(out / "trials.csv", records)
+    md = report_markdown(res, config)
     tmp = out / "table.md.tmp"
     tmp.write_text(md)
     os.replace(tmp, out / "table.md")
