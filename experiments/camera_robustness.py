@@ -1,9 +1,11 @@
 """Perception and control under the ideal and the real tactile camera, for a set of CLM weights.
 
-    python experiments/camera_robustness.py OUT [--clm RUN_OR_PT] [--cameras ideal,real]
-        [--trials 2] [--seed 7] [--workers 2] [--controllers open_loop,pd,dfpc]
+    python experiments/camera_robustness.py OUT [--clm RUN_OR_PT] [--tfm RUN_OR_PT]
+        [--cameras ideal,real] [--trials 2] [--seed 7] [--workers 2]
+        [--controllers open_loop,pd,dfpc]
 
-For each camera, two benchmarks of Table I (``strawpush bench``, the given CLM, the shipped TFM):
+For each camera, two benchmarks of Table I (``strawpush bench``, the given CLM and TFM, else the
+shipped ones):
 
 * **perception**, open loop in the ``ideal`` loop (no delay, so each image is the frame it is
   compared with): the CLM's reading of every frame against the simulator's stem location, per
@@ -36,8 +38,9 @@ def _bench(out: Path, camera: str, delay: str, controllers: str, a: argparse.Nam
            "--controllers", controllers, "--trials", str(a.trials), "--seed", str(a.seed),
            "--camera", camera, "--delay", delay, "--workers", str(a.workers),
            "--no-plots", "--no-progress"]  # fmt: skip
-    if a.clm:
-        cmd += ["--clm", a.clm]
+    for flag in ("clm", "tfm"):
+        if getattr(a, flag):
+            cmd += [f"--{flag}", getattr(a, flag)]
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
     return out
 
@@ -85,14 +88,17 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("out", type=Path)
     ap.add_argument("--clm", default=None, help="CLM weights (default: the shipped)")
+    ap.add_argument("--tfm", default=None, help="TFM weights (default: the shipped)")
     ap.add_argument("--cameras", default="ideal,real")
     ap.add_argument("--controllers", default="open_loop,pd,dfpc")
     ap.add_argument("--trials", type=int, default=2)
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--workers", type=int, default=2)
     a = ap.parse_args()
-    summary: dict = {"clm": a.clm or "shipped", "trials": a.trials, "seed": a.seed}
-    print(f"CLM: {summary['clm']}; Table I, {a.trials} trial(s) per zone from seed {a.seed}\n")
+    summary: dict = {"clm": a.clm or "shipped", "tfm": a.tfm or "shipped", "trials": a.trials}
+    summary["seed"] = a.seed
+    print(f"CLM: {summary['clm']}; TFM: {summary['tfm']}; Table I, {a.trials} trial(s) per zone")
+    print(f"from seed {a.seed}\n")
     print("| camera | MAE z1 / z2 / z3 [mm] | false contact | jitter z1 / z2 / z3 [mm] |")
     print("|---|---|---|---|")
     for cam in a.cameras.split(","):
