@@ -318,8 +318,8 @@ def run_trial(spec: TrialSpec, cfg: BenchConfig, threads: int = 1) -> dict[str, 
             ctrl.attach(None)
     if cfg.delay is not None:
         rec["delay"] = cfg.delay.to_dict()
-    if cfg.camera is not None:
-        rec["camera"] = cfg.camera.to_dict()
+    if not task.camera.is_ideal:  # the camera asked for, or the finger unit's own
+        rec["camera"] = task.camera.to_dict()
     if cfg.variant is not None:
         rec["variant"] = cfg.variant
     if privileged:

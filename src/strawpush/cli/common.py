@@ -17,6 +17,7 @@ from strawpush.core.files import write_json_atomic
 from strawpush.core.ray_backend import RAY_INSTALL_HINT
 
 __all__ = [
+    "FINGER_FLAGS",
     "MAX_WORKERS",
     "add_config_flags",
     "add_parallel_arguments",
@@ -180,6 +181,10 @@ def _values(text: str, what: str, param: str) -> list[Any]:
         v = parse_value(text, what, param)
         return v if isinstance(v, list) else [v]
     return [parse_value(t, what, param) for t in text.split(",") if t.strip()]
+
+
+#: the spelling of Finger's flags where it is not the field's: ``--finger pseudo_real`` (the unit)
+FINGER_FLAGS = {"unit": "--finger"}
 
 
 def add_config_flags(

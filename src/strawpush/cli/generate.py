@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from strawpush.cli.common import (
+    FINGER_FLAGS,
     add_config_flags,
     add_parallel_arguments,
     backend_of,
@@ -75,7 +76,7 @@ def add_push_arguments(p: argparse.ArgumentParser) -> None:
         ],
         flags={"noise_std": "--noise"},
     )
-    add_config_flags(p, Finger)
+    add_config_flags(p, Finger, flags=FINGER_FLAGS)
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -144,7 +145,7 @@ def add_clm_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, required=True, help="dataset folder (created or resumed)")
     fields = [n for n in ClmConfig.field_names() if n != "finger"]
     add_config_flags(p, ClmConfig, fields, flags=CLM_FLAGS)
-    add_config_flags(p, Finger)
+    add_config_flags(p, Finger, flags=FINGER_FLAGS)
     add_parallel_arguments(p, "shards")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 

@@ -18,7 +18,7 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
-from strawpush.cli.common import add_config_flags, config_from_args
+from strawpush.cli.common import FINGER_FLAGS, add_config_flags, config_from_args
 from strawpush.collect.calibration import calibration_plan, record_calibration
 from strawpush.collect.record import record
 from strawpush.core.config import check_int
@@ -123,7 +123,7 @@ def _add_rig_arguments(p: argparse.ArgumentParser) -> None:
         ],
     )
     add_config_flags(g, SimSensorConfig, flags=_SENSOR_FLAGS)
-    add_config_flags(g, Finger)
+    add_config_flags(g, Finger, flags=FINGER_FLAGS)
     r = p.add_argument_group("replay (--robot replay)")
     r.add_argument("--replay", type=str, default=None, metavar="PATH", help="dataset or .h5 file")
     r.add_argument("--episode", type=int, default=None, help="first episode to replay")

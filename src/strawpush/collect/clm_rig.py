@@ -76,10 +76,12 @@ class CalibrationRig:
         geometry: FingerGeometry | None = None,
         stiffness: float | None = None,
         membrane_model: str = Finger.membrane,
+        membrane: MembraneConfig | None = None,
     ):
 
         self.geometry = geometry or FingerGeometry()
-        membrane = MembraneConfig(model=membrane_model)
+        # ``membrane``: a finger unit's own (Finger.membrane_config), over ``membrane_model``
+        membrane = MembraneConfig(model=membrane_model) if membrane is None else membrane
         if stiffness is not None:
             membrane = replace(membrane, stiffness=float(stiffness))
         spec = scene.build_spec(SceneConfig(membrane=membrane))

@@ -48,7 +48,7 @@ from strawpush.data.itemfile import meta_of
 from strawpush.data.schema import CLM_KEYS
 from strawpush.data.stats import compute_stats
 from strawpush.data.store import Dataset
-from strawpush.sim.camera import TactileCamera, camera_from
+from strawpush.sim.camera import TactileCamera
 
 __all__ = [
     "NoContact",
@@ -81,7 +81,8 @@ def make_sample(rig: CalibrationRig, cfg: ClmConfig, k: int) -> tuple[dict[str, 
     Raises PhysicsError (unstable / not settled) or NoContact.
     """
     plan, rng = plan_sample(cfg, k)
-    rig.set_stiffness(plan.stiffness)
+    stiffness = plan.stiffness * cfg.finger.spec.stiffness_scale  # the unit's membrane
+    rig.set_stiffness(stiffness)
     res = rig.press(
         plan.location_mm / 1000.0,
         math.radians(plan.face_deg),
@@ -99,7 +100,7 @@ def make_sample(rig: CalibrationRig, cfg: ClmConfig, k: int) -> tuple[dict[str, 
     else:
         tactile = rend.render(res.travel)
         reference = rend.reference
-    camera = camera_from(cfg.camera)
+    camera = cfg.finger.camera(cfg.camera)
     if not camera.is_ideal:  # the sample's own camera (its draws seeded by the sample)
         cam = TactileCamera(
             camera, int(np.random.SeedSequence([cfg.seed, k, 0xCA3]).generate_state(1)[0])
@@ -113,7 +114,7 @@ def make_sample(rig: CalibrationRig, cfg: ClmConfig, k: int) -> tuple[dict[str, 
         "force": res.force,
         "face_deg": plan.face_deg,
         "rod_angle_deg": plan.rod_angle_deg,
-        "membrane_stiffness": plan.stiffness,
+        "membrane_stiffness": stiffness,
     }
     extra = {"index": k, "commanded_location_mm": plan.location_mm, "settle_s": res.settle_time}
     return row, extra
@@ -135,13 +136,13 @@ _RIG_KEY: tuple | None = None
 
 def _rig_for(cfg: ClmConfig) -> CalibrationRig:
     global _RIG, _RIG_KEY
-    key = (cfg.rod_radius_mm, cfg.rod_length_mm, cfg.geometry, cfg.finger.membrane)
+    key = (cfg.rod_radius_mm, cfg.rod_length_mm, cfg.geometry, cfg.finger.membrane_config())
     if _RIG is None or key != _RIG_KEY:
         _RIG = CalibrationRig(
             cfg.rod_radius_mm / 1000.0,
             cfg.rod_length_mm / 1000.0,
             cfg.geometry,
-            membrane_model=cfg.finger.membrane,
+            membrane=cfg.finger.membrane_config(),
         )
         _RIG_KEY = key
     return _RIG

@@ -50,12 +50,23 @@ class DotStyle(Protocol):
     def pin_length(self) -> float: ...
     @property
     def deadband(self) -> float: ...
+    @property
+    def dot_jitter(self) -> float: ...
+    @property
+    def dot_size_jitter(self) -> float: ...
+    @property
+    def dot_seed(self) -> int: ...
 
 
 class DotField:
     """Dot rest positions and their positions for given pin travels (finger frame, metres).
 
-    Attributes: ``rest`` (n_dots, 3) rest positions; ``n_dots``; ``n_pins``.
+    Attributes: ``rest`` (n_dots, 3) rest positions; ``n_dots``; ``n_pins``; ``size_factor``
+    (n_dots,) each dot's printed radius over the design's (None: as designed).
+
+    A unit's printing variation (``dot_jitter``, ``dot_size_jitter``, drawn from ``dot_seed``)
+    moves each rest position in the membrane's tangent plane (along it and around it) and scales
+    each dot's radius; the dots then move with the pin field as the design's do.
     """
 
     def __init__(self, geometry: FingerGeometry, style: DotStyle):
@@ -87,6 +98,14 @@ class DotField:
         self._tangent = np.stack([np.zeros_like(th), -np.sin(th), np.cos(th)], axis=1)
         self.rest = surface - self.normal * style.pin_length
         self.n_dots = len(self.rest)
+        self.size_factor: np.ndarray | None = None
+        if style.dot_jitter > 0 or style.dot_size_jitter > 0:
+            rng = np.random.default_rng(np.random.SeedSequence([int(style.dot_seed), 0xD07]))
+            j = rng.normal(0.0, style.dot_jitter, (self.n_dots, 2))
+            tangent_unit = self._tangent  # unit vectors: around the membrane; axial: along it
+            self.rest = self.rest + j[:, :1] * axial + j[:, 1:] * tangent_unit
+            size = 1.0 + rng.normal(0.0, style.dot_size_jitter, self.n_dots)
+            self.size_factor = np.clip(size, 0.5, 1.5) if style.dot_size_jitter > 0 else None
 
     def check(self, travel: np.ndarray) -> np.ndarray:
         """``travel`` as a float array: pin travels (n_pins,) or displacements (n_pins, 3)."""

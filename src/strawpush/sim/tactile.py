@@ -94,6 +94,9 @@ class TactileStyle(Config):
     deadband: float = setting(1e-5, lo=0.0, hi=1e-3, unit="m")
     # principal point row, as a fraction of the image height (the base ring at the top edge)
     principal_v: float = setting(1.0, lo=0.5, hi=1.0)
+    # principal point column, as a fraction of the image width (0.5: on the centre line; off
+    # it: the camera mounted turned a little about the finger's y axis)
+    principal_u: float = setting(0.5, lo=0.4, hi=0.6)
     # angle mapped to the top edge: 1.03 * atan(r_base / (lens_offset + 0.05))
     fov_half_angle: float = setting(0.3835, lo=0.0, hi=np.pi, lo_open=True, unit="rad")
     # marker dot radius at the reference distance
@@ -123,6 +126,12 @@ class TactileStyle(Config):
     camera_x: float = setting(-0.05, lo=-0.05, hi=0.01, unit="m")
     # lens mapping (FisheyeLens): equidistant | equisolid | orthographic
     projection: str = setting("equidistant", choices=PROJECTIONS)
+    # per-unit printing variation (one finger's dots, drawn from dot_seed; 0: as designed):
+    # each dot's position off by N(0, dot_jitter) along the membrane and around it [m], its
+    # printed radius scaled by 1 + N(0, dot_size_jitter) (clipped to 0.5..1.5)
+    dot_jitter: float = setting(0.0, lo=0.0, hi=0.002, unit="m")
+    dot_size_jitter: float = setting(0.0, lo=0.0, hi=0.3)
+    dot_seed: int = setting(0, lo=0, hi=2**32 - 1)
 
     def _check(self) -> None:
         n = self.dot_rows * self.dot_cols
@@ -160,7 +169,7 @@ class FisheyeLens:
         s = style.size
         self.size = s
         self.camera_x = float(style.camera_x)
-        self.c = np.array([0.5 * s, style.principal_v * s])
+        self.c = np.array([style.principal_u * s, style.principal_v * s])
         self.projection = style.projection
         # px per rad on the axis: the angle fov_half_angle maps to the top edge
         self.f = (style.principal_v * s) / float(_mapping(self.projection, style.fov_half_angle))
@@ -246,6 +255,9 @@ class TactileRenderer:
         if st.dot_size_exponent > 0:
             d_rest = self.lens.distance(self.dots.rest)
             self.dot_scale = (d_rest / st.marker_ref_dist) ** st.dot_size_exponent
+        if self.dots.size_factor is not None:  # this unit's printing (TactileStyle.dot_seed)
+            scale = 1.0 if self.dot_scale is None else self.dot_scale
+            self.dot_scale = scale * self.dots.size_factor
         r_max = float(np.max(self.dot_radius_px(self.dots.rest)))
         self._half = max(3, int(np.ceil(1.25 * r_max + 1.0)))  # splat window half-width [px]
         self._pad = self._half + 5  # canvas margin: windows never leave it

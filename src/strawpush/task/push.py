@@ -62,7 +62,7 @@ from strawpush.scene import (
     StemConfig,
     build_model,
 )
-from strawpush.sim.camera import CameraModel, TactileCamera, camera_from
+from strawpush.sim.camera import CameraModel, TactileCamera
 from strawpush.sim.physics import ContactState, Physics
 from strawpush.task.finger import Finger
 from strawpush.task.loop import PushLoop, PushSetup
@@ -143,6 +143,8 @@ class TaskOptions(PushSettings):
             else:
                 out[k] = v
         out.update(tactile_style=self.finger.dots, tactile_renderer=self.finger.renderer)
+        if self.finger.unit != "nominal":  # recorded only off the design (older files lack it)
+            out["finger_unit"] = self.finger.unit
         return out
 
     @classmethod
@@ -153,6 +155,7 @@ class TaskOptions(PushSettings):
             "membrane": "membrane_model",
             "dots": "tactile_style",
             "renderer": "tactile_renderer",
+            "unit": "finger_unit",
         }
         finger = {k: rec.pop(v) for k, v in names.items() if v in rec}
         return cls.from_dict({**rec, "finger": finger})
@@ -182,7 +185,10 @@ class TaskOptions(PushSettings):
         )
 
     def _membrane(self) -> MembraneConfig:
-        """The membrane model with its own friction unless ``membrane_friction`` is set."""
+        """The membrane model with its own friction unless ``membrane_friction`` is set (the
+        finger's unit scales both: :meth:`Finger.membrane_config`)."""
+        if self.finger.unit != "nominal":
+            return self.finger.membrane_config(self.membrane_stiffness, self.membrane_friction)
         given = {} if self.membrane_friction is None else {"friction": self.membrane_friction}
         return MembraneConfig(
             model=self.finger.membrane, stiffness=self.membrane_stiffness, **given
@@ -255,7 +261,7 @@ class PushTask:
         renderer = finger.make_renderer(self.physics.geometry, finger.style(noise_std=noise_std))
         #: the tactile camera's model (:mod:`strawpush.sim.camera`); its draws are seeded by
         #: the task's seed (``options.seed``)
-        self.camera = camera_from(camera)
+        self.camera = finger.camera(camera)
         cam = None if self.camera.is_ideal else TactileCamera(self.camera, self.options.seed)
         self.sensor = SimTactileSensor(self.physics, renderer, rng=rng, camera=cam)
         self.robot.connect()
