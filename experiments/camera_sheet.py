@@ -1,12 +1,15 @@
-"""The tactile camera's profiles side by side: what the ideal and the real camera deliver.
+"""The tactile camera's profiles side by side: ideal camera, real camera, pseudo-real finger.
 
     python experiments/camera_sheet.py [--out docs/img/camera_profiles.png]
 
-One open-loop linear push in zone 3 (the default finger), its frame 60 (the stem pressed and
-sliding). Columns: the reference (untouched membrane), the pressed frame, and their difference
-x4, each as the ``ideal`` camera (the renderer's image) and the ``real`` one (480 px sensor,
-shot and read noise, MJPEG 75, LANCZOS to 64, optics; docs/tactile.md) deliver it; the bottom
-row is ``real`` minus ``ideal`` x4 (what the camera adds). Images at 4x, nearest neighbour.
+One open-loop linear push in zone 3, its frame 60 (the stem pressed and sliding). Columns: the
+reference (untouched membrane), the pressed frame, and their difference x4. Rows: the default
+finger through the ``ideal`` camera (the renderer's image) and the ``real`` one (480 px sensor,
+shot and read noise, MJPEG 75, LANCZOS to 64, optics; docs/tactile.md), then the held-out
+``pseudo_real`` finger (its softer membrane, its own dots, camera mounting and LEDs, through
+the real camera); the bottom row is ``real`` minus ``ideal`` x4 (what the camera adds) and the
+pseudo-real finger minus the real camera's frame x4 (what the unit adds). Images at 4x,
+nearest neighbour.
 """
 
 from __future__ import annotations
@@ -23,8 +26,10 @@ SCALE = 4
 WHITE = (255, 255, 255)
 
 
-def frames(camera: str, k: int = 60) -> tuple[np.ndarray, np.ndarray]:
-    task = PushTask(TaskOptions(zone=3, seed=3), camera=camera)
+def frames(camera: str, k: int = 60, unit: str = "nominal") -> tuple[np.ndarray, np.ndarray]:
+    """(reference, frame ``k``) of zone 3's open-loop push through ``camera`` on finger
+    ``unit``."""
+    task = PushTask(TaskOptions(zone=3, seed=3, finger={"unit": unit}), camera=camera)
     img = task.observe().image
     while task.k < k:
         img = task.step(0.0).image
@@ -48,6 +53,7 @@ def _label(img: np.ndarray, text: str) -> np.ndarray:
 def sheet() -> np.ndarray:
     rows = []
     got = {cam: frames(cam) for cam in ("ideal", "real")}
+    got["pseudo-real"] = frames("ideal", unit="pseudo_real")  # its own camera: real
     for cam, (ref, img) in got.items():
         cells = [
             _label(_big(ref), f"{cam}: reference"),
@@ -55,11 +61,11 @@ def sheet() -> np.ndarray:
             _label(_big(_diff(img, ref)), f"{cam}: |frame - reference| x4"),
         ]
         rows.append(np.concatenate(cells, axis=1))
-    (ri, ii), (rr, ir) = got["ideal"], got["real"]
+    (ri, ii), (rr, ir), (_, ip) = got["ideal"], got["real"], got["pseudo-real"]
     cells = [
         _label(_big(_diff(rr, ri)), "|real - ideal| x4: reference"),
         _label(_big(_diff(ir, ii)), "|real - ideal| x4: frame 60"),
-        _label(_big(np.zeros_like(ii)), ""),
+        _label(_big(_diff(ip, ir)), "|pseudo-real - real| x4: fr. 60"),
     ]
     rows.append(np.concatenate(cells, axis=1))
     return np.concatenate(rows, axis=0)

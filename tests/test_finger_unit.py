@@ -125,3 +125,19 @@ def test_the_marker_field_is_the_markers_motion_and_the_marker_clm_fits_and_relo
     assert np.array_equal(back.predict_features(x), m.predict_features(x))
     with pytest.raises(DatasetError, match="marker CLM"):
         MarkerCLM.load(tmp_path / "nothing.pt")
+
+
+def test_a_benchmark_trial_and_the_env_run_on_the_pseudo_real_finger():
+    from strawpush.bench.experiments import Case, TrialSpec, run_trial
+    from strawpush.bench.run import bench_config, parse_settings
+    from strawpush.task.env import StemPushEnv
+
+    cfg = bench_config(["open_loop"], parse_settings(['scene.finger={"unit": "pseudo_real"}']))
+    cfg = cfg.replace(trials=1)
+    spec = TrialSpec(Case("I", "single", "linear", 3), "open_loop", 0)
+    rec = run_trial(spec, cfg)
+    assert rec["options"]["finger_unit"] == "pseudo_real" and rec["camera"]["name"] == "real"
+    env = StemPushEnv(options={"finger": {"unit": "pseudo_real"}})
+    env.reset(seed=0)
+    assert env.task.options.finger == PSEUDO and env.task.camera.name == "real"
+    env.close()
