@@ -141,3 +141,11 @@ def test_a_benchmark_trial_and_the_env_run_on_the_pseudo_real_finger():
     env.reset(seed=0)
     assert env.task.options.finger == PSEUDO and env.task.camera.name == "real"
     env.close()
+
+
+def test_a_push_sets_config_names_the_unit_only_off_the_design():
+    from strawpush.collect.generate_push import GeneratorConfig
+
+    nominal, pseudo = GeneratorConfig(), GeneratorConfig(finger=PSEUDO)
+    assert "unit" not in nominal.to_json() and pseudo.to_json()["unit"] == "pseudo_real"
+    assert Finger.recorded(pseudo.to_json()) == PSEUDO

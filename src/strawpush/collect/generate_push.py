@@ -117,7 +117,8 @@ class GeneratorConfig(Config):
 
     def to_json(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
-        d.update(d.pop("finger"))
+        d.pop("finger")
+        d.update(self.finger.to_dict())  # the unit only when not nominal
         d["mix"] = {k: v for k, v in self.mix}
         d["generator"] = "push/v1"
         if delay_from(self.delay).is_ideal:
