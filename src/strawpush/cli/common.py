@@ -14,7 +14,7 @@ from strawpush.bench.experiments import controller_list, table_list
 from strawpush.core.config import Config, parse_assignment, parse_value
 from strawpush.core.errors import ConfigError
 from strawpush.core.files import write_json_atomic
-from strawpush.core.ray_backend import RAY_INSTALL_HINT
+from strawpush.core.parallel import RAY_INSTALL_HINT
 
 __all__ = [
     "MAX_WORKERS",

@@ -26,31 +26,22 @@ __all__ = [
     "TactileFrame",
     "TactileSensor",
     "check_vector",
-    "scale_to_norm",
-    "vector_norm",
+    "clip_speed",
 ]
 
 
-# --- command vectors: the check of a twist or an action, and overflow-free scaling -------------
-def _not_a_number(x: Any) -> str | None:
-    """Why ``x`` (an element of a vector) is not a real number, or None if it is one."""
-    if isinstance(x, (bool, np.bool_)):
+# --- command vectors: the check of a twist or an action, and overflow-free speed clipping ------
+def _first_problem(value: Any) -> str | None:
+    """Why an element of ``value`` (a number or nested lists of them) is not a real number."""
+    if isinstance(value, (list, tuple)):
+        return next((w for w in map(_first_problem, value) if w is not None), None)
+    if isinstance(value, (bool, np.bool_)):
         return "true/false is not a number"
-    if isinstance(x, (complex, np.complexfloating)):
+    if isinstance(value, (complex, np.complexfloating)):
         return "complex numbers are not allowed"
-    if isinstance(x, (str, bytes)):
+    if isinstance(value, (str, bytes)):
         return "text is not a number"
     return None
-
-
-def _first_problem(value: Any) -> str | None:
-    if isinstance(value, (list, tuple)):
-        for x in value:
-            why = _first_problem(x)
-            if why is not None:
-                return why
-        return None
-    return _not_a_number(value)
 
 
 def check_vector(name: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:
@@ -82,21 +73,21 @@ def check_vector(name: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:
     return out
 
 
-def vector_norm(v: np.ndarray) -> float:
-    """Euclidean norm that does not overflow for huge finite entries (1e300): NumPy's norm
-    below 1e150, a scaled one above (the same value, without the inf a squared 1e300 gives)."""
-    m = float(np.max(np.abs(v))) if np.size(v) else 0.0
-    if m < 1e150 or not math.isfinite(m):
-        return float(np.linalg.norm(v))
-    return m * float(np.linalg.norm(np.asarray(v) / m))
-
-
-def scale_to_norm(v: np.ndarray, norm: float, target: float) -> np.ndarray:
-    """``v`` (whose norm is ``norm``) scaled to norm ``target``; a unit vector first when
-    ``norm`` is huge, so the factor does not underflow."""
-    if norm > 1e150:
-        return (v / norm) * target
-    return v * (target / norm)
+def clip_speed(twist: np.ndarray, max_linear: float, max_angular: float) -> tuple[np.ndarray, bool]:
+    """A copy of ``twist`` (6,) with its linear and angular parts scaled into ``max_linear``
+    [m/s] and ``max_angular`` [rad/s], keeping their directions, and whether either was scaled.
+    It does not overflow for huge finite entries (1e300): above 1e150 a part's norm is taken of
+    it divided by its largest entry, and it is made a unit vector before it is scaled."""
+    out, clipped = np.array(twist, dtype=float), False
+    for sl, vmax in ((slice(0, 3), max_linear), (slice(3, 6), max_angular)):
+        v = out[sl]
+        m = float(np.max(np.abs(v)))
+        big = m >= 1e150 and math.isfinite(m)
+        n = m * float(np.linalg.norm(v / m)) if big else float(np.linalg.norm(v))
+        if n > vmax:
+            out[sl] = (v / n) * vmax if n > 1e150 else v * (vmax / n)
+            clipped = True
+    return out, clipped
 
 
 class DeviceNotConnectedError(StrawpushError, RuntimeError):
@@ -185,15 +176,7 @@ class Robot(_Device):
         and scale its linear and angular parts into the speed limits, keeping their
         directions (also for huge finite values such as 1e300)."""
         t = check_vector("twist", twist, (6,))
-        out = t.copy()
-        for sl, vmax in (
-            (slice(0, 3), self.max_linear_speed),
-            (slice(3, 6), self.max_angular_speed),
-        ):
-            n = vector_norm(t[sl])
-            if n > vmax:
-                out[sl] = scale_to_norm(t[sl], n, vmax)
-        return out
+        return clip_speed(t, self.max_linear_speed, self.max_angular_speed)[0]
 
 
 class TactileSensor(_Device):

@@ -11,13 +11,11 @@ frame is franky's ``end_effector_pose`` times the fixed ``FrankaConfig.tcp`` tra
 are base-frame ``[vx vy vz wx wy wz]`` of the finger-frame origin; franky is sent the same twist
 referred to its end-effector origin (``v_ee = v_f + w x (p_ee - p_f)``).
 
-Every command passes :class:`~strawpush.robots.safety.SafetyFilter` (speed, workspace braking,
-acceleration, the hard wall; see :mod:`strawpush.robots.safety`) before it reaches franky. The
-robot state franky reports (the end-effector pose, the joint positions and velocities) is
-checked on every read: a NaN or inf in any of them, or a pose matrix that is not a rigid
-transform (:func:`~strawpush.robots.safety.check_pose_matrix`: a scaled, sheared or reflected
-rotation, a bottom row other than ``[0, 0, 0, 1]``), stops the robot and raises
-:class:`SafetyStopError` naming the field, so a command computed from it never reaches franky.
+Every command passes :class:`~strawpush.robots.safety.SafetyFilter` (its module docstring
+gives the limits) before it reaches franky. The robot state franky reports (the end-effector
+pose, the joint positions and velocities) is checked on every read
+(:func:`~strawpush.robots.safety.check_pose_matrix`, ``check_finite``): a bad one stops the
+robot and raises :class:`SafetyStopError` naming the field, so no command is computed from it.
 
 A watchdog thread stops the robot when no command arrived for ``watchdog_timeout`` (about two
 control periods) or, with a sensor attached (:meth:`FrankaRobot.attach_sensor`), when the
@@ -83,17 +81,6 @@ class StopEvent:
     reason: str
 
 
-def _import_franky() -> Any:
-    try:
-        import franky  # type: ignore[import-not-found]
-    except ImportError as e:
-        raise RobotError(
-            f"FrankaRobot needs franky-control, which is not installed ({e}); install it with: "
-            f"{PIP_HINT}"
-        ) from e
-    return franky
-
-
 class FrankaRobot(Robot):
     """The real arm over franky-control. Use as a context manager so it always stops.
 
@@ -136,7 +123,16 @@ class FrankaRobot(Robot):
 
     # --- connection --------------------------------------------------------------------------
     def _connect(self) -> None:
-        self._sdk = self._backend if self._backend is not None else _import_franky()
+        self._sdk = self._backend
+        if self._sdk is None:
+            try:
+                import franky  # type: ignore[import-not-found]  # the SDK: only at connect
+            except ImportError as e:
+                raise RobotError(
+                    f"FrankaRobot needs franky-control, which is not installed ({e}); install "
+                    f"it with: {PIP_HINT}"
+                ) from e
+            self._sdk = franky
         host = self.config.host
         try:
             self._robot = self._sdk.Robot(host)
@@ -192,11 +188,14 @@ class FrankaRobot(Robot):
             )
         return None
 
+    def _refuse_if_stopped(self) -> None:
+        if self._fault is not None:
+            raise SafetyStopError(f"robot stopped: {self._fault}; call clear_fault() to go on")
+
     def require_ready(self) -> None:
         """Raise unless the robot may start moving: connected, no fault, fresh tactile frames."""
         self._require_connected()
-        if self._fault is not None:
-            raise SafetyStopError(f"robot stopped: {self._fault}; call clear_fault() to go on")
+        self._refuse_if_stopped()
         stale = self._stale()
         if stale is not None:
             raise SafetyStopError(f"refusing to move: {stale}")
@@ -303,12 +302,6 @@ class FrankaRobot(Robot):
             raise self._state_fault(e, "robot state joint_state") from e
         return q, dq
 
-    def finger_matrix(self) -> np.ndarray:
-        """4x4 pose of the finger frame in the base frame."""
-        self._require_connected()
-        with self._lock:
-            return self._ee_matrix() @ self._tcp
-
     def get_observation(self) -> Observation:
         self._require_connected()
         t = self._clock()
@@ -326,10 +319,7 @@ class FrankaRobot(Robot):
         self._require_connected()
         t = check_vector("twist", twist, (6,))  # shape, real finite numbers (ConfigError)
         with self._lock:
-            if self._fault is not None:
-                raise SafetyStopError(
-                    f"robot stopped: {self._fault}; call clear_fault() to command it again"
-                )
+            self._refuse_if_stopped()
             stale = self._stale()
             if stale is not None:
                 self._trip(stale)
@@ -384,8 +374,7 @@ class FrankaRobot(Robot):
                 f"hi={list(ws.hi)}"
             )
         with self._lock:
-            if self._fault is not None:
-                raise SafetyStopError(f"robot stopped: {self._fault}; call clear_fault() first")
+            self._refuse_if_stopped()
             self.stop("before a Cartesian move", wait=True)
             T = pose_to_matrix(target) @ self._tcp_inv
             quat = mat_to_quat(T[:3, :3], order="xyzw")

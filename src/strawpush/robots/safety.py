@@ -31,7 +31,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from strawpush.core.errors import StrawpushError
-from strawpush.robots.base import scale_to_norm, vector_norm
+from strawpush.robots.base import clip_speed
 from strawpush.robots.config import Limits, Workspace
 
 __all__ = [
@@ -143,9 +143,10 @@ class SafetyFilter:
         return min(d / self.dt, math.sqrt(a * d))
 
     def __call__(self, twist: np.ndarray, p_finger: np.ndarray) -> FilterResult:
-        t = check_finite("command twist", twist, (6,)).copy()
+        lim = self.limits
+        t = check_finite("command twist", twist, (6,))
         p = check_finite("robot state position", p_finger, (3,))
-        speed = self._speed(t)
+        t, speed = clip_speed(t, lim.max_linear_speed, lim.max_angular_speed)  # 1. speed
         vlo, vhi = self._braking_window(p)
         lin = np.clip(t[:3], vlo, vhi)
         wsc = bool(np.any(lin != t[:3]))
@@ -155,16 +156,6 @@ class SafetyFilter:
         check_finite("safety filter output", t, (6,))  # never store or send a NaN
         self.prev = t.copy()
         return FilterResult(t, speed, wsc, acc, hard)
-
-    def _speed(self, t: np.ndarray) -> bool:
-        """1. scale the linear and angular parts into the speed limits (in place)."""
-        lim, clipped = self.limits, False
-        for sl, vmax in ((slice(0, 3), lim.max_linear_speed), (slice(3, 6), lim.max_angular_speed)):
-            n = vector_norm(t[sl])
-            if n > vmax:
-                t[sl] = scale_to_norm(t[sl], n, vmax)
-                clipped = True
-        return clipped
 
     def _braking_window(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """2. per-axis speed window [vlo, vhi] that can still stop in the box."""
