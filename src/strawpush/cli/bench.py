@@ -12,13 +12,13 @@ from strawpush.cli.common import (
     add_config_flags,
     add_parallel_arguments,
     backend_of,
+    check_outputs,
     config_from_args,
     controllers,
 )
 from strawpush.cli.common import tables as table_list
 from strawpush.cli.common import zones as zone_list
 from strawpush.core.errors import DatasetError
-from strawpush.core.files import check_out_file, refuse_inside
 
 __all__ = ["register", "run"]
 
@@ -76,9 +76,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     # the copies go outside the benchmark folder, which is read on resume (OUT/trials/*.json)
-    for param in ("json", "csv"):
-        refuse_inside(getattr(args, param), args.out, param=param)
-        check_out_file(getattr(args, param), param)
+    check_outputs(args.out, json=args.json, csv=args.csv)
     fields = config_from_args(BenchConfig, args).to_dict()
     for name in ("controllers", "scene", "delay", "camera"):  # from --controllers, --set, ...
         fields.pop(name)

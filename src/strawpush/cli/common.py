@@ -13,7 +13,7 @@ from typing import Any, TypeVar
 from strawpush.bench.experiments import controller_list, table_list
 from strawpush.core.config import Config, parse_assignment, parse_value
 from strawpush.core.errors import ConfigError
-from strawpush.core.files import write_json_atomic
+from strawpush.core.files import check_out_file, refuse_inside, write_json_atomic
 from strawpush.core.parallel import RAY_INSTALL_HINT
 
 __all__ = [
@@ -26,11 +26,12 @@ __all__ = [
     "backend_of",
     "bounded_float",
     "bounded_int",
+    "check_outputs",
     "config_from_args",
     "controllers",
+    "parse_set",
     "positive_int",
     "tables",
-    "worker_count",
     "write_json",
     "zones",
 ]
@@ -75,14 +76,6 @@ def bounded_float(lo: float, hi: float, unit: str, name: str = "number") -> Call
     return convert
 
 
-def worker_count(s: str) -> int:
-    """``--workers``: an integer in [1, MAX_WORKERS]."""
-    v = positive_int(s)
-    if v > MAX_WORKERS:
-        raise argparse.ArgumentTypeError(f"must be an integer in [1, {MAX_WORKERS}], got {s}")
-    return v
-
-
 def zones(s: str) -> list[int]:
     try:
         zs = [int(z) for z in s.split(",") if z.strip()]
@@ -114,6 +107,14 @@ tables = argument_type(table_list, "tables")
 controllers = argument_type(controller_list, "controllers")
 
 
+def check_outputs(data: Path, **outputs: Path | None) -> None:
+    """Before reading ``data``: every output (parameter name -> path) is a file path outside
+    it (an output written into it would overwrite what is read)."""
+    for param, path in outputs.items():
+        refuse_inside(path, data, param=param)
+        check_out_file(path, param)
+
+
 def write_json(path: Path, obj: object) -> None:
     write_json_atomic(path, obj)
     print(f"wrote {path}")
@@ -141,7 +142,7 @@ def add_parallel_arguments(p: argparse.ArgumentParser, what: str = "tasks") -> N
     ``--ray [ADDRESS]``."""
     p.add_argument(
         "--workers",
-        type=worker_count,
+        type=bounded_int(MAX_WORKERS, "workers"),
         default=None,
         help="local worker processes (default 1); with --ray: tasks at once (default: all CPUs)",
     )
@@ -237,22 +238,33 @@ def config_from_args(cls: type[C], args: argparse.Namespace, base: C | None = No
     return base.replace(**given) if base is not None else cls.from_dict(given)
 
 
+def parse_set(
+    items: Iterable[str], given: Iterable[str] = (), param: str = "set", form: str = "key=value"
+) -> dict[str, Any]:
+    """``KEY=VALUE`` items as ``{KEY: value}`` (:func:`~strawpush.core.config.parse_assignment`:
+    the value JSON, else a bare word or a path); a key given twice (or also as its own flag,
+    ``given``) is refused."""
+    changes: dict[str, Any] = {}
+    for item in items or ():
+        key, value = parse_assignment(item, param, form)
+        if key in changes or key in given:
+            raise ConfigError(f"{param}: {key} is given twice; give each key once", param=param)
+        changes[key] = value
+    return changes
+
+
 def apply_settings(
     configs: Mapping[str, Config], items: Iterable[str], param: str = "set"
 ) -> dict[str, Config]:
-    """``--set SECTION.KEY=VALUE`` items applied to ``configs`` (by section name): the one
-    ``KEY=VALUE`` grammar (:func:`~strawpush.core.config.parse_assignment`); an unknown
-    section or key is a ConfigError naming the allowed ones, a key given twice is refused."""
+    """``--set SECTION.KEY=VALUE`` items (:func:`parse_set`) applied to ``configs`` (by section
+    name); an unknown section or key is a ConfigError naming the allowed ones."""
     changes: dict[str, dict[str, Any]] = {}
-    for item in items:
-        key, value = parse_assignment(item, param, "SECTION.KEY=VALUE")
+    for key, value in parse_set(items, param=param, form="SECTION.KEY=VALUE").items():
         section, dot, name = key.rpartition(".")
         if not dot or section not in configs:
             raise ConfigError(
                 f"{param}: {key!r} must be SECTION.KEY with SECTION one of {', '.join(configs)}",
                 param=param,
             )
-        if name in changes.setdefault(section, {}):
-            raise ConfigError(f"{param}: {key} is given twice; give each key once", param=param)
-        changes[section][name] = value
+        changes.setdefault(section, {})[name] = value
     return {s: c.replace(**changes[s]) if s in changes else c for s, c in configs.items()}

@@ -12,12 +12,13 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from strawpush.core.files import check_out_file, refuse_inside, write_json_atomic
+from strawpush.cli.common import check_outputs
+from strawpush.core.files import write_json_atomic
 from strawpush.data.export import FORMATS, MINARI_ID, export_dataset
 from strawpush.data.info import dataset_info, format_info, save_hist
 from strawpush.data.validate import validate
 
-__all__ = ["check_outputs", "export_main", "info_main", "register", "validate_main"]
+__all__ = ["export_main", "info_main", "register", "validate_main"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -111,14 +112,6 @@ def validate_main(args: argparse.Namespace) -> int:
     if args.json:
         write_json_atomic(Path(args.json), rep.to_json())
     return 0 if rep.ok else 1
-
-
-def check_outputs(data: Path, **outputs: Path | None) -> None:
-    """Before reading ``data``: every output (parameter name -> path) is a file path outside
-    the dataset (a report written into it would overwrite what was read)."""
-    for param, path in outputs.items():
-        refuse_inside(path, data, param=param)
-        check_out_file(path, param)
 
 
 def info_main(args: argparse.Namespace) -> int:

@@ -79,12 +79,6 @@ def add_push_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
-def push_config_from_args(args: argparse.Namespace) -> GeneratorConfig:
-    cfg = config_from_args(GeneratorConfig, args)
-    mix = {} if args.mix is None else {"mix": tuple(args.mix.items())}
-    return cfg.replace(finger=config_from_args(Finger, args), **mix)
-
-
 def _print_push_summary(s: dict, out: Path, backend: str) -> None:
     print(
         f"push dataset {out}: {s['total_done']}/{s['requested']} episodes done "
@@ -110,7 +104,9 @@ def _print_push_summary(s: dict, out: Path, backend: str) -> None:
 
 
 def run_push_generator(args: argparse.Namespace) -> int:
-    cfg = push_config_from_args(args)
+    mix = {} if args.mix is None else {"mix": tuple(args.mix.items())}
+    cfg = config_from_args(GeneratorConfig, args)
+    cfg = cfg.replace(finger=config_from_args(Finger, args), **mix)
     backend, address = backend_of(args)
     try:
         s = generate_push.generate(
@@ -164,10 +160,6 @@ CLM_FLAGS = {
 }
 
 
-def clm_config_from_args(args: argparse.Namespace) -> ClmConfig:
-    return config_from_args(ClmConfig, args).replace(finger=config_from_args(Finger, args))
-
-
 def _print_clm_summary(s: dict, backend: str) -> None:
     kib = s["bytes_per_sample"] / 1024.0
     where = f"{s['workers']} Ray task slot(s)" if backend == "ray" else f"{s['workers']} worker(s)"
@@ -196,7 +188,7 @@ def _print_clm_summary(s: dict, backend: str) -> None:
 
 
 def run_clm(args: argparse.Namespace) -> int:
-    cfg = clm_config_from_args(args)
+    cfg = config_from_args(ClmConfig, args).replace(finger=config_from_args(Finger, args))
     backend, address = backend_of(args)
     s = generate_clm.generate(
         cfg,

@@ -31,16 +31,11 @@ OBJECTIVES = (*(k for k, _, _ in METRICS), "compute_ms_median")
 SWEEP_TRIALS = BenchConfig(controllers={}, trials=2, seed=100)
 
 
-def controller_entry_name(name: str) -> str:
-    """``name`` if the registry resolves it (ConfigError otherwise)."""
-    return controller_entry(name).name
-
-
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("sweep", help="grid/random search over controller gains and scene")
     p.add_argument(
         "controller",
-        type=argument_type(controller_entry_name, "controller"),
+        type=argument_type(lambda name: controller_entry(name).name, "controller"),
         help="the controller to tune: pd, dfpc, or any registered name or module:Class of "
         "your own (its settings CTRL.KEY, if it has any, and scene.KEY)",
     )

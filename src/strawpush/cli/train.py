@@ -5,10 +5,9 @@ from __future__ import annotations
 import argparse
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import TypeVar
 
-from strawpush.cli.common import add_config_flags, config_from_args
-from strawpush.core.config import parse_assignment
+from strawpush.cli.common import add_config_flags, config_from_args, parse_set
 from strawpush.core.errors import ConfigError
 from strawpush.models.tasks import TASKS, TrainConfig, get_task
 
@@ -102,19 +101,6 @@ def add_evaluate_arguments(p: argparse.ArgumentParser) -> None:
         default="auto",
         help="where torch runs (auto: CUDA when present)",
     )
-
-
-def parse_set(items: Sequence[str], given: Sequence[str] = ()) -> dict[str, Any]:
-    """``--set KEY=VALUE`` items as config changes (:func:`~strawpush.core.config.
-    parse_assignment`: the value JSON, else a bare word or a path); a key given twice (or also
-    as its own flag, ``given``) is refused."""
-    changes: dict[str, Any] = {}
-    for item in items or ():
-        key, value = parse_assignment(item, "set", "key=value")
-        if key in changes or key in given:
-            raise ConfigError(f"set: {key} is given twice; give each key once", param="set")
-        changes[key] = value
-    return changes
 
 
 def train_config(cls: type[C], args: argparse.Namespace) -> C:

@@ -1,30 +1,18 @@
 """The real tactile camera: a TacTip-style sensor read with OpenCV ``VideoCapture``.
 
 A background thread reads the source (a device index, a stream URL or a video file) as fast as
-it delivers frames, crops, rotates, masks and resizes each frame to the schema's 64x64x3 BGR
-image (:func:`preprocess`), and keeps only the **newest** one with its arrival time
-(``time.monotonic()``). :meth:`CameraTactileSensor.read` returns it without waiting, so a
-control loop always sees the latest membrane state and never a queue of old frames.
-
-A video file is played at its native frame rate (or ``CameraConfig.fps``), like a camera: frames
-whose time has passed while the reader was busy are skipped and counted as dropped, so the
-"newest frame" semantics are the real ones. ``realtime=False`` decodes as fast as possible.
+it delivers frames, makes each the schema's 64x64x3 BGR image
+(:func:`~strawpush.sim.camera.preprocess`, the simulated camera's too) and keeps only the
+**newest** one with its arrival time: :meth:`CameraTactileSensor.read` returns it without
+waiting, so a control loop never sees a queue of old frames. A video file plays at its frame
+rate like a camera (frames whose time passed are skipped and counted as dropped), or as fast as
+it decodes (``realtime=False``).
 
 Health: ``read()`` raises :class:`SensorStalledError` when the newest frame is older than
-``stall_timeout`` (a camera that stopped delivering, a cable pulled) or the file has ended, and
-:class:`SensorError` for good once a frame fails :class:`~.camera_image.FrameChecks` (black,
-frozen, resized: such a frame is never served);
-:meth:`CameraTactileSensor.frame_age` gives the age at any time (what
-:class:`~strawpush.robots.franka.FrankaRobot` checks before and while it moves), and
-:attr:`CameraTactileSensor.stats` counts frames captured, served, skipped (superseded before
-anyone read them) and dropped (missing from the source's timeline, estimated from the gaps
-between arrivals and the nominal frame rate).
-
-The reference (untouched membrane) image is the per-pixel median of ``reference_frames`` new
-frames, taken at connect and again by :meth:`CameraTactileSensor.capture_reference`. The image
-processing of one frame is :func:`~strawpush.sim.camera.preprocess` (the simulated camera's
-too); the frames' content checks are in :mod:`strawpush.robots.camera_image`. OpenCV is
-imported when a camera opens, so importing this module needs no OpenCV.
+``stall_timeout`` or the file has ended, and :class:`SensorError` for good once a frame fails
+:class:`FrameChecks` (black, frozen, resized: such a frame is never served);
+:meth:`~CameraTactileSensor.frame_age` is what :class:`~strawpush.robots.franka.FrankaRobot`
+watches. OpenCV is imported when a camera opens, so importing this module needs no OpenCV.
 """
 
 from __future__ import annotations

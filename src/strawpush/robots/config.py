@@ -1,12 +1,7 @@
-"""Typed, validated configurations of every device: one frozen dataclass per device.
-
-Each config is a :class:`~strawpush.core.config.Config`: it validates itself on construction and
-has :meth:`from_dict`, which also refuses unknown keys; every error is a
-:class:`~strawpush.core.errors.ConfigError` that names the key (``franka.limits.max_linear_speed``),
-what was given and what is allowed. Ranges and units live next to each field
-(:func:`~strawpush.core.config.setting`), so the rules are written once; the keys of a reference
-push (``trajectory``, ``direction``, ``distance``, ``angle``, ``duration``, ``hold``) are those of
-:class:`~strawpush.core.push.PushSettings`, which ``[push]`` and ``[sim]`` extend.
+"""The device configs, one :class:`~strawpush.core.config.Config` per device: checked on
+construction, every error naming the key (``franka.limits.max_linear_speed``). The keys of a
+reference push are :class:`~strawpush.core.push.PushSettings`', which ``[push]`` and ``[sim]``
+extend.
 
 A device config file (JSON or TOML) has one section per device kind, plus ``push`` for the
 reference push of a real robot; ``strawpush record --robot franka --sensor camera`` reads the

@@ -1,28 +1,13 @@
 """A dry-run robot: a simulated franky module and a simulated tactile camera.
 
 ``strawpush record --robot franka --dry-run`` runs the whole hardware path - the device config
-file, :class:`~strawpush.robots.franka.FrankaRobot` (its safety filter, watchdog and state
-checks), :class:`~strawpush.robots.camera.CameraTactileSensor` (its reader thread, reference
-image, frame checks and stale-stream guard), the operator prompts and the recording - against
-these stand-ins instead of the lab's devices, so a user can rehearse before the lab:
-
-* :func:`simulated_franky`: a stand-in for the ``franky`` module with the names FrankaRobot
-  uses (``Robot``, ``Twist``, ``Duration``, ``CartesianVelocityMotion``,
-  ``CartesianVelocityStopMotion``, ``Affine``, ``CartesianMotion``). Its robot moves in
-  lockstep: each velocity command is integrated for one control period, a Cartesian move jumps
-  to its target; every command is logged (:attr:`SimulatedRobot.log`).
-* :class:`SimulatedCapture`: a ``cv2.VideoCapture`` stand-in that delivers frames at the
-  camera's frame rate. Its frames (:func:`membrane_frames`) are the simulator's untouched
-  membrane (:class:`~strawpush.sim.tactile.TactileRenderer`'s reference image) as the ``real``
-  camera model (:data:`strawpush.sim.camera.PROFILES`) would deliver it at its native
-  resolution: upsampled, with shot and read noise, MJPEG-coded, placed in ``camera.crop`` (and
-  turned against ``camera.rotate``), so the real preprocessing and frame checks run on them.
-  Nothing ever touches the simulated membrane: a dry run's tactile images show no contact.
-* :class:`DryRun`: the two for one recording, built from the device configs;
-  :func:`finger_commands` reads a simulated robot's log back in the finger frame.
-
-Not simulated: the arm's dynamics and latencies (a command takes effect at once), franky's
-own reflexes and errors, the camera's real latency and contact with a stem.
+file, :class:`~strawpush.robots.franka.FrankaRobot` and
+:class:`~strawpush.robots.camera.CameraTactileSensor` with all their checks, the operator
+prompts and the recording - against :func:`simulated_franky` and :class:`SimulatedCapture`
+(both made by :class:`DryRun`) instead of the lab's devices, so a user can rehearse before the
+lab (docs/hardware.md). Not simulated: the arm's dynamics and latencies (a command takes effect
+at once), franky's own reflexes and errors, the camera's real latency and contact with a stem
+(the simulated membrane is never touched: a dry run's tactile images show no contact).
 """
 
 from __future__ import annotations
@@ -33,6 +18,7 @@ import types
 from collections.abc import Callable
 from typing import Any, ClassVar
 
+import mujoco
 import numpy as np
 
 from strawpush.core.constants import TACTILE_FPS
@@ -63,17 +49,6 @@ POOL = 8
 
 
 # --- franky --------------------------------------------------------------------------------
-def _quat_xyzw_to_mat(q: Any) -> np.ndarray:
-    x, y, z, w = q
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-
-
 class Duration:
     """franky's ``Duration(ms)``: a positive whole number of milliseconds."""
 
@@ -107,8 +82,11 @@ class Affine:
     """franky's ``Affine(translation, quaternion_xyzw)``; ``matrix`` is the 4x4 transform."""
 
     def __init__(self, translation: Any = (0.0, 0.0, 0.0), quaternion: Any = (0, 0, 0, 1.0)):
+        x, y, z, w = np.asarray(quaternion, float)
+        R = np.zeros(9)
+        mujoco.mju_quat2Mat(R, np.array([w, x, y, z]))
         self.matrix = np.eye(4)
-        self.matrix[:3, :3] = _quat_xyzw_to_mat(np.asarray(quaternion, float))
+        self.matrix[:3, :3] = R.reshape(3, 3)
         self.matrix[:3, 3] = translation
 
 
@@ -190,18 +168,16 @@ def simulated_franky(
     robots: list[SimulatedRobot] = []
     start = pose_to_matrix(finger) @ np.linalg.inv(pose_to_matrix(tcp))
     robot = type("Robot", (SimulatedRobot,), {"start": start, "dt": dt, "registry": robots})
-    names = {
-        "robots": robots,
-        "Robot": robot,
-        "Duration": Duration,
-        "Twist": Twist,
-        "CartesianVelocityMotion": CartesianVelocityMotion,
-        "CartesianVelocityStopMotion": CartesianVelocityStopMotion,
-        "Affine": Affine,
-        "CartesianMotion": CartesianMotion,
-    }
-    for name, obj in names.items():
-        setattr(mod, name, obj)
+    mod.__dict__.update(
+        robots=robots,
+        Robot=robot,
+        Duration=Duration,
+        Twist=Twist,
+        CartesianVelocityMotion=CartesianVelocityMotion,
+        CartesianVelocityStopMotion=CartesianVelocityStopMotion,
+        Affine=Affine,
+        CartesianMotion=CartesianMotion,
+    )
     return mod
 
 

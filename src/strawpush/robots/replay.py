@@ -1,24 +1,13 @@
 """Recorded episodes played back through the Robot / TactileSensor interfaces, in lockstep.
 
-A :class:`ReplayEpisode` holds one episode of a push dataset (simulated or real) as plain arrays
-and its metadata, with a frame cursor shared by a :class:`ReplayRobot` and a
-:class:`ReplaySensor`: frame ``k`` is what the sensor reads and the robot observes, and every
-``send_action`` advances the cursor by one frame, as the dataset schema's row ``k + 1`` is the
-state after command ``k``. The robot does not obey the commands (the log already happened); it
-records them (:attr:`ReplayRobot.commands`), so a controller and the CLM/TFM can be run offline
-on real or synthetic logs and its commands compared with the logged ones
-(:attr:`ReplayEpisode.logged_commands`).
-
-The reference image is frame 0 (an episode starts with the membrane untouched). Joint states
-are not in the schema: observations carry NaN joints. :meth:`ReplayEpisode.trajectory` is the
-logged commands as a reference push, so the open-loop controller re-sends exactly the log;
-:meth:`ReplayEpisode.labels` gives the logged ground truth of the current frame (for
-``run_push(truth=...)``).
-
-Reading an episode file or a dataset folder is the data layer's:
-:func:`strawpush.data.replay.read_episode` builds a ReplayEpisode from a file and
-:func:`strawpush.data.replay.open_replay` a robot and a sensor from a
-:class:`~strawpush.robots.config.ReplayConfig`.
+A :class:`ReplayEpisode` holds one episode of a push dataset (simulated or real) as plain arrays,
+with a frame cursor shared by a :class:`ReplayRobot` and a :class:`ReplaySensor`: frame ``k`` is
+what the sensor reads and the robot observes, and every ``send_action`` advances it by one frame
+(the schema's row ``k + 1`` is the state after command ``k``). The robot records the commands
+instead of obeying them, so a controller and the CLM/TFM run offline on real or synthetic logs
+and their commands compare with the logged ones. The reference image is frame 0; observations
+carry NaN joints (the schema has none). Reading an episode file or a dataset folder is the data
+layer's (:mod:`strawpush.data.replay`).
 """
 
 from __future__ import annotations

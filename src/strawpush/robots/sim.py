@@ -9,6 +9,8 @@ are interpolated over the physics substeps and tracked by the arm's position act
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from strawpush.core import constants as C
@@ -23,14 +25,11 @@ from strawpush.sim.tactile import TactileRenderer
 
 __all__ = ["SimRobot", "SimTactileSensor"]
 
-_IK_CACHE: dict[str, CartesianVelocityIK] = {}
 
-
+@functools.cache
 def _ik() -> CartesianVelocityIK:
     """One arm-only IK model per process (derived from the scene XML)."""
-    if "ik" not in _IK_CACHE:
-        _IK_CACHE["ik"] = CartesianVelocityIK(arm_model(), C.TCP_SITE)
-    return _IK_CACHE["ik"]
+    return CartesianVelocityIK(arm_model(), C.TCP_SITE)
 
 
 class SimRobot(Robot):
