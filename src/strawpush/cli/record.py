@@ -122,7 +122,7 @@ def _add_rig_arguments(p: argparse.ArgumentParser) -> None:
             "seed",
         ],
     )
-    add_config_flags(g, SimSensorConfig, flags=_SENSOR_FLAGS)
+    add_config_flags(g, SimSensorConfig, flags={"noise_std": "--noise"})
     add_config_flags(g, Finger)
     r = p.add_argument_group("replay (--robot replay)")
     r.add_argument("--replay", type=str, default=None, metavar="PATH", help="dataset or .h5 file")
@@ -145,20 +145,13 @@ def _add_rig_arguments(p: argparse.ArgumentParser) -> None:
         "latency and contact (the simulated membrane is never touched); the data say "
         f"source {SOURCE!r}",
     )
-
-
-def _section(file: dict[str, dict], name: str, overrides: dict[str, Any]) -> dict[str, Any]:
-    d = dict(file.get(name) or {})
-    d.update({k: v for k, v in overrides.items() if v is not None})
-    return d
-
-
-def _sim_rig(args: argparse.Namespace, file: dict[str, dict]) -> SimRig:
-    sim = config_from_args(SimRobotConfig, args, SimRobotConfig.from_dict(file.get("sim")))
-    sens = SimSensorConfig.from_dict(file.get("sim_sensor"))
-    return SimRig(
-        sim, config_from_args(SimSensorConfig, args, sens), config_from_args(Finger, args)
-    )
+    # each robot's own options (destination -> robot, flag, default), refused with another
+    owners = {
+        a.dest: (robot, a.option_strings[0], a.default)
+        for robot, group in (("sim", g), ("replay", r), ("franka", h))
+        for a in group._group_actions
+    }
+    p.set_defaults(robot_options=owners)
 
 
 def rig_from_args(args: argparse.Namespace, backend: Any = None) -> Rig:
@@ -172,10 +165,15 @@ def rig_from_args(args: argparse.Namespace, backend: Any = None) -> Rig:
         )
     file = load_config_file(args.config) if args.config is not None else {}
     if robot == "sim":
-        return _sim_rig(args, file)
+        sim = config_from_args(SimRobotConfig, args, SimRobotConfig.from_dict(file.get("sim")))
+        sens = SimSensorConfig.from_dict(file.get("sim_sensor"))
+        sens = config_from_args(SimSensorConfig, args, sens)
+        return SimRig(sim, sens, config_from_args(Finger, args))
     if robot == "replay":
-        replay = _section(file, "replay", {"path": args.replay, "episode": args.episode})
-        return ReplayRig(ReplayConfig.from_dict(replay), read_episode)
+        flags = {"path": args.replay, "episode": args.episode}
+        given = {k: v for k, v in flags.items() if v is not None}
+        replay = ReplayConfig.from_dict({**(file.get("replay") or {}), **given})
+        return ReplayRig(replay, read_episode)
     franka = FrankaConfig.from_dict(file.get("franka"))
     camera = CameraConfig.from_dict(file.get("camera"))
     push = PushConfig.from_dict(file.get("push"))
@@ -282,38 +280,15 @@ def _refuse_delay(args: argparse.Namespace) -> None:
     )
 
 
-#: each robot's own options (parser destinations), refused with another robot; the sim's are
-#: its configs' flags (destinations ``sim.*``, ``sim_sensor.*``, ``finger.*``)
-_ROBOT_OPTIONS = {"replay": ("replay", "episode"), "franka": ("yes", "calibration", "dry_run")}
-_SIM_SECTIONS = (SimRobotConfig.SECTION, SimSensorConfig.SECTION, Finger.SECTION)
-#: the sim sensor's flags not spelled as their field
-_SENSOR_FLAGS = {"noise_std": "--noise"}
-
-
-def _given(args: argparse.Namespace) -> dict[str, list[str]]:
-    """Each robot's options given on the command line, as their flags."""
-    sim = [
-        _SENSOR_FLAGS.get(d.partition(".")[2], "--" + d.partition(".")[2].replace("_", "-"))
-        for d in vars(args)
-        if d.partition(".")[0] in _SIM_SECTIONS
-    ]
-    given = {"sim": sim}
-    for owner, dests in _ROBOT_OPTIONS.items():
-        given[owner] = [
-            "--" + d.replace("_", "-") for d in dests if getattr(args, d, None) not in (None, False)
-        ]
-    return given
-
-
 def _robot(args: argparse.Namespace) -> str:
     """The robot (default sim, franka with --calibration or --dry-run); ConfigError when an
     option of another robot is given (it would be ignored)."""
     hardware = getattr(args, "calibration", False) or getattr(args, "dry_run", False)
     robot = args.robot or ("franka" if hardware else "sim")
-    for owner, flags in _given(args).items():
-        if flags and owner != robot:
+    for dest, (owner, flag, default) in args.robot_options.items():
+        if owner != robot and getattr(args, dest, argparse.SUPPRESS) != default:
             raise ConfigError(
-                f"{flags[0]} is an option of --robot {owner} and cannot run with --robot "
+                f"{flag} is an option of --robot {owner} and cannot run with --robot "
                 f"{robot}; leave it out or use --robot {owner}"
             )
     return robot

@@ -57,8 +57,7 @@ def setting(
     line the command line shows as the flag's help (``strawpush.cli.common.add_config_flags``);
     ``check``: a function of the value that raises ConfigError when it is not allowed (a profile
     spec: ``delay_from``, ``camera_from``)."""
-    meta = {"lo": lo, "hi": hi, "unit": unit, "choices": choices, "lo_open": lo_open, "doc": doc}
-    meta["check"] = check
+    meta = dict(lo=lo, hi=hi, unit=unit, choices=choices, lo_open=lo_open, doc=doc, check=check)
     if factory is not None:
         return field(default_factory=factory, metadata=meta)
     return field(default=default, metadata=meta)
@@ -227,24 +226,22 @@ def check_value(where: str, v: Any, tp: Any, meta: Any) -> Any:
             raise ConfigError(
                 f"{where} must be {'an integer' if tp is int else 'a number'}, got {v!r}"
             )
-        x = int(v) if tp is int else float(v)
+        x: Any = int(v) if tp is int else float(v)
         lo, hi = meta.get("lo"), meta.get("hi")
         below = lo is not None and (x <= lo if meta.get("lo_open") else x < lo)
         if not math.isfinite(x) or below or (hi is not None and x > hi):
             rng = _range_text(meta)
             raise ConfigError(f"{where} must be {rng or 'finite'}, got {v!r}")
-        choices = meta.get("choices")
-        if choices and x not in choices:
-            raise ConfigError(f"{where} must be one of {', '.join(map(str, choices))}; got {v!r}")
-        return x
-    if tp is str:
+    elif tp is str:
         if not isinstance(v, str):
             raise ConfigError(f"{where} must be a string, got {v!r}")
-        choices = meta.get("choices")
-        if choices and v not in choices:
-            raise ConfigError(f"{where} must be one of {', '.join(map(str, choices))}; got {v!r}")
-        return v
-    raise ConfigError(f"{where}: unsupported type {tp}")  # pragma: no cover - programming error
+        x = v
+    else:  # pragma: no cover - programming error
+        raise ConfigError(f"{where}: unsupported type {tp}")
+    choices = meta.get("choices")
+    if choices and x not in choices:
+        raise ConfigError(f"{where} must be one of {', '.join(map(str, choices))}; got {v!r}")
+    return x
 
 
 def _type_ok(v: Any, tp: Any) -> bool:

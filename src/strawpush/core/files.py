@@ -1,15 +1,8 @@
-"""Small file helpers shared by the datasets, the trainer, the benchmark and the CLI.
-
-Inputs that must be regular files are read by :func:`read_text_file` (bounded in size; a FIFO, a
-device or a folder is refused before it is read, :func:`not_regular`). Outputs a command is asked
-to write are checked before anything runs: :func:`refuse_inside`
-(an output may not point into a folder or onto a file the command reads, so it cannot
-overwrite its own input), :func:`check_out_file` (a file path, not a folder) and
-:func:`make_dir` (an output folder that can be created); both refuse a name longer than a file
-name may be and a path inside any strawpush dataset, training run or benchmark folder
-(:func:`refuse_foreign`: a command may write beside them, never into them). Their errors name
-the parameter (:class:`~strawpush.core.errors.ConfigError` ``.param``), so the CLI prints the
-flag.
+"""Small file helpers shared by the datasets, the trainer, the benchmark and the CLI: atomic
+writes (:func:`write_atomic`), bounded reads of regular files only (:func:`read_text_file`), and
+the checks of a command's outputs before anything runs (:func:`refuse_inside`,
+:func:`check_out_file`, :func:`make_dir`), whose errors name the parameter
+(:class:`~strawpush.core.errors.ConfigError` ``.param``), so the CLI prints the flag.
 """
 
 from __future__ import annotations

@@ -1,14 +1,10 @@
 """The settings of a reference push, declared once: kind, direction, size, duration, hold.
 
-:class:`PushSettings` is the one declaration of these settings, their defaults and their
-ranges (:func:`~strawpush.core.config.setting`); every size and duration has an upper bound.
-Its users build on it rather than repeating it:
-
-- :class:`strawpush.task.push.TaskOptions` (the simulated push task, ``StemPushEnv.reset``);
-- :class:`strawpush.robots.config.PushConfig` (``[push]``: the reference push of a real robot)
-  and :class:`strawpush.robots.config.SimRobotConfig` (``[sim]``: a recording in simulation);
-- the trajectory builders of :mod:`strawpush.core.trajectories`, which check their arguments
-  against the same ranges (:func:`push_range`).
+:class:`PushSettings` holds them, their defaults and their ranges; the simulated push task
+(:class:`strawpush.task.push.TaskOptions`), the real robot's ``[push]`` and the simulated
+recording's ``[sim]`` (:mod:`strawpush.robots.config`) extend it, and the trajectory builders
+of :mod:`strawpush.core.trajectories` check their arguments against the same ranges
+(:func:`check_push_value`).
 """
 
 from __future__ import annotations
@@ -28,7 +24,6 @@ __all__ = [
     "PushSettings",
     "check_direction",
     "check_push_value",
-    "push_range",
 ]
 
 #: The reference pushes there are (linear, circular: the paper's; planner: data collection).
@@ -75,23 +70,15 @@ class PushSettings(Config):
         PushSettings._check(self)
 
 
-_FIELDS = {f.name: f for f in dataclasses.fields(PushSettings)}  # type: ignore[arg-type]
-
-
-def push_range(name: str) -> tuple[float, float, str]:
-    """``(lo, hi, unit)`` of the numeric push setting ``name`` (distance, angle, ...)."""
-    f = _FIELDS.get(name)
-    if f is None or f.metadata.get("lo") is None:
-        raise KeyError(f"{name!r} is not a numeric push setting")  # programming error
-    m = f.metadata
-    return float(m["lo"]), float(m["hi"]), str(m["unit"])
+_FIELDS = {f.name: f.metadata for f in dataclasses.fields(PushSettings)}  # type: ignore[arg-type]
 
 
 def check_push_value(name: str, value: object) -> float:
-    """``value`` of the push setting ``name`` as a float in its declared range (a plain
-    argument of a trajectory builder), else a ConfigError naming ``name`` and the range."""
-    lo, hi, unit = push_range(name)
-    return check_number(name, value, lo, hi, unit)
+    """``value`` of the numeric push setting ``name`` (distance, angle, duration, hold) as a
+    float in its declared range (a plain argument of a trajectory builder), else a ConfigError
+    naming ``name`` and the range."""
+    m = _FIELDS[name]
+    return check_number(name, value, float(m["lo"]), float(m["hi"]), str(m["unit"]))
 
 
 def check_direction(value: object, name: str = "direction") -> int:

@@ -18,7 +18,7 @@ Poses are ``[x, y, z, roll, pitch, yaw]`` of the finger frame (site ``tcp``) in 
 
 from __future__ import annotations
 
-from typing import Any, Literal, NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -38,8 +38,6 @@ __all__ = [
     "planner_push",
     "residual_rate",
 ]
-
-TrajectoryKind = Literal["linear", "circular"]
 
 
 class Trajectory(NamedTuple):
