@@ -28,11 +28,63 @@ import numpy as np
 
 from strawpush.core.errors import ConfigError, SensorError
 from strawpush.robots.base import TactileFrame, TactileSensor
-from strawpush.robots.camera_image import FrameChecks, SensorStalledError
 from strawpush.robots.config import CameraConfig
 from strawpush.sim.camera import IMAGE_SIZE, circle_mask, preprocess
 
-__all__ = ["CameraStats", "CameraTactileSensor", "SensorError", "SensorStalledError"]
+__all__ = ["CameraStats", "CameraTactileSensor", "FrameChecks", "SensorError", "SensorStalledError"]
+
+
+class SensorStalledError(SensorError):
+    """No new tactile frame arrived for longer than allowed, or the video file ended."""
+
+
+def _size(shape: tuple[int, ...]) -> str:
+    return f"{shape[1]}x{shape[0]}" if len(shape) >= 2 else str(shape)
+
+
+class FrameChecks:
+    """The content checks of one stream's frames (thresholds: ``config``), each failure a
+    SensorError saying what is wrong and what is allowed: :meth:`size` (the raw size stays the
+    first frame's: crop and mask were set for it) and :meth:`image` (black: brightest pixel
+    below ``dark_level``, no dots to see; frozen: ``frozen_frames`` bit-identical in a row)."""
+
+    def __init__(self, config: CameraConfig):
+        self.config = config
+        self.frames = 0  # frames checked
+        self._shape: tuple[int, ...] | None = None  # the first frame's size
+        self._last: np.ndarray | None = None
+        self._same = 0  # consecutive identical images, the last one included
+
+    def size(self, raw: Any) -> None:
+        shape = tuple(np.shape(raw))
+        if self._shape is None:
+            self._shape = shape
+        elif shape != self._shape:
+            raise SensorError(
+                f"tactile camera {self.config.source!r} changed its frame size from "
+                f"{_size(self._shape)} to {_size(shape)} after {self.frames} frames; "
+                "camera.crop and the mask were set for the first size"
+            )
+
+    def image(self, img: np.ndarray) -> None:
+        cfg = self.config
+        top = int(img.max())
+        if top < cfg.dark_level:
+            raise SensorError(
+                f"tactile camera {cfg.source!r} delivered a black image (brightest pixel {top} "
+                f"< camera.dark_level = {cfg.dark_level} grey levels): are the sensor's LEDs "
+                "on and the lens uncovered?"
+            )
+        same = self._last is not None and np.array_equal(img, self._last)
+        self._same = self._same + 1 if same else 1
+        if self._same >= cfg.frozen_frames:
+            raise SensorError(
+                f"tactile camera {cfg.source!r} is frozen: {self._same} bit-identical images in "
+                f"a row (allowed: fewer than camera.frozen_frames = {cfg.frozen_frames}; a live "
+                "camera's noise changes every frame)"
+            )
+        self._last = img
+        self.frames += 1
 
 
 @dataclass
@@ -68,11 +120,8 @@ class CameraTactileSensor(TactileSensor):
         self.config = config or CameraConfig()
         self._factory = capture_factory
         self._clock = clock
-        self._mask = (
-            circle_mask(IMAGE_SIZE, self.config.mask_radius)
-            if self.config.mask_radius is not None
-            else None
-        )
+        r = self.config.mask_radius
+        self._mask = circle_mask(IMAGE_SIZE, r) if r is not None else None
         self._cond = threading.Condition()
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
@@ -91,40 +140,27 @@ class CameraTactileSensor(TactileSensor):
         self._stats = CameraStats()
         self._proc_total = 0.0
         self._reference: np.ndarray | None = None
-        self.native_fps = 0.0
+        self.native_fps = self.playback_fps = self.nominal_fps = 0.0
         self._checks = FrameChecks(self.config)
 
     # --- connection ------------------------------------------------------------------------
-    def _open(self) -> Any:
-        cfg = self.config
-        src: int | str = cfg.source
-        if cfg.source_kind == "device" and isinstance(src, str):
-            src = int(src)
-        if cfg.source_kind == "file":
-            if not Path(str(src)).is_file():
-                raise ConfigError(
-                    f"camera.source {src!r} is neither a device index, a URL (scheme://...) nor "
-                    "an existing video file"
-                )
-        if self._factory is not None:
-            cap = self._factory(src)
-        else:
-            import cv2  # OpenCV: loaded when a camera opens, not when strawpush.robots is imported
-
-            cap = cv2.VideoCapture(src)
-        if cap is None or not cap.isOpened():
-            raise SensorError(
-                f"could not open the tactile camera source {src!r} ({cfg.source_kind}); check "
-                "the device index / URL / file and that no other program holds the camera"
-            )
-        return cap
-
     def _connect(self) -> None:
         import cv2  # OpenCV: loaded when a camera opens, not when strawpush.robots is imported
 
         self._reset_state()
         cfg = self.config
-        self._cap = cap = self._open()
+        src: int | str = int(cfg.source) if cfg.source_kind == "device" else cfg.source
+        if cfg.source_kind == "file" and not Path(str(src)).is_file():
+            raise ConfigError(
+                f"camera.source {src!r} is neither a device index, a URL (scheme://...) nor "
+                "an existing video file"
+            )
+        self._cap = cap = (self._factory or cv2.VideoCapture)(src)
+        if cap is None or not cap.isOpened():
+            raise SensorError(
+                f"could not open the tactile camera source {src!r} ({cfg.source_kind}); check "
+                "the device index / URL / file and that no other program holds the camera"
+            )
         if cfg.source_kind != "file":
             for prop, v in (
                 (cv2.CAP_PROP_FRAME_WIDTH, cfg.width),
@@ -136,6 +172,13 @@ class CameraTactileSensor(TactileSensor):
             cap.set(cv2.CAP_PROP_BUFFERSIZE, 1.0)  # newest frame, not a driver queue
         native = float(cap.get(cv2.CAP_PROP_FPS) or 0.0)
         self.native_fps = native if np.isfinite(native) and native > 0 else 0.0
+        is_file = cfg.source_kind == "file"
+        #: the rate a video file is played at (0: as fast as it decodes, or a live source)
+        self.playback_fps = (
+            float(cfg.fps or self.native_fps or 30.0) if is_file and cfg.realtime else 0.0
+        )
+        #: the rate drops are measured against (0: unknown, no drop counting)
+        self.nominal_fps = self.playback_fps if is_file else self.native_fps
         self._stop.clear()
         self._thread = threading.Thread(
             target=self._reader, name=f"tactile-camera:{cfg.source}", daemon=True
@@ -145,13 +188,10 @@ class CameraTactileSensor(TactileSensor):
             self._wait_new(0, cfg.open_timeout, what="the first frame")
             self._reference = self._median_of(cfg.reference_frames)
         except BaseException:
-            self._shutdown()
+            self._disconnect()
             raise
 
     def _disconnect(self) -> None:
-        self._shutdown()
-
-    def _shutdown(self) -> None:
         self._stop.set()
         with self._cond:
             self._cond.notify_all()
@@ -169,19 +209,6 @@ class CameraTactileSensor(TactileSensor):
             cap.release()
 
     # --- the reader thread -----------------------------------------------------------------
-    @property
-    def playback_fps(self) -> float:
-        """Rate a video file is played at (0: as fast as it decodes, or a live source)."""
-        cfg = self.config
-        if cfg.source_kind != "file" or not cfg.realtime:
-            return 0.0
-        return float(cfg.fps or self.native_fps or 30.0)
-
-    @property
-    def nominal_fps(self) -> float:
-        """The frame rate drops are measured against (0: unknown, no drop counting)."""
-        return self.playback_fps if self.config.source_kind == "file" else self.native_fps
-
     def _reader(self) -> None:
         import cv2  # OpenCV: loaded when a camera opens, not when strawpush.robots is imported
 
