@@ -23,12 +23,8 @@ from strawpush.core.trajectories import linear_push
 from strawpush.robots.base import Robot, TactileFrame, TactileSensor
 from strawpush.robots.camera import CameraTactileSensor
 from strawpush.robots.config import CameraConfig, FrankaConfig, Limits, Workspace
-from strawpush.robots.franka import (
-    FrankaRobot,
-    RobotError,
-    SafetyFilter,
-    SafetyStopError,
-)
+from strawpush.robots.franka import FrankaRobot
+from strawpush.robots.safety import RobotError, SafetyFilter, SafetyStopError
 from strawpush.task.loop import PushSetup
 
 #: Tests that are not about timing get a lenient watchdog: this machine is shared, and a loop

@@ -18,7 +18,7 @@ from strawpush.core.errors import ConfigError
 from strawpush.data.store import Dataset
 from strawpush.data.validate import validate
 from strawpush.robots.config import CameraConfig, FrankaConfig, PushConfig
-from strawpush.robots.franka import SafetyStopError
+from strawpush.robots.safety import SafetyStopError
 from strawpush.task.rigs import HardwareRig
 
 SIM = ["--duration", "0.5", "--no-progress"]  # short pushes (46 frames), still with contact

@@ -10,6 +10,7 @@ from strawpush.bench.experiments import TABLES, BenchConfig
 from strawpush.bench.run import bench_config, parse_settings, run_bench
 from strawpush.cli.common import (
     add_config_flags,
+    add_loop_arguments,
     add_parallel_arguments,
     backend_of,
     check_outputs,
@@ -46,21 +47,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "TaskOptions field for every trial, e.g. scene.membrane_model=shear, "
         "scene.tactile_style=dense",
     )
-    p.add_argument(
-        "--delay",
-        default=None,
-        metavar="PROFILE|KEY=VALUE,...",
-        help="loop delay: a profile (ideal, lab) or fields, e.g. sensing_frames=3,compute_frames=2 "
-        "(default: ideal)",
-    )
-    p.add_argument(
-        "--camera",
-        default=None,
-        metavar="PROFILE[,KEY=VALUE,...]",
-        help="the tactile camera between the membrane and the image: ideal (none) or real (the "
-        "authors' rig: 480 px MJPEG, noise, optics; docs/tactile.md), optionally with "
-        "CameraModel fields, e.g. real,jpeg_quality=50 (default: ideal)",
-    )
+    add_loop_arguments(p)
     add_config_flags(
         p,
         BenchConfig,

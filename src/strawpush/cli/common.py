@@ -19,6 +19,7 @@ from strawpush.core.parallel import RAY_INSTALL_HINT
 __all__ = [
     "MAX_WORKERS",
     "add_config_flags",
+    "add_loop_arguments",
     "add_parallel_arguments",
     "add_ray_argument",
     "apply_settings",
@@ -134,6 +135,26 @@ def add_ray_argument(p: argparse.ArgumentParser, what: str = "tasks") -> None:
         "--workers then caps the tasks running at once (default: the cluster's CPUs). The "
         "output folder must be on a filesystem shared by all nodes. Needs: "
         f"{RAY_INSTALL_HINT}; see docs/scale.md",
+    )
+
+
+def add_loop_arguments(p: argparse.ArgumentParser) -> None:
+    """``--delay`` and ``--camera`` of every trial (``bench``, ``sweep``): profile specs read by
+    :func:`~strawpush.core.delays.delay_from` and :func:`~strawpush.sim.camera.camera_from`."""
+    p.add_argument(
+        "--delay",
+        default=None,
+        metavar="PROFILE|KEY=VALUE,...",
+        help="loop delay of every trial: a profile (ideal, lab) or fields, e.g. "
+        "sensing_frames=3,compute_frames=2 (default: ideal)",
+    )
+    p.add_argument(
+        "--camera",
+        default=None,
+        metavar="PROFILE[,KEY=VALUE,...]",
+        help="the tactile camera between the membrane and the image: ideal (none) or real (the "
+        "authors' rig: 480 px MJPEG, noise, optics; docs/tactile.md), optionally with "
+        "CameraModel fields, e.g. real,jpeg_quality=50 (default: ideal)",
     )
 
 

@@ -10,6 +10,7 @@ from strawpush.bench.report import METRICS
 from strawpush.bench.sweep import run_sweep, sweep_points
 from strawpush.cli.common import (
     add_config_flags,
+    add_loop_arguments,
     add_parallel_arguments,
     argument_type,
     backend_of,
@@ -88,18 +89,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="METRIC",
         help=f"what ranks the points (lower is better): {', '.join(OBJECTIVES)}",
     )
-    p.add_argument(
-        "--delay",
-        default=None,
-        metavar="PROFILE|KEY=VALUE,...",
-        help="loop delay of every trial, as for bench (default: ideal)",
-    )
-    p.add_argument(
-        "--camera",
-        default=None,
-        metavar="PROFILE[,KEY=VALUE,...]",
-        help="the tactile camera of every trial, as for bench (default: ideal)",
-    )
+    add_loop_arguments(p)
     add_config_flags(p, SWEEP_TRIALS, ["trials", "seed", "variant", "clm", "tfm"])
     add_parallel_arguments(p, "trials")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")

@@ -77,15 +77,9 @@ class RunStats:
         )
 
 
-_WORKER_ID: str | None = None
-
-
 def worker_id() -> str:
     """``host:pid`` of this worker process (RunStats tells the workers apart by it)."""
-    global _WORKER_ID
-    if _WORKER_ID is None or not _WORKER_ID.endswith(f":{os.getpid()}"):
-        _WORKER_ID = f"{socket.gethostname()}:{os.getpid()}"
-    return _WORKER_ID
+    return f"{socket.gethostname()}:{os.getpid()}"
 
 
 def timed(fn: Callable[[Any], Any], item: Any) -> tuple[Any, str, float, float]:

@@ -4,16 +4,9 @@ A bang-bang (minimum-time, bounded-acceleration) profile covers a distance ``D``
 constant acceleration ``4D/T^2`` for ``T/2`` and the opposite deceleration after it:
 ``s(u) = 2u^2`` for ``u = t/T <= 1/2`` and ``1 - 2(1-u)^2`` after; peak speed ``2D/T``.
 
-* ``linear``: 1-DOF push of the finger along the base ``y`` axis.
-* ``planner``: a planner-like smooth random push (minimum-jerk segments through random
-  waypoints in ``y``, ``z`` and ``Wx``), for data collection.
-* ``circular``: 3-DOF arc in the ``y-z`` plane around a centre above the contact (the stem's
-  anchor) while the wrist turns about the base ``x`` axis (``Wx``, 45 degrees by default), so the
-  membrane keeps facing along the arc.
-
-Poses are ``[x, y, z, roll, pitch, yaw]`` of the finger frame (site ``tcp``) in the base frame
-(extrinsic x-y-z Euler angles, R = Rz(yaw) Ry(pitch) Rx(roll)); twists are
-``[vx, vy, vz, wx, wy, wz]`` in the base frame, referred to the finger-frame origin.
+The pushes: ``linear`` (along base ``y``), ``circular`` (an arc about the stem's anchor while
+the wrist turns about base ``x``) and ``planner`` (a smooth random push for data collection).
+Poses and twists are those of :mod:`strawpush.core.spatial`, of the finger frame (site ``tcp``).
 """
 
 from __future__ import annotations

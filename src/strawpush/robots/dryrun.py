@@ -23,7 +23,7 @@ import numpy as np
 
 from strawpush.core.constants import TACTILE_FPS
 from strawpush.core.errors import ConfigError
-from strawpush.core.spatial import integrate_pose, mat_to_euler, pose_to_matrix
+from strawpush.core.spatial import integrate_pose, matrix_to_pose, pose_to_matrix
 from strawpush.robots.config import DEFAULT_TCP, CameraConfig, FrankaConfig
 from strawpush.sim.camera import PROFILES
 
@@ -131,8 +131,7 @@ class SimulatedRobot:
                     raise TypeError("a velocity motion is sent with asynchronous=True")
                 tw = np.concatenate([motion.target.linear, motion.target.angular])
                 self.log.append(("velocity", t, tw, self.T.copy(), motion.duration.ms))
-                pose = np.concatenate([self.T[:3, 3], mat_to_euler(self.T[:3, :3])])
-                self.T = pose_to_matrix(integrate_pose(pose, tw, self.dt))
+                self.T = pose_to_matrix(integrate_pose(matrix_to_pose(self.T), tw, self.dt))
             elif isinstance(motion, CartesianVelocityStopMotion):
                 self.log.append(("stop", t))
             elif isinstance(motion, CartesianMotion):

@@ -59,13 +59,7 @@ from strawpush.robots.safety import (
     check_pose_matrix,
 )
 
-__all__ = [
-    "FilterResult",
-    "FrankaRobot",
-    "RobotError",
-    "SafetyFilter",
-    "SafetyStopError",
-]
+__all__ = ["FrankaRobot", "StopEvent"]
 
 PIP_HINT = 'pip install "strawpush[franka]"  (or: pip install franky-control)'
 #: Largest |roll|, |pitch|, |yaw| move_to accepts [rad]: one full turn either way.

@@ -104,9 +104,6 @@ class ReplayEpisode:
         """False for real recordings, whose label keys are placeholders."""
         return bool(self.meta.get("ground_truth", self.source != "real"))
 
-    def rewind(self) -> None:
-        self.k = 0
-
     @property
     def logged_commands(self) -> np.ndarray:
         """The twists the recording sent, (n_frames - 1, 6): command ``k`` led to frame k+1."""
@@ -143,7 +140,7 @@ class ReplayRobot(Robot):
         self.commands: list[np.ndarray] = []
 
     def _connect(self) -> None:
-        self.episode.rewind()
+        self.episode.k = 0  # rewound
         self.commands = []
 
     def get_observation(self) -> Observation:
