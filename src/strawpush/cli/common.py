@@ -13,7 +13,7 @@ from typing import Any, TypeVar
 from strawpush.bench.experiments import controller_list, table_list
 from strawpush.core.config import Config, parse_assignment, parse_value
 from strawpush.core.errors import ConfigError
-from strawpush.core.files import check_out_file, refuse_inside, write_json_atomic
+from strawpush.core.files import check_out_file, refuse_inside
 from strawpush.core.parallel import RAY_INSTALL_HINT
 
 __all__ = [
@@ -33,7 +33,6 @@ __all__ = [
     "parse_set",
     "positive_int",
     "tables",
-    "write_json",
     "zones",
 ]
 
@@ -81,9 +80,7 @@ def zones(s: str) -> list[int]:
     try:
         zs = [int(z) for z in s.split(",") if z.strip()]
     except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"zones must be a comma list of 1, 2, 3; got {s!r}"
-        ) from None
+        zs = []
     if not zs or any(z not in (1, 2, 3) for z in zs):
         raise argparse.ArgumentTypeError(f"zones must be a comma list of 1, 2, 3; got {s!r}")
     return zs
@@ -114,11 +111,6 @@ def check_outputs(data: Path, **outputs: Path | None) -> None:
     for param, path in outputs.items():
         refuse_inside(path, data, param=param)
         check_out_file(path, param)
-
-
-def write_json(path: Path, obj: object) -> None:
-    write_json_atomic(path, obj)
-    print(f"wrote {path}")
 
 
 def add_ray_argument(p: argparse.ArgumentParser, what: str = "tasks") -> None:

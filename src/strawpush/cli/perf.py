@@ -6,8 +6,8 @@ import argparse
 from pathlib import Path
 
 from strawpush.bench.perf import DEFAULT_MEMBRANE, membrane_list, run_perf
-from strawpush.cli.common import argument_type, bounded_int, write_json
-from strawpush.core.files import check_out_file
+from strawpush.cli.common import argument_type, bounded_int
+from strawpush.core.files import check_out_file, write_json_atomic
 from strawpush.scene.config import MEMBRANE_MODELS
 
 __all__ = ["register", "run"]
@@ -33,5 +33,6 @@ def run(args: argparse.Namespace) -> int:
     check_out_file(args.json, "json")
     figures = run_perf(frames=args.frames, pushes=args.pushes, membranes=args.membrane)
     if args.json:
-        write_json(args.json, figures)
+        write_json_atomic(args.json, figures)
+        print(f"wrote {args.json}")
     return 0

@@ -54,12 +54,7 @@ def add_train_arguments(p: argparse.ArgumentParser, cls: type[TrainConfig]) -> N
     p.add_argument(
         "--threads", type=int, default=None, help="torch CPU threads (default: cores, max 8)"
     )
-    p.add_argument(
-        "--device",
-        choices=["auto", "cpu", "cuda"],
-        default="auto",
-        help="where torch runs (auto: CUDA when present)",
-    )
+    add_device_argument(p)
     p.add_argument("--max-minutes", type=float, default=None, help="wall-time budget of this call")
     p.add_argument(
         "--set",
@@ -95,6 +90,10 @@ def add_evaluate_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--json", type=Path, default=None, metavar="FILE", help="write all figures")
     p.add_argument("--out", type=Path, default=None, metavar="DIR", help="write the plots here")
+    add_device_argument(p)
+
+
+def add_device_argument(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--device",
         choices=["auto", "cpu", "cuda"],

@@ -55,11 +55,22 @@ def bang_bang(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return s, ds
 
 
-def _times(duration: float, hold: float, fps: float) -> np.ndarray:
-    """Sample times of a push of ``duration`` s followed by ``hold`` s at rest."""
+def _checked(
+    start_pose: np.ndarray,
+    size: tuple[str, float],
+    duration: float,
+    direction: int,
+    hold: float,
+    fps: float,
+) -> tuple[np.ndarray, float, float, np.ndarray]:
+    """A push's start pose, size (``("distance", d)`` or ``("angle", a)``) and duration, checked,
+    and its sample times: ``duration`` s of motion followed by ``hold`` s at rest."""
+    start = _pose(start_pose)
+    value = check_push_value(*size)
+    duration = check_push_value("duration", duration)
+    check_direction(direction)
     hold = check_push_value("hold", hold)
-    n = round((duration + hold) * fps)
-    return np.arange(n) / fps
+    return start, value, duration, np.arange(round((duration + hold) * fps)) / fps
 
 
 def linear_push(
@@ -72,11 +83,9 @@ def linear_push(
 ) -> Trajectory:
     """1-DOF bang-bang push along base ``y`` by ``direction * distance`` [m] over ``duration`` [s],
     then ``hold`` [s] at rest."""
-    start = _pose(start_pose)
-    distance = check_push_value("distance", distance)
-    duration = check_push_value("duration", duration)
-    check_direction(direction)
-    t = _times(duration, hold, fps)
+    start, distance, duration, t = _checked(
+        start_pose, ("distance", distance), duration, direction, hold, fps
+    )
     s, ds = bang_bang(t / duration)
     pose = np.repeat(start[None, :], len(t), axis=0)
     pose[:, 1] += direction * distance * s
@@ -97,14 +106,12 @@ def circular_push(
     """3-DOF arc: the finger frame rotates about the base-``x`` axis through ``pivot`` (world
     point, typically the stem anchor above the contact) by ``direction * angle`` [rad] on a
     bang-bang profile. This moves the finger along ``y`` and ``z`` and turns the wrist by ``Wx``."""
-    start = _pose(start_pose)
+    start, angle, duration, t = _checked(
+        start_pose, ("angle", angle), duration, direction, hold, fps
+    )
     pivot = np.asarray(pivot, dtype=float)
     if pivot.shape != (3,) or not np.all(np.isfinite(pivot)):
         raise ConfigError(f"pivot must be a finite 3-vector, got {pivot!r}")
-    angle = check_push_value("angle", angle)
-    duration = check_push_value("duration", duration)
-    check_direction(direction)
-    t = _times(duration, hold, fps)
     s, ds = bang_bang(t / duration)
     phi = direction * angle * s
     dphi = direction * angle * ds / duration
@@ -149,14 +156,12 @@ def planner_push(
     wanders within ``+-z_range`` [m] and the wrist turns about base ``x`` within ``+-roll_range``
     [rad]. Draws only from ``rng``.
     """
-    start = _pose(start_pose)
-    distance = check_push_value("distance", distance)
-    duration = check_push_value("duration", duration)
-    check_direction(direction)
+    start, distance, duration, t = _checked(
+        start_pose, ("distance", distance), duration, direction, hold, fps
+    )
     if not (1 <= int(n_waypoints) <= 10):
         raise ConfigError(f"n_waypoints must be in [1, 10], got {n_waypoints!r}")
     n_wp = int(n_waypoints)
-    t = _times(duration, hold, fps)
 
     # segment durations and advances: random shares, each at least half of an equal share, so
     # no segment is so short that its speed would exceed what the robot can do
