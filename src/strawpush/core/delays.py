@@ -102,14 +102,8 @@ class DelayConfig(Config):
 
     @property
     def is_ideal(self) -> bool:
-        return (
-            self.sensing_frames == 0
-            and self.compute_frames == 0
-            and not self.compute_from_timing
-            and self.actuation_tau is None
-            and self.dynamics_factor is None
-            and self.jitter_frames == 0
-        )
+        """No delay at all: the loop of the ``ideal`` profile (:func:`same_loop`)."""
+        return _loop_fields(self) == _loop_fields(PROFILES["ideal"])
 
     @property
     def has_actuation(self) -> bool:

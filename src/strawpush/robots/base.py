@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import abc
 import math
-from types import TracebackType
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -140,12 +139,7 @@ class _Device(abc.ABC):  # noqa: B024 - the abstract methods live in Robot / Tac
         self.connect()
         return self
 
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.disconnect()
 
     def _connect(self) -> None:  # noqa: B027 - optional hook
