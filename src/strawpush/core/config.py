@@ -370,9 +370,7 @@ def profile_spec(spec: Any, cls: type[T], profiles: dict[str, T], param: str, ex
             return profiles[spec]
         if "," not in spec and "=" not in spec:
             raise ConfigError(f"{param} profile must be one of {names}, got {spec!r}", param=param)
-        return profile_spec(
-            _spec_fields(spec, param, profiles, example), cls, profiles, param, example
-        )
+        spec = _spec_fields(spec, param, profiles, example)
     if not isinstance(spec, dict):
         raise ConfigError(
             f"{param} must be a profile name ({names}), a dict of {cls.__name__} fields or a "

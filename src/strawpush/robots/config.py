@@ -269,9 +269,8 @@ class ReplayConfig(Config):
 class PushConfig(PushSettings):
     """The reference push of a real-robot episode (the sim draws it from its scene instead).
 
-    The push keys are :class:`~strawpush.core.push.PushSettings`; trajectory: linear or
-    circular (planner is a data-collection profile of the simulator). direction: +1 pushes along
-    base +y; -1 along -y with the finger mounted turned about its axis (facing -y). zone: the
+    Beyond :class:`~strawpush.core.push.PushSettings` (whose trajectory may be linear or
+    circular here: planner is a data-collection profile of the simulator), zone: the
     finger zone the stem is placed at (its reference contact point, the pivot of the residual
     rotation) or contact_mm to give it in mm from the lens. pivot: the arc's centre (the stem
     anchor) in the base frame [m], needed by circular.

@@ -20,10 +20,7 @@ has reached ``1 - exp(-m dt / tau)`` exactly. The simulated robot's IK runs once
 :class:`LaggedRobot` sends it the lag's exact mean velocity over the frame (the integral of
 ``v``): the pose moves as the continuous lag would. Jerk is not limited: at the Franka's limits
 (and any common factor) the acceleration ramps up in ``a_max / j_max = 2 ms``, an eighth of a
-frame.
-
-:func:`with_delay` wraps a robot and sensor for a :class:`~strawpush.core.delays.DelayConfig`;
-the real Franka, its camera and replayed episodes are refused (their loop has its own delays).
+frame. :func:`with_delay` puts both in front of the simulated devices.
 """
 
 from __future__ import annotations

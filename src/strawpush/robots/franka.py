@@ -5,10 +5,8 @@
 "strawpush[franka]"``, i.e. ``franky-control``) is imported in :meth:`FrankaRobot.connect`, never
 at import time; a dry run passes :mod:`strawpush.robots.dryrun`'s simulated one as ``backend``.
 
-Conventions (as in :mod:`strawpush.robots.base`): the pose is the finger frame (the tactile
-camera's lens) ``[x y z roll pitch yaw]`` in the base frame, extrinsic xyz Euler angles; the finger
-frame is franky's ``end_effector_pose`` times the fixed ``FrankaConfig.tcp`` transform. Twists
-are base-frame ``[vx vy vz wx wy wz]`` of the finger-frame origin; franky is sent the same twist
+Poses and twists are :mod:`strawpush.robots.base`'s, of the finger frame: franky's
+``end_effector_pose`` times the fixed ``FrankaConfig.tcp`` transform; franky is sent the twist
 referred to its end-effector origin (``v_ee = v_f + w x (p_ee - p_f)``).
 
 Every command passes :class:`~strawpush.robots.safety.SafetyFilter` (its module docstring

@@ -15,11 +15,9 @@ under test of the limits):
    the acceleration limit, and only when 2-3 could not brake in time).
 
 Its inputs and its output must be finite: a NaN or inf in the command or in the robot state
-(the finger position) raises :class:`SafetyStopError` naming the field, and the filter's state
-(the previous command) is left as it was, so one bad reading never poisons later commands.
-:func:`check_finite` is the same check for any other piece of robot state, and
-:func:`check_pose_matrix` the one of a measured 4x4 pose (finite, a proper rotation within
-:data:`POSE_TOLERANCE`, bottom row ``[0, 0, 0, 1]``).
+(the finger position) raises :class:`SafetyStopError` naming the field (:func:`check_finite`,
+also the check of any other piece of robot state), and the filter's state (the previous
+command) is left as it was, so one bad reading never poisons later commands.
 """
 
 from __future__ import annotations
