@@ -8,8 +8,10 @@ from pathlib import Path
 from strawpush.cli.common import (
     add_config_flags,
     add_parallel_arguments,
+    argument_type,
     backend_of,
     config_from_args,
+    parse_set,
 )
 from strawpush.collect import generate_clm, generate_push
 from strawpush.collect.clm_plan import ClmConfig
@@ -31,17 +33,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 # --- generate push ------------------------------------------------------------------------------
-def _mix(s: str) -> dict[str, float]:
-    out: dict[str, float] = {}
-    try:
-        for part in s.split(","):
-            k, v = part.split("=")
-            out[k.strip()] = float(v)
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"--mix must look like linear=0.35,circular=0.35,planner=0.3; got {s!r}"
-        ) from None
-    return out
+#: ``--mix``: the trajectory kinds' weights, in the one ``KEY=VALUE`` grammar
+MIX_FORM = "linear=0.35,circular=0.35,planner=0.3"
 
 
 def add_push_arguments(p: argparse.ArgumentParser) -> None:
@@ -55,9 +48,9 @@ def add_push_arguments(p: argparse.ArgumentParser) -> None:
     add_parallel_arguments(p, "episodes")
     p.add_argument(
         "--mix",
-        type=_mix,
+        type=argument_type(lambda s: parse_set(s.split(","), param="mix", form=MIX_FORM), "mix"),
         default=None,
-        help="trajectory mix, e.g. linear=0.35,circular=0.35,planner=0.3 (default: that)",
+        help=f"trajectory mix, e.g. {MIX_FORM} (default: that)",
     )
     add_config_flags(
         p,
