@@ -21,8 +21,12 @@ ray = pytest.importorskip("ray")
 from strawpush.cli import main as cli_main  # noqa: E402
 from strawpush.collect.generate_push import GeneratorConfig, generate  # noqa: E402
 from strawpush.core.errors import ConfigError  # noqa: E402
-from strawpush.core.parallel import ExecutionError, RunStats, run_tasks  # noqa: E402
-from strawpush.core.parallel import start_local_ray  # noqa: E402
+from strawpush.core.parallel import (  # noqa: E402
+    ExecutionError,
+    RunStats,
+    run_tasks,
+    start_local_ray,
+)
 from strawpush.data.schema import CLM_KEYS, PUSH_KEYS  # noqa: E402
 from strawpush.data.store import Dataset  # noqa: E402
 from strawpush.data.validate import validate  # noqa: E402
