@@ -9,8 +9,10 @@ from strawpush.cli.common import (
     FINGER_FLAGS,
     add_config_flags,
     add_parallel_arguments,
+    argument_type,
     backend_of,
     config_from_args,
+    parse_set,
 )
 from strawpush.collect import generate_clm, generate_push
 from strawpush.collect.clm_plan import ClmConfig
@@ -32,17 +34,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 # --- generate push ------------------------------------------------------------------------------
-def _mix(s: str) -> dict[str, float]:
-    out: dict[str, float] = {}
-    try:
-        for part in s.split(","):
-            k, v = part.split("=")
-            out[k.strip()] = float(v)
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"--mix must look like linear=0.35,circular=0.35,planner=0.3; got {s!r}"
-        ) from None
-    return out
+#: ``--mix``: the trajectory kinds' weights, in the one ``KEY=VALUE`` grammar
+MIX_FORM = "linear=0.35,circular=0.35,planner=0.3"
 
 
 def add_push_arguments(p: argparse.ArgumentParser) -> None:
@@ -56,9 +49,9 @@ def add_push_arguments(p: argparse.ArgumentParser) -> None:
     add_parallel_arguments(p, "episodes")
     p.add_argument(
         "--mix",
-        type=_mix,
+        type=argument_type(lambda s: parse_set(s.split(","), param="mix", form=MIX_FORM), "mix"),
         default=None,
-        help="trajectory mix, e.g. linear=0.35,circular=0.35,planner=0.3 (default: that)",
+        help=f"trajectory mix, e.g. {MIX_FORM} (default: that)",
     )
     add_config_flags(
         p,
@@ -78,12 +71,6 @@ def add_push_arguments(p: argparse.ArgumentParser) -> None:
     )
     add_config_flags(p, Finger, flags=FINGER_FLAGS)
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-
-
-def push_config_from_args(args: argparse.Namespace) -> GeneratorConfig:
-    cfg = config_from_args(GeneratorConfig, args)
-    mix = {} if args.mix is None else {"mix": tuple(args.mix.items())}
-    return cfg.replace(finger=config_from_args(Finger, args), **mix)
 
 
 def _print_push_summary(s: dict, out: Path, backend: str) -> None:
@@ -111,7 +98,9 @@ def _print_push_summary(s: dict, out: Path, backend: str) -> None:
 
 
 def run_push_generator(args: argparse.Namespace) -> int:
-    cfg = push_config_from_args(args)
+    mix = {} if args.mix is None else {"mix": tuple(args.mix.items())}
+    cfg = config_from_args(GeneratorConfig, args)
+    cfg = cfg.replace(finger=config_from_args(Finger, args), **mix)
     backend, address = backend_of(args)
     try:
         s = generate_push.generate(
@@ -165,10 +154,6 @@ CLM_FLAGS = {
 }
 
 
-def clm_config_from_args(args: argparse.Namespace) -> ClmConfig:
-    return config_from_args(ClmConfig, args).replace(finger=config_from_args(Finger, args))
-
-
 def _print_clm_summary(s: dict, backend: str) -> None:
     kib = s["bytes_per_sample"] / 1024.0
     where = f"{s['workers']} Ray task slot(s)" if backend == "ray" else f"{s['workers']} worker(s)"
@@ -197,7 +182,7 @@ def _print_clm_summary(s: dict, backend: str) -> None:
 
 
 def run_clm(args: argparse.Namespace) -> int:
-    cfg = clm_config_from_args(args)
+    cfg = config_from_args(ClmConfig, args).replace(finger=config_from_args(Finger, args))
     backend, address = backend_of(args)
     s = generate_clm.generate(
         cfg,

@@ -10,6 +10,7 @@ from strawpush.bench.report import METRICS
 from strawpush.bench.sweep import run_sweep, sweep_points
 from strawpush.cli.common import (
     add_config_flags,
+    add_loop_arguments,
     add_parallel_arguments,
     argument_type,
     backend_of,
@@ -31,16 +32,11 @@ OBJECTIVES = (*(k for k, _, _ in METRICS), "compute_ms_median")
 SWEEP_TRIALS = BenchConfig(controllers={}, trials=2, seed=100)
 
 
-def controller_entry_name(name: str) -> str:
-    """``name`` if the registry resolves it (ConfigError otherwise)."""
-    return controller_entry(name).name
-
-
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("sweep", help="grid/random search over controller gains and scene")
     p.add_argument(
         "controller",
-        type=argument_type(controller_entry_name, "controller"),
+        type=argument_type(lambda name: controller_entry(name).name, "controller"),
         help="the controller to tune: pd, dfpc, or any registered name or module:Class of "
         "your own (its settings CTRL.KEY, if it has any, and scene.KEY)",
     )
@@ -93,18 +89,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="METRIC",
         help=f"what ranks the points (lower is better): {', '.join(OBJECTIVES)}",
     )
-    p.add_argument(
-        "--delay",
-        default=None,
-        metavar="PROFILE|KEY=VALUE,...",
-        help="loop delay of every trial, as for bench (default: ideal)",
-    )
-    p.add_argument(
-        "--camera",
-        default=None,
-        metavar="PROFILE[,KEY=VALUE,...]",
-        help="the tactile camera of every trial, as for bench (default: ideal)",
-    )
+    add_loop_arguments(p)
     add_config_flags(p, SWEEP_TRIALS, ["trials", "seed", "variant", "clm", "tfm"])
     add_parallel_arguments(p, "trials")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")

@@ -5,10 +5,9 @@ from __future__ import annotations
 import argparse
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import TypeVar
 
-from strawpush.cli.common import add_config_flags, config_from_args
-from strawpush.core.config import parse_assignment
+from strawpush.cli.common import add_config_flags, config_from_args, parse_set
 from strawpush.core.errors import ConfigError
 from strawpush.models.tasks import TASKS, TrainConfig, get_task
 
@@ -55,12 +54,7 @@ def add_train_arguments(p: argparse.ArgumentParser, cls: type[TrainConfig]) -> N
     p.add_argument(
         "--threads", type=int, default=None, help="torch CPU threads (default: cores, max 8)"
     )
-    p.add_argument(
-        "--device",
-        choices=["auto", "cpu", "cuda"],
-        default="auto",
-        help="where torch runs (auto: CUDA when present)",
-    )
+    add_device_argument(p)
     p.add_argument("--max-minutes", type=float, default=None, help="wall-time budget of this call")
     p.add_argument(
         "--set",
@@ -96,25 +90,16 @@ def add_evaluate_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--json", type=Path, default=None, metavar="FILE", help="write all figures")
     p.add_argument("--out", type=Path, default=None, metavar="DIR", help="write the plots here")
+    add_device_argument(p)
+
+
+def add_device_argument(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--device",
         choices=["auto", "cpu", "cuda"],
         default="auto",
         help="where torch runs (auto: CUDA when present)",
     )
-
-
-def parse_set(items: Sequence[str], given: Sequence[str] = ()) -> dict[str, Any]:
-    """``--set KEY=VALUE`` items as config changes (:func:`~strawpush.core.config.
-    parse_assignment`: the value JSON, else a bare word or a path); a key given twice (or also
-    as its own flag, ``given``) is refused."""
-    changes: dict[str, Any] = {}
-    for item in items or ():
-        key, value = parse_assignment(item, "set", "key=value")
-        if key in changes or key in given:
-            raise ConfigError(f"set: {key} is given twice; give each key once", param="set")
-        changes[key] = value
-    return changes
 
 
 def train_config(cls: type[C], args: argparse.Namespace) -> C:
