@@ -8,7 +8,7 @@
 under the lab loop, with 2 workers. ``compare`` checks every trial field - metrics, the per-frame
 series, options, delays - for equality, leaving out only what a clock measures (``wall_s`` and
 the ``compute_ms_*`` metrics), and every array and attribute of every dataset episode, bit for
-bit (the ``meta`` attribute without its timing keys). It prints each difference and exits 1 if
+bit (the ``meta`` attribute without its timing keys; of the ``compute_ms`` array only its shape). It prints each difference and exits 1 if
 there is one. To record the tree before a change, check it out beside this one (``git worktree
 add ../before REV``) and run this script there with ``PYTHONPATH=../before/src``.
 """
@@ -83,6 +83,10 @@ def _compare_episodes(a: Path, b: Path) -> list[str]:
                 continue
             for k in fa:
                 x, y = fa[k][()], fb[k][()]
+                if k in _META_CLOCK:  # compute_ms: a clock's reading, the frames must match
+                    if x.shape != y.shape:
+                        bad.append(f"{f}: array {k!r} has another shape")
+                    continue
                 nan = isinstance(x, np.ndarray) and x.dtype.kind in "fc"
                 if not np.array_equal(x, y, equal_nan=nan):
                     bad.append(f"{f}: array {k!r} differs")
