@@ -9,8 +9,9 @@ under the lab loop, with 2 workers. ``compare`` checks every trial field - metri
 series, options, delays - for equality, leaving out only what a clock measures (``wall_s`` and
 the ``compute_ms_*`` metrics), and every array and attribute of every dataset episode, bit for
 bit (the ``meta`` attribute without its timing keys; of the ``compute_ms`` array only its
-shape). It prints each difference and exits 1 if there is one. To record the tree before a change, check it out beside this one (``git worktree
-add ../before REV``) and run this script there with ``PYTHONPATH=../before/src``.
+shape). It prints each difference and exits 1 if there is one. To record the tree before a
+change, check it out beside this one (``git worktree add ../before REV``) and run this script
+there with ``PYTHONPATH=../before/src``.
 """
 
 from __future__ import annotations
