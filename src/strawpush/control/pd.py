@@ -27,6 +27,7 @@ import numpy as np
 
 from strawpush.control.base import ControlContext, Controller, ControlObservation
 from strawpush.control.conditions import ConditionWarner, TrainedModel
+from strawpush.control.filters import AlphaBeta
 from strawpush.control.perception import ContactEstimator
 from strawpush.core.config import Config, setting
 
@@ -44,18 +45,28 @@ class PDConfig(Config):
     settle: int = setting(2, lo=0)
     ref_frames: int = setting(4, lo=1)
     max_rate: float = setting(1.0, lo=0.0, hi=10.0, unit="rad/s")  # |a| clip
+    smooth_alpha: float = setting(
+        1.0, lo=0.0, hi=1.0, doc="alpha-beta filter on the CLM reading: location gain (1: off)"
+    )
+    smooth_beta: float = setting(
+        0.0, lo=0.0, hi=2.0, doc="alpha-beta filter on the CLM reading: rate gain (0: off)"
+    )
 
 
 class ReferenceTracker:
     """Contact detection and the reference location from the CLM estimates:
     :meth:`update` returns the current estimate [mm] (NaN before contact) and sets
-    :attr:`reference_mm` once ``ref_frames`` settled estimates are in."""
+    :attr:`reference_mm` once ``ref_frames`` settled estimates are in. With a ``smoother``
+    (:class:`~strawpush.control.filters.AlphaBeta`) the estimate is its output."""
 
     def __init__(self, estimator: ContactEstimator, settle: int, ref_frames: int):
         self.estimator, self.settle, self.ref_frames = estimator, settle, ref_frames
+        self.smoother: AlphaBeta | None = None
         self.reset()
 
     def reset(self) -> None:
+        if self.smoother is not None:
+            self.smoother.reset()
         self.contact_k: int | None = None
         self._ref: list[float] = []
         self.reference_mm = float("nan")
@@ -73,6 +84,8 @@ class ReferenceTracker:
                 return self.estimate
             self.contact_k = k
         s = float(self.estimator.locate_mm(image)[0]) if location_mm is None else float(location_mm)
+        if self.smoother is not None:
+            s = self.smoother.update(s)
         self.estimate = s
         if not self.ready and k - self.contact_k >= self.settle:
             self._ref.append(s)
@@ -118,6 +131,9 @@ class PDController(CLMReader):
 
     def __init__(self, config: PDConfig | None = None, clm: Any = None):
         super().__init__(config or PDConfig(), clm)
+        c = self.config
+        if (c.smooth_alpha, c.smooth_beta) != (1.0, 0.0):  # (1, 0) passes readings through
+            self.tracker.smoother = AlphaBeta(c.smooth_alpha, c.smooth_beta)
         self._prev_e: float | None = None
 
     def reset(self, context: ControlContext) -> None:
