@@ -276,3 +276,10 @@ def test_record_warns_once(lab_tfm, tmp_path, capfd):
     loop, finger = _warning_lines(capfd.readouterr().err, "record")
     assert "'lab'" in loop and "runs under 'ideal'" in loop
     assert "membrane pins" in finger and "runs on the finger (membrane shear" in finger
+
+
+def test_a_held_out_finger_unit_is_named_in_the_warning():
+    pd = PDController()  # the shipped CLM: trained on the nominal unit of the new finger
+    (msg,) = resets(pd, context("lab", finger={**SHEAR, "unit": "pseudo_real"}))
+    assert "dots dense, renderer analytic, unit pseudo_real)" in msg
+    assert "trained on images of the finger (membrane shear, dots dense, renderer analytic)" in msg

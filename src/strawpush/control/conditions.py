@@ -49,7 +49,11 @@ def _loop_words(delay: Any) -> str:
 
 
 def _finger_words(finger: dict) -> str:
-    return f"membrane {finger['membrane']}, dots {finger['dots']}, renderer {finger['renderer']}"
+    unit = finger.get("unit", "nominal")  # (named when it is not the design: task.finger)
+    return (
+        f"membrane {finger['membrane']}, dots {finger['dots']}, renderer {finger['renderer']}"
+        + ("" if unit == "nominal" else f", unit {unit}")
+    )
 
 
 def _trained(rec: dict, what: str) -> list[tuple[str, Any]]:
