@@ -19,13 +19,15 @@ def _latency(tmp_path, variants):
 
 
 def test_latency_runs_with_random_weights(tmp_path, capsys):
-    rc, out = _latency(tmp_path, "plain,inference_mode,channels_last,jit")
+    rc, out = _latency(tmp_path, "plain,onnxruntime")
     text = capsys.readouterr().out
     assert rc == 0, text
     assert "median ms" in text and "random initialisation" in text
     res = json.loads(out.read_text())
     assert res["threads"] == 1
     assert res["variants"]["plain"]["median_ms"] > 0
+    assert res["variants"]["onnxruntime"]["median_ms"] > 0
+    assert res["tfm_only"]["median_ms"] > 0 and res["clm_only"]["median_ms"] > 0
     assert "best_median_ms" in res and "meets_target" in res
 
 

@@ -3,7 +3,7 @@
 One d-FPC control step runs the TFM over the horizon (warm-up on the ``context`` past frames,
 then ``horizon`` autoregressive predictions) and the CLM on the ``horizon`` predicted frames
 (minus the reference image, one batch). This module times that step, batch 1, with
-``torch.set_num_threads(threads)`` (1 by default), under several PyTorch execution options:
+``torch.set_num_threads(threads)`` (1 by default).
 
 What a d-FPC controller runs per step, on the frames and poses of a short simulated push:
 
@@ -15,16 +15,14 @@ What a d-FPC controller runs per step, on the frames and poses of a short simula
   the ``lab`` loop decoded and read (its delay D = 4 frames: gains on
   t+5 .. t+9, and de_5 needs e_4: t+4 .. t+9).
 
-The whole rollout of :func:`~strawpush.models.tfm.rollout` (every context frame re-encoded, all
-frames decoded) + the CLM as one module, under PyTorch execution options:
+For comparison, the whole rollout of :func:`~strawpush.models.tfm.rollout` (every context frame
+re-encoded, all frames decoded) + the CLM as one module:
 
-* ``plain``: eval mode under ``torch.no_grad``;
-* ``inference_mode``: ``torch.inference_mode`` instead (no version counters / views tracking);
-* ``channels_last``: inference_mode with the weights and inputs in NHWC memory format;
-* ``jit``: ``torch.jit.trace`` of the whole step, frozen and ``optimize_for_inference``'d;
-* ``compile``: ``torch.compile`` (inductor; needs a C++ compiler, compiles for a minute) -
-  only when asked (the variants ``all`` or ``compile``);
-* ``onnxruntime``: the module exported to ONNX and run by ONNX Runtime.
+* ``plain``: PyTorch, eval mode under ``torch.no_grad``;
+* ``onnxruntime``: the same module exported to ONNX and run by ONNX Runtime.
+
+(``inference_mode``, ``channels_last``, ``torch.jit`` and ``torch.compile`` were measured once and
+ranked below the ONNX step: docs/models.md.)
 
 Untrained models (random initialisation) are used when no weights are given or shipped, so the
 command runs anywhere; the timing does not depend on the weights' values. The variant names,
@@ -33,7 +31,6 @@ the table and the CPU-steal reading are in :mod:`strawpush.bench.latency_report`
 
 from __future__ import annotations
 
-import copy
 import time
 from typing import Any
 
@@ -52,7 +49,6 @@ from strawpush.control.base import OpenLoop, run_push
 from strawpush.control.dfpc import DFPCConfig
 from strawpush.core.config import check_int
 from strawpush.core.delays import delay_from
-from strawpush.core.errors import ConfigError
 from strawpush.models.checkpoints import load_model as load_weights
 from strawpush.models.fast_step import OnnxDFPCStep
 from strawpush.models.onnx_files import graph_bytes, ort_session
@@ -146,66 +142,19 @@ def _stats(ms: list[float]) -> dict[str, float]:
     }
 
 
-def _variant(
-    v: str, step: Any, args: tuple, ref_out: Any, threads: int, res: dict[str, Any]
-) -> Any:
-    """The callable timed for variant ``v`` (None: reported as not available in ``res``)."""
+def _variant(v: str, step: Any, args: tuple, threads: int) -> Any:
+    """The callable timed for whole-step variant ``v`` ("plain" | "onnxruntime")."""
     if v == "plain":
 
         def fn() -> Any:
             with torch.no_grad():
                 return step(*args)
 
-    elif v == "inference_mode":
-
-        def fn() -> Any:
-            with torch.inference_mode():
-                return step(*args)
-
-    elif v == "channels_last":
-        cl = copy.deepcopy(step).to(memory_format=torch.channels_last)
-        x, p, q, ref = args
-        c = x.shape[1]
-        xcl = x.reshape(c, 3, 64, 64).contiguous(memory_format=torch.channels_last)
-        xcl = xcl.reshape(1, c, 3, 64, 64)
-        refcl = ref.contiguous(memory_format=torch.channels_last)
-
-        def fn() -> Any:
-            with torch.inference_mode():
-                return cl(xcl, p, q, refcl)
-
-    elif v == "jit":
-        with torch.no_grad():
-            tr = torch.jit.trace(copy.deepcopy(step), args, check_trace=False)
-            tr = torch.jit.optimize_for_inference(torch.jit.freeze(tr.eval()))
-            res["jit_max_abs_diff_mm"] = float((tr(*args) - ref_out).abs().max())
-
-        def fn() -> Any:
-            with torch.inference_mode():
-                return tr(*args)
-
-    elif v == "compile":
-        t0 = time.perf_counter()
-        cm = torch.compile(copy.deepcopy(step))
-        with torch.inference_mode():
-            res["compile_max_abs_diff_mm"] = float((cm(*args) - ref_out).abs().max())
-        res["compile_seconds"] = time.perf_counter() - t0
-
-        def fn() -> Any:
-            with torch.inference_mode():
-                return cm(*args)
-
-    elif v == "onnxruntime":
-        names = ["x", "p", "q", "ref"]
-        sess = ort_session(graph_bytes(step, args, names, ["mm"]), threads)
-        feed = {k: a.numpy() for k, a in zip(names, args, strict=True)}
-
-        def fn() -> Any:
-            return sess.run(None, feed)
-
-    else:  # pragma: no cover - checked by measure
-        raise ConfigError(f"unknown variant {v!r}", param="variants")
-    return fn
+        return fn
+    names = ["x", "p", "q", "ref"]
+    sess = ort_session(graph_bytes(step, args, names, ["mm"]), threads)
+    feed = {k: a.numpy() for k, a in zip(names, args, strict=True)}
+    return lambda: sess.run(None, feed)
 
 
 def _error(e: Exception) -> dict[str, str]:
@@ -225,28 +174,13 @@ def _time_online(
 
 
 def _time_variant(
-    v: str,
-    step: Any,
-    args: tuple,
-    ref_out: Any,
-    threads: int,
-    repeats: int,
-    warmup: int,
-    res: dict[str, Any],
-) -> bool:
-    """Time a whole-step variant into ``res``; False if it could not be built (or is missing)."""
+    v: str, step: Any, args: tuple, threads: int, repeats: int, warmup: int
+) -> dict[str, Any]:
+    """Timing (or the error) of a whole-step variant."""
     try:
-        fn = _variant(v, step, args, ref_out, threads, res)
+        return _stats(_time(_variant(v, step, args, threads), repeats, warmup))
     except Exception as e:  # an option that does not work here is reported, not fatal
-        res["variants"][v] = _error(e)
-        return False
-    if fn is None:
-        return False
-    try:
-        res["variants"][v] = _stats(_time(fn, repeats, warmup))
-    except Exception as e:
-        res["variants"][v] = _error(e)
-    return True
+        return _error(e)
 
 
 #: the most timed (``repeats``) and untimed (``warmup``) steps per variant
@@ -299,8 +233,6 @@ def measure(
         "torch": torch.__version__,
         "variants": {},
     }
-    with torch.no_grad():
-        ref_out = step(*args)
     if any(v in ONLINE for v in variants):
         recording = _push_recording()
         # what d-FPC reads in the lab loop (the delay shifts its frames, DFPCConfig.read_frames)
@@ -310,9 +242,9 @@ def measure(
         if v in ONLINE:
             res["variants"][v] = _time_online(v, tfm, clm, recording, ctrl_read, repeats, warmup)
             continue
-        timed = _time_variant(v, step, args, ref_out, threads, repeats, warmup, res)
-        if timed and v == "inference_mode":  # the two parts apart, for the record
-            with torch.inference_mode():
+        res["variants"][v] = _time_variant(v, step, args, threads, repeats, warmup)
+        if v == "plain" and "median_ms" in res["variants"][v]:  # the two parts apart
+            with torch.no_grad():
                 res["tfm_only"] = _stats(_time(lambda: tfm(x, p, q), repeats, warmup))
                 dif = torch.rand(h, 3, 64, 64, generator=g)
                 res["clm_only"] = _stats(_time(lambda d=dif: clm(d), repeats, warmup))

@@ -24,16 +24,8 @@ __all__ = [
 
 #: what a d-FPC controller runs per step (see strawpush.bench.latency)
 ONLINE = ("online_onnxruntime", "controller_onnxruntime")
-VARIANTS = (
-    *ONLINE,
-    "plain",
-    "inference_mode",
-    "channels_last",
-    "jit",
-    "compile",
-    "onnxruntime",
-)
-DEFAULT_VARIANTS = (*ONLINE, "plain", "inference_mode", "channels_last", "jit", "onnxruntime")
+VARIANTS = (*ONLINE, "plain", "onnxruntime")
+DEFAULT_VARIANTS = VARIANTS
 TARGET_MS = 5.0
 
 
