@@ -18,6 +18,7 @@ from strawpush.collect.clm_plan import ClmConfig
 from strawpush.collect.clm_rig import CalibrationRig
 from strawpush.collect.generate_push import GeneratorConfig, make_episode
 from strawpush.core.errors import ConfigError, DatasetError
+from strawpush.data.itemfile import name_index
 from strawpush.data.store import Dataset
 from strawpush.scene.config import MembraneConfig
 from strawpush.sim.tactile import TactileRenderer, TactileStyle
@@ -60,7 +61,7 @@ def _as_legacy(made, out, kind: str, items: bool = True) -> None:
         meta.pop("finger")
         for k in ("tactile_style", "tactile_renderer"):
             meta.get("options", {}).pop(k, None)
-        ds.write_item(src.index_of(path), arrays, meta)
+        ds.write_item(name_index(path), arrays, meta)
 
 
 @pytest.fixture(scope="module")

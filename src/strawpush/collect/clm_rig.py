@@ -129,7 +129,7 @@ class CalibrationRig:
         self.rod_radius = float(rod_radius)
         self.rod_length = float(rod_length)
         self.membrane_model = membrane.model
-        self._n_pins = len(self.geometry.pins().row)
+        self.n_pins = len(self.geometry.pins().row)
         self._pin_jnt, self._stiff_scale, self._speed_scale = self._membrane_joints(model)
         self._pin_dof = model.jnt_dofadr[self._pin_jnt]
         self._arm_qadr = np.array([model.jnt_qposadr[model.joint(n).id] for n in C.ARM_JOINTS])
@@ -152,10 +152,6 @@ class CalibrationRig:
         names = [f"{C.PIN_PREFIX}_{r}_{c}" for r, c in zip(pins.row, pins.col, strict=True)]
         jnt = np.array([model.joint(n).id for n in names])
         return jnt, np.ones(len(jnt)), np.ones(len(jnt))
-
-    @property
-    def n_pins(self) -> int:
-        return self._n_pins
 
     def set_stiffness(self, stiffness: float) -> None:
         """Membrane (pin) stiffness [N/m], validated like ``MembraneConfig.stiffness`` (the
@@ -199,8 +195,12 @@ class CalibrationRig:
     ) -> PressResult:
         """Press the rod ``depth`` [m] into the membrane and let it settle (SI units, radians).
 
-        Raises PhysicsError if the simulation blows up or the membrane does not settle within
-        ``MAX_SETTLE_S``.
+        From the reset state the rod starts ``ROD_GAP`` off the undeformed surface at
+        ``location`` on ``face`` (along the face's circumferential tangent, tilted by
+        ``rod_angle`` toward the generatrix: :meth:`rod_pose`), moves along the inward normal to
+        ``depth`` in ``approach_s`` and is held ``settle_s``, longer until every pin moves slower
+        than ``SETTLE_SPEED``. Raises PhysicsError if the simulation blows up or the membrane does
+        not settle within ``MAX_SETTLE_S``.
         """
         ph = self.physics
         d = ph.data
@@ -226,7 +226,6 @@ class CalibrationRig:
             hold_and_step()
         n_settle = max(1, round(settle_s / dt))
         n_extra = round(0.05 / dt)
-        held = 0
         for _ in range(n_settle):
             hold_and_step()
         held = n_settle

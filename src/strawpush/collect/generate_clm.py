@@ -6,19 +6,11 @@ points ``spacing`` mm apart along the cone axis (centred on the membrane; by def
 stem can touch (angles around the cone axis). Default: 10 locations x 5 faces (-60, -30, 0, 30,
 60 deg) x 3 penetrations (1, 2, 3 mm) = 150 samples, the paper's size.
 
-The calibration rig (:class:`~strawpush.collect.clm_rig.CalibrationRig`): the fixed finger and a
-rod on a mocap body, whose contact the physics reports as plant 0's; the plan of the grid and of
-each sample's draws is :mod:`strawpush.collect.clm_plan`.
-
-One sample: reset to the home keyframe; place the rod ``ROD_GAP`` off the undeformed surface at
-location ``x`` on face ``theta``, lying along the face's circumferential tangent (across the cone,
-like a stem; optionally tilted by ``rod_angle`` toward the cone's generatrix); move it along the
-inward surface normal to the penetration depth in ``approach_s`` and hold it ``settle_s`` (longer,
-up to ``MAX_SETTLE_S``, until every pin moves slower than ``SETTLE_SPEED``); then record the
-tactile image of the pin travels, the untouched reference image (same style), the force-weighted
-ground-truth contact location along the axis, the contact force and the sample's parameters.
-Samples whose physics blew up or did not settle, and samples without contact (0 mm penetration),
-are dropped and listed in ``meta/failed.jsonl``; they are never written.
+The rod's press is :meth:`~strawpush.collect.clm_rig.CalibrationRig.press`; the plan of the
+grid and of each sample's draws is :mod:`strawpush.collect.clm_plan`. A sample records the
+tactile image, the untouched reference image (same style), the ground-truth contact location
+and force and the sample's parameters. Samples whose physics blew up or did not settle, and
+samples without contact (0 mm penetration), are dropped and listed in ``meta/failed.jsonl``.
 
 Randomness (rod tilt, membrane stiffness, lighting, pixel noise) of sample ``k`` is drawn from
 ``np.random.default_rng(np.random.SeedSequence([seed, k]))`` and the physics of every sample starts
@@ -28,14 +20,11 @@ from the same reset state, so the data do not depend on the number of workers or
 from __future__ import annotations
 
 import math
-import os
-import socket
 import time
 from dataclasses import replace
 from pathlib import Path
 from typing import Any, NamedTuple
 
-import h5py
 import numpy as np
 from tqdm import tqdm
 
@@ -44,10 +33,10 @@ from strawpush.collect.clm_rig import CalibrationRig
 from strawpush.core.config import check_int
 from strawpush.core.errors import DatasetError, PhysicsError
 from strawpush.core.parallel import RunStats, check_backend, run_tasks
-from strawpush.data.itemfile import meta_of
+from strawpush.data.itemfile import name_index, read_meta
 from strawpush.data.schema import CLM_KEYS
 from strawpush.data.stats import compute_stats
-from strawpush.data.store import Dataset
+from strawpush.data.store import Dataset, worker_dataset
 from strawpush.sim.camera import TactileCamera
 
 __all__ = [
@@ -190,18 +179,10 @@ def run_shard(cfg: ClmConfig, root: Path | str, shard: int) -> ShardResult:
 
 def _finished_shard(root: Path | str, shard: int) -> ShardResult | None:
     """The result of shard ``shard`` if its file exists (a retried task: never written twice)."""
-
-    try:
-        path = Dataset.open(root).item_path(shard)
-    except DatasetError as e:
-        raise DatasetError(
-            f"{e} (seen from host {socket.gethostname()}, pid {os.getpid()}: the output folder "
-            "must be reachable at the same path on every node, e.g. on a shared filesystem)"
-        ) from None
+    path = worker_dataset(root).item_path(shard)
     if not path.exists():
         return None
-    with h5py.File(path, "r") as f:
-        meta = meta_of(f)
+    meta = read_meta(path)
     return ShardResult(
         shard, len(meta.get("sample_index", [])), len(meta.get("failed", [])), path.stat().st_size
     )
@@ -286,7 +267,7 @@ def _summary(
     total_bytes = sum(p.stat().st_size for p in paths)
     total_samples = int(stats["keys"].get("force", {}).get("count", 0)) if paths else 0
     new = sum(r.written for r in results)
-    bad = {ds.index_of(p) for p in corrupt}
+    bad = {name_index(p) for p in corrupt}
     return {
         "out": str(ds.root),
         "samples_new": new,

@@ -21,9 +21,7 @@ Episodes whose physics went unstable are dropped and listed in ``meta/failed.jso
 from __future__ import annotations
 
 import dataclasses
-import os
 import shutil
-import socket
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -45,7 +43,7 @@ from strawpush.data.alignment import LAG_KEY
 from strawpush.data.itemfile import meta_of
 from strawpush.data.schema import PUSH_KEYS
 from strawpush.data.stats import compute_stats, item_partials
-from strawpush.data.store import MAX_ITEMS, Dataset, episode_run_summary
+from strawpush.data.store import MAX_ITEMS, Dataset, episode_run_summary, worker_dataset
 from strawpush.scene.config import MembraneConfig, StemConfig
 from strawpush.sim.camera import camera_from, camera_setting
 from strawpush.task.finger import Finger
@@ -220,14 +218,7 @@ _WORKER: dict[str, Any] = {}
 
 
 def _init_worker(root: str, cfg: GeneratorConfig) -> None:
-    try:
-        _WORKER["ds"] = Dataset.open(root)
-    except DatasetError as e:
-        raise DatasetError(
-            f"{e} (seen from host {socket.gethostname()}, pid {os.getpid()}: the output folder "
-            "must be reachable at the same path on every node, e.g. on a shared filesystem)"
-        ) from None
-    _WORKER["cfg"] = cfg
+    _WORKER["ds"], _WORKER["cfg"] = worker_dataset(root), cfg
 
 
 def _finished_result(ds: Any, index: int) -> dict[str, Any]:

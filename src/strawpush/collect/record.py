@@ -20,17 +20,10 @@ ones. A failure (a controller exception, a safety stop, Ctrl-C) stops the robot 
 recording, and every episode finished before it stays intact. Simulated episodes whose
 physics blew up are dropped and listed in ``meta/failed.jsonl``, as ``generate push`` does.
 
-Controllers are looked up by name in the one registry
-(:func:`strawpush.control.registry.make_controller`: ``open_loop``, ``pd``, ``dfpc``, or a
-``module:Class`` path of a Controller subclass). CLM calibration sets on the real sensor are
-recorded by :mod:`strawpush.collect.calibration`.
-
+Controllers come from the one registry (:func:`strawpush.control.registry.make_controller`);
+CLM calibration sets on the real sensor are recorded by :mod:`strawpush.collect.calibration`.
 :func:`episode_arrays` is the one conversion of a push's log to an episode, for ``record`` and
-``generate push``: the schema's arrays (:data:`~strawpush.data.schema.PUSH_KEYS`) from the log's
-frames, with the ground-truth labels read from ``log.truth`` (the simulator's
-:class:`~strawpush.sim.physics.ContactState` or a replay's logged labels; without truth, the
-label keys get the schema's no-contact values), the controller's decisions, and the env's
-reward and end flags of those labels (:func:`~strawpush.task.outcome.episode_outcome`).
+``generate push``.
 """
 
 from __future__ import annotations
@@ -61,7 +54,10 @@ RECORDER_VERSION = "record/v1"
 # --- a push's log as a dataset episode (generate push and record) ----------------------------
 def episode_arrays(log: PushLog, setup: PushSetup) -> dict[str, np.ndarray]:
     """The schema's arrays of a :class:`~strawpush.control.PushLog` of ``setup``'s push
-    recorded with images; a decision's arrays hold, after the last frame's, none (0, NaN)."""
+    recorded with images: the labels from ``log.truth`` (the simulator's contact or a replay's
+    logged labels; none: the schema's no-contact values), the controller's decisions (after the
+    last frame none: 0, NaN) and the env's reward and end flags of those labels
+    (:func:`~strawpush.task.outcome.episode_outcome`)."""
     n = len(log.timestamp)
     loc = np.full(n, np.nan)
     inc = np.zeros(n, bool)

@@ -19,7 +19,7 @@ import numpy as np
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.core.files import not_regular
 
-__all__ = ["H5Files", "OpenItem"]
+__all__ = ["H5Files", "HeldItem", "OpenItem"]
 
 
 class OpenItem:
@@ -47,6 +47,19 @@ class OpenItem:
             return d[sl]
         except (OSError, KeyError, ValueError) as e:
             raise DatasetError(f"{self.path}: key {name!r} cannot be read ({e})") from e
+
+
+class HeldItem:
+    """An item's arrays held in memory, read as an :class:`OpenItem` is."""
+
+    def __init__(self, arrays: dict[str, np.ndarray]):
+        self.arrays = arrays
+
+    def small(self, name: str) -> np.ndarray:
+        return self.arrays[name]
+
+    def rows(self, name: str, sl: slice | int) -> np.ndarray:
+        return self.arrays[name][sl]
 
 
 class H5Files:

@@ -2,30 +2,16 @@
 problem (``dataset validate``, a resumed generator) and :func:`load_item` refuses the file on
 the first one (every reader: the store, the torch datasets, the statistics, replay).
 
-Per item file:
-
-* it is a regular file and opens as HDF5 (its header checksums hold);
-* it carries what this strawpush writes (:mod:`strawpush.data.itemfile`): its ``kind`` (the
-  dataset's: a CLM shard is no push episode), its ``index`` (the one its name says: no copy of
-  another item), ``format_version``, a ``meta`` attribute that is a JSON object of at most
-  :data:`~strawpush.data.schema.MAX_META_BYTES` with its ``meta_sha256``, and every array its
-  ``sha256``. A file that lacks one was written by an older strawpush or another tool: it is
-  refused, with how to regenerate it;
-* every schema key is present with the schema's per-frame shape and dtype (images uint8
-  64x64x3), lies in the file (no virtual or external dataset) and stores every frame it claims
-  (HDF5 reads chunks never written as zeros, so a file of a few kB could claim millions of
-  frames); all keys have the same number of frames;
-* every array read is read completely (HDF5 verifies each chunk's Fletcher-32 checksum) and its
-  SHA-256 compared with the stored one (``images=False``: the image arrays are not read; the
-  torch datasets index a folder so and read images sample by sample later);
-* with ``values``, every value read lies in its physical range and follows the schema's rules
-  (:func:`~strawpush.data.values.value_problems`), and a push episode's record of the frame
-  each image shows is whole (:func:`~strawpush.data.alignment.lag_problem`) and its reward and
-  end flags are the env's (:func:`~strawpush.data.values.outcome_problems`).
-
-:func:`check_item` also gives the item's content id (the SHA-256 of its arrays' checksums, but
-those a clock measures: ``compute_ms``), by which two files holding the same content are found.
-A damaged file (truncated, garbage bytes, a corrupted compressed chunk) gives a problem, never
+Per item file (docs/dataset.md, "Guarantees"): a regular file that opens as HDF5; the
+attributes this strawpush writes (:mod:`strawpush.data.itemfile`: its kind, the index its name
+says, ``format_version``, a bounded JSON ``meta`` with its checksum; a file without one is
+refused, with how to regenerate it); every schema key with the schema's shape and dtype, in the
+file and storing every frame it claims, all of one length; every array read whole (HDF5 checks
+each chunk's Fletcher-32) and its SHA-256 compared (``images=False``: the images are not read);
+with ``values``, the values' ranges and rules (:mod:`strawpush.data.values`), the record of the
+frame each image shows (:func:`~strawpush.data.alignment.lag_problem`) and a push's reward and
+end flags. :func:`check_item` also gives the item's content id (the SHA-256 of its arrays'
+checksums, but ``compute_ms``'s, which a clock measures). A damaged file gives a problem, never
 another exception.
 """
 

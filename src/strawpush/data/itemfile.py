@@ -1,21 +1,11 @@
 """One item file of a dataset (HDF5 via h5py), written atomically with checksums.
 
-:func:`write_h5_atomic` builds the file in memory (HDF5 never writes to the disk itself, so a full
-disk is a plain ``OSError`` of ours, reported as such, never an HDF5 error inside a half-written
-file), writes it to a temporary name in the same folder, flushes it to disk and renames it: a file
-with its final name is always complete. Every array is stored with Fletcher-32 chunk checksums and
-its SHA-256, the file with its kind and index; the arrays read back are bit-identical to those
-written. The protection has three layers, so that a damaged file is never taken for a finished
-one:
-
-* HDF5's own: the Fletcher-32 filter (a checksum per chunk, verified by HDF5 whenever the chunk
-  is read), and the HDF5 1.10 format, whose superblock, object headers (the attributes live
-  there) and chunk indices carry checksums too, verified when the file is opened;
-* a SHA-256 of each array's content (:func:`array_hash`: name, dtype, shape and bytes) in the
-  array's ``sha256`` attribute, and of the ``meta`` attribute in the file's ``meta_sha256``;
-* the item's kind (``push`` / ``clm``) in the file's ``kind`` attribute and its index in its
-  ``index`` attribute: a file copied to another item's name is no item.
-
+:func:`write_h5_atomic` builds the file in memory (a full disk is then a plain ``OSError`` of
+ours, never an HDF5 error inside a half-written file), writes it to a temporary name in the same
+folder, flushes it and renames it: a file with its final name is always complete. Every array is
+stored with Fletcher-32 chunk checksums (HDF5 1.10 format, whose headers and chunk indices are
+checksummed too) and its SHA-256 (:func:`array_hash`), the ``meta`` attribute with its SHA-256,
+the file with its kind and index; the arrays read back are bit-identical to those written.
 :mod:`strawpush.data.item_checks` checks all of it whenever an item file is read.
 """
 

@@ -1,22 +1,10 @@
-"""One documented schema for strawpush datasets, simulated and real alike.
+"""One documented schema for strawpush datasets, simulated and real alike (docs/dataset.md).
 
-A dataset is a folder::
-
-    DIR/
-      meta/info.json      schema: kind, format version, fps, keys (shape, dtype, unit, meaning),
-                          the generator's config (a re-run must match it), strawpush version
-      meta/stats.json     normalisation statistics per numeric key (written when complete)
-      meta/failed.jsonl   items that were dropped (e.g. unstable physics), one JSON per line
-      episodes/episode_000000.h5 ...   (kind "push": one HDF5 file per episode)
-      shards/shard_0000.h5 ...         (kind "clm": calibration samples in shards)
-
-Every HDF5 file holds one dataset per key, frames (or samples) along axis 0, plus attributes.
-Tactile images are stored losslessly (gzip, chunks of 32 frames). Files are written to a
-temporary name in the same folder and renamed when complete, so a file with its final name is
-always whole; an interrupted run leaves at most a ``.tmp`` file, which the next run removes.
-
-This module defines the keys, the attributes every item file carries and what a valid
-``meta/info.json`` holds (:func:`info_problems`: the one check of it, for
+A dataset is a folder: ``meta/info.json`` (kind, format version, fps, keys, the generator's
+config), ``meta/stats.json``, ``meta/failed.jsonl`` and one HDF5 file per item, in
+``episodes/`` (kind ``push``) or ``shards/`` (kind ``clm``), one dataset per key with frames (or
+samples) along axis 0. This module defines the keys, the attributes every item file carries and
+what a valid ``meta/info.json`` holds (:func:`info_problems`: the one check of it, for
 :meth:`~strawpush.data.store.Dataset.open`, a resumed generator and ``dataset validate``);
 :mod:`strawpush.data.store` reads and writes the folder.
 """

@@ -1,15 +1,12 @@
 """Reading and writing strawpush datasets (HDF5 via h5py), atomically and resumably.
 
 :class:`Dataset` owns a dataset folder (layout in :mod:`strawpush.data.schema`). Items (push
-episodes or CLM shards) are numbered; item ``i`` lives in one HDF5 file that is written to a
-temporary name, flushed to disk and renamed, so a file with its final name is always complete.
-Re-running a generator with the same config finds the finished items and does only the rest;
-a different config, a different schema (or a foreign folder) is refused, and nothing written is
-ever overwritten. Every file carries checksums and its index (:mod:`strawpush.data.itemfile`);
-a resumed run checks every finished item (:meth:`Dataset.set_aside_corrupt`) and redoes a
-damaged one, or one copied from another item. Every item read is checked first
-(:func:`~strawpush.data.item_checks.load_item`). The metadata files are read only when they are
-regular files of a bounded size (:func:`~strawpush.core.files.read_text_file`), and
+episodes or CLM shards) are numbered, one HDF5 file each, written atomically with checksums
+(:mod:`strawpush.data.itemfile`). Re-running a generator with the same config finds the finished
+items, checks them (:meth:`Dataset.set_aside_corrupt`: a damaged one is redone) and does only the
+rest; a different config or schema (or a foreign folder) is refused, and nothing written is ever
+overwritten. Every item read is checked first (:func:`~strawpush.data.item_checks.load_item`);
+metadata files are read only when they are regular files of a bounded size, and
 ``meta/info.json`` only when it is valid (:func:`~strawpush.data.schema.info_problems`).
 """
 
@@ -17,6 +14,7 @@ from __future__ import annotations
 
 import json
 import os
+import socket
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -48,6 +46,7 @@ __all__ = [
     "as_dataset",
     "check_folder_path",
     "episode_run_summary",
+    "worker_dataset",
 ]
 
 #: The most items a dataset may be asked for (an episode count above it is refused, not planned).
@@ -69,9 +68,6 @@ class Pending:
 
     def __iter__(self) -> Iterator[int]:
         return (i for i in range(self.n) if i not in self._skip)
-
-    def __repr__(self) -> str:
-        return f"Pending({self.n}, {len(self)} to do)"
 
 
 def episode_run_summary(
@@ -176,13 +172,9 @@ class Dataset:
         names = ITEM_NAMES[self.kind]
         return sorted(p for p in self.item_dir.glob("*.h5") if names.fullmatch(p.name))
 
-    def index_of(self, path: Path) -> int:
-        """The index of an item file (also of one set aside as ``<name>.corrupt``)."""
-        return name_index(path)
-
     def done(self) -> set[int]:
         """Indices of items whose final file exists (complete by construction)."""
-        return {self.index_of(p) for p in self.item_paths()}
+        return {name_index(p) for p in self.item_paths()}
 
     def pending(self, n: int) -> Pending:
         """Indices ``0..n-1`` still to do: neither finished nor recorded as failed (lazily:
@@ -273,6 +265,18 @@ class Dataset:
 def as_dataset(ds: Dataset | str | os.PathLike) -> Dataset:
     """``ds`` itself, or the dataset folder at that path opened (:meth:`Dataset.open`)."""
     return ds if isinstance(ds, Dataset) else Dataset.open(Path(ds))
+
+
+def worker_dataset(root: Path | str) -> Dataset:
+    """:meth:`Dataset.open` in a generator's worker: its error says which host and process could
+    not see the folder (every node must reach it at the same path)."""
+    try:
+        return Dataset.open(root)
+    except DatasetError as e:
+        raise DatasetError(
+            f"{e} (seen from host {socket.gethostname()}, pid {os.getpid()}: the output folder "
+            "must be reachable at the same path on every node, e.g. on a shared filesystem)"
+        ) from None
 
 
 def check_folder_path(root: Path) -> None:

@@ -1,21 +1,15 @@
 """PyTorch datasets over strawpush dataset folders: CLM (contact location) and TFM (tactile
 forward model) training samples.
 
-torch is imported only when a sample is made, so importing this module (and
-:mod:`strawpush.data`) stays cheap and works without torch; the classes are plain map-style
-datasets (``__len__`` / ``__getitem__``) that :class:`torch.utils.data.DataLoader` takes as they
-are, with any ``num_workers``.
-
-Files are read lazily: the constructor reads each item of a folder once, without its images,
-checked as every read is (:func:`~strawpush.data.splits.load_items`: its kind, index,
-attributes, keys, stored frames, checksums and values), to split the folder and build an index;
-samples are then read as slices from HDF5 files kept open in a small per-process LRU cache
-(:class:`~strawpush.data.h5files.H5Files`), so memory does not grow with the dataset.
-
-Splits (:mod:`strawpush.data.splits`) are by item file (episode or shard), never by frame, so
-frames of one episode never leak across splits, and items holding the same content go together.
-:func:`split_items` and :func:`normalization` (:mod:`strawpush.data.stats`), which the datasets
-are built on, are importable from here too.
+Plain map-style datasets (``__len__`` / ``__getitem__``) that
+:class:`torch.utils.data.DataLoader` takes with any ``num_workers``; torch is imported only when
+a sample is made. The constructor reads each item of a folder once, without its images, checked
+as every read is (:func:`~strawpush.data.splits.load_items`), to split it (by item file, never
+by frame: :mod:`strawpush.data.splits`) and index it. Samples are then read as slices from HDF5
+files kept open in a small per-process LRU cache (:class:`~strawpush.data.h5files.H5Files`), or,
+with ``preload``, from the split's items read once (checked, images too) and held in memory.
+:func:`split_items` and :func:`normalization` (:mod:`strawpush.data.stats`) are importable from
+here too.
 """
 
 from __future__ import annotations
@@ -30,8 +24,8 @@ import numpy as np
 
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.data.alignment import image_frames
-from strawpush.data.h5files import H5Files
-from strawpush.data.item_checks import ItemCheck
+from strawpush.data.h5files import H5Files, HeldItem
+from strawpush.data.item_checks import ItemCheck, load_item
 from strawpush.data.splits import (
     SPLITS,
     load_items,
@@ -56,6 +50,13 @@ def _roots(root: Any) -> list[Dataset]:
     return out
 
 
+def _preload(files: list[Path], kinds: list[str], preload: bool) -> dict[Path, HeldItem]:
+    """With ``preload``, every item file read whole and checked (images too), held in memory."""
+    if not preload:
+        return {}
+    return {p: HeldItem(load_item(p, kind).arrays) for p, kind in zip(files, kinds, strict=True)}
+
+
 class CLMDataset:
     """Contact-location samples: (tactile - reference) image and the stem/rod location.
 
@@ -75,9 +76,13 @@ class CLMDataset:
       ``FingerGeometry().x_base`` / ``x_tip`` (12 and 62 mm by default); not clipped;
     * ``location_mm``: float32 scalar, the raw location [mm from the lens].
 
+    * ``source``: int64 scalar, 0 for a calibration sample, 1 for a push frame.
+
     ``split`` is ``"train"``, ``"val"``, ``"test"`` or ``"all"``: push folders are split by
     episode (:func:`split_items` with ``fractions`` and ``seed``); calibration samples, which are
     independent, are split per sample by a hash of (seed, shard file, sample index).
+    ``push_stride`` keeps every ``push_stride``-th in-contact frame of an episode, ``clm_repeat``
+    repeats each shard's samples (in a row); ``preload`` holds the split's items in memory.
     """
 
     def __init__(
@@ -90,6 +95,9 @@ class CLMDataset:
         geometry: Any = None,
         cache_files: int = 8,
         align: bool = True,
+        push_stride: int = 1,
+        clm_repeat: int = 1,
+        preload: bool = False,
     ):
         #: label a push frame's image with the moment it shows (False: the frame's own labels,
         #: 2-3 frames later under the lab loop's sensing delay; docs/dataset.md)
@@ -104,7 +112,7 @@ class CLMDataset:
         self.split = split
         self._cache = H5Files(cache_files)
         self.files: list[Path] = []
-        self._kinds: list[str] = []
+        self.kinds: list[str] = []
         self.skipped_contact_at_start: list[Path] = []
         file_idx: list[np.ndarray] = []
         frames: list[np.ndarray] = []
@@ -128,11 +136,15 @@ class CLMDataset:
                 if ds.kind == "clm" and split != "all":
                     sel = sample_split(first[path], fr, split, fractions, seed)
                     fr, loc = fr[sel], loc[sel]
+                if ds.kind == "push":
+                    fr, loc = fr[::push_stride], loc[::push_stride]
+                else:
+                    fr, loc = np.tile(fr, clm_repeat), np.tile(loc, clm_repeat)
                 file_idx.append(np.full(len(fr), len(self.files), dtype=np.int64))
                 frames.append(fr)
                 locs.append(loc)
                 self.files.append(path)
-                self._kinds.append(ds.kind)
+                self.kinds.append(ds.kind)
         if self.skipped_contact_at_start:
             warnings.warn(
                 f"CLMDataset: skipped {len(self.skipped_contact_at_start)} push episode(s) "
@@ -143,6 +155,7 @@ class CLMDataset:
         self._file = np.concatenate(file_idx) if file_idx else np.zeros(0, np.int64)
         self._frame = np.concatenate(frames) if frames else np.zeros(0, np.int64)
         self.location_mm = np.concatenate(locs) if locs else np.zeros(0, np.float32)
+        self._held = _preload(self.files, self.kinds, preload)
 
     def _index_item(
         self, path: Path, item: ItemCheck, kind: str
@@ -169,12 +182,6 @@ class CLMDataset:
     def __len__(self) -> int:
         return len(self._frame)
 
-    def label_of(self, location_mm: np.ndarray | float) -> np.ndarray:
-        """Location [mm] -> label in [0, 1] over the membrane."""
-        return (np.asarray(location_mm, np.float32) - self.x_base_mm) / (
-            self.x_tip_mm - self.x_base_mm
-        )
-
     def __getitem__(self, i: int) -> dict[str, Any]:
         import torch  # only when a sample is made: importing the datasets must not load torch
 
@@ -183,16 +190,18 @@ class CLMDataset:
         i = int(i) % len(self)
         k = int(self._file[i])
         path, frame = self.files[k], int(self._frame[i])
-        it = self._cache.get(path)
+        it = self._held.get(path) or self._cache.get(path)
         tac = it.rows("tactile", frame).astype(np.float32)
-        ref_key, ref_frame = ("reference", frame) if self._kinds[k] == "clm" else ("tactile", 0)
+        ref_key, ref_frame = ("reference", frame) if self.kinds[k] == "clm" else ("tactile", 0)
         ref = it.rows(ref_key, ref_frame).astype(np.float32)
         diff = np.ascontiguousarray(((tac - ref) / 255.0).transpose(2, 0, 1))
         loc = float(self.location_mm[i])
+        label = (loc - self.x_base_mm) / (self.x_tip_mm - self.x_base_mm)
         return {
             "image": torch.from_numpy(diff),
-            "label": torch.tensor(self.label_of(loc), dtype=torch.float32),
+            "label": torch.tensor(label, dtype=torch.float32),
             "location_mm": torch.tensor(loc, dtype=torch.float32),
+            "source": torch.tensor(int(self.kinds[k] == "push")),
         }
 
     def close(self) -> None:
@@ -219,11 +228,13 @@ class TFMDataset:
     * ``stem_location_mm``: float32 (T,), NaN (no contact) replaced by 0, with
       ``stem_mask``: bool (T,), True where the location is valid;
     * ``in_contact``: bool (T,); ``timestamp``: float64 (T,) [s since the episode start];
+    * ``reference``: float32 (3, 64, 64), the episode's untouched first frame / 255 (the CLM's
+      reference);
     * ``episode``: int64, index into ``self.files``; ``start``: int64, ``s``.
 
     With ``normalize_poses=True``, ``poses`` and ``planned_pose`` are standardised with the
     ``ee_pose`` mean/std of :func:`normalization` (one set for both, so a planned and a
-    measured pose stay comparable).
+    measured pose stay comparable). ``preload`` holds the split's episodes in memory.
     """
 
     def __init__(
@@ -237,6 +248,7 @@ class TFMDataset:
         fractions: Sequence[float] = (0.8, 0.1, 0.1),
         normalize_poses: bool = False,
         cache_files: int = 8,
+        preload: bool = False,
     ):
         for name, v in (("context", context), ("horizon", horizon), ("stride", stride)):
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
@@ -287,6 +299,7 @@ class TFMDataset:
             )
         self._ep = np.concatenate(eps) if eps else np.zeros(0, np.int64)
         self._start = np.concatenate(starts) if starts else np.zeros(0, np.int64)
+        self._held = _preload(self.files, ["push"] * len(self.files), preload)
         if normalize_poses:
             if len(datasets) > 1:
                 raise ConfigError(
@@ -311,7 +324,7 @@ class TFMDataset:
         i = int(i) % len(self)
         path, s = self.window(i)
         sl = slice(s, s + self.T)
-        it = self._cache.get(path)
+        it = self._held.get(path) or self._cache.get(path)
         img = it.rows("tactile", sl)
         images = np.ascontiguousarray(img.transpose(0, 3, 1, 2), dtype=np.float32) / 255.0
         ee = it.small("ee_pose")[sl].astype(np.float32)
@@ -331,6 +344,10 @@ class TFMDataset:
             "stem_mask": torch.from_numpy(mask),
             "in_contact": torch.from_numpy(it.small("in_contact")[at].astype(bool)),
             "timestamp": torch.from_numpy(it.small("timestamp")[sl].astype(np.float64)),
+            "reference": torch.from_numpy(
+                np.ascontiguousarray(it.rows("tactile", 0).transpose(2, 0, 1)).astype(np.float32)
+                / 255.0
+            ),
             "episode": torch.tensor(int(self._ep[i]), dtype=torch.int64),
             "start": torch.tensor(s, dtype=torch.int64),
         }

@@ -27,6 +27,7 @@ from pathlib import Path
 from strawpush.core.errors import DatasetError
 from strawpush.core.files import read_text_file
 from strawpush.data.item_checks import check_item
+from strawpush.data.itemfile import name_index
 from strawpush.data.schema import (
     ITEM_DIRS,
     ITEM_NAMES,
@@ -193,7 +194,7 @@ def _check_folder(root: Path, ds: Dataset, paths: list[Path], rep: Report) -> No
                     f"{short_list(idx)}",
                 )
             )
-    done = {ds.index_of(p) for p in paths}
+    done = {name_index(p) for p in paths}
     # items that may legitimately be absent: push episodes that failed; clm shards whose
     # samples all failed (a clm record's "index" is the sample, "shard" its shard)
     item_key = "shard" if ds.kind == "clm" else "index"

@@ -2,41 +2,18 @@
 
 A value outside its range cannot come from the testbed or the real rig (a flipped bit turns a
 41.67 mm label into 1.2e-37 mm, a stray write a force into -5e6 N), so every read of an item
-file refuses it (:mod:`strawpush.data.item_checks`). The bounds (:data:`RANGES`), for the
+file refuses it (:mod:`strawpush.data.item_checks`). The bounds (:data:`RANGES`) are for the
 default finger (:class:`~strawpush.scene.finger.FingerGeometry`, membrane 12..62 mm from the
-lens):
-
-* contact location (push ``stem_location_mm`` in contact, clm ``location_mm``): the membrane's
-  span ``x_base .. x_tip`` widened by :data:`LOCATION_MARGIN_MM` (the stem can touch the finger's
-  rounded tip, of radius ``r_tip`` = 3 mm, just past ``x_tip``: up to 64.6 mm was measured in 40
-  generated pushes);
-* force (``contact_force``, ``force``): 0 .. :data:`FORCE_MAX_N` = 50 N. A normal force is never
-  negative; the membrane pushes back through its pins' springs, and all 70 pins of the default
-  finger pressed to their full 6 mm travel at 60 N/m give 25 N (a calibration rod presses a few
-  of them, at most 5 mm deep), so 50 N leaves a factor of two over the most the membrane can
-  carry; the pushes measured stay below 1.2 N;
-* penetration (``penetration_mm``): 0 .. 15 mm, the longest pin travel a membrane can be built
-  with (``MembraneConfig.travel`` <= 15 mm);
-* time (``timestamp``): 0 .. 3600 s since the episode start (an episode is a push of seconds;
-  strictly increasing is one of the rules below);
-* poses (``ee_pose``, ``planned_pose``): position within :data:`REACH_M` = 1.5 m of the robot's
-  base (the Franka Panda reaches 0.855 m, plus the finger mount and a margin), angles within
-  +-2 pi rad;
-* twist: linear speed <= 3.4 m/s and angular speed <= 5 rad/s, twice the Franka's Cartesian
-  limits (1.7 m/s, 2.5 rad/s);
-* clm ``face_deg`` and ``rod_angle_deg``: +-90 deg (the half cone spans at most +-90 deg; a rod
-  tilted more is the same rod); ``membrane_stiffness``: 0 .. 400 N/m (0: unknown, as on the real
-  rig; above 400 N/m the simulated pins are unstable).
+lens); docs/dataset.md ("Guarantees") gives each with its reason. The location's margin
+(:data:`LOCATION_MARGIN_MM`) lets the stem touch the rounded tip past the membrane; the force's
+limit is twice what all 70 pins at full travel carry; a pose lies within :data:`REACH_M` of the
+base; a twist stays within twice the Franka's Cartesian limits.
 
 The schema's rules (:func:`value_problems` after the ranges): no NaN/inf, except NaN in keys
-whose ``nan`` allows it: anywhere (the controller's estimate), or (the stem location of a push)
-only where ``in_contact`` is False; an in-contact frame must have a finite location, and a frame
-without contact a NaN one; push: timestamps strictly increasing; zone in {0, 1, 2, 3}, 0 exactly
-when not in contact, and in contact the zone of the location
-(:func:`~strawpush.scene.finger.zone_of` of the default finger, either zone within
-:data:`ZONE_TOLERANCE_MM` of a boundary); ``compute_ms`` 0 .. 3.6e6 ms (a decision within the
-episode's hour). A push episode's ``reward``, ``terminated`` and ``truncated`` must be the env's
-(:func:`outcome_problems`).
+whose ``nan`` allows it (anywhere, or only where ``in_contact`` is False); push timestamps
+strictly increasing; zone in {0, 1, 2, 3}, 0 exactly without contact and in contact the zone
+of the location (either zone within :data:`ZONE_TOLERANCE_MM` of a boundary). A push episode's
+``reward``, ``terminated`` and ``truncated`` must be the env's (:func:`outcome_problems`).
 """
 
 from __future__ import annotations

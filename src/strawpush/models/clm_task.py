@@ -13,7 +13,6 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import h5py
 import numpy as np
 import torch
 from torch.utils.data import DataLoader
@@ -26,7 +25,7 @@ from strawpush.models.clm import CLMNet, predict_mm
 from strawpush.models.tasks import CLMConfig
 from strawpush.scene.finger import FingerGeometry, zone_of
 
-__all__ = ["TARGET_MAE_MM", "ZONES", "CLMTask", "InMemoryCLM", "clm_dataset"]
+__all__ = ["TARGET_MAE_MM", "ZONES", "CLMTask", "clm_dataset"]
 
 #: The accuracy we aim for on held-out data: the MAE in every zone of every folder [mm] (was
 #: 1 mm, which the shipped CLM met; 0.5 mm since, which it misses in zones 1 and 2)
@@ -36,9 +35,11 @@ _ZONE_NAMES = {1: "1 (mid-tip)", 2: "2 (mid-base)", 3: "3 (centre)"}
 _ZONE_COLOURS = {1: "tab:red", 2: "tab:blue", 3: "tab:green"}
 
 
-def clm_dataset(data: list[Path], cfg: dict, split: str) -> CLMDataset:
+def clm_dataset(
+    data: list[Path], cfg: dict, split: str, push_stride: int = 1, clm_repeat: int = 1, **kw: Any
+) -> CLMDataset:
     """The CLM samples of ``split`` (calibration samples and in-contact push frames) with the
-    split seed and fractions of ``cfg``."""
+    split seed and fractions of ``cfg``; ``kw``: more :class:`CLMDataset` arguments."""
     return CLMDataset(
         [Path(d) for d in data],
         split=split,
@@ -46,72 +47,10 @@ def clm_dataset(data: list[Path], cfg: dict, split: str) -> CLMDataset:
         seed=int(cfg["split_seed"]),
         fractions=tuple(cfg["fractions"]),
         align=cfg.get("push_labels", "image") == "image",
+        push_stride=push_stride,
+        clm_repeat=clm_repeat,
+        **kw,
     )
-
-
-class InMemoryCLM:
-    """The samples of a :class:`CLMDataset` read once into memory (uint8 images, one reference
-    per sample index), optionally every ``push_stride``-th push frame and calibration samples
-    repeated ``clm_repeat`` times. Items are like CLMDataset's, plus ``source`` (0 calibration,
-    1 push)."""
-
-    def __init__(self, ds: Any, push_stride: int = 1, clm_repeat: int = 1):
-        files, fidx, frames = ds.files, ds._file, ds._frame
-        kinds = ds._kinds
-        tac: list[np.ndarray] = []
-        ref_idx: list[np.ndarray] = []
-        refs: list[np.ndarray] = []
-        locs: list[np.ndarray] = []
-        src: list[np.ndarray] = []
-        for k, path in enumerate(files):
-            sel = np.flatnonzero(fidx == k)
-            if len(sel) == 0:
-                continue
-            fr = frames[sel]
-            loc = ds.location_mm[sel]
-            if kinds[k] == "push" and push_stride > 1:
-                fr, loc = fr[::push_stride], loc[::push_stride]
-            try:
-                with h5py.File(path, "r") as f:
-                    t = f["tactile"][()][fr]
-                    if kinds[k] == "clm":
-                        r = f["reference"][()][fr]
-                    else:
-                        r = f["tactile"][0][None]
-            except (OSError, KeyError, ValueError) as e:
-                raise DatasetError(f"{path}: cannot be read ({e})") from e
-            rep = clm_repeat if kinds[k] == "clm" else 1
-            base = sum(len(x) for x in refs)
-            ri = np.arange(len(fr)) + base if kinds[k] == "clm" else np.full(len(fr), base)
-            for _ in range(rep):
-                tac.append(t)
-                ref_idx.append(ri)
-                locs.append(loc)
-                src.append(np.full(len(fr), 0 if kinds[k] == "clm" else 1, np.int64))
-            refs.append(r)
-        h, w, c = IMAGE_SHAPE
-        self.tactile = np.concatenate(tac) if tac else np.zeros((0, h, w, c), np.uint8)
-        self.refs = np.concatenate(refs) if refs else np.zeros((0, h, w, c), np.uint8)
-        self.ref_idx = np.concatenate(ref_idx) if ref_idx else np.zeros(0, np.int64)
-        self.location_mm = np.concatenate(locs) if locs else np.zeros(0, np.float32)
-        self.source = np.concatenate(src) if src else np.zeros(0, np.int64)
-        self.x_base_mm, self.x_tip_mm = float(ds.x_base_mm), float(ds.x_tip_mm)
-
-    def __len__(self) -> int:
-        return len(self.tactile)
-
-    def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
-        t = self.tactile[i].astype(np.float32)
-        r = self.refs[self.ref_idx[i]].astype(np.float32)
-        diff = np.ascontiguousarray(((t - r) / 255.0).transpose(2, 0, 1))
-        loc = float(self.location_mm[i])
-        lab = (loc - self.x_base_mm) / (self.x_tip_mm - self.x_base_mm)
-        return {
-            "image": torch.from_numpy(diff),
-            "label": torch.tensor(lab, dtype=torch.float32),
-            "location_mm": torch.tensor(loc, dtype=torch.float32),
-            "source": torch.tensor(int(self.source[i])),
-        }
 
 
 class CLMTask:
@@ -134,12 +73,11 @@ class CLMTask:
             x_tip_mm=cfg["x_tip_mm"],
         )
 
-    def datasets(self, data: list[Path], cfg: dict) -> tuple[InMemoryCLM, InMemoryCLM]:
-        tr = InMemoryCLM(
-            clm_dataset(data, cfg, "train"), int(cfg["push_stride"]), int(cfg["clm_repeat"])
-        )
-        va = InMemoryCLM(clm_dataset(data, cfg, "val"), int(cfg["push_stride"]), 1)
-        return tr, va
+    def datasets(self, data: list[Path], cfg: dict) -> tuple[CLMDataset, CLMDataset]:
+        """(train, val) samples, held in memory."""
+        stride = int(cfg["push_stride"])
+        tr = clm_dataset(data, cfg, "train", stride, int(cfg["clm_repeat"]), preload=True)
+        return tr, clm_dataset(data, cfg, "val", stride, preload=True)
 
     def loss(self, model: CLMNet, batch: dict, cfg: dict) -> tuple[torch.Tensor, dict[str, float]]:
         x = batch["image"]
@@ -214,15 +152,14 @@ class CLMTask:
         per: dict[str, Any] = {}
         preds, trues, names = [], [], []
         for d in data:
-            ds = clm_dataset([d], cfg, "test")
+            ds = clm_dataset([d], cfg, "test", preload=True)
             if len(ds) == 0:
                 per[str(d)] = {"n": 0}
                 continue
-            mem = InMemoryCLM(ds)
-            pm = self.predict_dataset(model, mem)
-            tm = mem.location_mm.astype(np.float64)
+            pm = self.predict_dataset(model, ds)
+            tm = ds.location_mm.astype(np.float64)
             per[str(d)] = {
-                "kind": "clm" if mem.source[0] == 0 else "push",
+                "kind": ds.kinds[0],
                 **self.figures(pm, tm, baseline),
             }
             preds.append(pm)

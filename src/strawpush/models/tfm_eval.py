@@ -97,8 +97,11 @@ def rollout(
         model.train(was)
 
 
-def tfm_dataset(data: Sequence[Path], cfg: dict, split: str, stride: int) -> TFMDataset:
-    """The TFM windows of ``split`` with the context, horizon and split of ``cfg``."""
+def tfm_dataset(
+    data: Sequence[Path], cfg: dict, split: str, stride: int, preload: bool = False
+) -> TFMDataset:
+    """The TFM windows of ``split`` with the context, horizon and split of ``cfg`` (``preload``:
+    the split's episodes held in memory)."""
     return TFMDataset(
         [Path(d) for d in data],
         split=split,
@@ -107,6 +110,7 @@ def tfm_dataset(data: Sequence[Path], cfg: dict, split: str, stride: int) -> TFM
         stride=stride,
         seed=cfg["split_seed"],
         fractions=cfg["fractions"],
+        preload=preload,
     )
 
 

@@ -1,6 +1,6 @@
 """The TFM's side of the trainer: :class:`TFMTask` (its config
 :class:`~strawpush.models.tasks.TFMConfig`, data checks, the training windows held in memory
-(:class:`InMemoryWindows`) with their pose statistics, the loss, Adam groups; the evaluation is
+(``TFMDataset(preload=True)``) with their pose statistics, the loss, Adam groups; the evaluation is
 :mod:`strawpush.models.tfm_eval`'s)."""
 
 from __future__ import annotations
@@ -21,66 +21,7 @@ from strawpush.models.tasks import TFMConfig
 from strawpush.models.tfm import POSE_DIM, TFM
 from strawpush.models.tfm_eval import copy_last, evaluate, table, tfm_dataset
 
-__all__ = ["InMemoryWindows", "TFMTask", "pose_statistics"]
-
-
-class InMemoryWindows:
-    """The windows of a :class:`TFMDataset`, with the split's images held in memory (uint8).
-
-    Samples have the keys of TFMDataset's (raw, unnormalised poses)."""
-
-    def __init__(self, ds: Any):
-        self.context, self.horizon, self.T = ds.context, ds.horizon, ds.T
-        self.files = list(ds.files)
-        self._ep, self._start = ds._ep, ds._start
-        self.images: list[np.ndarray] = []
-        self.small: list[dict[str, np.ndarray]] = []
-        for p in self.files:
-            try:
-                with h5py.File(p, "r") as f:
-                    self.images.append(f["tactile"][:])
-                    # the labels of the moments the images show (a sensing delay's lag)
-                    at = getattr(ds, "image_frames", {}).get(p, slice(None))
-                    self.small.append(
-                        {
-                            k: f[k][:] if k.endswith("pose") else f[k][:][at]
-                            for k in ("ee_pose", "planned_pose", "stem_location_mm", "in_contact")
-                        }
-                    )
-            except (OSError, KeyError) as e:
-                raise DatasetError(f"{p}: cannot be read ({e})") from e
-
-    def __len__(self) -> int:
-        return len(self._start)
-
-    def __getitem__(self, i: int) -> dict[str, Tensor]:
-        if not -len(self) <= i < len(self):
-            raise IndexError(f"window {i} out of range ({len(self)} windows)")
-        i = int(i) % len(self)
-        e, s = int(self._ep[i]), int(self._start[i])
-        sl = slice(s, s + self.T)
-        img = self.images[e][sl].transpose(0, 3, 1, 2).astype(np.float32) / 255.0
-        sm = self.small[e]
-        ee = sm["ee_pose"][sl].astype(np.float32)
-        planned = sm["planned_pose"][sl].astype(np.float32)
-        poses = np.concatenate([ee[: self.context], planned[self.context :]], 0)
-        loc = sm["stem_location_mm"][sl].astype(np.float32)
-        mask = np.isfinite(loc)
-        return {
-            "images": torch.from_numpy(np.ascontiguousarray(img)),
-            "poses": torch.from_numpy(poses),
-            "planned_pose": torch.from_numpy(planned),
-            "stem_location_mm": torch.from_numpy(np.where(mask, loc, np.float32(0))),
-            "stem_mask": torch.from_numpy(mask),
-            "in_contact": torch.from_numpy(sm["in_contact"][sl].astype(bool)),
-            # the episode's untouched first frame (the CLM's reference), for clm_loss_weight
-            "reference": torch.from_numpy(
-                np.ascontiguousarray(self.images[e][0].transpose(2, 0, 1)).astype(np.float32)
-                / 255.0
-            ),
-            "episode": torch.tensor(e),
-            "start": torch.tensor(s),
-        }
+__all__ = ["TFMTask", "pose_statistics"]
 
 
 def pose_statistics(paths: Sequence[Path]) -> dict[str, list[float]]:
@@ -151,14 +92,12 @@ class TFMTask:
 
     def datasets(self, data: list[Path], cfg: dict) -> tuple[Any, Any]:
         """(train, val) windows; fills cfg's pose statistics from the training split."""
-        train = tfm_dataset(data, cfg, "train", cfg["stride"])
-        val = tfm_dataset(data, cfg, "val", cfg["stride"])
+        preload = bool(cfg.get("preload", True))
+        train = tfm_dataset(data, cfg, "train", cfg["stride"], preload)
         if len(train) == 0:
             raise DatasetError("tfm: the training split has no window")
         cfg.update(pose_statistics(train.files))
-        if cfg.get("preload", True):
-            return InMemoryWindows(train), InMemoryWindows(val)
-        return train, val
+        return train, tfm_dataset(data, cfg, "val", cfg["stride"], preload)
 
     def loss(self, model: TFM, batch: dict, cfg: dict) -> tuple[Tensor, dict[str, float]]:
         if not bool(model.stats_set) and cfg.get("pose_mean") is not None:
@@ -185,8 +124,6 @@ class TFMTask:
         return loss, figs
 
     def _clm_term(self, pred: Tensor, future: Tensor, batch: dict, cfg: dict) -> Tensor:
-        if "reference" not in batch:
-            raise ConfigError("tfm: clm_loss_weight needs preload=True (reference frames)")
         if getattr(self, "_clm", None) is None:
             clm, why = load_clm(cfg.get("clm"))
             if clm is None:
