@@ -60,6 +60,8 @@ class ClmConfig(Config):
     angles in degrees, as on the command line); each field's range is declared with it."""
 
     SECTION: ClassVar[str] = "clm"
+    #: the finger every set is made on
+    geometry: ClassVar[FingerGeometry] = GEOMETRY
 
     locations: int = setting(
         10, lo=1, hi=1000, doc="rod locations along the cone axis, centred on the membrane"
@@ -149,10 +151,6 @@ class ClmConfig(Config):
                 "locations or a smaller spacing_mm"
             )
 
-    @property
-    def geometry(self) -> FingerGeometry:
-        return GEOMETRY
-
     # --- the grid -----------------------------------------------------------------------------
     def locations_mm(self) -> np.ndarray:
         g = self.geometry
@@ -173,8 +171,6 @@ class ClmConfig(Config):
 
     def grid_index(self, k: int) -> tuple[int, int, int]:
         """(face, location, penetration) indices of sample ``k`` (penetration varies fastest)."""
-        if not (0 <= k < self.n_samples):
-            raise ConfigError(f"sample index must be in [0, {self.n_samples}), got {k}")
         n_loc, n_pen = self.locations, len(self.penetrations_mm)
         return k // (n_loc * n_pen), (k // n_pen) % n_loc, k % n_pen
 

@@ -1,15 +1,9 @@
 """``strawpush generate push``: the pushing dataset (TFM training data), parallel and resumable.
 
-Each episode is one push in a randomly drawn scene variant, recorded at 60 Hz:
-
-* reference: ``linear`` (bang-bang along base y), ``circular`` (3-DOF arc with the wrist turn) or
-  ``planner`` (smooth random minimum-jerk segments in y, z and Wx), in both directions (+y, and
-  -y with the mirrored finger mount), single stems and clusters, all three contact zones;
-* plus a smooth random residual wrist rotation about the contact line (sum of sinusoids, zero in
-  a fraction of episodes), so that the data shows what the action does: with it the stem slides
-  back toward the base as well as toward the tip;
-* scene variant: stem stiffness and damping, berry mass, membrane stiffness, contact offset and
-  cluster jitter drawn around the defaults.
+Each episode is one push in a randomly drawn scene variant, recorded at 60 Hz: a ``linear``,
+``circular`` or ``planner`` reference in either direction, single stems and clusters, all three
+zones, plus a smooth random residual wrist rotation (so the data shows what the action does);
+docs/dataset.md lists what is drawn.
 
 Episode ``i`` depends only on ``--seed`` and ``i`` (``SeedSequence([seed, i])``), not on the
 number of workers or on interruptions. Each episode is written atomically by the worker that ran

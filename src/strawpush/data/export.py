@@ -1,22 +1,12 @@
 """Export a push dataset to the formats robot-learning tools load: LeRobotDataset v3.0 and Minari.
 
-``strawpush dataset export DIR --format lerobot|minari --out OUT`` (docs/dataset.md, "Exporting"):
-
-* :func:`export_lerobot`: the LeRobotDataset v3.0 layout (``meta/info.json``, ``meta/stats.json``,
-  ``meta/tasks.parquet``, ``meta/episodes/chunk-000/file-000.parquet``,
-  ``data/chunk-XXX/file-XXX.parquet``), one row per tactile frame: the image as a lossless PNG
-  (RGB) in the parquet, ``observation.state`` (measured and commanded pose), ``action`` (the
-  twist sent after the frame and the residual rate decided at it) and the ground truth
-  (:data:`~strawpush.data.lerobot.LEROBOT_FEATURES`), written by
-  :class:`~strawpush.data.lerobot.LeRobotWriter`.
-* :func:`export_minari`: a Minari dataset of ``strawpush/StemPush-v0``'s episodes: the
-  observations, actions, rewards, terminations and truncations the env gives on each episode's
-  reset options (:func:`env_episode`: the episode's stored action, reward and end flags, which
-  are the env's, :mod:`strawpush.task.outcome`).
-
-Both read every episode through :meth:`~strawpush.data.store.Dataset.read_item` (checked) and
-write to ``OUT.tmp``, renamed to ``OUT`` when complete; an existing non-empty ``OUT`` is refused.
-pyarrow and minari are the optional ``[export]`` extra, imported only by the export functions.
+``strawpush dataset export DIR --format lerobot|minari --out OUT`` (docs/dataset.md, "Exporting",
+has the layouts and features): :func:`export_lerobot` writes the LeRobotDataset v3.0 layout
+(:mod:`strawpush.data.lerobot`), :func:`export_minari` a Minari dataset of
+``strawpush/StemPush-v0``'s episodes (:func:`env_episode`). Both read every episode checked
+(:meth:`~strawpush.data.store.Dataset.read_item`) and write to ``OUT.tmp``, renamed to ``OUT``
+when complete (:func:`export_dataset`). pyarrow and minari are the optional ``[export]`` extra,
+imported only when an export runs.
 """
 
 from __future__ import annotations
@@ -72,14 +62,15 @@ def _extra(name: str) -> Any:
 
 
 # --- what an episode holds --------------------------------------------------------------------
-def _episodes(root: Path | str) -> Iterator[tuple[Path, dict[str, np.ndarray], dict]]:
+def _episodes(root: Path | str, progress: bool) -> Iterator[tuple[Path, dict, dict]]:
+    """Every episode of the push dataset ``root``, read checked, with a progress bar."""
     ds = Dataset.open(root)
     if ds.kind != "push":
         raise DatasetError(f"{root} is a {ds.kind!r} dataset; only push episodes are exported")
     paths = ds.item_paths()
     if not paths:
         raise DatasetError(f"{root} has no episodes to export")
-    for p in paths:
+    for p in tqdm(paths, desc="export", unit="ep", disable=not progress):
         arrays, meta = ds.read_item(p)
         yield p, arrays, meta
 
@@ -194,11 +185,6 @@ def export_dataset(
     return {**summary, "format": fmt, "out": str(out)}
 
 
-def _bar(root: Path | str, progress: bool) -> tqdm:
-    total = len(Dataset.open(root).item_paths())
-    return tqdm(total=total, desc="export", unit="ep", disable=not progress)
-
-
 def _spec_env(options: dict[str, Any]) -> Any:
     """``strawpush/StemPush-v0`` on an episode's finger, delay and camera: the env the Minari
     dataset names (its spec, which ``recover_environment`` makes again)."""
@@ -227,10 +213,10 @@ def export_minari(
     old = os.environ.get("MINARI_DATASETS_PATH")
     os.environ["MINARI_DATASETS_PATH"] = str(out)  # where Minari creates the dataset
     try:
-        with _bar(root, progress) as bar, warnings.catch_warnings():
+        with warnings.catch_warnings():
             # Minari warns of the metadata strawpush has no value for (author e-mail, link)
             warnings.filterwarnings("ignore", category=UserWarning, module="minari")
-            for _, arrays, meta in _episodes(root):
+            for _, arrays, meta in _episodes(root, progress):
                 if env is None:  # one dataset, one finger, delay and camera
                     env = _spec_env(reset_options(meta))
                 ep = env_episode(arrays, meta, env)
@@ -249,7 +235,6 @@ def export_minari(
                 else:
                     dataset.update_dataset_from_buffer(buffer)
                 episodes, steps = episodes + 1, steps + len(ep["rewards"])
-                bar.update(1)
     finally:
         if old is None:
             os.environ.pop("MINARI_DATASETS_PATH", None)
@@ -264,10 +249,8 @@ def export_lerobot(root: Path | str, out: Path, progress: bool = True) -> dict[s
     kind."""
     pa, pq = _extra("pyarrow"), _extra("pyarrow.parquet")
     writer = LeRobotWriter(out, Dataset.open(root).info["fps"], pa, pq)
-    with _bar(root, progress) as bar:
-        for path, arrays, meta in _episodes(root):
-            task = f"push the hanging strawberry stem ({meta.get('trajectory')} reference)"
-            writer.add(lerobot_columns(arrays, meta), task, path.name)
-            bar.update(1)
+    for path, arrays, meta in _episodes(root, progress):
+        task = f"push the hanging strawberry stem ({meta.get('trajectory')} reference)"
+        writer.add(lerobot_columns(arrays, meta), task, path.name)
     writer.close()
     return {"episodes": len(writer.episodes), "frames": writer.frames, "tasks": len(writer.tasks)}

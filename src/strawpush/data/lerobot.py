@@ -1,18 +1,11 @@
 """The LeRobotDataset v3.0 layout, written with pyarrow (for :mod:`strawpush.data.export`).
 
-A LeRobot v3.0 dataset is a folder::
-
-    meta/info.json                      codebase_version "v3.0", fps, totals, paths, features
-    meta/stats.json                     per feature: min, max, mean, std, count, q01..q99
-    meta/tasks.parquet                  task_index, indexed by the task's text
-    meta/episodes/chunk-000/file-000.parquet   per episode: length, tasks, where its rows are
-    data/chunk-000/file-000.parquet ... one row per frame, every feature a column
-
-:class:`LeRobotWriter` writes it from one episode's columns at a time (the tactile image as a
-lossless PNG inside the parquet, LeRobot's ``image`` feature: what its reader decodes without a
-video codec). The features are :data:`LEROBOT_FEATURES` plus the index columns every LeRobot
-dataset has; docs/dataset.md ("Exporting") has their units. pyarrow is handed in by the caller
-(the optional ``[export]`` extra, imported only when an export runs).
+:class:`LeRobotWriter` writes ``meta/info.json``, ``meta/stats.json``, ``meta/tasks.parquet``,
+``meta/episodes/chunk-000/file-000.parquet`` and ``data/chunk-XXX/file-XXX.parquet`` (one row
+per frame) from one episode's columns at a time; the tactile image is a lossless PNG inside the
+parquet, LeRobot's ``image`` feature. The features are :data:`LEROBOT_FEATURES` plus the index
+columns every LeRobot dataset has (units: docs/dataset.md, "Exporting"). pyarrow is handed in by
+the caller (the optional ``[export]`` extra).
 """
 
 from __future__ import annotations

@@ -14,8 +14,6 @@ from __future__ import annotations
 import re
 from dataclasses import asdict, dataclass
 
-from strawpush.core.errors import ConfigError
-
 __all__ = [
     "CLM_KEYS",
     "FORMAT_VERSION",
@@ -155,11 +153,8 @@ CLM_KEYS: dict[str, Key] = {
 
 
 def keys_for(kind: str) -> dict[str, Key]:
-    if kind == "push":
-        return PUSH_KEYS
-    if kind == "clm":
-        return CLM_KEYS
-    raise ConfigError(f"dataset kind must be one of {tuple(ITEM_DIRS)}, got {kind!r}", param="kind")
+    """The keys of a dataset of ``kind`` (one of :data:`ITEM_DIRS`)."""
+    return {"push": PUSH_KEYS, "clm": CLM_KEYS}[kind]
 
 
 def regenerate_hint(kind: str) -> str:

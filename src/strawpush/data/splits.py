@@ -1,13 +1,7 @@
-"""Deterministic train/val/test splits of a dataset: by item file, or per sample by a hash.
-
-Push datasets are split by item file (episode), never by frame, so frames of one episode never
-leak across splits (:func:`split_items`); independent calibration samples are split per sample
-(:func:`sample_split`). Both depend only on file names, the fractions and the seed, so a split
-is the same in every process, on every machine and after moving the folder.
-
-A dataset's items are split only after :func:`load_items` read and checked each file
-(:func:`~strawpush.data.item_checks.load_item`: among others, that it is the item its name says);
-items holding the same content (an exact repeat) are kept in one split (:func:`same_content`).
+"""Deterministic train/val/test splits of a dataset: by item file (:func:`split_items`), or per
+sample by a hash (:func:`sample_split`, independent calibration samples). Both depend only on
+file names, the fractions and the seed. A dataset is split only after :func:`load_items` read
+and checked each file; items holding the same content go together (:func:`same_content`).
 """
 
 from __future__ import annotations
@@ -134,10 +128,8 @@ def sample_split(
     path: Path, idx: np.ndarray, split: str, fractions: Sequence[float], seed: int
 ) -> np.ndarray:
     """Boolean mask of the samples ``idx`` of ``path`` that fall in ``split`` (one of
-    :data:`SPLITS`; hash-based)."""
-    if split not in SPLITS:
-        raise ConfigError(f"split must be one of {(*SPLITS, 'all')}, got {split!r}", param="split")
-    f = np.asarray(_check_fractions(fractions), dtype=float)
+    :data:`SPLITS`, and ``fractions``, as :func:`split_of` checked them; hash-based)."""
+    f = np.asarray(fractions, dtype=float)
     edges = np.cumsum(f / f.sum())
     u = np.array(
         [

@@ -50,14 +50,35 @@ def _roots(root: Any) -> list[Dataset]:
     return out
 
 
-def _preload(files: list[Path], kinds: list[str], preload: bool) -> dict[Path, HeldItem]:
-    """With ``preload``, every item file read whole and checked (images too), held in memory."""
-    if not preload:
-        return {}
-    return {p: HeldItem(load_item(p, kind).arrays) for p, kind in zip(files, kinds, strict=True)}
+class _Items:
+    """What both datasets share: their item files, read from the open-file cache or, with
+    ``preload``, held in memory (every file read whole and checked, images too)."""
+
+    files: list[Path]
+    kinds: list[str]
+    _cache: H5Files
+    _held: dict[Path, HeldItem]
+
+    def _preload(self, preload: bool) -> None:
+        kinds = zip(self.files, self.kinds, strict=True)
+        self._held = {p: HeldItem(load_item(p, k).arrays) for p, k in kinds} if preload else {}
+
+    def _item(self, path: Path) -> Any:
+        return self._held.get(path) or self._cache.get(path)
+
+    def _index(self, i: int, what: str) -> int:
+        if not -len(self) <= i < len(self):
+            raise IndexError(f"{what} {i} out of range ({len(self)} {what}s)")
+        return int(i) % len(self)
+
+    def __len__(self) -> int:
+        raise NotImplementedError
+
+    def close(self) -> None:
+        self._cache.close()
 
 
-class CLMDataset:
+class CLMDataset(_Items):
     """Contact-location samples: (tactile - reference) image and the stem/rod location.
 
     ``root`` is a dataset folder (or :class:`Dataset`), or a list of them. ``source`` selects
@@ -155,7 +176,7 @@ class CLMDataset:
         self._file = np.concatenate(file_idx) if file_idx else np.zeros(0, np.int64)
         self._frame = np.concatenate(frames) if frames else np.zeros(0, np.int64)
         self.location_mm = np.concatenate(locs) if locs else np.zeros(0, np.float32)
-        self._held = _preload(self.files, self.kinds, preload)
+        self._preload(preload)
 
     def _index_item(
         self, path: Path, item: ItemCheck, kind: str
@@ -185,12 +206,10 @@ class CLMDataset:
     def __getitem__(self, i: int) -> dict[str, Any]:
         import torch  # only when a sample is made: importing the datasets must not load torch
 
-        if not -len(self) <= i < len(self):
-            raise IndexError(f"sample {i} out of range ({len(self)} samples)")
-        i = int(i) % len(self)
+        i = self._index(i, "sample")
         k = int(self._file[i])
         path, frame = self.files[k], int(self._frame[i])
-        it = self._held.get(path) or self._cache.get(path)
+        it = self._item(path)
         tac = it.rows("tactile", frame).astype(np.float32)
         ref_key, ref_frame = ("reference", frame) if self.kinds[k] == "clm" else ("tactile", 0)
         ref = it.rows(ref_key, ref_frame).astype(np.float32)
@@ -204,11 +223,8 @@ class CLMDataset:
             "source": torch.tensor(int(self.kinds[k] == "push")),
         }
 
-    def close(self) -> None:
-        self._cache.close()
 
-
-class TFMDataset:
+class TFMDataset(_Items):
     """Windows of ``T = context + horizon`` consecutive frames of one push episode.
 
     Windows start at frames ``0, stride, 2 * stride, ...`` while they fit, so an episode of
@@ -299,7 +315,8 @@ class TFMDataset:
             )
         self._ep = np.concatenate(eps) if eps else np.zeros(0, np.int64)
         self._start = np.concatenate(starts) if starts else np.zeros(0, np.int64)
-        self._held = _preload(self.files, ["push"] * len(self.files), preload)
+        self.kinds = ["push"] * len(self.files)
+        self._preload(preload)
         if normalize_poses:
             if len(datasets) > 1:
                 raise ConfigError(
@@ -319,12 +336,10 @@ class TFMDataset:
     def __getitem__(self, i: int) -> dict[str, Any]:
         import torch  # only when a sample is made: importing the datasets must not load torch
 
-        if not -len(self) <= i < len(self):
-            raise IndexError(f"window {i} out of range ({len(self)} windows)")
-        i = int(i) % len(self)
+        i = self._index(i, "window")
         path, s = self.window(i)
         sl = slice(s, s + self.T)
-        it = self._held.get(path) or self._cache.get(path)
+        it = self._item(path)
         img = it.rows("tactile", sl)
         images = np.ascontiguousarray(img.transpose(0, 3, 1, 2), dtype=np.float32) / 255.0
         ee = it.small("ee_pose")[sl].astype(np.float32)
@@ -351,6 +366,3 @@ class TFMDataset:
             "episode": torch.tensor(int(self._ep[i]), dtype=torch.int64),
             "start": torch.tensor(s, dtype=torch.int64),
         }
-
-    def close(self) -> None:
-        self._cache.close()

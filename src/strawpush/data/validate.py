@@ -1,20 +1,12 @@
 """Check a dataset folder against its schema (:mod:`strawpush.data.schema`): :func:`validate`.
 
-:func:`validate` returns a :class:`Report`: *problems* make the dataset invalid, *notes* are
-worth knowing but do not (a leftover ``.tmp`` file of an interrupted write, items the generator
-dropped and listed in ``meta/failed.jsonl``, missing ``meta/stats.json``). Every problem names the
-file it is in, relative to the dataset folder, e.g. ``episodes/episode_000007.h5: key 'ee_pose'
-has NaN at frame 12``. A damaged file (truncated, garbage bytes, a corrupted compressed chunk) is
-reported, never raised.
-
-What is checked per item file is what every read of it checks
-(:func:`~strawpush.data.item_checks.check_item`, every array read; ``quick``: no value or range);
-two item files holding the same content (a copy, or an exact repeat of a deterministic
-recording) are noted. For the folder: ``meta/info.json`` is a strawpush schema
-(:func:`~strawpush.data.schema.info_problems`, the check :meth:`Dataset.open` refuses a folder
-by); ``meta/stats.json`` and ``meta/failed.jsonl`` parse. Metadata files are read only
-when they are regular files of a bounded size (:data:`~strawpush.data.schema.MAX_META_BYTES`).
-``strawpush dataset validate`` (:mod:`strawpush.cli.dataset`) prints the report.
+:func:`validate` returns a :class:`Report`: *problems* make the dataset invalid, *notes* do not
+(a leftover ``.tmp`` file, items the generator dropped, a missing ``meta/stats.json``, two items
+holding the same content). Every problem names its file relative to the dataset folder, e.g.
+``episodes/episode_000007.h5: key 'ee_pose' has NaN at frame 12``; a damaged file is reported,
+never raised. Each item file gets the check every read of it runs
+(:func:`~strawpush.data.item_checks.check_item`; ``quick``: no value or range), ``meta/info.json``
+the one :meth:`Dataset.open` refuses a folder by (:func:`~strawpush.data.schema.info_problems`).
 """
 
 from __future__ import annotations
