@@ -75,22 +75,6 @@ class _Session:
         rows["membrane_stiffness"].append(0.0)
 
 
-def _write_shard(
-    ds: Dataset, sh: int, samples: list[int], rows: dict[str, list], frames: int, source: str
-):
-    arrays = {name: np.asarray(v, dtype=np.dtype(CLM_KEYS[name].dtype)) for name, v in rows.items()}
-    attrs = {
-        "shard": sh,
-        "samples": samples,
-        "source": source,
-        "force_measured": False,
-        "stiffness_known": False,
-        "frames_per_sample": frames,
-        "partial_stats": item_partials(arrays, CLM_KEYS),
-    }
-    ds.write_item(sh, arrays, attrs)
-
-
 def record_calibration(
     out: Path | str,
     sensor: Any,
@@ -134,7 +118,17 @@ def record_calibration(
             for k in samples:
                 session.sample(k, rows)
                 bar.update(1)
-            _write_shard(ds, sh, samples, rows, cal.frames, source)
+            arrays = {k: np.asarray(v, dtype=np.dtype(CLM_KEYS[k].dtype)) for k, v in rows.items()}
+            attrs = {
+                "shard": sh,
+                "samples": samples,
+                "source": source,
+                "force_measured": False,
+                "stiffness_known": False,
+                "frames_per_sample": cal.frames,
+                "partial_stats": item_partials(arrays, CLM_KEYS),
+            }
+            ds.write_item(sh, arrays, attrs)
             summary["written"] += len(samples)
             summary["shards"] += 1
     ds.write_stats(compute_stats(ds))

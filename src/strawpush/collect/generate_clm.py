@@ -19,6 +19,7 @@ from the same reset state, so the data do not depend on the number of workers or
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import replace
@@ -28,7 +29,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from tqdm import tqdm
 
-from strawpush.collect.clm_plan import ClmConfig, SamplePlan, plan_sample
+from strawpush.collect.clm_plan import GEOMETRY, ClmConfig, SamplePlan, plan_sample
 from strawpush.collect.clm_rig import CalibrationRig
 from strawpush.core.config import check_int
 from strawpush.core.errors import DatasetError, PhysicsError
@@ -37,6 +38,7 @@ from strawpush.data.itemfile import name_index, read_meta
 from strawpush.data.schema import CLM_KEYS
 from strawpush.data.stats import compute_stats
 from strawpush.data.store import Dataset, worker_dataset
+from strawpush.scene.config import MembraneConfig
 from strawpush.sim.camera import TactileCamera
 
 __all__ = [
@@ -119,28 +121,15 @@ class ShardResult(NamedTuple):
     bytes: int
 
 
-_RIG: CalibrationRig | None = None
-_RIG_KEY: tuple | None = None
-
-
-def _rig_for(cfg: ClmConfig) -> CalibrationRig:
-    global _RIG, _RIG_KEY
-    key = (cfg.rod_radius_mm, cfg.rod_length_mm, cfg.geometry, cfg.finger.membrane_config())
-    if _RIG is None or key != _RIG_KEY:
-        _RIG = CalibrationRig(
-            cfg.rod_radius_mm / 1000.0,
-            cfg.rod_length_mm / 1000.0,
-            cfg.geometry,
-            membrane=cfg.finger.membrane_config(),
-        )
-        _RIG_KEY = key
-    return _RIG
+@functools.lru_cache(maxsize=1)  # a worker builds the rig once for all its shards
+def _rig(radius_mm: float, length_mm: float, membrane: MembraneConfig) -> CalibrationRig:
+    return CalibrationRig(radius_mm / 1000.0, length_mm / 1000.0, GEOMETRY, membrane=membrane)
 
 
 def run_shard(cfg: ClmConfig, root: Path | str, shard: int) -> ShardResult:
     """Generate shard ``shard`` of ``cfg`` into the dataset at ``root`` (written atomically)."""
     ds = Dataset.open(root)
-    rig = _rig_for(cfg)
+    rig = _rig(cfg.rod_radius_mm, cfg.rod_length_mm, cfg.finger.membrane_config())
     rows: list[dict] = []
     extras: list[dict] = []
     failures: list[tuple[int, str, dict]] = []

@@ -18,33 +18,25 @@ from strawpush.data.store import Dataset
 from strawpush.robots.config import ReplayConfig
 from strawpush.robots.replay import ReplayEpisode, ReplayRobot, ReplaySensor
 
-__all__ = ["open_replay", "read_episode", "resolve_episode"]
-
-
-def resolve_episode(path: Path | str, episode: int = 0) -> Path:
-    """The episode file: ``path`` itself if it is a file, else episode ``episode`` of the
-    dataset folder ``path``."""
-    p = Path(path)
-    if p.is_file():
-        return p
-    if not p.is_dir():
-        raise ConfigError(f"replay.path {str(p)!r} is neither an episode file nor a dataset folder")
-    ds = Dataset.open(p)
-    if ds.kind != "push":
-        raise ConfigError(f"replay.path {str(p)!r} is a {ds.kind!r} dataset; replay needs push")
-    f = ds.item_path(episode)
-    if not f.exists():
-        done = sorted(ds.done())
-        have = f"{done[0]}..{done[-1]} ({len(done)} episodes)" if done else "none"
-        raise ConfigError(f"replay: {p} has no episode {episode}; it has {have}")
-    return f
+__all__ = ["open_replay", "read_episode"]
 
 
 def read_episode(path: Path | str, episode: int = 0) -> ReplayEpisode:
     """Episode ``episode`` of the dataset folder ``path`` (or the episode file ``path``) in
     memory, ready to play back; the file is checked as every read of an item file is
     (:func:`~strawpush.data.item_checks.load_item`)."""
-    f = resolve_episode(path, episode)
+    f = p = Path(path)
+    if not p.is_file() and not p.is_dir():
+        raise ConfigError(f"replay.path {str(p)!r} is neither an episode file nor a dataset folder")
+    if p.is_dir():
+        ds = Dataset.open(p)
+        if ds.kind != "push":
+            raise ConfigError(f"replay.path {str(p)!r} is a {ds.kind!r} dataset; replay needs push")
+        f = ds.item_path(episode)
+        if not f.exists():
+            done = sorted(ds.done())
+            have = f"{done[0]}..{done[-1]} ({len(done)} episodes)" if done else "none"
+            raise ConfigError(f"replay: {p} has no episode {episode}; it has {have}")
     item = load_item(f, "push")
     return ReplayEpisode(item.arrays, item.meta, path=f)
 
