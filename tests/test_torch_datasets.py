@@ -261,3 +261,34 @@ def test_clm_from_a_push_set_and_both(tmp_path, push_root, clm_root):
     with pytest.warns(UserWarning, match="skipped 1 push episode"):
         c = CLMDataset(pd.root, split="all")
     assert c.skipped_contact_at_start == [pd.item_path(0)] and len(c) == 50
+
+
+def test_preload_stride_and_repeat(push_root, clm_root):
+    """``preload`` gives the lazy datasets' samples bit for bit; ``push_stride`` keeps every
+    n-th in-contact frame of an episode, ``clm_repeat`` repeats a shard's samples in a row."""
+    lazy = CLMDataset([push_root, clm_root], split="all")
+    held = CLMDataset([push_root, clm_root], split="all", preload=True)
+    assert len(lazy) == len(held) and held._held and not lazy._held
+    for i in range(len(lazy)):
+        a, b = lazy[i], held[i]
+        assert all(torch.equal(a[k], b[k]) for k in a)
+    assert {int(lazy[i]["source"]) for i in range(len(lazy))} == {0, 1}
+    push = CLMDataset(push_root, split="all", push_stride=3)
+    first = CLMDataset(push_root, split="all")
+    n0 = PUSH_EPISODES[0][0] - PUSH_EPISODES[0][1]  # in-contact frames of episode 0
+    np.testing.assert_array_equal(push.location_mm[: -(-n0 // 3)], first.location_mm[:n0:3])
+    rep = CLMDataset(clm_root, split="all", clm_repeat=2)
+    one = CLMDataset(clm_root, split="all")
+    np.testing.assert_array_equal(rep.location_mm[:40], np.tile(one.location_mm[:20], 2))
+    assert len(rep) == 2 * len(one)
+    t_lazy, t_held = (
+        TFMDataset(push_root, split="all"),
+        TFMDataset(push_root, split="all", preload=True),
+    )
+    for i in (0, len(t_lazy) - 1):
+        a, b = t_lazy[i], t_held[i]
+        assert all(torch.equal(a[k], b[k]) for k in a)
+    path, _ = t_lazy.window(0)
+    with h5py.File(path) as f:
+        ref = f["tactile"][0].transpose(2, 0, 1).astype(np.float32) / 255.0
+    np.testing.assert_array_equal(t_lazy[0]["reference"].numpy(), ref)

@@ -21,7 +21,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
 
-import h5py
 import numpy as np
 from tqdm import tqdm
 
@@ -34,7 +33,7 @@ from strawpush.core.errors import ConfigError, DatasetError, PhysicsError
 from strawpush.core.parallel import RunStats, check_backend, run_tasks
 from strawpush.core.trajectories import TRAJECTORY_KINDS
 from strawpush.data.alignment import LAG_KEY
-from strawpush.data.itemfile import meta_of
+from strawpush.data.item_checks import load_item
 from strawpush.data.schema import PUSH_KEYS
 from strawpush.data.stats import compute_stats, item_partials
 from strawpush.data.store import MAX_ITEMS, Dataset, episode_run_summary, worker_dataset
@@ -218,16 +217,14 @@ def _init_worker(root: str, cfg: GeneratorConfig) -> None:
 def _finished_result(ds: Any, index: int) -> dict[str, Any]:
     """Result of an episode whose file exists (written by an earlier attempt of the same task)."""
     path = ds.item_path(index)
-    with h5py.File(path, "r") as f:
-        frames = int(f["timestamp"].shape[0])
-        touched = bool(meta_of(f).get("touched", True))
+    item = load_item(path, "push", images=False)
     return {
         "index": index,
         "status": "ok",
-        "frames": frames,
+        "frames": item.frames,
         "bytes": path.stat().st_size,
         "wall": 0.0,
-        "touched": touched,
+        "touched": bool(item.meta.get("touched", True)),
         "reused": True,
     }
 

@@ -38,7 +38,6 @@ from strawpush.data.schema import (
 __all__ = [
     "array_hash",
     "canonical_json",
-    "meta_of",
     "name_index",
     "parse_meta",
     "read_meta",
@@ -182,26 +181,20 @@ def parse_meta(raw: Any) -> dict:
     return meta
 
 
-def meta_of(f: Any) -> dict:
-    """The open item file ``f``'s meta (:func:`parse_meta` of its ``meta`` attribute);
-    DatasetError naming the file when it has none or it is no JSON object."""
-    raw = f.attrs.get("meta")
-    if raw is None:
-        raise DatasetError(f"{f.filename}: has no 'meta' attribute")
-    try:
-        return parse_meta(raw)
-    except ValueError as e:
-        raise DatasetError(f"{f.filename}: {e}") from None
-
-
 def read_meta(path: Path) -> dict:
-    """The meta of the item file ``path`` alone (:func:`meta_of`; the arrays are not read or
-    checked: for the generators' statistics of what they wrote); DatasetError naming it."""
+    """The meta of the item file ``path`` alone (:func:`parse_meta` of its ``meta`` attribute;
+    the arrays are not read or checked: for the generators' statistics of what they wrote);
+    DatasetError naming it when it cannot be read or has no meta that is a JSON object."""
     why = not_regular(path)
     if why:
         raise DatasetError(f"{path}: {why}")
     try:
         with h5py.File(path, "r") as f:
-            return meta_of(f)
+            raw = f.attrs.get("meta")
+            if raw is None:
+                raise DatasetError(f"{path}: has no 'meta' attribute")
+            return parse_meta(raw)
+    except ValueError as e:
+        raise DatasetError(f"{path}: {e}") from None
     except OSError as e:
         raise DatasetError(f"{path}: cannot be read ({e}); run `strawpush dataset validate`") from e
