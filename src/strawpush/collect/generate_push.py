@@ -1,15 +1,9 @@
 """``strawpush generate push``: the pushing dataset (TFM training data), parallel and resumable.
 
-Each episode is one push in a randomly drawn scene variant, recorded at 60 Hz:
-
-* reference: ``linear`` (bang-bang along base y), ``circular`` (3-DOF arc with the wrist turn) or
-  ``planner`` (smooth random minimum-jerk segments in y, z and Wx), in both directions (+y, and
-  -y with the mirrored finger mount), single stems and clusters, all three contact zones;
-* plus a smooth random residual wrist rotation about the contact line (sum of sinusoids, zero in
-  a fraction of episodes), so that the data shows what the action does: with it the stem slides
-  back toward the base as well as toward the tip;
-* scene variant: stem stiffness and damping, berry mass, membrane stiffness, contact offset and
-  cluster jitter drawn around the defaults.
+Each episode is one push in a randomly drawn scene variant, recorded at 60 Hz: a ``linear``,
+``circular`` or ``planner`` reference in either direction, single stems and clusters, all three
+zones, plus a smooth random residual wrist rotation (so the data shows what the action does);
+docs/dataset.md lists what is drawn.
 
 Episode ``i`` depends only on ``--seed`` and ``i`` (``SeedSequence([seed, i])``), not on the
 number of workers or on interruptions. Each episode is written atomically by the worker that ran
@@ -21,15 +15,12 @@ Episodes whose physics went unstable are dropped and listed in ``meta/failed.jso
 from __future__ import annotations
 
 import dataclasses
-import os
 import shutil
-import socket
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
 
-import h5py
 import numpy as np
 from tqdm import tqdm
 
@@ -42,10 +33,10 @@ from strawpush.core.errors import ConfigError, DatasetError, PhysicsError
 from strawpush.core.parallel import RunStats, check_backend, run_tasks
 from strawpush.core.trajectories import TRAJECTORY_KINDS
 from strawpush.data.alignment import LAG_KEY
-from strawpush.data.itemfile import meta_of
+from strawpush.data.item_checks import load_item
 from strawpush.data.schema import PUSH_KEYS
 from strawpush.data.stats import compute_stats, item_partials
-from strawpush.data.store import MAX_ITEMS, Dataset, episode_run_summary
+from strawpush.data.store import MAX_ITEMS, Dataset, episode_run_summary, worker_dataset
 from strawpush.scene.config import MembraneConfig, StemConfig
 from strawpush.sim.camera import camera_from, camera_setting
 from strawpush.task.finger import Finger
@@ -220,29 +211,20 @@ _WORKER: dict[str, Any] = {}
 
 
 def _init_worker(root: str, cfg: GeneratorConfig) -> None:
-    try:
-        _WORKER["ds"] = Dataset.open(root)
-    except DatasetError as e:
-        raise DatasetError(
-            f"{e} (seen from host {socket.gethostname()}, pid {os.getpid()}: the output folder "
-            "must be reachable at the same path on every node, e.g. on a shared filesystem)"
-        ) from None
-    _WORKER["cfg"] = cfg
+    _WORKER["ds"], _WORKER["cfg"] = worker_dataset(root), cfg
 
 
 def _finished_result(ds: Any, index: int) -> dict[str, Any]:
     """Result of an episode whose file exists (written by an earlier attempt of the same task)."""
     path = ds.item_path(index)
-    with h5py.File(path, "r") as f:
-        frames = int(f["timestamp"].shape[0])
-        touched = bool(meta_of(f).get("touched", True))
+    item = load_item(path, "push", images=False)
     return {
         "index": index,
         "status": "ok",
-        "frames": frames,
+        "frames": item.frames,
         "bytes": path.stat().st_size,
         "wall": 0.0,
-        "touched": touched,
+        "touched": bool(item.meta.get("touched", True)),
         "reused": True,
     }
 

@@ -1,21 +1,11 @@
 """One item file of a dataset (HDF5 via h5py), written atomically with checksums.
 
-:func:`write_h5_atomic` builds the file in memory (HDF5 never writes to the disk itself, so a full
-disk is a plain ``OSError`` of ours, reported as such, never an HDF5 error inside a half-written
-file), writes it to a temporary name in the same folder, flushes it to disk and renames it: a file
-with its final name is always complete. Every array is stored with Fletcher-32 chunk checksums and
-its SHA-256, the file with its kind and index; the arrays read back are bit-identical to those
-written. The protection has three layers, so that a damaged file is never taken for a finished
-one:
-
-* HDF5's own: the Fletcher-32 filter (a checksum per chunk, verified by HDF5 whenever the chunk
-  is read), and the HDF5 1.10 format, whose superblock, object headers (the attributes live
-  there) and chunk indices carry checksums too, verified when the file is opened;
-* a SHA-256 of each array's content (:func:`array_hash`: name, dtype, shape and bytes) in the
-  array's ``sha256`` attribute, and of the ``meta`` attribute in the file's ``meta_sha256``;
-* the item's kind (``push`` / ``clm``) in the file's ``kind`` attribute and its index in its
-  ``index`` attribute: a file copied to another item's name is no item.
-
+:func:`write_h5_atomic` builds the file in memory (a full disk is then a plain ``OSError`` of
+ours, never an HDF5 error inside a half-written file), writes it to a temporary name in the same
+folder, flushes it and renames it: a file with its final name is always complete. Every array is
+stored with Fletcher-32 chunk checksums (HDF5 1.10 format, whose headers and chunk indices are
+checksummed too) and its SHA-256 (:func:`array_hash`), the ``meta`` attribute with its SHA-256,
+the file with its kind and index; the arrays read back are bit-identical to those written.
 :mod:`strawpush.data.item_checks` checks all of it whenever an item file is read.
 """
 
@@ -48,7 +38,6 @@ from strawpush.data.schema import (
 __all__ = [
     "array_hash",
     "canonical_json",
-    "meta_of",
     "name_index",
     "parse_meta",
     "read_meta",
@@ -192,26 +181,20 @@ def parse_meta(raw: Any) -> dict:
     return meta
 
 
-def meta_of(f: Any) -> dict:
-    """The open item file ``f``'s meta (:func:`parse_meta` of its ``meta`` attribute);
-    DatasetError naming the file when it has none or it is no JSON object."""
-    raw = f.attrs.get("meta")
-    if raw is None:
-        raise DatasetError(f"{f.filename}: has no 'meta' attribute")
-    try:
-        return parse_meta(raw)
-    except ValueError as e:
-        raise DatasetError(f"{f.filename}: {e}") from None
-
-
 def read_meta(path: Path) -> dict:
-    """The meta of the item file ``path`` alone (:func:`meta_of`; the arrays are not read or
-    checked: for the generators' statistics of what they wrote); DatasetError naming it."""
+    """The meta of the item file ``path`` alone (:func:`parse_meta` of its ``meta`` attribute;
+    the arrays are not read or checked: for the generators' statistics of what they wrote);
+    DatasetError naming it when it cannot be read or has no meta that is a JSON object."""
     why = not_regular(path)
     if why:
         raise DatasetError(f"{path}: {why}")
     try:
         with h5py.File(path, "r") as f:
-            return meta_of(f)
+            raw = f.attrs.get("meta")
+            if raw is None:
+                raise DatasetError(f"{path}: has no 'meta' attribute")
+            return parse_meta(raw)
+    except ValueError as e:
+        raise DatasetError(f"{path}: {e}") from None
     except OSError as e:
         raise DatasetError(f"{path}: cannot be read ({e}); run `strawpush dataset validate`") from e
