@@ -3,7 +3,7 @@
     python experiments/membrane_slide.py [--out DIR] [--quick]
 
 Prints, for the pin lattice (``MembraneConfig(model="pins")``, the old finger's) and the sheared
-shell (``SHEAR_MEMBRANE``, the default ``MembraneConfig()``):
+shell (the default ``MembraneConfig()``):
 
 1. open-loop zone-3 linear pushes started 0..6 mm apart along the cone axis (more than one pin
    pitch, 5 mm): the slide per offset, its spread (max - min) / mean in %, and where the largest
@@ -34,14 +34,14 @@ import numpy as np
 
 from strawpush.core import constants as C
 from strawpush.scene import MembraneConfig, SceneConfig, drag_rig
-from strawpush.scene.config import SHEAR_MEMBRANE
 from strawpush.scene.finger import FingerGeometry
 from strawpush.sim.physics import Physics
 from strawpush.task.push import PushTask, TaskOptions
 
 GEOM = FingerGeometry()
 PINS = MembraneConfig(model="pins")
-MODELS = {"pins": PINS, "shear": SHEAR_MEMBRANE}
+SHEAR = MembraneConfig()  # the default membrane, the sheared shell
+MODELS = {"pins": PINS, "shear": SHEAR}
 
 
 @dataclass(frozen=True)
@@ -106,7 +106,7 @@ def zones_study():
             )
         print(f"[{name}] open-loop slide  " + "  ".join(row))
     for f in (0.12, 0.2, 0.3, 0.5):
-        s = [slide(push(replace(SHEAR_MEMBRANE, friction=f), z)[0]) for z in (1, 2, 3)]
+        s = [slide(push(replace(SHEAR, friction=f), z)[0]) for z in (1, 2, 3)]
         print(f"[shear] friction {f:.2f}: slide zones 1/2/3 = {'/'.join(f'{v:.1f}' for v in s)} mm")
 
 
@@ -114,7 +114,7 @@ class DragRig:
     """The fixed finger (arm held at home) and a drag rod (:mod:`strawpush.scene.drag_rig`)
     on the sheared shell; the rod is plant 0 so ``contact_state`` reports it."""
 
-    def __init__(self, mem: MembraneConfig = SHEAR_MEMBRANE, rod_radius: float = 0.0015):
+    def __init__(self, mem: MembraneConfig = SHEAR, rod_radius: float = 0.0015):
         spec, self.ridge = drag_rig.drag_rig_spec(mem, rod_radius)
         self.physics = Physics(spec.compile())
         self.rod = self.physics.model.body(drag_rig.DRAG_TARGET).mocapid[0]
@@ -190,7 +190,7 @@ def shear_study():
         f"{back[-1, 3]:+.3f} N; after release {1000 * rows[-1, 2]:+.4f} mm "
         f"(in contact: {bool(rows[-1, 4])})"
     )
-    free = DragRig(replace(SHEAR_MEMBRANE, friction=0.0)).run(a, d)
+    free = DragRig(replace(SHEAR, friction=0.0)).run(a, d)
     print(f"[shear]   frictionless membrane: max |shear| {1000 * np.abs(free[:, 2]).max():.4f} mm")
     return rows
 

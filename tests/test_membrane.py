@@ -1,7 +1,7 @@
 """The ``"shear"`` membrane: a smooth shell on a compliant mount whose slide friction sets.
 
 The pin lattice (the old finger's, ``MembraneConfig(model="pins")``) lets the stem slide by where
-its pads end; the shell (``SHEAR_MEMBRANE``, the default ``MembraneConfig()``) must not: pushes
+its pads end; the shell (the default ``MembraneConfig()``) must not: pushes
 started more than one pin pitch apart slide alike, the largest per-frame move goes with the
 start, friction shears the marker field before the stem slips, and what holds for the pins (the
 slide, the wrist's way back, the time step) holds for it. The full figures:
@@ -21,11 +21,11 @@ from strawpush.core import constants as C
 from strawpush.core.errors import ConfigError, PhysicsError
 from strawpush.robots.sim import SimRobot, SimTactileSensor
 from strawpush.scene import FingerGeometry, MembraneConfig, SceneConfig, build_model, drag_rig
-from strawpush.scene.config import SHEAR_MEMBRANE
 from strawpush.sim.physics import Physics
 from strawpush.task.push import PushTask, TaskOptions
 
 GEOM = FingerGeometry()
+SHEAR = MembraneConfig()  # the default membrane, the sheared shell
 L_MM = 1000 * GEOM.length
 PITCH_MM = 1000 * GEOM.row_spacing
 
@@ -34,7 +34,7 @@ PITCH_MM = 1000 * GEOM.row_spacing
 class _Options(TaskOptions):
     """TaskOptions with a whole membrane config (the task's own options carry its stiffness)."""
 
-    membrane: MembraneConfig = SHEAR_MEMBRANE
+    membrane: MembraneConfig = SHEAR
 
     def scene_config(self) -> SceneConfig:
         return replace(super().scene_config(), membrane=self.membrane)
@@ -68,8 +68,8 @@ def _run(task: PushTask, hold_rate: float | None = None, hold_frames: int = 0):
 
 
 @functools.cache
-def _push(zone=3, offset=0.0, friction=SHEAR_MEMBRANE.friction, scene_kind="single"):
-    mem = replace(SHEAR_MEMBRANE, friction=friction)
+def _push(zone=3, offset=0.0, friction=SHEAR.friction, scene_kind="single"):
+    mem = replace(SHEAR, friction=friction)
     return _run(_task(zone=zone, contact_offset=offset, membrane=mem, scene=scene_kind))[0]
 
 
@@ -127,8 +127,8 @@ class _DragRig:
 
 
 @functools.cache
-def _rig(friction: float = SHEAR_MEMBRANE.friction) -> _DragRig:
-    return _DragRig(replace(SHEAR_MEMBRANE, friction=friction))
+def _rig(friction: float = SHEAR.friction) -> _DragRig:
+    return _DragRig(replace(SHEAR, friction=friction))
 
 
 def test_friction_shears_the_markers_until_the_rod_slips():
@@ -205,7 +205,7 @@ def test_bad_membrane_settings_name_the_field_and_the_range(kwargs, text):
 
 def test_an_unstable_membrane_raises_physics_error_not_nan():
     # the stiffest normal spring of the range, undamped, outruns the 1/180 s step
-    mem = replace(SHEAR_MEMBRANE, stiffness=400.0, damping=0.0)
+    mem = replace(SHEAR, stiffness=400.0, damping=0.0)
     with pytest.raises(PhysicsError, match=r"unstable|diverged"):
         _run(_task(membrane=mem))
 
@@ -250,7 +250,7 @@ def test_the_loop_images_show_the_shear_membranes_whole_marker_field():
     """SimTactileSensor renders the shear membrane's full displacement field (normal and along
     the surface), so a controller sees the markers shear; the pin lattice's images still come
     from the pins' normal travel alone."""
-    task = _task(zone=2, membrane=SHEAR_MEMBRANE)
+    task = _task(zone=2, membrane=SHEAR)
     for _ in range(70):  # into the push: the stem loads the membrane
         task.step(0.0)
     ph, sensor = task.physics, task.sensor

@@ -14,7 +14,6 @@ from strawpush.scene.asset import default_xml_text
 from strawpush.scene.build import build_model, build_spec, load_default_model
 from strawpush.scene.config import (
     DEFAULT_CLUSTER,
-    SHEAR_MEMBRANE,
     BerrySpec,
     MembraneConfig,
     SceneConfig,
@@ -355,7 +354,7 @@ def test_task_options_select_the_membrane_model():
     from strawpush.task.push import TaskOptions
 
     # the default: the shear membrane with its own friction (the realistic finger)
-    assert TaskOptions().scene_config().membrane == MembraneConfig() == SHEAR_MEMBRANE
+    assert TaskOptions().scene_config().membrane == MembraneConfig()
     assert MembraneConfig().model == "shear" == SceneConfig().membrane.model
     opts = TaskOptions.from_dict({"finger": {"membrane": "shear"}, "membrane_stiffness": 80.0})
     cfg = opts.scene_config()

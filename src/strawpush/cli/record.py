@@ -39,7 +39,7 @@ from strawpush.robots.config import (
 )
 from strawpush.robots.dryrun import SOURCE, DryRun
 from strawpush.task.finger import Finger
-from strawpush.task.rigs import DEFAULT_SENSOR, DEVICE_PAIRS, HardwareRig, ReplayRig, Rig, SimRig
+from strawpush.task.rigs import DEVICE_PAIRS, HardwareRig, ReplayRig, Rig, SimRig
 
 __all__ = ["add_arguments", "register", "rig_from_args", "run"]
 
@@ -64,7 +64,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--sensor",
-        choices=sorted({s for v in DEVICE_PAIRS.values() for s in v}),
+        choices=sorted(set(DEVICE_PAIRS.values())),
         default=None,
         help="default: sim for sim, replay for replay, camera for franka",
     )
@@ -157,9 +157,9 @@ def _add_rig_arguments(p: argparse.ArgumentParser) -> None:
 def rig_from_args(args: argparse.Namespace, backend: Any = None) -> Rig:
     """The rig the command line (and its config file) describes; errors say what is allowed."""
     robot = args.robot or "sim"
-    sensor = args.sensor or DEFAULT_SENSOR[robot]
-    if sensor not in DEVICE_PAIRS[robot]:
-        pairs = ", ".join(f"--robot {r} --sensor {s}" for r, ss in DEVICE_PAIRS.items() for s in ss)
+    sensor = args.sensor or DEVICE_PAIRS[robot]
+    if sensor != DEVICE_PAIRS[robot]:
+        pairs = ", ".join(f"--robot {r} --sensor {s}" for r, s in DEVICE_PAIRS.items())
         raise ConfigError(
             f"--robot {robot} cannot run with --sensor {sensor}; the pairs are: {pairs}"
         )

@@ -23,7 +23,6 @@ __all__ = [
     "MEMBRANE_MODELS",
     "MODEL_FRICTION",
     "SCENE_KINDS",
-    "SHEAR_MEMBRANE",
     "BerrySpec",
     "MembraneConfig",
     "SceneConfig",
@@ -83,13 +82,6 @@ class MembraneConfig(Config):
         if self.friction is None:  # the model's own (an unknown model: its check names it)
             object.__setattr__(self, "friction", MODEL_FRICTION.get(self.model, 0.0))
         super().__post_init__()
-
-
-#: The ``"shear"`` membrane with the friction it is measured with (experiments/membrane_slide.py):
-#: a silicone membrane on a wire grips (0.3); with 0.12 the smooth shell lets the stem slide
-#: 20-21 mm and off the tip in zone 1 (the pin lattice's pad steps held it back instead). The
-#: default, ``MembraneConfig()``.
-SHEAR_MEMBRANE = MembraneConfig()
 
 
 @dataclass(frozen=True)

@@ -28,19 +28,12 @@ from strawpush.scene.panda import check_array
 __all__ = ["CartesianVelocityIK"]
 
 
-#: mujoco object type of each controllable frame type
-_FRAME_OBJ = {
-    "site": mujoco.mjtObj.mjOBJ_SITE,
-    "body": mujoco.mjtObj.mjOBJ_BODY,
-    "geom": mujoco.mjtObj.mjOBJ_GEOM,
-}
-
 #: (configuration, position error [m], orientation error [rad]) of one position-IK attempt
 _Attempt = tuple[np.ndarray, float, float]
 
 
 class CartesianVelocityIK:
-    """Differential IK: a Cartesian twist of one frame → Panda joint velocities.
+    """Differential IK: a Cartesian twist of one site → Panda joint velocities.
 
     One QP per call (mink ``solve_ik`` with daqp): a :class:`mink.FrameTask` whose target is
     the frame's current pose advanced by ``twist * dt``, an optional weak
@@ -52,7 +45,6 @@ class CartesianVelocityIK:
         model: Arm-only model (``nq == 7``): :func:`strawpush.scene.build.arm_model` or
             :func:`strawpush.scene.panda_mjcf.build_arm_model`.
         frame_name: Name of the controlled site (default :data:`TCP_SITE`).
-        frame_type: mink frame type of ``frame_name`` ("site", "body" or "geom").
         damping: Levenberg–Marquardt damping of the QP (regularises near singularities).
         position_cost: Frame-task cost of position errors [1/m].
         orientation_cost: Frame-task cost of orientation errors [1/rad].
@@ -72,7 +64,6 @@ class CartesianVelocityIK:
         self,
         model: mujoco.MjModel,
         frame_name: str = TCP_SITE,
-        frame_type: str = "site",
         *,
         damping: float = 1e-5,
         position_cost: float = 1.0,
@@ -85,7 +76,7 @@ class CartesianVelocityIK:
         limit_margin: float = 0.01,
         solver: str = "daqp",
     ) -> None:
-        self._frame_id = _frame_id(model, frame_name, frame_type)
+        self._frame_id = _frame_id(model, frame_name)
         self.damping = check_number("damping", damping, lo=0.0)
         self.posture_cost = check_number("posture_cost", posture_cost, lo=0.0, unit="1/rad")
         self.posture_time_constant = check_number(
@@ -104,19 +95,13 @@ class CartesianVelocityIK:
 
         self.model = model
         self.frame_name = frame_name
-        self.frame_type = frame_type
         self.solver = solver
         self.q_nominal = q_nom.copy()
         self.velocity_limits = vmax * velocity_scale
 
         self.configuration = mink.Configuration(model)
-        self._data = self.configuration.data
-        if frame_type == "site":
-            self._xpos, self._xmat = self._data.site_xpos, self._data.site_xmat
-        elif frame_type == "body":
-            self._xpos, self._xmat = self._data.xpos, self._data.xmat
-        else:
-            self._xpos, self._xmat = self._data.geom_xpos, self._data.geom_xmat
+        data = self.configuration.data
+        self._xpos, self._xmat = data.site_xpos, data.site_xmat
         self._make_tasks(
             check_number("position_cost", position_cost, lo=0.0, unit="1/m", lo_open=True),
             check_number("orientation_cost", orientation_cost, lo=0.0, unit="1/rad", lo_open=True),
@@ -129,7 +114,7 @@ class CartesianVelocityIK:
         """The frame task and the (optional) posture task of the velocity QP."""
         self.frame_task = mink.FrameTask(
             self.frame_name,
-            self.frame_type,
+            "site",
             position_cost=position_cost,
             orientation_cost=orientation_cost,
             gain=1.0,
@@ -189,11 +174,10 @@ class CartesianVelocityIK:
         """:meth:`joint_velocity` for inputs already checked where they entered (``q`` (7,) and
         ``twist`` (6,) finite float arrays, ``dt`` > 0): :class:`~strawpush.robots.SimRobot`
         validates a twist once, in ``send_action``, and calls this once per control step."""
-        q_arr = q
         # Clip into the (margin-shrunk) limits: a simulated joint slightly past its limit would
         # otherwise make the ConfigurationLimit infeasible.  dq = 0 is then always feasible.
         cfg = self.configuration
-        cfg.update(np.clip(q_arr, self._q_lo, self._q_hi))
+        cfg.update(np.clip(q, self._q_lo, self._q_hi))
         fid = self._frame_id
         # target rotation: exp([w] dt) · R (world-frame angular velocity)
         wdt = twist[3:] * dt
@@ -299,7 +283,7 @@ class _PoseSearch:
         self.lo, self.hi = panda.JOINT_LIMITS[:, 0], panda.JOINT_LIMITS[:, 1]
         task = mink.FrameTask(
             ik.frame_name,
-            ik.frame_type,
+            "site",
             position_cost=1.0,
             orientation_cost=1.0,
             lm_damping=1e-2,
@@ -358,8 +342,8 @@ class _PoseSearch:
         return best_fail
 
 
-def _frame_id(model: mujoco.MjModel, frame_name: str, frame_type: str) -> int:
-    """Id of the controlled frame, after checking that ``model`` is an arm-only Panda."""
+def _frame_id(model: mujoco.MjModel, frame_name: str) -> int:
+    """Id of the controlled site, after checking that ``model`` is an arm-only Panda."""
     if not isinstance(model, mujoco.MjModel):
         raise ConfigError(f"model must be a mujoco.MjModel, got {type(model).__name__}")
     if model.nq != 7 or model.nv != 7:
@@ -370,13 +354,9 @@ def _frame_id(model: mujoco.MjModel, frame_name: str, frame_type: str) -> int:
     for j in ARM_JOINTS:
         if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j) < 0:
             raise ConfigError(f"model has no joint named {j!r}")
-    if frame_type not in _FRAME_OBJ:
-        raise ConfigError(
-            f"frame_type must be 'site', 'body' or 'geom', got {frame_type!r}", param="frame_type"
-        )
-    fid = mujoco.mj_name2id(model, _FRAME_OBJ[frame_type], frame_name)
+    fid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, frame_name)
     if fid < 0:
-        raise ConfigError(f"model has no {frame_type} named {frame_name!r}", param="frame_name")
+        raise ConfigError(f"model has no site named {frame_name!r}", param="frame_name")
     return fid
 
 

@@ -151,35 +151,24 @@ def add_panda(
     strawpush's time step; use ``integrator="implicitfast"`` (or ``implicit``) in the
     ``<option>`` of any model that contains this arm.
 
-    **Angles:** joint ranges obey ``<compiler angle>``.  If the model leaves it unset (the MJCF
-    default is *degree*), this function sets ``compiler.angle="radian"``; if it is explicitly
-    ``"degree"`` the ranges are written in degrees.  Actuator ``ctrlrange`` is always radians.
-    ``gravcomp`` is a regular attribute of dm_control's schema, so it is set directly.
+    **Angles:** joint ranges obey ``<compiler angle>``: unset (the MJCF default, degree), it is
+    set to radian; an explicit ``"degree"`` gets the joint and control ranges in degrees.
 
     Args:
         parent: ``mjcf_root.worldbody`` or a body element of a dm_control ``mjcf`` model.
         prefix: Prepended to every name (bodies, joints, geoms, sites, actuators).
-        contype, conaffinity: MuJoCo contact bits of every arm geom (non-negative ints).
+        contype, conaffinity: MuJoCo contact bits of every arm geom.
 
     Returns:
         The flange body ``<prefix>flange`` whose frame is the DH flange frame; it also holds a
         site ``<prefix>flange`` (:data:`~strawpush.core.constants.FLANGE_SITE`) at its origin.
         Attach end effectors to it.
     """
-    if not isinstance(prefix, str):
-        raise ConfigError(f"prefix must be a str, got {type(prefix).__name__}", param="prefix")
-    for name, bits in (("contype", contype), ("conaffinity", conaffinity)):
-        if isinstance(bits, bool) or not isinstance(bits, int) or not 0 <= bits < 2**31:
-            raise ConfigError(f"{name} must be an int in [0, 2**31), got {bits!r}", param=name)
     col = {"contype": contype, "conaffinity": conaffinity, "group": 2}
     root = parent.root
-    # Joint ranges are angles: they follow <compiler angle=...>, whose MJCF default is degree.
-    # If the model leaves it unset we make it explicit radian; if it says degree we convert.
-    if root.compiler.angle is None:
+    if root.compiler.angle is None:  # the MJCF default is degree: make radian explicit
         root.compiler.angle = "radian"
-    deg = root.compiler.angle == "degree"
-    joint_range = np.rad2deg(JOINT_LIMITS) if deg else JOINT_LIMITS
-
+    joint_range = np.rad2deg(JOINT_LIMITS) if root.compiler.angle == "degree" else JOINT_LIMITS
     body = _add_link0(parent, prefix, col)
     for i in range(7):
         body = _add_link(body, i, prefix, joint_range[i], col)

@@ -29,15 +29,10 @@ __all__ = ["ContactState", "Physics", "ShellField"]
 _log = logging.getLogger("strawpush.mujoco")
 
 
-def _route_mujoco_warnings() -> None:
-    """Send MuJoCo's warnings to Python logging instead of MUJOCO_LOG.TXT in the working
-    directory (only if nobody installed a handler before). Instability is still detected from
-    the warning counters and raised as PhysicsError."""
-    if mujoco.get_mju_user_warning() is None:
-        mujoco.set_mju_user_warning(lambda msg: _log.warning("MuJoCo: %s", msg))
-
-
-_route_mujoco_warnings()
+# MuJoCo's warnings go to Python logging, not to MUJOCO_LOG.TXT in the working directory (unless
+# a handler was installed before); instability is detected from the state (check_stable).
+if mujoco.get_mju_user_warning() is None:
+    mujoco.set_mju_user_warning(lambda msg: _log.warning("MuJoCo: %s", msg))
 
 #: A contact carrying less normal force than this is ignored [N].
 CONTACT_FORCE_MIN = 1e-3
@@ -79,14 +74,16 @@ class Physics:
         self._pins = self.geometry.pins()
         self._shell = ShellField(m, self._pins) if _has(m.body, SHELL_BODY) else None
         if self._shell is None:
-            self._pin_qadr = _pin_qpos_addresses(m, self._pins)
+            p = self._pins
+            pin = [f"{C.PIN_PREFIX}_{r}_{c}" for r, c in zip(p.row, p.col, strict=True)]
+            try:
+                self._pin_qadr = np.array([m.jnt_qposadr[m.joint(n).id] for n in pin])
+            except KeyError as e:
+                raise PhysicsError(f"scene lacks pin joint {e}; geometry does not match") from None
         self._tcp = m.site(C.TCP_SITE).id
         self._finger_body = m.body(C.FINGER_BODY).id
-        finger_bodies = {self._finger_body}
-        for b in range(m.nbody):
-            if m.body_parentid[b] == self._finger_body:
-                finger_bodies.add(b)
-        self._is_finger_geom = np.isin(m.geom_bodyid, list(finger_bodies))
+        finger_bodies = np.flatnonzero(m.body_parentid == self._finger_body)
+        self._is_finger_geom = np.isin(m.geom_bodyid, [self._finger_body, *finger_bodies])
         # plant id per geom: k for stem<k>_* / berry<k>_*, -1 otherwise
         plant = np.full(m.ngeom, -1, dtype=int)
         of_plant = re.compile(rf"(?:{C.STEM_PREFIX}|{C.BERRY_PREFIX})(\d+)")
@@ -247,14 +244,8 @@ class ShellField:
     plane), ``k_n`` / ``k_t`` the shell mount's normal and shear stiffnesses (so the marker under
     a static contact moves as the shell does) and ``w_i = exp(-|P_i - p|^2 / (2 spread^2))``
     (``P_i`` the marker's rest point; ``p`` in the shell's frame, i.e. on the rest surface).
-    Several contacts add up.
-
-    Known limits (docs/scene.md): the shell is one rigid body, so a neighbour pressing it (the
-    tip, in a cluster) moves it under the main stem too, and the stem's contact point with it;
-    the footprint is round, while a stem presses a line (a stadium along the stem, half-length
-    sqrt(2 r delta), matched the pin lattice's field worse: correlation 0.70-0.95 against
-    0.79-0.97 for the round one); the surface does not dent, so the contact's geometry is that
-    of the undeformed cone (the indentation is the mount's travel only).
+    Several contacts add up. Its known limits (one rigid body, a round footprint, no dent) are
+    docs/scene.md's.
     """
 
     def __init__(self, m: mujoco.MjModel, pins: PinLayout):
@@ -308,14 +299,6 @@ class ShellField:
             shear = f_t[None, :] - (nn @ f_t)[:, None] * nn  # in each marker's tangent plane
             out += w[:, None] * (-press / k_n * nn + shear / k_t)
         return out
-
-
-def _pin_qpos_addresses(m: mujoco.MjModel, pins: PinLayout) -> np.ndarray:
-    names = [f"{C.PIN_PREFIX}_{r}_{c}" for r, c in zip(pins.row, pins.col, strict=True)]
-    try:
-        return np.array([m.jnt_qposadr[m.joint(n).id] for n in names])
-    except KeyError as e:
-        raise PhysicsError(f"scene lacks pin joint {e}; geometry does not match") from None
 
 
 def _has(lookup: Callable[[str], object], name: str) -> bool:

@@ -51,6 +51,7 @@ import mujoco
 import numpy as np
 
 from strawpush.core import constants as C
+from strawpush.core.config import check_int
 from strawpush.core.errors import ConfigError
 from strawpush.core.gl import require_offscreen_gl
 from strawpush.scene.finger import FingerGeometry
@@ -61,7 +62,6 @@ __all__ = ["RENDER_BACKENDS", "OffscreenTactileRenderer"]
 #: tactile image backends: analytic (NumPy splatting, no GL) | offscreen (MuJoCo OpenGL);
 #: :meth:`strawpush.task.finger.Finger.make_renderer` picks one
 RENDER_BACKENDS = ("analytic", "offscreen")
-_SUPERSAMPLE = (1, 8)
 _SIDES = 12  # disc polygon sides
 _DISC_THICKNESS = 1e-5  # [m]
 _MAX_ANGLE = np.deg2rad(80.0)  # a pinhole cannot cover rays beyond this from the axis
@@ -83,10 +83,7 @@ class OffscreenTactileRenderer(TactileRenderer):
         style: TactileStyle | None = None,
         supersample: int = 3,
     ):
-        if isinstance(supersample, bool) or not isinstance(supersample, (int, np.integer)):
-            raise ConfigError(f"supersample must be an integer, got {supersample!r}")
-        if not _SUPERSAMPLE[0] <= supersample <= _SUPERSAMPLE[1]:
-            raise ConfigError(f"supersample must be in {list(_SUPERSAMPLE)}, got {supersample}")
+        supersample = check_int("supersample", supersample, 1, 8)
         super().__init__(geometry, style)
         seen = float(np.rad2deg(self.lens.max_angle()))
         if seen > np.rad2deg(_MAX_ANGLE):
@@ -96,7 +93,7 @@ class OffscreenTactileRenderer(TactileRenderer):
                 f"({np.rad2deg(_MAX_ANGLE):.0f}); narrow tactile.fov_half_angle or use the "
                 "analytic backend"
             )
-        self.supersample = int(supersample)
+        self.supersample = supersample
         self._setup_maps()
         self._model, self._data, self._renderer = self._make_gl()
 

@@ -1,20 +1,12 @@
 """Synthetic tactile images: markers on the membrane as the finger's internal camera sees them.
 
 The camera sits on the cone axis at the finger-frame origin (the lens), looking along ``+x`` at the
-inside of the half-cone membrane, lit by an LED beside it. Each marker is the inner tip of a pin
-(:mod:`strawpush.scene.finger`); when the membrane is indented a pin moves inward along its surface
-normal by its joint travel ``q`` and its marker moves toward the cone axis and toward the camera.
-Like a TacTip pin, each marker sits at the tip of a pin of length ``pin_length`` normal to the
-membrane; where the membrane is dented its normal tilts by the local slope of the travel field,
-so the pin tips spread away from the dent's centre by ``pin_length * grad(q)`` (the familiar
-radial marker pattern around a TacTip contact). The slope is taken by finite differences on the
-marker grid, from the simulated travels alone.
-
-Projection: an equidistant fisheye (image radius proportional to the angle from the optical axis),
-the usual model of the wide-angle lenses in TacTip-style sensors. The principal point is shifted
-toward the bottom of the image so that the half-cone (``y >= 0``, the membrane side) fills it: the
-membrane's base ring is at the top edge, the tip near the bottom centre and the ridge that touches
-the stem (``theta = 0``) runs down the vertical centre line.
+inside of the half-cone membrane, lit by an LED beside it. The printed dots and how the pins'
+travels move them (the tilt of each dot's pin, the ``deadband``) are :mod:`strawpush.sim.dots`'s
+(``pattern = "dense"``, the default, or ``"pins"``: :meth:`TactileStyle.pins`, the old finger);
+the lens, an equidistant fisheye whose principal point is shifted so that the membrane half fills
+the image, is :class:`FisheyeLens`: the base ring at the top edge, the tip near the bottom centre,
+the ridge that touches the stem (``theta = 0``) down the vertical centre line.
 
 Shading: a dark interior with an LED vignette; each marker is an anti-aliased white disk (exact
 pixel coverage, splatted for all markers at once with NumPy) whose size
@@ -22,19 +14,10 @@ falls with its distance from the lens and whose brightness is the LED's irradian
 in the distance times the beam pattern ``cos(angle)^power`` of an LED beside the lens pointing along
 the axis, clipped to white. Dot centres keep full sub-pixel precision.
 
-Deadband: ``deadband`` (10 um, ~0.03 px, far below what the camera resolves) is subtracted from
-every pin travel (travels below it become zero). Gravity and the finger's accelerations move
-untouched pins by at most ~2 um (measured), and without the deadband such invisible motions could
-flip the rounding of a grey level. So an untouched membrane gives exactly the reference image,
-while a real contact (0.1-2 mm of travel) is shifted by a negligible 10 um.
-
-Rendering is pure NumPy + one OpenCV LUT (no OpenGL); ``strawpush perf`` measures its speed.
-
-The dot pattern and its motion live in :mod:`strawpush.sim.dots` (``pattern = "dense"``, the
-default, or ``"pins"``: :meth:`TactileStyle.pins`, the old finger), the lens is
-:class:`FisheyeLens` (below); :mod:`strawpush.sim.render_offscreen` renders the same dots with
-MuJoCo's OpenGL camera. The defaults give exactly the images the shipped models were trained on
-(the dense dots on the shear membrane, docs/models.md).
+Rendering is pure NumPy + one OpenCV LUT (no OpenGL); ``strawpush perf`` measures its speed;
+:mod:`strawpush.sim.render_offscreen` renders the same dots with MuJoCo's OpenGL camera. The
+defaults give exactly the images the shipped models were trained on (the dense dots on the shear
+membrane, docs/models.md).
 """
 
 from __future__ import annotations
@@ -248,8 +231,6 @@ class TactileRenderer:
         self.lens = FisheyeLens(st)
         self.n_markers = self.dots.n_pins  # the length of a travel vector
         self.n_dots = self.dots.n_dots
-        self._c = self.lens.c
-        self._f = self.lens.f
         # printed dot size per dot (None: all alike, as in the pins pattern)
         self.dot_scale = None
         if st.dot_size_exponent > 0:
@@ -354,8 +335,8 @@ class TactileRenderer:
         st = self.style
         s = st.size
         vv, uu = np.mgrid[0:s, 0:s].astype(float)
-        du = (uu - self._c[0]) / s
-        dv = (vv - self._c[1] * 0.55) / s
+        du = (uu - self.lens.c[0]) / s
+        dv = (vv - self.lens.c[1] * 0.55) / s
         glow = np.exp(-(du**2 + dv**2) / 0.18)
         img = np.asarray(st.background)[None, None, :] + glow[..., None] * np.asarray(st.vignette)
         return np.clip(img, 0, 255).astype(np.uint8)

@@ -161,18 +161,14 @@ class TaskOptions(PushSettings):
         return cls.from_dict({**rec, "finger": finger})
 
     def scene_config(self) -> SceneConfig:
-        if self.scene not in ("single", "cluster"):
-            raise ConfigError(f"scene must be one of ('single', 'cluster'), got {self.scene!r}")
+        """The scene variant of these options (which checks the scene keys)."""
         berries = DEFAULT_CLUSTER
         if self.berry_positions is not None:
             berries = _berries_at(self.berry_positions)
         if self.n_berries is not None:
             berries = berries[: self.n_berries]
-        kind = self.scene
-        if kind == "cluster" and len(berries) < 2:
-            raise ConfigError("a cluster scene needs n_berries >= 2")
         return SceneConfig(
-            kind=kind,  # type: ignore[arg-type]
+            kind=self.scene,
             zone=self.zone,
             berries=berries,
             stem=StemConfig(stiffness=self.stem_stiffness, damping=self.stem_damping),

@@ -43,7 +43,6 @@ from strawpush.task.loop import PushSetup
 from strawpush.task.push import PushTask, TaskOptions
 
 __all__ = [
-    "DEFAULT_SENSOR",
     "DEVICE_PAIRS",
     "HardwareRig",
     "ReplayRig",
@@ -52,13 +51,8 @@ __all__ = [
     "sim_task",
 ]
 
-#: The robot kinds, and the sensor each one can run with.
-DEVICE_PAIRS: dict[str, tuple[str, ...]] = {
-    "sim": ("sim",),
-    "replay": ("replay",),
-    "franka": ("camera",),
-}
-DEFAULT_SENSOR = {"sim": "sim", "replay": "replay", "franka": "camera"}
+#: The robot kinds, and the sensor each one runs with.
+DEVICE_PAIRS: dict[str, str] = {"sim": "sim", "replay": "replay", "franka": "camera"}
 
 
 class Rig(abc.ABC):
