@@ -68,7 +68,7 @@ def image_motion(r: TactileRenderer, d: np.ndarray, eps: float = 1e-6) -> np.nda
     """Image motion (n_dots, 2) [px] of the dots at rest moved by ``d`` (n_dots, 3), to first
     order (the lens's Jacobian)."""
     rest = r.dots.rest
-    return (r.project(rest + eps * d) - r.project(rest)) / eps
+    return (r.lens.project(rest + eps * d) - r.lens.project(rest)) / eps
 
 
 def big(img: np.ndarray) -> np.ndarray:
@@ -78,7 +78,7 @@ def big(img: np.ndarray) -> np.ndarray:
 def flow_panel(r: TactileRenderer, disp: np.ndarray, scale: float) -> np.ndarray:
     """The dimmed reference with the dots' displacement arrows (x ``scale``)."""
     panel = (big(r.reference).astype(np.float32) * 0.45).astype(np.uint8)
-    uv = r.project(r.dots.rest)
+    uv = r.lens.project(r.dots.rest)
     seen = np.all((uv >= 0) & (uv < r.style.size), axis=1)
     normal, shear = split(r, disp)
     for part, color in ((normal, ORANGE), (shear, CYAN)):

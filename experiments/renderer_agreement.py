@@ -89,7 +89,7 @@ def compare(style: TactileStyle, pushes: dict, clm: CLMPredictor | None) -> dict
         ia = np.array([a.render(q) for q in travels])
         ib = np.array([b.render(q) for q in travels])
         for k, q in enumerate(travels):
-            uv = a.project(a.marker_positions(q))
+            uv = a.lens.project(a.dots.positions(q))
             keep = isolated(uv, 2 * h - 0.5)
             e = np.linalg.norm(centroids(ia[k], uv, h) - centroids(ib[k], uv, h), axis=1)[keep]
             errs.append(e[np.isfinite(e)])

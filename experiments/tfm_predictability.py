@@ -116,7 +116,7 @@ def _dots() -> np.ndarray:
     from strawpush.sim.tactile import TactileRenderer
 
     r = TactileRenderer()
-    uv = r.project(r.marker_positions(np.zeros(r.n_markers)))
+    uv = r.lens.project(r.dots.positions(np.zeros(r.n_markers)))
     rc = np.round(uv[:, ::-1]).astype(int)
     size = r.style.size
     keep = (rc >= R_DOT).all(1) & (rc < size - R_DOT).all(1)

@@ -36,7 +36,7 @@ def test_a_press_moves_the_markers_near_it_and_not_those_far_away(renderer):
     travel, at = _press(renderer)
     t = MarkerTracker(renderer.reference)
     d = np.linalg.norm(t.displacements(renderer.render(travel)), axis=1)
-    where = renderer.project(at[None])[0] - 0.5  # the press in pixel indices
+    where = renderer.lens.project(at[None])[0] - 0.5  # the press in pixel indices
     dist = np.linalg.norm(t.rest - where, axis=1)
     assert d[dist < 8].max() > 1.0
     assert np.median(d[dist > 20]) == 0 and d[dist > 20].max() < 0.1 * d[dist < 8].max()

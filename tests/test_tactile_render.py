@@ -89,7 +89,7 @@ def test_displacement_along_the_normal_equals_travel():
     r = TactileRenderer()
     q = _bump()
     disp = -q[:, None] * r.geometry.pins().normal  # inward = minus the outward normal
-    np.testing.assert_allclose(r.marker_positions(disp), r.marker_positions(q), atol=1e-15)
+    np.testing.assert_allclose(r.dots.positions(disp), r.dots.positions(q), atol=1e-15)
     assert np.array_equal(r.render(disp), r.render(q))
 
 
@@ -153,7 +153,7 @@ def test_offscreen_dot_centroids_agree_with_analytic(style):
     for q in (np.zeros(70), _bump(), _bump(row=8, col=3, depth=6e-4)):
         ia, ib = a.render(q), b.render(q)
         assert ib.shape == (style.size, style.size, 3) and ib.dtype == np.uint8
-        uv = a.project(a.marker_positions(q))
+        uv = a.lens.project(a.dots.positions(q))
         dist = np.linalg.norm(uv[:, None] - uv[None], axis=-1)
         np.fill_diagonal(dist, np.inf)
         h = 2 if style.pattern == "pins" else 1  # the dense dots are ~3 px apart
@@ -210,11 +210,11 @@ def test_both_backends_render_the_shear_membranes_displacement_field(style):
     shear = field + travel[:, None] * normal
     assert np.abs(shear).max() > 5e-5  # the push sheared the membrane (~0.1 mm)
     a, b = TactileRenderer(style=style), _offscreen(style)
-    moved = a.marker_positions(field) - a.marker_positions(travel)
+    moved = a.dots.positions(field) - a.dots.positions(travel)
     want = a.dots.at_dots(shear)
     np.testing.assert_allclose(moved, want, atol=1e-12)  # the tangential part, as it is
     assert not np.array_equal(a.render(field), a.render(travel))
-    uv = a.project(a.marker_positions(field))
+    uv = a.lens.project(a.dots.positions(field))
     dist = np.linalg.norm(uv[:, None] - uv[None], axis=-1)
     np.fill_diagonal(dist, np.inf)
     h = 2 if style.pattern == "pins" else 1

@@ -212,17 +212,14 @@ def _add_housing(finger: MjcfElement, geom: FingerGeometry, mjcf_root: MjcfEleme
     # Bracket from the flange down to the camera housing, and the housing itself (camera, LED),
     # from behind the lens to the membrane base ring.
     flange_in_finger = -FINGER_IN_FLANGE.T @ FINGER_MOUNT
+    rigid = {"rgba": _DARK, "contype": FINGER_BIT, "conaffinity": PLANT_BIT, "group": 1, "mass": 0}
     finger.add(
         "geom",
         name="finger_bracket",
         type="box",
         size=[0.012, 0.02, 0.5 * flange_in_finger[2]],
         pos=[flange_in_finger[0] + 0.005, 0, 0.5 * flange_in_finger[2]],
-        rgba=_DARK,
-        contype=0,
-        conaffinity=0,
-        group=1,
-        mass=0,
+        **{**rigid, "contype": 0, "conaffinity": 0},
     )
     finger.add(
         "geom",
@@ -231,11 +228,7 @@ def _add_housing(finger: MjcfElement, geom: FingerGeometry, mjcf_root: MjcfEleme
         size=[geom.r_base + 0.003, 0.5 * (geom.x_base + 0.02)],
         pos=[0.5 * (geom.x_base - 0.02), 0, 0],
         zaxis=[1, 0, 0],
-        rgba=_DARK,
-        contype=FINGER_BIT,
-        conaffinity=PLANT_BIT,
-        group=1,
-        mass=0,
+        **rigid,
     )
     # Rigid flat back of the half cone (the cut plane, a trapezoid following the cone's radius),
     # so plants behind the finger cannot pass through it.
@@ -250,11 +243,7 @@ def _add_housing(finger: MjcfElement, geom: FingerGeometry, mjcf_root: MjcfEleme
         name="finger_back",
         type="mesh",
         mesh="finger_back_mesh",
-        rgba=_DARK,
-        contype=FINGER_BIT,
-        conaffinity=PLANT_BIT,
-        group=1,
-        mass=0,
+        **rigid,
     )
 
 

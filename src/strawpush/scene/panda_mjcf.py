@@ -164,7 +164,7 @@ def add_panda(
         site ``<prefix>flange`` (:data:`~strawpush.core.constants.FLANGE_SITE`) at its origin.
         Attach end effectors to it.
     """
-    col = {"contype": contype, "conaffinity": conaffinity, "group": 2}
+    col = {"contype": contype, "conaffinity": conaffinity, "group": 2, "mass": 0}  # every geom
     root = parent.root
     if root.compiler.angle is None:  # the MJCF default is degree: make radian explicit
         root.compiler.angle = "radian"
@@ -189,7 +189,6 @@ def _add_link0(parent: MjcfElement, prefix: str, col: dict) -> MjcfElement:
         fromto=[0, 0, 0, 0, 0, 0.14],
         size=[0.07],
         rgba=_WHITE,
-        mass=0,
         **col,
     )
     link0.add(
@@ -199,7 +198,6 @@ def _add_link0(parent: MjcfElement, prefix: str, col: dict) -> MjcfElement:
         fromto=[0, 0, 0.14, 0, 0, 0.19],
         size=[0.062],
         rgba=_GREY,
-        mass=0,
         **col,
     )
     return link0
@@ -238,7 +236,6 @@ def _add_link(
         fromto=[0, 0, -0.06, 0, 0, 0.06],
         size=[0.062],
         rgba=_GREY,
-        mass=0,
         **col,
     )
     for k, (p0, p1, r) in enumerate(shape["segments"]):
@@ -249,7 +246,6 @@ def _add_link(
             fromto=_fmt([*p0, *p1]),
             size=[r],
             rgba=_WHITE,
-            mass=0,
             **col,
         )
     if shape["housing"] is not None:
@@ -261,7 +257,6 @@ def _add_link(
             fromto=_fmt([*(c - 0.055 * ax), *(c + 0.055 * ax)]),
             size=[0.058],
             rgba=_WHITE,
-            mass=0,
             **col,
         )
     return body
@@ -292,7 +287,6 @@ def _add_flange(link7: MjcfElement, prefix: str, col: dict) -> MjcfElement:
         fromto=[0, 0, -0.022, 0, 0, 0],
         size=[0.0315],
         rgba=_GREY,
-        mass=0,
         **col,
     )
     flange.add("site", name=f"{prefix}{FLANGE_SITE}", pos=[0, 0, 0], size=[0.005], group=4)

@@ -80,8 +80,10 @@ def add_plants(spec: mujoco.MjSpec, cfg: SceneConfig, geom: FingerGeometry | Non
     for k, b in enumerate(cfg.plant_berries()):
         seg_len = cfg.stem.segment_length * b.length_scale
         anchor = base + np.array([b.dx, cfg.facing * b.dy, b.dz])
-        end = _add_stem(rig, k, anchor, seg_len, cfg, fr)
-        _add_fruit(end, k, b, seg_len, fr)
+        contype, conaffinity = plant_contact_bits(k)
+        hit = {"friction": fr, "contype": contype, "conaffinity": conaffinity, **_CONTACT}
+        end = _add_stem(rig, k, anchor, seg_len, cfg, hit)
+        _add_fruit(end, k, b, seg_len, hit)
 
 
 def _add_stem(
@@ -90,11 +92,11 @@ def _add_stem(
     anchor: np.ndarray,
     seg_len: float,
     cfg: SceneConfig,
-    fr: list[float],
+    hit: dict,
 ) -> mujoco.MjsBody:
-    """Stem ``k``: its chain of segments (hinges, capsule, knots); returns the last segment."""
+    """Stem ``k``: its chain of segments (hinges, capsule, knots), colliding as ``hit`` says
+    (friction, contact bits, priority); returns the last segment."""
     st = cfg.stem
-    contype, conaffinity = plant_contact_bits(k)
     body = rig.add_body(name=f"{C.STEM_PREFIX}{k}_seg0", pos=anchor.tolist())
     for j in range(st.segments):
         if j > 0:
@@ -116,10 +118,7 @@ def _add_stem(
             fromto=[0, 0, 0, 0, 0, -seg_len],
             size=[st.radius, 0, 0],
             density=1500,
-            friction=fr,
-            contype=contype,
-            conaffinity=conaffinity,
-            **_CONTACT,
+            **hit,
             rgba=_GREEN,
         )
         if j in st.knots:
@@ -129,24 +128,18 @@ def _add_stem(
                 pos=[0, 0, -0.5 * seg_len],
                 size=[1.6 * st.radius, 0, 0],
                 mass=1e-4,
-                friction=fr,
-                contype=contype,
-                conaffinity=conaffinity,
-                **_CONTACT,
+                **hit,
                 rgba=[0.4, 0.3, 0.15, 1],
             )
     return body
 
 
-def _add_fruit(
-    stem_end: mujoco.MjsBody, k: int, b: BerrySpec, seg_len: float, fr: list[float]
-) -> None:
+def _add_fruit(stem_end: mujoco.MjsBody, k: int, b: BerrySpec, seg_len: float, hit: dict) -> None:
     """Calyx with sepals (leaves) and the berry at the end of stem ``k``.
 
     The sepals are drawn one by one; for contacts the leaf ring is one thin disk spanning them
     (one collision geom instead of five keeps the cluster's broad phase cheap).
     """
-    contype, conaffinity = plant_contact_bits(k)
     fruit = stem_end.add_body(name=f"{C.BERRY_PREFIX}{k}", pos=[0, 0, -seg_len])
     fruit.add_geom(
         name=f"{C.BERRY_PREFIX}{k}_calyx",
@@ -155,11 +148,8 @@ def _add_fruit(
         size=[0.017, 0.0012, 0],
         mass=5e-4,
         rgba=[0.25, 0.55, 0.2, 0.0],
-        contype=contype,
-        conaffinity=conaffinity,
-        friction=fr,
         group=3,
-        **_CONTACT,
+        **hit,
     )
     fruit.add_geom(
         name=f"{C.BERRY_PREFIX}{k}_calyx_visual",
@@ -191,8 +181,5 @@ def _add_fruit(
         size=[0.013, 0.013, 0.017],
         mass=b.mass,
         rgba=[0.8, 0.08, 0.1, 1],
-        friction=fr,
-        contype=contype | BERRY_BIT,
-        conaffinity=conaffinity,
-        **_CONTACT,
+        **{**hit, "contype": hit["contype"] | BERRY_BIT},
     )

@@ -1,7 +1,7 @@
 """Tactile images rendered with MuJoCo's offscreen OpenGL camera (the ``offscreen`` backend).
 
 :class:`OffscreenTactileRenderer` is the analytic :class:`~strawpush.sim.tactile.TactileRenderer`
-(``render(travel)``, ``reference``, ``marker_positions``, its background) with its own marker
+(``render(travel)``, ``reference``, its ``dots``, ``lens`` and background) with its own marker
 layer: it draws the same dot field (:mod:`strawpush.sim.dots`) through the same lens
 (:class:`~strawpush.sim.tactile.FisheyeLens`), but with OpenGL: a small MuJoCo model of the
 finger's inside

@@ -260,20 +260,6 @@ class TactileRenderer:
             self._reference = self._render_clean(np.zeros(self.n_markers))
         return self._reference.copy()
 
-    @property
-    def background(self) -> np.ndarray:
-        """The image without dots: the dark interior and the LED glow, (H, W, 3) BGR (a copy)."""
-        return self._background.copy()
-
-    def marker_positions(self, travel: np.ndarray) -> np.ndarray:
-        """Dot 3-D positions (n_dots, 3) in the finger frame for pin travels ``travel`` [m]
-        (inward, (n_pins,)) or pin displacements (n_pins, 3) [m]."""
-        return self.dots.positions(travel)
-
-    def project(self, points: np.ndarray) -> np.ndarray:
-        """Pixel coordinates (u, v) of finger-frame points under the fisheye model."""
-        return self.lens.project(points)
-
     def dot_radius_px(self, points: np.ndarray) -> np.ndarray:
         """Imaged radius [px] of the dots at ``points`` (n_dots, 3)."""
         st = self.style
@@ -300,8 +286,8 @@ class TactileRenderer:
 
     def _render_clean(self, travel: np.ndarray) -> np.ndarray:
         st = self.style
-        pts = self.marker_positions(travel)
-        uv = self.project(pts)
+        pts = self.dots.positions(travel)
+        uv = self.lens.project(pts)
         radius = self.dot_radius_px(pts)
         bright = self.dot_brightness(pts)
         # Splat anti-aliased disks, all markers at once: the coverage of each pixel in a

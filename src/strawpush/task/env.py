@@ -58,11 +58,10 @@ class StemPushEnv(gym.Env):
         rate = check_number("max_rate", max_rate, 0.0, unit="rad/s", lo_open=True)
         self.render_mode = render_mode
         self.max_rate = rate
-        opts = dict(options) if isinstance(options, dict) else options
-        self.default_delay = delay_from(opts.pop("delay", None) if isinstance(opts, dict) else None)
-        self.default_camera = camera_from(
-            opts.pop("camera", None) if isinstance(opts, dict) else None
-        )
+        opts = dict(options) if isinstance(options, dict) else options  # else: from_dict refuses
+        loop = opts if isinstance(opts, dict) else {}
+        self.default_delay = delay_from(loop.pop("delay", None))
+        self.default_camera = camera_from(loop.pop("camera", None))
         self.default_options = TaskOptions.from_dict(opts)
         self.observation_space = spaces.Dict(
             {

@@ -183,12 +183,8 @@ class PushLoop:
 
     def _record(self, j: int, sent: np.ndarray, rate: float) -> None:
         self._ts[j] = self.obs.timestamp - self._t0
-        self._ee[j], self._planned[j], self._twist[j], self._rate[j] = (
-            self.obs.ee_pose,
-            self.commanded,
-            sent,
-            rate,
-        )
+        self._ee[j], self._planned[j] = self.obs.ee_pose, self.commanded
+        self._twist[j], self._rate[j] = sent, rate
         if self._images is not None:
             self._images[j] = self.frame.image
         if self._truth is not None:

@@ -8,32 +8,21 @@ frame: the reference twist of that frame plus the residual rotation rate ``a`` [
 contact, known from the task definition, not from the simulator's ground truth) - is sent to the
 robot, the physics advances, and the ground truth is read for labels and metrics.
 
-Options accepted by :meth:`TaskOptions.from_dict` (and by ``StemPushEnv.reset(options=...)``):
-``trajectory`` (linear | circular | planner: smooth random, drawn from ``seed``),
-``scene`` (single | cluster), ``zone`` (1 | 2 | 3),
-``direction`` (+1 | -1: push along base +y, or along -y with the finger mounted turned 180
-degrees about its axis so that its membrane faces -y and the plants mirrored to that side),
-``distance`` [m], ``angle`` [rad], ``duration`` [s], ``hold`` [s] (the push keys, declared with
-their ranges once in :class:`~strawpush.core.push.PushSettings`),
-``stem_stiffness``, ``stem_damping``, ``berry_mass``, ``membrane_stiffness``,
-``membrane_friction`` (None: the membrane model's own, shear 0.3, pins 0.12), ``n_berries``,
-``berry_positions`` (anchor offsets (dx, dy, dz) [m] from the main stem's, the main one first),
-``contact_offset`` [m], ``jitter`` [m], ``seed``, and ``finger`` (a
-:class:`~strawpush.task.finger.Finger` or a dict of its keys over the base's: ``membrane``
-shear | pins, ``dots`` dense | pins, ``renderer`` analytic | offscreen). The finger's defaults
-are the finger the shipped weights were trained on (shear, dense, analytic); the old finger is
-``finger={"membrane": "pins", "dots": "pins"}``. Files record the options as
-:meth:`TaskOptions.to_record` writes them.
+The options (:class:`TaskOptions`, also ``StemPushEnv.reset(options=...)``) are the push keys of
+:class:`~strawpush.core.push.PushSettings` (``direction`` -1: the finger mounted turned 180
+degrees about its axis, the plants mirrored), the scene keys and ``finger`` (a
+:class:`~strawpush.task.finger.Finger` or a dict of its keys over the base's; the defaults are
+the finger the shipped weights were trained on, the old one is ``finger={"membrane": "pins",
+"dots": "pins"}``). Files record them as :meth:`TaskOptions.to_record` writes them.
 
-The tactile camera (:class:`~strawpush.sim.camera.CameraModel`: ``ideal`` or ``real``, or
-fields; docs/tactile.md) is not a scene option either: ``PushTask(options, camera="real")``
-puts it between the renderer and every image the sensor delivers, the reference included.
-The loop's delays (:class:`~strawpush.core.delays.DelayConfig`, docs/delays.md) are not a scene
-option: ``PushTask(options, delay="lab")`` applies them to :meth:`PushTask.step` (the env's
-loop: the sensing latency, the robot's actuation and a fixed ``compute_frames`` on the residual).
-:meth:`PushTask.step` drives :attr:`PushTask.loop`, a :class:`~strawpush.task.loop.PushLoop`:
-the one loop :func:`strawpush.control.run_push` drives too, so a task stepped by hand with a
-controller's rates is that controller's push bit for bit. :attr:`PushTask.setup` (a
+The tactile camera and the loop's delays are not scene options: ``PushTask(options,
+camera="real", delay="lab")`` puts the camera (:class:`~strawpush.sim.camera.CameraModel`,
+docs/tactile.md) between the renderer and every image the sensor delivers, the reference
+included, and applies the delays (:class:`~strawpush.core.delays.DelayConfig`, docs/delays.md;
+a fixed ``compute_frames`` on the residual) to :meth:`PushTask.step`. :meth:`PushTask.step`
+drives :attr:`PushTask.loop`, a :class:`~strawpush.task.loop.PushLoop`: the one loop
+:func:`strawpush.control.run_push` drives too, so a task stepped by hand with a controller's
+rates is that controller's push bit for bit. :attr:`PushTask.setup` (a
 :class:`~strawpush.task.loop.PushSetup`) is what ``run_push(task.setup, controller)`` runs; its
 devices stay undelayed, and ``run_push`` takes its own ``delay=``.
 """
