@@ -46,12 +46,9 @@ class MembraneConfig(Config):
     """Soft membrane: a smooth sheared shell (``model="shear"``, the default) or the pin lattice
     (``"pins"``, the old finger's).
 
-    model: "shear" - one smooth collision shell (the half cone with a rounded tip) on a
-        compliant mount that moves along the surface normal and along the two tangents, so
-        friction shears it; the marker field is the elastic superposition of the shell's contact
-        forces (see :mod:`strawpush.scene.build` and
-        :meth:`strawpush.sim.physics.Physics.pin_displacement`); "pins" - every marker pin is a
-        capsule pad on a spring-loaded slide joint along its surface normal.
+    model: "shear" - one smooth collision shell on a compliant mount that friction shears
+        (:mod:`strawpush.scene.build`; its marker field: :class:`strawpush.sim.physics.ShellField`);
+        "pins" - every marker pin a capsule pad on a spring-loaded slide along its normal.
     stiffness: pin spring stiffness [N/m] (membrane stiffness per pin); the shell's normal
         stiffness is ``SHELL_PINS * stiffness`` (the pins a stem presses, as measured on the
         pin lattice).

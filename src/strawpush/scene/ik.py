@@ -32,115 +32,68 @@ __all__ = ["CartesianVelocityIK"]
 _Attempt = tuple[np.ndarray, float, float]
 
 
+#: The velocity QP: Levenberg-Marquardt damping (regularises near singularities), the frame
+#: task's costs [1/m, 1/rad], the posture task's cost [1/rad] and time constant [s] (its mink gain
+#: is ``min(1, dt / POSTURE_TIME_CONSTANT)``), the margin [rad] kept inside the joint limits and
+#: the qpsolvers back-end. The posture cost is small: the twist is integrated open-loop, so any
+#: competition with the frame task shows up as Cartesian drift.
+DAMPING = 1e-5
+POSITION_COST = ORIENTATION_COST = 1.0
+POSTURE_COST = 1e-2
+POSTURE_TIME_CONSTANT = 1.0
+LIMIT_MARGIN = 0.01
+SOLVER = "daqp"
+
+
 class CartesianVelocityIK:
     """Differential IK: a Cartesian twist of one site → Panda joint velocities.
 
     One QP per call (mink ``solve_ik`` with daqp): a :class:`mink.FrameTask` whose target is
-    the frame's current pose advanced by ``twist * dt``, an optional weak
-    :class:`mink.PostureTask` pulling the redundant DOF towards ``q_nominal``, and
-    :class:`mink.ConfigurationLimit` + :class:`mink.VelocityLimit` constraints.  All mink
+    the frame's current pose advanced by ``twist * dt``, a weak :class:`mink.PostureTask`
+    pulling the redundant DOF towards :data:`panda.Q_HOME`, and :class:`mink.ConfigurationLimit`
+    + :class:`mink.VelocityLimit` constraints (the QP's constants are this module's).  All mink
     objects are created once in the constructor and reused.
 
     Args:
         model: Arm-only model (``nq == 7``): :func:`strawpush.scene.build.arm_model` or
             :func:`strawpush.scene.panda_mjcf.build_arm_model`.
         frame_name: Name of the controlled site (default :data:`TCP_SITE`).
-        damping: Levenberg–Marquardt damping of the QP (regularises near singularities).
-        position_cost: Frame-task cost of position errors [1/m].
-        orientation_cost: Frame-task cost of orientation errors [1/rad].
-        posture_cost: Posture-task cost [1/rad]; 0 disables the posture task.  Keep it small
-            (default 1e-2): the twist is integrated open-loop, so any competition with the frame
-            task shows up as Cartesian drift.
-        posture_time_constant: Time constant [s] with which the posture task pulls towards
-            ``q_nominal`` (its mink gain is ``min(1, dt / posture_time_constant)``).
-        q_nominal: Nominal configuration for the posture task (default :data:`panda.Q_HOME`).
-        velocity_limits: Joint-rate limits [rad/s] (default :data:`panda.VELOCITY_LIMITS`).
-        velocity_scale: Factor (0, 1] applied to ``velocity_limits``.
-        limit_margin: Keep this far [rad] inside the joint limits.
-        solver: qpsolvers back-end (default "daqp").
+        velocity_scale: Factor (0, 1] applied to :data:`panda.VELOCITY_LIMITS`.
     """
 
     def __init__(
-        self,
-        model: mujoco.MjModel,
-        frame_name: str = TCP_SITE,
-        *,
-        damping: float = 1e-5,
-        position_cost: float = 1.0,
-        orientation_cost: float = 1.0,
-        posture_cost: float = 1e-2,
-        posture_time_constant: float = 1.0,
-        q_nominal: np.ndarray | Sequence[float] | None = None,
-        velocity_limits: np.ndarray | Sequence[float] | None = None,
-        velocity_scale: float = 1.0,
-        limit_margin: float = 0.01,
-        solver: str = "daqp",
+        self, model: mujoco.MjModel, frame_name: str = TCP_SITE, *, velocity_scale: float = 1.0
     ) -> None:
         self._frame_id = _frame_id(model, frame_name)
-        self.damping = check_number("damping", damping, lo=0.0)
-        self.posture_cost = check_number("posture_cost", posture_cost, lo=0.0, unit="1/rad")
-        self.posture_time_constant = check_number(
-            "posture_time_constant", posture_time_constant, lo=0.0, unit="s", lo_open=True
-        )
         velocity_scale = check_number("velocity_scale", velocity_scale, 0.0, 1.0, lo_open=True)
-        limit_margin = check_number("limit_margin", limit_margin, lo=0.0, unit="rad")
-        q_nom = check_array("q_nominal", panda.Q_HOME if q_nominal is None else q_nominal, (7,))
-        vmax = check_array(
-            "velocity_limits",
-            panda.VELOCITY_LIMITS if velocity_limits is None else velocity_limits,
-            (7,),
-        )
-        if np.any(vmax <= 0.0):
-            raise ConfigError(f"velocity_limits must be > 0, got {vmax}", param="velocity_limits")
-
         self.model = model
         self.frame_name = frame_name
-        self.solver = solver
-        self.q_nominal = q_nom.copy()
-        self.velocity_limits = vmax * velocity_scale
-
+        self.q_nominal = panda.Q_HOME.copy()
+        self.velocity_limits = panda.VELOCITY_LIMITS * velocity_scale
         self.configuration = mink.Configuration(model)
         data = self.configuration.data
         self._xpos, self._xmat = data.site_xpos, data.site_xmat
-        self._make_tasks(
-            check_number("position_cost", position_cost, lo=0.0, unit="1/m", lo_open=True),
-            check_number("orientation_cost", orientation_cost, lo=0.0, unit="1/rad", lo_open=True),
-        )
-        self._make_limits(limit_margin)
-        self._dquat = np.empty(4)  # scratch buffers
-        self._target = np.empty(7)  # wxyz_xyz
-
-    def _make_tasks(self, position_cost: float, orientation_cost: float) -> None:
-        """The frame task and the (optional) posture task of the velocity QP."""
         self.frame_task = mink.FrameTask(
-            self.frame_name,
+            frame_name,
             "site",
-            position_cost=position_cost,
-            orientation_cost=orientation_cost,
+            position_cost=POSITION_COST,
+            orientation_cost=ORIENTATION_COST,
             gain=1.0,
         )
-        self.posture_task = mink.PostureTask(self.model, cost=max(self.posture_cost, 1e-12))
+        self.posture_task = mink.PostureTask(model, cost=POSTURE_COST)
         self.posture_task.set_target(self.q_nominal)
-        self._vel_tasks: list[mink.Task] = [self.frame_task]
-        if self.posture_cost > 0.0:
-            self._vel_tasks.append(self.posture_task)
-
-    def _make_limits(self, limit_margin: float) -> None:
-        """Joint position and velocity limits (constraints of every QP)."""
-        model = self.model
+        self._vel_tasks: list[mink.Task] = [self.frame_task, self.posture_task]
         self.config_limit = mink.ConfigurationLimit(
-            model, gain=0.95, min_distance_from_limits=limit_margin
+            model, gain=0.95, min_distance_from_limits=LIMIT_MARGIN
         )
         self.velocity_limit = mink.VelocityLimit(
             model, {j: float(v) for j, v in zip(ARM_JOINTS, self.velocity_limits, strict=True)}
         )
         self._limits: list[mink.Limit] = [self.config_limit, self.velocity_limit]
-        self._q_lo = panda.JOINT_LIMITS[:, 0] + limit_margin
-        self._q_hi = panda.JOINT_LIMITS[:, 1] - limit_margin
-        if np.any(self._q_lo >= self._q_hi):
-            raise ConfigError(
-                f"limit_margin {limit_margin} leaves no joint range", param="limit_margin"
-            )
+        self._q_lo = panda.JOINT_LIMITS[:, 0] + LIMIT_MARGIN
+        self._q_hi = panda.JOINT_LIMITS[:, 1] - LIMIT_MARGIN
+        self._dquat = np.empty(4)  # scratch buffers
+        self._target = np.empty(7)  # wxyz_xyz
 
     # ------------------------------------------------------------------------------------
     def frame_pose(self, q: np.ndarray | Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
@@ -163,7 +116,7 @@ class CartesianVelocityIK:
         The QP target is ``p + v dt``, ``exp([w] dt) R``.  Joint rates respect the velocity
         limits and keep the joints within their position limits; when a limit binds, the twist
         is achieved only in the least-squares sense.  ``q`` outside the joint limits (minus
-        ``limit_margin``) is clipped into them first, so the QP is always feasible.
+        ``LIMIT_MARGIN``) is clipped into them first, so the QP is always feasible.
         """
         q_arr = check_array("q", q, (7,))
         twist = check_array("twist", twist, (6,))
@@ -192,15 +145,9 @@ class CartesianVelocityIK:
             self._target[:4] = quat
         self._target[4:] = self._xpos[fid] + twist[:3] * dt
         self.frame_task.set_target(mink.SE3(wxyz_xyz=self._target))
-        if self.posture_cost > 0.0:
-            self.posture_task.gain = min(1.0, dt / self.posture_time_constant)
+        self.posture_task.gain = min(1.0, dt / POSTURE_TIME_CONSTANT)
         v = mink.solve_ik(
-            cfg,
-            self._vel_tasks,
-            dt,
-            solver=self.solver,
-            damping=self.damping,
-            limits=self._limits,
+            cfg, self._vel_tasks, dt, solver=SOLVER, damping=DAMPING, limits=self._limits
         )
         return np.asarray(v, dtype=float)
 
@@ -219,7 +166,7 @@ class CartesianVelocityIK:
         """Position-level IK: joint angles (7,) putting the frame at a target pose.
 
         Iterates damped QP steps (frame task with error-dependent LM damping, weak posture
-        task towards ``q_nominal``, joint limits with ``limit_margin``) from ``q0``.  If that
+        task towards ``q_nominal``, joint limits with ``LIMIT_MARGIN``) from ``q0``.  If that
         local search fails (Newton-type IK gets stuck on joint limits), it is restarted from up
         to ``restarts`` random configurations (``np.random.default_rng(seed)``, deterministic)
         and the successful solution closest to ``q0`` among the first few found is returned.
@@ -317,9 +264,7 @@ class _PoseSearch:
                 stall += 1
             if (e_pos < self.pos_tol and e_rot < self.rot_tol) or stall > 30:
                 break
-            v = mink.solve_ik(
-                cfg, self.tasks, 1.0, solver=ik.solver, damping=1e-6, limits=self.limits
-            )
+            v = mink.solve_ik(cfg, self.tasks, 1.0, solver=SOLVER, damping=1e-6, limits=self.limits)
             cfg.integrate_inplace(v, 1.0)
         return np.clip(best[0], self.lo, self.hi), best[1], best[2]
 

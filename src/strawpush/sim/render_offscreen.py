@@ -2,46 +2,20 @@
 
 :class:`OffscreenTactileRenderer` is the analytic :class:`~strawpush.sim.tactile.TactileRenderer`
 (``render(travel)``, ``reference``, its ``dots``, ``lens`` and background) with its own marker
-layer: it draws the same dot field (:mod:`strawpush.sim.dots`) through the same lens
-(:class:`~strawpush.sim.tactile.FisheyeLens`), but with OpenGL: a small MuJoCo model of the
-finger's inside
-- one mocap body per dot carrying a thin white disc that faces the camera, the camera
-``tactile_cam`` on the cone axis and the LED ``tactile_led`` at the camera (a spot light with the
-style's beam pattern ``cos^led_beam_power`` and inverse-square falloff scaled to ``led_gain``; no
-headlight, no ambient, no shadows, no reflections). OpenGL clamps the lit white to 1, and the
-layer is then mapped through the ink colour ``marker_color``: the analytic brightness law
-``clip(irradiance, 0, 1) * marker_color`` (with the colour in the material instead, OpenGL clamps
-after it and a saturated dot comes out 255 instead of ``marker_color``).
+layer: the same dot field (:mod:`strawpush.sim.dots`) through the same lens
+(:class:`~strawpush.sim.tactile.FisheyeLens`), drawn by OpenGL in a small private MuJoCo model of
+the finger's inside - one mocap body per dot carrying a thin white disc that faces the camera,
+narrowed around the axis by ``sin(alpha) / alpha`` so that the fisheye images it as the analytic
+circle, and the LED ``tactile_led`` at the camera ``tactile_cam`` with the analytic brightness
+law. The marker layer (coverage times irradiance on black, rendered through a pinhole covering
+the fisheye's field and remapped onto the fisheye) is mapped through ``marker_color`` and
+composited over the analytic background by :meth:`TactileRenderer.compose`. docs/tactile.md
+("Two backends") gives the steps, why each is so and where the two backends differ (overlapping
+dots at the tip of the ``pins`` pattern).
 
-What OpenGL renders is the **marker layer**: the dots' coverage times their irradiance on a black
-interior. It is composited over the analytic backend's background (the dark skin with its LED
-glow, the same image over the membrane and the flat back half) by the analytic rule,
-``max(background, marker layer)`` (:meth:`TactileRenderer.compose`): the glow is not lit by the
-LED in the analytic model, so the skin and back carry no geometry here (an emissive skin textured
-with that glow gave the same CLM readings at a quarter of the speed; docs/tactile.md).
-
-Each disc is an elliptical polygon, narrower around the axis by ``sin(alpha) / alpha`` (alpha:
-its angle from the optical axis), so that the fisheye images it as the analytic backend's circle
-of radius ``marker_radius_px * marker_ref_dist / d`` (a flat disc facing the camera is imaged
-``alpha / sin(alpha)`` wider tangentially than radially, up to 1.2x at the base ring).
-
-A frame: the dots' mocap poses are set (vectorised), ``mj_kinematics`` and ``update_scene`` place
-them, the scene camera's frustum is replaced by a pinhole covering the fisheye's field
-(``mjvGLCamera`` frustum, no model change), ``mjr_render`` draws it at ``supersample`` x the
-fisheye's pixel density, and ``cv2.remap`` resamples it onto the equidistant fisheye at
-``supersample`` x ``size``, then an area resize to ``size`` anti-aliases it (exact pixel coverage,
-like the analytic backend's). The model is private to the renderer, so an image depends on the
-membrane's state only, not on the arm's pose, exactly as for the analytic backend (a drop-in for
-``SimTactileSensor.renderer``).
-
-Where dots overlap in the image (the last two rows of the ``pins`` pattern at the tip: 14 dots
-within 2 px), OpenGL draws the union of the discs (nearer ones hide farther ones), the analytic
-backend the brightest dot per pixel; this is the residual difference (docs/tactile.md).
-
-Needs an OpenGL context without a display: ``MUJOCO_GL=egl`` (Mesa llvmpipe on CPU; Debian
-``libegl1 libgl1-mesa-dri``) or ``MUJOCO_GL=osmesa`` (``libosmesa6``). Whether one can be made is
-probed once in a child process (:mod:`strawpush.core.gl`); without one the constructor raises a
-one-line ConfigError that names the ``analytic`` backend, which needs none.
+Needs an OpenGL context without a display: ``MUJOCO_GL=egl`` or ``MUJOCO_GL=osmesa``. Whether
+one can be made is probed once in a child process (:mod:`strawpush.core.gl`); without one the
+constructor raises a one-line ConfigError that names the ``analytic`` backend, which needs none.
 """
 
 from __future__ import annotations
