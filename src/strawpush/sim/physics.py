@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import logging
 import re
-from collections.abc import Callable
 from typing import NamedTuple
 
 import mujoco
@@ -72,7 +71,8 @@ class Physics:
         self._arm_qadr = np.array([m.jnt_qposadr[m.joint(n).id] for n in C.ARM_JOINTS])
         self._arm_vadr = np.array([m.jnt_dofadr[m.joint(n).id] for n in C.ARM_JOINTS])
         self._pins = self.geometry.pins()
-        self._shell = ShellField(m, self._pins) if _has(m.body, SHELL_BODY) else None
+        shell = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, SHELL_BODY) >= 0
+        self._shell = ShellField(m, self._pins) if shell else None
         if self._shell is None:
             p = self._pins
             pin = [f"{C.PIN_PREFIX}_{r}_{c}" for r, c in zip(p.row, p.col, strict=True)]
@@ -93,7 +93,8 @@ class Physics:
                 plant[g] = int(hit.group(1))
         self._plant_of_geom = plant
         self.n_plants = int(plant.max() + 1) if plant.max() >= 0 else 0
-        self._home_key = m.key("home").id if _has(m.key, "home") else None
+        home = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "home")
+        self._home_key = home if home >= 0 else None
         self.reset()
 
     # --- time ---------------------------------------------------------------------------------
@@ -255,12 +256,7 @@ class ShellField:
         self._k = m.jnt_stiffness[jnt]  # a view: in-place changes of the model are seen
         self._jnt = jnt
         self._model = m
-        spread = (
-            m.numeric(SHELL_SPREAD_NUMERIC).data
-            if _has(m.numeric, SHELL_SPREAD_NUMERIC)
-            else [0.004]
-        )
-        self._two_s2 = 2.0 * float(spread[0]) ** 2
+        self._two_s2 = 2.0 * float(m.numeric(SHELL_SPREAD_NUMERIC).data[0]) ** 2
         self._pos, self._normal = pins.position, pins.normal
         self._buf = np.zeros(6)
 
@@ -299,12 +295,3 @@ class ShellField:
             shear = f_t[None, :] - (nn @ f_t)[:, None] * nn  # in each marker's tangent plane
             out += w[:, None] * (-press / k_n * nn + shear / k_t)
         return out
-
-
-def _has(lookup: Callable[[str], object], name: str) -> bool:
-    """Whether the model has the element ``name`` (``lookup``: ``m.body``, ``m.key``, ...)."""
-    try:
-        lookup(name)
-    except KeyError:
-        return False
-    return True

@@ -206,11 +206,8 @@ class Finger(Config):
         key = (self.renderer, geometry, style)
         r = _RENDERERS.get(key)
         if r is None:
-            if self.renderer == "analytic":
-                r = TactileRenderer(geometry, style)
-            else:
-                r = OffscreenTactileRenderer(geometry, style)
-            _RENDERERS[key] = r
+            backend = TactileRenderer if self.renderer == "analytic" else OffscreenTactileRenderer
+            r = _RENDERERS[key] = backend(geometry, style)
             while len(_RENDERERS) > 8:
                 _RENDERERS.popitem(last=False)  # closed when no longer used (garbage-collected)
         else:

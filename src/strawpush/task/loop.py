@@ -1,25 +1,20 @@
 """The one push loop: a reference push plus a residual wrist rotation on a Robot + TactileSensor.
 
 A :class:`PushSetup` is one push ready to run, whoever set it up (a
-:class:`~strawpush.task.push.PushTask`, or a rig of :mod:`strawpush.task.rigs`): the devices, the
-reference push, the contact line, the finger and what kind of loop it is. A :class:`PushLoop`
-owns what every way of running a push shares: the devices behind the
-simulated loop's delays (:func:`strawpush.robots.delayed.with_delay`), the queue that makes a
-residual decided at step ``k`` take effect ``compute_frames`` later, the commanded pose, and the
-log. Per tactile frame ``k``, :meth:`PushLoop.step` takes the residual rate ``a_k`` [rad/s],
-sends ``trajectory.twist[k] + residual_twist(a_k)`` (a rotation about the setup's contact line),
-integrates the commanded pose and reads the next image and pose.
+:class:`~strawpush.task.push.PushTask`, or a rig of :mod:`strawpush.task.rigs`). A
+:class:`PushLoop` owns what every way of running a push shares: the devices behind the simulated
+loop's delays (:func:`strawpush.robots.delayed.with_delay`), the queue that makes a residual
+decided at step ``k`` take effect ``compute_frames`` later, the commanded pose, and the log. Per
+tactile frame ``k``, :meth:`PushLoop.step` sends ``trajectory.twist[k] + residual_twist(a_k)`` (a
+rotation about the setup's contact line) and reads the next image and pose.
 :func:`strawpush.control.run_push` steps it with a controller (and times the controller);
 :class:`~strawpush.task.push.PushTask` (the Gymnasium env, ``perf``, ``view``, ``snapshot``)
-steps it with the rates it is given.
+with the rates it is given.
 
 The log has the dataset schema's layout: frame 0 is the state before the first command, frame
-``k + 1`` the state after command ``k`` (``n + 1`` frames for ``n`` commands). The setup's
-``truth``, when given (the simulator), is called after every frame for ground-truth labels and
-metrics; its ``period_s`` paces the loop in wall-clock time (a real robot; ``None`` runs as fast
-as the simulator allows). ``delay`` (a :class:`~strawpush.core.delays.DelayConfig`, a profile
-name or a dict; default ``ideal``: no delay at all) is docs/delays.md's model; the reference
-twist is not delayed (it is the pre-planned push).
+``k + 1`` the state after command ``k``. ``delay`` (a :class:`~strawpush.core.delays.DelayConfig`,
+a profile name or a dict; default ``ideal``: no delay at all) is docs/delays.md's model; the
+reference twist is not delayed (it is the pre-planned push).
 """
 
 from __future__ import annotations
