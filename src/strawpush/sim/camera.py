@@ -256,8 +256,9 @@ class TactileCamera:
                 w = cv2.getRotationMatrix2D((c, c), m.rotation_deg, 1.0)
                 w[:, 2] += np.asarray(m.shift_px)
                 self._warp = w
-            warp = {"flags": cv2.INTER_CUBIC, "borderMode": cv2.BORDER_REFLECT}
-            x = cv2.warpAffine(x, self._warp, (s, s), **warp)
+            x = cv2.warpAffine(
+                x, self._warp, (s, s), flags=cv2.INTER_CUBIC, borderMode=cv2.BORDER_REFLECT
+            )
         if m.blur_px:
             x = cv2.GaussianBlur(x, (0, 0), m.blur_px)
         if m.vignetting:
