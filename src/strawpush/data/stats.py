@@ -4,8 +4,9 @@ Statistics are exact (Chan et al.'s parallel mean/variance merge, :class:`Runnin
 Generators attach each item's partial statistics to its attributes (``attrs["partial_stats"]``,
 see :func:`item_partials`), so the dataset-wide figures of :func:`compute_stats` are merged from
 the attributes without decompressing every image; items without them are read in full.
-:func:`normalization` gives the figures a model normalises with: from ``meta/stats.json`` when it
-is current, else computed without the images.
+:func:`normalization` gives the figures a model of a user's may normalise with (strawpush's
+trainer computes its own from the training split): from ``meta/stats.json`` when it is current,
+else computed without the images.
 """
 
 from __future__ import annotations
