@@ -151,3 +151,20 @@ def test_dfpc_with_a_delay_shifts_what_it_asks_the_tfm_and_ideal_changes_nothing
     ctx.delay = DelayConfig(sensing_frames=6)  # type: ignore[attr-defined]
     with pytest.raises(ConfigError, match="a delay longer than d-FPC's horizon"):
         bad.reset(ctx)
+
+
+def test_oracle_frames_sees_the_future_through_the_sensors_camera():
+    """Under a non-ideal camera the true future frames go through the same optics and codec as
+    the delivered ones (else the CLM reads pristine frames against a camera's reference)."""
+    t = PushTask(TaskOptions(**OPTS), camera="real,shot_noise=0,read_noise=0,repeat_prob=0")
+    render = SimHandle.from_task(t).render
+    travel = t.physics.pin_travel()
+    clean = t.sensor.renderer.render(travel, rng=None)
+    seen = render(travel)
+    assert not np.array_equal(seen, clean)  # the camera's optics are applied
+    # with its noise and drops off, the camera delivers exactly what the oracle renders
+    assert np.array_equal(seen, t.sensor.camera.capture(clean))
+    noisy = PushTask(TaskOptions(**OPTS), camera="real")
+    assert np.array_equal(
+        SimHandle.from_task(noisy).render(travel), noisy.sensor.camera.expected(clean)
+    )

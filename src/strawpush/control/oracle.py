@@ -64,13 +64,20 @@ class SimHandle:
 
     @classmethod
     def from_task(cls, task: Any) -> SimHandle:
-        """The handle of a :class:`~strawpush.task.push.PushTask` (noise-free renders)."""
-        renderer = task.sensor.renderer
+        """The handle of a :class:`~strawpush.task.push.PushTask`: renders without noise,
+        through the sensor's camera when it has one (its optics and codec, not its noise:
+        :meth:`~strawpush.sim.camera.TactileCamera.expected`)."""
+        renderer, cam = task.sensor.renderer, task.sensor.camera
+
+        def render(travel: np.ndarray) -> np.ndarray:
+            img = renderer.render(travel, rng=None)
+            return img if cam is None else cam.expected(img)
+
         return cls(
             task.robot,
             np.asarray(task.pivot_finger, dtype=float),
             int(task.scene_config.facing),
-            lambda travel: renderer.render(travel, rng=None),
+            render,
         )
 
 

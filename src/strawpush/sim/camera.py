@@ -242,7 +242,13 @@ class TactileCamera:
         self._last = self._chain(img)
         return self._last
 
-    def _chain(self, img: np.ndarray) -> np.ndarray:
+    def expected(self, img: np.ndarray) -> np.ndarray:
+        """The delivered image of the rendered ``img`` without the sensor noise and the dropped
+        frames: everything of the camera a perfect predictor of its frames could know (what the
+        privileged ``oracle_frames`` reads); draws nothing."""
+        return img if self.ideal else self._chain(img, noise=False)
+
+    def _chain(self, img: np.ndarray, noise: bool = True) -> np.ndarray:
         import cv2  # the first non-ideal frame loads OpenCV
 
         m = self.model
@@ -271,7 +277,7 @@ class TactileCamera:
         n = m.native_px
         if n != s:
             x = cv2.resize(x, (n, n), interpolation=cv2.INTER_CUBIC)
-        if m.shot_noise or m.read_noise:  # shot noise ~ sqrt(signal), read noise flat
+        if noise and (m.shot_noise or m.read_noise):  # shot noise ~ sqrt(signal), read flat
             sd = cv2.sqrt(cv2.max(x, 0.0) * np.float32(m.shot_noise**2 / 255.0) + m.read_noise**2)
             noise = np.empty_like(x)
             cv2.setRNGSeed(int(self._rng.integers(2**31)))  # OpenCV's fast normals, seeded
