@@ -110,10 +110,11 @@ def main() -> None:
         ax.set_xlabel("loop delay profile")
         ax.grid(alpha=0.3)
     axes[0][0].set_ylabel("max stem displacement [mm], mean of zones 1-3")
-    axes[0][-1].legend(fontsize=8, loc="upper left")
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=8)
     fig.suptitle(f"Table I: which predictor pays, by loop and camera ({a.trials} trials per zone)",
                  fontsize=10)  # fmt: skip
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
     save_figure(fig, a.out / "ablation.png")
     print(f"wrote {a.out / 'ablation.md'}, {a.out / 'ablation.json'}, {a.out / 'ablation.png'}")
 
