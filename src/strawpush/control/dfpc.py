@@ -39,13 +39,12 @@ from typing import Any, ClassVar
 import numpy as np
 
 from strawpush.control.base import ControlContext, ControlObservation
-from strawpush.control.conditions import ConditionWarner, TrainedModel
+from strawpush.control.conditions import ConditionWarner
 from strawpush.control.pd import CLMReader
-from strawpush.control.perception import onnx_file
+from strawpush.control.predictors import PREDICTORS, LocationPredictor, Predictor, TFMPredictor
 from strawpush.core.config import Config, setting
 from strawpush.core.errors import ConfigError
 from strawpush.core.trajectories import planned_poses
-from strawpush.models.weights import exported
 
 __all__ = ["PROFILES", "DFPCConfig", "DFPCController", "dfpc_rate"]
 
@@ -81,6 +80,12 @@ class DFPCConfig(Config):
     kp_sum: float | None = setting(None, lo=0.0)
     kd_sum: float | None = setting(None, lo=0.0)
     profile: str = setting("uniform", choices=tuple(PROFILES))
+    predictor: str = setting(
+        "tfm", choices=tuple(PREDICTORS), doc="what predicts the locations (control.predictors)"
+    )
+    locpred: str | None = setting(
+        None, doc="the location predictor's weights: run folder or .pt (null: the shipped)"
+    )
 
     def _check(self) -> None:
         i = np.arange(1, self.horizon + 1, dtype=float)
@@ -133,118 +138,77 @@ def dfpc_rate(config: DFPCConfig, e: np.ndarray, e0: float) -> float:
 
 
 class DFPCController(CLMReader):
-    """d-FPC on a TFM (``tfm``: run folder / checkpoint / loaded model; None = shipped) and a
-    CLM (the same, or a :class:`~strawpush.control.perception.ContactEstimator`), or on the
-    files of an exported folder (both ``tfm`` and ``clm``; module docstring)."""
+    """d-FPC on a predictor (``predictor``: a :class:`~strawpush.control.predictors.Predictor`;
+    None: the one ``config.predictor`` names) and a CLM (run folder / checkpoint / loaded model,
+    or a :class:`~strawpush.control.perception.ContactEstimator`). The ``tfm`` predictor runs a
+    TFM (``tfm``: run folder / checkpoint / loaded model; None = shipped) or the files of an
+    exported folder (both ``tfm`` and ``clm``; module docstring)."""
 
     name = "dfpc"
 
-    def __init__(self, config: DFPCConfig | None = None, tfm: Any = None, clm: Any = None):
-        from strawpush.models.checkpoints import LoadedModel, load_model  # loads torch
-        from strawpush.models.fast_step import OnnxDFPCStep, supports  # loads torch and onnx
-
+    def __init__(
+        self,
+        config: DFPCConfig | None = None,
+        tfm: Any = None,
+        clm: Any = None,
+        predictor: Predictor | None = None,
+    ):
         super().__init__(config or DFPCConfig(), clm)
-        #: the exported ``dfpc_step.onnx`` the step runs from (None: built from the TFM)
-        self.file = onnx_file("tfm", tfm)
-        self._file_step: OnnxDFPCStep | None = None
-        if self.file is not None:
-            est = self.estimator.file
-            if est is None or est.parent.resolve() != self.file.parent.resolve():
-                raise ConfigError(
-                    f"d-FPC runs its step from {self.file}, which holds its CLM: give clm the "
-                    f"same folder ({self.file.parent}), not {self.estimator.source}",
-                    param="clm",
-                )
-            self._file_step = OnnxDFPCStep.load(self.file)
-            entry = exported(self.file)
-            self._file_delay = int(entry["metadata"]["delay_frames"])
-            rec = entry["weights"]["tfm"]["trained_on"]
-            #: the TFM, where it came from and what it was trained under (its net None when
-            #: the step runs from a file)
-            self.tfm = LoadedModel(None, str(self.file), rec, {})  # type: ignore[arg-type]
-        else:
-            self.tfm = load_model("tfm", tfm)
-            if self.estimator.net is None:
-                raise ConfigError(
-                    f"d-FPC builds its step from the TFM's and the CLM's weights, and the CLM "
-                    f"is the exported {self.estimator.source}: give tfm the same folder",
-                    param="tfm",
-                )
-            why = supports(self.tfm.net)  # type: ignore[arg-type]
-            if why:
-                raise ConfigError(
-                    f"d-FPC runs its TFM as one ONNX Runtime step, and {self.tfm.source} "
-                    f"cannot: {why}; train a TFM with one cell (hidden=[n]) and a context of 3 "
-                    "or more",
-                    param="tfm",
-                )
-        tfm_model = TrainedModel("TFM", self.tfm.source, self.tfm.trained_on)
-        self.conditions = ConditionWarner([tfm_model, *self.conditions.models])
-        self.last_prediction_mm = np.full(self.config.horizon, np.nan)
-        #: the loop delay [frames] the reads are shifted by, the horizon steps read and the
-        #: step graph of each shift (None: no gains, nothing to predict)
+        c = self.config
+        if predictor is None:
+            if c.predictor == "tfm":
+                predictor = TFMPredictor(c.horizon, tfm, self.estimator)
+            elif c.predictor == "location":
+                predictor = LocationPredictor(c.horizon, c.locpred)
+            else:
+                predictor = PREDICTORS[c.predictor](c.horizon)
+        if predictor.horizon != c.horizon:
+            raise ConfigError(
+                f"the predictor predicts {predictor.horizon} frames, d-FPC's horizon is "
+                f"{c.horizon}",
+                param="predictor",
+            )
+        self.predictor = predictor
+        #: the TFM (None: the predictor runs none)
+        self.tfm = getattr(predictor, "tfm", None)
+        self.conditions = ConditionWarner([*predictor.models, *self.conditions.models])
+        self.last_prediction_mm = np.full(c.horizon, np.nan)
+        #: the loop delay [frames] the reads are shifted by and the horizon steps read
         self.shift = -1
-        self._steps: dict[int, Any] = {}
-        self._set_shift(self._file_delay if self.file is not None else 0)
+        self._set_shift(getattr(predictor, "file_delay", 0))
 
     def _set_shift(self, shift: int) -> None:
         """Read the frames where an action decided now takes effect, ``shift`` frames on (a
-        ConfigError naming ``delay`` when they pass the horizon, or when a step read from a
-        file decodes others)."""
-        from strawpush.models.fast_step import OnnxDFPCStep  # loads torch and onnx
-
-        c = self.config
-        read = c.read_frames(shift)
+        ConfigError naming ``delay`` when they pass the horizon)."""
+        read = self.config.read_frames(shift)
         if shift == self.shift:
             return
-        fs = self._file_step
-        if fs is not None and (fs.horizon != c.horizon or (len(read) and fs.read != read.tolist())):
-            raise ConfigError(
-                f"{self.file} decodes horizon frames {fs.read} of {fs.horizon} (exported for "
-                f"a loop delay of {self._file_delay} frames); d-FPC's gains under this loop "
-                f"delay of {shift} frames read {read.tolist()} of {c.horizon}: export the "
-                f"models for this loop and these gains (strawpush models export --delay, --set)",
-                param="delay",
-            )
-        if shift not in self._steps:
-            if not len(read):
-                self._steps[shift] = None
-            elif fs is not None:
-                self._steps[shift] = fs
-            else:
-                tfm, clm = self.tfm.net, self.estimator.net
-                self._steps[shift] = OnnxDFPCStep(tfm, clm, read.tolist(), c.horizon)  # type: ignore[arg-type]
-        self._step, self._read, self.shift = self._steps[shift], read, shift
+        self.predictor.prepare(read, shift)
+        self._read, self.shift = read, shift
 
     def reset(self, context: ControlContext) -> None:
         self._set_shift(context.delay.total_frames)
         super().reset(context)
-        if self._step is not None:
-            self._step.reset()
-            self._step.set_reference(context.reference_image)
+        if len(self._read):
+            self.predictor.reset(context, self.estimator)
         self.last_prediction_mm = np.full(self.config.horizon, np.nan)
 
     def act(self, obs: ControlObservation) -> float:
-        c = self.config
-        tr, step, est = self.tracker, self._step, self.estimator
-        if step is None:  # no gains: the rate is 0
+        c, tr, p = self.config, self.tracker, self.predictor
+        if not len(self._read):  # no gains: the rate is 0
             tr.update(obs.k, obs.image)
             return 0.0
-        s = np.full(c.horizon, np.nan)
-        if tr.ready and step.can_step:
-            # running: one ONNX Runtime call observes the frame, predicts and reads it and them
+        if tr.ready:  # running: the frame observed and the horizon predicted
             plan = planned_poses(self.context.trajectory, obs.k, obs.commanded_pose, c.horizon)
-            mm = step.step(obs.image, obs.ee_pose, plan)
-            s0 = tr.update(obs.k, obs.image, location_mm=float(mm[0]))
-            s[self._read] = mm[1:]
-        else:  # waiting: the frame goes into the window
-            step.observe(obs.image, obs.ee_pose)
+            s0, s = p.step(obs.image, obs.ee_pose, plan, lambda mm: tr.update(obs.k, obs.image, mm))
+        else:  # waiting: the frame goes into the past
             s0 = tr.update(obs.k, obs.image)
-            if not tr.ready or not step.ready:
+            p.observe(obs.image, obs.ee_pose, s0)
+            if not tr.ready or not p.ready:
                 return 0.0
-            # the reference was fixed on this frame: its prediction from the window
+            # the reference was fixed on this frame: its prediction from the past
             plan = planned_poses(self.context.trajectory, obs.k, obs.commanded_pose, c.horizon)
-            s[self._read] = step.predict_mm(plan, est.locate_diff_mm, est.reference)
+            s = p.predict_mm(plan)
         self.last_prediction_mm = s
         L = self.context.finger_length_mm
         e = (tr.reference_mm - s) / L

@@ -36,6 +36,7 @@ __all__ = [
     "POSE_DIM",
     "TASKS",
     "CLMConfig",
+    "LocPredConfig",
     "TFMConfig",
     "TrainConfig",
     "TrainTask",
@@ -233,6 +234,31 @@ class TFMConfig(TrainConfig):
         _parameters("TFM", n)
 
 
+@dataclass(frozen=True)
+class LocPredConfig(TrainConfig):
+    """The location predictor's sizes and data (:mod:`strawpush.models.locpred`)."""
+
+    SECTION: ClassVar[str] = "locpred"
+    TASK: ClassVar[str] = "strawpush.models.locpred:LocPredTask"
+
+    epochs: int = trainer_default("epochs", 60)
+    batch: int = trainer_default("batch", 256)
+    patience: int = trainer_default("patience", 8)
+    lr_schedule: str = trainer_default("lr_schedule", "cosine")
+    context: int = setting(5, lo=1, hi=MAX_STEPS, doc="past readings and poses it sees")
+    horizon: int = setting(10, lo=1, hi=MAX_STEPS, doc="future frames it predicts")
+    hidden: tuple[int, ...] = setting((64, 64), lo=1, hi=MAX_HIDDEN, doc="dense layer units")
+    split_seed: int = setting(0, lo=0, doc="seed of the train/val/test split")
+    fractions: tuple[float, float, float] = setting((0.8, 0.1, 0.1), lo=0.0, hi=1.0, doc=_SPLIT)
+    stride: int = setting(1, lo=1, doc="window stride for training and validation")
+    eval_stride: int = setting(5, lo=1, doc="every n-th test window the TFM is compared on")
+    clm: str | None = setting(None, doc="CLM whose readings are the inputs (null: the shipped)")
+    tfm: str | None = setting(None, doc="TFM the evaluation compares with (null: the shipped)")
+
+    def _check(self) -> None:
+        _layers("locpred.hidden", self.hidden, 0)
+
+
 def _layers(key: str, v: tuple, lo: int) -> None:
     if not lo <= len(v) <= MAX_LAYERS:
         raise ConfigError(f"{key} must be a list of {lo} to {MAX_LAYERS} sizes, got {list(v)}")
@@ -267,7 +293,11 @@ def check_run_config(task: TrainTask, cfg: dict) -> None:
 
 #: model name -> its config, which names its task (no torch needed: front ends build flags
 #: from the configs; :func:`get_task` imports the task)
-TASKS: dict[str, type[TrainConfig]] = {"clm": CLMConfig, "tfm": TFMConfig}
+TASKS: dict[str, type[TrainConfig]] = {
+    "clm": CLMConfig,
+    "tfm": TFMConfig,
+    "locpred": LocPredConfig,
+}
 
 
 @runtime_checkable

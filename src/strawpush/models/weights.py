@@ -1,6 +1,7 @@
 """The shipped weights and what a weights spec names (:func:`weights_path`).
 
-``weights/clm_default.pt`` (the CLM) and ``weights/tfm_default.pt`` (the TFM) are slim
+``weights/clm_default.pt`` (the CLM), ``weights/tfm_default.pt`` (the TFM) and
+``weights/locpred_default.pt`` (the location predictor) are slim
 checkpoints (:func:`strawpush.models.checkpoints.export_checkpoint`); the ``.json`` beside each
 holds the commands that made it, its config and its figures (docs/models.md). A folder of
 exported ONNX files (``strawpush models export``) is described by its :data:`EXPORT_MANIFEST`,
@@ -19,6 +20,7 @@ from strawpush.core.files import read_json
 
 __all__ = [
     "DEFAULT_CLM_WEIGHTS",
+    "DEFAULT_LOCPRED_WEIGHTS",
     "DEFAULT_TFM_WEIGHTS",
     "EXPORT_FILES",
     "EXPORT_MANIFEST",
@@ -34,6 +36,8 @@ WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
 DEFAULT_CLM_WEIGHTS = WEIGHTS_DIR / "clm_default.pt"
 #: the shipped TFM (a slim float32 checkpoint)
 DEFAULT_TFM_WEIGHTS = WEIGHTS_DIR / "tfm_default.pt"
+#: the shipped location predictor (d-FPC's ``predictor=location``; a slim float32 checkpoint)
+DEFAULT_LOCPRED_WEIGHTS = WEIGHTS_DIR / "locpred_default.pt"
 #: what describes a folder of exported ONNX files, and the file of each weights kind in it (the
 #: TFM's: the d-FPC step, which holds the CLM too)
 EXPORT_MANIFEST = "models.json"
@@ -47,9 +51,13 @@ def weights_path(kind: str, spec: Path | str | None) -> Path:
     its file of ``kind`` (:data:`EXPORT_FILES`), a run folder its ``best.pt``, anything else the
     path itself (whether it exists is the loader's to say)."""
     if not spec:
-        shipped = {"clm": DEFAULT_CLM_WEIGHTS, "tfm": DEFAULT_TFM_WEIGHTS}
+        shipped = {
+            "clm": DEFAULT_CLM_WEIGHTS,
+            "tfm": DEFAULT_TFM_WEIGHTS,
+            "locpred": DEFAULT_LOCPRED_WEIGHTS,
+        }
         if kind not in shipped:
-            raise ValueError(f"only 'clm' and 'tfm' weights are shipped, not {kind!r}")
+            raise ValueError(f"only {sorted(shipped)} weights are shipped, not {kind!r}")
         return shipped[kind]
     p = Path(spec)
     if p.is_dir() and (p / EXPORT_MANIFEST).is_file() and kind in EXPORT_FILES:

@@ -1,0 +1,251 @@
+"""The location predictor: a small MLP that predicts the stem location [mm] over d-FPC's horizon
+from the CLM's readings of the last ``context`` frames and the measured and planned poses -
+prediction in location space, where image space loses half of what these inputs know
+(docs/models.md, "The bound"). :class:`LocPredTask` trains it with the one trainer
+(``strawpush train locpred --data DIR --out RUN``); d-FPC runs it in numpy
+(:class:`~strawpush.control.predictors.LocationPredictor`, ``--set dfpc.predictor=location``).
+
+**Inputs** (:func:`features`): the readings relative to the newest one, the newest reading, and
+the ``context`` measured and ``horizon`` planned poses relative to the newest measured pose
+(positions [mm], rotation vectors [deg]). **Targets**: the true stem location at the moment
+each of the next ``horizon`` images shows (a sensing delay's lag), minus the newest reading;
+windows whose context is not all in contact are left out, steps without contact are masked.
+The readings are the CLM's (``clm``: None the shipped one) on every frame of the push data.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+import torch
+from numpy.lib.stride_tricks import sliding_window_view
+from torch import Tensor, nn
+
+from strawpush.core.errors import ConfigError, DatasetError
+from strawpush.models.clm import load_clm
+from strawpush.models.tasks import LocPredConfig
+from strawpush.models.tfm_eval import clm_mm, rollout, tfm_dataset
+
+__all__ = ["LocPredNet", "LocPredTask", "features", "numpy_mlp"]
+
+
+def features(loc: np.ndarray, past: np.ndarray, plan: np.ndarray) -> np.ndarray:
+    """(..., F) inputs from readings (..., c) [mm], measured poses (..., c, 6) and planned
+    poses (..., h, 6) [m, rad]: F = c + 1 + 6 (c + h) (module docstring)."""
+    lead = loc.shape[:-1]
+    rel = np.concatenate([past, plan], -2) - past[..., -1:, :]
+    return np.concatenate(
+        [
+            loc - loc[..., -1:],
+            loc[..., -1:],
+            rel[..., :3].reshape(*lead, -1) * 1e3,
+            np.degrees(rel[..., 3:]).reshape(*lead, -1),
+        ],
+        -1,
+    )
+
+
+class LocPredNet(nn.Module):
+    """MLP: standardised :func:`features` -> the change of the location [mm] at each of the
+    ``horizon`` next frames from the newest reading."""
+
+    x_mean: Tensor
+    x_std: Tensor
+
+    def __init__(self, context: int, horizon: int, hidden: Sequence[int], x_mean=None, x_std=None):
+        super().__init__()
+        self.context, self.horizon = int(context), int(horizon)
+        n_in = self.context + 1 + 6 * (self.context + self.horizon)
+        layers: list[nn.Module] = []
+        for k in hidden:
+            layers += [nn.Linear(n_in, int(k)), nn.ReLU()]
+            n_in = int(k)
+        self.mlp = nn.Sequential(*layers, nn.Linear(n_in, self.horizon))
+        f = self.context + 1 + 6 * (self.context + self.horizon)
+        self.register_buffer("x_mean", torch.zeros(f) if x_mean is None else torch.tensor(x_mean))
+        self.register_buffer("x_std", torch.ones(f) if x_std is None else torch.tensor(x_std))
+
+    def forward(self, x: Tensor) -> Tensor:
+        return self.mlp((x - self.x_mean) / self.x_std)
+
+
+def numpy_mlp(net: LocPredNet) -> Any:
+    """``net``'s forward as a numpy function of (F,) float64 features (for the control step)."""
+    mean, std = (b.detach().double().numpy() for b in (net.x_mean, net.x_std))
+    lin = [m for m in net.mlp if isinstance(m, nn.Linear)]
+    ws = [(m.weight.detach().double().numpy().T, m.bias.detach().double().numpy()) for m in lin]
+
+    def run(x: np.ndarray) -> np.ndarray:
+        y = (x - mean) / std
+        for i, (w, b) in enumerate(ws):
+            y = y @ w + b
+            if i < len(ws) - 1:
+                y = np.maximum(y, 0.0)
+        return y
+
+    return run
+
+
+def _episode(path: Path, image_frames: np.ndarray, clm: Any) -> dict[str, np.ndarray]:
+    """One push episode's CLM readings (every frame) and its labels at the moment each image
+    shows."""
+    with h5py.File(path, "r") as f:
+        tac = f["tactile"][:]
+        ee, plan = f["ee_pose"][:], f["planned_pose"][:]
+        s, ic = f["stem_location_mm"][:], f["in_contact"][:].astype(bool)
+    t = torch.from_numpy(tac.transpose(0, 3, 1, 2) / 255.0).float()
+    with torch.no_grad():
+        loc = np.concatenate([clm_mm(clm, c - t[:1]).numpy() for c in torch.split(t, 256)])
+    return {"loc": loc.astype(np.float64), "ee": ee, "plan": plan, "s": s[image_frames],
+            "ic": ic[image_frames]}  # fmt: skip
+
+
+def windows(data: Sequence[Path], cfg: dict, split: str, clm: Any, keep_images: bool = False):
+    """(x (N, F), y (N, h), mask (N, h), last reading (N,), [(episode path, start)]) of the
+    windows of ``split`` whose context is in contact (stride ``cfg["stride"]`` on train/val)."""
+    c, h = int(cfg["context"]), int(cfg["horizon"])
+    ds = tfm_dataset(data, cfg, split, 1)
+    xs, ys, ms, lasts, where = [], [], [], [], []
+    stride = 1 if split == "test" else int(cfg["stride"])
+    for path in ds.files:
+        e = _episode(path, ds.image_frames[path], clm)
+        n = len(e["loc"])
+        starts = np.arange(0, n - c - h + 1, stride)
+        ctx = sliding_window_view(e["ic"], c)[starts].all(1)
+        starts = starts[ctx]
+        if not len(starts):
+            continue
+        loc = sliding_window_view(e["loc"], c)[starts]
+        past = sliding_window_view(e["ee"], c, axis=0)[starts].transpose(0, 2, 1)
+        fut = sliding_window_view(e["plan"][c:], h, axis=0)[starts].transpose(0, 2, 1)
+        true = sliding_window_view(e["s"][c:], h)[starts]
+        xs.append(features(loc, past, fut))
+        ys.append(np.nan_to_num(true - loc[:, -1:]))
+        ms.append(np.isfinite(true))
+        lasts.append(loc[:, -1])
+        where += [(path, int(s)) for s in starts]
+    if not xs:
+        raise DatasetError(f"locpred: the {split} split has no window in contact")
+    return (
+        np.concatenate(xs),
+        np.concatenate(ys),
+        np.concatenate(ms),
+        np.concatenate(lasts),
+        where,
+    )
+
+
+class _Windows(torch.utils.data.Dataset):
+    def __init__(self, x: np.ndarray, y: np.ndarray, mask: np.ndarray):
+        self.x, self.y = torch.tensor(x, dtype=torch.float32), torch.tensor(y, dtype=torch.float32)
+        self.mask = torch.tensor(mask)
+
+    def __len__(self) -> int:
+        return len(self.x)
+
+    def __getitem__(self, i: int) -> dict[str, Tensor]:
+        return {"x": self.x[i], "y": self.y[i], "mask": self.mask[i]}
+
+
+def _masked_mae(err: Tensor, mask: Tensor) -> Tensor:
+    m = mask.float()
+    return (err.abs() * m).sum() / m.sum().clamp_min(1.0)
+
+
+class LocPredTask:
+    """:class:`strawpush.models.tasks.TrainTask` for the location predictor."""
+
+    name = "locpred"
+    model_type = LocPredNet
+    config_type = LocPredConfig
+    size_keys = ("context", "horizon", "hidden")
+
+    def build_model(self, cfg: dict) -> LocPredNet:
+        return LocPredNet(
+            cfg["context"], cfg["horizon"], cfg["hidden"], cfg.get("x_mean"), cfg.get("x_std")
+        )
+
+    def _clm(self, cfg: dict) -> Any:
+        clm, why = load_clm(cfg.get("clm"))
+        if clm is None:
+            raise ConfigError(f"locpred: {why}", param="clm")
+        return clm.float().eval()
+
+    def check_data(self, data: list[Path], cfg: dict) -> None:
+        from strawpush.models.tfm_task import TFMTask  # the same push data as the TFM's
+
+        TFMTask().check_data(data, {**cfg, "stride": 1})
+
+    def datasets(self, data: list[Path], cfg: dict) -> tuple[Any, Any]:
+        """(train, val) windows; fills cfg's feature statistics from the training split."""
+        clm = self._clm(cfg)
+        x, y, m, _, _ = windows(data, cfg, "train", clm)
+        std = x.std(0)
+        cfg.update(x_mean=x.mean(0).tolist(), x_std=np.where(std > 1e-6, std, 1.0).tolist())
+        vx, vy, vm, _, _ = windows(data, cfg, "val", clm)
+        return _Windows(x, y, m), _Windows(vx, vy, vm)
+
+    def loss(self, model: LocPredNet, batch: dict, cfg: dict) -> tuple[Tensor, dict[str, float]]:
+        pred = model(batch["x"])
+        loss = _masked_mae(pred - batch["y"], batch["mask"])
+        base = _masked_mae(batch["y"], batch["mask"])
+        return loss, {"mae_copy_last": float(base)}
+
+    def evaluate(self, model: LocPredNet, data: list[Path], cfg: dict, out_dir: Path | None):
+        """MAE [mm] per horizon step on the test split's windows in contact through the
+        context: the predictor, copy-last, and the CLM reading the TFM's frames (``tfm``)."""
+        x, y, m, last, where = windows(data, cfg, "test", self._clm(cfg))
+        with torch.no_grad():
+            pred = model(torch.tensor(x, dtype=torch.float32)).double().numpy()
+
+        def mae(err: np.ndarray, mask: np.ndarray) -> list[float]:
+            return [float(np.abs(err[mask[:, j], j]).mean()) for j in range(err.shape[1])]
+
+        out = {"split": "test", "windows": len(x), "locpred_mae_mm": mae(pred - y, m)}
+        out["copy_last_mae_mm"] = mae(-y, m)
+        sel = np.arange(0, len(x), int(cfg["eval_stride"]))
+        s = self._tfm_readings(cfg, [where[i] for i in sel], last[sel])
+        out["tfm_windows"] = len(sel)
+        out["tfm_clm_mae_mm"] = mae(s - y[sel], m[sel])
+        out["locpred_mae_mm_tfm_windows"] = mae(pred[sel] - y[sel], m[sel])
+        return out
+
+    def _tfm_readings(self, cfg: dict, where: list, last: np.ndarray) -> np.ndarray:
+        """The CLM's readings of the TFM's predicted frames at ``where``, minus ``last``."""
+        from strawpush.models.checkpoints import load_model  # imports this module's registry
+
+        tfm, clm = load_model("tfm", cfg.get("tfm")).net, self._clm(cfg)
+        c, h = int(cfg["context"]), int(cfg["horizon"])
+        out = []
+        for i in range(0, len(where), 32):
+            imgs, poses, plans, refs = [], [], [], []
+            for path, s in where[i : i + 32]:
+                with h5py.File(path, "r") as f:
+                    imgs.append(f["tactile"][s : s + c])
+                    refs.append(f["tactile"][0])
+                    poses.append(f["ee_pose"][s : s + c])
+                    plans.append(f["planned_pose"][s + c : s + c + h])
+            t = torch.from_numpy(np.stack(imgs).transpose(0, 1, 4, 2, 3) / 255.0).float()
+            ref = torch.from_numpy(np.stack(refs).transpose(0, 3, 1, 2) / 255.0).float()
+            p, q = (torch.tensor(np.stack(a), dtype=torch.float32) for a in (poses, plans))
+            y = rollout(tfm, t, p, q)  # type: ignore[arg-type]
+            mm = clm_mm(clm, (y - ref[:, None]).flatten(0, 1)).reshape(len(t), h)
+            out.append(mm.double().numpy())
+        return np.concatenate(out) - last[:, None]
+
+    @staticmethod
+    def table(res: dict) -> str:
+        rows = [
+            f"locpred, MAE [mm] on the {res['split']} split's {res['windows']} windows in "
+            f"contact through the context (right: the {res['tfm_windows']} of them the TFM ran)",
+            "step  locpred  copy_last  |  locpred  tfm+clm",
+        ]
+        for j in range(len(res["locpred_mae_mm"])):
+            a, b = res["locpred_mae_mm"][j], res["copy_last_mae_mm"][j]
+            c, d = res["locpred_mae_mm_tfm_windows"][j], res["tfm_clm_mae_mm"][j]
+            rows.append(f"t+{j + 1:<3} {a:7.3f}  {b:9.3f}  |  {c:7.3f}  {d:7.3f}")
+        return "\n".join(rows)
