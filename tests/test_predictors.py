@@ -151,6 +151,9 @@ def test_locpred_loads_through_the_weights_door_and_runs_in_dfpc(locpred_run, es
     assert isinstance(ctrl.predictor, LocationPredictor)
     steps = [s for s in _replay(ctrl, t, log) if np.isfinite(s[2]).all()]
     assert len(steps) > 20 and all(np.isfinite(a) for a, _, _ in steps)
+    shipped = make_controller("dfpc", clm=estimator, predictor="location").predictor
+    assert shipped.source == "locpred_default.pt"  # the shipped weights, through the same door
+    assert load_model("locpred", None).trained_on["delay_profile"] == "lab"
     with pytest.raises(ConfigError, match="predicts 10 frames, d-FPC's horizon is 6"):
         make_controller("dfpc", clm=estimator, predictor="location", locpred=str(run),
                         horizon=6, kp=[1.0] * 6, kd=[0.0] * 6)  # fmt: skip

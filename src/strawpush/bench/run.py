@@ -163,6 +163,13 @@ def _weights_sha(kind: str, spec: str | None) -> str | None:
     return _file_sha(p) if p.is_file() else None
 
 
+def _dfpc_ident(settings: dict, tfm: str | None) -> dict:
+    """d-FPC's settings with the hash of the weights its predictor reads."""
+    if settings.get("predictor") == "location":
+        return {**settings, "locpred_sha256": _weights_sha("locpred", settings.get("locpred"))}
+    return {**settings, "tfm_sha256": _weights_sha("tfm", tfm)}
+
+
 def _config_id(cfg: BenchConfig, cases: Sequence[Case]) -> dict:
     d = plain(cfg.to_dict())
     d.pop("trials", None)  # more trials may be added to a finished run
@@ -172,10 +179,7 @@ def _config_id(cfg: BenchConfig, cases: Sequence[Case]) -> dict:
     ctrls = d.pop("controllers")
     d["clm_sha256"] = _weights_sha("clm", cfg.clm)
     h = hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
-    ident_ctrls = {
-        k: ({**v, "tfm_sha256": _weights_sha("tfm", cfg.tfm)} if k == "dfpc" else v)
-        for k, v in ctrls.items()
-    }
+    ident_ctrls = {k: (_dfpc_ident(v, cfg.tfm) if k == "dfpc" else v) for k, v in ctrls.items()}
     config = {**d, "finger": finger, "controllers": ctrls}
     return {"config": config, "hash": h, "controllers": ident_ctrls}
 

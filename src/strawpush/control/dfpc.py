@@ -1,8 +1,10 @@
 """Deep functional predictive control (d-FPC, Nazari et al.).
 
-At every control step the tactile forward model (TFM) is rolled out over the horizon with the
-poses the reference push will command next (:func:`~strawpush.core.trajectories.planned_poses`),
-the CLM reads the stem location ``s_i`` on each predicted frame, and with the errors
+At every control step a predictor (:mod:`strawpush.control.predictors`, ``predictor``: the
+default ``tfm``, ``location`` or ``copy_last``) gives the stem location ``s_i`` over the horizon
+from the past and the poses the reference push will command next
+(:func:`~strawpush.core.trajectories.planned_poses`) - by default the tactile forward model
+(TFM) rolled out and the CLM reading each predicted frame - and with the errors
 ``e_i = (s_ref - s_i) / L`` (normalised by the finger length ``L``; ``e_0`` is the current
 frame's) and their steps ``de_i = e_i - e_i-1``
 
@@ -21,7 +23,7 @@ prediction of frame ``t + D + i`` (and ``e_0`` that of ``t + D``; the current fr
 ``D = 0``). A delay that pushes the frames the gains read past the horizon is a ConfigError
 naming ``delay`` (:meth:`DFPCConfig.read_frames`).
 
-**Runtime and weights.** The TFM and the CLM run as one ONNX Runtime graph per step
+**Runtime and weights** (the ``tfm`` predictor). The TFM and the CLM run as one ONNX Runtime graph per step
 (:class:`~strawpush.models.fast_step.OnnxDFPCStep`); a TFM the graph cannot run (more than one
 ConvLSTM cell, a context below 3 frames) is refused. With ``tfm`` and ``clm`` a folder of
 exported ONNX files (``strawpush models export``) the step and the CLM run from its

@@ -10,7 +10,10 @@ the ``context`` measured and ``horizon`` planned poses relative to the newest me
 (positions [mm], rotation vectors [deg]). **Targets**: the true stem location at the moment
 each of the next ``horizon`` images shows (a sensing delay's lag), minus the newest reading;
 windows whose context is not all in contact are left out, steps without contact are masked.
-The readings are the CLM's (``clm``: None the shipped one) on every frame of the push data.
+With ``target="reading"`` the targets are the CLM's readings of those frames instead: the
+predictor then predicts in the CLM's space, as the TFM + CLM path does and as d-FPC's reference
+(a mean of readings) is. The readings are the CLM's (``clm``: None the shipped one) on every
+frame of the push data.
 """
 
 from __future__ import annotations
@@ -104,9 +107,10 @@ def _episode(path: Path, image_frames: np.ndarray, clm: Any) -> dict[str, np.nda
             "ic": ic[image_frames]}  # fmt: skip
 
 
-def windows(data: Sequence[Path], cfg: dict, split: str, clm: Any, keep_images: bool = False):
+def windows(data: Sequence[Path], cfg: dict, split: str, clm: Any, target: str = "truth"):
     """(x (N, F), y (N, h), mask (N, h), last reading (N,), [(episode path, start)]) of the
-    windows of ``split`` whose context is in contact (stride ``cfg["stride"]`` on train/val)."""
+    windows of ``split`` whose context is in contact (stride ``cfg["stride"]`` on train/val);
+    ``target``: the true locations or the CLM's readings of the next frames (in contact)."""
     c, h = int(cfg["context"]), int(cfg["horizon"])
     ds = tfm_dataset(data, cfg, split, 1)
     xs, ys, ms, lasts, where = [], [], [], [], []
@@ -123,6 +127,8 @@ def windows(data: Sequence[Path], cfg: dict, split: str, clm: Any, keep_images: 
         past = sliding_window_view(e["ee"], c, axis=0)[starts].transpose(0, 2, 1)
         fut = sliding_window_view(e["plan"][c:], h, axis=0)[starts].transpose(0, 2, 1)
         true = sliding_window_view(e["s"][c:], h)[starts]
+        if target == "reading":
+            true = np.where(np.isfinite(true), sliding_window_view(e["loc"][c:], h)[starts], np.nan)
         xs.append(features(loc, past, fut))
         ys.append(np.nan_to_num(true - loc[:, -1:]))
         ms.append(np.isfinite(true))
@@ -183,10 +189,10 @@ class LocPredTask:
     def datasets(self, data: list[Path], cfg: dict) -> tuple[Any, Any]:
         """(train, val) windows; fills cfg's feature statistics from the training split."""
         clm = self._clm(cfg)
-        x, y, m, _, _ = windows(data, cfg, "train", clm)
+        x, y, m, _, _ = windows(data, cfg, "train", clm, cfg["target"])
         std = x.std(0)
         cfg.update(x_mean=x.mean(0).tolist(), x_std=np.where(std > 1e-6, std, 1.0).tolist())
-        vx, vy, vm, _, _ = windows(data, cfg, "val", clm)
+        vx, vy, vm, _, _ = windows(data, cfg, "val", clm, cfg["target"])
         return _Windows(x, y, m), _Windows(vx, vy, vm)
 
     def loss(self, model: LocPredNet, batch: dict, cfg: dict) -> tuple[Tensor, dict[str, float]]:

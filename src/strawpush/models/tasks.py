@@ -251,6 +251,11 @@ class LocPredConfig(TrainConfig):
     split_seed: int = setting(0, lo=0, doc="seed of the train/val/test split")
     fractions: tuple[float, float, float] = setting((0.8, 0.1, 0.1), lo=0.0, hi=1.0, doc=_SPLIT)
     stride: int = setting(1, lo=1, doc="window stride for training and validation")
+    target: str = setting(
+        "reading",
+        choices=("truth", "reading"),
+        doc="what it learns to predict: the true locations or the CLM's readings of the frames",
+    )
     eval_stride: int = setting(5, lo=1, doc="every n-th test window the TFM is compared on")
     clm: str | None = setting(None, doc="CLM whose readings are the inputs (null: the shipped)")
     tfm: str | None = setting(None, doc="TFM the evaluation compares with (null: the shipped)")
