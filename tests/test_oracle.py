@@ -136,11 +136,11 @@ def test_dfpc_with_a_delay_shifts_what_it_asks_the_tfm_and_ideal_changes_nothing
         return np.array(out), d
 
     a0, d0 = rates(None)
-    assert np.abs(a0).max() > 0.01 and d0._step.read == [0, 1, 2, 3]
+    assert np.abs(a0).max() > 0.01 and d0.predictor._step.read == [0, 1, 2, 3]
     a1, d1 = rates(DelayConfig(name="ideal"))
     assert np.array_equal(a0, a1) and d0.shift == d1.shift == 0
     a3, d3 = rates(DelayConfig(sensing_frames=2, compute_frames=1))
-    assert d3.shift == 3 and d3._step.read == [2, 3, 4, 5, 6]
+    assert d3.shift == 3 and d3.predictor._step.read == [2, 3, 4, 5, 6]
     # copy-last predictions: every e_i is the current error, the de_i vanish, so a shift
     # changes nothing but which frames are asked for (e_0 included: kd_1 reads frame t+3)
     assert np.allclose(a3, a0, atol=1e-6)

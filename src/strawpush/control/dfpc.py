@@ -23,14 +23,14 @@ prediction of frame ``t + D + i`` (and ``e_0`` that of ``t + D``; the current fr
 ``D = 0``). A delay that pushes the frames the gains read past the horizon is a ConfigError
 naming ``delay`` (:meth:`DFPCConfig.read_frames`).
 
-**Runtime and weights** (the ``tfm`` predictor). The TFM and the CLM run as one ONNX Runtime graph per step
-(:class:`~strawpush.models.fast_step.OnnxDFPCStep`); a TFM the graph cannot run (more than one
-ConvLSTM cell, a context below 3 frames) is refused. With ``tfm`` and ``clm`` a folder of
-exported ONNX files (``strawpush models export``) the step and the CLM run from its
+**Runtime and weights** (the ``tfm`` predictor). The TFM and the CLM run as one ONNX Runtime
+graph per step (:class:`~strawpush.models.fast_step.OnnxDFPCStep`); a TFM the graph cannot run
+(more than one ConvLSTM cell, a context below 3 frames) is refused. With ``tfm`` and ``clm`` a
+folder of exported ONNX files (``strawpush models export``) the step and the CLM run from its
 ``dfpc_step.onnx`` and ``clm.onnx``, made for one loop delay and horizon (another is a
 ConfigError naming ``delay``). On each reset the weights' ``trained_on`` records are compared
 with the push's loop and finger (:mod:`strawpush.control.conditions`: the TFM's delay and
-finger, the CLM's finger).
+finger, the CLM's finger; the location predictor's as the TFM's).
 """
 
 from __future__ import annotations

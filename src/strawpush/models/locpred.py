@@ -203,21 +203,28 @@ class LocPredTask:
 
     def evaluate(self, model: LocPredNet, data: list[Path], cfg: dict, out_dir: Path | None):
         """MAE [mm] per horizon step on the test split's windows in contact through the
-        context: the predictor, copy-last, and the CLM reading the TFM's frames (``tfm``)."""
-        x, y, m, last, where = windows(data, cfg, "test", self._clm(cfg))
-        with torch.no_grad():
-            pred = model(torch.tensor(x, dtype=torch.float32)).double().numpy()
+        context, against the true locations and against the CLM's readings of the true frames:
+        the predictor, copy-last, and the CLM reading the TFM's frames (``tfm``)."""
 
         def mae(err: np.ndarray, mask: np.ndarray) -> list[float]:
             return [float(np.abs(err[mask[:, j], j]).mean()) for j in range(err.shape[1])]
 
-        out = {"split": "test", "windows": len(x), "locpred_mae_mm": mae(pred - y, m)}
-        out["copy_last_mae_mm"] = mae(-y, m)
-        sel = np.arange(0, len(x), int(cfg["eval_stride"]))
-        s = self._tfm_readings(cfg, [where[i] for i in sel], last[sel])
-        out["tfm_windows"] = len(sel)
-        out["tfm_clm_mae_mm"] = mae(s - y[sel], m[sel])
-        out["locpred_mae_mm_tfm_windows"] = mae(pred[sel] - y[sel], m[sel])
+        out: dict[str, Any] = {"split": "test", "target": cfg["target"]}
+        s = None
+        for target in ("truth", "reading"):
+            x, y, m, last, where = windows(data, cfg, "test", self._clm(cfg), target)
+            with torch.no_grad():
+                pred = model(torch.tensor(x, dtype=torch.float32)).double().numpy()
+            sel = np.arange(0, len(x), int(cfg["eval_stride"]))
+            if s is None:
+                s = self._tfm_readings(cfg, [where[i] for i in sel], last[sel])
+            out.update(windows=len(x), tfm_windows=len(sel))
+            out[target] = {
+                "locpred_mae_mm": mae(pred - y, m),
+                "copy_last_mae_mm": mae(-y, m),
+                "tfm_clm_mae_mm": mae(s - y[sel], m[sel]),
+                "locpred_mae_mm_tfm_windows": mae(pred[sel] - y[sel], m[sel]),
+            }
         return out
 
     def _tfm_readings(self, cfg: dict, where: list, last: np.ndarray) -> np.ndarray:
@@ -246,12 +253,17 @@ class LocPredTask:
     @staticmethod
     def table(res: dict) -> str:
         rows = [
-            f"locpred, MAE [mm] on the {res['split']} split's {res['windows']} windows in "
-            f"contact through the context (right: the {res['tfm_windows']} of them the TFM ran)",
-            "step  locpred  copy_last  |  locpred  tfm+clm",
+            f"locpred (trained on {res['target']}), MAE [mm] on the {res['split']} split's "
+            f"{res['windows']} windows in contact through the context (right: the "
+            f"{res['tfm_windows']} of them the TFM ran), against the true locations | the "
+            "CLM's readings of the true frames",
+            "step " + "  ||  ".join(["locpred  copy_last  |  locpred  tfm+clm"] * 2),
         ]
-        for j in range(len(res["locpred_mae_mm"])):
-            a, b = res["locpred_mae_mm"][j], res["copy_last_mae_mm"][j]
-            c, d = res["locpred_mae_mm_tfm_windows"][j], res["tfm_clm_mae_mm"][j]
-            rows.append(f"t+{j + 1:<3} {a:7.3f}  {b:9.3f}  |  {c:7.3f}  {d:7.3f}")
+        keys = ("locpred_mae_mm", "copy_last_mae_mm", "locpred_mae_mm_tfm_windows")
+        for j in range(len(res["truth"]["locpred_mae_mm"])):
+            cells = []
+            for t in ("truth", "reading"):
+                a, b, c = (res[t][k][j] for k in keys)
+                cells.append(f"{a:7.3f}  {b:9.3f}  |  {c:7.3f}  {res[t]['tfm_clm_mae_mm'][j]:7.3f}")
+            rows.append(f"t+{j + 1:<3} " + "  ||  ".join(cells))
         return "\n".join(rows)
