@@ -313,7 +313,9 @@ def test_clm_loss_term_trains_the_tfm_not_the_clm(push_root):
     batch["in_contact"][:] = True
     model.train()
     loss, figs = task.loss(model, batch, cfg)
-    assert figs["clm_term"] >= 0 and figs["loss"] == pytest.approx(figs["l1"] + figs["clm_term"])
+    assert figs["clm_term"] >= 0 and float(loss.detach()) == pytest.approx(
+        figs["l1"] + figs["clm_term"]
+    )
     loss.backward()
     assert model.gain.weight.grad is not None and model.gain.weight.grad.abs().sum() > 0
     assert all(q.grad is None for q in task._clm.parameters())
@@ -362,3 +364,18 @@ def test_the_strip_labels_its_rows_and_columns():
     assert margin.max() == 255 and header.max() == 255  # text in the label column and header
     for r in range(len(STRIP_ROWS)):  # a label beside each row of the window
         assert out[26 + 128 * r + 55 : 26 + 128 * r + 75, :190].max() == 255, r
+
+
+def test_the_recorded_tfm_loss_is_the_loss_once():
+    """The trainer records the loss itself: a task's figures must not add it a second time."""
+    import torch
+
+    from strawpush.models.tfm_task import TFMTask
+
+    task = TFMTask()
+    cfg = task.config_type(context=2, horizon=2).to_dict()
+    model = task.build_model(cfg)
+    g = torch.Generator().manual_seed(0)
+    batch = {"images": torch.rand(2, 4, 3, 64, 64, generator=g), "poses": torch.zeros(2, 4, 6)}
+    loss, figs = task.loss(model, batch, cfg)
+    assert "loss" not in figs and float(loss.detach()) == pytest.approx(figs["l1"])

@@ -120,7 +120,6 @@ class TFMTask:
             term = self._clm_term(pred, future, batch, cfg)
             loss = loss + w * term
             figs["clm_term"] = float(term.detach())
-        figs["loss"] = float(loss.detach())
         return loss, figs
 
     def _clm_term(self, pred: Tensor, future: Tensor, batch: dict, cfg: dict) -> Tensor:
