@@ -22,13 +22,13 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import h5py
 import numpy as np
 import torch
 from numpy.lib.stride_tricks import sliding_window_view
 from torch import Tensor, nn
 
 from strawpush.core.errors import ConfigError, DatasetError
+from strawpush.data.item_checks import load_item
 from strawpush.models.clm import load_clm
 from strawpush.models.tasks import LocPredConfig
 from strawpush.models.tfm_eval import clm_mm, rollout, tfm_dataset
@@ -62,13 +62,12 @@ class LocPredNet(nn.Module):
     def __init__(self, context: int, horizon: int, hidden: Sequence[int], x_mean=None, x_std=None):
         super().__init__()
         self.context, self.horizon = int(context), int(horizon)
-        n_in = self.context + 1 + 6 * (self.context + self.horizon)
+        f = n_in = self.context + 1 + 6 * (self.context + self.horizon)
         layers: list[nn.Module] = []
         for k in hidden:
             layers += [nn.Linear(n_in, int(k)), nn.ReLU()]
             n_in = int(k)
         self.mlp = nn.Sequential(*layers, nn.Linear(n_in, self.horizon))
-        f = self.context + 1 + 6 * (self.context + self.horizon)
         self.register_buffer("x_mean", torch.zeros(f) if x_mean is None else torch.tensor(x_mean))
         self.register_buffer("x_std", torch.ones(f) if x_std is None else torch.tensor(x_std))
 
@@ -95,25 +94,30 @@ def numpy_mlp(net: LocPredNet) -> Any:
 
 def _episode(path: Path, image_frames: np.ndarray, clm: Any) -> dict[str, np.ndarray]:
     """One push episode's CLM readings (every frame) and its labels at the moment each image
-    shows."""
-    with h5py.File(path, "r") as f:
-        tac = f["tactile"][:]
-        ee, plan = f["ee_pose"][:], f["planned_pose"][:]
-        s, ic = f["stem_location_mm"][:], f["in_contact"][:].astype(bool)
-    t = torch.from_numpy(tac.transpose(0, 3, 1, 2) / 255.0).float()
+    shows (the file read checked, :func:`~strawpush.data.item_checks.load_item`)."""
+    a = load_item(path, "push").arrays
+    ee, plan, s, ic = a["ee_pose"], a["planned_pose"], a["stem_location_mm"], a["in_contact"]
+    t = torch.from_numpy(a["tactile"].transpose(0, 3, 1, 2) / 255.0).float()
     with torch.no_grad():
         loc = np.concatenate([clm_mm(clm, c - t[:1]).numpy() for c in torch.split(t, 256)])
-    return {"loc": loc.astype(np.float64), "ee": ee, "plan": plan, "s": s[image_frames],
-            "ic": ic[image_frames]}  # fmt: skip
+    return {
+        "loc": loc.astype(np.float64),
+        "ee": ee,
+        "plan": plan,
+        "s": s[image_frames],
+        "ic": ic[image_frames].astype(bool),
+    }
 
 
-def windows(data: Sequence[Path], cfg: dict, split: str, clm: Any, target: str = "truth"):
-    """(x (N, F), y (N, h), mask (N, h), last reading (N,), [(episode path, start)]) of the
-    windows of ``split`` whose context is in contact (stride ``cfg["stride"]`` on train/val);
-    ``target``: the true locations or the CLM's readings of the next frames (in contact)."""
+def windows(data: Sequence[Path], cfg: dict, split: str, clm: Any):
+    """(x (N, F), {target: y (N, h)}, mask (N, h), last reading (N,), [(episode path, start)])
+    of the windows of ``split`` whose context is in contact (stride ``cfg["stride"]`` on
+    train/val), for both targets: ``truth`` (the true locations) and ``reading`` (the CLM's
+    readings of the next frames), each minus the last reading, masked where not in contact."""
     c, h = int(cfg["context"]), int(cfg["horizon"])
     ds = tfm_dataset(data, cfg, split, 1)
-    xs, ys, ms, lasts, where = [], [], [], [], []
+    xs, ms, lasts, where = [], [], [], []
+    ys: dict[str, list[np.ndarray]] = {"truth": [], "reading": []}
     stride = 1 if split == "test" else int(cfg["stride"])
     for path in ds.files:
         e = _episode(path, ds.image_frames[path], clm)
@@ -127,22 +131,18 @@ def windows(data: Sequence[Path], cfg: dict, split: str, clm: Any, target: str =
         past = sliding_window_view(e["ee"], c, axis=0)[starts].transpose(0, 2, 1)
         fut = sliding_window_view(e["plan"][c:], h, axis=0)[starts].transpose(0, 2, 1)
         true = sliding_window_view(e["s"][c:], h)[starts]
-        if target == "reading":
-            true = np.where(np.isfinite(true), sliding_window_view(e["loc"][c:], h)[starts], np.nan)
+        mask = np.isfinite(true)
+        read = np.where(mask, sliding_window_view(e["loc"][c:], h)[starts], np.nan)
         xs.append(features(loc, past, fut))
-        ys.append(np.nan_to_num(true - loc[:, -1:]))
-        ms.append(np.isfinite(true))
+        ys["truth"].append(np.nan_to_num(true - loc[:, -1:]))
+        ys["reading"].append(np.nan_to_num(read - loc[:, -1:]))
+        ms.append(mask)
         lasts.append(loc[:, -1])
         where += [(path, int(s)) for s in starts]
     if not xs:
         raise DatasetError(f"locpred: the {split} split has no window in contact")
-    return (
-        np.concatenate(xs),
-        np.concatenate(ys),
-        np.concatenate(ms),
-        np.concatenate(lasts),
-        where,
-    )
+    y = {k: np.concatenate(v) for k, v in ys.items()}
+    return np.concatenate(xs), y, np.concatenate(ms), np.concatenate(lasts), where
 
 
 class _Windows(torch.utils.data.Dataset):
@@ -189,11 +189,12 @@ class LocPredTask:
     def datasets(self, data: list[Path], cfg: dict) -> tuple[Any, Any]:
         """(train, val) windows; fills cfg's feature statistics from the training split."""
         clm = self._clm(cfg)
-        x, y, m, _, _ = windows(data, cfg, "train", clm, cfg["target"])
+        x, y, m, _, _ = windows(data, cfg, "train", clm)
         std = x.std(0)
         cfg.update(x_mean=x.mean(0).tolist(), x_std=np.where(std > 1e-6, std, 1.0).tolist())
-        vx, vy, vm, _, _ = windows(data, cfg, "val", clm, cfg["target"])
-        return _Windows(x, y, m), _Windows(vx, vy, vm)
+        vx, vy, vm, _, _ = windows(data, cfg, "val", clm)
+        t = cfg["target"]
+        return _Windows(x, y[t], m), _Windows(vx, vy[t], vm)
 
     def loss(self, model: LocPredNet, batch: dict, cfg: dict) -> tuple[Tensor, dict[str, float]]:
         pred = model(batch["x"])
@@ -209,16 +210,15 @@ class LocPredTask:
         def mae(err: np.ndarray, mask: np.ndarray) -> list[float]:
             return [float(np.abs(err[mask[:, j], j]).mean()) for j in range(err.shape[1])]
 
+        clm = self._clm(cfg)
+        x, ys, m, last, where = windows(data, cfg, "test", clm)
+        with torch.no_grad():
+            pred = model(torch.tensor(x, dtype=torch.float32)).double().numpy()
+        sel = np.arange(0, len(x), int(cfg["eval_stride"]))
+        s = self._tfm_readings(cfg, clm, [where[i] for i in sel], last[sel])
         out: dict[str, Any] = {"split": "test", "target": cfg["target"]}
-        s = None
-        for target in ("truth", "reading"):
-            x, y, m, last, where = windows(data, cfg, "test", self._clm(cfg), target)
-            with torch.no_grad():
-                pred = model(torch.tensor(x, dtype=torch.float32)).double().numpy()
-            sel = np.arange(0, len(x), int(cfg["eval_stride"]))
-            if s is None:
-                s = self._tfm_readings(cfg, [where[i] for i in sel], last[sel])
-            out.update(windows=len(x), tfm_windows=len(sel))
+        out.update(windows=len(x), tfm_windows=len(sel))
+        for target, y in ys.items():
             out[target] = {
                 "locpred_mae_mm": mae(pred - y, m),
                 "copy_last_mae_mm": mae(-y, m),
@@ -227,21 +227,24 @@ class LocPredTask:
             }
         return out
 
-    def _tfm_readings(self, cfg: dict, where: list, last: np.ndarray) -> np.ndarray:
+    def _tfm_readings(self, cfg: dict, clm: Any, where: list, last: np.ndarray) -> np.ndarray:
         """The CLM's readings of the TFM's predicted frames at ``where``, minus ``last``."""
         from strawpush.models.checkpoints import load_model  # imports this module's registry
 
-        tfm, clm = load_model("tfm", cfg.get("tfm")).net, self._clm(cfg)
+        tfm = load_model("tfm", cfg.get("tfm")).net
         c, h = int(cfg["context"]), int(cfg["horizon"])
+        items: dict[Path, dict[str, np.ndarray]] = {}  # each episode read once (checked)
         out = []
         for i in range(0, len(where), 32):
             imgs, poses, plans, refs = [], [], [], []
             for path, s in where[i : i + 32]:
-                with h5py.File(path, "r") as f:
-                    imgs.append(f["tactile"][s : s + c])
-                    refs.append(f["tactile"][0])
-                    poses.append(f["ee_pose"][s : s + c])
-                    plans.append(f["planned_pose"][s + c : s + c + h])
+                if path not in items:
+                    items = {path: load_item(path, "push").arrays}  # windows come in file order
+                a = items[path]
+                imgs.append(a["tactile"][s : s + c])
+                refs.append(a["tactile"][0])
+                poses.append(a["ee_pose"][s : s + c])
+                plans.append(a["planned_pose"][s + c : s + c + h])
             t = torch.from_numpy(np.stack(imgs).transpose(0, 1, 4, 2, 3) / 255.0).float()
             ref = torch.from_numpy(np.stack(refs).transpose(0, 3, 1, 2) / 255.0).float()
             p, q = (torch.tensor(np.stack(a), dtype=torch.float32) for a in (poses, plans))
