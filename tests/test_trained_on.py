@@ -283,3 +283,13 @@ def test_a_held_out_finger_unit_is_named_in_the_warning():
     (msg,) = resets(pd, context("lab", finger={**SHEAR, "unit": "pseudo_real"}))
     assert "dots dense, renderer analytic, unit pseudo_real)" in msg
     assert "trained on images of the finger (membrane shear, dots dense, renderer analytic)" in msg
+
+
+def test_the_location_predictor_is_named_as_itself_in_its_warning():
+    from strawpush.control.registry import make_controller
+
+    ctrl = make_controller("dfpc", predictor="location")  # shipped: trained under the lab loop
+    assert set(ctrl.trained_on) == {"location predictor", "clm"}
+    (msg,) = resets(ctrl, context("ideal", finger=SHEAR))
+    assert msg.startswith("the location predictor in locpred_default.pt was trained on data")
+    assert "its predictions assume the training loop's lag" in msg

@@ -29,14 +29,20 @@ CONSEQUENCE = {
     ("TFM", "delay"): "its predictions assume the training loop's lag",
     ("TFM", "finger"): "its predictions assume the training finger's images",
     ("CLM", "finger"): "its readings assume the training finger's images",
+    ("location predictor", "delay"): "its predictions assume the training loop's lag",
+    ("location predictor", "finger"): "its predictions assume the training finger's readings",
 }
 #: what each model is compared in (module docstring)
-CHECKS = {"TFM": ("delay", "finger"), "CLM": ("finger",)}
+CHECKS = {
+    "TFM": ("delay", "finger"),
+    "CLM": ("finger",),
+    "location predictor": ("delay", "finger"),
+}
 
 
 class TrainedModel(NamedTuple):
-    """A model a controller runs: ``role`` ("TFM" | "CLM"), ``source`` (the weights, as a
-    message names them) and its ``trained_on`` record (None: not recorded)."""
+    """A model a controller runs: ``role`` ("TFM" | "CLM" | "location predictor"), ``source``
+    (the weights, as a message names them) and its ``trained_on`` record (None: not recorded)."""
 
     role: str
     source: str

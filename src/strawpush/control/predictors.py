@@ -114,7 +114,7 @@ class LocationPredictor(Predictor):
             )
         self.context = int(net.context)
         self._run, self._features = numpy_mlp(net), features
-        self.models = [TrainedModel("TFM", m.source, m.trained_on)]  # compared as the TFM is
+        self.models = [TrainedModel("location predictor", m.source, m.trained_on)]
         self.source = m.source
 
     def reset(self, context: ControlContext, estimator: ContactEstimator) -> None:
