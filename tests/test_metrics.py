@@ -42,7 +42,6 @@ def test_slip_instances_counts_jumps_above_threshold_only_between_contact_frames
 def test_displacement_integral_from_first_contact():
     s = np.array([np.nan, 20.0, 21.0, 23.0, 20.0])
     assert displacement_integral(s, DT) == pytest.approx((0 + 1 + 3 + 0) * DT)
-    assert displacement_integral(s, DT, reference=19.0) == pytest.approx((1 + 2 + 4 + 1) * DT)
     assert math.isnan(displacement_integral([np.nan]))
 
 
@@ -87,22 +86,19 @@ def _authors_reference(u: np.ndarray) -> int:
 
 def test_authors_location_maps_the_calibration_range_about_the_centre():
     s = np.array([34.75, 34.75 + 9.0, 34.75 - 18.0, 14.5, np.nan])
-    n = authors_location(s, CAL)
+    n = authors_location(s)
     assert n[:4] == pytest.approx([0.0, 1.0, -1.0, -0.45 / 0.4])
     assert math.isnan(n[4])
     assert CALIBRATION_RANGE_MM == CAL
-    with pytest.raises(ConfigError, match="calibration_mm") as e:
-        authors_location(s, (20.0, 20.0))
-    assert e.value.param == "calibration_mm"
 
 
 def test_authors_slips_count_steady_sliding_tipward_of_the_centre_at_0_18_mm_per_frame():
     tip = 40.0 + np.arange(20) * 0.2  # 0.2 mm/frame above the centre: 0.2 / 9 = 0.022 per frame
-    assert slip_instances_authors(tip, CAL) == 19
-    assert slip_instances_authors(40.0 + np.arange(20) * 0.15, CAL) == 0  # 0.017 per frame
+    assert slip_instances_authors(tip) == 19
+    assert slip_instances_authors(40.0 + np.arange(20) * 0.15) == 0  # 0.017 per frame
     base = 30.0 - np.arange(20) * 0.3  # below the centre the unit is 18 mm: 0.3 / 18 = 0.017
-    assert slip_instances_authors(base, CAL) == 0
-    assert slip_instances_authors(30.0 - np.arange(20) * 0.4, CAL) == 19  # 0.022 per frame
+    assert slip_instances_authors(base) == 0
+    assert slip_instances_authors(30.0 - np.arange(20) * 0.4) == 19  # 0.022 per frame
     # the finger-length count (1 mm/frame) sees none of these
     assert slip_instances(tip, 1.0) == 0
 
@@ -111,25 +107,23 @@ def test_authors_slips_match_their_script_on_a_random_walk():
     rng = np.random.default_rng(3)
     u = np.clip(0.45 + np.cumsum(rng.normal(0.0, 0.006, 400)), 0.0, 1.0)
     s = CAL[0] + u * (CAL[1] - CAL[0])
-    assert slip_instances_authors(s, CAL) == _authors_reference(u)
+    assert slip_instances_authors(s) == _authors_reference(u)
     assert 0 < _authors_reference(u) < 399
 
 
 def test_missed_frames_take_the_nearest_recorded_value_so_a_gap_is_one_step():
     s = np.array([np.nan, 40.0, np.nan, np.nan, np.nan, 42.0, np.nan])
     assert fill_missed_frames(s) == pytest.approx([40.0, 40.0, 40.0, 40.0, 42.0, 42.0, 42.0])
-    assert slip_instances_authors(s, CAL) == 1  # the 2 mm across the gap, once
+    assert slip_instances_authors(s) == 1  # the 2 mm across the gap, once
     assert slip_instances(s, 0.1) == 0  # the finger-length count skips pairs across a gap
     assert np.isnan(fill_missed_frames([np.nan, np.nan])).all()
-    assert slip_instances_authors([np.nan, np.nan], CAL) == 0
+    assert slip_instances_authors([np.nan, np.nan]) == 0
 
 
 def test_trial_metrics_reports_both_slip_counts():
     s = 40.0 + np.arange(10) * 0.2
     m = trial_metrics(s, np.zeros(10), [0.001] * 10)
     assert (m["slip_instances"], m["slip_instances_authors"]) == (0, 9)
-    wide = trial_metrics(s, np.zeros(10), [0.001] * 10, calibration_mm=(0.0, 90.0))
-    assert wide["slip_instances_authors"] == 0  # 0.2 mm on a 90 mm range: 0.011 per frame
 
 
 def test_the_calibration_range_is_the_default_calibration_sets():

@@ -102,52 +102,32 @@ def fill_missed_frames(s: Sequence[float] | np.ndarray) -> np.ndarray:
     return a
 
 
-def _calibration(calibration_mm: Sequence[float]) -> tuple[float, float]:
-    lo, hi = (float(v) for v in calibration_mm)
-    if not (np.isfinite(lo) and np.isfinite(hi) and hi > lo):
-        raise ConfigError(
-            f"calibration_mm takes (first, last) rod locations [mm] with last > first, got "
-            f"{tuple(calibration_mm)!r}",
-            param="calibration_mm",
-        )
-    return lo, hi - lo
-
-
-def authors_location(
-    s_mm: Sequence[float] | np.ndarray, calibration_mm: Sequence[float] = CALIBRATION_RANGE_MM
-) -> np.ndarray:
+def authors_location(s_mm: Sequence[float] | np.ndarray) -> np.ndarray:
     """The stem location [mm from the lens] as the authors' evaluation normalises it: ``u =
-    (s - first) / (last - first)`` (the CLM's [0, 1] label), then ``(u - 0.45) / 0.2`` at or
-    above the centre and ``(u - 0.45) / 0.4`` below it. NaN stays NaN."""
-    lo, span = _calibration(calibration_mm)
-    u = (_signal(s_mm, "s_mm") - lo) / span - AUTHORS_CENTRE
+    (s - first) / (last - first)`` over :data:`CALIBRATION_RANGE_MM` (the CLM's [0, 1] label),
+    then ``(u - 0.45) / 0.2`` at or above the centre and ``(u - 0.45) / 0.4`` below it. NaN
+    stays NaN."""
+    lo, hi = CALIBRATION_RANGE_MM
+    u = (_signal(s_mm, "s_mm") - lo) / (hi - lo) - AUTHORS_CENTRE
     with np.errstate(invalid="ignore"):
         return np.where(u < 0.0, u / AUTHORS_SCALE_BELOW, u / AUTHORS_SCALE_ABOVE)
 
 
-def slip_instances_authors(
-    s_mm: Sequence[float] | np.ndarray,
-    calibration_mm: Sequence[float] = CALIBRATION_RANGE_MM,
-    threshold: float = SLIP_THRESHOLD_NORM,
-) -> int:
-    """Slip instances as the authors' evaluation counts them: frames with ``|n_t - n_t-1| >
-    threshold`` (0.02) on :func:`authors_location`, missed frames filled by the nearest one
-    (:func:`fill_missed_frames`; a contact gap is one step, at its middle)."""
-    n = authors_location(fill_missed_frames(s_mm), calibration_mm)
-    return slip_instances(n, threshold)
+def slip_instances_authors(s_mm: Sequence[float] | np.ndarray) -> int:
+    """Slip instances as the authors' evaluation counts them: frames with ``|n_t - n_t-1| >``
+    :data:`SLIP_THRESHOLD_NORM` (0.02) on :func:`authors_location`, missed frames filled by the
+    nearest one (:func:`fill_missed_frames`; a contact gap is one step, at its middle)."""
+    return slip_instances(authors_location(fill_missed_frames(s_mm)), SLIP_THRESHOLD_NORM)
 
 
 def displacement_integral(
-    s: Sequence[float] | np.ndarray, dt: float = 1.0 / C.TACTILE_FPS, reference: float | None = None
+    s: Sequence[float] | np.ndarray, dt: float = 1.0 / C.TACTILE_FPS
 ) -> float:
-    """``sum |s_t - s_ref| dt`` over the in-contact frames; ``s_ref`` defaults to the first
-    in-contact value (NaN if never in contact)."""
+    """``sum |s_t - s_ref| dt`` over the in-contact frames, ``s_ref`` the first in-contact value
+    (NaN if never in contact)."""
     a = _signal(s)
-    ok = np.isfinite(a)
-    if not ok.any():
-        return float("nan")
-    ref = float(a[ok][0]) if reference is None else float(reference)
-    return float(np.sum(np.abs(a[ok] - ref)) * dt)
+    a = a[np.isfinite(a)]
+    return float(np.sum(np.abs(a - a[0])) * dt) if a.size else float("nan")
 
 
 def action_integral(a: Sequence[float] | np.ndarray, dt: float = 1.0 / C.TACTILE_FPS) -> float:
@@ -172,14 +152,9 @@ def trial_metrics(
     compute_s: Sequence[float] | np.ndarray,
     finger_length_mm: float = 50.0,
     dt: float = 1.0 / C.TACTILE_FPS,
-    slip_threshold_norm: float = SLIP_THRESHOLD_NORM,
-    calibration_mm: Sequence[float] = CALIBRATION_RANGE_MM,
 ) -> dict[str, float]:
     """All metrics of one trial from the location signal ``s_mm`` [mm from the lens] (NaN out
-    of contact), the residual action [rad/s] and the per-step computation times [s];
-    ``calibration_mm``: the CLM's calibration range, for the authors' slip count."""
-    if not finger_length_mm > 0:
-        raise ConfigError(f"finger_length_mm must be > 0, got {finger_length_mm!r}")
+    of contact), the residual action [rad/s] and the per-step computation times [s]."""
     L = float(finger_length_mm)
     md = max_displacement(s_mm)
     di = displacement_integral(s_mm, dt)
@@ -187,8 +162,8 @@ def trial_metrics(
     return {
         "max_displacement_mm": md,
         "max_displacement_norm": md / L,
-        "slip_instances": slip_instances(s_mm, slip_threshold_norm * L),
-        "slip_instances_authors": slip_instances_authors(s_mm, calibration_mm, slip_threshold_norm),
+        "slip_instances": slip_instances(s_mm, SLIP_THRESHOLD_NORM * L),
+        "slip_instances_authors": slip_instances_authors(s_mm),
         "displacement_integral_mm_s": di,
         "displacement_integral_norm_s": di / L,
         "action_integral_rad": action_integral(action, dt),
