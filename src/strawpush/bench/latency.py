@@ -31,6 +31,7 @@ the table and the CPU-steal reading are in :mod:`strawpush.bench.latency_report`
 
 from __future__ import annotations
 
+import itertools
 import time
 from typing import Any
 
@@ -109,40 +110,35 @@ def _online(tfm: Any, clm: Any, recording: Any, read: list[int]) -> Any:
     step = OnnxDFPCStep(tfm, clm, read)
     step.set_reference(frames[0])
     h, c = step.horizon, step.context
-    ks = np.arange(c, len(frames) - h - 1)  # steps with a full window and horizon
-    for k in range(ks[0] - c, ks[0]):
+    for k in range(c):
         step.observe(frames[k], ee[k])
-    i = [0]
+    ks = itertools.cycle(range(c, len(frames) - h - 1))  # steps with a full window and horizon
 
     def fn() -> Any:
-        k = int(ks[i[0] % len(ks)])
-        i[0] += 1
+        k = next(ks)
         return step.step(frames[k], ee[k], planned[k + 1 : k + 1 + h])
 
     return fn
 
 
-def _time(fn: Any, repeats: int, warmup: int) -> list[float]:
+def _time(fn: Any, repeats: int, warmup: int) -> dict[str, float]:
+    """Median, 90th percentile and minimum [ms] of ``repeats`` calls of ``fn`` after
+    ``warmup`` untimed ones."""
     for _ in range(warmup):
         fn()
-    out = []
+    ms = []
     for _ in range(repeats):
         t = time.perf_counter()
         fn()
-        out.append((time.perf_counter() - t) * 1e3)
-    return out
-
-
-def _stats(ms: list[float]) -> dict[str, float]:
-    a = np.asarray(ms)
+        ms.append((time.perf_counter() - t) * 1e3)
     return {
-        "median_ms": float(np.median(a)),
-        "p90_ms": float(np.percentile(a, 90)),
-        "min_ms": float(a.min()),
+        "median_ms": float(np.median(ms)),
+        "p90_ms": float(np.percentile(ms, 90)),
+        "min_ms": float(np.min(ms)),
     }
 
 
-def _variant(v: str, step: Any, args: tuple, threads: int) -> Any:
+def _whole_step(v: str, step: Any, args: tuple, threads: int) -> Any:
     """The callable timed for whole-step variant ``v`` ("plain" | "onnxruntime")."""
     if v == "plain":
 
@@ -157,51 +153,13 @@ def _variant(v: str, step: Any, args: tuple, threads: int) -> Any:
     return lambda: sess.run(None, feed)
 
 
-def _error(e: Exception) -> dict[str, str]:
-    return {"error": f"{type(e).__name__}: {str(e).splitlines()[0]}"}
-
-
-def _time_online(
-    v: str, tfm: Any, clm: Any, recording: Any, ctrl_read: Any, repeats: int, warmup: int
-) -> dict[str, Any]:
-    """Timing (or the error) of an online variant: what d-FPC runs per step."""
-    read = list(range(tfm.horizon)) if v.startswith("online") else [int(k) for k in ctrl_read]
+def _timed(make: Any, repeats: int, warmup: int) -> dict[str, Any]:
+    """The timing of the callable ``make()`` builds, or the error: a variant that does not work
+    here (e.g. the online step of a multi-cell TFM) is reported, not fatal."""
     try:
-        fn = _online(tfm, clm, recording, read)
-    except Exception as e:  # e.g. a multi-cell TFM
-        return _error(e)
-    return _stats(_time(fn, repeats, warmup))
-
-
-def _time_variant(
-    v: str, step: Any, args: tuple, threads: int, repeats: int, warmup: int
-) -> dict[str, Any]:
-    """Timing (or the error) of a whole-step variant."""
-    try:
-        return _stats(_time(_variant(v, step, args, threads), repeats, warmup))
-    except Exception as e:  # an option that does not work here is reported, not fatal
-        return _error(e)
-
-
-#: the most timed (``repeats``) and untimed (``warmup``) steps per variant
-MAX_REPEATS = 100_000
-MAX_WARMUP = 10_000
-
-
-def _check_counts(repeats: int, warmup: int, threads: int) -> None:
-    check_int("repeats", repeats, 1, MAX_REPEATS)
-    check_int("warmup", warmup, 0, MAX_WARMUP)
-    check_threads(threads)
-
-
-def _best(res: dict[str, Any]) -> None:
-    ok = {k: r for k, r in res["variants"].items() if "median_ms" in r}
-    if ok:
-        best = min(ok, key=lambda k: ok[k]["median_ms"])
-        res["best"] = best
-        res["best_median_ms"] = ok[best]["median_ms"]
-        res["target_ms"] = TARGET_MS
-        res["meets_target"] = ok[best]["median_ms"] <= TARGET_MS
+        return _time(make(), repeats, warmup)
+    except Exception as e:
+        return {"error": f"{type(e).__name__}: {str(e).splitlines()[0]}"}
 
 
 def measure(
@@ -213,9 +171,8 @@ def measure(
     threads: int = 1,
     seed: int = 0,
 ) -> dict[str, Any]:
-    """Time one d-FPC step (TFM rollout + CLM on the predicted frames) per variant."""
-    check_variants(variants)
-    _check_counts(repeats, warmup, threads)
+    """Time one d-FPC step (TFM rollout + CLM on the predicted frames) per variant (checked by
+    :func:`run_latency`)."""
     torch.set_num_threads(threads)
     g = torch.Generator().manual_seed(seed)
     c, h = tfm.context, tfm.horizon
@@ -236,20 +193,30 @@ def measure(
     if any(v in ONLINE for v in variants):
         recording = _push_recording()
         # what d-FPC reads in the lab loop (the delay shifts its frames, DFPCConfig.read_frames)
-        ctrl_read = DFPCConfig().read_frames(delay_from("lab").total_frames)
-        res["controller_read_steps"] = [int(k) + 1 for k in ctrl_read]
+        ctrl_read = [int(k) for k in DFPCConfig().read_frames(delay_from("lab").total_frames)]
+        res["controller_read_steps"] = [k + 1 for k in ctrl_read]
     for v in variants:
         if v in ONLINE:
-            res["variants"][v] = _time_online(v, tfm, clm, recording, ctrl_read, repeats, warmup)
+            read = list(range(h)) if v.startswith("online") else ctrl_read
+            res["variants"][v] = _timed(
+                lambda r=read: _online(tfm, clm, recording, r), repeats, warmup
+            )
             continue
-        res["variants"][v] = _time_variant(v, step, args, threads, repeats, warmup)
+        res["variants"][v] = _timed(
+            lambda v=v: _whole_step(v, step, args, threads), repeats, warmup
+        )
         if v == "plain" and "median_ms" in res["variants"][v]:  # the two parts apart
             with torch.no_grad():
-                res["tfm_only"] = _stats(_time(lambda: tfm(x, p, q), repeats, warmup))
+                res["tfm_only"] = _time(lambda: tfm(x, p, q), repeats, warmup)
                 dif = torch.rand(h, 3, 64, 64, generator=g)
-                res["clm_only"] = _stats(_time(lambda d=dif: clm(d), repeats, warmup))
+                res["clm_only"] = _time(lambda d=dif: clm(d), repeats, warmup)
     res["yardstick"] = _yardstick(repeats, warmup)
-    _best(res)
+    ok = {k: r["median_ms"] for k, r in res["variants"].items() if "median_ms" in r}
+    if ok:
+        res["best"] = best = min(ok, key=ok.__getitem__)
+        res["best_median_ms"] = ok[best]
+        res["target_ms"] = TARGET_MS
+        res["meets_target"] = ok[best] <= TARGET_MS
     return res
 
 
@@ -263,7 +230,10 @@ def run_latency(
 ) -> dict[str, Any]:
     """Load the models (:func:`load_model`) and :func:`measure`; the figures also name the
     weights, their parameter counts and the CPU time stolen meanwhile."""
-    _check_counts(repeats, warmup, threads)  # before loading anything
+    check_variants(variants)  # before loading anything
+    check_int("repeats", repeats, 1, 100_000)
+    check_int("warmup", warmup, 0, 10_000)
+    check_threads(threads)
     tfm_model, tfm_src = load_model("tfm", tfm)
     clm_model, clm_src = load_model("clm", clm)
     before = cpu_times()
@@ -287,4 +257,4 @@ def _yardstick(repeats: int, warmup: int) -> dict[str, float]:
         with torch.inference_mode():
             return torch.nn.functional.conv2d(x, w, padding=1)
 
-    return _stats(_time(fn, max(repeats, 50), max(warmup, 5)))
+    return _time(fn, max(repeats, 50), max(warmup, 5))
