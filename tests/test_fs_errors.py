@@ -122,16 +122,13 @@ def test_checkpoint_save_on_a_full_disk_leaves_no_tmp(tmp_path, monkeypatch):
 @pytest.mark.filterwarnings("ignore:No artists with labels")
 def test_bench_plot_on_a_full_disk_leaves_no_tmp(tmp_path, monkeypatch):
     pytest.importorskip("matplotlib")
-    from matplotlib.figure import Figure
-
     from strawpush.bench.report import plot_case
 
-    def full(self, fname, *a, **k):
-        Path(fname).write_bytes(b"\x89PNG half")
-        raise OSError(errno.ENOSPC, "No space left on device", str(fname))
+    def full(fd):  # the disk fills while the PNG's bytes are flushed
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
 
-    monkeypatch.setattr(Figure, "savefig", full)
-    with pytest.raises(OSError):
+    monkeypatch.setattr(os, "fsync", full)
+    with pytest.raises(DatasetError, match=r"could not write .*I\.png: No space left on device"):
         plot_case(tmp_path / "plots" / "I.png", "I", [])
     assert list((tmp_path / "plots").iterdir()) == []
 

@@ -17,7 +17,6 @@ The demo writes
 from __future__ import annotations
 
 import dataclasses
-import os
 import time
 from pathlib import Path
 from typing import Any
@@ -32,7 +31,7 @@ from strawpush.bench.report import figure, markdown_table, ratio_table, save_fig
 from strawpush.bench.run import run_bench
 from strawpush.control.base import Controller, OpenLoop, run_push
 from strawpush.core.delays import delay_from
-from strawpush.core.files import make_dir, write_json_atomic
+from strawpush.core.files import make_dir, write_atomic, write_json_atomic
 from strawpush.task.push import PushTask, TaskOptions
 
 __all__ = ["PushRecord", "record_push", "run_demo"]
@@ -162,8 +161,10 @@ def run_demo(
             "contact_fraction": float(np.mean(rec["in_contact"])),
             "realtime_factor": sim_t / rec["wall_s"],
         }
-    sheet = contact_sheet(records)
-    _imwrite(out / "tactile_contact_sheet.png", sheet)
+    ok, png = cv2.imencode(".png", contact_sheet(records))
+    if not ok:
+        raise OSError(f"could not encode {out / 'tactile_contact_sheet.png'}")
+    write_atomic(out / "tactile_contact_sheet.png", png.tobytes())
     location_plot(records, finger_len, out / "stem_location.png")
     write_json_atomic(out / "summary.json", summary)
     print(
@@ -205,10 +206,3 @@ def _quick_table(
     print("\n" + ratio_table(res["ratios_gt"], res["comparisons_gt"]))
     print(f"wrote {out / 'bench'}/table.md, results.json, trials.csv, plots/")
     return {"rows": res["rows"], "ratios": res["ratios_gt"]}
-
-
-def _imwrite(path: Path, img: np.ndarray) -> None:
-    tmp = path.with_suffix(".tmp.png")
-    if not cv2.imwrite(str(tmp), img):
-        raise OSError(f"could not write {path}")
-    os.replace(tmp, path)

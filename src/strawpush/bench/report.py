@@ -12,7 +12,7 @@ in the Markdown tables, ``privileged: true`` on their rows and trials in ``resul
 from __future__ import annotations
 
 import csv
-import os
+import io
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -22,7 +22,7 @@ import numpy as np
 from strawpush.bench.compare import compare_pairs, comparison_table
 from strawpush.control.registry import PRIVILEGED, controller_entry, is_privileged
 from strawpush.core.delays import delay_from, profile_of
-from strawpush.core.files import remove_temp, write_json_atomic
+from strawpush.core.files import write_atomic, write_json_atomic
 from strawpush.sim.camera import camera_from
 
 __all__ = [
@@ -179,21 +179,20 @@ def ratio_table(rat: Sequence[dict], comps: Sequence[dict] = ()) -> str:
 
 
 def write_csv(path: Path, records: Sequence[dict]) -> None:
+    """``trials.csv``: one row per trial and metric source (gt, clm), written atomically."""
     keys = [k for k, _, _ in METRICS] + ["compute_ms_median", "contact_fraction"]
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w", newline="") as f:
-        w = csv.writer(f)
-        head = ["table", "case", "controller", "privileged", "trial", "status", "source", *keys]
-        w.writerow(head)
-        for r in records:
-            priv = int(is_privileged(r["controller"]))
-            for src in ("gt", "clm"):
-                m = r.get(src, {})
-                w.writerow(
-                    [r["table"], r["case"], r["controller"], priv, r["trial"], r["status"], src]
-                    + [m.get(k, "") for k in keys]
-                )
-    os.replace(tmp, path)
+    buf = io.StringIO(newline="")
+    w = csv.writer(buf)
+    w.writerow(["table", "case", "controller", "privileged", "trial", "status", "source", *keys])
+    for r in records:
+        priv = int(is_privileged(r["controller"]))
+        for src in ("gt", "clm"):
+            m = r.get(src, {})
+            w.writerow(
+                [r["table"], r["case"], r["controller"], priv, r["trial"], r["status"], src]
+                + [m.get(k, "") for k in keys]
+            )
+    write_atomic(path, buf.getvalue())
 
 
 def _loop_words(records: Sequence[dict]) -> str:
@@ -217,20 +216,17 @@ def figure(*args: Any, **kwargs: Any) -> Any:
 
 
 def save_figure(fig: Any, path: Path, dpi: int = 110) -> None:
-    """Write ``fig`` to ``path`` (its folder made) atomically and close it; a failed write (a
-    full disk) leaves no temporary file behind."""
+    """Write ``fig`` to ``path`` (its folder made, the format from its suffix) atomically
+    (:func:`~strawpush.core.files.write_atomic`: a failed write leaves no temporary file) and
+    close it."""
     import matplotlib.pyplot as plt  # loaded by figure() already
 
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.stem + ".tmp.png")
+    buf = io.BytesIO()
     try:
-        fig.savefig(tmp, dpi=dpi)
-        os.replace(tmp, path)
-    except BaseException:
-        remove_temp(tmp)
-        raise
+        fig.savefig(buf, format=Path(path).suffix.lstrip(".") or "png", dpi=dpi)
     finally:
         plt.close(fig)
+    write_atomic(path, buf.getvalue())
 
 
 def plot_case(path: Path, case: str, records: Sequence[dict]) -> None:
@@ -351,9 +347,7 @@ def write_report(
     write_json_atomic(out / "results.json", res)
     write_csv(out / "trials.csv", records)
     md = report_markdown(res, config)
-    tmp = out / "table.md.tmp"
-    tmp.write_text(md)
-    os.replace(tmp, out / "table.md")
+    write_atomic(out / "table.md", md)
     if plots:
         by: dict[str, list[dict]] = {}
         for r in records:

@@ -148,19 +148,14 @@ def run_trials(
 # --------------------------------------------------------------------------------------------
 # the configuration of a benchmark folder
 # --------------------------------------------------------------------------------------------
-def _file_sha(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()[:16]
-
-
 def _weights_sha(kind: str, spec: str | None) -> str | None:
     """Content hash of the weights a benchmark uses (the shipped file when ``spec`` is None),
     so a resumed benchmark notices new weights behind the same path."""
     p = weights_path(kind, spec)  # what the loaders read
-    return _file_sha(p) if p.is_file() else None
+    if not p.is_file():
+        return None
+    with open(p, "rb") as f:
+        return hashlib.file_digest(f, "sha256").hexdigest()[:16]
 
 
 def _dfpc_ident(settings: dict, tfm: str | None) -> dict:
