@@ -248,7 +248,6 @@ def test_bench_takes_the_finger_as_a_scene_setting():
 def test_a_bench_folder_records_its_finger_and_refuses_another(tmp_path):
     import hashlib
 
-    from strawpush.bench.experiments import cases_for
     from strawpush.bench.run import _config_id, run_bench
 
     kw = {"tables": ["I"], "zones": [3], "progress": False, "quiet": True, "plots": False}
@@ -263,7 +262,7 @@ def test_a_bench_folder_records_its_finger_and_refuses_another(tmp_path):
     assert run_bench(tmp_path / "new", new, **kw)["config"]["finger"] == NEW_FINGER
     # every finger is part of the folder's hash, the old one too
     for cfg in (old, new):
-        ident = _config_id(cfg, cases_for(["I"], [3]))
+        ident = _config_id(cfg)
         d = {k: v for k, v in ident["config"].items() if k not in ("finger", "controllers")}
         without = hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
         assert without != ident["hash"]

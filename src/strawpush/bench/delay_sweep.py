@@ -61,15 +61,16 @@ def parse_delays(text: str) -> list[int]:
 
 
 def _run_point(
-    out: Path, s: int, c: int, controllers: dict, trials: int, workers: int, cases: Sequence[Case]
+    out: Path,
+    loop: DelayConfig,
+    controllers: dict,
+    trials: int,
+    workers: int,
+    cases: Sequence[Case],
 ) -> dict:
-    cfg = BenchConfig(
-        controllers=controllers,
-        trials=trials,
-        delay=DelayConfig(sensing_frames=s, compute_frames=c),
-    )
+    cfg = BenchConfig(controllers=controllers, trials=trials, delay=loop)
     return run_bench(
-        out / f"sensing{s}_compute{c}",
+        out / f"sensing{loop.sensing_frames}_compute{loop.compute_frames}",
         cfg,
         tables=sorted({case.table for case in cases}),
         cases=cases,
@@ -167,14 +168,13 @@ def run_delay_sweep(
     to ``img`` and return the Markdown table of the numbers. ``controllers``: any names the
     registry resolves (a user's ``module:Class`` too); d-FPC and the oracle run with
     :data:`GAINS`, the others with their defaults."""
-    for d in delays:
-        check_int("delays", d, 0, MAX_DELAY_FRAMES)
-    c = check_int("compute_frames", compute_frames, 0, MAX_DELAY_FRAMES)
-    base = _run_point(out, 0, 0, {"open_loop": {}}, trials, workers, cases)
+    c = compute_frames
+    loops = {s: DelayConfig(sensing_frames=s, compute_frames=c) for s in delays}  # checked first
+    base = _run_point(out, DelayConfig(), {"open_loop": {}}, trials, workers, cases)
     settings = {n: dict(GAINS) if n in _WITH_GAINS else {} for n in controllers}
     res = {}
-    for s in delays:
-        res[s] = _run_point(out, s, c, settings, trials, workers, cases)
+    for s, loop in loops.items():
+        res[s] = _run_point(out, loop, settings, trials, workers, cases)
         log(f"sensing delay {s} (+ compute {c}) frames: done")
     series, md = _table(res, base, cases, controllers)
     _plot(img, series, base, c, trials, cases, controllers)

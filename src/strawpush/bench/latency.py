@@ -39,9 +39,9 @@ import numpy as np
 import torch
 
 from strawpush.bench.latency_report import (
-    DEFAULT_VARIANTS,
     ONLINE,
     TARGET_MS,
+    VARIANTS,
     check_variants,
     cpu_times,
     steal_fraction,
@@ -165,7 +165,7 @@ def _timed(make: Any, repeats: int, warmup: int) -> dict[str, Any]:
 def measure(
     tfm: Any,
     clm: Any,
-    variants: tuple[str, ...] = DEFAULT_VARIANTS,
+    variants: tuple[str, ...] = VARIANTS,
     repeats: int = 200,
     warmup: int = 20,
     threads: int = 1,
@@ -223,7 +223,7 @@ def measure(
 def run_latency(
     tfm: str | None = None,
     clm: str | None = None,
-    variants: tuple[str, ...] = DEFAULT_VARIANTS,
+    variants: tuple[str, ...] = VARIANTS,
     repeats: int = 200,
     warmup: int = 20,
     threads: int = 1,

@@ -11,7 +11,6 @@ from typing import Any
 from strawpush.core.errors import ConfigError
 
 __all__ = [
-    "DEFAULT_VARIANTS",
     "ONLINE",
     "TARGET_MS",
     "VARIANTS",
@@ -24,8 +23,8 @@ __all__ = [
 
 #: what a d-FPC controller runs per step (see strawpush.bench.latency)
 ONLINE = ("online_onnxruntime", "controller_onnxruntime")
+#: every variant, the default of ``strawpush latency``
 VARIANTS = (*ONLINE, "plain", "onnxruntime")
-DEFAULT_VARIANTS = VARIANTS
 TARGET_MS = 5.0
 
 

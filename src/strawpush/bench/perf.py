@@ -15,6 +15,7 @@ The issue targets are >= 1000 tactile frames/s and >= 10x real time for a whole 
 
 from __future__ import annotations
 
+import itertools
 import os
 import platform
 import time
@@ -34,12 +35,7 @@ __all__ = ["DEFAULT_MEMBRANE", "membrane_list", "run_perf"]
 
 #: The membrane model whose figures are ``push`` (the default one).
 DEFAULT_MEMBRANE: str = MembraneConfig.model
-_CASES = (
-    ("single", "linear"),
-    ("single", "circular"),
-    ("cluster", "linear"),
-    ("cluster", "circular"),
-)
+_CASES = tuple(itertools.product(("single", "cluster"), ("linear", "circular")))
 
 
 def membrane_list(s: str) -> tuple[str, ...]:

@@ -165,7 +165,7 @@ def _dfpc_ident(settings: dict, tfm: str | None) -> dict:
     return {**settings, "tfm_sha256": _weights_sha("tfm", tfm)}
 
 
-def _config_id(cfg: BenchConfig, cases: Sequence[Case]) -> dict:
+def _config_id(cfg: BenchConfig) -> dict:
     d = plain(cfg.to_dict())
     d.pop("trials", None)  # more trials may be added to a finished run
     if d.get("variant") is not None:  # the values it resolved to (a changed default is
@@ -235,7 +235,7 @@ def run_bench(
     out = Path(out)
     cases = list(cases) if cases is not None else cases_for(tables, zones)
     make_dir(out, "out")
-    ident = _config_id(cfg, cases)
+    ident = _config_id(cfg)
     meta = out / "bench_config.json"
     write_json_atomic(meta, _check_resume(meta, ident))
     items = trial_items(cases, list(cfg.controllers), cfg.trials, tables)

@@ -104,12 +104,11 @@ def _setting(item: str) -> tuple[str, str, float]:
 def parse_variant(spec: str | None) -> Variant | None:
     """``stem_soft``, ``stem_stiffness=x0.5,berry_mass=0.04``, ``stem_soft,berry_40g`` ... ->
     :class:`Variant` (None for None or an empty spec); ConfigError(param="variant") when bad."""
-    if spec is None or not str(spec).strip():
+    items = [p.strip() for p in ("" if spec is None else str(spec)).split(",") if p.strip()]
+    if not items:
         return None
     settings: list[tuple[str, str, float]] = []
-    for item in (p.strip() for p in str(spec).split(",")):
-        if not item:
-            continue
+    for item in items:
         if "=" in item:
             settings.append(_setting(item))
         elif item in VARIANTS:
@@ -124,4 +123,4 @@ def parse_variant(spec: str | None) -> Variant | None:
     twice = sorted({k for k in keys if keys.count(k) > 1})
     if twice:
         raise ConfigError(f"variant {spec!r} sets {twice} more than once", param="variant")
-    return Variant(",".join(p.strip() for p in str(spec).split(",") if p.strip()), tuple(settings))
+    return Variant(",".join(items), tuple(settings))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from strawpush.bench.latency_report import DEFAULT_VARIANTS, VARIANTS, format_table, parse_variants
+from strawpush.bench.latency_report import VARIANTS, format_table, parse_variants
 from strawpush.core.files import check_out_file, refuse_inside, write_json_atomic
 
 __all__ = ["register", "run"]
@@ -31,7 +31,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--warmup", type=int, default=20, help="untimed steps first")
     p.add_argument(
         "--variants",
-        default=",".join(DEFAULT_VARIANTS),
+        default=",".join(VARIANTS),
         help=f"comma-separated, from {','.join(VARIANTS)}, or 'all'",
     )
     p.add_argument("--json", type=Path, default=None, help="write the figures to this file")
