@@ -89,7 +89,7 @@ def _one_push(options: TaskOptions) -> tuple[float, PushTask]:
 
 
 def _components(task: PushTask) -> dict[str, float]:
-    """One IK solve and one physics step [us] on a finished push."""
+    """One IK solve and one physics step [us] on a finished push, its timestep and DOFs."""
     ik = task.robot._ik
     q = task.physics.arm_qpos
     tw = np.array([0.0, 0.03, 0.0, 0.0, 0.0, 0.2])
@@ -102,7 +102,12 @@ def _components(task: PushTask) -> dict[str, float]:
     for _ in range(200):
         mujoco.mj_step(m, d)
     step_us = 1e6 * (time.perf_counter() - t0) / 200
-    return {"ik_us": ik_us, "physics_step_us": step_us, "nv": int(m.nv)}
+    return {
+        "ik_us": ik_us,
+        "physics_step_us": step_us,
+        "timestep_s": task.physics.timestep,
+        "nv": int(m.nv),
+    }
 
 
 def _push_rtf(options: dict[str, TaskOptions], pushes: int) -> dict[str, dict[str, float]]:
@@ -113,18 +118,14 @@ def _push_rtf(options: dict[str, TaskOptions], pushes: int) -> dict[str, dict[st
         for k, o in options.items():
             r, last[k] = _one_push(o)
             rtf[k].append(r)
-    out = {}
-    for k in options:
-        comp = _components(last[k])
-        out[k] = {
+    return {
+        k: {
             "realtime_factor_median": float(np.median(rtf[k])),
             "realtime_factor_min": float(np.min(rtf[k])),
-            "ik_us": float(comp["ik_us"]),
-            "physics_step_us": float(comp["physics_step_us"]),
-            "timestep_s": last[k].physics.timestep,
-            "nv": int(comp["nv"]),
+            **_components(last[k]),
         }
-    return out
+        for k in options
+    }
 
 
 def run_perf(

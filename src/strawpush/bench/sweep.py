@@ -31,7 +31,7 @@ from strawpush.bench.report import aggregate, result_key
 from strawpush.bench.run import run_trials, trial_items, warn_conditions
 from strawpush.core.config import check_int, parse_assignment, parse_value
 from strawpush.core.errors import ConfigError
-from strawpush.core.files import make_dir, plain, read_json, write_json_atomic
+from strawpush.core.files import make_dir, plain, read_json, write_atomic, write_json_atomic
 
 __all__ = ["MAX_POINTS", "run_sweep", "sweep_points", "sweep_table"]
 
@@ -248,7 +248,7 @@ def run_sweep(
     }
     write_json_atomic(out / "sweep.json", res)
     table = sweep_table(res)
-    (out / "sweep.md").write_text(table + "\n")
+    write_atomic(out / "sweep.md", table + "\n")
     print(table)
     return res
 
