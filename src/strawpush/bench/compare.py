@@ -51,12 +51,12 @@ def compare_pairs(records: Sequence[dict], src: str = "gt", level: float = 0.95)
             va, vb = va[keep], vb[keep]
             n = int(va.size)
             rec: dict[str, Any] = {"case": case, "a": a, "b": b, "n": n}
-            if n == 0:
-                out.append({**rec, "verdict": "too few trials"})
-                continue
             diff = va - vb
-            rec.update(mean_a=float(va.mean()), mean_b=float(vb.mean()), diff=float(diff.mean()))
-            rec["ratio"] = float(va.mean() / vb.mean()) if vb.mean() else float("nan")
+            if n:
+                rec.update(
+                    mean_a=float(va.mean()), mean_b=float(vb.mean()), diff=float(diff.mean())
+                )
+                rec["ratio"] = float(va.mean() / vb.mean()) if vb.mean() else float("nan")
             if n < 2:
                 rec["verdict"] = "too few trials"
             else:

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from strawpush.bench.experiments import BenchConfig, Case
-from strawpush.bench.report import controller_label, figure, result_key, save_figure
+from strawpush.bench.report import controller_label, figure, md_table, result_key, save_figure
 from strawpush.bench.run import run_bench
 from strawpush.control.registry import controller_entry
 from strawpush.core.config import check_int
@@ -93,21 +93,14 @@ def _table(
             series.setdefault(key, []).append((s, m, sd))
     ol = {row["case"]: row[_MEAN] for row in base["rows"]}
     ds = sorted(res)
-    lines = [
-        "| case | controller | " + " | ".join(f"{d}" for d in ds) + " |",
-        "|---|---|" + "---|" * len(ds),
-    ]
+    rows = []
     for case in [c.key for c in cases]:
-        lines.append(
-            f"| {case} | {controller_label('open_loop')} | "
-            + " | ".join(f"{ol[case]:.2f}" for _ in ds)
-            + " |"
-        )
+        rows.append([case, controller_label("open_loop"), *(f"{ol[case]:.2f}" for _ in ds)])
         for ctrl in controllers:
             vals = {d: (m, sd) for d, m, sd in series.get((case, ctrl), [])}
             cells = [f"{vals[d][0]:.2f} ± {vals[d][1]:.2f}" if d in vals else "-" for d in ds]
-            lines.append(f"| {case} | {controller_label(ctrl)} | " + " | ".join(cells) + " |")
-    return series, "\n".join(lines)
+            rows.append([case, controller_label(ctrl), *cells])
+    return series, md_table(["case", "controller", *(str(d) for d in ds)], rows)
 
 
 def _plot(

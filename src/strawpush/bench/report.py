@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import csv
 import io
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -31,6 +31,7 @@ __all__ = [
     "controller_label",
     "figure",
     "markdown_table",
+    "md_table",
     "plot_case",
     "ratio_table",
     "ratios",
@@ -137,17 +138,26 @@ def _pm(row: dict, src: str, key: str, nd: int) -> str:
     return f"{m:.{nd}f} ± {s:.{nd}f}"
 
 
+def md_table(head: Sequence[str], rows: Iterable[Sequence[str]]) -> str:
+    """A Markdown table of the ``head`` cells and the ``rows`` of cells: every table of the
+    benchmark, the sweeps and the comparisons."""
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    return "\n".join(lines + ["| " + " | ".join(cells) + " |" for cells in rows])
+
+
 def markdown_table(rows: Sequence[dict], src: str = "gt") -> str:
     """The tables like the paper's: one row per case and controller, mean ± std."""
     head = ["table", "scene", "push", "zone", "controller", "n"] + [h for _, h, _ in METRICS]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for r in rows:
-        n = f"{r['ok']}/{r['trials']}"
-        name = r["controller"] + (f" - {PRIVILEGED_MARK}" if r.get("privileged") else "")
-        cells = [r["table"], r["scene"], r["trajectory"], str(r["zone"]), name, n]
-        cells += [_pm(r, src, k, nd) for k, _, nd in METRICS]
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+    return md_table(
+        head,
+        (
+            [r["table"], r["scene"], r["trajectory"], str(r["zone"])]
+            + [r["controller"] + (f" - {PRIVILEGED_MARK}" if r.get("privileged") else "")]
+            + [f"{r['ok']}/{r['trials']}"]
+            + [_pm(r, src, k, nd) for k, _, nd in METRICS]
+            for r in rows
+        ),
+    )
 
 
 def ratio_table(rat: Sequence[dict], comps: Sequence[dict] = ()) -> str:
@@ -155,27 +165,24 @@ def ratio_table(rat: Sequence[dict], comps: Sequence[dict] = ()) -> str:
     paired verdict of ``comps`` (:func:`compare_pairs`)."""
     verdict = {c["case"]: c["verdict"] for c in comps if (c["a"], c["b"]) == ("dfpc", "pd")}
     oracles = [c for c in PRIVILEGED if any(f"{c}_disp_ratio" in r for r in rat)]
-    head = (
-        "| case | PD / open loop (disp.) | d-FPC / open loop (disp.) | d-FPC / open loop "
-        "(slips) | d-FPC / open loop (slips, authors' norm.) | d-FPC vs PD (paired) |"
-    )
+    head = ["case", "PD / open loop (disp.)", "d-FPC / open loop (disp.)"]
+    head += ["d-FPC / open loop (slips)", "d-FPC / open loop (slips, authors' norm.)"]
+    head += ["d-FPC vs PD (paired)"]
     for c in oracles:
-        head += f" {c} / open loop (disp.), {PRIVILEGED_MARK} | PD / {c} (disp.) |"
-    lines = [head, "|---|---|---|---|---|---|" + "---|---|" * len(oracles)]
+        head += [f"{c} / open loop (disp.), {PRIVILEGED_MARK}", f"PD / {c} (disp.)"]
+    keys = ["pd_disp_ratio", "dfpc_disp_ratio", "dfpc_slip_ratio", "dfpc_slip_ratio_authors"]
 
     def f(x: Any) -> str:
         return "-" if x is None or not np.isfinite(x) else f"{x:.2f}"
 
-    for r in rat:
-        b = verdict.get(r["case"], "-")
-        line = (
-            f"| {r['case']} | {f(r.get('pd_disp_ratio'))} | {f(r.get('dfpc_disp_ratio'))} | "
-            f"{f(r.get('dfpc_slip_ratio'))} | {f(r.get('dfpc_slip_ratio_authors'))} | {b} |"
-        )
-        for c in oracles:
-            line += f" {f(r.get(f'{c}_disp_ratio'))} | {f(r.get(f'pd_over_{c}'))} |"
-        lines.append(line)
-    return "\n".join(lines)
+    return md_table(
+        head,
+        (
+            [r["case"], *(f(r.get(k)) for k in keys), verdict.get(r["case"], "-")]
+            + [f(r.get(k)) for c in oracles for k in (f"{c}_disp_ratio", f"pd_over_{c}")]
+            for r in rat
+        ),
+    )
 
 
 def write_csv(path: Path, records: Sequence[dict]) -> None:

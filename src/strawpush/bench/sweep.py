@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from strawpush.bench.experiments import BenchConfig, cases_for, check_controllers
-from strawpush.bench.report import aggregate, result_key
+from strawpush.bench.report import aggregate, md_table, result_key
 from strawpush.bench.run import run_trials, trial_items, warn_conditions
 from strawpush.core.config import check_int, parse_assignment, parse_value
 from strawpush.core.errors import ConfigError
@@ -184,23 +184,16 @@ def sweep_table(res: dict) -> str:
     # the parameters in the order of the first point's
     names = list(next(r["params"] for r in results if r["point"] == 0)) if results else []
     case_keys = list(results[0]["per_case"]) if results else []
-    lines = [
-        "| rank | "
-        + " | ".join(names)
-        + f" | mean {objective} | "
-        + " | ".join(k.split("/", 1)[1] for k in case_keys)
-        + " | slips | action [rad] |",
-        "|" + "---|" * (len(names) + len(case_keys) + 4),
-    ]
-    for rank, r in enumerate(results, 1):
-        lines.append(
-            f"| {rank} | "
-            + " | ".join(_fmt(r["params"][n]) for n in names)
-            + f" | {r['objective']:.3f} | "
-            + " | ".join(f"{r['per_case'][k]:.2f}" for k in case_keys)
-            + f" | {r['slips']:.2f} | {r['action_integral']:.3f} |"
-        )
-    return "\n".join(lines)
+    head = ["rank", *names, f"mean {objective}", *(k.split("/", 1)[1] for k in case_keys)]
+    return md_table(
+        [*head, "slips", "action [rad]"],
+        (
+            [str(rank), *(_fmt(r["params"][n]) for n in names), f"{r['objective']:.3f}"]
+            + [f"{r['per_case'][k]:.2f}" for k in case_keys]
+            + [f"{r['slips']:.2f}", f"{r['action_integral']:.3f}"]
+            for rank, r in enumerate(results, 1)
+        ),
+    )
 
 
 def run_sweep(
