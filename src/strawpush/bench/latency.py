@@ -66,10 +66,7 @@ def load_model(kind: str, spec: str | None) -> tuple[Any, str]:
     """The ``kind`` ("tfm" | "clm") model of ``spec`` (a run folder or checkpoint; None: the
     shipped weights if there, else random; "random": random initialisation) in eval mode, and
     where it came from."""
-    if spec is None:
-        default = weights_path(kind, None)
-        spec = str(default) if default.exists() else "random"
-    if spec == "random":
+    if spec == "random" or (spec is None and not weights_path(kind, None).exists()):
         task = get_task(kind)
         return task.build_model(task.config_type().to_dict()).eval(), "random initialisation"
     loaded = load_weights(kind, spec)
