@@ -235,7 +235,7 @@ def test_clm_from_a_clm_set(clm_root):
     assert len(split[0]) > 30 and len(split[1]) >= 1 and len(split[2]) >= 1
     again = CLMDataset(clm_root, split="train")
     np.testing.assert_array_equal(again.location_mm, split[0].location_mm)
-    with pytest.raises(DatasetError, match="needs a 'push' one"):
+    with pytest.raises(DatasetError, match="needs a 'push' dataset"):
         CLMDataset(clm_root, source="push")
 
 
@@ -249,7 +249,7 @@ def test_clm_from_a_push_set_and_both(tmp_path, push_root, clm_root):
     assert float(item["location_mm"]) == pytest.approx(float(want["stem_location_mm"][15]))
     both = CLMDataset([push_root, clm_root], split="all")
     assert len(both) == len(ds) + 50
-    with pytest.raises(DatasetError, match="needs a 'clm' one"):
+    with pytest.raises(DatasetError, match="needs a 'clm' dataset"):
         CLMDataset([push_root, clm_root], source="clm")
     from torch.utils.data import DataLoader
 

@@ -2,7 +2,8 @@
 
 Samples are read as slices from files kept open in :class:`H5Files` (``cache_files`` handles,
 reopened after a fork, dropped when pickled to a worker), so memory does not grow with the
-dataset; :class:`OpenItem` keeps an item's small (non-image) arrays once read. The files are
+dataset; :class:`OpenItem` keeps an item's small (non-image) arrays once read (and reads a
+preloaded item's arrays the same way). The files are
 those the datasets' index read and checked (:func:`~strawpush.data.item_checks.load_item`).
 """
 
@@ -19,11 +20,12 @@ import numpy as np
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.core.files import not_regular
 
-__all__ = ["H5Files", "HeldItem", "OpenItem"]
+__all__ = ["H5Files", "OpenItem"]
 
 
 class OpenItem:
-    """One open item file and the small (non-image) arrays read from it so far, in full."""
+    """One open item file ``f`` (or its arrays held in memory: ``f`` a dict of them) and the
+    small (non-image) arrays read from it so far, in full."""
 
     def __init__(self, path: Path, f: Any):
         self.path, self.file = path, f
@@ -47,19 +49,6 @@ class OpenItem:
             return d[sl]
         except (OSError, KeyError, ValueError) as e:
             raise DatasetError(f"{self.path}: key {name!r} cannot be read ({e})") from e
-
-
-class HeldItem:
-    """An item's arrays held in memory, read as an :class:`OpenItem` is."""
-
-    def __init__(self, arrays: dict[str, np.ndarray]):
-        self.arrays = arrays
-
-    def small(self, name: str) -> np.ndarray:
-        return self.arrays[name]
-
-    def rows(self, name: str, sl: slice | int) -> np.ndarray:
-        return self.arrays[name][sl]
 
 
 class H5Files:

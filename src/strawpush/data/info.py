@@ -8,7 +8,7 @@ and :func:`save_hist` draws its histograms.
 
 from __future__ import annotations
 
-import os
+import io
 from collections import Counter
 from pathlib import Path
 from typing import Any
@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from strawpush.core.errors import DatasetError
-from strawpush.core.files import remove_temp
+from strawpush.core.files import write_atomic
 from strawpush.data.item_checks import load_item
 from strawpush.data.store import Dataset
 from strawpush.data.validate import short_list
@@ -254,7 +254,8 @@ def format_info(inf: dict) -> str:
 
 
 def save_hist(inf: dict, path: Path | str) -> Path:
-    """Save the histogram figure of :func:`dataset_info` as PNG, atomically (tmp + rename)."""
+    """Save the histogram figure of :func:`dataset_info` as PNG, atomically
+    (:func:`~strawpush.core.files.write_atomic`)."""
     # matplotlib is heavy: loaded only when a figure is drawn. No pyplot: no global backend
     from matplotlib.figure import Figure  # Agg canvas, as above
     from matplotlib.ticker import MaxNLocator  # matplotlib: only when drawing, as above
@@ -289,12 +290,7 @@ def save_hist(inf: dict, path: Path | str) -> Path:
     for ax in axs:
         ax.yaxis.set_major_locator(MaxNLocator(integer=True))
     fig.suptitle(f"{inf['root']} ({inf['kind']}, {inf['items']} items)", fontsize=9)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    try:
-        fig.savefig(tmp, format="png")
-        os.replace(tmp, path)
-    except OSError as e:
-        remove_temp(tmp)
-        raise DatasetError(f"could not write {path}: {e}") from e
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    write_atomic(path, buf.getvalue())
     return path

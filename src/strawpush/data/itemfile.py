@@ -14,7 +14,6 @@ from __future__ import annotations
 import errno
 import hashlib
 import json
-import os
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
@@ -24,7 +23,7 @@ import numpy as np
 
 from strawpush import __version__
 from strawpush.core.errors import DatasetError
-from strawpush.core.files import not_regular, plain
+from strawpush.core.files import not_regular, plain, remove_temp, write_atomic
 from strawpush.data.schema import (
     FORMAT_VERSION,
     HASH_ATTR,
@@ -147,19 +146,16 @@ def write_h5_atomic(
     _check_arrays(path, arrays, keys)
     tmp = path.with_name(path.name + ".tmp")
     try:
-        image = _file_image(tmp, arrays, attrs, keys, kind, index)
-        with open(tmp, "wb") as fh:
-            fh.write(image)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except (OSError, ValueError, RuntimeError) as e:  # h5py raises RuntimeError on ENOSPC
-        tmp.unlink(missing_ok=True)
-        if _disk_full(e):
+        write_atomic(path, _file_image(tmp, arrays, attrs, keys, kind, index))
+    except (DatasetError, OSError, ValueError, RuntimeError) as e:  # h5py: RuntimeError on ENOSPC
+        remove_temp(tmp)
+        if _disk_full(e.__cause__ or e):  # write_atomic's DatasetError: the OSError beneath
             raise DatasetError(
                 f"disk full while writing {path}; the items already written are intact - free "
                 "space and re-run the same command to resume"
             ) from e
+        if isinstance(e, DatasetError):
+            raise
         raise DatasetError(f"could not write {path}: {e}") from e
     return path.stat().st_size
 

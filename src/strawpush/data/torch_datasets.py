@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import os
 import warnings
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -24,7 +24,7 @@ import numpy as np
 
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.data.alignment import image_frames
-from strawpush.data.h5files import H5Files, HeldItem
+from strawpush.data.h5files import H5Files, OpenItem
 from strawpush.data.item_checks import ItemCheck, load_item
 from strawpush.data.splits import (
     SPLITS,
@@ -41,29 +41,44 @@ from strawpush.scene.finger import FingerGeometry
 __all__ = ["SPLITS", "CLMDataset", "TFMDataset", "normalization", "split_items"]
 
 
-def _roots(root: Any) -> list[Dataset]:
-    if isinstance(root, (Dataset, str, os.PathLike)):
-        return [as_dataset(root)]
-    out = [as_dataset(r) for r in root]
-    if not out:
-        raise ConfigError("no dataset folder given", param="root")
-    return out
-
-
 class _Items:
-    """What both datasets share: their item files, read from the open-file cache or, with
-    ``preload``, held in memory (every file read whole and checked, images too)."""
+    """What both datasets share: their item files (``files``, of ``kinds``), read from the
+    open-file cache or, with ``preload``, held in memory (every file read whole and checked,
+    images too)."""
 
-    files: list[Path]
-    kinds: list[str]
-    _cache: H5Files
-    _held: dict[Path, HeldItem]
+    def __init__(self, root: Any, cache_files: int):
+        if isinstance(root, (Dataset, str, os.PathLike)):
+            root = [root]
+        self.datasets = [as_dataset(r) for r in root]
+        if not self.datasets:
+            raise ConfigError("no dataset folder given", param="root")
+        self._cache = H5Files(cache_files)
+        self._held: dict[Path, OpenItem] = {}
+        self.files: list[Path] = []
+        self.kinds: list[str] = []
+
+    def _folders(
+        self, split: str, fractions: Sequence[float], seed: int, kind: str | None, who: str
+    ) -> Iterator[tuple[Dataset, dict[Path, ItemCheck], dict[Path, Path], list[Path]]]:
+        """Per dataset folder (of ``kind``, None: any; else a DatasetError saying that ``who``
+        needs one): the folder, its items read without images and checked
+        (:func:`~strawpush.data.splits.load_items`), each mapped to the first file of its
+        content (:func:`same_content`) and the files of ``split`` (:func:`split_of`)."""
+        for ds in self.datasets:
+            if kind is not None and ds.kind != kind:
+                raise DatasetError(
+                    f"{ds.root} is a {ds.kind!r} dataset; {who} needs a {kind!r} dataset"
+                )
+            items = load_items(ds)
+            first = same_content(items)
+            yield ds, items, first, split_of(first, split, fractions, seed)
 
     def _preload(self, preload: bool) -> None:
-        kinds = zip(self.files, self.kinds, strict=True)
-        self._held = {p: HeldItem(load_item(p, k).arrays) for p, k in kinds} if preload else {}
+        if preload:
+            kinds = zip(self.files, self.kinds, strict=True)
+            self._held = {p: OpenItem(p, load_item(p, k).arrays) for p, k in kinds}
 
-    def _item(self, path: Path) -> Any:
+    def _item(self, path: Path) -> OpenItem:
         return self._held.get(path) or self._cache.get(path)
 
     def _index(self, i: int, what: str) -> int:
@@ -76,6 +91,10 @@ class _Items:
 
     def close(self) -> None:
         self._cache.close()
+
+
+def _cat(parts: list[np.ndarray], dtype: Any) -> np.ndarray:
+    return np.concatenate(parts) if parts else np.zeros(0, dtype)
 
 
 class CLMDataset(_Items):
@@ -127,30 +146,22 @@ class CLMDataset(_Items):
             raise ConfigError(
                 f"source must be 'auto', 'clm' or 'push', got {source!r}", param="source"
             )
+        super().__init__(root, cache_files)
         geom = geometry if geometry is not None else FingerGeometry()
         self.x_base_mm = float(geom.x_base) * 1000.0
         self.x_tip_mm = float(geom.x_tip) * 1000.0
         self.split = split
-        self._cache = H5Files(cache_files)
-        self.files: list[Path] = []
-        self.kinds: list[str] = []
         self.skipped_contact_at_start: list[Path] = []
         file_idx: list[np.ndarray] = []
         frames: list[np.ndarray] = []
         locs: list[np.ndarray] = []
-        for ds in _roots(root):
-            if source != "auto" and ds.kind != source:
-                raise DatasetError(
-                    f"{ds.root} is a {ds.kind!r} dataset; CLMDataset(source={source!r}) needs "
-                    f"a {source!r} one"
-                )
+        need = None if source == "auto" else source
+        who = f"CLMDataset(source={source!r})"
+        for ds, items, first, chosen in self._folders(split, fractions, seed, need, who):
             # push frames are split by episode (frames of one push are correlated); calibration
             # samples are independent, so they are split per sample (shards are only storage)
             # (a shard repeating another's content is split as that one: no sample in two splits)
-            items = load_items(ds)
-            first = same_content(items)
-            paths = sorted(first) if ds.kind == "clm" else split_of(first, split, fractions, seed)
-            for path in paths:
+            for path in sorted(first) if ds.kind == "clm" else chosen:
                 fr, loc = self._index_item(path, items[path], ds.kind)
                 if fr is None:
                     continue
@@ -173,9 +184,8 @@ class CLMDataset(_Items):
                 f"{self.skipped_contact_at_start[0]}",
                 stacklevel=2,
             )
-        self._file = np.concatenate(file_idx) if file_idx else np.zeros(0, np.int64)
-        self._frame = np.concatenate(frames) if frames else np.zeros(0, np.int64)
-        self.location_mm = np.concatenate(locs) if locs else np.zeros(0, np.float32)
+        self._file, self._frame = _cat(file_idx, np.int64), _cat(frames, np.int64)
+        self.location_mm = _cat(locs, np.float32)
         self._preload(preload)
 
     def _index_item(
@@ -273,9 +283,8 @@ class TFMDataset(_Items):
                 )
         self.context, self.horizon, self.stride = int(context), int(horizon), int(stride)
         self.T = self.context + self.horizon
+        super().__init__(root, cache_files)
         self.split = split
-        self._cache = H5Files(cache_files)
-        self.files: list[Path] = []
         self.skipped_short: list[Path] = []
         self.pose_mean: np.ndarray | None = None
         self.pose_std: np.ndarray | None = None
@@ -283,17 +292,9 @@ class TFMDataset(_Items):
         self.image_frames: dict[Path, np.ndarray] = {}
         eps: list[np.ndarray] = []
         starts: list[np.ndarray] = []
-        datasets = _roots(root)
-        for ds in datasets:
-            if ds.kind != "push":
-                raise DatasetError(
-                    f"{ds.root} is a {ds.kind!r} dataset; TFMDataset needs a 'push' dataset "
-                    "(episodes of frames)"
-                )
-            items = load_items(ds)
-            for path in split_of(same_content(items), split, fractions, seed):
+        for _, items, _, chosen in self._folders(split, fractions, seed, "push", "TFMDataset"):
+            for path in chosen:
                 n = items[path].frames
-                # the frame each image shows, where the window's labels are read
                 self.image_frames[path] = image_frames(items[path].meta, n)
                 if n < self.T:
                     self.skipped_short.append(path)
@@ -313,16 +314,15 @@ class TFMDataset(_Items):
                 f"window of {self.T} frames (context {self.context} + horizon {self.horizon})",
                 stacklevel=2,
             )
-        self._ep = np.concatenate(eps) if eps else np.zeros(0, np.int64)
-        self._start = np.concatenate(starts) if starts else np.zeros(0, np.int64)
+        self._ep, self._start = _cat(eps, np.int64), _cat(starts, np.int64)
         self.kinds = ["push"] * len(self.files)
         self._preload(preload)
         if normalize_poses:
-            if len(datasets) > 1:
+            if len(self.datasets) > 1:
                 raise ConfigError(
                     "normalize_poses needs a single dataset folder", param="normalize_poses"
                 )
-            norm = normalization(datasets[0])
+            norm = normalization(self.datasets[0])
             self.pose_mean = norm["pose_mean"].astype(np.float32)
             self.pose_std = norm["pose_std"].astype(np.float32)
 
