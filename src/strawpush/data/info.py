@@ -8,6 +8,7 @@ and :func:`save_hist` draws its histograms.
 
 from __future__ import annotations
 
+import contextlib
 import io
 from collections import Counter
 from pathlib import Path
@@ -61,9 +62,11 @@ def dataset_info(root: Path | str) -> dict:
         "fps": ds.info.get("fps"),
         "bytes_items": item_bytes,
         "bytes_total": folder_bytes,
-        "failed": _count_failures(ds),
+        "failed": None,
         "unreadable": [],
     }
+    with contextlib.suppress(DatasetError):  # meta/failed.jsonl unreadable: validate says why
+        out["failed"] = len(ds.failures())
     loaded: list[tuple[dict[str, np.ndarray], dict]] = []
     for p in paths:
         try:
@@ -83,14 +86,6 @@ def dataset_info(root: Path | str) -> dict:
     else:
         out.update(_clm_info(loaded))
     return out
-
-
-def _count_failures(ds: Dataset) -> int | None:
-    """Lines of meta/failed.jsonl (None if it cannot be parsed: validate says where)."""
-    try:
-        return len(ds.failures())
-    except (OSError, ValueError, DatasetError):
-        return None
 
 
 def _push_info(loaded: list[tuple[dict[str, np.ndarray], dict]], fps: Any) -> dict:

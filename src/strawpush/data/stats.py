@@ -38,10 +38,7 @@ class RunningStats:
 
     def add(self, x: np.ndarray) -> None:
         x = np.asarray(x, dtype=np.float64)
-        if x.ndim > 1:
-            x = x[np.all(np.isfinite(x.reshape(len(x), -1)), axis=1)]
-        else:
-            x = x[np.isfinite(x)]
+        x = x[np.isfinite(x).all(axis=tuple(range(1, x.ndim)))]  # frames with a NaN/inf: skipped
         if len(x) == 0:
             return
         mean_b = x.mean(axis=0)
@@ -65,28 +62,19 @@ class RunningStats:
         self.hi = np.maximum(self.hi, hi_b)
 
     def partial(self) -> dict[str, Any]:
+        """What :meth:`merge` takes (``n``, ``mean``, ``m2``, ``min``, ``max``), as JSON."""
         if self.mean is None:
             return {"n": 0}
-        return {
-            "n": int(self.n),
-            "mean": self.mean.tolist(),
-            "m2": np.asarray(self.m2).tolist(),
-            "min": np.asarray(self.lo).tolist(),
-            "max": np.asarray(self.hi).tolist(),
-        }
+        arrays = {"mean": self.mean, "m2": self.m2, "min": self.lo, "max": self.hi}
+        return {"n": int(self.n), **{k: np.asarray(v).tolist() for k, v in arrays.items()}}
 
     def result(self) -> dict[str, Any]:
-        if self.mean is None:
+        """``count``, ``mean``, ``std`` (sample: ``ddof=1``), ``min`` and ``max``, as JSON."""
+        p = self.partial()
+        if not p["n"]:
             return {"count": 0}
-        assert self.m2 is not None
-        std = np.sqrt(self.m2 / max(self.n - 1, 1))
-        return {
-            "count": int(self.n),
-            "mean": self.mean.tolist(),
-            "std": std.tolist(),
-            "min": np.asarray(self.lo).tolist(),
-            "max": np.asarray(self.hi).tolist(),
-        }
+        std = np.sqrt(np.asarray(p.pop("m2")) / max(self.n - 1, 1)).tolist()
+        return {"count": p.pop("n"), "mean": p.pop("mean"), "std": std, **p}
 
 
 def _prepare(a: np.ndarray, key: Key) -> np.ndarray:

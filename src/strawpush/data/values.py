@@ -230,8 +230,10 @@ def outcome_problems(values: dict[str, np.ndarray], meta: dict) -> list[str]:
 
 
 def _check_zones(z: np.ndarray, contact: np.ndarray | None, loc: np.ndarray | None) -> list[str]:
-    """Problems of a push item's zone labels: in {0, 1, 2, 3}, 0 exactly without contact, and in
-    contact the zone of the location (within :data:`ZONE_TOLERANCE_MM`)."""
+    """Problems of a push item's zone labels: in {0, 1, 2, 3}, 0 exactly without contact (an
+    in-contact frame off the membrane has no zone: the message says so), and in contact one of
+    the zones (:func:`~strawpush.scene.finger.zone_of`, default finger) within
+    :data:`ZONE_TOLERANCE_MM` of the location."""
     out = []
     bad = ~np.isin(z, (0, 1, 2, 3))
     if bad.any():
@@ -239,55 +241,39 @@ def _check_zones(z: np.ndarray, contact: np.ndarray | None, loc: np.ndarray | No
         out.append(f"key 'zone' is {int(z[i])} at {_frames_text(bad)} (allowed: 0, 1, 2, 3)")
     if contact is None:
         return out
+    g = FingerGeometry()
     zero_in = (z == 0) & contact
     if zero_in.any():
+        i = int(np.flatnonzero(zero_in)[0])
+        x = np.nan if loc is None else float(loc[i])
+        lo, hi = g.x_base * 1000.0, g.x_tip * 1000.0
+        hint = (
+            f" (stem_location_mm {x:.2f} at frame {i}: off the membrane, {lo:.1f}..{hi:.1f} mm;"
+            " the schema has no zone for in-contact frames there)"
+        )
+        off = np.isfinite(x) and not lo <= x <= hi
         out.append(
-            f"key 'zone' is 0 at {_frames_text(zero_in)} while in contact"
-            + _off_membrane_hint(loc, zero_in)
+            f"key 'zone' is 0 at {_frames_text(zero_in)} while in contact" + (hint if off else "")
         )
     nz_out = (z != 0) & ~contact & ~bad
     if nz_out.any():
         out.append(f"key 'zone' is nonzero at {_frames_text(nz_out)} without contact (must be 0)")
-    if loc is not None:
-        out += _zone_contradiction(z, contact & ~zero_in & ~bad, loc)
-    return out
-
-
-def _zone_contradiction(z: np.ndarray, labelled: np.ndarray, loc: np.ndarray) -> list[str]:
-    """A problem where a ``labelled`` frame's zone is none of the zones
-    (:func:`~strawpush.scene.finger.zone_of`, default finger) within :data:`ZONE_TOLERANCE_MM`
-    of its location."""
-    g = FingerGeometry()
-    tol = ZONE_TOLERANCE_MM
-    bad = np.zeros(len(z), dtype=bool)
-    for i in np.flatnonzero(labelled & np.isfinite(loc)):
-        x = float(loc[i])
-        bad[i] = int(z[i]) not in {zone_of(g, (x + d) / 1000.0) for d in (-tol, 0.0, tol)}
-    if not bad.any():
-        return []
-    k = int(np.flatnonzero(bad)[0])
-    x = float(loc[k])
-    return [
-        f"key 'zone' is {int(z[k])} at {_frames_text(bad)} where stem_location_mm {x:.2f} mm "
-        f"lies in zone {zone_of(g, x / 1000.0)} (the finger's zones; {tol:g} mm tolerance at "
-        "their boundaries)"
-    ]
-
-
-def _off_membrane_hint(loc: np.ndarray | None, bad: np.ndarray) -> str:
-    """' (stem_location_mm 62.05 at frame 77: beyond the membrane, 12.0..62.0 mm)' or ''."""
     if loc is None:
-        return ""
-    g = FingerGeometry()
-    lo, hi = g.x_base * 1000.0, g.x_tip * 1000.0
-    i = int(np.flatnonzero(bad)[0])
-    x = float(loc[i])
-    if np.isfinite(x) and not lo <= x <= hi:
-        return (
-            f" (stem_location_mm {x:.2f} at frame {i}: off the membrane, {lo:.1f}..{hi:.1f} mm;"
-            " the schema has no zone for in-contact frames there)"
+        return out
+    tol = ZONE_TOLERANCE_MM
+    wrong = np.zeros(len(z), dtype=bool)
+    for i in np.flatnonzero(contact & ~zero_in & ~bad & np.isfinite(loc)):
+        x = float(loc[i])
+        wrong[i] = int(z[i]) not in {zone_of(g, (x + d) / 1000.0) for d in (-tol, 0.0, tol)}
+    if wrong.any():
+        k = int(np.flatnonzero(wrong)[0])
+        x = float(loc[k])
+        out.append(
+            f"key 'zone' is {int(z[k])} at {_frames_text(wrong)} where stem_location_mm "
+            f"{x:.2f} mm lies in zone {zone_of(g, x / 1000.0)} (the finger's zones; {tol:g} mm "
+            "tolerance at their boundaries)"
         )
-    return ""
+    return out
 
 
 def _frames_text(bad: np.ndarray, unit: str = "frame") -> str:
