@@ -41,8 +41,8 @@ def _summary(x: np.ndarray) -> dict | None:
 
 def _initial_zone(meta: dict, zone: np.ndarray, contact: np.ndarray) -> tuple[int, str]:
     v = meta.get("initial_zone")  # as generate_push and record write it
-    if isinstance(v, (int, np.integer)) and not isinstance(v, bool) and 0 <= v <= 3:
-        return int(v), "attrs"
+    if type(v) is int and 0 <= v <= 3:  # JSON: an int, not a bool
+        return v, "attrs"
     idx = np.flatnonzero(contact)
     return (int(zone[idx[0]]) if len(idx) else 0), "first contact frame"
 
@@ -116,7 +116,7 @@ def _push_info(loaded: list[tuple[dict[str, np.ndarray], dict]], fps: Any) -> di
     dt = float(np.median(np.concatenate(dts))) if dts else None
     return {
         "episode_frames": _summary(lengths),
-        "duration_s": (n / fps) if isinstance(fps, (int, float)) and fps else None,
+        "duration_s": n / fps if fps else None,  # fps: checked by Dataset.open
         "fps_timestamps": (1.0 / dt) if dt else None,
         "contact_fraction": n_contact / n if n else None,
         "episodes_per_zone": {str(z): int(ep_zone.get(z, 0)) for z in range(4)},

@@ -262,9 +262,9 @@ def _check_zones(z: np.ndarray, contact: np.ndarray | None, loc: np.ndarray | No
         return out
     tol = ZONE_TOLERANCE_MM
     wrong = np.zeros(len(z), dtype=bool)
-    for i in np.flatnonzero(contact & ~zero_in & ~bad & np.isfinite(loc)):
-        x = float(loc[i])
-        wrong[i] = int(z[i]) not in {zone_of(g, (x + d) / 1000.0) for d in (-tol, 0.0, tol)}
+    for j in np.flatnonzero(contact & ~zero_in & ~bad & np.isfinite(loc)):
+        x = float(loc[j])
+        wrong[j] = int(z[j]) not in {zone_of(g, (x + d) / 1000.0) for d in (-tol, 0.0, tol)}
     if wrong.any():
         k = int(np.flatnonzero(wrong)[0])
         x = float(loc[k])
