@@ -8,7 +8,8 @@ and :func:`save_hist` draws its histograms.
 
 from __future__ import annotations
 
-import os
+import contextlib
+import io
 from collections import Counter
 from pathlib import Path
 from typing import Any
@@ -16,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from strawpush.core.errors import DatasetError
-from strawpush.core.files import remove_temp
+from strawpush.core.files import write_atomic
 from strawpush.data.item_checks import load_item
 from strawpush.data.store import Dataset
 from strawpush.data.validate import short_list
@@ -40,8 +41,8 @@ def _summary(x: np.ndarray) -> dict | None:
 
 def _initial_zone(meta: dict, zone: np.ndarray, contact: np.ndarray) -> tuple[int, str]:
     v = meta.get("initial_zone")  # as generate_push and record write it
-    if isinstance(v, (int, np.integer)) and not isinstance(v, bool) and 0 <= v <= 3:
-        return int(v), "attrs"
+    if type(v) is int and 0 <= v <= 3:  # JSON: an int, not a bool
+        return v, "attrs"
     idx = np.flatnonzero(contact)
     return (int(zone[idx[0]]) if len(idx) else 0), "first contact frame"
 
@@ -61,9 +62,11 @@ def dataset_info(root: Path | str) -> dict:
         "fps": ds.info.get("fps"),
         "bytes_items": item_bytes,
         "bytes_total": folder_bytes,
-        "failed": _count_failures(ds),
+        "failed": None,
         "unreadable": [],
     }
+    with contextlib.suppress(DatasetError):  # meta/failed.jsonl unreadable: validate says why
+        out["failed"] = len(ds.failures())
     loaded: list[tuple[dict[str, np.ndarray], dict]] = []
     for p in paths:
         try:
@@ -83,14 +86,6 @@ def dataset_info(root: Path | str) -> dict:
     else:
         out.update(_clm_info(loaded))
     return out
-
-
-def _count_failures(ds: Dataset) -> int | None:
-    """Lines of meta/failed.jsonl (None if it cannot be parsed: validate says where)."""
-    try:
-        return len(ds.failures())
-    except (OSError, ValueError, DatasetError):
-        return None
 
 
 def _push_info(loaded: list[tuple[dict[str, np.ndarray], dict]], fps: Any) -> dict:
@@ -121,7 +116,7 @@ def _push_info(loaded: list[tuple[dict[str, np.ndarray], dict]], fps: Any) -> di
     dt = float(np.median(np.concatenate(dts))) if dts else None
     return {
         "episode_frames": _summary(lengths),
-        "duration_s": (n / fps) if isinstance(fps, (int, float)) and fps else None,
+        "duration_s": n / fps if fps else None,  # fps: checked by Dataset.open
         "fps_timestamps": (1.0 / dt) if dt else None,
         "contact_fraction": n_contact / n if n else None,
         "episodes_per_zone": {str(z): int(ep_zone.get(z, 0)) for z in range(4)},
@@ -254,7 +249,8 @@ def format_info(inf: dict) -> str:
 
 
 def save_hist(inf: dict, path: Path | str) -> Path:
-    """Save the histogram figure of :func:`dataset_info` as PNG, atomically (tmp + rename)."""
+    """Save the histogram figure of :func:`dataset_info` as PNG, atomically
+    (:func:`~strawpush.core.files.write_atomic`)."""
     # matplotlib is heavy: loaded only when a figure is drawn. No pyplot: no global backend
     from matplotlib.figure import Figure  # Agg canvas, as above
     from matplotlib.ticker import MaxNLocator  # matplotlib: only when drawing, as above
@@ -289,12 +285,7 @@ def save_hist(inf: dict, path: Path | str) -> Path:
     for ax in axs:
         ax.yaxis.set_major_locator(MaxNLocator(integer=True))
     fig.suptitle(f"{inf['root']} ({inf['kind']}, {inf['items']} items)", fontsize=9)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    try:
-        fig.savefig(tmp, format="png")
-        os.replace(tmp, path)
-    except OSError as e:
-        remove_temp(tmp)
-        raise DatasetError(f"could not write {path}: {e}") from e
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    write_atomic(path, buf.getvalue())
     return path
