@@ -36,9 +36,12 @@ NO_CONDITIONS = {
 
 def learner_arrays(contact: np.ndarray, loc: np.ndarray) -> dict[str, np.ndarray]:
     """A push episode's learner keys for its contact: no reference location (reward 0), the
-    env's end flags, a small steady action, 0.5 ms a decision and no controller estimate."""
+    env's end flags, a small steady action, 0.5 ms a decision, no controller estimate and no
+    neighbour touching the finger."""
     n = len(contact)
     return {
+        "neighbour_force": np.zeros(n, np.float32),
+        "neighbour_location_mm": np.full(n, np.nan, np.float32),
         "action_residual_rate": np.where(np.arange(n) < n - 1, 0.1, 0.0),
         "compute_ms": np.where(np.arange(n) < n - 1, 0.5, 0.0).astype(np.float32),
         "controller_estimate_mm": np.full(n, np.nan, np.float32),

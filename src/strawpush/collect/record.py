@@ -10,9 +10,9 @@ so real recordings can fine-tune the models trained on synthetic ones:
     HardwareRig   the real robot and tactile camera; no ground truth
 
 Real episodes have no ground truth: their label keys hold the schema's "no contact" values
-(``stem_location_mm`` NaN, ``in_contact`` False, ``zone`` 0, ``contact_force`` 0) and their
-attributes say ``"source": "real", "ground_truth": false``, so they validate and every reader
-can tell them apart (the TFM needs only images, poses and actions; the CLM's labels come from
+(``stem_location_mm`` NaN, ``in_contact`` False, ``zone`` 0, ``contact_force`` 0, no
+neighbour) and their attributes say ``"source": "real", "ground_truth": false``, so they
+validate and every reader can tell them apart (the TFM needs only images, poses and actions; the CLM's labels come from
 calibration sets).
 
 Episode ``i`` is recorded as ``episode_i``; re-running the same command skips the finished
@@ -63,9 +63,11 @@ def episode_arrays(log: PushLog, setup: PushSetup) -> dict[str, np.ndarray]:
     inc = np.zeros(n, bool)
     zone = np.zeros(n, np.int8)
     force = np.zeros(n, np.float32)
+    other, other_loc = np.zeros(n, np.float32), np.full(n, np.nan, np.float32)
     for k, c in enumerate(log.truth):
         inc[k] = bool(c.in_contact)
         force[k] = float(c.force) if np.isfinite(c.force) else 0.0
+        other[k], other_loc[k] = c.other_force, c.other_location_mm
         if inc[k]:
             loc[k] = c.location_mm
             zone[k] = c.zone
@@ -79,6 +81,8 @@ def episode_arrays(log: PushLog, setup: PushSetup) -> dict[str, np.ndarray]:
         "in_contact": inc,
         "zone": zone,
         "contact_force": force,
+        "neighbour_force": other,
+        "neighbour_location_mm": other_loc,
         "action_residual_rate": np.append(np.asarray(log.decided_rate, np.float64), 0.0),
         "compute_ms": np.append(1000.0 * log.compute_s, 0.0).astype(np.float32),
         "controller_estimate_mm": np.append(log.estimate_mm, np.nan).astype(np.float32),

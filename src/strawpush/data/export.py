@@ -103,6 +103,8 @@ def lerobot_columns(arrays: dict[str, np.ndarray], meta: dict) -> dict[str, np.n
         "ground_truth.in_contact": arrays["in_contact"],
         "ground_truth.zone": arrays["zone"],
         "ground_truth.contact_force": arrays["contact_force"],
+        "ground_truth.neighbour_force": arrays["neighbour_force"],
+        "ground_truth.neighbour_location_mm": arrays["neighbour_location_mm"],
         "ground_truth.tactile_lag": lag,
         "timestamp": arrays["timestamp"].astype(np.float32),
     }

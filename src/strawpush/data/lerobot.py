@@ -40,6 +40,8 @@ LEROBOT_FEATURES: dict[str, dict[str, Any]] = {
     "ground_truth.in_contact": {"dtype": "bool", "shape": [1], "names": None},
     "ground_truth.zone": {"dtype": "int8", "shape": [1], "names": None},
     "ground_truth.contact_force": {"dtype": "float32", "shape": [1], "names": None},
+    "ground_truth.neighbour_force": {"dtype": "float32", "shape": [1], "names": None},
+    "ground_truth.neighbour_location_mm": {"dtype": "float32", "shape": [1], "names": None},
     "ground_truth.tactile_lag": {"dtype": "int64", "shape": [1], "names": None},
     "timestamp": {"dtype": "float32", "shape": [1], "names": None},
 }

@@ -35,7 +35,8 @@ __all__ = [
     "regenerate_hint",
 ]
 
-FORMAT_VERSION = 2  # 2: a push episode's action, reward, end flags, compute time, estimate
+FORMAT_VERSION = 3  # 2: a push episode's action, reward, end flags, compute time, estimate;
+#: 3: the neighbours' contact (neighbour_force, neighbour_location_mm)
 IMAGE_SHAPE = (64, 64, 3)
 #: The largest ``meta/info.json``, ``meta/stats.json`` and item ``meta`` attribute read [bytes]:
 #: they are kilobytes; an hour-long episode (the timestamps' limit) at 60 Hz with a per-frame
@@ -106,6 +107,19 @@ PUSH_KEYS: dict[str, Key] = {
     "in_contact": Key((), "bool", "", "ground truth: the main stem touches the finger"),
     "zone": Key((), "int8", "", "ground-truth contact zone 1/2/3, 0 without contact"),
     "contact_force": Key((), "float32", "N", "ground-truth normal force of the main stem"),
+    # a cluster's other stems and berries pressing on the finger (what the CLM must not mistake
+    # for the main stem): their total normal force and where along the axis it acts
+    "neighbour_force": Key(
+        (), "float32", "N", "ground-truth normal force of every other plant on the finger"
+    ),
+    "neighbour_location_mm": Key(
+        (),
+        "float32",
+        "mm",
+        "ground truth: the other plants' force-weighted contact along the cone axis from the "
+        "lens; NaN while they do not touch the finger",
+        nan="anywhere",
+    ),
     # what a learner needs: the action at each frame, the env's reward and end of episode
     # (strawpush.task.outcome), what the controller measured; after the last frame no action
     "action_residual_rate": Key(

@@ -55,6 +55,9 @@ REACH_M = 1.5
 LINEAR_SPEED_MAX = 3.4
 ANGULAR_SPEED_MAX = 5.0
 STIFFNESS_MAX = 400.0
+#: a contact anywhere on the finger's body (membrane, shell, mount) lies this close to the lens
+#: along the cone axis [mm]: the neighbours' contact range
+FINGER_REACH_MM = 150.0
 
 
 def location_range_mm(geometry: FingerGeometry | None = None) -> tuple[float, float]:
@@ -116,6 +119,8 @@ def _ranges() -> dict[str, list[Range]]:
             Range("twist", 0.0, ANGULAR_SPEED_MAX, "rad/s", "angular speed", _angular),
             Range("stem_location_mm", lo, hi, "mm"),
             Range("contact_force", 0.0, FORCE_MAX_N, "N"),
+            Range("neighbour_force", 0.0, FORCE_MAX_N, "N"),
+            Range("neighbour_location_mm", -FINGER_REACH_MM, FINGER_REACH_MM, "mm"),
             Range("compute_ms", 0.0, 1000.0 * TIME_MAX_S, "ms"),
         ],
         "clm": [

@@ -42,6 +42,8 @@ REPLAY_KEYS: tuple[str, ...] = (
     "zone",
     "contact_force",
     "in_contact",
+    "neighbour_force",
+    "neighbour_location_mm",
 )
 
 
@@ -56,6 +58,8 @@ class LoggedLabels(NamedTuple):
     zone: int
     force: float
     in_contact: bool
+    other_force: float
+    other_location_mm: float
 
 
 class ReplayEpisode:
@@ -125,6 +129,8 @@ class ReplayEpisode:
             int(a["zone"][k]),
             float(a["contact_force"][k]),
             bool(a["in_contact"][k]),
+            float(a["neighbour_force"][k]),
+            float(a["neighbour_location_mm"][k]),
         )
 
 

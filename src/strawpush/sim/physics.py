@@ -37,6 +37,7 @@ if mujoco.get_mju_user_warning() is None:
 CONTACT_FORCE_MIN = 1e-3
 #: Joint speeds above this are treated as a blow-up [rad/s or m/s].
 MAX_QVEL = 500.0
+NAN = float("nan")
 
 
 class ContactState(NamedTuple):
@@ -45,7 +46,9 @@ class ContactState(NamedTuple):
     location_mm: force-weighted contact position along the cone axis, mm from the lens
         (NaN when not in contact); zone: 1, 2, 3 or 0 (no contact / off the membrane);
     force: total normal force of the main plant on the finger [N]; in_contact: force above
-    threshold; other_force: normal force of every other plant on the finger [N].
+    threshold; other_force: normal force of every other plant (a cluster's neighbours) on the
+    finger [N]; other_location_mm: their force-weighted position along the cone axis, mm from
+    the lens (NaN while other_force is not above the threshold).
     """
 
     location_mm: float
@@ -53,6 +56,7 @@ class ContactState(NamedTuple):
     force: float
     in_contact: bool
     other_force: float
+    other_location_mm: float = float("nan")
 
 
 class Physics:
@@ -209,7 +213,7 @@ class Physics:
         d = self.data
         n = d.ncon
         if n == 0:
-            return ContactState(float("nan"), 0, 0.0, False, 0.0)
+            return ContactState(NAN, 0, 0.0, False, 0.0)
         con = d.contact
         g = con.geom[:n]
         f1, f2 = self._is_finger_geom[g[:, 0]], self._is_finger_geom[g[:, 1]]
@@ -221,13 +225,14 @@ class Physics:
         main = pg == plant
         fsum = float(fn[main].sum())
         other = float(fn[~main].sum())
-        in_contact = fsum > CONTACT_FORCE_MIN
-        if not in_contact:
-            return ContactState(float("nan"), 0, fsum, False, other)
         axis = d.site_xmat[self._tcp].reshape(3, 3)[:, 0]
-        x = (con.pos[:n][main] - d.site_xpos[self._tcp]) @ axis
-        loc = 1000.0 * float(fn[main] @ x) / fsum
-        return ContactState(loc, zone_of(self.geometry, loc / 1000.0), fsum, True, other)
+        x = (con.pos[:n] - d.site_xpos[self._tcp]) @ axis  # [m] along the cone axis
+        other_loc = 1000.0 * float(fn[~main] @ x[~main]) / other if other > CONTACT_FORCE_MIN else NAN
+        if fsum <= CONTACT_FORCE_MIN:
+            return ContactState(NAN, 0, fsum, False, other, other_loc)
+        loc = 1000.0 * float(fn[main] @ x[main]) / fsum
+        zone = zone_of(self.geometry, loc / 1000.0)
+        return ContactState(loc, zone, fsum, True, other, other_loc)
 
     def plant_anchor(self, plant: int = 0) -> np.ndarray:
         """World position of the anchor (top) of a plant's stem."""
