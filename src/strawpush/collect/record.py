@@ -12,8 +12,8 @@ so real recordings can fine-tune the models trained on synthetic ones:
 Real episodes have no ground truth: their label keys hold the schema's "no contact" values
 (``stem_location_mm`` NaN, ``in_contact`` False, ``zone`` 0, ``contact_force`` 0, no
 neighbour) and their attributes say ``"source": "real", "ground_truth": false``, so they
-validate and every reader can tell them apart (the TFM needs only images, poses and actions; the CLM's labels come from
-calibration sets).
+validate and every reader can tell them apart (the TFM needs only images, poses and actions;
+the CLM's labels come from calibration sets).
 
 Episode ``i`` is recorded as ``episode_i``; re-running the same command skips the finished
 ones. A failure (a controller exception, a safety stop, Ctrl-C) stops the robot and the

@@ -227,7 +227,9 @@ class Physics:
         other = float(fn[~main].sum())
         axis = d.site_xmat[self._tcp].reshape(3, 3)[:, 0]
         x = (con.pos[:n] - d.site_xpos[self._tcp]) @ axis  # [m] along the cone axis
-        other_loc = 1000.0 * float(fn[~main] @ x[~main]) / other if other > CONTACT_FORCE_MIN else NAN
+        other_loc = NAN
+        if other > CONTACT_FORCE_MIN:
+            other_loc = 1000.0 * float(fn[~main] @ x[~main]) / other
         if fsum <= CONTACT_FORCE_MIN:
             return ContactState(NAN, 0, fsum, False, other, other_loc)
         loc = 1000.0 * float(fn[main] @ x[main]) / fsum
