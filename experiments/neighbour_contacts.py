@@ -16,10 +16,12 @@ how far apart the two press (the median distance along the axis), the CLM's MAE 
 main stem, the share read more than 2 mm off, and how far the reading moves toward the
 neighbours (the mean of ``(reading - truth) * sign(neighbour - truth)``).
 
-The same is given for one route to robustness that needs no training: the CLM reading a
-difference image masked to the sector the main stem presses (``--sector-deg`` either side of
-the image's vertical through the cone's tip, where the push meets the stem; the cluster's
-neighbours press on the flanks). The mask is tied to the default finger's image layout.
+The same is given for one route to robustness, privileged: the CLM reading a difference image
+masked to the band the main stem presses. In the default finger's image the dots run along
+rays from the cone's tip (the bottom centre), and a contact's distance from there falls with its
+location along the axis; ``r(mm)`` is fitted (least squares) on the data's frames with the main
+stem alone, and the band keeps the pixels within ``--band-px`` of ``r`` at the main stem's true
+location: what a perfect separation of the two contacts would give this CLM.
 """
 
 from __future__ import annotations
@@ -40,31 +42,48 @@ from strawpush.sim.physics import CONTACT_FORCE_MIN
 BINS = (CONTACT_FORCE_MIN, 0.1, 0.3, np.inf)
 
 
-def sector_mask(deg: float, size: int = 64) -> np.ndarray:
-    """(size, size) bool: pixels within ``deg`` of the vertical through the bottom centre (the
-    cone's tip in the default finger's image), the sector the main stem presses."""
+def radius_px(size: int = 64) -> np.ndarray:
+    """(size, size): each pixel's distance from the bottom centre, the cone's tip in the default
+    finger's image [px]."""
     v, u = np.mgrid[0:size, 0:size]
-    angle = np.degrees(np.arctan2(u - (size - 1) / 2, (size - 1) - v + 0.5))
-    return np.abs(angle) <= deg
+    return np.hypot(u - (size - 1) / 2, v - (size - 0.5))
 
 
-def episode_rows(est: ContactEstimator, arrays: dict, meta: dict, mask: np.ndarray) -> dict:
-    """Per frame: truth, neighbour force and location, the CLM's plain and masked readings."""
+def fit_radius(diffs: list[np.ndarray], truths: list[np.ndarray], alone: list[np.ndarray]):
+    """``r = a * mm + b`` [px]: the difference energy's mean radius against the main stem's
+    location, least squares over the frames where it touches alone."""
+    r = radius_px()
+    xs, ys = [], []
+    for d, t, m in zip(diffs, truths, alone, strict=True):
+        e = np.abs(d[m]).sum(1)
+        xs.append(t[m])
+        ys.append((e * r).sum((1, 2)) / np.maximum(e.sum((1, 2)), 1e-9))
+    return np.polyfit(np.concatenate(xs), np.concatenate(ys), 1)
+
+
+def episode_rows(est: ContactEstimator, arrays: dict, meta: dict) -> dict:
+    """Per frame: truth, neighbour force and location, the difference image, the CLM's reading
+    and whether the image check calls the frame touched."""
     n = len(arrays["timestamp"])
     shown = np.clip(image_frames(meta, n), 0, n - 1)
     est.set_reference(arrays["tactile"][0])
     diff = est.diff(arrays["tactile"])
-    plain = est.locate_diff_mm(diff).astype(float)
-    masked = est.locate_diff_mm(diff * mask).astype(float)
-    touched = np.array([est.in_contact(im) for im in arrays["tactile"]])
     return {
         "truth": arrays["stem_location_mm"][shown].astype(float),
         "nf": arrays["neighbour_force"][shown].astype(float),
         "nx": arrays["neighbour_location_mm"][shown].astype(float),
-        "plain": plain,
-        "masked": masked,
-        "seen": touched,
+        "diff": diff,
+        "plain": est.locate_diff_mm(diff).astype(float),
+        "seen": np.array([est.in_contact(im) for im in arrays["tactile"]]),
     }
+
+
+def band_readings(est: ContactEstimator, rows: dict, fit: np.ndarray, band_px: float) -> None:
+    """``rows["masked"]``: the CLM on the difference image masked to the main stem's band."""
+    r, t = radius_px(), rows["truth"]
+    centre = np.polyval(fit, np.nan_to_num(t, nan=float(np.nanmean(t))))
+    keep = np.abs(r[None] - centre[:, None, None]) <= band_px
+    rows["masked"] = est.locate_diff_mm(rows["diff"] * keep[:, None]).astype(float)
 
 
 def summarise(rows: dict) -> dict:
@@ -102,26 +121,31 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("data", type=Path)
     ap.add_argument("--clm", default=None, help="CLM run folder or .pt (default: the shipped)")
-    ap.add_argument("--sector-deg", type=float, default=45.0)
+    ap.add_argument("--band-px", type=float, default=12.0, help="half width of the band [px]")
     ap.add_argument("--out", type=Path, default=None, help="write the summary here (JSON)")
     a = ap.parse_args()
     ds = Dataset.open(a.data)
-    est, mask = ContactEstimator(a.clm), sector_mask(a.sector_deg)
-    parts: dict[str, list] = {}
+    est = ContactEstimator(a.clm)
+    eps: list[dict] = []
     skipped, paths = 0, ds.item_paths()
     for path in paths:
         arrays, meta = ds.read_item(path)
         if arrays["in_contact"][0]:
             skipped += 1
             continue
-        for k, v in episode_rows(est, arrays, meta, mask).items():
-            parts.setdefault(k, []).append(v)
-    rows = {k: np.concatenate(v) for k, v in parts.items()}
+        eps.append(episode_rows(est, arrays, meta))
+    alone = [np.isfinite(e["truth"]) & (e["nf"] <= CONTACT_FORCE_MIN) for e in eps]
+    fit = fit_radius([e["diff"] for e in eps], [e["truth"] for e in eps], alone)
+    for e in eps:
+        band_readings(est, e, fit, a.band_px)
+        del e["diff"]
+    rows = {k: np.concatenate([e[k] for e in eps]) for k in eps[0]}
     s = summarise(rows)
     print(f"{len(paths) - skipped} episodes of {a.data} ({skipped} touched at frame 0, skipped); "
-          f"CLM {est.source}; mask: +-{a.sector_deg:g} deg")  # fmt: skip
+          f"CLM {est.source}; band: r = {fit[0]:.3f} px/mm * mm + {fit[1]:.1f} px, "
+          f"+-{a.band_px:g} px")  # fmt: skip
     print("\n| frames | n | apart [mm] | MAE [mm] | > 2 mm off | toward the neighbour [mm] | "
-          "masked: MAE | > 2 mm | toward |")  # fmt: skip
+          "band: MAE | > 2 mm | toward |")  # fmt: skip
     print("|---|---|---|---|---|---|---|---|---|")
     for name, g in s.items():
         if name == "neighbours alone":
