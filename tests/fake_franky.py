@@ -13,11 +13,31 @@ import types
 
 import numpy as np
 
+from strawpush.core.spatial import finger_to_ee_twist, pose_to_matrix
 from strawpush.robots.config import DEFAULT_TCP, FrankaConfig
-from strawpush.robots.dryrun import HOME, finger_commands, simulated_franky
+from strawpush.robots.dryrun import HOME, simulated_franky
 
 DT = 1.0 / 60.0
 __all__ = ["DT", "HOME", "check_limits", "finger_commands", "make_fake_franky"]
+
+
+def finger_commands(robot, tcp=DEFAULT_TCP) -> list[tuple]:
+    """Every command ``robot`` logged, as ``(kind, finger twist or None, finger position after
+    it or None)``: a velocity command's end-effector twist is referred back to the finger frame
+    (``finger_to_ee_twist`` with the two points swapped); the position after it is the next
+    velocity command's starting pose (None after the last one)."""
+    tcp_m = pose_to_matrix(tcp)
+    vel = [e for e in robot.log if e[0] == "velocity"]
+    after = {id(e): (n[3] @ tcp_m)[:3, 3] for e, n in zip(vel, vel[1:])}
+    out: list[tuple] = []
+    for e in robot.log:
+        if e[0] != "velocity":
+            out.append((e[0], None, None))
+            continue
+        T = e[3]
+        tw = finger_to_ee_twist(e[2], T[:3, 3], (T @ tcp_m)[:3, 3])
+        out.append(("velocity", tw, after.get(id(e))))
+    return out
 
 
 def make_fake_franky(dt: float = DT, finger=HOME, tcp=DEFAULT_TCP) -> types.ModuleType:
@@ -73,7 +93,7 @@ def check_limits(fake_robot, cfg: FrankaConfig) -> int:
     prev = np.zeros(6)
     n = 0
     eps = 1e-9
-    for kind, _t, tw, after in finger_commands(fake_robot, cfg.tcp):
+    for kind, tw, after in finger_commands(fake_robot, cfg.tcp):
         if kind in ("stop", "hard_stop"):
             prev = np.zeros(6)
             continue

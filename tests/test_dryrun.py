@@ -11,12 +11,12 @@ import numpy as np
 import pytest
 
 import strawpush.cli.record as record_cli
-from fake_franky import check_limits
+from fake_franky import check_limits, finger_commands
 from strawpush.cli import main
 from strawpush.data import Dataset
 from strawpush.robots.camera import CameraTactileSensor
 from strawpush.robots.config import CameraConfig, FrankaConfig
-from strawpush.robots.dryrun import SOURCE, DryRun, finger_commands
+from strawpush.robots.dryrun import SOURCE, DryRun
 from strawpush.sim.tactile import TactileRenderer
 
 # a lenient watchdog and frame age (0.3 s, 0.5 s): the defaults (35 ms, 0.1 s) can trip on a
@@ -52,7 +52,7 @@ def _record(tmp_path, name: str, limits: str = "") -> tuple[list[str], str]:
 
 def _peak_speed(dry: DryRun) -> float:
     cmds = finger_commands(dry.franky.robots[0], dry.franka.tcp)
-    return max(float(np.linalg.norm(c[2][:3])) for c in cmds if c[0] == "velocity")
+    return max(float(np.linalg.norm(c[1][:3])) for c in cmds if c[0] == "velocity")
 
 
 def test_a_dry_run_records_valid_episodes_within_the_limits(tmp_path, dry_runs, capsys):

@@ -33,7 +33,6 @@ __all__ = [
     "DryRun",
     "SimulatedCapture",
     "SimulatedRobot",
-    "finger_commands",
     "membrane_frames",
     "simulated_franky",
 ]
@@ -180,24 +179,6 @@ def simulated_franky(
     return mod
 
 
-def finger_commands(robot: SimulatedRobot, tcp: Any = DEFAULT_TCP) -> list[tuple]:
-    """Every command ``robot`` received, as ``(kind, t, finger twist or None, finger position
-    after it or None)``: the velocity commands referred back to the finger frame."""
-    tcp_m = pose_to_matrix(tcp)
-    out: list[tuple] = []
-    for i, e in enumerate(robot.log):
-        if e[0] != "velocity":
-            out.append((e[0], e[1], None, None))
-            continue
-        _, t, tw, T, _ms = e
-        p_ee, p_f = T[:3, 3], (T @ tcp_m)[:3, 3]
-        v_f = tw[:3] + np.cross(tw[3:], p_f - p_ee)
-        nxt = next((x for x in robot.log[i + 1 :] if x[0] == "velocity"), None)
-        after = None if nxt is None else (nxt[3] @ tcp_m)[:3, 3]
-        out.append(("velocity", t, np.concatenate([v_f, tw[3:]]), after))
-    return out
-
-
 # --- the camera ----------------------------------------------------------------------------
 def membrane_frames(
     width: int, height: int, camera: CameraConfig, n: int = POOL, seed: int = 0
@@ -269,18 +250,12 @@ class SimulatedCapture:
     def get(self, prop: int) -> float:
         return self.fps if prop == CAP_FPS else float(self.props.get(prop, 0.0))
 
-    def grab(self) -> bool:
-        return True
-
-    def wait(self) -> None:
-        """Block until the next frame is due (a driver delivering at ``fps``)."""
+    def read(self) -> tuple[bool, np.ndarray | None]:
+        """Frame ``n + 1``, once it is due (a driver delivering at ``fps``)."""
+        img = self.frame(self.n + 1)  # made while the next frame is being exposed
         now = time.monotonic()
         self._due = max(now, (self._due or now) + 1.0 / self.fps)
         time.sleep(max(0.0, self._due - now))
-
-    def read(self) -> tuple[bool, np.ndarray | None]:
-        img = self.frame(self.n + 1)  # made while the next frame is being exposed
-        self.wait()
         self.n += 1
         self.times.append(time.monotonic())
         return True, img

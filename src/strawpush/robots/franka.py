@@ -35,6 +35,7 @@ Not verified without the robot: franky's exact signatures across versions (the c
 
 from __future__ import annotations
 
+import contextlib
 import math
 import threading
 import time
@@ -59,7 +60,6 @@ from strawpush.robots.safety import (
 
 __all__ = ["FrankaRobot", "StopEvent"]
 
-PIP_HINT = 'pip install "strawpush[franka]"  (or: pip install franky-control)'
 #: Largest |roll|, |pitch|, |yaw| move_to accepts [rad]: one full turn either way.
 MAX_ANGLE = 2.0 * math.pi
 
@@ -122,7 +122,7 @@ class FrankaRobot(Robot):
             except ImportError as e:
                 raise RobotError(
                     f"FrankaRobot needs franky-control, which is not installed ({e}); install "
-                    f"it with: {PIP_HINT}"
+                    'it with: pip install "strawpush[franka]"  (or: pip install franky-control)'
                 ) from e
             self._sdk = franky
         host = self.config.host
@@ -243,31 +243,25 @@ class FrankaRobot(Robot):
                 raise SafetyStopError(msg) from e
 
     def _watch(self) -> None:
+        """The watchdog thread: each tick, stop on a command timeout or a stale tactile stream
+        (a failed stop keeps its fault, so commands stay refused)."""
         cfg = self.config
         tick = min(cfg.control_dt, cfg.watchdog_timeout) / 4.0
         while not self._stop_evt.wait(tick):
-            try:
-                self._watch_once(cfg)
-            except SafetyStopError:  # stopping failed: the fault is kept, commands are refused
-                pass
-
-    def _watch_once(self, cfg: FrankaConfig) -> None:
-        """One watchdog tick: stop on a command timeout or a stale tactile stream."""
-        if not self._armed:
-            return
-        since = self._clock() - self._last_cmd_t
-        if since > cfg.watchdog_timeout:
-            if not np.any(self.filter.prev):  # the last command was rest: just disarm
-                self.stop("watchdog: idle after a zero command")
-                return
-            self._trip(
-                f"watchdog: no command for {since:.3f} s (allowed: franka.watchdog_timeout "
-                f"= {cfg.watchdog_timeout} s)"
-            )
-            return
-        stale = self._stale()
-        if stale is not None:
-            self._trip(stale)
+            if not self._armed:
+                continue
+            since = self._clock() - self._last_cmd_t
+            stale = None if since > cfg.watchdog_timeout else self._stale()
+            with contextlib.suppress(SafetyStopError):
+                if since > cfg.watchdog_timeout and not np.any(self.filter.prev):
+                    self.stop("watchdog: idle after a zero command")  # rest: just disarm
+                elif since > cfg.watchdog_timeout:
+                    self._trip(
+                        f"watchdog: no command for {since:.3f} s (allowed: "
+                        f"franka.watchdog_timeout = {cfg.watchdog_timeout} s)"
+                    )
+                elif stale is not None:
+                    self._trip(stale)
 
     # --- state -------------------------------------------------------------------------------
     def _state_fault(self, e: Exception, what: str) -> SafetyStopError:

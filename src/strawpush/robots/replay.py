@@ -179,7 +179,3 @@ class ReplaySensor(TactileSensor):
 
     def reference(self) -> np.ndarray:
         return self.episode.arrays["tactile"][0].copy()
-
-    def frame_age(self) -> float:
-        """A log is never stale."""
-        return 0.0

@@ -55,12 +55,8 @@ class SimRobot(Robot):
         self._ik = _ik()
         self._lead = np.asarray(panda.KV) / np.asarray(panda.KP)
 
-    def reset_command(self) -> None:
-        """Re-synchronise the joint command with the simulated joints (after a reset; also done
-        on connect)."""
+    def _connect(self) -> None:  # the joint command starts at the simulated joints
         self._q_cmd = self.physics.arm_qpos
-
-    _connect = reset_command
 
     def get_observation(self) -> Observation:
         self._require_connected()
@@ -114,7 +110,7 @@ class SimTactileSensor(TactileSensor):
         self._require_connected()
         ph = self.physics
         # the shear membrane's markers move along the surface too (its whole displacement
-        # field); the pin lattice's move along their normals only (bit-identical to before)
+        # field); the pin lattice's move along their normals only
         field = ph.pin_displacement() if ph.membrane_model == "shear" else ph.pin_travel()
         img = self.renderer.render(field, rng=self.rng)
         if self.camera is not None:
