@@ -122,7 +122,7 @@ def test_reference_is_the_median_of_n_frames(tmp_path):
         assert ref.shape == (64, 64, 3) and ref.dtype == np.uint8
         assert abs(float(ref.mean()) - 100) < 3
         time.sleep(0.25)  # later frames are darker (60): a fresh reference shows it
-        new = cam.capture_reference(3)
+        new = cam.capture_reference()
         assert abs(float(new.mean()) - 60) < 3
         assert abs(float(cam.reference().mean()) - 60) < 3
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import subprocess
 import sys
 
@@ -102,19 +103,19 @@ def test_observation_shapes_and_timestamps(physics):
         assert np.any(robot.get_observation().joint_pos != 0)
 
 
-@pytest.mark.parametrize("frames", [1, 2, 3])
-def test_control_dt_multiple_of_timestep(physics, frames):
-    with SimRobot(physics, control_dt=frames * DT) as robot:
-        assert robot.substeps == frames * C.PHYSICS_SUBSTEPS
+@pytest.mark.parametrize(("steps", "ok"), [(1, True), (2, True), (2.5, False), (0.3, False)])
+def test_one_action_is_one_tactile_frame_of_whole_physics_steps(model, steps, ok):
+    m = copy.deepcopy(model)  # the module's model stays at its timestep
+    m.opt.timestep = C.TIMESTEP / steps
+    if not ok:
+        with pytest.raises(ConfigError, match="whole number of physics steps"):
+            SimRobot(Physics(m))
+        return
+    with SimRobot(Physics(m)) as robot:
+        assert robot.substeps == round(steps * C.PHYSICS_SUBSTEPS)
         t0 = robot.get_observation().timestamp
         robot.send_action(np.zeros(6))
-        assert robot.get_observation().timestamp - t0 == pytest.approx(frames * DT, abs=1e-6)
-
-
-@pytest.mark.parametrize("bad", [0.0, -DT, 1.5 * C.TIMESTEP, 0.3 * C.TIMESTEP])
-def test_bad_control_dt(physics, bad):
-    with pytest.raises(ConfigError, match="control_dt"):
-        SimRobot(physics, control_dt=bad)
+        assert robot.get_observation().timestamp - t0 == pytest.approx(DT, abs=1e-6)
 
 
 def test_send_action_clips_speeds(physics):

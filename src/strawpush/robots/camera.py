@@ -107,19 +107,16 @@ class CameraTactileSensor(TactileSensor):
         config: the camera settings (:class:`~strawpush.robots.config.CameraConfig`).
         capture_factory: builds the capture from the source (default ``cv2.VideoCapture``);
             the dry run passes :class:`~strawpush.robots.dryrun.SimulatedCapture` (same methods).
-        clock: monotonic time source [s].
     """
 
     def __init__(
         self,
         config: CameraConfig | None = None,
         capture_factory: Callable[[int | str], Any] | None = None,
-        clock: Callable[[], float] = time.monotonic,
     ):
         super().__init__()
         self.config = config or CameraConfig()
         self._factory = capture_factory
-        self._clock = clock
         r = self.config.mask_radius
         self._mask = circle_mask(IMAGE_SIZE, r) if r is not None else None
         self._cond = threading.Condition()
@@ -215,14 +212,14 @@ class CameraTactileSensor(TactileSensor):
         cap, cfg = self._cap, self.config
         is_file = cfg.source_kind == "file"
         fps = self.playback_fps
-        t0 = self._clock()
+        t0 = time.monotonic()
         i = 0  # index of the next frame in the file's timeline
         fails = 0
         try:
             while not self._stop.is_set():
                 if fps > 0:
                     due = t0 + i / fps
-                    now = self._clock()
+                    now = time.monotonic()
                     if due > now:
                         if self._stop.wait(due - now):
                             break
@@ -239,7 +236,7 @@ class CameraTactileSensor(TactileSensor):
                     if is_file:
                         if cfg.loop and self._seq > 0:
                             cap.set(cv2.CAP_PROP_POS_FRAMES, 0)
-                            t0, i = self._clock(), 0
+                            t0, i = time.monotonic(), 0
                             continue
                         with self._cond:
                             self._ended = True
@@ -256,7 +253,7 @@ class CameraTactileSensor(TactileSensor):
                 img = preprocess(raw, cfg.crop, cfg.rotate, self._mask)
                 dp = time.perf_counter() - p0
                 self._checks.image(img)
-                t = self._clock()
+                t = time.monotonic()
                 with self._cond:
                     st = self._stats
                     if self._latest is not None and self._served_seq < self._seq:
@@ -315,7 +312,7 @@ class CameraTactileSensor(TactileSensor):
         """
         self._require_connected()
         with self._cond:
-            self._raise_if_unhealthy(self._clock())
+            self._raise_if_unhealthy(time.monotonic())
             assert self._latest is not None
             if self._served_seq < self._seq:
                 self._served_seq = self._seq
@@ -324,12 +321,12 @@ class CameraTactileSensor(TactileSensor):
 
     def _wait_new(self, after_seq: int, timeout: float, what: str = "a new frame") -> int:
         """Wait until a frame newer than ``after_seq`` exists; returns its sequence number."""
-        deadline = self._clock() + timeout
+        deadline = time.monotonic() + timeout
         with self._cond:
             while self._seq <= after_seq:
                 if self._error is not None or self._ended:
-                    self._raise_if_unhealthy(self._clock())
-                left = deadline - self._clock()
+                    self._raise_if_unhealthy(time.monotonic())
+                left = deadline - time.monotonic()
                 if left <= 0:
                     raise SensorStalledError(
                         f"tactile camera {self.config.source!r} delivered no {what} within "
@@ -357,16 +354,15 @@ class CameraTactileSensor(TactileSensor):
 
     def capture_median(self, n: int) -> np.ndarray:
         """The per-pixel median of the next ``n`` frames (the newest one included): a steady
-        image of a static membrane, with the camera noise removed."""
+        image of a static membrane, with the camera noise removed. ``n`` (>= 1) is a checked
+        config count: ``camera.reference_frames`` or ``calibration.frames``."""
         self._require_connected()
-        if int(n) < 1:
-            raise ConfigError(f"the number of frames must be >= 1, got {n!r}")
-        return self._median_of(int(n))
+        return self._median_of(n)
 
-    def capture_reference(self, n: int | None = None) -> np.ndarray:
-        """Take a new reference image: the median of ``n`` new frames (default
-        ``reference_frames``). Do it with nothing touching the membrane."""
-        self._reference = self.capture_median(self.config.reference_frames if n is None else n)
+    def capture_reference(self) -> np.ndarray:
+        """Take a new reference image: the median of ``reference_frames`` new frames. Do it
+        with nothing touching the membrane."""
+        self._reference = self.capture_median(self.config.reference_frames)
         return self._reference
 
     def reference(self) -> np.ndarray:
@@ -382,7 +378,7 @@ class CameraTactileSensor(TactileSensor):
             self._raise_if_failed()
             if self._ended or self._thread is None:  # a file ended, or not connected
                 return float("inf")
-            return float(self._clock() - self._latest_t)
+            return float(time.monotonic() - self._latest_t)
 
     @property
     def ended(self) -> bool:

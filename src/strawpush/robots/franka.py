@@ -81,15 +81,9 @@ class FrankaRobot(Robot):
             watchdog, ...).
         backend: the franky module (default: ``import franky`` at connect); the dry run and
             the tests pass :func:`~strawpush.robots.dryrun.simulated_franky`'s.
-        clock: monotonic time source [s].
     """
 
-    def __init__(
-        self,
-        config: FrankaConfig | None = None,
-        backend: Any = None,
-        clock: Callable[[], float] = time.monotonic,
-    ):
+    def __init__(self, config: FrankaConfig | None = None, backend: Any = None):
         super().__init__()
         self.config = cfg = config or FrankaConfig()
         self.max_linear_speed = cfg.limits.max_linear_speed
@@ -97,7 +91,6 @@ class FrankaRobot(Robot):
         self.control_dt = cfg.control_dt
         self.filter = SafetyFilter(cfg.limits, cfg.workspace, cfg.control_dt)
         self._backend = backend
-        self._clock = clock
         self._tcp = pose_to_matrix(cfg.tcp)
         self._tcp_inv = np.linalg.inv(self._tcp)
         self._sdk: Any = None
@@ -156,13 +149,12 @@ class FrankaRobot(Robot):
     # --- sensor guard ------------------------------------------------------------------------
     def attach_sensor(self, sensor: Any) -> None:
         """Watch a tactile stream: refuse to move, and stop, when its newest frame is older
-        than ``max_frame_age``. ``sensor`` has ``frame_age()`` [s] (CameraTactileSensor) or
-        is such a callable."""
-        age = sensor if callable(sensor) else getattr(sensor, "frame_age", None)
+        than ``max_frame_age``. ``sensor`` has ``frame_age()`` [s] (CameraTactileSensor)."""
+        age = getattr(sensor, "frame_age", None)
         if not callable(age):
             raise ConfigError(
-                f"attach_sensor needs a sensor with frame_age() (CameraTactileSensor) or a "
-                f"callable, got {type(sensor).__name__}"
+                f"attach_sensor needs a sensor with frame_age() (CameraTactileSensor), got "
+                f"{type(sensor).__name__}"
             )
         self._sensor_age = age
 
@@ -223,7 +215,7 @@ class FrankaRobot(Robot):
             robot, sdk = self._robot, self._sdk
             if robot is None:
                 return
-            self.stops.append(StopEvent(self._clock(), reason))
+            self.stops.append(StopEvent(time.monotonic(), reason))
             try:
                 robot.move(sdk.CartesianVelocityStopMotion(), asynchronous=True)
                 if wait:
@@ -250,7 +242,7 @@ class FrankaRobot(Robot):
         while not self._stop_evt.wait(tick):
             if not self._armed:
                 continue
-            since = self._clock() - self._last_cmd_t
+            since = time.monotonic() - self._last_cmd_t
             stale = None if since > cfg.watchdog_timeout else self._stale()
             with contextlib.suppress(SafetyStopError):
                 if since > cfg.watchdog_timeout and not np.any(self.filter.prev):
@@ -290,7 +282,7 @@ class FrankaRobot(Robot):
 
     def get_observation(self) -> Observation:
         self._require_connected()
-        t = self._clock()
+        t = time.monotonic()
         with self._lock:
             T = self._ee_matrix() @ self._tcp
             q, dq = self._joint_state()
@@ -316,13 +308,11 @@ class FrankaRobot(Robot):
             p_f = (T_ee @ self._tcp)[:3, 3]
             try:
                 res = self.filter(t, p_f)
-                ee = check_finite(
-                    "end-effector twist", finger_to_ee_twist(res.twist, p_f, p_ee), (6,)
-                )
             except SafetyStopError as e:
                 raise self._state_fault(e, "safety filter") from e
+            ee = finger_to_ee_twist(res.twist, p_f, p_ee)  # of finite, checked values: finite
             self._send_velocity(ee)
-            self._last_cmd_t = self._clock()
+            self._last_cmd_t = time.monotonic()
             self._armed = True
             self.commands_sent += 1
             self.last_filter = res

@@ -33,23 +33,19 @@ def _ik() -> CartesianVelocityIK:
 
 
 class SimRobot(Robot):
-    """The simulated Franka. ``send_action`` advances the simulation by ``control_dt``.
+    """The simulated Franka over the shared ``physics``: ``send_action`` advances it by
+    ``control_dt``, one tactile frame, which must be a whole number of physics steps."""
 
-    Args:
-        physics: the shared simulation.
-        control_dt: control period [s]; must be a whole number of physics steps.
-    """
-
-    def __init__(self, physics: Physics, control_dt: float = 1.0 / C.TACTILE_FPS):
+    def __init__(self, physics: Physics):
         super().__init__()
         self.physics = physics
-        n = control_dt / physics.timestep
-        if control_dt <= 0 or round(n) < 1 or abs(n - round(n)) > 1e-3:
+        self.control_dt = 1.0 / C.TACTILE_FPS
+        n = self.control_dt / physics.timestep
+        if round(n) < 1 or abs(n - round(n)) > 1e-3:
             raise ConfigError(
-                f"control_dt ({control_dt}) must be a positive multiple of the physics timestep "
-                f"({physics.timestep})"
+                f"a control period ({self.control_dt} s, one tactile frame) must be a whole "
+                f"number of physics steps; the timestep is {physics.timestep} s"
             )
-        self.control_dt = float(control_dt)
         self.substeps = round(n)
         self._q_cmd = physics.arm_qpos
         self._ik = _ik()
