@@ -9,6 +9,7 @@ conftest.py.
 
 from __future__ import annotations
 
+import itertools
 import types
 
 import numpy as np
@@ -28,7 +29,7 @@ def finger_commands(robot, tcp=DEFAULT_TCP) -> list[tuple]:
     velocity command's starting pose (None after the last one)."""
     tcp_m = pose_to_matrix(tcp)
     vel = [e for e in robot.log if e[0] == "velocity"]
-    after = {id(e): (n[3] @ tcp_m)[:3, 3] for e, n in zip(vel, vel[1:])}
+    after = {id(e): (n[3] @ tcp_m)[:3, 3] for e, n in itertools.pairwise(vel)}
     out: list[tuple] = []
     for e in robot.log:
         if e[0] != "velocity":
