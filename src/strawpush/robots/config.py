@@ -338,8 +338,8 @@ SECTIONS: dict[str, type[Config]] = {
 def load_config_file(path: Path | str) -> dict[str, dict[str, Any]]:
     """Read a JSON (``.json``) or TOML (``.toml``) device config file into its sections.
 
-    Unknown sections are an error naming the allowed ones; the sections themselves are checked
-    when their configs are built (``SECTIONS[name].from_dict(...)``).
+    Unknown sections are an error naming the allowed ones; the sections themselves (a table of
+    known keys) are checked when their configs are built (``SECTIONS[name].from_dict(...)``).
     """
     p = Path(path)
     if not p.is_file():
@@ -368,7 +368,4 @@ def load_config_file(path: Path | str) -> dict[str, dict[str, Any]]:
         raise ConfigError(
             f"config file {p}: unknown section(s) {unknown}; allowed: {', '.join(SECTIONS)}"
         )
-    for name, sec in data.items():
-        if not isinstance(sec, dict):
-            raise ConfigError(f"config file {p}: [{name}] must be a table of keys, got {sec!r}")
     return data
