@@ -292,8 +292,8 @@ class FrankaRobot(Robot):
     def send_action(self, twist: np.ndarray) -> np.ndarray:
         """Filter the finger twist (speed, workspace, acceleration: the limits are the
         filter's alone) and send it to franky for one watchdog period; returns the twist sent
-        (finger frame). A non-finite robot state
-        stops the robot and raises SafetyStopError; nothing non-finite is ever sent."""
+        (finger frame). A non-finite robot state stops the robot and raises SafetyStopError;
+        nothing non-finite is ever sent."""
         self._require_connected()
         t = check_vector("twist", twist, (6,))  # shape, real finite numbers (ConfigError)
         with self._lock:
@@ -311,25 +311,20 @@ class FrankaRobot(Robot):
             except SafetyStopError as e:
                 raise self._state_fault(e, "safety filter") from e
             ee = finger_to_ee_twist(res.twist, p_f, p_ee)  # of finite, checked values: finite
-            self._send_velocity(ee)
+            sdk, ms = self._sdk, max(1, round(1000.0 * self.config.watchdog_timeout))
+            try:
+                motion = sdk.CartesianVelocityMotion(
+                    sdk.Twist(ee[:3].tolist(), ee[3:].tolist()), sdk.Duration(ms)
+                )
+                self._robot.move(motion, asynchronous=True)
+            except Exception as e:
+                self._trip(f"franky refused the velocity command ({e})")
+                raise SafetyStopError(f"robot stopped: franky refused the command: {e}") from e
             self._last_cmd_t = time.monotonic()
             self._armed = True
             self.commands_sent += 1
             self.last_filter = res
         return res.twist
-
-    def _send_velocity(self, ee: np.ndarray) -> None:
-        """One franky velocity command (end-effector twist) held for one watchdog period."""
-        sdk = self._sdk
-        ms = max(1, round(1000.0 * self.config.watchdog_timeout))
-        try:
-            motion = sdk.CartesianVelocityMotion(
-                sdk.Twist(ee[:3].tolist(), ee[3:].tolist()), sdk.Duration(ms)
-            )
-            self._robot.move(motion, asynchronous=True)
-        except Exception as e:
-            self._trip(f"franky refused the velocity command ({e})")
-            raise SafetyStopError(f"robot stopped: franky refused the command: {e}") from e
 
     def move_to(self, pose: Any) -> None:
         """Move the finger frame to ``pose`` ``[x y z roll pitch yaw]`` (a blocking franky
