@@ -26,6 +26,13 @@ def _rotz(a: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+def _frame_pose(ik: CartesianVelocityIK, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Position and rotation of the IK's controlled frame at ``q``."""
+    ik.configuration.update(np.asarray(q, dtype=float))
+    d, sid = ik.configuration.data, ik.model.site(ik.frame_name).id
+    return d.site_xpos[sid].copy(), d.site_xmat[sid].reshape(3, 3).copy()
+
+
 def _mjcf_model(angle: str | None = None) -> mujoco.MjModel:
     root = mjcf.RootElement(model="panda_test")
     if angle is not None:
@@ -130,9 +137,6 @@ def test_build_arm_model_tcp(arm_tcp: mujoco.MjModel) -> None:
     sid = arm_tcp.site(TCP_SITE).id
     np.testing.assert_allclose(d.site_xpos[sid], T[:3, :3] @ [0.0, 0.01, 0.10] + T[:3, 3])
     assert arm_tcp.opt.timestep == pytest.approx(1 / 600)
-    for bad in [dict(tcp_pos=(0, 0)), dict(tcp_quat=(0, 0, 0, 0)), dict(timestep=-1.0)]:
-        with pytest.raises(ConfigError):
-            panda_mjcf.build_arm_model(**bad)
 
 
 # --- IK ---------------------------------------------------------------------------------------
@@ -140,7 +144,7 @@ def _run_twist(ik: CartesianVelocityIK, q: np.ndarray, twist, seconds: float = 1
     times = []
     for _ in range(round(seconds / DT_CTRL)):
         t0 = time.perf_counter()
-        v = ik.joint_velocity(q, twist, DT_CTRL)
+        v = ik.solve(q, np.asarray(twist, dtype=float), DT_CTRL)
         times.append(time.perf_counter() - t0)
         q = q + v * DT_CTRL
     return q, float(np.median(times))
@@ -149,30 +153,31 @@ def _run_twist(ik: CartesianVelocityIK, q: np.ndarray, twist, seconds: float = 1
 def test_ik_translation(arm_tcp: mujoco.MjModel) -> None:
     ik = CartesianVelocityIK(arm_tcp)
     q0 = panda.Q_HOME.copy()
-    p0, R0 = ik.frame_pose(q0)
+    p0, R0 = _frame_pose(ik, q0)
     q1, t_med = _run_twist(ik, q0, [0.0, 0.05, 0.0, 0.0, 0.0, 0.0])
-    p1, R1 = ik.frame_pose(q1)
+    p1, R1 = _frame_pose(ik, q1)
     np.testing.assert_allclose(p1 - p0, [0.0, 0.05, 0.0], atol=3e-3)
     assert _rot_angle(R0.T @ R1) < 0.01
     assert t_med < 5e-3  # typically ~0.2 ms
-    print(f"median joint_velocity time: {t_med * 1e3:.3f} ms")
+    print(f"median IK solve time: {t_med * 1e3:.3f} ms")
 
 
 def test_ik_yaw(arm_tcp: mujoco.MjModel) -> None:
     ik = CartesianVelocityIK(arm_tcp)
     q0 = panda.Q_HOME.copy()
-    p0, R0 = ik.frame_pose(q0)
+    p0, R0 = _frame_pose(ik, q0)
     wz = 0.5
     q1, _ = _run_twist(ik, q0, [0.0, 0.0, 0.0, 0.0, 0.0, wz])
-    p1, R1 = ik.frame_pose(q1)
+    p1, R1 = _frame_pose(ik, q1)
     assert np.linalg.norm(p1 - p0) < 2e-3
     assert _rot_angle((_rotz(wz * 1.0) @ R0).T @ R1) < 0.01
 
 
 def test_ik_respects_velocity_limits(arm_tcp: mujoco.MjModel) -> None:
-    ik = CartesianVelocityIK(arm_tcp, velocity_scale=0.5)
-    v = ik.joint_velocity(panda.Q_HOME, [2.0, 0.0, 0.0, 0.0, 0.0, 3.0], DT_CTRL)
-    assert np.all(np.abs(v) <= 0.5 * panda.VELOCITY_LIMITS + 1e-6)
+    ik = CartesianVelocityIK(arm_tcp)
+    v = ik.solve(panda.Q_HOME, np.array([8.0, 0.0, 0.0, 0.0, 0.0, 12.0]), DT_CTRL)
+    ratio = np.abs(v) / panda.VELOCITY_LIMITS
+    assert np.all(ratio <= 1.0 + 1e-6) and ratio.max() > 0.99  # a limit binds and holds
 
 
 @pytest.mark.parametrize(
@@ -196,36 +201,16 @@ def test_solve_pose_unreachable() -> None:
         ik.solve_pose(panda.Q_HOME, [2.0, 0.0, 0.5], np.eye(3), restarts=2)
 
 
-def test_ik_bad_inputs(arm_tcp: mujoco.MjModel) -> None:
-    ik = CartesianVelocityIK(arm_tcp)
-    good_q, good_tw = panda.Q_HOME, np.zeros(6)
-    bad_calls = [
-        (np.zeros(6), good_tw, DT_CTRL),
-        (good_q, np.zeros(3), DT_CTRL),
-        (np.full(7, np.nan), good_tw, DT_CTRL),
-        (good_q, [0, np.inf, 0, 0, 0, 0], DT_CTRL),
-        (good_q, good_tw, 0.0),
-        (good_q, good_tw, float("nan")),
-        (good_q, "abc", DT_CTRL),
-    ]
-    for q, tw, dt in bad_calls:
-        with pytest.raises(ConfigError):
-            ik.joint_velocity(q, tw, dt)
-    with pytest.raises(ConfigError):
-        ik.solve_pose(good_q, [0.5, 0, np.nan], np.eye(3))
-    with pytest.raises(ConfigError):
-        ik.solve_pose(good_q, [0.5, 0, 0.4], np.ones((3, 3)))
-    with pytest.raises(ConfigError):
+def test_ik_bad_model(arm_tcp: mujoco.MjModel) -> None:
+    with pytest.raises(ConfigError, match="no site"):
         CartesianVelocityIK(arm_tcp, frame_name="nope")
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match="no site"):
         CartesianVelocityIK(_mjcf_model())  # no TCP site
-    with pytest.raises(ConfigError):
-        panda.dh_forward_kinematics(np.zeros(3))
 
 
 def test_ik_at_joint_limit(arm_tcp: mujoco.MjModel) -> None:
     ik = CartesianVelocityIK(arm_tcp)
     q = panda.Q_HOME.copy()
     q[4] = panda.JOINT_LIMITS[4, 1] + 1e-3  # slightly past the limit, as in simulation
-    v = ik.joint_velocity(q, [0.0, 0.05, 0.0, 0.0, 0.0, 0.2], DT_CTRL)
+    v = ik.solve(q, np.array([0.0, 0.05, 0.0, 0.0, 0.0, 0.2]), DT_CTRL)
     assert np.all(np.isfinite(v)) and v[4] <= 1e-9

@@ -24,7 +24,10 @@ def test_finger_frame_follows_dh_kinematics_in_scene_and_ik_model():
         ph.set_arm_qpos(q)
         np.testing.assert_allclose(ph.tcp_pos(), p_dh, atol=1e-6)
         np.testing.assert_allclose(ph.tcp_mat(), R_dh, atol=1e-6)
-        p_ik, R_ik = ik.frame_pose(q)
+        ik.configuration.update(q)
+        sid = ik.model.site(C.TCP_SITE).id
+        p_ik, R_ik = ik.configuration.data.site_xpos[sid], ik.configuration.data.site_xmat[sid]
+        R_ik = R_ik.reshape(3, 3)
         np.testing.assert_allclose(p_ik, p_dh, atol=1e-6)
         np.testing.assert_allclose(R_ik, R_dh, atol=1e-6)
 
