@@ -33,10 +33,8 @@ def _frame_pose(ik: CartesianVelocityIK, q: np.ndarray) -> tuple[np.ndarray, np.
     return d.site_xpos[sid].copy(), d.site_xmat[sid].reshape(3, 3).copy()
 
 
-def _mjcf_model(angle: str | None = None) -> mujoco.MjModel:
+def _mjcf_model() -> mujoco.MjModel:
     root = mjcf.RootElement(model="panda_test")
-    if angle is not None:
-        root.compiler.angle = angle
     root.option.integrator = "implicitfast"
     root.option.timestep = 1.0 / 600.0
     flange = panda_mjcf.add_panda(root.worldbody)
@@ -61,9 +59,8 @@ def _random_qs(n: int, seed: int = 0) -> np.ndarray:
 
 
 # --- model ------------------------------------------------------------------------------------
-@pytest.mark.parametrize("angle", [None, "degree", "radian"])
-def test_fk_matches_dh(angle: str | None) -> None:
-    m = _mjcf_model(angle)
+def test_fk_matches_dh(model: mujoco.MjModel) -> None:
+    m = model
     d = mujoco.MjData(m)
     sid = m.site(FLANGE_SITE).id
     qadr = [m.joint(j).qposadr[0] for j in ARM_JOINTS]
@@ -98,20 +95,6 @@ def test_joints_actuators_and_collisions(model: mujoco.MjModel) -> None:
     arm_bodies = [model.body(f"link{i}").id for i in range(1, 8)]
     np.testing.assert_allclose(model.body_gravcomp[arm_bodies], 1.0)
     np.testing.assert_allclose(model.body_mass[arm_bodies], panda.LINK_MASSES, rtol=1e-6)
-
-
-def test_prefix() -> None:
-    root = mjcf.RootElement()
-    panda_mjcf.add_panda(root.worldbody, prefix="left_")
-    m = mujoco.MjModel.from_xml_string(root.to_xml_string())
-    joints = {m.joint(i).name for i in range(m.njnt)}
-    actuators = {m.actuator(i).name for i in range(m.nu)}
-    sites = {m.site(i).name for i in range(m.nsite)}
-    assert {f"left_joint{i}" for i in range(1, 8)} <= joints
-    assert {f"left_actuator{i}" for i in range(1, 8)} <= actuators
-    assert "left_flange" in sites
-    # every name carries the prefix: nothing of an unprefixed arm is left to clash with another
-    assert all(n.startswith("left_") for n in joints | actuators | sites if n)
 
 
 def test_actuators_track(model: mujoco.MjModel) -> None:

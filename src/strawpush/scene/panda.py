@@ -25,8 +25,6 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from strawpush.core.errors import ConfigError
-
 __all__ = [
     "ARMATURE",
     "DH_A",
@@ -44,9 +42,7 @@ __all__ = [
     "Q_HOME",
     "TORQUE_LIMITS",
     "VELOCITY_LIMITS",
-    "check_array",
     "dh_forward_kinematics",
-    "dh_link_transforms",
 ]
 
 _PI_2 = np.pi / 2.0
@@ -115,32 +111,10 @@ def _mdh(a: float, d: float, alpha: float, theta: float) -> np.ndarray:
     )
 
 
-def check_array(name: str, x: object, shape: tuple[int, ...]) -> np.ndarray:
-    """``x`` as a finite float array of ``shape`` (a joint vector, a pose), else a ConfigError
-    naming ``name``: the check of every array the kinematics and the IK take."""
-    try:
-        arr = np.asarray(x, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f"{name} must be a numeric array of shape {shape}, got {x!r}") from exc
-    if arr.shape != shape:
-        raise ConfigError(f"{name} must have shape {shape}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ConfigError(f"{name} must be finite (no NaN/inf), got {arr}")
-    return arr
-
-
-def dh_link_transforms(q: np.ndarray | Sequence[float]) -> list[np.ndarray]:
-    """Base-frame poses (4x4) of link frames 1..7 and the flange (8 matrices)."""
-    q = check_array("joint configuration", q, (7,))
-    out: list[np.ndarray] = []
+def dh_forward_kinematics(q: np.ndarray | Sequence[float]) -> np.ndarray:
+    """Flange pose (4x4 homogeneous matrix, metres) in the base frame for joint angles ``q``
+    (7,): the product of the DH table's link transforms and the flange row."""
     T = np.eye(4)
     for i in range(7):
         T = T @ _mdh(DH_A[i], DH_D[i], DH_ALPHA[i], q[i])
-        out.append(T)
-    out.append(T @ _mdh(FLANGE_A, FLANGE_D, FLANGE_ALPHA, 0.0))
-    return out
-
-
-def dh_forward_kinematics(q: np.ndarray | Sequence[float]) -> np.ndarray:
-    """Flange pose (4x4 homogeneous matrix, metres) in the base frame for joint angles ``q``."""
-    return dh_link_transforms(q)[-1]
+    return T @ _mdh(FLANGE_A, FLANGE_D, FLANGE_ALPHA, 0.0)

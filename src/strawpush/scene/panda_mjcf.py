@@ -14,9 +14,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from strawpush.core.config import check_number
 from strawpush.core.constants import ARM_ACTUATORS, ARM_JOINTS, FLANGE_SITE, TCP_SITE
-from strawpush.core.errors import ConfigError
 from strawpush.scene.panda import (
     ARMATURE,
     DH_A,
@@ -31,7 +29,6 @@ from strawpush.scene.panda import (
     LINK0_MASS,
     LINK_MASSES,
     TORQUE_LIMITS,
-    check_array,
 )
 
 __all__ = ["add_panda", "build_arm_model"]
@@ -118,19 +115,13 @@ _LINK_SHAPES: dict[int, dict] = {
 }
 
 
-def _fmt(x: Sequence[float] | np.ndarray) -> list[float]:
-    return [float(v) for v in x]
-
-
-def add_panda(
-    parent: MjcfElement, prefix: str = "", contype: int = 0, conaffinity: int = 0
-) -> MjcfElement:
+def add_panda(parent: MjcfElement, contype: int = 0, conaffinity: int = 0) -> MjcfElement:
     """Add a Franka Panda arm below ``parent`` (an MJCF ``worldbody`` or body element).
 
-    The arm base (``<prefix>link0``) sits at the origin of ``parent``.  Link frames are placed
+    The arm base (``link0``) sits at the origin of ``parent``.  Link frames are placed
     exactly per the modified DH table, each with a hinge about its local z axis named
-    ``<prefix>joint1`` .. ``<prefix>joint7`` (limited to :data:`JOINT_LIMITS`, armature 0.1,
-    small damping).  Position actuators ``<prefix>actuator1`` .. ``<prefix>actuator7`` are
+    ``joint1`` .. ``joint7`` (limited to :data:`JOINT_LIMITS`, armature 0.1,
+    small damping).  Position actuators ``actuator1`` .. ``actuator7`` are
     added to the model's ``<actuator>`` section: ``ctrl`` is the commanded joint position
     [rad] (``ctrlrange`` = joint limits), with gains :data:`KP` / :data:`KV` and
     ``forcerange`` = :data:`TORQUE_LIMITS`.
@@ -151,40 +142,46 @@ def add_panda(
     strawpush's time step; use ``integrator="implicitfast"`` (or ``implicit``) in the
     ``<option>`` of any model that contains this arm.
 
-    **Angles:** joint ranges obey ``<compiler angle>``: unset (the MJCF default, degree), it is
-    set to radian; an explicit ``"degree"`` gets the joint and control ranges in degrees.
+    **Angles:** the model's ``<compiler angle>`` is set to radian (the MJCF default is degree).
 
     Args:
         parent: ``mjcf_root.worldbody`` or a body element of a dm_control ``mjcf`` model.
-        prefix: Prepended to every name (bodies, joints, geoms, sites, actuators).
         contype, conaffinity: MuJoCo contact bits of every arm geom.
 
     Returns:
-        The flange body ``<prefix>flange`` whose frame is the DH flange frame; it also holds a
-        site ``<prefix>flange`` (:data:`~strawpush.core.constants.FLANGE_SITE`) at its origin.
+        The flange body ``flange`` whose frame is the DH flange frame; it also holds a
+        site ``flange`` (:data:`~strawpush.core.constants.FLANGE_SITE`) at its origin.
         Attach end effectors to it.
     """
     col = {"contype": contype, "conaffinity": conaffinity, "group": 2, "mass": 0}  # every geom
-    root = parent.root
-    if root.compiler.angle is None:  # the MJCF default is degree: make radian explicit
-        root.compiler.angle = "radian"
-    joint_range = np.rad2deg(JOINT_LIMITS) if root.compiler.angle == "degree" else JOINT_LIMITS
-    body = _add_link0(parent, prefix, col)
+    parent.root.compiler.angle = "radian"
+    body = _add_link0(parent, col)
     for i in range(7):
-        body = _add_link(body, i, prefix, joint_range[i], col)
-        _add_actuator(root, i, prefix, joint_range[i])
-    return _add_flange(body, prefix, col)
+        body = _add_link(body, i, col)
+    # the flange body (DH frame F) with its plate and the flange site
+    flange = body.add("body", name="flange", pos=[FLANGE_A, 0.0, FLANGE_D], gravcomp=1.0)
+    flange.add(
+        "geom",
+        name="flange_plate",
+        type="cylinder",
+        fromto=[0, 0, -0.022, 0, 0, 0],
+        size=[0.0315],
+        rgba=_GREY,
+        **col,
+    )
+    flange.add("site", name=FLANGE_SITE, pos=[0, 0, 0], size=[0.005], group=4)
+    return flange
 
 
-def _add_link0(parent: MjcfElement, prefix: str, col: dict) -> MjcfElement:
-    """The mounting plate ``<prefix>link0`` at the origin of ``parent``."""
-    link0 = parent.add("body", name=f"{prefix}link0")
+def _add_link0(parent: MjcfElement, col: dict) -> MjcfElement:
+    """The mounting plate ``link0`` at the origin of ``parent``."""
+    link0 = parent.add("body", name="link0")
     link0.add(
         "inertial", pos=[-0.04, 0.0, 0.06], mass=LINK0_MASS, diaginertia=[0.003, 0.004, 0.004]
     )
     link0.add(
         "geom",
-        name=f"{prefix}link0_base",
+        name="link0_base",
         type="cylinder",
         fromto=[0, 0, 0, 0, 0, 0.14],
         size=[0.07],
@@ -193,7 +190,7 @@ def _add_link0(parent: MjcfElement, prefix: str, col: dict) -> MjcfElement:
     )
     link0.add(
         "geom",
-        name=f"{prefix}link0_housing",
+        name="link0_housing",
         type="cylinder",
         fromto=[0, 0, 0.14, 0, 0, 0.19],
         size=[0.062],
@@ -203,35 +200,34 @@ def _add_link0(parent: MjcfElement, prefix: str, col: dict) -> MjcfElement:
     return link0
 
 
-def _add_link(
-    parent: MjcfElement, i: int, prefix: str, joint_range: np.ndarray, col: dict
-) -> MjcfElement:
-    """Link ``i + 1`` below ``parent``: its DH frame, inertial, hinge and visual shapes."""
+def _add_link(parent: MjcfElement, i: int, col: dict) -> MjcfElement:
+    """Link ``i + 1`` below ``parent``: its DH frame, inertial, hinge, visual shapes and the
+    hinge's position actuator (ctrl = commanded angle, torque-limited)."""
     n = i + 1
     pos, quat = _body_frame(i)
-    body = parent.add("body", name=f"{prefix}link{n}", pos=_fmt(pos), quat=_fmt(quat), gravcomp=1.0)
+    body = parent.add("body", name=f"link{n}", pos=pos, quat=quat, gravcomp=1.0)
     shape = _LINK_SHAPES[n]
     radius, length, axis = shape["inertia"]
     body.add(
         "inertial",
         pos=list(shape["com"]),
         mass=float(LINK_MASSES[i]),
-        diaginertia=_fmt(_cyl_inertia(float(LINK_MASSES[i]), radius, length, axis)),
+        diaginertia=_cyl_inertia(float(LINK_MASSES[i]), radius, length, axis),
     )
     body.add(
         "joint",
-        name=f"{prefix}{ARM_JOINTS[i]}",
+        name=ARM_JOINTS[i],
         type="hinge",
         axis=[0, 0, 1],
         limited="true",
-        range=_fmt(joint_range),
+        range=JOINT_LIMITS[i],
         armature=ARMATURE,
         damping=JOINT_DAMPING,
     )
     # housing of this link's own joint (along local z)
     body.add(
         "geom",
-        name=f"{prefix}link{n}_joint",
+        name=f"link{n}_joint",
         type="cylinder",
         fromto=[0, 0, -0.06, 0, 0, 0.06],
         size=[0.062],
@@ -241,9 +237,9 @@ def _add_link(
     for k, (p0, p1, r) in enumerate(shape["segments"]):
         body.add(
             "geom",
-            name=f"{prefix}link{n}_seg{k}",
+            name=f"link{n}_seg{k}",
             type="capsule",
-            fromto=_fmt([*p0, *p1]),
+            fromto=[*p0, *p1],
             size=[r],
             rgba=_WHITE,
             **col,
@@ -252,45 +248,25 @@ def _add_link(
         c, ax = (np.asarray(v, dtype=float) for v in shape["housing"])
         body.add(
             "geom",
-            name=f"{prefix}link{n}_housing",
+            name=f"link{n}_housing",
             type="cylinder",
-            fromto=_fmt([*(c - 0.055 * ax), *(c + 0.055 * ax)]),
+            fromto=[*(c - 0.055 * ax), *(c + 0.055 * ax)],
             size=[0.058],
             rgba=_WHITE,
             **col,
         )
-    return body
-
-
-def _add_actuator(root: MjcfElement, i: int, prefix: str, joint_range: np.ndarray) -> None:
-    """Position actuator of joint ``i + 1`` (ctrl = commanded angle, torque-limited)."""
-    root.actuator.add(
+    parent.root.actuator.add(
         "position",
-        name=f"{prefix}{ARM_ACTUATORS[i]}",
-        joint=f"{prefix}{ARM_JOINTS[i]}",
+        name=ARM_ACTUATORS[i],
+        joint=ARM_JOINTS[i],
         kp=float(KP[i]),
         kv=float(KV[i]),
         ctrllimited="true",
-        ctrlrange=_fmt(joint_range),
+        ctrlrange=JOINT_LIMITS[i],
         forcelimited="true",
         forcerange=[-float(TORQUE_LIMITS[i]), float(TORQUE_LIMITS[i])],
     )
-
-
-def _add_flange(link7: MjcfElement, prefix: str, col: dict) -> MjcfElement:
-    """The flange body (DH frame F) with its plate and the flange site."""
-    flange = link7.add("body", name=f"{prefix}flange", pos=[FLANGE_A, 0.0, FLANGE_D], gravcomp=1.0)
-    flange.add(
-        "geom",
-        name=f"{prefix}flange_plate",
-        type="cylinder",
-        fromto=[0, 0, -0.022, 0, 0, 0],
-        size=[0.0315],
-        rgba=_GREY,
-        **col,
-    )
-    flange.add("site", name=f"{prefix}{FLANGE_SITE}", pos=[0, 0, 0], size=[0.005], group=4)
-    return flange
+    return body
 
 
 def build_arm_model(
@@ -305,20 +281,11 @@ def build_arm_model(
     7 arm DOFs (``qpos`` = joint1..joint7), so IK never sees the DOFs of the rest of a scene.
     Gravity on, ``integrator="implicitfast"``.
     """
-    tcp_pos = check_array("tcp_pos", tcp_pos, (3,))
-    tcp_quat = check_array("tcp_quat", tcp_quat, (4,))
-    qn = float(np.linalg.norm(tcp_quat))
-    if qn < 1e-9:
-        raise ConfigError("tcp_quat must be a non-zero quaternion (w, x, y, z)", param="tcp_quat")
-    timestep = check_number("timestep", timestep, lo=1e-6, hi=1.0, unit="s")
-
     from dm_control import mjcf  # lazy: dm_control is heavy and only needed to build models
 
     root = mjcf.RootElement(model="panda_arm")
     root.option.timestep = timestep
     root.option.integrator = "implicitfast"
     flange = add_panda(root.worldbody)
-    flange.add(
-        "site", name=TCP_SITE, pos=_fmt(tcp_pos), quat=_fmt(tcp_quat / qn), size=[0.005], group=4
-    )
+    flange.add("site", name=TCP_SITE, pos=tcp_pos, quat=tcp_quat, size=[0.005], group=4)
     return mujoco.MjModel.from_xml_string(root.to_xml_string())
