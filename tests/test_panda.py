@@ -9,10 +9,12 @@ import numpy as np
 import pytest
 from dm_control import mjcf
 
-from strawpush.core.constants import ARM_ACTUATORS, ARM_JOINTS, FLANGE_SITE, TCP_SITE
+from strawpush.core.constants import ARM_ACTUATORS, ARM_JOINTS, FLANGE_SITE
 from strawpush.core.errors import ConfigError
 from strawpush.scene import panda, panda_mjcf
+from strawpush.scene.build import arm_model
 from strawpush.scene.ik import CartesianVelocityIK
+from strawpush.scene.layout import FINGER_IN_FLANGE, FINGER_MOUNT, HOME_TCP_POS
 
 DT_CTRL = 1.0 / 60.0
 
@@ -49,8 +51,8 @@ def model() -> mujoco.MjModel:
 
 @pytest.fixture(scope="module")
 def arm_tcp() -> mujoco.MjModel:
-    # TCP 10 cm in front of the flange, tilted, so the IK frame differs from the flange.
-    return panda_mjcf.build_arm_model((0.0, 0.01, 0.10), (0.9659258, 0.0, 0.2588190, 0.0), 1 / 600)
+    # the scene's IK model: the TCP is the finger frame, off the flange and turned from it
+    return arm_model()
 
 
 def _random_qs(n: int, seed: int = 0) -> np.ndarray:
@@ -111,17 +113,6 @@ def test_actuators_track(model: mujoco.MjModel) -> None:
     assert np.all(np.abs(d.qpos - target) < 0.01), d.qpos - target
 
 
-def test_build_arm_model_tcp(arm_tcp: mujoco.MjModel) -> None:
-    d = mujoco.MjData(arm_tcp)
-    q = _random_qs(1, seed=3)[0]
-    d.qpos[:] = q
-    mujoco.mj_kinematics(arm_tcp, d)
-    T = panda.dh_forward_kinematics(q)
-    sid = arm_tcp.site(TCP_SITE).id
-    np.testing.assert_allclose(d.site_xpos[sid], T[:3, :3] @ [0.0, 0.01, 0.10] + T[:3, 3])
-    assert arm_tcp.opt.timestep == pytest.approx(1 / 600)
-
-
 # --- IK ---------------------------------------------------------------------------------------
 def _run_twist(ik: CartesianVelocityIK, q: np.ndarray, twist, seconds: float = 1.0):
     times = []
@@ -163,23 +154,20 @@ def test_ik_respects_velocity_limits(arm_tcp: mujoco.MjModel) -> None:
     assert np.all(ratio <= 1.0 + 1e-6) and ratio.max() > 0.99  # a limit binds and holds
 
 
-@pytest.mark.parametrize(
-    "x_axis,y_axis",
-    [((0.0, 0.0, 1.0), (0.0, -1.0, 0.0)), ((0.0, 0.0, -1.0), (0.0, 1.0, 0.0))],
-)
-def test_solve_pose(x_axis, y_axis) -> None:
-    ik = CartesianVelocityIK(panda_mjcf.build_arm_model())  # TCP == flange
-    R_t = np.column_stack([x_axis, y_axis, (1.0, 0.0, 0.0)])  # flange z along world +X
-    p_t = np.array([0.5, 0.0, 0.45])
+@pytest.mark.parametrize("yaw", [0.0, 0.6])
+def test_solve_pose(arm_tcp: mujoco.MjModel, yaw: float) -> None:
+    ik = CartesianVelocityIK(arm_tcp)
+    R_t = _rotz(yaw)  # the finger frame turned about world z
+    p_t = HOME_TCP_POS + np.array([0.05, -0.03, 0.04])
     q = ik.solve_pose(panda.Q_HOME, p_t, R_t)
     assert np.all(q >= panda.JOINT_LIMITS[:, 0]) and np.all(q <= panda.JOINT_LIMITS[:, 1])
-    T = panda.dh_forward_kinematics(q)
-    assert np.linalg.norm(T[:3, 3] - p_t) < 1e-3
-    assert _rot_angle(T[:3, :3].T @ R_t) < 0.01
+    T = panda.dh_forward_kinematics(q)  # the finger frame by the DH table and the mount
+    assert np.linalg.norm(T[:3, 3] + T[:3, :3] @ FINGER_MOUNT - p_t) < 1e-3
+    assert _rot_angle((T[:3, :3] @ FINGER_IN_FLANGE).T @ R_t) < 0.01
 
 
-def test_solve_pose_unreachable() -> None:
-    ik = CartesianVelocityIK(panda_mjcf.build_arm_model())
+def test_solve_pose_unreachable(arm_tcp: mujoco.MjModel) -> None:
+    ik = CartesianVelocityIK(arm_tcp)
     with pytest.raises(ConfigError, match="did not reach"):
         ik.solve_pose(panda.Q_HOME, [2.0, 0.0, 0.5], np.eye(3), restarts=2)
 

@@ -11,7 +11,7 @@ import pytest
 from strawpush.core import constants as C
 from strawpush.core.errors import ConfigError, SceneError
 from strawpush.scene.asset import default_xml_text
-from strawpush.scene.build import build_model, build_spec, load_default_model
+from strawpush.scene.build import build_model, build_spec
 from strawpush.scene.config import (
     DEFAULT_CLUSTER,
     BerrySpec,
@@ -95,11 +95,6 @@ def test_asset_is_generated_not_hand_edited():
 def test_variant_timestep_is_one_tactile_frame_over_substeps():
     m = build_model(SceneConfig())
     assert m.opt.timestep * C.PHYSICS_SUBSTEPS == pytest.approx(1.0 / C.TACTILE_FPS, rel=1e-9)
-
-
-def test_load_default_model_matches_asset(asset_model):
-    m = load_default_model()
-    assert m.nbody == asset_model.nbody and m.njnt == asset_model.njnt
 
 
 # --- variants ----------------------------------------------------------------------------------
@@ -314,27 +309,10 @@ def test_config_error_is_value_error():
         SceneConfig(zone=4)
 
 
-def test_build_spec_missing_file(tmp_path):
-    with pytest.raises(SceneError):
-        build_spec(SceneConfig(), tmp_path / "nope.xml")
-
-
-def test_build_spec_broken_xml(tmp_path):
-    bad = tmp_path / "broken.xml"
-    bad.write_text("<mujoco><worldbody><body name='rig'>")
-    with pytest.raises(SceneError):
-        build_spec(SceneConfig(), bad)
-    with pytest.raises(SceneError):
-        build_model(SceneConfig(), bad)
-
-
-def test_build_spec_not_a_strawpush_scene(tmp_path):
-    other = tmp_path / "other.xml"
-    other.write_text(
-        "<mujoco><worldbody><body name='box'><geom size='0.1'/></body></worldbody></mujoco>"
-    )
-    with pytest.raises(SceneError, match="rig"):
-        build_spec(SceneConfig(), other)
+def test_build_spec_missing_asset(tmp_path, monkeypatch):
+    monkeypatch.setattr(C, "DEFAULT_SCENE_XML", tmp_path / "nope.xml")
+    with pytest.raises(SceneError, match="build-assets"):
+        build_spec(SceneConfig())
 
 
 def test_pad_radius_reaches_model_and_keeps_pads_on_the_surface():

@@ -5,7 +5,7 @@ default asset's generator (:mod:`strawpush.scene.asset`, which needs dm_control 
 the IK itself (:mod:`strawpush.scene.ik`, mink) are imported from their own modules.
 """
 
-from strawpush.scene.build import arm_model, build_model, build_spec, load_default_model
+from strawpush.scene.build import arm_model, build_model, build_spec
 from strawpush.scene.config import (
     DEFAULT_CLUSTER,
     BerrySpec,
@@ -26,6 +26,5 @@ __all__ = [
     "arm_model",
     "build_model",
     "build_spec",
-    "load_default_model",
     "zone_of",
 ]

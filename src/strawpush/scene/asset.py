@@ -19,17 +19,14 @@ import numpy as np
 
 from strawpush.core import constants as C
 from strawpush.core.files import write_atomic
-from strawpush.core.spatial import mat_to_quat
 from strawpush.scene import panda, panda_mjcf
-from strawpush.scene.build import HOME_NUMERIC, set_home_key
+from strawpush.scene.build import HOME_NUMERIC, arm_model, set_home_key
 from strawpush.scene.config import MembraneConfig, SceneConfig
 from strawpush.scene.finger import FingerGeometry, add_finger
 from strawpush.scene.ik import CartesianVelocityIK
 from strawpush.scene.layout import (
     ANCHOR_ABOVE_AXIS,
     ARM_BIT,
-    FINGER_IN_FLANGE,
-    FINGER_MOUNT,
     HOME_TCP_POS,
     RIG_BIT,
 )
@@ -148,10 +145,10 @@ def _add_furniture(wb: Any, geom: FingerGeometry) -> None:
     wb.add("body", name=C.RIG_BODY, pos=[gx, 0.0, anchor_z])
 
 
-def solve_home_q() -> np.ndarray:
-    """Arm configuration that puts the finger frame at ``HOME_TCP_POS`` aligned with the world."""
-    arm = panda_mjcf.build_arm_model(FINGER_MOUNT, mat_to_quat(FINGER_IN_FLANGE), C.TIMESTEP)
-    ik = CartesianVelocityIK(arm, C.TCP_SITE)
+def solve_home_q(base_xml: str) -> np.ndarray:
+    """Arm configuration that puts the finger frame at ``HOME_TCP_POS`` aligned with the world,
+    solved on the arm of ``base_xml`` (:func:`base_mjcf_xml`)."""
+    ik = CartesianVelocityIK(arm_model(mujoco.MjSpec.from_string(base_xml)), C.TCP_SITE)
     return np.asarray(ik.solve_pose(panda.Q_HOME, HOME_TCP_POS, np.eye(3)), dtype=float)
 
 
@@ -163,8 +160,9 @@ def default_xml_text(geom: FingerGeometry | None = None) -> str:
     or, for the default ``"shear"`` membrane, replaces them by the shell)."""
     geom = geom or FingerGeometry()
     cfg = SceneConfig(kind="cluster", zone=3, membrane=MembraneConfig(model="pins"))
-    spec = mujoco.MjSpec.from_string(base_mjcf_xml(geom, cfg.membrane))
-    spec.add_numeric(name=HOME_NUMERIC, data=np.round(solve_home_q(), 10).tolist())
+    base = base_mjcf_xml(geom, cfg.membrane)
+    spec = mujoco.MjSpec.from_string(base)
+    spec.add_numeric(name=HOME_NUMERIC, data=np.round(solve_home_q(base), 10).tolist())
     add_plants(spec, cfg, geom)
     set_home_key(spec, spec.compile())
     spec.compile()

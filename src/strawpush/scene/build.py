@@ -5,14 +5,13 @@
 remove its plants and re-grow them from the config (number of berries and their positions, stem
 stiffness and damping, berry mass, membrane stiffness, initial contact zone); the membrane's pins
 get the config's springs and pads. The same config and seed give the same scene, bit for bit.
-:func:`arm_model` derives the arm-only model the IK runs on from the same XML.
+:func:`arm_model` derives the arm-only model the IK runs on from the same XML (the asset's
+generator, :mod:`strawpush.scene.asset`, solves the home pose on it too).
 
 World frame = robot base frame (see :mod:`strawpush.scene.layout`).
 """
 
 from __future__ import annotations
-
-from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -35,7 +34,6 @@ __all__ = [
     "build_model",
     "build_spec",
     "home_q_of",
-    "load_default_model",
     "set_home_key",
     "shell_mesh",
 ]
@@ -57,10 +55,7 @@ HOME_NUMERIC = "home_arm_qpos"
 
 def home_q_of(spec: mujoco.MjSpec) -> np.ndarray:
     """The home arm pose (7,) [rad] stored in the scene's ``<numeric>``."""
-    num = spec.numeric(HOME_NUMERIC)
-    if num is None:
-        raise SceneError(f"scene has no <numeric name={HOME_NUMERIC!r}> with the home arm pose")
-    return np.asarray(num.data, dtype=float)
+    return np.asarray(spec.numeric(HOME_NUMERIC).data, dtype=float)
 
 
 def set_home_key(spec: mujoco.MjSpec, model: mujoco.MjModel) -> None:
@@ -77,28 +72,18 @@ def set_home_key(spec: mujoco.MjSpec, model: mujoco.MjModel) -> None:
     spec.add_key(name="home", qpos=qpos.tolist(), ctrl=ctrl.tolist())
 
 
-def load_default_model() -> mujoco.MjModel:
-    """The static asset, exactly as shipped: its finger has the pin lattice (the default
-    scene, the shear membrane, is ``build_model()``)."""
+def _load_spec() -> mujoco.MjSpec:
     if not C.DEFAULT_SCENE_XML.exists():
         raise SceneError(
             f"default scene not found at {C.DEFAULT_SCENE_XML}; regenerate it with "
             "`strawpush build-assets`"
         )
-    return mujoco.MjModel.from_xml_path(str(C.DEFAULT_SCENE_XML))
+    return mujoco.MjSpec.from_file(str(C.DEFAULT_SCENE_XML))
 
 
-def _load_spec(xml_path: Path | str | None) -> mujoco.MjSpec:
-    path = Path(xml_path) if xml_path is not None else C.DEFAULT_SCENE_XML
-    try:
-        return mujoco.MjSpec.from_file(str(path))
-    except Exception as e:  # mujoco raises ValueError with the parser's message
-        raise SceneError(f"could not parse scene XML {path}: {e}") from e
-
-
-def build_spec(cfg: SceneConfig, xml_path: Path | str | None = None) -> mujoco.MjSpec:
+def build_spec(cfg: SceneConfig) -> mujoco.MjSpec:
     """An ``MjSpec`` of the variant described by ``cfg``, derived from the default scene XML."""
-    spec = _load_spec(xml_path)
+    spec = _load_spec()
     remove_plants(spec)
     add_plants(spec, cfg)
     spec.option.timestep = C.TIMESTEP  # exact (the XML keeps only 6 significant digits)
@@ -131,10 +116,7 @@ def _set_membrane(spec: mujoco.MjSpec, mem: MembraneConfig) -> None:
     pins = FingerGeometry().pins()
     for i in range(len(pins.position)):
         name = f"{C.PIN_PREFIX}_{int(pins.row[i])}_{int(pins.col[i])}"
-        body = spec.body(name)
-        if body is None:
-            raise SceneError(f"scene has no pin body {name!r}; is this a strawpush scene?")
-        body.pos = (pins.position[i] - pins.normal[i] * mem.pad_radius).tolist()
+        spec.body(name).pos = (pins.position[i] - pins.normal[i] * mem.pad_radius).tolist()
         site = spec.site(f"marker_{int(pins.row[i])}_{int(pins.col[i])}")
         if site is not None:
             site.pos = [0.0, 0.0, -mem.pad_radius]
@@ -223,21 +205,20 @@ def _mount_mirrored(spec: mujoco.MjSpec) -> None:
     bracket.pos = [bracket.pos[0], bracket.pos[1], -bracket.pos[2]]
 
 
-def build_model(
-    cfg: SceneConfig | None = None, xml_path: Path | str | None = None
-) -> mujoco.MjModel:
+def build_model(cfg: SceneConfig | None = None) -> mujoco.MjModel:
     """Compile the variant described by ``cfg`` (default: single berry, zone 3, the shear
     membrane)."""
-    return build_spec(cfg or SceneConfig(), xml_path).compile()  # it compiled in build_spec
+    return build_spec(cfg or SceneConfig()).compile()  # it compiled in build_spec
 
 
-def arm_model(xml_path: Path | str | None = None) -> mujoco.MjModel:
+def arm_model(spec: mujoco.MjSpec | None = None) -> mujoco.MjModel:
     """Arm-only model (7 DOFs) with the finger frame site ``tcp``, for differential IK.
 
-    Derived from the scene XML by removing the plants and the membrane pins, so the IK model's
-    kinematics are the scene's by construction.
+    Derived from the scene XML (``spec``, which it edits; default: the shipped asset's) by
+    removing the plants and the membrane pins, so the IK model's kinematics are the scene's by
+    construction.
     """
-    spec = _load_spec(xml_path)
+    spec = spec or _load_spec()
     remove_plants(spec)
     finger = spec.body(C.FINGER_BODY)
     for b in list(finger.bodies):
@@ -245,7 +226,4 @@ def arm_model(xml_path: Path | str | None = None) -> mujoco.MjModel:
     for k in list(spec.keys):
         spec.delete(k)
     spec.option.timestep = C.TIMESTEP
-    model = spec.compile()
-    if model.nq != 7:
-        raise SceneError(f"arm-only model has nq={model.nq}, expected 7 (scene has extra joints)")
-    return model
+    return spec.compile()  # CartesianVelocityIK checks that it has the arm's 7 DOFs only

@@ -6,8 +6,7 @@ frame* (by default the TCP site): ``v`` is the velocity of that origin, ``w`` th
 velocity.  Joint vectors are the 7 Panda joint angles [rad] / rates [rad/s].
 
 The IK runs on an arm-only model (:func:`strawpush.scene.build.arm_model`, derived from the
-scene XML, or :func:`strawpush.scene.panda_mjcf.build_arm_model`), so it never sees the DOFs of
-the rest of a scene (finger pins, plant stems).
+scene XML), so it never sees the DOFs of the rest of a scene (finger pins, plant stems).
 """
 
 from __future__ import annotations
@@ -57,15 +56,14 @@ class CartesianVelocityIK:
     constructor and reused.
 
     Args:
-        model: Arm-only model (``nq == 7``): :func:`strawpush.scene.build.arm_model` or
-            :func:`strawpush.scene.panda_mjcf.build_arm_model`.
+        model: Arm-only model (``nq == 7``): :func:`strawpush.scene.build.arm_model`.
         frame_name: Name of the controlled site (default :data:`TCP_SITE`).
     """
 
     def __init__(self, model: mujoco.MjModel, frame_name: str = TCP_SITE) -> None:
         if model.nq != 7 or model.nv != 7:
             raise ConfigError(
-                f"model must be an arm-only model with 7 DOFs (see panda_mjcf.build_arm_model), "
+                f"model must be an arm-only model with 7 DOFs (see scene.build.arm_model), "
                 f"got nq={model.nq}, nv={model.nv}"
             )
         self._frame_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, frame_name)

@@ -1,20 +1,18 @@
 """The Franka Panda as an MJCF model: links, joints, position actuators and the flange.
 
 :func:`add_panda` adds the arm to a ``dm_control.mjcf`` model from the numbers of
-:mod:`strawpush.scene.panda` (DH table, masses, limits, gains); :func:`build_arm_model` compiles an
-arm-only model with a TCP site, for IK. dm_control is imported only by :func:`build_arm_model`
-(heavy; needed only to build models).
+:mod:`strawpush.scene.panda` (DH table, masses, limits, gains); the asset's generator
+(:mod:`strawpush.scene.asset`) calls it. This module never imports dm_control: the caller passes
+the element.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import Any
 
-import mujoco
 import numpy as np
 
-from strawpush.core.constants import ARM_ACTUATORS, ARM_JOINTS, FLANGE_SITE, TCP_SITE
+from strawpush.core.constants import ARM_ACTUATORS, ARM_JOINTS, FLANGE_SITE
 from strawpush.scene.panda import (
     ARMATURE,
     DH_A,
@@ -31,7 +29,7 @@ from strawpush.scene.panda import (
     TORQUE_LIMITS,
 )
 
-__all__ = ["add_panda", "build_arm_model"]
+__all__ = ["add_panda"]
 
 #: A ``dm_control.mjcf`` element (typed loosely: naming the type would import dm_control).
 MjcfElement = Any
@@ -267,25 +265,3 @@ def _add_link(parent: MjcfElement, i: int, col: dict) -> MjcfElement:
         forcerange=[-float(TORQUE_LIMITS[i]), float(TORQUE_LIMITS[i])],
     )
     return body
-
-
-def build_arm_model(
-    tcp_pos: np.ndarray | Sequence[float] = (0.0, 0.0, 0.0),
-    tcp_quat: np.ndarray | Sequence[float] = (1.0, 0.0, 0.0, 0.0),
-    timestep: float = 0.002,
-) -> mujoco.MjModel:
-    """Arm-only model: base at the world origin, the arm, and a site :data:`TCP_SITE`.
-
-    The TCP site is fixed to the flange body at ``tcp_pos`` [m] / ``tcp_quat`` (w, x, y, z) in
-    the flange frame.  Intended for IK (see :mod:`strawpush.scene.ik`): the model has exactly the
-    7 arm DOFs (``qpos`` = joint1..joint7), so IK never sees the DOFs of the rest of a scene.
-    Gravity on, ``integrator="implicitfast"``.
-    """
-    from dm_control import mjcf  # lazy: dm_control is heavy and only needed to build models
-
-    root = mjcf.RootElement(model="panda_arm")
-    root.option.timestep = timestep
-    root.option.integrator = "implicitfast"
-    flange = add_panda(root.worldbody)
-    flange.add("site", name=TCP_SITE, pos=tcp_pos, quat=tcp_quat, size=[0.005], group=4)
-    return mujoco.MjModel.from_xml_string(root.to_xml_string())

@@ -20,7 +20,6 @@ import mujoco
 import numpy as np
 
 from strawpush.core import constants as C
-from strawpush.core.errors import SceneError
 from strawpush.scene.config import BerrySpec, SceneConfig
 from strawpush.scene.finger import FingerGeometry
 from strawpush.scene.layout import (
@@ -48,16 +47,9 @@ PLANT_PRIORITY = -1
 _CONTACT = {"solref": list(PLANT_SOLREF), "priority": PLANT_PRIORITY}
 
 
-def _rig(spec: mujoco.MjSpec) -> mujoco.MjsBody:
-    rig = spec.body(C.RIG_BODY)
-    if rig is None:
-        raise SceneError(f"scene has no body {C.RIG_BODY!r}; is this a strawpush scene?")
-    return rig
-
-
 def remove_plants(spec: mujoco.MjSpec) -> None:
     """Delete every plant (stem, knots, calyx, berry) below the rig body."""
-    for b in list(_rig(spec).bodies):
+    for b in list(spec.body(C.RIG_BODY).bodies):
         spec.delete(b)
 
 
@@ -73,7 +65,7 @@ def main_anchor_in_rig(cfg: SceneConfig, geom: FingerGeometry, rig_world: np.nda
 def add_plants(spec: mujoco.MjSpec, cfg: SceneConfig, geom: FingerGeometry | None = None) -> None:
     """Grow the configured berries under the rig body of ``spec``."""
     geom = geom or FingerGeometry()
-    rig = _rig(spec)
+    rig = spec.body(C.RIG_BODY)
     rig_world = np.asarray(rig.pos, dtype=float)
     base = main_anchor_in_rig(cfg, geom, rig_world)
     fr = [cfg.membrane.friction, 0.005, 0.0001]
