@@ -10,23 +10,19 @@ membrane's tests and by ``experiments/membrane_slide.py`` (marker shear against 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import mujoco
 import numpy as np
 
 from strawpush.core import constants as C
-from strawpush.core.errors import ConfigError
 from strawpush.scene.build import build_spec, set_home_key
 from strawpush.scene.config import MembraneConfig, SceneConfig
-from strawpush.scene.finger import FingerGeometry, PinLayout
+from strawpush.scene.finger import FingerGeometry, PinLayout, Surface
 from strawpush.scene.layout import FINGER_BIT, HOME_TCP_POS, PLANT_BIT
 from strawpush.scene.plants import remove_plants
 
 __all__ = [
     "DRAG_ROD",
     "DRAG_TARGET",
-    "Ridge",
     "add_drag_rod",
     "drag_rig_spec",
     "patch_shear",
@@ -36,27 +32,6 @@ __all__ = [
 #: Names of the rod's body (its slides are ``drag_rod_0..2``) and of its mocap target.
 DRAG_ROD = "drag_rod"
 DRAG_TARGET = "drag_target"
-
-
-@dataclass(frozen=True)
-class Ridge:
-    """A point of the membrane's ridge (theta = 0) and its frame, finger frame [m].
-
-    point: on the rest surface; normal: outward; axial: along the generatrix, toward the tip."""
-
-    point: np.ndarray
-    normal: np.ndarray
-    axial: np.ndarray
-
-    @classmethod
-    def at(cls, geom: FingerGeometry, x: float) -> Ridge:
-        """The ridge ``x`` [m] from the lens."""
-        k = geom.slope
-        return cls(
-            np.array([x, float(geom.radius(x)), 0.0]),
-            np.array([k, 1.0, 0.0]) / np.hypot(1.0, k),
-            np.array([1.0, -k, 0.0]) / np.hypot(1.0, k),
-        )
 
 
 def add_drag_rod(
@@ -71,11 +46,6 @@ def add_drag_rod(
     ``pos`` [m, world] and its mocap target ``DRAG_TARGET`` there, tied by a connect (time
     constant 5 ms); the rod collides with the finger's geoms only, its body never with the
     finger body."""
-    if radius <= 0 or half_length <= 0:
-        raise ConfigError(
-            f"drag rod radius and half_length must be > 0 m, got {radius!r}, {half_length!r}",
-            param="radius" if radius <= 0 else "half_length",
-        )
     spec.worldbody.add_body(name=DRAG_TARGET, mocap=True, pos=list(pos))
     rod = spec.worldbody.add_body(name=DRAG_ROD, pos=list(pos), gravcomp=1)
     for i, axis in enumerate(np.eye(3)):
@@ -99,22 +69,22 @@ def add_drag_rod(
     spec.add_exclude(bodyname1=DRAG_ROD, bodyname2=C.FINGER_BODY)
 
 
-def rod_target(ridge: Ridge, radius: float, depth: float, along: float) -> np.ndarray:
+def rod_target(ridge: Surface, radius: float, depth: float, along: float) -> np.ndarray:
     """World position [m] of the target for a rod of ``radius`` pressed ``depth`` into the rest
-    surface at ``ridge`` and moved ``along`` the generatrix (the arm at home: the finger frame
-    is the world's, shifted to ``HOME_TCP_POS``)."""
+    surface at the ``ridge`` point and moved ``along`` the generatrix (the arm at home: the
+    finger frame is the world's, shifted to ``HOME_TCP_POS``)."""
     p = ridge.point + (radius - depth) * ridge.normal + along * ridge.axial
     return HOME_TCP_POS + p
 
 
 def drag_rig_spec(
     mem: MembraneConfig, radius: float = 0.0015, x: float | None = None
-) -> tuple[mujoco.MjSpec, Ridge]:
+) -> tuple[mujoco.MjSpec, Surface]:
     """The single scene with ``mem``, its plants removed and a drag rod parked 1 mm off the
-    ridge ``x`` [m] from the lens (default: zone 3's centre); the ``home`` key holds the arm.
-    Returns the spec and the ridge point the rod is pressed on."""
+    ridge (``theta = 0``) ``x`` [m] from the lens (default: zone 3's centre); the ``home`` key
+    holds the arm. Returns the spec and the ridge point the rod is pressed on, with its frame."""
     geom = FingerGeometry()
-    ridge = Ridge.at(geom, geom.zone_location(3) if x is None else x)
+    ridge = geom.surface(geom.zone_location(3) if x is None else x, 0.0)
     spec = build_spec(SceneConfig(membrane=mem))
     remove_plants(spec)
     add_drag_rod(spec, rod_target(ridge, radius, -0.001, 0.0), radius, mem.friction)

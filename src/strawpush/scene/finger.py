@@ -38,10 +38,20 @@ __all__ = [
     "PIN_MASS",
     "FingerGeometry",
     "PinLayout",
+    "Surface",
     "add_finger",
     "membrane_mesh",
     "zone_of",
 ]
+
+
+class Surface(NamedTuple):
+    """Points of the membrane's rest surface (finger frame) and their frames: arrays of shape
+    (..., 3), the shape of the axial positions and angles they were taken at."""
+
+    point: np.ndarray  # on the rest surface [m]
+    normal: np.ndarray  # unit outward surface normal
+    axial: np.ndarray  # unit generatrix direction (toward the tip)
 
 
 class PinLayout(NamedTuple):
@@ -119,17 +129,22 @@ class FingerGeometry(Config):
     def col_theta(self) -> np.ndarray:
         return np.linspace(-self.theta_max, self.theta_max, self.n_cols)
 
+    def surface(self, x: np.ndarray | float, theta: np.ndarray | float) -> Surface:
+        """The rest surface at axial positions ``x`` [m] and angles ``theta`` [rad] (around the
+        axis from +y toward +z; ``theta = 0`` is the ridge facing the push)."""
+        r = self.radius(x)
+        c, s = np.cos(theta), np.sin(theta)
+        k = self.slope
+        point = np.stack([x, r * c, r * s], axis=-1)
+        normal = np.stack([np.full_like(x, k), c, s], axis=-1) / np.sqrt(1 + k * k)
+        axial = np.stack([np.ones_like(x), -k * c, -k * s], axis=-1) / np.sqrt(1 + k * k)
+        return Surface(point, normal, axial)
+
     def pins(self) -> PinLayout:
         xs, ths = np.meshgrid(self.row_x(), self.col_theta(), indexing="ij")
         rows, cols = np.meshgrid(np.arange(self.n_rows), np.arange(self.n_cols), indexing="ij")
         xs, ths = xs.ravel(), ths.ravel()
-        r = self.radius(xs)
-        c, s = np.cos(ths), np.sin(ths)
-        pos = np.stack([xs, r * c, r * s], axis=1)
-        k = self.slope
-        normal = np.stack([np.full_like(xs, k), c, s], axis=1) / np.sqrt(1 + k * k)
-        axial = np.stack([np.ones_like(xs), -k * c, -k * s], axis=1) / np.sqrt(1 + k * k)
-        return PinLayout(pos, normal, axial, rows.ravel(), cols.ravel(), ths)
+        return PinLayout(*self.surface(xs, ths), rows.ravel(), cols.ravel(), ths)
 
     # --- contact zones -----------------------------------------------------------------------
     def zone_location(self, zone: int) -> float:
@@ -138,10 +153,7 @@ class FingerGeometry(Config):
         Zone 1: between the middle and the tip; zone 2: between the middle and the base;
         zone 3: near the middle (centre line across the finger).
         """
-        frac = {1: 0.70, 2: 0.30, 3: 0.50}
-        if zone not in frac:
-            raise ConfigError(f"contact zone must be one of 1, 2, 3; got {zone!r}")
-        return self.x_base + frac[zone] * self.length
+        return self.x_base + {1: 0.70, 2: 0.30, 3: 0.50}[zone] * self.length
 
 
 def zone_of(geom: FingerGeometry, location: float) -> int:
@@ -170,21 +182,17 @@ PIN_ARMATURE = 0.002
 _DARK = [0.15, 0.15, 0.17, 1]
 
 
-def membrane_mesh(geom: FingerGeometry, n_ax: int = 12, n_th: int = 16) -> tuple[list, list]:
+def membrane_mesh(
+    geom: FingerGeometry, n_ax: int = 12, n_th: int = 16
+) -> tuple[np.ndarray, np.ndarray]:
     """Vertices and faces of the visual half-cone membrane surface (finger frame)."""
-    xs = np.linspace(geom.x_base, geom.x_tip, n_ax)
-    ths = np.linspace(-np.pi / 2, np.pi / 2, n_th)
-    verts = []
-    for x in xs:
-        r = float(geom.radius(x))
-        for th in ths:
-            verts.append([x, r * np.cos(th), r * np.sin(th)])
-    faces = []
-    for i in range(n_ax - 1):
-        for j in range(n_th - 1):
-            a, b = i * n_th + j, i * n_th + j + 1
-            c, d = (i + 1) * n_th + j, (i + 1) * n_th + j + 1
-            faces += [[a, c, b], [b, c, d]]
+    xs, ths = np.meshgrid(
+        np.linspace(geom.x_base, geom.x_tip, n_ax), np.linspace(-np.pi / 2, np.pi / 2, n_th)
+    )
+    verts = geom.surface(xs.T, ths.T).point.reshape(-1, 3)
+    a = (np.arange(n_ax - 1)[:, None] * n_th + np.arange(n_th - 1)).ravel()  # quad corners
+    b, c, d = a + 1, a + n_th, a + n_th + 1
+    faces = np.stack([np.stack([a, c, b], 1), np.stack([b, c, d], 1)], 1).reshape(-1, 3)
     return verts, faces
 
 

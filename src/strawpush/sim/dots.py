@@ -14,9 +14,9 @@ Each dot is the tip of a pin of length ``pin_length`` normal to the membrane. A 
 ``q`` moves its tip inward along the normal by ``q``; where the membrane is dented its normal tilts
 by the local slope of the travel field, so the tip moves by ``-pin_length * grad(q)`` too (the
 radial marker pattern around a TacTip contact). The slope is taken by finite differences on the
-pin grid (central inside, one-sided at the edges). A pin displacement ``(n_pins, 3)`` (normal
-travel plus tangential shear, finger frame) is accepted as well: its inward normal component is
-the travel and its tangential part moves the dots as it is.
+pin grid (``np.gradient``: central inside, one-sided at the edges). A pin displacement
+``(n_pins, 3)`` (normal travel plus tangential shear, finger frame) is accepted as well: its
+inward normal component is the travel and its tangential part moves the dots as it is.
 
 ``deadband`` (10 um) is subtracted from every travel first, so invisible gravity sag (~2 um)
 leaves the image exactly the reference image.
@@ -86,14 +86,7 @@ class DotField:
             x, th = _dense_grid(g, style.dot_rows, style.dot_cols)
             self._interp = _bilinear(g, x, th)
         self.x, self.theta = x, th
-        k = g.slope
-        c, s = np.cos(th), np.sin(th)
-        r = g.radius(x)
-        surface = np.stack([x, r * c, r * s], axis=1)
-        self.normal = np.stack([np.full_like(x, k), c, s], axis=1) / np.sqrt(1 + k * k)
-        axial = np.stack([np.ones_like(x), -k * c, -k * s], axis=1) / np.sqrt(1 + k * k)
-        if style.pattern == "pins":  # exactly the pins' own vectors (bit-identical images)
-            surface, self.normal, axial = pins.position, pins.normal.copy(), pins.axial.copy()
+        surface, self.normal, axial = g.surface(x, th)
         self._axial_s = axial / self._ds_axial
         self._tangent = np.stack([np.zeros_like(th), -np.sin(th), np.cos(th)], axis=1)
         self.rest = surface - self.normal * style.pin_length
@@ -135,9 +128,8 @@ class DotField:
             q = -normal_part  # inward travel
         db = self.style.deadband
         q = np.sign(q) * np.maximum(np.abs(q) - db, 0.0)
-        qg = q.reshape(self._grid)
-        g_ax = _grad(qg, 0).ravel()
-        g_c = (_grad(qg, 1) * self._inv_ds_circ).ravel()
+        g_ax, g_c = np.gradient(q.reshape(self._grid))  # per grid step: along, around
+        g_ax, g_c = g_ax.ravel(), (g_c * self._inv_ds_circ).ravel()
         if self._interp is not None:
             q, g_ax, g_c = self.at_dots(q), self.at_dots(g_ax), self.at_dots(g_c)
             shear = None if shear is None else self.at_dots(shear)
@@ -172,18 +164,3 @@ def _cell(knots: np.ndarray, coord: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     t = np.interp(coord, knots, np.arange(len(knots), dtype=float))
     lo = np.minimum(np.floor(t).astype(int), len(knots) - 2)
     return lo, t - lo
-
-
-def _grad(a: np.ndarray, axis: int) -> np.ndarray:
-    """Finite differences per grid step (central inside, one-sided at the edges), like
-    ``np.gradient`` with unit spacing but without its overhead on small arrays."""
-    out = np.empty_like(a)
-    if axis == 0:
-        out[1:-1] = 0.5 * (a[2:] - a[:-2])
-        out[0] = a[1] - a[0]
-        out[-1] = a[-1] - a[-2]
-    else:
-        out[:, 1:-1] = 0.5 * (a[:, 2:] - a[:, :-2])
-        out[:, 0] = a[:, 1] - a[:, 0]
-        out[:, -1] = a[:, -1] - a[:, -2]
-    return out
