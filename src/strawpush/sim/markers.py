@@ -7,13 +7,13 @@ real sensor where whole images do not. :class:`MarkerTracker` works on any 64x64
 synthetic or a real camera's frame after :func:`~strawpush.sim.camera.preprocess`:
 
 1. **the dot layer**: the grey image less its morphological opening (a white top-hat over a
-   ``2 * background_px + 1`` disk), which removes the smooth background and the LED glow and
+   ``2 * BACKGROUND_PX + 1`` disk), which removes the smooth background and the LED glow and
    keeps what is smaller than that disk: the dots;
 2. **finding the dots** (on the reference image, once): local maxima of the dot layer (3x3)
-   above ``min_level`` grey levels, each refined to the intensity-weighted centroid of its
-   ``(2 * window + 1)^2`` neighbourhood;
+   above ``MIN_LEVEL`` grey levels, each refined to the intensity-weighted centroid of its
+   ``(2 * WINDOW + 1)^2`` neighbourhood;
 3. **following them** (every image): each dot's window moves to the weighted centroid of the
-   dot layer inside it, ``iterations`` times (mean shift), starting from the dot's rest position;
+   dot layer inside it, ``ITERATIONS`` times (mean shift), starting from the dot's rest position;
    the displacement is where it ends minus the rest position, in pixels (u right, v down).
 
 Dots closer than the window (the centre of the dense pattern, where its rays meet) are found as
@@ -26,48 +26,38 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from strawpush.core.config import check_int, check_number
 from strawpush.core.errors import ConfigError
 
 __all__ = ["MarkerTracker"]
 
 
-class MarkerTracker:
-    """The dots of ``reference`` (H, W, 3) or (H, W) uint8, followed in later images.
+#: Half-width of each dot's window [px], radius of the background-removing opening [px] (larger
+#: than a dot), a dot's least height above the background [grey levels] and the mean-shift steps
+#: per image.
+WINDOW = 1
+BACKGROUND_PX = 3
+MIN_LEVEL = 12.0
+ITERATIONS = 5
 
-    Args:
-        reference: the untouched membrane's image (the sensor's reference image).
-        window: half-width of each dot's window [px] (1..4).
-        background_px: radius of the background-removing opening [px] (2..8): larger than a dot.
-        min_level: a dot's least height above the background [grey levels].
-        iterations: mean-shift steps per image (1..10).
+
+class MarkerTracker:
+    """The dots of ``reference`` (H, W, 3) or (H, W) uint8 (the untouched membrane's image, the
+    sensor's reference image), followed in later images.
 
     Attributes: ``rest`` (n, 2) the dots' positions (u, v) in the reference [px]; ``n_markers``.
     """
 
-    def __init__(
-        self,
-        reference: np.ndarray,
-        *,
-        window: int = 1,
-        background_px: int = 3,
-        min_level: float = 12.0,
-        iterations: int = 5,
-    ):
-        self.window = check_int("window", window, 1, 4)
-        self.background_px = check_int("background_px", background_px, 2, 8)
-        self.min_level = check_number("min_level", min_level, 1.0, 255.0, "grey levels")
-        self.iterations = check_int("iterations", iterations, 1, 10)
+    def __init__(self, reference: np.ndarray):
         self.shape = self._grey(reference).shape
-        w = np.arange(-self.window, self.window + 1)
+        w = np.arange(-WINDOW, WINDOW + 1)
         dv, du = np.meshgrid(w, w, indexing="ij")
         self._du, self._dv = du.ravel()[None, :], dv.ravel()[None, :]
         layer = self.dot_layer(reference)
-        peak = (layer == cv2.dilate(layer, np.ones((3, 3), np.float32))) & (layer >= min_level)
+        peak = (layer == cv2.dilate(layer, np.ones((3, 3), np.float32))) & (layer >= MIN_LEVEL)
         v, u = np.nonzero(peak)
         if len(u) == 0:
             raise ConfigError(
-                f"no dots found in the reference image (no local maximum {min_level:g} grey "
+                f"no dots found in the reference image (no local maximum {MIN_LEVEL:g} grey "
                 "levels above the background): is it a tactile image of the untouched membrane?",
                 param="reference",
             )
@@ -89,7 +79,7 @@ class MarkerTracker:
         g = self._grey(image)
         if g.shape != getattr(self, "shape", g.shape):
             raise ConfigError(f"image is {g.shape}, the reference was {self.shape}", param="image")
-        r = self.background_px
+        r = BACKGROUND_PX
         disk = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
         return cv2.morphologyEx(g, cv2.MORPH_TOPHAT, disk)
 
@@ -97,7 +87,7 @@ class MarkerTracker:
         """Each window's weighted centroid, the windows centred on ``pos`` (n, 2) and sampled
         bilinearly (a window moves by fractions of a pixel, so mean shift converges)."""
         h, w = layer.shape
-        pad = self.window + 2
+        pad = WINDOW + 2
         padded = np.pad(layer, pad)
         u = np.clip(pos[:, :1], 0.0, w - 1.0) + self._du  # (n, k) sample points
         v = np.clip(pos[:, 1:], 0.0, h - 1.0) + self._dv
@@ -125,7 +115,7 @@ class MarkerTracker:
         # the same start (the reference's peaks) and steps for every image: the reference
         # itself reads displacement 0 exactly
         pos = self._start
-        for _ in range(self.iterations):
+        for _ in range(ITERATIONS):
             pos = self._centroids(layer, pos)
         return pos
 

@@ -72,8 +72,9 @@ class Physics:
         self._arm_vadr = np.array([m.jnt_dofadr[m.joint(n).id] for n in C.ARM_JOINTS])
         self._pins = self.geometry.pins()
         shell = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, SHELL_BODY) >= 0
-        self._shell = ShellField(m, self._pins) if shell else None
-        if self._shell is None:
+        #: the ``"shear"`` membrane's marker field (its contacts and forces); None for pins
+        self.shell = ShellField(m, self._pins) if shell else None
+        if self.shell is None:
             p = self._pins
             pin = [f"{C.PIN_PREFIX}_{r}_{c}" for r, c in zip(p.row, p.col, strict=True)]
             try:
@@ -165,23 +166,18 @@ class Physics:
 
     # --- membrane -----------------------------------------------------------------------------
     @property
-    def shell(self) -> ShellField | None:
-        """The ``"shear"`` membrane's marker field (its contacts and forces); None for pins."""
-        return self._shell
-
-    @property
     def membrane_model(self) -> str:
         """``"pins"`` (the pin lattice) or ``"shear"`` (the sheared shell)."""
-        return "pins" if self._shell is None else "shear"
+        return "pins" if self.shell is None else "shear"
 
     def pin_travel(self) -> np.ndarray:
         """Inward travel of every pin [m], in the order of ``FingerGeometry.pins()``.
 
         The pin lattice's joint positions; for the ``"shear"`` membrane the normal part of
         :meth:`pin_displacement` (positive inward), so the pin renderer works with either."""
-        if self._shell is None:
+        if self.shell is None:
             return self.data.qpos[self._pin_qadr].copy()
-        disp = self._shell.displacement(self.data)
+        disp = self.shell.displacement(self.data)
         return -np.einsum("ij,ij->i", disp, self._pins.normal)
 
     def pin_displacement(self) -> np.ndarray:
@@ -195,9 +191,9 @@ class Physics:
         normal); the tangential part is the membrane's shear: zero for the pin lattice (its pins
         move only along their normals), the superposed friction forces for ``"shear"``.
         """
-        if self._shell is None:
+        if self.shell is None:
             return -self.pin_travel()[:, None] * self._pins.normal
-        return self._shell.displacement(self.data)
+        return self.shell.displacement(self.data)
 
     # --- ground truth -------------------------------------------------------------------------
     def contact_state(self, plant: int = 0) -> ContactState:

@@ -162,9 +162,7 @@ class FisheyeLens:
         x, y, z = points[:, 0] - self.camera_x, points[:, 1], points[:, 2]
         rho = np.hypot(y, z)
         alpha = np.arctan2(rho, x)
-        rad = self.f * (
-            alpha if self.projection == "equidistant" else _mapping(self.projection, alpha)
-        )
+        rad = self.f * _mapping(self.projection, alpha)
         inv = np.divide(rad, rho, out=np.zeros_like(rho), where=rho > 1e-12)
         out = np.empty((len(points), 2))
         out[:, 0] = self.c[0] + inv * z
@@ -280,9 +278,16 @@ class TactileRenderer:
         """Tactile image (H, W, 3) uint8 for pin travels ``travel`` (n_pins,) [m] (or pin
         displacements (n_pins, 3)).
 
-        ``rng`` draws pixel noise when ``style.noise_std > 0``; pass a seeded generator.
+        ``rng`` draws Gaussian pixel noise of ``style.noise_std`` grey levels (clipped to 0..255)
+        when that is > 0; pass a seeded generator (none: ConfigError).
         """
-        return add_noise(self._render_clean(travel), self.style.noise_std, rng)
+        img, sd = self._render_clean(travel), self.style.noise_std
+        if sd <= 0:
+            return img
+        if rng is None:
+            raise ConfigError("style.noise_std > 0 needs an np.random.Generator `rng`")
+        noisy = img.astype(np.float32) + rng.normal(0.0, sd, img.shape)
+        return np.clip(noisy, 0, 255).astype(np.uint8)
 
     def _render_clean(self, travel: np.ndarray) -> np.ndarray:
         st = self.style
@@ -326,14 +331,3 @@ class TactileRenderer:
         glow = np.exp(-(du**2 + dv**2) / 0.18)
         img = np.asarray(st.background)[None, None, :] + glow[..., None] * np.asarray(st.vignette)
         return np.clip(img, 0, 255).astype(np.uint8)
-
-
-def add_noise(img: np.ndarray, noise_std: float, rng: np.random.Generator | None) -> np.ndarray:
-    """``img`` with Gaussian pixel noise of ``noise_std`` grey levels (clipped to 0..255); the
-    image itself when ``noise_std`` is 0. Noise needs a seeded ``rng`` (ConfigError)."""
-    if noise_std <= 0:
-        return img
-    if rng is None:
-        raise ConfigError("style.noise_std > 0 needs an np.random.Generator `rng`")
-    noisy = img.astype(np.float32) + rng.normal(0.0, noise_std, img.shape)
-    return np.clip(noisy, 0, 255).astype(np.uint8)
