@@ -85,8 +85,8 @@ def test_plant_contact_bits_cover_every_berry_a_scene_may_grow():
         assert t & PLANT_BIT and f & FINGER_BIT and not (t | f) & (ARM_BIT | RIG_BIT)
         assert not t & f  # never itself
         assert all(t & bits[j][1] for j in range(N_PLANT_BITS) if j != k)
-    with pytest.raises(ConfigError, match="plant index"):
-        plant_contact_bits(N_PLANT_BITS)
+    with pytest.raises(ConfigError, match="at most"):  # a scene never grows more plants
+        SceneConfig(kind="cluster", berries=(BerrySpec(),) * (N_PLANT_BITS + 1))
 
 
 def _worst_penetration(task: PushTask) -> tuple[float, float, int]:

@@ -105,10 +105,6 @@ class StemConfig(Config):
                     f"stem.knots entries must be segment indices in [0, {self.segments}), got {k}"
                 )
 
-    @property
-    def length(self) -> float:
-        return self.segments * self.segment_length
-
 
 @dataclass(frozen=True)
 class BerrySpec(Config):

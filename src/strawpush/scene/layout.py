@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from strawpush.core.errors import ConfigError
 from strawpush.scene.config import MAX_BERRIES
 
 __all__ = [
@@ -48,9 +47,8 @@ _ALL_PLANTS = ((1 << N_PLANT_BITS) - 1) << _PLANT_BIT0
 
 def plant_contact_bits(k: int) -> tuple[int, int]:
     """(contype, conaffinity) of plant ``k``'s geoms: they collide with the finger and with
-    every other plant, never with plant ``k`` itself (no self-collision jitter along a stem)."""
-    if not 0 <= k < N_PLANT_BITS:
-        raise ConfigError(f"plant index must be in [0, {N_PLANT_BITS}), got {k}", param="plant")
+    every other plant, never with plant ``k`` itself (no self-collision jitter along a stem);
+    ``k < N_PLANT_BITS`` (``SceneConfig`` grows at most that many)."""
     own = 1 << (_PLANT_BIT0 + k)
     return PLANT_BIT | own, FINGER_BIT | (_ALL_PLANTS & ~own)
 
