@@ -240,11 +240,8 @@ def _add_housing(finger: MjcfElement, geom: FingerGeometry, mjcf_root: MjcfEleme
     )
     # Rigid flat back of the half cone (the cut plane, a trapezoid following the cone's radius),
     # so plants behind the finger cannot pass through it.
-    back = []
-    for x, r in ((geom.x_base, geom.r_base), (geom.x_tip, geom.r_tip)):
-        for z in (-r, r):
-            for y in (-0.003, -0.0003):
-                back.append([x, y, z])
+    ends = ((geom.x_base, geom.r_base), (geom.x_tip, geom.r_tip))
+    back = [[x, y, z] for x, r in ends for z in (-r, r) for y in (-0.003, -0.0003)]
     mjcf_root.asset.add("mesh", name="finger_back_mesh", vertex=np.asarray(back).ravel())
     finger.add(
         "geom",
