@@ -31,14 +31,14 @@ def test_residual_twist_rotates_about_the_contact_line():
     # angular part: 0.5 rad/s about the finger z axis (vertical at home)
     np.testing.assert_allclose(tw[3:], [0, 0, 0.5], atol=1e-4)
     # the pivot (reference contact point) does not move: v_pivot = v_tcp + w x (p - p_tcp) = 0
-    p = task.pivot_world()
+    p = task.physics.to_world(task.pivot_finger)
     v_pivot = tw[:3] + np.cross(tw[3:], p - task.physics.tcp_pos())
     np.testing.assert_allclose(v_pivot, 0.0, atol=1e-12)
     # and after turning, the pivot point stays put in the world (within tracking error)
-    p0 = task.pivot_world()
+    p0 = task.physics.to_world(task.pivot_finger)
     for _ in range(30):
         task.robot.send_action(task.residual_twist(0.5))
-    assert np.linalg.norm(task.pivot_world() - p0) < 1e-3
+    assert np.linalg.norm(task.physics.to_world(task.pivot_finger) - p0) < 1e-3
     assert task.physics.ee_pose()[5] == pytest.approx(0.25, abs=0.02)
 
 

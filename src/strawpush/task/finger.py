@@ -20,7 +20,7 @@ A dataset records the first three, always (:meth:`Finger.to_dict`), and the unit
 
 from __future__ import annotations
 
-from collections import OrderedDict
+import functools
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar
@@ -82,7 +82,10 @@ UNITS: dict[str, FingerUnit] = {
     ),
 }
 
-_RENDERERS: OrderedDict = OrderedDict()  # the renderers made, by (backend, geometry, style)
+
+@functools.lru_cache(maxsize=8)  # dropped ones close when no longer used (garbage-collected)
+def _renderer(backend: str, geometry: FingerGeometry, style: TactileStyle) -> Any:
+    return (TactileRenderer if backend == "analytic" else OffscreenTactileRenderer)(geometry, style)
 
 
 @dataclass(frozen=True)
@@ -130,10 +133,6 @@ class Finger(Config):
             del d["unit"]
         return d
 
-    def replace(self, **changes: Any) -> Finger:
-        """A copy with some fields changed (validated; the unit kept unless changed)."""
-        return Finger.from_dict({**Config.to_dict(self), **changes})
-
     @classmethod
     def recorded(cls, record: Mapping[str, Any], what: str = "the record") -> Finger:
         """The finger a record (a dataset's config, an item's ``finger`` attributes) was made
@@ -179,8 +178,6 @@ class Finger(Config):
         base = MembraneConfig(model=self.membrane)
         k = base.stiffness if stiffness is None else float(stiffness)
         mu = base.friction if friction is None else float(friction)
-        if u.stiffness_scale == 1.0 and u.friction_scale == 1.0:  # the design: as given
-            return base.replace(stiffness=k, friction=mu)
         return base.replace(
             stiffness=k * u.stiffness_scale,
             friction=mu * u.friction_scale,
@@ -202,14 +199,4 @@ class Finger(Config):
         One renderer per (backend, geometry, style) and process, reused by every task and
         sample (its set-up - an OpenGL context, the reference image - would cost more than an
         episode's images); a renderer holds no per-episode state."""
-        style = self.style() if style is None else style
-        key = (self.renderer, geometry, style)
-        r = _RENDERERS.get(key)
-        if r is None:
-            backend = TactileRenderer if self.renderer == "analytic" else OffscreenTactileRenderer
-            r = _RENDERERS[key] = backend(geometry, style)
-            while len(_RENDERERS) > 8:
-                _RENDERERS.popitem(last=False)  # closed when no longer used (garbage-collected)
-        else:
-            _RENDERERS.move_to_end(key)
-        return r
+        return _renderer(self.renderer, geometry, self.style() if style is None else style)

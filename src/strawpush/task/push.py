@@ -30,6 +30,7 @@ devices stay undelayed, and ``run_push`` takes its own ``delay=``.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, NamedTuple
 
@@ -102,8 +103,8 @@ class TaskOptions(PushSettings):
     def from_dict(  # type: ignore[override]
         cls, options: dict[str, Any] | None, base: TaskOptions | None = None
     ) -> TaskOptions:
-        """Options from a dict (over ``base``, default: the defaults); unknown keys are an
-        error naming the allowed ones."""
+        """Options from a dict (over ``base``, default: the defaults; ``finger`` a dict of the
+        keys changed on the base's); unknown keys are an error naming the allowed ones."""
         base = base or cls()
         if options is not None and not isinstance(options, dict):
             raise ConfigError(
@@ -117,7 +118,7 @@ class TaskOptions(PushSettings):
             raise ConfigError(
                 f"unknown option(s) {unknown}; allowed: {', '.join(cls.field_names())}"
             )
-        if isinstance(options.get("finger"), dict):  # the keys given, over the base's finger
+        if isinstance(options.get("finger"), dict):
             options = {**options, "finger": base.finger.replace(**options["finger"])}
         return dataclasses.replace(base, **options)
 
@@ -161,22 +162,12 @@ class TaskOptions(PushSettings):
             zone=self.zone,
             berries=berries,
             stem=StemConfig(stiffness=self.stem_stiffness, damping=self.stem_damping),
-            membrane=self._membrane(),
+            membrane=self.finger.membrane_config(self.membrane_stiffness, self.membrane_friction),
             berry_mass=self.berry_mass,
             contact_offset=self.contact_offset,
             jitter=self.jitter,
             seed=self.seed,
             facing=self.direction,
-        )
-
-    def _membrane(self) -> MembraneConfig:
-        """The membrane model with its own friction unless ``membrane_friction`` is set (the
-        finger's unit scales both: :meth:`Finger.membrane_config`)."""
-        if self.finger.unit != "nominal":
-            return self.finger.membrane_config(self.membrane_stiffness, self.membrane_friction)
-        given = {} if self.membrane_friction is None else {"friction": self.membrane_friction}
-        return MembraneConfig(
-            model=self.finger.membrane, stiffness=self.membrane_stiffness, **given
         )
 
 
@@ -213,15 +204,7 @@ class StepResult(NamedTuple):
     done: bool  # the reference trajectory is complete
 
 
-_MODEL_CACHE: dict[SceneConfig, Any] = {}
-
-
-def _model_for(cfg: SceneConfig):
-    if cfg not in _MODEL_CACHE:
-        if len(_MODEL_CACHE) > 16:
-            _MODEL_CACHE.clear()
-        _MODEL_CACHE[cfg] = build_model(cfg)
-    return _MODEL_CACHE[cfg]
+_model_for = functools.lru_cache(maxsize=16)(build_model)  # one model per scene variant
 
 
 class PushTask:
@@ -310,10 +293,6 @@ class PushTask:
             common["angle"] = o.angle
             common["pivot"] = self.physics.plant_anchor(0)
         return make_trajectory(o.trajectory, self.physics.ee_pose(), **common)
-
-    def pivot_world(self) -> np.ndarray:
-        """The reference contact point in the world frame now [m]."""
-        return self.physics.to_world(self.pivot_finger)
 
     def residual_twist(self, rate: float) -> np.ndarray:
         """Twist at the finger-frame origin of a rotation ``rate`` [rad/s] about the contact
