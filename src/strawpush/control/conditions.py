@@ -32,13 +32,6 @@ CONSEQUENCE = {
     ("location predictor", "delay"): "its predictions assume the training loop's lag",
     ("location predictor", "finger"): "its predictions assume the training finger's readings",
 }
-#: what each model is compared in (module docstring)
-CHECKS = {
-    "TFM": ("delay", "finger"),
-    "CLM": ("finger",),
-    "location predictor": ("delay", "finger"),
-}
-
 
 class TrainedModel(NamedTuple):
     """A model a controller runs: ``role`` ("TFM" | "CLM" | "location predictor"), ``source``
@@ -105,7 +98,7 @@ def mismatches(
     if not isinstance(rec, dict):
         return []
     out = []
-    for what in CHECKS.get(model.role, ()):
+    for what in (w for role, w in CONSEQUENCE if role == model.role):  # module docstring
         if what == "delay":
             if loop != "sim":
                 continue
@@ -147,7 +140,3 @@ class ConditionWarner:
                     warnings.warn(msg, TrainingConditionWarning, stacklevel=3)
                     new.append(msg)
         return new
-
-    def check_context(self, context: Any) -> list[str]:
-        """:meth:`check` for a push's :class:`~strawpush.control.base.ControlContext`."""
-        return self.check(context.delay, context.finger, context.loop)

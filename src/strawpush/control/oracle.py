@@ -13,8 +13,8 @@ d-FPC reads the TFM's. Both apply :func:`~strawpush.control.dfpc.dfpc_rate` with
 are read ``compute_frames`` further on, and the residuals already decided but not yet applied
 are replayed in the rollout (the oracle's horizon is not a model's: no delay is too long).
 
-They need a :class:`SimHandle` (``context.extra["sim"]`` or :meth:`OracleController.attach`);
-without one - a real robot - they refuse to run. Every table marks them *privileged (sim only)*.
+They need a :class:`SimHandle` (:meth:`OracleController.attach`); without one - a real robot -
+they refuse to run. Every table marks them *privileged (sim only)*.
 """
 
 from __future__ import annotations
@@ -147,16 +147,16 @@ class OracleController(Controller):
         self.rollout_s: list[float] = []
 
     def attach(self, handle: SimHandle | None) -> None:
-        """The simulator to roll out (None: detach). ``context.extra["sim"]`` wins over it."""
+        """The simulator to roll out (None: detach)."""
         self._handle = handle
 
     def reset(self, context: ControlContext) -> None:
         super().reset(context)
-        h = context.extra.get("sim", self._handle)
+        h = self._handle
         if not isinstance(h, SimHandle) or not isinstance(h.robot, SimRobot):
             raise ConfigError(
                 f"{self.name} is privileged (sim only): it rolls the simulator forward, so it "
-                "needs a SimHandle of a SimRobot (context.extra['sim'] or attach()); it cannot "
+                "needs a SimHandle of a SimRobot (attach()); it cannot "
                 f"run on {'a real robot' if h is None else type(getattr(h, 'robot', h)).__name__}",
                 param="controller",
             )

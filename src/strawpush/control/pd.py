@@ -116,7 +116,7 @@ class CLMReader(Controller):
 
     def reset(self, context: ControlContext) -> None:
         super().reset(context)
-        self.conditions.check_context(context)
+        self.conditions.check(context.delay, context.finger, context.loop)
         self.estimator.set_reference(context.reference_image)
         self.tracker.reset()
 
