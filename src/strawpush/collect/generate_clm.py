@@ -29,7 +29,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from tqdm import tqdm
 
-from strawpush.collect.clm_plan import GEOMETRY, ClmConfig, SamplePlan, plan_sample
+from strawpush.collect.clm_plan import GEOMETRY, ClmConfig, plan_sample
 from strawpush.collect.clm_rig import CalibrationRig
 from strawpush.core.config import check_int
 from strawpush.core.errors import DatasetError, PhysicsError
@@ -47,23 +47,11 @@ __all__ = [
     "generate",
     "make_sample",
     "run_shard",
-    "sample_style",
 ]
 
 
 class NoContact(Exception):
     """The rod did not touch the membrane (e.g. 0 mm penetration): nothing to label."""
-
-
-def sample_style(cfg: ClmConfig, plan: SamplePlan):
-    base = cfg.finger.style()
-    g = plan.light_gain
-    return replace(
-        base,
-        noise_std=float(cfg.noise_std),
-        led_gain=base.led_gain * g,
-        vignette=(base.vignette[0] * g, base.vignette[1] * g, base.vignette[2] * g),
-    )
 
 
 def make_sample(rig: CalibrationRig, cfg: ClmConfig, k: int) -> tuple[dict[str, Any], dict]:
@@ -84,7 +72,14 @@ def make_sample(rig: CalibrationRig, cfg: ClmConfig, k: int) -> tuple[dict[str, 
     )
     if not res.in_contact:
         raise NoContact(f"the rod did not touch the membrane (force {res.force:.2e} N)")
-    rend = cfg.finger.make_renderer(rig.geometry, sample_style(cfg, plan))
+    base, g = cfg.finger.style(), plan.light_gain  # the sample's lighting and noise
+    style = replace(
+        base,
+        noise_std=float(cfg.noise_std),
+        led_gain=base.led_gain * g,
+        vignette=(base.vignette[0] * g, base.vignette[1] * g, base.vignette[2] * g),
+    )
+    rend = cfg.finger.make_renderer(rig.geometry, style)
     if cfg.noise_std > 0:
         tactile = rend.render(res.travel, rng)
         reference = rend.render(np.zeros(rig.n_pins), rng)
@@ -130,14 +125,11 @@ def run_shard(cfg: ClmConfig, root: Path | str, shard: int) -> ShardResult:
     """Generate shard ``shard`` of ``cfg`` into the dataset at ``root`` (written atomically)."""
     ds = Dataset.open(root)
     rig = _rig(cfg.rod_radius_mm, cfg.rod_length_mm, cfg.finger.membrane_config())
-    rows: list[dict] = []
-    extras: list[dict] = []
+    done: list[tuple[dict, dict]] = []  # (row, extra) of each sample made
     failures: list[tuple[int, str, dict]] = []
     for k in cfg.shard_samples(shard):
         try:
-            row, extra = make_sample(rig, cfg, k)
-            rows.append(row)
-            extras.append(extra)
+            done.append(make_sample(rig, cfg, k))
         except (PhysicsError, NoContact) as e:
             plan, _ = plan_sample(cfg, k)
             reason = "no_contact" if isinstance(e, NoContact) else "physics"
@@ -149,21 +141,21 @@ def run_shard(cfg: ClmConfig, root: Path | str, shard: int) -> ShardResult:
     for k, reason, detail in failures:
         if (k, reason) not in known:
             ds.record_failure(k, reason, detail)
-    if not rows:  # nothing to store (an HDF5 file with 0 rows cannot be chunked)
+    if not done:  # nothing to store (an HDF5 file with 0 rows cannot be chunked)
         return ShardResult(shard, 0, len(failures), 0)
-    arrays = {}
-    for name, key in CLM_KEYS.items():
-        arrays[name] = np.asarray([r[name] for r in rows], dtype=np.dtype(key.dtype))
+    rows, extras = zip(*done, strict=True)
+    arrays = {
+        n: np.asarray([r[n] for r in rows], np.dtype(key.dtype)) for n, key in CLM_KEYS.items()
+    }
     attrs = {
         "shard": shard,
         "sample_index": [e["index"] for e in extras],
         "commanded_location_mm": [e["commanded_location_mm"] for e in extras],
         "settle_s": [e["settle_s"] for e in extras],
         "failed": [f[0] for f in failures],
+        "finger": cfg.finger.to_dict(),
     }
-    attrs["finger"] = cfg.finger.to_dict()
-    nbytes = ds.write_item(shard, arrays, attrs)
-    return ShardResult(shard, len(rows), len(failures), nbytes)
+    return ShardResult(shard, len(rows), len(failures), ds.write_item(shard, arrays, attrs))
 
 
 def _finished_shard(root: Path | str, shard: int) -> ShardResult | None:
@@ -236,20 +228,6 @@ def generate(
         tasks.close()  # on an error or Ctrl-C: stops the workers
         bar.close()
     seconds = time.perf_counter() - t0
-    return _summary(ds, cfg, results, done, corrupt, seconds, run, backend)
-
-
-def _summary(
-    ds: Dataset,
-    cfg: ClmConfig,
-    results: list[ShardResult],
-    done: set[int],
-    corrupt: list[Path],
-    seconds: float,
-    run: RunStats,
-    backend: str,
-) -> dict[str, Any]:
-    """What :func:`generate` returns (and writes the dataset's statistics)."""
     stats = compute_stats(ds)
     ds.write_stats(stats)
     paths = ds.item_paths()
