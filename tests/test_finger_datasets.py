@@ -280,7 +280,11 @@ def test_noisy_episode_keeps_the_chosen_dots():
 
 
 def test_the_shell_rig_keeps_the_70_markers():
-    assert CalibrationRig().n_pins == 70 == CalibrationRig(membrane_model="pins").n_pins
+    assert (
+        CalibrationRig().n_pins
+        == 70
+        == CalibrationRig(membrane=MembraneConfig(model="pins")).n_pins
+    )
 
 
 def test_offscreen_renderer_makes_a_clm_set(tmp_path):

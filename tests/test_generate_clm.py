@@ -14,6 +14,7 @@ from strawpush.collect.clm_rig import CalibrationRig
 from strawpush.core.errors import ConfigError, DatasetError, PhysicsError
 from strawpush.data.schema import CLM_KEYS
 from strawpush.data.store import Dataset
+from strawpush.scene.config import MembraneConfig
 from strawpush.sim.tactile import TactileRenderer
 from strawpush.task.finger import Finger
 
@@ -221,9 +222,9 @@ def test_randomisation_is_seeded_and_in_range(tmp_path):
 
 @pytest.mark.parametrize("membrane", ["shear", "pins"])
 def test_in_place_stiffness_equals_a_rebuilt_scene(membrane):
-    rig = CalibrationRig(membrane_model=membrane)
+    rig = CalibrationRig(membrane=MembraneConfig(model=membrane))
     rig.set_stiffness(120.0)
-    rebuilt = CalibrationRig(stiffness=120.0, membrane_model=membrane)
+    rebuilt = CalibrationRig(membrane=MembraneConfig(model=membrane, stiffness=120.0))
     m1, m2 = rig.model, rebuilt.model
     compared = 0
     for name in dir(m1):

@@ -19,6 +19,7 @@ import pytest
 
 from strawpush.core import constants as C
 from strawpush.core.errors import ConfigError, PhysicsError
+from strawpush.core.spatial import residual_twist
 from strawpush.robots.sim import SimRobot, SimTactileSensor
 from strawpush.scene import FingerGeometry, MembraneConfig, SceneConfig, build_model, drag_rig
 from strawpush.sim.physics import Physics
@@ -38,6 +39,11 @@ class _Options(TaskOptions):
 
     def scene_config(self) -> SceneConfig:
         return replace(super().scene_config(), membrane=self.membrane)
+
+
+def _residual(task: PushTask, rate: float) -> np.ndarray:
+    """The twist of a residual rotation ``rate`` about the task's contact line, now."""
+    return residual_twist(rate, task.physics.ee_pose(), task.pivot_finger, task.setup.facing)
 
 
 def _task(timestep: float | None = None, **kw) -> PushTask:
@@ -62,7 +68,7 @@ def _run(task: PushTask, hold_rate: float | None = None, hold_frames: int = 0):
         loc.append(task.step(0.0).contact.location_mm)
     after = []
     for _ in range(hold_frames):
-        task.robot.send_action(task.residual_twist(hold_rate))
+        task.robot.send_action(_residual(task, hold_rate))
         after.append(task.physics.contact_state().location_mm)
     return np.asarray(loc), np.asarray(after)
 

@@ -13,12 +13,18 @@ import numpy as np
 import pytest
 
 from strawpush.core.errors import ConfigError
+from strawpush.core.spatial import residual_twist
 from strawpush.scene.finger import FingerGeometry, zone_of
 from strawpush.sim.tactile import TactileStyle
 from strawpush.task.push import PushTask, TaskOptions
 
 GEOM = FingerGeometry()
 L_MM = 1000 * GEOM.length
+
+
+def _residual(task: PushTask, rate: float) -> np.ndarray:
+    """The twist of a residual rotation ``rate`` about the task's contact line, now."""
+    return residual_twist(rate, task.physics.ee_pose(), task.pivot_finger, task.setup.facing)
 
 
 def _push(options: TaskOptions, rate=0.0, hold_rate=None, hold_frames=0, keep_images=False):
@@ -35,7 +41,7 @@ def _push(options: TaskOptions, rate=0.0, hold_rate=None, hold_frames=0, keep_im
             images.append(r.image)
     after = []
     for _ in range(hold_frames):
-        tw = task.residual_twist(hold_rate)
+        tw = _residual(task, hold_rate)
         task.robot.send_action(tw)
         after.append(task.physics.contact_state().location_mm)
     return {

@@ -6,7 +6,13 @@ import numpy as np
 import pytest
 
 from strawpush.core.errors import ConfigError, PhysicsError
+from strawpush.core.spatial import residual_twist
 from strawpush.task.push import PushTask, TaskOptions
+
+
+def _residual(task: PushTask, rate: float) -> np.ndarray:
+    """The twist of a residual rotation ``rate`` about the task's contact line, now."""
+    return residual_twist(rate, task.physics.ee_pose(), task.pivot_finger, task.setup.facing)
 
 
 def test_berry_positions_place_the_plants():
@@ -27,7 +33,7 @@ def test_bad_berry_positions_are_rejected(bad):
 
 def test_residual_twist_rotates_about_the_contact_line():
     task = PushTask(TaskOptions())
-    tw = task.residual_twist(0.5)
+    tw = _residual(task, 0.5)
     # angular part: 0.5 rad/s about the finger z axis (vertical at home)
     np.testing.assert_allclose(tw[3:], [0, 0, 0.5], atol=1e-4)
     # the pivot (reference contact point) does not move: v_pivot = v_tcp + w x (p - p_tcp) = 0
@@ -37,7 +43,7 @@ def test_residual_twist_rotates_about_the_contact_line():
     # and after turning, the pivot point stays put in the world (within tracking error)
     p0 = task.physics.to_world(task.pivot_finger)
     for _ in range(30):
-        task.robot.send_action(task.residual_twist(0.5))
+        task.robot.send_action(_residual(task, 0.5))
     assert np.linalg.norm(task.physics.to_world(task.pivot_finger) - p0) < 1e-3
     assert task.physics.ee_pose()[5] == pytest.approx(0.25, abs=0.02)
 

@@ -11,7 +11,7 @@ arm is held kinematically at its home configuration (the finger is fixed, like t
 paper's calibration stand). :meth:`CalibrationRig.press` is one sample's physics (see
 :mod:`strawpush.collect.generate_clm`).
 
-``membrane_model``: ``"shear"`` (the default, ``Finger.membrane``) builds the sheared shell
+``membrane.model``: ``"shear"`` (the default, ``Finger.membrane``) builds the sheared shell
 (docs/scene.md), ``"pins"`` the pin lattice, each with its own friction
 (``MembraneConfig(model=...)``). On the shell the rod presses the shell, whose mount's normal
 springs carry the stiffness (``SHELL_PINS`` x it, as in the scene), the settling is judged on
@@ -22,7 +22,6 @@ the mount's joints and the recorded field is the markers' whole displacement
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 from typing import NamedTuple
 
 import mujoco
@@ -37,7 +36,6 @@ from strawpush.scene.finger import FingerGeometry
 from strawpush.scene.layout import FINGER_BIT, HOME_TCP_POS, PLANT_BIT
 from strawpush.scene.plants import remove_plants
 from strawpush.sim.physics import Physics
-from strawpush.task.finger import Finger
 
 __all__ = ["ROD_BODY", "ROD_GAP", "ROD_GEOM", "SETTLE_SPEED", "CalibrationRig", "PressResult"]
 
@@ -74,16 +72,10 @@ class CalibrationRig:
         rod_radius: float = 0.0015,
         rod_length: float = 0.030,
         geometry: FingerGeometry | None = None,
-        stiffness: float | None = None,
-        membrane_model: str = Finger.membrane,
         membrane: MembraneConfig | None = None,
     ):
-
         self.geometry = geometry or FingerGeometry()
-        # ``membrane``: a finger unit's own (Finger.membrane_config), over ``membrane_model``
-        membrane = MembraneConfig(model=membrane_model) if membrane is None else membrane
-        if stiffness is not None:
-            membrane = replace(membrane, stiffness=float(stiffness))
+        membrane = membrane or MembraneConfig()  # a finger's: Finger.membrane_config()
         spec = scene.build_spec(SceneConfig(membrane=membrane))
         remove_plants(spec)
         home_q = scene.home_q_of(spec)

@@ -303,8 +303,6 @@ def generate(
     ``address`` (``workers`` then caps the tasks running at once; None: the cluster's CPUs).
     """
     episodes = check_int("episodes", episodes, 1, MAX_ITEMS)
-    if workers is not None and workers < 1:
-        raise ConfigError(f"workers must be >= 1, got {workers}", param="workers")
     if backend == "local" and workers is None:
         workers = 1
     check_backend(backend, workers)

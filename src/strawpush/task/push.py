@@ -41,7 +41,6 @@ from strawpush.core.config import check_value
 from strawpush.core.delays import DelayConfig, delay_from
 from strawpush.core.errors import ConfigError
 from strawpush.core.push import PushSettings
-from strawpush.core.spatial import residual_twist
 from strawpush.core.trajectories import Trajectory, make_trajectory
 from strawpush.robots.sim import SimRobot, SimTactileSensor
 from strawpush.scene import (
@@ -293,12 +292,6 @@ class PushTask:
             common["angle"] = o.angle
             common["pivot"] = self.physics.plant_anchor(0)
         return make_trajectory(o.trajectory, self.physics.ee_pose(), **common)
-
-    def residual_twist(self, rate: float) -> np.ndarray:
-        """Twist at the finger-frame origin of a rotation ``rate`` [rad/s] about the contact
-        line (the finger's z axis through the reference contact point). A positive rate turns
-        the finger's tip toward the stem, which pushes the contact back toward the base."""
-        return residual_twist(rate, self.physics.ee_pose(), self.pivot_finger, self.setup.facing)
 
     @property
     def loop(self) -> PushLoop:
