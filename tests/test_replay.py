@@ -152,3 +152,20 @@ def test_an_episode_is_built_from_plain_arrays(dataset):
     short = {**arrays, "zone": arrays["zone"][:-1]}
     with pytest.raises(ConfigError, match=r"\['zone'\] do not have one row per frame"):
         ReplayEpisode(short, meta)
+
+
+def test_the_replay_rig_takes_the_recorded_contact_line_or_refuses(dataset):
+    """A generated episode's contact line is its PushTask's (the reference contact, the stem's
+    radius); one that records neither it nor the reference contact is refused."""
+    from strawpush.task.push import PushTask, TaskOptions
+    from strawpush.task.rigs import ReplayRig
+
+    arrays, meta = dataset.read_item(0)
+    episodes = {0: meta, 1: {k: v for k, v in meta.items() if k != "reference_location_mm"}}
+    rig = ReplayRig(ReplayConfig(path="x"), lambda path, i: ReplayEpisode(arrays, episodes[i]))
+    task = PushTask(TaskOptions.from_record(meta["options"]))
+    with rig.episode(0) as setup:
+        np.testing.assert_array_equal(setup.pivot_finger, task.pivot_finger)
+    with pytest.raises(ConfigError, match="neither its contact line") as e, rig.episode(1):
+        pass
+    assert e.value.param == "replay"

@@ -37,6 +37,7 @@ from strawpush.robots.config import (
 )
 from strawpush.robots.franka import FrankaRobot
 from strawpush.robots.replay import ReplayEpisode, ReplayRobot, ReplaySensor
+from strawpush.scene.config import StemConfig
 from strawpush.scene.finger import FingerGeometry
 from strawpush.task.finger import Finger
 from strawpush.task.loop import PushSetup
@@ -175,12 +176,16 @@ class ReplayRig(Rig):
         ep = self._load(self.cfg.path, self.cfg.episode + index)
         m = ep.meta
         facing = int(m.get("direction", 1)) if m.get("direction") in (1, -1) else 1
-        if isinstance(m.get("pivot_finger"), list) and len(m["pivot_finger"]) == 3:
-            pivot = np.asarray(m["pivot_finger"], dtype=float)
-        else:
-            loc = m.get("reference_location_mm")
-            loc_m = float(loc) / 1000.0 if isinstance(loc, (int, float)) else 0.037
-            pivot = FingerGeometry().contact_point(loc_m, facing, 0.0012)
+        pivot, loc = m.get("pivot_finger"), m.get("reference_location_mm")
+        if pivot is None:  # a generated episode: the contact line as its PushTask had it
+            if not isinstance(loc, (int, float)):
+                raise ConfigError(
+                    f"{ep.path or self.cfg.path}: the episode records neither its contact line "
+                    "(pivot_finger) nor its reference contact (reference_location_mm); record "
+                    "or generate it again with this strawpush",
+                    param="replay",
+                )
+            pivot = FingerGeometry().contact_point(float(loc) / 1000.0, facing, StemConfig.radius)
         robot, sensor = ReplayRobot(ep), ReplaySensor(ep)
         attrs = {
             "replayed_from": str(Path(ep.path or self.cfg.path).resolve()),
@@ -195,7 +200,7 @@ class ReplayRig(Rig):
                 robot=robot,
                 sensor=sensor,
                 trajectory=ep.trajectory(),
-                pivot_finger=pivot,
+                pivot_finger=np.asarray(pivot, dtype=float),
                 facing=facing,
                 finger_length_mm=float(m.get("finger_length_mm", 50.0)),
                 truth=ep.labels if ep.has_ground_truth else None,
