@@ -24,7 +24,7 @@ from typing import Any, ClassVar
 import numpy as np
 from tqdm import tqdm
 
-from strawpush.collect.record import episode_arrays, initial_zone
+from strawpush.collect.record import episode_arrays, episode_attrs
 from strawpush.control.base import Controller, ControlObservation, run_push
 from strawpush.core.config import Config, check_int, setting
 from strawpush.core.constants import MAX_NOISE_STD, TACTILE_FPS
@@ -34,8 +34,7 @@ from strawpush.core.parallel import RunStats, check_backend, run_tasks
 from strawpush.core.trajectories import TRAJECTORY_KINDS
 from strawpush.data.alignment import LAG_KEY
 from strawpush.data.item_checks import load_item
-from strawpush.data.schema import PUSH_KEYS
-from strawpush.data.stats import compute_stats, item_partials
+from strawpush.data.stats import compute_stats
 from strawpush.data.store import MAX_ITEMS, Dataset, episode_run_summary, worker_dataset
 from strawpush.scene.config import MembraneConfig, StemConfig
 from strawpush.sim.camera import camera_from, camera_setting
@@ -184,18 +183,13 @@ def make_episode(cfg: GeneratorConfig, index: int) -> tuple[dict[str, np.ndarray
     task = sim_task(options, rng, cfg.noise_std, camera_from(cfg.camera))
     log = run_push(task.setup, RandomResidual(residual), keep_images=True, delay=cfg.delay)
     arrays = episode_arrays(log, task.setup)
-    touched = bool(arrays["in_contact"].any())
     attrs = {
         "index": index,
         "seed": cfg.seed,
         "source": "sim",
-        **task.setup.attrs,
-        "initial_zone": initial_zone(arrays),
-        "touched": touched,
+        **episode_attrs(arrays, task.setup),
         "residual": residual,
-        "finger_length_mm": task.finger_length_mm,
         "fps": TACTILE_FPS,
-        "partial_stats": item_partials(arrays, PUSH_KEYS),
     }
     if not log.delay.is_ideal:
         attrs["delay"] = log.delay.to_dict()

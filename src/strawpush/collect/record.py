@@ -22,8 +22,8 @@ physics blew up are dropped and listed in ``meta/failed.jsonl``, as ``generate p
 
 Controllers come from the one registry (:func:`strawpush.control.registry.make_controller`);
 CLM calibration sets on the real sensor are recorded by :mod:`strawpush.collect.calibration`.
-:func:`episode_arrays` is the one conversion of a push's log to an episode, for ``record`` and
-``generate push``.
+:func:`episode_arrays` and :func:`episode_attrs` are the one conversion of a push's log to an
+episode, for ``record`` and ``generate push``.
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ from strawpush.task.loop import PushSetup
 from strawpush.task.outcome import episode_outcome
 from strawpush.task.rigs import Rig
 
-__all__ = ["RECORDER_VERSION", "episode_arrays", "initial_zone", "record"]
+__all__ = ["RECORDER_VERSION", "episode_arrays", "episode_attrs", "record"]
 
 RECORDER_VERSION = "record/v1"
 
@@ -88,10 +88,19 @@ def episode_arrays(log: PushLog, setup: PushSetup) -> dict[str, np.ndarray]:
     }
 
 
-def initial_zone(arrays: dict[str, Any]) -> int:
-    """The zone of the first frame in contact (0 when the stem was never touched)."""
+def episode_attrs(arrays: dict[str, np.ndarray], setup: PushSetup) -> dict[str, Any]:
+    """What every episode of ``setup``'s push records of it (``generate push`` and ``record``
+    add their own): the setup's ``attrs``, the finger's length, ``touched`` (ever in contact),
+    ``initial_zone`` (the zone of the first frame in contact; 0: never touched) and the
+    arrays' partial statistics."""
     inc = arrays["in_contact"]
-    return int(arrays["zone"][np.argmax(inc)]) if inc.any() else 0
+    return {
+        **setup.attrs,
+        "initial_zone": int(arrays["zone"][np.argmax(inc)]) if inc.any() else 0,
+        "touched": bool(inc.any()),
+        "finger_length_mm": setup.finger_length_mm,
+        "partial_stats": item_partials(arrays, PUSH_KEYS),
+    }
 
 
 def _record_episode(
@@ -110,7 +119,6 @@ def _record_episode(
         summary["failed"].append({"index": i, "reason": str(e)})
         return
     arrays = episode_arrays(log, ep)
-    touched = bool(arrays["in_contact"].any())
     has_truth = ep.truth is not None
     # ep.attrs is complete once the episode's context has closed (the robot's stops, the camera)
     attrs = {
@@ -121,18 +129,14 @@ def _record_episode(
         "sensor": rig.sensor_kind,
         "controller": controller,
         "fps": rig.fps,
-        **ep.attrs,
-        "initial_zone": initial_zone(arrays),
-        "touched": touched,
-        "finger_length_mm": ep.finger_length_mm,
+        **episode_attrs(arrays, ep),
         "pivot_finger": np.asarray(ep.pivot_finger).tolist(),
     }
-    attrs["partial_stats"] = item_partials(arrays, PUSH_KEYS)
     summary["bytes"] += ds.write_item(i, arrays, attrs)
     summary["written"] += 1
     summary["redone"] += 1 if i in summary["corrupt_indices"] else 0
     summary["frames"] += len(arrays["timestamp"])
-    summary["untouched"] += 0 if (touched or not has_truth) else 1
+    summary["untouched"] += 0 if (attrs["touched"] or not has_truth) else 1
 
 
 def record(
