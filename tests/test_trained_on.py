@@ -48,6 +48,11 @@ CLM_TINY = {"hidden": [32, 8], "channels": [4, 8], "batch": 16, "clm_repeat": 1,
 SHEAR = {"membrane": "shear", "dots": "dense", "renderer": "analytic"}
 
 
+def records(ctrl) -> dict[str, dict | None]:
+    """What a controller's weights were trained under, by model (None: not recorded)."""
+    return {m.role.lower(): m.trained_on for m in ctrl.conditions.models}
+
+
 def quiet(_msg: str) -> None:
     pass
 
@@ -119,7 +124,7 @@ def test_training_records_the_loop_and_finger_in_every_checkpoint(lab_tfm, sets,
         assert torch.load(lab_tfm / name, weights_only=True)["config"]["trained_on"] == rec
     export_checkpoint(lab_tfm, tmp_path / "slim.pt", "tfm")
     assert read_trained_on("tfm", tmp_path / "slim.pt") == rec
-    assert dfpc(tmp_path / "slim.pt").trained_on["tfm"] == rec
+    assert records(dfpc(tmp_path / "slim.pt"))["tfm"] == rec
     # the shipped weights carry theirs: the lab loop, the default finger
     for model in ("tfm", "clm"):
         shipped = read_trained_on(model, None)
@@ -192,7 +197,7 @@ def test_no_warning_under_the_training_loop_or_without_a_record(lab_tfm, tmp_pat
     # the real robot's loop (its own delays, not modelled) is not compared
     assert resets(dfpc(lab_tfm), context("ideal", loop="real")) == []
     old = dfpc(load_model("tfm", lab_tfm).net)  # a model object: no record to compare
-    assert old.trained_on["tfm"] is None  # (the shipped CLM beside it has its record)
+    assert records(old)["tfm"] is None  # (the shipped CLM beside it has its record)
     assert resets(old, context("ideal", finger=SHEAR), context("lab", finger=SHEAR)) == []
     shipped = dfpc(None)  # the shipped TFM and CLM: made under the lab loop, the new finger
     assert resets(shipped, context("lab", finger=SHEAR)) == []
@@ -210,7 +215,7 @@ def test_a_finger_mismatch_warns_the_tfm_and_the_clm_reader(lab_tfm, sets, tmp_p
     run = {**CLM_TINY, "noise_grey": 0.0}
     train.train(CLMTask(), [sets["clm"]], out, run, threads=1, progress=False, log=quiet)
     pd = PDController(clm=out)
-    assert pd.trained_on["clm"]["finger"] == SYNTHETIC_FINGER
+    assert records(pd)["clm"]["finger"] == SYNTHETIC_FINGER
     # the CLM reads each frame on its own: its training loop is not compared, its finger is
     assert resets(pd, context("lab"), context("ideal", finger=SYNTHETIC_FINGER)) == []
     (msg,) = resets(pd, context("ideal", finger=SHEAR), context("lab", finger=SHEAR))
@@ -289,7 +294,7 @@ def test_the_location_predictor_is_named_as_itself_in_its_warning():
     from strawpush.control.registry import make_controller
 
     ctrl = make_controller("dfpc", predictor="location")  # shipped: trained under the lab loop
-    assert set(ctrl.trained_on) == {"location predictor", "clm"}
+    assert set(records(ctrl)) == {"location predictor", "clm"}
     (msg,) = resets(ctrl, context("ideal", finger=SHEAR))
     assert msg.startswith("the location predictor in locpred_default.pt was trained on data")
     assert "its predictions assume the training loop's lag" in msg

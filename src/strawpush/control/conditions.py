@@ -125,11 +125,6 @@ class ConditionWarner:
         self.models = list(models)
         self._warned: set[tuple] = set()
 
-    @property
-    def trained_on(self) -> dict[str, dict | None]:
-        """Each model's record by role (None: not recorded)."""
-        return {m.role.lower(): m.trained_on for m in self.models}
-
     def check(self, delay: Any, finger: dict | None = None, loop: str = "sim") -> list[str]:
         """Warn of each mismatch not warned of before; returns the new messages."""
         new = []

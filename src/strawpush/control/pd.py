@@ -109,11 +109,6 @@ class CLMReader(Controller):
         est = self.estimator
         self.conditions = ConditionWarner([TrainedModel("CLM", est.source, est.trained_on)])
 
-    @property
-    def trained_on(self) -> dict[str, dict | None]:
-        """What the weights were trained under, by model (``{"clm": ...}``; None: not known)."""
-        return self.conditions.trained_on
-
     def reset(self, context: ControlContext) -> None:
         super().reset(context)
         self.conditions.check(context.delay, context.finger, context.loop)
