@@ -33,6 +33,7 @@ CONSEQUENCE = {
     ("location predictor", "finger"): "its predictions assume the training finger's readings",
 }
 
+
 class TrainedModel(NamedTuple):
     """A model a controller runs: ``role`` ("TFM" | "CLM" | "location predictor"), ``source``
     (the weights, as a message names them) and its ``trained_on`` record (None: not recorded)."""
