@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from strawpush.control.filters import AlphaBeta
+from strawpush.control.pd import AlphaBeta
 from strawpush.core.errors import ConfigError
 
 

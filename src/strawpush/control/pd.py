@@ -16,10 +16,19 @@ Every controller that reads the CLM (PD, d-FPC, ``oracle_frames``) is a :class:`
 each reset it compares the CLM's ``trained_on`` finger with the push's
 (:mod:`strawpush.control.conditions`; the CLM reads each frame on its own, so its training
 loop's delay is not compared) and warns once per controller and finger.
+
+On a steady contact the CLM's estimate moves by about 0.1 mm from frame to frame
+(docs/results.md); a derivative term turns that into rate noise.
+:class:`AlphaBeta` (``smooth_alpha`` / ``smooth_beta``) is the constant-velocity alpha-beta filter
+(a steady-state Kalman filter for a location moving at a slowly changing rate): per frame it
+predicts ``x + v``, then corrects the location by ``alpha`` and the rate by ``beta`` times the
+innovation ``z - (x + v)``. It follows a constant rate with no steady lag, unlike a moving
+average. ``alpha = 1, beta = 0`` passes the readings through.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -27,11 +36,11 @@ import numpy as np
 
 from strawpush.control.base import ControlContext, Controller, ControlObservation
 from strawpush.control.conditions import ConditionWarner, TrainedModel
-from strawpush.control.filters import AlphaBeta
 from strawpush.control.perception import ContactEstimator
 from strawpush.core.config import Config, setting
+from strawpush.core.errors import ConfigError
 
-__all__ = ["CLMReader", "PDConfig", "PDController", "ReferenceTracker"]
+__all__ = ["AlphaBeta", "CLMReader", "PDConfig", "PDController", "ReferenceTracker"]
 
 
 @dataclass(frozen=True)
@@ -53,11 +62,44 @@ class PDConfig(Config):
     )
 
 
+class AlphaBeta:
+    """Alpha-beta filter on one reading per frame; NaN (no contact) restarts it.
+
+    Stable for ``0 < alpha <= 1`` and ``0 <= beta < 4 - 2 alpha``; ``beta <= alpha**2 / (2 -
+    alpha)`` (the critically damped choice) avoids overshoot.
+    """
+
+    def __init__(self, alpha: float, beta: float):
+        if not (0.0 < alpha <= 1.0 and 0.0 <= beta < 4.0 - 2.0 * alpha):
+            raise ConfigError(
+                f"alpha-beta filter: need 0 < alpha <= 1 and 0 <= beta < 4 - 2 alpha (stable), "
+                f"got alpha {alpha}, beta {beta}"
+            )
+        self.alpha, self.beta = float(alpha), float(beta)
+        self.reset()
+
+    def reset(self) -> None:
+        #: the filtered location and its rate per frame (NaN / 0 before the first reading)
+        self.x, self.v = math.nan, 0.0
+
+    def update(self, z: float) -> float:
+        """Feed one reading; the filtered location (NaN, and a restart, when ``z`` is NaN)."""
+        if not math.isfinite(z):
+            self.reset()
+        elif not math.isfinite(self.x):
+            self.x, self.v = float(z), 0.0
+        else:
+            pred = self.x + self.v
+            r = z - pred
+            self.x, self.v = pred + self.alpha * r, self.v + self.beta * r
+        return self.x
+
+
 class ReferenceTracker:
     """Contact detection and the reference location from the CLM estimates:
     :meth:`update` returns the current estimate [mm] (NaN before contact) and sets
     :attr:`reference_mm` once ``ref_frames`` settled estimates are in. With a ``smoother``
-    (:class:`~strawpush.control.filters.AlphaBeta`) the estimate is its output."""
+    (:class:`AlphaBeta`) the estimate is its output."""
 
     def __init__(self, estimator: ContactEstimator, settle: int, ref_frames: int):
         self.estimator, self.settle, self.ref_frames = estimator, settle, ref_frames
