@@ -142,7 +142,9 @@ def test_controllers_run_from_the_files_with_the_weights_actions(exported, push)
     assert pd_f.estimator.net is None and pd_f.estimator.file == exported / "clm.onnx"
     np.testing.assert_allclose(_actions(pd_f, task, log), _actions(pd_w, task, log), atol=1e-5)
     d_w, d_f = DFPCController(), DFPCController(tfm=str(exported), clm=str(exported))
-    assert d_f.tfm.net is None and d_f.trained_on == d_w.trained_on
+    assert d_f.tfm.net is None
+    records = [{m.role: m.trained_on for m in d.conditions.models} for d in (d_f, d_w)]
+    assert records[0] == records[1]  # the files carry the weights' training records
     a_w, a_f = _actions(d_w, task, log), _actions(d_f, task, log)
     assert np.abs(a_w).max() > 0.01  # it acted
     np.testing.assert_allclose(a_f, a_w, atol=1e-5)
