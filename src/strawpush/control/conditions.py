@@ -32,12 +32,6 @@ CONSEQUENCE = {
     ("location predictor", "delay"): "its predictions assume the training loop's lag",
     ("location predictor", "finger"): "its predictions assume the training finger's readings",
 }
-#: what each model is compared in (module docstring)
-CHECKS = {
-    "TFM": ("delay", "finger"),
-    "CLM": ("finger",),
-    "location predictor": ("delay", "finger"),
-}
 
 
 class TrainedModel(NamedTuple):
@@ -105,7 +99,7 @@ def mismatches(
     if not isinstance(rec, dict):
         return []
     out = []
-    for what in CHECKS.get(model.role, ()):
+    for what in (w for role, w in CONSEQUENCE if role == model.role):  # module docstring
         if what == "delay":
             if loop != "sim":
                 continue
@@ -132,11 +126,6 @@ class ConditionWarner:
         self.models = list(models)
         self._warned: set[tuple] = set()
 
-    @property
-    def trained_on(self) -> dict[str, dict | None]:
-        """Each model's record by role (None: not recorded)."""
-        return {m.role.lower(): m.trained_on for m in self.models}
-
     def check(self, delay: Any, finger: dict | None = None, loop: str = "sim") -> list[str]:
         """Warn of each mismatch not warned of before; returns the new messages."""
         new = []
@@ -147,7 +136,3 @@ class ConditionWarner:
                     warnings.warn(msg, TrainingConditionWarning, stacklevel=3)
                     new.append(msg)
         return new
-
-    def check_context(self, context: Any) -> list[str]:
-        """:meth:`check` for a push's :class:`~strawpush.control.base.ControlContext`."""
-        return self.check(context.delay, context.finger, context.loop)
