@@ -184,35 +184,47 @@ def test_euler_round_trip_random():
         np.testing.assert_allclose(euler_to_mat(mat_to_euler(q)), q, atol=1e-8)
 
 
-# --- bad input ---------------------------------------------------------------------------------
+# --- bad input: refused where the push settings are declared --------------------------------
 @pytest.mark.parametrize(
-    ("call", "word"),
+    ("fields", "word"),
     [
-        (lambda: linear_push(START, distance=-1.0), "distance"),
-        (lambda: linear_push(START, distance=float("nan")), "distance"),
-        (lambda: linear_push(START, duration=0.0), "duration"),
-        (lambda: linear_push(START, duration=1e4), r"duration must be in \[0\.2, 20\] s"),
-        (lambda: linear_push(START, hold=-5.0), r"hold must be in \[0, 5\] s"),
-        (lambda: linear_push(START, hold=1e6), r"hold must be in \[0, 5\] s"),
-        (lambda: planner_push(START, np.random.default_rng(0), hold=1e6), "hold"),
-        (lambda: circular_push(START, PIVOT, hold=float("nan")), "hold"),
-        (lambda: linear_push(START, distance=True), "distance must be a number"),
-        (lambda: linear_push(START, direction=0), "direction"),
-        (lambda: linear_push(START, direction=2), "direction"),
-        (lambda: linear_push(np.array([0.45, np.nan, 0.4, 0, 0, 0])), "pose"),
-        (lambda: linear_push(np.zeros(5)), "pose"),
-        (lambda: circular_push(START, PIVOT, direction=0), "direction"),
-        (lambda: circular_push(START, PIVOT, angle=-0.1), "angle"),
-        (lambda: circular_push(START, np.array([0.0, np.nan, 0.0])), "pivot"),
-        (lambda: circular_push(START, np.zeros(2)), "pivot"),
-        (lambda: circular_push(np.full(6, np.inf), PIVOT), "pose"),
-        (lambda: make_trajectory("circular", START), "pivot"),
-        (lambda: make_trajectory("zigzag", START), "trajectory"),
+        ({"distance": -1.0}, "distance"),
+        ({"distance": float("nan")}, "distance"),
+        ({"duration": 0.0}, "duration"),
+        ({"duration": 1e4}, r"duration must be in \[0\.2, 20\] s"),
+        ({"hold": -5.0}, r"hold must be in \[0, 5\] s"),
+        ({"hold": 1e6}, r"hold must be in \[0, 5\] s"),
+        ({"trajectory": "planner", "hold": 1e6}, "hold"),
+        ({"trajectory": "circular", "hold": float("nan")}, "hold"),
+        ({"distance": True}, "distance must be a number"),
+        ({"distance": "abc"}, "distance"),
+        ({"distance": None}, "distance"),
+        ({"direction": 0}, r"direction must be \+1 or -1"),
+        ({"direction": 2}, "direction"),
+        ({"angle": -0.1}, "angle"),
+        ({"trajectory": "zigzag"}, "trajectory"),
     ],
 )
-def test_bad_input_raises_config_error(call, word):
+def test_bad_push_settings_raise_config_error(fields, word):
+    from strawpush.core.push import PushSettings
+
     with pytest.raises(ConfigError, match=word):
-        call()
+        PushSettings(**fields)
+
+
+@pytest.mark.parametrize(
+    ("fields", "word"),
+    [
+        ({"trajectory": "circular", "pivot": (0.0, float("nan"), 0.0)}, "pivot"),
+        ({"trajectory": "circular", "pivot": (0.0, 0.0)}, "pivot"),
+        ({"trajectory": "circular"}, "pivot"),
+    ],
+)
+def test_a_circular_push_needs_a_finite_pivot(fields, word):
+    from strawpush.robots.config import PushConfig
+
+    with pytest.raises(ConfigError, match=word):
+        PushConfig(**fields)
 
 
 def test_unknown_kind_names_allowed_kinds():
@@ -227,9 +239,3 @@ def test_make_trajectory_dispatches():
     assert lin.kind == "linear" and lin.pose[-1, 1] == pytest.approx(-0.02)
     circ = make_trajectory("circular", START, pivot=PIVOT, angle=0.3, duration=1.0)
     assert circ.kind == "circular" and circ.pose[-1, 3] == pytest.approx(0.3)
-
-
-@pytest.mark.parametrize("bad", ["abc", None])
-def test_non_numeric_distance_raises_config_error(bad):
-    with pytest.raises(ConfigError, match="distance"):
-        linear_push(START, distance=bad)

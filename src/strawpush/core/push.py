@@ -2,29 +2,22 @@
 
 :class:`PushSettings` holds them, their defaults and their ranges; the simulated push task
 (:class:`strawpush.task.push.TaskOptions`), the real robot's ``[push]`` and the simulated
-recording's ``[sim]`` (:mod:`strawpush.robots.config`) extend it, and the trajectory builders
-of :mod:`strawpush.core.trajectories` check their arguments against the same ranges
-(:func:`check_push_value`).
+recording's ``[sim]`` (:mod:`strawpush.robots.config`) extend it; the trajectory builders of
+:mod:`strawpush.core.trajectories` take the values checked here.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-import numbers
 import typing
 from dataclasses import dataclass
 from typing import ClassVar
 
-from strawpush.core.config import Config, check_number, check_value, setting
+from strawpush.core.config import Config, check_value, setting
 from strawpush.core.errors import ConfigError
 
-__all__ = [
-    "TRAJECTORY_KINDS",
-    "PushSettings",
-    "check_direction",
-    "check_push_value",
-]
+__all__ = ["TRAJECTORY_KINDS", "PushSettings"]
 
 #: The reference pushes there are (linear, circular: the paper's; planner: data collection).
 TRAJECTORY_KINDS: tuple[str, ...] = ("linear", "circular", "planner")
@@ -56,7 +49,11 @@ class PushSettings(Config):
     hold: float = setting(0.25, lo=0.0, hi=5.0, unit="s", doc="time at rest after the motion")
 
     def _check(self) -> None:
-        check_direction(self.direction, f"{self.SECTION}.direction")
+        if self.direction not in (1, -1):
+            raise ConfigError(
+                f"{self.SECTION}.direction must be +1 or -1, got {self.direction!r}",
+                param="direction",
+            )
 
     def check_push_settings(self) -> None:
         """Check (and normalise) only the fields declared here, then :meth:`_check` of this
@@ -68,21 +65,3 @@ class PushSettings(Config):
             v = check_value(where, getattr(self, f.name), hints[f.name], f.metadata)
             object.__setattr__(self, f.name, v)
         PushSettings._check(self)
-
-
-_FIELDS = {f.name: f.metadata for f in dataclasses.fields(PushSettings)}  # type: ignore[arg-type]
-
-
-def check_push_value(name: str, value: object) -> float:
-    """``value`` of the numeric push setting ``name`` (distance, angle, duration, hold) as a
-    float in its declared range (a plain argument of a trajectory builder), else a ConfigError
-    naming ``name`` and the range."""
-    m = _FIELDS[name]
-    return check_number(name, value, float(m["lo"]), float(m["hi"]), str(m["unit"]))
-
-
-def check_direction(value: object, name: str = "direction") -> int:
-    """``value`` if it is +1 or -1 (the push direction along base y), else a ConfigError."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or value not in (1, -1):
-        raise ConfigError(f"{name} must be +1 or -1, got {value!r}", param="direction")
-    return 1 if value == 1 else -1

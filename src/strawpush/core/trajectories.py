@@ -7,6 +7,8 @@ constant acceleration ``4D/T^2`` for ``T/2`` and the opposite deceleration after
 The pushes: ``linear`` (along base ``y``), ``circular`` (an arc about the stem's anchor while
 the wrist turns about base ``x``) and ``planner`` (a smooth random push for data collection).
 Poses and twists are those of :mod:`strawpush.core.spatial`, of the finger frame (site ``tcp``).
+The builders take checked values: the push settings are checked where they are declared
+(:class:`~strawpush.core.push.PushSettings` and the configs that extend it).
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ import numpy as np
 
 from strawpush.core.constants import TACTILE_FPS
 from strawpush.core.errors import ConfigError
-from strawpush.core.push import TRAJECTORY_KINDS, check_direction, check_push_value
+from strawpush.core.push import TRAJECTORY_KINDS
 from strawpush.core.spatial import euler_to_mat, integrate_pose, mat_to_euler
 
 __all__ = [
@@ -54,22 +56,9 @@ def bang_bang(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return s, ds
 
 
-def _checked(
-    start_pose: np.ndarray,
-    size: tuple[str, float],
-    duration: float,
-    direction: int,
-    hold: float,
-    fps: float,
-) -> tuple[np.ndarray, float, float, np.ndarray]:
-    """A push's start pose, size (``("distance", d)`` or ``("angle", a)``) and duration, checked,
-    and its sample times: ``duration`` s of motion followed by ``hold`` s at rest."""
-    start = _pose(start_pose)
-    value = check_push_value(*size)
-    duration = check_push_value("duration", duration)
-    check_direction(direction)
-    hold = check_push_value("hold", hold)
-    return start, value, duration, np.arange(round((duration + hold) * fps)) / fps
+def _times(duration: float, hold: float, fps: float) -> np.ndarray:
+    """The sample times of a push: ``duration`` s of motion followed by ``hold`` s at rest."""
+    return np.arange(round((duration + hold) * fps)) / fps
 
 
 def linear_push(
@@ -82,9 +71,7 @@ def linear_push(
 ) -> Trajectory:
     """1-DOF bang-bang push along base ``y`` by ``direction * distance`` [m] over ``duration`` [s],
     then ``hold`` [s] at rest."""
-    start, distance, duration, t = _checked(
-        start_pose, ("distance", distance), duration, direction, hold, fps
-    )
+    start, t = np.asarray(start_pose, dtype=float), _times(duration, hold, fps)
     s, ds = bang_bang(t / duration)
     pose = np.repeat(start[None, :], len(t), axis=0)
     pose[:, 1] += direction * distance * s
@@ -105,12 +92,8 @@ def circular_push(
     """3-DOF arc: the finger frame rotates about the base-``x`` axis through ``pivot`` (world
     point, typically the stem anchor above the contact) by ``direction * angle`` [rad] on a
     bang-bang profile. This moves the finger along ``y`` and ``z`` and turns the wrist by ``Wx``."""
-    start, angle, duration, t = _checked(
-        start_pose, ("angle", angle), duration, direction, hold, fps
-    )
+    start, t = np.asarray(start_pose, dtype=float), _times(duration, hold, fps)
     pivot = np.asarray(pivot, dtype=float)
-    if pivot.shape != (3,) or not np.all(np.isfinite(pivot)):
-        raise ConfigError(f"pivot must be a finite 3-vector, got {pivot!r}")
     s, ds = bang_bang(t / duration)
     phi = direction * angle * s
     dphi = direction * angle * ds / duration
@@ -155,11 +138,7 @@ def planner_push(
     wanders within ``+-z_range`` [m] and the wrist turns about base ``x`` within ``+-roll_range``
     [rad]. Draws only from ``rng``.
     """
-    start, distance, duration, t = _checked(
-        start_pose, ("distance", distance), duration, direction, hold, fps
-    )
-    if not (1 <= int(n_waypoints) <= 10):
-        raise ConfigError(f"n_waypoints must be in [1, 10], got {n_waypoints!r}")
+    start, t = np.asarray(start_pose, dtype=float), _times(duration, hold, fps)
     n_wp = int(n_waypoints)
 
     # segment durations and advances: random shares, each at least half of an equal share, so
@@ -197,26 +176,15 @@ def make_trajectory(
     direction: int = 1,
     **kwargs: Any,
 ) -> Trajectory:
-    """Build a reference by name (``linear`` or ``circular``)."""
+    """Build a reference by name: ``linear``, ``circular`` (about ``pivot``) or ``planner``
+    (drawing from ``rng=``, a ``np.random.Generator``)."""
     if kind == "linear":
         return linear_push(start_pose, direction=direction, **kwargs)
     if kind == "circular":
-        if pivot is None:
-            raise ConfigError("a circular push needs a pivot point")
-        return circular_push(start_pose, pivot, direction=direction, **kwargs)
+        return circular_push(start_pose, np.asarray(pivot), direction=direction, **kwargs)
     if kind == "planner":
-        rng = kwargs.pop("rng", None)
-        if not isinstance(rng, np.random.Generator):
-            raise ConfigError("a planner push needs rng=np.random.Generator")
-        return planner_push(start_pose, rng, direction=direction, **kwargs)
+        return planner_push(start_pose, kwargs.pop("rng"), direction=direction, **kwargs)
     raise ConfigError(f"trajectory must be one of {TRAJECTORY_KINDS}, got {kind!r}")
-
-
-def _pose(p: np.ndarray) -> np.ndarray:
-    a = np.asarray(p, dtype=float)
-    if a.shape != (6,) or not np.all(np.isfinite(a)):
-        raise ConfigError(f"a pose must be a finite 6-vector [x y z roll pitch yaw], got {a!r}")
-    return a.copy()
 
 
 def planned_poses(
@@ -225,8 +193,6 @@ def planned_poses(
     """Poses (horizon, 6) the reference alone would command after step ``k``: the commanded
     pose integrated with the reference twists ``k .. k + horizon - 1`` (the last twist repeated
     past the end of the push, which is zero: the push holds still)."""
-    if horizon < 1:
-        raise ConfigError(f"horizon must be >= 1, got {horizon}")
     dt = 1.0 / trajectory.fps
     n = trajectory.n_steps
     out = np.empty((horizon, 6))
