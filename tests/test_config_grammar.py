@@ -6,8 +6,7 @@ import pytest
 
 from strawpush.bench.run import parse_settings
 from strawpush.bench.sweep import sweep_points
-from strawpush.cli.train import parse_set
-from strawpush.core.config import parse_assignment, parse_value
+from strawpush.core.config import parse_assignment, parse_set, parse_value
 from strawpush.core.errors import ConfigError
 
 

@@ -17,7 +17,7 @@ from strawpush.core.errors import ConfigError, DatasetError
 
 torch = pytest.importorskip("torch")
 
-from strawpush.cli.train import parse_set  # noqa: E402
+from strawpush.core.config import parse_set  # noqa: E402
 from strawpush.models import train as T  # noqa: E402
 from strawpush.models.checkpoints import (  # noqa: E402
     CHECKPOINT_FORMAT,

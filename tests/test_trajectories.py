@@ -15,7 +15,6 @@ from strawpush.core.trajectories import (
     linear_push,
     make_trajectory,
     mat_to_euler,
-    planner_push,
 )
 
 START = np.array([0.45, 0.0, 0.40, 0.0, 0.0, 0.0])

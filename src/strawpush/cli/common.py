@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from strawpush.bench.experiments import controller_list, table_list
-from strawpush.core.config import Config, parse_assignment, parse_value
+from strawpush.core.config import Config, parse_set, parse_value
 from strawpush.core.errors import ConfigError
 from strawpush.core.files import check_out_file, refuse_inside
 from strawpush.core.parallel import RAY_INSTALL_HINT
@@ -31,7 +31,6 @@ __all__ = [
     "check_outputs",
     "config_from_args",
     "controllers",
-    "parse_set",
     "positive_int",
     "tables",
     "zones",
@@ -256,26 +255,12 @@ def config_from_args(cls: type[C], args: argparse.Namespace, base: C | None = No
     return base.replace(**given) if base is not None else cls.from_dict(given)
 
 
-def parse_set(
-    items: Iterable[str], given: Iterable[str] = (), param: str = "set", form: str = "key=value"
-) -> dict[str, Any]:
-    """``KEY=VALUE`` items as ``{KEY: value}`` (:func:`~strawpush.core.config.parse_assignment`:
-    the value JSON, else a bare word or a path); a key given twice (or also as its own flag,
-    ``given``) is refused."""
-    changes: dict[str, Any] = {}
-    for item in items or ():
-        key, value = parse_assignment(item, param, form)
-        if key in changes or key in given:
-            raise ConfigError(f"{param}: {key} is given twice; give each key once", param=param)
-        changes[key] = value
-    return changes
-
-
 def apply_settings(
     configs: Mapping[str, Config], items: Iterable[str], param: str = "set"
 ) -> dict[str, Config]:
-    """``--set SECTION.KEY=VALUE`` items (:func:`parse_set`) applied to ``configs`` (by section
-    name); an unknown section or key is a ConfigError naming the allowed ones."""
+    """``--set SECTION.KEY=VALUE`` items (:func:`~strawpush.core.config.parse_set`) applied
+    to ``configs`` (by section name); an unknown section or key is a ConfigError naming the
+    allowed ones."""
     changes: dict[str, dict[str, Any]] = {}
     for key, value in parse_set(items, param=param, form="SECTION.KEY=VALUE").items():
         section, dot, name = key.rpartition(".")

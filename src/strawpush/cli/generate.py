@@ -12,11 +12,11 @@ from strawpush.cli.common import (
     argument_type,
     backend_of,
     config_from_args,
-    parse_set,
 )
 from strawpush.collect import generate_clm, generate_push
 from strawpush.collect.clm_plan import ClmConfig
 from strawpush.collect.generate_push import DEFAULT_EPISODES, GeneratorConfig
+from strawpush.core.config import parse_set
 from strawpush.task.finger import Finger
 
 __all__ = ["register"]

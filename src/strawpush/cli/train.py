@@ -7,11 +7,12 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TypeVar
 
-from strawpush.cli.common import add_config_flags, config_from_args, parse_set
+from strawpush.cli.common import add_config_flags, config_from_args
+from strawpush.core.config import parse_set
 from strawpush.core.errors import ConfigError
 from strawpush.models.tasks import TASKS, TrainConfig, get_task
 
-__all__ = ["FLAGS", "parse_set", "register", "train_config"]
+__all__ = ["FLAGS", "register", "train_config"]
 
 C = TypeVar("C", bound=TrainConfig)
 

@@ -32,6 +32,7 @@ __all__ = [
     "check_number",
     "check_value",
     "parse_assignment",
+    "parse_set",
     "parse_value",
     "profile_spec",
     "setting",
@@ -285,27 +286,24 @@ def check_number(
     """``v`` as a finite float in ``[lo, hi]`` (``(lo, hi]`` with ``lo_open``, for quantities
     that must be positive), else a ConfigError naming ``name`` and the range.
 
-    The one range check for plain arguments (config fields use :func:`setting`). Booleans and
-    complex numbers are refused, as are strings (``"0.1"``): a number must be a real number.
+    The one range check for plain arguments (config fields use :func:`setting`; both are
+    :func:`check_value`). Booleans and complex numbers are refused, as are strings (``"0.1"``):
+    a number must be a real number.
     """
-    if isinstance(v, (bool, complex, str, bytes)) or not isinstance(v, (int, float, np.number)):
-        rng = _bounds_text(lo, hi, unit, lo_open)
-        raise ConfigError(f"{name} must be a number {rng}, got {v!r}", param=name)
-    f = float(v)
-    if not (math.isfinite(f) and (lo < f if lo_open else lo <= f) and f <= hi):
-        raise ConfigError(
-            f"{name} must be {_bounds_text(lo, hi, unit, lo_open)}, got {v!r}", param=name
-        )
-    return f
+    return _checked(name, v, float, {"lo": lo, "hi": hi, "unit": unit, "lo_open": lo_open})
 
 
 def check_int(name: str, v: Any, lo: int, hi: int) -> int:
     """``v`` as an int in ``[lo, hi]`` (a float with an integer value is refused)."""
-    if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
-        raise ConfigError(f"{name} must be an integer in [{lo}, {hi}], got {v!r}", param=name)
-    if not lo <= int(v) <= hi:
-        raise ConfigError(f"{name} must be in [{lo}, {hi}], got {v}", param=name)
-    return int(v)
+    return _checked(name, v, int, {"lo": lo, "hi": hi})
+
+
+def _checked(name: str, v: Any, tp: type, meta: dict[str, Any]) -> Any:
+    try:
+        return check_value(name, v, tp, meta)
+    except ConfigError as e:
+        e.param = name
+        raise
 
 
 def parse_value(text: str, what: str, param: str) -> Any:
@@ -334,24 +332,28 @@ def parse_assignment(item: str, param: str, form: str = "KEY=VALUE") -> tuple[st
     return key.strip(), parse_value(value, item, param)
 
 
+def parse_set(
+    items: Any, given: Any = (), param: str = "set", form: str = "key=value"
+) -> dict[str, Any]:
+    """``KEY=VALUE`` items as ``{KEY: value}`` (:func:`parse_assignment`); a key given twice
+    (or also otherwise, ``given``) is refused."""
+    changes: dict[str, Any] = {}
+    for item in items or ():
+        key, value = parse_assignment(item, param, form)
+        if key in changes or key in given:
+            raise ConfigError(f"{param}: {key} is given twice; give each key once", param=param)
+        changes[key] = value
+    return changes
+
+
 def _spec_fields(spec: str, param: str, profiles: Any, example: str) -> dict[str, Any]:
     """The fields of a profile spec's text form - ``"lab"``, ``"lab,compute_frames=4"`` or
     ``"sensing_frames=3,jitter_frames=1"`` - as a dict, a leading profile name under
-    ``"profile"``, each part read by :func:`parse_assignment`; a key given twice is refused."""
+    ``"profile"``, the rest read by :func:`parse_set`."""
     parts = [p.strip() for p in spec.split(",") if p.strip()]
-    fields: dict[str, Any] = {}
-    if parts and "=" not in parts[0]:
-        fields["profile"] = parts.pop(0)
-    names = ", ".join(profiles)
-    form = f"a profile name ({names}) optionally followed by ,key=value overrides ({example})"
-    for p in parts:
-        key, value = parse_assignment(p, param, form)
-        if key in fields:
-            raise ConfigError(
-                f"{param} key {key} is given twice in {spec!r}; give each key once", param=param
-            )
-        fields[key] = value
-    return fields
+    head = {"profile": parts.pop(0)} if parts and "=" not in parts[0] else {}
+    form = f"a profile name ({', '.join(profiles)}) optionally followed by ,key=value overrides "
+    return {**head, **parse_set(parts, head, param, f"{form}({example})")}
 
 
 def profile_spec(spec: Any, cls: type[T], profiles: dict[str, T], param: str, example: str) -> T:

@@ -13,8 +13,6 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from strawpush.core.errors import ConfigError
-
 __all__ = [
     "euler_to_mat",
     "finger_to_ee_twist",
@@ -66,8 +64,6 @@ def integrate_pose(pose: np.ndarray, twist: np.ndarray, dt: float) -> np.ndarray
 def mat_to_quat(R: np.ndarray, order: str = "wxyz") -> np.ndarray:
     """Unit quaternion of a rotation matrix, ``[w, x, y, z]`` (``order="wxyz"``, MuJoCo's) or
     ``[x, y, z, w]`` (``order="xyzw"``, the convention of franky's ``Affine``)."""
-    if order not in ("wxyz", "xyzw"):
-        raise ConfigError(f"order must be 'wxyz' or 'xyzw', got {order!r}", param="order")
     q = np.zeros(4)
     mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, dtype=float).ravel())
     return q if order == "wxyz" else np.array([q[1], q[2], q[3], q[0]])
@@ -78,12 +74,9 @@ def residual_twist(
 ) -> np.ndarray:
     """Base-frame twist at the finger-frame origin of a rotation ``rate`` [rad/s] about the
     contact line: the finger's ``z`` axis (``-z`` for the mirrored mount, ``facing = -1``)
-    through ``pivot_finger`` (the reference contact point in the finger frame [m])."""
+    through ``pivot_finger`` (the reference contact point in the finger frame [m]). The rate is
+    checked where it enters the loop (the controller's output, ``PushTask.step``)."""
     r = float(rate)
-    if not np.isfinite(r):
-        raise ConfigError(f"residual rotation rate must be finite, got {rate!r}")
-    if facing not in (1, -1):
-        raise ConfigError(f"facing must be +1 or -1, got {facing!r}")
     if r == 0.0:
         return np.zeros(6)
     R = euler_to_mat(np.asarray(ee_pose, dtype=float)[3:])
