@@ -123,7 +123,7 @@ def test_overlong_file_names_are_one_line(push_ds, tmp_path, capsys, monkeypatch
 
 
 def test_snapshot_out_must_be_an_image_before_any_work(tmp_path, capsys, monkeypatch):
-    import strawpush.cli.snapshot as cli_snapshot
+    import strawpush.cli.scene as cli_snapshot
 
     monkeypatch.setattr(cli_snapshot, "require_offscreen_gl", _fail("the renderer"))
     monkeypatch.setattr(cli_snapshot, "PushTask", _fail("the scene"))

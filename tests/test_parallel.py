@@ -13,7 +13,7 @@ import time
 import pytest
 
 from strawpush.cli import main as cli_main
-from strawpush.cli.common import add_ray_argument, backend_of
+from strawpush.cli.common import add_parallel_arguments, backend_of
 from strawpush.core.errors import ConfigError, StrawpushError
 from strawpush.core.parallel import ExecutionError, RunStats, check_backend, run_tasks
 
@@ -155,7 +155,7 @@ def test_missing_ray_says_how_to_install_it(monkeypatch, tmp_path, capsys):
 
 def test_ray_argument_parsing():
     p = argparse.ArgumentParser()
-    add_ray_argument(p)
+    add_parallel_arguments(p)
     assert backend_of(p.parse_args([])) == ("local", None)
     assert backend_of(p.parse_args(["--ray"])) == ("ray", None)
     assert backend_of(p.parse_args(["--ray", "10.0.0.1:6379"])) == ("ray", "10.0.0.1:6379")

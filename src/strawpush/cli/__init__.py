@@ -1,13 +1,14 @@
-"""``strawpush`` command line: one module per command, argparse only in this package.
+"""``strawpush`` command line: one module per command or group of commands, argparse only here.
 
 argparse (standard library) parses the command line: the interface is a handful of subcommands
 with typed options, which argparse covers without another dependency. Each command module
-(``strawpush/cli/<command>.py``) has ``register(subparsers)``, which adds its parser and sets
-``handler`` (a function of the parsed arguments returning the exit code). The library raises errors
-that name its parameters (:class:`~strawpush.core.errors.ConfigError` ``.param``); :func:`main`
-prints them with the command's flag. A :class:`~strawpush.core.errors.TrainingConditionWarning`
-(weights run under another loop or finger than they were trained under) is printed as one
-``strawpush COMMAND: warning: ...`` line, each distinct message once.
+(``strawpush/cli/<module>.py``, :data:`COMMANDS`) has ``register(subparsers)``, which adds its
+commands' parsers and sets each one's ``handler`` (a function of the parsed arguments returning
+the exit code). The library raises errors that name its parameters
+(:class:`~strawpush.core.errors.ConfigError` ``.param``); :func:`main` prints them with the
+command's flag. A :class:`~strawpush.core.errors.TrainingConditionWarning` (weights run under
+another loop or finger than they were trained under) is printed as one ``strawpush COMMAND:
+warning: ...`` line, each distinct message once.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import errno
 import importlib
 import sys
 import warnings
-from importlib.metadata import PackageNotFoundError, version
+from importlib.metadata import version
 from typing import Any
 
 from strawpush import __version__
@@ -25,23 +26,9 @@ from strawpush.core.errors import ConfigError, StrawpushError, TrainingCondition
 
 __all__ = ["COMMANDS", "main"]
 
-#: the command modules, in the order of ``strawpush --help``
-COMMANDS = (
-    "demo",
-    "bench",
-    "sweep",
-    "delay_sweep",
-    "record",
-    "perf",
-    "generate",
-    "dataset",
-    "train",
-    "models",
-    "latency",
-    "build_assets",
-    "snapshot",
-    "view",
-)
+#: the command modules, in the order of ``strawpush --help`` (a module registers one command or a
+#: few that belong together: ``train`` also ``evaluate`` and ``models``)
+COMMANDS = ("bench", "sweep", "record", "perf", "generate", "dataset", "train", "scene")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -62,11 +49,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _version() -> str:
-    try:
-        mj = version("mujoco")
-    except PackageNotFoundError:  # pragma: no cover - mujoco is a core dependency
-        mj = "not installed"
-    return f"strawpush {__version__} (mujoco {mj}, Python {sys.version.split()[0]})"
+    return f"strawpush {__version__} (mujoco {version('mujoco')}, Python {sys.version.split()[0]})"
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,4 +1,5 @@
-"""``strawpush bench``: the paper's Tables I-III."""
+"""``strawpush bench``: the paper's Tables I-III; ``strawpush demo``: a quick Table I (open loop,
+PD, d-FPC) and tactile pictures."""
 
 from __future__ import annotations
 
@@ -6,7 +7,8 @@ import argparse
 import shutil
 from pathlib import Path
 
-from strawpush.bench.experiments import TABLES, BenchConfig
+from strawpush.bench.demo import run_demo
+from strawpush.bench.experiments import TABLES, BenchConfig, controller_list
 from strawpush.bench.run import bench_config, parse_settings, run_bench
 from strawpush.cli.common import (
     add_config_flags,
@@ -16,15 +18,17 @@ from strawpush.cli.common import (
     check_outputs,
     config_from_args,
     controllers,
+    positive_int,
 )
 from strawpush.cli.common import tables as table_list
 from strawpush.cli.common import zones as zone_list
 from strawpush.core.errors import DatasetError
 
-__all__ = ["register", "run"]
+__all__ = ["register", "run", "run_demo_command"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    _register_demo(sub)
     p = sub.add_parser("bench", help="the paper's Tables I-III: open loop vs PD vs d-FPC")
     p.add_argument("--out", type=Path, default=Path("out/bench"), help="output folder")
     p.add_argument("--tables", type=table_list, default=list(TABLES), help="e.g. I,II,III")
@@ -99,3 +103,47 @@ def copy_file(src: Path, dst: Path) -> None:
         shutil.copyfile(src, dst)
     except OSError as e:
         raise DatasetError(f"could not copy {src} to {dst}: {e.strerror or e}") from e
+
+
+def _register_demo(sub: argparse._SubParsersAction) -> None:
+    d = sub.add_parser("demo", help="quick Table I (open loop, PD, d-FPC) + tactile pictures")
+    d.add_argument("--out", type=Path, default=Path("out/demo"), help="output folder")
+    d.add_argument("--zones", type=zone_list, default=[1, 2, 3], help="contact zones, e.g. 1,2,3")
+    d.add_argument(
+        "--scene", choices=["single", "cluster"], default="single", help="one stem or the cluster"
+    )
+    d.add_argument(
+        "--trajectory", choices=["linear", "circular"], default="linear", help="the reference push"
+    )
+    d.add_argument("--seed", type=int, default=0, help="seed of the trials' draws")
+    d.add_argument("--trials", type=positive_int, default=2, help="trials per zone and controller")
+    d.add_argument(
+        "--controllers",
+        default="open_loop,pd,dfpc",
+        help="comma list of controller names (any that bench takes)",
+    )
+    d.add_argument(
+        "--delay",
+        default="lab",
+        metavar="PROFILE|KEY=VALUE,...",
+        help="the quick table's loop delay (default lab: the loop the shipped weights were "
+        "trained under; ideal: none)",
+    )
+    d.add_argument("--no-table", action="store_true", help="only the open-loop pictures")
+    d.set_defaults(handler=run_demo_command)
+
+
+def run_demo_command(args: argparse.Namespace) -> int:
+    run_demo(
+        args.out,
+        zones=args.zones,
+        scene=args.scene,
+        trajectory=args.trajectory,
+        seed=args.seed,
+        trials=args.trials,
+        # checked when the demo runs: a ConfigError naming --controllers, exit code 2
+        controllers=controller_list(args.controllers),
+        table=not args.no_table,
+        delay=args.delay,
+    )
+    return 0

@@ -22,7 +22,6 @@ __all__ = [
     "add_config_flags",
     "add_loop_arguments",
     "add_parallel_arguments",
-    "add_ray_argument",
     "apply_settings",
     "argument_type",
     "backend_of",
@@ -43,24 +42,23 @@ T = TypeVar("T")
 MAX_WORKERS = 4096
 
 
-def positive_int(s: str) -> int:
-    v = int(s)
-    if v <= 0:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {s}")
-    return v
-
-
-def bounded_int(hi: int, name: str = "count") -> Callable[[str], int]:
-    """An argparse ``type``: an integer in [1, ``hi``] (the bound stated in the message)."""
+def bounded_int(hi: int | None = None, name: str = "count") -> Callable[[str], int]:
+    """An argparse ``type``: a positive integer, at most ``hi`` (the bound stated in the
+    message)."""
 
     def convert(s: str) -> int:
-        v = positive_int(s)
-        if v > hi:
-            raise argparse.ArgumentTypeError(f"must be an integer in [1, {hi}], got {s}")
+        v = int(s)
+        if v <= 0 or (hi is not None and v > hi):
+            what = "a positive integer" if hi is None else f"an integer in [1, {hi}]"
+            raise argparse.ArgumentTypeError(f"must be {what}, got {s}")
         return v
 
     convert.__name__ = name
     return convert
+
+
+#: an argparse ``type``: an integer >= 1
+positive_int = bounded_int(name="positive_int")
 
 
 def bounded_float(lo: float, hi: float, unit: str, name: str = "number") -> Callable[[str], float]:
@@ -113,23 +111,6 @@ def check_outputs(data: Path, **outputs: Path | None) -> None:
         check_out_file(path, param)
 
 
-def add_ray_argument(p: argparse.ArgumentParser, what: str = "tasks") -> None:
-    """Add ``--ray [ADDRESS]`` to a parser (``args.ray``: None, "" without ADDRESS, or ADDRESS)."""
-    p.add_argument(
-        "--ray",
-        nargs="?",
-        const="",
-        default=None,
-        metavar="ADDRESS",
-        help=f"run {what} as Ray tasks on the cluster at ADDRESS (HOST:PORT of `ray start "
-        "--head`, 'auto' on a node of a running cluster, ray://HOST:10001 for Ray Client); "
-        "without ADDRESS: $RAY_ADDRESS if set, else a local Ray started in this process. "
-        "--workers then caps the tasks running at once (default: the cluster's CPUs). The "
-        "output folder must be on a filesystem shared by all nodes. Needs: "
-        f"{RAY_INSTALL_HINT}; see docs/scale.md",
-    )
-
-
 def add_loop_arguments(p: argparse.ArgumentParser) -> None:
     """``--delay`` and ``--camera`` of every trial (``bench``, ``sweep``): profile specs read by
     :func:`~strawpush.core.delays.delay_from` and :func:`~strawpush.sim.camera.camera_from`."""
@@ -152,18 +133,30 @@ def add_loop_arguments(p: argparse.ArgumentParser) -> None:
 
 def add_parallel_arguments(p: argparse.ArgumentParser, what: str = "tasks") -> None:
     """``--workers N`` (positive; None = 1 locally, the cluster's CPUs with Ray) and
-    ``--ray [ADDRESS]``."""
+    ``--ray [ADDRESS]`` (``args.ray``: None, "" without ADDRESS, or ADDRESS: :func:`backend_of`)."""
     p.add_argument(
         "--workers",
         type=bounded_int(MAX_WORKERS, "workers"),
         default=None,
         help="local worker processes (default 1); with --ray: tasks at once (default: all CPUs)",
     )
-    add_ray_argument(p, what)
+    p.add_argument(
+        "--ray",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="ADDRESS",
+        help=f"run {what} as Ray tasks on the cluster at ADDRESS (HOST:PORT of `ray start "
+        "--head`, 'auto' on a node of a running cluster, ray://HOST:10001 for Ray Client); "
+        "without ADDRESS: $RAY_ADDRESS if set, else a local Ray started in this process. "
+        "--workers then caps the tasks running at once (default: the cluster's CPUs). The "
+        "output folder must be on a filesystem shared by all nodes. Needs: "
+        f"{RAY_INSTALL_HINT}; see docs/scale.md",
+    )
 
 
 def backend_of(args: argparse.Namespace) -> tuple[str, str | None]:
-    """``(backend, address)`` from arguments parsed with :func:`add_ray_argument`."""
+    """``(backend, address)`` from arguments parsed with :func:`add_parallel_arguments`."""
     ray = getattr(args, "ray", None)
     if ray is None:
         return "local", None

@@ -1,16 +1,18 @@
-"""``strawpush perf``: speed of tactile synthesis, the whole push per membrane model, the IK."""
+"""``strawpush perf``: speed of tactile synthesis, the whole push per membrane model, the IK;
+``strawpush latency``: one d-FPC step's inference time on one core."""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
 
+from strawpush.bench.latency_report import DEFAULT_VARIANTS, VARIANTS, format_table, parse_variants
 from strawpush.bench.perf import DEFAULT_MEMBRANE, membrane_list, run_perf
 from strawpush.cli.common import argument_type, bounded_int
-from strawpush.core.files import check_out_file, write_json_atomic
+from strawpush.core.files import check_out_file, refuse_inside, write_json_atomic
 from strawpush.scene.config import MEMBRANE_MODELS
 
-__all__ = ["register", "run"]
+__all__ = ["register", "run", "run_latency_command"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -27,6 +29,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     b.add_argument("--json", type=Path, default=None, help="also write figures to this file")
     b.set_defaults(handler=run)
+    _register_latency(sub)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -35,4 +38,56 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         write_json_atomic(args.json, figures)
         print(f"wrote {args.json}")
+    return 0
+
+
+def _register_latency(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("latency", help="d-FPC inference latency: TFM rollout + CLM, one core")
+    p.add_argument(
+        "--tfm",
+        default=None,
+        metavar="RUN|PT|random",
+        help="TFM run folder or checkpoint; default: the shipped weights if there, "
+        "else random initialisation ('random' forces it)",
+    )
+    p.add_argument(
+        "--clm",
+        default=None,
+        metavar="RUN|PT|random",
+        help="CLM run folder or checkpoint; default as for --tfm",
+    )
+    p.add_argument("--threads", type=int, default=1, help="torch threads (default 1: one core)")
+    p.add_argument("--repeats", type=int, default=200, help="timed steps per variant")
+    p.add_argument("--warmup", type=int, default=20, help="untimed steps first")
+    p.add_argument(
+        "--variants",
+        default=",".join(DEFAULT_VARIANTS),
+        help=f"comma-separated, from {','.join(VARIANTS)}, or 'all'",
+    )
+    p.add_argument("--json", type=Path, default=None, help="write the figures to this file")
+    p.set_defaults(handler=run_latency_command)
+
+
+def run_latency_command(args: argparse.Namespace) -> int:
+    from strawpush.bench.latency import run_latency  # loads torch: not for `strawpush --help`
+
+    # the figures may not overwrite the weights they time ('random' names no file)
+    weights = [w for w in (args.tfm, args.clm) if w not in (None, "random")]
+    refuse_inside(args.json, *weights, param="json")
+    check_out_file(args.json, "json")
+    res = run_latency(
+        args.tfm,
+        args.clm,
+        parse_variants(args.variants),
+        repeats=args.repeats,
+        warmup=args.warmup,
+        threads=args.threads,
+    )
+    print(
+        f"TFM: {res['tfm']} ({res['tfm_parameters']} parameters); CLM: {res['clm']} "
+        f"({res['clm_parameters']} parameters)"
+    )
+    print(format_table(res))
+    if args.json:
+        write_json_atomic(args.json, res, indent=1)
     return 0

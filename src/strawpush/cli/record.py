@@ -177,7 +177,7 @@ def rig_from_args(args: argparse.Namespace, backend: Any = None) -> Rig:
     franka = FrankaConfig.from_dict(file.get("franka"))
     camera = CameraConfig.from_dict(file.get("camera"))
     push = PushConfig.from_dict(file.get("push"))
-    if not getattr(args, "dry_run", False):
+    if not args.dry_run:
         prompt = None if args.yes else _ask
         return HardwareRig(franka, camera, push, prompt=prompt, backend=backend)
     dry = DryRun(franka, camera)
@@ -266,16 +266,14 @@ def _stopped(args: argparse.Namespace, e: Exception) -> int:
 
 def _refuse_delay(args: argparse.Namespace) -> None:
     """``record`` runs the loop as it is: a simulated delay is refused (before any device)."""
-    spec = getattr(args, "delay", "ideal")
-    delay = delay_from(spec)  # a malformed delay names what is allowed
-    if delay.is_ideal:
+    if delay_from(args.delay).is_ideal:  # a malformed delay names what is allowed
         return
     if args.robot == "sim":
         why = "record runs the simulated loop undelayed; run a delayed loop with bench or the env"
     else:
         why = "the real loop has its own delays (camera, compute, the arm), not a simulated one"
     raise ConfigError(
-        f"--delay {spec} cannot run with --robot {args.robot}: {why}; use --delay ideal",
+        f"--delay {args.delay} cannot run with --robot {args.robot}: {why}; use --delay ideal",
         param="delay",
     )
 
@@ -283,8 +281,7 @@ def _refuse_delay(args: argparse.Namespace) -> None:
 def _robot(args: argparse.Namespace) -> str:
     """The robot (default sim, franka with --calibration or --dry-run); ConfigError when an
     option of another robot is given (it would be ignored)."""
-    hardware = getattr(args, "calibration", False) or getattr(args, "dry_run", False)
-    robot = args.robot or ("franka" if hardware else "sim")
+    robot = args.robot or ("franka" if args.calibration or args.dry_run else "sim")
     for dest, (owner, flag, default) in args.robot_options.items():
         if owner != robot and getattr(args, dest, argparse.SUPPRESS) != default:
             raise ConfigError(
@@ -298,12 +295,12 @@ def run(args: argparse.Namespace) -> int:
     args.robot = _robot(args)
     _refuse_delay(args)
     # models.train_runtime.MAX_THREADS, as train and latency (importing it would load torch)
-    threads = check_int("threads", getattr(args, "threads", 1), 1, 256)
+    threads = check_int("threads", args.threads, 1, 256)
     if args.controller in ("pd", "dfpc"):
         import torch  # the models' thread pool: a sim-only recording must not load torch
 
         torch.set_num_threads(threads)
-    if getattr(args, "calibration", False):
+    if args.calibration:
         return _calibrate(args)
     rig = rig_from_args(args)
     try:
@@ -330,7 +327,7 @@ def run(args: argparse.Namespace) -> int:
         f"{s['frames']} frames in {s['wall_s']:.1f} s ({s['episodes_per_s']:.2f} episodes/s, "
         f"{s['frames_per_s']:.0f} frames/s)"
     )
-    if getattr(args, "dry_run", False) and isinstance(rig, HardwareRig) and rig.robot is not None:
+    if args.dry_run and isinstance(rig, HardwareRig) and rig.robot is not None:
         stops = Counter(e.reason for e in rig.robot.stops)
         print(
             f"dry run: {rig.robot.commands_sent} velocity commands passed the safety filter to "

@@ -1,10 +1,12 @@
-"""``strawpush sweep pd|dfpc``: grid or random search over gains and scene settings."""
+"""``strawpush sweep pd|dfpc``: grid or random search over gains and scene settings;
+``strawpush delay-sweep``: max displacement vs sensing delay for PD, d-FPC and the oracle."""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
 
+from strawpush.bench.delay_sweep import CONTROLLERS, parse_delays, run_delay_sweep
 from strawpush.bench.experiments import BenchConfig
 from strawpush.bench.report import METRICS
 from strawpush.bench.sweep import run_sweep, sweep_points
@@ -15,6 +17,8 @@ from strawpush.cli.common import (
     argument_type,
     backend_of,
     config_from_args,
+    controllers,
+    positive_int,
 )
 from strawpush.cli.common import tables as table_list
 from strawpush.cli.common import zones as zone_list
@@ -23,7 +27,7 @@ from strawpush.core.delays import delay_from
 from strawpush.core.errors import ConfigError
 from strawpush.sim.camera import camera_from
 
-__all__ = ["register", "run"]
+__all__ = ["register", "run", "run_delay_sweep_command"]
 
 #: what ``--objective`` may rank by: a benchmark metric (the mean of its ground truth, gt_*)
 OBJECTIVES = (*(k for k, _, _ in METRICS), "compute_ms_median")
@@ -94,6 +98,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_parallel_arguments(p, "trials")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(handler=run)
+    _register_delay_sweep(sub)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -124,4 +129,51 @@ def run(args: argparse.Namespace) -> int:
         address,
         progress=not args.no_progress,
     )
+    return 0
+
+
+def _register_delay_sweep(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "delay-sweep",
+        help="max displacement vs sensing delay: PD, d-FPC and the privileged oracle",
+        description="For each sensing delay (frames of 1/60 s) the benchmark's Table I zones 1-3 "
+        "and Table II circular zone 3 run with PD, d-FPC and oracle_dfpc (same gains, on the "
+        "first two frames after the action takes effect), open loop once; one resumable "
+        "benchmark folder per point. See docs/results.md and docs/delays.md.",
+    )
+    p.add_argument(
+        "--delays",
+        type=argument_type(parse_delays, "delays"),
+        default=list(range(0, 9)),
+        help="sensing delays LO:HI in frames (default 0:8)",
+    )
+    p.add_argument(
+        "--controllers",
+        type=controllers,
+        default=list(CONTROLLERS),
+        help="comma list of controller names (a module:Class of your own too); d-FPC and the "
+        "oracle run with the sweep's gains",
+    )
+    p.add_argument("--compute-frames", type=int, default=0, help="compute delay on top [frames]")
+    p.add_argument("--trials", type=positive_int, default=2, help="trials per point")
+    p.add_argument("--workers", type=positive_int, default=1, help="local worker processes")
+    p.add_argument("--out", type=Path, default=Path("out/latency_sweep"), help="output folder")
+    p.add_argument(
+        "--img", type=Path, default=Path("out/latency_sweep/latency_sweep.png"), help="figure"
+    )
+    p.set_defaults(handler=run_delay_sweep_command)
+
+
+def run_delay_sweep_command(args: argparse.Namespace) -> int:
+    md = run_delay_sweep(
+        args.out,
+        args.delays,
+        args.img,
+        compute_frames=args.compute_frames,
+        trials=args.trials,
+        workers=args.workers,
+        controllers=args.controllers,
+    )
+    print(md)
+    print(f"wrote {args.img}")
     return 0
