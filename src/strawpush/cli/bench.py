@@ -4,7 +4,6 @@ PD, d-FPC) and tactile pictures."""
 from __future__ import annotations
 
 import argparse
-import shutil
 from pathlib import Path
 
 from strawpush.bench.demo import run_demo
@@ -22,9 +21,12 @@ from strawpush.cli.common import (
 )
 from strawpush.cli.common import tables as table_list
 from strawpush.cli.common import zones as zone_list
-from strawpush.core.errors import DatasetError
+from strawpush.core.files import write_atomic
 
 __all__ = ["register", "run", "run_demo_command"]
+
+#: the BenchConfig fields with flags of their own: --controllers, --set, --delay, --camera
+_NOT_FLAGS = ("controllers", "scene", "delay", "camera")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -52,11 +54,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "scene.tactile_style=dense",
     )
     add_loop_arguments(p)
-    add_config_flags(
-        p,
-        BenchConfig,
-        ["trials", "seed", "variant", "clm", "tfm", "offset_mm", "jitter_m", "stiffness_spread"],
-    )
+    add_config_flags(p, BenchConfig, skip=_NOT_FLAGS)
     add_parallel_arguments(p, "trials")
     p.add_argument("--json", type=Path, default=None, help="also copy results.json here")
     p.add_argument("--csv", type=Path, default=None, help="also copy trials.csv here")
@@ -69,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
     # the copies go outside the benchmark folder, which is read on resume (OUT/trials/*.json)
     check_outputs(args.out, json=args.json, csv=args.csv)
     fields = config_from_args(BenchConfig, args).to_dict()
-    for name in ("controllers", "scene", "delay", "camera"):  # from --controllers, --set, ...
+    for name in _NOT_FLAGS:
         fields.pop(name)
     cfg = bench_config(
         args.controllers,
@@ -91,18 +89,9 @@ def run(args: argparse.Namespace) -> int:
         plots=not args.no_plots,
     )
     for src, dst in (("results.json", args.json), ("trials.csv", args.csv)):
-        if dst:
-            copy_file(args.out / src, dst)
+        if dst:  # DatasetError naming dst when it cannot be written
+            write_atomic(dst, (args.out / src).read_bytes())
     return 0
-
-
-def copy_file(src: Path, dst: Path) -> None:
-    """Copy ``src`` to ``dst`` (its folder created); DatasetError naming ``dst`` on failure."""
-    try:
-        dst.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(src, dst)
-    except OSError as e:
-        raise DatasetError(f"could not copy {src} to {dst}: {e.strerror or e}") from e
 
 
 def _register_demo(sub: argparse._SubParsersAction) -> None:

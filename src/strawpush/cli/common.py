@@ -199,9 +199,11 @@ def add_config_flags(
     names: Iterable[str] | None = None,
     *,
     flags: Mapping[str, str] | None = None,
+    skip: Iterable[str] = (),
 ) -> None:
     """One flag per field of ``config``, a Config class or an instance whose values are the
-    command's defaults (``names``: only those fields, in that order). The flag is
+    command's defaults (``names``: only those fields, in that order; ``skip``: not these). The
+    flag is
     ``--field-name`` (``flags``: another spelling for some fields, ``{"noise_std":
     "--noise"}``); a true/false field gets ``--x`` / ``--no-x``, a list field takes values
     (``--faces -60 0 60``, ``--faces=-60,0,60``), any other a
@@ -213,7 +215,7 @@ def add_config_flags(
     base = None if isinstance(config, type) else config
     hints = typing.get_type_hints(cls)
     meta = {f.name: f.metadata for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
-    for name in names or cls.field_names():
+    for name in [n for n in names or cls.field_names() if n not in skip]:
         flag = (flags or {}).get(name, f"--{name.replace('_', '-')}")
         kw: dict[str, Any] = {
             # SECTION.name: no clash with the command's other options; main() prints this flag

@@ -53,22 +53,8 @@ def add_push_arguments(p: argparse.ArgumentParser) -> None:
         default=None,
         help=f"trajectory mix, e.g. {MIX_FORM} (default: that)",
     )
-    add_config_flags(
-        p,
-        GeneratorConfig,
-        [
-            "seed",
-            "cluster_fraction",
-            "minus_y_fraction",
-            "residual_max",
-            "residual_fraction",
-            "randomize_scene",
-            "noise_std",
-            "delay",
-            "camera",
-        ],
-        flags={"noise_std": "--noise"},
-    )
+    # mix: --mix above; finger: its own fields' flags
+    add_config_flags(p, GeneratorConfig, skip=("mix", "finger"), flags={"noise_std": "--noise"})
     add_config_flags(p, Finger, flags=FINGER_FLAGS)
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -132,8 +118,7 @@ def add_clm_arguments(p: argparse.ArgumentParser) -> None:
         "samples, the paper's set). Re-running the same command resumes."
     )
     p.add_argument("--out", type=Path, required=True, help="dataset folder (created or resumed)")
-    fields = [n for n in ClmConfig.field_names() if n != "finger"]
-    add_config_flags(p, ClmConfig, fields, flags=CLM_FLAGS)
+    add_config_flags(p, ClmConfig, skip=("finger",), flags=CLM_FLAGS)
     add_config_flags(p, Finger, flags=FINGER_FLAGS)
     add_parallel_arguments(p, "shards")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")

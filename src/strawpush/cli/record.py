@@ -107,21 +107,7 @@ def _add_rig_arguments(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group(
         "simulation (--robot sim; over the config file's [sim] and [sim_sensor])"
     )
-    add_config_flags(
-        g,
-        SimRobotConfig,
-        [
-            "trajectory",
-            "zones",
-            "scene",
-            "direction",
-            "distance",
-            "duration",
-            "angle",
-            "hold",
-            "seed",
-        ],
-    )
+    add_config_flags(g, SimRobotConfig)
     add_config_flags(g, SimSensorConfig, flags={"noise_std": "--noise"})
     add_config_flags(g, Finger, flags=FINGER_FLAGS)
     r = p.add_argument_group("replay (--robot replay)")
