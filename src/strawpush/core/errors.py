@@ -7,6 +7,7 @@ __all__ = [
     "ConfigError",
     "ControllerError",
     "DatasetError",
+    "ExecutionError",
     "PhysicsError",
     "SceneError",
     "SensorError",
@@ -51,6 +52,10 @@ class PhysicsError(StrawpushError, RuntimeError):
 
 class DatasetError(StrawpushError):
     """A dataset folder or file is missing, foreign, corrupted or cannot be written."""
+
+
+class ExecutionError(StrawpushError):
+    """Tasks could not be run: backend not installed, cluster unreachable, workers kept dying."""
 
 
 class TrainingConditionWarning(UserWarning):

@@ -38,8 +38,8 @@ import uuid
 from collections.abc import Callable, Generator, Iterable, Iterator
 from typing import Any, TypeVar
 
-from strawpush.core.errors import ConfigError
-from strawpush.core.run_stats import ExecutionError, RunStats, timed
+from strawpush.core.errors import ConfigError, ExecutionError
+from strawpush.core.run_stats import RunStats, timed
 
 __all__ = [
     "BACKENDS",

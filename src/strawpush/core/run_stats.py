@@ -1,5 +1,6 @@
 """What both backends of :func:`strawpush.core.parallel.run_tasks` share: the timing of a run
-(:class:`RunStats`, filled from :func:`timed` results) and :class:`ExecutionError`."""
+(:class:`RunStats`, filled from :func:`timed` results); their error is
+:class:`~strawpush.core.errors.ExecutionError`."""
 
 from __future__ import annotations
 
@@ -10,13 +11,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from strawpush.core.errors import StrawpushError
-
-__all__ = ["ExecutionError", "RunStats", "timed", "worker_id"]
-
-
-class ExecutionError(StrawpushError):
-    """Tasks could not be run: backend not installed, cluster unreachable, workers kept dying."""
+__all__ = ["RunStats", "timed", "worker_id"]
 
 
 @dataclass
@@ -49,10 +44,6 @@ class RunStats:
     def overhead_ms(self) -> float:
         return 1000.0 * sum(self._gaps) / len(self._gaps) if self._gaps else 0.0
 
-    @property
-    def tasks_per_s(self) -> float:
-        return self.tasks / self.wall_s if self.wall_s > 0 else 0.0
-
     def _begin(self, backend: str, slots: int) -> None:
         self.backend, self.slots = backend, slots
         self._t0 = time.time()
@@ -70,8 +61,9 @@ class RunStats:
         self.wall_s = time.time() - self._t0
 
     def summary(self) -> str:
+        rate = self.tasks / self.wall_s if self.wall_s > 0 else 0.0
         return (
-            f"{self.tasks} tasks in {self.wall_s:.1f} s ({self.tasks_per_s:.2f}/s) on "
+            f"{self.tasks} tasks in {self.wall_s:.1f} s ({rate:.2f}/s) on "
             f"{self.slots} {self.backend} slot(s); start-up {self.startup_s:.1f} s, "
             f"scheduling overhead {self.overhead_ms:.1f} ms per task"
         )
