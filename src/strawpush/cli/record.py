@@ -140,7 +140,7 @@ def _add_rig_arguments(p: argparse.ArgumentParser) -> None:
     p.set_defaults(robot_options=owners)
 
 
-def rig_from_args(args: argparse.Namespace, backend: Any = None) -> Rig:
+def rig_from_args(args: argparse.Namespace) -> Rig:
     """The rig the command line (and its config file) describes; errors say what is allowed."""
     robot = args.robot or "sim"
     sensor = args.sensor or DEVICE_PAIRS[robot]
@@ -152,8 +152,9 @@ def rig_from_args(args: argparse.Namespace, backend: Any = None) -> Rig:
     file = load_config_file(args.config) if args.config is not None else {}
     if robot == "sim":
         sim = config_from_args(SimRobotConfig, args, SimRobotConfig.from_dict(file.get("sim")))
-        sens = SimSensorConfig.from_dict(file.get("sim_sensor"))
-        sens = config_from_args(SimSensorConfig, args, sens)
+        sens = config_from_args(
+            SimSensorConfig, args, SimSensorConfig.from_dict(file.get("sim_sensor"))
+        )
         return SimRig(sim, sens, config_from_args(Finger, args))
     if robot == "replay":
         flags = {"path": args.replay, "episode": args.episode}
@@ -164,8 +165,7 @@ def rig_from_args(args: argparse.Namespace, backend: Any = None) -> Rig:
     camera = CameraConfig.from_dict(file.get("camera"))
     push = PushConfig.from_dict(file.get("push"))
     if not args.dry_run:
-        prompt = None if args.yes else _ask
-        return HardwareRig(franka, camera, push, prompt=prompt, backend=backend)
+        return HardwareRig(franka, camera, push, prompt=None if args.yes else _ask)
     dry = DryRun(franka, camera)
     return HardwareRig(franka, camera, push, _prompt(args), dry.franky, dry.capture, source=SOURCE)
 
