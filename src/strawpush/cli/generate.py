@@ -124,18 +124,12 @@ def add_clm_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
-#: the spellings of generate clm's flags that are not their field's (units on the command line
-#: are in the help, not the flag)
-CLM_FLAGS = {
-    "spacing_mm": "--spacing",
-    "faces_deg": "--faces",
-    "penetrations_mm": "--penetrations",
-    "random_angles_deg": "--random-angles",
-    "noise_std": "--noise",
-    "rod_radius_mm": "--rod-radius",
-    "rod_length_mm": "--rod-length",
-    "approach_s": "--approach",
-    "settle_s": "--settle",
+#: generate clm's flags drop their field's unit (``spacing_mm``: ``--spacing``; the unit is in
+#: the help), and noise_std is ``--noise`` as in generate push
+CLM_FLAGS = {"noise_std": "--noise"} | {
+    n: "--" + n.rsplit("_", 1)[0].replace("_", "-")
+    for n in ClmConfig.field_names()
+    if n.endswith(("_mm", "_deg", "_s"))
 }
 
 
