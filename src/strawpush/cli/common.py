@@ -212,7 +212,7 @@ def add_config_flags(
     once, on the field (or the instance); a flag not given leaves it
     (:func:`config_from_args`), and the config checks the value."""
     cls = config if isinstance(config, type) else type(config)
-    base = None if isinstance(config, type) else config
+    base = config() if isinstance(config, type) else config
     hints = typing.get_type_hints(cls)
     meta = {f.name: f.metadata for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
     for name in [n for n in names or cls.field_names() if n not in skip]:

@@ -116,12 +116,7 @@ class Config:
         """The field's doc, allowed values and default (``base``'s value, if given) as one
         line (a flag's ``--help``)."""
         f = next(f for f in dataclasses.fields(cls) if f.name == name)  # type: ignore[arg-type]
-        if base is not None:
-            default = getattr(base, name)
-        elif f.default is dataclasses.MISSING:
-            default = f.default_factory()  # type: ignore[misc,operator]
-        else:
-            default = f.default
+        default = getattr(base if base is not None else cls(), name)
         if isinstance(default, Config):
             default = default.to_dict()
         elif default is None:
