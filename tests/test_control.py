@@ -46,8 +46,9 @@ def test_residual_twist_is_a_rotation_about_the_contact_line():
         p_rel = R @ pivot
         assert np.allclose(tw[:3] + np.cross(tw[3:], p_rel), 0.0, atol=1e-12)
     assert np.all(residual_twist(0.0, pose, pivot) == 0)
-    with pytest.raises(ConfigError, match="finite"):
-        residual_twist(np.nan, pose, pivot)
+    # a rate that is not finite is refused where it enters the loop: PushTask.step
+    # (test_physics.test_nan_residual_is_rejected) and a controller's act (a ControllerError,
+    # test_run_push_takes_only_a_real_finite_rate_from_a_controller)
 
 
 def test_planned_poses_follow_the_reference_and_hold_after_it():
@@ -60,8 +61,8 @@ def test_planned_poses_follow_the_reference_and_hold_after_it():
         assert np.allclose(plan[i], expect)
     tail = planned_poses(traj, traj.n_steps - 2, traj.pose[-1], 5)
     assert np.allclose(tail[2:], tail[1])  # past the end: the push holds still
-    with pytest.raises(ConfigError, match="horizon"):
-        planned_poses(traj, 0, traj.pose[0], 0)
+    with pytest.raises(ConfigError, match="horizon"):  # the horizon is checked by its config
+        DFPCConfig(horizon=0)
 
 
 def test_run_push_open_loop_equals_the_task_loop():
