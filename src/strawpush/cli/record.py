@@ -107,21 +107,7 @@ def _add_rig_arguments(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group(
         "simulation (--robot sim; over the config file's [sim] and [sim_sensor])"
     )
-    add_config_flags(
-        g,
-        SimRobotConfig,
-        [
-            "trajectory",
-            "zones",
-            "scene",
-            "direction",
-            "distance",
-            "duration",
-            "angle",
-            "hold",
-            "seed",
-        ],
-    )
+    add_config_flags(g, SimRobotConfig)
     add_config_flags(g, SimSensorConfig, flags={"noise_std": "--noise"})
     add_config_flags(g, Finger, flags=FINGER_FLAGS)
     r = p.add_argument_group("replay (--robot replay)")
@@ -154,7 +140,7 @@ def _add_rig_arguments(p: argparse.ArgumentParser) -> None:
     p.set_defaults(robot_options=owners)
 
 
-def rig_from_args(args: argparse.Namespace, backend: Any = None) -> Rig:
+def rig_from_args(args: argparse.Namespace) -> Rig:
     """The rig the command line (and its config file) describes; errors say what is allowed."""
     robot = args.robot or "sim"
     sensor = args.sensor or DEVICE_PAIRS[robot]
@@ -166,8 +152,9 @@ def rig_from_args(args: argparse.Namespace, backend: Any = None) -> Rig:
     file = load_config_file(args.config) if args.config is not None else {}
     if robot == "sim":
         sim = config_from_args(SimRobotConfig, args, SimRobotConfig.from_dict(file.get("sim")))
-        sens = SimSensorConfig.from_dict(file.get("sim_sensor"))
-        sens = config_from_args(SimSensorConfig, args, sens)
+        sens = config_from_args(
+            SimSensorConfig, args, SimSensorConfig.from_dict(file.get("sim_sensor"))
+        )
         return SimRig(sim, sens, config_from_args(Finger, args))
     if robot == "replay":
         flags = {"path": args.replay, "episode": args.episode}
@@ -177,9 +164,8 @@ def rig_from_args(args: argparse.Namespace, backend: Any = None) -> Rig:
     franka = FrankaConfig.from_dict(file.get("franka"))
     camera = CameraConfig.from_dict(file.get("camera"))
     push = PushConfig.from_dict(file.get("push"))
-    if not getattr(args, "dry_run", False):
-        prompt = None if args.yes else _ask
-        return HardwareRig(franka, camera, push, prompt=prompt, backend=backend)
+    if not args.dry_run:
+        return HardwareRig(franka, camera, push, prompt=None if args.yes else _ask)
     dry = DryRun(franka, camera)
     return HardwareRig(franka, camera, push, _prompt(args), dry.franky, dry.capture, source=SOURCE)
 
@@ -266,16 +252,14 @@ def _stopped(args: argparse.Namespace, e: Exception) -> int:
 
 def _refuse_delay(args: argparse.Namespace) -> None:
     """``record`` runs the loop as it is: a simulated delay is refused (before any device)."""
-    spec = getattr(args, "delay", "ideal")
-    delay = delay_from(spec)  # a malformed delay names what is allowed
-    if delay.is_ideal:
+    if delay_from(args.delay).is_ideal:  # a malformed delay names what is allowed
         return
     if args.robot == "sim":
         why = "record runs the simulated loop undelayed; run a delayed loop with bench or the env"
     else:
         why = "the real loop has its own delays (camera, compute, the arm), not a simulated one"
     raise ConfigError(
-        f"--delay {spec} cannot run with --robot {args.robot}: {why}; use --delay ideal",
+        f"--delay {args.delay} cannot run with --robot {args.robot}: {why}; use --delay ideal",
         param="delay",
     )
 
@@ -283,8 +267,7 @@ def _refuse_delay(args: argparse.Namespace) -> None:
 def _robot(args: argparse.Namespace) -> str:
     """The robot (default sim, franka with --calibration or --dry-run); ConfigError when an
     option of another robot is given (it would be ignored)."""
-    hardware = getattr(args, "calibration", False) or getattr(args, "dry_run", False)
-    robot = args.robot or ("franka" if hardware else "sim")
+    robot = args.robot or ("franka" if args.calibration or args.dry_run else "sim")
     for dest, (owner, flag, default) in args.robot_options.items():
         if owner != robot and getattr(args, dest, argparse.SUPPRESS) != default:
             raise ConfigError(
@@ -298,12 +281,12 @@ def run(args: argparse.Namespace) -> int:
     args.robot = _robot(args)
     _refuse_delay(args)
     # models.train_runtime.MAX_THREADS, as train and latency (importing it would load torch)
-    threads = check_int("threads", getattr(args, "threads", 1), 1, 256)
+    threads = check_int("threads", args.threads, 1, 256)
     if args.controller in ("pd", "dfpc"):
         import torch  # the models' thread pool: a sim-only recording must not load torch
 
         torch.set_num_threads(threads)
-    if getattr(args, "calibration", False):
+    if args.calibration:
         return _calibrate(args)
     rig = rig_from_args(args)
     try:
@@ -330,7 +313,7 @@ def run(args: argparse.Namespace) -> int:
         f"{s['frames']} frames in {s['wall_s']:.1f} s ({s['episodes_per_s']:.2f} episodes/s, "
         f"{s['frames_per_s']:.0f} frames/s)"
     )
-    if getattr(args, "dry_run", False) and isinstance(rig, HardwareRig) and rig.robot is not None:
+    if args.dry_run and isinstance(rig, HardwareRig) and rig.robot is not None:
         stops = Counter(e.reason for e in rig.robot.stops)
         print(
             f"dry run: {rig.robot.commands_sent} velocity commands passed the safety filter to "
