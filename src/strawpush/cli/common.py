@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from strawpush.bench.experiments import controller_list, table_list
-from strawpush.core.config import Config, parse_assignment, parse_value
+from strawpush.core.config import Config, parse_set, parse_value
 from strawpush.core.errors import ConfigError
 from strawpush.core.files import check_out_file, refuse_inside
 from strawpush.core.parallel import RAY_INSTALL_HINT
@@ -22,7 +22,6 @@ __all__ = [
     "add_config_flags",
     "add_loop_arguments",
     "add_parallel_arguments",
-    "add_ray_argument",
     "apply_settings",
     "argument_type",
     "backend_of",
@@ -31,7 +30,6 @@ __all__ = [
     "check_outputs",
     "config_from_args",
     "controllers",
-    "parse_set",
     "positive_int",
     "tables",
     "zones",
@@ -44,24 +42,23 @@ T = TypeVar("T")
 MAX_WORKERS = 4096
 
 
-def positive_int(s: str) -> int:
-    v = int(s)
-    if v <= 0:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {s}")
-    return v
-
-
-def bounded_int(hi: int, name: str = "count") -> Callable[[str], int]:
-    """An argparse ``type``: an integer in [1, ``hi``] (the bound stated in the message)."""
+def bounded_int(hi: int | None = None, name: str = "count") -> Callable[[str], int]:
+    """An argparse ``type``: a positive integer, at most ``hi`` (the bound stated in the
+    message)."""
 
     def convert(s: str) -> int:
-        v = positive_int(s)
-        if v > hi:
-            raise argparse.ArgumentTypeError(f"must be an integer in [1, {hi}], got {s}")
+        v = int(s)
+        if v <= 0 or (hi is not None and v > hi):
+            what = "a positive integer" if hi is None else f"an integer in [1, {hi}]"
+            raise argparse.ArgumentTypeError(f"must be {what}, got {s}")
         return v
 
     convert.__name__ = name
     return convert
+
+
+#: an argparse ``type``: an integer >= 1
+positive_int = bounded_int(name="positive_int")
 
 
 def bounded_float(lo: float, hi: float, unit: str, name: str = "number") -> Callable[[str], float]:
@@ -114,23 +111,6 @@ def check_outputs(data: Path, **outputs: Path | None) -> None:
         check_out_file(path, param)
 
 
-def add_ray_argument(p: argparse.ArgumentParser, what: str = "tasks") -> None:
-    """Add ``--ray [ADDRESS]`` to a parser (``args.ray``: None, "" without ADDRESS, or ADDRESS)."""
-    p.add_argument(
-        "--ray",
-        nargs="?",
-        const="",
-        default=None,
-        metavar="ADDRESS",
-        help=f"run {what} as Ray tasks on the cluster at ADDRESS (HOST:PORT of `ray start "
-        "--head`, 'auto' on a node of a running cluster, ray://HOST:10001 for Ray Client); "
-        "without ADDRESS: $RAY_ADDRESS if set, else a local Ray started in this process. "
-        "--workers then caps the tasks running at once (default: the cluster's CPUs). The "
-        "output folder must be on a filesystem shared by all nodes. Needs: "
-        f"{RAY_INSTALL_HINT}; see docs/scale.md",
-    )
-
-
 def add_loop_arguments(p: argparse.ArgumentParser) -> None:
     """``--delay`` and ``--camera`` of every trial (``bench``, ``sweep``): profile specs read by
     :func:`~strawpush.core.delays.delay_from` and :func:`~strawpush.sim.camera.camera_from`."""
@@ -153,18 +133,30 @@ def add_loop_arguments(p: argparse.ArgumentParser) -> None:
 
 def add_parallel_arguments(p: argparse.ArgumentParser, what: str = "tasks") -> None:
     """``--workers N`` (positive; None = 1 locally, the cluster's CPUs with Ray) and
-    ``--ray [ADDRESS]``."""
+    ``--ray [ADDRESS]`` (``args.ray``: None, "" without ADDRESS, or ADDRESS: :func:`backend_of`)."""
     p.add_argument(
         "--workers",
         type=bounded_int(MAX_WORKERS, "workers"),
         default=None,
         help="local worker processes (default 1); with --ray: tasks at once (default: all CPUs)",
     )
-    add_ray_argument(p, what)
+    p.add_argument(
+        "--ray",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="ADDRESS",
+        help=f"run {what} as Ray tasks on the cluster at ADDRESS (HOST:PORT of `ray start "
+        "--head`, 'auto' on a node of a running cluster, ray://HOST:10001 for Ray Client); "
+        "without ADDRESS: $RAY_ADDRESS if set, else a local Ray started in this process. "
+        "--workers then caps the tasks running at once (default: the cluster's CPUs). The "
+        "output folder must be on a filesystem shared by all nodes. Needs: "
+        f"{RAY_INSTALL_HINT}; see docs/scale.md",
+    )
 
 
 def backend_of(args: argparse.Namespace) -> tuple[str, str | None]:
-    """``(backend, address)`` from arguments parsed with :func:`add_ray_argument`."""
+    """``(backend, address)`` from arguments parsed with :func:`add_parallel_arguments`."""
     ray = getattr(args, "ray", None)
     if ray is None:
         return "local", None
@@ -207,9 +199,11 @@ def add_config_flags(
     names: Iterable[str] | None = None,
     *,
     flags: Mapping[str, str] | None = None,
+    skip: Iterable[str] = (),
 ) -> None:
     """One flag per field of ``config``, a Config class or an instance whose values are the
-    command's defaults (``names``: only those fields, in that order). The flag is
+    command's defaults (``names``: only those fields, in that order; ``skip``: not these). The
+    flag is
     ``--field-name`` (``flags``: another spelling for some fields, ``{"noise_std":
     "--noise"}``); a true/false field gets ``--x`` / ``--no-x``, a list field takes values
     (``--faces -60 0 60``, ``--faces=-60,0,60``), any other a
@@ -218,10 +212,10 @@ def add_config_flags(
     once, on the field (or the instance); a flag not given leaves it
     (:func:`config_from_args`), and the config checks the value."""
     cls = config if isinstance(config, type) else type(config)
-    base = None if isinstance(config, type) else config
+    base = config() if isinstance(config, type) else config
     hints = typing.get_type_hints(cls)
     meta = {f.name: f.metadata for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
-    for name in names or cls.field_names():
+    for name in [n for n in names or cls.field_names() if n not in skip]:
         flag = (flags or {}).get(name, f"--{name.replace('_', '-')}")
         kw: dict[str, Any] = {
             # SECTION.name: no clash with the command's other options; main() prints this flag
@@ -256,26 +250,12 @@ def config_from_args(cls: type[C], args: argparse.Namespace, base: C | None = No
     return base.replace(**given) if base is not None else cls.from_dict(given)
 
 
-def parse_set(
-    items: Iterable[str], given: Iterable[str] = (), param: str = "set", form: str = "key=value"
-) -> dict[str, Any]:
-    """``KEY=VALUE`` items as ``{KEY: value}`` (:func:`~strawpush.core.config.parse_assignment`:
-    the value JSON, else a bare word or a path); a key given twice (or also as its own flag,
-    ``given``) is refused."""
-    changes: dict[str, Any] = {}
-    for item in items or ():
-        key, value = parse_assignment(item, param, form)
-        if key in changes or key in given:
-            raise ConfigError(f"{param}: {key} is given twice; give each key once", param=param)
-        changes[key] = value
-    return changes
-
-
 def apply_settings(
     configs: Mapping[str, Config], items: Iterable[str], param: str = "set"
 ) -> dict[str, Config]:
-    """``--set SECTION.KEY=VALUE`` items (:func:`parse_set`) applied to ``configs`` (by section
-    name); an unknown section or key is a ConfigError naming the allowed ones."""
+    """``--set SECTION.KEY=VALUE`` items (:func:`~strawpush.core.config.parse_set`) applied
+    to ``configs`` (by section name); an unknown section or key is a ConfigError naming the
+    allowed ones."""
     changes: dict[str, dict[str, Any]] = {}
     for key, value in parse_set(items, param=param, form="SECTION.KEY=VALUE").items():
         section, dot, name = key.rpartition(".")

@@ -12,11 +12,11 @@ from strawpush.cli.common import (
     argument_type,
     backend_of,
     config_from_args,
-    parse_set,
 )
 from strawpush.collect import generate_clm, generate_push
 from strawpush.collect.clm_plan import ClmConfig
 from strawpush.collect.generate_push import DEFAULT_EPISODES, GeneratorConfig
+from strawpush.core.config import parse_set
 from strawpush.task.finger import Finger
 
 __all__ = ["register"]
@@ -53,22 +53,8 @@ def add_push_arguments(p: argparse.ArgumentParser) -> None:
         default=None,
         help=f"trajectory mix, e.g. {MIX_FORM} (default: that)",
     )
-    add_config_flags(
-        p,
-        GeneratorConfig,
-        [
-            "seed",
-            "cluster_fraction",
-            "minus_y_fraction",
-            "residual_max",
-            "residual_fraction",
-            "randomize_scene",
-            "noise_std",
-            "delay",
-            "camera",
-        ],
-        flags={"noise_std": "--noise"},
-    )
+    # mix: --mix above; finger: its own fields' flags
+    add_config_flags(p, GeneratorConfig, skip=("mix", "finger"), flags={"noise_std": "--noise"})
     add_config_flags(p, Finger, flags=FINGER_FLAGS)
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -132,25 +118,18 @@ def add_clm_arguments(p: argparse.ArgumentParser) -> None:
         "samples, the paper's set). Re-running the same command resumes."
     )
     p.add_argument("--out", type=Path, required=True, help="dataset folder (created or resumed)")
-    fields = [n for n in ClmConfig.field_names() if n != "finger"]
-    add_config_flags(p, ClmConfig, fields, flags=CLM_FLAGS)
+    add_config_flags(p, ClmConfig, skip=("finger",), flags=CLM_FLAGS)
     add_config_flags(p, Finger, flags=FINGER_FLAGS)
     add_parallel_arguments(p, "shards")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
-#: the spellings of generate clm's flags that are not their field's (units on the command line
-#: are in the help, not the flag)
-CLM_FLAGS = {
-    "spacing_mm": "--spacing",
-    "faces_deg": "--faces",
-    "penetrations_mm": "--penetrations",
-    "random_angles_deg": "--random-angles",
-    "noise_std": "--noise",
-    "rod_radius_mm": "--rod-radius",
-    "rod_length_mm": "--rod-length",
-    "approach_s": "--approach",
-    "settle_s": "--settle",
+#: generate clm's flags drop their field's unit (``spacing_mm``: ``--spacing``; the unit is in
+#: the help), and noise_std is ``--noise`` as in generate push
+CLM_FLAGS = {"noise_std": "--noise"} | {
+    n: "--" + n.rsplit("_", 1)[0].replace("_", "-")
+    for n in ClmConfig.field_names()
+    if n.endswith(("_mm", "_deg", "_s"))
 }
 
 

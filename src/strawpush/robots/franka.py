@@ -35,6 +35,7 @@ Not verified without the robot: franky's exact signatures across versions (the c
 
 from __future__ import annotations
 
+import contextlib
 import math
 import threading
 import time
@@ -59,7 +60,6 @@ from strawpush.robots.safety import (
 
 __all__ = ["FrankaRobot", "StopEvent"]
 
-PIP_HINT = 'pip install "strawpush[franka]"  (or: pip install franky-control)'
 #: Largest |roll|, |pitch|, |yaw| move_to accepts [rad]: one full turn either way.
 MAX_ANGLE = 2.0 * math.pi
 
@@ -81,15 +81,9 @@ class FrankaRobot(Robot):
             watchdog, ...).
         backend: the franky module (default: ``import franky`` at connect); the dry run and
             the tests pass :func:`~strawpush.robots.dryrun.simulated_franky`'s.
-        clock: monotonic time source [s].
     """
 
-    def __init__(
-        self,
-        config: FrankaConfig | None = None,
-        backend: Any = None,
-        clock: Callable[[], float] = time.monotonic,
-    ):
+    def __init__(self, config: FrankaConfig | None = None, backend: Any = None):
         super().__init__()
         self.config = cfg = config or FrankaConfig()
         self.max_linear_speed = cfg.limits.max_linear_speed
@@ -97,7 +91,6 @@ class FrankaRobot(Robot):
         self.control_dt = cfg.control_dt
         self.filter = SafetyFilter(cfg.limits, cfg.workspace, cfg.control_dt)
         self._backend = backend
-        self._clock = clock
         self._tcp = pose_to_matrix(cfg.tcp)
         self._tcp_inv = np.linalg.inv(self._tcp)
         self._sdk: Any = None
@@ -122,7 +115,7 @@ class FrankaRobot(Robot):
             except ImportError as e:
                 raise RobotError(
                     f"FrankaRobot needs franky-control, which is not installed ({e}); install "
-                    f"it with: {PIP_HINT}"
+                    'it with: pip install "strawpush[franka]"  (or: pip install franky-control)'
                 ) from e
             self._sdk = franky
         host = self.config.host
@@ -156,13 +149,12 @@ class FrankaRobot(Robot):
     # --- sensor guard ------------------------------------------------------------------------
     def attach_sensor(self, sensor: Any) -> None:
         """Watch a tactile stream: refuse to move, and stop, when its newest frame is older
-        than ``max_frame_age``. ``sensor`` has ``frame_age()`` [s] (CameraTactileSensor) or
-        is such a callable."""
-        age = sensor if callable(sensor) else getattr(sensor, "frame_age", None)
+        than ``max_frame_age``. ``sensor`` has ``frame_age()`` [s] (CameraTactileSensor)."""
+        age = getattr(sensor, "frame_age", None)
         if not callable(age):
             raise ConfigError(
-                f"attach_sensor needs a sensor with frame_age() (CameraTactileSensor) or a "
-                f"callable, got {type(sensor).__name__}"
+                f"attach_sensor needs a sensor with frame_age() (CameraTactileSensor), got "
+                f"{type(sensor).__name__}"
             )
         self._sensor_age = age
 
@@ -223,7 +215,7 @@ class FrankaRobot(Robot):
             robot, sdk = self._robot, self._sdk
             if robot is None:
                 return
-            self.stops.append(StopEvent(self._clock(), reason))
+            self.stops.append(StopEvent(time.monotonic(), reason))
             try:
                 robot.move(sdk.CartesianVelocityStopMotion(), asynchronous=True)
                 if wait:
@@ -243,31 +235,25 @@ class FrankaRobot(Robot):
                 raise SafetyStopError(msg) from e
 
     def _watch(self) -> None:
+        """The watchdog thread: each tick, stop on a command timeout or a stale tactile stream
+        (a failed stop keeps its fault, so commands stay refused)."""
         cfg = self.config
         tick = min(cfg.control_dt, cfg.watchdog_timeout) / 4.0
         while not self._stop_evt.wait(tick):
-            try:
-                self._watch_once(cfg)
-            except SafetyStopError:  # stopping failed: the fault is kept, commands are refused
-                pass
-
-    def _watch_once(self, cfg: FrankaConfig) -> None:
-        """One watchdog tick: stop on a command timeout or a stale tactile stream."""
-        if not self._armed:
-            return
-        since = self._clock() - self._last_cmd_t
-        if since > cfg.watchdog_timeout:
-            if not np.any(self.filter.prev):  # the last command was rest: just disarm
-                self.stop("watchdog: idle after a zero command")
-                return
-            self._trip(
-                f"watchdog: no command for {since:.3f} s (allowed: franka.watchdog_timeout "
-                f"= {cfg.watchdog_timeout} s)"
-            )
-            return
-        stale = self._stale()
-        if stale is not None:
-            self._trip(stale)
+            if not self._armed:
+                continue
+            since = time.monotonic() - self._last_cmd_t
+            stale = None if since > cfg.watchdog_timeout else self._stale()
+            with contextlib.suppress(SafetyStopError):
+                if since > cfg.watchdog_timeout and not np.any(self.filter.prev):
+                    self.stop("watchdog: idle after a zero command")  # rest: just disarm
+                elif since > cfg.watchdog_timeout:
+                    self._trip(
+                        f"watchdog: no command for {since:.3f} s (allowed: "
+                        f"franka.watchdog_timeout = {cfg.watchdog_timeout} s)"
+                    )
+                elif stale is not None:
+                    self._trip(stale)
 
     # --- state -------------------------------------------------------------------------------
     def _state_fault(self, e: Exception, what: str) -> SafetyStopError:
@@ -296,7 +282,7 @@ class FrankaRobot(Robot):
 
     def get_observation(self) -> Observation:
         self._require_connected()
-        t = self._clock()
+        t = time.monotonic()
         with self._lock:
             T = self._ee_matrix() @ self._tcp
             q, dq = self._joint_state()
@@ -306,8 +292,8 @@ class FrankaRobot(Robot):
     def send_action(self, twist: np.ndarray) -> np.ndarray:
         """Filter the finger twist (speed, workspace, acceleration: the limits are the
         filter's alone) and send it to franky for one watchdog period; returns the twist sent
-        (finger frame). A non-finite robot state
-        stops the robot and raises SafetyStopError; nothing non-finite is ever sent."""
+        (finger frame). A non-finite robot state stops the robot and raises SafetyStopError;
+        nothing non-finite is ever sent."""
         self._require_connected()
         t = check_vector("twist", twist, (6,))  # shape, real finite numbers (ConfigError)
         with self._lock:
@@ -322,30 +308,23 @@ class FrankaRobot(Robot):
             p_f = (T_ee @ self._tcp)[:3, 3]
             try:
                 res = self.filter(t, p_f)
-                ee = check_finite(
-                    "end-effector twist", finger_to_ee_twist(res.twist, p_f, p_ee), (6,)
-                )
             except SafetyStopError as e:
                 raise self._state_fault(e, "safety filter") from e
-            self._send_velocity(ee)
-            self._last_cmd_t = self._clock()
+            ee = finger_to_ee_twist(res.twist, p_f, p_ee)  # of finite, checked values: finite
+            sdk, ms = self._sdk, max(1, round(1000.0 * self.config.watchdog_timeout))
+            try:
+                motion = sdk.CartesianVelocityMotion(
+                    sdk.Twist(ee[:3].tolist(), ee[3:].tolist()), sdk.Duration(ms)
+                )
+                self._robot.move(motion, asynchronous=True)
+            except Exception as e:
+                self._trip(f"franky refused the velocity command ({e})")
+                raise SafetyStopError(f"robot stopped: franky refused the command: {e}") from e
+            self._last_cmd_t = time.monotonic()
             self._armed = True
             self.commands_sent += 1
             self.last_filter = res
         return res.twist
-
-    def _send_velocity(self, ee: np.ndarray) -> None:
-        """One franky velocity command (end-effector twist) held for one watchdog period."""
-        sdk = self._sdk
-        ms = max(1, round(1000.0 * self.config.watchdog_timeout))
-        try:
-            motion = sdk.CartesianVelocityMotion(
-                sdk.Twist(ee[:3].tolist(), ee[3:].tolist()), sdk.Duration(ms)
-            )
-            self._robot.move(motion, asynchronous=True)
-        except Exception as e:
-            self._trip(f"franky refused the velocity command ({e})")
-            raise SafetyStopError(f"robot stopped: franky refused the command: {e}") from e
 
     def move_to(self, pose: Any) -> None:
         """Move the finger frame to ``pose`` ``[x y z roll pitch yaw]`` (a blocking franky

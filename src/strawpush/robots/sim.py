@@ -33,34 +33,26 @@ def _ik() -> CartesianVelocityIK:
 
 
 class SimRobot(Robot):
-    """The simulated Franka. ``send_action`` advances the simulation by ``control_dt``.
+    """The simulated Franka over the shared ``physics``: ``send_action`` advances it by
+    ``control_dt``, one tactile frame, which must be a whole number of physics steps."""
 
-    Args:
-        physics: the shared simulation.
-        control_dt: control period [s]; must be a whole number of physics steps.
-    """
-
-    def __init__(self, physics: Physics, control_dt: float = 1.0 / C.TACTILE_FPS):
+    def __init__(self, physics: Physics):
         super().__init__()
         self.physics = physics
-        n = control_dt / physics.timestep
-        if control_dt <= 0 or round(n) < 1 or abs(n - round(n)) > 1e-3:
+        self.control_dt = 1.0 / C.TACTILE_FPS
+        n = self.control_dt / physics.timestep
+        if round(n) < 1 or abs(n - round(n)) > 1e-3:
             raise ConfigError(
-                f"control_dt ({control_dt}) must be a positive multiple of the physics timestep "
-                f"({physics.timestep})"
+                f"a control period ({self.control_dt} s, one tactile frame) must be a whole "
+                f"number of physics steps; the timestep is {physics.timestep} s"
             )
-        self.control_dt = float(control_dt)
         self.substeps = round(n)
         self._q_cmd = physics.arm_qpos
         self._ik = _ik()
         self._lead = np.asarray(panda.KV) / np.asarray(panda.KP)
 
-    def reset_command(self) -> None:
-        """Re-synchronise the joint command with the simulated joints (after a reset; also done
-        on connect)."""
+    def _connect(self) -> None:  # the joint command starts at the simulated joints
         self._q_cmd = self.physics.arm_qpos
-
-    _connect = reset_command
 
     def get_observation(self) -> Observation:
         self._require_connected()
@@ -114,7 +106,7 @@ class SimTactileSensor(TactileSensor):
         self._require_connected()
         ph = self.physics
         # the shear membrane's markers move along the surface too (its whole displacement
-        # field); the pin lattice's move along their normals only (bit-identical to before)
+        # field); the pin lattice's move along their normals only
         field = ph.pin_displacement() if ph.membrane_model == "shear" else ph.pin_travel()
         img = self.renderer.render(field, rng=self.rng)
         if self.camera is not None:
