@@ -35,9 +35,9 @@ import torch
 import torch.nn.functional as F
 
 from strawpush.models.checkpoints import load_model
-from strawpush.models.clm import load_clm
-from strawpush.models.tfm_eval import clm_mm, rollout, tfm_dataset
-from strawpush.models.weights import DEFAULT_TFM_WEIGHTS
+from strawpush.models.clm import predict_mm
+from strawpush.models.tfm_eval import rollout, tfm_dataset
+from strawpush.models.weights import DEFAULT_CLM_WEIGHTS, DEFAULT_TFM_WEIGHTS
 
 
 def _windows(ds, idx, c):
@@ -74,7 +74,7 @@ def _location_features(ds, clm, c, h, stride, with_image=False):
             with h5py.File(ds.files[e], "r") as f:
                 t = torch.from_numpy(f["tactile"][:].transpose(0, 3, 1, 2) / 255.0).float()
                 with torch.no_grad():
-                    loc = clm_mm(clm, t - t[:1]).numpy()
+                    loc = predict_mm(clm, t - t[:1]).numpy()
                 dev = (t - t[:1]).abs().mean((1, 2, 3)).numpy() * 1e3  # deformation
                 cache[e] = {
                     "loc": loc,
@@ -185,7 +185,7 @@ def main() -> int:
     torch.set_num_threads(1)
     t0 = time.perf_counter()
     model, _, _, cfg = load_model("tfm", a.tfm)
-    clm, src = load_clm(None)
+    clm, src = load_model("clm", None).net, str(DEFAULT_CLM_WEIGHTS)
     c, h = cfg["context"], cfg["horizon"]
     ds = tfm_dataset(a.data, cfg, "test", 5)
     idx = np.unique(np.linspace(0, len(ds) - 1, min(a.windows, len(ds))).round().astype(int))
@@ -196,7 +196,7 @@ def main() -> int:
 
     def clm_err(frames):
         with torch.no_grad():
-            return (clm_mm(clm, frames - ref) - true_mm).abs()
+            return (predict_mm(clm, frames - ref) - true_mm).abs()
 
     pred = rollout(model, past, poses[:, :c], poses[:, c:])
     e_true, e_pred, e_copy = clm_err(fut[:, -1]), clm_err(pred[:, -1]), clm_err(past[:, -1])
@@ -277,7 +277,7 @@ def main() -> int:
     for dy in np.linspace(-4, 4, 33):
         s = (r + _shift(x - r, float(dy))).clamp(0, 1)
         with torch.no_grad():
-            errs.append((clm_mm(clm, s - r) - true_mm[mask]).abs())
+            errs.append((predict_mm(clm, s - r) - true_mm[mask]).abs())
         l1s.append((s - fm).abs().mean((1, 2, 3)))
     e, l1 = torch.stack(errs), torch.stack(l1s)
     best = e.argmin(0)
@@ -303,7 +303,7 @@ def main() -> int:
             frames.append(f)
             l1.append(float((f - fut[i, -1]).abs().mean()))
         with torch.no_grad():
-            e = (clm_mm(clm, torch.stack(frames) - ref[sel]) - true_mm[sel]).abs()
+            e = (predict_mm(clm, torch.stack(frames) - ref[sel]) - true_mm[sel]).abs()
         res["dot_oracle"]["move_and_scale" if with_gain else "move"] = {
             "clm_mm_t+H": float(e.mean()),
             "l1_ratio_t+H": float(np.mean(l1) / l1_last),

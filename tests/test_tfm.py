@@ -290,18 +290,6 @@ def test_check_data_refuses_other_kinds(tmp_path):
         TFMTask().check_data([root], TFMConfig().to_dict())
 
 
-def test_folded_horizon_steps_equal_the_plain_ones():
-    m = _model()
-    with torch.no_grad():
-        m.feedback.bias.normal_(0, 0.3)  # the bias map at the zero-padded border matters
-    x, p, q = _inputs(2, 4, 6)
-    with torch.no_grad():  # folded (no gradients)
-        folded = m(x, p, q)
-    with torch.enable_grad():
-        plain = m(x, p, q).detach()
-    torch.testing.assert_close(folded, plain, atol=1e-5, rtol=0)
-
-
 def test_clm_loss_term_trains_the_tfm_not_the_clm(push_root):
     task = TFMTask()
     cfg = task.config_type().to_dict()

@@ -334,7 +334,7 @@ def test_a_crafted_checkpoint_is_refused_by_every_loader_before_it_runs(clm_dir,
     from strawpush.control.dfpc import DFPCController
     from strawpush.control.perception import ContactEstimator
     from strawpush.models.checkpoints import read_checkpoint
-    from strawpush.models.clm import CLMPredictor, export_pruned, load_clm
+    from strawpush.models.clm import CLMPredictor, export_pruned
 
     marker = tmp_path / "ran"
     evil = tmp_path / "evil.pt"
@@ -370,8 +370,6 @@ def test_a_crafted_checkpoint_is_refused_by_every_loader_before_it_runs(clm_dir,
             assert not marker.exists()
         assert not (tmp_path / "new").exists()  # a refused init leaves no run folder behind
         assert "refused" in str(read_or_error(read_checkpoint, path))
-        model, why = load_clm(path)  # the TFM evaluation's CLM: skipped, with the reason
-        assert model is None and str(path) in why
         # a run folder whose last.pt was replaced: resuming refuses it
         run = tmp_path / f"run_{path.stem}"
         run.mkdir()

@@ -17,16 +17,15 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-import h5py
 import numpy as np
 import torch
 from torch import Tensor, nn
 
 from strawpush.core.errors import ConfigError, DatasetError
+from strawpush.data.item_checks import load_item
 from strawpush.data.schema import IMAGE_SHAPE
 from strawpush.data.store import Dataset
 from strawpush.models.checkpoints import load_model, read_checkpoint, save_slim
-from strawpush.models.weights import weights_path
 
 __all__ = [
     "CLMNet",
@@ -34,7 +33,6 @@ __all__ = [
     "CLMmm",
     "dataset_differences",
     "export_pruned",
-    "load_clm",
     "predict_mm",
     "prune_dead_units",
 ]
@@ -164,18 +162,6 @@ class CLMPredictor:
         return float(mm[0]) if single else mm.astype(np.float64)
 
 
-def load_clm(spec: Any) -> tuple[Any, str]:
-    """(CLM network in eval mode, where it came from) from a CLM run folder or checkpoint
-    (``spec``; None: the shipped ``models/weights/clm_default.pt``), or (None, why not)."""
-    path = weights_path("clm", spec)
-    if not path.exists():
-        return None, f"no CLM at {path}"
-    try:
-        return load_model("clm", path).net, str(path)
-    except (ConfigError, DatasetError) as e:
-        return None, f"CLM at {path} cannot be loaded ({e})"
-
-
 def dataset_differences(
     data: list[Path] | tuple[Path, ...], batch: int = 512
 ) -> Iterator[torch.Tensor]:
@@ -185,16 +171,12 @@ def dataset_differences(
     for d in data:
         ds = Dataset.open(Path(d))
         for path in ds.item_paths():
-            try:
-                with h5py.File(path, "r") as f:
-                    t = f["tactile"][()]
-                    r = f["reference"][()] if ds.kind == "clm" else t[:1]
-            except (OSError, KeyError) as e:
-                raise DatasetError(f"{path}: cannot be read ({e})") from e
+            a = load_item(path, ds.kind).arrays  # read checked
+            t = a["tactile"]
+            r = a["reference"] if ds.kind == "clm" else t[:1]
             for i in range(0, len(t), batch):
-                a = t[i : i + batch].astype(np.float32)
                 b = r[i : i + batch] if len(r) > 1 else r
-                diff = (a - b.astype(np.float32)) / 255.0
+                diff = (t[i : i + batch].astype(np.float32) - b.astype(np.float32)) / 255.0
                 yield torch.from_numpy(np.ascontiguousarray(diff.transpose(0, 3, 1, 2)))
 
 

@@ -27,11 +27,12 @@ import torch
 from numpy.lib.stride_tricks import sliding_window_view
 from torch import Tensor, nn
 
-from strawpush.core.errors import ConfigError, DatasetError
+from strawpush.core.errors import DatasetError
 from strawpush.data.item_checks import load_item
-from strawpush.models.clm import load_clm
+from strawpush.models.checkpoints import load_model
+from strawpush.models.clm import predict_mm
 from strawpush.models.tasks import LocPredConfig
-from strawpush.models.tfm_eval import clm_mm, rollout, tfm_dataset
+from strawpush.models.tfm_eval import rollout, tfm_dataset
 
 __all__ = ["LocPredNet", "LocPredTask", "features", "numpy_mlp"]
 
@@ -99,7 +100,7 @@ def _episode(path: Path, image_frames: np.ndarray, clm: Any) -> dict[str, np.nda
     ee, plan, s, ic = a["ee_pose"], a["planned_pose"], a["stem_location_mm"], a["in_contact"]
     t = torch.from_numpy(a["tactile"].transpose(0, 3, 1, 2) / 255.0).float()
     with torch.no_grad():
-        loc = np.concatenate([clm_mm(clm, c - t[:1]).numpy() for c in torch.split(t, 256)])
+        loc = np.concatenate([predict_mm(clm, c - t[:1]).numpy() for c in torch.split(t, 256)])
     return {
         "loc": loc.astype(np.float64),
         "ee": ee,
@@ -176,10 +177,7 @@ class LocPredTask:
         )
 
     def _clm(self, cfg: dict) -> Any:
-        clm, why = load_clm(cfg.get("clm"))
-        if clm is None:
-            raise ConfigError(f"locpred: {why}", param="clm")
-        return clm.float().eval()
+        return load_model("clm", cfg.get("clm")).net.float().eval()
 
     def check_data(self, data: list[Path], cfg: dict) -> None:
         from strawpush.models.tfm_task import TFMTask  # the same push data as the TFM's
@@ -229,8 +227,6 @@ class LocPredTask:
 
     def _tfm_readings(self, cfg: dict, clm: Any, where: list, last: np.ndarray) -> np.ndarray:
         """The CLM's readings of the TFM's predicted frames at ``where``, minus ``last``."""
-        from strawpush.models.checkpoints import load_model  # imports this module's registry
-
         tfm = load_model("tfm", cfg.get("tfm")).net
         c, h = int(cfg["context"]), int(cfg["horizon"])
         items: dict[Path, dict[str, np.ndarray]] = {}  # each episode read once (checked)
@@ -249,7 +245,7 @@ class LocPredTask:
             ref = torch.from_numpy(np.stack(refs).transpose(0, 3, 1, 2) / 255.0).float()
             p, q = (torch.tensor(np.stack(a), dtype=torch.float32) for a in (poses, plans))
             y = rollout(tfm, t, p, q)  # type: ignore[arg-type]
-            mm = clm_mm(clm, (y - ref[:, None]).flatten(0, 1)).reshape(len(t), h)
+            mm = predict_mm(clm, (y - ref[:, None]).flatten(0, 1)).reshape(len(t), h)
             out.append(mm.double().numpy())
         return np.concatenate(out) - last[:, None]
 

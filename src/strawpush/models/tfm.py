@@ -78,10 +78,7 @@ class ConvLSTMCell(nn.Module):
         self, x: Tensor, state: tuple[Tensor, Tensor], v: Tensor | None = None
     ) -> tuple[Tensor, Tensor]:
         h, c = state
-        return self.update(self.conv(torch.cat([x, h], 1)), c, v)
-
-    def update(self, gates: Tensor, c: Tensor, v: Tensor | None) -> tuple[Tensor, Tensor]:
-        """The new (h, c) from the gates' convolution, the cell state ``c`` and the vector."""
+        gates = self.conv(torch.cat([x, h], 1))
         if self.vec is not None and v is not None:
             gates = gates + self.vec(v)[:, :, None, None]
         i, f, o, g = torch.chunk(gates, 4, dim=1)
@@ -213,30 +210,22 @@ class TFM(nn.Module):
         (B, H, 18): the hidden states (B, H, hid, 16, 16) and gains (B, H) of the H steps."""
         hs, gs = [], []
         inp = latent
-        cell = self.cells[0]
-        assert isinstance(cell, ConvLSTMCell)
-        fold = len(self.cells) == 1 and not torch.is_grad_enabled()
-        folded = self.folded_feedback() if fold else None
         for k in range(actions.shape[1]):
             a = actions[:, k]
-            if k > 0 and folded is not None:  # one cell: the feedback folded into its kernel
-                (h, c), (w, bmap) = states[0], folded
-                states = [cell.update(F.conv2d(h, w, None, padding=cell.conv.padding) + bmap, c, a)]
-            else:
-                states = self.cell_step(inp, a, states)
+            states = self.cell_step(inp, a, states)
             h = states[-1][0]
             hs.append(h)
             g0 = self.g0[min(k, self.horizon - 1)]
             gs.append(g0 + self.gain(torch.cat([h.mean((2, 3)), a], 1)).squeeze(1))
-            if folded is None:
-                inp = self.feedback(h)
+            inp = self.feedback(h)
         return torch.stack(hs, 1), torch.stack(gs, 1)
 
     def folded_feedback(self) -> tuple[Tensor, Tensor]:
         """For one cell: a horizon step's gates ``conv([feedback(h), h])`` are one conv of
         ``h`` (the 1x1 feedback folded into the 3x3 kernel) plus a fixed map (the feedback's
         bias through the zero-padded conv): (weight (4hid, hid, k, k), bias map). Same
-        result, half the input channels; used without gradients."""
+        result, half the input channels (the d-FPC step's horizon,
+        :mod:`~strawpush.models.fast_step`)."""
         cell = self.cells[0]
         assert isinstance(cell, ConvLSTMCell)
         conv = cell.conv

@@ -13,20 +13,19 @@ from pathlib import Path
 from typing import Any
 
 import cv2
-import h5py
 import numpy as np
 import torch
 from torch import Tensor
 
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.data.torch_datasets import TFMDataset
-from strawpush.models.clm import load_clm, predict_mm
+from strawpush.models.checkpoints import load_model
+from strawpush.models.clm import predict_mm
 from strawpush.models.tfm import IMAGE_CHW, POSE_DIM, TFM
 
 __all__ = [
     "METRICS",
     "check_rollout_inputs",
-    "clm_mm",
     "copy_last",
     "evaluate",
     "rollout",
@@ -163,23 +162,10 @@ def ssim(
     return s.reshape(-1, c, s.shape[-2], s.shape[-1]).mean(dim=(1, 2, 3)).float().reshape(lead)
 
 
-def clm_mm(clm: Any, diff: Tensor) -> Tensor:
-    """Locations [mm] of (N, 3, 64, 64) difference images (frame - reference) in [-1, 1]."""
-    return predict_mm(clm, diff).reshape(-1).float()
-
-
 def _accumulate(model: TFM, ds: Any, idx: np.ndarray, cfg: dict, clm: Any) -> tuple:
     """Over the windows ``idx`` of ``ds``: per-step sums of :data:`METRICS`, the CLM's
     absolute errors at t+H (pred, true, copy_last) and (copy-last L1 at t+H, window) pairs."""
     c, h = cfg["context"], cfg["horizon"]
-    refs: dict[int, Tensor] = {}
-
-    def ref_of(e: int) -> Tensor:
-        if e not in refs:
-            with h5py.File(ds.files[e], "r") as f:
-                refs[e] = torch.from_numpy(f["tactile"][0].transpose(2, 0, 1) / 255.0).float()
-        return refs[e]
-
     acc = {k: torch.zeros(h, dtype=torch.float64) for k in METRICS}
     clm_err: dict[str, list[float]] = {"pred": [], "true": [], "copy_last": []}
     worst: list[tuple[float, int]] = []
@@ -201,10 +187,10 @@ def _accumulate(model: TFM, ds: Any, idx: np.ndarray, cfg: dict, clm: Any) -> tu
         if clm is not None:
             mask = torch.stack([it["stem_mask"][-1] for it in items])
             if mask.any():
-                ref = torch.stack([ref_of(int(it["episode"])) for it in items])[mask]
+                ref = torch.stack([it["reference"] for it in items])[mask]
                 true_mm = torch.stack([it["stem_location_mm"][-1] for it in items])[mask]
                 for key, frames in (("pred", pred), ("true", fut), ("copy_last", base)):
-                    mm = clm_mm(clm, frames[mask, -1] - ref)
+                    mm = predict_mm(clm, frames[mask, -1] - ref)
                     clm_err[key] += (mm - true_mm).abs().tolist()
     return acc, clm_err, worst
 
@@ -232,7 +218,11 @@ def evaluate(model: TFM, data: Sequence[Path], cfg: dict, out_dir: Path | None) 
         raise DatasetError("tfm evaluate: the test split has no window")
     idx = np.unique(np.linspace(0, len(ds) - 1, n).round().astype(int))
     c, h = cfg["context"], cfg["horizon"]
-    clm, clm_note = load_clm(cfg.get("clm"))
+    try:  # the CLM figures are skipped, with the reason, when no CLM loads
+        loaded = load_model("clm", cfg.get("clm"))
+        clm, clm_note = loaded.net, loaded.source
+    except (ConfigError, DatasetError) as e:
+        clm, clm_note = None, f"no CLM: {e}"
     t0 = time.perf_counter()
     acc, clm_err, worst = _accumulate(model, ds, idx, cfg, clm)
     m = len(idx)

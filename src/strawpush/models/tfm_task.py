@@ -9,14 +9,14 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import h5py
 import numpy as np
 import torch
 from torch import Tensor
 
 from strawpush.core.errors import ConfigError, DatasetError
+from strawpush.data.item_checks import load_item
 from strawpush.data.store import Dataset
-from strawpush.models.clm import load_clm
+from strawpush.models.checkpoints import load_model
 from strawpush.models.tasks import TFMConfig
 from strawpush.models.tfm import POSE_DIM, TFM
 from strawpush.models.tfm_eval import copy_last, evaluate, table, tfm_dataset
@@ -30,9 +30,9 @@ def pose_statistics(paths: Sequence[Path]) -> dict[str, list[float]]:
     becomes 1)."""
     ee, dp = [], []
     for p in paths:
-        with h5py.File(p, "r") as f:
-            ee.append(f["ee_pose"][:])
-            dp.append(np.diff(f["planned_pose"][:], axis=0))
+        a = load_item(p, "push", images=False).arrays  # read checked
+        ee.append(a["ee_pose"])
+        dp.append(np.diff(a["planned_pose"], axis=0))
     e, d = np.concatenate(ee), np.concatenate(dp)
     if not (np.isfinite(e).all() and np.isfinite(d).all()):
         raise DatasetError("ee_pose / planned_pose hold NaN or infinite values")
@@ -100,8 +100,6 @@ class TFMTask:
         return train, tfm_dataset(data, cfg, "val", cfg["stride"], preload)
 
     def loss(self, model: TFM, batch: dict, cfg: dict) -> tuple[Tensor, dict[str, float]]:
-        if not bool(model.stats_set) and cfg.get("pose_mean") is not None:
-            model.set_stats(cfg["pose_mean"], cfg["pose_std"], cfg["delta_std"])
         c = cfg["context"]
         images, poses = batch["images"], batch["poses"]
         future = images[:, c:]
@@ -124,12 +122,7 @@ class TFMTask:
 
     def _clm_term(self, pred: Tensor, future: Tensor, batch: dict, cfg: dict) -> Tensor:
         if getattr(self, "_clm", None) is None:
-            clm, why = load_clm(cfg.get("clm"))
-            if clm is None:
-                raise ConfigError(f"tfm: clm_loss_weight > 0 but {why}")
-            self._clm = clm.float().eval()
-            for q in self._clm.parameters():
-                q.requires_grad_(False)
+            self._clm = load_model("clm", cfg.get("clm")).net.float().eval().requires_grad_(False)
         steps = [k for k in cfg.get("clm_loss_steps") or [] if 0 <= k < pred.shape[1]]
         if not steps:
             raise ConfigError(f"tfm: clm_loss_steps must name horizon steps, got {steps}")
