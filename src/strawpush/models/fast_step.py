@@ -190,31 +190,24 @@ class OnnxDFPCStep:
     reference frame (:meth:`set_reference`).
     """
 
-    def __init__(
-        self,
-        tfm: TFM,
-        clm: CLMNet,
-        read: Sequence[int],
-        horizon: int | None = None,
-        threads: int = 1,
-    ):
+    def __init__(self, tfm: TFM, clm: CLMNet, read: Sequence[int], horizon: int | None = None):
         m = tfm.float().eval()
         #: the TFM (None: the step read from a file, :meth:`load`)
         self.tfm: TFM | None = m
         g = self.graph = StepGraph(m, clm, read, horizon).eval()
-        self._setup(ort_session(step_onnx(g), threads), g.context, g.horizon, g.read, g.base_index)
+        self._setup(ort_session(step_onnx(g)), g.context, g.horizon, g.read, g.base_index)
         with torch.inference_mode():  # the folded kernel as einsum lays it out (not the
             # graph's contiguous copy): PyTorch's convolution rounds by the layout
             self._folded = m.folded_feedback()[0]
 
     @classmethod
-    def load(cls, path: Path | str, threads: int = 1) -> OnnxDFPCStep:
+    def load(cls, path: Path | str) -> OnnxDFPCStep:
         """The step of an exported ``dfpc_step.onnx`` (checked against its manifest,
         :func:`~strawpush.models.weights.exported`), run without the TFM's weights: a frame
         observed while waiting is encoded by the graph (its ``gx_new``), the prediction of
         :meth:`predict_mm` is the graph run on the window."""
         exported(path)
-        sess = ort_session(Path(path), threads)
+        sess = ort_session(Path(path))
         meta = {k: json.loads(v) for k, v in sess.get_modelmeta().custom_metadata_map.items()}
         step = cls.__new__(cls)
         step.tfm = None

@@ -29,6 +29,7 @@ from torch import Tensor, nn
 
 from strawpush.core.errors import DatasetError
 from strawpush.data.item_checks import load_item
+from strawpush.data.torch_datasets import TFMDataset
 from strawpush.models.checkpoints import load_model
 from strawpush.models.clm import predict_mm
 from strawpush.models.tasks import LocPredConfig
@@ -110,20 +111,22 @@ def _episode(path: Path, image_frames: np.ndarray, clm: Any) -> dict[str, np.nda
     }
 
 
-def windows(data: Sequence[Path], cfg: dict, split: str, clm: Any):
-    """(x (N, F), {target: y (N, h)}, mask (N, h), last reading (N,), [(episode path, start)])
-    of the windows of ``split`` whose context is in contact (stride ``cfg["stride"]`` on
-    train/val), for both targets: ``truth`` (the true locations) and ``reading`` (the CLM's
-    readings of the next frames), each minus the last reading, masked where not in contact."""
+def windows(ds: TFMDataset, cfg: dict, clm: Any):
+    """(x (N, F), {target: y (N, h)}, mask (N, h), last reading (N,), [window index in ``ds``])
+    of the windows of ``ds`` (a split's windows at stride 1) whose context is in contact
+    (stride ``cfg["stride"]`` on train/val), for both targets: ``truth`` (the true locations)
+    and ``reading`` (the CLM's readings of the next frames), each minus the last reading,
+    masked where not in contact."""
     c, h = int(cfg["context"]), int(cfg["horizon"])
-    ds = tfm_dataset(data, cfg, split, 1)
     xs, ms, lasts, where = [], [], [], []
     ys: dict[str, list[np.ndarray]] = {"truth": [], "reading": []}
-    stride = 1 if split == "test" else int(cfg["stride"])
+    stride = 1 if ds.split == "test" else int(cfg["stride"])
+    first = 0  # the index in ds of the episode's first window
     for path in ds.files:
         e = _episode(path, ds.image_frames[path], clm)
         n = len(e["loc"])
         starts = np.arange(0, n - c - h + 1, stride)
+        offset, first = first, first + n - c - h + 1
         ctx = sliding_window_view(e["ic"], c)[starts].all(1)
         starts = starts[ctx]
         if not len(starts):
@@ -139,9 +142,9 @@ def windows(data: Sequence[Path], cfg: dict, split: str, clm: Any):
         ys["reading"].append(np.nan_to_num(read - loc[:, -1:]))
         ms.append(mask)
         lasts.append(loc[:, -1])
-        where += [(path, int(s)) for s in starts]
+        where += [offset + int(s) for s in starts]
     if not xs:
-        raise DatasetError(f"locpred: the {split} split has no window in contact")
+        raise DatasetError(f"locpred: the {ds.split} split has no window in contact")
     y = {k: np.concatenate(v) for k, v in ys.items()}
     return np.concatenate(xs), y, np.concatenate(ms), np.concatenate(lasts), where
 
@@ -187,10 +190,10 @@ class LocPredTask:
     def datasets(self, data: list[Path], cfg: dict) -> tuple[Any, Any]:
         """(train, val) windows; fills cfg's feature statistics from the training split."""
         clm = self._clm(cfg)
-        x, y, m, _, _ = windows(data, cfg, "train", clm)
+        x, y, m, _, _ = windows(tfm_dataset(data, cfg, "train", 1), cfg, clm)
         std = x.std(0)
         cfg.update(x_mean=x.mean(0).tolist(), x_std=np.where(std > 1e-6, std, 1.0).tolist())
-        vx, vy, vm, _, _ = windows(data, cfg, "val", clm)
+        vx, vy, vm, _, _ = windows(tfm_dataset(data, cfg, "val", 1), cfg, clm)
         t = cfg["target"]
         return _Windows(x, y[t], m), _Windows(vx, vy[t], vm)
 
@@ -209,11 +212,12 @@ class LocPredTask:
             return [float(np.abs(err[mask[:, j], j]).mean()) for j in range(err.shape[1])]
 
         clm = self._clm(cfg)
-        x, ys, m, last, where = windows(data, cfg, "test", clm)
+        ds = tfm_dataset(data, cfg, "test", 1)
+        x, ys, m, last, where = windows(ds, cfg, clm)
         with torch.no_grad():
             pred = model(torch.tensor(x, dtype=torch.float32)).double().numpy()
         sel = np.arange(0, len(x), int(cfg["eval_stride"]))
-        s = self._tfm_readings(cfg, clm, [where[i] for i in sel], last[sel])
+        s = self._tfm_readings(cfg, clm, ds, [where[i] for i in sel], last[sel])
         out: dict[str, Any] = {"split": "test", "target": cfg["target"]}
         out.update(windows=len(x), tfm_windows=len(sel))
         for target, y in ys.items():
@@ -225,26 +229,20 @@ class LocPredTask:
             }
         return out
 
-    def _tfm_readings(self, cfg: dict, clm: Any, where: list, last: np.ndarray) -> np.ndarray:
-        """The CLM's readings of the TFM's predicted frames at ``where``, minus ``last``."""
+    def _tfm_readings(
+        self, cfg: dict, clm: Any, ds: TFMDataset, where: list[int], last: np.ndarray
+    ) -> np.ndarray:
+        """The CLM's readings of the TFM's predicted frames of the windows ``where`` of ``ds``,
+        minus ``last``."""
         tfm = load_model("tfm", cfg.get("tfm")).net
         c, h = int(cfg["context"]), int(cfg["horizon"])
-        items: dict[Path, dict[str, np.ndarray]] = {}  # each episode read once (checked)
         out = []
         for i in range(0, len(where), 32):
-            imgs, poses, plans, refs = [], [], [], []
-            for path, s in where[i : i + 32]:
-                if path not in items:
-                    items = {path: load_item(path, "push").arrays}  # windows come in file order
-                a = items[path]
-                imgs.append(a["tactile"][s : s + c])
-                refs.append(a["tactile"][0])
-                poses.append(a["ee_pose"][s : s + c])
-                plans.append(a["planned_pose"][s + c : s + c + h])
-            t = torch.from_numpy(np.stack(imgs).transpose(0, 1, 4, 2, 3) / 255.0).float()
-            ref = torch.from_numpy(np.stack(refs).transpose(0, 3, 1, 2) / 255.0).float()
-            p, q = (torch.tensor(np.stack(a), dtype=torch.float32) for a in (poses, plans))
-            y = rollout(tfm, t, p, q)  # type: ignore[arg-type]
+            items = [ds[j] for j in where[i : i + 32]]
+            t = torch.stack([it["images"][:c] for it in items])
+            p = torch.stack([it["poses"] for it in items])
+            ref = torch.stack([it["reference"] for it in items])
+            y = rollout(tfm, t, p[:, :c], p[:, c:])  # type: ignore[arg-type]
             mm = predict_mm(clm, (y - ref[:, None]).flatten(0, 1)).reshape(len(t), h)
             out.append(mm.double().numpy())
         return np.concatenate(out) - last[:, None]

@@ -19,7 +19,6 @@ or the camera's tone.
 
 from __future__ import annotations
 
-import io
 from pathlib import Path
 
 import numpy as np
@@ -27,8 +26,8 @@ import torch
 from torch import nn
 
 from strawpush.core.errors import ConfigError, DatasetError
-from strawpush.core.files import write_atomic
 from strawpush.data.store import Dataset
+from strawpush.models.checkpoints import save_atomic
 from strawpush.scene.finger import FingerGeometry
 from strawpush.sim.markers import MarkerTracker
 
@@ -148,20 +147,15 @@ class MarkerCLM:
 
     def save(self, path: Path | str) -> Path:
         """The weights and label ends as one torch file (written atomically)."""
-        buf = io.BytesIO()
-        torch.save(
-            {
-                "format": "strawpush-marker-clm",
-                "grid": self.net.grid,
-                "x_base_mm": self.x_base_mm,
-                "x_tip_mm": self.x_tip_mm,
-                "state_dict": self.net.state_dict(),
-            },
-            buf,
-        )
-        path = Path(path)
-        write_atomic(path, buf.getvalue())
-        return path
+        d = {
+            "format": "strawpush-marker-clm",
+            "grid": self.net.grid,
+            "x_base_mm": self.x_base_mm,
+            "x_tip_mm": self.x_tip_mm,
+            "state_dict": self.net.state_dict(),
+        }
+        save_atomic(d, Path(path))
+        return Path(path)
 
     @classmethod
     def load(cls, path: Path | str) -> MarkerCLM:

@@ -20,7 +20,6 @@ from pathlib import Path
 from typing import Any
 
 from strawpush import __version__
-from strawpush.core.errors import ConfigError
 
 __all__ = [
     "IO_DOCS",
@@ -68,8 +67,6 @@ def ort_session(model: bytes | Path, threads: int = 1) -> Any:
     ``threads`` intra-op threads (sequential, all graph optimisations)."""
     import onnxruntime as ort  # heavy: loaded only when a session is made
 
-    if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
-        raise ConfigError(f"threads must be an integer >= 1, got {threads!r}")
     so = ort.SessionOptions()
     so.intra_op_num_threads = threads
     so.inter_op_num_threads = 1

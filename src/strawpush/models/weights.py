@@ -67,11 +67,8 @@ def weights_path(kind: str, spec: Path | str | None) -> Path:
 
 def sha256_file(path: Path | str) -> str:
     """The sha256 (hex) of a file's bytes."""
-    h = hashlib.sha256()
     with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
+        return hashlib.file_digest(f, "sha256").hexdigest()
 
 
 def exported(path: Path | str) -> dict[str, Any]:
