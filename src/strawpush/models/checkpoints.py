@@ -28,7 +28,7 @@ import torch
 
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.core.files import plain, write_atomic
-from strawpush.models.tasks import check_run_config, get_task
+from strawpush.models.tasks import get_task
 from strawpush.models.weights import exported, weights_label, weights_path
 
 __all__ = [
@@ -105,6 +105,8 @@ def read_checkpoint(path: Path | str, expected_model: str | None = None) -> dict
     for k in ("model", "config", "state_dict"):
         if k not in ck:
             raise DatasetError(f"{path}: checkpoint lacks {k!r}")
+    if not isinstance(ck["state_dict"], dict):
+        raise DatasetError(f"{path}: its state_dict is not a dict of tensors")
     if expected_model is not None and ck["model"] != expected_model:
         raise ConfigError(
             f"{path} holds a {ck['model']!r} model, not a {expected_model!r} one; load it as a "
@@ -136,10 +138,10 @@ def float_items(obj: Any, at: str = "") -> Iterator[tuple[str, float]]:
             yield from float_items(v, f"{at}[{i}]")
 
 
-def _not_finite(state: Any, cfg: Any) -> str | None:
+def _not_finite(state: dict, cfg: Any) -> str | None:
     """The first tensor of ``state`` holding NaN or inf, or number of ``cfg`` that is one, in
     words (None: all finite)."""
-    for k, v in state.items() if isinstance(state, dict) else ():
+    for k, v in state.items():
         if isinstance(v, torch.Tensor) and (v.is_floating_point() or v.is_complex()):
             bad = v[~torch.isfinite(v)]
             if bad.numel():
@@ -216,8 +218,10 @@ def load_model(kind: str, spec: Any = None, device: str | torch.device = "cpu") 
     path = weights_path(kind, spec)
     ck = read_checkpoint(path, kind)
     cfg = dict(ck["config"])
-    try:  # the config checked by the task's first (its sizes bounded)
-        check_run_config(task, cfg)
+    try:  # the config checked by the task's first (its sizes bounded; a field the file lacks
+        # takes its default; the run's other keys - model, data, derived values - are not its)
+        names = task.config_type.field_names()
+        task.config_type.from_dict({k: v for k, v in cfg.items() if k in names})
         model = task.build_model(cfg)
     except ConfigError as e:
         raise DatasetError(f"{path}: its config does not describe a model: {e}") from None
@@ -225,8 +229,6 @@ def load_model(kind: str, spec: Any = None, device: str | torch.device = "cpu") 
         what = f"lacks the key {e}" if isinstance(e, KeyError) else f"is malformed ({e})"
         raise DatasetError(f"{path}: its config {what}") from None
     ref = model.state_dict()
-    if not isinstance(ck["state_dict"], dict):
-        raise DatasetError(f"{path}: its state_dict is not a dict of tensors")
     misfit = _misfit(ck["state_dict"], ref)
     if misfit is not None:
         keys = getattr(task, "size_keys", ())
@@ -235,10 +237,7 @@ def load_model(kind: str, spec: Any = None, device: str | torch.device = "cpu") 
             f"{path}: the weights do not fit the config: {misfit}"
             + (f" (the config says {sizes})" if sizes else "")
         )
-    state = {}
-    for k, v in ck["state_dict"].items():
-        state[k] = v.to(ref[k].dtype) if k in ref and v.is_floating_point() else v
-    model.load_state_dict(state)  # they fit: _misfit compared every name and shape
+    model.load_state_dict(ck["state_dict"])  # they fit (_misfit); copied in the model's dtype
     return LoadedModel(model.to(device).eval(), weights_label(path), cfg["trained_on"], cfg)
 
 
@@ -252,7 +251,7 @@ def copy_parameters(model: torch.nn.Module, state_dict: dict, source: Path | str
         raise DatasetError(f"{source}: the weights do not fit the model: {misfit}")
     with torch.no_grad():
         for n, p in params.items():
-            p.copy_(state_dict[n].to(p.dtype))
+            p.copy_(state_dict[n])
 
 
 def save_slim(ck: dict, dst: Path | str, state_dict: dict, half: bool = True, **fields: Any) -> int:

@@ -10,6 +10,7 @@ met.
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 from typing import Any
 
@@ -18,6 +19,7 @@ import torch
 from torch.utils.data import DataLoader
 
 from strawpush.core.errors import DatasetError
+from strawpush.core.files import write_atomic
 from strawpush.data.schema import IMAGE_SHAPE
 from strawpush.data.store import Dataset
 from strawpush.data.torch_datasets import CLMDataset
@@ -104,14 +106,6 @@ class CLMTask:
                     )
 
     # --- evaluation ---------------------------------------------------------------------------
-    def predict_dataset(self, model: CLMNet, ds: Any, batch: int = 256) -> np.ndarray:
-        """Predicted locations [mm] of every sample of ``ds`` (in order)."""
-        model.eval()
-        out = [
-            predict_mm(model, b["image"]).cpu().numpy() for b in DataLoader(ds, batch_size=batch)
-        ]
-        return np.concatenate(out).astype(np.float64) if out else np.zeros(0)
-
     @staticmethod
     def figures(pred_mm: np.ndarray, true_mm: np.ndarray, baseline_mm: float) -> dict:
         """MAE / max / RMSE / bias [mm] overall and per zone, the constant baseline's MAE, and
@@ -156,7 +150,9 @@ class CLMTask:
             if len(ds) == 0:
                 per[str(d)] = {"n": 0}
                 continue
-            pm = self.predict_dataset(model, ds)
+            batches = DataLoader(ds, batch_size=256)
+            pm = np.concatenate([predict_mm(model, b["image"]).cpu().numpy() for b in batches])
+            pm = pm.astype(np.float64)
             tm = ds.location_mm.astype(np.float64)
             per[str(d)] = {
                 "kind": ds.kinds[0],
@@ -251,8 +247,7 @@ def _scatter(path: Path, preds: list, trues: list, names: list, cfg: dict) -> No
         ax.set_title(f"CLM test split: {name}")
         ax.legend(fontsize=7, loc="upper left")
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp.png")
-    fig.savefig(tmp, dpi=110)
+    png = io.BytesIO()
+    fig.savefig(png, format="png", dpi=110)
     plt.close(fig)
-    tmp.replace(path)
+    write_atomic(path, png.getvalue())

@@ -26,6 +26,7 @@ import numpy as np
 import torch
 from numpy.lib.stride_tricks import sliding_window_view
 from torch import Tensor, nn
+from torch.utils.data import StackDataset
 
 from strawpush.core.errors import DatasetError
 from strawpush.data.item_checks import load_item
@@ -149,16 +150,13 @@ def windows(ds: TFMDataset, cfg: dict, clm: Any):
     return np.concatenate(xs), y, np.concatenate(ms), np.concatenate(lasts), where
 
 
-class _Windows(torch.utils.data.Dataset):
-    def __init__(self, x: np.ndarray, y: np.ndarray, mask: np.ndarray):
-        self.x, self.y = torch.tensor(x, dtype=torch.float32), torch.tensor(y, dtype=torch.float32)
-        self.mask = torch.tensor(mask)
-
-    def __len__(self) -> int:
-        return len(self.x)
-
-    def __getitem__(self, i: int) -> dict[str, Tensor]:
-        return {"x": self.x[i], "y": self.y[i], "mask": self.mask[i]}
+def _samples(x: np.ndarray, y: np.ndarray, mask: np.ndarray) -> StackDataset:
+    """The trainer's samples: dicts of a window's ``x``, ``y`` and ``mask``."""
+    return StackDataset(
+        x=torch.tensor(x, dtype=torch.float32),  # type: ignore[arg-type]  # tensors index
+        y=torch.tensor(y, dtype=torch.float32),  # type: ignore[arg-type]
+        mask=torch.tensor(mask),  # type: ignore[arg-type]
+    )
 
 
 def _masked_mae(err: Tensor, mask: Tensor) -> Tensor:
@@ -195,7 +193,7 @@ class LocPredTask:
         cfg.update(x_mean=x.mean(0).tolist(), x_std=np.where(std > 1e-6, std, 1.0).tolist())
         vx, vy, vm, _, _ = windows(tfm_dataset(data, cfg, "val", 1), cfg, clm)
         t = cfg["target"]
-        return _Windows(x, y[t], m), _Windows(vx, vy[t], vm)
+        return _samples(x, y[t], m), _samples(vx, vy[t], vm)
 
     def loss(self, model: LocPredNet, batch: dict, cfg: dict) -> tuple[Tensor, dict[str, float]]:
         pred = model(batch["x"])

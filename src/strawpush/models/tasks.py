@@ -7,7 +7,8 @@ One trainer (:func:`strawpush.models.train.train`) serves both models; each plug
 :class:`TrainConfig` and declares every hyper-parameter with its default and bounds; its fields
 and ``_check`` bound the network's sizes (:data:`MAX_PARAMETERS`), so a config that would not fit
 in memory is a one-line ConfigError before anything is allocated. The same class checks a
-checkpoint's config before its model is built (:func:`check_run_config`). The trainer works on
+checkpoint's config before its model is built
+(:func:`~strawpush.models.checkpoints.load_model`). The trainer works on
 the config's dict (:func:`run_config`).
 
 This module does not import torch (front ends read :data:`TASKS` and the configs without it).
@@ -40,7 +41,6 @@ __all__ = [
     "TFMConfig",
     "TrainConfig",
     "TrainTask",
-    "check_run_config",
     "get_task",
     "run_config",
     "trainer_default",
@@ -286,14 +286,6 @@ def run_config(config: TrainConfig, model: str, data: Sequence[Path | str]) -> d
         "model": model,
         "data": [str(Path(d).expanduser().resolve()) for d in data],
     }
-
-
-def check_run_config(task: TrainTask, cfg: dict) -> None:
-    """A stored run config (a checkpoint's) checked by the task's config: each of its fields
-    that the file holds (a missing one takes the default; the run's other keys - model, data,
-    trained_on, derived values - are not the config's)."""
-    names = task.config_type.field_names()
-    task.config_type.from_dict({k: v for k, v in cfg.items() if k in names})
 
 
 #: model name -> its config, which names its task (no torch needed: front ends build flags

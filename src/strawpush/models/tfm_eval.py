@@ -6,7 +6,6 @@ predicted frames, the text table and the PNG strip. A controller runs the TFM as
 
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -18,6 +17,7 @@ import torch
 from torch import Tensor
 
 from strawpush.core.errors import ConfigError, DatasetError
+from strawpush.core.files import write_atomic, write_json_atomic
 from strawpush.data.torch_datasets import TFMDataset
 from strawpush.models.checkpoints import load_model
 from strawpush.models.clm import predict_mm
@@ -252,8 +252,7 @@ def evaluate(model: TFM, data: Sequence[Path], cfg: dict, out_dir: Path | None) 
             {"episode": ds.window(i)[0].name, "start": ds.window(i)[1]} for i in chosen
         ]
     if out_dir is not None:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        (out_dir / "tfm_eval.json").write_text(json.dumps(res, indent=1))
+        write_json_atomic(out_dir / "tfm_eval.json", res, indent=1)
     return res
 
 
@@ -324,9 +323,7 @@ def write_strip(model: TFM, ds: Any, windows: Sequence[int], path: Path, gain: f
     img8 = (torch.cat(rows, 1).permute(1, 2, 0).numpy() * 255).round().astype(np.uint8)
     big = cv2.resize(img8, None, fx=2, fy=2, interpolation=cv2.INTER_NEAREST)
     img = _labelled(big, windows, ds.horizon, gain)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    if not cv2.imwrite(str(path), img):
-        raise DatasetError(f"cannot write {path}")
+    write_atomic(path, cv2.imencode(".png", img)[1].tobytes())
     return path
 
 
