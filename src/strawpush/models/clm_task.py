@@ -92,18 +92,13 @@ class CLMTask:
         return loss, {"mae_mm": float(mae)}
 
     def check_data(self, data: list[Path], cfg: dict) -> None:
-        shape = list(cfg.get("image_shape", IMAGE_SHAPE))
+        """Each folder a CLM calibration or push set (:meth:`Dataset.open` refuses another
+        kind, and keys not of the schema's shapes), of the images the CLM takes."""
+        shape = tuple(cfg.get("image_shape", IMAGE_SHAPE))
         for d in data:
-            ds = Dataset.open(Path(d))  # a clm or push set (it refuses other kinds)
-            keys = ds.info.get("keys", {})
-            for k in ("tactile", "reference") if ds.kind == "clm" else ("tactile",):
-                got = (keys.get(k) or {}).get("shape")
-                if got is None:
-                    raise DatasetError(f"{d}: schema has no {k!r} key")
-                if list(got) != shape:
-                    raise DatasetError(
-                        f"{d}: {k!r} images are {tuple(got)}, the CLM takes {tuple(shape)}"
-                    )
+            Dataset.open(Path(d))
+            if shape != IMAGE_SHAPE:
+                raise DatasetError(f"{d}: images are {IMAGE_SHAPE}, the CLM takes {shape}")
 
     # --- evaluation ---------------------------------------------------------------------------
     @staticmethod

@@ -181,9 +181,8 @@ class LocPredTask:
         return load_model("clm", cfg.get("clm")).net.float().eval()
 
     def check_data(self, data: list[Path], cfg: dict) -> None:
-        from strawpush.models.tfm_task import TFMTask  # the same push data as the TFM's
-
-        TFMTask().check_data(data, {**cfg, "stride": 1})
+        """Push sets, as the TFM's (:meth:`~strawpush.models.tfm_task.TFMTask.check_data`)."""
+        tfm_dataset(data, cfg, "train", 1)
 
     def datasets(self, data: list[Path], cfg: dict) -> tuple[Any, Any]:
         """(train, val) windows; fills cfg's feature statistics from the training split."""

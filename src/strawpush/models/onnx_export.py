@@ -18,13 +18,7 @@ from strawpush.core.files import refuse_foreign, write_atomic, write_json_atomic
 from strawpush.models.checkpoints import load_model
 from strawpush.models.fast_step import StepGraph
 from strawpush.models.onnx_files import IO_DOCS, clm_onnx, step_onnx
-from strawpush.models.weights import (
-    EXPORT_FILES,
-    EXPORT_MANIFEST,
-    sha256_file,
-    weights_label,
-    weights_path,
-)
+from strawpush.models.weights import EXPORT_FILES, EXPORT_MANIFEST, sha256_file, weights_path
 
 __all__ = ["export_models"]
 
@@ -77,7 +71,7 @@ def export_models(
         raise DatasetError(f"could not make {out}: {e.strerror or e}") from e
     source = {
         k: {
-            "source": weights_label(weights_path(k, s)),
+            "source": loaded[k].source,
             "sha256": sha256_file(weights_path(k, s)),
             "trained_on": loaded[k].trained_on,
         }

@@ -15,7 +15,6 @@ from torch import Tensor
 
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.data.item_checks import load_item
-from strawpush.data.store import Dataset
 from strawpush.models.checkpoints import load_model
 from strawpush.models.tasks import TFMConfig
 from strawpush.models.tfm import POSE_DIM, TFM
@@ -76,19 +75,9 @@ class TFMTask:
         )
 
     def check_data(self, data: list[Path], cfg: dict) -> None:
-        for d in data:
-            ds = Dataset.open(Path(d))
-            if ds.kind != "push":
-                raise DatasetError(f"{ds.root} is a {ds.kind!r} dataset; the TFM needs 'push'")
-            for name in ("tactile", "ee_pose", "planned_pose"):
-                if name not in ds.keys:
-                    raise DatasetError(f"{ds.root}: schema has no key {name!r}")
-            shape = tuple(ds.keys["tactile"].shape)
-            if shape != (64, 64, 3):
-                raise DatasetError(
-                    f"{ds.root}: tactile images are {shape}, the TFM needs (64, 64, 3)"
-                )
-        tfm_dataset(data, cfg, "train", cfg["stride"])  # checks every train item's shapes
+        """Push sets (:class:`TFMDataset` refuses another kind; :meth:`Dataset.open` keys not
+        of the schema's shapes), every item of the training split checked."""
+        tfm_dataset(data, cfg, "train", cfg["stride"])
 
     def datasets(self, data: list[Path], cfg: dict) -> tuple[Any, Any]:
         """(train, val) windows; fills cfg's pose statistics from the training split."""
