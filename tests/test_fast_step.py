@@ -19,12 +19,12 @@ TINY = {"enc_channels": (4, 8), "hidden": (8,), "dec_channels": (8, 4)}
 
 def _tiny(context=4, horizon=5, hidden=(8,)):
     torch.manual_seed(0)
-    m = TFM(context=context, horizon=horizon, **{**TINY, "hidden": hidden})
+    stats = dict(pose_mean=np.zeros(6), pose_std=np.ones(6), delta_std=np.full(6, 0.01))
+    m = TFM(context=context, horizon=horizon, **{**TINY, "hidden": hidden}, **stats)
     with torch.no_grad():  # make the zero-initialised output paths count
         m.out.weight.normal_(0, 0.2)
         m.gain.weight.normal_(0, 0.2)
         m.feedback.bias.normal_(0, 0.3)
-    m.set_stats(np.zeros(6), np.ones(6), np.full(6, 0.01))
     return m.eval()
 
 

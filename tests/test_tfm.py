@@ -137,8 +137,7 @@ def test_action_input_matters():
         return imgs, poses
 
     torch.manual_seed(0)
-    m = TFM(context=c, horizon=h, **TINY)
-    m.set_stats(np.zeros(6), np.ones(6), np.ones(6))
+    m = TFM(context=c, horizon=h, **TINY, pose_mean=np.zeros(6), pose_std=np.ones(6))
     opt = torch.optim.Adam(m.parameters(), lr=3e-3)
     for _ in range(80):
         imgs, poses = batch()

@@ -23,7 +23,6 @@ prediction at horizon step ``k`` depends on planned poses ``0..k`` only (causal)
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
 
 import torch
 import torch.nn.functional as F
@@ -160,13 +159,6 @@ class TFM(nn.Module):
         self.register_buffer("stats_set", torch.tensor(pose_mean is not None))
 
     # -- pieces -----------------------------------------------------------------------------
-    def set_stats(self, pose_mean: Any, pose_std: Any, delta_std: Any) -> None:
-        with torch.no_grad():
-            self.pose_mean.copy_(torch.as_tensor(pose_mean).float())
-            self.pose_std.copy_(torch.as_tensor(pose_std).float())
-            self.delta_std.copy_(torch.as_tensor(delta_std).float())
-            self.stats_set.fill_(True)
-
     def encode(self, x: Tensor, prev: Tensor) -> Tensor:
         """(B,3,64,64) frame and the frame before it -> (B,e2,16,16) latent."""
         z = _max_pool2(F.relu(self.enc1(torch.cat([x, 10.0 * (x - prev)], 1))))
