@@ -245,9 +245,8 @@ def test_task_trains_evaluates_and_checks_data(push_root, tmp_path):
         assert r["ssim_copy_last"] <= 1.0
     assert res["clm"]["source"] is None and "no CLM" in res["clm"]["note"]
     assert (tmp_path / "eval" / "tfm_strip.png").stat().st_size > 0
-    assert (
-        json.loads((tmp_path / "eval" / "tfm_eval.json").read_text())["windows"] == res["windows"]
-    )
+    # the plots only: the figures are the caller's to write (evaluate --json, checked finite)
+    assert [p.name for p in (tmp_path / "eval").iterdir()] == ["tfm_strip.png"]
     assert "t+4" in task.table(res)
     # the validation split holds whole episodes the training split does not
     assert len(val) > 0 and len(train) > len(val)

@@ -42,7 +42,7 @@ def evaluate_run(
     kept = [run / n for n in RUN_FILES] if run.is_dir() else [run]  # the run's own files
     refuse_inside(json_out, *kept, param="json")
     refuse_inside(out_dir, *kept, param="out")
-    model, _, _, cfg = load_model(model_name, run)
+    model, _, _, cfg = load_model(model_name, run, device_of(device))
     task = get_task(model_name)
     dirs = [Path(d) for d in (data if data else cfg.get("data", []))]
     if not dirs:
@@ -51,8 +51,6 @@ def evaluate_run(
     refuse_inside(out_dir, *dirs, param="out")
     od = make_dir(out_dir, "out") if out_dir is not None else None
     task.check_data(dirs, cfg)
-    dev = device_of(device)
-    model = model.to(dev)
     with torch.no_grad():
         figures = task.evaluate(model, dirs, cfg, od)
     bad = [f"{k} = {v}" for k, v in float_items(figures) if not math.isfinite(v)]

@@ -17,7 +17,7 @@ import torch
 from torch import Tensor
 
 from strawpush.core.errors import ConfigError, DatasetError
-from strawpush.core.files import write_atomic, write_json_atomic
+from strawpush.core.files import write_atomic
 from strawpush.data.torch_datasets import TFMDataset
 from strawpush.models.checkpoints import load_model
 from strawpush.models.clm import predict_mm
@@ -251,8 +251,6 @@ def evaluate(model: TFM, data: Sequence[Path], cfg: dict, out_dir: Path | None) 
         res["strip_windows"] = [
             {"episode": ds.window(i)[0].name, "start": ds.window(i)[1]} for i in chosen
         ]
-    if out_dir is not None:
-        write_json_atomic(out_dir / "tfm_eval.json", res, indent=1)
     return res
 
 
