@@ -145,7 +145,7 @@ class CLMTask:
             if len(ds) == 0:
                 per[str(d)] = {"n": 0}
                 continue
-            batches = DataLoader(ds, batch_size=256)
+            batches: Any = DataLoader(ds, batch_size=256)  # type: ignore[arg-type]  # map-style
             pm = np.concatenate([predict_mm(model, b["image"]).cpu().numpy() for b in batches])
             pm = pm.astype(np.float64)
             tm = ds.location_mm.astype(np.float64)

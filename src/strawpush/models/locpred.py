@@ -152,11 +152,12 @@ def windows(ds: TFMDataset, cfg: dict, clm: Any):
 
 def _samples(x: np.ndarray, y: np.ndarray, mask: np.ndarray) -> StackDataset:
     """The trainer's samples: dicts of a window's ``x``, ``y`` and ``mask``."""
-    return StackDataset(
-        x=torch.tensor(x, dtype=torch.float32),  # type: ignore[arg-type]  # tensors index
-        y=torch.tensor(y, dtype=torch.float32),  # type: ignore[arg-type]
-        mask=torch.tensor(mask),  # type: ignore[arg-type]
-    )
+    tensors = {
+        "x": torch.tensor(x, dtype=torch.float32),
+        "y": torch.tensor(y, dtype=torch.float32),
+        "mask": torch.tensor(mask),
+    }
+    return StackDataset(**tensors)  # type: ignore[arg-type]  # a tensor indexes as a dataset
 
 
 def _masked_mae(err: Tensor, mask: Tensor) -> Tensor:
