@@ -164,6 +164,9 @@ def test_evaluate_refuses_mismatched_data(run, clm_dir, tmp_path):
         evaluate_run("clm", run, [bad])
     with pytest.raises(DatasetError, match="not a strawpush dataset"):
         evaluate_run("clm", run, [tmp_path])
+    # a CLM configured for other images than the data's
+    with pytest.raises(DatasetError, match=r"images are \(64, 64, 3\), the CLM takes \(32, 32"):
+        CLMTask().check_data([clm_dir], {"image_shape": [32, 32, 3]})
 
 
 def test_figures_per_zone():
