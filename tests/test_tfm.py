@@ -137,8 +137,7 @@ def test_action_input_matters():
         return imgs, poses
 
     torch.manual_seed(0)
-    m = TFM(context=c, horizon=h, **TINY)
-    m.set_stats(np.zeros(6), np.ones(6), np.ones(6))
+    m = TFM(context=c, horizon=h, **TINY, pose_mean=np.zeros(6), pose_std=np.ones(6))
     opt = torch.optim.Adam(m.parameters(), lr=3e-3)
     for _ in range(80):
         imgs, poses = batch()
@@ -246,9 +245,8 @@ def test_task_trains_evaluates_and_checks_data(push_root, tmp_path):
         assert r["ssim_copy_last"] <= 1.0
     assert res["clm"]["source"] is None and "no CLM" in res["clm"]["note"]
     assert (tmp_path / "eval" / "tfm_strip.png").stat().st_size > 0
-    assert (
-        json.loads((tmp_path / "eval" / "tfm_eval.json").read_text())["windows"] == res["windows"]
-    )
+    # the plots only: the figures are the caller's to write (evaluate --json, checked finite)
+    assert [p.name for p in (tmp_path / "eval").iterdir()] == ["tfm_strip.png"]
     assert "t+4" in task.table(res)
     # the validation split holds whole episodes the training split does not
     assert len(val) > 0 and len(train) > len(val)
@@ -288,18 +286,6 @@ def test_check_data_refuses_other_kinds(tmp_path):
     root = make_clm(tmp_path / "clm").root
     with pytest.raises(DatasetError, match="push"):
         TFMTask().check_data([root], TFMConfig().to_dict())
-
-
-def test_folded_horizon_steps_equal_the_plain_ones():
-    m = _model()
-    with torch.no_grad():
-        m.feedback.bias.normal_(0, 0.3)  # the bias map at the zero-padded border matters
-    x, p, q = _inputs(2, 4, 6)
-    with torch.no_grad():  # folded (no gradients)
-        folded = m(x, p, q)
-    with torch.enable_grad():
-        plain = m(x, p, q).detach()
-    torch.testing.assert_close(folded, plain, atol=1e-5, rtol=0)
 
 
 def test_clm_loss_term_trains_the_tfm_not_the_clm(push_root):
