@@ -16,7 +16,9 @@ how far apart the two press (the median distance along the axis), the CLM's MAE 
 main stem, the share read more than 2 mm off, and how far the reading moves toward the
 neighbours (the mean of ``(reading - truth) * sign(neighbour - truth)``).
 
-The same is given for one route to robustness, privileged: the CLM reading a difference image
+The same is given for the controllers' reading with ``separate`` on (``pd.separate`` /
+``dfpc.separate``: :meth:`strawpush.control.perception.ContactEstimator.separate`, run by the
+controllers' ``ReferenceTracker``), and for a privileged route: the CLM reading a difference image
 masked to the band the main stem presses. In the default finger's image the dots run along
 rays from the cone's tip (the bottom centre), and a contact's distance from there falls with its
 location along the axis; ``r(mm)`` is fitted (least squares) on the data's frames with the main
@@ -33,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from strawpush.control.pd import ReferenceTracker
 from strawpush.control.perception import ContactEstimator
 from strawpush.data.alignment import image_frames
 from strawpush.data.store import Dataset
@@ -68,12 +71,16 @@ def episode_rows(est: ContactEstimator, arrays: dict, meta: dict) -> dict:
     shown = np.clip(image_frames(meta, n), 0, n - 1)
     est.set_reference(arrays["tactile"][0])
     diff = est.diff(arrays["tactile"])
+    # the controllers' reading with the second contact read apart (control.pd.ReferenceTracker)
+    tracker = ReferenceTracker(est, settle=2, ref_frames=4, separate=True)
+    apart = np.array([tracker.update(k, im) for k, im in enumerate(arrays["tactile"])])
     return {
         "truth": arrays["stem_location_mm"][shown].astype(float),
         "nf": arrays["neighbour_force"][shown].astype(float),
         "nx": arrays["neighbour_location_mm"][shown].astype(float),
         "diff": diff,
         "plain": est.locate_diff_mm(diff).astype(float),
+        "apart": apart,
         "seen": np.array([est.in_contact(im) for im in arrays["tactile"]]),
     }
 
@@ -100,13 +107,14 @@ def summarise(rows: dict) -> dict:
         if name != "main stem alone" and sel.any():  # how far apart the two press
             g["distance_mm"] = float(np.median(np.abs(nx[sel] - t[sel])))
         beside = name != "main stem alone" and sel.any()
-        for reading in ("plain", "masked"):
-            e = rows[reading][sel] - t[sel]
-            toward = e * np.sign(np.nan_to_num(nx[sel] - t[sel]))
+        for reading in ("plain", "apart", "masked"):
+            ok = np.isfinite(rows[reading][sel])  # the tracker reads nothing before it sees
+            e = (rows[reading][sel] - t[sel])[ok]  # contact
+            toward = e * np.sign(np.nan_to_num(nx[sel][ok] - t[sel][ok]))
             g[reading] = {
-                "mae_mm": float(np.abs(e).mean()) if sel.any() else None,
-                "off_2mm": float((np.abs(e) > 2.0).mean()) if sel.any() else None,
-                "toward_neighbour_mm": float(toward.mean()) if beside else None,
+                "mae_mm": float(np.abs(e).mean()) if len(e) else None,
+                "off_2mm": float((np.abs(e) > 2.0).mean()) if len(e) else None,
+                "toward_neighbour_mm": float(toward.mean()) if beside and len(e) else None,
             }
         out[name] = g
     alone = ~main & nb
@@ -145,15 +153,16 @@ def main() -> None:
           f"CLM {est.source}; band: r = {fit[0]:.3f} px/mm * mm + {fit[1]:.1f} px, "
           f"+-{a.band_px:g} px")  # fmt: skip
     print("\n| frames | n | apart [mm] | MAE [mm] | > 2 mm off | toward the neighbour [mm] | "
-          "band: MAE | > 2 mm | toward |")  # fmt: skip
-    print("|---|---|---|---|---|---|---|---|---|")
+          "separated: MAE | > 2 mm | toward | band: MAE | > 2 mm | toward |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name, g in s.items():
         if name == "neighbours alone":
             continue
-        p, m = g["plain"], g["masked"]
+        p, q, m = g["plain"], g["apart"], g["masked"]
         f = lambda x, spec=".2f": "-" if x is None else format(x, spec)  # noqa: E731
         print(f"| {name} | {g['frames']} | {f(g.get('distance_mm'), '.1f')} | {f(p['mae_mm'])} | "
-              f"{f(p['off_2mm'], '.0%')} | {f(p['toward_neighbour_mm'])} | {f(m['mae_mm'])} | "
+              f"{f(p['off_2mm'], '.0%')} | {f(p['toward_neighbour_mm'])} | {f(q['mae_mm'])} | "
+              f"{f(q['off_2mm'], '.0%')} | {f(q['toward_neighbour_mm'])} | {f(m['mae_mm'])} | "
               f"{f(m['off_2mm'], '.0%')} | {f(m['toward_neighbour_mm'])} |")  # fmt: skip
     na = s["neighbours alone"]
     seen = na["seen_as_contact"]

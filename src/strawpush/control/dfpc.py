@@ -85,6 +85,11 @@ class DFPCConfig(Config):
     predictor: str = setting(
         "tfm", choices=tuple(PREDICTORS), doc="what predicts the locations (control.predictors)"
     )
+    separate: bool = setting(
+        False,
+        doc="read the main stem apart from a second contact (control.perception); the "
+        "predictions move by what that changed in the current reading",
+    )
     locpred: str | None = setting(
         None, doc="the location predictor's weights: run folder or .pt (null: the shipped)"
     )
@@ -211,6 +216,8 @@ class DFPCController(CLMReader):
             # the reference was fixed on this frame: its prediction from the past
             plan = planned_poses(self.context.trajectory, obs.k, obs.commanded_pose, c.horizon)
             s = p.predict_mm(plan)
+        if tr.second:  # the predicted frames show the second contact too: the same offset
+            s = s + (s0 - tr.raw)
         self.last_prediction_mm = s
         L = self.context.finger_length_mm
         e = (tr.reference_mm - s) / L

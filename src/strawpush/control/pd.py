@@ -60,6 +60,9 @@ class PDConfig(Config):
     smooth_beta: float = setting(
         0.0, lo=0.0, hi=2.0, doc="alpha-beta filter on the CLM reading: rate gain (0: off)"
     )
+    separate: bool = setting(
+        False, doc="read the main stem apart from a second contact (control.perception)"
+    )
 
 
 class AlphaBeta:
@@ -101,9 +104,13 @@ class ReferenceTracker:
     :attr:`reference_mm` once ``ref_frames`` settled estimates are in. With a ``smoother``
     (:class:`AlphaBeta`) the estimate is its output."""
 
-    def __init__(self, estimator: ContactEstimator, settle: int, ref_frames: int):
+    def __init__(
+        self, estimator: ContactEstimator, settle: int, ref_frames: int, separate: bool = False
+    ):
         self.estimator, self.settle, self.ref_frames = estimator, settle, ref_frames
         self.smoother: AlphaBeta | None = None
+        #: read the main stem apart from a second contact (ContactEstimator.separate)
+        self.separate = separate
         self.reset()
 
     def reset(self) -> None:
@@ -113,6 +120,10 @@ class ReferenceTracker:
         self._ref: list[float] = []
         self.reference_mm = float("nan")
         self.estimate = float("nan")
+        #: the last frame's CLM reading of the whole image [mm], and whether a second contact
+        #: was read apart from it (``separate``)
+        self.raw, self.second = float("nan"), False
+        self._main = float("nan")
 
     @property
     def ready(self) -> bool:
@@ -126,6 +137,12 @@ class ReferenceTracker:
                 return self.estimate
             self.contact_k = k
         s = float(self.estimator.locate_mm(image)[0]) if location_mm is None else float(location_mm)
+        self.raw, self.second = s, False
+        if self.separate:
+            apart = self.estimator.separate(image, self._main)
+            if apart is not None:
+                s, self.second = apart, True
+            self._main = s
         if self.smoother is not None:
             s = self.smoother.update(s)
         self.estimate = s
@@ -147,7 +164,9 @@ class CLMReader(Controller):
     def __init__(self, config: Any, clm: Any):
         self.config = config
         self.estimator = clm if isinstance(clm, ContactEstimator) else ContactEstimator(clm)
-        self.tracker = ReferenceTracker(self.estimator, config.settle, config.ref_frames)
+        self.tracker = ReferenceTracker(
+            self.estimator, config.settle, config.ref_frames, bool(config.separate)
+        )
         est = self.estimator
         self.conditions = ConditionWarner([TrainedModel("CLM", est.source, est.trained_on)])
 

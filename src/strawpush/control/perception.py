@@ -7,6 +7,16 @@ Runtime graph on one thread (:func:`~strawpush.models.onnx_files.clm_onnx`, expo
 estimator is made, or the ``clm.onnx`` of a folder ``strawpush models export`` wrote): 0.32 ms
 for one frame on one core of the development VM, against 0.77 ms for the fastest PyTorch
 forward we wrote (docs/models.md).
+
+**A second contact.** In a cluster a neighbour can press on the membrane beside the main stem,
+and the CLM then reads the mixture: 13-16 mm toward the neighbour when it presses above 0.3 N
+in the cluster circular push (docs/models.md, "Several contacts"). In the default finger's image
+the dots run along rays from the cone's tip (the bottom centre), and a contact's distance from
+there falls with its location along the axis (:func:`radius_px`, :data:`RADIUS_FIT`). Given the
+main stem's last location, :meth:`ContactEstimator.separate` looks for difference energy more
+than :attr:`~ContactEstimator.second_px` toward the tip of it (where the closed loop turns the
+finger into the neighbours); above :attr:`~ContactEstimator.second_energy` it flags a second
+contact and reads the CLM on the image with that part masked out.
 """
 
 from __future__ import annotations
@@ -23,7 +33,19 @@ from strawpush.models.weights import exported, weights_path
 if TYPE_CHECKING:  # pragma: no cover - the models load torch
     from strawpush.models.clm import CLMNet
 
-__all__ = ["ContactEstimator", "onnx_file"]
+__all__ = ["RADIUS_FIT", "ContactEstimator", "onnx_file", "radius_px"]
+
+#: a contact at ``x`` mm from the lens shows ``a * x + b`` px from the tip in the default finger's
+#: image: least squares of the difference energy's mean radius on the frames where the main stem
+#: touches alone, 80 cluster pushes (``experiments/neighbour_contacts.py`` prints the fit)
+RADIUS_FIT = (-0.900, 51.0)
+
+
+def radius_px(size: int = 64) -> np.ndarray:
+    """(size, size): each pixel's distance from the bottom centre of the image, where the
+    default finger's dot rays meet (the cone's tip) [px]."""
+    v, u = np.mgrid[0:size, 0:size]
+    return np.hypot(u - (size - 1) / 2, v - (size - 0.5))
 
 
 def onnx_file(kind: str, spec: Any) -> Path | None:
@@ -32,6 +54,9 @@ def onnx_file(kind: str, spec: Any) -> Path | None:
         return None
     p = weights_path(kind, spec)
     return p if p.suffix == ".onnx" else None
+
+
+_RADIUS = radius_px()
 
 
 class ContactEstimator:
@@ -48,6 +73,12 @@ class ContactEstimator:
     backend: ClassVar[str] = "onnxruntime"
     contact_grey: ClassVar[float] = 12.0
     contact_pixels: ClassVar[int] = 6
+    #: a second contact: difference energy (the sum of |image - reference| over pixels and
+    #: channels, in units of 255 grey levels) more than ``second_px`` toward the tip of the main
+    #: stem above ``second_energy``; chosen on recorded cluster pushes (not the benchmark's
+    #: trials), where no frame with the main stem alone passed it (docs/models.md)
+    second_px: ClassVar[float] = 14.0
+    second_energy: ClassVar[float] = 4.0
 
     def __init__(self, clm: Any = None):
         #: the exported file the CLM runs from (None: built from weights)
@@ -112,3 +143,16 @@ class ContactEstimator:
     def locate_mm(self, images: np.ndarray) -> np.ndarray:
         """Locations [mm] of uint8 images (N, 64, 64, 3) or one image (64, 64, 3)."""
         return self.locate_diff_mm(self.diff(images)).astype(float)
+
+    def separate(self, image: np.ndarray, last_mm: float) -> float | None:
+        """The main stem's location [mm] in ``image`` read without a second contact found more
+        than :attr:`second_px` toward the tip of ``last_mm`` (the main stem's last location);
+        None when there is none (module docstring)."""
+        if not np.isfinite(last_mm):
+            return None
+        d = self.diff(image)
+        a, b = RADIUS_FIT
+        far = (a * last_mm + b) - _RADIUS > self.second_px  # toward the tip (smaller radius)
+        if float(np.abs(d[0][:, far]).sum()) <= self.second_energy:
+            return None
+        return float(self.locate_diff_mm(d * ~far)[0])
