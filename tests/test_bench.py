@@ -7,7 +7,7 @@ import pytest
 
 from strawpush.bench.experiments import BenchConfig, Case, cases_for, trial_options
 from strawpush.bench.report import aggregate
-from strawpush.bench.run import parse_settings, run_bench
+from strawpush.bench.run import run_bench
 from strawpush.cli import main
 from strawpush.core.errors import ConfigError, DatasetError
 
@@ -57,18 +57,14 @@ def test_aggregate_leaves_out_marked_trials():
     assert rows[0]["gt_max_displacement_mm_std"] == pytest.approx(1.0)
 
 
-def test_parse_settings():
-    assert parse_settings(["pd.kp=12", "dfpc.kd=[0, 1]"]) == {"pd.kp": 12, "dfpc.kd": [0, 1]}
-    assert parse_settings(["dfpc.profile=last"]) == {"dfpc.profile": "last"}
-    with pytest.raises(ConfigError, match="bare word"):
-        parse_settings(["pd.kp=[1,"])
-    with pytest.raises(ConfigError, match=r"CTRL\.KEY=VALUE"):
-        parse_settings(["=3"])
-    cfg = BenchConfig().with_settings({"pd.kp": 12, "scene.hold": 0.5})
-    assert cfg.controllers["pd"] == {"kp": 12} and cfg.scene == {"hold": 0.5}
-    for bad in ({"kp": 3}, {"mpc.kp": 3}):
-        with pytest.raises(ConfigError, match=r"give scene\.KEY or CTRL\.KEY"):
-            BenchConfig().with_settings(bad)
+def test_bench_settings_take_the_one_grammar(tmp_path, capsys):
+    """``bench --set`` reads ``CTRL.KEY=VALUE`` as every other --set does: a key given twice is
+    refused (it used to let the last one win silently)."""
+
+    argv = ["bench", "--out", str(tmp_path / "b"), "--set", "pd.kp=12", "--set", "pd.kp=20"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "pd.kp is given twice" in err and "--set" in err
 
 
 def test_tiny_bench_writes_results_resumes_and_refuses_other_config(tmp_path):

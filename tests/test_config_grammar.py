@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import pytest
 
-from strawpush.bench.run import parse_settings
 from strawpush.bench.sweep import sweep_points
 from strawpush.core.config import parse_assignment, parse_set, parse_value
 from strawpush.core.errors import ConfigError
@@ -29,12 +28,13 @@ def test_the_front_ends_read_the_same_values():
     items = ["kp=12", "kd=[0, 1]", "profile=last", "clm=runs/clm"]
     want = {"kp": 12, "kd": [0, 1], "profile": "last", "clm": "runs/clm"}
     assert parse_set(items) == want
-    assert parse_settings([f"dfpc.{i}" for i in items]) == {f"dfpc.{k}": v for k, v in want.items()}
+    dotted = parse_set([f"dfpc.{i}" for i in items], param="settings")
+    assert dotted == {f"dfpc.{k}": v for k, v in want.items()}
     assert sweep_points(grids=["pd.kp=12,last"], fixed=["pd.clm=runs/clm"]) == [
         {"pd.kp": 12, "pd.clm": "runs/clm"},
         {"pd.kp": "last", "pd.clm": "runs/clm"},
     ]
-    for bad in (lambda: parse_set(["kp=[1,"]), lambda: parse_settings(["pd.kp=[1,"])):
+    for bad in (lambda: parse_set(["kp=[1,"]), lambda: parse_set(["pd.kp=[1,"], param="settings")):
         with pytest.raises(ConfigError, match="must be JSON"):
             bad()
     with pytest.raises(ConfigError, match="fixed takes NAME=VALUE"):

@@ -11,12 +11,13 @@ import numpy as np
 import pytest
 
 from strawpush.bench.experiments import BenchConfig
-from strawpush.bench.run import bench_config, parse_settings
+from strawpush.bench.run import bench_config
 from strawpush.cli import main as cli_main
 from strawpush.collect import generate_clm as G
 from strawpush.collect.clm_plan import ClmConfig
 from strawpush.collect.clm_rig import CalibrationRig
 from strawpush.collect.generate_push import GeneratorConfig, make_episode
+from strawpush.core.config import parse_set
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.data.itemfile import name_index
 from strawpush.data.store import Dataset
@@ -239,7 +240,7 @@ def test_task_options_build_the_chosen_sensor():
 def test_bench_takes_the_finger_as_a_scene_setting():
     dense = {"finger": {"dots": "dense"}}
     assert BenchConfig(scene=dense).scene == dense
-    cfg = bench_config(["open_loop"], parse_settings(['scene.finger={"dots": "dense"}']))
+    cfg = bench_config(["open_loop"], parse_set(['scene.finger={"dots": "dense"}']))
     assert cfg.scene == dense and cfg.controllers == {"open_loop": {}}
     with pytest.raises(ConfigError, match=r"finger\.renderer must be one of analytic, offscreen"):
         BenchConfig(scene={"finger": {"renderer": "zebra"}})

@@ -129,10 +129,11 @@ def test_the_marker_field_is_the_markers_motion_and_the_marker_clm_fits_and_relo
 
 def test_a_benchmark_trial_and_the_env_run_on_the_pseudo_real_finger():
     from strawpush.bench.experiments import Case, TrialSpec, run_trial
-    from strawpush.bench.run import bench_config, parse_settings
+    from strawpush.bench.run import bench_config
+    from strawpush.core.config import parse_set
     from strawpush.task.env import StemPushEnv
 
-    cfg = bench_config(["open_loop"], parse_settings(['scene.finger={"unit": "pseudo_real"}']))
+    cfg = bench_config(["open_loop"], parse_set(['scene.finger={"unit": "pseudo_real"}']))
     cfg = cfg.replace(trials=1)
     spec = TrialSpec(Case("I", "single", "linear", 3), "open_loop", 0)
     rec = run_trial(spec, cfg)

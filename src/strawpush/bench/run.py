@@ -43,7 +43,6 @@ from strawpush.bench.experiments import (
 )
 from strawpush.bench.report import write_report
 from strawpush.control.registry import weights_warner
-from strawpush.core.config import parse_assignment
 from strawpush.core.delays import delay_from
 from strawpush.core.errors import DatasetError
 from strawpush.core.files import make_dir, plain, read_json, write_json_atomic
@@ -55,7 +54,6 @@ from strawpush.task.push import TaskOptions
 __all__ = [
     "TRIAL_REMEDY",
     "bench_config",
-    "parse_settings",
     "run_bench",
     "run_trials",
     "trial_items",
@@ -246,13 +244,6 @@ def run_bench(
     return write_report(out, records, ident["config"], tables, plots=plots, quiet=quiet)
 
 
-def parse_settings(items: Sequence[str]) -> dict[str, Any]:
-    """``CTRL.KEY=VALUE`` / ``scene.KEY=VALUE`` strings (``bench --set``) -> {name: value}, the
-    value as :func:`~strawpush.core.config.parse_value` reads it; the names are read by
-    :meth:`~strawpush.bench.experiments.BenchConfig.with_settings`."""
-    return dict(parse_assignment(it, "settings", "CTRL.KEY=VALUE (e.g. pd.kp=12)") for it in items)
-
-
 def bench_config(
     controllers: Sequence[str],
     settings: dict[str, Any] | None = None,
@@ -261,7 +252,8 @@ def bench_config(
     **fields: Any,
 ) -> BenchConfig:
     """The :class:`BenchConfig` of ``controllers`` with their ``settings`` (``CTRL.KEY`` /
-    ``scene.KEY`` -> value, as from :func:`parse_settings`; ``scene.KEY``: a TaskOptions field
+    ``scene.KEY`` -> value, as ``bench --set`` reads them with
+    :func:`~strawpush.core.config.parse_set`; ``scene.KEY``: a TaskOptions field
     for every trial, e.g. ``membrane_stiffness`` or ``finger`` (``{"dots": "pins"}``)), the
     loop ``delay`` (:func:`~strawpush.core.delays.delay_from`: a profile, fields or a
     DelayConfig), the tactile ``camera`` (:func:`~strawpush.sim.camera.camera_from`) and any

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from strawpush.bench.demo import run_demo
 from strawpush.bench.experiments import TABLES, BenchConfig, controller_list
-from strawpush.bench.run import bench_config, parse_settings, run_bench
+from strawpush.bench.run import bench_config, run_bench
 from strawpush.cli.common import (
     add_config_flags,
     add_loop_arguments,
@@ -21,6 +21,7 @@ from strawpush.cli.common import (
 )
 from strawpush.cli.common import tables as table_list
 from strawpush.cli.common import zones as zone_list
+from strawpush.core.config import parse_set
 from strawpush.core.files import write_atomic
 
 __all__ = ["register", "run", "run_demo_command"]
@@ -71,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
         fields.pop(name)
     cfg = bench_config(
         args.controllers,
-        parse_settings(args.settings),
+        parse_set(args.settings, param="settings", form="CTRL.KEY=VALUE (e.g. pd.kp=12)"),
         delay=args.delay,
         camera=args.camera,
         **fields,
