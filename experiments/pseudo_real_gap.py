@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from strawpush.models.clm import CLMPredictor
+from strawpush.control.perception import ContactEstimator
 from strawpush.models.clm_task import CLMTask
 from strawpush.models.marker_clm import MarkerCLM, clm_samples, fit_marker_clm, marker_features
 
@@ -92,9 +92,9 @@ def main() -> None:
     rows = []
     for spec in args.image:
         name, run = spec.split("=", 1)
-        clm = CLMPredictor(run)
+        clm = ContactEstimator(run)
         rows.append(
-            ("image", name, run, lambda s, c=clm: c.predict_mm(s["tactile"], s["reference"]))
+            ("image", name, run, lambda s, c=clm: c.locate_mm(s["tactile"], s["reference"]))
         )
     args.out.mkdir(parents=True, exist_ok=True)
     for name, m in marker_models(sets, cal).items():

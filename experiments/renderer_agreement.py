@@ -9,7 +9,8 @@ default, ``dense`` one. Printed:
   centre, the image's 30th-percentile grey subtracted) in both images, median / 99th percentile
   / max distance [px] over all visible, isolated dots of all frames;
 * CLM agreement (``pins`` pattern on the ``pins`` membrane, the old finger): the
-  shipped CLM (``CLMPredictor``) on image minus reference of each backend, |difference| [mm]:
+  shipped CLM (``ContactEstimator``, as the controllers run it) on image minus reference of
+  each backend, |difference| [mm]:
   median and max over the frames in contact, and p95 / max / frames over 1 mm over the frames
   with contact force > 0.1 N;
 * the zone-1 / zone-2 ratio of the largest fraction of pixels changed by more than 10 grey
@@ -31,7 +32,7 @@ import time
 import cv2
 import numpy as np
 
-from strawpush.models.clm import CLMPredictor
+from strawpush.control.perception import ContactEstimator
 from strawpush.sim.render_offscreen import OffscreenTactileRenderer
 from strawpush.sim.tactile import TactileRenderer, TactileStyle
 from strawpush.task.push import PushTask, TaskOptions
@@ -81,7 +82,7 @@ def isolated(uv: np.ndarray, min_px: float) -> np.ndarray:
     return d.min(1) >= min_px
 
 
-def compare(style: TactileStyle, pushes: dict, clm: CLMPredictor | None) -> dict:
+def compare(style: TactileStyle, pushes: dict, clm: ContactEstimator | None) -> dict:
     a, b = TactileRenderer(style=style), OffscreenTactileRenderer(style=style)
     errs, clm_diff, clm_all, sheet = [], [], [], []
     h = 2 if style.pattern == "pins" else 1  # window half-width: the dense dots are ~3 px apart
@@ -95,8 +96,8 @@ def compare(style: TactileStyle, pushes: dict, clm: CLMPredictor | None) -> dict
             errs.append(e[np.isfinite(e)])
         if clm is not None:
             c = force > 1e-3
-            la = clm.predict_mm(ia[c], a.reference)
-            lb = clm.predict_mm(ib[c], b.reference)
+            la = clm.locate_mm(ia[c], a.reference)
+            lb = clm.locate_mm(ib[c], b.reference)
             clm_diff.append(np.abs(la - lb)[force[c] > 0.1])
             clm_all.append(np.abs(la - lb))
             print(
@@ -145,7 +146,7 @@ def main() -> None:
     args = ap.parse_args()
     pushes = {z: push_travels(z) for z in (1, 2, 3)}
     sheared = {z: push_travels(z, "shear") for z in (1, 2)}
-    clm = CLMPredictor()
+    clm = ContactEstimator()
     sheets = []
     for name, style in (("pins", TactileStyle.pins()), ("dense (default)", TactileStyle())):
         print(f"{name}: {TactileRenderer(style=style).n_dots} dots")

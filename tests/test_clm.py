@@ -14,9 +14,10 @@ from strawpush.core.errors import ConfigError, DatasetError
 
 torch = pytest.importorskip("torch")
 
+from strawpush.control.perception import ContactEstimator  # noqa: E402
 from strawpush.models import train as T  # noqa: E402
 from strawpush.models.checkpoints import load_model  # noqa: E402
-from strawpush.models.clm import CLMNet, CLMPredictor, predict_mm  # noqa: E402
+from strawpush.models.clm import CLMNet, predict_mm  # noqa: E402
 from strawpush.models.clm_task import TARGET_MAE_MM, CLMTask  # noqa: E402
 from strawpush.models.evaluate import evaluate_run  # noqa: E402
 from strawpush.models.tasks import CLMConfig  # noqa: E402
@@ -90,33 +91,35 @@ def test_checkpoint_round_trip(run, clm_dir):
     again.eval()
     x = torch.randn(4, 3, 64, 64) * 0.1
     assert torch.equal(predict_mm(model, x), predict_mm(again, x))
-    # numpy convenience: same numbers from uint8 images
-    pred = CLMPredictor(run)
+    # the one runtime outside training (ONNX Runtime): the same numbers from uint8 images
+    est = ContactEstimator(run)
     rng = np.random.default_rng(0)
     ref = rng.integers(0, 200, (64, 64, 3), dtype=np.uint8)
     img = ref.copy()
     img[20] = 255
     d = torch.from_numpy(((img.astype(np.float32) - ref) / 255.0).transpose(2, 0, 1).copy())
-    v = pred.predict_mm(img, ref)
-    assert isinstance(v, float)
-    assert v == pytest.approx(float(predict_mm(model, d)), abs=1e-5)
-    many = pred.predict_mm(np.stack([img, ref]), ref)
-    assert many.shape == (2,) and many[0] == pytest.approx(v, abs=1e-5)
+    v = est.locate_mm(img, ref)
+    assert v.shape == (1,)
+    assert v[0] == pytest.approx(float(predict_mm(model, d)), abs=1e-4)
+    many = est.locate_mm(np.stack([img, ref]), ref)
+    assert many.shape == (2,) and many[0] == pytest.approx(v[0], abs=1e-5)
+    est.set_reference(ref)  # the reference a controller sets once
+    assert est.locate_mm(img)[0] == pytest.approx(v[0], abs=1e-6)
 
 
 def test_predictor_rejects_bad_input(run):
-    pred = CLMPredictor(run)
+    est = ContactEstimator(run)
     ref = np.zeros((64, 64, 3), np.uint8)
     bad = np.zeros((64, 64, 3), np.float32)
     bad[3, 3, 1] = np.nan
-    with pytest.raises(ConfigError, match="NaN"):
-        pred.predict_mm(bad, ref)
-    with pytest.raises(ConfigError, match="NaN"):
-        pred.predict_mm(ref, bad)
-    with pytest.raises(ConfigError, match=r"must be \(64, 64, 3\)"):
-        pred.predict_mm(np.zeros((32, 32, 3), np.uint8), np.zeros((32, 32, 3), np.uint8))
-    with pytest.raises(ConfigError, match="reference images"):
-        pred.predict_mm(np.zeros((3, 64, 64, 3)), np.zeros((2, 64, 64, 3)))
+    with pytest.raises(ConfigError, match="tactile images must be uint8"):
+        est.locate_mm(bad, ref)
+    with pytest.raises(ConfigError, match="reference images must be uint8"):
+        est.locate_mm(ref, bad)
+    with pytest.raises(ConfigError, match="3 reference images for 2 images"):
+        est.locate_mm(np.stack([ref, ref]), np.stack([ref] * 3))
+    with pytest.raises(ConfigError, match=r"must be uint8 \(64, 64, 3\)"):
+        est.locate_mm(np.zeros((32, 32, 3), np.uint8), np.zeros((32, 32, 3), np.uint8))
 
 
 def test_evaluate_writes_json_and_png(run, clm_dir, push_dir, tmp_path):
@@ -228,8 +231,8 @@ def test_shipped_weights_beat_the_constant_baseline(fresh_calibration):
     assert path.is_file() and path.stat().st_size < 5_000_000
     meta = json.loads(path.with_suffix(".json").read_text())
     assert "command" in meta and "metrics" in meta
-    pred = CLMPredictor()
-    assert pred.config["model"] == "clm"
+    est = ContactEstimator()
+    assert est.source == DEFAULT_CLM_WEIGHTS.name or est.source.endswith(DEFAULT_CLM_WEIGHTS.name)
     from strawpush.data import Dataset
 
     ds = Dataset.open(fresh_calibration)
@@ -240,7 +243,7 @@ def test_shipped_weights_beat_the_constant_baseline(fresh_calibration):
         loc.append(a["location_mm"])
     img, ref, loc = np.concatenate(img), np.concatenate(ref), np.concatenate(loc)
     assert len(loc) >= 15
-    mm = pred.predict_mm(img, ref)
+    mm = est.locate_mm(img, ref)
     mae = float(np.mean(np.abs(mm - loc)))
     baseline = float(np.mean(np.abs(meta["baseline_mm"] - loc)))
     assert mae < 0.25 * baseline, (mae, baseline)

@@ -179,16 +179,16 @@ def test_offscreen_clm_reading_agrees_with_analytic_over_pushes():
     """The shipped CLM on both backends' images of every in-contact frame of the zone 1-3
     open-loop pushes (the frames of experiments/renderer_agreement.py; docs/tactile.md)."""
     pytest.importorskip("torch")
-    from strawpush.models.clm import CLMPredictor  # torch: a core dependency
+    from strawpush.control.perception import ContactEstimator  # loads torch
 
     a, b = TactileRenderer(style=TactileStyle.pins()), _offscreen(TactileStyle.pins())
-    clm = CLMPredictor()
+    clm = ContactEstimator()
     diff, loaded = [], []
     for zone in (1, 2, 3):
         disp, force = _push(zone)
         c = force > 1e-3
-        la = clm.predict_mm(np.array([a.render(q) for q in disp[c]]), a.reference)
-        lb = clm.predict_mm(np.array([b.render(q) for q in disp[c]]), b.reference)
+        la = clm.locate_mm(np.array([a.render(q) for q in disp[c]]), a.reference)
+        lb = clm.locate_mm(np.array([b.render(q) for q in disp[c]]), b.reference)
         diff.append(np.abs(la - lb))
         loaded.append(np.abs(la - lb)[force[c] > 0.1])
     every, pressed = np.concatenate(diff), np.concatenate(loaded)

@@ -334,7 +334,7 @@ def test_a_crafted_checkpoint_is_refused_by_every_loader_before_it_runs(clm_dir,
     from strawpush.control.dfpc import DFPCController
     from strawpush.control.perception import ContactEstimator
     from strawpush.models.checkpoints import read_checkpoint
-    from strawpush.models.clm import CLMPredictor, export_pruned
+    from strawpush.models.clm import export_pruned
 
     marker = tmp_path / "ran"
     evil = tmp_path / "evil.pt"
@@ -357,7 +357,6 @@ def test_a_crafted_checkpoint_is_refused_by_every_loader_before_it_runs(clm_dir,
             lambda p: load_model("clm", p),  # the CLM checkpoint
             lambda p: load_model("tfm", p),  # the TFM checkpoint
             lambda p: export_checkpoint(p, tmp_path / "slim.pt", "clm"),
-            lambda p: CLMPredictor(p),
             lambda p: ContactEstimator(p),
             lambda p: DFPCController(tfm=p),
             lambda p: export_pruned(p, [clm_dir], tmp_path / "pruned.pt"),

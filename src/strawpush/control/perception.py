@@ -125,24 +125,39 @@ class ContactEstimator:
         d = np.abs(image.astype(np.int16) - self._refs()[0])
         return int(np.count_nonzero(d > self.contact_grey)) >= self.contact_pixels
 
-    def diff(self, images: np.ndarray) -> np.ndarray:
-        """(N, 3, 64, 64) float32 ``image - reference`` in [-1, 1] (N uint8 images, or one)."""
-        ref = self.reference
+    def diff(self, images: np.ndarray, references: np.ndarray | None = None) -> np.ndarray:
+        """(N, 3, 64, 64) float32 ``image - reference`` in [-1, 1] (N uint8 images, or one);
+        ``references``: one uint8 image per image, or one for all (None: the one set)."""
+        a = self._images(images, "tactile images")
+        if references is None:
+            ref = self.reference
+        else:
+            r = self._images(references, "reference images")
+            if len(r) not in (1, len(a)):
+                raise ConfigError(f"{len(r)} reference images for {len(a)} images: give 1 or N")
+            ref = (r.astype(np.float32) / 255.0).transpose(0, 3, 1, 2)
+        return (a.astype(np.float32) / 255.0).transpose(0, 3, 1, 2) - ref
+
+    def _images(self, images: np.ndarray, what: str) -> np.ndarray:
         a = np.asarray(images)
         if a.ndim == 3:
             a = a[None]
-        if a.shape[1:] != self.image_shape:
-            raise ConfigError(f"tactile images must be {self.image_shape}, got {a.shape[1:]}")
-        return (a.astype(np.float32) / 255.0).transpose(0, 3, 1, 2) - ref
+        if a.shape[1:] != self.image_shape or a.dtype != np.uint8:
+            raise ConfigError(
+                f"{what} must be uint8 {self.image_shape} (one, or N of them), got {a.dtype} "
+                f"{a.shape}"
+            )
+        return a
 
     def locate_diff_mm(self, diff: Any) -> np.ndarray:
         """Locations [mm] (N,) float32 of difference images (N, 3, 64, 64)."""
         x = np.ascontiguousarray(np.asarray(diff), dtype=np.float32)
         return self._session.run(None, {"x": x})[0]
 
-    def locate_mm(self, images: np.ndarray) -> np.ndarray:
-        """Locations [mm] of uint8 images (N, 64, 64, 3) or one image (64, 64, 3)."""
-        return self.locate_diff_mm(self.diff(images)).astype(float)
+    def locate_mm(self, images: np.ndarray, references: np.ndarray | None = None) -> np.ndarray:
+        """Locations [mm] (N,) of uint8 images (N, 64, 64, 3) or one image (64, 64, 3), against
+        the reference set (or ``references``: one per image, or one; :meth:`diff`)."""
+        return self.locate_diff_mm(self.diff(images, references)).astype(float)
 
     def separate(self, image: np.ndarray, last_mm: float) -> float | None:
         """The main stem's location [mm] in ``image`` read without a second contact found more

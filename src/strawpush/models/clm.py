@@ -29,7 +29,6 @@ from strawpush.models.checkpoints import load_model, read_checkpoint, save_slim
 
 __all__ = [
     "CLMNet",
-    "CLMPredictor",
     "CLMmm",
     "dataset_differences",
     "export_pruned",
@@ -111,55 +110,6 @@ def predict_mm(model: CLMNet, images_minus_ref: torch.Tensor) -> torch.Tensor:
     with torch.no_grad():
         mm = model.to_mm(model(x.to(device=p.device, dtype=p.dtype)))
     return mm[0] if single else mm
-
-
-class CLMPredictor:
-    """Contact location [mm] from uint8 tactile and reference images (numpy, HxWx3, BGR).
-
-    ``run_or_ckpt``: a run folder (its ``best.pt``), a ``.pt`` file, or None for the shipped
-    default weights.
-    """
-
-    def __init__(self, run_or_ckpt: Path | str | None = None, device: str = "cpu"):
-        loaded = load_model("clm", run_or_ckpt, device=device)
-        self.model: CLMNet = loaded.net  # type: ignore[assignment]  # the clm task builds CLMNet
-        self.config = loaded.config
-        #: what the weights were trained under (:mod:`strawpush.models.trained_on`) and how
-        #: messages name them
-        self.trained_on, self.source = loaded.trained_on, loaded.source
-        self.image_shape = tuple(self.model.image_shape)
-
-    def _check(self, name: str, a: Any) -> np.ndarray:
-        a = np.asarray(a)
-        if a.dtype.kind not in "uif" and a.dtype != np.bool_:
-            raise ConfigError(f"CLMPredictor: {name} must be numeric, got dtype {a.dtype}")
-        if a.ndim == 3:
-            a = a[None]
-        if a.ndim != 4 or tuple(a.shape[1:]) != self.image_shape:
-            raise ConfigError(
-                f"CLMPredictor: {name} must be {self.image_shape} (or N x {self.image_shape}) "
-                f"images in grey levels 0..255, got shape {a.shape}"
-            )
-        a = a.astype(np.float32)
-        if not np.all(np.isfinite(a)):
-            raise ConfigError(f"CLMPredictor: {name} contains NaN or infinite pixels")
-        return a
-
-    def predict_mm(self, image: np.ndarray, reference: np.ndarray) -> float | np.ndarray:
-        """Location [mm from the lens]: a float for one image, an (N,) array for N images.
-
-        ``reference`` (the untouched image) is one image or one per image.
-        """
-        single = np.asarray(image).ndim == 3
-        img = self._check("image", image)
-        ref = self._check("reference", reference)
-        if len(ref) not in (1, len(img)):
-            raise ConfigError(
-                f"CLMPredictor: {len(ref)} reference images for {len(img)} images (give 1 or N)"
-            )
-        diff = ((img - ref) / 255.0).transpose(0, 3, 1, 2)
-        mm = predict_mm(self.model, torch.from_numpy(np.ascontiguousarray(diff))).cpu().numpy()
-        return float(mm[0]) if single else mm.astype(np.float64)
 
 
 def dataset_differences(
