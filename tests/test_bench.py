@@ -151,6 +151,10 @@ def test_sweep_ranks_gains_by_the_objective(tmp_path):
     assert "| 1 | 20 | 2.5 |" in (tmp_path / "s" / "sweep.md").read_text()
     with pytest.raises(ConfigError, match=r"sweep point 0 .*neither scene nor a controller"):
         run_sweep(tmp_path / "t", "pd", [{"dfpc.kp": 1}], base, tables=["I"], zones=[3])
+    # an objective no trial reports: refused before any trial runs (it used to fail at the end)
+    with pytest.raises(ConfigError, match="objective must be one of max_displacement_mm"):
+        run_sweep(tmp_path / "o", "pd", pts, base, objective="max_disp", zones=[3])
+    assert not (tmp_path / "o").exists()
 
 
 def test_sweep_runs_its_trials_under_the_given_loop_delay(tmp_path):

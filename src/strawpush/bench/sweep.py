@@ -27,13 +27,16 @@ from typing import Any
 import numpy as np
 
 from strawpush.bench.experiments import BenchConfig, cases_for, check_controllers
-from strawpush.bench.report import aggregate, md_table, result_key
+from strawpush.bench.report import METRICS, aggregate, md_table, result_key
 from strawpush.bench.run import run_trials, trial_items, warn_conditions
 from strawpush.core.config import check_int, parse_assignment, parse_value
 from strawpush.core.errors import ConfigError
 from strawpush.core.files import make_dir, plain, read_json, write_atomic, write_json_atomic
 
-__all__ = ["MAX_POINTS", "run_sweep", "sweep_points", "sweep_table"]
+__all__ = ["MAX_POINTS", "OBJECTIVES", "run_sweep", "sweep_points", "sweep_table"]
+
+#: what a sweep may rank by: a benchmark metric (the mean of its ground truth, gt_*)
+OBJECTIVES = (*(k for k, _, _ in METRICS), "compute_ms_median")
 
 #: the most points a sweep may have (a grid's full product, or n_random)
 MAX_POINTS = 10_000
@@ -162,8 +165,6 @@ def _rank(
     slips, action = result_key("gt", "slip_instances"), result_key("gt", "action_integral_rad")
     for i, (p, point_recs) in enumerate(zip(points, recs, strict=True)):
         rows = aggregate(point_recs)
-        if not rows or key not in rows[0]:
-            raise ConfigError(f"unknown objective {objective!r}", param="objective")
         results.append(
             {
                 "point": i,
@@ -210,7 +211,13 @@ def run_sweep(
     progress: bool = True,
 ) -> dict:
     """Run (or resume) the sweep over ``points`` into ``out``; returns the ranking (also in
-    ``OUT/sweep.json``, and as a table in ``OUT/sweep.md`` and on stdout)."""
+    ``OUT/sweep.json``, and as a table in ``OUT/sweep.md`` and on stdout); an ``objective`` not
+    in :data:`OBJECTIVES` is refused before any trial runs."""
+    if objective not in OBJECTIVES:
+        raise ConfigError(
+            f"objective must be one of {', '.join(OBJECTIVES)}, got {objective!r}",
+            param="objective",
+        )
     out = Path(out)
     cfgs = _point_configs(points, controller, base)
     prev = out / "sweep_points.json"

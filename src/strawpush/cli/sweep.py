@@ -8,8 +8,7 @@ from pathlib import Path
 
 from strawpush.bench.delay_sweep import CONTROLLERS, parse_delays, run_delay_sweep
 from strawpush.bench.experiments import BenchConfig
-from strawpush.bench.report import METRICS
-from strawpush.bench.sweep import run_sweep, sweep_points
+from strawpush.bench.sweep import OBJECTIVES, run_sweep, sweep_points
 from strawpush.cli.common import (
     add_config_flags,
     add_loop_arguments,
@@ -24,13 +23,10 @@ from strawpush.cli.common import tables as table_list
 from strawpush.cli.common import zones as zone_list
 from strawpush.control.registry import controller_entry
 from strawpush.core.delays import delay_from
-from strawpush.core.errors import ConfigError
 from strawpush.sim.camera import camera_from
 
 __all__ = ["register", "run", "run_delay_sweep_command"]
 
-#: what ``--objective`` may rank by: a benchmark metric (the mean of its ground truth, gt_*)
-OBJECTIVES = (*(k for k, _, _ in METRICS), "compute_ms_median")
 #: a sweep's trials: 2 per case from seed 100, never the benchmark's own (5 from seed 0), so a
 #: tuned setting is reported on trials it was not tuned on
 SWEEP_TRIALS = BenchConfig(controllers={}, trials=2, seed=100)
@@ -102,11 +98,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.objective not in OBJECTIVES:
-        raise ConfigError(
-            f"objective must be one of {', '.join(OBJECTIVES)}, got {args.objective!r}",
-            param="objective",
-        )
     base = config_from_args(BenchConfig, args, SWEEP_TRIALS).replace(
         controllers={args.controller: {}},
         delay=delay_from(args.delay),
