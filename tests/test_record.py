@@ -280,7 +280,8 @@ def test_device_pairs_and_config_files_are_checked(tmp_path, capsys):
     bad = tmp_path / "bad.toml"
     bad.write_text("[camera]\nfps = 'fast'\n")
     assert main(["record", "--robot", "franka", "--config", str(bad), "--out", out]) == 2
-    assert "camera.fps must be a number or null, got 'fast'" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "camera.fps must be a number or null (in [1, 1000] frames/s), got 'fast'" in err
     bad.write_text("[robot]\nhost = 'x'\n")
     assert main(["record", "--config", str(bad), "--out", out]) == 2
     assert "unknown section(s) ['robot']; allowed: sim" in capsys.readouterr().err

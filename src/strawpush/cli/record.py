@@ -26,6 +26,7 @@ from strawpush.core.delays import PROFILES, delay_from
 from strawpush.core.errors import ConfigError, ControllerError, StrawpushError
 from strawpush.data.replay import read_episode
 from strawpush.data.store import Dataset
+from strawpush.models.tasks import MAX_THREADS
 from strawpush.robots.camera import CameraTactileSensor
 from strawpush.robots.config import (
     CalibrationConfig,
@@ -280,8 +281,7 @@ def _robot(args: argparse.Namespace) -> str:
 def run(args: argparse.Namespace) -> int:
     args.robot = _robot(args)
     _refuse_delay(args)
-    # models.train_runtime.MAX_THREADS, as train and latency (importing it would load torch)
-    threads = check_int("threads", args.threads, 1, 256)
+    threads = check_int("threads", args.threads, 1, MAX_THREADS)  # as train and latency
     if args.controller in ("pd", "dfpc"):
         import torch  # the models' thread pool: a sim-only recording must not load torch
 

@@ -13,7 +13,7 @@ from strawpush.control.dfpc import DFPCConfig
 from strawpush.core.config import parse_set
 from strawpush.core.delays import delay_from
 from strawpush.core.errors import ConfigError
-from strawpush.models.tasks import TASKS, TrainConfig, get_task
+from strawpush.models.tasks import TASKS, TrainConfig, TrainRuntime, get_task
 
 __all__ = ["FLAGS", "main_export", "register", "train_config"]
 
@@ -55,12 +55,7 @@ def add_train_arguments(p: argparse.ArgumentParser, cls: type[TrainConfig]) -> N
     )
     p.add_argument("--out", type=Path, required=True, metavar="RUN", help="run folder")
     add_config_flags(p, cls, names=FLAGS)
-    p.add_argument("--workers", type=int, default=0, help="DataLoader worker processes")
-    p.add_argument(
-        "--threads", type=int, default=None, help="torch CPU threads (default: cores, max 8)"
-    )
-    add_device_argument(p)
-    p.add_argument("--max-minutes", type=float, default=None, help="wall-time budget of this call")
+    add_config_flags(p, TrainRuntime, names=("workers", "threads", "device", "max_minutes"))
     p.add_argument(
         "--set",
         action="append",
@@ -138,10 +133,7 @@ def main_train(args: argparse.Namespace) -> int:
         args.data,
         args.out,
         config,
-        device=args.device,
-        workers=args.workers,
-        threads=args.threads,
-        max_minutes=args.max_minutes,
+        **config_from_args(TrainRuntime, args).to_dict(),
         progress=not args.no_progress,
         init=args.init,
     )

@@ -189,7 +189,9 @@ def check_value(where: str, v: Any, tp: Any, meta: Any) -> Any:
                 last = e
                 if _type_ok(v, a):  # right type, wrong value: that message is the useful one
                     raise
-        raise ConfigError(f"{where} must be {_describe(tp)}, got {v!r}") from last
+        rng = _range_text(meta)
+        within = f" ({rng})" if rng else ""
+        raise ConfigError(f"{where} must be {_describe(tp)}{within}, got {v!r}") from last
     if origin is tuple:
         if not isinstance(v, (list, tuple)):
             raise ConfigError(f"{where} must be {_describe(tp)}, got {v!r}")

@@ -33,19 +33,27 @@ if TYPE_CHECKING:  # pragma: no cover
 
 __all__ = [
     "ACTION_DIM",
+    "MAX_MINUTES",
     "MAX_PARAMETERS",
+    "MAX_THREADS",
+    "MAX_WORKERS",
     "POSE_DIM",
     "TASKS",
     "CLMConfig",
     "LocPredConfig",
     "TFMConfig",
     "TrainConfig",
+    "TrainRuntime",
     "TrainTask",
     "get_task",
     "run_config",
     "trainer_default",
 ]
 
+#: the most torch CPU threads a command may ask for (``train``, ``latency``, ``record``)
+MAX_THREADS = 256
+MAX_WORKERS = 256  # DataLoader worker processes
+MAX_MINUTES = 7 * 24 * 60.0  # the wall-time budget of one training call: a week
 #: upper bounds of the trainer's sizes
 MAX_EPOCHS = 100_000
 MAX_BATCH = 65_536
@@ -68,6 +76,26 @@ POSE_DIM = 6
 ACTION_DIM = 3 * POSE_DIM
 SCHEDULES = ("constant", "cosine")
 _SPLIT = "the split's fractions (train, val, test) of each folder's episodes or samples"
+
+
+@dataclass(frozen=True)
+class TrainRuntime(Config):
+    """Where and how long a training call runs (not part of the run's config: a resumed run may
+    change them); ``strawpush train``'s ``--device``, ``--threads``, ``--workers`` and
+    ``--max-minutes``."""
+
+    SECTION: ClassVar[str] = "runtime"
+
+    device: str = setting(
+        "auto", choices=("auto", "cpu", "cuda"), doc="where torch runs (auto: CUDA when present)"
+    )
+    threads: int | None = setting(
+        None, lo=1, hi=MAX_THREADS, doc="torch CPU threads (null: the cores, at most 8)"
+    )
+    workers: int = setting(0, lo=0, hi=MAX_WORKERS, doc="DataLoader worker processes")
+    max_minutes: float | None = setting(
+        None, lo=0.0, hi=MAX_MINUTES, lo_open=True, unit="min", doc="wall-time budget of this call"
+    )
 
 
 @dataclass(frozen=True)

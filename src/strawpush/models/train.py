@@ -31,11 +31,9 @@ from strawpush.core import files
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.core.files import make_dir, plain, refuse_inside, write_json_atomic
 from strawpush.models.checkpoints import checkpoint, copy_parameters, read_checkpoint, save_atomic
-from strawpush.models.tasks import TrainConfig, TrainTask, run_config
+from strawpush.models.tasks import TrainConfig, TrainRuntime, TrainTask, run_config
 from strawpush.models.train_runtime import (
     RESUMABLE_KEYS,
-    check_arguments,
-    check_threads,
     config_diff,
     default_threads,
     device_of,
@@ -310,8 +308,10 @@ def train(
     """
     t_start = time.monotonic()
     log = log if log is not None else (lambda s: print(s, file=sys.stderr))
-    check_arguments(data, workers, max_minutes)
-    torch.set_num_threads(check_threads(threads) if threads is not None else default_threads())
+    if not data:
+        raise ConfigError("data: give at least one dataset folder", param="data")
+    rt = TrainRuntime(device=device, threads=threads, workers=workers, max_minutes=max_minutes)
+    torch.set_num_threads(rt.threads if rt.threads is not None else default_threads())
     fields = config.to_dict() if isinstance(config, TrainConfig) else config
     cfg = run_config(task.config_type.from_dict(fields), task.name, data)
     cfg["trained_on"] = training_conditions(cfg["data"])  # in every checkpoint and export
@@ -323,7 +323,7 @@ def train(
     ck, derived = _open_run(task, cfg, out)
     start = (init, read_checkpoint(init, task.name)) if init is not None and ck is None else None
     task.check_data([Path(d) for d in cfg["data"]], cfg)
-    dev = device_of(device)
+    dev = device_of(rt.device)
     for p in out.glob("*.tmp") if out.exists() else ():
         files.remove_temp(p)
     make_dir(out, "out")

@@ -1,4 +1,5 @@
-"""The trainer's runtime: its arguments besides the config, what may change on resume, the
+"""The trainer's runtime (its settings besides the model's config are
+:class:`~strawpush.models.tasks.TrainRuntime`): what may change on resume, the
 learning-rate schedule; device and threads, batches to the device, seeding, the RNG states a
 checkpoint keeps (so a resumed run trains like an uninterrupted one) and the epoch-seeded data
 loaders."""
@@ -9,23 +10,19 @@ import json
 import math
 import os
 import random
-from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 import torch
 from torch.utils.data import DataLoader
 
-from strawpush.core.config import check_int, check_number
+from strawpush.core.config import check_int
 from strawpush.core.errors import ConfigError
 from strawpush.core.files import plain
+from strawpush.models.tasks import MAX_THREADS
 
 __all__ = [
-    "MAX_MINUTES",
-    "MAX_THREADS",
-    "MAX_WORKERS",
     "RESUMABLE_KEYS",
-    "check_arguments",
     "check_threads",
     "config_diff",
     "default_threads",
@@ -39,22 +36,8 @@ __all__ = [
 ]
 
 
-#: the most torch CPU threads a command may ask for (``train``, ``latency``)
-MAX_THREADS = 256
-MAX_WORKERS = 256  # DataLoader worker processes
-MAX_MINUTES = 7 * 24 * 60.0  # the wall-time budget of one call: a week
 #: Config keys that may differ when a run is resumed.
 RESUMABLE_KEYS = frozenset({"epochs", "patience"})
-
-
-def check_arguments(data: Sequence[Any], workers: Any, max_minutes: Any) -> None:
-    """The trainer's arguments besides the config: at least one dataset folder, DataLoader
-    ``workers`` in [0, MAX_WORKERS], ``max_minutes`` in (0, MAX_MINUTES] or None."""
-    if not data:
-        raise ConfigError("data: give at least one dataset folder", param="data")
-    check_int("workers", workers, 0, MAX_WORKERS)
-    if max_minutes is not None:
-        check_number("max_minutes", max_minutes, 0.0, MAX_MINUTES, "min", lo_open=True)
 
 
 def config_diff(old: dict, new: dict, ignore: frozenset) -> list[str]:
