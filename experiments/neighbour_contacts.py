@@ -36,20 +36,13 @@ from pathlib import Path
 import numpy as np
 
 from strawpush.control.pd import ReferenceTracker
-from strawpush.control.perception import ContactEstimator
+from strawpush.control.perception import ContactEstimator, radius_px
 from strawpush.data.alignment import image_frames
 from strawpush.data.store import Dataset
 from strawpush.sim.physics import CONTACT_FORCE_MIN
 
 #: neighbour-force bins [N] of the frames the main stem and a neighbour touch together
 BINS = (CONTACT_FORCE_MIN, 0.1, 0.3, np.inf)
-
-
-def radius_px(size: int = 64) -> np.ndarray:
-    """(size, size): each pixel's distance from the bottom centre, the cone's tip in the default
-    finger's image [px]."""
-    v, u = np.mgrid[0:size, 0:size]
-    return np.hypot(u - (size - 1) / 2, v - (size - 0.5))
 
 
 def fit_radius(diffs: list[np.ndarray], truths: list[np.ndarray], alone: list[np.ndarray]):

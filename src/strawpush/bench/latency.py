@@ -53,9 +53,8 @@ from strawpush.core.delays import delay_from
 from strawpush.models.checkpoints import load_model as load_weights
 from strawpush.models.fast_step import OnnxDFPCStep
 from strawpush.models.onnx_files import graph_bytes, ort_session
-from strawpush.models.tasks import get_task
+from strawpush.models.tasks import check_threads, get_task
 from strawpush.models.tfm import n_parameters
-from strawpush.models.train_runtime import check_threads
 from strawpush.models.weights import weights_path
 from strawpush.task.push import PushTask, TaskOptions
 

@@ -21,12 +21,11 @@ from typing import Any
 from strawpush.cli.common import FINGER_FLAGS, add_config_flags, config_from_args
 from strawpush.collect.calibration import calibration_plan, record_calibration
 from strawpush.collect.record import record
-from strawpush.core.config import check_int
 from strawpush.core.delays import PROFILES, delay_from
 from strawpush.core.errors import ConfigError, ControllerError, StrawpushError
 from strawpush.data.replay import read_episode
 from strawpush.data.store import Dataset
-from strawpush.models.tasks import MAX_THREADS
+from strawpush.models.tasks import check_threads
 from strawpush.robots.camera import CameraTactileSensor
 from strawpush.robots.config import (
     CalibrationConfig,
@@ -281,7 +280,7 @@ def _robot(args: argparse.Namespace) -> str:
 def run(args: argparse.Namespace) -> int:
     args.robot = _robot(args)
     _refuse_delay(args)
-    threads = check_int("threads", args.threads, 1, MAX_THREADS)  # as train and latency
+    threads = check_threads(args.threads)  # as train and latency
     if args.controller in ("pd", "dfpc"):
         import torch  # the models' thread pool: a sim-only recording must not load torch
 

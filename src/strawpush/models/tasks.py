@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar, Protocol, runtime_checkable
 
-from strawpush.core.config import Config, setting
+from strawpush.core.config import Config, check_int, setting
 from strawpush.core.errors import ConfigError
 from strawpush.data.schema import IMAGE_SHAPE
 from strawpush.scene.finger import FingerGeometry
@@ -45,6 +45,7 @@ __all__ = [
     "TrainConfig",
     "TrainRuntime",
     "TrainTask",
+    "check_threads",
     "get_task",
     "run_config",
     "trainer_default",
@@ -76,6 +77,12 @@ POSE_DIM = 6
 ACTION_DIM = 3 * POSE_DIM
 SCHEDULES = ("constant", "cosine")
 _SPLIT = "the split's fractions (train, val, test) of each folder's episodes or samples"
+
+
+def check_threads(threads: Any) -> int:
+    """``threads`` (torch CPU threads) as an int in ``[1, MAX_THREADS]``, else a ConfigError
+    naming ``threads``: the one rule of every command that takes a thread count."""
+    return check_int("threads", threads, 1, MAX_THREADS)
 
 
 @dataclass(frozen=True)

@@ -16,14 +16,11 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader
 
-from strawpush.core.config import check_int
 from strawpush.core.errors import ConfigError
 from strawpush.core.files import plain
-from strawpush.models.tasks import MAX_THREADS
 
 __all__ = [
     "RESUMABLE_KEYS",
-    "check_threads",
     "config_diff",
     "default_threads",
     "device_of",
@@ -60,12 +57,6 @@ def epoch_lr(cfg: dict, epoch: int) -> float:
         n = max(int(cfg["epochs"]) - 1, 1)
         return lr * (f + (1.0 - f) * 0.5 * (1.0 + math.cos(math.pi * min(epoch - 1, n) / n)))
     return lr
-
-
-def check_threads(threads: Any) -> int:
-    """``threads`` (torch CPU threads) as an int in ``[1, MAX_THREADS]``, else a ConfigError
-    naming ``threads``: the one rule of every command that takes a thread count."""
-    return check_int("threads", threads, 1, MAX_THREADS)
 
 
 def default_threads() -> int:
