@@ -136,10 +136,13 @@ class ReferenceTracker:
                 self.estimate = float("nan")
                 return self.estimate
             self.contact_k = k
-        s = float(self.estimator.locate_mm(image)[0]) if location_mm is None else float(location_mm)
+        est = self.estimator
+        # the frame's difference image, made once for the CLM and the separation
+        d = est.diff(image) if location_mm is None or self.separate else None
+        s = float(est.locate_diff_mm(d)[0]) if location_mm is None else float(location_mm)
         self.raw, self.second = s, False
-        if self.separate:
-            apart = self.estimator.separate(image, self._main)
+        if self.separate and d is not None:
+            apart = est.separate(d, self._main)
             if apart is not None:
                 s, self.second = apart, True
             self._main = s

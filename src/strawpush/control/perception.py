@@ -159,13 +159,14 @@ class ContactEstimator:
         the reference set (or ``references``: one per image, or one; :meth:`diff`)."""
         return self.locate_diff_mm(self.diff(images, references)).astype(float)
 
-    def separate(self, image: np.ndarray, last_mm: float) -> float | None:
-        """The main stem's location [mm] in ``image`` read without a second contact found more
-        than :attr:`second_px` toward the tip of ``last_mm`` (the main stem's last location);
-        None when there is none (module docstring)."""
+    def separate(self, diff: np.ndarray, last_mm: float) -> float | None:
+        """The main stem's location [mm] in the difference image ``diff`` (:meth:`diff`, one
+        frame) read without a second contact found more than :attr:`second_px` toward the tip
+        of ``last_mm`` (the main stem's last location); None when there is none (module
+        docstring)."""
         if not np.isfinite(last_mm):
             return None
-        d = self.diff(image)
+        d = diff
         a, b = RADIUS_FIT
         far = (a * last_mm + b) - _RADIUS > self.second_px  # toward the tip (smaller radius)
         if float(np.abs(d[0][:, far]).sum()) <= self.second_energy:
