@@ -5,15 +5,18 @@ can run, under three loops and two cameras.
         [--loops ideal,lab,lab+compute_frames=4] [--cameras ideal,real] [--clm RUN] [--tfm RUN]
 
 Predictors (each a controller of ``strawpush bench``): none (``pd``: PD on the current reading),
-the TFM's frames read by the CLM (``dfpc``, the paper's path), the true future frames read by
-the CLM (``oracle_frames``: a perfect TFM with this CLM) and the true future locations
-(``oracle_dfpc``); the last two are privileged (sim only). Open loop is run for the ratios.
+the newest reading held (d-FPC with ``dfpc.predictor=copy_last``), the TFM's frames read by the
+CLM (``dfpc``, the paper's path), the location MLP (``dfpc.predictor=location``), the true future
+frames read by the CLM (``oracle_frames``: a perfect TFM with this CLM) and the true future
+locations (``oracle_dfpc``); the last two are privileged (sim only). Open loop is run for the
+ratios.
 Loops: ``ideal``, ``lab`` and ``lab`` with a 4-frame compute delay (about the paper's 55-60 ms
 d-FPC step at 60 Hz); a loop is a delay spec of docs/delays.md with ``+`` in place of its
 commas. d-FPC's default gains (kp 3 and kd 0.375 on each of the 5 frames after its action lands)
 fit a loop delay of up to 5 frames in the 10-frame horizon; under a longer one the same sums are
 spread evenly over the steps that still fit (untuned). Every point is a benchmark folder
-``OUT/<loop>__<camera>`` (resumable); the script prints the max displacement [mm, ground truth,
+``OUT/<loop>__<camera>`` (resumable; the two d-FPC variants in
+``OUT/<loop>__<camera>__<predictor>``); the script prints the max displacement [mm, ground truth,
 mean over the trials] per zone, each predictor's ratio to PD, and writes ``OUT/ablation.md``,
 ``OUT/ablation.json`` and ``OUT/ablation.png``.
 """
@@ -32,14 +35,18 @@ from strawpush.core.delays import delay_from
 
 PREDICTORS = (
     ("pd", "none (PD)"),
+    ("copy_last", "copy-last"),
     ("dfpc", "TFM + CLM (d-FPC)"),
+    ("location", "location MLP"),
     ("oracle_frames", "true frames + CLM (privileged)"),
     ("oracle_dfpc", "true locations (privileged)"),
 )
+#: d-FPC with another ``dfpc.predictor``: its own benchmark folder beside the point's (the same
+#: seeds, so its trials are paired with the others')
+VARIANTS = ("copy_last", "location")
 
 
-def _bench(out: Path, loop: str, camera: str, a: argparse.Namespace) -> dict:
-    names = ",".join(["open_loop", *(c for c, _ in PREDICTORS)])
+def _bench(out: Path, loop: str, camera: str, a: argparse.Namespace, names: str) -> dict:
     cmd = [sys.executable, "-m", "strawpush.cli", "bench", "--out", str(out), "--tables", "I",
            "--controllers", names, "--trials", str(a.trials), "--seed", str(a.seed),
            "--delay", loop.replace("+", ","), "--camera", camera, "--workers", str(a.workers),
@@ -53,8 +60,20 @@ def _bench(out: Path, loop: str, camera: str, a: argparse.Namespace) -> dict:
         pad = [0.0] * (cfg.horizon - n)
         cmd += [f"--set=dfpc.kp={[sum(cfg.kp) / n] * n + pad}"]
         cmd += [f"--set=dfpc.kd={[sum(cfg.kd) / n] * n + pad}"]
+    if names in VARIANTS:
+        cmd[cmd.index("--controllers") + 1] = "dfpc"
+        cmd += [f"--set=dfpc.predictor={names}"]
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
     return json.loads((out / "results.json").read_text())
+
+
+def _point(out: Path, loop: str, camera: str, a: argparse.Namespace) -> dict[str, list[float]]:
+    """Every predictor's zone means at one loop x camera point."""
+    names = ",".join(["open_loop", *(c for c, _ in PREDICTORS if c not in VARIANTS)])
+    m = _means(_bench(out, loop, camera, a, names))
+    for v in VARIANTS:
+        m[v] = _means(_bench(out.with_name(f"{out.name}__{v}"), loop, camera, a, v))["dfpc"]
+    return m
 
 
 def _means(res: dict) -> dict[str, list[float]]:
@@ -79,7 +98,7 @@ def main() -> None:
     points = [(lp, cam) for cam in a.cameras.split(",") for lp in a.loops.split(",")]
     table = {}
     for lp, cam in points:
-        table[f"{lp}__{cam}"] = _means(_bench(a.out / f"{lp}__{cam}", lp, cam, a))
+        table[f"{lp}__{cam}"] = _point(a.out / f"{lp}__{cam}", lp, cam, a)
     lines = [
         f"Table I, {a.trials} trials per zone from seed {a.seed}; max stem displacement [mm, "
         "ground truth], zones 1 / 2 / 3; in brackets the mean over zones relative to PD.",
