@@ -6,7 +6,7 @@ import pytest
 from strawpush.control import ControlContext, ControlObservation, run_push
 from strawpush.control.base import OpenLoop
 from strawpush.control.dfpc import DFPCConfig, DFPCController
-from strawpush.control.oracle import OracleDFPC, SimHandle
+from strawpush.control.oracle import OracleLocations, SimHandle
 from strawpush.control.registry import PRIVILEGED, is_privileged, make_controller
 from strawpush.core.delays import DelayConfig
 from strawpush.core.errors import ConfigError
@@ -21,11 +21,18 @@ def _loc(task):
     return c.location_mm if c.in_contact else np.nan
 
 
-def _oracle_at(task, k, **cfg):
-    """An oracle_dfpc reset on ``task`` whose next step is ``k``."""
-    o = OracleDFPC(DFPCConfig(**cfg))
+def _oracle_at(task, k, delay=None, **cfg):
+    """The ``oracle`` predictor as d-FPC prepares it, reset on ``task`` whose next step is
+    ``k`` (``delay``: the loop's)."""
+    c = DFPCConfig(**cfg)
+    ctx = ControlContext(task.sensor.reference(), task.trajectory)
+    if delay is not None:
+        ctx.delay = delay  # type: ignore[attr-defined]
+    o = OracleLocations(c.horizon)
     o.attach(SimHandle.from_task(task))
-    o.reset(ControlContext(task.sensor.reference(), task.trajectory))
+    d = ctx.delay.total_frames
+    o.prepare(c.read_frames(d, bounded=False), d)
+    o.reset(ctx, None)  # type: ignore[arg-type]
     o._rates = [0.0] * k
     return o
 
@@ -36,7 +43,7 @@ def test_a_rollout_is_restored_bit_identically_and_predicts_the_zero_residual_fu
         a.step(0.0)
         b.step(0.0)
     o = _oracle_at(a, 30, kp=(0.0,) * 9 + (1.0,), kd=(0.0,) * 10)  # reads t+10: 10 steps
-    pred = o.rollout(30, lambda j: _loc(a))
+    pred = o.rollout(lambda j: _loc(a))
     assert len(pred) == 11 and np.isfinite(pred).all()  # the stem is on the membrane
     # the copy is back: the state, the derived quantities and the IK's joint command
     for f in ("qpos", "qvel", "ctrl", "qacc_warmstart", "site_xpos", "efc_force"):
@@ -90,7 +97,8 @@ def test_the_oracle_holds_the_stem_and_times_its_rollout():
     ms = oracle.mean_rollout_ms()
     print(f"oracle_dfpc: {d_or:.2f} mm (open loop {d_ol:.2f}); rollout {ms:.2f} ms/step")
     assert 0 < ms < 200  # a loose bound on a shared machine; the benchmark reports the figure
-    assert np.nanmedian(log.compute_s) * 1000 >= 0.5 * np.median(oracle.rollout_s) * 1000
+    rollout_s = oracle.predictor.rollout_s
+    assert np.nanmedian(log.compute_s) * 1000 >= 0.5 * np.median(rollout_s) * 1000
 
 
 def test_oracle_frames_reads_rendered_true_frames_with_the_clm():
@@ -106,11 +114,8 @@ def test_the_oracle_under_a_compute_delay_reads_further_and_replays_pending_resi
     t = PushTask(TaskOptions(**OPTS))
     for _ in range(30):
         t.step(0.0)
-    o = _oracle_at(t, 30)
-    ctx = ControlContext(t.sensor.reference(), t.trajectory)
-    ctx.delay = DelayConfig(compute_frames=3)  # type: ignore[attr-defined]
-    o.reset(ctx)
-    assert o.shift == 3 and o._needed() == 8  # the default gains' t+1..t+5, 3 frames on
+    o = _oracle_at(t, 30, DelayConfig(compute_frames=3))
+    assert o.compute == 3 and o.frames == [3, 4, 5, 6, 7, 8]  # e_0 .. e_5, 3 frames on
     o._rates = [0.0] * 28 + [0.5, 0.5]  # decided at steps 28 and 29, applied at 31 and 32
     assert [o._pending(30, j) for j in range(4)] == [0.0, 0.5, 0.5, 0.0]
 

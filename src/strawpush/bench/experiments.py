@@ -303,7 +303,7 @@ def run_trial(spec: TrialSpec, cfg: BenchConfig, threads: int = 1) -> dict[str, 
     ctrl = _controller(spec.controller, cfg)
     t0 = time.perf_counter()
     task = PushTask(options, camera=camera_from(cfg.camera))
-    privileged = is_privileged(spec.controller)
+    privileged = is_privileged(spec.controller) or bool(getattr(ctrl, "privileged", False))
     if privileged:  # the oracle rolls this simulation forward (sim only)
         ctrl.attach(SimHandle.from_task(task))
     try:

@@ -42,13 +42,52 @@ import numpy as np
 
 from strawpush.control.base import ControlContext, ControlObservation
 from strawpush.control.conditions import ConditionWarner
+from strawpush.control.oracle import OracleFrames, OracleLocations, SimHandle
 from strawpush.control.pd import CLMReader
-from strawpush.control.predictors import PREDICTORS, LocationPredictor, Predictor, TFMPredictor
+from strawpush.control.predictors import CopyLast, LocationPredictor, Predictor, TFMPredictor
 from strawpush.core.config import Config, setting
 from strawpush.core.errors import ConfigError
+from strawpush.core.plugins import checked_class, load_named
 from strawpush.core.trajectories import planned_poses
 
-__all__ = ["PROFILES", "DFPCConfig", "DFPCController", "dfpc_rate"]
+__all__ = [
+    "PREDICTORS",
+    "PREDICTOR_GROUP",
+    "PROFILES",
+    "DFPCConfig",
+    "DFPCController",
+    "dfpc_rate",
+    "predictor_class",
+]
+
+#: the built-in predictors by ``dfpc.predictor`` name (the oracles privileged: sim only)
+PREDICTORS: dict[str, type[Predictor]] = {
+    "tfm": TFMPredictor,
+    "copy_last": CopyLast,
+    "location": LocationPredictor,
+    "oracle": OracleLocations,
+    "oracle_frames": OracleFrames,
+}
+#: the entry-point group an installed package registers its predictors under
+PREDICTOR_GROUP = "strawpush.predictors"
+
+
+def predictor_class(name: str) -> type[Predictor]:
+    """The predictor class ``dfpc.predictor`` names: a built-in one (:data:`PREDICTORS`), a
+    ``module:Class`` or an entry point of :data:`PREDICTOR_GROUP` (a :class:`Predictor`
+    subclass, built as ``cls(horizon)``), resolved as controllers are
+    (:mod:`strawpush.core.plugins`); else a ConfigError listing what exists."""
+    if name in PREDICTORS:
+        return PREDICTORS[name]
+    obj = load_named(name, "predictor", PREDICTOR_GROUP, PREDICTORS, "predictor")
+    return checked_class(name, "predictor", obj, Predictor)
+
+
+def _known_predictor(name: str) -> None:
+    try:
+        predictor_class(name)
+    except ConfigError as e:
+        raise ConfigError(f"dfpc.predictor: {e}", param="predictor") from None
 
 #: the gain profiles of ``kp_sum`` / ``kd_sum``: weights over the horizon steps ``i`` = 1..h
 #: (normalised to sum to 1)
@@ -83,7 +122,10 @@ class DFPCConfig(Config):
     kd_sum: float | None = setting(None, lo=0.0)
     profile: str = setting("uniform", choices=tuple(PROFILES))
     predictor: str = setting(
-        "tfm", choices=tuple(PREDICTORS), doc="what predicts the locations (control.predictors)"
+        "tfm",
+        check=lambda v: _known_predictor(v),
+        doc=f"what predicts the locations: {', '.join(PREDICTORS)} (control.predictors), a "
+        f"module:Class or an entry point of {PREDICTOR_GROUP}",
     )
     separate: bool = setting(
         False,
@@ -109,12 +151,12 @@ class DFPCConfig(Config):
                     param=name,
                 )
 
-    def read_frames(self, shift: int = 0) -> np.ndarray:
+    def read_frames(self, shift: int = 0, bounded: bool = True) -> np.ndarray:
         """The predicted frames (0-based horizon steps) d-FPC decodes and reads when its action
         takes effect ``shift`` frames after the newest image: ``e_i`` enters the sum for ``kp_i``
         or ``kd_i`` (frame ``i + shift``), ``e_i-1`` for ``kd_i`` (and ``e_0``, frame ``shift``,
         for ``kd_1`` when ``shift > 0``). A ConfigError naming ``delay`` when they pass the
-        horizon."""
+        horizon (``bounded``; a predictor of any frame ahead has none)."""
         kp, kd = np.asarray(self.kp), np.asarray(self.kd)
         need = (kp != 0) | (kd != 0)
         need_prev = np.zeros_like(need)
@@ -122,7 +164,7 @@ class DFPCConfig(Config):
         read = np.flatnonzero(need | need_prev) + shift
         if shift > 0 and kd[0] != 0:
             read = np.concatenate([[shift - 1], read])
-        if len(read) and read[-1] >= self.horizon:
+        if bounded and len(read) and read[-1] >= self.horizon:
             steps = np.flatnonzero(need) + 1
             raise ConfigError(
                 f"a delay longer than d-FPC's horizon: the loop delay of {shift} frames moves the "
@@ -146,10 +188,12 @@ def dfpc_rate(config: DFPCConfig, e: np.ndarray, e0: float) -> float:
 
 class DFPCController(CLMReader):
     """d-FPC on a predictor (``predictor``: a :class:`~strawpush.control.predictors.Predictor`;
-    None: the one ``config.predictor`` names) and a CLM (run folder / checkpoint / loaded model,
-    or a :class:`~strawpush.control.perception.ContactEstimator`). The ``tfm`` predictor runs a
-    TFM (``tfm``: run folder / checkpoint / loaded model; None = shipped) or the files of an
-    exported folder (both ``tfm`` and ``clm``; module docstring)."""
+    None: the one ``config.predictor`` names, :func:`predictor_class`) and a CLM (run folder /
+    checkpoint / loaded model, or a :class:`~strawpush.control.perception.ContactEstimator`).
+    The ``tfm`` predictor runs a TFM (``tfm``: run folder / checkpoint / loaded model; None =
+    shipped) or the files of an exported folder (both ``tfm`` and ``clm``; module docstring).
+    With a privileged predictor (the oracles) it is privileged: :meth:`attach` hands it the
+    simulator."""
 
     name = "dfpc"
 
@@ -168,7 +212,7 @@ class DFPCController(CLMReader):
             elif c.predictor == "location":
                 predictor = LocationPredictor(c.horizon, c.locpred)
             else:
-                predictor = PREDICTORS[c.predictor](c.horizon)
+                predictor = predictor_class(c.predictor)(c.horizon)
         if predictor.horizon != c.horizon:
             raise ConfigError(
                 f"the predictor predicts {predictor.horizon} frames, d-FPC's horizon is "
@@ -178,16 +222,37 @@ class DFPCController(CLMReader):
         self.predictor = predictor
         #: the TFM (None: the predictor runs none)
         self.tfm = getattr(predictor, "tfm", None)
-        self.conditions = ConditionWarner([*predictor.models, *self.conditions.models])
+        clm_models = self.conditions.models if predictor.reads_clm else []
+        self.conditions = ConditionWarner([*predictor.models, *clm_models])
+        if not predictor.reads_clm:  # its readings are its own: nothing to read apart
+            self.tracker.separate = False
+        #: where it runs (recorded with each benchmark trial): the CLM's, or the predictor's
+        self.backend = getattr(predictor, "backend", None) or CLMReader.backend
         self.last_prediction_mm = np.full(c.horizon, np.nan)
         #: the loop delay [frames] the reads are shifted by and the horizon steps read
         self.shift = -1
         self._set_shift(getattr(predictor, "file_delay", 0))
 
+    @property
+    def privileged(self) -> bool:
+        """Whether its predictor reads the simulator's future (sim only)."""
+        return self.predictor.privileged
+
+    def attach(self, handle: SimHandle | None) -> None:
+        """The simulator a privileged predictor rolls out (None: detach); others read none."""
+        attach = getattr(self.predictor, "attach", None)
+        if attach is not None:
+            attach(handle)
+
+    def mean_rollout_ms(self) -> float:
+        """A privileged predictor's mean rollout time per control step [ms] (NaN: none)."""
+        mean = getattr(self.predictor, "mean_rollout_ms", None)
+        return float("nan") if mean is None else float(mean())
+
     def _set_shift(self, shift: int) -> None:
         """Read the frames where an action decided now takes effect, ``shift`` frames on (a
-        ConfigError naming ``delay`` when they pass the horizon)."""
-        read = self.config.read_frames(shift)
+        ConfigError naming ``delay`` when they pass the horizon of a bounded predictor)."""
+        read = self.config.read_frames(shift, bounded=not self.predictor.unbounded)
         if shift == self.shift:
             return
         self.predictor.prepare(read, shift)
@@ -201,28 +266,33 @@ class DFPCController(CLMReader):
         self.last_prediction_mm = np.full(self.config.horizon, np.nan)
 
     def act(self, obs: ControlObservation) -> float:
+        a = self._rate(obs)
+        self.predictor.decided(a)
+        return a
+
+    def _rate(self, obs: ControlObservation) -> float:
         c, tr, p = self.config, self.tracker, self.predictor
         if not len(self._read):  # no gains: the rate is 0
             tr.update(obs.k, obs.image)
             return 0.0
+        read = lambda mm: tr.update(obs.k, obs.image, mm)  # noqa: E731 - the predictor's door
         if tr.ready:  # running: the frame observed and the horizon predicted
             plan = planned_poses(self.context.trajectory, obs.k, obs.commanded_pose, c.horizon)
-            s0, s = p.step(obs.image, obs.ee_pose, plan, lambda mm: tr.update(obs.k, obs.image, mm))
+            s0, s = p.step(obs.image, obs.ee_pose, plan, read)
         else:  # waiting: the frame goes into the past
-            s0 = tr.update(obs.k, obs.image)
-            p.observe(obs.image, obs.ee_pose, s0)
+            s0 = p.look(obs.image, obs.ee_pose, read)
             if not tr.ready or not p.ready:
                 return 0.0
             # the reference was fixed on this frame: its prediction from the past
             plan = planned_poses(self.context.trajectory, obs.k, obs.commanded_pose, c.horizon)
             s = p.predict_mm(plan)
         if tr.second:  # the predicted frames show the second contact too: the same offset
-            s = s + (s0 - tr.raw)
-        self.last_prediction_mm = s
-        L = self.context.finger_length_mm
-        e = (tr.reference_mm - s) / L
-        e0 = (tr.reference_mm - s0) / L
-        if self.shift:  # e_i: frame t + D + i; e_0: frame t + D
-            d = self.shift
-            e0, e = e[d - 1], np.concatenate([e[d:], np.full(d, np.nan)])
-        return dfpc_rate(c, e, e0)
+            s = s + (tr.estimate - tr.raw)
+        # the locations of frames t, t+1, ..: the present the reading, or the predictor's own
+        s = s if p.includes_present else np.concatenate([[s0], s])
+        self.last_prediction_mm = s[1:]
+        e = (tr.reference_mm - s) / self.context.finger_length_mm
+        # e_i: frame t + D + i; e_0: frame t + D (the present when D = 0)
+        d, h = self.shift, c.horizon
+        e_h = e[d + 1 : d + 1 + h]
+        return dfpc_rate(c, np.concatenate([e_h, np.full(h - len(e_h), np.nan)]), e[d])

@@ -1,20 +1,25 @@
-"""Oracle predictors: the d-FPC law on the simulator's true future. **Privileged, sim only.**
+"""Oracle predictors: d-FPC on the simulator's true future. **Privileged, sim only.**
 
 How much better d-FPC could do with a perfect predictor is what the oracles measure
-(docs/controllers.md). At every control step they copy the simulation (:class:`SimSnapshot`),
-push the planned reference twists through the sim robot for the frames the gains read, read the
-truth on each and restore the copy, after which the simulation continues bit-identically.
-``oracle_dfpc`` reads the **true stem location** of each future frame (its reference the true
-location ``settle`` frames after the true first contact, over ``ref_frames`` frames);
-``oracle_frames`` renders the **true future tactile frames** and reads them with the CLM, as
-d-FPC reads the TFM's. Both apply :func:`~strawpush.control.dfpc.dfpc_rate` with
-:class:`DFPCConfig`'s gains. Under a loop delay the action decided now takes effect
-``compute_frames`` frames on, and the rollout starts from the simulator's present: the errors
-are read ``compute_frames`` further on, and the residuals already decided but not yet applied
-are replayed in the rollout (the oracle's horizon is not a model's: no delay is too long).
+(docs/controllers.md). They are :class:`~strawpush.control.predictors.Predictor` s of d-FPC
+(``dfpc.predictor``), and the controllers ``oracle_dfpc`` and ``oracle_frames`` are d-FPC with
+them (:mod:`strawpush.control.registry`): the same gains, reference tracking, law and delay
+handling. At every control step they copy the simulation (:class:`SimSnapshot`), push the
+planned reference twists through the sim robot for the frames d-FPC reads, read the truth on
+each and restore the copy, after which the simulation continues bit-identically.
+``oracle`` (:class:`OracleLocations`) reads the **true stem location** of each future frame,
+and of the present, so that d-FPC's reference too is the true location ``settle`` frames after
+the true first contact, over ``ref_frames`` frames; ``oracle_frames`` (:class:`OracleFrames`)
+renders the **true future tactile frames** and reads them with the CLM, as d-FPC reads the
+TFM's. The newest image shows the membrane ``sensing_frames`` before the simulator's present
+and an action decided now takes effect ``compute_frames`` after it: the rollout starts from the
+present, the residuals already decided but not yet applied are replayed in it, and the frames
+d-FPC reads (``t + D + i``, ``D`` the loop delay) are taken from it; the oracle's horizon is not
+a model's: no delay is too long (``unbounded``).
 
-They need a :class:`SimHandle` (:meth:`OracleController.attach`); without one - a real robot -
-they refuse to run. Every table marks them *privileged (sim only)*.
+They need a :class:`SimHandle` (``attach``, through
+:meth:`~strawpush.control.dfpc.DFPCController.attach`); without one - a real robot - they refuse
+to run. Every table marks them *privileged (sim only)*.
 """
 
 from __future__ import annotations
@@ -24,23 +29,23 @@ import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import mujoco
 import numpy as np
 
-from strawpush.control.base import ControlContext, Controller, ControlObservation
-from strawpush.control.dfpc import DFPCConfig, dfpc_rate
-from strawpush.control.pd import CLMReader
+from strawpush.control.base import ControlContext
+from strawpush.control.perception import ContactEstimator
+from strawpush.control.predictors import Predictor
 from strawpush.core.errors import ConfigError, PhysicsError
 from strawpush.core.spatial import residual_twist
 from strawpush.robots.sim import SimRobot
 from strawpush.sim.physics import Physics
 
 __all__ = [
-    "OracleController",
-    "OracleDFPC",
     "OracleFrames",
+    "OracleLocations",
+    "OraclePredictor",
     "SimHandle",
     "SimSnapshot",
 ]
@@ -131,18 +136,23 @@ class SimSnapshot:
                 getattr(o, k).bit_generator.state = copy.deepcopy(state)
 
 
-class OracleController(Controller):
-    """The rollout and the d-FPC law shared by the oracles (subclasses read the frames)."""
+class OraclePredictor(Predictor):
+    """The rollout shared by the oracle predictors (subclasses read its frames).
+
+    :meth:`predict_mm` gives frames ``t .. t+n`` (``includes_present``), ``t`` the newest
+    image's: the rollout starts from the simulator's present, ``sensing_frames`` after it, and
+    reads the frames d-FPC reads (``read``, and the present in a loop without delay)."""
 
     privileged = True
-    backend = "simulator"
+    unbounded = True
+    includes_present = True
+    #: where it runs (recorded with each benchmark trial)
+    backend: ClassVar[str] = "simulator"
 
-    def __init__(self, config: DFPCConfig | None = None):
-        cfg = self.config = config or DFPCConfig()
-        self._kp, self._kd = np.asarray(cfg.kp), np.asarray(cfg.kd)
+    def __init__(self, horizon: int):
+        super().__init__(horizon)
         self._handle: SimHandle | None = None
-        self.shift = 0
-        self.last_prediction_mm = np.full(cfg.horizon, np.nan)
+        self.read, self.shift = np.zeros(0, dtype=int), 0
         #: wall time of each rollout (copy, roll out, restore) [s]
         self.rollout_s: list[float] = []
 
@@ -150,45 +160,52 @@ class OracleController(Controller):
         """The simulator to roll out (None: detach)."""
         self._handle = handle
 
-    def reset(self, context: ControlContext) -> None:
-        super().reset(context)
+    def prepare(self, read: np.ndarray, shift: int) -> None:
+        self.read, self.shift = read, int(shift)
+
+    def reset(self, context: ControlContext, estimator: ContactEstimator) -> None:
         h = self._handle
         if not isinstance(h, SimHandle) or not isinstance(h.robot, SimRobot):
             raise ConfigError(
-                f"{self.name} is privileged (sim only): it rolls the simulator forward, so it "
-                "needs a SimHandle of a SimRobot (attach()); it cannot "
-                f"run on {'a real robot' if h is None else type(getattr(h, 'robot', h)).__name__}",
+                f"the {self.name} predictor is privileged (sim only): it rolls the simulator "
+                "forward, so it needs a SimHandle of a SimRobot (attach()); it cannot run on "
+                f"{'a real robot' if h is None else type(getattr(h, 'robot', h)).__name__}",
                 param="controller",
             )
-        self.sim = h
+        self.sim, self.context, self.estimator = h, context, estimator
         # the robot the loop drives, when run_push says (a delay model's lagged robot around
         # the sim robot): the rollout goes through its actuation too; else the sim robot's
         drv = context.extra.get("robot")
         self._driver = drv if drv is not None and h.robot in _stateful(drv) else h.robot
         self.snapshot = SimSnapshot(h.robot, self._driver)
-        self.shift = context.delay.compute_frames
+        self.sensing = context.delay.sensing_frames
+        self.compute = context.delay.compute_frames
+        #: the rollout frames read (0: the present, ``sensing`` frames after the newest image)
+        frames = {int(m) + 1 - self.sensing for m in self.read}
+        if not self.shift:  # e_0: the present, read from the simulator too
+            frames.add(0)
+        self.frames = sorted(frames)
         self._rates: list[float] = []
         self.rollout_s = []
-        self.last_prediction_mm = np.full(self.config.horizon, np.nan)
 
-    # --- the rollout ------------------------------------------------------------------------
-    def _needed(self) -> int:
-        """Frames to roll out: up to the last one a gain reads, ``shift`` frames on."""
-        kp, kd = self._kp, self._kd
-        used = np.flatnonzero((kp != 0) | (kd != 0))
-        return 0 if len(used) == 0 else int(used[-1]) + 1 + self.shift
+    def observe(self, image: np.ndarray, ee_pose: np.ndarray, reading_mm: float) -> None:
+        pass  # no past: it reads the simulator
+
+    def decided(self, rate: float) -> None:
+        self._rates.append(rate)
 
     def _pending(self, k: int, j: int) -> float:
         """The residual the robot will be sent at step ``k + j``: one decided before step ``k``
         that the compute delay still holds back, else 0 (the plan: zero residual)."""
-        i = k + j - self.shift
+        i = k + j - self.compute
         return self._rates[i] if 0 <= i < len(self._rates) and i < k else 0.0
 
-    def rollout(self, k: int, read: Callable[[int], float]) -> np.ndarray:
-        """The planned twists of steps ``k ..`` pushed through the sim robot; ``read(j)`` after
-        frame ``j`` (1-based; ``read(0)`` before the first). Returns the readings (n + 1,), the
-        simulation restored. A rollout that blows the physics up reads NaN from there on."""
-        n = self._needed()
+    def rollout(self, read: Callable[[int], float]) -> np.ndarray:
+        """The planned twists from this step (``k``: the rates decided since reset) pushed
+        through the sim robot; ``read(j)`` after frame ``j`` (1-based; ``read(0)`` before the
+        first). Returns the readings (n + 1,), the simulation restored. A rollout that blows
+        the physics up reads NaN from there on."""
+        k, n = len(self._rates), self.frames[-1] if self.frames else 0
         out = np.full(n + 1, np.nan)
         h, traj = self.sim, self.context.trajectory
         t0 = time.perf_counter()
@@ -210,85 +227,64 @@ class OracleController(Controller):
         self.rollout_s.append(time.perf_counter() - t0)
         return out
 
-    def law(self, reference_mm: float, s: np.ndarray) -> float:
-        """The d-FPC law on the locations ``s`` (frames 0..n of the rollout)."""
-        H, D = self.config.horizon, self.shift
-        L = self.context.finger_length_mm
-        e_all = (reference_mm - s) / L
-        e = np.full(H, np.nan)
-        m = min(H, len(s) - 1 - D)
-        e[:m] = e_all[D + 1 : D + 1 + m]
-        self.last_prediction_mm = reference_mm - e * L
-        return dfpc_rate(self.config, e, e_all[D])
-
-    def decided(self, a: float) -> float:
-        self._rates.append(a)
-        return a
+    def frames_mm(self, out: np.ndarray) -> np.ndarray:
+        """Rollout readings (:meth:`rollout`) as frames ``t ..`` of the newest image."""
+        s = np.full(max(self.horizon, int(self.read[-1]) + 1 if len(self.read) else 0) + 1, np.nan)
+        s[self.sensing : self.sensing + len(out)] = out[: len(s) - self.sensing]
+        return s
 
     def mean_rollout_ms(self) -> float:
         return 1000.0 * float(np.mean(self.rollout_s)) if self.rollout_s else float("nan")
 
 
-class OracleDFPC(OracleController):
-    """The d-FPC law on the true future stem locations (module docstring)."""
+class OracleLocations(OraclePredictor):
+    """The true future stem locations (``oracle``; module docstring). Its readings are the
+    truth too, so d-FPC's contact and reference are the true ones; it predicts on the steps
+    after the reference is fixed (:meth:`step`), not from the past on the frame that fixes it."""
 
-    name = "oracle_dfpc"
-
-    def reset(self, context: ControlContext) -> None:
-        super().reset(context)
-        self._first: int | None = None
-        self._ref: list[float] = []
-        self._estimate = float("nan")
-
-    @property
-    def reference_mm(self) -> float | None:
-        return float(np.mean(self._ref)) if len(self._ref) >= self.config.ref_frames else None
+    name = "oracle"
+    reads_clm = False
 
     def _truth(self, j: int = 0) -> float:
         c = self.sim.physics.contact_state()
         return c.location_mm if c.in_contact else float("nan")
 
-    def act(self, obs: ControlObservation) -> float:
-        c = self.config
-        s0 = self._truth()
-        self._estimate = s0
-        if self.reference_mm is None:  # the true first contact, settled, averaged
-            if self._first is None and np.isfinite(s0):
-                self._first = obs.k
-            if self._first is not None and obs.k >= self._first + c.settle and np.isfinite(s0):
-                self._ref.append(s0)
-            return self.decided(0.0)
-        ref = self.reference_mm
-        return self.decided(self.law(ref, self.rollout(obs.k, self._truth)))
+    def look(self, image: np.ndarray, ee_pose: np.ndarray, read: Callable) -> float:
+        return read(self._truth())
 
-    def estimate_mm(self) -> float:
-        return self._estimate
+    @property
+    def ready(self) -> bool:
+        return False  # on the frame that fixes the reference: no prediction (class docstring)
+
+    def predict_mm(self, plan: np.ndarray) -> np.ndarray:
+        return self.frames_mm(self.rollout(self._truth))
+
+    def step(
+        self, image: np.ndarray, ee_pose: np.ndarray, plan: np.ndarray, read: Callable
+    ) -> tuple[float, np.ndarray]:
+        return self.look(image, ee_pose, read), self.predict_mm(plan)
 
 
-class OracleFrames(OracleController, CLMReader):
-    """The d-FPC law on the true future tactile frames, read by the CLM (module docstring)."""
+class OracleFrames(OraclePredictor):
+    """The true future tactile frames read by the CLM (``oracle_frames``; module docstring)."""
 
     name = "oracle_frames"
 
-    def __init__(self, config: DFPCConfig | None = None, clm: Any = None):
-        super().__init__(config)
-        CLMReader.__init__(self, self.config, clm)
-
-    def reset(self, context: ControlContext) -> None:
-        super().reset(context)  # the rollout's, then the CLM reader's
+    def reset(self, context: ControlContext, estimator: ContactEstimator) -> None:
+        super().reset(context, estimator)
         if self.sim.render is None:
             raise ConfigError(
                 "oracle_frames renders the true future frames: its SimHandle needs render",
                 param="controller",
             )
 
-    def act(self, obs: ControlObservation) -> float:
-        tr = self.tracker
-        tr.update(obs.k, obs.image)
-        if not tr.ready:
-            return self.decided(0.0)
+    @property
+    def ready(self) -> bool:
+        return True
+
+    def predict_mm(self, plan: np.ndarray) -> np.ndarray:
         frames: list[np.ndarray] = []
-        wanted = self._wanted()
+        wanted = set(self.frames)
         draw = self.sim.render
         assert draw is not None  # checked in reset(): oracle_frames needs a renderer
 
@@ -297,17 +293,9 @@ class OracleFrames(OracleController, CLMReader):
                 frames.append(draw(self.sim.physics.pin_travel()))
             return 0.0
 
-        self.rollout(obs.k, render)
-        s = np.full(self._needed() + 1, np.nan)
+        out = self.rollout(render)
+        s = np.full(len(out), np.nan)
         if frames:
-            idx = [j for j in sorted(wanted) if j < len(s)][: len(frames)]
+            idx = [j for j in self.frames if j < len(s)][: len(frames)]
             s[idx] = self.estimator.locate_mm(np.stack(frames))
-        return self.decided(self.law(tr.reference_mm, s))
-
-    def _wanted(self) -> set[int]:
-        """Rollout frames the law reads: e_i (frame shift + i) and e_0 (frame shift)."""
-        kp, kd, D = self._kp, self._kd, self.shift
-        used = np.flatnonzero((kp != 0) | (kd != 0)) + 1
-        want = {int(i) + D for i in used}
-        want |= {int(i) - 1 + D for i in np.flatnonzero(kd != 0) + 1}
-        return want
+        return self.frames_mm(s)

@@ -130,9 +130,12 @@ class ReferenceTracker:
         return np.isfinite(self.reference_mm)
 
     def update(self, k: int, image: np.ndarray, location_mm: float | None = None) -> float:
-        """Feed frame ``k``; ``location_mm`` skips the CLM call when the caller has it."""
+        """Feed frame ``k``; ``location_mm`` skips the CLM call when the caller has it (and
+        before contact stands for the image too: contact is seen when it is finite, NaN none).
+        Only finite estimates enter the reference."""
         if self.contact_k is None:
-            if not self.estimator.in_contact(image):
+            seen = np.isfinite(location_mm) if location_mm is not None else None
+            if not (self.estimator.in_contact(image) if seen is None else seen):
                 self.estimate = float("nan")
                 return self.estimate
             self.contact_k = k
@@ -149,7 +152,7 @@ class ReferenceTracker:
         if self.smoother is not None:
             s = self.smoother.update(s)
         self.estimate = s
-        if not self.ready and k - self.contact_k >= self.settle:
+        if not self.ready and k - self.contact_k >= self.settle and np.isfinite(s):
             self._ref.append(s)
             if len(self._ref) >= self.ref_frames:
                 self.reference_mm = float(np.mean(self._ref))

@@ -29,13 +29,22 @@ from strawpush.control.perception import ContactEstimator, onnx_file
 from strawpush.core.errors import ConfigError
 from strawpush.models.weights import exported
 
-__all__ = ["PREDICTORS", "CopyLast", "LocationPredictor", "Predictor", "TFMPredictor"]
+__all__ = ["CopyLast", "LocationPredictor", "Predictor", "TFMPredictor"]
 
 
 class Predictor(abc.ABC):
     """Predicts the stem location [mm] at each of the ``horizon`` next frames."""
 
     name: ClassVar[str] = "predictor"
+    #: reads the simulator's future (sim only): its d-FPC is privileged
+    privileged: ClassVar[bool] = False
+    #: predicts any frame ahead, not only ``horizon``: no loop delay is too long for it
+    unbounded: ClassVar[bool] = False
+    #: :meth:`predict_mm` gives the newest frame too (frames t .. t+n, not t+1 .. t+n): e_0
+    #: reads it in a loop without delay, instead of the tracker's reading
+    includes_present: ClassVar[bool] = False
+    #: d-FPC's CLM reads its frames (else the CLM's training conditions are not compared)
+    reads_clm: ClassVar[bool] = True
 
     def __init__(self, horizon: int):
         self.horizon = int(horizon)
@@ -64,14 +73,24 @@ class Predictor(abc.ABC):
     def predict_mm(self, plan: np.ndarray) -> np.ndarray:
         """(horizon,) locations [mm] of the next frames given the planned poses (horizon, 6)."""
 
+    def look(self, image: np.ndarray, ee_pose: np.ndarray, read: Callable) -> float:
+        """Observe the newest frame; its reading (``read(None)``: the tracker's CLM call;
+        ``read(mm)`` passes a reading made here: the tracker's result either way)."""
+        s0 = read(None)
+        self.observe(image, ee_pose, s0)
+        return s0
+
     def step(
         self, image: np.ndarray, ee_pose: np.ndarray, plan: np.ndarray, read: Callable
     ) -> tuple[float, np.ndarray]:
-        """Observe the newest frame and predict: its reading (``read(None)``: the tracker's CLM
-        call; ``read(mm)`` passes a reading made here) and the prediction (NaN: not ready)."""
-        s0 = read(None)
-        self.observe(image, ee_pose, s0)
+        """Observe the newest frame and predict: its reading (:meth:`look`) and the prediction
+        (NaN: not ready)."""
+        s0 = self.look(image, ee_pose, read)
         return s0, self.predict_mm(plan) if self.ready else np.full(self.horizon, np.nan)
+
+    def decided(self, rate: float) -> None:
+        """The rate [rad/s] d-FPC decided on this frame (ignored here; the oracles replay those
+        a compute delay still holds back)."""
 
 
 class CopyLast(Predictor):
@@ -237,11 +256,3 @@ class TFMPredictor(Predictor):
         s = np.full(self.horizon, np.nan)
         s[self.read] = mm[1:]
         return read(float(mm[0])), s
-
-
-#: ``dfpc.predictor`` -> (the predictor's class, its help)
-PREDICTORS: dict[str, type[Predictor]] = {
-    "tfm": TFMPredictor,
-    "copy_last": CopyLast,
-    "location": LocationPredictor,
-}

@@ -13,20 +13,18 @@ arguments), or an entry point of :data:`ENTRY_POINT_GROUP` whose object is such 
 from __future__ import annotations
 
 import dataclasses
-import importlib
 from collections.abc import Callable
 from dataclasses import dataclass
-from importlib.metadata import entry_points
 from pathlib import Path
 from typing import Any
 
 from strawpush.control.base import Controller, OpenLoop
 from strawpush.control.conditions import ConditionWarner, TrainedModel
 from strawpush.control.dfpc import DFPCConfig, DFPCController
-from strawpush.control.oracle import OracleDFPC, OracleFrames
 from strawpush.control.pd import PDConfig, PDController
 from strawpush.core.config import Config
 from strawpush.core.errors import ConfigError
+from strawpush.core.plugins import checked_class, load_named
 from strawpush.models.weights import weights_label, weights_path
 
 __all__ = [
@@ -95,6 +93,19 @@ def register_controller(entry: ControllerEntry) -> ControllerEntry:
     return entry
 
 
+def _oracle(predictor: str, c: DFPCConfig | None, clm: Any) -> DFPCController:
+    """d-FPC with an oracle predictor (``oracle_dfpc``: ``oracle``; ``oracle_frames``: itself),
+    the name's settings otherwise (another ``predictor`` is a ConfigError)."""
+    c = c or DFPCConfig()
+    if c.predictor not in ("tfm", predictor):  # tfm: the default, not set
+        raise ConfigError(
+            f"this oracle is d-FPC with predictor={predictor}, got predictor={c.predictor}: "
+            "run dfpc with that predictor instead",
+            param="predictor",
+        )
+    return DFPCController(c.replace(predictor=predictor), clm=clm)
+
+
 for _e in (
     ControllerEntry(
         "open_loop",
@@ -124,7 +135,7 @@ for _e in (
     ),
     ControllerEntry(
         "oracle_frames",
-        lambda c, clm, tfm: OracleFrames(c, clm=clm),
+        lambda c, clm, tfm: _oracle("oracle_frames", c, clm),
         DFPCConfig,
         ("clm",),
         privileged=True,
@@ -135,7 +146,7 @@ for _e in (
     ),
     ControllerEntry(
         "oracle_dfpc",
-        lambda c, clm, tfm: OracleDFPC(c),
+        lambda c, clm, tfm: _oracle("oracle", c, clm),
         DFPCConfig,
         privileged=True,
         label="oracle d-FPC",
@@ -156,13 +167,6 @@ def controller_names() -> list[str]:
     return sorted(_REGISTRY)
 
 
-def _checked_class(spec: str, obj: Any) -> type[Controller]:
-    if not (isinstance(obj, type) and issubclass(obj, Controller)):
-        what = type(obj).__name__ if not isinstance(obj, type) else f"class {obj.__name__}"
-        raise ConfigError(f"controller {spec!r} is a {what}, not a Controller subclass")
-    return obj
-
-
 def _class_entry(name: str, cls: type[Controller]) -> ControllerEntry:
     return ControllerEntry(name, lambda c, clm, tfm: cls(), label=cls.__name__)
 
@@ -179,24 +183,10 @@ def controller_entry(name: str) -> ControllerEntry:
 
 
 def _resolve(name: str) -> ControllerEntry:
-    if ":" in name:  # module:Class
-        mod, _, attr = name.partition(":")
-        try:
-            obj = getattr(importlib.import_module(mod), attr)
-        except (ImportError, AttributeError, ValueError) as e:
-            raise ConfigError(f"controller {name!r} cannot be imported ({e})") from e
-        return _class_entry(name, _checked_class(name, obj))
-    for ep in entry_points(group=ENTRY_POINT_GROUP):
-        if ep.name == name:
-            obj = ep.load()
-            if isinstance(obj, ControllerEntry):
-                return dataclasses.replace(obj, name=name)
-            return _class_entry(name, _checked_class(name, obj))
-    raise ConfigError(
-        f"unknown controller {name!r}; available: {', '.join(controller_names())}, a "
-        f"module:Class path, or an entry point of {ENTRY_POINT_GROUP!r}",
-        param="controllers",
-    )
+    obj = load_named(name, "controller", ENTRY_POINT_GROUP, controller_names(), "controllers")
+    if isinstance(obj, ControllerEntry) and ":" not in name:  # an entry point's own entry
+        return dataclasses.replace(obj, name=name)
+    return _class_entry(name, checked_class(name, "controller", obj, Controller))
 
 
 def is_privileged(name: str) -> bool:
