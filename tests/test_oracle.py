@@ -173,3 +173,67 @@ def test_oracle_frames_sees_the_future_through_the_sensors_camera():
     assert np.array_equal(
         SimHandle.from_task(noisy).render(travel), noisy.sensor.camera.expected(clean)
     )
+
+
+# --- the oracles are d-FPC predictors -------------------------------------------------------
+
+
+def test_dfpc_with_the_oracle_predictor_is_oracle_dfpc_and_its_reference_is_the_truth():
+    """``dfpc.predictor=oracle`` builds what ``oracle_dfpc`` is, privileged: the same rates
+    step for step, and the reference the mean true location ``settle`` frames after the true
+    first contact (not the CLM's reading of it)."""
+
+    def run(ctrl):
+        t = PushTask(TaskOptions(**OPTS))
+        truth = []
+        ctrl.attach(SimHandle.from_task(t))
+        log = run_push(t.setup, ctrl, on_step=lambda k: truth.append(_loc(t)))
+        return log, np.array([np.nan, *truth[:-1]])  # what the step-k act read: before it
+
+    a, b = make_controller("oracle_dfpc"), make_controller("dfpc", predictor="oracle")
+    assert a.privileged and b.privileged and a.backend == b.backend == "simulator"
+    assert type(a.predictor) is type(b.predictor) is OracleLocations
+    (la, gt), (lb, _) = run(a), run(b)
+    assert np.abs(la.rate).max() > 0.05 and np.array_equal(la.rate, lb.rate)
+    first = int(np.flatnonzero(np.isfinite(gt))[0])
+    assert b.tracker.reference_mm == np.mean(gt[first + 2 : first + 6])  # settle 2, 4 frames
+    assert not make_controller("dfpc", predictor="copy_last").privileged
+
+
+def test_the_oracle_reads_past_dfpcs_horizon_under_a_long_delay():
+    """A delay that moves the gains' frames past d-FPC's horizon is refused for a model (above)
+    but not for the oracle: it rolls the simulator out as far as the frames d-FPC reads."""
+    t = PushTask(TaskOptions(**OPTS))
+    d_ol = np.ptp(_truths(run_push(PushTask(TaskOptions(**OPTS)).setup, OpenLoop())))
+    o = make_controller("oracle_dfpc")
+    o.attach(SimHandle.from_task(t))
+    log = run_push(t.setup, o, delay=DelayConfig(sensing_frames=6))
+    # e_0 .. e_5 are frames t+6 .. t+11: the present (sensing 6 frames after t) and 5 more
+    assert o.predictor.frames == [0, 1, 2, 3, 4, 5]
+    assert len(o.last_prediction_mm) == 11 and np.isfinite(o.last_prediction_mm[5:10]).all()
+    assert np.ptp(_truths(log)) < 0.5 * d_ol  # it reads the true present: the delay costs it little
+
+
+def _truths(log):
+    s = np.array([c.location_mm if c.in_contact else np.nan for c in log.truth])
+    return s[np.isfinite(s)]
+
+
+def test_bench_runs_dfpc_with_an_oracle_predictor_as_the_oracle_privileged(tmp_path):
+    from strawpush.cli import main
+
+    out = tmp_path / "b"
+    argv = ["bench", "--controllers", "oracle_frames,dfpc", "--set", "dfpc.predictor=oracle_frames"]
+    argv += ["--tables", "I", "--zones", "3", "--trials", "1", "--out", str(out), "--no-progress"]
+    assert main([*argv, "--no-plots"]) == 0
+    import json
+
+    a = json.loads((out / "trials" / "I_single_linear_zone3_oracle_frames_0.json").read_text())
+    b = json.loads((out / "trials" / "I_single_linear_zone3_dfpc_0.json").read_text())
+    assert b["privileged"] is True and b["backend"] == "simulator" and b["rollout_ms_mean"] > 0
+    assert (
+        a["series"]["rate"] == b["series"]["rate"]
+        and a["gt"]["max_displacement_mm"] == (b["gt"]["max_displacement_mm"])
+    )
+    with pytest.raises(ConfigError, match="this oracle is d-FPC with predictor=oracle"):
+        make_controller("oracle_dfpc", predictor="copy_last")

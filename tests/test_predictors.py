@@ -85,8 +85,17 @@ def test_tfm_is_the_default_and_what_dfpc_ran(estimator, push):
 
 
 def test_bad_predictor_values_name_the_key(estimator):
-    with pytest.raises(ConfigError, match=r"dfpc\.predictor must be one of tfm, copy_last"):
+    with pytest.raises(ConfigError) as e:
         make_controller("dfpc", clm=estimator, predictor="kalman")
+    assert str(e.value).startswith(
+        "dfpc: dfpc.predictor: unknown predictor 'kalman'; available: tfm, copy_last, location, "
+        "oracle, oracle_frames, a module:Class path, or an entry point of 'strawpush.predictors'"
+    )
+    assert e.value.param == "settings"
+    with pytest.raises(ConfigError, match="'os:path' is a module, not a Predictor subclass"):
+        DFPCConfig(predictor="os:path")
+    with pytest.raises(ConfigError, match="'no_such_mod:X' cannot be imported"):
+        DFPCConfig(predictor="no_such_mod:X")
     with pytest.raises(ConfigError, match="predicts 4 frames, d-FPC's horizon is 10"):
         DFPCController(DFPCConfig(), clm=estimator, predictor=CopyLast(4))
 

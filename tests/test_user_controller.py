@@ -19,6 +19,7 @@ from strawpush.control.registry import (
     make_controller,
     register_controller,
 )
+from strawpush.core import plugins
 from strawpush.core.errors import ConfigError
 from strawpush.data.validate import validate
 
@@ -165,10 +166,96 @@ def test_an_installed_packages_entry_point_resolves(monkeypatch, toy):
             return Steady
 
     monkeypatch.setattr(
-        registry,
+        plugins,
         "entry_points",
         lambda group: [EP()] if group == registry.ENTRY_POINT_GROUP else [],
     )
     monkeypatch.setattr(registry, "_RESOLVED", {})
     assert isinstance(make_controller("steady_ep"), Steady)
     assert "steady_ep" not in registry.controller_names()  # the built-in list stays as it is
+
+
+#: a user's predictors (docs/controllers.md): ``Held`` holds the newest reading over the horizon
+#: (what the built-in copy_last does), ``Blind`` predicts nothing (NaN: no term of the law)
+PRED_MODULE = """
+import numpy as np
+from strawpush.control.predictors import Predictor
+
+
+class Held(Predictor):
+    def reset(self, context, estimator):
+        self.last = float("nan")
+
+    def observe(self, image, ee_pose, reading_mm):
+        self.last = float(reading_mm)
+
+    @property
+    def ready(self):
+        return bool(np.isfinite(self.last))
+
+    def predict_mm(self, plan):
+        return np.full(self.horizon, self.last)
+
+
+class Blind(Held):
+    def predict_mm(self, plan):
+        return np.full(self.horizon, np.nan)
+"""
+
+
+@pytest.fixture
+def preds(tmp_path, monkeypatch):
+    """The predictors' module outside the package, on sys.path and PYTHONPATH (workers)."""
+    lib = tmp_path / "plib"
+    lib.mkdir()
+    (lib / "my_lab_pred.py").write_text(PRED_MODULE)
+    monkeypatch.syspath_prepend(str(lib))
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(lib), os.environ.get("PYTHONPATH", "")]))
+    monkeypatch.delitem(sys.modules, "my_lab_pred", raising=False)
+    yield lib
+    sys.modules.pop("my_lab_pred", None)
+
+
+def _bench(out, controllers, predictor, workers=1):
+    argv = ["bench", "--controllers", controllers, "--set", f"dfpc.predictor={predictor}"]
+    argv += ["--tables", "I", "--zones", "3", "--trials", "1", "--workers", str(workers)]
+    assert main([*argv, "--out", str(out), "--no-progress", "--no-plots"]) == 0
+    return _rows(out)
+
+
+def test_bench_runs_a_users_predictor_by_module_class_in_worker_processes(tmp_path, preds):
+    """A Predictor subclass by ``module:Class`` (built as ``cls(horizon)``) runs in d-FPC in the
+    bench's worker processes: predicting nothing, d-FPC never turns the wrist, so the stem
+    slides exactly as in open loop; holding the reading, it is the built-in copy_last, trial
+    for trial, and holds the stem better than open loop."""
+    blind = _bench(tmp_path / "blind", "open_loop,dfpc", "my_lab_pred:Blind", workers=2)
+    assert blind["dfpc"] == blind["open_loop"]
+    held = _bench(tmp_path / "held", "dfpc", "my_lab_pred:Held")
+    copy = _bench(tmp_path / "copy", "dfpc", "copy_last")
+    assert held == copy and held["dfpc"] < 0.8 * blind["open_loop"], (held, blind)
+    trial = json.loads(
+        (tmp_path / "held" / "trials" / "I_single_linear_zone3_dfpc_0.json").read_text()
+    )
+    assert "privileged" not in trial  # a user's predictor is not privileged unless it says so
+
+
+def test_a_users_predictor_by_entry_point_and_the_errors(monkeypatch, preds):
+    import my_lab_pred
+
+    from strawpush.control.dfpc import PREDICTOR_GROUP, predictor_class
+
+    class EP:
+        name = "held_ep"
+
+        def load(self):
+            return my_lab_pred.Held
+
+    monkeypatch.setattr(
+        plugins, "entry_points", lambda group: [EP()] if group == PREDICTOR_GROUP else []
+    )
+    assert predictor_class("held_ep") is my_lab_pred.Held
+    assert isinstance(make_controller("dfpc", predictor="held_ep").predictor, my_lab_pred.Held)
+    with pytest.raises(ConfigError, match="'my_lab_pred:np' is a module, not a Predictor subclass"):
+        predictor_class("my_lab_pred:np")
+    with pytest.raises(ConfigError, match="unknown predictor 'nope'; available: tfm, copy_last"):
+        predictor_class("nope")
