@@ -1,8 +1,11 @@
 """The oracle predictors (privileged, sim only) and d-FPC's delay-aware reading of its horizon."""
 
+import json
+
 import numpy as np
 import pytest
 
+from strawpush.cli import main
 from strawpush.control import ControlContext, ControlObservation, run_push
 from strawpush.control.base import OpenLoop
 from strawpush.control.dfpc import DFPCConfig, DFPCController
@@ -220,20 +223,16 @@ def _truths(log):
 
 
 def test_bench_runs_dfpc_with_an_oracle_predictor_as_the_oracle_privileged(tmp_path):
-    from strawpush.cli import main
-
     out = tmp_path / "b"
     argv = ["bench", "--controllers", "oracle_frames,dfpc", "--set", "dfpc.predictor=oracle_frames"]
     argv += ["--tables", "I", "--zones", "3", "--trials", "1", "--out", str(out), "--no-progress"]
     assert main([*argv, "--no-plots"]) == 0
-    import json
-
     a = json.loads((out / "trials" / "I_single_linear_zone3_oracle_frames_0.json").read_text())
     b = json.loads((out / "trials" / "I_single_linear_zone3_dfpc_0.json").read_text())
     assert b["privileged"] is True and b["backend"] == "simulator" and b["rollout_ms_mean"] > 0
-    assert (
-        a["series"]["rate"] == b["series"]["rate"]
-        and a["gt"]["max_displacement_mm"] == (b["gt"]["max_displacement_mm"])
-    )
+    assert a["series"]["rate"] == b["series"]["rate"]
+    assert a["gt"]["max_displacement_mm"] == b["gt"]["max_displacement_mm"]
+    md = (out / "table.md").read_text()  # the report marks the dfpc row too
+    assert "| I | single | linear | 3 | dfpc - privileged (sim only) | 1/1 |" in md
     with pytest.raises(ConfigError, match="this oracle is d-FPC with predictor=oracle"):
         make_controller("oracle_dfpc", predictor="copy_last")

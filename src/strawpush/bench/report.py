@@ -4,7 +4,8 @@ paper's tables) and ``plots/<case>.png`` (stem location and residual rate over t
 of every controller, like the paper's Figs. 4 and 5).
 
 The privileged controllers (the oracles, :data:`~strawpush.control.registry.PRIVILEGED`: they
-read the simulator's future) are marked everywhere: ``privileged (sim only)`` beside their name
+read the simulator's future, and d-FPC with an oracle predictor: its trials say so) are marked
+everywhere: ``privileged (sim only)`` beside their name
 in the Markdown tables, ``privileged: true`` on their rows and trials in ``results.json`` and a
 ``privileged`` column in ``trials.csv``.
 """
@@ -70,6 +71,12 @@ def controller_label(name: str) -> str:
     return (e.label or name) + (f" - {PRIVILEGED_MARK}" if e.privileged else "")
 
 
+def _privileged(record: dict) -> bool:
+    """A trial of a privileged controller, or of one privileged by its settings (d-FPC with an
+    oracle predictor: the trial says so)."""
+    return is_privileged(record["controller"]) or bool(record.get("privileged"))
+
+
 def aggregate(records: Sequence[dict]) -> list[dict]:
     """Mean and std per (case, controller) over the trials with status ``ok``."""
     groups: dict[tuple[str, str], list[dict]] = {}
@@ -90,7 +97,7 @@ def aggregate(records: Sequence[dict]) -> list[dict]:
             "untouched": sum(r.get("status") == "untouched" for r in rs),
             "failed": sum(r.get("status") == "failed" for r in rs),
         }
-        if is_privileged(ctrl):
+        if any(_privileged(r) for r in rs):
             row["privileged"] = True
         for src in ("gt", "clm"):
             for key, _, _ in (*METRICS, ("compute_ms_median", "", 2)):
@@ -192,7 +199,7 @@ def write_csv(path: Path, records: Sequence[dict]) -> None:
     w = csv.writer(buf)
     w.writerow(["table", "case", "controller", "privileged", "trial", "status", "source", *keys])
     for r in records:
-        priv = int(is_privileged(r["controller"]))
+        priv = int(_privileged(r))
         for src in ("gt", "clm"):
             m = r.get(src, {})
             w.writerow(
@@ -344,7 +351,7 @@ def write_report(
         "comparisons_gt": compare_pairs(records, "gt"),
         "trials": [{k: v for k, v in r.items() if k != "series"} for r in records],
     }
-    priv = sorted({r["controller"] for r in records if is_privileged(r["controller"])})
+    priv = sorted({r["controller"] for r in records if _privileged(r)})
     if priv:  # (absent when none: the results of a benchmark without oracles are as before)
         res["privileged"] = priv
     if config.get("delay") is not None:
