@@ -1,7 +1,8 @@
 """Deep functional predictive control (d-FPC, Nazari et al.).
 
 At every control step a predictor (:mod:`strawpush.control.predictors`, ``predictor``: the
-default ``tfm``, ``location`` or ``copy_last``) gives the stem location ``s_i`` over the horizon
+default ``tfm``, ``location``, ``copy_last``, the privileged ``oracle`` / ``oracle_frames`` or a
+user's ``module:Class``, :func:`predictor_class`) gives the stem location ``s_i`` over the horizon
 from the past and the poses the reference push will command next
 (:func:`~strawpush.core.trajectories.planned_poses`) - by default the tactile forward model
 (TFM) rolled out and the CLM reading each predicted frame - and with the errors
@@ -21,7 +22,8 @@ frames, :class:`~strawpush.core.delays.DelayConfig`), the action decided on the 
 takes effect ``D`` frames after it, so the errors are read where it acts: ``e_i`` is the
 prediction of frame ``t + D + i`` (and ``e_0`` that of ``t + D``; the current frame's when
 ``D = 0``). A delay that pushes the frames the gains read past the horizon is a ConfigError
-naming ``delay`` (:meth:`DFPCConfig.read_frames`).
+naming ``delay`` (:meth:`DFPCConfig.read_frames`), except for a predictor of any frame ahead
+(the oracles: ``unbounded``).
 
 **Runtime and weights** (the ``tfm`` predictor). The TFM and the CLM run as one ONNX Runtime
 graph per step (:class:`~strawpush.models.fast_step.OnnxDFPCStep`); a TFM the graph cannot run

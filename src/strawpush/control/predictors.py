@@ -1,17 +1,24 @@
 """What d-FPC predicts with: the stem locations [mm] over its horizon from the past and the
-planned poses, behind one interface (:class:`Predictor`), chosen by ``dfpc.predictor``:
+planned poses, behind one interface (:class:`Predictor`), chosen by ``dfpc.predictor``
+(:func:`strawpush.control.dfpc.predictor_class`):
 
 * ``tfm`` (the default, the paper's): the TFM rolls the frames out in image space and the CLM
   reads them, as one ONNX Runtime graph per step (:class:`TFMPredictor`);
 * ``location``: a small MLP in location space on the CLM's readings of the last frames and the
   measured and planned poses (:class:`LocationPredictor`, :mod:`strawpush.models.locpred`);
-* ``copy_last``: the newest reading held over the horizon (:class:`CopyLast`).
+* ``copy_last``: the newest reading held over the horizon (:class:`CopyLast`);
+* ``oracle`` and ``oracle_frames`` (privileged, sim only: :mod:`strawpush.control.oracle`): the
+  true future locations, and the true future frames read by the CLM, from a rollout of the
+  simulator under the planned twists (the controllers ``oracle_dfpc`` / ``oracle_frames``);
+* a user's own: a ``module:Class`` path to a :class:`Predictor` subclass (built as
+  ``cls(horizon)``) or an entry point of ``strawpush.predictors``, resolved as controllers are.
 
 Per push :meth:`Predictor.reset`; per frame :meth:`Predictor.observe` (the newest image, its
 CLM reading, NaN before contact, and the measured pose) and, once the reference is known,
-:meth:`Predictor.predict_mm` on the planned poses. :meth:`Predictor.step` does both (the TFM in
-one graph call). A user's predictor subclasses :class:`Predictor` and is passed to
-:class:`~strawpush.control.dfpc.DFPCController` as ``predictor=``.
+:meth:`Predictor.predict_mm` on the planned poses. :meth:`Predictor.look` (observe) and
+:meth:`Predictor.step` (observe and predict, the TFM in one graph call) may make the frame's
+reading themselves; :meth:`Predictor.decided` hears the rate d-FPC chose. A predictor object
+also goes to :class:`~strawpush.control.dfpc.DFPCController` as ``predictor=``.
 """
 
 from __future__ import annotations
