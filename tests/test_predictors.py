@@ -88,7 +88,7 @@ def test_bad_predictor_values_name_the_key(estimator):
     with pytest.raises(ConfigError) as e:
         make_controller("dfpc", clm=estimator, predictor="kalman")
     assert str(e.value).startswith(
-        "dfpc: dfpc.predictor: unknown predictor 'kalman'; available: tfm, copy_last, location, "
+        "dfpc: unknown dfpc.predictor 'kalman'; available: tfm, copy_last, location, "
         "oracle, oracle_frames, a module:Class path, or an entry point of 'strawpush.predictors'"
     )
     assert e.value.param == "settings"

@@ -81,15 +81,9 @@ def predictor_class(name: str) -> type[Predictor]:
     (:mod:`strawpush.core.plugins`); else a ConfigError listing what exists."""
     if name in PREDICTORS:
         return PREDICTORS[name]
-    obj = load_named(name, "predictor", PREDICTOR_GROUP, PREDICTORS, "predictor")
-    return checked_class(name, "predictor", obj, Predictor)
+    obj = load_named(name, "dfpc.predictor", PREDICTOR_GROUP, PREDICTORS, "predictor")
+    return checked_class(name, "dfpc.predictor", obj, Predictor)
 
-
-def _known_predictor(name: str) -> None:
-    try:
-        predictor_class(name)
-    except ConfigError as e:
-        raise ConfigError(f"dfpc.predictor: {e}", param="predictor") from None
 
 #: the gain profiles of ``kp_sum`` / ``kd_sum``: weights over the horizon steps ``i`` = 1..h
 #: (normalised to sum to 1)
@@ -125,7 +119,7 @@ class DFPCConfig(Config):
     profile: str = setting("uniform", choices=tuple(PROFILES))
     predictor: str = setting(
         "tfm",
-        check=lambda v: _known_predictor(v),
+        check=lambda v: predictor_class(v),
         doc=f"what predicts the locations: {', '.join(PREDICTORS)} (control.predictors), a "
         f"module:Class or an entry point of {PREDICTOR_GROUP}",
     )
@@ -242,14 +236,11 @@ class DFPCController(CLMReader):
 
     def attach(self, handle: SimHandle | None) -> None:
         """The simulator a privileged predictor rolls out (None: detach); others read none."""
-        attach = getattr(self.predictor, "attach", None)
-        if attach is not None:
-            attach(handle)
+        getattr(self.predictor, "attach", lambda h: None)(handle)
 
     def mean_rollout_ms(self) -> float:
         """A privileged predictor's mean rollout time per control step [ms] (NaN: none)."""
-        mean = getattr(self.predictor, "mean_rollout_ms", None)
-        return float("nan") if mean is None else float(mean())
+        return float(getattr(self.predictor, "mean_rollout_ms", lambda: float("nan"))())
 
     def _set_shift(self, shift: int) -> None:
         """Read the frames where an action decided now takes effect, ``shift`` frames on (a

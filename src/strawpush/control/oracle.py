@@ -152,16 +152,12 @@ class OraclePredictor(Predictor):
     def __init__(self, horizon: int):
         super().__init__(horizon)
         self._handle: SimHandle | None = None
-        self.read, self.shift = np.zeros(0, dtype=int), 0
         #: wall time of each rollout (copy, roll out, restore) [s]
         self.rollout_s: list[float] = []
 
     def attach(self, handle: SimHandle | None) -> None:
         """The simulator to roll out (None: detach)."""
         self._handle = handle
-
-    def prepare(self, read: np.ndarray, shift: int) -> None:
-        self.read, self.shift = read, int(shift)
 
     def reset(self, context: ControlContext, estimator: ContactEstimator) -> None:
         h = self._handle
@@ -229,7 +225,7 @@ class OraclePredictor(Predictor):
 
     def frames_mm(self, out: np.ndarray) -> np.ndarray:
         """Rollout readings (:meth:`rollout`) as frames ``t ..`` of the newest image."""
-        s = np.full(max(self.horizon, int(self.read[-1]) + 1 if len(self.read) else 0) + 1, np.nan)
+        s = np.full(max(self.horizon, int(self.read[-1]) + 1) + 1, np.nan)
         s[self.sensing : self.sensing + len(out)] = out[: len(s) - self.sensing]
         return s
 
@@ -293,8 +289,7 @@ class OracleFrames(OraclePredictor):
                 frames.append(draw(self.sim.physics.pin_travel()))
             return 0.0
 
-        out = self.rollout(render)
-        s = np.full(len(out), np.nan)
+        s = np.full(len(self.rollout(render)), np.nan)
         if frames:
             idx = [j for j in self.frames if j < len(s)][: len(frames)]
             s[idx] = self.estimator.locate_mm(np.stack(frames))

@@ -61,7 +61,7 @@ class Predictor(abc.ABC):
     def prepare(self, read: np.ndarray, shift: int) -> None:
         """The 0-based horizon steps d-FPC reads under a loop delay of ``shift`` frames (on
         construction and on each reset); the others may stay NaN."""
-        self.read = read
+        self.read, self.shift = read, int(shift)
 
     @abc.abstractmethod
     def reset(self, context: ControlContext, estimator: ContactEstimator) -> None:
@@ -95,7 +95,7 @@ class Predictor(abc.ABC):
         s0 = self.look(image, ee_pose, read)
         return s0, self.predict_mm(plan) if self.ready else np.full(self.horizon, np.nan)
 
-    def decided(self, rate: float) -> None:
+    def decided(self, rate: float) -> None:  # noqa: B027 - an optional hook, a no-op here
         """The rate [rad/s] d-FPC decided on this frame (ignored here; the oracles replay those
         a compute delay still holds back)."""
 

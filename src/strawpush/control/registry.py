@@ -93,10 +93,9 @@ def register_controller(entry: ControllerEntry) -> ControllerEntry:
     return entry
 
 
-def _oracle(predictor: str, c: DFPCConfig | None, clm: Any) -> DFPCController:
+def _oracle(predictor: str, c: DFPCConfig, clm: Any) -> DFPCController:
     """d-FPC with an oracle predictor (``oracle_dfpc``: ``oracle``; ``oracle_frames``: itself),
     the name's settings otherwise (another ``predictor`` is a ConfigError)."""
-    c = c or DFPCConfig()
     if c.predictor not in ("tfm", predictor):  # tfm: the default, not set
         raise ConfigError(
             f"this oracle is d-FPC with predictor={predictor}, got predictor={c.predictor}: "
