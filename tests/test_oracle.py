@@ -5,6 +5,7 @@ import json
 import numpy as np
 import pytest
 
+from strawpush.bench.experiments import BenchConfig, check_controllers
 from strawpush.cli import main
 from strawpush.control import ControlContext, ControlObservation, run_push
 from strawpush.control.base import OpenLoop
@@ -236,3 +237,11 @@ def test_bench_runs_dfpc_with_an_oracle_predictor_as_the_oracle_privileged(tmp_p
     assert "| I | single | linear | 3 | dfpc - privileged (sim only) | 1/1 |" in md
     with pytest.raises(ConfigError, match="this oracle is d-FPC with predictor=oracle"):
         make_controller("oracle_dfpc", predictor="copy_last")
+
+
+def test_the_bench_checks_the_horizon_before_the_first_trial_but_not_the_oracles():
+    long = DelayConfig(sensing_frames=6)
+    with pytest.raises(ConfigError, match="a delay longer than d-FPC's horizon"):
+        check_controllers(BenchConfig(controllers={"dfpc": {}}, delay=long))
+    for ctrls in ({"dfpc": {"predictor": "oracle"}}, {"oracle_dfpc": {}, "oracle_frames": {}}):
+        check_controllers(BenchConfig(controllers=ctrls, delay=long))  # no horizon to pass

@@ -45,7 +45,7 @@ import numpy as np
 from strawpush.bench.metrics import trial_metrics
 from strawpush.bench.variants import parse_variant
 from strawpush.control.base import run_push
-from strawpush.control.dfpc import DFPCConfig
+from strawpush.control.dfpc import DFPCController
 from strawpush.control.oracle import SimHandle
 from strawpush.control.perception import ContactEstimator
 from strawpush.control.registry import controller_entry, is_privileged, make_controller
@@ -228,10 +228,10 @@ def check_controllers(cfg: BenchConfig) -> None:
     """Build every controller of ``cfg`` once (cached for the trials of this process), so that
     a bad setting, missing weights or gains past d-FPC's horizon under the delay fail before
     the first trial."""
-    for name, settings in cfg.controllers.items():
-        _controller(name, cfg)
-        if name == "dfpc":
-            DFPCConfig(**settings).read_frames(cfg.delay_config.total_frames)
+    for name in cfg.controllers:
+        ctrl = _controller(name, cfg)
+        if isinstance(ctrl, DFPCController):  # (an oracle predictor has no horizon to pass)
+            ctrl.config.read_frames(cfg.delay_config.total_frames, not ctrl.predictor.unbounded)
 
 
 @dataclass(frozen=True)
