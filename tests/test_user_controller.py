@@ -258,6 +258,6 @@ def test_a_users_predictor_by_entry_point_and_the_errors(monkeypatch, preds):
     with pytest.raises(ConfigError, match="'my_lab_pred:np' is a module, not a Predictor subclass"):
         predictor_class("my_lab_pred:np")
     with pytest.raises(
-        ConfigError, match="unknown dfpc.predictor 'nope'; available: tfm, copy_last"
+        ConfigError, match=r"unknown dfpc\.predictor 'nope'; available: tfm, copy_last"
     ):
         predictor_class("nope")
