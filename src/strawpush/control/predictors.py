@@ -1,17 +1,24 @@
 """What d-FPC predicts with: the stem locations [mm] over its horizon from the past and the
-planned poses, behind one interface (:class:`Predictor`), chosen by ``dfpc.predictor``:
+planned poses, behind one interface (:class:`Predictor`), chosen by ``dfpc.predictor``
+(:func:`strawpush.control.dfpc.predictor_class`):
 
 * ``tfm`` (the default, the paper's): the TFM rolls the frames out in image space and the CLM
   reads them, as one ONNX Runtime graph per step (:class:`TFMPredictor`);
 * ``location``: a small MLP in location space on the CLM's readings of the last frames and the
   measured and planned poses (:class:`LocationPredictor`, :mod:`strawpush.models.locpred`);
-* ``copy_last``: the newest reading held over the horizon (:class:`CopyLast`).
+* ``copy_last``: the newest reading held over the horizon (:class:`CopyLast`);
+* ``oracle`` and ``oracle_frames`` (privileged, sim only: :mod:`strawpush.control.oracle`): the
+  true future locations, and the true future frames read by the CLM, from a rollout of the
+  simulator under the planned twists (the controllers ``oracle_dfpc`` / ``oracle_frames``);
+* a user's own: a ``module:Class`` path to a :class:`Predictor` subclass (built as
+  ``cls(horizon)``) or an entry point of ``strawpush.predictors``, resolved as controllers are.
 
 Per push :meth:`Predictor.reset`; per frame :meth:`Predictor.observe` (the newest image, its
 CLM reading, NaN before contact, and the measured pose) and, once the reference is known,
-:meth:`Predictor.predict_mm` on the planned poses. :meth:`Predictor.step` does both (the TFM in
-one graph call). A user's predictor subclasses :class:`Predictor` and is passed to
-:class:`~strawpush.control.dfpc.DFPCController` as ``predictor=``.
+:meth:`Predictor.predict_mm` on the planned poses. :meth:`Predictor.look` (observe) and
+:meth:`Predictor.step` (observe and predict, the TFM in one graph call) may make the frame's
+reading themselves; :meth:`Predictor.decided` hears the rate d-FPC chose. A predictor object
+also goes to :class:`~strawpush.control.dfpc.DFPCController` as ``predictor=``.
 """
 
 from __future__ import annotations
@@ -29,13 +36,22 @@ from strawpush.control.perception import ContactEstimator, onnx_file
 from strawpush.core.errors import ConfigError
 from strawpush.models.weights import exported
 
-__all__ = ["PREDICTORS", "CopyLast", "LocationPredictor", "Predictor", "TFMPredictor"]
+__all__ = ["CopyLast", "LocationPredictor", "Predictor", "TFMPredictor"]
 
 
 class Predictor(abc.ABC):
     """Predicts the stem location [mm] at each of the ``horizon`` next frames."""
 
     name: ClassVar[str] = "predictor"
+    #: reads the simulator's future (sim only): its d-FPC is privileged
+    privileged: ClassVar[bool] = False
+    #: predicts any frame ahead, not only ``horizon``: no loop delay is too long for it
+    unbounded: ClassVar[bool] = False
+    #: :meth:`predict_mm` gives the newest frame too (frames t .. t+n, not t+1 .. t+n): e_0
+    #: reads it in a loop without delay, instead of the tracker's reading
+    includes_present: ClassVar[bool] = False
+    #: d-FPC's CLM reads its frames (else the CLM's training conditions are not compared)
+    reads_clm: ClassVar[bool] = True
 
     def __init__(self, horizon: int):
         self.horizon = int(horizon)
@@ -45,7 +61,7 @@ class Predictor(abc.ABC):
     def prepare(self, read: np.ndarray, shift: int) -> None:
         """The 0-based horizon steps d-FPC reads under a loop delay of ``shift`` frames (on
         construction and on each reset); the others may stay NaN."""
-        self.read = read
+        self.read, self.shift = read, int(shift)
 
     @abc.abstractmethod
     def reset(self, context: ControlContext, estimator: ContactEstimator) -> None:
@@ -64,14 +80,24 @@ class Predictor(abc.ABC):
     def predict_mm(self, plan: np.ndarray) -> np.ndarray:
         """(horizon,) locations [mm] of the next frames given the planned poses (horizon, 6)."""
 
+    def look(self, image: np.ndarray, ee_pose: np.ndarray, read: Callable) -> float:
+        """Observe the newest frame; its reading (``read(None)``: the tracker's CLM call;
+        ``read(mm)`` passes a reading made here: the tracker's result either way)."""
+        s0 = read(None)
+        self.observe(image, ee_pose, s0)
+        return s0
+
     def step(
         self, image: np.ndarray, ee_pose: np.ndarray, plan: np.ndarray, read: Callable
     ) -> tuple[float, np.ndarray]:
-        """Observe the newest frame and predict: its reading (``read(None)``: the tracker's CLM
-        call; ``read(mm)`` passes a reading made here) and the prediction (NaN: not ready)."""
-        s0 = read(None)
-        self.observe(image, ee_pose, s0)
+        """Observe the newest frame and predict: its reading (:meth:`look`) and the prediction
+        (NaN: not ready)."""
+        s0 = self.look(image, ee_pose, read)
         return s0, self.predict_mm(plan) if self.ready else np.full(self.horizon, np.nan)
+
+    def decided(self, rate: float) -> None:  # noqa: B027 - an optional hook, a no-op here
+        """The rate [rad/s] d-FPC decided on this frame (ignored here; the oracles replay those
+        a compute delay still holds back)."""
 
 
 class CopyLast(Predictor):
@@ -237,11 +263,3 @@ class TFMPredictor(Predictor):
         s = np.full(self.horizon, np.nan)
         s[self.read] = mm[1:]
         return read(float(mm[0])), s
-
-
-#: ``dfpc.predictor`` -> (the predictor's class, its help)
-PREDICTORS: dict[str, type[Predictor]] = {
-    "tfm": TFMPredictor,
-    "copy_last": CopyLast,
-    "location": LocationPredictor,
-}
