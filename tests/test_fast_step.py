@@ -71,6 +71,16 @@ def test_onnx_step_gives_the_models_torch_forward():
     assert np.ptp(np.array(spread)) > 1e-3  # the readings change with the frames
     step.reset()
     assert not step.can_step
+    # frames observed without a step (their encoding: the graph's gx_new) and the prediction
+    # from the window: what the steps on those frames read, to the bit
+    with pytest.raises(ConfigError, match="frames observed"):
+        step.predict_mm(poses[1:6])
+    for k in range(10):
+        step.observe(frames[k], poses[k])
+        if k >= 3:
+            got = step.predict_mm(poses[k + 1 : k + 6])
+            assert got.shape == (len(read),)
+            np.testing.assert_array_equal(got, spread[k - 3][1:])
 
 
 def test_onnx_step_refusals():

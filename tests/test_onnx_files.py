@@ -134,9 +134,8 @@ def _actions(ctrl, task, log, delay=None):
 @pytest.mark.filterwarnings("ignore::strawpush.core.errors.TrainingConditionWarning")
 def test_controllers_run_from_the_files_with_the_weights_actions(exported, push):
     """On a recorded open-loop push PD and d-FPC from the exported folder act as from the .pt
-    weights: the same rates to 1e-5 rad/s (the CLM's and the step's graphs are the same bytes;
-    what differs is the waiting frames' encoding and the first prediction, run by the graph
-    instead of PyTorch)."""
+    weights: PD's rates to 1e-5 rad/s, d-FPC's identical (the CLM's and the step's graphs are
+    the same bytes, and the step runs every frame through its graph either way)."""
     task, log = push
     pd_w, pd_f = PDController(), PDController(clm=str(exported))
     assert pd_f.estimator.net is None and pd_f.estimator.file == exported / "clm.onnx"
@@ -147,7 +146,7 @@ def test_controllers_run_from_the_files_with_the_weights_actions(exported, push)
     assert records[0] == records[1]  # the files carry the weights' training records
     a_w, a_f = _actions(d_w, task, log), _actions(d_f, task, log)
     assert np.abs(a_w).max() > 0.01  # it acted
-    np.testing.assert_allclose(a_f, a_w, atol=1e-5)
+    np.testing.assert_array_equal(a_f, a_w)
     assert read_trained_on("tfm", exported) == read_trained_on("tfm", None)
 
 

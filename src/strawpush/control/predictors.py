@@ -223,8 +223,7 @@ class TFMPredictor(Predictor):
 
     def predict_mm(self, plan: np.ndarray) -> np.ndarray:
         s = np.full(self.horizon, np.nan)
-        est = self.estimator
-        s[self.read] = self._step.predict_mm(plan, est.locate_diff_mm, est.reference)
+        s[self.read] = self._step.predict_mm(plan)
         return s
 
     def step(

@@ -1,14 +1,20 @@
 """The d-FPC step at control time: the TFM and the CLM as one ONNX Runtime graph.
 
 Each learned model runs one way in a controller: exported once to ONNX (in memory, at the
-controller's construction, ~1 s) and run by ONNX Runtime on one thread. Its CPU kernels and one
-call per step instead of ~200 PyTorch operator calls make a d-FPC step ~1.5x faster than PyTorch
-on one core, the CLM ~2.4x (``strawpush latency``, docs/models.md). PyTorch runs the models in
-training and evaluation.
+controller's construction, ~1 s, or read from ``strawpush models export``'s files) and run by
+ONNX Runtime on one thread. Its CPU kernels and one call per step instead of ~200 PyTorch
+operator calls make a d-FPC step ~1.5x faster than PyTorch on one core, the CLM ~2.4x
+(``strawpush latency``, docs/models.md). PyTorch runs the models in training and evaluation,
+and builds the graph.
 
 :class:`StepGraph` is one step as one traceable module, specialised to the context, the horizon
-and the decoded steps; :class:`OnnxDFPCStep` keeps the context window and runs it. It runs
-one-cell TFMs with a context of at least 3 frames (:func:`supports`); d-FPC refuses others.
+and the decoded steps; :class:`OnnxDFPCStep` keeps the context window and runs it - for a step
+(the new frame encoded and read, the horizon predicted and read), for a frame observed while
+the controller waits (only its encoding, the graph's ``gx_new``) and for the prediction from
+the window alone (the graph on it, its last frame as the new one). Its correctness is tested
+once, the graph against the TFM's own rollout and the CLM's forward (tests/test_fast_step.py,
+tests/test_onnx_files.py). It runs one-cell TFMs with a context of at least 3 frames
+(:func:`supports`); d-FPC refuses others.
 """
 
 from __future__ import annotations
@@ -181,56 +187,55 @@ class StepGraph(nn.Module):
 
 class OnnxDFPCStep:
     """d-FPC's TFM + CLM at control time: the context window and :class:`StepGraph` in ONNX
-    Runtime, built from ``tfm`` and ``clm`` or read from a file (:meth:`load`).
+    Runtime, built from ``tfm`` and ``clm`` or read from an exported file (:meth:`load`); the
+    two are the same graph, run the same way. The TFM's weights only build the graph: the step
+    keeps neither them nor PyTorch tensors, and every number it returns is the graph's.
 
     :meth:`observe` adds a frame (uint8 (64, 64, 3), its measured pose) to the window while the
-    controller waits (its gate parts encoded once); :meth:`step` observes the new frame in the
-    graph and returns the CLM's locations [mm] on it and on the horizon steps ``read`` (numpy
-    (1 + len(read),)). It needs :attr:`can_step` (``context - 1`` frames observed) and a
-    reference frame (:meth:`set_reference`).
+    controller waits (its gate parts: the graph's ``gx_new``, computed once); :meth:`step`
+    observes the new frame in the graph and returns the CLM's locations [mm] on it and on the
+    horizon steps ``read`` (numpy (1 + len(read),)); :meth:`predict_mm` reads the horizon after
+    the window's last frame. They need a reference frame (:meth:`set_reference`) and
+    :attr:`can_step` (``context - 1`` frames observed) or :attr:`ready` (``context``).
     """
 
     def __init__(self, tfm: TFM, clm: CLMNet, read: Sequence[int], horizon: int | None = None):
-        m = tfm.float().eval()
-        #: the TFM (None: the step read from a file, :meth:`load`)
-        self.tfm: TFM | None = m
-        g = self.graph = StepGraph(m, clm, read, horizon).eval()
+        g = StepGraph(tfm.float().eval(), clm, read, horizon).eval()
         self._setup(ort_session(step_onnx(g)), g.context, g.horizon, g.read, g.base_index)
-        with torch.inference_mode():  # the folded kernel as einsum lays it out (not the
-            # graph's contiguous copy): PyTorch's convolution rounds by the layout
-            self._folded = m.folded_feedback()[0]
 
     @classmethod
     def load(cls, path: Path | str) -> OnnxDFPCStep:
         """The step of an exported ``dfpc_step.onnx`` (checked against its manifest,
-        :func:`~strawpush.models.weights.exported`), run without the TFM's weights: a frame
-        observed while waiting is encoded by the graph (its ``gx_new``), the prediction of
-        :meth:`predict_mm` is the graph run on the window."""
+        :func:`~strawpush.models.weights.exported`)."""
         exported(path)
         sess = ort_session(Path(path))
         meta = {k: json.loads(v) for k, v in sess.get_modelmeta().custom_metadata_map.items()}
         step = cls.__new__(cls)
-        step.tfm = None
         step._setup(sess, *(meta[k] for k in ("context", "horizon", "read", "base_index")))
         return step
 
     def _setup(
         self, session: Any, context: int, horizon: int, read: Sequence[int], base_index: int
     ) -> None:
+        import onnxruntime as ort  # heavy: loaded with the session
+
         self.session, self.context, self.horizon = session, int(context), int(horizon)
         self.read, self.base_index = [int(k) for k in read], int(base_index)
         #: zeros of each input's shape (the inputs the graph's encoding of a frame ignores)
         self._blank = {i.name: np.zeros(i.shape, dtype=np.float32) for i in session.get_inputs()}
+        #: a frame's encoding runs only the nodes ``gx_new`` needs
+        self._encode_only = ort.RunOptions()
+        self._encode_only.only_execute_path_to_fetches = True
         self._ref: np.ndarray | None = None
         self.reset()
 
     def reset(self) -> None:
         """Forget the observed frames (a new push)."""
         # the last ``context`` frames (1, 3, 64, 64) in [0, 1], their poses (1, 6) and gate
-        # parts (wx * latent + bias: with the frame's change, without)
-        self._x: list[Tensor] = []
+        # parts (wx * latent + bias: with the frame's change, without), float32
+        self._x: list[np.ndarray] = []
         self._poses: list[np.ndarray] = []
-        self._gx: list[tuple[Tensor, Tensor]] = []
+        self._gx: list[tuple[np.ndarray, np.ndarray]] = []
 
     @property
     def can_step(self) -> bool:
@@ -238,7 +243,7 @@ class OnnxDFPCStep:
 
     @property
     def ready(self) -> bool:
-        """A whole context window observed (what :meth:`predict` needs)."""
+        """A whole context window observed (what :meth:`predict_mm` needs)."""
         return len(self._x) >= self.context
 
     def set_reference(self, reference: np.ndarray) -> None:
@@ -247,8 +252,8 @@ class OnnxDFPCStep:
             raise ConfigError(f"reference must be uint8 (64, 64, 3), got {ref.dtype} {ref.shape}")
         self._ref = np.ascontiguousarray(ref.transpose(2, 0, 1)[None], dtype=np.float32) / 255.0
 
-    def _frame(self, image: np.ndarray, pose: np.ndarray) -> tuple[Tensor, np.ndarray]:
-        """(frame (1, 3, 64, 64) in [0, 1], pose (1, 6) float32) or a ConfigError."""
+    def _frame(self, image: np.ndarray, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(frame (1, 3, 64, 64) float32 in [0, 1], pose (1, 6) float32) or a ConfigError."""
         img = np.asarray(image)
         if img.shape != (64, 64, 3) or img.dtype != np.uint8:
             raise ConfigError(
@@ -257,35 +262,23 @@ class OnnxDFPCStep:
         p = np.asarray(pose, dtype=np.float32)
         if p.shape != (POSE_DIM,) or not np.all(np.isfinite(p)):
             raise ConfigError(f"d-FPC: pose must be 6 finite numbers, got {pose!r}")
-        # CHW copy of the uint8 image, then float / 255 in place
-        x = torch.from_numpy(np.ascontiguousarray(img.transpose(2, 0, 1))).float().div_(255.0)
+        x = np.ascontiguousarray(img.transpose(2, 0, 1), dtype=np.float32) / 255.0
         return x[None], p[None]
 
-    def _push(self, x: Tensor, pose: np.ndarray, gx: tuple[Tensor, Tensor]) -> None:
+    def _push(self, x: np.ndarray, pose: np.ndarray, gx_new: np.ndarray) -> None:
         self._x.append(x)
         self._poses.append(pose)
-        self._gx.append(gx)
+        self._gx.append((gx_new[:1], gx_new[1:]))
         if len(self._x) > self.context:
             del self._x[0], self._poses[0], self._gx[0]
 
     def observe(self, image: np.ndarray, pose: np.ndarray) -> None:
-        """Add a frame to the window without a step."""
+        """Add a frame to the window without a step: the graph encodes it (``gx_new``; the
+        first frame of a push is its own predecessor)."""
         x, p = self._frame(image, pose)
-        m = self.tfm
-        if m is None:  # the graph's encoding of the frame (its other inputs unused)
-            prev = self._x[-1] if self._x else x
-            feeds = {**self._blank, "x_new": x.numpy(), "x_prev": prev.numpy()}
-            gxn = torch.from_numpy(self.session.run(["gx_new"], feeds)[0])
-            self._push(x, p, (gxn[:1], gxn[1:]))
-            return
-        g = self.graph
-        with torch.inference_mode():
-            if self._x:  # [moving, still] in one batch
-                lat = m.encode(torch.cat([x, x]), torch.cat([self._x[-1], x]))
-            else:
-                lat = m.encode(x, x)
-            gx = F.conv2d(lat, g.wx, g.bias, padding=g.pad)
-        self._push(x, p, (gx[:1], gx[-1:]))
+        prev = self._x[-1] if self._x else x
+        feeds = {**self._blank, "x_new": x, "x_prev": prev}
+        self._push(x, p, self.session.run(["gx_new"], feeds, self._encode_only)[0])
 
     def _plan(self, plan: np.ndarray) -> np.ndarray:
         q = np.asarray(plan, dtype=np.float32)
@@ -295,46 +288,32 @@ class OnnxDFPCStep:
             )
         return q
 
-    def predict_mm(self, plan: np.ndarray, locate: Any, reference: np.ndarray) -> np.ndarray:
+    def predict_mm(self, plan: np.ndarray) -> np.ndarray:
         """The CLM's locations [mm] (len(read),) on the horizon frames ``read`` after the
-        window's last frame, for the planned poses ``plan`` (H, 6): d-FPC's one step a push
-        whose frame was observed without a step (the step that fixes its reference location).
-        The graph's TFM part runs eagerly in PyTorch and ``locate`` (difference images -> mm)
-        reads its frames minus ``reference`` (3, 64, 64); a step read from a file (no TFM) runs
-        the graph on the window, its last frame as the new one."""
+        window's last frame, for the planned poses ``plan`` (H, 6): the graph run on the
+        window, its last frame as the new one (what :meth:`step` on that frame read). d-FPC's
+        one step a push whose frame was observed without a step (the step that fixes its
+        reference location)."""
+        if self._ref is None:
+            raise ConfigError("OnnxDFPCStep: set_reference() first")
         if not self.ready:
             raise ConfigError(
                 f"OnnxDFPCStep: {len(self._x)} frames observed, {self.context} needed"
             )
-        m, c, q = self.tfm, self.context, self._plan(plan)
-        if m is None:
-            if self._ref is None:
-                raise ConfigError("OnnxDFPCStep: set_reference() first")
-            feeds = self._feeds(self._x[-1], self._poses[-1], -c, -1, q)
-            return self.session.run(["mm"], feeds)[0][1:]
-        g = self.graph
-        with torch.inference_mode():
-            poses = torch.from_numpy(np.concatenate([*self._poses, q]))
-            acts = m.action(poses[:-1], poses[1:])  # (c - 1 + H, 18): step t's p_t, p_t+1
-            moving = [gx[0] for gx in self._gx[1:c]]
-            hs, gs = gate_rollout(
-                m, self._gx[0][1], moving, acts, g.wh, self._folded, g.bmap, g.pad
-            )
-            hs, gs = hs[None][:, g.read], gs[None][:, g.read]
-            sub = (g.sub_w, g.sub_b) if g.subpixel else None
-            out = m.decode(hs, gs, self._x[-1], self._x[g.base_index], sub, g.span)
-        return locate(out[0].numpy() - reference)
+        c, q = self.context, self._plan(plan)
+        feeds = self._feeds(self._x[-1], self._poses[-1], -c, -1, q)
+        return self.session.run(["mm"], feeds)[0][1:].astype(float)
 
-    def _feeds(self, x: Tensor, pose: np.ndarray, a: int, b: int, q: np.ndarray) -> dict:
+    def _feeds(self, x: np.ndarray, pose: np.ndarray, a: int, b: int, q: np.ndarray) -> dict:
         """The graph's inputs for the new frame ``x`` at ``pose`` after the window's frames
         ``a:b`` (the c - 1 before it) and the planned poses ``q``."""
         xs, gx = self._x[a : b or None], self._gx[a : b or None]
         return {
-            "gx0": gx[0][1].numpy(),
-            "gxm": np.concatenate([g[0].numpy() for g in gx[1:]]),
-            "x_new": x.numpy(),
-            "x_prev": xs[-1].numpy(),
-            "x_base": [*xs, x][self.base_index].numpy(),  # the window of c frames' base_index
+            "gx0": gx[0][1],
+            "gxm": np.concatenate([g[0] for g in gx[1:]]),
+            "x_new": x,
+            "x_prev": xs[-1],
+            "x_base": [*xs, x][self.base_index],  # the window of c frames' base_index
             "poses": np.concatenate([*self._poses[a : b or None], pose, q]),
             "ref": self._ref,
         }
@@ -351,8 +330,6 @@ class OnnxDFPCStep:
             )
         x, pz = self._frame(image, pose)
         q = self._plan(plan)
-        feeds = self._feeds(x, pz, -(c - 1), 0, q)
-        mm, gx_new = self.session.run(None, feeds)
-        g = torch.from_numpy(gx_new)
-        self._push(x, pz, (g[:1], g[1:]))
+        mm, gx_new = self.session.run(None, self._feeds(x, pz, -(c - 1), 0, q))
+        self._push(x, pz, gx_new)
         return mm.astype(float)
