@@ -24,7 +24,8 @@ prediction of frame ``t + D + i`` (and ``e_0`` that of ``t + D``; the current fr
 naming ``delay`` (:meth:`DFPCConfig.read_frames`).
 
 **Runtime and weights** (the ``tfm`` predictor). The TFM and the CLM run as one ONNX Runtime
-graph per step (:class:`~strawpush.models.fast_step.OnnxDFPCStep`); a TFM the graph cannot run
+graph per step (:class:`~strawpush.models.fast_step.OnnxDFPCStep`; the frames observed while
+waiting and the first prediction, too: the TFM runs no other way here); a TFM the graph cannot run
 (more than one ConvLSTM cell, a context below 3 frames) is refused. With ``tfm`` and ``clm`` a
 folder of exported ONNX files (``strawpush models export``) the step and the CLM run from its
 ``dfpc_step.onnx`` and ``clm.onnx``, made for one loop delay and horizon (another is a

@@ -10,7 +10,7 @@ and builds the graph.
 :class:`StepGraph` is one step as one traceable module, specialised to the context, the horizon
 and the decoded steps; :class:`OnnxDFPCStep` keeps the context window and runs it - for a step
 (the new frame encoded and read, the horizon predicted and read), for a frame observed while
-the controller waits (only its encoding, the graph's ``gx_new``) and for the prediction from
+the controller waits (its encoding, the graph's ``gx_new``) and for the prediction from
 the window alone (the graph on it, its last frame as the new one). Its correctness is tested
 once, the graph against the TFM's own rollout and the CLM's forward (tests/test_fast_step.py,
 tests/test_onnx_files.py). It runs one-cell TFMs with a context of at least 3 frames
@@ -217,15 +217,10 @@ class OnnxDFPCStep:
     def _setup(
         self, session: Any, context: int, horizon: int, read: Sequence[int], base_index: int
     ) -> None:
-        import onnxruntime as ort  # heavy: loaded with the session
-
         self.session, self.context, self.horizon = session, int(context), int(horizon)
         self.read, self.base_index = [int(k) for k in read], int(base_index)
         #: zeros of each input's shape (the inputs the graph's encoding of a frame ignores)
         self._blank = {i.name: np.zeros(i.shape, dtype=np.float32) for i in session.get_inputs()}
-        #: a frame's encoding runs only the nodes ``gx_new`` needs
-        self._encode_only = ort.RunOptions()
-        self._encode_only.only_execute_path_to_fetches = True
         self._ref: np.ndarray | None = None
         self.reset()
 
@@ -274,11 +269,13 @@ class OnnxDFPCStep:
 
     def observe(self, image: np.ndarray, pose: np.ndarray) -> None:
         """Add a frame to the window without a step: the graph encodes it (``gx_new``; the
-        first frame of a push is its own predecessor)."""
+        first frame of a push is its own predecessor). ONNX Runtime runs the whole graph for
+        it (an inference session does not prune to the outputs asked for): a waiting frame
+        costs about a step."""
         x, p = self._frame(image, pose)
         prev = self._x[-1] if self._x else x
         feeds = {**self._blank, "x_new": x, "x_prev": prev}
-        self._push(x, p, self.session.run(["gx_new"], feeds, self._encode_only)[0])
+        self._push(x, p, self.session.run(["gx_new"], feeds)[0])
 
     def _plan(self, plan: np.ndarray) -> np.ndarray:
         q = np.asarray(plan, dtype=np.float32)
