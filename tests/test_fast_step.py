@@ -71,8 +71,10 @@ def test_onnx_step_gives_the_models_torch_forward():
     assert np.ptp(np.array(spread)) > 1e-3  # the readings change with the frames
     step.reset()
     assert not step.can_step
-    # frames observed without a step (their encoding: the graph's gx_new) and the prediction
-    # from the window: what the steps on those frames read, to the bit
+    # frames observed without a step (their encoding: the graph's gx_new, by its encoding part
+    # alone) and the prediction from the window: what the steps on those frames read, to the bit
+    assert [i.name for i in step.encoder.get_inputs()] == ["x_new", "x_prev"]
+    assert [o.name for o in step.encoder.get_outputs()] == ["gx_new"]
     with pytest.raises(ConfigError, match="frames observed"):
         step.predict_mm(poses[1:6])
     for k in range(10):

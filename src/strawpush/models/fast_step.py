@@ -10,7 +10,7 @@ and builds the graph.
 :class:`StepGraph` is one step as one traceable module, specialised to the context, the horizon
 and the decoded steps; :class:`OnnxDFPCStep` keeps the context window and runs it - for a step
 (the new frame encoded and read, the horizon predicted and read), for a frame observed while
-the controller waits (its encoding, the graph's ``gx_new``) and for the prediction from
+the controller waits (the graph's encoding part alone, its ``gx_new``) and for the prediction from
 the window alone (the graph on it, its last frame as the new one). Its correctness is tested
 once, the graph against the TFM's own rollout and the CLM's forward (tests/test_fast_step.py,
 tests/test_onnx_files.py). It runs one-cell TFMs with a context of at least 3 frames
@@ -31,7 +31,7 @@ from torch import Tensor, nn
 
 from strawpush.core.errors import ConfigError
 from strawpush.models.clm import CLMNet
-from strawpush.models.onnx_files import ort_session, step_onnx
+from strawpush.models.onnx_files import ort_session, step_encoder, step_onnx
 from strawpush.models.tfm import POSE_DIM, TFM, ConvLSTMCell
 from strawpush.models.weights import exported
 
@@ -192,7 +192,8 @@ class OnnxDFPCStep:
     keeps neither them nor PyTorch tensors, and every number it returns is the graph's.
 
     :meth:`observe` adds a frame (uint8 (64, 64, 3), its measured pose) to the window while the
-    controller waits (its gate parts: the graph's ``gx_new``, computed once); :meth:`step`
+    controller waits (its gate parts: the graph's ``gx_new``, computed once by the graph's
+    encoding part, :func:`~strawpush.models.onnx_files.step_encoder`); :meth:`step`
     observes the new frame in the graph and returns the CLM's locations [mm] on it and on the
     horizon steps ``read`` (numpy (1 + len(read),)); :meth:`predict_mm` reads the horizon after
     the window's last frame. They need a reference frame (:meth:`set_reference`) and
@@ -201,26 +202,29 @@ class OnnxDFPCStep:
 
     def __init__(self, tfm: TFM, clm: CLMNet, read: Sequence[int], horizon: int | None = None):
         g = StepGraph(tfm.float().eval(), clm, read, horizon).eval()
-        self._setup(ort_session(step_onnx(g)), g.context, g.horizon, g.read, g.base_index)
+        self._setup(step_onnx(g), g.context, g.horizon, g.read, g.base_index)
 
     @classmethod
     def load(cls, path: Path | str) -> OnnxDFPCStep:
         """The step of an exported ``dfpc_step.onnx`` (checked against its manifest,
         :func:`~strawpush.models.weights.exported`)."""
         exported(path)
-        sess = ort_session(Path(path))
-        meta = {k: json.loads(v) for k, v in sess.get_modelmeta().custom_metadata_map.items()}
         step = cls.__new__(cls)
-        step._setup(sess, *(meta[k] for k in ("context", "horizon", "read", "base_index")))
+        step._setup(Path(path).read_bytes())
         return step
 
-    def _setup(
-        self, session: Any, context: int, horizon: int, read: Sequence[int], base_index: int
-    ) -> None:
-        self.session, self.context, self.horizon = session, int(context), int(horizon)
+    def _setup(self, graph: bytes, *facts: Any) -> None:
+        """Sessions of the step ``graph`` and of its encoding part (:func:`step_encoder`);
+        ``facts`` (context, horizon, read, base_index) are read from its metadata when not
+        given."""
+        self.session = ort_session(graph)
+        self.encoder = ort_session(step_encoder(graph))
+        if not facts:
+            meta = self.session.get_modelmeta().custom_metadata_map
+            facts = tuple(json.loads(meta[k]) for k in ("context", "horizon", "read", "base_index"))
+        context, horizon, read, base_index = facts
+        self.context, self.horizon = int(context), int(horizon)
         self.read, self.base_index = [int(k) for k in read], int(base_index)
-        #: zeros of each input's shape (the inputs the graph's encoding of a frame ignores)
-        self._blank = {i.name: np.zeros(i.shape, dtype=np.float32) for i in session.get_inputs()}
         self._ref: np.ndarray | None = None
         self.reset()
 
@@ -268,14 +272,11 @@ class OnnxDFPCStep:
             del self._x[0], self._poses[0], self._gx[0]
 
     def observe(self, image: np.ndarray, pose: np.ndarray) -> None:
-        """Add a frame to the window without a step: the graph encodes it (``gx_new``; the
-        first frame of a push is its own predecessor). ONNX Runtime runs the whole graph for
-        it (an inference session does not prune to the outputs asked for): a waiting frame
-        costs about a step."""
+        """Add a frame to the window without a step: the graph's encoding part encodes it
+        (its ``gx_new``; the first frame of a push is its own predecessor)."""
         x, p = self._frame(image, pose)
         prev = self._x[-1] if self._x else x
-        feeds = {**self._blank, "x_new": x, "x_prev": prev}
-        self._push(x, p, self.session.run(["gx_new"], feeds)[0])
+        self._push(x, p, self.encoder.run(["gx_new"], {"x_new": x, "x_prev": prev})[0])
 
     def _plan(self, plan: np.ndarray) -> np.ndarray:
         q = np.asarray(plan, dtype=np.float32)

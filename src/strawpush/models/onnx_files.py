@@ -6,7 +6,8 @@ inputs, exported to ONNX with named inputs and outputs, each documented in the f
 Runtime CPU session (:func:`ort_session`), from memory or from the file
 :func:`~strawpush.models.onnx_export.export_models` wrote from the same bytes: ``clm.onnx``
 (:func:`clm_onnx`, run by :class:`~strawpush.control.perception.ContactEstimator`) and
-``dfpc_step.onnx`` (:func:`step_onnx`, run by :class:`~strawpush.models.fast_step.OnnxDFPCStep`).
+``dfpc_step.onnx`` (:func:`step_onnx`, run by :class:`~strawpush.models.fast_step.OnnxDFPCStep`,
+which runs its encoding part alone for a frame observed without a step: :func:`step_encoder`).
 docs/models.md ("ONNX files") has the table.
 """
 
@@ -26,6 +27,7 @@ __all__ = [
     "clm_onnx",
     "graph_bytes",
     "ort_session",
+    "step_encoder",
     "step_onnx",
 ]
 
@@ -145,3 +147,15 @@ def step_onnx(graph: Any, delay_frames: int = 0) -> bytes:
     meta_json = {k: json.dumps(v) for k, v in meta.items()}
     inputs = list(IO_DOCS["dfpc_step"])[:7]
     return graph_bytes(graph, ex, inputs, ["mm", "gx_new"], None, "dfpc_step", meta_json)
+
+
+def step_encoder(step: bytes) -> bytes:
+    """The part of a d-FPC step graph (``dfpc_step.onnx``'s bytes) that encodes a frame: the
+    nodes from ``x_new`` and ``x_prev`` to ``gx_new``, with the step's own weights (the same
+    kernels, the same numbers). An ONNX Runtime inference session runs every node of a graph
+    whatever outputs are asked for, so the encoding alone needs its own graph."""
+    import onnx  # heavy: loaded only when a graph is made
+    import onnx.utils  # heavy: loaded only when a graph is made
+
+    model = onnx.utils.Extractor(onnx.load_from_string(step))
+    return bytes(model.extract_model(["x_new", "x_prev"], ["gx_new"]).SerializeToString())
