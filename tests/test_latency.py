@@ -48,6 +48,24 @@ def test_latency_online_variants_time_the_controller_paths(tmp_path, capsys):
     assert res["controller_read_steps"] == [4, 5, 6, 7, 8, 9]
 
 
+def test_latency_times_the_location_predictor_beside_the_tfm_step(tmp_path, capsys):
+    """The location predictor's d-FPC step (CLM + numpy predictor), its numpy part alone and
+    its exported graph are timed and printed; the TFM step's best and target leave them out."""
+    rc, out = _latency(tmp_path, "location,location_onnxruntime,plain")
+    text = capsys.readouterr().out
+    assert rc == 0, text
+    res = json.loads(out.read_text())
+    for v in ("location", "location_onnxruntime"):
+        assert res["variants"][v]["median_ms"] > 0, res["variants"][v]
+        assert any(line.split()[:1] == [v] for line in text.splitlines()), text
+    assert 0 < res["locpred_only"]["median_ms"] < res["variants"]["location"]["median_ms"]
+    assert "locpred_only" in text and res["locpred_context"] == 5
+    assert res["locpred"] == "locpred_default.pt" and res["locpred_parameters"] > 1000
+    assert res["best"] == "plain"  # the location rows, faster, are another predictor's
+    rc, out = _latency(tmp_path, "plain")
+    assert rc == 0 and "locpred" not in json.loads(out.read_text())  # not loaded unasked
+
+
 def test_steal_fraction_is_the_eighth_field_share():
     from strawpush.bench.latency_report import steal_fraction
 

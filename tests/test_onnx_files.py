@@ -14,10 +14,12 @@ from strawpush.control import ControlContext, ControlObservation, run_push
 from strawpush.control.base import OpenLoop
 from strawpush.control.dfpc import DFPCController
 from strawpush.control.pd import PDController
+from strawpush.control.predictors import LocationPredictor
 from strawpush.core.delays import delay_from
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.models.checkpoints import load_model, read_trained_on
 from strawpush.models.clm import predict_mm
+from strawpush.models.locpred import LocPredStep
 from strawpush.models.tfm_eval import rollout
 from strawpush.models.weights import sha256_file, weights_path
 from strawpush.task.push import PushTask, TaskOptions
@@ -36,6 +38,10 @@ STEP_IO = (
         ("ref", [1, 3, 64, 64]),
     ],
     [("mm", [6]), ("gx_new", [2, 64, 16, 16])],
+)
+LOCPRED_IO = (
+    [("loc", ["n", 5]), ("past", ["n", 5, 6]), ("plan", ["n", 10, 6])],
+    [("mm", ["n", 10])],
 )
 
 
@@ -66,7 +72,11 @@ def test_files_run_in_plain_onnxruntime_and_give_the_torch_models_numbers(export
     manifest = json.loads((exported / "models.json").read_text())
     assert not list(exported.glob("*.tmp"))
     sessions = {}
-    for name, io in (("clm.onnx", CLM_IO), ("dfpc_step.onnx", STEP_IO)):
+    for name, io in (
+        ("clm.onnx", CLM_IO),
+        ("dfpc_step.onnx", STEP_IO),
+        ("locpred.onnx", LOCPRED_IO),
+    ):
         entry = manifest["files"][name]
         assert entry["sha256"] == sha256_file(exported / name)
         assert entry["opset"] >= 17 and manifest["strawpush_version"]
@@ -119,6 +129,45 @@ def test_files_run_in_plain_onnxruntime_and_give_the_torch_models_numbers(export
             want = predict_mm(clm, torch.cat([x[k : k + 1], pred[:5]]) - r).numpy()
             worst = max(worst, float(np.abs(mm - want).max()))
     assert worst < 1e-3, worst
+
+
+def test_locpred_file_gives_what_dfpc_predicts_with_it(exported, push):
+    """Plain onnxruntime on locpred.onnx (the shipped location predictor and its features in one
+    graph), batched over the windows of a real push with the CLM's readings: within 1e-3 mm of
+    LocationPredictor.predict_mm (numpy, float64: what d-FPC runs) and of LocPredStep in
+    PyTorch on the same inputs; its weights record is the shipped file's."""
+    entry = json.loads((exported / "models.json").read_text())["files"]["locpred.onnx"]
+    assert entry["weights"]["locpred"]["sha256"] == sha256_file(weights_path("locpred", None))
+    assert entry["metadata"] == {"context": 5, "horizon": 10}
+    _, log = push
+    clm = load_model("clm").net.float()
+    x = torch.from_numpy(log.tactile.transpose(0, 3, 1, 2).astype(np.float32) / 255.0)
+    r = torch.from_numpy(log.reference_image.transpose(2, 0, 1).astype(np.float32) / 255.0)
+    with torch.no_grad():
+        loc = predict_mm(clm, x - r).double().numpy()
+    pred, c, h = LocationPredictor(10), 5, 10
+    ks = range(c - 1, len(loc) - h - 1, 3)
+    feeds = {
+        "loc": np.stack([loc[k - c + 1 : k + 1] for k in ks]),
+        "past": np.stack([log.ee_pose[k - c + 1 : k + 1] for k in ks]),
+        "plan": np.stack([log.planned_pose[k + 1 : k + 1 + h] for k in ks]),
+    }
+    pred.reset(None, None)  # type: ignore[arg-type]  # it keeps readings and poses only
+    want = []
+    for i in range(len(ks)):  # what d-FPC computes, window by window (the last c observed)
+        for j in range(c):
+            pred.observe(log.tactile[0], feeds["past"][i, j], feeds["loc"][i, j])
+        assert pred.ready
+        want.append(pred.predict_mm(feeds["plan"][i]))
+    f32 = {k: v.astype(np.float32) for k, v in feeds.items()}
+    got = ort.InferenceSession(str(exported / "locpred.onnx")).run(None, f32)[0]
+    with torch.no_grad():
+        net = load_model("locpred").net.float()
+        ref = LocPredStep(net)(*(torch.from_numpy(f32[k]) for k in ("loc", "past", "plan")))
+    assert got.shape == (len(ks), h)
+    assert np.abs(got - np.array(want)).max() < 1e-3
+    assert np.abs(got - ref.numpy()).max() < 1e-3
+    assert np.ptp(got) > 1.0 and np.abs(got - feeds["loc"][:, -1:]).max() > 0.1  # it moves
 
 
 def _actions(ctrl, task, log, delay=None):

@@ -21,6 +21,15 @@ re-encoded, all frames decoded) + the CLM as one module:
 * ``plain``: PyTorch, eval mode under ``torch.no_grad``;
 * ``onnxruntime``: the same module exported to ONNX and run by ONNX Runtime.
 
+The location predictor (d-FPC's ``predictor=location``, :mod:`strawpush.models.locpred`):
+
+* ``location``: its d-FPC step, the CLM (:class:`~strawpush.control.perception.
+  ContactEstimator`, ONNX Runtime) on the new frame, then
+  :class:`~strawpush.control.predictors.LocationPredictor` observing the reading and pose and
+  predicting the horizon (numpy), on the same push;
+* ``location_onnxruntime``: its exported graph (``locpred.onnx``,
+  :func:`~strawpush.models.onnx_files.locpred_onnx`) alone, batch 1, on those inputs.
+
 (``inference_mode``, ``channels_last``, ``torch.jit`` and ``torch.compile`` were measured once and
 ranked below the ONNX step: docs/models.md.)
 
@@ -39,6 +48,7 @@ import numpy as np
 import torch
 
 from strawpush.bench.latency_report import (
+    LOCATION,
     ONLINE,
     TARGET_MS,
     VARIANTS,
@@ -48,11 +58,13 @@ from strawpush.bench.latency_report import (
 )
 from strawpush.control.base import OpenLoop, run_push
 from strawpush.control.dfpc import DFPCConfig
+from strawpush.control.perception import ContactEstimator
+from strawpush.control.predictors import LocationPredictor
 from strawpush.core.config import check_int
 from strawpush.core.delays import delay_from
 from strawpush.models.checkpoints import load_model as load_weights
 from strawpush.models.fast_step import OnnxDFPCStep
-from strawpush.models.onnx_files import graph_bytes, ort_session
+from strawpush.models.onnx_files import graph_bytes, locpred_onnx, ort_session
 from strawpush.models.tasks import check_threads, get_task
 from strawpush.models.tfm import n_parameters
 from strawpush.models.weights import weights_path
@@ -62,9 +74,9 @@ __all__ = ["load_model", "measure", "run_latency"]
 
 
 def load_model(kind: str, spec: str | None) -> tuple[Any, str]:
-    """The ``kind`` ("tfm" | "clm") model of ``spec`` (a run folder or checkpoint; None: the
-    shipped weights if there, else random; "random": random initialisation) in eval mode, and
-    where it came from."""
+    """The ``kind`` ("tfm" | "clm" | "locpred") model of ``spec`` (a run folder or checkpoint;
+    None: the shipped weights if there, else random; "random": random initialisation) in eval
+    mode, and where it came from."""
     if spec == "random" or (spec is None and not weights_path(kind, None).exists()):
         task = get_task(kind)
         return task.build_model(task.config_type().to_dict()).eval(), "random initialisation"
@@ -113,6 +125,44 @@ def _online(tfm: Any, clm: Any, recording: Any, read: list[int]) -> Any:
     def fn() -> Any:
         k = next(ks)
         return step.step(frames[k], ee[k], planned[k + 1 : k + 1 + h])
+
+    return fn
+
+
+def _location(v: str, locpred: Any, clm: Any, recording: Any, threads: int) -> Any:
+    """The callable timed for location variant ``v`` (:data:`LOCATION`; ``locpred_only``: its
+    numpy prediction alone, no CLM): one step of the location predictor ``locpred`` on the
+    frames and poses of ``recording``."""
+    frames, ee, planned = recording
+    c, h = locpred.context, locpred.horizon
+    est = ContactEstimator(clm)
+    est.set_reference(frames[0])
+    loc = est.locate_mm(frames)
+    ks = itertools.cycle(range(c, len(frames) - h - 1))
+    if v == "location_onnxruntime":
+        sess = ort_session(locpred_onnx(locpred), threads)
+        feeds = [
+            {
+                "loc": loc[None, k - c + 1 : k + 1].astype(np.float32),
+                "past": ee[None, k - c + 1 : k + 1].astype(np.float32),
+                "plan": planned[None, k + 1 : k + 1 + h].astype(np.float32),
+            }
+            for k in range(c, len(frames) - h - 1)
+        ]
+        it = itertools.cycle(feeds)
+        return lambda: sess.run(None, next(it))
+    pred = LocationPredictor(h, locpred)
+    pred.reset(None, est)  # type: ignore[arg-type]  # it keeps readings and poses only
+    for k in range(c):
+        pred.observe(frames[k], ee[k], loc[k])
+
+    if v == "locpred_only":
+        return lambda: pred.predict_mm(planned[(k := next(ks)) + 1 : k + 1 + h])
+
+    def fn() -> Any:
+        k = next(ks)
+        pred.observe(frames[k], ee[k], float(est.locate_mm(frames[k])[0]))
+        return pred.predict_mm(planned[k + 1 : k + 1 + h])
 
     return fn
 
@@ -166,8 +216,10 @@ def measure(
     warmup: int = 20,
     threads: int = 1,
     seed: int = 0,
+    locpred: Any = None,
 ) -> dict[str, Any]:
-    """Time one d-FPC step (TFM rollout + CLM on the predicted frames) per variant (checked by
+    """Time one d-FPC step (TFM rollout + CLM on the predicted frames; the location
+    predictor ``locpred`` and the CLM for :data:`LOCATION`) per variant (checked by
     :func:`run_latency`)."""
     torch.set_num_threads(threads)
     g = torch.Generator().manual_seed(seed)
@@ -186,12 +238,24 @@ def measure(
         "torch": torch.__version__,
         "variants": {},
     }
-    if any(v in ONLINE for v in variants):
+    if any(v in ONLINE or v in LOCATION for v in variants):
         recording = _push_recording()
         # what d-FPC reads in the lab loop (the delay shifts its frames, DFPCConfig.read_frames)
         ctrl_read = [int(k) for k in DFPCConfig().read_frames(delay_from("lab").total_frames)]
         res["controller_read_steps"] = [k + 1 for k in ctrl_read]
     for v in variants:
+        if v in LOCATION:
+            res["locpred_context"] = locpred.context
+            res["variants"][v] = _timed(
+                lambda v=v: _location(v, locpred, clm, recording, threads), repeats, warmup
+            )
+            if v == "location" and "median_ms" in res["variants"][v]:  # the predictor alone
+                res["locpred_only"] = _timed(
+                    lambda: _location("locpred_only", locpred, clm, recording, threads),
+                    repeats,
+                    warmup,
+                )
+            continue
         if v in ONLINE:
             read = list(range(h)) if v.startswith("online") else ctrl_read
             res["variants"][v] = _timed(
@@ -207,7 +271,11 @@ def measure(
                 dif = torch.rand(h, 3, 64, 64, generator=g)
                 res["clm_only"] = _time(lambda d=dif: clm(d), repeats, warmup)
     res["yardstick"] = _yardstick(repeats, warmup)
-    ok = {k: r["median_ms"] for k, r in res["variants"].items() if "median_ms" in r}
+    ok = {  # the TFM step's variants (the location predictor's are another predictor's)
+        k: r["median_ms"]
+        for k, r in res["variants"].items()
+        if "median_ms" in r and k not in LOCATION
+    }
     if ok:
         res["best"] = best = min(ok, key=ok.__getitem__)
         res["best_median_ms"] = ok[best]
@@ -223,21 +291,36 @@ def run_latency(
     repeats: int = 200,
     warmup: int = 20,
     threads: int = 1,
+    locpred: str | None = None,
 ) -> dict[str, Any]:
-    """Load the models (:func:`load_model`) and :func:`measure`; the figures also name the
-    weights, their parameter counts and the CPU time stolen meanwhile."""
+    """Load the models (:func:`load_model`; the location predictor ``locpred`` only for
+    :data:`LOCATION` variants) and :func:`measure`; the figures also name the weights, their
+    parameter counts and the CPU time stolen meanwhile."""
     check_variants(variants)  # before loading anything
     check_int("repeats", repeats, 1, 100_000)
     check_int("warmup", warmup, 0, 10_000)
     check_threads(threads)
     tfm_model, tfm_src = load_model("tfm", tfm)
     clm_model, clm_src = load_model("clm", clm)
+    loc_model, loc_src = None, None
+    if any(v in LOCATION for v in variants):
+        loc_model, loc_src = load_model("locpred", locpred)
     before = cpu_times()
-    res = measure(tfm_model, clm_model, variants, repeats=repeats, warmup=warmup, threads=threads)
+    res = measure(
+        tfm_model,
+        clm_model,
+        variants,
+        repeats=repeats,
+        warmup=warmup,
+        threads=threads,
+        locpred=loc_model,
+    )
     res["cpu_steal_fraction"] = steal_fraction(before, cpu_times())
     res["tfm"], res["clm"] = tfm_src, clm_src
     res["tfm_parameters"] = n_parameters(tfm_model)
     res["clm_parameters"] = n_parameters(clm_model)
+    if loc_model is not None:
+        res["locpred"], res["locpred_parameters"] = loc_src, n_parameters(loc_model)
     return res
 
 

@@ -11,6 +11,7 @@ from typing import Any
 from strawpush.core.errors import ConfigError
 
 __all__ = [
+    "LOCATION",
     "ONLINE",
     "TARGET_MS",
     "VARIANTS",
@@ -23,8 +24,10 @@ __all__ = [
 
 #: what a d-FPC controller runs per step (see strawpush.bench.latency)
 ONLINE = ("online_onnxruntime", "controller_onnxruntime")
+#: the location predictor's step (d-FPC's ``predictor=location``) and its exported graph
+LOCATION = ("location", "location_onnxruntime")
 #: every variant, the default of ``strawpush latency``
-VARIANTS = (*ONLINE, "plain", "onnxruntime")
+VARIANTS = (*ONLINE, "plain", "onnxruntime", *LOCATION)
 TARGET_MS = 5.0
 
 
@@ -44,28 +47,37 @@ def check_variants(variants: tuple[str, ...]) -> None:
             )
 
 
+def _ms(x: float, width: int) -> str:
+    """A time [ms] in ``width`` characters: 2 decimals, 3 under 0.1 ms (the location
+    predictor's few microseconds)."""
+    return f"{x:{width}.{3 if x < 0.1 else 2}f}"
+
+
 def format_table(res: dict[str, Any]) -> str:
     lines = [
         f"d-FPC step on {res['threads']} thread(s): TFM rollout (context {res['context']}, "
         f"horizon {res['horizon']}) + CLM on the {res['horizon']} predicted frames; "
         f"{res['repeats']} repeats, torch {res['torch']}",
-        f"{'variant':<16} {'median ms':>10} {'p90 ms':>8}",
+        f"{'variant':<22} {'median ms':>10} {'p90 ms':>8}",
     ]
     base = res["variants"].get("plain", {}).get("median_ms")
     for k, r in res["variants"].items():
         if "median_ms" in r:
             rel = f"  ({base / r['median_ms']:.2f}x plain)" if base else ""
-            lines.append(f"{k:<16} {r['median_ms']:10.2f} {r['p90_ms']:8.2f}{rel}")
+            lines.append(f"{k:<22} {_ms(r['median_ms'], 10)} {_ms(r['p90_ms'], 8)}{rel}")
         else:
-            lines.append(f"{k:<16} {'-':>10} {'-':>8}  ({r['error']})")
-    for k in ("tfm_only", "clm_only"):
-        if k in res:
-            lines.append(
-                f"{k:<16} {res[k]['median_ms']:10.2f} {res[k]['p90_ms']:8.2f}  (inference_mode)"
-            )
+            lines.append(f"{k:<22} {'-':>10} {'-':>8}  ({r['error']})")
+    for k, how in (
+        ("tfm_only", "inference_mode"),
+        ("clm_only", "inference_mode"),
+        ("locpred_only", "numpy"),
+    ):
+        if "median_ms" in res.get(k, {}):
+            r = res[k]
+            lines.append(f"{k:<22} {_ms(r['median_ms'], 10)} {_ms(r['p90_ms'], 8)}  ({how})")
     if "yardstick" in res:
         lines.append(
-            f"{'yardstick':<16} {res['yardstick']['median_ms']:10.3f} "
+            f"{'yardstick':<22} {res['yardstick']['median_ms']:10.3f} "
             f"{res['yardstick']['p90_ms']:8.3f}  (a fixed conv: compare runs by the ratio to it)"
         )
     if res.get("cpu_steal_fraction") is not None:
@@ -77,8 +89,14 @@ def format_table(res: dict[str, Any]) -> str:
     if "best" in res:
         verdict = "meets" if res["meets_target"] else "misses"
         lines.append(
-            f"best: {res['best']} {res['best_median_ms']:.2f} ms median - {verdict} "
+            f"best TFM step: {res['best']} {res['best_median_ms']:.2f} ms median - {verdict} "
             f"the {res['target_ms']:.0f} ms target"
+        )
+    if any(v in res["variants"] for v in LOCATION):
+        lines.append(
+            f"location: the CLM on the new frame + the location predictor (context "
+            f"{res['locpred_context']}, numpy, as d-FPC runs predictor=location); "
+            "location_onnxruntime: its exported graph (locpred.onnx) alone"
         )
     return "\n".join(lines)
 

@@ -42,7 +42,10 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _register_latency(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("latency", help="d-FPC inference latency: TFM rollout + CLM, one core")
+    p = sub.add_parser(
+        "latency",
+        help="d-FPC inference latency: TFM rollout + CLM, the location predictor, one core",
+    )
     p.add_argument(
         "--tfm",
         default=None,
@@ -55,6 +58,13 @@ def _register_latency(sub: argparse._SubParsersAction) -> None:
         default=None,
         metavar="RUN|PT|random",
         help="CLM run folder or checkpoint; default as for --tfm",
+    )
+    p.add_argument(
+        "--locpred",
+        default=None,
+        metavar="RUN|PT|random",
+        help="location predictor run folder or checkpoint (the location variants); default as "
+        "for --tfm",
     )
     p.add_argument("--threads", type=int, default=1, help="torch threads (default 1: one core)")
     p.add_argument("--repeats", type=int, default=200, help="timed steps per variant")
@@ -72,7 +82,7 @@ def run_latency_command(args: argparse.Namespace) -> int:
     from strawpush.bench.latency import run_latency  # loads torch: not for `strawpush --help`
 
     # the figures may not overwrite the weights they time ('random' names no file)
-    weights = [w for w in (args.tfm, args.clm) if w not in (None, "random")]
+    weights = [w for w in (args.tfm, args.clm, args.locpred) if w not in (None, "random")]
     refuse_inside(args.json, *weights, param="json")
     check_out_file(args.json, "json")
     res = run_latency(
@@ -82,10 +92,16 @@ def run_latency_command(args: argparse.Namespace) -> int:
         repeats=args.repeats,
         warmup=args.warmup,
         threads=args.threads,
+        locpred=args.locpred,
+    )
+    loc = (
+        f"; location predictor: {res['locpred']} ({res['locpred_parameters']} parameters)"
+        if "locpred" in res
+        else ""
     )
     print(
         f"TFM: {res['tfm']} ({res['tfm_parameters']} parameters); CLM: {res['clm']} "
-        f"({res['clm_parameters']} parameters)"
+        f"({res['clm_parameters']} parameters){loc}"
     )
     print(format_table(res))
     if args.json:

@@ -1,5 +1,5 @@
 """``strawpush train clm|tfm``, ``strawpush evaluate clm|tfm`` and ``strawpush models export``
-(the CLM and the d-FPC step as ``.onnx`` files)."""
+(the CLM, the d-FPC step and the location predictor as ``.onnx`` files)."""
 
 from __future__ import annotations
 
@@ -157,22 +157,32 @@ def main_evaluate(args: argparse.Namespace) -> int:
 
 
 def _register_models(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("models", help="export the CLM and the d-FPC step as ONNX files")
+    p = sub.add_parser(
+        "models", help="export the CLM, the d-FPC step and the location predictor as ONNX files"
+    )
     verbs = p.add_subparsers(dest="verb", required=True, metavar="VERB")
     e = verbs.add_parser(
         "export",
-        help="write clm.onnx, dfpc_step.onnx and models.json",
+        help="write clm.onnx, dfpc_step.onnx, locpred.onnx and models.json",
         description="Write OUT/clm.onnx (the CLM ContactEstimator runs) and OUT/dfpc_step.onnx "
         "(the d-FPC step: TFM and CLM, for d-FPC's horizon and the frames its gains read under "
-        "--delay) - the graphs the controllers build from the weights - and OUT/models.json "
-        "(each file's inputs and outputs, sha256s, opset; docs/models.md, 'ONNX files'). OUT "
-        "is then a weights spec: --clm OUT --tfm OUT runs the controllers from the files.",
+        "--delay) - the graphs the controllers build from the weights -, OUT/locpred.onnx (the "
+        "location predictor with its features, for other runtimes: d-FPC runs it in numpy) and "
+        "OUT/models.json (each file's inputs and outputs, sha256s, opset; docs/models.md, 'ONNX "
+        "files'). OUT is then a weights spec: --clm OUT --tfm OUT runs the controllers from the "
+        "files.",
     )
     e.add_argument(
         "--clm", default=None, metavar="RUN_OR_PT", help="CLM weights (default: the shipped)"
     )
     e.add_argument(
         "--tfm", default=None, metavar="RUN_OR_PT", help="TFM weights (default: the shipped)"
+    )
+    e.add_argument(
+        "--locpred",
+        default=None,
+        metavar="RUN_OR_PT",
+        help="location predictor weights (default: the shipped)",
     )
     e.add_argument("--out", type=Path, required=True, metavar="DIR", help="folder to write")
     e.add_argument(
@@ -200,7 +210,9 @@ def main_export(args: argparse.Namespace) -> int:
     assert isinstance(cfg, DFPCConfig)
     shift = delay_from(args.delay).total_frames
     read = cfg.read_frames(shift)
-    manifest = export_models(args.clm, args.tfm, args.out, read.tolist(), cfg.horizon, shift)
+    manifest = export_models(
+        args.clm, args.tfm, args.out, read.tolist(), cfg.horizon, shift, args.locpred
+    )
     for name, entry in manifest["files"].items():
         ins = ", ".join(f"{v['name']}{v['shape']}" for v in entry["inputs"])
         outs = ", ".join(f"{v['name']}{v['shape']}" for v in entry["outputs"])

@@ -36,7 +36,7 @@ from strawpush.models.clm import predict_mm
 from strawpush.models.tasks import LocPredConfig
 from strawpush.models.tfm_eval import rollout, tfm_dataset
 
-__all__ = ["LocPredNet", "LocPredTask", "features", "numpy_mlp"]
+__all__ = ["LocPredNet", "LocPredStep", "LocPredTask", "features", "numpy_mlp"]
 
 
 def features(loc: np.ndarray, past: np.ndarray, plan: np.ndarray) -> np.ndarray:
@@ -76,6 +76,31 @@ class LocPredNet(nn.Module):
 
     def forward(self, x: Tensor) -> Tensor:
         return self.mlp((x - self.x_mean) / self.x_std)
+
+
+class LocPredStep(nn.Module):
+    """What :class:`~strawpush.control.predictors.LocationPredictor` computes in numpy, as one
+    module (the exported ``locpred.onnx``): readings ``loc`` (N, c) [mm], measured poses
+    ``past`` (N, c, 6) and planned poses ``plan`` (N, h, 6) [m, rad] -> the predicted locations
+    ``mm`` (N, h) [mm]: the newest reading plus ``net`` on their :func:`features`."""
+
+    def __init__(self, net: LocPredNet):
+        super().__init__()
+        self.net = net
+
+    def forward(self, loc: Tensor, past: Tensor, plan: Tensor) -> Tensor:
+        n, last = loc.shape[0], loc[:, -1:]
+        rel = torch.cat([past, plan], 1) - past[:, -1:, :]
+        x = torch.cat(
+            [
+                loc - last,
+                last,
+                rel[..., :3].reshape(n, -1) * 1e3,
+                (rel[..., 3:] * (180.0 / np.pi)).reshape(n, -1),
+            ],
+            -1,
+        )
+        return last + self.net(x)
 
 
 def numpy_mlp(net: LocPredNet) -> Any:

@@ -1,6 +1,6 @@
-"""``strawpush models export``: the controllers' graphs written as ``.onnx`` files, described
-in ``models.json`` (:data:`~strawpush.models.weights.EXPORT_MANIFEST`; docs/models.md, "ONNX
-files")."""
+"""``strawpush models export``: the controllers' graphs, and the location predictor's, written as
+``.onnx`` files, described in ``models.json`` (:data:`~strawpush.models.weights.EXPORT_MANIFEST`;
+docs/models.md, "ONNX files")."""
 
 from __future__ import annotations
 
@@ -17,8 +17,14 @@ from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.core.files import refuse_foreign, write_atomic, write_json_atomic
 from strawpush.models.checkpoints import load_model
 from strawpush.models.fast_step import StepGraph
-from strawpush.models.onnx_files import IO_DOCS, clm_onnx, step_onnx
-from strawpush.models.weights import EXPORT_FILES, EXPORT_MANIFEST, sha256_file, weights_path
+from strawpush.models.onnx_files import IO_DOCS, clm_onnx, locpred_onnx, step_onnx
+from strawpush.models.weights import (
+    EXPORT_FILES,
+    EXPORT_LOCPRED,
+    EXPORT_MANIFEST,
+    sha256_file,
+    weights_path,
+)
 
 __all__ = ["export_models"]
 
@@ -49,13 +55,21 @@ def _entry(graph: str, data: bytes, weights: dict[str, Any], path: Path) -> dict
 
 
 def export_models(
-    clm: Any, tfm: Any, out: Path | str, read: Sequence[int], horizon: int, delay_frames: int = 0
+    clm: Any,
+    tfm: Any,
+    out: Path | str,
+    read: Sequence[int],
+    horizon: int,
+    delay_frames: int = 0,
+    locpred: Any = None,
 ) -> dict[str, Any]:
     """Write ``out``/clm.onnx and ``out``/dfpc_step.onnx - the graphs the controllers build from
     the CLM and TFM weights specs ``clm`` / ``tfm`` (None: the shipped ones), the step for
     ``horizon`` predicted frames of which it decodes ``read`` (d-FPC's
     :meth:`~strawpush.control.dfpc.DFPCConfig.read_frames` for a loop delay of
-    ``delay_frames``) - and ``out``/models.json describing them; returns that description."""
+    ``delay_frames``) -, ``out``/locpred.onnx (the location predictor of weights spec
+    ``locpred`` with its features, :func:`~strawpush.models.onnx_files.locpred_onnx`) and
+    ``out``/models.json describing them; returns that description."""
     out = Path(out)
     refuse_foreign(out, "out")
     if out.is_dir() and any(out.iterdir()) and not (out / EXPORT_MANIFEST).is_file():
@@ -64,7 +78,8 @@ def export_models(
             "earlier export (its files would be read in place of the weights there)",
             param="out",
         )
-    loaded = {k: load_model(k, s) for k, s in (("clm", clm), ("tfm", tfm))}
+    specs = {"clm": clm, "tfm": tfm, "locpred": locpred}
+    loaded = {k: load_model(k, s) for k, s in specs.items()}
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as e:
@@ -75,13 +90,22 @@ def export_models(
             "sha256": sha256_file(weights_path(k, s)),
             "trained_on": loaded[k].trained_on,
         }
-        for k, s in (("clm", clm), ("tfm", tfm))
+        for k, s in specs.items()
     }
     clm_net = loaded["clm"].net.float().eval()
     graph = StepGraph(loaded["tfm"].net.float().eval(), clm_net, read, horizon)  # type: ignore[arg-type]
     made = {
         EXPORT_FILES["clm"]: ("clm", clm_onnx(clm_net), {"clm": source["clm"]}),
-        EXPORT_FILES["tfm"]: ("dfpc_step", step_onnx(graph, delay_frames), source),
+        EXPORT_FILES["tfm"]: (
+            "dfpc_step",
+            step_onnx(graph, delay_frames),
+            {k: source[k] for k in ("clm", "tfm")},
+        ),
+        EXPORT_LOCPRED: (
+            "locpred",
+            locpred_onnx(loaded["locpred"].net.float().eval()),
+            {"locpred": source["locpred"]},
+        ),
     }
     files = {}
     for name, (kind, data, weights) in made.items():

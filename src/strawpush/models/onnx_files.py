@@ -7,7 +7,10 @@ Runtime CPU session (:func:`ort_session`), from memory or from the file
 :func:`~strawpush.models.onnx_export.export_models` wrote from the same bytes: ``clm.onnx``
 (:func:`clm_onnx`, run by :class:`~strawpush.control.perception.ContactEstimator`) and
 ``dfpc_step.onnx`` (:func:`step_onnx`, run by :class:`~strawpush.models.fast_step.OnnxDFPCStep`).
-docs/models.md ("ONNX files") has the table.
+The location predictor's graph (``locpred.onnx``, :func:`locpred_onnx`) is written for other
+runtimes only: d-FPC runs that predictor in numpy
+(:class:`~strawpush.control.predictors.LocationPredictor`). docs/models.md ("ONNX files") has
+the table.
 """
 
 from __future__ import annotations
@@ -25,13 +28,14 @@ __all__ = [
     "IO_DOCS",
     "clm_onnx",
     "graph_bytes",
+    "locpred_onnx",
     "ort_session",
     "step_onnx",
 ]
 
 #: what each graph's inputs and outputs hold: (units, meaning) by graph and name; ``c`` is the
-#: TFM's context, ``H`` the horizon, ``h`` its hidden channels, ``R`` the number of decoded
-#: horizon frames (``read``)
+#: TFM's (or the location predictor's) context, ``H`` the horizon, ``h`` its hidden channels,
+#: ``R`` the number of decoded horizon frames (``read``)
 IO_DOCS: dict[str, dict[str, tuple[str, str]]] = {
     "clm": {
         "x": ("1", "difference images (tactile - reference) / 255 in [-1, 1], NCHW, BGR"),
@@ -58,6 +62,12 @@ IO_DOCS: dict[str, dict[str, tuple[str, str]]] = {
             "the CLM's locations on the new frame, then on the R decoded horizon frames read",
         ),
         "gx_new": ("1", "the new frame's gate parts (with, without its change) for the next steps"),
+    },
+    "locpred": {
+        "loc": ("mm", "the CLM's readings of the last c frames, oldest first"),
+        "past": ("m, rad", "the measured end-effector poses (x, y, z, roll, pitch, yaw) of them"),
+        "plan": ("m, rad", "the H planned end-effector poses of the next frames"),
+        "mm": ("mm", "the predicted stem locations at the H next frames, from the lens"),
     },
 }
 
@@ -145,3 +155,20 @@ def step_onnx(graph: Any, delay_frames: int = 0) -> bytes:
     meta_json = {k: json.dumps(v) for k, v in meta.items()}
     inputs = list(IO_DOCS["dfpc_step"])[:7]
     return graph_bytes(graph, ex, inputs, ["mm", "gx_new"], None, "dfpc_step", meta_json)
+
+
+def locpred_onnx(net: Any) -> bytes:
+    """The location predictor ``net`` (a :class:`~strawpush.models.locpred.LocPredNet`) with
+    its features as one graph (``locpred.onnx``,
+    :class:`~strawpush.models.locpred.LocPredStep`): inputs ``loc`` (n, c), ``past`` (n, c, 6),
+    ``plan`` (n, H, 6), output ``mm`` (n, H); its metadata the context and the horizon."""
+    import torch  # heavy: loaded only when a graph is made
+
+    from strawpush.models.locpred import LocPredStep  # loads torch
+
+    c, h = net.context, net.horizon
+    ex = (torch.zeros(2, c), torch.zeros(2, c, 6), torch.zeros(2, h, 6))
+    names = list(IO_DOCS["locpred"])
+    batch = {k: {0: "n"} for k in names}
+    meta = {"context": json.dumps(c), "horizon": json.dumps(h)}
+    return graph_bytes(LocPredStep(net), ex, names[:3], names[3:], batch, "locpred", meta)

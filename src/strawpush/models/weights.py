@@ -23,6 +23,7 @@ __all__ = [
     "DEFAULT_LOCPRED_WEIGHTS",
     "DEFAULT_TFM_WEIGHTS",
     "EXPORT_FILES",
+    "EXPORT_LOCPRED",
     "EXPORT_MANIFEST",
     "WEIGHTS_DIR",
     "exported",
@@ -42,6 +43,9 @@ DEFAULT_LOCPRED_WEIGHTS = WEIGHTS_DIR / "locpred_default.pt"
 #: TFM's: the d-FPC step, which holds the CLM too)
 EXPORT_MANIFEST = "models.json"
 EXPORT_FILES = {"clm": "clm.onnx", "tfm": "dfpc_step.onnx"}
+#: the location predictor's file in such a folder: for other runtimes, not a weights spec (d-FPC
+#: runs the location predictor in numpy from its ``.pt``)
+EXPORT_LOCPRED = "locpred.onnx"
 
 
 def weights_path(kind: str, spec: Path | str | None) -> Path:
