@@ -93,6 +93,61 @@ def test_lerobot_export_parquet_holds_every_frame(push_dir, tmp_path):
     assert stats["action"]["count"] == [summary["frames"]]
 
 
+def test_lerobot_writer_streams_and_its_stats_are_every_frames(push_dir, tmp_path):
+    """The writer holds no episode's rows between adds and its memory does not grow with the
+    episodes (numpy's allocations, traced, and pyarrow's pool: the old writer kept every frame,
+    ~12 kB each, until close); each add reaches the data file on disk. Its stats.json is
+    feature_stats of every frame at once, exactly, but for the images' mean and std: those are
+    the exact ones to 1e-14 (from integer sums; feature_stats on every pixel, the old writer's
+    way, is off by up to 1e-10, summing 10^6 pixels in float64 along a column)."""
+    import itertools
+    import tracemalloc
+    from fractions import Fraction
+
+    pa, pq = _reader("pyarrow"), _reader("pyarrow.parquet")
+    from strawpush.data.lerobot import LeRobotWriter, feature_stats
+
+    episodes = [export.lerobot_columns(a, m) for a, m in _episodes(push_dir)]
+    writer = LeRobotWriter(tmp_path / "le", 60, pa, pq)
+    data = tmp_path / "le" / "data" / "chunk-000" / "file-000.parquet"
+    sizes, held = [], []
+    tracemalloc.start()
+    try:
+        for i in range(12):  # the four episodes three times, each add a fresh copy
+            writer.add({k: v.copy() for k, v in episodes[i % 4].items()}, "push", f"e{i}")
+            assert writer.buffered_rows == 0
+            sizes.append(data.stat().st_size)
+            held.append(tracemalloc.get_traced_memory()[0] + pa.total_allocated_bytes())
+    finally:
+        tracemalloc.stop()
+    frames = [len(c["timestamp"]) for c in episodes]
+    assert writer.frames == 3 * sum(frames)
+    assert all(b - a > 30 * min(frames) for a, b in itertools.pairwise(sizes))  # PNGs on disk
+    # after the first round, 8 more episodes (> 8 * 30 frames * 12 kB ~ 3 MB held before)
+    assert held[-1] - held[3] < 2 * 64 * 64 * 3 * min(frames), (held, frames)
+    writer.close()
+    stats = json.loads((tmp_path / "le" / "meta" / "stats.json").read_text())
+    for name, ft in writer.features.items():
+        if name in ("frame_index", "episode_index", "index", "task_index"):
+            continue
+        rows = np.concatenate([c[name] for c in episodes * 3])
+        want = json.loads(json.dumps(feature_stats(rows, ft["dtype"] == "image")))
+        if ft["dtype"] != "image":
+            assert stats[name] == want, name
+            continue
+        assert stats[name]["count"] == want["count"] == [writer.frames]
+        assert stats[name]["min"] == want["min"] and stats[name]["max"] == want["max"]
+        px = rows.reshape(-1, 3).astype(np.int64)
+        for c in range(3):
+            n, s1, s2 = len(px), int(px[:, c].sum()), int((px[:, c] ** 2).sum())
+            mean, var = Fraction(s1, 255 * n), Fraction(s2, 255**2 * n) - Fraction(s1, 255 * n) ** 2
+            got = (stats[name]["mean"][c][0][0], stats[name]["std"][c][0][0])
+            np.testing.assert_allclose(got, (float(mean), float(var) ** 0.5), rtol=1e-14)
+            np.testing.assert_allclose(
+                got, (want["mean"][c][0][0], want["std"][c][0][0]), rtol=1e-9
+            )
+
+
 def test_lerobot_export_reads_back_with_lerobots_reader(push_dir, tmp_path, monkeypatch):
     """Every frame and array, through LeRobot's own reader: exact (the images are PNG, lossless;
     the poses, twists and rates are the HDF5 float64 values rounded to float32, compared with

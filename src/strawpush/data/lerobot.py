@@ -2,8 +2,12 @@
 
 :class:`LeRobotWriter` writes ``meta/info.json``, ``meta/stats.json``, ``meta/tasks.parquet``,
 ``meta/episodes/chunk-000/file-000.parquet`` and ``data/chunk-XXX/file-XXX.parquet`` (one row
-per frame) from one episode's columns at a time; the tactile image is a lossless PNG inside the
-parquet, LeRobot's ``image`` feature. The features are :data:`LEROBOT_FEATURES` plus the index
+per frame) from one episode's columns at a time, each episode's rows written as it comes (the
+writer holds none of them after :meth:`LeRobotWriter.add`); the tactile image is a lossless PNG
+inside the parquet, LeRobot's ``image`` feature. The statistics are those of every frame: an
+image's from per-channel counts of its 256 grey levels kept as the episodes come, the other
+features' read back from the data files one feature at a time on
+:meth:`LeRobotWriter.close`. The features are :data:`LEROBOT_FEATURES` plus the index
 columns every LeRobot dataset has (units: docs/dataset.md, "Exporting"). pyarrow is handed in by
 the caller (the optional ``[export]`` extra).
 """
@@ -17,7 +21,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-__all__ = ["LEROBOT_FEATURES", "LeRobotWriter", "feature_stats", "hf_feature"]
+__all__ = ["LEROBOT_FEATURES", "LeRobotWriter", "feature_stats", "hf_feature", "image_stats"]
 
 _POSE = ["x", "y", "z", "roll", "pitch", "yaw"]
 _TWIST = ["vx", "vy", "vz", "wx", "wy", "wz"]
@@ -78,6 +82,20 @@ def feature_stats(rows: np.ndarray, image: bool) -> dict[str, Any]:
     return {**{k: v.tolist() for k, v in out.items()}, "count": [len(rows)]}
 
 
+def image_stats(counts: np.ndarray, frames: int) -> dict[str, Any]:
+    """:func:`feature_stats` of ``frames`` images from ``counts`` (3, 256): how many of their
+    pixels hold each grey level in each channel (the same figures; the mean and std to float64
+    rounding, summed over the 256 levels instead of every pixel)."""
+    counts = np.asarray(counts, np.int64)
+    level, n = np.arange(256) / 255.0, counts.sum(1)
+    mean = (counts @ np.arange(256)) / (255.0 * n)
+    std = np.sqrt((counts * (level - mean[:, None]) ** 2).sum(1) / n)
+    held = [np.flatnonzero(c) for c in counts]
+    lo, hi = np.array([level[h[0]] for h in held]), np.array([level[h[-1]] for h in held])
+    per = {"min": lo, "max": hi, "mean": mean, "std": std}
+    return {**{k: v.reshape(3, 1, 1).tolist() for k, v in per.items()}, "count": [int(frames)]}
+
+
 class LeRobotWriter:
     """Writes a LeRobot v3.0 dataset to the folder ``out``, one episode at a time
     (:meth:`add`), its metadata on :meth:`close`. ``pa``, ``pq``: ``pyarrow`` and
@@ -90,8 +108,16 @@ class LeRobotWriter:
         self.features = {**LEROBOT_FEATURES, **{n: dict(scalar) for n in INDEX_COLUMNS}}
         self.tasks: list[str] = []
         self.episodes: list[dict[str, Any]] = []
-        self.values: dict[str, list[np.ndarray]] = {n: [] for n in self.features}
+        #: per image feature, how many pixels of each channel hold each grey level (3, 256)
+        self.levels = {
+            n: np.zeros((3, 256), np.int64)
+            for n, ft in self.features.items()
+            if ft["dtype"] == "image"
+        }
         self.frames = 0
+        #: the episode rows held in memory: those of the episode being added, none between adds
+        self.buffered_rows = 0
+        self.data_files: list[Path] = []
         self._writer: Any = None
         self._file_index, self._file_bytes = 0, 0
 
@@ -104,6 +130,7 @@ class LeRobotWriter:
         cols = {**cols, "frame_index": np.arange(n), "episode_index": np.full(n, ep)}
         cols["index"] = self.frames + np.arange(n)
         cols["task_index"] = np.full(n, self.tasks.index(task))
+        self.buffered_rows = n
         table = self._table(cols)
         if self._writer is not None and self._file_bytes > DATA_FILE_MB * 2**20:
             self._writer.close()
@@ -113,7 +140,8 @@ class LeRobotWriter:
             path = self.out / "data" / f"chunk-{chunk:03d}" / f"file-{file:03d}.parquet"
             path.parent.mkdir(parents=True, exist_ok=True)
             self._writer = self.pq.ParquetWriter(path, table.schema)
-        self._writer.write_table(table)
+            self.data_files.append(path)
+        self._writer.write_table(table)  # the rows go to the file now, not at close
         self._file_bytes += table.nbytes
         self.episodes.append(
             {
@@ -129,9 +157,12 @@ class LeRobotWriter:
                 "strawpush/episode_file": source,
             }
         )
-        for name in self.features:
-            self.values[name].append(np.asarray(cols[name]))
+        for name, counts in self.levels.items():
+            im = np.asarray(cols[name], np.uint8).reshape(-1, 3)
+            for c in range(3):
+                counts[c] += np.bincount(im[:, c], minlength=256)
         self.frames += n
+        self.buffered_rows = 0
 
     def _table(self, cols: dict[str, np.ndarray]) -> Any:
         """One episode's rows as a pyarrow table of the LeRobot schema (images as PNG bytes)."""
@@ -154,6 +185,19 @@ class LeRobotWriter:
                 fields[name] = pa.FixedSizeListArray.from_arrays(flat, ft["shape"][0])
         hf = {"info": {"features": {n: hf_feature(ft) for n, ft in self.features.items()}}}
         return pa.table(fields).replace_schema_metadata({"huggingface": json.dumps(hf)})
+
+    def _column(self, name: str) -> np.ndarray:
+        """Feature ``name`` of every frame, read back from the data files: (frames,) or
+        (frames, width), the values as written (the columns are written in their dtype)."""
+        parts = []
+        for path in self.data_files:
+            col = self.pq.read_table(path, columns=[name]).column(name).combine_chunks()
+            width = self.features[name]["shape"][0]
+            if self.features[name]["shape"] == [1]:
+                parts.append(col.to_numpy(zero_copy_only=False))
+            else:
+                parts.append(col.flatten().to_numpy(zero_copy_only=False).reshape(-1, width))
+        return np.concatenate(parts)
 
     def close(self) -> None:
         """Finish the data file and write ``meta/``: episodes, tasks, stats and info."""
@@ -179,8 +223,10 @@ class LeRobotWriter:
             tasks.replace_schema_metadata({"pandas": json.dumps(index)}), meta / "tasks.parquet"
         )
         stats = {
-            n: feature_stats(np.concatenate(v), self.features[n]["dtype"] == "image")
-            for n, v in self.values.items()
+            n: image_stats(self.levels[n], self.frames)
+            if n in self.levels
+            else feature_stats(self._column(n), False)
+            for n in self.features
         }
         (meta / "stats.json").write_text(json.dumps(stats, indent=2))
         info = {
