@@ -85,6 +85,34 @@ def test_sim_recording_is_the_simulated_push(sim_set):
     assert (a["reward"][a["in_contact"]] < 0).all() and not a["reward"][~a["in_contact"]].any()
 
 
+def test_sim_episodes_draw_the_benchmarks_trials(tmp_path):
+    """Episode i draws its scene as bench trial i of its zone's case (the same seed): two
+    episodes of one zone are two pushes, and each is that trial's push - its options are the
+    trial's, its stem locations and poses those of the trial's PushTask under open loop."""
+    from strawpush.bench.experiments import BenchConfig, Case, trial_options
+    from strawpush.control.base import run_push
+    from strawpush.task.push import PushTask
+
+    root = tmp_path / "rec"
+    argv = ["record", "--out", str(root), "--episodes", "3", "--zones", "3", "--seed", "5"]
+    assert main([*argv, "--duration", "0.5", "--no-progress"]) == 0
+    eps = _episodes(root)
+    opts = [m["options"] for _, m in eps]
+    for key in ("contact_offset", "stem_stiffness", "seed"):
+        assert len({o[key] for o in opts}) == 3, key  # each episode draws its own
+    a0, a1 = eps[0][0], eps[1][0]
+    assert not np.array_equal(a0["stem_location_mm"], a1["stem_location_mm"], equal_nan=True)
+    case = Case("I", "single", "linear", 3)
+    for i, (_, m) in enumerate(eps):
+        trial = trial_options(case, i, BenchConfig(seed=5)).replace(duration=0.5)
+        assert m["options"] == trial.to_record(), i
+    trial = trial_options(case, 1, BenchConfig(seed=5)).replace(duration=0.5)
+    log = run_push(PushTask(trial).setup, OpenLoop())
+    truth = np.array([c.location_mm if c.in_contact else np.nan for c in log.truth])
+    np.testing.assert_array_equal(a1["stem_location_mm"], truth.astype(np.float32))
+    np.testing.assert_array_equal(a1["ee_pose"], log.ee_pose)
+
+
 class Wiggle(OpenLoop):
     """A residual of its own and an estimate at every other step: what the episode stores."""
 
@@ -101,7 +129,10 @@ class Wiggle(OpenLoop):
 def test_an_episode_stores_the_controllers_action_and_estimate(tmp_path):
     root = tmp_path / "w"
     argv = ["record", "--out", str(root), "--controller", "test_record:Wiggle", "--episodes", "2"]
-    assert main([*argv, "--zones", "1,1", *SIM]) == 0
+    # no scene draw (each episode draws its own contact offset and stiffness otherwise): the
+    # second episode repeats the first push
+    still = ["--offset-mm", "0", "--stiffness-spread", "0"]
+    assert main([*argv, "--zones", "1,1", *still, *SIM]) == 0
     rep = validate(root)
     # a repeat of the push differs only in the time its controller took: the same content
     assert rep.ok and "holds the same content as episodes/episode_000000.h5" in str(rep.notes)

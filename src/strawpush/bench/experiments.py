@@ -6,7 +6,8 @@
 * **Table III** - cluster (five berries), linear and circular pushes, zone 3.
 
 Each case runs ``trials`` seeded trials per controller. Trial ``i`` of a case draws its scene
-variation from ``(seed, i)``: the contact offset along the cone axis (+-1 mm), the plant's
+variation from ``(seed, i)`` (:func:`strawpush.core.trials.trial_draw`, which ``record --robot
+sim`` episode ``i`` draws too): the contact offset along the cone axis (+-1 mm), the plant's
 position (``jitter`` 2 mm) and the stem stiffness (+-10 %); every controller of a case sees the
 same variations. Each trial's metrics (:mod:`strawpush.bench.metrics`) are computed twice: from
 the simulator's ground-truth location (``gt``) and from the CLM's estimate on the recorded frames
@@ -53,6 +54,7 @@ from strawpush.core.config import Config, setting
 from strawpush.core.constants import MAX_SEED
 from strawpush.core.delays import DelayConfig, delay_from
 from strawpush.core.errors import ConfigError, PhysicsError, TrainingConditionWarning
+from strawpush.core.trials import JITTER_M, OFFSET_MM, STIFFNESS_SPREAD, trial_draw
 from strawpush.scene.config import StemConfig
 from strawpush.sim.camera import CameraModel, camera_from
 from strawpush.task.push import PushTask, TaskOptions
@@ -144,13 +146,13 @@ class BenchConfig(Config):
     clm: str | None = setting(None, doc="CLM run folder or .pt (null: the shipped weights)")
     tfm: str | None = setting(None, doc="TFM run folder or .pt (null: the shipped weights)")
     offset_mm: float = setting(
-        1.0, lo=0.0, unit="mm", doc="spread of each trial's initial contact offset"
+        OFFSET_MM, lo=0.0, unit="mm", doc="spread of each trial's initial contact offset"
     )
     jitter_m: float = setting(
-        0.002, lo=0.0, unit="m", doc="random shift of a cluster's neighbours (scene jitter)"
+        JITTER_M, lo=0.0, unit="m", doc="random shift of a cluster's neighbours (scene jitter)"
     )
     stiffness_spread: float = setting(
-        0.1, lo=0.0, hi=0.9, doc="relative spread of each trial's stem stiffness"
+        STIFFNESS_SPREAD, lo=0.0, hi=0.9, doc="relative spread of each trial's stem stiffness"
     )
     #: TaskOptions fields set for every trial (e.g. {"membrane_stiffness": 80.0}); a sweep's
     #: scene parameters. ``stem_stiffness`` here is the centre of the +-spread draw.
@@ -243,24 +245,22 @@ class TrialSpec:
 
 def trial_options(case: Case, trial: int, cfg: BenchConfig):
     """The TaskOptions of trial ``trial`` of ``case`` (identical for every controller)."""
-    rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, trial, 4242]))
     var = cfg.variant_settings
-    offset = rng.uniform(-cfg.offset_mm, cfg.offset_mm) / 1000.0
     centre = float(var.get("stem_stiffness", cfg.scene.get("stem_stiffness", StemConfig.stiffness)))
-    stiff = centre * (1 + rng.uniform(-cfg.stiffness_spread, cfg.stiffness_spread))
+    draw = trial_draw(cfg.seed, trial, cfg.offset_mm, centre, cfg.stiffness_spread)
     extra = {k: v for k, v in cfg.scene.items() if k != "stem_stiffness"}
     extra.update({k: v for k, v in var.items() if k not in ("stem_stiffness", "contact_offset")})
     if "contact_offset" in var:  # the variant's offset is the centre of the +-offset_mm draw
-        extra["contact_offset"] = float(offset) + var["contact_offset"]
+        extra["contact_offset"] = draw["contact_offset"] + var["contact_offset"]
     return TaskOptions.from_dict(
         {
             "trajectory": case.trajectory,
             "scene": case.scene,
             "zone": case.zone,
-            "contact_offset": float(offset),
+            "contact_offset": draw["contact_offset"],
             "jitter": cfg.jitter_m,
-            "stem_stiffness": float(stiff),
-            "seed": int(rng.integers(0, 2**31 - 1)),
+            "stem_stiffness": draw["stem_stiffness"],
+            "seed": draw["seed"],
             **extra,
         }
     )

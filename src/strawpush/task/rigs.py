@@ -6,7 +6,8 @@ the episode's :class:`~strawpush.task.loop.PushSetup`, everything
 :func:`strawpush.control.run_push` needs; leaving it stops the robot):
 
 * :class:`SimRig`: the MuJoCo testbed, a fresh :class:`~strawpush.task.push.PushTask` per
-  episode on its finger (:attr:`Rig.finger`), with ground truth from the physics;
+  episode on its finger (:attr:`Rig.finger`), its scene drawn as the benchmark's trial of that
+  index, with ground truth from the physics;
 * :class:`ReplayRig`: recorded episodes played back in lockstep (the reader of an episode file
   is passed in: the task layer reads no datasets);
 * :class:`HardwareRig`: the real Franka and tactile camera, with the operator's prompts.
@@ -26,6 +27,7 @@ import numpy as np
 from strawpush.core.constants import TACTILE_FPS
 from strawpush.core.errors import ConfigError
 from strawpush.core.trajectories import Trajectory, make_trajectory
+from strawpush.core.trials import trial_draw
 from strawpush.robots import camera as camera_module
 from strawpush.robots.config import (
     CameraConfig,
@@ -104,7 +106,9 @@ def sim_task(
 
 class SimRig(Rig):
     """The MuJoCo testbed: episode ``i`` is a fresh :class:`~strawpush.task.push.PushTask` in zone
-    ``zones[i % len(zones)]``; its random draws come from ``SeedSequence([seed, i])``."""
+    ``zones[i % len(zones)]``, its scene drawn as the benchmark's trial ``i``
+    (:func:`~strawpush.core.trials.trial_draw`: contact offset, stem stiffness, the task's seed;
+    the scene jitter ``sim.jitter_m``), its sensor's draws from ``SeedSequence([seed, i])``."""
 
     robot_kind = sensor_kind = "sim"
     source = "sim"
@@ -118,8 +122,10 @@ class SimRig(Rig):
         return {"sim": self.sim.to_dict(), "sim_sensor": self.sensor_cfg.to_dict()}
 
     def task_options(self, index: int) -> tuple[TaskOptions, np.random.Generator]:
+        """Episode ``index``'s options and the generator its sensor's draws come from."""
         s = self.sim
         rng = np.random.default_rng(np.random.SeedSequence([s.seed, index]))
+        draw = trial_draw(s.seed, index, s.offset_mm, StemConfig.stiffness, s.stiffness_spread)
         opts = TaskOptions(
             trajectory=s.trajectory,
             scene=s.scene,
@@ -129,8 +135,9 @@ class SimRig(Rig):
             angle=s.angle,
             duration=s.duration,
             hold=s.hold,
-            seed=int(rng.integers(0, 2**31 - 1)),
+            jitter=s.jitter_m,
             finger=self.finger,
+            **draw,
         )
         return opts, rng
 
