@@ -356,6 +356,38 @@ def test_corrupt_trial_file_on_resume_is_named(tmp_path, capsys):
         read_json(trial)
 
 
+def test_a_trial_file_missing_a_metric_is_refused_on_resume_naming_it(tmp_path, capsys):
+    """A finished trial's file without one of its metrics (an older strawpush's) is refused on
+    resume, naming the file and the key and saying to delete the folder and rerun; it is not
+    aggregated without it. A failed trial needs no metrics."""
+    import strawpush.bench.run as runner
+
+    out = tmp_path / "bench"
+    assert main([*QUICK_BENCH, "--out", str(out)]) == 0
+    capsys.readouterr()
+    trial = out / "trials" / "I_single_linear_zone3_open_loop_0.json"
+    rec = json.loads(trial.read_text())
+    assert rec["status"] == "ok" and set(rec["clm"]) == set(runner.METRIC_KEYS)
+    before = _digest(out / "results.json")
+    for src, key in (("clm", "slip_instances_authors"), ("gt", "compute_ms_median")):
+        bad = {**rec, src: {k: v for k, v in rec[src].items() if k != key}}
+        trial.write_text(json.dumps(bad))
+        assert main([*QUICK_BENCH, "--out", str(out)]) == 2
+        line = _one_line_error(capsys, "bench")
+        assert str(trial) in line and f"lacks {src}.{key}" in line
+        assert f"the folder {out}" in line and "rerun" in line
+    trial.write_text(json.dumps({k: v for k, v in rec.items() if k != "status"}))
+    with pytest.raises(DatasetError, match=r"lacks status \("):
+        runner.read_trial(trial)
+    assert _digest(out / "results.json") == before  # no report from the incomplete trials
+    failed = {k: v for k, v in rec.items() if k not in ("gt", "clm")}
+    trial.write_text(json.dumps({**failed, "status": "failed", "error": "physics"}))
+    assert runner.read_trial(trial)["status"] == "failed"
+    trial.write_text(json.dumps({**failed, "status": "done"}))
+    with pytest.raises(DatasetError, match="lacks a known status"):
+        runner.read_trial(trial)
+
+
 def test_checkpoint_config_that_does_not_fit_its_weights(clm_run, clm_dir, tmp_path, capsys):
     ck = torch.load(clm_run / "best.pt", weights_only=True)
     ck["config"]["hidden"] = [64, 8]  # the weights are for [32, 8]

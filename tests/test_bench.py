@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from strawpush.bench.experiments import BenchConfig, Case, cases_for, trial_options
+from strawpush.bench.metrics import METRIC_KEYS
 from strawpush.bench.report import aggregate
 from strawpush.bench.run import run_bench
 from strawpush.cli import main
@@ -26,19 +27,10 @@ def test_cases_and_trial_variation():
 
 
 def test_aggregate_leaves_out_marked_trials():
-    zeros = dict.fromkeys(
-        (
-            "max_displacement_norm",
-            "displacement_integral_mm_s",
-            "action_integral_rad",
-            "compute_ms_mean",
-            "compute_ms_median",
-        ),
-        0.0,
-    )
+    zeros = dict.fromkeys(METRIC_KEYS, 0.0)  # a trial record holds every metric
 
     def rec(status, md):
-        m = {"max_displacement_mm": md, "slip_instances": 0}
+        m = {"max_displacement_mm": md}
         return {
             "case": "c",
             "table": "I",
@@ -47,8 +39,8 @@ def test_aggregate_leaves_out_marked_trials():
             "zone": 1,
             "controller": "pd",
             "status": status,
-            "gt": m | zeros,
-            "clm": m | zeros,
+            "gt": zeros | m,
+            "clm": zeros | m,
         }
 
     rows = aggregate([rec("ok", 2.0), rec("ok", 4.0), rec("untouched", 100.0)])

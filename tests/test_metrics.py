@@ -7,6 +7,7 @@ import pytest
 
 from strawpush.bench.metrics import (
     CALIBRATION_RANGE_MM,
+    METRIC_KEYS,
     action_integral,
     authors_location,
     displacement_integral,
@@ -68,6 +69,7 @@ def test_trial_metrics_normalises_by_finger_length_and_uses_authors_slip_thresho
     assert m["displacement_integral_norm_s"] == pytest.approx(m["displacement_integral_mm_s"] / 50)
     # a 100 mm finger: the threshold is 2 mm/frame, no slip
     assert trial_metrics(s, np.zeros(4), [0.001] * 4, finger_length_mm=100.0)["slip_instances"] == 0
+    assert tuple(m) == METRIC_KEYS  # what every trial file is checked to hold (bench.run)
     with pytest.raises(ConfigError, match="1-D"):
         trial_metrics(np.zeros((2, 2)), np.zeros(2), [0.0])
 

@@ -38,7 +38,7 @@ def compare_pairs(records: Sequence[dict], src: str = "gt", level: float = 0.95)
     by: dict[str, dict[str, dict[int, float]]] = {}
     for r in records:
         if r.get("status") == "ok":
-            v = r[src].get("max_displacement_mm", np.nan)
+            v = r[src]["max_displacement_mm"]  # every trial file holds it (run.read_trial)
             by.setdefault(r["case"], {}).setdefault(r["controller"], {})[r["trial"]] = v
     out = []
     for case, d in by.items():

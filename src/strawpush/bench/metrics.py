@@ -39,6 +39,7 @@ __all__ = [
     "AUTHORS_SCALE_ABOVE",
     "AUTHORS_SCALE_BELOW",
     "CALIBRATION_RANGE_MM",
+    "METRIC_KEYS",
     "SLIP_THRESHOLD_NORM",
     "action_integral",
     "authors_location",
@@ -51,6 +52,20 @@ __all__ = [
     "trial_metrics",
 ]
 
+#: the metrics of a trial, the keys of :func:`trial_metrics` (every trial file holds them all)
+METRIC_KEYS = (
+    "max_displacement_mm",
+    "max_displacement_norm",
+    "slip_instances",
+    "slip_instances_authors",
+    "displacement_integral_mm_s",
+    "displacement_integral_norm_s",
+    "action_integral_rad",
+    "compute_ms_mean",
+    "compute_ms_std",
+    "compute_ms_median",
+    "contact_fraction",
+)
 #: the authors' slip threshold: 0.02 per frame on the location normalised by the finger length
 SLIP_THRESHOLD_NORM = 0.02
 #: the authors' normalisation of the CLM output u (in [0, 1] over the calibration range):

@@ -94,8 +94,8 @@ def aggregate(records: Sequence[dict]) -> list[dict]:
             row["privileged"] = True
         for src in ("gt", "clm"):
             for key, _, _ in (*METRICS, ("compute_ms_median", "", 2)):
-                # (a trial file from before a metric existed has none: left out of its mean)
-                vals = np.array([r[src].get(key, np.nan) for r in ok], dtype=float)
+                # every trial file holds every metric (refused on read otherwise: run.read_trial)
+                vals = np.array([r[src][key] for r in ok], dtype=float)
                 vals = vals[np.isfinite(vals)]
                 row[result_key(src, key)] = float(vals.mean()) if vals.size else float("nan")
                 row[result_key(src, key, "std")] = float(vals.std()) if vals.size else float("nan")

@@ -3,11 +3,12 @@
 Every trial is written as soon as it finishes to ``OUT/trials/<table>_<scene>_<trajectory>_
 zone<z>_<controller>_<trial>.json`` (atomically, :func:`run_trials`), so an interrupted
 benchmark resumes where it stopped when the same command is run again; a different configuration
-in the same folder is refused. At the end the report is written (:mod:`strawpush.bench.report`):
-``OUT/results.json`` (every trial and the aggregates), ``OUT/trials.csv`` (one row per trial and
-metric source), ``OUT/table.md`` (mean +- std per case and controller, like the paper's tables)
-and ``OUT/plots/<case>.png`` (stem location and residual rate over time for trial 0 of every
-controller, like the paper's Figs. 4 and 5).
+in the same folder is refused, and so is a trial file that lacks a key of the record or one of
+its metrics (:func:`read_trial`: delete it, or the folder, and rerun). At the end the report is
+written (:mod:`strawpush.bench.report`): ``OUT/results.json`` (every trial and the aggregates),
+``OUT/trials.csv`` (one row per trial and metric source), ``OUT/table.md`` (mean +- std per case
+and controller, like the paper's tables) and ``OUT/plots/<case>.png`` (stem location and residual
+rate over time for trial 0 of every controller, like the paper's Figs. 4 and 5).
 
 ``delay`` (a profile name, ``"sensing_frames=3,compute_frames=2"`` or a DelayConfig) runs the
 trials through the loop delay model; a non-ideal delay is part of the folder's configuration
@@ -41,6 +42,7 @@ from strawpush.bench.experiments import (
     run_trial,
     trial_options,
 )
+from strawpush.bench.metrics import METRIC_KEYS
 from strawpush.bench.report import write_report
 from strawpush.control.registry import weights_warner
 from strawpush.core.delays import delay_from
@@ -52,8 +54,10 @@ from strawpush.sim.camera import camera_from
 from strawpush.task.push import TaskOptions
 
 __all__ = [
+    "TRIAL_KEYS",
     "TRIAL_REMEDY",
     "bench_config",
+    "read_trial",
     "run_bench",
     "run_trials",
     "trial_items",
@@ -63,6 +67,46 @@ __all__ = [
 
 #: what to do about a finished trial's file that cannot be read (a truncated or foreign file)
 TRIAL_REMEDY = "delete it and rerun the same command to run that trial again"
+#: what every trial record holds; a finished one (not ``failed``) also every metric of
+#: :data:`~strawpush.bench.metrics.METRIC_KEYS` under ``gt`` and ``clm``
+TRIAL_KEYS = ("table", "case", "scene", "trajectory", "zone", "controller", "trial", "status")
+TRIAL_STATUSES = ("ok", "untouched", "failed")
+
+
+def _lacks(rec: Any) -> str | None:
+    """The first thing a trial record lacks (:data:`TRIAL_KEYS`, a known status, a finished
+    trial's metrics), in words; None when it holds them all."""
+    if not isinstance(rec, dict):
+        return "the record (it is not a JSON object)"
+    for k in TRIAL_KEYS:
+        if k not in rec:
+            return k
+    if rec["status"] not in TRIAL_STATUSES:
+        return f"a known status ({', '.join(TRIAL_STATUSES)}; it says {rec['status']!r})"
+    if rec["status"] == "failed":  # no metrics: left out of the means, counted
+        return None
+    for src in ("gt", "clm"):
+        if not isinstance(rec.get(src), dict):
+            return src
+        for k in METRIC_KEYS:
+            if k not in rec[src]:
+                return f"{src}.{k}"
+    return None
+
+
+def read_trial(path: Path) -> dict:
+    """The record of a finished trial's file, checked: a DatasetError naming the file and the
+    first key it lacks (:func:`_lacks`: a file from an older strawpush or another program; no
+    trial is aggregated with a metric missing), saying to delete it or the folder and rerun."""
+    rec = read_json(path, TRIAL_REMEDY)
+    missing = _lacks(rec)
+    if missing is not None:
+        raise DatasetError(
+            f"{path}: the trial record lacks {missing} (written by an older strawpush or "
+            f"another program); delete it, or the folder {path.parent.parent}, and rerun the "
+            "same command to run the trials again"
+        )
+    return rec
 
 
 # --------------------------------------------------------------------------------------------
@@ -102,7 +146,7 @@ def _run_one(job: tuple[int, str, TrialSpec]) -> tuple[int, dict]:
     i, out, spec = job
     path = trial_path(Path(out), spec)
     if path.exists():  # idempotent: a retried task returns the finished trial
-        return i, read_json(path, TRIAL_REMEDY)
+        return i, read_trial(path)
     rec = run_trial(spec, _WORKER["cfgs"][i], threads=_WORKER["threads"])
     write_json_atomic(path, rec)
     return i, rec
@@ -125,7 +169,7 @@ def run_trials(
         for spec in specs:
             path = trial_path(out, spec)
             if path.exists():
-                records[i].append(read_json(path, TRIAL_REMEDY))
+                records[i].append(read_trial(path))
             else:
                 todo.append((i, str(out), spec))
     done = sum(map(len, records))
