@@ -157,11 +157,55 @@ def test_a_timed_compute_delay_is_ceil_of_compute_time_over_the_period():
     assert DelayConfig(compute_from_timing=True).compute_delay(5.0, DT) == MAX_DELAY_FRAMES
     assert DelayConfig(compute_frames=3).compute_delay(5.0, DT) == 3
     assert PAPER_COMPUTE_FRAMES == {"open_loop": 0, "pd": 2, "dfpc": 4}
-    # every step sleeps 40 ms (2.4 frames): each residual takes effect 3 frames later
-    spec = "compute_from_timing=true"
-    t, log = _run(Recorder(impulse_at=4, sleep_s=0.04), spec, duration=0.3, distance=0.03)
+
+
+class SimClock:
+    """A clock for run_push's timing of ``act``: it moves only when a controller spends time."""
+
+    def __init__(self):
+        self.t = 0.0
+
+    def perf_counter(self):
+        return self.t
+
+
+def test_a_timed_compute_delay_follows_the_controllers_time_on_a_simulated_clock(monkeypatch):
+    """Every step takes 40 ms (2.4 frames) on the clock run_push times act with: each residual
+    takes effect 3 frames later, whatever the machine's load."""
+    import strawpush.control.base as base
+
+    clock = SimClock()
+    monkeypatch.setattr(base, "time", clock)
+
+    class Slow(Recorder):
+        def act(self, obs):
+            clock.t += 0.04
+            return super().act(obs)
+
+    t, log = _run(Slow(impulse_at=4), "compute_from_timing=true", duration=0.3, distance=0.03)
+    np.testing.assert_allclose(log.compute_s, 0.04, rtol=1e-9)
     assert (log.compute_delay_frames == 3).all(), log.compute_delay_frames
     assert _residual_steps(log, t.trajectory) == [7]
+
+
+def test_a_timed_compute_delay_follows_the_measured_wall_time():
+    """Every step sleeps 40 ms: each step's delay is its measured time in whole frames (3 when
+    it took under 50 ms; a loaded machine takes longer, and the delay follows what it took),
+    never less, and the residual takes effect after the delay of its step."""
+    spec = "compute_from_timing=true"
+    t, log = _run(Recorder(impulse_at=4, sleep_s=0.04), spec, duration=0.3, distance=0.03)
+    c, lag = log.compute_s, log.compute_delay_frames
+    assert (c >= 0.04).all(), c
+    # a decision arrives ceil(time / period) frames later, or with the one before it (in order)
+    frames = np.minimum(np.ceil(c / DT - 1e-9).astype(int), MAX_DELAY_FRAMES)
+    arrival = np.maximum.accumulate(np.arange(len(c)) + frames)
+    np.testing.assert_array_equal(lag, arrival - np.arange(len(c)))
+    assert (lag >= 3).all()
+    # the residual is in effect from its arrival until the next decision's (none: same frame)
+    steps = list(range(arrival[4], min(arrival[5], log.n_steps)))
+    assert _residual_steps(log, t.trajectory) == steps
+    if (c < 3 * DT).all():  # an unloaded machine: the 40 ms steps are 3 frames, as simulated
+        assert (lag == 3).all() and steps == [7]
 
 
 def test_the_controller_is_told_the_delay():

@@ -19,10 +19,13 @@ from strawpush.robots.config import CameraConfig, FrankaConfig
 from strawpush.robots.dryrun import SOURCE, DryRun
 from strawpush.sim.tactile import TactileRenderer
 
-# a lenient watchdog and frame age (0.3 s, 0.5 s): the defaults (35 ms, 0.1 s) can trip on a
-# loaded test machine
+# the most lenient watchdog and frame age the config allows (0.5 s, 2 s): the defaults (35 ms,
+# 0.1 s) trip on a loaded test machine, and 0.3 s / 0.5 s tripped once at load 8-9; the run's
+# largest command gap is checked against the watchdog instead (_command_gaps)
+WATCHDOG_S = 0.5
 LAB = (
-    "[franka]\nhost = '10.0.0.2'\nwatchdog_timeout = 0.3\nmax_frame_age = 0.5\n{limits}"
+    f"[franka]\nhost = '10.0.0.2'\nwatchdog_timeout = {WATCHDOG_S}\nmax_frame_age = 2.0\n"
+    "{limits}"
     "[camera]\nsource = 0\nwidth = 640\nheight = 480\nreference_frames = 3\n"
     "[push]\ntrajectory = 'linear'\ndistance = 0.03\nduration = 0.3\nhold = 0.0\n"
 )
@@ -50,6 +53,20 @@ def _record(tmp_path, name: str, limits: str = "") -> tuple[list[str], str]:
     return [*argv, "--episodes", "2", "--out", out], out
 
 
+def _command_gaps(robot) -> list[float]:
+    """The time [s] between consecutive velocity commands of each push the simulated arm got
+    (a stop or a move ends a push)."""
+    gaps, last = [], None
+    for entry in robot.log:
+        if entry[0] != "velocity":
+            last = None
+            continue
+        if last is not None:
+            gaps.append(entry[1] - last)
+        last = entry[1]
+    return gaps
+
+
 def _peak_speed(dry: DryRun) -> float:
     cmds = finger_commands(dry.franky.robots[0], dry.franka.tcp)
     return max(float(np.linalg.norm(c[1][:3])) for c in cmds if c[0] == "velocity")
@@ -68,7 +85,12 @@ def test_a_dry_run_records_valid_episodes_within_the_limits(tmp_path, dry_runs, 
     for a, meta in eps:
         assert meta["source"] == SOURCE and meta["robot"] == "franka"
         assert meta["ground_truth"] is False
-        assert meta["camera_stats"]["frames_captured"] > 10
+        st = meta["camera_stats"]
+        # the camera's timeline ran through the push (a frame it delivered late counts as
+        # dropped: on a loaded machine fewer are captured), and every frame recorded was served
+        assert st["frames_captured"] + st["frames_dropped"] > 10, st
+        distinct = len({im.tobytes() for im in a["tactile"]})
+        assert st["frames_captured"] >= st["frames_served"] >= distinct >= 2, (st, distinct)
         assert "episode end" in [s["reason"] for s in meta["safety_stops"]]
         assert len(a["timestamp"]) == 19  # 18 commands at 60 Hz + the first frame
         assert a["tactile"].std() > 0  # noisy camera frames, not a constant image
@@ -80,6 +102,12 @@ def test_a_dry_run_records_valid_episodes_within_the_limits(tmp_path, dry_runs, 
     kinds = [e[0] for e in robot.log]
     assert kinds.count("cartesian") == 2 and kinds[-2:] == ["stop", "join"]
     assert check_limits(robot, FrankaConfig()) == 36  # speed, acceleration, workspace
+    # each command is held by franky for the watchdog's time, and no gap between two commands
+    # of a push reached it (the watchdog would have stopped the push): the slack this run had
+    held = {e[4] for e in robot.log if e[0] == "velocity"}
+    assert held == {round(1000 * WATCHDOG_S)}, held
+    gaps = _command_gaps(robot)
+    assert len(gaps) == 34 and max(gaps) < WATCHDOG_S, max(gaps)
     # resumed: the same command finds both episodes done and moves nothing
     assert main(argv) == 0
     assert "2/2 episodes done (0 now, 2 before)" in capsys.readouterr().out
@@ -149,7 +177,8 @@ def test_the_simulated_camera_delivers_the_untouched_membrane(crop, rotate):
 def test_a_dry_runs_frames_are_never_taken_for_real(tmp_path):
     from strawpush.models.trained_on import folder_conditions
 
-    out = tmp_path / "dry"
-    assert main(["record", "--dry-run", "--yes", "--episodes", "1", "--out", str(out)]) == 0
+    # the lenient lab file: the default watchdog (35 ms) stopped this push on a loaded machine
+    argv, out = _record(tmp_path, "dry")
+    assert main([*argv, "--no-progress"]) == 0
     got = folder_conditions(out)
     assert got["source"] == "dry-run" and got["delay_profile"] == "dry-run"
