@@ -62,6 +62,7 @@ from strawpush.control.perception import ContactEstimator
 from strawpush.control.predictors import LocationPredictor
 from strawpush.core.config import check_int
 from strawpush.core.delays import delay_from
+from strawpush.core.errors import ConfigError
 from strawpush.models.checkpoints import load_model as load_weights
 from strawpush.models.fast_step import OnnxDFPCStep
 from strawpush.models.onnx_files import graph_bytes, locpred_onnx, ort_session
@@ -156,15 +157,16 @@ def _location(v: str, locpred: Any, clm: Any, recording: Any, threads: int) -> A
     for k in range(c):
         pred.observe(frames[k], ee[k], loc[k])
 
-    if v == "locpred_only":
-        return lambda: pred.predict_mm(planned[(k := next(ks)) + 1 : k + 1 + h])
+    def only() -> Any:
+        k = next(ks)
+        return pred.predict_mm(planned[k + 1 : k + 1 + h])
 
     def fn() -> Any:
         k = next(ks)
         pred.observe(frames[k], ee[k], float(est.locate_mm(frames[k])[0]))
         return pred.predict_mm(planned[k + 1 : k + 1 + h])
 
-    return fn
+    return only if v == "locpred_only" else fn
 
 
 def _time(fn: Any, repeats: int, warmup: int) -> dict[str, float]:
@@ -221,6 +223,11 @@ def measure(
     """Time one d-FPC step (TFM rollout + CLM on the predicted frames; the location
     predictor ``locpred`` and the CLM for :data:`LOCATION`) per variant (checked by
     :func:`run_latency`)."""
+    if locpred is None and any(v in LOCATION for v in variants):
+        raise ConfigError(
+            f"latency: the variants {', '.join(LOCATION)} need a location predictor (locpred)",
+            param="locpred",
+        )
     torch.set_num_threads(threads)
     g = torch.Generator().manual_seed(seed)
     c, h = tfm.context, tfm.horizon
