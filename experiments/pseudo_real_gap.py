@@ -2,7 +2,8 @@
 
     python experiments/pseudo_real_gap.py OUT --nominal CLM_NOM --randomized CLM_RAND \
         --pseudo CLM_PR --test CLM_PR_TEST --nominal-test CLM_NOM_TEST --calibration CLM_PR_CAL \
-        --image nominal=RUN randomized=RUN pseudo=RUN calibrated=RUN ...
+        --image nominal=RUN randomized=RUN pseudo=RUN calibrated=RUN ... \
+        [--markers-on NAME=CLM_SET ...] [--also NAME=CLM_SET ...]
 
 All data are CLM calibration sets (``strawpush generate clm``): ``--nominal`` on the nominal
 finger through the ideal camera, ``--randomized`` on it through the randomized cameras,
@@ -12,9 +13,13 @@ seed), ``--nominal-test`` the same presses on the nominal finger through the ide
 ``--calibration`` a few dozen presses of the pseudo-real finger (what a lab records on a new
 finger). ``--image NAME=RUN``: image CLM runs (``strawpush train clm``) trained on them
 (``nominal``, ``randomized``, ``pseudo``; ``calibrated*``: fine-tuned on ``--calibration``;
-any other name is reported too). The marker CLMs (:mod:`strawpush.models.marker_clm`) are
-fitted here on the same sets (seeded, one thread), and calibrated by going on from the nominal
-ones on ``--calibration`` mixed with the set they were fitted on (:func:`marker_models`).
+any other name is reported too, e.g. ``domain-randomized``). ``--also NAME=SET``: more
+held-out presses every model is scored on (MAE, no gap: no model is trained on them; e.g. the
+nominal finger through the real camera, or another unit). The marker CLMs
+(:mod:`strawpush.models.marker_clm`) are fitted here on the same sets (seeded, one thread),
+and calibrated by going on from the nominal ones on ``--calibration`` mixed with the set they
+were fitted on (:func:`marker_models`); ``--markers-on NAME=SET`` fits one more on SET the
+same way (e.g. ``domain-randomized=`` a set with the finger's physics randomised too).
 
 The gap of a model trained on nominal sim is its MAE on ``--test`` minus the MAE there of the
 same representation trained on the pseudo-real finger (``pseudo``); the goal is <= 0.3 mm.
@@ -56,14 +61,14 @@ def load(root: Path) -> dict:
     return {"tactile": t, "reference": r, "location_mm": loc, "features": marker_features(t, r)}
 
 
-def marker_models(sets: dict, cal: dict | None) -> dict[str, MarkerCLM]:
-    """The marker CLMs fitted on the nominal, randomized and pseudo-real sets, and the nominal
-    ones calibrated: going on from them on the calibration presses (repeated
-    :data:`CAL_REPEAT` times) mixed with the set they were fitted on, :data:`CALIBRATION_EPOCHS`
-    passes at a quarter of the learning rate."""
+def marker_models(sets: dict, cal: dict | None, more: dict | None = None) -> dict[str, MarkerCLM]:
+    """The marker CLMs fitted on the nominal, randomized and pseudo-real sets (and on each set
+    of ``more``, by its name), and the nominal ones calibrated: going on from them on the
+    calibration presses (repeated :data:`CAL_REPEAT` times) mixed with the set they were fitted
+    on, :data:`CALIBRATION_EPOCHS` passes at a quarter of the learning rate."""
     models = {}
-    for name in ("nominal", "randomized", "pseudo"):
-        s = sets[name]
+    fitted = {n: sets[n] for n in ("nominal", "randomized", "pseudo")} | (more or {})
+    for name, s in fitted.items():
         models[name] = fit_marker_clm(s["features"], s["location_mm"], MARKER_EPOCHS)
     if cal is not None:
         for name in ("nominal", "randomized"):
@@ -83,11 +88,15 @@ def main() -> None:
         ap.add_argument(f"--{name}", type=Path, required=True, metavar="CLM_SET")
     ap.add_argument("--calibration", type=Path, default=None, metavar="CLM_SET")
     ap.add_argument("--image", nargs="*", default=[], metavar="NAME=RUN")
+    ap.add_argument("--markers-on", nargs="*", default=[], metavar="NAME=CLM_SET")
+    ap.add_argument("--also", nargs="*", default=[], metavar="NAME=CLM_SET")
     args = ap.parse_args()
     torch.set_num_threads(1)
     t0 = time.perf_counter()
     names = ("nominal", "randomized", "pseudo", "test", "nominal_test")
     sets = {n: load(getattr(args, n)) for n in names}
+    more = {n: load(Path(p)) for n, p in (x.split("=", 1) for x in args.markers_on)}
+    also = {n: load(Path(p)) for n, p in (x.split("=", 1) for x in args.also)}
     cal = load(args.calibration) if args.calibration else None
     rows = []
     for spec in args.image:
@@ -97,7 +106,7 @@ def main() -> None:
             ("image", name, run, lambda s, c=clm: c.locate_mm(s["tactile"], s["reference"]))
         )
     args.out.mkdir(parents=True, exist_ok=True)
-    for name, m in marker_models(sets, cal).items():
+    for name, m in marker_models(sets, cal, more).items():
         rows.append(
             ("markers", name, "fitted here", lambda s, m=m: m.predict_features(s["features"]))
         )
@@ -108,13 +117,14 @@ def main() -> None:
         for key in ("test", "nominal_test"):
             s = sets[key]
             r[key] = scores(np.asarray(predict(s)), s["location_mm"])
+        r["also"] = {n: scores(np.asarray(predict(s)), s["location_mm"]) for n, s in also.items()}
         results.append(r)
     oracle = {
         r["representation"]: r["test"]["mae_mm"] for r in results if r["trained on"] == "pseudo"
     }
     lines = [
         f"{'repr.':<8} {'trained on':<26} {'PR test MAE z1/z2/z3 [mm]':<26} {'all':>6} "
-        f"{'gap':>6} {'nominal test':>12}"
+        f"{'gap':>6} {'nominal test':>12}" + "".join(f" {n:>14}" for n in also)
     ]
     for r in results:
         t, z = r["test"], r["test"]["zones"]
@@ -126,6 +136,7 @@ def main() -> None:
         lines.append(
             f"{r['representation']:<8} {r['trained on']:<26} {zs:<26} {t['mae_mm']:>6.2f} "
             f"{gap:>6} {r['nominal_test']['mae_mm']:>12.2f}"
+            + "".join(f" {a['mae_mm']:>14.2f}" for a in r["also"].values())
         )
     lines.append(f"goal: gap <= {GOAL_MM} mm; {time.perf_counter() - t0:.0f} s")
     print("\n".join(lines))

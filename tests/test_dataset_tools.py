@@ -310,6 +310,7 @@ def test_info_clm_counts_and_unreadable_items(tmp_path, capsys):
         f"{v:g}": int((face == v).sum()) for v in (-40.0, 0.0, 40.0) if (face == v).any()
     }
     assert sum(inf["samples_per_zone"].values()) == 50
+    assert inf["friction_range"] is None  # shards that do not record their friction
     png = tmp_path / "clm.png"
     assert main(["dataset", "info", str(ds.root), "--hist", str(png)]) == 0
     out = capsys.readouterr().out

@@ -12,6 +12,7 @@ from strawpush.collect import generate_clm as G
 from strawpush.collect.clm_plan import ClmConfig, plan_sample
 from strawpush.collect.clm_rig import CalibrationRig
 from strawpush.core.errors import ConfigError, DatasetError, PhysicsError
+from strawpush.data.info import dataset_info
 from strawpush.data.schema import CLM_KEYS
 from strawpush.data.store import Dataset
 from strawpush.scene.config import MembraneConfig
@@ -220,6 +221,55 @@ def test_randomisation_is_seeded_and_in_range(tmp_path):
         assert np.all(np.abs(r["location_mm"] - 37.0) < 1.5)
 
 
+def test_friction_range_is_drawn_per_sample_recorded_and_what_the_physics_uses(tmp_path):
+    base = ["--locations", "1", "--faces", "0", "--penetrations", "1", "2", "--no-progress"]
+    out = tmp_path / "fr"
+    argv = ["generate", "clm", "--out", str(out), *base, "--friction-range", "0.7", "1.3"]
+    assert cli_main(argv) == 0
+    ds = Dataset.open(out)
+    assert ds.info["config"]["friction_range"] == [0.7, 1.3]
+    ((_, _, meta),) = ds.iter_items()
+    mu = np.asarray(meta["membrane_friction"])
+    cfg = ClmConfig.from_json(ds.info["config"])
+    drawn = [plan_sample(cfg, k)[0].friction_scale for k in range(2)]
+    own = Finger().membrane_config().friction  # the shell's 0.3
+    np.testing.assert_allclose(mu, own * np.asarray(drawn), rtol=0, atol=1e-12)
+    assert mu[0] != mu[1] and np.all((mu >= 0.7 * own) & (mu <= 1.3 * own))
+    assert dataset_info(out)["friction_range"] == pytest.approx([mu.min(), mu.max()])
+    # the physics of a sample: the rod's and the shell's friction are the recorded one
+    rig = CalibrationRig()
+    _, extra = G.make_sample(rig, cfg, 1)
+    assert extra["membrane_friction"] == mu[1]
+    for name in ("stem0_rod", "membrane_shell"):
+        assert rig.model.geom(name).friction[0] == mu[1], name
+    # without the range: the finger's own friction (the pseudo-real unit's 1.25x), and the
+    # set's config reads as before (no friction_range key)
+    pr = ClmConfig(locations=1, faces_deg=(0.0,), finger=Finger(unit="pseudo_real"))
+    assert "friction_range" not in pr.to_json() and plan_sample(pr, 0)[0].friction_scale == 1.0
+    G.make_sample(rig, pr, 0)
+    assert rig.model.geom("membrane_shell").friction[0] == pytest.approx(0.375, abs=1e-12)
+
+
+def test_friction_draw_leaves_the_other_draws_as_they_were():
+    cfg = ClmConfig(random_angles_deg=10.0, stiffness_range=(50.0, 75.0), lighting=0.2)
+    fr = cfg.replace(friction_range=(0.7, 1.3))
+    for k in range(5):
+        a, b = plan_sample(cfg, k)[0], plan_sample(fr, k)[0]
+        assert a._replace(friction_scale=0.0) == b._replace(friction_scale=0.0)
+        assert a.friction_scale == 1.0 and 0.7 <= b.friction_scale <= 1.3
+
+
+@pytest.mark.parametrize("membrane", ["shear", "pins"])
+def test_in_place_friction_equals_a_rebuilt_rig(membrane):
+    rig = CalibrationRig(membrane=MembraneConfig(model=membrane))
+    rig.set_friction(0.45)
+    rebuilt = CalibrationRig(membrane=MembraneConfig(model=membrane, friction=0.45))
+    np.testing.assert_array_equal(rig.model.geom_friction, rebuilt.model.geom_friction)
+    assert rig.friction == 0.45
+    with pytest.raises(ConfigError, match="friction"):
+        rig.set_friction(3.0)
+
+
 @pytest.mark.parametrize("membrane", ["shear", "pins"])
 def test_in_place_stiffness_equals_a_rebuilt_scene(membrane):
     rig = CalibrationRig(membrane=MembraneConfig(model=membrane))
@@ -272,6 +322,8 @@ def test_unstable_sample_is_dropped_and_recorded_once(tmp_path, monkeypatch):
         (["--spacing", "0"], "--spacing"),
         (["--stiffness-range", "100", "50"], "LO <= HI"),
         (["--stiffness-range", "1", "50"], "--stiffness-range"),
+        (["--friction-range", "1.3", "0.7"], "friction_range needs LO <= HI"),
+        (["--friction-range", "0.1", "1"], "--friction-range"),
         (["--samples-per-shard", "0"], "--samples-per-shard"),
         (["--noise", "-1"], "--noise"),
         (["--lighting", "2"], "--lighting"),

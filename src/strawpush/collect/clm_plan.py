@@ -3,7 +3,8 @@
 The grid is ``locations`` rod locations ``spacing_mm`` apart along the cone axis (centred on the
 membrane), on every face in ``faces_deg``, at every depth in ``penetrations_mm``; sample ``k``'s
 random draws (rod tilt, membrane stiffness, lighting) come from
-``np.random.default_rng(np.random.SeedSequence([seed, k]))`` (:func:`plan_sample`). Used by
+``np.random.default_rng(np.random.SeedSequence([seed, k]))``, its membrane friction scale from
+a stream of its own (:func:`plan_sample`). Used by
 ``strawpush generate clm`` and by the real-sensor calibration recording.
 """
 
@@ -21,11 +22,12 @@ from strawpush.core.errors import ConfigError
 from strawpush.scene.config import MembraneConfig
 from strawpush.scene.finger import FingerGeometry
 from strawpush.sim.camera import camera_from, camera_setting
-from strawpush.task.finger import Finger
+from strawpush.task.finger import Finger, FingerUnit
 
 __all__ = [
     "DEFAULT_FACES",
     "DEFAULT_PENETRATIONS",
+    "FRICTION_STREAM",
     "GENERATOR_VERSION",
     "GEOMETRY",
     "LOCATION_MARGIN_MM",
@@ -52,6 +54,10 @@ DEFAULT_PENETRATIONS = (1.0, 2.0, 3.0)
 GEOMETRY = FingerGeometry()
 _HALF_CONE_DEG = float(np.rad2deg(GEOMETRY.theta_max))
 _STIFFNESS = {f.name: f.metadata for f in dataclasses.fields(MembraneConfig)}["stiffness"]
+#: the friction scale's bounds, a finger unit's (``FingerUnit.friction_scale``)
+_FRICTION_SCALE = {f.name: f.metadata for f in dataclasses.fields(FingerUnit)}["friction_scale"]
+#: the third entropy word of a sample's friction stream (``SeedSequence([seed, k, this])``)
+FRICTION_STREAM = 0xF41C
 
 
 @dataclass(frozen=True)
@@ -92,6 +98,14 @@ class ClmConfig(Config):
         unit=_STIFFNESS["unit"],
         doc="membrane pin stiffness LO HI drawn uniformly per sample (null: the scene's; above "
         "~400 N/m the pins are unstable at the 1/180 s timestep and such samples are dropped)",
+    )
+    friction_range: tuple[float, float] | None = setting(
+        None,
+        lo=_FRICTION_SCALE["lo"],
+        hi=_FRICTION_SCALE["hi"],
+        unit="(x the finger's membrane friction)",
+        doc="membrane <-> rod friction scaled per sample by a factor drawn uniformly in LO HI "
+        "(null: the finger's own friction)",
     )
     noise_std: float = setting(
         0.0,
@@ -134,11 +148,10 @@ class ClmConfig(Config):
                     f"{self.SECTION}.{name} must be one or more distinct values, got {list(v)}",
                     param=name,
                 )
-        if self.stiffness_range is not None and self.stiffness_range[0] > self.stiffness_range[1]:
-            lo, hi = self.stiffness_range
-            raise ConfigError(
-                f"stiffness_range needs LO <= HI, got {lo:g} > {hi:g}", param="stiffness_range"
-            )
+        for name in ("stiffness_range", "friction_range"):
+            r = getattr(self, name)
+            if r is not None and r[0] > r[1]:
+                raise ConfigError(f"{name} needs LO <= HI, got {r[0]:g} > {r[1]:g}", param=name)
         x = self.locations_mm()
         g = self.geometry
         lo_ok = 1000.0 * g.x_base + LOCATION_MARGIN_MM
@@ -181,6 +194,8 @@ class ClmConfig(Config):
         d.update(d.pop("finger"))
         if camera_from(self.camera).is_ideal:
             del d["camera"]
+        if self.friction_range is None:  # the sets made before it existed read the same
+            del d["friction_range"]
         d["generator"] = "clm"
         d["generator_version"] = GENERATOR_VERSION
         return d
@@ -203,13 +218,16 @@ class SamplePlan(NamedTuple):
     rod_angle_deg: float
     stiffness: float
     light_gain: float
+    friction_scale: float
 
 
 def plan_sample(cfg: ClmConfig, k: int) -> tuple[SamplePlan, np.random.Generator]:
     """Parameters of sample ``k`` and its generator (used afterwards for pixel noise).
 
     The three uniforms are always drawn, so sample k's draws do not depend on which options are
-    switched on.
+    switched on; the friction scale (1 without ``friction_range``) comes from its own stream,
+    ``SeedSequence([seed, k, FRICTION_STREAM])``, so the other draws are those of a set made
+    without it.
     """
     fi, li, pi = cfg.grid_index(k)
     rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, k]))
@@ -219,6 +237,11 @@ def plan_sample(cfg: ClmConfig, k: int) -> tuple[SamplePlan, np.random.Generator
     else:
         lo, hi = cfg.stiffness_range
         stiffness = lo + (hi - lo) * 0.5 * (u[1] + 1.0)
+    friction_scale = 1.0
+    if cfg.friction_range is not None:
+        lo, hi = cfg.friction_range
+        seq = np.random.SeedSequence([cfg.seed, k, FRICTION_STREAM])
+        friction_scale = float(np.random.default_rng(seq).uniform(lo, hi))
     plan = SamplePlan(
         sample=k,
         location_mm=float(cfg.locations_mm()[li]),
@@ -227,5 +250,6 @@ def plan_sample(cfg: ClmConfig, k: int) -> tuple[SamplePlan, np.random.Generator
         rod_angle_deg=float(cfg.random_angles_deg * u[0]) + 0.0,  # no -0.0
         stiffness=float(stiffness),
         light_gain=float(1.0 + cfg.lighting * u[2]),
+        friction_scale=friction_scale,
     )
     return plan, rng

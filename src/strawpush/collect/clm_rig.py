@@ -61,10 +61,11 @@ class PressResult(NamedTuple):
 class CalibrationRig:
     """The fixed finger and a rod on a mocap body (see the module docstring).
 
-    Membrane stiffness is changed in place (:meth:`set_stiffness`) on the membrane's joints; that
-    is all that ``build_spec(SceneConfig(membrane=...))`` changes for a stiffness
-    (the tests check the two give identical models), and it costs nothing, whereas a rebuild per
-    drawn stiffness would cost more than the sample itself.
+    Membrane stiffness is changed in place (:meth:`set_stiffness`) on the membrane's joints, and
+    its friction (:meth:`set_friction`) on the membrane's geoms and the rod's; that is all that
+    ``build_spec(SceneConfig(membrane=...))`` and the rod's construction change for a stiffness
+    or a friction (the tests check the two give identical models), and it costs nothing, whereas
+    a rebuild per drawn value would cost more than the sample itself.
     """
 
     def __init__(
@@ -128,6 +129,20 @@ class CalibrationRig:
         self._arm_vadr = np.array([model.jnt_dofadr[model.joint(n).id] for n in C.ARM_JOINTS])
         self._home_q = np.asarray(home_q, dtype=float)
         self.stiffness = float(membrane.stiffness)
+        self._friction_geoms = self._contact_geoms(model)
+        self.friction = float(membrane.friction)
+
+    def _contact_geoms(self, model: mujoco.MjModel) -> np.ndarray:
+        """The geoms whose sliding friction is the membrane's: the rod, and the shell or every
+        pin's pad (the contact takes the larger of the two geoms' frictions)."""
+        names = [model.geom(i).name for i in range(model.ngeom)]
+        if self.membrane_model == "shear":
+            ids = [i for i, n in enumerate(names) if n in (ROD_GEOM, scene.SHELL_BODY)]
+        else:  # every pin's pad, as the scene sets the membrane's friction
+            ids = [
+                i for i, n in enumerate(names) if n == ROD_GEOM or n.startswith(C.PIN_PREFIX + "_")
+            ]
+        return np.array(ids)
 
     def _membrane_joints(self, model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The membrane's joints, their stiffness per unit of membrane stiffness (0: not set by
@@ -155,6 +170,13 @@ class CalibrationRig:
         else:
             self.model.jnt_stiffness[self._pin_jnt] = s
         self.stiffness = s
+
+    def set_friction(self, friction: float) -> None:
+        """Membrane <-> rod sliding friction, validated like ``MembraneConfig.friction`` (set
+        on the rod and the membrane's geoms, as the rig builds them)."""
+        mu = MembraneConfig(model=self.membrane_model, friction=float(friction)).friction
+        self.model.geom_friction[self._friction_geoms, 0] = mu
+        self.friction = mu
 
     def rod_pose(
         self, location: float, face: float, depth: float, rod_angle: float = 0.0

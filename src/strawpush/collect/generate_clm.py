@@ -9,11 +9,13 @@ stem can touch (angles around the cone axis). Default: 10 locations x 5 faces (-
 The rod's press is :meth:`~strawpush.collect.clm_rig.CalibrationRig.press`; the plan of the
 grid and of each sample's draws is :mod:`strawpush.collect.clm_plan`. A sample records the
 tactile image, the untouched reference image (same style), the ground-truth contact location
-and force and the sample's parameters. Samples whose physics blew up or did not settle, and
+and force and the sample's parameters (the shard's attributes: each sample's index, commanded
+location, settling time and membrane friction). Samples whose physics blew up or did not settle, and
 samples without contact (0 mm penetration), are dropped and listed in ``meta/failed.jsonl``.
 
 Randomness (rod tilt, membrane stiffness, lighting, pixel noise) of sample ``k`` is drawn from
-``np.random.default_rng(np.random.SeedSequence([seed, k]))`` and the physics of every sample starts
+``np.random.default_rng(np.random.SeedSequence([seed, k]))`` (its friction scale and its camera
+from streams of their own, :mod:`strawpush.collect.clm_plan`) and the physics of every sample starts
 from the same reset state, so the data do not depend on the number of workers or the order of work.
 """
 
@@ -62,6 +64,8 @@ def make_sample(rig: CalibrationRig, cfg: ClmConfig, k: int) -> tuple[dict[str, 
     plan, rng = plan_sample(cfg, k)
     stiffness = plan.stiffness * cfg.finger.spec.stiffness_scale  # the unit's membrane
     rig.set_stiffness(stiffness)
+    friction = cfg.finger.membrane_config().friction * plan.friction_scale  # the unit's, drawn
+    rig.set_friction(friction)
     res = rig.press(
         plan.location_mm / 1000.0,
         math.radians(plan.face_deg),
@@ -102,7 +106,12 @@ def make_sample(rig: CalibrationRig, cfg: ClmConfig, k: int) -> tuple[dict[str, 
         "rod_angle_deg": plan.rod_angle_deg,
         "membrane_stiffness": stiffness,
     }
-    extra = {"index": k, "commanded_location_mm": plan.location_mm, "settle_s": res.settle_time}
+    extra = {
+        "index": k,
+        "commanded_location_mm": plan.location_mm,
+        "settle_s": res.settle_time,
+        "membrane_friction": rig.friction,
+    }
     return row, extra
 
 
@@ -152,6 +161,7 @@ def run_shard(cfg: ClmConfig, root: Path | str, shard: int) -> ShardResult:
         "sample_index": [e["index"] for e in extras],
         "commanded_location_mm": [e["commanded_location_mm"] for e in extras],
         "settle_s": [e["settle_s"] for e in extras],
+        "membrane_friction": [e["membrane_friction"] for e in extras],
         "failed": [f[0] for f in failures],
         "finger": cfg.finger.to_dict(),
     }

@@ -152,6 +152,10 @@ def _clm_info(loaded: list[tuple[dict[str, np.ndarray], dict]]) -> dict:
         "force_N_range": rng(force),
         "force_N": _summary(force),
         "stiffness_N_per_m_range": rng(cat("membrane_stiffness")),
+        # a shard attribute (sets made before it was recorded: None)
+        "friction_range": rng(
+            np.asarray([f for _, m in loaded for f in m.get("membrane_friction", [])], float)
+        ),
         "samples_per_face_deg": {f"{k:g}": v for k, v in sorted(faces.items())},
         "samples_per_zone": {str(z): int(zones.get(z, 0)) for z in range(4)},
         "locations_mm": [float(x) for x in loc],
@@ -238,6 +242,7 @@ def format_info(inf: dict) -> str:
             f"  force N            {r(inf['force_N_range'], '.3f')}  (median "
             + (f"{inf['force_N']['median']:.3f})" if inf["force_N"] else "-)"),
             f"  stiffness N/m      {r(inf['stiffness_N_per_m_range'], '.1f')}",
+            f"  friction           {r(inf.get('friction_range'), '.3f')}",
             "  samples per face   "
             + "  ".join(f"{k} deg: {v}" for k, v in inf["samples_per_face_deg"].items()),
             "  samples per zone   "
