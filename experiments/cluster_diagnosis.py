@@ -11,8 +11,8 @@ is replaced by the true location of the first frame in contact (``*_trueref``, p
 writes one ``.npz`` per trial (an existing one is kept: a rerun resumes) with what the bench's
 trial files do not keep: per frame the controller's reference and estimate, its
 decided and applied rate, the true main-stem location and the neighbours' force and location
-(the simulator's labels) and d-FPC's predicted locations. ``report`` prints the tables of the diagnosis (docs/results.md, "Why
-the targets are missed"):
+(the simulator's labels) and d-FPC's predicted locations. ``report`` prints the tables of the
+diagnosis (docs/results.md, "Why the targets are missed"):
 
 1. max stem displacement per controller (mean over trials) and its paired difference to PD's
    with the 95 % Student-t interval and the verdict (ahead / behind / tie), as the bench's;
