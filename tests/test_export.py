@@ -97,9 +97,9 @@ def test_lerobot_writer_streams_and_its_stats_are_every_frames(push_dir, tmp_pat
     """The writer holds no episode's rows between adds and its memory does not grow with the
     episodes (numpy's allocations, traced, and pyarrow's pool: the old writer kept every frame,
     ~12 kB each, until close); each add reaches the data file on disk. Its stats.json is
-    feature_stats of every frame at once, exactly, but for the images' mean and std: those are
-    the exact ones to 1e-14 (from integer sums; feature_stats on every pixel, the old writer's
-    way, is off by up to 1e-10, summing 10^6 pixels in float64 along a column)."""
+    feature_stats of every frame at once, exactly, and for the images the min and max of every
+    pixel and the exact mean and std to 1e-14 (from integer sums; summing every pixel in
+    float64, the old writer's way, is off by up to 1e-10, 10^6 pixels along a column)."""
     import itertools
     import tracemalloc
     from fractions import Fraction
@@ -131,10 +131,13 @@ def test_lerobot_writer_streams_and_its_stats_are_every_frames(push_dir, tmp_pat
         if name in ("frame_index", "episode_index", "index", "task_index"):
             continue
         rows = np.concatenate([c[name] for c in episodes * 3])
-        want = json.loads(json.dumps(feature_stats(rows, ft["dtype"] == "image")))
         if ft["dtype"] != "image":
-            assert stats[name] == want, name
+            assert stats[name] == json.loads(json.dumps(feature_stats(rows))), name
             continue
+        # every pixel at once, as the writer computed it before it streamed
+        ch = rows.reshape(-1, 3).astype(np.float64) / 255.0
+        per = {"min": ch.min(0), "max": ch.max(0), "mean": ch.mean(0), "std": ch.std(0)}
+        want = {k: v.reshape(3, 1, 1).tolist() for k, v in per.items()} | {"count": [len(rows)]}
         assert stats[name]["count"] == want["count"] == [writer.frames]
         assert stats[name]["min"] == want["min"] and stats[name]["max"] == want["max"]
         px = rows.reshape(-1, 3).astype(np.int64)

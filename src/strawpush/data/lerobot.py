@@ -66,14 +66,10 @@ def hf_feature(ft: dict[str, Any]) -> dict[str, Any]:
     return {"feature": value, "length": ft["shape"][0], "_type": "List"}
 
 
-def feature_stats(rows: np.ndarray, image: bool) -> dict[str, Any]:
-    """LeRobot's statistics of a feature's rows: min, max, mean, std, count and (not for images)
-    the quantiles q01..q99; an image's per channel in [0, 1], shaped (3, 1, 1); NaN ignored (the
-    stem location without contact)."""
-    if image:
-        ch = rows.reshape(-1, 3).astype(np.float64) / 255.0
-        per = {"min": ch.min(0), "max": ch.max(0), "mean": ch.mean(0), "std": ch.std(0)}
-        return {**{k: v.reshape(3, 1, 1).tolist() for k, v in per.items()}, "count": [len(rows)]}
+def feature_stats(rows: np.ndarray) -> dict[str, Any]:
+    """LeRobot's statistics of a (non-image) feature's rows: min, max, mean, std, count and the
+    quantiles q01..q99; NaN ignored (the stem location without contact). An image's are
+    :func:`image_stats`."""
     a = rows.reshape(len(rows), -1)
     f = a.astype(np.float64)
     lo, hi = (a.min(0), a.max(0)) if a.dtype.kind in "biu" else (np.nanmin(f, 0), np.nanmax(f, 0))
@@ -83,9 +79,10 @@ def feature_stats(rows: np.ndarray, image: bool) -> dict[str, Any]:
 
 
 def image_stats(counts: np.ndarray, frames: int) -> dict[str, Any]:
-    """:func:`feature_stats` of ``frames`` images from ``counts`` (3, 256): how many of their
-    pixels hold each grey level in each channel (the same figures; the mean and std to float64
-    rounding, summed over the 256 levels instead of every pixel)."""
+    """LeRobot's statistics of ``frames`` images from ``counts`` (3, 256): how many of their
+    pixels hold each grey level in each channel. Min, max, mean and std per channel in [0, 1],
+    shaped (3, 1, 1), and the count; the mean and std summed over the 256 levels instead of
+    every pixel."""
     counts = np.asarray(counts, np.int64)
     level, n = np.arange(256) / 255.0, counts.sum(1)
     mean = (counts @ np.arange(256)) / (255.0 * n)
@@ -225,7 +222,7 @@ class LeRobotWriter:
         stats = {
             n: image_stats(self.levels[n], self.frames)
             if n in self.levels
-            else feature_stats(self._column(n), False)
+            else feature_stats(self._column(n))
             for n in self.features
         }
         (meta / "stats.json").write_text(json.dumps(stats, indent=2))
