@@ -23,10 +23,10 @@ C = TypeVar("C", bound=TrainConfig)
 def register(sub: argparse._SubParsersAction) -> None:
     t = sub.add_parser(
         "train",
-        help="train the CLM or the TFM",
-        description="Train the CLM or the TFM. Re-running the same command resumes from "
-        "RUN/last.pt; raise --epochs to train longer. `strawpush train MODEL --help` lists its "
-        "flags and their defaults; docs/models.md every key.",
+        help="train the CLM, the TFM or the location predictor",
+        description="Train the CLM, the TFM or the location predictor (locpred). Re-running "
+        "the same command resumes from RUN/last.pt; raise --epochs to train longer. `strawpush "
+        "train MODEL --help` lists its flags and their defaults; docs/models.md every key.",
     )
     models = t.add_subparsers(dest="what", required=True, metavar="MODEL")
     for name, cls in TASKS.items():
