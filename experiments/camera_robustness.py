@@ -1,11 +1,11 @@
 """Perception and control under the ideal and the real tactile camera, for a set of CLM weights.
 
     python experiments/camera_robustness.py OUT [--clm RUN_OR_PT] [--tfm RUN_OR_PT]
-        [--cameras ideal,real] [--trials 2] [--seed 7] [--workers 2]
+        [--cameras "ideal;real;ideal,read_noise=3"] [--trials 2] [--seed 7] [--workers 2]
         [--controllers open_loop,pd,dfpc]
 
-For each camera, two benchmarks of Table I (``strawpush bench``, the given CLM and TFM, else the
-shipped ones):
+For each camera (``;``-separated ``--camera`` specs of ``strawpush bench``), two benchmarks of
+Table I (``strawpush bench``, the given CLM and TFM, else the shipped ones):
 
 * **perception**, open loop in the ``ideal`` loop (no delay, so each image is the frame it is
   compared with): the CLM's reading of every frame against the simulator's stem location, per
@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -89,7 +90,7 @@ def main() -> None:
     ap.add_argument("out", type=Path)
     ap.add_argument("--clm", default=None, help="CLM weights (default: the shipped)")
     ap.add_argument("--tfm", default=None, help="TFM weights (default: the shipped)")
-    ap.add_argument("--cameras", default="ideal,real")
+    ap.add_argument("--cameras", default="ideal;real", help="';'-separated --camera specs")
     ap.add_argument("--controllers", default="open_loop,pd,dfpc")
     ap.add_argument("--trials", type=int, default=2)
     ap.add_argument("--seed", type=int, default=7)
@@ -101,9 +102,11 @@ def main() -> None:
     print(f"from seed {a.seed}\n")
     print("| camera | MAE z1 / z2 / z3 [mm] | false contact | jitter z1 / z2 / z3 [mm] |")
     print("|---|---|---|---|")
-    for cam in a.cameras.split(","):
-        per = perception(_bench(a.out / f"{cam}_perception", cam, "ideal", "open_loop", a))
-        ctl = control(_bench(a.out / f"{cam}_control", cam, "lab", a.controllers, a))
+    cameras = [c.strip() for c in a.cameras.split(";") if c.strip()]
+    for cam in cameras:
+        tag = re.sub(r"[^A-Za-z0-9_.-]+", "_", cam)
+        per = perception(_bench(a.out / f"{tag}_perception", cam, "ideal", "open_loop", a))
+        ctl = control(_bench(a.out / f"{tag}_control", cam, "lab", a.controllers, a))
         summary[cam] = {"perception": per, "control": ctl}
         mae = " / ".join(f"{per[z]['mae_mm']:.2f}" for z in (1, 2, 3))
         fc = max(per[z]["false_contact"] for z in (1, 2, 3))
@@ -112,7 +115,7 @@ def main() -> None:
     print("\n| camera | " + " | ".join(f"{c} z1 / z2 / z3 [mm]" for c in a.controllers.split(","))
           + " |")  # fmt: skip
     print("|---|" + "---|" * len(a.controllers.split(",")))
-    for cam in a.cameras.split(","):
+    for cam in cameras:
         ctl = summary[cam]["control"]
         cells = [
             " / ".join(f"{ctl[c][z]:.2f}" for z in (1, 2, 3)) for c in a.controllers.split(",")

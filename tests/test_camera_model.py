@@ -91,6 +91,11 @@ def test_specs_and_errors():
     m = C.camera_from("real,jpeg_quality=50")
     assert m.jpeg_quality == 50 and m.native_px == 480 and m.name == "custom"
     assert C.camera_from(None) is C.PROFILES["ideal"] and C.camera_from("real").name == "real"
+    # a list value keeps its commas, and the overrides after it still apply
+    m = C.camera_from("ideal,shift_px=[1,-0.5],read_noise=2")
+    assert m.shift_px == (1.0, -0.5) and m.read_noise == 2.0 and m.native_px == 64
+    with pytest.raises(ConfigError, match="shift_px"):
+        C.camera_from("ideal,shift_px=[1,9]")
     with pytest.raises(ConfigError, match="camera profile must be one of ideal, real"):
         C.camera_from("phone")
     with pytest.raises(ConfigError, match="jpeg_quality"):
@@ -139,3 +144,17 @@ def test_a_clm_set_can_be_recorded_through_the_randomized_camera(tmp_path):
     b = rand.read_item(min(rand.done()))[0]
     assert np.array_equal(a["location_mm"], b["location_mm"])  # the same presses
     assert not np.array_equal(a["tactile"], b["tactile"])  # seen through another camera
+
+
+def test_the_shipped_clm_reads_a_real_camera_push():
+    """The shipped CLM saw randomised cameras in training: through the `real` camera it reads a
+    tip-side open-loop push within 1 mm on average (measured 0.50 mm; the CLM trained on ideal
+    images only, shipped before it, read the same push at 3.05 mm)."""
+    spec = TrialSpec(Case("I", "single", "linear", 1), "open_loop", 0)
+    cfg = BenchConfig(controllers={"open_loop": {}}, trials=1, seed=7, camera=C.camera_from("real"))
+    s = run_trial(spec, cfg)["series"]
+    gt = np.array([np.nan if v is None else v for v in s["gt_mm"]])
+    clm = np.array([np.nan if v is None else v for v in s["clm_mm"]])
+    both = np.isfinite(gt) & np.isfinite(clm)
+    assert both.sum() > 100  # the push is in contact for most of its frames
+    assert np.mean(np.abs(clm[both] - gt[both])) < 1.0

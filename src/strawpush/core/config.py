@@ -17,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import re
 import types
 import typing
 from dataclasses import field
@@ -345,9 +346,10 @@ def parse_set(
 
 def _spec_fields(spec: str, param: str, profiles: Any, example: str) -> dict[str, Any]:
     """The fields of a profile spec's text form - ``"lab"``, ``"lab,compute_frames=4"`` or
-    ``"sensing_frames=3,jitter_frames=1"`` - as a dict, a leading profile name under
-    ``"profile"``, the rest read by :func:`parse_set`."""
-    parts = [p.strip() for p in spec.split(",") if p.strip()]
+    ``"sensing_frames=3,jitter_frames=1"``, ``"ideal,shift_px=[1,0]"`` - as a dict, a leading
+    profile name under ``"profile"``, the rest read by :func:`parse_set` (a comma inside a
+    ``[...]`` list belongs to its value)."""
+    parts = [p.strip() for p in re.split(r",(?![^\[]*\])", spec) if p.strip()]
     head = {"profile": parts.pop(0)} if parts and "=" not in parts[0] else {}
     form = f"a profile name ({', '.join(profiles)}) optionally followed by ,key=value overrides "
     return {**head, **parse_set(parts, head, param, f"{form}({example})")}
