@@ -124,12 +124,12 @@ def add_clm_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
-#: generate clm's flags drop their field's unit (``spacing_mm``: ``--spacing``; the unit is in
-#: the help), and noise_std is ``--noise`` as in generate push
+#: generate clm's flags drop their field's unit (``spacing_mm``: ``--spacing``, ``mounting_px``:
+#: ``--mounting``; the unit is in the help), and noise_std is ``--noise`` as in generate push
 CLM_FLAGS = {"noise_std": "--noise"} | {
     n: "--" + n.rsplit("_", 1)[0].replace("_", "-")
     for n in ClmConfig.field_names()
-    if n.endswith(("_mm", "_deg", "_s"))
+    if n.endswith(("_mm", "_deg", "_s", "_px"))
 }
 
 

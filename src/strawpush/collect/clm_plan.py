@@ -4,7 +4,8 @@ The grid is ``locations`` rod locations ``spacing_mm`` apart along the cone axis
 membrane), on every face in ``faces_deg``, at every depth in ``penetrations_mm``; sample ``k``'s
 random draws (rod tilt, membrane stiffness, lighting) come from
 ``np.random.default_rng(np.random.SeedSequence([seed, k]))``, its membrane friction scale from
-a stream of its own (:func:`plan_sample`). Used by
+a stream of its own (:func:`plan_sample`), and its finger's printing and mounting (dots, LEDs,
+principal point; :func:`plan_print`) from another. Used by
 ``strawpush generate clm`` and by the real-sensor calibration recording.
 """
 
@@ -22,6 +23,7 @@ from strawpush.core.errors import ConfigError
 from strawpush.scene.config import MembraneConfig
 from strawpush.scene.finger import FingerGeometry
 from strawpush.sim.camera import camera_from, camera_setting
+from strawpush.sim.tactile import TactileStyle
 from strawpush.task.finger import Finger, FingerUnit
 
 __all__ = [
@@ -32,8 +34,12 @@ __all__ = [
     "GEOMETRY",
     "LOCATION_MARGIN_MM",
     "MAX_SETTLE_S",
+    "PRINT_FIELDS",
+    "PRINT_STREAM",
     "ClmConfig",
+    "PrintDraw",
     "SamplePlan",
+    "plan_print",
     "plan_sample",
 ]
 
@@ -58,6 +64,18 @@ _STIFFNESS = {f.name: f.metadata for f in dataclasses.fields(MembraneConfig)}["s
 _FRICTION_SCALE = {f.name: f.metadata for f in dataclasses.fields(FingerUnit)}["friction_scale"]
 #: the third entropy word of a sample's friction stream (``SeedSequence([seed, k, this])``)
 FRICTION_STREAM = 0xF41C
+#: the third entropy word of a sample's printing-and-mounting stream (:func:`plan_print`)
+PRINT_STREAM = 0xD075
+#: a finger unit's field bounds (``FingerUnit``), which the printing ranges keep to
+_UNIT = {f.name: f.metadata for f in dataclasses.fields(FingerUnit)}
+#: the ClmConfig fields that randomise the finger's printing and mounting per sample
+PRINT_FIELDS = (
+    "dot_jitter_range_mm",
+    "dot_size_jitter_range",
+    "mounting_px",
+    "led_range",
+    "glow_range",
+)
 
 
 @dataclass(frozen=True)
@@ -107,6 +125,47 @@ class ClmConfig(Config):
         doc="membrane <-> rod friction scaled per sample by a factor drawn uniformly in LO HI "
         "(null: the finger's own friction)",
     )
+    # the finger's printing and mounting per sample (plan_print; null: the finger's own)
+    dot_jitter_range_mm: tuple[float, float] | None = setting(
+        None,
+        lo=0.0,
+        hi=1000.0 * _UNIT["dot_jitter"]["hi"],
+        unit="mm",
+        doc="printed dots' position jitter (std) drawn uniformly in LO HI per sample, each sample "
+        "printing its own dots (a fresh dot seed); null: the finger's own",
+    )
+    dot_size_jitter_range: tuple[float, float] | None = setting(
+        None,
+        lo=0.0,
+        hi=_UNIT["dot_size_jitter"]["hi"],
+        unit="(std of the radius, a fraction)",
+        doc="printed dots' radius jitter (std) drawn uniformly in LO HI per sample, each sample "
+        "printing its own dots (a fresh dot seed); null: the finger's own",
+    )
+    mounting_px: tuple[float, float] | None = setting(
+        None,
+        lo=0.0,
+        hi=_UNIT["camera_offset_px"]["hi"],
+        unit="tactile px",
+        doc="camera mounting: the principal point moved by uniform draws in +-U (right) and +-V "
+        "(down) per sample, kept inside TactileStyle's range (principal_v <= 1: on the dense "
+        "dots a downward move stops at the design's bottom edge); null: the finger's own",
+    )
+    led_range: tuple[float, float] | None = setting(
+        None,
+        lo=_UNIT["led_scale"]["lo"],
+        hi=_UNIT["led_scale"]["hi"],
+        unit="(x the finger's LED gain on the dots)",
+        doc="LED gain on the dots scaled per sample by a factor drawn uniformly in LO HI (null: 1)",
+    )
+    glow_range: tuple[float, float] | None = setting(
+        None,
+        lo=_UNIT["glow_scale"]["lo"],
+        hi=_UNIT["glow_scale"]["hi"],
+        unit="(x the finger's LED glow on the interior)",
+        doc="LED glow on the interior (TactileStyle.vignette) scaled per sample by a factor "
+        "drawn uniformly in LO HI (null: 1)",
+    )
     noise_std: float = setting(
         0.0,
         lo=0.0,
@@ -148,7 +207,8 @@ class ClmConfig(Config):
                     f"{self.SECTION}.{name} must be one or more distinct values, got {list(v)}",
                     param=name,
                 )
-        for name in ("stiffness_range", "friction_range"):
+        ranges = ("stiffness_range", "friction_range", *PRINT_FIELDS)
+        for name in [n for n in ranges if n != "mounting_px"]:
             r = getattr(self, name)
             if r is not None and r[0] > r[1]:
                 raise ConfigError(f"{name} needs LO <= HI, got {r[0]:g} > {r[1]:g}", param=name)
@@ -194,8 +254,9 @@ class ClmConfig(Config):
         d.update(d.pop("finger"))
         if camera_from(self.camera).is_ideal:
             del d["camera"]
-        if self.friction_range is None:  # the sets made before it existed read the same
-            del d["friction_range"]
+        for name in ("friction_range", *PRINT_FIELDS):  # the sets made before they existed
+            if getattr(self, name) is None:  # read the same
+                del d[name]
         d["generator"] = "clm"
         d["generator_version"] = GENERATOR_VERSION
         return d
@@ -253,3 +314,76 @@ def plan_sample(cfg: ClmConfig, k: int) -> tuple[SamplePlan, np.random.Generator
         friction_scale=friction_scale,
     )
     return plan, rng
+
+
+class PrintDraw(NamedTuple):
+    """One sample's printing and mounting of the finger (:func:`plan_print`): the dots' jitter
+    [mm] and radius jitter and their seed, the principal point's move [tactile px, u right, v
+    down], the LEDs' gain and glow scales; None: the finger's own."""
+
+    dot_jitter_mm: float | None
+    dot_size_jitter: float | None
+    dot_seed: int | None
+    mounting_px: tuple[float, float] | None
+    led_scale: float | None
+    glow_scale: float | None
+
+    def apply(self, style: TactileStyle) -> TactileStyle:
+        """``style`` (the finger's, :meth:`Finger.style`) printed and mounted as drawn: the
+        dots' jitters and seed replaced, the principal point moved (kept inside its range, as
+        a unit's own offset is), the LED gain and glow scaled."""
+        ch: dict = {}
+        if self.dot_seed is not None:
+            ch["dot_seed"] = self.dot_seed
+        if self.dot_jitter_mm is not None:
+            ch["dot_jitter"] = self.dot_jitter_mm / 1000.0
+        if self.dot_size_jitter is not None:
+            ch["dot_size_jitter"] = self.dot_size_jitter
+        if self.mounting_px is not None:
+            du, dv = self.mounting_px
+            ch["principal_u"] = style.principal_u + du / style.size
+            ch["principal_v"] = min(style.principal_v + dv / style.size, 1.0)
+        if self.led_scale is not None:
+            ch["led_gain"] = style.led_gain * self.led_scale
+        if self.glow_scale is not None:
+            ch["vignette"] = tuple(c * self.glow_scale for c in style.vignette)
+        return style.replace(**ch)
+
+    def record(self) -> dict:
+        """The drawn fields (the shard's per-sample attributes; mounting as [u, v])."""
+        d = {k: v for k, v in self._asdict().items() if v is not None}
+        if self.mounting_px is not None:
+            d["mounting_px"] = list(self.mounting_px)
+        return d
+
+
+def plan_print(cfg: ClmConfig, k: int) -> PrintDraw | None:
+    """Sample ``k``'s printing and mounting, or None when no option of :data:`PRINT_FIELDS`
+    is set (the finger's own, and no draw at all).
+
+    Drawn from a stream of its own, ``SeedSequence([seed, k, PRINT_STREAM])``: six uniforms and
+    a 32-bit dot seed, always all of them, so each option's draw does not depend on the
+    others and every other draw of the sample is that of a set made without them. A dot seed
+    is kept when either dot range is set (each sample prints its own dots)."""
+    if all(getattr(cfg, n) is None for n in PRINT_FIELDS):
+        return None
+    rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, k, PRINT_STREAM]))
+    u = rng.random(6)
+    dot_seed = int(rng.integers(0, 2**32))
+
+    def draw(r: tuple[float, float] | None, x: float) -> float | None:
+        return None if r is None else float(r[0] + (r[1] - r[0]) * x)
+
+    mount = None
+    if cfg.mounting_px is not None:
+        hu, hv = cfg.mounting_px
+        mount = (float(hu * (2.0 * u[2] - 1.0)) + 0.0, float(hv * (2.0 * u[3] - 1.0)) + 0.0)
+    dots = cfg.dot_jitter_range_mm is not None or cfg.dot_size_jitter_range is not None
+    return PrintDraw(
+        dot_jitter_mm=draw(cfg.dot_jitter_range_mm, u[0]),
+        dot_size_jitter=draw(cfg.dot_size_jitter_range, u[1]),
+        dot_seed=dot_seed if dots else None,
+        mounting_px=mount,
+        led_scale=draw(cfg.led_range, u[4]),
+        glow_scale=draw(cfg.glow_range, u[5]),
+    )

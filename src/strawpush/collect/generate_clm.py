@@ -31,7 +31,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from tqdm import tqdm
 
-from strawpush.collect.clm_plan import GEOMETRY, ClmConfig, plan_sample
+from strawpush.collect.clm_plan import GEOMETRY, ClmConfig, plan_print, plan_sample
 from strawpush.collect.clm_rig import CalibrationRig
 from strawpush.core.config import check_int
 from strawpush.core.errors import DatasetError, PhysicsError
@@ -77,6 +77,9 @@ def make_sample(rig: CalibrationRig, cfg: ClmConfig, k: int) -> tuple[dict[str, 
     if not res.in_contact:
         raise NoContact(f"the rod did not touch the membrane (force {res.force:.2e} N)")
     base, g = cfg.finger.style(), plan.light_gain  # the sample's lighting and noise
+    printed = plan_print(cfg, k)  # the sample's dots, LEDs and mounting (None: the finger's)
+    if printed is not None:
+        base = printed.apply(base)
     style = replace(
         base,
         noise_std=float(cfg.noise_std),
@@ -112,6 +115,8 @@ def make_sample(rig: CalibrationRig, cfg: ClmConfig, k: int) -> tuple[dict[str, 
         "settle_s": res.settle_time,
         "membrane_friction": rig.friction,
     }
+    if printed is not None:
+        extra["print"] = printed.record()
     return row, extra
 
 
@@ -163,6 +168,8 @@ def run_shard(cfg: ClmConfig, root: Path | str, shard: int) -> ShardResult:
         "settle_s": [e["settle_s"] for e in extras],
         "membrane_friction": [e["membrane_friction"] for e in extras],
         "failed": [f[0] for f in failures],
+        # each sample's printing and mounting (plan_print), only when the set draws them
+        **({"print": [e["print"] for e in extras]} if "print" in extras[0] else {}),
         "finger": cfg.finger.to_dict(),
     }
     return ShardResult(shard, len(rows), len(failures), ds.write_item(shard, arrays, attrs))
