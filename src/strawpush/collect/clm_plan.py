@@ -17,13 +17,13 @@ from typing import ClassVar, NamedTuple
 
 import numpy as np
 
+from strawpush.collect.clm_print import PrintDraw, draw_print
 from strawpush.core.config import Config, setting
 from strawpush.core.constants import MAX_NOISE_STD
 from strawpush.core.errors import ConfigError
 from strawpush.scene.config import MembraneConfig
 from strawpush.scene.finger import FingerGeometry
 from strawpush.sim.camera import camera_from, camera_setting
-from strawpush.sim.tactile import TactileStyle
 from strawpush.task.finger import Finger, FingerUnit
 
 __all__ = [
@@ -35,9 +35,7 @@ __all__ = [
     "LOCATION_MARGIN_MM",
     "MAX_SETTLE_S",
     "PRINT_FIELDS",
-    "PRINT_STREAM",
     "ClmConfig",
-    "PrintDraw",
     "SamplePlan",
     "plan_print",
     "plan_sample",
@@ -64,8 +62,6 @@ _STIFFNESS = {f.name: f.metadata for f in dataclasses.fields(MembraneConfig)}["s
 _FRICTION_SCALE = {f.name: f.metadata for f in dataclasses.fields(FingerUnit)}["friction_scale"]
 #: the third entropy word of a sample's friction stream (``SeedSequence([seed, k, this])``)
 FRICTION_STREAM = 0xF41C
-#: the third entropy word of a sample's printing-and-mounting stream (:func:`plan_print`)
-PRINT_STREAM = 0xD075
 #: a finger unit's field bounds (``FingerUnit``), which the printing ranges keep to
 _UNIT = {f.name: f.metadata for f in dataclasses.fields(FingerUnit)}
 #: the ClmConfig fields that randomise the finger's printing and mounting per sample
@@ -316,74 +312,11 @@ def plan_sample(cfg: ClmConfig, k: int) -> tuple[SamplePlan, np.random.Generator
     return plan, rng
 
 
-class PrintDraw(NamedTuple):
-    """One sample's printing and mounting of the finger (:func:`plan_print`): the dots' jitter
-    [mm] and radius jitter and their seed, the principal point's move [tactile px, u right, v
-    down], the LEDs' gain and glow scales; None: the finger's own."""
-
-    dot_jitter_mm: float | None
-    dot_size_jitter: float | None
-    dot_seed: int | None
-    mounting_px: tuple[float, float] | None
-    led_scale: float | None
-    glow_scale: float | None
-
-    def apply(self, style: TactileStyle) -> TactileStyle:
-        """``style`` (the finger's, :meth:`Finger.style`) printed and mounted as drawn: the
-        dots' jitters and seed replaced, the principal point moved (kept inside its range, as
-        a unit's own offset is), the LED gain and glow scaled."""
-        ch: dict = {}
-        if self.dot_seed is not None:
-            ch["dot_seed"] = self.dot_seed
-        if self.dot_jitter_mm is not None:
-            ch["dot_jitter"] = self.dot_jitter_mm / 1000.0
-        if self.dot_size_jitter is not None:
-            ch["dot_size_jitter"] = self.dot_size_jitter
-        if self.mounting_px is not None:
-            du, dv = self.mounting_px
-            ch["principal_u"] = style.principal_u + du / style.size
-            ch["principal_v"] = min(style.principal_v + dv / style.size, 1.0)
-        if self.led_scale is not None:
-            ch["led_gain"] = style.led_gain * self.led_scale
-        if self.glow_scale is not None:
-            ch["vignette"] = tuple(c * self.glow_scale for c in style.vignette)
-        return style.replace(**ch)
-
-    def record(self) -> dict:
-        """The drawn fields (the shard's per-sample attributes; mounting as [u, v])."""
-        d = {k: v for k, v in self._asdict().items() if v is not None}
-        if self.mounting_px is not None:
-            d["mounting_px"] = list(self.mounting_px)
-        return d
-
-
 def plan_print(cfg: ClmConfig, k: int) -> PrintDraw | None:
-    """Sample ``k``'s printing and mounting, or None when no option of :data:`PRINT_FIELDS`
-    is set (the finger's own, and no draw at all).
-
-    Drawn from a stream of its own, ``SeedSequence([seed, k, PRINT_STREAM])``: six uniforms and
-    a 32-bit dot seed, always all of them, so each option's draw does not depend on the
-    others and every other draw of the sample is that of a set made without them. A dot seed
-    is kept when either dot range is set (each sample prints its own dots)."""
-    if all(getattr(cfg, n) is None for n in PRINT_FIELDS):
+    """Sample ``k``'s printing and mounting (:func:`~strawpush.collect.clm_print.draw_print`
+    from the set's seed), or None when no option of :data:`PRINT_FIELDS` is set (the finger's
+    own, and no draw at all)."""
+    ranges = {n: getattr(cfg, n) for n in PRINT_FIELDS}
+    if all(r is None for r in ranges.values()):
         return None
-    rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, k, PRINT_STREAM]))
-    u = rng.random(6)
-    dot_seed = int(rng.integers(0, 2**32))
-
-    def draw(r: tuple[float, float] | None, x: float) -> float | None:
-        return None if r is None else float(r[0] + (r[1] - r[0]) * x)
-
-    mount = None
-    if cfg.mounting_px is not None:
-        hu, hv = cfg.mounting_px
-        mount = (float(hu * (2.0 * u[2] - 1.0)) + 0.0, float(hv * (2.0 * u[3] - 1.0)) + 0.0)
-    dots = cfg.dot_jitter_range_mm is not None or cfg.dot_size_jitter_range is not None
-    return PrintDraw(
-        dot_jitter_mm=draw(cfg.dot_jitter_range_mm, u[0]),
-        dot_size_jitter=draw(cfg.dot_size_jitter_range, u[1]),
-        dot_seed=dot_seed if dots else None,
-        mounting_px=mount,
-        led_scale=draw(cfg.led_range, u[4]),
-        glow_scale=draw(cfg.glow_range, u[5]),
-    )
+    return draw_print(cfg.seed, k, **ranges)

@@ -156,11 +156,30 @@ def _clm_info(loaded: list[tuple[dict[str, np.ndarray], dict]]) -> dict:
         "friction_range": rng(
             np.asarray([f for _, m in loaded for f in m.get("membrane_friction", [])], float)
         ),
+        # each sample's printing and mounting (generate clm's print options; none: None)
+        "print_ranges": _print_ranges([m.get("print") for _, m in loaded]),
         "samples_per_face_deg": {f"{k:g}": v for k, v in sorted(faces.items())},
         "samples_per_zone": {str(z): int(zones.get(z, 0)) for z in range(4)},
         "locations_mm": [float(x) for x in loc],
         "forces_N": [float(x) for x in force],
     }
+
+
+def _print_ranges(prints: list[list[dict] | None]) -> dict[str, list[float]] | None:
+    """[min, max] of each drawn printing field over the samples (the mounting's u and v
+    apart); None when no shard records them."""
+    rows = [d for shard in prints if shard for d in shard]
+    if not rows:
+        return None
+    vals: dict[str, list[float]] = {}
+    for d in rows:
+        for k, v in d.items():
+            if k == "mounting_px":
+                vals.setdefault("mounting_u_px", []).append(float(v[0]))
+                vals.setdefault("mounting_v_px", []).append(float(v[1]))
+            elif k != "dot_seed":
+                vals.setdefault(k, []).append(float(v))
+    return {k: [min(v), max(v)] for k, v in sorted(vals.items())}
 
 
 def _bytes(n: float | None) -> str:
@@ -243,6 +262,14 @@ def format_info(inf: dict) -> str:
             + (f"{inf['force_N']['median']:.3f})" if inf["force_N"] else "-)"),
             f"  stiffness N/m      {r(inf['stiffness_N_per_m_range'], '.1f')}",
             f"  friction           {r(inf.get('friction_range'), '.3f')}",
+            *(
+                [
+                    "  printing           "
+                    + "  ".join(f"{k} {r(v, '.3f')}" for k, v in inf["print_ranges"].items())
+                ]
+                if inf.get("print_ranges")
+                else []
+            ),
             "  samples per face   "
             + "  ".join(f"{k} deg: {v}" for k, v in inf["samples_per_face_deg"].items()),
             "  samples per zone   "
