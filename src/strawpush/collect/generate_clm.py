@@ -109,7 +109,7 @@ def make_sample(rig: CalibrationRig, cfg: ClmConfig, k: int) -> tuple[dict[str, 
         "rod_angle_deg": plan.rod_angle_deg,
         "membrane_stiffness": stiffness,
     }
-    extra = {
+    extra: dict[str, Any] = {
         "index": k,
         "commanded_location_mm": plan.location_mm,
         "settle_s": res.settle_time,
