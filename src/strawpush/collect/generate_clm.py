@@ -6,16 +6,18 @@ points ``spacing`` mm apart along the cone axis (centred on the membrane; by def
 stem can touch (angles around the cone axis). Default: 10 locations x 5 faces (-60, -30, 0, 30,
 60 deg) x 3 penetrations (1, 2, 3 mm) = 150 samples, the paper's size.
 
-The rod's press is :meth:`~strawpush.collect.clm_rig.CalibrationRig.press`; the plan of the
-grid and of each sample's draws is :mod:`strawpush.collect.clm_plan`. A sample records the
-tactile image, the untouched reference image (same style), the ground-truth contact location
-and force and the sample's parameters (the shard's attributes: each sample's index, commanded
-location, settling time and membrane friction). Samples whose physics blew up or did not settle, and
-samples without contact (0 mm penetration), are dropped and listed in ``meta/failed.jsonl``.
+The rod's press is :meth:`~strawpush.collect.clm_rig.CalibrationRig.press`; the plan of the grid and
+of each sample's draws is :mod:`strawpush.collect.clm_plan`. A sample records the tactile image, the
+untouched reference image (same style), the ground-truth contact location and force and the sample's
+parameters (the shard's attributes: each sample's index, commanded location, settling time and
+membrane friction, and its printing when the set draws it). Samples whose physics blew up or did not
+settle, and samples without contact (0 mm penetration), are dropped and listed in
+``meta/failed.jsonl``.
 
 Randomness (rod tilt, membrane stiffness, lighting, pixel noise) of sample ``k`` is drawn from
-``np.random.default_rng(np.random.SeedSequence([seed, k]))`` (its friction scale and its camera
-from streams of their own, :mod:`strawpush.collect.clm_plan`) and the physics of every sample starts
+``np.random.default_rng(np.random.SeedSequence([seed, k]))`` (its friction scale, its camera and
+its finger's printing and mounting - :mod:`strawpush.collect.clm_print` - from streams of their
+own, :mod:`strawpush.collect.clm_plan`) and the physics of every sample starts
 from the same reset state, so the data do not depend on the number of workers or the order of work.
 """
 
