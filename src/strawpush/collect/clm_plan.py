@@ -4,7 +4,8 @@ The grid is ``locations`` rod locations ``spacing_mm`` apart along the cone axis
 membrane), on every face in ``faces_deg``, at every depth in ``penetrations_mm``; sample ``k``'s
 random draws (rod tilt, membrane stiffness, lighting) come from
 ``np.random.default_rng(np.random.SeedSequence([seed, k]))``, its membrane friction scale from
-a stream of its own (:func:`plan_sample`). Used by
+a stream of its own (:func:`plan_sample`), and its finger's printing and mounting (dots, LEDs,
+principal point; :func:`plan_print`) from another. Used by
 ``strawpush generate clm`` and by the real-sensor calibration recording.
 """
 
@@ -16,6 +17,7 @@ from typing import ClassVar, NamedTuple
 
 import numpy as np
 
+from strawpush.collect.clm_print import PrintDraw, draw_print
 from strawpush.core.config import Config, setting
 from strawpush.core.constants import MAX_NOISE_STD
 from strawpush.core.errors import ConfigError
@@ -32,8 +34,10 @@ __all__ = [
     "GEOMETRY",
     "LOCATION_MARGIN_MM",
     "MAX_SETTLE_S",
+    "PRINT_FIELDS",
     "ClmConfig",
     "SamplePlan",
+    "plan_print",
     "plan_sample",
 ]
 
@@ -58,6 +62,16 @@ _STIFFNESS = {f.name: f.metadata for f in dataclasses.fields(MembraneConfig)}["s
 _FRICTION_SCALE = {f.name: f.metadata for f in dataclasses.fields(FingerUnit)}["friction_scale"]
 #: the third entropy word of a sample's friction stream (``SeedSequence([seed, k, this])``)
 FRICTION_STREAM = 0xF41C
+#: a finger unit's field bounds (``FingerUnit``), which the printing ranges keep to
+_UNIT = {f.name: f.metadata for f in dataclasses.fields(FingerUnit)}
+#: the ClmConfig fields that randomise the finger's printing and mounting per sample
+PRINT_FIELDS = (
+    "dot_jitter_range_mm",
+    "dot_size_jitter_range",
+    "mounting_px",
+    "led_range",
+    "glow_range",
+)
 
 
 @dataclass(frozen=True)
@@ -107,6 +121,47 @@ class ClmConfig(Config):
         doc="membrane <-> rod friction scaled per sample by a factor drawn uniformly in LO HI "
         "(null: the finger's own friction)",
     )
+    # the finger's printing and mounting per sample (plan_print; null: the finger's own)
+    dot_jitter_range_mm: tuple[float, float] | None = setting(
+        None,
+        lo=0.0,
+        hi=1000.0 * _UNIT["dot_jitter"]["hi"],
+        unit="mm",
+        doc="printed dots' position jitter (std) drawn uniformly in LO HI per sample, each sample "
+        "printing its own dots (a fresh dot seed); null: the finger's own",
+    )
+    dot_size_jitter_range: tuple[float, float] | None = setting(
+        None,
+        lo=0.0,
+        hi=_UNIT["dot_size_jitter"]["hi"],
+        unit="(std of the radius, a fraction)",
+        doc="printed dots' radius jitter (std) drawn uniformly in LO HI per sample, each sample "
+        "printing its own dots (a fresh dot seed); null: the finger's own",
+    )
+    mounting_px: tuple[float, float] | None = setting(
+        None,
+        lo=0.0,
+        hi=_UNIT["camera_offset_px"]["hi"],
+        unit="tactile px",
+        doc="camera mounting: the principal point moved by uniform draws in +-U (right) and +-V "
+        "(down) per sample, kept inside TactileStyle's range (principal_v <= 1: on the dense "
+        "dots a downward move stops at the design's bottom edge); null: the finger's own",
+    )
+    led_range: tuple[float, float] | None = setting(
+        None,
+        lo=_UNIT["led_scale"]["lo"],
+        hi=_UNIT["led_scale"]["hi"],
+        unit="(x the finger's LED gain on the dots)",
+        doc="LED gain on the dots scaled per sample by a factor drawn uniformly in LO HI (null: 1)",
+    )
+    glow_range: tuple[float, float] | None = setting(
+        None,
+        lo=_UNIT["glow_scale"]["lo"],
+        hi=_UNIT["glow_scale"]["hi"],
+        unit="(x the finger's LED glow on the interior)",
+        doc="LED glow on the interior (TactileStyle.vignette) scaled per sample by a factor "
+        "drawn uniformly in LO HI (null: 1)",
+    )
     noise_std: float = setting(
         0.0,
         lo=0.0,
@@ -148,7 +203,8 @@ class ClmConfig(Config):
                     f"{self.SECTION}.{name} must be one or more distinct values, got {list(v)}",
                     param=name,
                 )
-        for name in ("stiffness_range", "friction_range"):
+        ranges = ("stiffness_range", "friction_range", *PRINT_FIELDS)
+        for name in [n for n in ranges if n != "mounting_px"]:
             r = getattr(self, name)
             if r is not None and r[0] > r[1]:
                 raise ConfigError(f"{name} needs LO <= HI, got {r[0]:g} > {r[1]:g}", param=name)
@@ -194,8 +250,9 @@ class ClmConfig(Config):
         d.update(d.pop("finger"))
         if camera_from(self.camera).is_ideal:
             del d["camera"]
-        if self.friction_range is None:  # the sets made before it existed read the same
-            del d["friction_range"]
+        for name in ("friction_range", *PRINT_FIELDS):  # the sets made before they existed
+            if getattr(self, name) is None:  # read the same
+                del d[name]
         d["generator"] = "clm"
         d["generator_version"] = GENERATOR_VERSION
         return d
@@ -253,3 +310,13 @@ def plan_sample(cfg: ClmConfig, k: int) -> tuple[SamplePlan, np.random.Generator
         friction_scale=friction_scale,
     )
     return plan, rng
+
+
+def plan_print(cfg: ClmConfig, k: int) -> PrintDraw | None:
+    """Sample ``k``'s printing and mounting (:func:`~strawpush.collect.clm_print.draw_print`
+    from the set's seed), or None when no option of :data:`PRINT_FIELDS` is set (the finger's
+    own, and no draw at all)."""
+    ranges = {n: getattr(cfg, n) for n in PRINT_FIELDS}
+    if all(r is None for r in ranges.values()):
+        return None
+    return draw_print(cfg.seed, k, **ranges)

@@ -6,16 +6,18 @@ points ``spacing`` mm apart along the cone axis (centred on the membrane; by def
 stem can touch (angles around the cone axis). Default: 10 locations x 5 faces (-60, -30, 0, 30,
 60 deg) x 3 penetrations (1, 2, 3 mm) = 150 samples, the paper's size.
 
-The rod's press is :meth:`~strawpush.collect.clm_rig.CalibrationRig.press`; the plan of the
-grid and of each sample's draws is :mod:`strawpush.collect.clm_plan`. A sample records the
-tactile image, the untouched reference image (same style), the ground-truth contact location
-and force and the sample's parameters (the shard's attributes: each sample's index, commanded
-location, settling time and membrane friction). Samples whose physics blew up or did not settle, and
-samples without contact (0 mm penetration), are dropped and listed in ``meta/failed.jsonl``.
+The rod's press is :meth:`~strawpush.collect.clm_rig.CalibrationRig.press`; the plan of the grid and
+of each sample's draws is :mod:`strawpush.collect.clm_plan`. A sample records the tactile image, the
+untouched reference image (same style), the ground-truth contact location and force and the sample's
+parameters (the shard's attributes: each sample's index, commanded location, settling time and
+membrane friction, and its printing when the set draws it). Samples whose physics blew up or did not
+settle, and samples without contact (0 mm penetration), are dropped and listed in
+``meta/failed.jsonl``.
 
 Randomness (rod tilt, membrane stiffness, lighting, pixel noise) of sample ``k`` is drawn from
-``np.random.default_rng(np.random.SeedSequence([seed, k]))`` (its friction scale and its camera
-from streams of their own, :mod:`strawpush.collect.clm_plan`) and the physics of every sample starts
+``np.random.default_rng(np.random.SeedSequence([seed, k]))`` (its friction scale, its camera and
+its finger's printing and mounting - :mod:`strawpush.collect.clm_print` - from streams of their
+own, :mod:`strawpush.collect.clm_plan`) and the physics of every sample starts
 from the same reset state, so the data do not depend on the number of workers or the order of work.
 """
 
@@ -31,7 +33,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from tqdm import tqdm
 
-from strawpush.collect.clm_plan import GEOMETRY, ClmConfig, plan_sample
+from strawpush.collect.clm_plan import GEOMETRY, ClmConfig, plan_print, plan_sample
 from strawpush.collect.clm_rig import CalibrationRig
 from strawpush.core.config import check_int
 from strawpush.core.errors import DatasetError, PhysicsError
@@ -77,6 +79,9 @@ def make_sample(rig: CalibrationRig, cfg: ClmConfig, k: int) -> tuple[dict[str, 
     if not res.in_contact:
         raise NoContact(f"the rod did not touch the membrane (force {res.force:.2e} N)")
     base, g = cfg.finger.style(), plan.light_gain  # the sample's lighting and noise
+    printed = plan_print(cfg, k)  # the sample's dots, LEDs and mounting (None: the finger's)
+    if printed is not None:
+        base = printed.apply(base)
     style = replace(
         base,
         noise_std=float(cfg.noise_std),
@@ -106,12 +111,14 @@ def make_sample(rig: CalibrationRig, cfg: ClmConfig, k: int) -> tuple[dict[str, 
         "rod_angle_deg": plan.rod_angle_deg,
         "membrane_stiffness": stiffness,
     }
-    extra = {
+    extra: dict[str, Any] = {
         "index": k,
         "commanded_location_mm": plan.location_mm,
         "settle_s": res.settle_time,
         "membrane_friction": rig.friction,
     }
+    if printed is not None:
+        extra["print"] = printed.record()
     return row, extra
 
 
@@ -163,6 +170,8 @@ def run_shard(cfg: ClmConfig, root: Path | str, shard: int) -> ShardResult:
         "settle_s": [e["settle_s"] for e in extras],
         "membrane_friction": [e["membrane_friction"] for e in extras],
         "failed": [f[0] for f in failures],
+        # each sample's printing and mounting (plan_print), only when the set draws them
+        **({"print": [e["print"] for e in extras]} if "print" in extras[0] else {}),
         "finger": cfg.finger.to_dict(),
     }
     return ShardResult(shard, len(rows), len(failures), ds.write_item(shard, arrays, attrs))
