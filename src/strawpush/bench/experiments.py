@@ -6,7 +6,7 @@
 * **Table III** - cluster (five berries), linear and circular pushes, zone 3.
 
 Each case runs ``trials`` seeded trials per controller. Trial ``i`` of a case draws its scene
-variation from ``(seed, i)`` (:func:`strawpush.core.trials.trial_draw`, which ``record --robot
+variation from ``(seed, i)`` (:meth:`strawpush.core.trials.TrialDraw.draw`, which ``record --robot
 sim`` episode ``i`` draws too): the contact offset along the cone axis (+-1 mm), the plant's
 position (``jitter`` 2 mm) and the stem stiffness (+-10 %); every controller of a case sees the
 same variations. Each trial's metrics (:mod:`strawpush.bench.metrics`) are computed twice: from
@@ -50,11 +50,10 @@ from strawpush.control.dfpc import DFPCController
 from strawpush.control.oracle import SimHandle
 from strawpush.control.perception import ContactEstimator
 from strawpush.control.registry import controller_entry, is_privileged, make_controller
-from strawpush.core.config import Config, setting
-from strawpush.core.constants import MAX_SEED
+from strawpush.core.config import setting
 from strawpush.core.delays import DelayConfig, delay_from
 from strawpush.core.errors import ConfigError, PhysicsError, TrainingConditionWarning
-from strawpush.core.trials import JITTER_M, OFFSET_MM, STIFFNESS_SPREAD, trial_draw
+from strawpush.core.trials import TrialDraw
 from strawpush.scene.config import StemConfig
 from strawpush.sim.camera import CameraModel, camera_from
 from strawpush.task.push import PushTask, TaskOptions
@@ -131,9 +130,10 @@ def controller_list(s: str) -> list[str]:
 
 
 @dataclass(frozen=True)
-class BenchConfig(Config):
-    """Controllers (name -> settings), trials per case, seed, weights and every trial's scene,
-    loop and camera; checked on construction (the registry resolves every controller name)."""
+class BenchConfig(TrialDraw):
+    """Controllers (name -> settings), trials per case, the trials' draw (seed and spreads,
+    :class:`~strawpush.core.trials.TrialDraw`), weights and every trial's scene, loop and
+    camera; checked on construction (the registry resolves every controller name)."""
 
     SECTION: ClassVar[str] = "bench"
 
@@ -142,18 +142,8 @@ class BenchConfig(Config):
         default_factory=lambda: {"open_loop": {}, "pd": {}, "dfpc": {}}
     )
     trials: int = setting(5, lo=1, hi=MAX_TRIALS, doc="seeded trials per case")
-    seed: int = setting(0, lo=0, hi=MAX_SEED, doc="seed of the trials' draws")
     clm: str | None = setting(None, doc="CLM run folder or .pt (null: the shipped weights)")
     tfm: str | None = setting(None, doc="TFM run folder or .pt (null: the shipped weights)")
-    offset_mm: float = setting(
-        OFFSET_MM, lo=0.0, unit="mm", doc="spread of each trial's initial contact offset"
-    )
-    jitter_m: float = setting(
-        JITTER_M, lo=0.0, unit="m", doc="random shift of a cluster's neighbours (scene jitter)"
-    )
-    stiffness_spread: float = setting(
-        STIFFNESS_SPREAD, lo=0.0, hi=0.9, doc="relative spread of each trial's stem stiffness"
-    )
     #: TaskOptions fields set for every trial (e.g. {"membrane_stiffness": 80.0}); a sweep's
     #: scene parameters. ``stem_stiffness`` here is the centre of the +-spread draw.
     scene: dict[str, Any] = field(default_factory=dict)
@@ -247,7 +237,7 @@ def trial_options(case: Case, trial: int, cfg: BenchConfig):
     """The TaskOptions of trial ``trial`` of ``case`` (identical for every controller)."""
     var = cfg.variant_settings
     centre = float(var.get("stem_stiffness", cfg.scene.get("stem_stiffness", StemConfig.stiffness)))
-    draw = trial_draw(cfg.seed, trial, cfg.offset_mm, centre, cfg.stiffness_spread)
+    draw = cfg.draw(trial, centre)
     extra = {k: v for k, v in cfg.scene.items() if k != "stem_stiffness"}
     extra.update({k: v for k, v in var.items() if k not in ("stem_stiffness", "contact_offset")})
     if "contact_offset" in var:  # the variant's offset is the centre of the +-offset_mm draw

@@ -11,28 +11,42 @@ of a recording in a zone is trial ``i`` of that zone's benchmark case.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-__all__ = ["JITTER_M", "OFFSET_MM", "STIFFNESS_SPREAD", "trial_draw"]
+from strawpush.core.config import Config, setting
+from strawpush.core.constants import MAX_SEED
 
-#: the defaults of the draws (``bench.offset_mm`` ..., ``sim.offset_mm`` ...)
-OFFSET_MM = 1.0
-JITTER_M = 0.002
-STIFFNESS_SPREAD = 0.1
+__all__ = ["TrialDraw"]
 
 
-def trial_draw(
-    seed: int, trial: int, offset_mm: float, stiffness: float, stiffness_spread: float
-) -> dict[str, Any]:
-    """Trial ``trial``'s draws (module docstring) for ``TaskOptions``: ``contact_offset`` [m],
-    ``stem_stiffness`` (about the centre ``stiffness``) and ``seed``."""
-    rng = np.random.default_rng(np.random.SeedSequence([seed, trial, 4242]))
-    offset = rng.uniform(-offset_mm, offset_mm) / 1000.0
-    stiff = stiffness * (1 + rng.uniform(-stiffness_spread, stiffness_spread))
-    return {
-        "contact_offset": float(offset),
-        "stem_stiffness": float(stiff),
-        "seed": int(rng.integers(0, 2**31 - 1)),
-    }
+@dataclass(frozen=True)
+class TrialDraw(Config):
+    """The seed and the spreads of each trial's draw (module docstring), declared once: the
+    benchmark's ``bench`` and the simulated recording's ``sim`` extend it."""
+
+    seed: int = setting(0, lo=0, hi=MAX_SEED, doc="seed of the trials' draws")
+    offset_mm: float = setting(
+        1.0, lo=0.0, unit="mm", doc="spread of each trial's initial contact offset"
+    )
+    jitter_m: float = setting(
+        0.002, lo=0.0, unit="m", doc="random shift of a cluster's neighbours (scene jitter)"
+    )
+    stiffness_spread: float = setting(
+        0.1, lo=0.0, hi=0.9, doc="relative spread of each trial's stem stiffness"
+    )
+
+    def draw(self, trial: int, stiffness: float) -> dict[str, Any]:
+        """Trial ``trial``'s draws (module docstring) for ``TaskOptions``: ``contact_offset``
+        [m], ``stem_stiffness`` (about the centre ``stiffness``) and ``seed``."""
+        rng = np.random.default_rng(np.random.SeedSequence([self.seed, trial, 4242]))
+        offset = rng.uniform(-self.offset_mm, self.offset_mm) / 1000.0
+        spread = self.stiffness_spread
+        stiff = stiffness * (1 + rng.uniform(-spread, spread))
+        return {
+            "contact_offset": float(offset),
+            "stem_stiffness": float(stiff),
+            "seed": int(rng.integers(0, 2**31 - 1)),
+        }

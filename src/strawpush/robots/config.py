@@ -44,7 +44,7 @@ from strawpush.core.config import Config, setting
 from strawpush.core.constants import MAX_NOISE_STD
 from strawpush.core.errors import ConfigError
 from strawpush.core.push import PushSettings
-from strawpush.core.trials import JITTER_M, OFFSET_MM, STIFFNESS_SPREAD
+from strawpush.core.trials import TrialDraw
 from strawpush.sim.camera import camera_setting
 
 __all__ = [
@@ -211,16 +211,16 @@ class CameraConfig(Config):
 
 # --- simulation and replay -------------------------------------------------------------------
 @dataclass(frozen=True)
-class SimRobotConfig(PushSettings):
+class SimRobotConfig(PushSettings, TrialDraw):
     """The simulated robot: the scene and reference push of each recorded episode.
 
     zones: contact zones cycled over the episodes (episode i gets ``zones[i % len(zones)]``);
     seed, offset_mm, jitter_m, stiffness_spread: episode i's scene is drawn as the benchmark's
-    trial i (:func:`~strawpush.core.trials.trial_draw`: the contact offset, the stem stiffness
-    and the task's seed - the neighbours' jitter, the planner push -, with the benchmark's
-    defaults), its sensor's draws (pixel noise) from ``SeedSequence([seed, i])``. The push keys
-    are :class:`~strawpush.core.push.PushSettings` (those of
-    :class:`~strawpush.task.push.TaskOptions`).
+    trial i (:class:`~strawpush.core.trials.TrialDraw`, whose keys these are: the contact
+    offset, the stem stiffness and the task's seed - the neighbours' jitter, the planner push -,
+    with the benchmark's defaults), its sensor's draws (pixel noise) from
+    ``SeedSequence([seed, i])``. The push keys are :class:`~strawpush.core.push.PushSettings`
+    (those of :class:`~strawpush.task.push.TaskOptions`).
     """
 
     SECTION: ClassVar[str] = "sim"
@@ -228,16 +228,6 @@ class SimRobotConfig(PushSettings):
     scene: str = setting("single", choices=("single", "cluster"), doc="one stem or the cluster")
     zones: tuple[int, ...] = setting(
         (1, 2, 3), lo=1, hi=3, doc="contact zones cycled over the episodes"
-    )
-    seed: int = setting(0, lo=0, hi=2**31 - 1, doc="seed of the episodes' draws (as bench's)")
-    offset_mm: float = setting(
-        OFFSET_MM, lo=0.0, unit="mm", doc="spread of each episode's initial contact offset"
-    )
-    jitter_m: float = setting(
-        JITTER_M, lo=0.0, unit="m", doc="random shift of a cluster's neighbours (scene jitter)"
-    )
-    stiffness_spread: float = setting(
-        STIFFNESS_SPREAD, lo=0.0, hi=0.9, doc="relative spread of each episode's stem stiffness"
     )
 
     def _check(self) -> None:

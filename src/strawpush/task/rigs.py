@@ -27,7 +27,6 @@ import numpy as np
 from strawpush.core.constants import TACTILE_FPS
 from strawpush.core.errors import ConfigError
 from strawpush.core.trajectories import Trajectory, make_trajectory
-from strawpush.core.trials import trial_draw
 from strawpush.robots import camera as camera_module
 from strawpush.robots.config import (
     CameraConfig,
@@ -107,7 +106,7 @@ def sim_task(
 class SimRig(Rig):
     """The MuJoCo testbed: episode ``i`` is a fresh :class:`~strawpush.task.push.PushTask` in zone
     ``zones[i % len(zones)]``, its scene drawn as the benchmark's trial ``i``
-    (:func:`~strawpush.core.trials.trial_draw`: contact offset, stem stiffness, the task's seed;
+    (:meth:`~strawpush.core.trials.TrialDraw.draw`: contact offset, stem stiffness, the task's seed;
     the scene jitter ``sim.jitter_m``), its sensor's draws from ``SeedSequence([seed, i])``."""
 
     robot_kind = sensor_kind = "sim"
@@ -125,7 +124,7 @@ class SimRig(Rig):
         """Episode ``index``'s options and the generator its sensor's draws come from."""
         s = self.sim
         rng = np.random.default_rng(np.random.SeedSequence([s.seed, index]))
-        draw = trial_draw(s.seed, index, s.offset_mm, StemConfig.stiffness, s.stiffness_spread)
+        draw = s.draw(index, StemConfig.stiffness)
         opts = TaskOptions(
             trajectory=s.trajectory,
             scene=s.scene,
