@@ -90,16 +90,7 @@ def add_evaluate_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--json", type=Path, default=None, metavar="FILE", help="write all figures")
     p.add_argument("--out", type=Path, default=None, metavar="DIR", help="write the plots here")
-    add_device_argument(p)
-
-
-def add_device_argument(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--device",
-        choices=["auto", "cpu", "cuda"],
-        default="auto",
-        help="where torch runs (auto: CUDA when present)",
-    )
+    add_config_flags(p, TrainRuntime, names=("device",))
 
 
 def train_config(cls: type[C], args: argparse.Namespace) -> C:
@@ -147,9 +138,8 @@ def main_train(args: argparse.Namespace) -> int:
 def main_evaluate(args: argparse.Namespace) -> int:
     from strawpush.models.evaluate import evaluate_run  # torch loads with it
 
-    figures = evaluate_run(
-        args.model, args.run, args.data, args.out, args.device, json_out=args.json
-    )
+    device = config_from_args(TrainRuntime, args).device
+    figures = evaluate_run(args.model, args.run, args.data, args.out, device, json_out=args.json)
     print(get_task(args.model).table(figures))
     if args.json is not None:
         print(f"wrote {args.json}")

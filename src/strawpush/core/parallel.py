@@ -38,11 +38,13 @@ import uuid
 from collections.abc import Callable, Generator, Iterable, Iterator
 from typing import Any, TypeVar
 
+from strawpush.core.config import check_int
 from strawpush.core.errors import ConfigError, ExecutionError
 from strawpush.core.run_stats import RunStats, timed
 
 __all__ = [
     "BACKENDS",
+    "MAX_WORKERS",
     "RAY_INSTALL_HINT",
     "ExecutionError",
     "RunStats",
@@ -53,6 +55,8 @@ __all__ = [
 ]
 
 BACKENDS = ("local", "ray")
+#: the most worker processes (or Ray tasks at once) a call or a command may ask for
+MAX_WORKERS = 4096
 RAY_INSTALL_HINT = "pip install 'strawpush[ray]' (or: pip install 'ray>=2.9')"
 #: How often a local pool's parent checks, while waiting, that no worker process died [s].
 _POLL_S = 1.0
@@ -76,14 +80,9 @@ def check_backend(backend: str, workers: int | None = None, max_retries: int = 3
         raise ConfigError(
             f"backend must be one of {list(BACKENDS)}, got {backend!r}", param="backend"
         )
-    if workers is not None and (
-        isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
-    ):
-        raise ConfigError(f"workers must be an integer >= 1, got {workers!r}", param="workers")
-    if isinstance(max_retries, bool) or not isinstance(max_retries, int) or max_retries < 0:
-        raise ConfigError(
-            f"max_retries must be an integer >= 0, got {max_retries!r}", param="max_retries"
-        )
+    if workers is not None:
+        check_int("workers", workers, 1, MAX_WORKERS)
+    check_int("max_retries", max_retries, 0, 2**31 - 1)
     if backend == "ray":
         import_ray()
 

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from strawpush.core.config import check_int
 from strawpush.core.errors import ConfigError, DatasetError
 from strawpush.data.alignment import image_frames
 from strawpush.data.h5files import H5Files, OpenItem
@@ -276,12 +277,10 @@ class TFMDataset(_Items):
         cache_files: int = 8,
         preload: bool = False,
     ):
-        for name, v in (("context", context), ("horizon", horizon), ("stride", stride)):
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-                raise ConfigError(
-                    f"TFMDataset: {name} must be an integer >= 1, got {v!r}", param=name
-                )
-        self.context, self.horizon, self.stride = int(context), int(horizon), int(stride)
+        self.context, self.horizon, self.stride = (
+            check_int(name, v, 1, 2**31 - 1)
+            for name, v in (("context", context), ("horizon", horizon), ("stride", stride))
+        )
         self.T = self.context + self.horizon
         super().__init__(root, cache_files)
         self.split = split
