@@ -215,7 +215,7 @@ def test_unknown_option_key(env):
         ({"direction": 0}, ["+1", "-1"]),
         ({"n_berries": 9}, ["n_berries"]),
         ({"stem_stiffness": -1.0}, ["stem.stiffness"]),
-        ({"membrane_stiffness": float("nan")}, ["membrane.stiffness"]),
+        ({"membrane_stiffness": float("nan")}, ["options.membrane_stiffness", "finite"]),
         ({"berry_mass": 1.0}, ["berry_mass"]),
         ({"hold": 1e6}, ["options.hold", "[0, 5] s"]),
         ({"hold": -5}, ["options.hold", "[0, 5] s"]),

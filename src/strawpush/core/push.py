@@ -8,13 +8,11 @@ recording's ``[sim]`` (:mod:`strawpush.robots.config`) extend it; the trajectory
 
 from __future__ import annotations
 
-import dataclasses
 import math
-import typing
 from dataclasses import dataclass
 from typing import ClassVar
 
-from strawpush.core.config import Config, check_value, setting
+from strawpush.core.config import Config, setting
 from strawpush.core.errors import ConfigError
 
 __all__ = ["TRAJECTORY_KINDS", "PushSettings"]
@@ -54,14 +52,3 @@ class PushSettings(Config):
                 f"{self.SECTION}.direction must be +1 or -1, got {self.direction!r}",
                 param="direction",
             )
-
-    def check_push_settings(self) -> None:
-        """Check (and normalise) only the fields declared here, then :meth:`_check` of this
-        class: for a subclass whose other fields are checked elsewhere (TaskOptions' scene
-        parameters, by the scene's configs)."""
-        hints = typing.get_type_hints(PushSettings)
-        for f in dataclasses.fields(PushSettings):  # type: ignore[arg-type]
-            where = f"{self.SECTION}.{f.name}"
-            v = check_value(where, getattr(self, f.name), hints[f.name], f.metadata)
-            object.__setattr__(self, f.name, v)
-        PushSettings._check(self)

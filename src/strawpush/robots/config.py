@@ -211,7 +211,7 @@ class CameraConfig(Config):
 
 # --- simulation and replay -------------------------------------------------------------------
 @dataclass(frozen=True)
-class SimRobotConfig(PushSettings, TrialDraw):
+class SimRobotConfig(TrialDraw, PushSettings):
     """The simulated robot: the scene and reference push of each recorded episode.
 
     zones: contact zones cycled over the episodes (episode i gets ``zones[i % len(zones)]``);

@@ -37,7 +37,6 @@ from typing import Any, ClassVar, NamedTuple
 import numpy as np
 
 from strawpush.core import constants as C
-from strawpush.core.config import check_value
 from strawpush.core.delays import DelayConfig, delay_from
 from strawpush.core.errors import ConfigError
 from strawpush.core.push import PushSettings
@@ -65,8 +64,8 @@ class TaskOptions(PushSettings):
 
     The push keys (``trajectory``, ``direction``, ``distance``, ``angle``, ``duration``,
     ``hold``) are those of :class:`~strawpush.core.push.PushSettings`, with their declared
-    ranges; the scene keys are checked by the scene's own configs (:meth:`scene_config`), whose
-    messages name them (``stem.stiffness``).
+    ranges; the scene keys have their types checked here and their values by the scene's own
+    configs (:meth:`scene_config`), whose messages name them (``stem.stiffness``).
     """
 
     SECTION: ClassVar[str] = "options"
@@ -87,12 +86,10 @@ class TaskOptions(PushSettings):
     jitter: float = 0.0
     seed: int = 0
 
-    def __post_init__(self) -> None:
-        self.check_push_settings()
-        object.__setattr__(self, "finger", check_value("finger", self.finger, Finger, {}))
-        if self.berry_positions is not None:
-            canon = tuple((b.dx, b.dy, b.dz) for b in _berries_at(self.berry_positions))
-            object.__setattr__(self, "berry_positions", canon)
+    def _check(self) -> None:
+        super()._check()
+        if self.berry_positions == ():
+            raise ConfigError("options.berry_positions must list one (dx, dy, dz) at least")
         n_max = len(DEFAULT_CLUSTER) if self.berry_positions is None else len(self.berry_positions)
         if self.n_berries is not None and not (1 <= self.n_berries <= n_max):
             raise ConfigError(f"n_berries must be in [1, {n_max}], got {self.n_berries!r}")
@@ -170,27 +167,17 @@ class TaskOptions(PushSettings):
         )
 
 
-def _berries_at(positions: object) -> tuple[BerrySpec, ...]:
+def _berries_at(positions: tuple[tuple[float, float, float], ...]) -> tuple[BerrySpec, ...]:
     """BerrySpecs at the given anchor offsets [(dx, dy, dz) m] from the main stem's anchor.
 
     The first entry is the main berry (normally (0, 0, 0)); masses and stem lengths follow the
     default cluster's, cycling when more berries are given.
     """
-    try:
-        pts = [tuple(float(v) for v in p) for p in positions]  # type: ignore[attr-defined]
-    except (TypeError, ValueError):
-        raise ConfigError(
-            f"berry_positions must be a sequence of (dx, dy, dz) offsets in m, got {positions!r}"
-        ) from None
-    if not pts or any(len(p) != 3 for p in pts):
-        raise ConfigError(
-            f"berry_positions must be a non-empty sequence of (dx, dy, dz), got {positions!r}"
-        )
-    out = []
-    for i, (dx, dy, dz) in enumerate(pts):
-        ref = DEFAULT_CLUSTER[i % len(DEFAULT_CLUSTER)]
-        out.append(BerrySpec(dx, dy, dz, ref.mass, ref.length_scale))
-    return tuple(out)
+    refs = [DEFAULT_CLUSTER[i % len(DEFAULT_CLUSTER)] for i in range(len(positions))]
+    return tuple(
+        BerrySpec(dx, dy, dz, ref.mass, ref.length_scale)
+        for (dx, dy, dz), ref in zip(positions, refs, strict=True)
+    )
 
 
 class StepResult(NamedTuple):
