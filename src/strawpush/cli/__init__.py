@@ -48,16 +48,13 @@ class _Parser(argparse.ArgumentParser):
         return action
 
 
-def _version() -> str:
-    return f"strawpush {__version__} (mujoco {version('mujoco')}, Python {sys.version.split()[0]})"
-
-
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(
         prog="strawpush",
         description="Tactile-predictive control of robot pushing: MuJoCo testbed.",
     )
-    p.add_argument("--version", action="version", version=_version())
+    versions = f"mujoco {version('mujoco')}, Python {sys.version.split()[0]}"
+    p.add_argument("--version", action="version", version=f"strawpush {__version__} ({versions})")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMANDS:
         importlib.import_module(f"strawpush.cli.{name}").register(sub)

@@ -166,10 +166,6 @@ def controller_names() -> list[str]:
     return sorted(_REGISTRY)
 
 
-def _class_entry(name: str, cls: type[Controller]) -> ControllerEntry:
-    return ControllerEntry(name, lambda c, clm, tfm: cls(), label=cls.__name__)
-
-
 def controller_entry(name: str) -> ControllerEntry:
     """The entry of controller ``name``: a registered one, a ``module:Class`` or an entry point
     of :data:`ENTRY_POINT_GROUP` (each resolved once per process); else a ConfigError listing
@@ -185,7 +181,8 @@ def _resolve(name: str) -> ControllerEntry:
     obj = load_named(name, "controller", ENTRY_POINT_GROUP, controller_names(), "controllers")
     if isinstance(obj, ControllerEntry) and ":" not in name:  # an entry point's own entry
         return dataclasses.replace(obj, name=name)
-    return _class_entry(name, checked_class(name, "controller", obj, Controller))
+    cls = checked_class(name, "controller", obj, Controller)
+    return ControllerEntry(name, lambda c, clm, tfm: cls(), label=cls.__name__)
 
 
 def is_privileged(name: str) -> bool:
