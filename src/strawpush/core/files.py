@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import os
 import stat
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -19,6 +20,7 @@ from strawpush.core.errors import ConfigError, DatasetError
 
 __all__ = [
     "check_out_file",
+    "config_diff",
     "make_dir",
     "not_regular",
     "plain",
@@ -45,6 +47,16 @@ def plain(obj: Any) -> Any:
     if isinstance(obj, Path):
         return str(obj)
     return obj
+
+
+def config_diff(old: dict, new: dict, keys: Iterable[str]) -> list[str]:
+    """``key: old -> new`` (as JSON) for each of ``keys`` whose :func:`plain` values differ
+    (a key one side lacks is null there): how a stored config differs from a new one."""
+    return [
+        f"{k}: {json.dumps(plain(old.get(k)))} -> {json.dumps(plain(new.get(k)))}"
+        for k in sorted(keys)
+        if plain(old.get(k)) != plain(new.get(k))
+    ]
 
 
 def remove_temp(path: Path | str) -> bool:

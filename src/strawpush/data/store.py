@@ -23,7 +23,7 @@ import numpy as np
 
 from strawpush import __version__
 from strawpush.core.errors import DatasetError
-from strawpush.core.files import plain, read_text_file, remove_temp, write_json_atomic
+from strawpush.core.files import config_diff, plain, read_text_file, remove_temp, write_json_atomic
 from strawpush.data.item_checks import check_item, load_item
 from strawpush.data.itemfile import canonical_json, name_index, write_h5_atomic
 from strawpush.data.schema import (
@@ -315,7 +315,8 @@ def _check_same_config(root: Path, stored: Any, config: dict, kind: str) -> None
     if canonical_json(stored) != canonical_json(config):
         old = stored if isinstance(stored, dict) else {}
         new = plain(config)
-        diff = _config_diff(old, new)
+        diffs = config_diff(old, new, set(old) | set(new))
+        diff = "; ".join(diffs[:5]) + (" ..." if len(diffs) > 5 else "") or "config differs"
         lacks = sorted(set(new) - set(old))
         if lacks:
             diff += (
@@ -326,9 +327,3 @@ def _check_same_config(root: Path, stored: Any, config: dict, kind: str) -> None
             f"{root} was generated with a different config ({diff}); use another output "
             "folder or the same options to resume"
         )
-
-
-def _config_diff(old: dict, new: dict) -> str:
-    keys = sorted(set(old) | set(new))
-    diffs = [f"{k}: {old.get(k)!r} -> {new.get(k)!r}" for k in keys if old.get(k) != new.get(k)]
-    return "; ".join(diffs[:5]) + (" ..." if len(diffs) > 5 else "") or "config differs"

@@ -29,12 +29,11 @@ from tqdm import tqdm
 from strawpush import __version__
 from strawpush.core import files
 from strawpush.core.errors import ConfigError, DatasetError
-from strawpush.core.files import make_dir, plain, refuse_inside, write_json_atomic
+from strawpush.core.files import config_diff, make_dir, plain, refuse_inside, write_json_atomic
 from strawpush.models.checkpoints import checkpoint, copy_parameters, read_checkpoint, save_atomic
 from strawpush.models.tasks import TrainConfig, TrainRuntime, TrainTask, run_config
 from strawpush.models.train_runtime import (
     RESUMABLE_KEYS,
-    config_diff,
     default_threads,
     device_of,
     epoch_lr,
@@ -113,7 +112,9 @@ def _open_run(task: TrainTask, cfg: dict, out: Path) -> tuple[dict | None, list[
     if last_p.exists():
         ck = read_checkpoint(last_p, task.name)
         derived = [str(k) for k in ck.get("derived_keys", [])]
-        diff = config_diff(ck["config"], cfg, RESUMABLE_KEYS | frozenset(derived))
+        # keys only the checkpoint has were added by the task's datasets() (derived values such
+        # as normalisation statistics): not compared
+        diff = config_diff(ck["config"], cfg, set(cfg) - RESUMABLE_KEYS - set(derived))
         if diff:
             raise ConfigError(
                 f"{out} holds a run with a different config ({'; '.join(diff)}); use another "

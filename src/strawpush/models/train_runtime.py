@@ -6,7 +6,6 @@ loaders."""
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import random
@@ -21,7 +20,6 @@ from strawpush.core.files import plain
 
 __all__ = [
     "RESUMABLE_KEYS",
-    "config_diff",
     "default_threads",
     "device_of",
     "epoch_lr",
@@ -35,17 +33,6 @@ __all__ = [
 
 #: Config keys that may differ when a run is resumed.
 RESUMABLE_KEYS = frozenset({"epochs", "patience"})
-
-
-def config_diff(old: dict, new: dict, ignore: frozenset) -> list[str]:
-    """Differences in the keys of ``new`` (a fresh run config) but those in ``ignore``; keys only
-    ``old`` has were added by the task's ``datasets()`` (derived values such as normalisation
-    statistics) and are not compared."""
-    return [
-        f"{k}: {json.dumps(old.get(k))} -> {json.dumps(new.get(k))}"
-        for k in sorted(set(new) - ignore)
-        if plain(old.get(k)) != plain(new.get(k))
-    ]
 
 
 def epoch_lr(cfg: dict, epoch: int) -> float:
