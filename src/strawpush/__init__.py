@@ -20,10 +20,8 @@ ENV_MAX_STEPS = 900
 
 
 def _register() -> None:
-    try:
-        import gymnasium  # registration only; importing strawpush must stay cheap
-    except ImportError:  # pragma: no cover - gymnasium is a core dependency
-        return
+    import gymnasium  # registration only; importing strawpush must stay cheap
+
     if ENV_ID not in gymnasium.registry:
         gymnasium.register(
             id=ENV_ID, entry_point="strawpush.task.env:StemPushEnv", max_episode_steps=ENV_MAX_STEPS

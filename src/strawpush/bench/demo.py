@@ -29,7 +29,7 @@ from strawpush.bench.experiments import BenchConfig
 from strawpush.bench.metrics import SLIP_THRESHOLD_NORM, max_displacement, slip_instances
 from strawpush.bench.report import figure, markdown_table, ratio_table, save_figure
 from strawpush.bench.run import run_bench
-from strawpush.control.base import Controller, OpenLoop, run_push
+from strawpush.control.base import OpenLoop, run_push
 from strawpush.core.delays import delay_from
 from strawpush.core.files import make_dir, write_atomic, write_json_atomic
 from strawpush.task.push import PushTask, TaskOptions
@@ -41,16 +41,14 @@ __all__ = ["PushRecord", "record_push", "run_demo"]
 PushRecord = dict[str, Any]
 
 
-def record_push(
-    options: TaskOptions, controller: Controller | None = None
-) -> tuple[PushRecord, PushTask]:
-    """Run one push with ``controller`` (default: open loop) through
-    :func:`~strawpush.control.run_push` and record every frame."""
+def record_push(options: TaskOptions) -> tuple[PushRecord, PushTask]:
+    """Run one open-loop push through :func:`~strawpush.control.run_push` and record every
+    frame."""
     task = PushTask(options)
     physics = task.physics
     wall0 = time.perf_counter()
     setup = dataclasses.replace(task.setup, truth=lambda: (physics.time, physics.contact_state()))
-    log = run_push(setup, controller or OpenLoop(), keep_images=True)
+    log = run_push(setup, OpenLoop(), keep_images=True)
     wall = time.perf_counter() - wall0
     frames = log.truth[1:]  # the frames after each command
     contact = [c for _, c in frames]

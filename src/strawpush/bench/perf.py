@@ -16,7 +16,6 @@ The issue targets are >= 1000 tactile frames/s and >= 10x real time for a whole 
 from __future__ import annotations
 
 import itertools
-import os
 import platform
 import time
 from typing import Any
@@ -26,6 +25,7 @@ import numpy as np
 from tqdm import tqdm
 
 from strawpush.core.errors import ConfigError
+from strawpush.core.parallel import available_cores
 from strawpush.scene.config import MEMBRANE_MODELS, MembraneConfig
 from strawpush.sim.tactile import TactileRenderer
 from strawpush.task.finger import Finger
@@ -60,11 +60,7 @@ def _machine() -> dict[str, Any]:
                     break
     except OSError:
         pass
-    try:
-        cores = len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not Linux
-        cores = os.cpu_count() or 1
-    return {"cpu": cpu, "cores_available": cores, "python": platform.python_version()}
+    return {"cpu": cpu, "cores_available": available_cores(), "python": platform.python_version()}
 
 
 def _tactile_fps(frames: int) -> float:

@@ -48,6 +48,7 @@ __all__ = [
     "RAY_INSTALL_HINT",
     "ExecutionError",
     "RunStats",
+    "available_cores",
     "check_backend",
     "import_ray",
     "run_tasks",
@@ -72,6 +73,14 @@ def _local_init(initializer: Callable[..., Any] | None, initargs: tuple) -> None
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     if initializer is not None:
         initializer(*initargs)
+
+
+def available_cores() -> int:
+    """The CPU cores this process may run on (its affinity; every core off Linux)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
 
 
 def check_backend(backend: str, workers: int | None = None, max_retries: int = 3) -> None:

@@ -7,7 +7,6 @@ loaders."""
 from __future__ import annotations
 
 import math
-import os
 import random
 from typing import Any
 
@@ -17,6 +16,7 @@ from torch.utils.data import DataLoader
 
 from strawpush.core.errors import ConfigError
 from strawpush.core.files import plain
+from strawpush.core.parallel import available_cores
 
 __all__ = [
     "RESUMABLE_KEYS",
@@ -48,11 +48,7 @@ def epoch_lr(cfg: dict, epoch: int) -> float:
 
 def default_threads() -> int:
     """torch CPU threads by default: the cores this process may use, at most 8."""
-    try:
-        n = len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not Linux
-        n = os.cpu_count() or 1
-    return max(1, min(8, n))
+    return max(1, min(8, available_cores()))
 
 
 def device_of(name: str) -> torch.device:
