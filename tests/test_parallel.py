@@ -124,7 +124,7 @@ def test_overhead_is_the_mean_gap_between_tasks_of_one_worker():
     ("kwargs", "needle"),
     [
         ({"backend": "dask"}, "backend must be one of ['local', 'ray']"),
-        ({"workers": 0}, "workers must be in [1, 4096], got 0"),
+        ({"workers": 0}, "workers must be in [1, 2147483647], got 0"),
         ({"workers": 1.5}, "workers must be an integer, got 1.5"),
         ({"max_retries": -1}, "max_retries must be in [0, 2147483647], got -1"),
     ],

@@ -14,10 +14,11 @@ from strawpush.bench.experiments import controller_list, table_list
 from strawpush.core.config import Config, parse_set, parse_value
 from strawpush.core.errors import ConfigError
 from strawpush.core.files import check_out_file, refuse_inside
-from strawpush.core.parallel import MAX_WORKERS, RAY_INSTALL_HINT
+from strawpush.core.parallel import RAY_INSTALL_HINT
 
 __all__ = [
     "FINGER_FLAGS",
+    "MAX_WORKERS",
     "add_config_flags",
     "add_loop_arguments",
     "add_parallel_arguments",
@@ -35,6 +36,10 @@ __all__ = [
 ]
 
 T = TypeVar("T")
+
+
+#: the most worker processes (or Ray tasks at once) a command may ask for
+MAX_WORKERS = 4096
 
 
 def bounded_int(hi: int | None = None, name: str = "count") -> Callable[[str], int]:

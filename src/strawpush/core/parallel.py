@@ -44,7 +44,6 @@ from strawpush.core.run_stats import RunStats, timed
 
 __all__ = [
     "BACKENDS",
-    "MAX_WORKERS",
     "RAY_INSTALL_HINT",
     "ExecutionError",
     "RunStats",
@@ -56,8 +55,6 @@ __all__ = [
 ]
 
 BACKENDS = ("local", "ray")
-#: the most worker processes (or Ray tasks at once) a call or a command may ask for
-MAX_WORKERS = 4096
 RAY_INSTALL_HINT = "pip install 'strawpush[ray]' (or: pip install 'ray>=2.9')"
 #: How often a local pool's parent checks, while waiting, that no worker process died [s].
 _POLL_S = 1.0
@@ -90,7 +87,7 @@ def check_backend(backend: str, workers: int | None = None, max_retries: int = 3
             f"backend must be one of {list(BACKENDS)}, got {backend!r}", param="backend"
         )
     if workers is not None:
-        check_int("workers", workers, 1, MAX_WORKERS)
+        check_int("workers", workers, 1, 2**31 - 1)
     check_int("max_retries", max_retries, 0, 2**31 - 1)
     if backend == "ray":
         import_ray()
