@@ -274,11 +274,12 @@ def _estimator(clm: str | None) -> ContactEstimator:
     return ContactEstimator(clm)
 
 
-def run_trial(spec: TrialSpec, cfg: BenchConfig, threads: int = 1) -> dict[str, Any]:
-    """Run one trial; returns its record: spec, status, metrics ``gt`` and ``clm``, series."""
+def run_trial(spec: TrialSpec, cfg: BenchConfig) -> dict[str, Any]:
+    """Run one trial, its models on one torch thread; returns its record: spec, status,
+    metrics ``gt`` and ``clm``, series."""
     import torch  # the models' threads: the trial list and configs must not load torch
 
-    torch.set_num_threads(threads)
+    torch.set_num_threads(1)
     options = trial_options(spec.case, spec.trial, cfg)
     rec: dict[str, Any] = {
         "table": spec.case.table,

@@ -138,8 +138,8 @@ def trial_items(
 _WORKER: dict[str, Any] = {}
 
 
-def _init_worker(cfgs: list[BenchConfig], threads: int) -> None:
-    _WORKER.update(cfgs=cfgs, threads=threads)
+def _init_worker(cfgs: list[BenchConfig]) -> None:
+    _WORKER.update(cfgs=cfgs)
 
 
 def _run_one(job: tuple[int, str, TrialSpec]) -> tuple[int, dict]:
@@ -147,7 +147,7 @@ def _run_one(job: tuple[int, str, TrialSpec]) -> tuple[int, dict]:
     path = trial_path(Path(out), spec)
     if path.exists():  # idempotent: a retried task returns the finished trial
         return i, read_trial(path)
-    rec = run_trial(spec, _WORKER["cfgs"][i], threads=_WORKER["threads"])
+    rec = run_trial(spec, _WORKER["cfgs"][i])
     write_json_atomic(path, rec)
     return i, rec
 
@@ -177,7 +177,7 @@ def run_trials(
     bar = tqdm(total=done + len(todo), initial=done, desc=desc, unit="trial", disable=not progress)
     try:
         for i, rec in run_tasks(
-            _run_one, todo, initializer=_init_worker, initargs=(cfgs, 1), **parallel
+            _run_one, todo, initializer=_init_worker, initargs=(cfgs,), **parallel
         ):
             records[i].append(rec)
             bar.set_postfix_str(f"{rec['case']} {rec['controller']}")
