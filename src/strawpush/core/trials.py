@@ -27,15 +27,15 @@ class TrialDraw(Config):
     """The seed and the spreads of each trial's draw (module docstring), declared once: the
     benchmark's ``bench`` and the simulated recording's ``sim`` extend it."""
 
-    seed: int = setting(0, lo=0, hi=MAX_SEED, doc="seed of the trials' draws")
+    seed: int = setting(0, lo=0, hi=MAX_SEED, doc="seed of the trials' (episodes') draws")
     offset_mm: float = setting(
-        1.0, lo=0.0, unit="mm", doc="spread of each trial's initial contact offset"
+        1.0, lo=0.0, unit="mm", doc="spread of each trial's (episode's) initial contact offset"
     )
     jitter_m: float = setting(
         0.002, lo=0.0, unit="m", doc="random shift of a cluster's neighbours (scene jitter)"
     )
     stiffness_spread: float = setting(
-        0.1, lo=0.0, hi=0.9, doc="relative spread of each trial's stem stiffness"
+        0.1, lo=0.0, hi=0.9, doc="relative spread of each trial's (episode's) stem stiffness"
     )
 
     def draw(self, trial: int, stiffness: float) -> dict[str, Any]:
