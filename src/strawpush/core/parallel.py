@@ -38,6 +38,7 @@ import uuid
 from collections.abc import Callable, Generator, Iterable, Iterator
 from typing import Any, TypeVar
 
+from strawpush.core.config import check_int
 from strawpush.core.errors import ConfigError, ExecutionError
 from strawpush.core.run_stats import RunStats, timed
 
@@ -46,6 +47,7 @@ __all__ = [
     "RAY_INSTALL_HINT",
     "ExecutionError",
     "RunStats",
+    "available_cores",
     "check_backend",
     "import_ray",
     "run_tasks",
@@ -70,20 +72,23 @@ def _local_init(initializer: Callable[..., Any] | None, initargs: tuple) -> None
         initializer(*initargs)
 
 
+def available_cores() -> int:
+    """The CPU cores this process may run on (its affinity; every core off Linux)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
 def check_backend(backend: str, workers: int | None = None, max_retries: int = 3) -> None:
     """Raise ConfigError / ExecutionError now for arguments :func:`run_tasks` would refuse."""
     if backend not in BACKENDS:
         raise ConfigError(
             f"backend must be one of {list(BACKENDS)}, got {backend!r}", param="backend"
         )
-    if workers is not None and (
-        isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
-    ):
-        raise ConfigError(f"workers must be an integer >= 1, got {workers!r}", param="workers")
-    if isinstance(max_retries, bool) or not isinstance(max_retries, int) or max_retries < 0:
-        raise ConfigError(
-            f"max_retries must be an integer >= 0, got {max_retries!r}", param="max_retries"
-        )
+    if workers is not None:
+        check_int("workers", workers, 1, 2**31 - 1)
+    check_int("max_retries", max_retries, 0, 2**31 - 1)
     if backend == "ray":
         import_ray()
 

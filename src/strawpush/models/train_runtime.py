@@ -6,9 +6,7 @@ loaders."""
 
 from __future__ import annotations
 
-import json
 import math
-import os
 import random
 from typing import Any
 
@@ -18,10 +16,10 @@ from torch.utils.data import DataLoader
 
 from strawpush.core.errors import ConfigError
 from strawpush.core.files import plain
+from strawpush.core.parallel import available_cores
 
 __all__ = [
     "RESUMABLE_KEYS",
-    "config_diff",
     "default_threads",
     "device_of",
     "epoch_lr",
@@ -37,17 +35,6 @@ __all__ = [
 RESUMABLE_KEYS = frozenset({"epochs", "patience"})
 
 
-def config_diff(old: dict, new: dict, ignore: frozenset) -> list[str]:
-    """Differences in the keys of ``new`` (a fresh run config) but those in ``ignore``; keys only
-    ``old`` has were added by the task's ``datasets()`` (derived values such as normalisation
-    statistics) and are not compared."""
-    return [
-        f"{k}: {json.dumps(old.get(k))} -> {json.dumps(new.get(k))}"
-        for k in sorted(set(new) - ignore)
-        if plain(old.get(k)) != plain(new.get(k))
-    ]
-
-
 def epoch_lr(cfg: dict, epoch: int) -> float:
     """Learning rate of epoch ``epoch`` (1-based) under ``cfg``'s schedule: constant, or cosine
     ``lr * (f + (1 - f) (1 + cos(pi (e-1) / (epochs-1))) / 2)`` with ``f = lr_final_fraction``."""
@@ -61,11 +48,7 @@ def epoch_lr(cfg: dict, epoch: int) -> float:
 
 def default_threads() -> int:
     """torch CPU threads by default: the cores this process may use, at most 8."""
-    try:
-        n = len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not Linux
-        n = os.cpu_count() or 1
-    return max(1, min(8, n))
+    return max(1, min(8, available_cores()))
 
 
 def device_of(name: str) -> torch.device:
