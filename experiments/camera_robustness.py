@@ -1,10 +1,10 @@
 """Perception and control under the ideal and the real tactile camera, for a set of CLM weights.
 
     python experiments/camera_robustness.py OUT [--clm RUN_OR_PT] [--tfm RUN_OR_PT]
-        [--cameras "ideal;real;ideal,read_noise=3"] [--trials 2] [--seed 7] [--workers 2]
+        [--cameras ideal real ideal,read_noise=3 ...] [--trials 2] [--seed 7] [--workers 2]
         [--controllers open_loop,pd,dfpc]
 
-For each camera (``;``-separated ``--camera`` specs of ``strawpush bench``), two benchmarks of
+For each camera (each a ``--camera`` spec of ``strawpush bench``), two benchmarks of
 Table I (``strawpush bench``, the given CLM and TFM, else the shipped ones):
 
 * **perception**, open loop in the ``ideal`` loop (no delay, so each image is the frame it is
@@ -90,7 +90,7 @@ def main() -> None:
     ap.add_argument("out", type=Path)
     ap.add_argument("--clm", default=None, help="CLM weights (default: the shipped)")
     ap.add_argument("--tfm", default=None, help="TFM weights (default: the shipped)")
-    ap.add_argument("--cameras", default="ideal;real", help="';'-separated --camera specs")
+    ap.add_argument("--cameras", nargs="+", default=["ideal", "real"], help="--camera specs")
     ap.add_argument("--controllers", default="open_loop,pd,dfpc")
     ap.add_argument("--trials", type=int, default=2)
     ap.add_argument("--seed", type=int, default=7)
@@ -102,8 +102,7 @@ def main() -> None:
     print(f"from seed {a.seed}\n")
     print("| camera | MAE z1 / z2 / z3 [mm] | false contact | jitter z1 / z2 / z3 [mm] |")
     print("|---|---|---|---|")
-    cameras = [c.strip() for c in a.cameras.split(";") if c.strip()]
-    for cam in cameras:
+    for cam in a.cameras:
         tag = re.sub(r"[^A-Za-z0-9_.-]+", "_", cam)
         per = perception(_bench(a.out / f"{tag}_perception", cam, "ideal", "open_loop", a))
         ctl = control(_bench(a.out / f"{tag}_control", cam, "lab", a.controllers, a))
@@ -115,7 +114,7 @@ def main() -> None:
     print("\n| camera | " + " | ".join(f"{c} z1 / z2 / z3 [mm]" for c in a.controllers.split(","))
           + " |")  # fmt: skip
     print("|---|" + "---|" * len(a.controllers.split(",")))
-    for cam in cameras:
+    for cam in a.cameras:
         ctl = summary[cam]["control"]
         cells = [
             " / ".join(f"{ctl[c][z]:.2f}" for z in (1, 2, 3)) for c in a.controllers.split(",")

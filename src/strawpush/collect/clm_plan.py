@@ -58,11 +58,9 @@ DEFAULT_PENETRATIONS = (1.0, 2.0, 3.0)
 GEOMETRY = FingerGeometry()
 _HALF_CONE_DEG = float(np.rad2deg(GEOMETRY.theta_max))
 _STIFFNESS = {f.name: f.metadata for f in dataclasses.fields(MembraneConfig)}["stiffness"]
-#: the friction scale's bounds, a finger unit's (``FingerUnit.friction_scale``)
-_FRICTION_SCALE = {f.name: f.metadata for f in dataclasses.fields(FingerUnit)}["friction_scale"]
 #: the third entropy word of a sample's friction stream (``SeedSequence([seed, k, this])``)
 FRICTION_STREAM = 0xF41C
-#: a finger unit's field bounds (``FingerUnit``), which the printing ranges keep to
+#: a finger unit's field bounds (``FingerUnit``), which the friction and printing ranges keep to
 _UNIT = {f.name: f.metadata for f in dataclasses.fields(FingerUnit)}
 #: the ClmConfig fields that randomise the finger's printing and mounting per sample
 PRINT_FIELDS = (
@@ -115,8 +113,8 @@ class ClmConfig(Config):
     )
     friction_range: tuple[float, float] | None = setting(
         None,
-        lo=_FRICTION_SCALE["lo"],
-        hi=_FRICTION_SCALE["hi"],
+        lo=_UNIT["friction_scale"]["lo"],
+        hi=_UNIT["friction_scale"]["hi"],
         unit="(x the finger's membrane friction)",
         doc="membrane <-> rod friction scaled per sample by a factor drawn uniformly in LO HI "
         "(null: the finger's own friction)",
